@@ -1,0 +1,46 @@
+#pragma once
+// Job-spec boundary: API JSON (engineering units, ../shared/docs/interfaces.md) <-> JobSpec (SI).
+// Every violation is reported with a JSON pointer; nothing here throws on bad input.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "colonsim/job_spec.hpp"
+
+namespace colonsim::jobs {
+
+/// One validation failure (RFC 9457 "errors" member).
+struct FieldError {
+  std::string pointer;  ///< RFC 6901 JSON pointer into the request body, e.g. "/beta_deg"
+  std::string message;
+};
+
+/// Looks up a finished calibration's material by id; nullopt when unknown or unfinished.
+using CalibrationResolver = std::function<std::optional<MaterialSpec>(const std::string& id)>;
+
+struct SpecParse {
+  JobSpec spec;
+  std::vector<FieldError> errors;  ///< empty when the spec is valid
+  [[nodiscard]] bool ok() const { return errors.empty(); }
+};
+
+/// Scope presets (scenario §3): "UTC" 9.2 mm, "PDC" 11.1 mm, "SDC" 13.3 mm.
+std::optional<ScopeSpec> scope_preset(const std::string& name);
+/// Material sets (scenario §2): "he2019", "he2019-initial".
+std::optional<MaterialSpec> material_preset(const std::string& name);
+/// Mesh presets: element size in m for "coarse", "default", "fine".
+std::optional<double> mesh_preset_size_m(const std::string& name);
+
+/// The documented default motion profile (docs/solver.md, scenario §4).
+std::vector<MotionPoint> default_motion();
+
+/// Parses and validates a job body. `resolver` may be empty (then calibration:<id> is an error).
+SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& resolver = {});
+
+/// The spec with every default filled in, in API units (the job resource's "spec").
+nlohmann::json spec_to_json(const JobSpec& spec);
+
+}  // namespace colonsim::jobs

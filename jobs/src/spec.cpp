@@ -1,0 +1,311 @@
+#include "colonsim/jobs/spec.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <set>
+
+namespace colonsim::jobs {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr double kMm = 1e-3;  // m per mm
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+/// Collects errors while reading one JSON object.
+class Reader {
+ public:
+  Reader(const json& obj, std::string base, std::vector<FieldError>& errors)
+      : obj_(obj), base_(std::move(base)), errors_(errors) {}
+
+  /// Reports members not in `allowed`.
+  void reject_unknown(const std::set<std::string>& allowed) {
+    for (auto it = obj_.begin(); it != obj_.end(); ++it) {
+      if (!allowed.count(it.key())) error(it.key(), "unknown field");
+    }
+  }
+
+  /// Reads a finite number in [lo, hi] into `out` (scaled by `scale`) when present.
+  bool number(const std::string& key, double lo, double hi, double scale, double& out,
+              bool required = false) {
+    if (!obj_.contains(key)) {
+      if (required) error(key, "is required");
+      return false;
+    }
+    const json& v = obj_.at(key);
+    if (!v.is_number()) {
+      error(key, "must be a number");
+      return false;
+    }
+    const double d = v.get<double>();
+    if (!std::isfinite(d) || d < lo || d > hi) {
+      error(key, "must be between " + fmt(lo) + " and " + fmt(hi));
+      return false;
+    }
+    out = d * scale;
+    return true;
+  }
+
+  void error(const std::string& key, const std::string& message) {
+    errors_.push_back({base_ + "/" + escape(key), message});
+  }
+
+  [[nodiscard]] std::string pointer(const std::string& key) const { return base_ + "/" + escape(key); }
+
+  static std::string escape(const std::string& key) {
+    std::string out;
+    for (char c : key) {
+      if (c == '~') out += "~0";
+      else if (c == '/') out += "~1";
+      else out += c;
+    }
+    return out;
+  }
+
+  static std::string fmt(double d) {
+    json j = d;
+    return j.dump();
+  }
+
+ private:
+  const json& obj_;
+  std::string base_;
+  std::vector<FieldError>& errors_;
+};
+
+void parse_scope(const json& v, ScopeSpec& out, std::vector<FieldError>& errors) {
+  if (v.is_string()) {
+    auto p = scope_preset(v.get<std::string>());
+    if (p) out = *p;
+    else errors.push_back({"/scope", "unknown scope preset; use UTC, PDC, SDC or an object"});
+    return;
+  }
+  if (!v.is_object()) {
+    errors.push_back({"/scope", "must be a preset name or an object"});
+    return;
+  }
+  out = *scope_preset("SDC");
+  out.name = "custom";
+  Reader r(v, "/scope", errors);
+  r.reject_unknown({"diameter_mm", "length_mm", "youngs_modulus_pa", "poisson_ratio", "density_kg_m3"});
+  r.number("diameter_mm", 2.0, 30.0, kMm, out.diameter_m, true);
+  r.number("length_mm", 100.0, 2000.0, kMm, out.length_m);
+  r.number("youngs_modulus_pa", 1e3, 1e11, 1.0, out.youngs_modulus_pa);
+  r.number("poisson_ratio", 0.0, 0.49, 1.0, out.poisson_ratio);
+  r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
+}
+
+void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& errors,
+                    const CalibrationResolver& resolver) {
+  if (v.is_string()) {
+    const auto name = v.get<std::string>();
+    if (auto p = material_preset(name)) {
+      out = *p;
+    } else if (name.rfind("calibration:", 0) == 0) {
+      const auto id = name.substr(12);
+      std::optional<MaterialSpec> m = resolver ? resolver(id) : std::nullopt;
+      if (m) out = *m;
+      else errors.push_back({"/material", "no finished calibration with id '" + id + "'"});
+    } else {
+      errors.push_back({"/material", "unknown material set; use he2019, he2019-initial, "
+                                     "calibration:<id> or an object"});
+    }
+    return;
+  }
+  if (!v.is_object()) {
+    errors.push_back({"/material", "must be a material set name or an object"});
+    return;
+  }
+  out = *material_preset("he2019");
+  out.name = "custom";
+  Reader r(v, "/material", errors);
+  r.reject_unknown({"model", "c10_pa", "c01_pa", "c11_pa", "density_kg_m3"});
+  if (v.contains("model") && v.at("model") != "mooney-rivlin-3") r.error("model", "must be \"mooney-rivlin-3\"");
+  r.number("c10_pa", 0.0, 1e8, 1.0, out.c10_pa, true);
+  r.number("c01_pa", 0.0, 1e8, 1.0, out.c01_pa, true);
+  r.number("c11_pa", 0.0, 1e9, 1.0, out.c11_pa, true);
+  r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
+  if (errors.empty() && out.c10_pa + out.c01_pa <= 0.0) {
+    errors.push_back({"/material/c10_pa", "c10_pa + c01_pa must be positive (initial modulus 6(C10+C01))"});
+  }
+}
+
+}  // namespace
+
+std::optional<ScopeSpec> scope_preset(const std::string& name) {
+  ScopeSpec s;
+  s.name = name;
+  if (name == "UTC") s.diameter_m = 9.2e-3;
+  else if (name == "PDC") s.diameter_m = 11.1e-3;
+  else if (name == "SDC") s.diameter_m = 13.3e-3;
+  else return std::nullopt;
+  return s;
+}
+
+std::optional<MaterialSpec> material_preset(const std::string& name) {
+  MaterialSpec m;
+  m.name = name;
+  if (name == "he2019") {
+    m.c10_pa = 652.01;
+    m.c01_pa = 42.8e3;
+    m.c11_pa = 219.1e3;
+  } else if (name == "he2019-initial") {
+    m.c10_pa = 0.03e6;
+    m.c01_pa = 0.03e6;
+    m.c11_pa = 1.25e6;
+  } else {
+    return std::nullopt;
+  }
+  return m;
+}
+
+std::optional<double> mesh_preset_size_m(const std::string& name) {
+  if (name == "coarse") return 8e-3;
+  if (name == "default") return 5e-3;
+  if (name == "fine") return 3e-3;
+  return std::nullopt;
+}
+
+std::vector<MotionPoint> default_motion() {
+  // Push 0.6 m/s, pause across the release at 0.6 s, push again, stop. Advance 0.336 m.
+  return {{0.0, 0.6},  {0.30, 0.6}, {0.32, 0.0}, {0.70, 0.0},
+          {0.72, 0.6}, {0.95, 0.6}, {0.97, 0.0}, {1.20, 0.0}};
+}
+
+SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& resolver) {
+  SpecParse r;
+  auto& e = r.errors;
+  JobSpec& s = r.spec;
+  if (!body.is_object()) {
+    e.push_back({"", "the job spec must be a JSON object"});
+    return r;
+  }
+  Reader top(body, "", e);
+  top.reject_unknown({"scope", "beta_deg", "material", "mesh", "colon", "motion", "release_time_s",
+                      "end_time_s", "contact", "output"});
+  if (body.contains("scope")) parse_scope(body.at("scope"), s.scope, e);
+  else top.error("scope", "is required");
+  top.number("beta_deg", 0.0, 60.0, kDeg, s.beta_rad, true);
+  if (body.contains("material")) parse_material(body.at("material"), s.material, e, resolver);
+  else top.error("material", "is required");
+
+  s.mesh.preset = "default";
+  s.mesh.element_size_m = *mesh_preset_size_m("default");
+  if (body.contains("mesh")) {
+    const json& m = body.at("mesh");
+    if (m.is_string()) {
+      if (auto h = mesh_preset_size_m(m.get<std::string>())) {
+        s.mesh.preset = m.get<std::string>();
+        s.mesh.element_size_m = *h;
+      } else {
+        e.push_back({"/mesh", "unknown mesh preset; use coarse, default, fine or {\"element_size_mm\": h}"});
+      }
+    } else if (m.is_object()) {
+      Reader mr(m, "/mesh", e);
+      mr.reject_unknown({"element_size_mm"});
+      s.mesh.preset = "custom";
+      mr.number("element_size_mm", 1.0, 20.0, kMm, s.mesh.element_size_m, true);
+    } else {
+      e.push_back({"/mesh", "must be a preset name or an object"});
+    }
+  }
+
+  if (body.contains("colon")) {
+    const json& c = body.at("colon");
+    if (!c.is_object()) {
+      e.push_back({"/colon", "must be an object"});
+    } else {
+      Reader cr(c, "/colon", e);
+      cr.reject_unknown({"inner_diameter_mm", "wall_thickness_mm", "apex_radius_mm"});
+      cr.number("inner_diameter_mm", 20.0, 100.0, kMm, s.colon.inner_diameter_m);
+      cr.number("wall_thickness_mm", 0.5, 10.0, kMm, s.colon.wall_thickness_m);
+      cr.number("apex_radius_mm", 10.0, 200.0, kMm, s.colon.apex_radius_m);
+    }
+  }
+
+  if (body.contains("motion")) {
+    const json& m = body.at("motion");
+    if (!m.is_array() || m.empty() || m.size() > 1000) {
+      e.push_back({"/motion", "must be an array of 1 to 1000 {t_s, velocity_mm_s} points"});
+    } else {
+      double last_t = -1.0;
+      for (size_t i = 0; i < m.size(); ++i) {
+        const std::string base = "/motion/" + std::to_string(i);
+        if (!m[i].is_object()) {
+          e.push_back({base, "must be an object {t_s, velocity_mm_s}"});
+          continue;
+        }
+        Reader pr(m[i], base, e);
+        pr.reject_unknown({"t_s", "velocity_mm_s"});
+        MotionPoint p;
+        const bool has_t = pr.number("t_s", 0.0, 100.0, 1.0, p.t_s, true);
+        pr.number("velocity_mm_s", -5000.0, 5000.0, kMm, p.velocity_m_s, true);
+        if (has_t && p.t_s <= last_t) pr.error("t_s", "times must increase strictly");
+        if (has_t) last_t = p.t_s;
+        s.motion.push_back(p);
+      }
+    }
+  } else {
+    s.motion = default_motion();
+  }
+
+  top.number("release_time_s", 0.0, 100.0, 1.0, s.release_time_s);
+  top.number("end_time_s", 1e-4, 100.0, 1.0, s.end_time_s);
+
+  if (body.contains("contact")) {
+    const json& c = body.at("contact");
+    if (!c.is_object()) {
+      e.push_back({"/contact", "must be an object"});
+    } else {
+      Reader cr(c, "/contact", e);
+      cr.reject_unknown({"friction"});
+      cr.number("friction", 0.0, 2.0, 1.0, s.contact.friction);
+    }
+  }
+  if (body.contains("output")) {
+    const json& o = body.at("output");
+    if (!o.is_object()) {
+      e.push_back({"/output", "must be an object"});
+    } else {
+      Reader orr(o, "/output", e);
+      orr.reject_unknown({"sample_interval_s", "frame_interval_s", "vtk"});
+      orr.number("sample_interval_s", 1e-5, 10.0, 1.0, s.output.sample_interval_s);
+      orr.number("frame_interval_s", 1e-4, 10.0, 1.0, s.output.frame_interval_s);
+      if (o.contains("vtk")) {
+        if (o.at("vtk").is_boolean()) s.output.vtk = o.at("vtk").get<bool>();
+        else orr.error("vtk", "must be true or false");
+      }
+    }
+  }
+  return r;
+}
+
+nlohmann::json spec_to_json(const JobSpec& s) {
+  json motion = json::array();
+  for (const auto& p : s.motion) motion.push_back({{"t_s", p.t_s}, {"velocity_mm_s", p.velocity_m_s / kMm}});
+  json scope = {{"diameter_mm", s.scope.diameter_m / kMm}, {"length_mm", s.scope.length_m / kMm},
+                {"youngs_modulus_pa", s.scope.youngs_modulus_pa}, {"poisson_ratio", s.scope.poisson_ratio},
+                {"density_kg_m3", s.scope.density_kg_m3}};
+  // Round-trips through parse_job_spec: presets by name, anything else as an explicit object.
+  json material = {{"model", s.material.model}, {"c10_pa", s.material.c10_pa},
+                   {"c01_pa", s.material.c01_pa}, {"c11_pa", s.material.c11_pa},
+                   {"density_kg_m3", s.material.density_kg_m3}};
+  json mesh = {{"element_size_mm", s.mesh.element_size_m / kMm}};
+  return {{"scope", s.scope.name == "custom" ? json(scope) : json(s.scope.name)},
+          {"beta_deg", s.beta_rad / kDeg},
+          {"material", s.material.name == "custom" ? json(material) : json(s.material.name)},
+          {"mesh", s.mesh.preset == "custom" ? json(mesh) : json(s.mesh.preset)},
+          {"colon", {{"inner_diameter_mm", s.colon.inner_diameter_m / kMm},
+                     {"wall_thickness_mm", s.colon.wall_thickness_m / kMm},
+                     {"apex_radius_mm", s.colon.apex_radius_m / kMm}}},
+          {"motion", motion},
+          {"release_time_s", s.release_time_s},
+          {"end_time_s", s.end_time_s},
+          {"contact", {{"friction", s.contact.friction}}},
+          {"output", {{"sample_interval_s", s.output.sample_interval_s},
+                      {"frame_interval_s", s.output.frame_interval_s},
+                      {"vtk", s.output.vtk}}}};
+}
+
+}  // namespace colonsim::jobs

@@ -1,0 +1,16 @@
+# HTTP and JSON mapping, and the colonsim command line. Uses jobs/ and solver/.
+# Translation units that include httplib.h must not include Eigen or Ceres (resolv.h defines _res).
+file(GLOB_RECURSE COLONSIM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(REMOVE_ITEM COLONSIM_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/colonsim/version.hpp @ONLY)
+add_library(colonsim_server STATIC ${COLONSIM_SERVER_SOURCES})
+add_library(colonsim::server ALIAS colonsim_server)
+target_include_directories(colonsim_server
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_definitions(colonsim_server PUBLIC
+  COLONSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(colonsim_server PUBLIC colonsim::jobs colonsim::solver colonsim_httplib
+  colonsim::bench CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
+
+add_executable(colonsim ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
+target_link_libraries(colonsim PRIVATE colonsim::server OpenMP::OpenMP_CXX)

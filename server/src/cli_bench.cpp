@@ -1,0 +1,42 @@
+// `colonsim bench [--json]`: performance benchmarks (bench/), with machine and commit.
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "cli.hpp"
+#include "colonsim/bench.hpp"
+#include "colonsim/version.hpp"
+
+namespace colonsim::cli {
+
+void add_bench(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("bench", "Run the performance benchmarks");
+  auto json = std::make_shared<bool>(false);
+  auto quick = std::make_shared<bool>(false);
+  auto only = std::make_shared<std::string>();
+  cmd->add_flag("--json", *json, "Print JSON on stdout");
+  cmd->add_flag("--quick", *quick, "Smaller problems (a smoke run, not for reporting)");
+  cmd->add_option("--module", *only, "Run one module only");
+  cmd->callback([&action, json, quick, only] {
+    action = [json, quick, only]() {
+      nlohmann::json out;
+      out["machine"] = bench::machine_info();
+      out["commit"] = kGitCommit;
+      out["version"] = kVersion;
+      bench::BenchOptions opt;
+      opt.quick = *quick;
+      opt.log = [](const std::string& s) { spdlog::info("bench: {}", s); };
+      for (const auto& m : bench::bench_modules()) {
+        if (!only->empty() && m.name != *only) continue;
+        spdlog::info("bench: {}", m.name);
+        m.run(opt, out);
+      }
+      out["peak_rss_bytes"] = bench::peak_rss_bytes();
+      std::cout << out.dump(*json ? 2 : 2) << "\n";
+      return kExitOk;
+    };
+  });
+}
+
+}  // namespace colonsim::cli

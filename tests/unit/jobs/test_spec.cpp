@@ -1,0 +1,71 @@
+// Job-spec boundary: defaults, unit conversion, and one JSON pointer per violation.
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+#include "colonsim/jobs/spec.hpp"
+
+using colonsim::jobs::parse_job_spec;
+using nlohmann::json;
+
+namespace {
+bool has_pointer(const colonsim::jobs::SpecParse& r, const std::string& p) {
+  for (const auto& e : r.errors) {
+    if (e.pointer == p) return true;
+  }
+  return false;
+}
+}  // namespace
+
+TEST(JobSpec, SmallestValidJobTakesDocumentedDefaults) {
+  auto r = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019"})"));
+  ASSERT_TRUE(r.ok()) << r.errors.front().message;
+  EXPECT_DOUBLE_EQ(r.spec.scope.diameter_m, 9.2e-3);
+  EXPECT_NEAR(r.spec.beta_rad, 30.0 * std::numbers::pi / 180.0, 1e-15);
+  EXPECT_DOUBLE_EQ(r.spec.material.c01_pa, 42.8e3);
+  EXPECT_DOUBLE_EQ(r.spec.colon.inner_diameter_m, 0.05);
+  EXPECT_DOUBLE_EQ(r.spec.release_time_s, 0.6);
+  EXPECT_FALSE(r.spec.motion.empty());
+}
+
+TEST(JobSpec, CustomScopeAndMaterialConvertToSi) {
+  auto r = parse_job_spec(json::parse(R"({"scope": {"diameter_mm": 10}, "beta_deg": 0,
+      "material": {"c10_pa": 1000, "c01_pa": 2000, "c11_pa": 0}, "mesh": {"element_size_mm": 4},
+      "motion": [{"t_s": 0, "velocity_mm_s": 600}, {"t_s": 0.5, "velocity_mm_s": 0}]})"));
+  ASSERT_TRUE(r.ok());
+  EXPECT_DOUBLE_EQ(r.spec.scope.diameter_m, 10e-3);
+  EXPECT_DOUBLE_EQ(r.spec.mesh.element_size_m, 4e-3);
+  EXPECT_DOUBLE_EQ(r.spec.motion[0].velocity_m_s, 0.6);
+  EXPECT_EQ(r.spec.material.name, "custom");
+}
+
+TEST(JobSpec, EachViolationCarriesItsPointer) {
+  auto r = parse_job_spec(json::parse(R"({"scope": "XYZ", "beta_deg": 75, "material": "steel",
+      "colour": 1, "motion": [{"t_s": 1, "velocity_mm_s": 1}, {"t_s": 0.5, "velocity_mm_s": "x"}]})"));
+  EXPECT_FALSE(r.ok());
+  EXPECT_TRUE(has_pointer(r, "/scope"));
+  EXPECT_TRUE(has_pointer(r, "/beta_deg"));
+  EXPECT_TRUE(has_pointer(r, "/material"));
+  EXPECT_TRUE(has_pointer(r, "/colour"));
+  EXPECT_TRUE(has_pointer(r, "/motion/1/t_s"));
+  EXPECT_TRUE(has_pointer(r, "/motion/1/velocity_mm_s"));
+}
+
+TEST(JobSpec, MissingRequiredFieldsAndWrongTypesAreRejected) {
+  EXPECT_TRUE(has_pointer(parse_job_spec(json::parse(R"({"beta_deg": "30"})")), "/beta_deg"));
+  EXPECT_TRUE(has_pointer(parse_job_spec(json::parse(R"({"beta_deg": 30})")), "/scope"));
+  EXPECT_TRUE(has_pointer(parse_job_spec(json::parse(R"([1,2])")), ""));
+}
+
+TEST(JobSpec, SpecToJsonRoundTrips) {
+  auto r = parse_job_spec(json::parse(R"({"scope": {"diameter_mm": 12}, "beta_deg": 45,
+      "material": "he2019-initial", "mesh": "coarse", "contact": {"friction": 0.1}})"));
+  ASSERT_TRUE(r.ok());
+  auto again = parse_job_spec(colonsim::jobs::spec_to_json(r.spec));
+  ASSERT_TRUE(again.ok()) << again.errors.front().pointer << " " << again.errors.front().message;
+  EXPECT_NEAR(again.spec.beta_rad, r.spec.beta_rad, 1e-15);
+  EXPECT_DOUBLE_EQ(again.spec.scope.diameter_m, 12e-3);
+  EXPECT_DOUBLE_EQ(again.spec.material.c11_pa, 1.25e6);
+  EXPECT_DOUBLE_EQ(again.spec.contact.friction, 0.1);
+  EXPECT_EQ(again.spec.mesh.preset, "coarse");
+}
