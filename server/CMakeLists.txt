@@ -3,6 +3,17 @@
 file(GLOB_RECURSE COLONSIM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(REMOVE_ITEM COLONSIM_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/colonsim/version.hpp @ONLY)
+# Debian builds cpp-httplib as a shared library with OpenSSL, zlib and brotli enabled; the
+# header's class layouts depend on those macros, so consumers must define them too.
+find_library(COLONSIM_HTTPLIB_LIBRARY cpp-httplib REQUIRED)
+target_compile_definitions(colonsim_httplib INTERFACE CPPHTTPLIB_OPENSSL_SUPPORT
+  CPPHTTPLIB_ZLIB_SUPPORT CPPHTTPLIB_BROTLI_SUPPORT)
+target_link_libraries(colonsim_httplib INTERFACE ${COLONSIM_HTTPLIB_LIBRARY})
+# The OpenAPI document, embedded at configure time (re-run when the file changes).
+set(COLONSIM_OPENAPI_FILE ${CMAKE_SOURCE_DIR}/api_schema/openapi.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${COLONSIM_OPENAPI_FILE})
+file(READ ${COLONSIM_OPENAPI_FILE} COLONSIM_OPENAPI_JSON)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/openapi.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/colonsim/openapi.hpp @ONLY)
 add_library(colonsim_server STATIC ${COLONSIM_SERVER_SOURCES})
 add_library(colonsim::server ALIAS colonsim_server)
 target_include_directories(colonsim_server

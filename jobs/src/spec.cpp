@@ -1,6 +1,8 @@
 #include "colonsim/jobs/spec.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <numbers>
 #include <set>
 
@@ -279,6 +281,54 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
     }
   }
   return r;
+}
+
+std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string& error,
+                                              int max_depth) {
+  if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
+    error = "the request body is empty; send a JSON object";
+    return std::nullopt;
+  }
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '{' || c == '[') {
+      if (++depth > max_depth) {
+        error = "JSON nested deeper than " + std::to_string(max_depth) + " levels at byte " +
+                std::to_string(i);
+        return std::nullopt;
+      }
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+  }
+  try {
+    return json::parse(text.begin(), text.end());
+  } catch (const json::parse_error& e) {
+    error = "malformed JSON at byte " + std::to_string(e.byte);
+  } catch (const std::exception& e) {
+    error = "malformed JSON";
+  }
+  return std::nullopt;
+}
+
+std::string json_digest(const nlohmann::json& value) {
+  const std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
 }
 
 nlohmann::json spec_to_json(const JobSpec& s) {

@@ -25,6 +25,16 @@ struct MaterialSpec {
   double c01_pa = 42.8e3;             ///< Pa
   double c11_pa = 219.1e3;            ///< Pa
   double density_kg_m3 = 1040.0;      ///< kg/m^3
+  // Effect from a calibration (docs/calibration.md, colonsim/calibration.hpp). "none" = MR3 only.
+  std::string effect = "none";        ///< "none", "viscoelastic", "strain_stiffening", "mullins",
+                                      ///< "anisotropy"
+  std::vector<double> prony_g;        ///< 1, QLV relaxation fractions (viscoelastic)
+  std::vector<double> prony_tau_s;    ///< s, QLV relaxation times (viscoelastic)
+  double k1_pa = 0.0;                 ///< Pa, k1/(2k2)[exp(k2 x^2)-1], x = I1-3 or I4-1
+  double k2 = 0.0;                    ///< 1
+  std::string fibre_axis = "axial";   ///< anisotropy fibre: "axial" or "circumferential"
+  double mullins_r = 0.0;             ///< 1, Ogden-Roxburgh r
+  double mullins_m_pa = 0.0;          ///< Pa, Ogden-Roxburgh m
 };
 
 /// Mesh resolution. Presets are documented in docs/solver.md.

@@ -4,6 +4,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -39,6 +40,14 @@ std::vector<MotionPoint> default_motion();
 
 /// Parses and validates a job body. `resolver` may be empty (then calibration:<id> is an error).
 SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& resolver = {});
+
+/// Parses a request body: "" when empty, malformed or nested deeper than `max_depth`
+/// (then `error` says why, with the byte offset). Never throws.
+std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string& error,
+                                              int max_depth = 32);
+
+/// FNV-1a 64-bit digest of a value's canonical text (sorted keys), as 16 hex digits.
+std::string json_digest(const nlohmann::json& value);
 
 /// The spec with every default filled in, in API units (the job resource's "spec").
 nlohmann::json spec_to_json(const JobSpec& spec);

@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# Installs colonsim as a systemd service on this machine (Debian bookworm, as root):
+#   /usr/local/bin/colonsim                      the binary (built with deploy/build.sh if absent)
+#   /usr/local/share/colonsim/{web_static,api_schema}   files the daemon serves
+#   /usr/local/share/doc/colonsim/deploy.md
+#   /usr/lib/sysusers.d/colonsim.conf            the static "colonsim" system user
+#   /etc/systemd/system/colonsim.service         the unit (database in /var/lib/colonsim)
+# then creates the user, reloads systemd and enables and starts the unit.
+#
+#   deploy/install-systemd.sh [--root DIR] [--no-start] [--binary PATH]
+#
+# --root DIR installs into DIR as a staging tree and skips user creation and systemctl (used to
+# check the unit offline with systemd-analyze). Idempotent: re-running upgrades in place and
+# restarts the service.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+ROOT=""
+START=1
+BIN="${COLONSIM_BUILD_DIR:-build}/bin/colonsim"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --root) ROOT="$2"; shift 2 ;;
+    --no-start) START=0; shift ;;
+    --binary) BIN="$2"; shift 2 ;;
+    -h | --help) sed -n '2,17p' "$0"; exit 0 ;;
+    *) echo "install-systemd: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+
+if [ -z "$ROOT" ] && [ "$(id -u)" -ne 0 ]; then
+  echo "install-systemd: run as root" >&2
+  exit 1
+fi
+if [ ! -x "$BIN" ]; then
+  ./deploy/install-deps.sh
+  ./deploy/build.sh
+fi
+
+install -d "$ROOT/usr/local/bin" "$ROOT/usr/local/share/colonsim" \
+  "$ROOT/usr/local/share/doc/colonsim" "$ROOT/usr/lib/sysusers.d" "$ROOT/etc/systemd/system"
+# Replace the binary atomically so a running daemon keeps its old inode until restart.
+install -m 0755 "$BIN" "$ROOT/usr/local/bin/.colonsim.new"
+mv -f "$ROOT/usr/local/bin/.colonsim.new" "$ROOT/usr/local/bin/colonsim"
+for d in web_static api_schema; do
+  rm -rf "$ROOT/usr/local/share/colonsim/$d"
+  cp -r "$d" "$ROOT/usr/local/share/colonsim/$d"
+done
+[ -f docs/deploy.md ] && install -m 0644 docs/deploy.md "$ROOT/usr/local/share/doc/colonsim/deploy.md"
+install -m 0644 deploy/systemd/colonsim.sysusers "$ROOT/usr/lib/sysusers.d/colonsim.conf"
+install -m 0644 deploy/systemd/colonsim.service "$ROOT/etc/systemd/system/colonsim.service"
+
+if [ -n "$ROOT" ]; then
+  echo "install-systemd: staged into $ROOT (no user created, systemd not touched)" >&2
+  exit 0
+fi
+
+if command -v systemd-sysusers >/dev/null; then
+  systemd-sysusers /usr/lib/sysusers.d/colonsim.conf
+elif ! id colonsim >/dev/null 2>&1; then
+  useradd --system --home-dir /var/lib/colonsim --no-create-home --shell /usr/sbin/nologin colonsim
+fi
+
+if [ ! -d /run/systemd/system ]; then
+  echo "install-systemd: systemd is not running here; files are installed, start it on a systemd host" >&2
+  exit 0
+fi
+systemctl daemon-reload
+if [ "$START" -eq 1 ]; then
+  systemctl enable colonsim.service
+  systemctl restart colonsim.service
+  systemctl --no-pager --lines=5 status colonsim.service || true
+else
+  echo "install-systemd: installed; start with: systemctl enable --now colonsim" >&2
+fi

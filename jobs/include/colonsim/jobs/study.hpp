@@ -1,0 +1,46 @@
+#pragma once
+// Studies: a sweep of scopes × droop angles β sharing one base spec, and its Table I
+// (final transverse deformation per scope, difference to the reference scope), after
+// He, Bai & Zhou 2019, Table I.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "colonsim/jobs/spec.hpp"
+#include "colonsim/jobs/store.hpp"
+
+namespace colonsim::jobs {
+
+struct StudyParse {
+  nlohmann::json normalized;             ///< the request with preset expanded and defaults filled
+  std::string reference;                 ///< reference scope, e.g. "SDC"
+  std::vector<nlohmann::json> job_specs; ///< normalized job specs (spec_to_json), scope-major
+  std::vector<FieldError> errors;
+  [[nodiscard]] bool ok() const { return errors.empty(); }
+};
+
+/// Validates POST /studies: {"preset": "he2019-table1"} or {"scopes": [...], "betas_deg": [...],
+/// "material", "reference", "mesh", and any other job-spec field but scope and beta_deg}.
+StudyParse parse_study_request(const nlohmann::json& body, const CalibrationResolver& resolver = {});
+
+/// One job of a study, as the table needs it.
+struct StudyJob {
+  JobId id = 0;
+  std::string scope;
+  double beta_deg = 0.0;
+  JobState state = JobState::queued;
+  double fraction = 0.0;                       ///< 1
+  std::optional<double> final_deformation_mm;  ///< when succeeded
+};
+
+/// GET /studies/{id}: id, state, progress, job_ids.
+nlohmann::json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs);
+/// GET /studies/{id}/table. Cells are null until their job succeeded.
+nlohmann::json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs);
+
+/// Reads a study's jobs and results from the store.
+std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study);
+
+}  // namespace colonsim::jobs

@@ -1,0 +1,315 @@
+// The local executor: N worker threads in this process, one job each, plus one housekeeping
+// thread (heartbeats, cancel requests from the store, expired-lease requeue).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <unistd.h>
+
+#include <spdlog/spdlog.h>
+
+#include "colonsim/jobs/executor.hpp"
+#include "colonsim/jobs/spec.hpp"
+
+namespace colonsim::jobs {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+enum StopReason : int { kRun = 0, kCancel = 1, kShutdown = 2, kLeaseLost = 3 };
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Buffers what a run emits and writes it to the store at intervals.
+class JobObserver final : public RunObserver {
+ public:
+  JobObserver(Store& store, const Lease& lease, double interval_s, std::atomic<int>& stop)
+      : store_(store), lease_(lease), interval_s_(interval_s), stop_(stop) {}
+
+  void on_mesh(const MeshInfo& mesh) override {
+    guarded([&] {
+      if (!store_.put_mesh(lease_, mesh_to_json(mesh))) lost();
+    });
+  }
+  void on_progress(const Progress& p) override {
+    progress_ = p;
+    maybe_flush();
+  }
+  void on_sample(const Sample& s) override {
+    samples_.push_back(s);
+    maybe_flush();
+  }
+  void on_frame(const Frame& f) override {
+    frames_.push_back(frame_to_stored(next_frame_++, f));
+    maybe_flush();
+  }
+  [[nodiscard]] bool cancel_requested() const override { return stop_.load() != kRun; }
+
+  /// Writes everything buffered. False when the lease was lost.
+  bool flush() {
+    bool ok = true;
+    guarded([&] {
+      ok = store_.record_progress(lease_, progress_, samples_, frames_);
+      if (!ok) lost();
+    });
+    samples_.clear();
+    frames_.clear();
+    last_flush_ = Clock::now();
+    return ok && stop_.load() != kLeaseLost;
+  }
+
+ private:
+  void maybe_flush() {
+    if (seconds_since(last_flush_) >= interval_s_) flush();
+  }
+  void lost() { stop_.store(kLeaseLost); }
+  template <class F>
+  void guarded(F&& f) {
+    try {
+      f();
+    } catch (const std::exception& e) {
+      spdlog::warn("job {}: store write failed: {}", lease_.id, e.what());
+    }
+  }
+
+  Store& store_;
+  Lease lease_;
+  double interval_s_;
+  std::atomic<int>& stop_;
+  Progress progress_;
+  std::vector<Sample> samples_;
+  std::vector<StoredFrame> frames_;
+  int next_frame_ = 0;
+  Clock::time_point last_flush_ = Clock::now();
+};
+
+class LocalExecutor final : public Executor {
+ public:
+  LocalExecutor(Store& store, const ExecutorOptions& o, Runner runner)
+      : store_(store), o_(o), runner_(std::move(runner)) {
+    if (!runner_) runner_ = [](const JobSpec& s, RunObserver& ob) { return colonsim::run(s, ob); };
+    o_.workers = std::max(1, o_.workers);
+    if (o_.threads_per_job <= 0) {
+      const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+      o_.threads_per_job = std::max(1, cores / o_.workers);
+    }
+    char host[256] = "host";
+    gethostname(host, sizeof host - 1);
+    id_prefix_ = std::string(host) + ":" + std::to_string(getpid()) + ":" + o_.name + ":";
+  }
+
+  ~LocalExecutor() override { stop(0.0); }
+
+  [[nodiscard]] std::string name() const override { return o_.name; }
+
+  void start() override {
+    std::lock_guard lock(mu_);
+    if (started_) return;
+    started_ = true;
+    for (int i = 0; i < o_.workers; ++i) workers_.emplace_back([this, i] { worker_loop(i); });
+    housekeeper_ = std::thread([this] { housekeeping_loop(); });
+    spdlog::info("executor {}: {} workers × {} threads per job", o_.name, o_.workers,
+                 o_.threads_per_job);
+  }
+
+  void wake() override { cv_.notify_all(); }
+
+  void cancel(JobId id) override {
+    std::lock_guard lock(mu_);
+    auto it = active_.find(id);
+    if (it != active_.end()) {
+      int expected = kRun;
+      it->second.stop->compare_exchange_strong(expected, kCancel);
+    }
+  }
+
+  void stop(double grace_s) override {
+    {
+      std::unique_lock lock(mu_);
+      if (!started_ || stopped_) return;
+      stopping_ = true;
+      cv_.notify_all();
+      done_cv_.wait_for(lock, std::chrono::duration<double>(std::max(0.0, grace_s)),
+                        [&] { return active_.empty(); });
+      for (auto& [id, a] : active_) {
+        int expected = kRun;
+        a.stop->compare_exchange_strong(expected, kShutdown);
+      }
+    }
+    for (auto& t : workers_) t.join();
+    workers_.clear();
+    {
+      std::lock_guard lock(mu_);
+      housekeeping_stop_ = true;
+      stopped_ = true;
+    }
+    cv_.notify_all();
+    if (housekeeper_.joinable()) housekeeper_.join();
+    spdlog::info("executor {}: stopped", o_.name);
+  }
+
+  [[nodiscard]] ExecutorStats stats() const override {
+    std::lock_guard lock(mu_);
+    return {static_cast<int>(active_.size()), o_.workers};
+  }
+
+ private:
+  struct Active {
+    Lease lease;
+    std::shared_ptr<std::atomic<int>> stop;
+    Clock::time_point last_heartbeat;
+  };
+
+  void worker_loop(int index) {
+    const std::string worker_id = id_prefix_ + std::to_string(index);
+    while (true) {
+      {
+        std::lock_guard lock(mu_);
+        if (stopping_) return;
+      }
+      std::optional<Lease> lease;
+      try {
+        lease = store_.claim(o_.name, worker_id, {"simulation"}, o_.lease_s);
+      } catch (const std::exception& e) {
+        spdlog::error("executor {}: claim failed: {}", o_.name, e.what());
+      }
+      if (!lease) {
+        std::unique_lock lock(mu_);
+        cv_.wait_for(lock, std::chrono::duration<double>(o_.poll_interval_s));
+        continue;
+      }
+      auto stop = std::make_shared<std::atomic<int>>(kRun);
+      {
+        std::lock_guard lock(mu_);
+        active_[lease->id] = {*lease, stop, Clock::now()};
+        if (stopping_) stop->store(kShutdown);
+      }
+      run_job(*lease, *stop);
+      {
+        std::lock_guard lock(mu_);
+        active_.erase(lease->id);
+      }
+      done_cv_.notify_all();
+    }
+  }
+
+  void run_job(const Lease& lease, std::atomic<int>& stop) {
+    try {
+      run_job_unguarded(lease, stop);
+    } catch (const std::exception& e) {
+      spdlog::error("job {}: {}", lease.id, e.what());
+      try {
+        store_.finish_failed(lease, "internal_error", e.what());
+      } catch (const std::exception& e2) {
+        spdlog::error("job {}: cannot record failure: {}", lease.id, e2.what());
+      }
+    }
+  }
+
+  void run_job_unguarded(const Lease& lease, std::atomic<int>& stop) {
+    const auto rec = store_.get(lease.id);
+    if (!rec) return;
+    const SpecParse parsed = parse_job_spec(rec->spec);
+    if (!parsed.ok()) {
+      store_.finish_failed(lease, "invalid_spec",
+                           parsed.errors.front().pointer + ": " + parsed.errors.front().message);
+      return;
+    }
+    JobSpec spec = parsed.spec;
+    spec.threads = o_.threads_per_job;
+    spdlog::info("job {}: attempt {} started on {}", lease.id, lease.attempt, lease.worker_id);
+    JobObserver obs(store_, lease, o_.progress_interval_s, stop);
+    const auto t0 = Clock::now();
+    Result<RunSummary> r = Error{"internal_error", "runner did not return"};
+    try {
+      r = runner_(spec, obs);
+    } catch (const std::exception& e) {
+      r = Error{"internal_error", std::string("the run threw: ") + e.what()};
+    }
+    const bool still_owned = obs.flush();
+    const int why = stop.load();
+    if (!still_owned || why == kLeaseLost) {
+      spdlog::warn("job {}: lease lost; outcome discarded", lease.id);
+      return;
+    }
+    if (r.ok()) {
+      nlohmann::json summary = summary_to_json(r.value());
+      if (!o_.result_label.empty()) summary["runner"] = o_.result_label;
+      store_.finish_succeeded(lease, summary);
+      spdlog::info("job {}: succeeded in {:.2f} s", lease.id, seconds_since(t0));
+    } else if (why == kShutdown) {
+      store_.release(lease);
+      spdlog::info("job {}: interrupted by shutdown, back in the queue", lease.id);
+    } else if (why == kCancel || r.error().code == "cancelled") {
+      store_.finish_cancelled(lease);
+      spdlog::info("job {}: cancelled", lease.id);
+    } else {
+      store_.finish_failed(lease, r.error().code, r.error().message);
+      spdlog::info("job {}: failed: {}: {}", lease.id, r.error().code, r.error().message);
+    }
+  }
+
+  void housekeeping_loop() {
+    auto last_requeue = Clock::now() - std::chrono::hours(1);
+    const double heartbeat_s = std::max(0.05, o_.lease_s / 4.0);
+    while (true) {
+      {
+        std::unique_lock lock(mu_);
+        cv_.wait_for(lock, std::chrono::duration<double>(std::min(o_.poll_interval_s, 0.25)),
+                     [&] { return housekeeping_stop_; });
+        if (housekeeping_stop_) return;
+      }
+      try {
+        std::vector<std::pair<Lease, std::shared_ptr<std::atomic<int>>>> due;
+        {
+          std::lock_guard lock(mu_);
+          for (auto& [id, a] : active_) {
+            if (seconds_since(a.last_heartbeat) >= heartbeat_s) {
+              due.emplace_back(a.lease, a.stop);
+              a.last_heartbeat = Clock::now();
+            }
+          }
+        }
+        for (auto& [lease, flag] : due) {
+          if (!store_.heartbeat(lease, o_.lease_s)) flag->store(kLeaseLost);
+        }
+        for (const auto& l : store_.cancel_requests(o_.name)) cancel(l.id);
+        if (seconds_since(last_requeue) >= std::max(1.0, o_.poll_interval_s * 4)) {
+          last_requeue = Clock::now();
+          if (const int n = store_.requeue_expired(); n > 0) {
+            spdlog::warn("executor {}: {} jobs with expired leases requeued or failed", o_.name, n);
+            cv_.notify_all();
+          }
+        }
+      } catch (const std::exception& e) {
+        spdlog::error("executor {}: housekeeping: {}", o_.name, e.what());
+      }
+    }
+  }
+
+  Store& store_;
+  ExecutorOptions o_;
+  Runner runner_;
+  std::string id_prefix_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_, done_cv_;
+  bool started_ = false, stopping_ = false, stopped_ = false, housekeeping_stop_ = false;
+  std::map<JobId, Active> active_;
+  std::vector<std::thread> workers_;
+  std::thread housekeeper_;
+};
+
+}  // namespace
+
+std::unique_ptr<Executor> make_local_executor(Store& store, const ExecutorOptions& opts,
+                                              Runner runner) {
+  return std::make_unique<LocalExecutor>(store, opts, std::move(runner));
+}
+
+}  // namespace colonsim::jobs

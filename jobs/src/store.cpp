@@ -1,0 +1,790 @@
+#include "colonsim/jobs/store.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <mutex>
+
+#include "sqlite_db.hpp"
+
+namespace colonsim::jobs {
+
+using nlohmann::json;
+using sql::Db;
+using sql::Stmt;
+using sql::Tx;
+
+namespace {
+
+constexpr double kMm = 1e3;  // mm per m
+
+// Migration i brings user_version from i to i + 1.
+const char* const kMigrations[] = {
+    R"sql(
+CREATE TABLE studies(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  request TEXT NOT NULL,
+  reference TEXT NOT NULL,
+  created_at REAL NOT NULL);
+CREATE TABLE jobs(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  kind TEXT NOT NULL CHECK (kind IN ('simulation', 'calibration')),
+  state TEXT NOT NULL CHECK (state IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  priority INTEGER NOT NULL DEFAULT 0,
+  attempt INTEGER NOT NULL DEFAULT 0,
+  max_attempts INTEGER NOT NULL DEFAULT 3 CHECK (max_attempts >= 1),
+  lease_until REAL,
+  worker_id TEXT,
+  executor TEXT,
+  executor_ref TEXT,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  idempotency_key TEXT UNIQUE,
+  request_hash TEXT,
+  spec TEXT NOT NULL,
+  study_id INTEGER REFERENCES studies(id),
+  progress_fraction REAL NOT NULL DEFAULT 0,
+  progress_sim_time_s REAL NOT NULL DEFAULT 0,
+  progress_step INTEGER NOT NULL DEFAULT 0,
+  progress_eta_s REAL NOT NULL DEFAULT 0,
+  created_at REAL NOT NULL,
+  started_at REAL,
+  finished_at REAL,
+  updated_at REAL NOT NULL,
+  error_code TEXT,
+  error_message TEXT,
+  event_seq INTEGER NOT NULL DEFAULT 0);
+CREATE INDEX jobs_claim ON jobs(state, priority DESC, id);
+CREATE INDEX jobs_study ON jobs(study_id);
+CREATE TABLE results(job_id INTEGER PRIMARY KEY REFERENCES jobs(id), summary TEXT NOT NULL);
+CREATE TABLE series_chunks(
+  job_id INTEGER NOT NULL REFERENCES jobs(id),
+  seq INTEGER NOT NULL,
+  columns TEXT NOT NULL,
+  PRIMARY KEY (job_id, seq));
+CREATE TABLE meshes(job_id INTEGER PRIMARY KEY REFERENCES jobs(id), mesh TEXT NOT NULL);
+CREATE TABLE frames(
+  job_id INTEGER NOT NULL REFERENCES jobs(id),
+  idx INTEGER NOT NULL,
+  t_s REAL NOT NULL,
+  colon BLOB NOT NULL,
+  scope BLOB NOT NULL,
+  PRIMARY KEY (job_id, idx));
+)sql",
+};
+
+constexpr const char* kJobColumns =
+    "id, kind, state, priority, attempt, max_attempts, lease_until, worker_id, executor, "
+    "executor_ref, cancel_requested, idempotency_key, spec, study_id, progress_fraction, "
+    "progress_sim_time_s, progress_step, progress_eta_s, created_at, started_at, finished_at, "
+    "updated_at, error_code, error_message, event_seq";
+
+// Lease guard: parameters ?1 id, ?2 worker_id, ?3 attempt.
+#define LEASE_GUARD " WHERE id = ?1 AND worker_id = ?2 AND attempt = ?3 AND state = 'running'"
+
+JobRecord read_job(const Stmt& s) {
+  JobRecord r;
+  r.id = s.i64(0);
+  r.kind = s.text(1);
+  r.state = parse_state(s.text(2)).value_or(JobState::failed);
+  r.priority = static_cast<int>(s.i64(3));
+  r.attempt = static_cast<int>(s.i64(4));
+  r.max_attempts = static_cast<int>(s.i64(5));
+  r.lease_until = s.is_null(6) ? 0.0 : s.f64(6);
+  r.worker_id = s.text(7);
+  r.executor = s.text(8);
+  r.executor_ref = s.text(9);
+  r.cancel_requested = s.i64(10) != 0;
+  r.idempotency_key = s.text(11);
+  r.spec = json::parse(s.text(12), nullptr, false);
+  if (!s.is_null(13)) r.study_id = s.i64(13);
+  r.progress.fraction = s.f64(14);
+  r.progress.sim_time_s = s.f64(15);
+  r.progress.step = s.i64(16);
+  r.progress.eta_s = s.f64(17);
+  r.created_at = s.f64(18);
+  r.started_at = s.is_null(19) ? 0.0 : s.f64(19);
+  r.finished_at = s.is_null(20) ? 0.0 : s.f64(20);
+  r.updated_at = s.f64(21);
+  r.error_code = s.text(22);
+  r.error_message = s.text(23);
+  r.event_seq = s.i64(24);
+  return r;
+}
+
+std::string jobs_select(const std::string& tail) {
+  return std::string("SELECT ") + kJobColumns + " FROM jobs " + tail;
+}
+
+void bind_lease(Stmt& s, const Lease& l) { s.bind(1, l.id).bind(2, l.worker_id).bind(3, l.attempt); }
+
+class SqliteStore final : public Store {
+ public:
+  explicit SqliteStore(const std::string& path) : path_(path), writer_(path) { migrate(); }
+
+  SubmitOutcome submit(const SubmitRequest& req) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    SubmitOutcome out = insert_job(req);
+    tx.commit();
+    return out;
+  }
+
+  std::optional<JobRecord> get(JobId id) override {
+    auto r = reader();
+    static const std::string q = jobs_select("WHERE id = ?1");
+    auto s = r->prepare(q.c_str());
+    s.bind(1, id);
+    if (!s.step()) return std::nullopt;
+    return read_job(s);
+  }
+
+  JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before) override {
+    page_size = std::clamp(page_size, 1, 1000);
+    auto r = reader();
+    static const std::string q = jobs_select(
+        "WHERE (?1 IS NULL OR state = ?1) AND id < ?2 ORDER BY id DESC LIMIT ?3");
+    auto s = r->prepare(q.c_str());
+    if (state) s.bind(1, to_string(*state));
+    s.bind(2, before.value_or(INT64_MAX)).bind(3, page_size + 1);
+    JobPage page;
+    while (s.step()) page.jobs.push_back(read_job(s));
+    if (static_cast<int>(page.jobs.size()) > page_size) {
+      page.jobs.pop_back();
+      page.next_before = page.jobs.back().id;
+    }
+    return page;
+  }
+
+  std::vector<JobRecord> jobs_in_state(JobState state, const std::string& executor) override {
+    auto r = reader();
+    static const std::string q =
+        jobs_select("WHERE state = ?1 AND (?2 = '' OR executor = ?2) ORDER BY id");
+    auto s = r->prepare(q.c_str());
+    s.bind(1, to_string(state)).bind(2, executor);
+    std::vector<JobRecord> out;
+    while (s.step()) out.push_back(read_job(s));
+    return out;
+  }
+
+  std::optional<Lease> claim(const std::string& executor, const std::string& worker_id,
+                             const std::vector<std::string>& kinds, double lease_s) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    const double now = now_unix_s();
+    auto s = writer_.prepare(
+        "UPDATE jobs SET state = 'running', attempt = attempt + 1, lease_until = ?1, "
+        "worker_id = ?2, executor = ?3, executor_ref = NULL, started_at = ?4, updated_at = ?4, "
+        "progress_fraction = 0, progress_sim_time_s = 0, progress_step = 0, progress_eta_s = 0, "
+        "error_code = NULL, error_message = NULL, event_seq = event_seq + 1 "
+        "WHERE id IN (SELECT id FROM jobs WHERE state = 'queued' AND cancel_requested = 0 AND "
+        "(kind = ?5 OR kind = ?6) ORDER BY priority DESC, id LIMIT 1) RETURNING id, attempt");
+    s.bind(1, now + lease_s).bind(2, worker_id).bind(3, executor).bind(4, now);
+    s.bind(5, kinds.empty() ? std::string("simulation") : kinds[0]);
+    s.bind(6, kinds.size() > 1 ? kinds[1] : (kinds.empty() ? std::string("simulation") : kinds[0]));
+    if (!s.step()) return std::nullopt;
+    Lease l{s.i64(0), worker_id, static_cast<int>(s.i64(1))};
+    while (s.step()) {
+    }
+    delete_outputs(l.id);
+    tx.commit();
+    return l;
+  }
+
+  bool heartbeat(const Lease& l, double lease_s) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    auto s = writer_.prepare("UPDATE jobs SET lease_until = ?4" LEASE_GUARD);
+    bind_lease(s, l);
+    s.bind(4, now_unix_s() + lease_s);
+    const bool ok = s.exec() == 1;
+    tx.commit();
+    return ok;
+  }
+
+  bool set_executor_ref(const Lease& l, const std::string& ref) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    auto s = writer_.prepare("UPDATE jobs SET executor_ref = ?4" LEASE_GUARD);
+    bind_lease(s, l);
+    s.bind(4, ref);
+    const bool ok = s.exec() == 1;
+    tx.commit();
+    return ok;
+  }
+
+  bool record_progress(const Lease& l, const Progress& p, const std::vector<Sample>& samples,
+                       const std::vector<StoredFrame>& frames) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    {
+      auto s = writer_.prepare(
+          "UPDATE jobs SET progress_fraction = ?4, progress_sim_time_s = ?5, progress_step = ?6, "
+          "progress_eta_s = ?7, updated_at = ?8, event_seq = event_seq + 1" LEASE_GUARD);
+      bind_lease(s, l);
+      s.bind(4, finite_or(p.fraction, 0.0)).bind(5, finite_or(p.sim_time_s, 0.0));
+      s.bind(6, static_cast<std::int64_t>(p.step)).bind(7, finite_or(p.eta_s, 0.0));
+      s.bind(8, now_unix_s());
+      if (s.exec() != 1) return false;
+    }
+    if (!samples.empty()) insert_chunk(l.id, samples_to_columns(samples));
+    for (const auto& f : frames) insert_frame(l.id, f);
+    tx.commit();
+    return true;
+  }
+
+  bool append_series(const Lease& l, const json& columns) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    if (!owns(l)) return false;
+    insert_chunk(l.id, columns);
+    tx.commit();
+    return true;
+  }
+
+  bool put_mesh(const Lease& l, const json& mesh) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    if (!owns(l)) return false;
+    auto s = writer_.prepare("INSERT OR REPLACE INTO meshes(job_id, mesh) VALUES (?1, ?2)");
+    s.bind(1, l.id).bind(2, mesh.dump());
+    s.exec();
+    tx.commit();
+    return true;
+  }
+
+  bool finish_succeeded(const Lease& l, const json& result) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    if (!end_job(l, "succeeded", "", "")) return false;
+    auto s = writer_.prepare("INSERT OR REPLACE INTO results(job_id, summary) VALUES (?1, ?2)");
+    s.bind(1, l.id).bind(2, result.dump());
+    s.exec();
+    tx.commit();
+    return true;
+  }
+
+  bool finish_failed(const Lease& l, const std::string& code, const std::string& message) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    if (!end_job(l, "failed", code, message)) return false;
+    tx.commit();
+    return true;
+  }
+
+  bool finish_cancelled(const Lease& l) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    if (!end_job(l, "cancelled", "cancelled", "cancelled on request")) return false;
+    tx.commit();
+    return true;
+  }
+
+  bool release(const Lease& l) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    auto s = writer_.prepare(
+        "UPDATE jobs SET state = 'queued', attempt = attempt - 1, lease_until = NULL, "
+        "worker_id = NULL, executor_ref = NULL, progress_fraction = 0, progress_sim_time_s = 0, "
+        "progress_step = 0, progress_eta_s = 0, updated_at = ?4, event_seq = event_seq + 1" LEASE_GUARD);
+    bind_lease(s, l);
+    s.bind(4, now_unix_s());
+    if (s.exec() != 1) return false;
+    delete_outputs(l.id);
+    tx.commit();
+    return true;
+  }
+
+  std::optional<JobState> request_cancel(JobId id) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    const double now = now_unix_s();
+    {
+      auto s = writer_.prepare(
+          "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at = ?2, "
+          "updated_at = ?2, error_code = 'cancelled', error_message = 'cancelled on request', "
+          "event_seq = event_seq + 1 WHERE id = ?1 AND state = 'queued'");
+      s.bind(1, id).bind(2, now);
+      s.exec();
+    }
+    {
+      auto s = writer_.prepare(
+          "UPDATE jobs SET cancel_requested = 1, updated_at = ?2, event_seq = event_seq + 1 "
+          "WHERE id = ?1 AND state = 'running' AND cancel_requested = 0");
+      s.bind(1, id).bind(2, now);
+      s.exec();
+    }
+    auto s = writer_.prepare("SELECT state FROM jobs WHERE id = ?1");
+    s.bind(1, id);
+    std::optional<JobState> st;
+    if (s.step()) st = parse_state(s.text(0));
+    while (s.step()) {
+    }
+    tx.commit();
+    return st;
+  }
+
+  std::vector<Lease> cancel_requests(const std::string& executor) override {
+    auto r = reader();
+    auto s = r->prepare(
+        "SELECT id, worker_id, attempt FROM jobs WHERE state = 'running' AND cancel_requested = 1 "
+        "AND executor = ?1");
+    s.bind(1, executor);
+    std::vector<Lease> out;
+    while (s.step()) out.push_back({s.i64(0), s.text(1), static_cast<int>(s.i64(2))});
+    return out;
+  }
+
+  int requeue_expired() override { return requeue_where("lease_until < ?1", ""); }
+
+  int recover_orphans(const std::string& executor) override {
+    return requeue_where("executor = ?2", executor);
+  }
+
+  std::optional<json> result(JobId id) override {
+    auto r = reader();
+    auto s = r->prepare("SELECT summary FROM results WHERE job_id = ?1");
+    s.bind(1, id);
+    if (!s.step()) return std::nullopt;
+    return json::parse(s.text(0), nullptr, false);
+  }
+
+  json series(JobId id) override {
+    auto r = reader();
+    auto s = r->prepare("SELECT columns FROM series_chunks WHERE job_id = ?1 ORDER BY seq");
+    s.bind(1, id);
+    json out = {{"energies", json::object()}, {"deformation", json::object()}};
+    while (s.step()) {
+      const json chunk = json::parse(s.text(0), nullptr, false);
+      if (!chunk.is_object()) continue;
+      for (const char* group : {"energies", "deformation"}) {
+        if (!chunk.contains(group) || !chunk[group].is_object()) continue;
+        for (const auto& [name, col] : chunk[group].items()) {
+          if (!col.is_array()) continue;
+          json& dst = out[group][name];
+          if (dst.is_null()) dst = json::array();
+          for (const auto& v : col) dst.push_back(v);
+        }
+      }
+    }
+    return out;
+  }
+
+  std::optional<json> mesh(JobId id) override {
+    auto r = reader();
+    auto s = r->prepare("SELECT mesh FROM meshes WHERE job_id = ?1");
+    s.bind(1, id);
+    if (!s.step()) return std::nullopt;
+    return json::parse(s.text(0), nullptr, false);
+  }
+
+  std::vector<double> frame_times(JobId id) override {
+    auto r = reader();
+    auto s = r->prepare("SELECT t_s FROM frames WHERE job_id = ?1 ORDER BY idx");
+    s.bind(1, id);
+    std::vector<double> out;
+    while (s.step()) out.push_back(s.f64(0));
+    return out;
+  }
+
+  std::optional<StoredFrame> frame_nearest(JobId id, double t_s) override {
+    auto r = reader();
+    auto s = r->prepare(
+        "SELECT idx, t_s, colon, scope FROM frames WHERE job_id = ?1 ORDER BY abs(t_s - ?2), idx "
+        "LIMIT 1");
+    s.bind(1, id).bind(2, t_s);
+    if (!s.step()) return std::nullopt;
+    StoredFrame f;
+    f.index = static_cast<int>(s.i64(0));
+    f.t_s = s.f64(1);
+    f.colon_nodes_mm = s.floats(2);
+    f.scope_nodes_mm = s.floats(3);
+    return f;
+  }
+
+  JobId create_study(const json& request, const std::string& reference,
+                     const std::vector<SubmitRequest>& jobs) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    JobId sid = 0;
+    {
+      auto s = writer_.prepare(
+          "INSERT INTO studies(request, reference, created_at) VALUES (?1, ?2, ?3) RETURNING id");
+      s.bind(1, request.dump()).bind(2, reference).bind(3, now_unix_s());
+      if (!s.step()) writer_.fail("insert study");
+      sid = s.i64(0);
+      while (s.step()) {
+      }
+    }
+    for (auto j : jobs) {
+      j.study_id = sid;
+      insert_job(j);
+    }
+    tx.commit();
+    return sid;
+  }
+
+  std::optional<StudyRecord> study(JobId id) override {
+    auto r = reader();
+    StudyRecord out;
+    {
+      auto s = r->prepare("SELECT id, request, reference, created_at FROM studies WHERE id = ?1");
+      s.bind(1, id);
+      if (!s.step()) return std::nullopt;
+      out.id = s.i64(0);
+      out.request = json::parse(s.text(1), nullptr, false);
+      out.reference = s.text(2);
+      out.created_at = s.f64(3);
+    }
+    auto s = r->prepare("SELECT id FROM jobs WHERE study_id = ?1 ORDER BY id");
+    s.bind(1, id);
+    while (s.step()) out.job_ids.push_back(s.i64(0));
+    return out;
+  }
+
+  StoreStats stats() override {
+    auto r = reader();
+    StoreStats st;
+    for (const char* name : {"queued", "running", "succeeded", "failed", "cancelled"})
+      st.jobs_by_state.emplace_back(name, 0);
+    {
+      auto s = r->prepare("SELECT state, COUNT(*) FROM jobs GROUP BY state");
+      while (s.step()) {
+        const auto name = s.text(0);
+        for (auto& [n, c] : st.jobs_by_state)
+          if (n == name) c = s.i64(1);
+      }
+    }
+    static const double bounds[] = {1, 5, 15, 60, 300, 1800, 7200, INFINITY};
+    for (double b : bounds) st.duration_buckets.emplace_back(b, 0);
+    auto s = r->prepare(
+        "SELECT finished_at - started_at FROM jobs WHERE finished_at IS NOT NULL AND "
+        "started_at IS NOT NULL");
+    while (s.step()) {
+      const double d = std::max(0.0, s.f64(0));
+      st.duration_sum_s += d;
+      ++st.duration_count;
+      for (auto& [b, c] : st.duration_buckets)
+        if (d <= b) ++c;
+    }
+    return st;
+  }
+
+  long long queue_depth() override {
+    auto r = reader();
+    auto s = r->prepare("SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
+    return s.step() ? s.i64(0) : 0;
+  }
+
+  std::string integrity_check() override {
+    auto r = reader();
+    auto s = r->prepare("PRAGMA integrity_check");
+    return s.step() ? s.text(0) : std::string("no answer");
+  }
+
+ private:
+  /// A pooled read connection, returned to the pool on destruction.
+  class ReadHandle {
+   public:
+    ReadHandle(SqliteStore& st, std::unique_ptr<Db> db) : st_(st), db_(std::move(db)) {}
+    ReadHandle(const ReadHandle&) = delete;
+    ReadHandle& operator=(const ReadHandle&) = delete;
+    ~ReadHandle() {
+      std::lock_guard lock(st_.pool_mu_);
+      if (st_.pool_.size() < 16) st_.pool_.push_back(std::move(db_));
+    }
+    Db* operator->() { return db_.get(); }
+
+   private:
+    SqliteStore& st_;
+    std::unique_ptr<Db> db_;
+  };
+
+  ReadHandle reader() {
+    {
+      std::lock_guard lock(pool_mu_);
+      if (!pool_.empty()) {
+        auto db = std::move(pool_.back());
+        pool_.pop_back();
+        return ReadHandle(*this, std::move(db));
+      }
+    }
+    auto db = std::make_unique<Db>(path_);
+    db->exec_script("PRAGMA query_only=ON;");
+    return ReadHandle(*this, std::move(db));
+  }
+
+  static double finite_or(double v, double fallback) { return std::isfinite(v) ? v : fallback; }
+
+  void migrate() {
+    std::lock_guard lock(write_mu_);
+    int version = 0;
+    {
+      auto s = writer_.prepare("PRAGMA user_version");
+      if (s.step()) version = static_cast<int>(s.i64(0));
+    }
+    const int target = static_cast<int>(std::size(kMigrations));
+    if (version > target)
+      throw StoreError("database schema version " + std::to_string(version) +
+                       " is newer than this build (" + std::to_string(target) + ")");
+    for (int v = version; v < target; ++v) {
+      writer_.exec_script("BEGIN IMMEDIATE");
+      try {
+        writer_.exec_script(kMigrations[v]);
+        writer_.exec_script(("PRAGMA user_version = " + std::to_string(v + 1)).c_str());
+        writer_.exec_script("COMMIT");
+      } catch (...) {
+        writer_.exec_script("ROLLBACK");
+        throw;
+      }
+    }
+  }
+
+  // Caller holds write_mu_ inside a transaction.
+  SubmitOutcome insert_job(const SubmitRequest& req) {
+    SubmitOutcome out;
+    if (!req.idempotency_key.empty()) {
+      auto s = writer_.prepare("SELECT id, request_hash FROM jobs WHERE idempotency_key = ?1");
+      s.bind(1, req.idempotency_key);
+      if (s.step()) {
+        out.id = s.i64(0);
+        out.conflict = s.text(1) != req.request_hash;
+        return out;
+      }
+    }
+    const double now = now_unix_s();
+    auto s = writer_.prepare(
+        "INSERT INTO jobs(kind, state, priority, max_attempts, idempotency_key, request_hash, "
+        "spec, study_id, created_at, updated_at) VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7, "
+        "?8, ?8) RETURNING id");
+    s.bind(1, req.kind).bind(2, req.priority).bind(3, std::max(1, req.max_attempts));
+    if (req.idempotency_key.empty()) s.bind_null(4);
+    else s.bind(4, req.idempotency_key);
+    s.bind(5, req.request_hash).bind(6, req.spec.dump());
+    if (req.study_id) s.bind(7, *req.study_id);
+    else s.bind_null(7);
+    s.bind(8, now);
+    if (!s.step()) writer_.fail("insert job");
+    out.id = s.i64(0);
+    out.created = true;
+    while (s.step()) {
+    }
+    return out;
+  }
+
+  bool owns(const Lease& l) {
+    auto s = writer_.prepare("SELECT 1 FROM jobs" LEASE_GUARD);
+    bind_lease(s, l);
+    return s.step();
+  }
+
+  bool end_job(const Lease& l, const char* state, const std::string& code,
+               const std::string& message) {
+    auto s = writer_.prepare(
+        "UPDATE jobs SET state = ?4, error_code = ?5, error_message = ?6, finished_at = ?7, "
+        "updated_at = ?7, lease_until = NULL, event_seq = event_seq + 1, "
+        "progress_fraction = CASE WHEN ?4 = 'succeeded' THEN 1 ELSE progress_fraction END" LEASE_GUARD);
+    bind_lease(s, l);
+    s.bind(4, state);
+    if (code.empty()) s.bind_null(5).bind_null(6);
+    else s.bind(5, code).bind(6, message);
+    s.bind(7, now_unix_s());
+    return s.exec() == 1;
+  }
+
+  void delete_outputs(JobId id) {
+    for (const char* q : {"DELETE FROM series_chunks WHERE job_id = ?1",
+                          "DELETE FROM frames WHERE job_id = ?1", "DELETE FROM meshes WHERE job_id = ?1",
+                          "DELETE FROM results WHERE job_id = ?1"}) {
+      auto s = writer_.prepare(q);
+      s.bind(1, id);
+      s.exec();
+    }
+  }
+
+  void insert_chunk(JobId id, const json& columns) {
+    std::int64_t seq = 0;
+    {
+      auto s = writer_.prepare("SELECT COALESCE(MAX(seq) + 1, 0) FROM series_chunks WHERE job_id = ?1");
+      s.bind(1, id);
+      if (s.step()) seq = s.i64(0);
+    }
+    auto s = writer_.prepare("INSERT INTO series_chunks(job_id, seq, columns) VALUES (?1, ?2, ?3)");
+    s.bind(1, id).bind(2, seq).bind(3, columns.dump());
+    s.exec();
+  }
+
+  void insert_frame(JobId id, const StoredFrame& f) {
+    auto s = writer_.prepare(
+        "INSERT OR REPLACE INTO frames(job_id, idx, t_s, colon, scope) VALUES (?1, ?2, ?3, ?4, ?5)");
+    s.bind(1, id).bind(2, f.index).bind(3, f.t_s);
+    s.bind_blob(4, f.colon_nodes_mm.data(), f.colon_nodes_mm.size() * sizeof(float));
+    s.bind_blob(5, f.scope_nodes_mm.data(), f.scope_nodes_mm.size() * sizeof(float));
+    s.exec();
+  }
+
+  // Running jobs matching `cond` (?1 = now, ?2 = arg): cancelled when asked, failed after
+  // max_attempts, otherwise queued again.
+  int requeue_where(const char* cond, const std::string& arg) {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    const double now = now_unix_s();
+    int n = 0;
+    const std::string c = std::string(" WHERE state = 'running' AND ") + cond;
+    const std::string q1 =
+        "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?1, updated_at = ?1, "
+        "error_code = 'cancelled', error_message = 'cancelled on request', event_seq = event_seq + 1" +
+        c + " AND cancel_requested = 1 AND (?2 = ?2)";
+    const std::string q2 =
+        "UPDATE jobs SET state = 'failed', lease_until = NULL, finished_at = ?1, updated_at = ?1, "
+        "error_code = 'attempts_exhausted', error_message = 'the worker was lost on each of ' || "
+        "attempt || ' attempts (lease expired or daemon restarted)', event_seq = event_seq + 1" +
+        c + " AND attempt >= max_attempts AND (?2 = ?2)";
+    const std::string q3 =
+        "UPDATE jobs SET state = 'queued', lease_until = NULL, worker_id = NULL, executor_ref = NULL, "
+        "progress_fraction = 0, progress_sim_time_s = 0, progress_step = 0, progress_eta_s = 0, "
+        "updated_at = ?1, event_seq = event_seq + 1" +
+        c + " AND (?2 = ?2)";
+    // Three fixed statements per condition; keep them alive for the statement cache.
+    auto& cache = requeue_sql_[cond];
+    if (cache.empty()) cache = {q1, q2, q3};
+    for (const auto& q : cache) {
+      auto s = writer_.prepare(q.c_str());
+      s.bind(1, now).bind(2, arg);
+      n += s.exec();
+    }
+    tx.commit();
+    return n;
+  }
+
+  std::string path_;
+  std::mutex write_mu_;
+  Db writer_;
+  std::mutex pool_mu_;
+  std::vector<std::unique_ptr<Db>> pool_;
+  std::unordered_map<std::string, std::vector<std::string>> requeue_sql_;
+};
+
+}  // namespace
+
+const char* to_string(JobState s) {
+  switch (s) {
+    case JobState::queued: return "queued";
+    case JobState::running: return "running";
+    case JobState::succeeded: return "succeeded";
+    case JobState::failed: return "failed";
+    case JobState::cancelled: return "cancelled";
+  }
+  return "failed";
+}
+
+std::optional<JobState> parse_state(const std::string& s) {
+  if (s == "queued") return JobState::queued;
+  if (s == "running") return JobState::running;
+  if (s == "succeeded") return JobState::succeeded;
+  if (s == "failed") return JobState::failed;
+  if (s == "cancelled") return JobState::cancelled;
+  return std::nullopt;
+}
+
+double now_unix_s() {
+  using namespace std::chrono;
+  return duration<double>(system_clock::now().time_since_epoch()).count();
+}
+
+std::string format_time(double t) {
+  if (t <= 0) return "";
+  const auto secs = static_cast<std::time_t>(std::floor(t));
+  const int ms = std::min(999, static_cast<int>(std::lround((t - std::floor(t)) * 1000.0)));
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, ms);
+  return buf;
+}
+
+json summary_to_json(const RunSummary& s) {
+  return {{"final_deformation_mm", s.final_deformation_m * kMm},
+          {"final_lateral_deformation_mm", s.final_lateral_deformation_m * kMm},
+          {"max_deformation_mm", s.max_deformation_m * kMm},
+          {"peak_insertion_force_n", s.peak_insertion_force_n},
+          {"peak_contact_force_n", s.peak_contact_force_n},
+          {"peak_wall_stretch", s.peak_wall_stretch},
+          {"max_kinetic_internal_ratio", s.max_kinetic_internal_ratio},
+          {"fraction_time_ratio_below_10pct", s.fraction_time_ratio_below_10pct},
+          {"energy_balance_error", s.energy_balance_error},
+          {"max_penetration_mm", s.max_penetration_m * kMm},
+          {"added_mass_kg", s.added_mass_kg},
+          {"steps", s.steps},
+          {"dt_s", s.dt_s},
+          {"wall_time_s", s.wall_time_s},
+          {"colon_nodes", s.colon_nodes},
+          {"colon_triangles", s.colon_triangles},
+          {"scope_nodes", s.scope_nodes}};
+}
+
+json samples_to_columns(const std::vector<Sample>& samples) {
+  json e = json::object(), d = json::object();
+  auto col = [&](json& g, const char* name, auto get) {
+    json a = json::array();
+    for (const auto& s : samples) {
+      const double v = get(s);
+      a.push_back(std::isfinite(v) ? json(v) : json(nullptr));
+    }
+    g[name] = std::move(a);
+  };
+  col(e, "t_s", [](const Sample& s) { return s.t_s; });
+  col(e, "colon_kinetic_j", [](const Sample& s) { return s.colon_kinetic_j; });
+  col(e, "colon_internal_j", [](const Sample& s) { return s.colon_internal_j; });
+  col(e, "scope_kinetic_j", [](const Sample& s) { return s.scope_kinetic_j; });
+  col(e, "scope_internal_j", [](const Sample& s) { return s.scope_internal_j; });
+  col(e, "contact_j", [](const Sample& s) { return s.contact_j; });
+  col(e, "damping_j", [](const Sample& s) { return s.damping_j; });
+  col(e, "external_work_j", [](const Sample& s) { return s.external_work_j; });
+  col(e, "energy_balance_error", [](const Sample& s) { return s.energy_balance_error; });
+  col(d, "t_s", [](const Sample& s) { return s.t_s; });
+  col(d, "transverse_deformation_mm", [](const Sample& s) { return s.transverse_deformation_m * kMm; });
+  col(d, "lateral_deformation_mm", [](const Sample& s) { return s.lateral_deformation_m * kMm; });
+  col(d, "insertion_force_n", [](const Sample& s) { return s.insertion_force_n; });
+  col(d, "contact_force_n", [](const Sample& s) { return s.contact_force_n; });
+  col(d, "peak_wall_stretch", [](const Sample& s) { return s.peak_wall_stretch; });
+  col(d, "max_penetration_mm", [](const Sample& s) { return s.max_penetration_m * kMm; });
+  return {{"energies", e}, {"deformation", d}};
+}
+
+json mesh_to_json(const MeshInfo& m) {
+  auto mm = [](const std::vector<double>& v) {
+    json a = json::array();
+    for (double x : v) a.push_back(x * kMm);
+    return a;
+  };
+  json sets = json::object();
+  for (const auto& [name, ids] : m.node_sets) sets[name] = ids;
+  return {{"colon",
+           {{"node_count", m.colon_nodes_m.size() / 3},
+            {"nodes_mm", mm(m.colon_nodes_m)},
+            {"triangles", m.colon_triangles}}},
+          {"scope",
+           {{"node_count", m.scope_nodes_m.size() / 3},
+            {"nodes_mm", mm(m.scope_nodes_m)},
+            {"segments", m.scope_segments}}},
+          {"node_sets", sets}};
+}
+
+StoredFrame frame_to_stored(int index, const Frame& f) {
+  StoredFrame s;
+  s.index = index;
+  s.t_s = f.t_s;
+  s.colon_nodes_mm.reserve(f.colon_nodes_m.size());
+  for (double x : f.colon_nodes_m) s.colon_nodes_mm.push_back(static_cast<float>(x * kMm));
+  s.scope_nodes_mm.reserve(f.scope_nodes_m.size());
+  for (double x : f.scope_nodes_m) s.scope_nodes_mm.push_back(static_cast<float>(x * kMm));
+  return s;
+}
+
+std::unique_ptr<Store> Store::open(const std::string& path) {
+  return std::make_unique<SqliteStore>(path);
+}
+
+}  // namespace colonsim::jobs

@@ -1,0 +1,221 @@
+#include "colonsim/jobs/study.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+namespace colonsim::jobs {
+
+using nlohmann::json;
+
+namespace {
+
+/// He, Bai & Zhou 2019, Table I: difference of final transverse deformation to SDC, cm -> mm.
+const std::map<int, std::map<std::string, double>> kPaperDifferenceMm = {
+    {0, {{"UTC", 3.7}, {"PDC", 13.0}}},
+    {30, {{"UTC", -16.7}, {"PDC", 1.2}}},
+    {45, {{"UTC", -48.5}, {"PDC", -10.8}}}};
+
+const std::set<std::string> kShared = {"material", "mesh", "colon", "motion", "release_time_s",
+                                       "end_time_s", "contact", "output"};
+
+}  // namespace
+
+StudyParse parse_study_request(const json& body, const CalibrationResolver& resolver) {
+  StudyParse r;
+  auto& e = r.errors;
+  if (!body.is_object()) {
+    e.push_back({"", "the study must be a JSON object"});
+    return r;
+  }
+  for (const auto& [k, v] : body.items()) {
+    if (k != "preset" && k != "scopes" && k != "betas_deg" && k != "reference" && !kShared.count(k))
+      e.push_back({"/" + k, "unknown field"});
+  }
+  json scopes = json::array({"UTC", "PDC", "SDC"});
+  json betas = json::array({0, 30, 45});
+  std::string preset;
+  if (body.contains("preset")) {
+    const json& p = body["preset"];
+    if (!p.is_string() || p.get<std::string>() != "he2019-table1") {
+      e.push_back({"/preset", "unknown preset; use \"he2019-table1\""});
+    } else {
+      preset = "he2019-table1";
+    }
+    if (body.contains("scopes")) e.push_back({"/scopes", "not allowed together with preset"});
+    if (body.contains("betas_deg")) e.push_back({"/betas_deg", "not allowed together with preset"});
+  } else {
+    if (!body.contains("scopes")) e.push_back({"/scopes", "is required (or give a preset)"});
+    if (!body.contains("betas_deg")) e.push_back({"/betas_deg", "is required (or give a preset)"});
+  }
+  if (body.contains("scopes") && preset.empty()) {
+    const json& s = body["scopes"];
+    if (!s.is_array() || s.empty() || s.size() > 10) {
+      e.push_back({"/scopes", "must be an array of 1 to 10 scope preset names"});
+    } else {
+      std::set<std::string> seen;
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        const std::string ptr = "/scopes/" + std::to_string(i);
+        if (!s[i].is_string() || !scope_preset(s[i].get<std::string>())) {
+          e.push_back({ptr, "must be UTC, PDC or SDC"});
+        } else if (!seen.insert(s[i].get<std::string>()).second) {
+          e.push_back({ptr, "duplicate scope"});
+        }
+      }
+      scopes = s;
+    }
+  }
+  if (body.contains("betas_deg") && preset.empty()) {
+    const json& b = body["betas_deg"];
+    if (!b.is_array() || b.empty() || b.size() > 20) {
+      e.push_back({"/betas_deg", "must be an array of 1 to 20 angles in degrees"});
+    } else {
+      std::set<double> seen;
+      for (std::size_t i = 0; i < b.size(); ++i) {
+        const std::string ptr = "/betas_deg/" + std::to_string(i);
+        if (!b[i].is_number() || !std::isfinite(b[i].get<double>()) || b[i].get<double>() < 0 ||
+            b[i].get<double>() > 60) {
+          e.push_back({ptr, "must be a number between 0 and 60"});
+        } else if (!seen.insert(b[i].get<double>()).second) {
+          e.push_back({ptr, "duplicate angle"});
+        }
+      }
+      betas = b;
+    }
+  }
+  if (!e.empty()) return r;
+
+  r.reference = "SDC";
+  if (body.contains("reference")) {
+    const json& ref = body["reference"];
+    bool found = false;
+    if (ref.is_string())
+      for (const auto& s : scopes) found = found || s == ref;
+    if (!found) {
+      e.push_back({"/reference", "must be one of the study's scopes"});
+      return r;
+    }
+    r.reference = ref.get<std::string>();
+  } else {
+    bool has_sdc = false;
+    for (const auto& s : scopes) has_sdc = has_sdc || s == "SDC";
+    if (!has_sdc) r.reference = scopes[0].get<std::string>();
+  }
+
+  json base = json::object();
+  for (const auto& k : kShared)
+    if (body.contains(k)) base[k] = body[k];
+  if (!base.contains("material")) base["material"] = "he2019";
+  std::set<std::pair<std::string, std::string>> seen_errors;
+  for (const auto& s : scopes) {
+    for (const auto& b : betas) {
+      json job = base;
+      job["scope"] = s;
+      job["beta_deg"] = b;
+      SpecParse p = parse_job_spec(job, resolver);
+      for (const auto& fe : p.errors)
+        if (seen_errors.insert({fe.pointer, fe.message}).second) e.push_back(fe);
+      if (p.ok()) r.job_specs.push_back(spec_to_json(p.spec));
+    }
+  }
+  if (!e.empty()) {
+    r.job_specs.clear();
+    return r;
+  }
+  r.normalized = base;
+  if (!preset.empty()) r.normalized["preset"] = preset;
+  r.normalized["scopes"] = scopes;
+  r.normalized["betas_deg"] = betas;
+  r.normalized["reference"] = r.reference;
+  return r;
+}
+
+std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
+  std::vector<StudyJob> out;
+  for (JobId id : study.job_ids) {
+    auto rec = store.get(id);
+    if (!rec) continue;
+    StudyJob j;
+    j.id = id;
+    j.state = rec->state;
+    j.fraction = is_terminal(rec->state) ? 1.0 : rec->progress.fraction;
+    if (rec->spec.contains("scope") && rec->spec["scope"].is_string())
+      j.scope = rec->spec["scope"].get<std::string>();
+    if (rec->spec.contains("beta_deg") && rec->spec["beta_deg"].is_number())
+      j.beta_deg = rec->spec["beta_deg"].get<double>();
+    if (rec->state == JobState::succeeded) {
+      if (auto res = store.result(id); res && res->contains("final_deformation_mm") &&
+                                       (*res)["final_deformation_mm"].is_number())
+        j.final_deformation_mm = (*res)["final_deformation_mm"].get<double>();
+    }
+    out.push_back(j);
+  }
+  return out;
+}
+
+json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
+  std::map<std::string, int> counts = {
+      {"queued", 0}, {"running", 0}, {"succeeded", 0}, {"failed", 0}, {"cancelled", 0}};
+  double frac = 0.0;
+  json ids = json::array();
+  for (const auto& j : jobs) {
+    ++counts[to_string(j.state)];
+    frac += j.fraction;
+    ids.push_back(std::to_string(j.id));
+  }
+  const int n = static_cast<int>(jobs.size());
+  std::string state;
+  if (counts["queued"] + counts["running"] == 0) {
+    state = counts["failed"] ? "failed" : counts["cancelled"] ? "cancelled" : "succeeded";
+  } else {
+    state = counts["queued"] == n ? "queued" : "running";
+  }
+  return {{"id", std::to_string(study.id)},
+          {"state", state},
+          {"request", study.request},
+          {"reference", study.reference},
+          {"created_at", format_time(study.created_at)},
+          {"job_ids", ids},
+          {"progress", {{"fraction", n ? frac / n : 1.0}, {"jobs_total", n}, {"jobs_by_state", counts}}}};
+}
+
+json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
+  std::vector<std::string> scopes;
+  std::vector<double> betas;
+  if (study.request.contains("scopes"))
+    for (const auto& s : study.request["scopes"]) scopes.push_back(s.get<std::string>());
+  if (study.request.contains("betas_deg"))
+    for (const auto& b : study.request["betas_deg"]) betas.push_back(b.get<double>());
+  const bool preset = study.request.value("preset", "") == "he2019-table1";
+  bool complete = true;
+  json rows = json::array();
+  for (double beta : betas) {
+    json fd = json::object(), diff = json::object();
+    std::optional<double> ref;
+    for (const auto& j : jobs)
+      if (j.scope == study.reference && j.beta_deg == beta) ref = j.final_deformation_mm;
+    for (const auto& s : scopes) {
+      std::optional<double> v;
+      for (const auto& j : jobs)
+        if (j.scope == s && j.beta_deg == beta) v = j.final_deformation_mm;
+      if (!v) complete = false;
+      fd[s] = v ? json(*v) : json(nullptr);
+      if (s != study.reference) diff[s] = v && ref ? json(*v - *ref) : json(nullptr);
+    }
+    json row = {{"beta_deg", beta}, {"final_deformation_mm", fd}, {"difference_mm", diff}};
+    const double rb = std::round(beta);
+    if (preset && rb == beta && kPaperDifferenceMm.count(static_cast<int>(rb))) {
+      row["paper_difference_mm"] = kPaperDifferenceMm.at(static_cast<int>(rb));
+    }
+    rows.push_back(row);
+  }
+  json out = {{"study_id", std::to_string(study.id)},
+              {"reference", study.reference},
+              {"complete", complete},
+              {"rows", rows}};
+  if (preset) out["paper_source"] = "He, Bai & Zhou 2019, Table I (cm converted to mm)";
+  return out;
+}
+
+}  // namespace colonsim::jobs

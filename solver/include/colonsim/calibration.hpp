@@ -1,0 +1,215 @@
+#pragma once
+// Calibration of the colon-wall tissue model against homogeneous tests (issue 7,
+// docs/calibration.md). Pure: no I/O, no threads. SI units throughout: Pa, s, stretch 1.
+//
+// Kinematics (incompressible, principal stretches λ1 along the load, λ3 through the thickness,
+// σ33 = 0):
+//   uniaxial     λ2 = λ3 = λ^-1/2
+//   equibiaxial  λ2 = λ,   λ3 = λ^-2
+//   pure shear   λ2 = 1,   λ3 = λ^-1
+// Nominal stress P11 = (σ11 − σ33)/λ1 = ∂Ŵ/∂λ1 with Ŵ(λ1, λ2) = W(λ1, λ2, 1/(λ1 λ2)).
+#include <functional>
+#include <limits>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "colonsim/job_spec.hpp"
+#include "colonsim/result.hpp"
+
+namespace colonsim::calibration {
+
+enum class Mode { uniaxial, equibiaxial, pure_shear };
+
+/// "uniaxial", "equibiaxial", "pure_shear".
+std::string to_string(Mode mode);
+std::optional<Mode> mode_from_string(const std::string& name);
+
+/// Lateral in-plane stretch λ2 of `mode` at load stretch λ (kinematics above).
+double lateral_stretch(Mode mode, double stretch);
+
+/// Effect vocabulary of ../shared/docs/interfaces.md (without "none").
+const std::vector<std::string>& effect_names();
+bool is_effect_name(const std::string& name);
+/// "slack" and "compliance": corrected in the fit, never passed to the solver.
+bool is_measurement_effect(const std::string& name);
+
+/// One homogeneous test. Rows are in the order they were measured.
+struct TestData {
+  std::string name;
+  Mode mode = Mode::uniaxial;
+  std::string orientation;        ///< free label, e.g. "longitudinal"; "" when not stated
+  bool has_time = false;          ///< false: t_s is the row index and rate effects are not fitted
+  std::vector<double> t_s;        ///< (n) s, strictly increasing
+  std::vector<double> stretch;    ///< (n) 1, measured stretch along the load (1 + u / L0)
+  std::vector<double> stress_pa;  ///< (n) Pa, measured nominal (first Piola) stress along the load
+};
+
+/// Base MR3 plus at most one effect. Every parameter is SI; unused ones keep their defaults.
+///   MR3:       W = C10 (I1−3) + C01 (I2−3) + C11 (I1−3)(I2−3)              (scenario §2)
+///   strain_stiffening: + k1/(2 k2) [exp(k2 (I1−3)²) − 1]                   (Demiray-type)
+///   anisotropy: + k1/(2 k2) [exp(k2 (I4−1)²) − 1], I4 = λf² > 1, fibre along the load
+///               in tests whose orientation is `fibre_orientation` (Holzapfel–Gasser–Ogden
+///               2000 fibre term); other tests see no fibre (it is slack there)
+///   viscoelastic: QLV (Fung 1981), P(t) = ∫ G(t−s) dPe/ds ds,
+///               G(t) = 1 − Σ g_i (1 − exp(−t/τ_i)); Pe is the elastic (instantaneous) stress
+///   mullins:   P = η Pe, η = 1 − erf((W_max − W)/m)/r (Ogden & Roxburgh 1999, β = 0)
+///   slack:     λ = λ_meas / λ0; P = 0 while λ < 1 (a slack specimen carries no compression)
+///   compliance: λ_meas = λ + P(λ)/K (series grips and machine, K = k L0 / A0)
+struct Model {
+  double c10_pa = 652.01;                                        ///< Pa
+  double c01_pa = 42.8e3;                                        ///< Pa
+  double c11_pa = 219.1e3;                                       ///< Pa
+  std::string effect = "none";                                   ///< an effect name or "none"
+  std::vector<double> prony_g;                                   ///< 1, relaxation fractions
+  std::vector<double> prony_tau_s;                               ///< s, relaxation times
+  double k1_pa = 0.0;                                            ///< Pa, stiffening or fibre
+  double k2 = 0.0;                                               ///< 1, exponent
+  std::string fibre_orientation;                                 ///< anisotropy: fibre tests
+  double mullins_r = 0.0;                                        ///< 1, > 1
+  double mullins_m_pa = 0.0;                                     ///< Pa
+  double slack_stretch = 1.0;                                    ///< 1, λ0
+  double series_modulus_pa = std::numeric_limits<double>::infinity();  ///< Pa, K
+};
+
+/// Elastic energy Ŵ(λ1, λ2) in Pa (J/m³) with λ3 = 1/(λ1 λ2). `fibre`: the anisotropy fibre
+/// lies along 1 (used only when model.effect == "anisotropy").
+double strain_energy(const Model& model, double l1, double l2, bool fibre);
+/// Elastic nominal stress P11 = ∂Ŵ/∂λ1 in Pa (σ33 = 0), closed form.
+double nominal_stress(const Model& model, double l1, double l2, bool fibre);
+/// Analytic uniaxial tangent dP/dλ of the elastic part, Pa (the paper's check, scenario §2).
+double uniaxial_tangent(const Model& model, double stretch);
+
+/// A loading protocol for prediction (POST /calibrations/{id}/predict).
+struct Protocol {
+  Mode mode = Mode::uniaxial;
+  std::vector<double> t_s;      ///< (n) s, strictly increasing (may be empty: quasi-static)
+  std::vector<double> stretch;  ///< (n) 1, true specimen stretch along the load
+  std::string orientation;      ///< for anisotropy
+};
+
+/// Nominal stress history (n) in Pa of `model` under `test`'s stretch history, including the
+/// measurement effects (slack, compliance) when `model.effect` is one; `test.stress_pa` unused.
+Result<std::vector<double>> simulate(const Model& model, const TestData& test);
+/// Nominal stress (n) in Pa for a protocol. Measurement effects in `model` are ignored.
+Result<std::vector<double>> predict(const Model& model, const Protocol& protocol);
+
+/// A lower and upper bound in the parameter's SI unit.
+struct Bound {
+  double lower = 0.0;
+  double upper = 0.0;
+};
+
+/// Fit options. Parameter names are those of Param::name (e.g. "c10_pa", "g1", "tau1_s").
+struct Options {
+  std::string base_model = "mooney-rivlin-3";  ///< the only base model so far
+  bool auto_effects = true;                    ///< "auto": diagnostics nominate the candidates
+  std::vector<std::string> effects;            ///< tried when !auto_effects; empty = base alone
+  std::map<std::string, Bound> bounds;         ///< overrides of the default bounds
+  std::map<std::string, double> initial;       ///< overrides of the default initial guess
+  bool widen_bounds = true;   ///< an MR3 upper bound the base fit ends on is widened ×10, ≤ ×1e4
+  std::string loss = "none";  ///< "none", "huber", "cauchy"
+  double loss_scale = 0.05;   ///< 1, robust-loss scale as a fraction of the largest |stress|
+  int multistart = 4;         ///< starts per fit: the initial guess, then seeded random starts
+  unsigned seed = 1;          ///< for the random starts; results are deterministic
+  bool held_out = true;       ///< leave-one-test-out error when there are ≥ 2 tests
+};
+
+/// One fitted parameter.
+struct Param {
+  std::string name;   ///< e.g. "c10_pa"
+  std::string unit;   ///< "Pa", "s" or "1"
+  double value = 0.0;
+  double std_error = std::numeric_limits<double>::quiet_NaN();  ///< from J^T J covariance
+  double lower = 0.0, upper = 0.0;
+  bool at_bound = false;
+};
+
+/// Error statistics of one fit. Residual r = measured − model, in Pa.
+struct FitStats {
+  int n_points = 0;
+  int n_params = 0;
+  double sse_pa2 = 0.0;   ///< Pa², Σ r²
+  double rmse_pa = 0.0;   ///< Pa, sqrt(SSE/n)
+  double nrmse = 0.0;     ///< 1, RMSE / (max − min of measured stress)
+  double r2 = 0.0;        ///< 1, 1 − SSE/SST
+  double aic = 0.0;       ///< n ln(SSE/n) + 2k
+  double bic = 0.0;       ///< n ln(SSE/n) + k ln n
+  double held_out_rmse_pa = std::numeric_limits<double>::quiet_NaN();  ///< Pa, pooled LOTO
+  int iterations = 0;     ///< Ceres iterations of the best start
+  bool converged = false;
+};
+
+struct Fit {
+  std::string effect = "none";
+  std::vector<Param> params;
+  FitStats stats;
+  Model model;
+  std::vector<std::vector<double>> model_pa;     ///< per test (n_i) Pa, fitted stress
+  std::vector<double> test_rmse_pa;              ///< per test, Pa
+  std::vector<double> held_out_test_rmse_pa;     ///< per test, Pa (empty without LOTO)
+};
+
+/// Residual statistics of the base fit that nominate the candidates.
+struct Diagnostics {
+  double runs_z = 0.0;              ///< Wald–Wolfowitz runs test z of residual signs (< −3: structure)
+  double lag1_autocorr = 0.0;       ///< 1, pooled within-test lag-1 autocorrelation
+  double corr_strain = 0.0;         ///< 1, Pearson r with (λ − 1)
+  double tail_residual = 0.0;       ///< 1, mean r over the top 20 % of strain / RMSE
+  double toe_residual = 0.0;        ///< 1, mean r over the bottom 20 % of strain / RMSE
+  double corr_strain_rate = 0.0;    ///< 1, Pearson r with dλ/dt (needs time)
+  double load_unload_gap = 0.0;     ///< 1, mean r loading − mean r unloading, / RMSE
+  double corr_below_peak = 0.0;     ///< 1, Pearson r with (λ_max,earlier − λ) on reloading
+  double orientation_eta2 = 0.0;    ///< 1, share of residual variance between orientations
+  double corr_hold_time = 0.0;      ///< 1, Pearson r with time since the stretch stopped changing
+  bool structured = false;          ///< the residual is not white noise
+  bool has_time = false, has_unloading = false, has_reloading = false, has_holds = false;
+  bool multiple_rates = false;
+  int n_orientations = 0;
+  std::map<std::string, std::string> nominated;  ///< effect -> reason
+};
+
+struct Candidate {
+  Fit fit;
+  double delta_aic = 0.0;  ///< candidate − base
+  double delta_bic = 0.0;
+  double held_out_base_rmse_pa = std::numeric_limits<double>::quiet_NaN();  ///< Pa, base on
+                                                                           ///< the same tests
+  bool accepted = false;   ///< earns its parameters (docs/calibration.md, "Selection")
+  std::string reason;      ///< why it was accepted or rejected
+};
+
+struct Report {
+  Fit base;
+  Diagnostics diagnostics;
+  std::vector<Candidate> candidates;
+  std::string selected_effect = "none";
+  double error_before_pa = 0.0;     ///< Pa, base RMSE
+  double error_after_pa = 0.0;      ///< Pa, RMSE of the selected model
+  double improvement_factor = 1.0;  ///< 1, before / after
+  Model model;                      ///< selected model, measurement corrections included
+  Model material;                   ///< what a job uses: measurement effects removed
+  std::map<std::string, Bound> mr3_bounds;  ///< bounds of the base fit after any widening
+  std::vector<std::string> notes;   ///< e.g. widened bounds
+};
+
+/// fraction in [0, 1]; stage is a short label ("base", "candidate viscoelastic", ...).
+using ProgressFn = std::function<void(double fraction, const std::string& stage)>;
+/// Polled between fits and Ceres iterations; true stops with Error{"cancelled"}.
+using CancelFn = std::function<bool()>;
+
+/// Fits the base model, diagnoses its residual, fits the candidates and selects one.
+/// Errors: "invalid_model" (bad data or options), "cancelled".
+Result<Report> calibrate(const std::vector<TestData>& tests, const Options& options,
+                         const ProgressFn& progress = {}, const CancelFn& cancel = {});
+
+/// Fits `effect` ("none" = base alone) to `tests` and fills stats (no held-out error).
+Result<Fit> fit_model(const std::vector<TestData>& tests, const std::string& effect,
+                      const Options& options, const CancelFn& cancel = {});
+
+/// The job-facing material set: MR3 constants and the material effect. Density keeps its
+/// default (a calibration does not measure it).
+MaterialSpec to_material_spec(const Model& material, const std::string& name);
+
+}  // namespace colonsim::calibration

@@ -1,0 +1,123 @@
+#pragma once
+// Penalty contact between the scope (capsules of radius d/2 along the rod) and the colon wall's
+// inner surface (the triangulated mid-surface offset by t/2 towards the lumen).
+//
+// Per (segment, triangle) pair: gap g = dist(segment, triangle) − (r + t/2).
+//   elastic   E = ½ k g² for g < 0, normal n from the triangle's closest point to the segment's
+//   damping   f_d = −c v_n, c = 2 ζ sqrt(k m_eff), m_eff = m_rod m_wall / (m_rod + m_wall)
+//   total normal force f_n = max(0, −k g − c v_n) (no adhesion)
+//   friction  f_t = −μ f_n v_t / sqrt(|v_t|² + ε²) (regularised Coulomb)
+// Forces go to the nodes with the closest points' barycentric weights (the distance gradient).
+// Closest points: Ericson, "Real-Time Collision Detection" (2005), §5.1.5 and §5.1.9.
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "colonsim/model.hpp"
+
+namespace colonsim::contact {
+
+/// Closest points of a segment (a0, a1) and a triangle (y0, y1, y2).
+struct Closest {
+  double distance = 0.0;       ///< m
+  double s = 0.0;              ///< 1, point on the segment = (1 − s) a0 + s a1
+  Eigen::Vector3d w{1, 0, 0};  ///< 1, barycentric weights of the triangle point
+};
+
+/// Point–triangle closest point; returns barycentric weights.
+Eigen::Vector3d closest_point_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& y0,
+                                       const Eigen::Vector3d& y1, const Eigen::Vector3d& y2);
+
+/// Segment–segment closest parameters (s on p, u on q), each in [0, 1].
+void closest_segment_segment(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                             const Eigen::Vector3d& q0, const Eigen::Vector3d& q1, double& s,
+                             double& u);
+
+/// Segment–triangle closest points (the segment is assumed not to cross the triangle).
+Closest closest_segment_triangle(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
+                                 const Eigen::Vector3d& y0, const Eigen::Vector3d& y1,
+                                 const Eigen::Vector3d& y2);
+
+/// Elastic penalty energy of one pair (J) and its gradient on the 2 + 3 nodes (may be null).
+/// `offset` = r + t/2 (m), `k` N/m.
+double pair_energy(const std::array<Eigen::Vector3d, 2>& a, const std::array<Eigen::Vector3d, 3>& y,
+                   double offset, double k, std::array<Eigen::Vector3d, 2>* ga = nullptr,
+                   std::array<Eigen::Vector3d, 3>* gy = nullptr);
+
+struct Params {
+  double stiffness_n_m = 1e4;       ///< N/m, per pair
+  double offset_m = 0.0;            ///< m, r_scope + t_wall / 2
+  double damping_ratio = 0.0;       ///< 1, fraction of critical, per pair
+  double friction = 0.0;            ///< 1, Coulomb μ
+  double slip_velocity_m_s = 1e-3;  ///< m/s, ε of the regularised friction
+  double margin_m = 3e-3;           ///< m, pair-list skin: pairs are rebuilt when motion exceeds it
+};
+
+/// Forces of one pair with damping and friction. x, v: the 2 segment nodes then the 3 triangle
+/// nodes; m_rod, m_wall: lumped masses at the closest points (kg). Fills conservative (fc) and
+/// dissipative (fd) nodal forces (N). Returns the gap g (m); forces are zero when g >= 0.
+struct PairForces {
+  double gap_m = 0.0;
+  double energy_j = 0.0;                ///< J, ½ k g² when g < 0
+  double normal_force_n = 0.0;          ///< N, f_n ≥ 0
+  std::array<Eigen::Vector3d, 5> fc{};  ///< N, elastic penalty forces
+  std::array<Eigen::Vector3d, 5> fd{};  ///< N, damping and friction forces
+  Eigen::Vector3d w{1, 0, 0};           ///< triangle weights of the closest point
+  double s = 0.0;                       ///< segment parameter of the closest point
+};
+PairForces pair_forces(const std::array<Eigen::Vector3d, 5>& x,
+                       const std::array<Eigen::Vector3d, 5>& v, const std::array<double, 5>& m,
+                       const Params& p);
+
+/// Rod-vs-wall contact as a force contributor (kContact). Broad phase: a uniform spatial hash
+/// of the rod's inflated segment boxes, queried by every wall triangle (O(n_tri + n_seg)), kept
+/// as a Verlet pair list with skin margin_m: rebuilt when the largest rod displacement plus the
+/// largest wall displacement since the last build exceeds the skin.
+class RodWallContact : public ForceContributor {
+ public:
+  /// rod_first/n_rod: global ids of the rod nodes (segments i, i+1); wall_first: global id of
+  /// wall node 0; triangles: wall connectivity in wall-local ids.
+  RodWallContact(int rod_first, int n_rod, int wall_first,
+                 const std::vector<std::array<int, 3>>& triangles, int n_wall, Params p);
+
+  [[nodiscard]] std::string name() const override { return "rod_wall_contact"; }
+  [[nodiscard]] ForceKind kind() const override { return ForceKind::kContact; }
+  Result<Ok> prepare(const StepContext& ctx) override;
+  [[nodiscard]] std::size_t num_items() const override { return pairs_.size(); }
+  void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
+  Result<Ok> finish(const StepContext& ctx) override;
+  void gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
+              const ForceTarget& out) const override;
+  [[nodiscard]] double potential_energy() const override { return energy_; }
+
+  [[nodiscard]] const Params& params() const { return p_; }
+  [[nodiscard]] double normal_force_n() const { return normal_force_; }
+  [[nodiscard]] double max_penetration_m() const { return max_pen_; }
+  [[nodiscard]] int active_pairs() const { return active_; }
+  [[nodiscard]] long long rebuilds() const { return rebuilds_; }
+
+  /// Candidate (segment, triangle) pairs from the hash, sorted; for testing against brute force.
+  [[nodiscard]] std::vector<std::pair<int, int>> hashed_pairs(const std::vector<Vec3>& x) const;
+  /// Candidate pairs by testing every box pair, sorted.
+  [[nodiscard]] std::vector<std::pair<int, int>> brute_force_pairs(
+      const std::vector<Vec3>& x) const;
+
+ private:
+  int rod_first_, n_rod_, wall_first_, n_wall_;
+  std::vector<std::array<int, 3>> tri_;  ///< global ids
+  Params p_;
+  std::vector<std::pair<int, int>> pairs_;  ///< (segment, triangle)
+  std::vector<Vec3> x_ref_;                 ///< (n_rod + n_wall) positions at the last build
+  bool built_ = false;
+  SlotGather gather_;
+  // Per-item slots (size pairs_).
+  std::vector<std::array<Vec3, 5>> fc_, fd_;
+  std::vector<double> e_item_, pen_item_, fn_item_, k_item_;
+  double energy_ = 0.0, normal_force_ = 0.0, max_pen_ = 0.0;
+  int active_ = 0;
+  long long rebuilds_ = 0;
+};
+
+}  // namespace colonsim::contact

@@ -1,0 +1,85 @@
+#pragma once
+// Colon centre line and tube mesh (scenario §1).
+//
+// Frame: the centre line lies in the z = 0 plane. The ascending colon starts at the origin and
+// runs along +y; the hepatic flexure turns clockwise (seen from +z) through 90° + β; the
+// transverse colon is a V whose legs run at β below the +x direction and back up, ending at the
+// splenic (free) end. The line joining the flexures is along +x, so "lateral" (scenario §4) is
+// the y direction. Arc length s runs from the ascending open end (s = 0) to the splenic end.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "colonsim/job_spec.hpp"
+#include "colonsim/mesh.hpp"
+#include "colonsim/result.hpp"
+
+namespace colonsim::geometry {
+
+/// One piece of a planar centre line: a straight line (radius 0) or a circular arc.
+struct CurvePiece {
+  std::string region;      ///< "ascending", "hepatic_flexure" or "transverse"
+  Eigen::Vector2d start;   ///< m, start point in the z = 0 plane
+  double heading0 = 0.0;   ///< rad, tangent angle at the start, from +x
+  double length = 0.0;     ///< m, arc length
+  double curvature = 0.0;  ///< 1/m, signed (+ = counter-clockwise), 0 for a line
+};
+
+/// Planar centre line made of tangent-continuous pieces.
+class Centerline {
+ public:
+  Centerline() = default;
+  explicit Centerline(std::vector<CurvePiece> pieces);
+
+  [[nodiscard]] double length() const { return total_; }
+  [[nodiscard]] const std::vector<CurvePiece>& pieces() const { return pieces_; }
+  /// Arc length at the start of piece i, m.
+  [[nodiscard]] double piece_start(size_t i) const { return s0_[i]; }
+  /// Position at arc length s (clamped to [0, length]), m, z = 0.
+  [[nodiscard]] Eigen::Vector3d point(double s) const;
+  /// Unit tangent at s (direction of increasing s).
+  [[nodiscard]] Eigen::Vector3d tangent(double s) const;
+  /// Region name at s.
+  [[nodiscard]] const std::string& region(double s) const;
+
+ private:
+  [[nodiscard]] size_t piece_index(double s) const;
+  std::vector<CurvePiece> pieces_;
+  std::vector<double> s0_;
+  double total_ = 0.0;
+};
+
+/// Builds the colon centre line for droop angle beta (rad, in [0, 60°]). Pieces: ascending line,
+/// hepatic arc R turning 90° + β, then for β > 0 leg, apex arc (radius apex_radius_m, turning
+/// 2β), leg; for β = 0 one straight transverse piece of flexure_span_m.
+/// Fails with "invalid_model" when the apex arc does not fit on the legs.
+Result<Centerline> build_centerline(const ColonSpec& colon, double beta_rad);
+
+/// Exact centre-line length, m: L_asc + R (π/2 + β) + 2 (S/2)/cos β − 2 R_a tan β + 2 β R_a.
+double centerline_length(const ColonSpec& colon, double beta_rad);
+
+/// The swept tube. Mid-surface radius (inner_diameter + wall_thickness) / 2.
+struct ColonMesh {
+  TriMesh mesh;  ///< triangles ordered so that their normals point into the lumen
+  Centerline centerline;
+  std::vector<double> node_s;  ///< (n_nodes) m, centre-line arc length of each node's ring
+  double mid_radius_m = 0.0;   ///< m
+  int nodes_around = 0;        ///< nodes per ring
+  int rings = 0;               ///< rings along the centre line
+};
+
+/// Sweeps and triangulates the tube with target element size h (m). Node sets: "ascending",
+/// "hepatic_flexure", "transverse" (rings whose s lies in the piece, boundary rings shared by
+/// both neighbours), "splenic_edge" (the last ring, the free end), "ascending_end" (first ring).
+/// Triangle normals point inward (towards the centre line): the ordering of each triangle is
+/// counter-clockwise seen from inside the lumen (TriMesh convention).
+Result<ColonMesh> build_colon_mesh(const ColonSpec& colon, double beta_rad, double element_size_m);
+
+/// Unit normal (x1-x0)×(x2-x0)/|…| of triangle t.
+Eigen::Vector3d triangle_normal(const TriMesh& m, int t);
+/// Area of triangle t, m².
+double triangle_area(const TriMesh& m, int t);
+
+}  // namespace colonsim::geometry

@@ -1,0 +1,90 @@
+#pragma once
+// Explicit central-difference integrator with lumped mass (docs/solver.md, "Integrator").
+//   v(n+1/2) = [(1 - a h/2) v(n-1/2) + h f(n)/m] / (1 + a h/2),  h = (dt(n-1/2) + dt(n+1/2))/2
+//   x(n+1)   = x(n) + dt(n+1/2) v(n+1/2)
+// with mass-proportional damping a (1/s), then constraints on v(n+1/2). Belytschko, Liu &
+// Moran, "Nonlinear Finite Elements for Continua and Structures", 2nd ed., §6.2.
+// The only place in solver/ with `#pragma omp`.
+#include <functional>
+#include <limits>
+#include <vector>
+
+#include "colonsim/model.hpp"
+#include "colonsim/result.hpp"
+
+namespace colonsim {
+
+struct IntegratorSettings {
+  double dt_safety = 0.9;        ///< 1, fraction of the stable step 2/omega_max taken
+  int dt_update_interval = 1;    ///< steps between stable-step recomputations (>= 1)
+  double dt_max_s = std::numeric_limits<double>::infinity();  ///< s, upper bound on dt
+  double dt_min_s = 1e-10;       ///< s, a stable step below this is Error{"dt_collapse"}
+  /// s; > 0 adds nodal mass wherever the stable step would fall below it (mass scaling).
+  double mass_scaling_dt_s = 0.0;
+  double damping_per_s = 0.0;    ///< 1/s, mass-proportional damping f = -a m v (0: undamped)
+  int threads = 1;               ///< OpenMP threads; results do not depend on it
+  std::size_t chunk = 512;       ///< items / nodes per work chunk (fixed, not thread-dependent)
+};
+
+/// Energy accounting at one instant (J). Balance: KE + U + U_contact + D - W_ext = E0.
+struct EnergyReport {
+  double t_s = 0.0;                ///< s
+  std::vector<double> kinetic_j;   ///< (n_bodies) J, 1/2 m v(n-1/2).v(n+1/2)
+  std::vector<double> internal_j;  ///< (n_bodies) J, strain energy of kInternal contributors
+  double contact_j = 0.0;          ///< J, potential of kContact contributors
+  double damping_j = 0.0;          ///< J, dissipated by mass damping and dissipative forces
+  double external_work_j = 0.0;    ///< J, by kExternal loads and by constraint/drive reactions
+  double initial_j = 0.0;          ///< J, KE + U + U_contact at t = 0
+  /// 1, |KE + U + Uc + D - W - E0| / max(|W|, KE + U + Uc + D, |E0|, tiny)
+  double balance_error = 0.0;
+  [[nodiscard]] double kinetic_total() const;
+  [[nodiscard]] double internal_total() const;
+};
+
+class Integrator {
+ public:
+  /// Keeps a reference to `model`; the model must outlive the integrator.
+  Integrator(Model& model, IntegratorSettings settings);
+
+  /// Evaluates forces at t = 0 and the first stable step. Call once before step().
+  Result<Ok> initialize();
+  /// One central-difference step. Errors: "nan", "element_inversion", "dt_collapse", and any
+  /// error a contributor returns.
+  Result<Ok> step();
+  /// Steps until time() >= t_end_s. `after_step` (optional) runs after each step; returning
+  /// false stops early with Ok.
+  Result<Ok> advance_to(double t_end_s, const std::function<bool()>& after_step = {});
+
+  [[nodiscard]] double time() const { return t_; }
+  [[nodiscard]] double dt() const { return dt_; }              ///< s, current step
+  [[nodiscard]] double stable_dt() const { return dt_stable_; }  ///< s, last estimate x safety
+  [[nodiscard]] long long steps() const { return steps_; }
+  [[nodiscard]] double added_mass_kg() const { return added_mass_; }
+  /// Energies at the start t(n) = time() - dt of the last step (KE needs v(n+1/2)).
+  [[nodiscard]] EnergyReport energies() const;
+  /// N, total force the driver applies to the nodes of Model::prescribed[i] at the current
+  /// step: sum of m (v_constrained - v_free) / h over its nodes, projected on its axis when
+  /// the axis is set. In a static state this is minus the sum of the nodal forces.
+  [[nodiscard]] Vec3 reaction_force(std::size_t prescribed_index) const;
+  /// N, current total conservative + dissipative force on node i (no constraint reactions).
+  [[nodiscard]] const std::vector<Vec3>& nodal_forces() const { return f_; }
+
+ private:
+  Result<Ok> evaluate_forces(bool want_stiffness);
+  Result<Ok> update_stable_dt();
+  void fill_potentials(EnergyReport& e) const;
+
+  Model& m_;
+  IntegratorSettings s_;
+  double t_ = 0.0, dt_ = 0.0, dt_prev_ = 0.0, dt_stable_ = 0.0, added_mass_ = 0.0;
+  long long steps_ = 0;
+  bool initialized_ = false;
+  std::vector<Vec3> f_, fc_, fd_, fext_, fext_prev_, fdis_prev_, r_, r_prev_, v_prev_;
+  std::vector<double> k_;
+  std::vector<char> constrained_;
+  std::vector<double> chunk_scratch_;
+  double damping_j_ = 0.0, ext_work_j_ = 0.0, e0_ = 0.0;
+  EnergyReport last_;
+};
+
+}  // namespace colonsim

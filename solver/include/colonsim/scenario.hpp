@@ -1,0 +1,81 @@
+#pragma once
+// The insertion scenario (scenario §3–§6): colon shell + scope rod + contact + sheath + drive.
+// run(spec, observer) in run.hpp is built from these pieces; they are public so that tests and
+// verification can assemble and probe a scene.
+#include <memory>
+#include <vector>
+
+#include "colonsim/contact.hpp"
+#include "colonsim/geometry.hpp"
+#include "colonsim/integrator.hpp"
+#include "colonsim/job_spec.hpp"
+#include "colonsim/model.hpp"
+#include "colonsim/rod.hpp"
+#include "colonsim/shell.hpp"
+
+namespace colonsim::scenario {
+
+/// Numerical choices of the scenario that the job spec does not carry ([ours], documented in
+/// docs/reproduction.md). Defaults from default_settings().
+struct Settings {
+  double rod_segment_m = 0.0;  ///< m; 0: clamp(0.75 h, 3 mm, 6 mm), h the element size
+  double tip_inside_m = 0.01;  ///< m, initial tip-node depth past the splenic entry
+  /// 1, penalty stiffness k = scale · E0 · Ā / t, E0 = 6 (C10 + C01), Ā the mean triangle area.
+  double contact_stiffness_scale = 20.0;
+  double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
+  double contact_margin_m = 3e-3;      ///< m, Verlet skin of the contact pair list
+  double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon
+  double scope_damping_per_s = 0.0;    ///< 1/s, mass-proportional damping of the scope
+  double bending_scale = 1.0;          ///< 1, shell bending stiffness factor (1 = plate D)
+  double dt_safety = 0.8;              ///< 1, fraction of the stable step
+};
+Settings default_settings();
+
+/// Velocity of a piecewise-linear profile at t (m/s); held at the last point's value after it,
+/// and at the first point's value before it.
+double motion_velocity(const std::vector<MotionPoint>& profile, double t_s);
+/// Advance ∫₀ᵗ v dt (m), exact for the piecewise-linear profile.
+double motion_advance(const std::vector<MotionPoint>& profile, double t_s);
+/// First time at which the advance reaches `distance_m` (s); +inf if never.
+double motion_time_to_advance(const std::vector<MotionPoint>& profile, double distance_m,
+                              double t_end_s);
+
+/// −α m v on the nodes [first, first + count): a dissipative contributor.
+class MassDamping : public ForceContributor {
+ public:
+  MassDamping(int first, int count, double alpha_per_s, std::string name);
+  [[nodiscard]] std::string name() const override { return name_; }
+  [[nodiscard]] ForceKind kind() const override { return ForceKind::kExternal; }
+  [[nodiscard]] std::size_t num_items() const override { return static_cast<size_t>(count_); }
+  void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
+  void gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
+              const ForceTarget& out) const override;
+
+ private:
+  int first_, count_;
+  double alpha_;
+  std::string name_;
+  std::vector<Vec3> f_;
+};
+
+/// An assembled scene: the model and the handles the run needs to observe it.
+struct Scene {
+  Model model;
+  geometry::ColonMesh colon;
+  std::shared_ptr<ShellBody> shell;
+  std::shared_ptr<rod::RodForces> rod;
+  std::shared_ptr<contact::RodWallContact> contact;
+  int colon_body = 0, scope_body = 1;
+  int colon_first = 0, scope_first = 0, n_colon = 0, n_scope = 0;
+  Vec3 insertion_axis = Vec3::UnitX();  ///< unit, direction the drive pushes
+  Vec3 entry_point = Vec3::Zero();      ///< m, centre of the splenic entry ring
+  Vec3 lateral = Vec3::UnitY();         ///< unit, in-plane normal to the flexure line
+  std::vector<int> transverse_nodes;    ///< global ids
+  double contact_stiffness_n_m = 0.0;
+  double element_size_m = 0.0;
+};
+
+/// Builds the scene of scenario §1–§5 from a job spec. Errors: "invalid_model".
+Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& settings);
+
+}  // namespace colonsim::scenario

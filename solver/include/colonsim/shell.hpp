@@ -1,0 +1,145 @@
+#pragma once
+// Thin shell triangle: constant-strain hyperelastic membrane plus discrete hinge bending
+// (docs/solver.md, "Shell element").
+//   Membrane: W_e = A0 t0 W(C), C = F^T F, F = [x1-x0, x2-x0] Dm^-1 (3x2), Dm the reference
+//             edge matrix in the element's reference tangent frame.
+//   Bending:  W_h = k_h (theta - theta0)^2 per interior edge, theta the dihedral angle,
+//             k_h = s_b D |e0|^2 / (A0_1 + A0_2), D = E t^3 / (12 (1 - nu^2)) (Grinspun et al.,
+//             "Discrete Shells", SCA 2003; calibration in docs/solver.md).
+#include <array>
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "colonsim/material.hpp"
+#include "colonsim/mesh.hpp"
+#include "colonsim/model.hpp"
+#include "colonsim/result.hpp"
+
+namespace colonsim {
+
+struct ShellParams {
+  ShellMaterial material = MooneyRivlin3{};
+  double density_kg_m3 = 1040.0;  ///< kg/m^3
+  double thickness_m = 0.002;     ///< m
+  double bending_scale = 1.0;     ///< 1, s_b: 1 = calibrated to D, 0 = membrane only
+  std::string body_name = "colon";
+};
+
+/// Per-element reference data of the membrane (56 bytes).
+struct MembraneRef {
+  std::array<int, 3> n;  ///< global node ids
+  double dinv[4];        ///< Dm^-1, row-major (1/m)
+  double vol;            ///< m^3, A0 t0
+};
+
+/// Per-hinge reference data: edge (n0, n1), wings n2 (side of triangle a), n3.
+struct HingeRef {
+  std::array<int, 4> n;  ///< global node ids
+  double k;              ///< N m, k_h
+  double theta0;         ///< rad, reference dihedral angle
+};
+
+class ShellBody : public ForceContributor {
+ public:
+  /// Adds the mesh's nodes to `model` as a new body with lumped masses rho t A / 3, builds the
+  /// elements and hinges, and appends the body to model.forces. Errors: "invalid_model"
+  /// (degenerate triangle, non-manifold edge, bad parameters).
+  static Result<std::shared_ptr<ShellBody>> add_to(Model& model, const TriMesh& mesh,
+                                                   const ShellParams& params);
+
+  [[nodiscard]] std::string name() const override { return params_.body_name; }
+  [[nodiscard]] ForceKind kind() const override { return ForceKind::kInternal; }
+  [[nodiscard]] int body() const override { return body_; }
+  [[nodiscard]] std::size_t num_items() const override { return mem_.size() + hinge_.size(); }
+  void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
+  Result<Ok> finish(const StepContext& ctx) override;
+  void gather(const StepContext& ctx, std::size_t node_begin, std::size_t node_end,
+              const ForceTarget& out) const override;
+  [[nodiscard]] double potential_energy() const override { return energy_; }
+
+  [[nodiscard]] int first_node() const { return first_node_; }  ///< global id of mesh node 0
+  [[nodiscard]] std::size_t num_elements() const { return mem_.size(); }
+  [[nodiscard]] std::size_t num_hinges() const { return hinge_.size(); }
+  [[nodiscard]] double plate_stiffness_n_m() const { return d_plate_; }  ///< N m, D
+  [[nodiscard]] const std::vector<MembraneRef>& elements() const { return mem_; }
+  [[nodiscard]] const std::vector<HingeRef>& hinges() const { return hinge_; }
+  /// Bytes of reference data, slots and gather tables, per element.
+  [[nodiscard]] double memory_bytes_per_element() const;
+
+  /// J, membrane energy of element e at positions x (global array). For tests.
+  [[nodiscard]] double element_energy(std::size_t e, const std::vector<Vec3>& x) const;
+  /// J, bending energy of hinge h at positions x.
+  [[nodiscard]] double hinge_energy(std::size_t h, const std::vector<Vec3>& x) const;
+  /// N, nodal forces of element e (3 nodes) / hinge h (4 nodes) at x: -dW/dx.
+  void element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f[3]) const;
+  void hinge_forces(std::size_t h, const std::vector<Vec3>& x, Vec3 f[4]) const;
+
+  /// Per-element fields at x: largest in-plane principal stretch (1), and Cauchy stress
+  /// principal values (Pa) of the membrane.
+  struct ElementField {
+    double max_stretch = 1.0;
+    double min_stretch = 1.0;
+    double cauchy_max_pa = 0.0;
+    double cauchy_min_pa = 0.0;
+  };
+  [[nodiscard]] std::vector<ElementField> element_fields(const std::vector<Vec3>& x) const;
+
+ private:
+  ShellParams params_;
+  int body_ = -1, first_node_ = 0;
+  double d_plate_ = 0.0, energy_ = 0.0;
+  std::vector<MembraneRef> mem_;
+  std::vector<HingeRef> hinge_;
+  // Per-item slots written by compute().
+  std::vector<Vec3> mem_f_;      ///< (n_elem × 3) N
+  std::vector<Vec3> hinge_f_;    ///< (n_hinge × 4) N
+  std::vector<double> mem_w_, hinge_w_;  ///< J
+  std::vector<double> mem_k_, hinge_k_;  ///< N/m, eigenvalue bounds
+  std::vector<char> bad_;        ///< (n_items) 1 = degenerate / inverted
+  SlotGather mem_gather_, hinge_gather_;
+};
+
+/// A follower pressure on a triangle mesh's nodes: f_node = p(t) A n / 3 per triangle, n the
+/// unit normal of (x1-x0) x (x2-x0). Positive p pushes along n.
+class PressureLoad : public ForceContributor {
+ public:
+  PressureLoad(std::vector<std::array<int, 3>> tri_global, std::size_t n_nodes,
+               std::function<double(double t_s)> pressure_pa);
+  [[nodiscard]] std::string name() const override { return "pressure"; }
+  [[nodiscard]] ForceKind kind() const override { return ForceKind::kExternal; }
+  [[nodiscard]] std::size_t num_items() const override { return tri_.size(); }
+  void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
+  void gather(const StepContext& ctx, std::size_t node_begin, std::size_t node_end,
+              const ForceTarget& out) const override;
+
+ private:
+  std::vector<std::array<int, 3>> tri_;
+  std::function<double(double)> p_;
+  std::vector<Vec3> slot_;
+  SlotGather gather_;
+};
+
+// ---- Simple meshes for verification and benchmarks (the colon mesh is in geometry/) ----
+
+/// Flat plate [0, lx] x [0, ly] in z = 0 with normals +z. Pattern kStructured: nx × ny
+/// rectangles each cut by one diagonal. kColumns: columns of nodes at x = i lx / nx, alternate
+/// columns offset by half a spacing in y (near-equilateral triangles when
+/// ly/ny = 2/sqrt(3) lx/nx), straight edges x = 0 and x = lx.
+/// Node sets: "left" (x = 0), "right" (x = lx), "bottom" (y = 0), "top" (y = ly),
+/// "boundary", "interior".
+enum class PlatePattern { kStructured, kColumns };
+TriMesh make_plate_mesh(double lx, double ly, int nx, int ny, PlatePattern pattern);
+
+/// Open circular cylinder, axis z from 0 to length, radius r: n_axial + 1 rings of n_circ
+/// nodes, alternate rings rotated by half a spacing. Normals point outward.
+/// Node sets: "end0", "end1", "mid" (ring nearest z = length/2).
+TriMesh make_cylinder_mesh(double radius, double length, int n_circ, int n_axial);
+
+/// Moves every interior node of `mesh` by up to `amplitude` (fraction of the local spacing
+/// `h`, m) in x and y with a fixed pseudo-random sequence (seeded by `seed`).
+void distort_interior(TriMesh& mesh, double h, double amplitude, unsigned seed);
+
+}  // namespace colonsim

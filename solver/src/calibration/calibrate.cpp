@@ -1,0 +1,309 @@
+// Base fit, diagnosis, candidate fits, held-out error and selection (docs/calibration.md).
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "calibration/internal.hpp"
+
+namespace colonsim::calibration {
+
+namespace {
+
+using detail::FitOutcome;
+using detail::Space;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Selection thresholds (docs/calibration.md, "Selection").
+constexpr double kMaxDeltaAic = -10.0;     // AIC must drop by at least 10
+constexpr double kMinImprovement = 1.05;   // RMSE before / after
+constexpr double kMaxHeldOutRatio = 0.97;  // held-out RMSE candidate / base
+
+Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
+  if (tests.empty()) return Error{"invalid_model", "no tests"};
+  if (o.base_model != "mooney-rivlin-3") {
+    return Error{"invalid_model", "unknown base model '" + o.base_model + "'"};
+  }
+  for (const auto& t : tests) {
+    const size_t n = t.stretch.size();
+    if (n < 5) return Error{"invalid_model", "test '" + t.name + "' has fewer than 5 points"};
+    if (t.stress_pa.size() != n || t.t_s.size() != n) {
+      return Error{"invalid_model", "test '" + t.name + "': columns differ in length"};
+    }
+    for (size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(t.stretch[i]) || !std::isfinite(t.stress_pa[i]) ||
+          !std::isfinite(t.t_s[i]) || t.stretch[i] <= 0) {
+        return Error{"invalid_model", "test '" + t.name + "': bad value at row " +
+                                          std::to_string(i + 1)};
+      }
+      if (i > 0 && t.t_s[i] <= t.t_s[i - 1]) {
+        return Error{"invalid_model", "test '" + t.name + "': time not increasing at row " +
+                                          std::to_string(i + 1)};
+      }
+    }
+  }
+  for (const auto& [k, b] : o.bounds) {
+    if (!(b.lower <= b.upper) || !std::isfinite(b.lower) || !std::isfinite(b.upper)) {
+      return Error{"invalid_model", "bound of '" + k + "' is empty or not finite"};
+    }
+  }
+  return Ok{};
+}
+
+/// Held-out (leave-one-test-out) error: each test predicted by a fit to the others.
+/// Returns per-test RMSE (NaN where the fit failed).
+Result<std::vector<double>> leave_one_out(const Space& space_all, const FitOutcome& full,
+                                          const std::vector<TestData>& tests, const Options& o,
+                                          const std::map<std::string, Bound>& mr3,
+                                          const std::string& fibre, const CancelFn& cancel) {
+  (void)space_all;
+  std::vector<double> out(tests.size(), kNaN);
+  for (size_t i = 0; i < tests.size(); ++i) {
+    std::vector<TestData> train;
+    for (size_t j = 0; j < tests.size(); ++j) {
+      if (j != i) train.push_back(tests[j]);
+    }
+    // The space is rebuilt on the training data only, so nothing of the left-out test leaks
+    // into the default bounds; the full fit is the start (clamped to the new box).
+    const Space s = detail::make_space(full.fit.effect, train, o, mr3, fibre);
+    Options oo = o;
+    auto f = detail::fit_space(s, train, oo, {full.x}, 0, cancel);
+    if (!f) {
+      if (f.error().code == "cancelled") return f.error();
+      continue;
+    }
+    auto sim = simulate(f.value().fit.model, tests[i]);
+    if (!sim) continue;
+    out[i] = detail::stats_of({tests[i]}, {sim.value()}, 0).rmse_pa;
+  }
+  return out;
+}
+
+double pooled(const std::vector<TestData>& tests, const std::vector<double>& per_test,
+              const std::vector<bool>& use) {
+  double s = 0;
+  int n = 0;
+  for (size_t i = 0; i < tests.size(); ++i) {
+    if (!use[i]) continue;
+    if (!std::isfinite(per_test[i])) return kNaN;
+    const int ni = static_cast<int>(tests[i].stretch.size());
+    s += per_test[i] * per_test[i] * ni;
+    n += ni;
+  }
+  return n ? std::sqrt(s / n) : kNaN;
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
+/// The applicable-effect check: returns "" when `effect` can be fitted to these tests.
+std::string not_applicable(const std::string& effect, const std::vector<TestData>& tests,
+                           const Diagnostics& d) {
+  if (effect == "viscoelastic" && !d.has_time) return "needs a time column";
+  if (effect == "mullins" && !d.has_unloading) return "needs unloading in the history";
+  if (effect == "anisotropy" && d.n_orientations < 2) return "needs tests of two orientations";
+  (void)tests;
+  return "";
+}
+
+}  // namespace
+
+Result<Fit> fit_model(const std::vector<TestData>& tests, const std::string& effect,
+                      const Options& options, const CancelFn& cancel) {
+  if (auto v = validate(tests, options); !v) return v.error();
+  const auto mr3 = detail::mr3_bounds(options);
+  const std::string fibre = tests.front().orientation;
+  const Space s = detail::make_space(effect, tests, options, mr3, fibre);
+  auto f = detail::fit_space(s, tests, options, {s.x0}, std::max(0, options.multistart - 1), cancel);
+  if (!f) return f.error();
+  return f.value().fit;
+}
+
+Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
+                         const ProgressFn& progress, const CancelFn& cancel) {
+  if (auto v = validate(tests, o); !v) return v.error();
+  auto report_progress = [&](double f, const std::string& stage) {
+    if (progress) progress(std::min(1.0, std::max(0.0, f)), stage);
+  };
+  Report rep;
+  const bool loto = o.held_out && tests.size() >= 2;
+  const int n_random = std::max(0, o.multistart - 1);
+
+  // 1. Base MR3, widening an upper bound the fit ends on (unless the user set that bound).
+  report_progress(0.0, "base");
+  auto mr3 = detail::mr3_bounds(o);
+  FitOutcome base;
+  for (int attempt = 0;; ++attempt) {
+    const Space s = detail::make_space("none", tests, o, mr3, "");
+    auto f = detail::fit_space(s, tests, o, {s.x0}, n_random, cancel);
+    if (!f) return f.error();
+    base = f.value();
+    bool widened = false;
+    if (o.widen_bounds && attempt < 4) {
+      for (const auto& p : base.fit.params) {
+        Bound& b = mr3[p.name];
+        if (o.bounds.count(p.name)) continue;
+        if (p.value >= b.upper * (1.0 - 1e-4)) {
+          rep.notes.push_back("upper bound of " + p.name + " widened from " + fmt(b.upper) +
+                              " to " + fmt(10 * b.upper) + " Pa (the fit ended on it)");
+          b.upper *= 10.0;
+          widened = true;
+        }
+      }
+    }
+    if (!widened) break;
+  }
+  rep.mr3_bounds = mr3;
+  rep.base = base.fit;
+  std::vector<double> base_loto;
+  if (loto) {
+    report_progress(0.1, "base held-out");
+    const Space s = detail::make_space("none", tests, o, mr3, "");
+    auto h = leave_one_out(s, base, tests, o, mr3, "", cancel);
+    if (!h) return h.error();
+    base_loto = h.value();
+    rep.base.held_out_test_rmse_pa = base_loto;
+    rep.base.stats.held_out_rmse_pa = pooled(tests, base_loto, std::vector<bool>(tests.size(), true));
+  }
+
+  // 2. Diagnose and nominate.
+  rep.diagnostics = detail::diagnose(tests, rep.base);
+  std::vector<std::pair<std::string, std::string>> todo;  // effect, why
+  if (o.auto_effects) {
+    for (const auto& e : effect_names()) {
+      auto it = rep.diagnostics.nominated.find(e);
+      if (it != rep.diagnostics.nominated.end()) todo.emplace_back(e, it->second);
+    }
+    if (!rep.diagnostics.structured) {
+      rep.notes.push_back("the base residual is not structured (runs z " +
+                          fmt(rep.diagnostics.runs_z) + ", lag-1 autocorrelation " +
+                          fmt(rep.diagnostics.lag1_autocorr) + "): no candidate nominated");
+    }
+  } else {
+    for (const auto& e : o.effects) todo.emplace_back(e, "requested");
+  }
+
+  // 3. Fit each candidate.
+  const size_t n_todo = todo.size();
+  for (size_t c = 0; c < n_todo; ++c) {
+    const std::string& effect = todo[c].first;
+    report_progress(0.15 + 0.8 * c / std::max<size_t>(1, n_todo), "candidate " + effect);
+    if (const std::string why = not_applicable(effect, tests, rep.diagnostics); !why.empty()) {
+      rep.notes.push_back(effect + " not fitted: " + why);
+      continue;
+    }
+    std::vector<std::string> fibres = {""};
+    if (effect == "anisotropy") {
+      std::set<std::string> labels;
+      for (const auto& t : tests) labels.insert(t.orientation);
+      fibres.assign(labels.begin(), labels.end());
+    }
+    std::optional<FitOutcome> best;
+    std::string best_fibre;
+    for (const auto& fibre : fibres) {
+      const Space s = detail::make_space(effect, tests, o, mr3, fibre);
+      std::vector<double> start = s.x0;
+      for (int j = 0; j < 3; ++j) start[j] = std::clamp(base.x[j], s.lo[j], s.hi[j]);
+      std::vector<std::vector<double>> starts = {start};
+      if (effect == "viscoelastic") {
+        // A second deterministic start: short and long relaxation times.
+        std::vector<double> s2 = start;
+        s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
+        s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
+        starts.push_back(s2);
+      }
+      auto f = detail::fit_space(s, tests, o, starts, n_random, cancel);
+      if (!f) {
+        if (f.error().code == "cancelled") return f.error();
+        rep.notes.push_back(effect + " fit failed: " + f.error().message);
+        continue;
+      }
+      if (!best || f.value().fit.stats.sse_pa2 < best->fit.stats.sse_pa2) {
+        best = f.value();
+        best_fibre = fibre;
+      }
+    }
+    if (!best) continue;
+    Candidate cand;
+    cand.fit = best->fit;
+    cand.delta_aic = cand.fit.stats.aic - rep.base.stats.aic;
+    cand.delta_bic = cand.fit.stats.bic - rep.base.stats.bic;
+    double ho_base = kNaN;
+    if (loto) {
+      std::vector<bool> use(tests.size(), true);
+      if (effect == "anisotropy") {
+        // A test alone in its orientation leaves the fibre unidentified without it.
+        for (size_t i = 0; i < tests.size(); ++i) {
+          int same = 0;
+          for (const auto& t : tests) same += t.orientation == tests[i].orientation;
+          use[i] = same >= 2;
+        }
+      }
+      if (std::count(use.begin(), use.end(), true) > 0) {
+        const Space s = detail::make_space(effect, tests, o, mr3, best_fibre);
+        auto h = leave_one_out(s, *best, tests, o, mr3, best_fibre, cancel);
+        if (!h) return h.error();
+        cand.fit.held_out_test_rmse_pa = h.value();
+        cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);
+        ho_base = pooled(tests, base_loto, use);
+        cand.held_out_base_rmse_pa = ho_base;
+      }
+    }
+    const double improvement = cand.fit.stats.rmse_pa > 0
+                                   ? rep.base.stats.rmse_pa / cand.fit.stats.rmse_pa
+                                   : std::numeric_limits<double>::infinity();
+    std::vector<std::string> fails;
+    if (!(cand.delta_aic <= kMaxDeltaAic)) fails.push_back("ΔAIC " + fmt(cand.delta_aic) + " > −10");
+    if (!(cand.delta_bic < 0)) fails.push_back("ΔBIC " + fmt(cand.delta_bic) + " ≥ 0");
+    if (!(improvement >= kMinImprovement)) {
+      fails.push_back("RMSE improves only ×" + fmt(improvement));
+    }
+    const double ho = cand.fit.stats.held_out_rmse_pa;
+    if (std::isfinite(ho) && std::isfinite(ho_base) && !(ho <= kMaxHeldOutRatio * ho_base)) {
+      fails.push_back("held-out RMSE " + fmt(ho) + " Pa vs base " + fmt(ho_base) + " Pa");
+    }
+    cand.accepted = fails.empty();
+    if (cand.accepted) {
+      cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) +
+                    ", RMSE ×" + fmt(improvement) + " better" +
+                    (std::isfinite(ho) && std::isfinite(ho_base)
+                         ? ", held-out " + fmt(ho) + " Pa vs base " + fmt(ho_base) + " Pa"
+                         : std::string(", no held-out error (one test)"));
+    } else {
+      std::string r;
+      for (const auto& f : fails) r += (r.empty() ? "" : "; ") + f;
+      cand.reason = r;
+    }
+    cand.reason = todo[c].second + " -> " + cand.reason;
+    rep.candidates.push_back(std::move(cand));
+  }
+
+  // 4. Select: the accepted candidate with the lowest AIC.
+  const Candidate* sel = nullptr;
+  for (const auto& c : rep.candidates) {
+    if (c.accepted && (!sel || c.fit.stats.aic < sel->fit.stats.aic)) sel = &c;
+  }
+  rep.error_before_pa = rep.base.stats.rmse_pa;
+  if (sel) {
+    rep.selected_effect = sel->fit.effect;
+    rep.model = sel->fit.model;
+    rep.error_after_pa = sel->fit.stats.rmse_pa;
+  } else {
+    rep.selected_effect = "none";
+    rep.model = rep.base.model;
+    rep.error_after_pa = rep.base.stats.rmse_pa;
+  }
+  rep.improvement_factor =
+      rep.error_after_pa > 0 ? rep.error_before_pa / rep.error_after_pa : 1.0;
+  rep.material = rep.model;
+  if (is_measurement_effect(rep.material.effect)) rep.material.effect = "none";
+  report_progress(1.0, "done");
+  return rep;
+}
+
+}  // namespace colonsim::calibration

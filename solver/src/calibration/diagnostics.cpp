@@ -1,0 +1,208 @@
+// Residual diagnostics of the base fit: the statistics that nominate candidate effects.
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "calibration/internal.hpp"
+
+namespace colonsim::calibration::detail {
+
+namespace {
+
+double pearson(const std::vector<double>& a, const std::vector<double>& b) {
+  const size_t n = a.size();
+  if (n < 3) return 0.0;
+  double ma = 0, mb = 0;
+  for (size_t i = 0; i < n; ++i) {
+    ma += a[i];
+    mb += b[i];
+  }
+  ma /= n;
+  mb /= n;
+  double sab = 0, saa = 0, sbb = 0;
+  for (size_t i = 0; i < n; ++i) {
+    sab += (a[i] - ma) * (b[i] - mb);
+    saa += (a[i] - ma) * (a[i] - ma);
+    sbb += (b[i] - mb) * (b[i] - mb);
+  }
+  return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0.0;
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(3);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
+  Diagnostics d;
+  const double rmse = std::max(base.stats.rmse_pa, 1e-300);
+  double runs = 0, e_runs = 0, v_runs = 0, lag_num = 0, lag_den = 0;
+  std::vector<double> r_all, strain_all, r_rate, rate, r_peak, peak, r_hold, hold;
+  double sum_load = 0, sum_unload = 0, sum_tail = 0, sum_toe = 0;
+  int n_load = 0, n_unload = 0, n_tail = 0, n_toe = 0;
+  std::map<std::string, std::pair<double, int>> by_orientation;
+  std::vector<double> median_rates;
+  std::set<std::string> orientations;
+  for (size_t t = 0; t < tests.size(); ++t) {
+    const TestData& td = tests[t];
+    const size_t n = td.stretch.size();
+    std::vector<double> r(n);
+    for (size_t i = 0; i < n; ++i) r[i] = td.stress_pa[i] - base.model_pa[t][i];
+    // Runs test (Wald–Wolfowitz) of residual signs, summed over tests.
+    int np = 0, nm = 0, rr = 0, last = 0;
+    for (double v : r) {
+      const int s = v > 0 ? 1 : (v < 0 ? -1 : 0);
+      if (s == 0) continue;
+      (s > 0 ? np : nm)++;
+      if (s != last) ++rr;
+      last = s;
+    }
+    const double nn = np + nm;
+    if (np > 0 && nm > 0 && nn > 1) {
+      runs += rr;
+      e_runs += 1.0 + 2.0 * np * nm / nn;
+      v_runs += 2.0 * np * nm * (2.0 * np * nm - nn) / (nn * nn * (nn - 1.0));
+    }
+    for (size_t i = 0; i + 1 < n; ++i) lag_num += r[i] * r[i + 1];
+    for (size_t i = 0; i < n; ++i) lag_den += r[i] * r[i];
+
+    double lmin = *std::min_element(td.stretch.begin(), td.stretch.end());
+    double lmax = *std::max_element(td.stretch.begin(), td.stretch.end());
+    const double range = std::max(lmax - lmin, 1e-12);
+    const double eps = 1e-4 * range;
+    double running_max = td.stretch[0];
+    double hold_start = td.t_s[0];
+    bool in_hold = false;
+    std::vector<double> rates;
+    for (size_t i = 0; i < n; ++i) {
+      const size_t a = i > 0 ? i - 1 : 0, b = i + 1 < n ? i + 1 : n - 1;
+      const double dl = td.stretch[b] - td.stretch[a];
+      const double dt = td.t_s[b] - td.t_s[a];
+      const bool loading = dl > eps, unloading = dl < -eps;
+      r_all.push_back(r[i]);
+      strain_all.push_back(td.stretch[i] - 1.0);
+      const double rel = (td.stretch[i] - 1.0) / std::max(lmax - 1.0, 1e-12);
+      if (rel >= 0.8) {
+        sum_tail += r[i];
+        ++n_tail;
+      }
+      if (rel <= 0.2) {
+        sum_toe += r[i];
+        ++n_toe;
+      }
+      if (loading) {
+        sum_load += r[i];
+        ++n_load;
+      }
+      if (unloading) {
+        sum_unload += r[i];
+        ++n_unload;
+        d.has_unloading = true;
+      }
+      if (td.has_time && dt > 0) {
+        r_rate.push_back(r[i]);
+        rate.push_back(dl / dt);
+        if (loading || unloading) rates.push_back(std::abs(dl / dt));
+        const bool holding = !loading && !unloading && i > 0;
+        if (holding && !in_hold) hold_start = td.t_s[i - 1];
+        in_hold = holding;
+        if (holding) {
+          r_hold.push_back(r[i]);
+          hold.push_back(td.t_s[i] - hold_start);
+        }
+      }
+      if (loading && td.stretch[i] < running_max - 0.02 * range) {
+        d.has_reloading = true;
+      }
+      if (loading) {
+        r_peak.push_back(r[i]);
+        peak.push_back(std::max(0.0, running_max - td.stretch[i]));
+      }
+      running_max = std::max(running_max, td.stretch[i]);
+    }
+    if (hold.size() >= 5) d.has_holds = true;
+    if (td.has_time) d.has_time = true;
+    if (!rates.empty()) {
+      std::nth_element(rates.begin(), rates.begin() + rates.size() / 2, rates.end());
+      median_rates.push_back(rates[rates.size() / 2]);
+      // Within one test: the loading rate spans more than a factor 2 (quartiles).
+      std::sort(rates.begin(), rates.end());
+      const double q1 = rates[rates.size() / 4], q3 = rates[3 * rates.size() / 4];
+      if (q1 > 0 && q3 / q1 > 2.0) d.multiple_rates = true;
+    }
+    orientations.insert(td.orientation);
+    for (size_t i = 0; i < n; ++i) {
+      auto& g = by_orientation[td.orientation];
+      g.first += r[i];
+      g.second += 1;
+    }
+  }
+  if (median_rates.size() >= 2) {
+    const auto [mn, mx] = std::minmax_element(median_rates.begin(), median_rates.end());
+    if (*mn > 0 && *mx / *mn > 2.0) d.multiple_rates = true;
+  }
+  d.runs_z = v_runs > 0 ? (runs - e_runs) / std::sqrt(v_runs) : 0.0;
+  d.lag1_autocorr = lag_den > 0 ? lag_num / lag_den : 0.0;
+  d.corr_strain = pearson(r_all, strain_all);
+  d.tail_residual = n_tail ? sum_tail / n_tail / rmse : 0.0;
+  d.toe_residual = n_toe ? sum_toe / n_toe / rmse : 0.0;
+  d.corr_strain_rate = pearson(r_rate, rate);
+  d.load_unload_gap =
+      n_load && n_unload ? (sum_load / n_load - sum_unload / n_unload) / rmse : 0.0;
+  d.corr_below_peak = d.has_reloading ? pearson(r_peak, peak) : 0.0;
+  d.corr_hold_time = pearson(r_hold, hold);
+  d.n_orientations = static_cast<int>(orientations.size());
+  if (d.n_orientations >= 2) {
+    double mean = 0, ss_tot = 0, ss_between = 0;
+    for (double v : r_all) mean += v;
+    mean /= std::max<size_t>(1, r_all.size());
+    for (double v : r_all) ss_tot += (v - mean) * (v - mean);
+    for (const auto& [k, g] : by_orientation) {
+      const double m = g.first / g.second;
+      ss_between += g.second * (m - mean) * (m - mean);
+    }
+    d.orientation_eta2 = ss_tot > 0 ? ss_between / ss_tot : 0.0;
+  }
+  const size_t n_all = r_all.size();
+  d.structured = n_all >= 10 && (d.runs_z < -3.0 || d.lag1_autocorr > 0.5);
+
+  if (!d.structured) return d;
+  const std::string structure =
+      "runs z " + fmt(d.runs_z) + ", lag-1 autocorrelation " + fmt(d.lag1_autocorr);
+  if (d.has_time && (d.has_unloading || d.has_holds || d.multiple_rates)) {
+    d.nominated["viscoelastic"] =
+        structure + "; history in time (" + std::string(d.has_unloading ? "unloading " : "") +
+        (d.has_holds ? "holds " : "") + (d.multiple_rates ? "several rates" : "") +
+        "); corr with strain rate " + fmt(d.corr_strain_rate) + ", load-unload gap " +
+        fmt(d.load_unload_gap) + ", corr with hold time " + fmt(d.corr_hold_time);
+  }
+  if (d.has_unloading && (d.has_reloading || std::abs(d.load_unload_gap) > 0.5)) {
+    d.nominated["mullins"] = structure + "; load-unload gap " + fmt(d.load_unload_gap) +
+                             ", corr with depth below the earlier peak " +
+                             fmt(d.corr_below_peak);
+  }
+  if (d.n_orientations >= 2 && d.orientation_eta2 > 0.05) {
+    d.nominated["anisotropy"] = structure + "; " + std::to_string(d.n_orientations) +
+                                " orientations explain " + fmt(100 * d.orientation_eta2) +
+                                " % of the residual variance";
+  }
+  const bool strain_shaped = std::abs(d.corr_strain) > 0.1 || std::abs(d.tail_residual) > 0.3 ||
+                             std::abs(d.toe_residual) > 0.3;
+  if (strain_shaped) {
+    const std::string s = structure + "; corr with strain " + fmt(d.corr_strain) +
+                          ", residual/RMSE at the top 20 % of strain " + fmt(d.tail_residual) +
+                          ", at the bottom 20 % " + fmt(d.toe_residual);
+    d.nominated["strain_stiffening"] = s;
+    d.nominated["slack"] = s;
+    d.nominated["compliance"] = s;
+  }
+  return d;
+}
+
+}  // namespace colonsim::calibration::detail

@@ -1,0 +1,473 @@
+// Bounded multi-start least squares with Ceres 2.1, and parameter covariance from J^T J.
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <Eigen/Dense>
+#include <ceres/ceres.h>
+
+#include "calibration/internal.hpp"
+
+namespace colonsim::calibration::detail {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double mode_i1(Mode mode, double l) {
+  const double l2 = lateral_stretch(mode, l);
+  const double l3 = 1.0 / (l * l2);
+  return l * l + l2 * l2 + l3 * l3 - 3.0;
+}
+
+/// Residuals (model − measured)/scale over every test; Jacobian by central differences in x.
+class StressCost final : public ceres::CostFunction {
+ public:
+  StressCost(const Space& space, const std::vector<TestData>& tests, double scale, int n)
+      : space_(space), tests_(tests), scale_(scale) {
+    set_num_residuals(n);
+    mutable_parameter_block_sizes()->push_back(static_cast<int>(space.xname.size()));
+  }
+
+  bool residuals(const double* x, double* r) const {
+    const Model m = space_.model(x);
+    int k = 0;
+    for (const auto& t : tests_) {
+      auto sim = simulate(m, t);
+      if (!sim) return false;
+      for (size_t i = 0; i < t.stretch.size(); ++i) {
+        r[k++] = (sim.value()[i] - t.stress_pa[i]) / scale_;
+      }
+    }
+    return true;
+  }
+
+  bool Evaluate(double const* const* parameters, double* r, double** jac) const override {
+    const int nx = static_cast<int>(space_.xname.size());
+    const double* x = parameters[0];
+    if (!residuals(x, r)) return false;
+    if (jac == nullptr || jac[0] == nullptr) return true;
+    const int n = num_residuals();
+    std::vector<double> xp(x, x + nx), rp(n), rm(n);
+    for (int j = 0; j < nx; ++j) {
+      const double h = 1e-6 * std::max(1.0, std::abs(x[j]));
+      xp[j] = x[j] + h;
+      if (!residuals(xp.data(), rp.data())) return false;
+      xp[j] = x[j] - h;
+      if (!residuals(xp.data(), rm.data())) return false;
+      xp[j] = x[j];
+      for (int i = 0; i < n; ++i) jac[0][i * nx + j] = (rp[i] - rm[i]) / (2.0 * h);
+    }
+    return true;
+  }
+
+ private:
+  const Space& space_;
+  const std::vector<TestData>& tests_;
+  double scale_;
+};
+
+class CancelCallback final : public ceres::IterationCallback {
+ public:
+  explicit CancelCallback(const CancelFn& cancel) : cancel_(cancel) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& /*s*/) override {
+    return cancel_ && cancel_() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const CancelFn& cancel_;
+};
+
+double clampd(double v, double lo, double hi) { return std::min(hi, std::max(lo, v)); }
+
+}  // namespace
+
+DataScales data_scales(const std::vector<TestData>& tests, const std::string& fibre_orientation) {
+  DataScales s;
+  double pmin = 0.0, pmax = 0.0, amax = 0.0;
+  s.l_max = 1.0;
+  s.i1_max = 0.0;
+  s.i4_fibre_max = 0.0;
+  s.t_total_s = 0.0;
+  s.dt_min_s = std::numeric_limits<double>::infinity();
+  for (const auto& t : tests) {
+    for (size_t i = 0; i < t.stretch.size(); ++i) {
+      pmin = std::min(pmin, t.stress_pa[i]);
+      pmax = std::max(pmax, t.stress_pa[i]);
+      amax = std::max(amax, std::abs(t.stress_pa[i]));
+      s.l_max = std::max(s.l_max, t.stretch[i]);
+      s.i1_max = std::max(s.i1_max, mode_i1(t.mode, t.stretch[i]));
+      if (t.orientation == fibre_orientation) {
+        s.i4_fibre_max = std::max(s.i4_fibre_max, t.stretch[i] * t.stretch[i] - 1.0);
+      }
+      if (i > 0 && t.has_time) s.dt_min_s = std::min(s.dt_min_s, t.t_s[i] - t.t_s[i - 1]);
+    }
+    if (t.has_time && !t.t_s.empty()) s.t_total_s = std::max(s.t_total_s, t.t_s.back() - t.t_s[0]);
+  }
+  s.p_max_pa = amax > 0 ? amax : 1.0;
+  s.p_range_pa = pmax - pmin > 0 ? pmax - pmin : s.p_max_pa;
+  s.l_max = std::max(s.l_max, 1.0 + 1e-3);
+  s.i1_max = std::max(s.i1_max, 1e-3);
+  s.i4_fibre_max = std::max(s.i4_fibre_max, 1e-3);
+  if (!(s.t_total_s > 0)) s.t_total_s = 1.0;
+  if (!std::isfinite(s.dt_min_s) || s.dt_min_s <= 0) s.dt_min_s = s.t_total_s / 100.0;
+  s.w_ref_pa = s.p_max_pa * (s.l_max - 1.0);
+  return s;
+}
+
+std::map<std::string, Bound> mr3_bounds(const Options& o) {
+  // Paper's bounds (scenario §2): C10, C01 in [0, 0.06 MPa], C11 in [0, 2.5 MPa].
+  std::map<std::string, Bound> b = {
+      {"c10_pa", {0.0, 0.06e6}}, {"c01_pa", {0.0, 0.06e6}}, {"c11_pa", {0.0, 2.5e6}}};
+  for (auto& [k, v] : b) {
+    auto it = o.bounds.find(k);
+    if (it != o.bounds.end()) v = it->second;
+  }
+  return b;
+}
+
+Space make_space(const std::string& effect, const std::vector<TestData>& tests,
+                 const Options& o, const std::map<std::string, Bound>& mr3,
+                 const std::string& fibre_orientation) {
+  const DataScales d = data_scales(tests, fibre_orientation);
+  Space s;
+  s.effect = effect;
+  // Internal coordinate: linear x = v / scale, or log x = log10 v. `add` takes SI values.
+  struct Coord {
+    bool log;
+    double scale;
+  };
+  auto coords = std::make_shared<std::vector<Coord>>();
+  auto add = [&](const std::string& name, double lo, double hi, double init, bool log) {
+    auto b = o.bounds.find(name);
+    if (b != o.bounds.end()) {
+      lo = b->second.lower;
+      hi = b->second.upper;
+    }
+    auto in = o.initial.find(name);
+    if (in != o.initial.end()) init = in->second;
+    init = clampd(init, lo, hi);
+    double scale = 1.0;
+    if (log) {
+      lo = std::log10(lo);
+      hi = std::log10(hi);
+      init = std::log10(init);
+    } else {
+      scale = std::max(std::abs(lo), std::abs(hi));
+      if (!(scale > 0)) scale = 1.0;
+      lo /= scale;
+      hi /= scale;
+      init /= scale;
+    }
+    coords->push_back({log, scale});
+    s.xname.push_back(name);
+    s.lo.push_back(lo);
+    s.hi.push_back(hi);
+    s.x0.push_back(init);
+  };
+  auto val = [coords](const double* x, int i) {
+    const Coord& c = (*coords)[i];
+    return c.log ? std::pow(10.0, x[i]) : x[i] * c.scale;
+  };
+  // Paper's initial guess (scenario §2): C10 = C01 = 0.03 MPa, C11 = 1.25 MPa.
+  add("c10_pa", mr3.at("c10_pa").lower, mr3.at("c10_pa").upper, 0.03e6, false);
+  add("c01_pa", mr3.at("c01_pa").lower, mr3.at("c01_pa").upper, 0.03e6, false);
+  add("c11_pa", mr3.at("c11_pa").lower, mr3.at("c11_pa").upper, 1.25e6, false);
+  auto base = [val](const double* x) {
+    Model m;
+    m.c10_pa = val(x, 0);
+    m.c01_pa = val(x, 1);
+    m.c11_pa = val(x, 2);
+    return m;
+  };
+  s.pname = {"c10_pa", "c01_pa", "c11_pa"};
+  s.punit = {"Pa", "Pa", "Pa"};
+  std::function<std::vector<double>(const double*)> extra = [](const double*) {
+    return std::vector<double>{};
+  };
+  std::function<void(Model&, const double*)> set = [](Model&, const double*) {};
+
+  if (effect == "viscoelastic") {
+    const double tau_lo = std::max(0.5 * d.dt_min_s, 1e-4), tau_hi = 2.0 * d.t_total_s;
+    add("g_total", 0.0, 0.98, 0.4, false);
+    add("g_share", 0.0, 1.0, 0.5, false);
+    add("tau1_s", tau_lo, tau_hi, std::sqrt(tau_lo * tau_hi) / 3.0, true);
+    add("tau_ratio", 3.0, 1000.0, 30.0, true);
+    auto prony = [val](const double* x) {
+      const double g = val(x, 3), sh = val(x, 4), t1 = val(x, 5), ratio = val(x, 6);
+      return std::vector<double>{g * sh, t1, g * (1.0 - sh), t1 * ratio};
+    };
+    set = [prony](Model& m, const double* x) {
+      const auto p = prony(x);
+      m.prony_g = {p[0], p[2]};
+      m.prony_tau_s = {p[1], p[3]};
+    };
+    extra = prony;
+    s.pname.insert(s.pname.end(), {"g1", "tau1_s", "g2", "tau2_s"});
+    s.punit.insert(s.punit.end(), {"1", "s", "1", "s"});
+  } else if (effect == "strain_stiffening" || effect == "anisotropy") {
+    const double xmax = effect == "anisotropy" ? d.i4_fibre_max : d.i1_max;
+    add("k1_pa", 0.0, 20.0 * d.p_max_pa / xmax, 0.1 * d.p_max_pa / xmax, false);
+    add("k2", 0.0, 20.0 / (xmax * xmax), 0.5 / (xmax * xmax), false);
+    set = [val, fibre_orientation](Model& m, const double* x) {
+      m.k1_pa = val(x, 3);
+      m.k2 = val(x, 4);
+      m.fibre_orientation = fibre_orientation;
+    };
+    extra = [val](const double* x) { return std::vector<double>{val(x, 3), val(x, 4)}; };
+    s.pname.insert(s.pname.end(), {"k1_pa", "k2"});
+    s.punit.insert(s.punit.end(), {"Pa", "1"});
+  } else if (effect == "mullins") {
+    add("mullins_r", 1.01, 50.0, 2.0, false);
+    add("mullins_m_pa", 1e-4 * d.w_ref_pa, 10.0 * d.w_ref_pa, 0.1 * d.w_ref_pa, true);
+    set = [val](Model& m, const double* x) {
+      m.mullins_r = val(x, 3);
+      m.mullins_m_pa = val(x, 4);
+    };
+    extra = [val](const double* x) { return std::vector<double>{val(x, 3), val(x, 4)}; };
+    s.pname.insert(s.pname.end(), {"mullins_r", "mullins_m_pa"});
+    s.punit.insert(s.punit.end(), {"1", "Pa"});
+  } else if (effect == "slack") {
+    add("slack_stretch", 0.95, 1.0 + 0.5 * (d.l_max - 1.0), 1.0 + 0.05 * (d.l_max - 1.0), false);
+    set = [val](Model& m, const double* x) { m.slack_stretch = val(x, 3); };
+    extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
+    s.pname.push_back("slack_stretch");
+    s.punit.push_back("1");
+  } else if (effect == "compliance") {
+    const double k_ref = d.p_max_pa / (d.l_max - 1.0);
+    add("series_modulus_pa", 0.2 * k_ref, 1e4 * k_ref, 5.0 * k_ref, true);
+    set = [val](Model& m, const double* x) { m.series_modulus_pa = val(x, 3); };
+    extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
+    s.pname.push_back("series_modulus_pa");
+    s.punit.push_back("Pa");
+  }
+  s.model = [base, set, effect](const double* x) {
+    Model m = base(x);
+    m.effect = effect;
+    set(m, x);
+    return m;
+  };
+  s.values = [val, extra](const double* x) {
+    std::vector<double> v = {val(x, 0), val(x, 1), val(x, 2)};
+    const auto e = extra(x);
+    v.insert(v.end(), e.begin(), e.end());
+    return v;
+  };
+  return s;
+}
+
+FitStats stats_of(const std::vector<TestData>& tests, const std::vector<std::vector<double>>& model,
+                  int k) {
+  FitStats st;
+  double sse = 0, sum = 0, pmin = std::numeric_limits<double>::infinity(), pmax = -pmin;
+  int n = 0;
+  for (size_t t = 0; t < tests.size(); ++t) {
+    for (size_t i = 0; i < tests[t].stress_pa.size(); ++i) {
+      const double y = tests[t].stress_pa[i];
+      const double r = y - model[t][i];
+      sse += r * r;
+      sum += y;
+      pmin = std::min(pmin, y);
+      pmax = std::max(pmax, y);
+      ++n;
+    }
+  }
+  const double mean = n ? sum / n : 0.0;
+  double sst = 0;
+  for (const auto& t : tests) {
+    for (double y : t.stress_pa) sst += (y - mean) * (y - mean);
+  }
+  st.n_points = n;
+  st.n_params = k;
+  st.sse_pa2 = sse;
+  st.rmse_pa = n ? std::sqrt(sse / n) : 0.0;
+  st.nrmse = pmax > pmin ? st.rmse_pa / (pmax - pmin) : kNaN;
+  st.r2 = sst > 0 ? 1.0 - sse / sst : kNaN;
+  const double ll = n * std::log(std::max(sse / std::max(n, 1), 1e-300));
+  st.aic = ll + 2.0 * k;
+  st.bic = ll + k * std::log(std::max(n, 1));
+  return st;
+}
+
+Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& tests,
+                             const Options& o, std::vector<std::vector<double>> starts,
+                             int n_random, const CancelFn& cancel) {
+  const int nx = static_cast<int>(space.xname.size());
+  int n = 0;
+  for (const auto& t : tests) n += static_cast<int>(t.stretch.size());
+  if (n <= nx) return Error{"invalid_model", "fewer data points than parameters"};
+  const DataScales d = data_scales(tests, "");
+  const double scale = d.p_max_pa;
+
+  std::mt19937_64 rng(o.seed * 7919u + static_cast<unsigned>(nx) * 31u +
+                      std::hash<std::string>{}(space.effect) % 1000u);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  for (int r = 0; r < n_random; ++r) {
+    std::vector<double> x(nx);
+    const std::vector<double>& base = starts.empty() ? space.x0 : starts.front();
+    for (int j = 0; j < nx; ++j) {
+      // MR3 coordinates stay at the first start (they are well determined); effect ones roam.
+      x[j] = (j < 3 && !starts.empty()) ? base[j] : space.lo[j] + u01(rng) * (space.hi[j] - space.lo[j]);
+    }
+    starts.push_back(x);
+  }
+  if (starts.empty()) starts.push_back(space.x0);
+
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::vector<double> best;
+  int best_iter = 0;
+  bool best_conv = false;
+  for (auto x : starts) {
+    if (cancel && cancel()) return Error{"cancelled", "calibration cancelled"};
+    for (int j = 0; j < nx; ++j) x[j] = clampd(x[j], space.lo[j], space.hi[j]);
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    ceres::LossFunction* loss = nullptr;
+    if (o.loss == "huber") loss = new ceres::HuberLoss(o.loss_scale);
+    else if (o.loss == "cauchy") loss = new ceres::CauchyLoss(o.loss_scale);
+    auto* cost = new StressCost(space, tests, scale, n);
+    {
+      std::vector<double> r(n);
+      if (!cost->residuals(x.data(), r.data())) {
+        delete cost;
+        delete loss;
+        continue;
+      }
+    }
+    problem.AddResidualBlock(cost, loss, x.data());
+    for (int j = 0; j < nx; ++j) {
+      if (space.hi[j] > space.lo[j]) {
+        problem.SetParameterLowerBound(x.data(), j, space.lo[j]);
+        problem.SetParameterUpperBound(x.data(), j, space.hi[j]);
+      }
+    }
+    if (nx > 0) {
+      std::vector<int> fixed;
+      for (int j = 0; j < nx; ++j) {
+        if (!(space.hi[j] > space.lo[j])) fixed.push_back(j);
+      }
+      if (!fixed.empty()) {
+        problem.SetManifold(x.data(), new ceres::SubsetManifold(nx, fixed));
+      }
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = 200;
+    so.function_tolerance = 1e-12;
+    so.gradient_tolerance = 1e-14;
+    so.parameter_tolerance = 1e-12;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    CancelCallback cb(cancel);
+    so.callbacks.push_back(&cb);
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    if (summary.termination_type == ceres::USER_FAILURE) {
+      return Error{"cancelled", "calibration cancelled"};
+    }
+    if (std::isfinite(summary.final_cost) && summary.final_cost < best_cost) {
+      best_cost = summary.final_cost;
+      best = x;
+      best_iter = static_cast<int>(summary.iterations.size());
+      best_conv = summary.termination_type == ceres::CONVERGENCE;
+    }
+  }
+  if (best.empty()) return Error{"invalid_model", "no start of the fit could be evaluated"};
+
+  FitOutcome out;
+  out.x = best;
+  Fit& f = out.fit;
+  f.effect = space.effect;
+  f.model = space.model(best.data());
+  for (const auto& t : tests) {
+    auto sim = simulate(f.model, t);
+    if (!sim) return sim.error();
+    f.model_pa.push_back(sim.value());
+  }
+  f.stats = stats_of(tests, f.model_pa, nx);
+  f.stats.iterations = best_iter;
+  f.stats.converged = best_conv;
+  for (size_t t = 0; t < tests.size(); ++t) {
+    f.test_rmse_pa.push_back(stats_of({tests[t]}, {f.model_pa[t]}, 0).rmse_pa);
+  }
+
+  // Covariance of x: s² (JᵀJ)⁻¹ with s² = SSE/(n − k) on the normalised residuals; mapped to
+  // the reported parameters by the delta method, C_p = T C_x Tᵀ, T = ∂p/∂x.
+  StressCost cost(space, tests, scale, n);
+  std::vector<double> r(n), jac(static_cast<size_t>(n) * nx);
+  const double* params[] = {best.data()};
+  double* jacs[] = {jac.data()};
+  std::vector<double> values = space.values(best.data());
+  const int np = static_cast<int>(values.size());
+  std::vector<double> sd(np, kNaN);
+  std::vector<bool> at_bound(np, false);
+  Eigen::MatrixXd tm(np, nx);
+  std::vector<double> xp = best;
+  for (int j = 0; j < nx; ++j) {
+    const double h = 1e-6 * std::max(1.0, std::abs(best[j]));
+    xp[j] = best[j] + h;
+    const auto vp = space.values(xp.data());
+    xp[j] = best[j] - h;
+    const auto vm = space.values(xp.data());
+    xp[j] = best[j];
+    for (int i = 0; i < np; ++i) tm(i, j) = (vp[i] - vm[i]) / (2.0 * h);
+  }
+  for (int i = 0; i < np; ++i) {
+    for (int j = 0; j < nx; ++j) {
+      const double tol = 1e-6 * std::max(1.0, space.hi[j] - space.lo[j]);
+      const bool on = best[j] <= space.lo[j] + tol || best[j] >= space.hi[j] - tol;
+      if (on && std::abs(tm(i, j)) > 0) at_bound[i] = true;
+    }
+  }
+  if (cost.Evaluate(params, r.data(), jacs)) {
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jm(
+        jac.data(), n, nx);
+    double sse = 0;
+    for (double v : r) sse += v * v;
+    const double s2 = sse / std::max(1, n - nx);
+    const Eigen::MatrixXd jtj = jm.transpose() * jm;
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(jtj, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const auto& sv = svd.singularValues();
+    const double cutoff = 1e-12 * (sv.size() ? sv(0) : 0.0);
+    bool singular = false;
+    Eigen::VectorXd inv(sv.size());
+    for (int i = 0; i < sv.size(); ++i) {
+      if (sv(i) > cutoff && sv(i) > 0) inv(i) = 1.0 / sv(i);
+      else {
+        inv(i) = 0.0;
+        singular = true;
+      }
+    }
+    const Eigen::MatrixXd cx = s2 * svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
+    const Eigen::MatrixXd cp = tm * cx * tm.transpose();
+    for (int i = 0; i < np; ++i) {
+      if (!singular && cp(i, i) >= 0) sd[i] = std::sqrt(cp(i, i));
+      else if (cp(i, i) >= 0) sd[i] = std::sqrt(cp(i, i));  // pseudo-inverse: a lower bound
+    }
+  }
+  for (int i = 0; i < np; ++i) {
+    Param p;
+    p.name = space.pname[i];
+    p.unit = space.punit[i];
+    p.value = values[i];
+    p.std_error = sd[i];
+    p.at_bound = at_bound[i];
+    // Reported bounds: the internal box mapped through T's dominant coordinate.
+    int jmax = 0;
+    for (int j = 1; j < nx; ++j) {
+      if (std::abs(tm(i, j)) > std::abs(tm(i, jmax))) jmax = j;
+    }
+    std::vector<double> lo = best, hi = best;
+    lo[jmax] = space.lo[jmax];
+    hi[jmax] = space.hi[jmax];
+    const double a = space.values(lo.data())[i], b = space.values(hi.data())[i];
+    p.lower = std::min(a, b);
+    p.upper = std::max(a, b);
+    f.params.push_back(p);
+  }
+  return out;
+}
+
+}  // namespace colonsim::calibration::detail

@@ -1,0 +1,249 @@
+// Constitutive kernels and homogeneous-test simulation (colonsim/calibration.hpp).
+#include <algorithm>
+#include <cmath>
+
+#include "calibration/internal.hpp"
+#include "colonsim/calibration.hpp"
+
+namespace colonsim::calibration {
+
+namespace {
+
+/// f(x) = k1/(2 k2) [exp(k2 x²) − 1] and its derivatives f' = k1 x e^{k2 x²},
+/// f'' = k1 (1 + 2 k2 x²) e^{k2 x²}; limit k1 x²/2 as k2 → 0.
+double exp_energy(double k1, double k2, double x) {
+  if (std::abs(k2) < 1e-12) return 0.5 * k1 * x * x;
+  return k1 / (2.0 * k2) * std::expm1(k2 * x * x);
+}
+double exp_energy_d1(double k1, double k2, double x) { return k1 * x * std::exp(k2 * x * x); }
+double exp_energy_d2(double k1, double k2, double x) {
+  return k1 * (1.0 + 2.0 * k2 * x * x) * std::exp(k2 * x * x);
+}
+
+bool stiffening_on(const Model& m) { return m.effect == "strain_stiffening"; }
+bool fibre_on(const Model& m, bool fibre) { return fibre && m.effect == "anisotropy"; }
+
+}  // namespace
+
+std::string to_string(Mode mode) {
+  switch (mode) {
+    case Mode::uniaxial: return "uniaxial";
+    case Mode::equibiaxial: return "equibiaxial";
+    case Mode::pure_shear: return "pure_shear";
+  }
+  return "uniaxial";
+}
+
+std::optional<Mode> mode_from_string(const std::string& name) {
+  if (name == "uniaxial") return Mode::uniaxial;
+  if (name == "equibiaxial") return Mode::equibiaxial;
+  if (name == "pure_shear") return Mode::pure_shear;
+  return std::nullopt;
+}
+
+double lateral_stretch(Mode mode, double stretch) {
+  switch (mode) {
+    case Mode::uniaxial: return 1.0 / std::sqrt(stretch);
+    case Mode::equibiaxial: return stretch;
+    case Mode::pure_shear: return 1.0;
+  }
+  return 1.0;
+}
+
+const std::vector<std::string>& effect_names() {
+  static const std::vector<std::string> kNames = {"viscoelastic", "strain_stiffening", "mullins",
+                                                  "anisotropy",   "slack",             "compliance"};
+  return kNames;
+}
+
+bool is_effect_name(const std::string& name) {
+  const auto& n = effect_names();
+  return std::find(n.begin(), n.end(), name) != n.end();
+}
+
+bool is_measurement_effect(const std::string& name) {
+  return name == "slack" || name == "compliance";
+}
+
+double strain_energy(const Model& m, double l1, double l2, bool fibre) {
+  const double l3 = 1.0 / (l1 * l2);
+  const double i1 = l1 * l1 + l2 * l2 + l3 * l3;
+  const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
+  double w = m.c10_pa * (i1 - 3.0) + m.c01_pa * (i2 - 3.0) + m.c11_pa * (i1 - 3.0) * (i2 - 3.0);
+  if (stiffening_on(m)) w += exp_energy(m.k1_pa, m.k2, i1 - 3.0);
+  if (fibre_on(m, fibre)) {
+    const double x = l1 * l1 - 1.0;
+    if (x > 0.0) w += exp_energy(m.k1_pa, m.k2, x);
+  }
+  return w;
+}
+
+double nominal_stress(const Model& m, double l1, double l2, bool fibre) {
+  const double l3 = 1.0 / (l1 * l2);
+  const double i1 = l1 * l1 + l2 * l2 + l3 * l3;
+  const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
+  double w1 = m.c10_pa + m.c11_pa * (i2 - 3.0);
+  const double w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
+  if (stiffening_on(m)) w1 += exp_energy_d1(m.k1_pa, m.k2, i1 - 3.0);
+  // ∂I1/∂λ1 = 2(λ1 − λ3²/λ1), ∂I2/∂λ1 = −2λ1⁻³ + 2λ3⁻²/λ1 (λ3 = 1/(λ1λ2)).
+  const double di1 = 2.0 * (l1 - l3 * l3 / l1);
+  const double di2 = -2.0 / (l1 * l1 * l1) + 2.0 / (l3 * l3 * l1);
+  double p = w1 * di1 + w2 * di2;
+  if (fibre_on(m, fibre)) {
+    const double x = l1 * l1 - 1.0;
+    if (x > 0.0) p += exp_energy_d1(m.k1_pa, m.k2, x) * 2.0 * l1;
+  }
+  return p;
+}
+
+double uniaxial_tangent(const Model& m, double l) {
+  // P = 2(λ − λ⁻²)(W1 + W2/λ); I1 = λ² + 2/λ, I2 = 2λ + λ⁻²; I1' = 2a, I2' = 2a/λ.
+  const double a = l - 1.0 / (l * l);
+  const double da = 1.0 + 2.0 / (l * l * l);
+  const double i1 = l * l + 2.0 / l, i2 = 2.0 * l + 1.0 / (l * l);
+  const double di1 = 2.0 * a, di2 = 2.0 * a / l;
+  double w1 = m.c10_pa + m.c11_pa * (i2 - 3.0);
+  double dw1 = m.c11_pa * di2;
+  const double w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
+  const double dw2 = m.c11_pa * di1;
+  if (stiffening_on(m)) {
+    w1 += exp_energy_d1(m.k1_pa, m.k2, i1 - 3.0);
+    dw1 += exp_energy_d2(m.k1_pa, m.k2, i1 - 3.0) * di1;
+  }
+  const double b = w1 + w2 / l;
+  const double db = dw1 + dw2 / l - w2 / (l * l);
+  return 2.0 * (da * b + a * db);
+}
+
+namespace detail {
+
+bool fibre_test(const Model& m, const std::string& orientation) {
+  return m.effect == "anisotropy" && !m.fibre_orientation.empty() &&
+         orientation == m.fibre_orientation;
+}
+
+/// Elastic stress along the load at true stretch λ.
+double elastic_stress(const Model& m, Mode mode, double l, bool fibre) {
+  return nominal_stress(m, l, lateral_stretch(mode, l), fibre);
+}
+
+/// Solves λ + P(λ)/K = λ_meas for λ (compliance), safeguarded Newton on a bracket.
+double true_stretch_compliance(const Model& m, Mode mode, double lm, bool fibre) {
+  const double k = m.series_modulus_pa;
+  if (!(k < std::numeric_limits<double>::infinity())) return lm;
+  double lo = std::min(1.0, lm), hi = std::max(1.0, lm);
+  auto g = [&](double l) { return l + elastic_stress(m, mode, l, fibre) / k - lm; };
+  double x = lm;
+  double gx = g(x);
+  for (int it = 0; it < 60 && std::abs(gx) > 1e-13; ++it) {
+    if (gx > 0) hi = x;
+    else lo = x;
+    const double h = 1e-7 * std::max(1.0, std::abs(x));
+    const double slope = (g(x + h) - g(x - h)) / (2.0 * h);
+    double xn = slope > 0 ? x - gx / slope : 0.5 * (lo + hi);
+    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
+    x = xn;
+    gx = g(x);
+    if (hi - lo < 1e-14) break;
+  }
+  return x;
+}
+
+}  // namespace detail
+
+Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
+  const size_t n = test.stretch.size();
+  std::vector<double> out(n, 0.0);
+  const bool fibre = detail::fibre_test(m, test.orientation);
+  std::vector<double> lam(n), pe(n);
+  for (size_t i = 0; i < n; ++i) {
+    double l = test.stretch[i];
+    if (m.effect == "slack") l = l / m.slack_stretch;
+    if (m.effect == "compliance") l = detail::true_stretch_compliance(m, test.mode, l, fibre);
+    if (!(l > 0.0)) return Error{"invalid_model", "non-positive stretch"};
+    lam[i] = l;
+    pe[i] = (m.effect == "slack" && l < 1.0) ? 0.0 : detail::elastic_stress(m, test.mode, l, fibre);
+  }
+  if (m.effect == "mullins") {
+    double wmax = 0.0;
+    const double r = m.mullins_r, mm = m.mullins_m_pa;
+    for (size_t i = 0; i < n; ++i) {
+      const double w = strain_energy(m, lam[i], lateral_stretch(test.mode, lam[i]), fibre);
+      wmax = std::max(wmax, w);
+      const double eta = 1.0 - std::erf((wmax - w) / mm) / r;
+      out[i] = eta * pe[i];
+    }
+  } else if (m.effect == "viscoelastic" && test.has_time) {
+    const size_t nt = std::min(m.prony_g.size(), m.prony_tau_s.size());
+    double ginf = 1.0;
+    for (size_t j = 0; j < nt; ++j) ginf -= m.prony_g[j];
+    std::vector<double> q(nt);
+    for (size_t j = 0; j < nt; ++j) q[j] = m.prony_g[j] * pe[0];
+    out[0] = pe[0];
+    for (size_t i = 1; i < n; ++i) {
+      const double dt = test.t_s[i] - test.t_s[i - 1];
+      const double dp = pe[i] - pe[i - 1];
+      double p = ginf * pe[i];
+      for (size_t j = 0; j < nt; ++j) {
+        const double x = dt / m.prony_tau_s[j];
+        const double decay = std::exp(-x);
+        const double avg = x > 1e-8 ? -std::expm1(-x) / x : 1.0 - 0.5 * x;
+        q[j] = decay * q[j] + m.prony_g[j] * avg * dp;
+        p += q[j];
+      }
+      out[i] = p;
+    }
+  } else {
+    out = pe;
+  }
+  for (double v : out) {
+    if (!std::isfinite(v)) return Error{"invalid_model", "stress is not finite"};
+  }
+  return out;
+}
+
+Result<std::vector<double>> predict(const Model& model, const Protocol& protocol) {
+  Model m = model;
+  if (is_measurement_effect(m.effect)) m.effect = "none";
+  TestData t;
+  t.mode = protocol.mode;
+  t.orientation = protocol.orientation;
+  t.stretch = protocol.stretch;
+  t.has_time = !protocol.t_s.empty();
+  t.t_s = protocol.t_s;
+  if (!t.has_time) {
+    t.t_s.resize(t.stretch.size());
+    for (size_t i = 0; i < t.t_s.size(); ++i) t.t_s[i] = static_cast<double>(i);
+  }
+  if (t.t_s.size() != t.stretch.size()) {
+    return Error{"invalid_model", "t_s and stretch differ in length"};
+  }
+  return simulate(m, t);
+}
+
+MaterialSpec to_material_spec(const Model& material, const std::string& name) {
+  MaterialSpec s;
+  s.name = name;
+  s.model = "mooney-rivlin-3";
+  s.c10_pa = material.c10_pa;
+  s.c01_pa = material.c01_pa;
+  s.c11_pa = material.c11_pa;
+  s.effect = is_measurement_effect(material.effect) ? "none" : material.effect;
+  if (s.effect == "viscoelastic") {
+    s.prony_g = material.prony_g;
+    s.prony_tau_s = material.prony_tau_s;
+  } else if (s.effect == "strain_stiffening" || s.effect == "anisotropy") {
+    s.k1_pa = material.k1_pa;
+    s.k2 = material.k2;
+    if (s.effect == "anisotropy") {
+      s.fibre_axis =
+          material.fibre_orientation.find("circ") != std::string::npos ? "circumferential" : "axial";
+    }
+  } else if (s.effect == "mullins") {
+    s.mullins_r = material.mullins_r;
+    s.mullins_m_pa = material.mullins_m_pa;
+  }
+  return s;
+}
+
+}  // namespace colonsim::calibration

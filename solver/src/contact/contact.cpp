@@ -1,0 +1,332 @@
+#include "colonsim/contact.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+namespace colonsim::contact {
+
+using Eigen::Vector3d;
+
+Vector3d closest_point_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
+                                const Vector3d& c) {
+  // Ericson (2005) §5.1.5, ClosestPtPointTriangle, returning barycentric weights.
+  const Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return {1, 0, 0};
+  const Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return {0, 1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    const double v = d1 / (d1 - d3);
+    return {1 - v, v, 0};
+  }
+  const Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return {0, 0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    const double w = d2 / (d2 - d6);
+    return {1 - w, 0, w};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0, 1 - w, w};
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  const double v = vb * denom, w = vc * denom;
+  return {1 - v - w, v, w};
+}
+
+void closest_segment_segment(const Vector3d& p0, const Vector3d& p1, const Vector3d& q0,
+                             const Vector3d& q1, double& s, double& u) {
+  // Ericson (2005) §5.1.9, ClosestPtSegmentSegment.
+  constexpr double kEps = 1e-30;
+  const Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  if (a <= kEps && e <= kEps) {
+    s = u = 0.0;
+    return;
+  }
+  if (a <= kEps) {
+    s = 0.0;
+    u = std::clamp(f / e, 0.0, 1.0);
+    return;
+  }
+  const double c = d1.dot(r);
+  if (e <= kEps) {
+    u = 0.0;
+    s = std::clamp(-c / a, 0.0, 1.0);
+    return;
+  }
+  const double b = d1.dot(d2), denom = a * e - b * b;
+  s = denom > 0.0 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+  u = (b * s + f) / e;
+  if (u < 0.0) {
+    u = 0.0;
+    s = std::clamp(-c / a, 0.0, 1.0);
+  } else if (u > 1.0) {
+    u = 1.0;
+    s = std::clamp((b - c) / a, 0.0, 1.0);
+  }
+}
+
+Closest closest_segment_triangle(const Vector3d& a0, const Vector3d& a1, const Vector3d& y0,
+                                 const Vector3d& y1, const Vector3d& y2) {
+  // For a segment that does not cross the triangle, the minimum lies at an end point against
+  // the face, or on an edge against the segment.
+  Closest best;
+  best.distance = std::numeric_limits<double>::infinity();
+  auto consider = [&](double s, const Vector3d& w) {
+    const Vector3d p = (1 - s) * a0 + s * a1;
+    const Vector3d q = w[0] * y0 + w[1] * y1 + w[2] * y2;
+    const double d = (p - q).norm();
+    if (d < best.distance) best = {d, s, w};
+  };
+  consider(0.0, closest_point_triangle(a0, y0, y1, y2));
+  consider(1.0, closest_point_triangle(a1, y0, y1, y2));
+  const Vector3d* ys[3] = {&y0, &y1, &y2};
+  for (int e = 0; e < 3; ++e) {
+    double s, u;
+    closest_segment_segment(a0, a1, *ys[e], *ys[(e + 1) % 3], s, u);
+    Vector3d w = Vector3d::Zero();
+    w[e] = 1 - u;
+    w[(e + 1) % 3] = u;
+    consider(s, w);
+  }
+  return best;
+}
+
+double pair_energy(const std::array<Vector3d, 2>& a, const std::array<Vector3d, 3>& y,
+                   double offset, double k, std::array<Vector3d, 2>* ga,
+                   std::array<Vector3d, 3>* gy) {
+  const Closest c = closest_segment_triangle(a[0], a[1], y[0], y[1], y[2]);
+  const double g = c.distance - offset;
+  if (ga) ga->fill(Vector3d::Zero());
+  if (gy) gy->fill(Vector3d::Zero());
+  if (g >= 0.0) return 0.0;
+  if (ga && gy && c.distance > 0.0) {
+    const Vector3d p = (1 - c.s) * a[0] + c.s * a[1];
+    const Vector3d q = c.w[0] * y[0] + c.w[1] * y[1] + c.w[2] * y[2];
+    const Vector3d n = (p - q) / c.distance;
+    (*ga)[0] = k * g * (1 - c.s) * n;
+    (*ga)[1] = k * g * c.s * n;
+    for (int i = 0; i < 3; ++i) (*gy)[i] = -k * g * c.w[i] * n;
+  }
+  return 0.5 * k * g * g;
+}
+
+PairForces pair_forces(const std::array<Vector3d, 5>& x, const std::array<Vector3d, 5>& v,
+                       const std::array<double, 5>& m, const Params& p) {
+  PairForces out;
+  for (auto& f : out.fc) f.setZero();
+  for (auto& f : out.fd) f.setZero();
+  const Closest c = closest_segment_triangle(x[0], x[1], x[2], x[3], x[4]);
+  out.gap_m = c.distance - p.offset_m;
+  out.w = c.w;
+  out.s = c.s;
+  if (out.gap_m >= 0.0) return out;
+  const std::array<double, 5> wt = {1 - c.s, c.s, -c.w[0], -c.w[1], -c.w[2]};
+  Vector3d n;
+  if (c.distance > 1e-12) {
+    Vector3d d = Vector3d::Zero();
+    for (int i = 0; i < 5; ++i) d += wt[i] * x[i];
+    n = d / c.distance;
+  } else {
+    n = (x[3] - x[2]).cross(x[4] - x[2]).normalized();  // inward normal of the triangle
+  }
+  const double k = p.stiffness_n_m;
+  const double fel = -k * out.gap_m;
+  out.energy_j = 0.5 * k * out.gap_m * out.gap_m;
+  Vector3d vrel = Vector3d::Zero();
+  for (int i = 0; i < 5; ++i) vrel += wt[i] * v[i];
+  const double vn = vrel.dot(n);
+  const double m_rod = wt[0] * m[0] + wt[1] * m[1];
+  const double m_wall = -(wt[2] * m[2] + wt[3] * m[3] + wt[4] * m[4]);
+  const double meff = m_rod * m_wall / std::max(m_rod + m_wall, 1e-300);
+  const double cdamp = 2.0 * p.damping_ratio * std::sqrt(k * meff);
+  const double fn = std::max(0.0, fel - cdamp * vn);
+  out.normal_force_n = fn;
+  Vector3d fdis = (fn - fel) * n;
+  if (p.friction > 0.0) {
+    const Vector3d vt = vrel - vn * n;
+    const double eps = p.slip_velocity_m_s;
+    fdis += (-p.friction * fn / std::sqrt(vt.squaredNorm() + eps * eps)) * vt;
+  }
+  for (int i = 0; i < 5; ++i) {
+    out.fc[i] = (wt[i] * fel) * n;
+    out.fd[i] = wt[i] * fdis;
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+RodWallContact::RodWallContact(int rod_first, int n_rod, int wall_first,
+                               const std::vector<std::array<int, 3>>& triangles, int n_wall,
+                               Params p)
+    : rod_first_(rod_first), n_rod_(n_rod), wall_first_(wall_first), n_wall_(n_wall), p_(p) {
+  tri_.reserve(triangles.size());
+  for (const auto& t : triangles)
+    tri_.push_back({t[0] + wall_first, t[1] + wall_first, t[2] + wall_first});
+}
+
+namespace {
+struct Box {
+  Vector3d lo, hi;
+};
+bool overlap(const Box& a, const Box& b) {
+  return (a.lo.array() <= b.hi.array()).all() && (b.lo.array() <= a.hi.array()).all();
+}
+long long cell_key(long long i, long long j, long long k) {
+  return (i & 0x1fffff) | ((j & 0x1fffff) << 21) | ((k & 0x1fffff) << 42);
+}
+}  // namespace
+
+std::vector<std::pair<int, int>> RodWallContact::hashed_pairs(const std::vector<Vec3>& x) const {
+  const double inflate = p_.offset_m + p_.margin_m;
+  const int nseg = n_rod_ - 1;
+  std::vector<Box> seg(static_cast<size_t>(nseg));
+  double lmax = 0.0;
+  for (int s = 0; s < nseg; ++s) {
+    const Vec3& a = x[rod_first_ + s];
+    const Vec3& b = x[rod_first_ + s + 1];
+    seg[s] = {a.cwiseMin(b).array() - inflate, a.cwiseMax(b).array() + inflate};
+    lmax = std::max(lmax, (seg[s].hi - seg[s].lo).maxCoeff());
+  }
+  const double cell = std::max(lmax, 1e-6);
+  auto idx = [cell](double v) { return static_cast<long long>(std::floor(v / cell)); };
+  std::unordered_map<long long, std::vector<int>> grid;
+  for (int s = 0; s < nseg; ++s) {
+    for (long long i = idx(seg[s].lo.x()); i <= idx(seg[s].hi.x()); ++i)
+      for (long long j = idx(seg[s].lo.y()); j <= idx(seg[s].hi.y()); ++j)
+        for (long long k = idx(seg[s].lo.z()); k <= idx(seg[s].hi.z()); ++k)
+          grid[cell_key(i, j, k)].push_back(s);
+  }
+  std::vector<std::pair<int, int>> out;
+  std::vector<int> stamp(static_cast<size_t>(nseg), -1);
+  for (int t = 0; t < static_cast<int>(tri_.size()); ++t) {
+    const Vec3 &y0 = x[tri_[t][0]], &y1 = x[tri_[t][1]], &y2 = x[tri_[t][2]];
+    const Box tb{y0.cwiseMin(y1).cwiseMin(y2), y0.cwiseMax(y1).cwiseMax(y2)};
+    for (long long i = idx(tb.lo.x()); i <= idx(tb.hi.x()); ++i)
+      for (long long j = idx(tb.lo.y()); j <= idx(tb.hi.y()); ++j)
+        for (long long k = idx(tb.lo.z()); k <= idx(tb.hi.z()); ++k) {
+          auto it = grid.find(cell_key(i, j, k));
+          if (it == grid.end()) continue;
+          for (int s : it->second) {
+            if (stamp[s] == t) continue;
+            stamp[s] = t;
+            if (overlap(seg[s], tb)) out.emplace_back(s, t);
+          }
+        }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<std::pair<int, int>> RodWallContact::brute_force_pairs(
+    const std::vector<Vec3>& x) const {
+  const double inflate = p_.offset_m + p_.margin_m;
+  std::vector<std::pair<int, int>> out;
+  for (int s = 0; s + 1 < n_rod_; ++s) {
+    const Vec3& a = x[rod_first_ + s];
+    const Vec3& b = x[rod_first_ + s + 1];
+    const Box sb{a.cwiseMin(b).array() - inflate, a.cwiseMax(b).array() + inflate};
+    for (int t = 0; t < static_cast<int>(tri_.size()); ++t) {
+      const Vec3 &y0 = x[tri_[t][0]], &y1 = x[tri_[t][1]], &y2 = x[tri_[t][2]];
+      if (overlap(sb, {y0.cwiseMin(y1).cwiseMin(y2), y0.cwiseMax(y1).cwiseMax(y2)}))
+        out.emplace_back(s, t);
+    }
+  }
+  return out;
+}
+
+Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
+  const auto& x = ctx.nodes->x;
+  bool need = !built_;
+  if (!need) {
+    double dr = 0.0, dw = 0.0;
+    for (int i = 0; i < n_rod_; ++i)
+      dr = std::max(dr, (x[rod_first_ + i] - x_ref_[i]).squaredNorm());
+    for (int i = 0; i < n_wall_; ++i)
+      dw = std::max(dw, (x[wall_first_ + i] - x_ref_[n_rod_ + i]).squaredNorm());
+    need = std::sqrt(dr) + std::sqrt(dw) > p_.margin_m;
+  }
+  if (need) {
+    pairs_ = hashed_pairs(x);
+    x_ref_.resize(static_cast<size_t>(n_rod_ + n_wall_));
+    for (int i = 0; i < n_rod_; ++i) x_ref_[i] = x[rod_first_ + i];
+    for (int i = 0; i < n_wall_; ++i) x_ref_[n_rod_ + i] = x[wall_first_ + i];
+    std::vector<int> nodes;
+    nodes.reserve(pairs_.size() * 5);
+    for (const auto& [s, t] : pairs_) {
+      nodes.insert(nodes.end(),
+                   {rod_first_ + s, rod_first_ + s + 1, tri_[t][0], tri_[t][1], tri_[t][2]});
+    }
+    gather_.build(ctx.nodes->size(), nodes, 5);
+    const size_t n = pairs_.size();
+    fc_.resize(n);
+    fd_.resize(n);
+    e_item_.resize(n);
+    pen_item_.resize(n);
+    fn_item_.resize(n);
+    k_item_.resize(n);
+    built_ = true;
+    ++rebuilds_;
+  }
+  return Ok{};
+}
+
+void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {
+  const NodeArrays& nd = *ctx.nodes;
+  for (std::size_t q = begin; q < end; ++q) {
+    const auto [s, t] = pairs_[q];
+    const std::array<int, 5> id = {rod_first_ + s, rod_first_ + s + 1, tri_[t][0], tri_[t][1],
+                                   tri_[t][2]};
+    std::array<Vec3, 5> x, v;
+    std::array<double, 5> m;
+    for (int i = 0; i < 5; ++i) {
+      x[i] = nd.x[id[i]];
+      v[i] = nd.v[id[i]];
+      m[i] = nd.mass[id[i]];
+    }
+    const PairForces pf = pair_forces(x, v, m, p_);
+    fc_[q] = pf.fc;
+    fd_[q] = pf.fd;
+    e_item_[q] = pf.energy_j;
+    pen_item_[q] = std::max(0.0, -pf.gap_m);
+    fn_item_[q] = pf.normal_force_n;
+    // Gershgorin bound of the pair's penalty stiffness k (w ⊗ w): 2k per node; counted while
+    // the pair is within half the skin so that dt shrinks before contact starts.
+    k_item_[q] = pf.gap_m < 0.5 * p_.margin_m ? 2.0 * p_.stiffness_n_m : 0.0;
+  }
+}
+
+Result<Ok> RodWallContact::finish(const StepContext& /*ctx*/) {
+  energy_ = normal_force_ = max_pen_ = 0.0;
+  active_ = 0;
+  for (std::size_t q = 0; q < pairs_.size(); ++q) {
+    energy_ += e_item_[q];
+    normal_force_ += fn_item_[q];
+    max_pen_ = std::max(max_pen_, pen_item_[q]);
+    if (pen_item_[q] > 0.0) ++active_;
+  }
+  if (!std::isfinite(energy_)) return Error{"nan", "contact force is not finite"};
+  if (max_pen_ > 0.5 * p_.offset_m) {
+    return Error{"penetration", "scope penetrates the colon wall by more than half its radius"};
+  }
+  return Ok{};
+}
+
+void RodWallContact::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
+                            const ForceTarget& out) const {
+  if (pairs_.empty()) return;
+  gather_.add_vec3(fc_[0].data(), n0, n1, out.conservative);
+  gather_.add_vec3(fd_[0].data(), n0, n1, out.dissipative);
+  if (ctx.want_stiffness && out.stiffness)
+    gather_.add_item_scalar(k_item_.data(), n0, n1, out.stiffness);
+}
+
+}  // namespace colonsim::contact

@@ -1,0 +1,285 @@
+#include "colonsim/integrator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace colonsim {
+
+double EnergyReport::kinetic_total() const {
+  double s = 0.0;
+  for (double v : kinetic_j) s += v;
+  return s;
+}
+
+double EnergyReport::internal_total() const {
+  double s = 0.0;
+  for (double v : internal_j) s += v;
+  return s;
+}
+
+Integrator::Integrator(Model& model, IntegratorSettings settings) : m_(model), s_(settings) {
+  s_.threads = std::max(1, s_.threads);
+  s_.chunk = std::max<std::size_t>(1, s_.chunk);
+  s_.dt_update_interval = std::max(1, s_.dt_update_interval);
+}
+
+Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
+  const std::size_t n = m_.nodes.size();
+  StepContext ctx;
+  ctx.t_s = t_;
+  ctx.dt_s = dt_;
+  ctx.step = steps_;
+  ctx.want_stiffness = want_stiffness;
+  ctx.nodes = &m_.nodes;
+  for (auto& c : m_.forces) {
+    auto r = c->prepare(ctx);
+    if (!r) return r.error();
+  }
+  const std::size_t chunk = s_.chunk;
+  auto& forces = m_.forces;
+#pragma omp parallel num_threads(s_.threads)
+  {
+    for (auto& c : forces) {
+      const std::size_t ni = c->num_items();
+      const long nch = static_cast<long>((ni + chunk - 1) / chunk);
+#pragma omp for schedule(static)
+      for (long ch = 0; ch < nch; ++ch) {
+        const std::size_t b = static_cast<std::size_t>(ch) * chunk;
+        c->compute(ctx, b, std::min(ni, b + chunk));
+      }
+    }
+  }
+  for (auto& c : m_.forces) {
+    auto r = c->finish(ctx);
+    if (!r) return r.error();
+  }
+  const long nch = static_cast<long>((n + chunk - 1) / chunk);
+  double* kp = want_stiffness ? k_.data() : nullptr;
+#pragma omp parallel for schedule(static) num_threads(s_.threads)
+  for (long ch = 0; ch < nch; ++ch) {
+    const std::size_t b = static_cast<std::size_t>(ch) * chunk, e = std::min(n, b + chunk);
+    for (std::size_t i = b; i < e; ++i) {
+      fc_[i].setZero();
+      fd_[i].setZero();
+      fext_[i].setZero();
+      if (kp != nullptr) kp[i] = 0.0;
+    }
+    for (const auto& c : forces) {
+      ForceTarget out;
+      out.conservative = c->kind() == ForceKind::kExternal ? fext_.data() : fc_.data();
+      out.dissipative = fd_.data();
+      out.stiffness = kp;
+      c->gather(ctx, b, e, out);
+    }
+    for (std::size_t i = b; i < e; ++i) f_[i] = fc_[i] + fd_[i] + fext_[i];
+  }
+  return Ok{};
+}
+
+Result<Ok> Integrator::update_stable_dt() {
+  const std::size_t n = m_.nodes.size();
+  auto& mass = m_.nodes.mass;
+  const double two_s = 2.0 * s_.dt_safety;
+  double w2max = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (constrained_[i] == 2 || !(k_[i] > 0.0)) continue;  // 2: fully fixed or driven
+    if (s_.mass_scaling_dt_s > 0.0) {
+      const double need = k_[i] * (s_.mass_scaling_dt_s / two_s) * (s_.mass_scaling_dt_s / two_s);
+      if (need > mass[i]) {
+        added_mass_ += need - mass[i];
+        mass[i] = need;
+      }
+    }
+    w2max = std::max(w2max, k_[i] / mass[i]);
+  }
+  if (!std::isfinite(w2max)) return Error{"nan", "stable time step: stiffness is not finite"};
+  dt_stable_ = w2max > 0.0 ? two_s / std::sqrt(w2max) : s_.dt_max_s;
+  if (!std::isfinite(dt_stable_))
+    return Error{"invalid_model", "no stiffness and no dt_max_s: the time step is undefined"};
+  if (dt_stable_ < s_.dt_min_s)
+    return Error{"dt_collapse", "stable time step " + std::to_string(dt_stable_) +
+                                    " s fell below dt_min_s " + std::to_string(s_.dt_min_s) + " s"};
+  return Ok{};
+}
+
+Result<Ok> Integrator::initialize() {
+  const std::size_t n = m_.nodes.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(m_.nodes.mass[i] > 0.0))
+      return Error{"invalid_model", "node " + std::to_string(i) + " has no mass"};
+  }
+  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_, &r_prev_, &v_prev_})
+    a->assign(n, Vec3::Zero());
+  k_.assign(n, 0.0);
+  constrained_.assign(n, 0);
+  for (int i : m_.fixed_nodes) constrained_.at(i) = 2;
+  for (const auto& p : m_.prescribed)
+    for (int i : p.nodes) constrained_.at(i) = p.axis.isZero() ? char{2} : std::max(constrained_.at(i), char{1});
+  for (const auto& d : m_.direction_constraints)
+    for (int i : d.nodes) constrained_.at(i) = std::max(constrained_.at(i), char{1});
+  t_ = 0.0;
+  steps_ = 0;
+  dt_prev_ = 0.0;
+  dt_ = 0.0;
+  auto r = evaluate_forces(true);
+  if (!r) return r;
+  r = update_stable_dt();
+  if (!r) return r;
+  dt_ = std::min(dt_stable_, s_.dt_max_s);
+  v_prev_ = m_.nodes.v;
+  // Energies at t = 0.
+  last_ = EnergyReport{};
+  const std::size_t nb = m_.body_names.size();
+  last_.kinetic_j.assign(nb, 0.0);
+  last_.internal_j.assign(nb, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    last_.kinetic_j[m_.nodes.body[i]] += 0.5 * m_.nodes.mass[i] * m_.nodes.v[i].squaredNorm();
+  fill_potentials(last_);
+  e0_ = last_.kinetic_total() + last_.internal_total() + last_.contact_j;
+  last_.initial_j = e0_;
+  damping_j_ = ext_work_j_ = 0.0;
+  initialized_ = true;
+  return Ok{};
+}
+
+void Integrator::fill_potentials(EnergyReport& e) const {
+  e.contact_j = 0.0;
+  for (const auto& c : m_.forces) {
+    if (c->kind() == ForceKind::kInternal && c->body() >= 0 &&
+        static_cast<std::size_t>(c->body()) < e.internal_j.size())
+      e.internal_j[c->body()] += c->potential_energy();
+    else if (c->kind() == ForceKind::kContact)
+      e.contact_j += c->potential_energy();
+  }
+}
+
+Result<Ok> Integrator::step() {
+  if (!initialized_) {
+    auto r = initialize();
+    if (!r) return r;
+  }
+  auto& nd = m_.nodes;
+  const std::size_t n = nd.size();
+  const double h = steps_ == 0 ? 0.5 * dt_ : 0.5 * (dt_prev_ + dt_);
+  const double a = s_.damping_per_s;
+  const double c1 = (1.0 - 0.5 * a * h) / (1.0 + 0.5 * a * h), c2 = h / (1.0 + 0.5 * a * h);
+  const std::size_t chunk = s_.chunk;
+  const long nch = static_cast<long>((n + chunk - 1) / chunk);
+  // Pass 1: free update of v(n+1/2); v_prev_ keeps v(n-1/2).
+#pragma omp parallel for schedule(static) num_threads(s_.threads)
+  for (long ch = 0; ch < nch; ++ch) {
+    const std::size_t b = static_cast<std::size_t>(ch) * chunk, e = std::min(n, b + chunk);
+    for (std::size_t i = b; i < e; ++i) {
+      v_prev_[i] = nd.v[i];
+      nd.v[i] = c1 * nd.v[i] + (c2 / nd.mass[i]) * f_[i];
+      r_[i] = nd.v[i];  // v_free, replaced by the reaction below
+    }
+  }
+  // Pass 2 (serial, small sets): constraints on v(n+1/2).
+  for (const auto& d : m_.direction_constraints) {
+    if (!(t_ >= d.t0_s && t_ < d.t1_s)) continue;
+    for (int i : d.nodes) nd.v[i] -= nd.v[i].dot(d.direction) * d.direction;
+  }
+  const double th = t_ + 0.5 * dt_;
+  for (const auto& p : m_.prescribed) {
+    const Vec3 vp = p.velocity_m_s ? p.velocity_m_s(th) : Vec3::Zero();
+    for (int i : p.nodes) {
+      if (p.axis.isZero())
+        nd.v[i] = vp;
+      else
+        nd.v[i] += (vp.dot(p.axis) - nd.v[i].dot(p.axis)) * p.axis;
+    }
+  }
+  for (int i : m_.fixed_nodes) nd.v[i].setZero();
+  // Pass 3: reactions, energy increments over [x(n-1), x(n)], position update.
+  const std::size_t nb = m_.body_names.size();
+  const std::size_t stride = nb + 3;
+  chunk_scratch_.assign(static_cast<std::size_t>(nch) * stride, 0.0);
+  const double dtp = dt_prev_, dt = dt_;
+  bool bad = false;
+#pragma omp parallel for schedule(static) num_threads(s_.threads) reduction(|| : bad)
+  for (long ch = 0; ch < nch; ++ch) {
+    const std::size_t b = static_cast<std::size_t>(ch) * chunk, e = std::min(n, b + chunk);
+    double* acc = &chunk_scratch_[static_cast<std::size_t>(ch) * stride];
+    for (std::size_t i = b; i < e; ++i) {
+      const double m = nd.mass[i];
+      const Vec3 vm = v_prev_[i], vp = nd.v[i];
+      const Vec3 vfree = r_[i];
+      const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vfree);
+      const Vec3 r = constrained_[i] != 0 ? Vec3((m / h) * (vp - vfree)) : Vec3::Zero();
+      r_[i] = r;
+      const Vec3 dx = dtp * vm;  // x(n) - x(n-1)
+      acc[nd.body[i]] += 0.5 * m * vm.dot(vp);
+      acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + 0.5 * (r_prev_[i] + r).dot(dx);
+      acc[nb + 1] -= 0.5 * (fdis_prev_[i] + fdis).dot(dx);
+      fext_prev_[i] = fext_[i];
+      fdis_prev_[i] = fdis;
+      r_prev_[i] = r;
+      nd.x[i] += dt * vp;
+      if (!std::isfinite(nd.x[i].x() + nd.x[i].y() + nd.x[i].z())) bad = true;
+    }
+  }
+  EnergyReport rep;
+  rep.t_s = t_;
+  rep.kinetic_j.assign(nb, 0.0);
+  rep.internal_j.assign(nb, 0.0);
+  double dw = 0.0, dd = 0.0;
+  for (long ch = 0; ch < nch; ++ch) {
+    const double* acc = &chunk_scratch_[static_cast<std::size_t>(ch) * stride];
+    for (std::size_t k = 0; k < nb; ++k) rep.kinetic_j[k] += acc[k];
+    dw += acc[nb];
+    dd += acc[nb + 1];
+  }
+  ext_work_j_ += dw;
+  damping_j_ += dd;
+  fill_potentials(rep);  // potentials of the evaluation at x(n)
+  rep.damping_j = damping_j_;
+  rep.external_work_j = ext_work_j_;
+  rep.initial_j = e0_;
+  const double etot = rep.kinetic_total() + rep.internal_total() + rep.contact_j + damping_j_;
+  const double scale = std::max({std::abs(ext_work_j_), std::abs(etot), std::abs(e0_), 1e-300});
+  rep.balance_error = std::abs(etot - ext_work_j_ - e0_) / scale;
+  last_ = std::move(rep);
+  if (bad) return Error{"nan", "non-finite node position at t = " + std::to_string(t_) + " s"};
+
+  t_ += dt_;
+  ++steps_;
+  dt_prev_ = dt_;
+  const bool update = steps_ % s_.dt_update_interval == 0;
+  auto r = evaluate_forces(update);
+  if (!r) return r;
+  if (update) {
+    r = update_stable_dt();
+    if (!r) return r;
+    dt_ = std::min(dt_stable_, s_.dt_max_s);
+  }
+  return Ok{};
+}
+
+Result<Ok> Integrator::advance_to(double t_end_s, const std::function<bool()>& after_step) {
+  if (!initialized_) {
+    auto r = initialize();
+    if (!r) return r;
+  }
+  while (t_ < t_end_s * (1.0 - 1e-12)) {
+    auto r = step();
+    if (!r) return r;
+    if (after_step && !after_step()) break;
+  }
+  return Ok{};
+}
+
+EnergyReport Integrator::energies() const { return last_; }
+
+Vec3 Integrator::reaction_force(std::size_t i) const {
+  const auto& p = m_.prescribed.at(i);
+  Vec3 s = Vec3::Zero();
+  for (int k : p.nodes) {
+    if (static_cast<std::size_t>(k) < r_prev_.size())
+      s += p.axis.isZero() ? r_prev_[k] : Vec3(r_prev_[k].dot(p.axis) * p.axis);
+  }
+  return s;
+}
+
+}  // namespace colonsim

@@ -1,0 +1,149 @@
+#include "colonsim/material.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace colonsim {
+
+Result<MooneyRivlin3> mooney_rivlin_set(const std::string& name) {
+  if (name == "he2019") return MooneyRivlin3{652.01, 42.8e3, 219.1e3};
+  if (name == "he2019-initial") return MooneyRivlin3{0.03e6, 0.03e6, 1.25e6};
+  return Error{"invalid_model", "unknown Mooney-Rivlin material set '" + name + "'"};
+}
+
+double small_strain_modulus_pa(const ShellMaterial& m) {
+  if (const auto* mr = std::get_if<MooneyRivlin3>(&m)) return 6.0 * (mr->c10_pa + mr->c01_pa);
+  return std::get<SaintVenantKirchhoff>(m).youngs_pa;
+}
+
+double small_strain_poisson(const ShellMaterial& m) {
+  if (std::holds_alternative<MooneyRivlin3>(m)) return 0.5;
+  return std::get<SaintVenantKirchhoff>(m).poisson;
+}
+
+// Variables c = (C11, C22, C12) with C12 = C21 counted once; S = J grad W, D = J H J,
+// J = diag(2, 2, 1) (E11 = (C11-1)/2, 2E12 = C12).
+bool membrane_response(const MooneyRivlin3& m, double c11, double c22, double c12, double& w,
+                       double s[3], double* tangent) {
+  const double d = c11 * c22 - c12 * c12;
+  if (!(d > 0.0)) return false;
+  const double id = 1.0 / d, id2 = id * id;
+  const double tr = c11 + c22;
+  const double i1 = tr + id, i2 = tr * id + d;
+  const double a = i1 - 3.0, b = i2 - 3.0;
+  w = m.c10_pa * a + m.c01_pa * b + m.c11_pa * a * b;
+  const double w1 = m.c10_pa + m.c11_pa * b, w2 = m.c01_pa + m.c11_pa * a;
+  const double gd[3] = {c22, c11, -2.0 * c12};  // grad d
+  const double gt[3] = {1.0, 1.0, 0.0};         // grad tr
+  double g1[3], g2[3];
+  for (int k = 0; k < 3; ++k) {
+    g1[k] = gt[k] - gd[k] * id2;
+    g2[k] = gt[k] * id - tr * gd[k] * id2 + gd[k];
+  }
+  const double jv[3] = {2.0, 2.0, 1.0};
+  for (int k = 0; k < 3; ++k) s[k] = jv[k] * (w1 * g1[k] + w2 * g2[k]);
+  if (tangent != nullptr) {
+    static constexpr double hd[3][3] = {{0, 1, 0}, {1, 0, 0}, {0, 0, -2}};  // Hessian of d
+    const double id3 = id2 * id;
+    for (int p = 0; p < 3; ++p) {
+      for (int q = 0; q < 3; ++q) {
+        const double h1 = 2.0 * gd[p] * gd[q] * id3 - hd[p][q] * id2;
+        const double h2 = -(gt[p] * gd[q] + gd[p] * gt[q]) * id2 + 2.0 * tr * gd[p] * gd[q] * id3 -
+                          tr * hd[p][q] * id2 + hd[p][q];
+        const double h = w1 * h1 + w2 * h2 + m.c11_pa * (g1[p] * g2[q] + g2[p] * g1[q]);
+        tangent[3 * p + q] = jv[p] * jv[q] * h;
+      }
+    }
+  }
+  return true;
+}
+
+bool membrane_response(const SaintVenantKirchhoff& m, double c11, double c22, double c12,
+                       double& w, double s[3], double* tangent) {
+  const double d = c11 * c22 - c12 * c12;
+  if (!(d > 0.0)) return false;
+  const double k = m.youngs_pa / (1.0 - m.poisson * m.poisson);
+  const double e[3] = {0.5 * (c11 - 1.0), 0.5 * (c22 - 1.0), c12};
+  const double g = 0.5 * (1.0 - m.poisson) * k;
+  s[0] = k * (e[0] + m.poisson * e[1]);
+  s[1] = k * (m.poisson * e[0] + e[1]);
+  s[2] = g * e[2];
+  w = 0.5 * (s[0] * e[0] + s[1] * e[1] + s[2] * e[2]);
+  if (tangent != nullptr) {
+    const double t[9] = {k, k * m.poisson, 0, k * m.poisson, k, 0, 0, 0, g};
+    for (int i = 0; i < 9; ++i) tangent[i] = t[i];
+  }
+  return true;
+}
+
+namespace {
+struct Resp {
+  bool ok;
+  double w;
+  double s[3];
+  double d[9];
+};
+Resp respond(const ShellMaterial& m, const Mat32& F, bool tangent) {
+  const Eigen::Matrix2d c = F.transpose() * F;
+  Resp r{};
+  r.ok = std::visit(
+      [&](const auto& mat) {
+        return membrane_response(mat, c(0, 0), c(1, 1), c(0, 1), r.w, r.s,
+                                 tangent ? r.d : nullptr);
+      },
+      m);
+  if (!r.ok) r.w = std::numeric_limits<double>::infinity();
+  return r;
+}
+}  // namespace
+
+double energy(const ShellMaterial& m, const Mat32& F) { return respond(m, F, false).w; }
+
+Eigen::Matrix2d second_pk_stress(const ShellMaterial& m, const Mat32& F) {
+  const Resp r = respond(m, F, false);
+  Eigen::Matrix2d s;
+  s << r.s[0], r.s[2], r.s[2], r.s[1];
+  return s;
+}
+
+Mat32 first_pk_stress(const ShellMaterial& m, const Mat32& F) {
+  return F * second_pk_stress(m, F);
+}
+
+Eigen::Matrix3d tangent_voigt(const ShellMaterial& m, const Mat32& F) {
+  const Resp r = respond(m, F, true);
+  return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r.d);
+}
+
+namespace {
+void mr3_derivs(const MooneyRivlin3& m, double i1, double i2, double& w1, double& w2) {
+  w1 = m.c10_pa + m.c11_pa * (i2 - 3.0);
+  w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
+}
+}  // namespace
+
+double mr3_uniaxial_nominal_stress_pa(const MooneyRivlin3& m, double l) {
+  double w1, w2;
+  mr3_derivs(m, l * l + 2.0 / l, 2.0 * l + 1.0 / (l * l), w1, w2);
+  return 2.0 * (l - 1.0 / (l * l)) * (w1 + w2 / l);
+}
+
+double mr3_equibiaxial_nominal_stress_pa(const MooneyRivlin3& m, double l) {
+  double w1, w2;
+  mr3_derivs(m, 2.0 * l * l + std::pow(l, -4), std::pow(l, 4) + 2.0 / (l * l), w1, w2);
+  return 2.0 * (l - std::pow(l, -5)) * (w1 + l * l * w2);
+}
+
+// sigma_i = l_i dW/dl_i - l3 dW/dl3 (incompressible, sigma3 = 0), with
+// dI1/dl_i = 2 l_i, dI2/dl_i = 2 l_i (l_j^2 + l_k^2).
+Eigen::Vector2d mr3_membrane_cauchy_pa(const MooneyRivlin3& m, double l1, double l2) {
+  const double l3 = 1.0 / (l1 * l2);
+  const double a = l1 * l1, b = l2 * l2, c = l3 * l3;
+  double w1, w2;
+  mr3_derivs(m, a + b + c, a * b + b * c + c * a, w1, w2);
+  auto t = [&](double li2, double lj2, double lk2) { return 2.0 * li2 * (w1 + w2 * (lj2 + lk2)); };
+  const double t3 = t(c, a, b);
+  return {t(a, b, c) - t3, t(b, a, c) - t3};
+}
+
+}  // namespace colonsim

@@ -1,0 +1,350 @@
+#include "colonsim/shell.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+namespace colonsim {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double wrap_angle(double a) {
+  while (a > kPi) a -= 2.0 * kPi;
+  while (a <= -kPi) a += 2.0 * kPi;
+  return a;
+}
+
+double sym2_max_eig(double a, double b, double c) {  // [[a, c], [c, b]]
+  const double m = 0.5 * (a + b), d = 0.5 * (a - b);
+  return m + std::sqrt(d * d + c * c);
+}
+
+/// Membrane CST kernel. f: (3) N, w: J, k: N/m eigenvalue bound (if non-null).
+/// F = [x1-x0, x2-x0] Dm^-1; f_j = -V P g_j with g_1, g_2 the rows of Dm^-1, g_0 = -g_1-g_2.
+template <class Mat>
+bool membrane_kernel(const Mat& mat, const MembraneRef& r, const Vec3& x0, const Vec3& x1,
+                     const Vec3& x2, Vec3 f[3], double& w, double* k) {
+  const Vec3 e1 = x1 - x0, e2 = x2 - x0;
+  const double* di = r.dinv;
+  const Vec3 F1 = e1 * di[0] + e2 * di[2];
+  const Vec3 F2 = e1 * di[1] + e2 * di[3];
+  const double c11 = F1.squaredNorm(), c22 = F2.squaredNorm(), c12 = F1.dot(F2);
+  double s[3], d[9];
+  const bool ok = membrane_response(mat, c11, c22, c12, w, s, k != nullptr ? d : nullptr);
+  w *= r.vol;
+  const Vec3 P1 = F1 * s[0] + F2 * s[2];
+  const Vec3 P2 = F1 * s[2] + F2 * s[1];
+  f[1] = -r.vol * (P1 * di[0] + P2 * di[1]);
+  f[2] = -r.vol * (P1 * di[2] + P2 * di[3]);
+  f[0] = -(f[1] + f[2]);
+  if (k != nullptr) {
+    // lambda_max(V B^T D B) <= V ||D^1/2 B B^T D^1/2||_F; geometric part V max(0, s_max) |G2|.
+    const double g[3][2] = {{-di[0] - di[2], -di[1] - di[3]}, {di[0], di[1]}, {di[2], di[3]}};
+    double a = 0, b = 0, c = 0;
+    for (const auto& gj : g) {
+      a += gj[0] * gj[0];
+      b += gj[0] * gj[1];
+      c += gj[1] * gj[1];
+    }
+    const double p[9] = {a * c11,           b * c12,           b * c11 + a * c12,
+                         b * c12,           c * c22,           c * c12 + b * c22,
+                         b * c11 + a * c12, c * c12 + b * c22, c * c11 + 2 * b * c12 + a * c22};
+    double x[9];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        x[3 * i + j] = d[3 * i] * p[j] + d[3 * i + 1] * p[3 + j] + d[3 * i + 2] * p[6 + j];
+    double tr = 0;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) tr += x[3 * i + j] * x[3 * j + i];
+    const double smax = std::max(0.0, sym2_max_eig(s[0], s[1], s[2]));
+    *k = r.vol * (std::sqrt(std::abs(tr)) + smax * sym2_max_eig(a, c, b));
+  }
+  return ok && std::isfinite(w);
+}
+
+/// Dihedral angle theta at edge (x0, x1) with wings x2 (triangle a) and x3 (triangle b), and
+/// its gradient g (4 nodes). Bridson, Marino & Fedkiw, SCA 2003, §4 (their x1, x2, x3, x4 are
+/// our x2, x3, x0, x1). theta > 0 when the surface folds towards the normal of triangle a.
+bool dihedral(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3, double& theta,
+              Vec3 g[4]) {
+  const Vec3 e = x1 - x0;
+  const Vec3 n1 = (x2 - x0).cross(x2 - x1);
+  const Vec3 n2 = (x3 - x1).cross(x3 - x0);
+  const double el = e.norm(), a1 = n1.squaredNorm(), a2 = n2.squaredNorm();
+  if (!(el > 0.0) || !(a1 > 0.0) || !(a2 > 0.0)) return false;
+  const Vec3 eh = e / el;
+  const double s = n1.cross(n2).dot(eh), c = n1.dot(n2);
+  theta = std::atan2(s, c);
+  const Vec3 u1 = n1 / a1, u2 = n2 / a2;
+  g[2] = -el * u1;
+  g[3] = -el * u2;
+  g[0] = -((x2 - x1).dot(eh) * u1 + (x3 - x1).dot(eh) * u2);
+  g[1] = ((x2 - x0).dot(eh) * u1 + (x3 - x0).dot(eh) * u2);
+  return std::isfinite(theta);
+}
+
+}  // namespace
+
+Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh& mesh,
+                                                     const ShellParams& params) {
+  if (!(params.thickness_m > 0.0) || !(params.density_kg_m3 > 0.0) ||
+      !(params.bending_scale >= 0.0))
+    return Error{"invalid_model", "shell thickness and density must be > 0"};
+  auto sb = std::shared_ptr<ShellBody>(new ShellBody());
+  sb->params_ = params;
+  const double t = params.thickness_m;
+  const double e_mod = small_strain_modulus_pa(params.material);
+  const double nu = small_strain_poisson(params.material);
+  sb->d_plate_ = e_mod * t * t * t / (12.0 * (1.0 - nu * nu));
+  const int nn = static_cast<int>(mesh.x.size());
+  std::vector<double> mass(nn, 0.0);
+  std::vector<double> area(mesh.tri.size());
+  for (std::size_t e = 0; e < mesh.tri.size(); ++e) {
+    const auto& tr = mesh.tri[e];
+    for (int i : tr)
+      if (i < 0 || i >= nn) return Error{"invalid_model", "triangle node index out of range"};
+    const Vec3 a = mesh.x[tr[1]] - mesh.x[tr[0]], b = mesh.x[tr[2]] - mesh.x[tr[0]];
+    const Vec3 n = a.cross(b);
+    const double ar = 0.5 * n.norm();
+    const double lmax = std::max({a.norm(), b.norm(), (b - a).norm()});
+    if (!(ar > 1e-10 * lmax * lmax))
+      return Error{"invalid_model", "degenerate triangle " + std::to_string(e)};
+    area[e] = ar;
+    const Vec3 t1 = a.normalized(), t2 = n.normalized().cross(t1);
+    Eigen::Matrix2d dm;
+    dm << a.dot(t1), b.dot(t1), a.dot(t2), b.dot(t2);
+    const Eigen::Matrix2d di = dm.inverse();
+    MembraneRef r{};
+    r.dinv[0] = di(0, 0);
+    r.dinv[1] = di(0, 1);
+    r.dinv[2] = di(1, 0);
+    r.dinv[3] = di(1, 1);
+    r.vol = ar * t;
+    r.n = tr;
+    sb->mem_.push_back(r);
+    for (int i : tr) mass[i] += params.density_kg_m3 * t * ar / 3.0;
+  }
+  sb->body_ = model.add_body(params.body_name);
+  sb->first_node_ = model.add_nodes(sb->body_, mesh.x, mass);
+  const int off = sb->first_node_;
+  for (auto& r : sb->mem_)
+    for (int& i : r.n) i += off;
+
+  // Hinges: each interior edge shared by exactly two consistently oriented triangles.
+  std::map<std::pair<int, int>, std::vector<std::pair<int, int>>> edges;  // (tri, wing)
+  for (std::size_t e = 0; e < mesh.tri.size(); ++e) {
+    const auto& tr = mesh.tri[e];
+    for (int k = 0; k < 3; ++k) {
+      const int a = tr[k], b = tr[(k + 1) % 3], w = tr[(k + 2) % 3];
+      edges[{std::min(a, b), std::max(a, b)}].push_back({a < b ? 1 : -1, w});
+    }
+  }
+  if (params.bending_scale > 0.0) {
+    for (const auto& [key, adj] : edges) {
+      if (adj.size() > 2) return Error{"invalid_model", "non-manifold edge in shell mesh"};
+      if (adj.size() < 2) continue;
+      if (adj[0].first == adj[1].first)
+        return Error{"invalid_model", "inconsistent triangle orientation in shell mesh"};
+      // Triangle a runs n0 -> n1.
+      const auto& ta = adj[0].first > 0 ? adj[0] : adj[1];
+      const auto& tb = adj[0].first > 0 ? adj[1] : adj[0];
+      HingeRef h{};
+      h.n = {key.first, key.second, ta.second, tb.second};
+      const auto& X = mesh.x;
+      const double el2 = (X[h.n[1]] - X[h.n[0]]).squaredNorm();
+      const double a1 = 0.5 * (X[h.n[1]] - X[h.n[0]]).cross(X[h.n[2]] - X[h.n[0]]).norm();
+      const double a2 = 0.5 * (X[h.n[1]] - X[h.n[0]]).cross(X[h.n[3]] - X[h.n[0]]).norm();
+      h.k = params.bending_scale * sb->d_plate_ * el2 / (a1 + a2);
+      Vec3 g[4];
+      if (!dihedral(X[h.n[0]], X[h.n[1]], X[h.n[2]], X[h.n[3]], h.theta0, g))
+        return Error{"invalid_model", "degenerate hinge in shell mesh"};
+      for (int& i : h.n) i += off;
+      sb->hinge_.push_back(h);
+    }
+  }
+  const std::size_t nglob = model.nodes.size();
+  std::vector<int> conn;
+  conn.reserve(sb->mem_.size() * 3);
+  for (const auto& r : sb->mem_) conn.insert(conn.end(), r.n.begin(), r.n.end());
+  sb->mem_gather_.build(nglob, conn, 3);
+  conn.clear();
+  for (const auto& h : sb->hinge_) conn.insert(conn.end(), h.n.begin(), h.n.end());
+  sb->hinge_gather_.build(nglob, conn, 4);
+  sb->mem_f_.assign(sb->mem_.size() * 3, Vec3::Zero());
+  sb->hinge_f_.assign(sb->hinge_.size() * 4, Vec3::Zero());
+  sb->mem_w_.assign(sb->mem_.size(), 0.0);
+  sb->hinge_w_.assign(sb->hinge_.size(), 0.0);
+  sb->mem_k_.assign(sb->mem_.size(), 0.0);
+  sb->hinge_k_.assign(sb->hinge_.size(), 0.0);
+  sb->bad_.assign(sb->num_items(), 0);
+  model.forces.push_back(sb);
+  return sb;
+}
+
+void ShellBody::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {
+  const Vec3* x = ctx.nodes->x.data();
+  const std::size_t ne = mem_.size();
+  const bool want_k = ctx.want_stiffness;
+  std::visit(
+      [&](const auto& mat) {
+        for (std::size_t e = begin; e < std::min(end, ne); ++e) {
+          const MembraneRef& r = mem_[e];
+          const bool ok = membrane_kernel(mat, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], &mem_f_[3 * e],
+                                          mem_w_[e], want_k ? &mem_k_[e] : nullptr);
+          bad_[e] = ok ? 0 : 1;
+        }
+      },
+      params_.material);
+  for (std::size_t i = std::max(begin, ne); i < end; ++i) {
+    const std::size_t h = i - ne;
+    const HingeRef& r = hinge_[h];
+    double th;
+    Vec3 g[4];
+    const bool ok = dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
+    const double dth = wrap_angle(th - r.theta0);
+    const double c = -2.0 * r.k * dth;
+    Vec3* f = &hinge_f_[4 * h];
+    double g2 = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      f[k] = c * g[k];
+      g2 += g[k].squaredNorm();
+    }
+    hinge_w_[h] = r.k * dth * dth;
+    if (want_k) hinge_k_[h] = 2.0 * r.k * g2;
+    bad_[i] = ok ? 0 : 1;
+  }
+}
+
+Result<Ok> ShellBody::finish(const StepContext& /*ctx*/) {
+  double w = 0.0;
+  for (double v : mem_w_) w += v;
+  for (double v : hinge_w_) w += v;
+  energy_ = w;
+  if (!std::isfinite(w) || std::find(bad_.begin(), bad_.end(), 1) != bad_.end()) {
+    const auto it = std::find(bad_.begin(), bad_.end(), 1);
+    const std::size_t i = static_cast<std::size_t>(it - bad_.begin());
+    if (it == bad_.end()) return Error{"nan", name() + ": strain energy is not finite"};
+    if (i < mem_.size())
+      return Error{"element_inversion",
+                   name() + ": element " + std::to_string(i) + " inverted or collapsed"};
+    return Error{"element_inversion",
+                 name() + ": hinge " + std::to_string(i - mem_.size()) + " degenerate"};
+  }
+  return Ok{};
+}
+
+void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
+                       const ForceTarget& out) const {
+  mem_gather_.add_vec3(mem_f_.data(), n0, n1, out.conservative);
+  hinge_gather_.add_vec3(hinge_f_.data(), n0, n1, out.conservative);
+  if (ctx.want_stiffness && out.stiffness != nullptr) {
+    mem_gather_.add_item_scalar(mem_k_.data(), n0, n1, out.stiffness);
+    hinge_gather_.add_item_scalar(hinge_k_.data(), n0, n1, out.stiffness);
+  }
+}
+
+double ShellBody::memory_bytes_per_element() const {
+  const double bytes =
+      static_cast<double>(mem_.size() * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
+                          hinge_.size() * (sizeof(HingeRef) + 4 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
+                          mem_gather_.memory_bytes() + hinge_gather_.memory_bytes());
+  return mem_.empty() ? 0.0 : bytes / static_cast<double>(mem_.size());
+}
+
+double ShellBody::element_energy(std::size_t e, const std::vector<Vec3>& x) const {
+  const MembraneRef& r = mem_[e];
+  Vec3 f[3];
+  double w = 0;
+  std::visit([&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
+             params_.material);
+  return w;
+}
+
+void ShellBody::element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f[3]) const {
+  const MembraneRef& r = mem_[e];
+  double w = 0;
+  std::visit([&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
+             params_.material);
+}
+
+double ShellBody::hinge_energy(std::size_t h, const std::vector<Vec3>& x) const {
+  const HingeRef& r = hinge_[h];
+  double th = 0;
+  Vec3 g[4];
+  dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
+  const double d = wrap_angle(th - r.theta0);
+  return r.k * d * d;
+}
+
+void ShellBody::hinge_forces(std::size_t h, const std::vector<Vec3>& x, Vec3 f[4]) const {
+  const HingeRef& r = hinge_[h];
+  double th = 0;
+  Vec3 g[4];
+  dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
+  const double c = -2.0 * r.k * wrap_angle(th - r.theta0);
+  for (int k = 0; k < 4; ++k) f[k] = c * g[k];
+}
+
+std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector<Vec3>& x) const {
+  std::vector<ElementField> out(mem_.size());
+  for (std::size_t e = 0; e < mem_.size(); ++e) {
+    const MembraneRef& r = mem_[e];
+    const Vec3 e1 = x[r.n[1]] - x[r.n[0]], e2 = x[r.n[2]] - x[r.n[0]];
+    const Vec3 F1 = e1 * r.dinv[0] + e2 * r.dinv[2];
+    const Vec3 F2 = e1 * r.dinv[1] + e2 * r.dinv[3];
+    const double c11 = F1.squaredNorm(), c22 = F2.squaredNorm(), c12 = F1.dot(F2);
+    const double m = 0.5 * (c11 + c22), dd = std::sqrt(0.25 * (c11 - c22) * (c11 - c22) + c12 * c12);
+    out[e].max_stretch = std::sqrt(m + dd);
+    out[e].min_stretch = std::sqrt(std::max(0.0, m - dd));
+    double w, s[3];
+    std::visit([&](const auto& mat) { membrane_response(mat, c11, c22, c12, w, s, nullptr); },
+               params_.material);
+    // Cauchy (plane stress, per current volume): sigma = F S F^T / J, J = l1 l2 l3 (= 1 for MR3).
+    Mat32 F;
+    F.col(0) = F1;
+    F.col(1) = F2;
+    Eigen::Matrix2d S;
+    S << s[0], s[2], s[2], s[1];
+    const double j2 = std::sqrt(std::max(1e-300, c11 * c22 - c12 * c12));
+    const double j = std::holds_alternative<MooneyRivlin3>(params_.material) ? 1.0 : j2;
+    const Eigen::Matrix3d sig = F * S * F.transpose() / j;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(sig, Eigen::EigenvaluesOnly);
+    out[e].cauchy_max_pa = es.eigenvalues()(2);
+    out[e].cauchy_min_pa = es.eigenvalues()(0);
+  }
+  return out;
+}
+
+PressureLoad::PressureLoad(std::vector<std::array<int, 3>> tri_global, std::size_t n_nodes,
+                           std::function<double(double)> pressure_pa)
+    : tri_(std::move(tri_global)), p_(std::move(pressure_pa)) {
+  slot_.assign(tri_.size() * 3, Vec3::Zero());
+  std::vector<int> conn;
+  for (const auto& t : tri_) conn.insert(conn.end(), t.begin(), t.end());
+  gather_.build(n_nodes, conn, 3);
+}
+
+void PressureLoad::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {
+  const double p = p_(ctx.t_s);
+  const Vec3* x = ctx.nodes->x.data();
+  for (std::size_t e = begin; e < end; ++e) {
+    const auto& t = tri_[e];
+    const Vec3 f = (p / 6.0) * (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]);
+    slot_[3 * e] = f;
+    slot_[3 * e + 1] = f;
+    slot_[3 * e + 2] = f;
+  }
+}
+
+void PressureLoad::gather(const StepContext& /*ctx*/, std::size_t n0, std::size_t n1,
+                          const ForceTarget& out) const {
+  gather_.add_vec3(slot_.data(), n0, n1, out.conservative);
+}
+
+}  // namespace colonsim

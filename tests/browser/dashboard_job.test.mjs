@@ -1,0 +1,176 @@
+// Submits a short coarse job through the form, watches it finish in the live job list, then
+// checks the job view: energy and deformation plots drawn (canvas not blank), the result summary
+// equal to GET /jobs/{id}/result, the 3D view and its time slider. Screenshots at 1280 px and at
+// phone width go to $COLONSIM_ARTIFACTS/browser/job/.
+import { test, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { join } from 'node:path';
+import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, colouredPixels, unlabelledControls } from './lib/harness.mjs';
+
+watchdog(540);
+const bin = process.argv[2];
+const art = artifactsDir('job');
+let daemon, browser;
+after(async () => { await browser?.close(); await daemon?.stop(); });
+
+/** Same formatting as web_static/js/util.js fmt(). */
+function fmt(v, digits) {
+  if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e6)) return v.toExponential(digits);
+  return v.toFixed(digits);
+}
+
+test('a job submitted through the form finishes and its view shows plots, summary and 3D', async () => {
+  daemon = await startDaemon(bin);
+  browser = await launchBrowser({ width: 1280, height: 900 });
+  const { page } = browser;
+  await page.goto(`${daemon.base}/`);
+  const form = page.getByTestId('job-form');
+  await form.waitFor();
+
+  // A short coarse job: UTC, β 30°, coarse mesh, 50 ms of simulated time.
+  await form.getByLabel('Scope', { exact: true }).selectOption('UTC');
+  await page.locator('#f-beta_range').focus();
+  await page.keyboard.press('ArrowRight'); // slider moves the number: 30 -> 31
+  assert.equal(await page.locator('#f-beta_deg').inputValue(), '31', 'slider does not drive the number field');
+  await page.locator('#f-beta_deg').fill('30');
+  await form.getByLabel('Mesh').selectOption('coarse');
+  await page.locator('#advanced summary').click();
+  await page.locator('#f-end_time_s').fill('0.05');
+  await page.locator('#f-release_time_s').fill('0.02');
+  await form.getByRole('button', { name: 'Submit job' }).click();
+
+  const link = page.locator('#form-status a[data-job-id]');
+  await link.waitFor({ timeout: 15000 });
+  const id = await link.getAttribute('data-job-id');
+  const submitted = await api(daemon.base, 'GET', `/jobs/${id}`);
+  assert.equal(submitted.status, 200, `GET /jobs/${id}`);
+  assert.equal(submitted.body.spec.scope, 'UTC');
+  assert.equal(submitted.body.spec.beta_deg, 30);
+  assert.equal(submitted.body.spec.end_time_s, 0.05);
+  assert.equal(submitted.body.spec.release_time_s, 0.02);
+
+  // The list shows the job with a live progress bar until it succeeds.
+  const row = page.locator(`[data-testid=job-list] tr[data-job-id="${id}"]`);
+  await row.waitFor({ timeout: 10000 });
+  const seen = new Set();
+  await waitFor(async () => {
+    const st = await row.getAttribute('data-state');
+    seen.add(st);
+    if (st === 'failed' || st === 'cancelled') {
+      const j = await api(daemon.base, 'GET', `/jobs/${id}`);
+      throw new Error(`job ${id} ended ${st}: ${JSON.stringify(j.body.error)}`);
+    }
+    if (st === 'running') await page.screenshot({ path: join(art, 'list-running.png') }).catch(() => {});
+    return st === 'succeeded';
+  }, { timeoutMs: 300000, intervalMs: 250, what: `job ${id} to succeed in the list` });
+  const bar = row.getByTestId('job-progress');
+  assert.equal(await bar.getAttribute('data-fraction'), '1', 'progress bar not full after success');
+  console.log(`# states seen in the list: ${[...seen].join(', ')}`);
+  await page.screenshot({ path: join(art, 'list-succeeded.png'), fullPage: true });
+
+  // State filter: 'failed' hides the job, 'succeeded' shows it.
+  const filter = page.getByLabel('Filter jobs by state');
+  await filter.selectOption('failed');
+  await waitFor(async () => (await row.count()) === 0, { timeoutMs: 10000, what: 'filter to hide the job' });
+  await filter.selectOption('succeeded');
+  await row.waitFor({ timeout: 10000 });
+
+  // Job view.
+  await row.getByRole('link', { name: String(id) }).click();
+  await page.waitForURL(`**/#/jobs/${id}`);
+  await page.locator('[data-testid=result-summary]').waitFor({ timeout: 20000 });
+  await page.locator('[data-testid=energy-plot] canvas').first().waitFor();
+  await page.locator('[data-testid=deformation-plot] canvas').first().waitFor();
+  await page.waitForTimeout(300);
+  const energyPx = await colouredPixels(page, '[data-testid=energy-plot]');
+  const deformPx = await colouredPixels(page, '[data-testid=deformation-plot]');
+  console.log(`# coloured pixels: energy ${energyPx}, deformation ${deformPx}`);
+  assert.ok(energyPx > 200, `energy plot looks blank (${energyPx} coloured pixels)`);
+  assert.ok(deformPx > 200, `deformation plot looks blank (${deformPx} coloured pixels)`);
+  assert.equal(await page.locator('[data-testid=energy-plot] [data-plot]').count(), 2, 'energy and ratio charts');
+  const legend = await page.locator('[data-testid=energy-plot]').innerText();
+  for (const s of ['colon kinetic', 'colon internal', 'scope kinetic', 'scope internal', 'contact', 'damping', 'external work', '10 % limit']) {
+    assert.ok(legend.includes(s), `energy plot legend lacks "${s}"`);
+  }
+  const dlegend = await page.locator('[data-testid=deformation-plot]').innerText();
+  for (const s of ['transverse deformation', 'lateral deformation', 'insertion force']) assert.ok(dlegend.includes(s), `deformation legend lacks "${s}"`);
+
+  // Summary numbers equal the API's.
+  const result = (await api(daemon.base, 'GET', `/jobs/${id}/result`)).body;
+  const digits = { final_deformation_mm: 2, final_lateral_deformation_mm: 2, max_deformation_mm: 2, peak_insertion_force_n: 3, steps: 0 };
+  for (const [k, d] of Object.entries(digits)) {
+    assert.equal(typeof result[k], 'number', `API result lacks ${k}`);
+    const dd = page.locator(`[data-testid=result-summary] dd[data-field=${k}]`);
+    assert.equal(Number(await dd.getAttribute('data-value')), result[k], `${k}: page value differs from API`);
+    assert.equal((await dd.innerText()).trim(), fmt(result[k], d), `${k}: shown text`);
+  }
+  // Plotted series come from the API's columns: same number of samples in the legend's x data.
+  const deformation = (await api(daemon.base, 'GET', `/jobs/${id}/deformation`)).body;
+  assert.ok(deformation.t_s.length >= 2, 'deformation series too short to plot');
+
+  // 3D view: the meshes load, a WebGL canvas draws, and the slider fetches another frame.
+  const box = page.getByTestId('view3d');
+  await box.waitFor({ timeout: 20000 });
+  const webgl = await box.getAttribute('data-webgl');
+  const frames0 = (await api(daemon.base, 'GET', `/jobs/${id}/frames?t_s=0`)).body;
+  if (webgl === 'unavailable') {
+    console.log('# 3D: WebGL unavailable in this Chromium; viewer fell back to a message');
+  } else {
+    await page.waitForTimeout(500);
+    const px = await page.evaluate(() => {
+      const c = document.querySelector('[data-testid=view3d] canvas');
+      const t = document.createElement('canvas');
+      t.width = c.width; t.height = c.height;
+      const g = t.getContext('2d');
+      g.drawImage(c, 0, 0);
+      const d = g.getImageData(0, 0, t.width, t.height).data;
+      let n = 0;
+      for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - 17) + Math.abs(d[i + 1] - 17) + Math.abs(d[i + 2] - 17) > 30) n++;
+      return n;
+    });
+    console.log(`# 3D: ${px} non-background pixels`);
+    assert.ok(px > 50, `3D view looks blank (${px} pixels)`);
+    const slider = page.locator('#frame-slider');
+    const max = Number(await slider.getAttribute('max'));
+    const times = frames0.frame_times_s || frames0.times_s || [];
+    assert.equal(max, Math.max(0, times.length - 1), 'slider does not span the stored frames');
+    if (max > 0) {
+      await slider.focus();
+      await page.keyboard.press('End');
+      const last = (await api(daemon.base, 'GET', `/jobs/${id}/frames?t_s=${times[times.length - 1]}`)).body;
+      await waitFor(async () => Number(await box.getAttribute('data-frame-t')) === last.t_s, { timeoutMs: 10000, what: 'slider to load the last frame' });
+    }
+  }
+  await page.screenshot({ path: join(art, 'job-view-1280.png'), fullPage: true });
+  assert.deepEqual(await unlabelledControls(page), [], 'controls without a label');
+
+  // Phone width: nothing wider than the viewport.
+  await page.setViewportSize({ width: 390, height: 844 });
+  await page.waitForTimeout(400);
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 1, `page overflows a 390 px viewport by ${overflow} px`);
+  await page.screenshot({ path: join(art, 'job-view-phone.png'), fullPage: true });
+  await page.goto(`${daemon.base}/`);
+  await page.getByTestId('job-form').waitFor();
+  const overflowHome = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflowHome <= 1, `home page overflows a 390 px viewport by ${overflowHome} px`);
+  await page.screenshot({ path: join(art, 'home-phone.png'), fullPage: true });
+  assert.deepEqual(browser.consoleErrors.filter((m) => !/Failed to load resource/.test(m)), [], 'console errors');
+});
+
+test('cancel from the list stops a running job', async () => {
+  const { page } = browser;
+  await page.setViewportSize({ width: 1280, height: 900 });
+  // Long enough to still be active when the click lands.
+  const sub = await api(daemon.base, 'POST', '/jobs', { scope: 'SDC', beta_deg: 0, material: 'he2019', mesh: 'coarse', end_time_s: 30 });
+  assert.equal(sub.status, 202, JSON.stringify(sub.body));
+  const id = sub.body.id;
+  await page.goto(`${daemon.base}/`);
+  const row = page.locator(`[data-testid=job-list] tr[data-job-id="${id}"]`);
+  await row.waitFor({ timeout: 10000 });
+  await row.getByRole('button', { name: `Cancel job ${id}` }).click();
+  await waitFor(async () => (await row.getAttribute('data-state')) === 'cancelled', { timeoutMs: 20000, what: 'row to show cancelled' });
+  const j = await api(daemon.base, 'GET', `/jobs/${id}`);
+  assert.equal(j.body.state, 'cancelled');
+  assert.equal(await row.getByRole('button', { name: `Cancel job ${id}` }).isVisible(), false, 'cancel button still shown');
+});

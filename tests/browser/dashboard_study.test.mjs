@@ -1,0 +1,93 @@
+// One click starts the paper's study (POST /studies {"preset": "he2019-table1"}); the study view
+// follows its jobs and, once they finish, shows Table I with our differences equal to
+// GET /studies/{id}/table (mm -> cm) beside the paper's values (He, Bai & Zhou 2019, Table I:
+// UTC−SDC / PDC−SDC at 0°: +0.37/+1.30, 30°: −1.67/+0.12, 45°: −4.85/−1.08 cm).
+import { test, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { join } from 'node:path';
+import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, colouredPixels } from './lib/harness.mjs';
+
+watchdog(560);
+const bin = process.argv[2];
+const art = artifactsDir('study');
+let daemon, browser;
+after(async () => { await browser?.close(); await daemon?.stop(); });
+
+const PAPER_CM = { 0: { UTC: 0.37, PDC: 1.3 }, 30: { UTC: -1.67, PDC: 0.12 }, 45: { UTC: -4.85, PDC: -1.08 } };
+/** Same formatting as web_static/js/util.js fmtSigned(). */
+function signed(v) {
+  const s = Math.abs(v).toFixed(2);
+  if (Number(s) === 0) return s;
+  return (v > 0 ? '+' : '\u2212') + s;
+}
+
+test('the paper study starts with one click and Table I matches the API beside the paper', async () => {
+  daemon = await startDaemon(bin, { extraArgs: [] });
+  browser = await launchBrowser({ width: 1280, height: 900 });
+  const { page } = browser;
+  await page.goto(`${daemon.base}/`);
+  // With the real solver, pick the coarse mesh so the nine runs stay short.
+  if (!daemon.fakeRunner) await page.locator('#study-mesh').selectOption('coarse');
+  const posted = page.waitForRequest((r) => r.method() === 'POST' && r.url().endsWith('/api/v1/studies'));
+  await page.getByTestId('start-study').click();
+  const body = JSON.parse((await posted).postData());
+  assert.deepEqual(body, daemon.fakeRunner ? { preset: 'he2019-table1' } : { preset: 'he2019-table1', mesh: 'coarse' });
+  await page.waitForURL(/#\/studies\/[^/]+$/, { timeout: 15000 });
+  const id = decodeURIComponent(page.url().split('#/studies/')[1]);
+  const study = await api(daemon.base, 'GET', `/studies/${id}`);
+  assert.equal(study.status, 200, `GET /studies/${id}: ${JSON.stringify(study.body)}`);
+  const jobIds = study.body.job_ids || (study.body.jobs || []).map((j) => j.id);
+  assert.equal(jobIds.length, 9, 'the he2019-table1 preset is 3 scopes × 3 angles');
+
+  // Progress of the study's jobs is shown while they run.
+  const rows = page.locator('[data-testid=job-list] tr[data-job-id]');
+  await waitFor(async () => (await rows.count()) === 9, { timeoutMs: 20000, what: '9 job rows' });
+  await page.getByTestId('job-progress').first().waitFor();
+  await page.screenshot({ path: join(art, 'study-running.png'), fullPage: true });
+
+  const table = page.locator('[data-testid=table1][data-complete=true]');
+  await waitFor(async () => {
+    const states = await rows.evaluateAll((trs) => trs.map((tr) => tr.dataset.state));
+    const bad = states.filter((s) => s === 'failed' || s === 'cancelled');
+    if (bad.length) {
+      const details = await Promise.all(jobIds.map((j) => api(daemon.base, 'GET', `/jobs/${j}`)));
+      throw new Error(`study jobs ended ${bad.join(',')}: ${JSON.stringify(details.map((d) => [d.body.id, d.body.state, d.body.error]))}`);
+    }
+    return (await table.count()) === 1;
+  }, { timeoutMs: 480000, intervalMs: 1000, what: 'Table I to be complete' });
+
+  const t = (await api(daemon.base, 'GET', `/studies/${id}/table`)).body;
+  assert.equal(t.reference, 'SDC');
+  assert.deepEqual(t.rows.map((r) => r.beta_deg).sort((a, b) => a - b), [0, 30, 45]);
+  for (const r of t.rows) {
+    for (const s of ['UTC', 'PDC']) {
+      const mm = r.difference_mm[s];
+      assert.equal(typeof mm, 'number', `API table lacks ${s} at β ${r.beta_deg}`);
+      const ours = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC"][data-source=ours]`);
+      assert.equal((await ours.innerText()).trim(), signed(mm / 10), `ours ${s} β ${r.beta_deg}`);
+      assert.equal(Number(await ours.getAttribute('data-value-mm')), mm);
+      const paper = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC"][data-source=paper]`);
+      assert.equal((await paper.innerText()).trim(), signed(PAPER_CM[r.beta_deg][s]), `paper ${s} β ${r.beta_deg}`);
+    }
+    for (const s of ['UTC', 'PDC', 'SDC']) {
+      const cell = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-final"]`);
+      assert.equal(Number(await cell.getAttribute('data-value-mm')), r.final_deformation_mm[s], `final ${s} β ${r.beta_deg}`);
+    }
+  }
+  const states = await rows.evaluateAll((trs) => trs.map((tr) => tr.dataset.state));
+  assert.deepEqual(states, Array(9).fill('succeeded'));
+
+  const chart = page.locator('[data-testid=table1-chart] canvas');
+  await chart.first().waitFor({ timeout: 10000 });
+  await page.waitForTimeout(300);
+  const px = await colouredPixels(page, '[data-testid=table1-chart]');
+  console.log(`# difference-vs-β chart: ${px} coloured pixels`);
+  assert.ok(px > 100, `difference chart looks blank (${px})`);
+  await page.screenshot({ path: join(art, 'study-table1-1280.png'), fullPage: true });
+  await page.setViewportSize({ width: 390, height: 844 });
+  await page.waitForTimeout(300);
+  await page.screenshot({ path: join(art, 'study-table1-phone.png'), fullPage: true });
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 1, `study page overflows a 390 px viewport by ${overflow} px`);
+  assert.deepEqual(browser.consoleErrors.filter((m) => !/Failed to load resource/.test(m)), [], 'console errors');
+});

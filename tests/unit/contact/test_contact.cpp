@@ -1,0 +1,129 @@
+// Contact kernels: closest points, penalty gradient against finite differences, damping and
+// friction signs, and the hashed broad phase against brute force.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "colonsim/contact.hpp"
+#include "colonsim/geometry.hpp"
+
+using namespace colonsim;
+using namespace colonsim::contact;
+using Eigen::Vector3d;
+
+TEST(ClosestPoints, PointAboveTriangleInteriorProjects) {
+  const Vector3d w = closest_point_triangle({0.2, 0.2, 1.0}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0});
+  EXPECT_NEAR(w[0], 0.6, 1e-14);
+  EXPECT_NEAR(w[1], 0.2, 1e-14);
+  EXPECT_NEAR(w[2], 0.2, 1e-14);
+}
+
+TEST(ClosestPoints, SegmentTriangleMatchesDenseSampling) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Vector3d y0(0, 0, 0), y1(1, 0, 0), y2(0.3, 0.9, 0);
+    Vector3d a0(u(rng), u(rng), 0.2 + std::abs(u(rng))), a1(u(rng), u(rng), 0.2 + std::abs(u(rng)));
+    const Closest c = closest_segment_triangle(a0, a1, y0, y1, y2);
+    double best = 1e9;
+    for (int i = 0; i <= 400; ++i) {
+      const Vector3d p = a0 + (a1 - a0) * (i / 400.0);
+      const Vector3d w = closest_point_triangle(p, y0, y1, y2);
+      best = std::min(best, (p - (w[0] * y0 + w[1] * y1 + w[2] * y2)).norm());
+    }
+    EXPECT_LE(c.distance, best + 1e-12);
+    EXPECT_GT(c.distance, best - 1e-4);
+  }
+}
+
+namespace {
+double fd(const std::function<double()>& e, double& x, double h) {
+  const double x0 = x;
+  x = x0 + h;
+  const double ep = e();
+  x = x0 - h;
+  const double em = e();
+  x = x0;
+  return (ep - em) / (2 * h);
+}
+}  // namespace
+
+TEST(PenaltyPair, GradientMatchesFiniteDifferences) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::array<Vector3d, 3> y = {Vector3d(0, 0, 0), Vector3d(0.01, 0, 0),
+                                 Vector3d(0.004, 0.009, 0)};
+    std::array<Vector3d, 2> a = {
+        Vector3d(0.004 + 0.004 * u(rng), 0.003 + 0.004 * u(rng), 0.004 + 0.001 * u(rng)),
+        Vector3d(0.006 + 0.004 * u(rng), 0.004 + 0.004 * u(rng), 0.004 + 0.001 * u(rng))};
+    const double off = 0.0056, k = 2e4;
+    std::array<Vector3d, 2> ga;
+    std::array<Vector3d, 3> gy;
+    const double e0 = pair_energy(a, y, off, k, &ga, &gy);
+    if (e0 <= 0.0) continue;
+    ++checked;
+    auto e = [&] { return pair_energy(a, y, off, k); };
+    for (int i = 0; i < 2; ++i)
+      for (int d = 0; d < 3; ++d)
+        EXPECT_NEAR(fd(e, a[i][d], 1e-9), ga[i][d], 1e-5 * (ga[i].norm() + 1e-6));
+    for (int i = 0; i < 3; ++i)
+      for (int d = 0; d < 3; ++d)
+        EXPECT_NEAR(fd(e, y[i][d], 1e-9), gy[i][d], 1e-5 * (gy[i].norm() + 1e-6));
+  }
+  EXPECT_GT(checked, 10);
+}
+
+TEST(PenaltyPair, ConservativeForcesAreMinusGradientAndDampingOpposesApproach) {
+  std::array<Vector3d, 5> x = {Vector3d(0.003, 0.002, 0.005), Vector3d(0.007, 0.003, 0.005),
+                               Vector3d(0, 0, 0), Vector3d(0.01, 0, 0), Vector3d(0.004, 0.009, 0)};
+  std::array<Vector3d, 5> v;
+  for (auto& vi : v) vi.setZero();
+  v[0] = v[1] = Vector3d(0.1, 0, -0.05);  // approaching and sliding along +x
+  Params p;
+  p.offset_m = 0.0056;
+  p.stiffness_n_m = 2e4;
+  p.damping_ratio = 0.3;
+  p.friction = 0.2;
+  const std::array<double, 5> m = {2e-3, 2e-3, 1e-4, 1e-4, 1e-4};
+  const PairForces pf = pair_forces(x, v, m, p);
+  ASSERT_LT(pf.gap_m, 0.0);
+  std::array<Vector3d, 2> ga;
+  std::array<Vector3d, 3> gy;
+  pair_energy({x[0], x[1]}, {x[2], x[3], x[4]}, p.offset_m, p.stiffness_n_m, &ga, &gy);
+  EXPECT_LT((pf.fc[0] + ga[0]).norm(), 1e-12);
+  EXPECT_LT((pf.fc[4] + gy[2]).norm(), 1e-12);
+  // Dissipative forces do negative work on the relative motion and sum to zero.
+  double power = 0.0;
+  Vector3d sum = Vector3d::Zero();
+  for (int i = 0; i < 5; ++i) {
+    power += pf.fd[i].dot(v[i]);
+    sum += pf.fd[i];
+  }
+  EXPECT_LT(power, 0.0);
+  EXPECT_LT(sum.norm(), 1e-12);
+  // Friction opposes the sliding direction (+x) on the rod.
+  EXPECT_LT(pf.fd[0].x() + pf.fd[1].x(), 0.0);
+}
+
+TEST(BroadPhase, SpatialHashFindsExactlyTheBruteForcePairs) {
+  ColonSpec c;
+  auto cm = geometry::build_colon_mesh(c, 0.5, 8e-3).value();
+  // A wiggly rod inside the tube: along the centre line, offset towards the wall.
+  std::vector<Vector3d> x;
+  const int nr = 60;
+  for (int i = 0; i < nr; ++i) {
+    const double s = cm.centerline.length() * i / (nr - 1.0);
+    x.push_back(cm.centerline.point(s) + Vector3d(0, 0, 0.018 * std::sin(7.0 * s)));
+  }
+  const int n_rod = nr;
+  for (const auto& p : cm.mesh.x) x.push_back(p);
+  Params p;
+  p.offset_m = 0.0066 + 0.001;
+  RodWallContact contact(0, n_rod, n_rod, cm.mesh.tri, static_cast<int>(cm.mesh.x.size()), p);
+  const auto h = contact.hashed_pairs(x), b = contact.brute_force_pairs(x);
+  EXPECT_FALSE(b.empty());
+  EXPECT_EQ(h, b);
+}

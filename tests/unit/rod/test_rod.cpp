@@ -1,0 +1,112 @@
+// Discrete elastic rod kernels: section constants, energies against finite differences.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "colonsim/rod.hpp"
+
+using namespace colonsim;
+using namespace colonsim::rod;
+using Eigen::Vector3d;
+
+TEST(RodSection, StiffnessesFollowFromDiameterAndMaterial) {
+  ScopeSpec s;  // SDC 13.3 mm, E 16 MPa, ν 0.3, ρ 2944
+  const Section sec = section_of(s);
+  const double d = 13.3e-3, pi = std::numbers::pi;
+  EXPECT_NEAR(sec.ea_n, 16e6 * pi * d * d / 4, 1e-9);
+  EXPECT_NEAR(sec.ei_nm2, 16e6 * pi * std::pow(d, 4) / 64, 1e-12);
+  // GJ = E/(2(1+ν)) · π d⁴/32 = EI / (1+ν) for a circle.
+  EXPECT_NEAR(sec.gj_nm2, sec.ei_nm2 / 1.3, 1e-12);
+  EXPECT_NEAR(sec.wave_speed_m_s, std::sqrt(16e6 / 2944.0), 1e-12);
+}
+
+TEST(RodDiscretisation, MassSumsToCylinderPlusHemisphere) {
+  ScopeSpec s;
+  Rod r = make_straight_rod(s, Vector3d::Zero(), Vector3d::UnitX(), 5e-3);
+  double m = 0;
+  for (double mi : r.mass) m += mi;
+  const double a = r.section.area_m2, rr = r.section.radius_m;
+  const double ref = 2944.0 * (a * (0.5 - rr) + 2.0 / 3.0 * std::numbers::pi * rr * rr * rr);
+  EXPECT_NEAR(m, ref, 1e-12);
+  EXPECT_NEAR((r.x0.back() - r.x0.front()).norm() + rr, 0.5, 1e-12);
+}
+
+namespace {
+template <class F>
+Vector3d fd_grad(F energy, Vector3d& x, double h = 1e-7) {
+  Vector3d g;
+  for (int k = 0; k < 3; ++k) {
+    const double x0 = x[k];
+    x[k] = x0 + h;
+    const double ep = energy();
+    x[k] = x0 - h;
+    const double em = energy();
+    x[k] = x0;
+    g[k] = (ep - em) / (2 * h);
+  }
+  return g;
+}
+}  // namespace
+
+TEST(RodKernels, StretchGradientMatchesFiniteDifferences) {
+  Vector3d x0(0.01, -0.02, 0.003), x1(0.018, -0.015, 0.0);
+  Vector3d g0, g1;
+  stretch_energy(x0, x1, 0.007, 2000.0, &g0, &g1);
+  auto e = [&] { return stretch_energy(x0, x1, 0.007, 2000.0); };
+  EXPECT_LT((fd_grad(e, x0) - g0).norm(), 1e-6 * g0.norm());
+  EXPECT_LT((fd_grad(e, x1) - g1).norm(), 1e-6 * g1.norm());
+}
+
+TEST(RodKernels, BendGradientMatchesFiniteDifferences) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    Vector3d x0(0, 0, 0), x1(0.005, 0, 0), x2(0.01, 0, 0);
+    x0 += 2e-3 * Vector3d(u(rng), u(rng), u(rng));
+    x2 += 2e-3 * Vector3d(u(rng), u(rng), u(rng));
+    Vector3d g0, g1, g2;
+    bend_energy(x0, x1, x2, 0.005, 0.02, &g0, &g1, &g2);
+    auto e = [&] { return bend_energy(x0, x1, x2, 0.005, 0.02); };
+    const double scale = g0.norm() + g1.norm() + g2.norm();
+    EXPECT_LT((fd_grad(e, x0, 1e-8) - g0).norm(), 1e-5 * scale);
+    EXPECT_LT((fd_grad(e, x1, 1e-8) - g1).norm(), 1e-5 * scale);
+    EXPECT_LT((fd_grad(e, x2, 1e-8) - g2).norm(), 1e-5 * scale);
+    // Translation invariance: the forces sum to zero.
+    EXPECT_LT((g0 + g1 + g2).norm(), 1e-12 * scale);
+  }
+}
+
+TEST(RodKernels, BendEnergyMatchesEulerBernoulliForSmallAngle) {
+  // Two segments turning through φ: E → EI φ² / (2 l̄) as φ → 0.
+  const double phi = 1e-3, l = 0.005, ei = 0.02;
+  Vector3d x0(-l, 0, 0), x1(0, 0, 0), x2(l * std::cos(phi), l * std::sin(phi), 0);
+  const double e = bend_energy(x0, x1, x2, l, ei);
+  EXPECT_NEAR(e, ei * phi * phi / (2 * l), 1e-6 * ei * phi * phi / (2 * l));
+}
+
+TEST(RodKernels, TotalForceIsMinusEnergyGradient) {
+  ScopeSpec s;
+  s.length_m = 0.05;
+  Rod r = make_straight_rod(s, Vector3d::Zero(), Vector3d::UnitX(), 5e-3);
+  std::vector<Vector3d> x = r.x0;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1e-3, 1e-3);
+  for (auto& p : x) p += Vector3d(u(rng), u(rng), u(rng));
+  std::vector<Vector3d> f(x.size(), Vector3d::Zero());
+  elastic_energy(r, x, &f);
+  for (size_t i = 0; i < x.size(); ++i) {
+    auto e = [&] { return elastic_energy(r, x); };
+    const Vector3d g = fd_grad(e, x[i], 1e-8);
+    EXPECT_LT((g + f[i]).norm(), 1e-5 * (f[i].norm() + 1e-3)) << i;
+  }
+}
+
+TEST(RodKernels, CriticalStepIsSetByBendingForFineSegments) {
+  ScopeSpec s;
+  Rod r = make_straight_rod(s, Vector3d::Zero(), Vector3d::UnitX(), 2e-3);
+  const Section& sec = r.section;
+  const double l = r.rest_length[0];
+  EXPECT_NEAR(critical_dt(r), l * l / (2 * std::sqrt(sec.ei_nm2 / sec.mass_per_m)), 1e-15);
+}

@@ -1,0 +1,122 @@
+// REST client for /api/v1 (../shared/docs/interfaces.md). Errors carry the problem+json body.
+export const BASE = '/api/v1';
+
+export class ApiError extends Error {
+  constructor(status, problem) {
+    super((problem && (problem.detail || problem.title)) || `HTTP ${status}`);
+    this.status = status;
+    this.problem = problem || {};
+    this.errors = Array.isArray(this.problem.errors) ? this.problem.errors : [];
+  }
+}
+
+async function request(method, path, body) {
+  const init = { method, headers: { Accept: 'application/json, application/problem+json' } };
+  if (body !== undefined) {
+    init.headers['Content-Type'] = 'application/json';
+    init.body = JSON.stringify(body);
+  }
+  const res = await fetch(BASE + path, init);
+  const text = await res.text();
+  let data = null;
+  if (text) { try { data = JSON.parse(text); } catch { data = { detail: text }; } }
+  if (!res.ok) throw new ApiError(res.status, data);
+  return data;
+}
+
+export const get = (path) => request('GET', path);
+export const post = (path, body) => request('POST', path, body);
+
+/** The list inside a collection response, whatever its member is called. */
+export function items(data, key) {
+  if (Array.isArray(data)) return data;
+  if (!data) return [];
+  for (const k of [key, 'items', 'data', 'results']) if (k && Array.isArray(data[k])) return data[k];
+  return [];
+}
+
+export const listJobs = (q = {}) => {
+  const p = new URLSearchParams();
+  for (const [k, v] of Object.entries(q)) if (v !== undefined && v !== null && v !== '') p.set(k, v);
+  const s = p.toString();
+  return get(`/jobs${s ? `?${s}` : ''}`);
+};
+export const getJob = (id) => get(`/jobs/${encodeURIComponent(id)}`);
+export const submitJob = (spec) => post('/jobs', spec);
+export const cancelJob = (id) => post(`/jobs/${encodeURIComponent(id)}/cancel`);
+export const jobPart = (id, part, q = '') => get(`/jobs/${encodeURIComponent(id)}/${part}${q}`);
+export const startStudy = (body) => post('/studies', body);
+export const getStudy = (id) => get(`/studies/${encodeURIComponent(id)}`);
+export const getStudyTable = (id) => get(`/studies/${encodeURIComponent(id)}/table`);
+export const getCalibration = (id) => get(`/calibrations/${encodeURIComponent(id)}`);
+
+/** Finished calibrations, or [] when the API has no calibration listing. */
+export async function listFinishedCalibrations() {
+  try {
+    const data = await get('/calibrations?state=succeeded');
+    return items(data, 'calibrations').filter((c) => !c.state || c.state === 'succeeded');
+  } catch {
+    return [];
+  }
+}
+
+/**
+ * Follows a job's SSE stream. onUpdate receives partial job objects ({state, progress}).
+ * Returns a close function. Falls back to polling GET /jobs/{id} when the stream fails
+ * (e.g. 503 above the server's SSE cap).
+ */
+export function followJob(id, onUpdate, { pollMs = 1500 } = {}) {
+  let closed = false;
+  let es = null;
+  let timer = null;
+  const stop = () => {
+    closed = true;
+    if (es) es.close();
+    if (timer) clearTimeout(timer);
+  };
+  const finalState = (s) => s && !['queued', 'running'].includes(s);
+  const handle = (ev) => {
+    let d;
+    try { d = JSON.parse(ev.data); } catch { return; }
+    const upd = normaliseEvent(d, ev.type);
+    onUpdate(upd);
+    if (finalState(upd.state)) stop();
+  };
+  const poll = async () => {
+    if (closed) return;
+    try {
+      const j = await getJob(id);
+      onUpdate(j);
+      if (finalState(j.state)) { stop(); return; }
+    } catch { /* keep polling */ }
+    timer = setTimeout(poll, pollMs);
+  };
+  try {
+    es = new EventSource(`${BASE}/jobs/${encodeURIComponent(id)}/events`);
+    for (const t of ['message', 'progress', 'state', 'done', 'end', 'final', 'queued', 'running', 'succeeded', 'failed', 'cancelled']) {
+      es.addEventListener(t, handle);
+    }
+    es.onerror = () => {
+      if (closed) return;
+      es.close();
+      es = null;
+      poll();
+    };
+  } catch {
+    poll();
+  }
+  return stop;
+}
+
+/** SSE data -> {state?, progress?, error?}. Accepts {state, progress:{…}} or flat progress fields. */
+export function normaliseEvent(d, type) {
+  const out = {};
+  if (d.state) out.state = d.state;
+  else if (['succeeded', 'failed', 'cancelled', 'running', 'queued'].includes(type)) out.state = type;
+  if (d.progress && typeof d.progress === 'object') out.progress = d.progress;
+  else if (typeof d.fraction === 'number') {
+    out.progress = { fraction: d.fraction, sim_time_s: d.sim_time_s, step: d.step, eta_s: d.eta_s };
+  }
+  if (d.error) out.error = d.error;
+  return out;
+}

@@ -1,0 +1,62 @@
+// Hash router: #/ (form + job list), #/jobs/{id}, #/studies, #/studies/{id},
+// #/calibrations, #/calibrations/{id}.
+import { runCleanups, h } from './util.js';
+import { get } from './api.js';
+import { renderHome } from './views/jobs.js';
+import { renderJob } from './views/job.js';
+import { renderStudies, renderStudy } from './views/study.js';
+import { renderCalibrations, renderCalibration } from './views/calibration.js';
+
+const routes = [
+  [/^#?\/?$/, (m, el) => renderHome(el)],
+  [/^#\/jobs\/?$/, (m, el) => renderHome(el)],
+  [/^#\/jobs\/([^/]+)$/, (m, el) => renderJob(el, decodeURIComponent(m[1]))],
+  [/^#\/studies\/?$/, (m, el) => renderStudies(el)],
+  [/^#\/studies\/([^/]+)$/, (m, el) => renderStudy(el, decodeURIComponent(m[1]))],
+  [/^#\/calibrations\/?$/, (m, el) => renderCalibrations(el)],
+  [/^#\/calibrations\/([^/]+)$/, (m, el) => renderCalibration(el, decodeURIComponent(m[1]))],
+];
+
+async function route() {
+  runCleanups();
+  const main = document.getElementById('main');
+  main.replaceChildren();
+  const hash = location.hash || '#/';
+  for (const a of document.querySelectorAll('.top nav a')) {
+    const target = a.getAttribute('href');
+    const active = target === '#/' ? /^#\/?(jobs.*)?$/.test(hash) : hash.startsWith(target);
+    if (active) a.setAttribute('aria-current', 'page');
+    else a.removeAttribute('aria-current');
+  }
+  for (const [re, fn] of routes) {
+    const m = hash.match(re);
+    if (m) {
+      try {
+        await fn(m, main);
+      } catch (e) {
+        console.error(e);
+        main.append(h('div', { class: 'error-box', role: 'alert' }, `Could not show this page: ${e.message}`));
+      }
+      return;
+    }
+  }
+  main.append(h('h1', {}, 'Not found'), h('p', {}, h('a', { href: '#/' }, 'Back to the jobs')));
+}
+
+async function health() {
+  const el = document.getElementById('health');
+  try {
+    const v = await get('/version').catch(() => null);
+    await get('/health');
+    el.textContent = `daemon ok${v && v.version ? ` · ${v.version}` : ''}`;
+  } catch {
+    el.textContent = 'daemon unreachable';
+  }
+}
+
+window.addEventListener('hashchange', () => {
+  route();
+  document.getElementById('main').focus({ preventScroll: true });
+});
+route();
+health();

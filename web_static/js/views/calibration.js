@@ -1,0 +1,126 @@
+// Calibration view (#/calibrations/{id}): data against the fit before and after the selected
+// effect, residuals, the selected effect and the error before and after
+// (report fields of ../shared/docs/interfaces.md, "Calibration request and report").
+import { h, fmt, stateBadge, onCleanup, ACTIVE } from '../util.js';
+import * as api from '../api.js';
+import { lineChart } from '../plots.js';
+
+export async function renderCalibrations(main) {
+  const idInput = h('input', { type: 'text', id: 'cal-id', name: 'cal-id', autocomplete: 'off' });
+  const open = h('form', { class: 'row' }, h('label', { for: 'cal-id' }, 'Open calibration by id'), idInput, h('button', { type: 'submit' }, 'Open'));
+  open.addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    if (idInput.value.trim()) location.hash = `#/calibrations/${encodeURIComponent(idInput.value.trim())}`;
+  });
+  const list = h('div', {}, h('p', { class: 'muted' }, 'Loading…'));
+  main.append(h('h1', {}, 'Calibrations'), h('section', { class: 'card' }, open, h('h2', { style: 'margin-top:1rem' }, 'Known calibrations'), list));
+  let cals = [];
+  try { cals = api.items(await api.get('/calibrations'), 'calibrations'); } catch { /* no listing */ }
+  list.replaceChildren(cals.length
+    ? h('ul', {}, cals.map((c) => h('li', {}, h('a', { href: `#/calibrations/${encodeURIComponent(c.id)}` }, c.id), ' ', c.state ? stateBadge(c.state) : '',
+      c.selected_effect ? ` ${c.selected_effect}` : '')))
+    : h('p', { class: 'muted' }, 'None listed. Calibrations are submitted with POST /api/v1/calibrations or `colonsim calibrate`.'));
+}
+
+/** Curves per test: {name, x, xLabel, measured, before, after} from whichever member the report uses. */
+export function curvesOf(rep) {
+  const raw = rep.curves || rep.fits || rep.fit_curves || rep.tests || [];
+  const out = [];
+  for (const c of Array.isArray(raw) ? raw : []) {
+    const xKey = ['stretch', 'strain', 't_s', 'displacement_mm'].find((k) => Array.isArray(c[k]));
+    const measured = c.measured_stress_pa || c.data_stress_pa || c.stress_pa || c.measured;
+    const before = c.base_stress_pa || c.before_stress_pa || c.fit_before_stress_pa || c.base;
+    const after = c.fitted_stress_pa || c.after_stress_pa || c.fit_after_stress_pa || c.selected_stress_pa || c.after;
+    if (!xKey || !Array.isArray(measured)) continue;
+    out.push({ name: c.name || c.test || '', x: c[xKey], xLabel: xKey === 't_s' ? 't (s)' : xKey === 'displacement_mm' ? 'displacement (mm)' : `${xKey} (1)`, measured, before, after });
+  }
+  return out;
+}
+
+export async function renderCalibration(main, id) {
+  const head = h('section', { class: 'card' });
+  const plotCard = h('section', { class: 'card', 'aria-labelledby': 'cal-plot-title' },
+    h('h2', { id: 'cal-plot-title' }, 'Data against the fit'), h('div', { 'data-testid': 'calibration-plot' }));
+  const tableCard = h('section', { class: 'card', 'aria-labelledby': 'cal-cand-title' }, h('h2', { id: 'cal-cand-title' }, 'Effects tried'));
+  main.append(h('p', {}, h('a', { href: '#/calibrations' }, '← Calibrations')), h('h1', {}, `Calibration ${id}`), head,
+    h('div', { class: 'grid2', style: 'margin-top:1rem' }, plotCard, tableCard));
+  let timer = null;
+  onCleanup(() => clearTimeout(timer));
+
+  async function load() {
+    let c;
+    try { c = await api.getCalibration(id); } catch (e) {
+      head.replaceChildren(h('div', { class: 'error-box', role: 'alert' }, `Could not load calibration ${id}: ${e.message}`));
+      return;
+    }
+    const rep = c.report || c;
+    const state = c.state || (rep.selected_effect ? 'succeeded' : 'unknown');
+    if (ACTIVE.has(state)) {
+      head.replaceChildren(h('div', { class: 'row' }, h('strong', {}, 'State: '), stateBadge(state)),
+        h('p', { class: 'muted' }, 'The report appears when the fit has finished.'));
+      timer = setTimeout(load, 2000);
+      return;
+    }
+    if (state === 'failed') {
+      head.replaceChildren(h('div', { class: 'error-box', role: 'alert' }, `Failed: ${c.error?.code || ''} ${c.error?.message || ''}`));
+      return;
+    }
+    const dl = h('dl', { class: 'summary', 'data-testid': 'calibration-summary' },
+      h('dt', {}, 'Base model'), h('dd', {}, rep.base_model || c.base_model || rep.base?.model || 'mooney-rivlin-3'),
+      h('dt', {}, 'Selected effect'), h('dd', { 'data-field': 'selected_effect' }, rep.selected_effect ?? '–'),
+      h('dt', {}, 'Error before (Pa)'), h('dd', { 'data-field': 'error_before_pa' }, fmt(rep.error_before_pa, 1)),
+      h('dt', {}, 'Error after (Pa)'), h('dd', { 'data-field': 'error_after_pa' }, fmt(rep.error_after_pa, 1)),
+      h('dt', {}, 'Improvement factor'), h('dd', { 'data-field': 'improvement_factor' }, fmt(rep.improvement_factor, 2)),
+      h('dt', {}, 'Base fit'), h('dd', {}, `RMSE ${fmt(rep.base?.rmse_pa, 1)} Pa · NRMSE ${fmt(rep.base?.nrmse, 3)} · R² ${fmt(rep.base?.r2, 4)} · AIC ${fmt(rep.base?.aic, 1)}`),
+      h('dt', {}, 'Use in a job'), h('dd', {}, h('code', {}, `"material": "calibration:${id}"`)));
+    head.replaceChildren(h('div', { class: 'row' }, h('strong', {}, 'State: '), stateBadge(state)), dl);
+    if (rep.base?.params) head.append(h('h3', {}, 'Base parameters'), paramsTable(rep.base.params));
+    if (rep.base?.residual_diagnostics) {
+      head.append(h('details', {}, h('summary', {}, 'Residual diagnostics (why this effect)'),
+        h('pre', { style: 'overflow:auto' }, JSON.stringify(rep.base.residual_diagnostics, null, 2))));
+    }
+
+    const cands = rep.candidates || [];
+    tableCard.append(cands.length ? h('div', { class: 'table-wrap' }, h('table', {},
+      h('thead', {}, h('tr', {}, ['effect', 'RMSE (Pa)', 'AIC', 'ΔAIC', 'held-out error (Pa)'].map((t) => h('th', { scope: 'col' }, t)))),
+      h('tbody', {}, cands.map((k) => h('tr', { 'data-effect': k.effect, class: k.effect === rep.selected_effect ? 'selected' : '' },
+        h('td', {}, k.effect === rep.selected_effect ? h('strong', {}, `${k.effect} (selected)`) : k.effect),
+        h('td', { class: 'num' }, fmt(k.rmse_pa, 1)), h('td', { class: 'num' }, fmt(k.aic, 1)), h('td', { class: 'num' }, fmt(k.delta_aic, 1)),
+        h('td', { class: 'num' }, fmt(k.heldout_error_pa ?? k.held_out_rmse_pa ?? k.heldout_rmse_pa, 1)))))))
+      : h('p', { class: 'muted' }, 'No effects were tried.'));
+
+    const el = plotCard.querySelector('[data-testid=calibration-plot]');
+    const curves = curvesOf(rep);
+    if (!curves.length) {
+      el.append(h('p', { class: 'muted' }, 'This report carries no curves to plot (expected "curves": [{name, stretch, measured_stress_pa, base_stress_pa, fitted_stress_pa}]).'));
+      return;
+    }
+    for (const cv of curves) {
+      const kpa = (a) => (Array.isArray(a) ? a.map((v) => (v == null ? null : v / 1000)) : null);
+      const series = [{ label: 'data (kPa)', values: kpa(cv.measured), points: true, width: 0, color: '#1b1f24' }];
+      if (cv.before) series.push({ label: 'base fit (kPa)', values: kpa(cv.before), dash: [6, 4], color: '#9a6700' });
+      if (cv.after) series.push({ label: `with ${rep.selected_effect} (kPa)`, values: kpa(cv.after), color: '#0b5cad', width: 2 });
+      const a = el.appendChild(h('div', { class: 'plot', 'data-plot': 'fit' }));
+      lineChart(a, { x: cv.x, xLabel: cv.xLabel, series, axes: [{ label: 'nominal stress (kPa)' }], title: `${cv.name} · data and fits` });
+      const res = [];
+      if (cv.before) res.push({ label: 'residual, base (kPa)', values: cv.measured.map((m, i) => (m - cv.before[i]) / 1000), color: '#9a6700' });
+      if (cv.after) res.push({ label: 'residual, after (kPa)', values: cv.measured.map((m, i) => (m - cv.after[i]) / 1000), color: '#0b5cad' });
+      if (res.length) {
+        const b = el.appendChild(h('div', { class: 'plot', 'data-plot': 'residual' }));
+        lineChart(b, { x: cv.x, xLabel: cv.xLabel, series: [...res, { label: 'zero', values: cv.x.map(() => 0), color: '#8c959f', dash: [2, 3], width: 1 }],
+          axes: [{ label: 'residual (kPa)' }], title: `${cv.name} · residuals`, height: 200 });
+      }
+    }
+  }
+  load();
+}
+
+/** Parameters as a map {name: value} or a list [{name, unit, value, std_error, at_bound}]. */
+function paramsTable(params) {
+  const list = Array.isArray(params) ? params : Object.entries(params).map(([name, value]) => ({ name, value }));
+  return h('table', {}, h('thead', {}, h('tr', {}, ['parameter', 'value', '± std. error', ''].map((t) => h('th', { scope: 'col' }, t)))),
+    h('tbody', {}, list.map((p) => h('tr', {}, h('th', { scope: 'row' }, p.unit ? `${p.name}` : p.name),
+      h('td', { class: 'num' }, typeof p.value === 'number' ? `${fmt(p.value, 4)}${p.unit && p.unit !== '1' ? ` ${p.unit}` : ''}` : JSON.stringify(p.value)),
+      h('td', { class: 'num' }, typeof p.std_error === 'number' ? fmt(p.std_error, 2) : '–'),
+      h('td', {}, p.at_bound ? 'at bound' : '')))));
+}

@@ -1,0 +1,160 @@
+// Job view (#/jobs/{id}): state and progress, energy and deformation plots, result summary, 3D view.
+import { h, fmt, stateBadge, progressEl, setProgress, specLine, onCleanup, ACTIVE } from '../util.js';
+import * as api from '../api.js';
+import { energyPlot, deformationPlot } from '../plots.js';
+
+/** Result fields shown in the summary: [field, label, digits]. */
+const SUMMARY = [
+  ['final_deformation_mm', 'Final transverse deformation (mm)', 2],
+  ['final_lateral_deformation_mm', 'Final lateral deformation (mm)', 2],
+  ['max_deformation_mm', 'Max transverse deformation (mm)', 2],
+  ['peak_insertion_force_n', 'Peak insertion force (N)', 3],
+  ['peak_contact_force_n', 'Peak contact force (N)', 3],
+  ['peak_wall_stretch', 'Peak wall stretch (1)', 3],
+  ['max_kinetic_internal_ratio', 'Max kinetic/internal ratio (1)', 3],
+  ['fraction_time_ratio_below_10pct', 'Time fraction with ratio below 10 % (1)', 3],
+  ['energy_balance_error', 'Energy balance error (1)', 4],
+  ['max_penetration_mm', 'Max penetration (mm)', 3],
+  ['steps', 'Steps', 0],
+  ['dt_s', 'Time step (s)', 2],
+  ['wall_time_s', 'Wall time (s)', 2],
+];
+
+export async function renderJob(main, id) {
+  const title = h('h1', {}, `Job ${id}`);
+  const head = h('section', { class: 'card' });
+  const summary = h('section', { class: 'card', 'aria-labelledby': 'summary-title' },
+    h('h2', { id: 'summary-title' }, 'Result summary'), h('p', { class: 'muted' }, 'Available when the job has finished.'));
+  const energy = h('section', { class: 'card', 'aria-labelledby': 'energy-title' },
+    h('h2', { id: 'energy-title' }, 'Energies'), h('div', { 'data-testid': 'energy-plot' }));
+  const deform = h('section', { class: 'card', 'aria-labelledby': 'deform-title' },
+    h('h2', { id: 'deform-title' }, 'Deformation'), h('div', { 'data-testid': 'deformation-plot' }));
+  const view = h('section', { class: 'card', 'aria-labelledby': 'view3d-title' }, h('h2', { id: 'view3d-title' }, '3D view'));
+  main.append(h('p', {}, h('a', { href: '#/' }, '← Jobs')), title, head,
+    h('div', { class: 'grid2', style: 'margin-top:1rem' }, deform, summary),
+    h('div', { class: 'grid2', style: 'margin-top:1rem' }, energy, view));
+
+  let job;
+  try {
+    job = await api.getJob(id);
+  } catch (e) {
+    head.append(h('div', { class: 'error-box', role: 'alert' }, `Could not load job ${id}: ${e.message}`));
+    return;
+  }
+  const badge = h('span', {}, stateBadge(job.state));
+  const prog = progressEl(job);
+  const err = h('div', { role: 'alert' });
+  const cancel = h('button', { type: 'button', hidden: !ACTIVE.has(job.state) }, 'Cancel job');
+  cancel.addEventListener('click', async () => {
+    cancel.disabled = true;
+    try { update(await api.cancelJob(id)); } catch (e) { err.textContent = e.message; }
+    cancel.disabled = false;
+  });
+  head.append(h('div', { class: 'row' }, h('strong', {}, 'State: '), badge, cancel),
+    h('p', { class: 'muted' }, specLine(job.spec)), prog, err,
+    h('details', {}, h('summary', {}, 'Full spec'), h('pre', { style: 'overflow:auto' }, JSON.stringify(job.spec, null, 2))));
+
+  let loaded = false;
+  function update(upd) {
+    Object.assign(job, upd);
+    badge.replaceChildren(stateBadge(job.state));
+    setProgress(prog, job);
+    cancel.hidden = !ACTIVE.has(job.state);
+    if (job.state === 'failed' && job.error) {
+      err.replaceChildren(h('div', { class: 'error-box' }, `Failed: ${job.error.code || ''} ${job.error.message || ''}`));
+    }
+    if (job.state === 'succeeded' && !loaded) { loaded = true; loadResults(); }
+  }
+
+  async function loadResults() {
+    const release = job.spec?.release_time_s;
+    const [res, en, de] = await Promise.allSettled([api.jobPart(id, 'result'), api.jobPart(id, 'energies'), api.jobPart(id, 'deformation')]);
+    if (res.status === 'fulfilled') renderSummary(summary, res.value);
+    else summary.append(h('p', { class: 'form-error' }, `Result unavailable: ${res.reason.message}`));
+    const ep = energy.querySelector('[data-testid=energy-plot]');
+    if (en.status === 'fulfilled') energyPlot(ep, en.value, release);
+    else ep.append(h('p', { class: 'form-error' }, `Energies unavailable: ${en.reason.message}`));
+    const dp = deform.querySelector('[data-testid=deformation-plot]');
+    if (de.status === 'fulfilled') deformationPlot(dp, de.value, release);
+    else dp.append(h('p', { class: 'form-error' }, `Deformation unavailable: ${de.reason.message}`));
+    render3d(view, id);
+  }
+
+  if (ACTIVE.has(job.state)) {
+    const stop = api.followJob(id, async (upd) => {
+      update(upd);
+      if (upd.state && !ACTIVE.has(upd.state)) {
+        try { update(await api.getJob(id)); } catch { /* keep what the stream said */ }
+      }
+    });
+    onCleanup(stop);
+  }
+  update({});
+}
+
+function renderSummary(card, r) {
+  const dl = h('dl', { class: 'summary', 'data-testid': 'result-summary' });
+  for (const [k, label, digits] of SUMMARY) {
+    if (r[k] === undefined) continue;
+    dl.append(h('dt', {}, label), h('dd', { 'data-field': k, 'data-value': String(r[k]) }, k === 'dt_s' ? Number(r[k]).toExponential(digits) : fmt(r[k], digits)));
+  }
+  for (const [k, v] of Object.entries(r)) {
+    if (SUMMARY.some(([s]) => s === k) || typeof v !== 'number') continue;
+    dl.append(h('dt', {}, k), h('dd', { 'data-field': k, 'data-value': String(v) }, fmt(v, 3)));
+  }
+  card.replaceChildren(h('h2', { id: 'summary-title' }, 'Result summary'), dl);
+}
+
+async function render3d(card, id) {
+  const status = h('p', { class: 'muted', role: 'status' }, 'Loading meshes…');
+  card.append(status);
+  let viewer3d;
+  try {
+    viewer3d = await import('../view3d.js');
+  } catch (e) {
+    status.textContent = `3D view unavailable: ${e.message}`;
+    return;
+  }
+  let mesh, first;
+  try {
+    mesh = viewer3d.normaliseMesh(await api.jobPart(id, 'mesh'));
+    first = viewer3d.normaliseFrame(await api.jobPart(id, 'frames', '?t_s=0'));
+  } catch (e) {
+    status.textContent = `3D view unavailable: ${e.message}`;
+    return;
+  }
+  if (!mesh.colon.x.length) { status.textContent = '3D view unavailable: the mesh has no colon nodes.'; return; }
+  const times = first.times.length ? first.times : [first.t_s ?? 0];
+  const box = h('div', { class: 'view3d', 'data-testid': 'view3d', tabindex: 0 });
+  const legend = h('div', { class: 'legend3d', 'aria-live': 'polite' });
+  box.append(h('div', { class: 'legend3d', style: 'top:auto;bottom:8px' }, h('div', { class: 'colorbar', 'aria-hidden': 'true' }), 'displacement magnitude'), legend);
+  const slider = h('input', { type: 'range', id: 'frame-slider', min: 0, max: Math.max(0, times.length - 1), step: 1, value: 0 });
+  const tlabel = h('output', { for: 'frame-slider' }, `${(times[0] ?? 0).toFixed(3)} s`);
+  status.remove();
+  card.append(box, h('div', { class: 'inline', style: 'margin-top:.5rem' },
+    h('label', { for: 'frame-slider' }, 'Time'), slider, tlabel));
+  let viewer;
+  try {
+    viewer = viewer3d.createViewer(box, mesh, legend);
+  } catch (e) {
+    box.replaceChildren(h('p', { style: 'color:#fff;padding:1rem' }, `3D view needs WebGL: ${e.message}`));
+    box.dataset.webgl = 'unavailable';
+    return;
+  }
+  viewer.show(first);
+  box.dataset.frameT = String(first.t_s);
+  let req = 0;
+  slider.addEventListener('input', async () => {
+    const t = times[Number(slider.value)];
+    tlabel.textContent = `${Number(t).toFixed(3)} s`;
+    const mine = ++req;
+    try {
+      const f = viewer3d.normaliseFrame(await api.jobPart(id, 'frames', `?t_s=${encodeURIComponent(t)}`));
+      if (mine !== req) return;
+      viewer.show(f);
+      box.dataset.frameT = String(f.t_s);
+    } catch (e) {
+      legend.textContent = `frame unavailable: ${e.message}`;
+    }
+  });
+}

@@ -1,0 +1,308 @@
+// Home: the job form, the paper's study button, and the live job list.
+import { h, fmt, stateBadge, progressEl, setProgress, specLine, onCleanup, ACTIVE } from '../util.js';
+import * as api from '../api.js';
+import { studyStarter } from './study.js';
+
+export async function renderHome(main) {
+  const formCard = h('section', { class: 'card', 'aria-labelledby': 'form-title' });
+  const listCard = h('section', { class: 'card', 'aria-labelledby': 'list-title' });
+  main.append(h('h1', {}, 'Jobs'), h('div', { class: 'grid' }, h('div', {}, formCard, studyCard()), listCard));
+  const list = jobList(listCard);
+  jobForm(formCard, (job) => list.refresh(job));
+}
+
+function studyCard() {
+  return h('section', { class: 'card', style: 'margin-top:1rem', 'aria-labelledby': 'study-title' },
+    h('h2', { id: 'study-title' }, 'He, Bai & Zhou 2019, Table I'),
+    h('p', { class: 'muted' }, 'Three scopes (UTC, PDC, SDC) × β = 0°, 30°, 45°, material he2019.'),
+    studyStarter());
+}
+
+// ---------------------------------------------------------------- form
+
+/** Field name -> JSON pointer of the API body it fills. */
+const POINTERS = {
+  scope: '/scope', diameter_mm: '/scope/diameter_mm', beta_deg: '/beta_deg', material: '/material',
+  mesh: '/mesh', inner_diameter_mm: '/colon/inner_diameter_mm', wall_thickness_mm: '/colon/wall_thickness_mm',
+  apex_radius_mm: '/colon/apex_radius_mm', motion: '/motion', release_time_s: '/release_time_s',
+  end_time_s: '/end_time_s', friction: '/contact/friction', sample_interval_s: '/output/sample_interval_s',
+};
+
+function fieldId(name) { return `f-${name}`; }
+
+function errorEl(name) {
+  return h('p', { class: 'field-error', id: `${fieldId(name)}-error`, 'data-pointer': POINTERS[name], 'aria-live': 'polite' });
+}
+
+function numberField(name, label, { placeholder, step = 'any', hint } = {}) {
+  const input = h('input', { type: 'number', id: fieldId(name), name, step, placeholder, inputmode: 'decimal',
+    'aria-describedby': `${fieldId(name)}-error` });
+  return h('div', { class: 'field' }, h('label', { for: fieldId(name) }, label),
+    input, hint ? h('small', { class: 'muted' }, hint) : null, errorEl(name));
+}
+
+function jobForm(card, onSubmitted) {
+  const scope = h('select', { id: fieldId('scope'), name: 'scope', 'aria-describedby': `${fieldId('scope')}-error` },
+    h('option', { value: 'UTC' }, 'UTC, ultrathin, 9.2 mm'),
+    h('option', { value: 'PDC' }, 'PDC, paediatric, 11.1 mm'),
+    h('option', { value: 'SDC', selected: true }, 'SDC, standard, 13.3 mm'),
+    h('option', { value: 'custom' }, 'Other diameter…'));
+  const diameter = numberField('diameter_mm', 'Scope diameter (mm)', { placeholder: '9.2', hint: '2 to 30 mm' });
+  diameter.hidden = true;
+  scope.addEventListener('change', () => {
+    diameter.hidden = scope.value !== 'custom';
+    if (!diameter.hidden) diameter.querySelector('input').focus();
+  });
+
+  const betaRange = h('input', { type: 'range', id: fieldId('beta_range'), min: 0, max: 60, step: 1, value: 30,
+    'aria-label': 'β, transverse colon droop angle (slider, degrees)' });
+  const betaNum = h('input', { type: 'number', id: fieldId('beta_deg'), name: 'beta_deg', step: 'any', value: 30,
+    inputmode: 'decimal', 'aria-describedby': `${fieldId('beta_deg')}-error` });
+  betaRange.addEventListener('input', () => { betaNum.value = betaRange.value; });
+  betaNum.addEventListener('input', () => { if (betaNum.value !== '') betaRange.value = betaNum.value; });
+
+  const material = h('select', { id: fieldId('material'), name: 'material', 'aria-describedby': `${fieldId('material')}-error` },
+    h('option', { value: 'he2019' }, 'he2019 (paper’s fit)'),
+    h('option', { value: 'he2019-initial' }, 'he2019-initial (paper’s initial guess)'));
+  api.listFinishedCalibrations().then((cals) => {
+    if (!cals.length) return;
+    const group = h('optgroup', { label: 'Finished calibrations' });
+    for (const c of cals) {
+      const effect = c.selected_effect || c.report?.selected_effect;
+      group.append(h('option', { value: `calibration:${c.id}` }, `calibration ${c.id}${effect ? ` (${effect})` : ''}`));
+    }
+    material.append(group);
+  });
+
+  const mesh = h('select', { id: fieldId('mesh'), name: 'mesh', 'aria-describedby': `${fieldId('mesh')}-error` },
+    h('option', { value: 'coarse' }, 'coarse (fast)'),
+    h('option', { value: 'default', selected: true }, 'default'),
+    h('option', { value: 'fine' }, 'fine (slow)'));
+
+  const motion = h('textarea', { id: fieldId('motion'), name: 'motion', rows: 4, placeholder: '0, 600\n0.3, 600\n0.32, 0',
+    'aria-describedby': `${fieldId('motion')}-hint ${fieldId('motion')}-error` });
+
+  const advanced = h('details', { id: 'advanced' },
+    h('summary', {}, 'Advanced (colon, motion, times, friction)'),
+    h('fieldset', {}, h('legend', {}, 'Colon'),
+      numberField('inner_diameter_mm', 'Inner diameter (mm)', { placeholder: '50' }),
+      numberField('wall_thickness_mm', 'Wall thickness (mm)', { placeholder: '2' }),
+      numberField('apex_radius_mm', 'Apex radius (mm)', { placeholder: '50' })),
+    h('div', { class: 'field' }, h('label', { for: fieldId('motion') }, 'Motion profile'),
+      motion, h('small', { class: 'muted', id: `${fieldId('motion')}-hint` },
+        'One point a line: time (s), velocity (mm/s). Empty uses the default profile.'),
+      errorEl('motion')),
+    numberField('release_time_s', 'Release time (s)', { placeholder: '0.6' }),
+    numberField('end_time_s', 'End time (s)', { placeholder: '1.2' }),
+    numberField('friction', 'Friction coefficient', { placeholder: '0' }),
+    numberField('sample_interval_s', 'Sample interval (s)', { placeholder: '0.001' }));
+
+  const formError = h('div', { class: 'form-error', role: 'alert', id: 'form-error' });
+  const status = h('p', { class: 'muted', role: 'status', 'aria-live': 'polite', id: 'form-status' });
+  const submit = h('button', { type: 'submit', class: 'primary' }, 'Submit job');
+
+  const form = h('form', { 'data-testid': 'job-form', novalidate: true, 'aria-labelledby': 'form-title' },
+    h('div', { class: 'field' }, h('label', { for: fieldId('scope') }, 'Scope'), scope, errorEl('scope')),
+    diameter,
+    h('div', { class: 'field' }, h('label', { for: fieldId('beta_deg') }, 'β, transverse colon droop (°)'),
+      h('div', { class: 'inline' }, betaRange, betaNum), h('small', { class: 'muted' }, '0° to 60°; paper: 0, 30, 45'),
+      errorEl('beta_deg')),
+    h('div', { class: 'field' }, h('label', { for: fieldId('material') }, 'Material set'), material, errorEl('material')),
+    h('div', { class: 'field' }, h('label', { for: fieldId('mesh') }, 'Mesh'), mesh, errorEl('mesh')),
+    advanced, formError, h('div', { class: 'row' }, submit, status));
+
+  form.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    clearErrors(form, formError);
+    const { body, errors } = readForm(form);
+    if (errors.length) { showErrors(form, formError, errors, advanced); return; }
+    submit.disabled = true;
+    status.textContent = 'Submitting…';
+    try {
+      const job = await api.submitJob(body);
+      status.textContent = '';
+      status.append('Queued ', h('a', { href: `#/jobs/${encodeURIComponent(job.id)}`, 'data-job-id': job.id }, `job ${job.id}`), '.');
+      onSubmitted(job);
+    } catch (e) {
+      status.textContent = '';
+      if (e.errors && e.errors.length) showErrors(form, formError, e.errors, advanced, e.problem.title);
+      else formError.textContent = `The server refused the job: ${e.message}`;
+    } finally {
+      submit.disabled = false;
+    }
+  });
+
+  card.append(h('h2', { id: 'form-title' }, 'New job'), form);
+}
+
+/** Form -> API body. Empty advanced fields are left out so the server's defaults apply. */
+function readForm(form) {
+  const v = (n) => form.elements[n].value.trim();
+  const num = (n) => (v(n) === '' ? undefined : Number(v(n)));
+  const errors = [];
+  const body = {};
+  body.scope = v('scope') === 'custom' ? { diameter_mm: num('diameter_mm') ?? null } : v('scope');
+  body.beta_deg = num('beta_deg') ?? null;
+  body.material = v('material');
+  body.mesh = v('mesh');
+  const colon = {};
+  for (const k of ['inner_diameter_mm', 'wall_thickness_mm', 'apex_radius_mm']) if (num(k) !== undefined) colon[k] = num(k);
+  if (Object.keys(colon).length) body.colon = colon;
+  if (v('motion')) {
+    const pts = [];
+    v('motion').split(/\n+/).forEach((line, i) => {
+      if (!line.trim()) return;
+      const parts = line.split(/[,;\s]+/).filter(Boolean).map(Number);
+      if (parts.length !== 2 || parts.some((x) => !Number.isFinite(x))) {
+        errors.push({ pointer: `/motion/${i}`, message: `line ${i + 1}: expected "time_s, velocity_mm_s"` });
+      } else pts.push({ t_s: parts[0], velocity_mm_s: parts[1] });
+    });
+    body.motion = pts;
+  }
+  for (const k of ['release_time_s', 'end_time_s']) if (num(k) !== undefined) body[k] = num(k);
+  if (num('friction') !== undefined) body.contact = { friction: num('friction') };
+  if (num('sample_interval_s') !== undefined) body.output = { sample_interval_s: num('sample_interval_s') };
+  return { body, errors };
+}
+
+function clearErrors(form, formError) {
+  formError.replaceChildren();
+  for (const p of form.querySelectorAll('.field-error')) p.textContent = '';
+  for (const i of form.querySelectorAll('[aria-invalid]')) i.removeAttribute('aria-invalid');
+}
+
+/** Puts each problem+json error beside the field whose pointer is the longest prefix of its pointer. */
+function showErrors(form, formError, errors, advanced, title) {
+  const slots = [...form.querySelectorAll('.field-error[data-pointer]')]
+    .filter((p) => !p.closest('[hidden]'));
+  const unplaced = [];
+  let first = null;
+  for (const err of errors) {
+    const ptr = err.pointer ?? '';
+    let best = null;
+    for (const s of slots) {
+      const sp = s.dataset.pointer;
+      if ((ptr === sp || ptr.startsWith(`${sp}/`)) && (!best || sp.length > best.dataset.pointer.length)) best = s;
+    }
+    if (!best) { unplaced.push(err); continue; }
+    best.textContent = best.textContent ? `${best.textContent}; ${err.message}` : err.message;
+    const input = form.querySelector(`#${best.id.replace(/-error$/, '')}`);
+    if (input) { input.setAttribute('aria-invalid', 'true'); first = first || input; }
+    if (advanced.contains(best)) advanced.open = true;
+  }
+  if (unplaced.length || title) {
+    formError.append(h('p', {}, title || 'The job was not accepted.'));
+    if (unplaced.length) formError.append(h('ul', {}, unplaced.map((e) => h('li', {}, `${e.pointer || '(body)'}: ${e.message}`))));
+  }
+  if (first) first.focus();
+}
+
+// ---------------------------------------------------------------- list
+
+const MAX_STREAMS = 3;  // SSE streams per page; browsers allow 6 HTTP/1.1 connections per host
+
+function jobList(card) {
+  const filter = h('select', { id: 'state-filter', 'aria-label': 'Filter jobs by state' },
+    ['', 'queued', 'running', 'succeeded', 'failed', 'cancelled'].map((s) => h('option', { value: s }, s || 'all states')));
+  const tbody = h('tbody');
+  const empty = h('p', { class: 'muted' });
+  const more = h('button', { type: 'button', id: 'older-jobs', hidden: true }, 'Show older jobs');
+  let pages = 1;
+  more.addEventListener('click', () => { pages += 1; refresh(); });
+  const table = h('table', { 'data-testid': 'job-list', 'aria-labelledby': 'list-title' },
+    h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'Job'), h('th', { scope: 'col', class: 'hide-narrow' }, 'Spec'),
+      h('th', { scope: 'col' }, 'State'), h('th', { scope: 'col' }, 'Progress'), h('th', { scope: 'col' }, h('span', { class: 'sr-only' }, 'Actions')))),
+    tbody);
+  card.append(h('div', { class: 'row', style: 'justify-content:space-between' }, h('h2', { id: 'list-title' }, 'Job list'),
+    h('label', { class: 'row' }, 'Show ', filter)), h('div', { class: 'table-wrap' }, table), empty, more);
+
+  const rows = new Map();   // id -> {tr, job}
+  const streams = new Map(); // id -> close()
+  let pollTimer = null;
+
+  function updateRow(id, upd) {
+    const r = rows.get(id);
+    if (!r) return;
+    Object.assign(r.job, upd);
+    r.tr.dataset.state = r.job.state;
+    r.stateCell.replaceChildren(stateBadge(r.job.state));
+    setProgress(r.progress, r.job);
+    r.cancel.hidden = !ACTIVE.has(r.job.state);
+    if (filter.value && filter.value !== r.job.state) schedule(300);
+  }
+
+  function rowFor(job) {
+    const stateCell = h('td', {}, stateBadge(job.state));
+    const progress = progressEl(job);
+    const cancel = h('button', { type: 'button', 'aria-label': `Cancel job ${job.id}` }, 'Cancel');
+    cancel.hidden = !ACTIVE.has(job.state);
+    cancel.addEventListener('click', async () => {
+      cancel.disabled = true;
+      try { updateRow(job.id, await api.cancelJob(job.id)); } catch (e) { cancel.title = e.message; }
+      cancel.disabled = false;
+      schedule(200);
+    });
+    const tr = h('tr', { 'data-job-id': job.id, 'data-state': job.state },
+      h('td', {}, h('a', { href: `#/jobs/${encodeURIComponent(job.id)}` }, job.id)),
+      h('td', { class: 'hide-narrow' }, specLine(job.spec)), stateCell, h('td', {}, progress), h('td', {}, cancel));
+    return { tr, job: { ...job }, stateCell, progress, cancel };
+  }
+
+  function syncStreams() {
+    for (const [id, close] of streams) {
+      const r = rows.get(id);
+      if (!r || !ACTIVE.has(r.job.state)) { close(); streams.delete(id); }
+    }
+    // Running jobs first, then queued, newest first within each.
+    const want = [...rows.values()].filter((r) => r.job.state === 'running')
+      .concat([...rows.values()].filter((r) => r.job.state === 'queued'));
+    for (const r of want) {
+      if (streams.size >= MAX_STREAMS) break;
+      if (streams.has(r.job.id)) continue;
+      const id = r.job.id;
+      streams.set(id, api.followJob(id, (upd) => {
+        updateRow(id, upd);
+        if (upd.state && !ACTIVE.has(upd.state)) { streams.get(id)?.(); streams.delete(id); schedule(200); }
+      }));
+    }
+  }
+
+  async function refresh() {
+    clearTimeout(pollTimer);
+    try {
+      // Pages 1..pages, following next_page_token (GET /jobs is newest first).
+      const jobs = [];
+      let token;
+      let hasMore = false;
+      for (let i = 0; i < pages; i++) {
+        const data = await api.listJobs({ state: filter.value, page_size: 50, page_token: token });
+        for (const j of api.items(data, 'jobs')) if (!jobs.some((x) => x.id === j.id)) jobs.push(j);
+        token = data && (data.next_page_token ?? data.next_token);
+        hasMore = Boolean(token);
+        if (!token) break;
+      }
+      more.hidden = !hasMore;
+      const keep = new Set(jobs.map((j) => j.id));
+      for (const [id, r] of rows) if (!keep.has(id)) { r.tr.remove(); rows.delete(id); }
+      let prev = null;
+      for (const j of jobs) {
+        let r = rows.get(j.id);
+        if (!r) { r = rowFor(j); rows.set(j.id, r); } else updateRow(j.id, { state: j.state, progress: j.progress });
+        if (prev) prev.after(r.tr); else tbody.prepend(r.tr);
+        prev = r.tr;
+      }
+      empty.textContent = jobs.length ? '' : 'No jobs yet.';
+      syncStreams();
+    } catch (e) {
+      empty.textContent = `Could not list jobs: ${e.message}`;
+    }
+    const anyActive = [...rows.values()].some((r) => ACTIVE.has(r.job.state));
+    pollTimer = setTimeout(refresh, anyActive ? 3000 : 10000);
+  }
+  function schedule(ms) { clearTimeout(pollTimer); pollTimer = setTimeout(refresh, ms); }
+
+  filter.addEventListener('change', () => { pages = 1; refresh(); });
+  onCleanup(() => { clearTimeout(pollTimer); for (const c of streams.values()) c(); streams.clear(); });
+  refresh();
+  return { refresh: () => schedule(0) };
+}

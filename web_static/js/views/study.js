@@ -1,0 +1,201 @@
+// Study view (#/studies/{id}): job progress, Table I beside the paper's values, and the
+// difference against β for each scope.
+import { h, fmt, fmtSigned, stateBadge, progressEl, setProgress, specLine, onCleanup, ACTIVE } from '../util.js';
+import * as api from '../api.js';
+import { lineChart } from '../plots.js';
+
+/** He, Bai & Zhou (2019), Table I: final transverse deformation minus the SDC's, cm. */
+export const PAPER_TABLE1_CM = {
+  0: { UTC: 0.37, PDC: 1.30 },
+  30: { UTC: -1.67, PDC: 0.12 },
+  45: { UTC: -4.85, PDC: -1.08 },
+};
+
+const KEY = 'colonsim.studies';
+export function rememberStudy(id) {
+  try {
+    const l = JSON.parse(localStorage.getItem(KEY) || '[]').filter((x) => x !== id);
+    l.unshift(id);
+    localStorage.setItem(KEY, JSON.stringify(l.slice(0, 50)));
+  } catch { /* storage unavailable */ }
+}
+function rememberedStudies() {
+  try { return JSON.parse(localStorage.getItem(KEY) || '[]'); } catch { return []; }
+}
+
+/** The one-click button for the paper's study, with an optional mesh override. */
+export function studyStarter() {
+  const status = h('p', { role: 'status', 'aria-live': 'polite', class: 'muted' });
+  const mesh = h('select', { id: 'study-mesh', name: 'study-mesh' },
+    h('option', { value: '' }, 'preset’s mesh'), h('option', { value: 'coarse' }, 'coarse (fast)'),
+    h('option', { value: 'default' }, 'default'), h('option', { value: 'fine' }, 'fine (slow)'));
+  const start = h('button', { type: 'button', class: 'primary', 'data-testid': 'start-study' }, 'Run the paper’s study (Table I)');
+  start.addEventListener('click', async () => {
+    start.disabled = true;
+    status.textContent = 'Starting…';
+    try {
+      const body = { preset: 'he2019-table1' };
+      if (mesh.value) body.mesh = mesh.value;
+      const s = await api.startStudy(body);
+      rememberStudy(s.id);
+      location.hash = `#/studies/${encodeURIComponent(s.id)}`;
+    } catch (e) {
+      status.textContent = `Could not start the study: ${e.message}`;
+      start.disabled = false;
+    }
+  });
+  return h('div', {}, h('div', { class: 'row' }, start, h('label', { for: 'study-mesh' }, 'Mesh'), mesh), status);
+}
+
+export async function renderStudies(main) {
+  const idInput = h('input', { type: 'text', id: 'study-id', name: 'study-id', autocomplete: 'off' });
+  const open = h('form', { class: 'row' }, h('label', { for: 'study-id' }, 'Open study by id'), idInput,
+    h('button', { type: 'submit' }, 'Open'));
+  open.addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    if (idInput.value.trim()) location.hash = `#/studies/${encodeURIComponent(idInput.value.trim())}`;
+  });
+  const ids = rememberedStudies();
+  main.append(h('h1', {}, 'Studies'),
+    h('section', { class: 'card' }, h('p', {}, 'The paper’s 3 × 3 sweep: UTC, PDC and SDC at β = 0°, 30°, 45°.'), studyStarter()),
+    h('section', { class: 'card', style: 'margin-top:1rem' }, open,
+      h('h2', { style: 'margin-top:1rem' }, 'Studies started from this browser'),
+      ids.length ? h('ul', {}, ids.map((id) => h('li', {}, h('a', { href: `#/studies/${encodeURIComponent(id)}` }, id))))
+        : h('p', { class: 'muted' }, 'None yet.')));
+}
+
+export async function renderStudy(main, id) {
+  rememberStudy(id);
+  const head = h('section', { class: 'card' });
+  const jobsCard = h('section', { class: 'card', 'aria-labelledby': 'study-jobs-title' }, h('h2', { id: 'study-jobs-title' }, 'Jobs'));
+  const tableCard = h('section', { class: 'card', 'aria-labelledby': 'table1-title' },
+    h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
+    h('p', { class: 'muted', id: 'table1-status' }, 'Filled in as the jobs finish.'));
+  const chartCard = h('section', { class: 'card', 'aria-labelledby': 'chart-title' },
+    h('h2', { id: 'chart-title' }, 'Difference against β'), h('div', { 'data-testid': 'table1-chart' }));
+  main.append(h('p', {}, h('a', { href: '#/studies' }, '← Studies')), h('h1', {}, `Study ${id}`), head,
+    h('div', { class: 'grid2', style: 'margin-top:1rem' }, tableCard, chartCard),
+    h('div', { style: 'margin-top:1rem' }, jobsCard));
+
+  const badge = h('span');
+  const prog = h('div');
+  head.append(h('div', { class: 'row' }, h('strong', {}, 'State: '), badge), prog);
+  const jobRows = new Map();
+  const tbody = h('tbody');
+  jobsCard.append(h('div', { class: 'table-wrap' }, h('table', { 'data-testid': 'job-list' },
+    h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'Job'), h('th', { scope: 'col' }, 'Spec'), h('th', { scope: 'col' }, 'State'), h('th', { scope: 'col' }, 'Progress'))),
+    tbody)));
+
+  let timer = null;
+  let tableShownComplete = false;
+  let chartDrawn = false;
+  onCleanup(() => clearTimeout(timer));
+
+  async function tick() {
+    let s;
+    try {
+      s = await api.getStudy(id);
+    } catch (e) {
+      head.replaceChildren(h('div', { class: 'error-box', role: 'alert' }, `Could not load study ${id}: ${e.message}`));
+      return;
+    }
+    const ids = s.job_ids || (s.jobs || []).map((j) => j.id);
+    const jobs = await Promise.all(ids.map((jid) => {
+      const inline = (s.jobs || []).find((j) => j.id === jid && j.state);
+      return inline ? Promise.resolve(inline) : api.getJob(jid).catch(() => ({ id: jid, state: 'unknown' }));
+    }));
+    const done = jobs.filter((j) => j.state === 'succeeded').length;
+    const fraction = typeof s.progress?.fraction === 'number' ? s.progress.fraction
+      : jobs.reduce((a, j) => a + (j.state === 'succeeded' ? 1 : j.progress?.fraction || 0), 0) / Math.max(1, jobs.length);
+    const state = s.state || (jobs.every((j) => !ACTIVE.has(j.state)) ? 'succeeded' : 'running');
+    badge.replaceChildren(stateBadge(state), ` ${done} of ${jobs.length} jobs finished`);
+    const studyJob = { id, state, progress: { fraction, eta_s: s.progress?.eta_s } };
+    if (!prog.firstChild) prog.append(progressEl(studyJob)); else setProgress(prog.firstChild, studyJob);
+
+    for (const j of jobs) {
+      let r = jobRows.get(j.id);
+      if (!r) {
+        const p = progressEl(j);
+        const st = h('td', {}, stateBadge(j.state));
+        const tr = h('tr', { 'data-job-id': j.id }, h('td', {}, h('a', { href: `#/jobs/${encodeURIComponent(j.id)}` }, j.id)),
+          h('td', {}, specLine(j.spec)), st, h('td', {}, p));
+        tbody.append(tr);
+        r = { tr, p, st };
+        jobRows.set(j.id, r);
+      }
+      r.tr.dataset.state = j.state;
+      r.st.replaceChildren(stateBadge(j.state));
+      setProgress(r.p, j);
+    }
+
+    const finished = !ACTIVE.has(state) && jobs.every((j) => !ACTIVE.has(j.state));
+    if (done > 0 && !tableShownComplete) {
+      try {
+        const t = await api.getStudyTable(id);
+        const complete = finished && t.complete !== false;
+        renderTable(tableCard, t, complete);
+        if (finished) tableShownComplete = true;
+        if (complete && !chartDrawn) { chartDrawn = true; renderChart(chartCard.querySelector('[data-testid=table1-chart]'), t); }
+      } catch (e) {
+        tableCard.querySelector('#table1-status').textContent = `Table not available yet: ${e.message}`;
+      }
+    }
+    if (!finished || !tableShownComplete) timer = setTimeout(tick, finished ? 1000 : 2000);
+  }
+  tick();
+}
+
+/** Table I: ours (cm) beside the paper's, plus each scope's final deformation (mm). */
+function renderTable(card, t, complete) {
+  const ref = t.reference || 'SDC';
+  const scopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.difference_mm || {})))];
+  const allScopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.final_deformation_mm || {})))];
+  const head = [
+    h('tr', {}, h('th', { scope: 'col', rowspan: '2' }, 'β'),
+      scopes.map((s) => h('th', { scope: 'colgroup', colspan: '2', class: 'num' }, `${s} − ${ref} (cm)`)),
+      allScopes.length ? h('th', { scope: 'colgroup', colspan: String(allScopes.length), class: 'num hide-narrow' }, 'Final deformation (mm)') : null),
+    h('tr', {}, scopes.flatMap(() => [h('th', { scope: 'col', class: 'num' }, 'ours'), h('th', { scope: 'col', class: 'num' }, 'paper')]),
+      allScopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s))),
+  ];
+  const body = h('tbody');
+  for (const r of t.rows || []) {
+    const paper = r.paper_difference_mm
+      ? Object.fromEntries(Object.entries(r.paper_difference_mm).map(([k, v]) => [k, v / 10]))
+      : PAPER_TABLE1_CM[r.beta_deg];
+    const tr = h('tr', { 'data-beta': String(r.beta_deg) }, h('th', { scope: 'row' }, `${fmt(r.beta_deg, 0)}°`));
+    for (const s of scopes) {
+      const mm = r.difference_mm?.[s];
+      const cm = typeof mm === 'number' ? mm / 10 : null;
+      tr.append(h('td', { class: `num ${cm > 0 ? 'pos' : cm < 0 ? 'neg' : ''}`, 'data-col': `${s}-${ref}`, 'data-source': 'ours',
+        'data-value-mm': typeof mm === 'number' ? String(mm) : '' }, fmtSigned(cm, 2)));
+      const p = paper?.[s];
+      tr.append(h('td', { class: 'num muted', 'data-col': `${s}-${ref}`, 'data-source': 'paper' }, p === undefined ? '–' : fmtSigned(p, 2)));
+    }
+    for (const s of allScopes) {
+      const v = r.final_deformation_mm?.[s];
+      tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '' }, fmt(v, 1)));
+    }
+    body.append(tr);
+  }
+  const table = h('table', { 'data-testid': 'table1', 'data-complete': complete ? 'true' : 'false' },
+    h('caption', { class: 'sr-only' }, 'Table I, ours beside He, Bai & Zhou 2019'), h('thead', {}, head), body);
+  card.replaceChildren(h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
+    h('div', { class: 'table-wrap' }, table),
+    h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC.'
+      : 'Partial: some jobs are still running.'));
+}
+
+function renderChart(el, t) {
+  const ref = t.reference || 'SDC';
+  const rows = [...(t.rows || [])].sort((a, b) => a.beta_deg - b.beta_deg);
+  const x = rows.map((r) => r.beta_deg);
+  const scopes = [...new Set(rows.flatMap((r) => Object.keys(r.difference_mm || {})))];
+  const colours = { UTC: '#cf222e', PDC: '#0b5cad' };
+  const series = [];
+  for (const s of scopes) {
+    series.push({ label: `${s} − ${ref}, ours (cm)`, values: rows.map((r) => (typeof r.difference_mm?.[s] === 'number' ? r.difference_mm[s] / 10 : null)), color: colours[s], points: true, width: 2 });
+    series.push({ label: `${s} − ${ref}, paper (cm)`, values: rows.map((r) => (r.paper_difference_mm ? r.paper_difference_mm[s] / 10 : PAPER_TABLE1_CM[r.beta_deg]?.[s]) ?? null), color: colours[s], dash: [6, 4], points: true });
+  }
+  el.classList.add('plot');
+  lineChart(el, { x, xLabel: 'β (°)', series, axes: [{ label: 'difference (cm)' }], height: 280, title: `Difference from ${ref} against β` });
+}
