@@ -82,10 +82,23 @@ const std::map<std::string, std::map<std::string, double>>& unit_table() {
       {"displacement", {{"m", 1.0}, {"cm", 1e-2}, {"mm", 1e-3}, {"um", 1e-6}, {"µm", 1e-6}}},
       {"stretch", {{"1", 1.0}}},
       {"strain", {{"1", 1.0}, {"%", 1e-2}}},
-      {"force", {{"N", 1.0}, {"mN", 1e-3}, {"kN", 1e3}, {"gf", 9.80665e-3}, {"kgf", 9.80665},
-                 {"lbf", 4.4482216152605}}},
-      {"stress", {{"Pa", 1.0}, {"kPa", 1e3}, {"MPa", 1e6}, {"GPa", 1e9}, {"N/mm2", 1e6},
-                  {"N/mm^2", 1e6}, {"N/m2", 1.0}, {"kgf/cm2", 98066.5}, {"psi", 6894.757293168}}},
+      {"force",
+       {{"N", 1.0},
+        {"mN", 1e-3},
+        {"kN", 1e3},
+        {"gf", 9.80665e-3},
+        {"kgf", 9.80665},
+        {"lbf", 4.4482216152605}}},
+      {"stress",
+       {{"Pa", 1.0},
+        {"kPa", 1e3},
+        {"MPa", 1e6},
+        {"GPa", 1e9},
+        {"N/mm2", 1e6},
+        {"N/mm^2", 1e6},
+        {"N/m2", 1.0},
+        {"kgf/cm2", 98066.5},
+        {"psi", 6894.757293168}}},
   };
   return kUnits;
 }
@@ -109,7 +122,8 @@ std::optional<double> unit_factor(const std::string& kind, const std::string& un
 /// The unit written in a header cell: "Force [N]", "Force (N)", "stress_kPa", "time_s".
 std::string header_unit(const std::string& h) {
   const auto a = h.find_last_of("[("), b = h.find_last_of("])");
-  if (a != std::string::npos && b != std::string::npos && b > a) return trim(h.substr(a + 1, b - a - 1));
+  if (a != std::string::npos && b != std::string::npos && b > a)
+    return trim(h.substr(a + 1, b - a - 1));
   const auto u = h.find_last_of('_');
   if (u != std::string::npos) return trim(h.substr(u + 1));
   return "";
@@ -127,7 +141,9 @@ std::string fmt(double v) {
   return os.str();
 }
 
-json num_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json num_or_null(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
 
 /// Reads an optional finite number in [lo, hi].
 bool read_number(const json& obj, const std::string& key, const std::string& ptr, double lo,
@@ -170,10 +186,13 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
   reject_unknown(t, ptr, {"name", "mode", "specimen", "csv", "columns", "units"}, errors);
   out.name = "test-" + std::to_string(idx + 1);
   if (t.contains("name")) {
-    if (t["name"].is_string() && !t["name"].get<std::string>().empty()) out.name = t["name"];
-    else errors.push_back({ptr + "/name", "must be a non-empty string"});
+    if (t["name"].is_string() && !t["name"].get<std::string>().empty())
+      out.name = t["name"];
+    else
+      errors.push_back({ptr + "/name", "must be a non-empty string"});
   }
-  if (!t.contains("mode")) errors.push_back({ptr + "/mode", "is required"});
+  if (!t.contains("mode"))
+    errors.push_back({ptr + "/mode", "is required"});
   else if (!t["mode"].is_string() || !cal::mode_from_string(t["mode"].get<std::string>())) {
     errors.push_back({ptr + "/mode", "must be uniaxial, equibiaxial or pure_shear"});
   } else {
@@ -193,8 +212,10 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
       const bool th = read_number(s, "thickness_mm", sp, 1e-6, 1e6, thick_mm, errors);
       has_area = w && th;
       if (s.contains("orientation")) {
-        if (s["orientation"].is_string()) out.orientation = s["orientation"];
-        else errors.push_back({sp + "/orientation", "must be a string"});
+        if (s["orientation"].is_string())
+          out.orientation = s["orientation"];
+        else
+          errors.push_back({sp + "/orientation", "must be a string"});
       }
     }
   }
@@ -223,27 +244,30 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
     errors.push_back({ptr + "/columns", "must be an object"});
   } else {
     const json& c = t["columns"];
-    reject_unknown(c, ptr + "/columns", {"time", "displacement", "stretch", "strain", "force", "stress"},
-                   errors);
+    reject_unknown(c, ptr + "/columns",
+                   {"time", "displacement", "stretch", "strain", "force", "stress"}, errors);
     for (auto it = c.begin(); it != c.end(); ++it) {
       if (!(it.value().is_string() && !it.value().get<std::string>().empty()) &&
           !(it.value().is_number_integer() && it.value().get<int>() >= 1)) {
-        errors.push_back({ptr + "/columns/" + it.key(),
-                          "must be a header name or a 1-based column number"});
+        errors.push_back(
+            {ptr + "/columns/" + it.key(), "must be a header name or a 1-based column number"});
       } else {
         colspec[it.key()] = it.value();
       }
     }
-    const int nk = static_cast<int>(c.contains("displacement")) + c.contains("stretch") +
-                   c.contains("strain");
+    const int nk =
+        static_cast<int>(c.contains("displacement")) + c.contains("stretch") + c.contains("strain");
     const int nf = static_cast<int>(c.contains("force")) + c.contains("stress");
-    if (nk != 1) errors.push_back({ptr + "/columns", "give exactly one of displacement, stretch, strain"});
+    if (nk != 1)
+      errors.push_back({ptr + "/columns", "give exactly one of displacement, stretch, strain"});
     if (nf != 1) errors.push_back({ptr + "/columns", "give exactly one of force, stress"});
     if (c.contains("displacement") && !has_gauge) {
-      errors.push_back({ptr + "/specimen/gauge_length_mm", "is required with a displacement column"});
+      errors.push_back(
+          {ptr + "/specimen/gauge_length_mm", "is required with a displacement column"});
     }
     if (c.contains("force") && !has_area) {
-      errors.push_back({ptr + "/specimen", "width_mm and thickness_mm are required with a force column"});
+      errors.push_back(
+          {ptr + "/specimen", "width_mm and thickness_mm are required with a force column"});
     }
   }
   if (!t.contains("csv")) {
@@ -270,8 +294,8 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
       col.index = spec.get<int>() - 1;
       col.name = "column " + std::to_string(col.index + 1);
       if (col.index >= static_cast<int>(tab.header.size())) {
-        errors.push_back({ptr + "/columns/" + kind, "the file has only " +
-                                                        std::to_string(tab.header.size()) + " columns"});
+        errors.push_back({ptr + "/columns/" + kind,
+                          "the file has only " + std::to_string(tab.header.size()) + " columns"});
         continue;
       }
     } else {
@@ -289,12 +313,17 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
       }
     }
     std::string unit;
-    if (units.count(kind)) unit = units[kind];
-    else if (kind == "stretch") unit = "1";
-    else if (const std::string hu = header_unit(tab.header[col.index]); !hu.empty() && unit_factor(kind, hu)) unit = hu;
+    if (units.count(kind))
+      unit = units[kind];
+    else if (kind == "stretch")
+      unit = "1";
+    else if (const std::string hu = header_unit(tab.header[col.index]);
+             !hu.empty() && unit_factor(kind, hu))
+      unit = hu;
     if (unit.empty()) {
-      errors.push_back({ptr + "/units/" + kind, "is required: the header '" + tab.header[col.index] +
-                                                    "' gives no unit (" + unit_list(kind) + ")"});
+      errors.push_back({ptr + "/units/" + kind, "is required: the header '" +
+                                                    tab.header[col.index] + "' gives no unit (" +
+                                                    unit_list(kind) + ")"});
       continue;
     }
     auto f = unit_factor(kind, unit);
@@ -325,8 +354,8 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
   out.stress_pa.assign(n, 0.0);
   const double area_m2 = width_mm * thick_mm * 1e-6;
   const std::string kin_kind = colspec.count("displacement") ? "displacement"
-                              : colspec.count("stretch")     ? "stretch"
-                                                              : "strain";
+                               : colspec.count("stretch")    ? "stretch"
+                                                             : "strain";
   const Column* kin = nullptr;
   const Column* time = nullptr;
   for (const auto& c : cols) {
@@ -341,18 +370,25 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
         if (reported++ < 5) {
           errors.push_back({ptr + "/csv", "row " + std::to_string(i + 1) + " (line " +
                                               std::to_string(tab.line_of_row[i]) + "), column '" +
-                                              tab.header[c.index] + "': '" + trim(tab.raw[i][c.index]) +
+                                              tab.header[c.index] + "': '" +
+                                              trim(tab.raw[i][c.index]) +
                                               "' is not a finite number"});
         }
         continue;
       }
       const double si = v * c.factor;
-      if (c.kind == "time") out.t_s[i] = si;
-      else if (c.kind == "displacement") out.stretch[i] = 1.0 + si / (gauge_mm * 1e-3);
-      else if (c.kind == "stretch") out.stretch[i] = si;
-      else if (c.kind == "strain") out.stretch[i] = 1.0 + si;
-      else if (c.kind == "force") out.stress_pa[i] = si / area_m2;
-      else out.stress_pa[i] = si;
+      if (c.kind == "time")
+        out.t_s[i] = si;
+      else if (c.kind == "displacement")
+        out.stretch[i] = 1.0 + si / (gauge_mm * 1e-3);
+      else if (c.kind == "stretch")
+        out.stretch[i] = si;
+      else if (c.kind == "strain")
+        out.stretch[i] = 1.0 + si;
+      else if (c.kind == "force")
+        out.stress_pa[i] = si / area_m2;
+      else
+        out.stress_pa[i] = si;
     }
   }
   if (reported) return;
@@ -371,8 +407,9 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
     out.has_time = true;
     for (size_t i = 1; i < n; ++i) {
       if (!(out.t_s[i] > out.t_s[i - 1])) {
-        cell_error(i, time, "time " + fmt(out.t_s[i]) + " s does not increase (previous " +
-                                fmt(out.t_s[i - 1]) + " s)");
+        cell_error(i, time,
+                   "time " + fmt(out.t_s[i]) + " s does not increase (previous " +
+                       fmt(out.t_s[i - 1]) + " s)");
         return;
       }
     }
@@ -381,10 +418,11 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
     for (size_t i = 0; i < n; ++i) out.t_s[i] = static_cast<double>(i);
     for (size_t i = 1; i < n; ++i) {
       if (out.stretch[i] < out.stretch[i - 1]) {
-        cell_error(i, kin, "stretch decreases (" + fmt(out.stretch[i]) + " after " +
-                               fmt(out.stretch[i - 1]) +
-                               "); without a time column the rows must be a monotonic loading "
-                               "curve (give a time column for load histories)");
+        cell_error(i, kin,
+                   "stretch decreases (" + fmt(out.stretch[i]) + " after " +
+                       fmt(out.stretch[i - 1]) +
+                       "); without a time column the rows must be a monotonic loading "
+                       "curve (give a time column for load histories)");
         return;
       }
     }
@@ -397,18 +435,21 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
     errors.push_back({p, "must be an object"});
     return;
   }
-  reject_unknown(o, p, {"bounds", "initial", "loss", "loss_scale", "multistart", "seed", "held_out",
-                        "widen_bounds"},
-                 errors);
+  reject_unknown(
+      o, p,
+      {"bounds", "initial", "loss", "loss_scale", "multistart", "seed", "held_out", "widen_bounds"},
+      errors);
   if (o.contains("bounds")) {
-    if (!o["bounds"].is_object()) errors.push_back({p + "/bounds", "must be an object"});
+    if (!o["bounds"].is_object())
+      errors.push_back({p + "/bounds", "must be an object"});
     else {
       for (auto it = o["bounds"].begin(); it != o["bounds"].end(); ++it) {
         const json& b = it.value();
         if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() ||
             !(b[0].get<double>() <= b[1].get<double>()) || !std::isfinite(b[0].get<double>()) ||
             !std::isfinite(b[1].get<double>())) {
-          errors.push_back({p + "/bounds/" + it.key(), "must be [lower, upper] with lower <= upper"});
+          errors.push_back(
+              {p + "/bounds/" + it.key(), "must be [lower, upper] with lower <= upper"});
         } else {
           out.bounds[it.key()] = {b[0].get<double>(), b[1].get<double>()};
         }
@@ -416,7 +457,8 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
     }
   }
   if (o.contains("initial")) {
-    if (!o["initial"].is_object()) errors.push_back({p + "/initial", "must be an object"});
+    if (!o["initial"].is_object())
+      errors.push_back({p + "/initial", "must be an object"});
     else {
       for (auto it = o["initial"].begin(); it != o["initial"].end(); ++it) {
         if (!it.value().is_number() || !std::isfinite(it.value().get<double>())) {
@@ -428,7 +470,8 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
     }
   }
   if (o.contains("loss")) {
-    if (!o["loss"].is_string() || (o["loss"] != "none" && o["loss"] != "huber" && o["loss"] != "cauchy")) {
+    if (!o["loss"].is_string() ||
+        (o["loss"] != "none" && o["loss"] != "huber" && o["loss"] != "cauchy")) {
       errors.push_back({p + "/loss", "must be none, huber or cauchy"});
     } else {
       out.loss = o["loss"];
@@ -438,12 +481,16 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
   double ms = out.multistart;
   if (read_number(o, "multistart", p, 1, 32, ms, errors)) out.multistart = static_cast<int>(ms);
   double seed = out.seed;
-  if (read_number(o, "seed", p, 0, 4294967295.0, seed, errors)) out.seed = static_cast<unsigned>(seed);
+  if (read_number(o, "seed", p, 0, 4294967295.0, seed, errors))
+    out.seed = static_cast<unsigned>(seed);
   for (const char* k : {"held_out", "widen_bounds"}) {
     if (!o.contains(k)) continue;
-    if (!o[k].is_boolean()) errors.push_back({p + "/" + k, "must be true or false"});
-    else if (std::string(k) == "held_out") out.held_out = o[k];
-    else out.widen_bounds = o[k];
+    if (!o[k].is_boolean())
+      errors.push_back({p + "/" + k, "must be true or false"});
+    else if (std::string(k) == "held_out")
+      out.held_out = o[k];
+    else
+      out.widen_bounds = o[k];
   }
 }
 
@@ -463,12 +510,20 @@ json params_json(const std::vector<cal::Param>& ps, json& sd, json& bounds, json
 
 json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
   json sd, b, ab;
-  json j = {{"params", params_json(f.params, sd, b, ab)}, {"std_error", sd}, {"bounds", b},
-            {"at_bound", ab}, {"rmse_pa", f.stats.rmse_pa}, {"nrmse", num_or_null(f.stats.nrmse)},
-            {"r2", num_or_null(f.stats.r2)}, {"aic", f.stats.aic}, {"bic", f.stats.bic},
-            {"n_points", f.stats.n_points}, {"n_params", f.stats.n_params},
+  json j = {{"params", params_json(f.params, sd, b, ab)},
+            {"std_error", sd},
+            {"bounds", b},
+            {"at_bound", ab},
+            {"rmse_pa", f.stats.rmse_pa},
+            {"nrmse", num_or_null(f.stats.nrmse)},
+            {"r2", num_or_null(f.stats.r2)},
+            {"aic", f.stats.aic},
+            {"bic", f.stats.bic},
+            {"n_points", f.stats.n_points},
+            {"n_params", f.stats.n_params},
             {"held_out_rmse_pa", num_or_null(f.stats.held_out_rmse_pa)},
-            {"iterations", f.stats.iterations}, {"converged", f.stats.converged}};
+            {"iterations", f.stats.iterations},
+            {"converged", f.stats.converged}};
   json per = json::array();
   for (size_t i = 0; i < tests.size() && i < f.test_rmse_pa.size(); ++i) {
     per.push_back({{"name", tests[i].name},
@@ -483,8 +538,11 @@ json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
 
 json material_json(const cal::Model& m) {
   const MaterialSpec d;
-  json j = {{"model", "mooney-rivlin-3"}, {"c10_pa", m.c10_pa},  {"c01_pa", m.c01_pa},
-            {"c11_pa", m.c11_pa},         {"density_kg_m3", d.density_kg_m3},
+  json j = {{"model", "mooney-rivlin-3"},
+            {"c10_pa", m.c10_pa},
+            {"c01_pa", m.c01_pa},
+            {"c11_pa", m.c11_pa},
+            {"density_kg_m3", d.density_kg_m3},
             {"effect", cal::is_measurement_effect(m.effect) ? "none" : m.effect}};
   if (m.effect == "viscoelastic") {
     j["prony_g"] = m.prony_g;
@@ -534,7 +592,8 @@ Result<CsvTable> read_csv(const std::string& text) {
     for (size_t i = 0; i <= text.size(); ++i) {
       if (i == text.size() || text[i] == '\n') {
         if (!cur.empty() && cur.back() == '\r') cur.pop_back();
-        if (no == 1 && cur.size() >= 3 && static_cast<unsigned char>(cur[0]) == 0xEF) cur = cur.substr(3);
+        if (no == 1 && cur.size() >= 3 && static_cast<unsigned char>(cur[0]) == 0xEF)
+          cur = cur.substr(3);
         const std::string t = trim(cur);
         if (!t.empty() && t[0] != '#') lines.emplace_back(no, cur);
         cur.clear();
@@ -658,6 +717,7 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
     j["delta_aic"] = c.delta_aic;
     j["delta_bic"] = c.delta_bic;
     j["held_out_base_rmse_pa"] = num_or_null(c.held_out_base_rmse_pa);
+    j["held_out_ratio"] = num_or_null(c.held_out_ratio);
     j["accepted"] = c.accepted;
     j["reason"] = c.reason;
     if (c.fit.effect == "anisotropy") j["fibre_orientation"] = c.fit.model.fibre_orientation;
@@ -673,8 +733,10 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
   }
   for (size_t i = 0; i < tests.size(); ++i) {
     const auto& t = tests[i];
-    tj.push_back({{"name", t.name}, {"mode", cal::to_string(t.mode)},
-                  {"orientation", t.orientation}, {"n_points", t.stretch.size()},
+    tj.push_back({{"name", t.name},
+                  {"mode", cal::to_string(t.mode)},
+                  {"orientation", t.orientation},
+                  {"n_points", t.stretch.size()},
                   {"has_time", t.has_time}});
     json c = {{"name", t.name}, {"stretch", t.stretch}, {"measured_pa", t.stress_pa}};
     if (t.has_time) c["t_s"] = t.t_s;
@@ -734,7 +796,8 @@ Result<cal::Model> model_from_report(const json& report) {
     return Error{"invalid_model", "/material: c10_pa, c01_pa and c11_pa are required"};
   }
   out.effect = m.value("effect", std::string("none"));
-  if (out.effect != "none" && (!cal::is_effect_name(out.effect) || cal::is_measurement_effect(out.effect))) {
+  if (out.effect != "none" &&
+      (!cal::is_effect_name(out.effect) || cal::is_measurement_effect(out.effect))) {
     return Error{"invalid_model", "/material/effect: not a material effect"};
   }
   out.fibre_orientation = m.value("fibre_orientation", std::string());
@@ -771,8 +834,10 @@ PredictParse predict(const json& report, const json& protocol) {
   }
   reject_unknown(protocol, "", {"mode", "t_s", "stretch", "orientation"}, e);
   cal::Protocol p;
-  if (!protocol.contains("mode")) e.push_back({"/mode", "is required"});
-  else if (!protocol["mode"].is_string() || !cal::mode_from_string(protocol["mode"].get<std::string>())) {
+  if (!protocol.contains("mode"))
+    e.push_back({"/mode", "is required"});
+  else if (!protocol["mode"].is_string() ||
+           !cal::mode_from_string(protocol["mode"].get<std::string>())) {
     e.push_back({"/mode", "must be uniaxial, equibiaxial or pure_shear"});
   } else {
     p.mode = *cal::mode_from_string(protocol["mode"].get<std::string>());
@@ -816,8 +881,10 @@ PredictParse predict(const json& report, const json& protocol) {
     }
   }
   if (protocol.contains("orientation")) {
-    if (protocol["orientation"].is_string()) p.orientation = protocol["orientation"];
-    else e.push_back({"/orientation", "must be a string"});
+    if (protocol["orientation"].is_string())
+      p.orientation = protocol["orientation"];
+    else
+      e.push_back({"/orientation", "must be a string"});
   }
   if (!e.empty()) return out;
   auto model = model_from_report(report);
@@ -827,7 +894,8 @@ PredictParse predict(const json& report, const json& protocol) {
   }
   auto s = cal::predict(model.value(), p);
   if (!s) {
-    e.push_back({"/stretch", "the model cannot be evaluated on this protocol: " + s.error().message});
+    e.push_back(
+        {"/stretch", "the model cannot be evaluated on this protocol: " + s.error().message});
     return out;
   }
   out.body = {{"nominal_stress_pa", s.value()}};

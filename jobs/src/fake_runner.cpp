@@ -20,9 +20,9 @@ Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& obs) {
   mesh.node_sets["transverse"] = {0, 1, 2, 3};
   obs.on_mesh(mesh);
 
-  const double end_t = spec.end_time_s;          // s
-  const double wall_per_sim_s = 2.0;             // s of wall time per simulated s
-  const double step_wall_s = 0.01;               // s
+  const double end_t = spec.end_time_s;  // s
+  const double wall_per_sim_s = 2.0;     // s of wall time per simulated s
+  const double step_wall_s = 0.01;       // s
   const long long n_steps = std::max(1LL, std::llround(end_t * wall_per_sim_s / step_wall_s));
   const double dt = end_t / static_cast<double>(n_steps);  // s
   const double sample_dt = std::max(spec.output.sample_interval_s, end_t / 5000.0);

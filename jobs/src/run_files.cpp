@@ -28,7 +28,8 @@ bool write_csv(const fs::path& file, const json& cols, const std::vector<std::st
   out << "\n";
   const std::size_t n = cols.at(order.front()).size();
   for (std::size_t r = 0; r < n; ++r) {
-    for (std::size_t i = 0; i < order.size(); ++i) out << (i ? "," : "") << num(cols.at(order[i])[r]);
+    for (std::size_t i = 0; i < order.size(); ++i)
+      out << (i ? "," : "") << num(cols.at(order[i])[r]);
     out << "\n";
   }
   return static_cast<bool>(out);
@@ -55,15 +56,17 @@ std::string write_run_outputs(const fs::path& dir, const Result<RunSummary>& out
   if (ec) return "cannot create " + dir.string() + ": " + ec.message();
   const json cols = samples_to_columns(samples);
   if (!write_csv(dir / "energies.csv", cols["energies"],
-                 {"t_s", "colon_kinetic_j", "colon_internal_j", "scope_kinetic_j", "scope_internal_j",
-                  "contact_j", "damping_j", "external_work_j"}))
+                 {"t_s", "colon_kinetic_j", "colon_internal_j", "scope_kinetic_j",
+                  "scope_internal_j", "contact_j", "damping_j", "external_work_j"}))
     return "cannot write energies.csv";
-  if (!write_csv(dir / "deformation.csv", cols["deformation"],
-                 {"t_s", "transverse_deformation_mm", "lateral_deformation_mm", "insertion_force_n"}))
+  if (!write_csv(
+          dir / "deformation.csv", cols["deformation"],
+          {"t_s", "transverse_deformation_mm", "lateral_deformation_mm", "insertion_force_n"}))
     return "cannot write deformation.csv";
-  const json result = outcome.ok() ? summary_to_json(outcome.value())
-                                   : json{{"error", {{"code", outcome.error().code},
-                                                     {"message", outcome.error().message}}}};
+  const json result =
+      outcome.ok()
+          ? summary_to_json(outcome.value())
+          : json{{"error", {{"code", outcome.error().code}, {"message", outcome.error().message}}}};
   const fs::path tmp = dir / "result.json.tmp";
   {
     std::ofstream out(tmp);
@@ -77,7 +80,9 @@ std::string write_run_outputs(const fs::path& dir, const Result<RunSummary>& out
 
 std::string progress_line(const Progress& p) {
   auto f = [](double v) { return std::isfinite(v) ? json(v) : json(0.0); };
-  return json{{"fraction", f(p.fraction)}, {"sim_time_s", f(p.sim_time_s)}, {"step", p.step},
+  return json{{"fraction", f(p.fraction)},
+              {"sim_time_s", f(p.sim_time_s)},
+              {"step", p.step},
               {"eta_s", f(p.eta_s)}}
       .dump();
 }
@@ -87,7 +92,8 @@ std::optional<Progress> parse_progress_line(const std::string& line) {
   if (!j.is_object() || !j.contains("fraction") || !j["fraction"].is_number()) return std::nullopt;
   Progress p;
   p.fraction = j["fraction"].get<double>();
-  if (j.contains("sim_time_s") && j["sim_time_s"].is_number()) p.sim_time_s = j["sim_time_s"].get<double>();
+  if (j.contains("sim_time_s") && j["sim_time_s"].is_number())
+    p.sim_time_s = j["sim_time_s"].get<double>();
   if (j.contains("step") && j["step"].is_number()) p.step = j["step"].get<long long>();
   if (j.contains("eta_s") && j["eta_s"].is_number()) p.eta_s = j["eta_s"].get<double>();
   return p;
@@ -164,9 +170,11 @@ ImportOutcome import_run_outputs(Store& store, const Lease& lease, const fs::pat
   if (result.contains("error")) {
     const json& e = result["error"];
     out.error_code = e.is_object() && e.contains("code") && e["code"].is_string()
-                         ? e["code"].get<std::string>() : "failed";
+                         ? e["code"].get<std::string>()
+                         : "failed";
     out.error_message = e.is_object() && e.contains("message") && e["message"].is_string()
-                            ? e["message"].get<std::string>() : "the run failed";
+                            ? e["message"].get<std::string>()
+                            : "the run failed";
     store.finish_failed(lease, out.error_code, out.error_message);
     return out;
   }

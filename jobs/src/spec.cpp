@@ -53,14 +53,19 @@ class Reader {
     errors_.push_back({base_ + "/" + escape(key), message});
   }
 
-  [[nodiscard]] std::string pointer(const std::string& key) const { return base_ + "/" + escape(key); }
+  [[nodiscard]] std::string pointer(const std::string& key) const {
+    return base_ + "/" + escape(key);
+  }
 
   static std::string escape(const std::string& key) {
     std::string out;
     for (char c : key) {
-      if (c == '~') out += "~0";
-      else if (c == '/') out += "~1";
-      else out += c;
+      if (c == '~')
+        out += "~0";
+      else if (c == '/')
+        out += "~1";
+      else
+        out += c;
     }
     return out;
   }
@@ -79,8 +84,10 @@ class Reader {
 void parse_scope(const json& v, ScopeSpec& out, std::vector<FieldError>& errors) {
   if (v.is_string()) {
     auto p = scope_preset(v.get<std::string>());
-    if (p) out = *p;
-    else errors.push_back({"/scope", "unknown scope preset; use UTC, PDC, SDC or an object"});
+    if (p)
+      out = *p;
+    else
+      errors.push_back({"/scope", "unknown scope preset; use UTC, PDC, SDC or an object"});
     return;
   }
   if (!v.is_object()) {
@@ -90,7 +97,8 @@ void parse_scope(const json& v, ScopeSpec& out, std::vector<FieldError>& errors)
   out = *scope_preset("SDC");
   out.name = "custom";
   Reader r(v, "/scope", errors);
-  r.reject_unknown({"diameter_mm", "length_mm", "youngs_modulus_pa", "poisson_ratio", "density_kg_m3"});
+  r.reject_unknown(
+      {"diameter_mm", "length_mm", "youngs_modulus_pa", "poisson_ratio", "density_kg_m3"});
   r.number("diameter_mm", 2.0, 30.0, kMm, out.diameter_m, true);
   r.number("length_mm", 100.0, 2000.0, kMm, out.length_m);
   r.number("youngs_modulus_pa", 1e3, 1e11, 1.0, out.youngs_modulus_pa);
@@ -107,11 +115,14 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
     } else if (name.rfind("calibration:", 0) == 0) {
       const auto id = name.substr(12);
       std::optional<MaterialSpec> m = resolver ? resolver(id) : std::nullopt;
-      if (m) out = *m;
-      else errors.push_back({"/material", "no finished calibration with id '" + id + "'"});
+      if (m)
+        out = *m;
+      else
+        errors.push_back({"/material", "no finished calibration with id '" + id + "'"});
     } else {
-      errors.push_back({"/material", "unknown material set; use he2019, he2019-initial, "
-                                     "calibration:<id> or an object"});
+      errors.push_back({"/material",
+                        "unknown material set; use he2019, he2019-initial, "
+                        "calibration:<id> or an object"});
     }
     return;
   }
@@ -123,13 +134,15 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
   out.name = "custom";
   Reader r(v, "/material", errors);
   r.reject_unknown({"model", "c10_pa", "c01_pa", "c11_pa", "density_kg_m3"});
-  if (v.contains("model") && v.at("model") != "mooney-rivlin-3") r.error("model", "must be \"mooney-rivlin-3\"");
+  if (v.contains("model") && v.at("model") != "mooney-rivlin-3")
+    r.error("model", "must be \"mooney-rivlin-3\"");
   r.number("c10_pa", 0.0, 1e8, 1.0, out.c10_pa, true);
   r.number("c01_pa", 0.0, 1e8, 1.0, out.c01_pa, true);
   r.number("c11_pa", 0.0, 1e9, 1.0, out.c11_pa, true);
   r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
   if (errors.empty() && out.c10_pa + out.c01_pa <= 0.0) {
-    errors.push_back({"/material/c10_pa", "c10_pa + c01_pa must be positive (initial modulus 6(C10+C01))"});
+    errors.push_back(
+        {"/material/c10_pa", "c10_pa + c01_pa must be positive (initial modulus 6(C10+C01))"});
   }
 }
 
@@ -138,10 +151,14 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
 std::optional<ScopeSpec> scope_preset(const std::string& name) {
   ScopeSpec s;
   s.name = name;
-  if (name == "UTC") s.diameter_m = 9.2e-3;
-  else if (name == "PDC") s.diameter_m = 11.1e-3;
-  else if (name == "SDC") s.diameter_m = 13.3e-3;
-  else return std::nullopt;
+  if (name == "UTC")
+    s.diameter_m = 9.2e-3;
+  else if (name == "PDC")
+    s.diameter_m = 11.1e-3;
+  else if (name == "SDC")
+    s.diameter_m = 13.3e-3;
+  else
+    return std::nullopt;
   return s;
 }
 
@@ -186,11 +203,15 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
   Reader top(body, "", e);
   top.reject_unknown({"scope", "beta_deg", "material", "mesh", "colon", "motion", "release_time_s",
                       "end_time_s", "contact", "output"});
-  if (body.contains("scope")) parse_scope(body.at("scope"), s.scope, e);
-  else top.error("scope", "is required");
+  if (body.contains("scope"))
+    parse_scope(body.at("scope"), s.scope, e);
+  else
+    top.error("scope", "is required");
   top.number("beta_deg", 0.0, 60.0, kDeg, s.beta_rad, true);
-  if (body.contains("material")) parse_material(body.at("material"), s.material, e, resolver);
-  else top.error("material", "is required");
+  if (body.contains("material"))
+    parse_material(body.at("material"), s.material, e, resolver);
+  else
+    top.error("material", "is required");
 
   s.mesh.preset = "default";
   s.mesh.element_size_m = *mesh_preset_size_m("default");
@@ -201,7 +222,8 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
         s.mesh.preset = m.get<std::string>();
         s.mesh.element_size_m = *h;
       } else {
-        e.push_back({"/mesh", "unknown mesh preset; use coarse, default, fine or {\"element_size_mm\": h}"});
+        e.push_back({"/mesh",
+                     "unknown mesh preset; use coarse, default, fine or {\"element_size_mm\": h}"});
       }
     } else if (m.is_object()) {
       Reader mr(m, "/mesh", e);
@@ -275,8 +297,10 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
       orr.number("sample_interval_s", 1e-5, 10.0, 1.0, s.output.sample_interval_s);
       orr.number("frame_interval_s", 1e-4, 10.0, 1.0, s.output.frame_interval_s);
       if (o.contains("vtk")) {
-        if (o.at("vtk").is_boolean()) s.output.vtk = o.at("vtk").get<bool>();
-        else orr.error("vtk", "must be true or false");
+        if (o.at("vtk").is_boolean())
+          s.output.vtk = o.at("vtk").get<bool>();
+        else
+          orr.error("vtk", "must be true or false");
       }
     }
   }
@@ -294,9 +318,12 @@ std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string
   for (std::size_t i = 0; i < text.size(); ++i) {
     const char c = text[i];
     if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
     } else if (c == '"') {
       in_string = true;
     } else if (c == '{' || c == '[') {
@@ -333,29 +360,36 @@ std::string json_digest(const nlohmann::json& value) {
 
 nlohmann::json spec_to_json(const JobSpec& s) {
   json motion = json::array();
-  for (const auto& p : s.motion) motion.push_back({{"t_s", p.t_s}, {"velocity_mm_s", p.velocity_m_s / kMm}});
-  json scope = {{"diameter_mm", s.scope.diameter_m / kMm}, {"length_mm", s.scope.length_m / kMm},
-                {"youngs_modulus_pa", s.scope.youngs_modulus_pa}, {"poisson_ratio", s.scope.poisson_ratio},
+  for (const auto& p : s.motion)
+    motion.push_back({{"t_s", p.t_s}, {"velocity_mm_s", p.velocity_m_s / kMm}});
+  json scope = {{"diameter_mm", s.scope.diameter_m / kMm},
+                {"length_mm", s.scope.length_m / kMm},
+                {"youngs_modulus_pa", s.scope.youngs_modulus_pa},
+                {"poisson_ratio", s.scope.poisson_ratio},
                 {"density_kg_m3", s.scope.density_kg_m3}};
   // Round-trips through parse_job_spec: presets by name, anything else as an explicit object.
-  json material = {{"model", s.material.model}, {"c10_pa", s.material.c10_pa},
-                   {"c01_pa", s.material.c01_pa}, {"c11_pa", s.material.c11_pa},
+  json material = {{"model", s.material.model},
+                   {"c10_pa", s.material.c10_pa},
+                   {"c01_pa", s.material.c01_pa},
+                   {"c11_pa", s.material.c11_pa},
                    {"density_kg_m3", s.material.density_kg_m3}};
   json mesh = {{"element_size_mm", s.mesh.element_size_m / kMm}};
   return {{"scope", s.scope.name == "custom" ? json(scope) : json(s.scope.name)},
           {"beta_deg", s.beta_rad / kDeg},
           {"material", s.material.name == "custom" ? json(material) : json(s.material.name)},
           {"mesh", s.mesh.preset == "custom" ? json(mesh) : json(s.mesh.preset)},
-          {"colon", {{"inner_diameter_mm", s.colon.inner_diameter_m / kMm},
-                     {"wall_thickness_mm", s.colon.wall_thickness_m / kMm},
-                     {"apex_radius_mm", s.colon.apex_radius_m / kMm}}},
+          {"colon",
+           {{"inner_diameter_mm", s.colon.inner_diameter_m / kMm},
+            {"wall_thickness_mm", s.colon.wall_thickness_m / kMm},
+            {"apex_radius_mm", s.colon.apex_radius_m / kMm}}},
           {"motion", motion},
           {"release_time_s", s.release_time_s},
           {"end_time_s", s.end_time_s},
           {"contact", {{"friction", s.contact.friction}}},
-          {"output", {{"sample_interval_s", s.output.sample_interval_s},
-                      {"frame_interval_s", s.output.frame_interval_s},
-                      {"vtk", s.output.vtk}}}};
+          {"output",
+           {{"sample_interval_s", s.output.sample_interval_s},
+            {"frame_interval_s", s.output.frame_interval_s},
+            {"vtk", s.output.vtk}}}};
 }
 
 }  // namespace colonsim::jobs

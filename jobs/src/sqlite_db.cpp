@@ -54,7 +54,8 @@ std::vector<float> Stmt::floats(int c) const {
 }
 
 Db::Db(const std::string& path) {
-  const int rc = sqlite3_open_v2(path.c_str(), &h_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &h_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = h_ ? sqlite3_errmsg(h_) : "out of memory";
     if (h_) sqlite3_close(h_);
@@ -95,7 +96,9 @@ void Db::fail(const std::string& what) const {
   throw StoreError("sqlite " + what + ": " + sqlite3_errmsg(h_));
 }
 
-Tx::Tx(Db& db) : db_(db) { db_.prepare("BEGIN IMMEDIATE").exec(); }
+Tx::Tx(Db& db) : db_(db) {
+  db_.prepare("BEGIN IMMEDIATE").exec();
+}
 
 Tx::~Tx() {
   if (!done_) {

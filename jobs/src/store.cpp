@@ -116,7 +116,9 @@ std::string jobs_select(const std::string& tail) {
   return std::string("SELECT ") + kJobColumns + " FROM jobs " + tail;
 }
 
-void bind_lease(Stmt& s, const Lease& l) { s.bind(1, l.id).bind(2, l.worker_id).bind(3, l.attempt); }
+void bind_lease(Stmt& s, const Lease& l) {
+  s.bind(1, l.id).bind(2, l.worker_id).bind(3, l.attempt);
+}
 
 class SqliteStore final : public Store {
  public:
@@ -142,8 +144,8 @@ class SqliteStore final : public Store {
   JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before) override {
     page_size = std::clamp(page_size, 1, 1000);
     auto r = reader();
-    static const std::string q = jobs_select(
-        "WHERE (?1 IS NULL OR state = ?1) AND id < ?2 ORDER BY id DESC LIMIT ?3");
+    static const std::string q =
+        jobs_select("WHERE (?1 IS NULL OR state = ?1) AND id < ?2 ORDER BY id DESC LIMIT ?3");
     auto s = r->prepare(q.c_str());
     if (state) s.bind(1, to_string(*state));
     s.bind(2, before.value_or(INT64_MAX)).bind(3, page_size + 1);
@@ -286,7 +288,8 @@ class SqliteStore final : public Store {
     auto s = writer_.prepare(
         "UPDATE jobs SET state = 'queued', attempt = attempt - 1, lease_until = NULL, "
         "worker_id = NULL, executor_ref = NULL, progress_fraction = 0, progress_sim_time_s = 0, "
-        "progress_step = 0, progress_eta_s = 0, updated_at = ?4, event_seq = event_seq + 1" LEASE_GUARD);
+        "progress_step = 0, progress_eta_s = 0, updated_at = ?4, event_seq = event_seq + "
+        "1" LEASE_GUARD);
     bind_lease(s, l);
     s.bind(4, now_unix_s());
     if (s.exec() != 1) return false;
@@ -558,11 +561,15 @@ class SqliteStore final : public Store {
         "spec, study_id, created_at, updated_at) VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7, "
         "?8, ?8) RETURNING id");
     s.bind(1, req.kind).bind(2, req.priority).bind(3, std::max(1, req.max_attempts));
-    if (req.idempotency_key.empty()) s.bind_null(4);
-    else s.bind(4, req.idempotency_key);
+    if (req.idempotency_key.empty())
+      s.bind_null(4);
+    else
+      s.bind(4, req.idempotency_key);
     s.bind(5, req.request_hash).bind(6, req.spec.dump());
-    if (req.study_id) s.bind(7, *req.study_id);
-    else s.bind_null(7);
+    if (req.study_id)
+      s.bind(7, *req.study_id);
+    else
+      s.bind_null(7);
     s.bind(8, now);
     if (!s.step()) writer_.fail("insert job");
     out.id = s.i64(0);
@@ -583,19 +590,22 @@ class SqliteStore final : public Store {
     auto s = writer_.prepare(
         "UPDATE jobs SET state = ?4, error_code = ?5, error_message = ?6, finished_at = ?7, "
         "updated_at = ?7, lease_until = NULL, event_seq = event_seq + 1, "
-        "progress_fraction = CASE WHEN ?4 = 'succeeded' THEN 1 ELSE progress_fraction END" LEASE_GUARD);
+        "progress_fraction = CASE WHEN ?4 = 'succeeded' THEN 1 ELSE progress_fraction "
+        "END" LEASE_GUARD);
     bind_lease(s, l);
     s.bind(4, state);
-    if (code.empty()) s.bind_null(5).bind_null(6);
-    else s.bind(5, code).bind(6, message);
+    if (code.empty())
+      s.bind_null(5).bind_null(6);
+    else
+      s.bind(5, code).bind(6, message);
     s.bind(7, now_unix_s());
     return s.exec() == 1;
   }
 
   void delete_outputs(JobId id) {
-    for (const char* q : {"DELETE FROM series_chunks WHERE job_id = ?1",
-                          "DELETE FROM frames WHERE job_id = ?1", "DELETE FROM meshes WHERE job_id = ?1",
-                          "DELETE FROM results WHERE job_id = ?1"}) {
+    for (const char* q :
+         {"DELETE FROM series_chunks WHERE job_id = ?1", "DELETE FROM frames WHERE job_id = ?1",
+          "DELETE FROM meshes WHERE job_id = ?1", "DELETE FROM results WHERE job_id = ?1"}) {
       auto s = writer_.prepare(q);
       s.bind(1, id);
       s.exec();
@@ -605,7 +615,8 @@ class SqliteStore final : public Store {
   void insert_chunk(JobId id, const json& columns) {
     std::int64_t seq = 0;
     {
-      auto s = writer_.prepare("SELECT COALESCE(MAX(seq) + 1, 0) FROM series_chunks WHERE job_id = ?1");
+      auto s =
+          writer_.prepare("SELECT COALESCE(MAX(seq) + 1, 0) FROM series_chunks WHERE job_id = ?1");
       s.bind(1, id);
       if (s.step()) seq = s.i64(0);
     }
@@ -616,7 +627,8 @@ class SqliteStore final : public Store {
 
   void insert_frame(JobId id, const StoredFrame& f) {
     auto s = writer_.prepare(
-        "INSERT OR REPLACE INTO frames(job_id, idx, t_s, colon, scope) VALUES (?1, ?2, ?3, ?4, ?5)");
+        "INSERT OR REPLACE INTO frames(job_id, idx, t_s, colon, scope) VALUES (?1, ?2, ?3, ?4, "
+        "?5)");
     s.bind(1, id).bind(2, f.index).bind(3, f.t_s);
     s.bind_blob(4, f.colon_nodes_mm.data(), f.colon_nodes_mm.size() * sizeof(float));
     s.bind_blob(5, f.scope_nodes_mm.data(), f.scope_nodes_mm.size() * sizeof(float));
@@ -632,8 +644,10 @@ class SqliteStore final : public Store {
     int n = 0;
     const std::string c = std::string(" WHERE state = 'running' AND ") + cond;
     const std::string q1 =
-        "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?1, updated_at = ?1, "
-        "error_code = 'cancelled', error_message = 'cancelled on request', event_seq = event_seq + 1" +
+        "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?1, updated_at = "
+        "?1, "
+        "error_code = 'cancelled', error_message = 'cancelled on request', event_seq = event_seq + "
+        "1" +
         c + " AND cancel_requested = 1 AND (?2 = ?2)";
     const std::string q2 =
         "UPDATE jobs SET state = 'failed', lease_until = NULL, finished_at = ?1, updated_at = ?1, "
@@ -641,7 +655,8 @@ class SqliteStore final : public Store {
         "attempt || ' attempts (lease expired or daemon restarted)', event_seq = event_seq + 1" +
         c + " AND attempt >= max_attempts AND (?2 = ?2)";
     const std::string q3 =
-        "UPDATE jobs SET state = 'queued', lease_until = NULL, worker_id = NULL, executor_ref = NULL, "
+        "UPDATE jobs SET state = 'queued', lease_until = NULL, worker_id = NULL, executor_ref = "
+        "NULL, "
         "progress_fraction = 0, progress_sim_time_s = 0, progress_step = 0, progress_eta_s = 0, "
         "updated_at = ?1, event_seq = event_seq + 1" +
         c + " AND (?2 = ?2)";
@@ -669,11 +684,16 @@ class SqliteStore final : public Store {
 
 const char* to_string(JobState s) {
   switch (s) {
-    case JobState::queued: return "queued";
-    case JobState::running: return "running";
-    case JobState::succeeded: return "succeeded";
-    case JobState::failed: return "failed";
-    case JobState::cancelled: return "cancelled";
+    case JobState::queued:
+      return "queued";
+    case JobState::running:
+      return "running";
+    case JobState::succeeded:
+      return "succeeded";
+    case JobState::failed:
+      return "failed";
+    case JobState::cancelled:
+      return "cancelled";
   }
   return "failed";
 }
@@ -744,7 +764,8 @@ json samples_to_columns(const std::vector<Sample>& samples) {
   col(e, "external_work_j", [](const Sample& s) { return s.external_work_j; });
   col(e, "energy_balance_error", [](const Sample& s) { return s.energy_balance_error; });
   col(d, "t_s", [](const Sample& s) { return s.t_s; });
-  col(d, "transverse_deformation_mm", [](const Sample& s) { return s.transverse_deformation_m * kMm; });
+  col(d, "transverse_deformation_mm",
+      [](const Sample& s) { return s.transverse_deformation_m * kMm; });
   col(d, "lateral_deformation_mm", [](const Sample& s) { return s.lateral_deformation_m * kMm; });
   col(d, "insertion_force_n", [](const Sample& s) { return s.insertion_force_n; });
   col(d, "contact_force_n", [](const Sample& s) { return s.contact_force_n; });

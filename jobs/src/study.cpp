@@ -17,8 +17,8 @@ const std::map<int, std::map<std::string, double>> kPaperDifferenceMm = {
     {30, {{"UTC", -16.7}, {"PDC", 1.2}}},
     {45, {{"UTC", -48.5}, {"PDC", -10.8}}}};
 
-const std::set<std::string> kShared = {"material", "mesh", "colon", "motion", "release_time_s",
-                                       "end_time_s", "contact", "output"};
+const std::set<std::string> kShared = {"material",       "mesh",       "colon",   "motion",
+                                       "release_time_s", "end_time_s", "contact", "output"};
 
 }  // namespace
 
@@ -177,7 +177,8 @@ json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
           {"reference", study.reference},
           {"created_at", format_time(study.created_at)},
           {"job_ids", ids},
-          {"progress", {{"fraction", n ? frac / n : 1.0}, {"jobs_total", n}, {"jobs_by_state", counts}}}};
+          {"progress",
+           {{"fraction", n ? frac / n : 1.0}, {"jobs_total", n}, {"jobs_by_state", counts}}}};
 }
 
 json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {

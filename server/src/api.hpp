@@ -12,17 +12,17 @@ namespace colonsim::server {
 
 struct ApiConfig {
   std::string host = "127.0.0.1";
-  int port = 8080;                       ///< 0: any free port (see ApiServer::bind)
-  int http_threads = 64;                 ///< request thread pool; an SSE stream holds one
-  int sse_max = 16;                      ///< open SSE streams; above: 503 + Retry-After
+  int port = 8080;                           ///< 0: any free port (see ApiServer::bind)
+  int http_threads = 64;                     ///< request thread pool; an SSE stream holds one
+  int sse_max = 16;                          ///< open SSE streams; above: 503 + Retry-After
   std::size_t payload_max_bytes = 8u << 20;  ///< larger bodies get 413
-  int io_timeout_s = 5;                  ///< s, read and write timeouts
-  int keep_alive_s = 1;                  ///< s, idle keep-alive
-  std::string token;                     ///< bearer token; "" disables the check
-  std::string static_dir;                ///< dashboard files served at /; "" for none
-  std::string cors_origin;               ///< Access-Control-Allow-Origin; "" means CORS off
-  int max_attempts = 3;                  ///< per job
-  double sse_poll_s = 0.2;               ///< s, how often a stream looks for changes
+  int io_timeout_s = 5;                      ///< s, read and write timeouts
+  int keep_alive_s = 1;                      ///< s, idle keep-alive
+  std::string token;                         ///< bearer token; "" disables the check
+  std::string static_dir;                    ///< dashboard files served at /; "" for none
+  std::string cors_origin;                   ///< Access-Control-Allow-Origin; "" means CORS off
+  int max_attempts = 3;                      ///< per job
+  double sse_poll_s = 0.2;                   ///< s, how often a stream looks for changes
   std::string executor_name = "local";
 };
 

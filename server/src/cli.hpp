@@ -18,6 +18,10 @@ using Action = std::function<int()>;
 /// Registers `colonsim verify`. The returned action is set on the subcommand's callback.
 void add_verify(CLI::App& app, Action& action);
 void add_bench(CLI::App& app, Action& action);
+void add_run(CLI::App& app, Action& action);    // cli_run.cpp
+void add_study(CLI::App& app, Action& action);  // cli_study.cpp
+void add_calibrate(CLI::App& app, Action& action);
+void add_serve(CLI::App& app, Action& action);
 
 /// True when stderr is a terminal (progress bars go there).
 bool stderr_is_tty();

@@ -39,6 +39,10 @@ int main(int argc, char** argv) {
   colonsim::cli::Action action;
   colonsim::cli::add_verify(app, action);
   colonsim::cli::add_bench(app, action);
+  colonsim::cli::add_run(app, action);
+  colonsim::cli::add_study(app, action);
+  colonsim::cli::add_calibrate(app, action);
+  colonsim::cli::add_serve(app, action);
 
   try {
     app.parse(argc, argv);

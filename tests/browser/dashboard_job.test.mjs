@@ -27,7 +27,12 @@ test('a job submitted through the form finishes and its view shows plots, summar
   const form = page.getByTestId('job-form');
   await form.waitFor();
 
-  // A short coarse job: UTC, β 30°, coarse mesh, 50 ms of simulated time.
+  const sse = [];
+  page.on('request', (r) => { if (r.url().includes('/events')) sse.push(r.url()); });
+  // A short coarse job: UTC, β 30°, coarse mesh. The solver runs 50 ms of simulated time; the
+  // service's synthetic runner (2 s of wall time per simulated s) runs 2 s so that the list
+  // shows it running.
+  const endTime = daemon.fakeRunner ? 2 : 0.05;
   await form.getByLabel('Scope', { exact: true }).selectOption('UTC');
   await page.locator('#f-beta_range').focus();
   await page.keyboard.press('ArrowRight'); // slider moves the number: 30 -> 31
@@ -35,8 +40,8 @@ test('a job submitted through the form finishes and its view shows plots, summar
   await page.locator('#f-beta_deg').fill('30');
   await form.getByLabel('Mesh').selectOption('coarse');
   await page.locator('#advanced summary').click();
-  await page.locator('#f-end_time_s').fill('0.05');
-  await page.locator('#f-release_time_s').fill('0.02');
+  await page.locator('#f-end_time_s').fill(String(endTime));
+  await page.locator('#f-release_time_s').fill(String(endTime * 0.4));
   await form.getByRole('button', { name: 'Submit job' }).click();
 
   const link = page.locator('#form-status a[data-job-id]');
@@ -45,27 +50,38 @@ test('a job submitted through the form finishes and its view shows plots, summar
   const submitted = await api(daemon.base, 'GET', `/jobs/${id}`);
   assert.equal(submitted.status, 200, `GET /jobs/${id}`);
   assert.equal(submitted.body.spec.scope, 'UTC');
-  assert.equal(submitted.body.spec.beta_deg, 30);
-  assert.equal(submitted.body.spec.end_time_s, 0.05);
-  assert.equal(submitted.body.spec.release_time_s, 0.02);
+  // The stored spec is normalised (β goes through radians), so compare to 1e-9.
+  const near = (a, b, what) => assert.ok(Math.abs(a - b) < 1e-9, `${what}: ${a} != ${b}`);
+  near(submitted.body.spec.beta_deg, 30, 'beta_deg');
+  near(submitted.body.spec.end_time_s, endTime, 'end_time_s');
+  near(submitted.body.spec.release_time_s, endTime * 0.4, 'release_time_s');
 
   // The list shows the job with a live progress bar until it succeeds.
   const row = page.locator(`[data-testid=job-list] tr[data-job-id="${id}"]`);
   await row.waitFor({ timeout: 10000 });
   const seen = new Set();
+  let partial = null;
   await waitFor(async () => {
     const st = await row.getAttribute('data-state');
     seen.add(st);
+    const bar = row.getByTestId('job-progress');
+    const f = Number(await bar.getAttribute('data-fraction'));
+    if (st === 'running' && f > 0 && f < 1 && !partial) partial = { f, text: await bar.innerText() };
     if (st === 'failed' || st === 'cancelled') {
       const j = await api(daemon.base, 'GET', `/jobs/${id}`);
       throw new Error(`job ${id} ended ${st}: ${JSON.stringify(j.body.error)}`);
     }
-    if (st === 'running') await page.screenshot({ path: join(art, 'list-running.png') }).catch(() => {});
+    if (st === 'running') await page.screenshot({ path: join(art, 'list-running.png'), fullPage: true }).catch(() => {});
     return st === 'succeeded';
   }, { timeoutMs: 300000, intervalMs: 250, what: `job ${id} to succeed in the list` });
   const bar = row.getByTestId('job-progress');
   assert.equal(await bar.getAttribute('data-fraction'), '1', 'progress bar not full after success');
-  console.log(`# states seen in the list: ${[...seen].join(', ')}`);
+  console.log(`# states seen in the list: ${[...seen].join(', ')}; partial progress: ${JSON.stringify(partial)}`);
+  assert.ok(sse.some((u) => u.endsWith(`/jobs/${id}/events`)), 'the list did not open the job\'s SSE stream');
+  if (daemon.fakeRunner) {
+    assert.ok(partial, 'never saw the job running with partial progress');
+    assert.match(partial.text, /ETA \d/, 'running progress shows no ETA');
+  }
   await page.screenshot({ path: join(art, 'list-succeeded.png'), fullPage: true });
 
   // State filter: 'failed' hides the job, 'succeeded' shows it.

@@ -4,6 +4,16 @@ import { onCleanup } from './util.js';
 
 const COLORS = ['#0b5cad', '#cf222e', '#1a7f37', '#9a6700', '#8250df', '#bf3989', '#57606a', '#0a7a8f'];
 
+/** Axis tick text: 4 significant digits, exponent outside [1e-3, 1e5). */
+export function tick(v) {
+  if (v === null || v === undefined) return '';
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  if (a < 1e-3 || a >= 1e5) return v.toExponential(1).replace('e', 'e');
+  return String(Number(v.toPrecision(4)));
+}
+const tickValues = (u, splits) => splits.map(tick);
+
 /** Line chart in `el`. series: [{label, values, scale?, dash?, color?, width?}], x: array. */
 export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], height = 260, title, hooks, xRange }) {
   const data = [x, ...series.map((s) => s.values)];
@@ -12,7 +22,7 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
     width: Math.max(280, el.clientWidth || 600),
     height,
     scales: { x: { time: false, ...(xRange ? { range: xRange } : {}) }, ...scales },
-    axes: [{ label: xLabel }, ...axes],
+    axes: [{ label: xLabel, values: tickValues }, ...axes.map((a) => ({ values: tickValues, size: 60, ...a }))],
     series: [{ label: xLabel }, ...series.map((s, i) => ({
       label: s.label,
       scale: s.scale || 'y',

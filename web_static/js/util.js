@@ -95,3 +95,10 @@ export function runCleanups() {
   cleanups = [];
   for (const f of c) { try { f(); } catch (e) { console.error(e); } }
 }
+
+/** {alive}: false once the current view has been left (guards timers set after an await). */
+export function viewToken() {
+  const t = { alive: true };
+  onCleanup(() => { t.alive = false; });
+  return t;
+}

@@ -176,6 +176,9 @@ struct Candidate {
   double delta_bic = 0.0;
   double held_out_base_rmse_pa = std::numeric_limits<double>::quiet_NaN();  ///< Pa, base on
                                                                            ///< the same tests
+  double held_out_ratio = std::numeric_limits<double>::quiet_NaN();  ///< 1, geometric mean over
+                                                                     ///< tests of held-out RMSE
+                                                                     ///< candidate / base
   bool accepted = false;   ///< earns its parameters (docs/calibration.md, "Selection")
   std::string reason;      ///< why it was accepted or rejected
 };

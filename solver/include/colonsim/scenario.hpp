@@ -31,6 +31,10 @@ struct Settings {
 };
 Settings default_settings();
 
+/// The default proximal velocity profile (scenario §4, [ours], docs/reproduction.md): push at
+/// 0.6 m/s, pause across the release at 0.6 s, push again, stop.
+std::vector<MotionPoint> default_motion();
+
 /// Velocity of a piecewise-linear profile at t (m/s); held at the last point's value after it,
 /// and at the first point's value before it.
 double motion_velocity(const std::vector<MotionPoint>& profile, double t_s);

@@ -252,6 +252,19 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);
         ho_base = pooled(tests, base_loto, use);
         cand.held_out_base_rmse_pa = ho_base;
+        double sum_log = 0;
+        int n_log = 0;
+        for (size_t i = 0; i < tests.size(); ++i) {
+          const double a = h.value()[i], b = base_loto[i];
+          if (!use[i]) continue;
+          if (!(std::isfinite(a) && std::isfinite(b) && a > 0 && b > 0)) {
+            n_log = 0;
+            break;
+          }
+          sum_log += std::log(a / b);
+          ++n_log;
+        }
+        if (n_log > 0) cand.held_out_ratio = std::exp(sum_log / n_log);
       }
     }
     const double improvement = cand.fit.stats.rmse_pa > 0
@@ -264,15 +277,21 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       fails.push_back("RMSE improves only ×" + fmt(improvement));
     }
     const double ho = cand.fit.stats.held_out_rmse_pa;
-    if (std::isfinite(ho) && std::isfinite(ho_base) && !(ho <= kMaxHeldOutRatio * ho_base)) {
-      fails.push_back("held-out RMSE " + fmt(ho) + " Pa vs base " + fmt(ho_base) + " Pa");
+    if (loto && !std::isfinite(cand.held_out_ratio) && std::isfinite(ho)) {
+      fails.push_back("held-out fit failed on a test");
+    }
+    if (std::isfinite(cand.held_out_ratio) && !(cand.held_out_ratio <= kMaxHeldOutRatio)) {
+      fails.push_back("held-out RMSE ratio to base " + fmt(cand.held_out_ratio) + " > " +
+                      fmt(kMaxHeldOutRatio) + " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) +
+                      " Pa)");
     }
     cand.accepted = fails.empty();
     if (cand.accepted) {
       cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) +
                     ", RMSE ×" + fmt(improvement) + " better" +
-                    (std::isfinite(ho) && std::isfinite(ho_base)
-                         ? ", held-out " + fmt(ho) + " Pa vs base " + fmt(ho_base) + " Pa"
+                    (std::isfinite(cand.held_out_ratio)
+                         ? ", held-out RMSE ratio to base " + fmt(cand.held_out_ratio) +
+                               " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) + " Pa)"
                          : std::string(", no held-out error (one test)"));
     } else {
       std::string r;

@@ -1,10 +1,189 @@
-// TEMPORARY until issue 4 lands: the insertion scenario is not assembled yet.
+// run(spec, observer): the insertion scenario of ../shared/docs/scenario.md, end to end.
 #include "colonsim/run.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "colonsim/scenario.hpp"
 
 namespace colonsim {
 
-Result<RunSummary> run(const JobSpec& /*spec*/, RunObserver& /*observer*/) {
-  return Error{"not_implemented", "the insertion scenario is not built yet (issue 4)"};
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+MeshInfo mesh_info(const scenario::Scene& sc) {
+  MeshInfo mi;
+  const auto& nd = sc.model.nodes;
+  for (int i = 0; i < sc.n_colon; ++i)
+    for (int k = 0; k < 3; ++k) mi.colon_nodes_m.push_back(nd.x0[sc.colon_first + i][k]);
+  for (const auto& t : sc.colon.mesh.tri)
+    mi.colon_triangles.insert(mi.colon_triangles.end(), t.begin(), t.end());
+  for (int i = 0; i < sc.n_scope; ++i)
+    for (int k = 0; k < 3; ++k) mi.scope_nodes_m.push_back(nd.x0[sc.scope_first + i][k]);
+  for (int i = 0; i + 1 < sc.n_scope; ++i)
+    mi.scope_segments.insert(mi.scope_segments.end(), {i, i + 1});
+  mi.node_sets = sc.colon.mesh.node_sets;
+  return mi;
+}
+
+Frame make_frame(const scenario::Scene& sc, double t) {
+  Frame f;
+  f.t_s = t;
+  const auto& x = sc.model.nodes.x;
+  f.colon_nodes_m.reserve(static_cast<size_t>(3 * sc.n_colon));
+  for (int i = 0; i < sc.n_colon; ++i)
+    for (int k = 0; k < 3; ++k) f.colon_nodes_m.push_back(x[sc.colon_first + i][k]);
+  for (int i = 0; i < sc.n_scope; ++i)
+    for (int k = 0; k < 3; ++k) f.scope_nodes_m.push_back(x[sc.scope_first + i][k]);
+  return f;
+}
+
+}  // namespace
+
+Result<RunSummary> run(const JobSpec& spec, RunObserver& observer) {
+  const auto wall0 = Clock::now();
+  if (!(spec.end_time_s > 0.0)) return Error{"invalid_model", "end_time_s must be positive"};
+  if (!(spec.output.sample_interval_s > 0.0) || !(spec.output.frame_interval_s > 0.0))
+    return Error{"invalid_model", "output intervals must be positive"};
+  JobSpec js = spec;
+  if (js.motion.empty()) js.motion = scenario::default_motion();
+  const scenario::Settings st = scenario::default_settings();
+  auto built = scenario::build_scene(js, st);
+  if (!built) return built.error();
+  scenario::Scene& sc = *built.value();
+
+  IntegratorSettings is;
+  is.dt_safety = st.dt_safety;
+  is.threads = std::max(1, js.threads);
+  Integrator integ(sc.model, is);
+  if (auto r = integ.initialize(); !r) return r.error();
+
+  RunSummary sum;
+  sum.colon_nodes = sc.n_colon;
+  sum.colon_triangles = static_cast<int>(sc.colon.mesh.tri.size());
+  sum.scope_nodes = sc.n_scope;
+  sum.dt_s = integ.dt();
+  observer.on_mesh(mesh_info(sc));
+
+  const auto& nd = sc.model.nodes;
+  const int tip = sc.scope_first + sc.n_scope - 1;
+  double next_sample = 0.0, next_frame = 0.0;
+  double max_pen_interval = 0.0, max_contact_force = 0.0;
+  bool contact_started = false;
+  long long ratio_samples = 0, ratio_below = 0;
+  auto last_poll = Clock::now();
+  Sample last{};
+
+  auto take_sample = [&](double t) {
+    Sample s;
+    s.t_s = t;
+    const EnergyReport e = integ.energies();
+    s.colon_kinetic_j = e.kinetic_j[sc.colon_body];
+    s.colon_internal_j = e.internal_j[sc.colon_body];
+    s.scope_kinetic_j = e.kinetic_j[sc.scope_body];
+    s.scope_internal_j = e.internal_j[sc.scope_body];
+    s.contact_j = e.contact_j;
+    s.damping_j = e.damping_j;
+    s.external_work_j = e.external_work_j;
+    s.energy_balance_error = e.balance_error;
+    double umax = 0.0, ulat = 0.0;
+    for (int n : sc.transverse_nodes) {
+      const Vec3 u = nd.x[n] - nd.x0[n];
+      umax = std::max(umax, u.norm());
+      ulat = std::max(ulat, std::abs(u.dot(sc.lateral)));
+    }
+    s.transverse_deformation_m = umax;
+    s.lateral_deformation_m = ulat;
+    s.insertion_force_n = integ.reaction_force(0).dot(sc.insertion_axis);
+    s.contact_force_n = sc.contact->normal_force_n();
+    double stretch = 1.0;
+    for (const auto& f : sc.shell->element_fields(nd.x)) stretch = std::max(stretch, f.max_stretch);
+    s.peak_wall_stretch = stretch;
+    s.max_penetration_m = max_pen_interval;
+    for (int k = 0; k < 3; ++k) s.tip_position_m[k] = nd.x[tip][k];
+    max_pen_interval = 0.0;
+
+    // Summary bookkeeping.
+    if (s.contact_force_n > 0.0) contact_started = true;
+    if (contact_started) {
+      const double ke = s.colon_kinetic_j + s.scope_kinetic_j;
+      const double ie = s.colon_internal_j + s.scope_internal_j;
+      const double ratio = ie > 0.0 ? ke / ie : std::numeric_limits<double>::infinity();
+      ++ratio_samples;
+      if (ratio < 0.1) ++ratio_below;
+      if (std::isfinite(ratio))
+        sum.max_kinetic_internal_ratio = std::max(sum.max_kinetic_internal_ratio, ratio);
+    }
+    sum.max_deformation_m = std::max(sum.max_deformation_m, umax);
+    sum.peak_insertion_force_n =
+        std::max(sum.peak_insertion_force_n, std::abs(s.insertion_force_n));
+    sum.peak_wall_stretch = std::max(sum.peak_wall_stretch, stretch);
+    sum.energy_balance_error = std::max(sum.energy_balance_error, s.energy_balance_error);
+    last = s;
+    observer.on_sample(s);
+  };
+
+  take_sample(0.0);
+  next_sample = js.output.sample_interval_s;
+  observer.on_frame(make_frame(sc, 0.0));
+  next_frame = js.output.frame_interval_s;
+  std::optional<Error> failure;
+  while (integ.time() < js.end_time_s * (1.0 - 1e-12)) {
+    if (auto r = integ.step(); !r) {
+      failure = r.error();
+      break;
+    }
+    sum.dt_s = std::min(sum.dt_s, integ.dt());
+    const double pen = sc.contact->max_penetration_m();
+    max_pen_interval = std::max(max_pen_interval, pen);
+    sum.max_penetration_m = std::max(sum.max_penetration_m, pen);
+    max_contact_force = std::max(max_contact_force, sc.contact->normal_force_n());
+    const double t = integ.time();
+    if (t >= next_sample - 1e-12) {
+      take_sample(t);
+      while (next_sample <= t + 1e-12) next_sample += js.output.sample_interval_s;
+    }
+    if (t >= next_frame - 1e-12) {
+      observer.on_frame(make_frame(sc, t));
+      while (next_frame <= t + 1e-12) next_frame += js.output.frame_interval_s;
+    }
+    const auto now = Clock::now();
+    if (now - last_poll > std::chrono::milliseconds(50)) {
+      last_poll = now;
+      if (observer.cancel_requested()) return Error{"cancelled", "the run was cancelled"};
+      Progress p;
+      p.sim_time_s = t;
+      p.fraction = std::min(1.0, t / js.end_time_s);
+      p.step = integ.steps();
+      const double el = seconds_since(wall0);
+      p.eta_s = p.fraction > 0.0 ? el * (1.0 - p.fraction) / p.fraction : 0.0;
+      observer.on_progress(p);
+    }
+  }
+  if (failure) return *failure;
+  if (last.t_s < integ.time()) take_sample(integ.time());
+  Progress p;
+  p.fraction = 1.0;
+  p.sim_time_s = integ.time();
+  p.step = integ.steps();
+  observer.on_progress(p);
+
+  sum.final_deformation_m = last.transverse_deformation_m;
+  sum.final_lateral_deformation_m = last.lateral_deformation_m;
+  sum.peak_contact_force_n = max_contact_force;
+  sum.fraction_time_ratio_below_10pct =
+      ratio_samples > 0 ? static_cast<double>(ratio_below) / static_cast<double>(ratio_samples)
+                        : 1.0;
+  sum.added_mass_kg = integ.added_mass_kg();
+  sum.steps = integ.steps();
+  sum.wall_time_s = seconds_since(wall0);
+  return sum;
 }
 
 }  // namespace colonsim

@@ -111,6 +111,9 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   sc->scope_body = m.add_body("scope");
   sc->scope_first = m.add_nodes(sc->scope_body, r.x0, r.mass);
   sc->n_scope = static_cast<int>(r.x0.size());
+  // The scope starts moving with the drive (no impulsive start).
+  const double v0 = motion_velocity(spec.motion, 0.0);
+  for (int i = 0; i < sc->n_scope; ++i) m.nodes.v[sc->scope_first + i] = v0 * sc->insertion_axis;
   const std::vector<Vec3> rod_x0 = r.x0;
   sc->rod = std::make_shared<rod::RodForces>(std::move(r), sc->scope_body, sc->scope_first);
   m.forces.push_back(sc->rod);

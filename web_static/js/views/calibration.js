@@ -1,7 +1,7 @@
 // Calibration view (#/calibrations/{id}): data against the fit before and after the selected
 // effect, residuals, the selected effect and the error before and after
 // (report fields of ../shared/docs/interfaces.md, "Calibration request and report").
-import { h, fmt, stateBadge, onCleanup, ACTIVE } from '../util.js';
+import { h, fmt, stateBadge, onCleanup, viewToken, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 
@@ -46,8 +46,10 @@ export async function renderCalibration(main, id) {
     h('div', { class: 'grid2', style: 'margin-top:1rem' }, plotCard, tableCard));
   let timer = null;
   onCleanup(() => clearTimeout(timer));
+  const view = viewToken();
 
   async function load() {
+    if (!view.alive) return;
     let c;
     try { c = await api.getCalibration(id); } catch (e) {
       head.replaceChildren(h('div', { class: 'error-box', role: 'alert' }, `Could not load calibration ${id}: ${e.message}`));

@@ -1,5 +1,5 @@
 // Job view (#/jobs/{id}): state and progress, energy and deformation plots, result summary, 3D view.
-import { h, fmt, stateBadge, progressEl, setProgress, specLine, onCleanup, ACTIVE } from '../util.js';
+import { h, fmt, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { energyPlot, deformationPlot } from '../plots.js';
 
@@ -29,14 +29,16 @@ export async function renderJob(main, id) {
     h('h2', { id: 'energy-title' }, 'Energies'), h('div', { 'data-testid': 'energy-plot' }));
   const deform = h('section', { class: 'card', 'aria-labelledby': 'deform-title' },
     h('h2', { id: 'deform-title' }, 'Deformation'), h('div', { 'data-testid': 'deformation-plot' }));
-  const view = h('section', { class: 'card', 'aria-labelledby': 'view3d-title' }, h('h2', { id: 'view3d-title' }, '3D view'));
+  const view3dCard = h('section', { class: 'card', 'aria-labelledby': 'view3d-title' }, h('h2', { id: 'view3d-title' }, '3D view'));
   main.append(h('p', {}, h('a', { href: '#/' }, '← Jobs')), title, head,
     h('div', { class: 'grid2', style: 'margin-top:1rem' }, deform, summary),
-    h('div', { class: 'grid2', style: 'margin-top:1rem' }, energy, view));
+    h('div', { class: 'grid2', style: 'margin-top:1rem' }, energy, view3dCard));
 
+  const view = viewToken();
   let job;
   try {
     job = await api.getJob(id);
+    if (!view.alive) return;
   } catch (e) {
     head.append(h('div', { class: 'error-box', role: 'alert' }, `Could not load job ${id}: ${e.message}`));
     return;
@@ -69,6 +71,7 @@ export async function renderJob(main, id) {
   async function loadResults() {
     const release = job.spec?.release_time_s;
     const [res, en, de] = await Promise.allSettled([api.jobPart(id, 'result'), api.jobPart(id, 'energies'), api.jobPart(id, 'deformation')]);
+    if (!view.alive) return;
     if (res.status === 'fulfilled') renderSummary(summary, res.value);
     else summary.append(h('p', { class: 'form-error' }, `Result unavailable: ${res.reason.message}`));
     const ep = energy.querySelector('[data-testid=energy-plot]');
@@ -77,7 +80,7 @@ export async function renderJob(main, id) {
     const dp = deform.querySelector('[data-testid=deformation-plot]');
     if (de.status === 'fulfilled') deformationPlot(dp, de.value, release);
     else dp.append(h('p', { class: 'form-error' }, `Deformation unavailable: ${de.reason.message}`));
-    render3d(view, id);
+    render3d(view3dCard, id, view);
   }
 
   if (ACTIVE.has(job.state)) {
@@ -100,12 +103,14 @@ function renderSummary(card, r) {
   }
   for (const [k, v] of Object.entries(r)) {
     if (SUMMARY.some(([s]) => s === k) || typeof v !== 'number') continue;
-    dl.append(h('dt', {}, k), h('dd', { 'data-field': k, 'data-value': String(v) }, fmt(v, 3)));
+    dl.append(h('dt', {}, k.replace(/_/g, ' ')), h('dd', { 'data-field': k, 'data-value': String(v) }, Number.isInteger(v) ? String(v) : fmt(v, 3)));
   }
-  card.replaceChildren(h('h2', { id: 'summary-title' }, 'Result summary'), dl);
+  const note = typeof r.runner === 'string'
+    ? h('p', { class: 'error-box', 'data-field': 'runner' }, `Runner: ${r.runner}`) : null;
+  card.replaceChildren(h('h2', { id: 'summary-title' }, 'Result summary'), note, dl);
 }
 
-async function render3d(card, id) {
+async function render3d(card, id, view) {
   const status = h('p', { class: 'muted', role: 'status' }, 'Loading meshes…');
   card.append(status);
   let viewer3d;
@@ -119,6 +124,7 @@ async function render3d(card, id) {
   try {
     mesh = viewer3d.normaliseMesh(await api.jobPart(id, 'mesh'));
     first = viewer3d.normaliseFrame(await api.jobPart(id, 'frames', '?t_s=0'));
+    if (!view.alive) return;
   } catch (e) {
     status.textContent = `3D view unavailable: ${e.message}`;
     return;

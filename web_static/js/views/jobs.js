@@ -1,5 +1,5 @@
 // Home: the job form, the paper's study button, and the live job list.
-import { h, fmt, stateBadge, progressEl, setProgress, specLine, onCleanup, ACTIVE } from '../util.js';
+import { h, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { studyStarter } from './study.js';
 
@@ -219,6 +219,8 @@ function jobList(card) {
   const rows = new Map();   // id -> {tr, job}
   const streams = new Map(); // id -> close()
   let pollTimer = null;
+  let gen = 0;
+  const view = viewToken();
 
   function updateRow(id, upd) {
     const r = rows.get(id);
@@ -269,6 +271,7 @@ function jobList(card) {
 
   async function refresh() {
     clearTimeout(pollTimer);
+    const my = ++gen;
     try {
       // Pages 1..pages, following next_page_token (GET /jobs is newest first).
       const jobs = [];
@@ -276,6 +279,7 @@ function jobList(card) {
       let hasMore = false;
       for (let i = 0; i < pages; i++) {
         const data = await api.listJobs({ state: filter.value, page_size: 50, page_token: token });
+        if (my !== gen || !view.alive) return;
         for (const j of api.items(data, 'jobs')) if (!jobs.some((x) => x.id === j.id)) jobs.push(j);
         token = data && (data.next_page_token ?? data.next_token);
         hasMore = Boolean(token);
@@ -294,12 +298,13 @@ function jobList(card) {
       empty.textContent = jobs.length ? '' : 'No jobs yet.';
       syncStreams();
     } catch (e) {
+      if (my !== gen || !view.alive) return;
       empty.textContent = `Could not list jobs: ${e.message}`;
     }
     const anyActive = [...rows.values()].some((r) => ACTIVE.has(r.job.state));
     pollTimer = setTimeout(refresh, anyActive ? 3000 : 10000);
   }
-  function schedule(ms) { clearTimeout(pollTimer); pollTimer = setTimeout(refresh, ms); }
+  function schedule(ms) { if (!view.alive) return; clearTimeout(pollTimer); pollTimer = setTimeout(refresh, ms); }
 
   filter.addEventListener('change', () => { pages = 1; refresh(); });
   onCleanup(() => { clearTimeout(pollTimer); for (const c of streams.values()) c(); streams.clear(); });

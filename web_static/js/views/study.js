@@ -1,6 +1,6 @@
 // Study view (#/studies/{id}): job progress, Table I beside the paper's values, and the
 // difference against β for each scope.
-import { h, fmt, fmtSigned, stateBadge, progressEl, setProgress, specLine, onCleanup, ACTIVE } from '../util.js';
+import { h, fmt, fmtSigned, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 
@@ -90,8 +90,10 @@ export async function renderStudy(main, id) {
   let tableShownComplete = false;
   let chartDrawn = false;
   onCleanup(() => clearTimeout(timer));
+  const view = viewToken();
 
   async function tick() {
+    if (!view.alive) return;
     let s;
     try {
       s = await api.getStudy(id);
@@ -140,7 +142,7 @@ export async function renderStudy(main, id) {
         tableCard.querySelector('#table1-status').textContent = `Table not available yet: ${e.message}`;
       }
     }
-    if (!finished || !tableShownComplete) timer = setTimeout(tick, finished ? 1000 : 2000);
+    if (view.alive && (!finished || !tableShownComplete)) timer = setTimeout(tick, finished ? 1000 : 2000);
   }
   tick();
 }

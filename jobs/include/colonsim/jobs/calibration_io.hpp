@@ -33,9 +33,9 @@ CalibrationParse parse_calibration_request(const nlohmann::json& body);
 /// A CSV file read as text. Separator (',', ';', tab) and decimal comma are detected; lines
 /// starting with '#' and lines before the header are skipped.
 struct CsvTable {
-  std::vector<std::string> header;          ///< column names as written
-  std::vector<std::vector<double>> columns;  ///< (n_columns)(n_rows); NaN for empty/bad cells
-  std::vector<int> line_of_row;             ///< (n_rows) 1-based line number in the file
+  std::vector<std::string> header;            ///< column names as written
+  std::vector<std::vector<double>> columns;   ///< (n_columns)(n_rows); NaN for empty/bad cells
+  std::vector<int> line_of_row;               ///< (n_rows) 1-based line number in the file
   std::vector<std::vector<std::string>> raw;  ///< (n_rows)(n_columns) cell text
 };
 

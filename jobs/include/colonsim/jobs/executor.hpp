@@ -41,17 +41,17 @@ namespace colonsim::jobs {
 using Runner = std::function<Result<RunSummary>(const JobSpec&, RunObserver&)>;
 
 struct ExecutorOptions {
-  std::string name = "local";   ///< stored in JobRecord::executor
-  int workers = 1;              ///< jobs run at once
-  int threads_per_job = 0;      ///< OpenMP threads per job; 0: max(1, cores / workers)
-  double lease_s = 30.0;        ///< s, lease length; heartbeat every lease_s / 4
+  std::string name = "local";        ///< stored in JobRecord::executor
+  int workers = 1;                   ///< jobs run at once
+  int threads_per_job = 0;           ///< OpenMP threads per job; 0: max(1, cores / workers)
+  double lease_s = 30.0;             ///< s, lease length; heartbeat every lease_s / 4
   double progress_interval_s = 0.5;  ///< s, between progress writes
   double poll_interval_s = 0.5;      ///< s, queue polling and housekeeping period
-  std::string result_label;     ///< when not empty, added to each result as "runner"
+  std::string result_label;          ///< when not empty, added to each result as "runner"
   // For out-of-process executors:
-  std::string binary;           ///< path of the colonsim binary to run on compute nodes
-  std::string partition;        ///< Slurm partition, "" for the default
-  std::string work_dir;         ///< shared directory for specs, progress and outputs
+  std::string binary;     ///< path of the colonsim binary to run on compute nodes
+  std::string partition;  ///< Slurm partition, "" for the default
+  std::string work_dir;   ///< shared directory for specs, progress and outputs
   std::map<std::string, std::string> extra;  ///< --executor-opt KEY=VALUE
 };
 

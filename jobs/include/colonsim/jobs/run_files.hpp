@@ -36,10 +36,10 @@ std::optional<nlohmann::json> read_csv_columns(const std::filesystem::path& file
                                                std::string& error);
 
 struct ImportOutcome {
-  bool ok = false;            ///< the files were read (the run itself may still have failed)
-  std::string reason;         ///< when !ok
+  bool ok = false;     ///< the files were read (the run itself may still have failed)
+  std::string reason;  ///< when !ok
   bool run_succeeded = false;
-  nlohmann::json result;      ///< summary in API units when run_succeeded
+  nlohmann::json result;                  ///< summary in API units when run_succeeded
   std::string error_code, error_message;  ///< when the run failed
 };
 

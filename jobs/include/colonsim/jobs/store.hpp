@@ -44,23 +44,23 @@ std::string format_time(double t_unix_s);
 
 struct JobRecord {
   JobId id = 0;
-  std::string kind;             ///< "simulation" or "calibration"
+  std::string kind;  ///< "simulation" or "calibration"
   JobState state = JobState::queued;
-  int priority = 0;             ///< higher is claimed first
-  int attempt = 0;              ///< claims so far
+  int priority = 0;  ///< higher is claimed first
+  int attempt = 0;   ///< claims so far
   int max_attempts = 3;
-  double lease_until = 0.0;     ///< Unix s; 0 when not running
+  double lease_until = 0.0;  ///< Unix s; 0 when not running
   std::string worker_id;
-  std::string executor;         ///< executor that claimed it ("local", "slurm", ...)
-  std::string executor_ref;     ///< executor's own handle, e.g. the Slurm job id
+  std::string executor;      ///< executor that claimed it ("local", "slurm", ...)
+  std::string executor_ref;  ///< executor's own handle, e.g. the Slurm job id
   bool cancel_requested = false;
   std::string idempotency_key;
-  nlohmann::json spec;          ///< normalized spec in API units (spec_to_json) or calibration body
+  nlohmann::json spec;  ///< normalized spec in API units (spec_to_json) or calibration body
   Progress progress;
   double created_at = 0.0, started_at = 0.0, finished_at = 0.0, updated_at = 0.0;  ///< Unix s
   std::string error_code, error_message;
   std::optional<JobId> study_id;
-  std::int64_t event_seq = 0;   ///< increments on every progress or state change (SSE ids)
+  std::int64_t event_seq = 0;  ///< increments on every progress or state change (SSE ids)
 };
 
 /// Proof of ownership of a running job.
@@ -72,11 +72,11 @@ struct Lease {
 
 struct SubmitRequest {
   std::string kind = "simulation";
-  nlohmann::json spec;             ///< stored as is; the worker re-parses it
+  nlohmann::json spec;  ///< stored as is; the worker re-parses it
   int priority = 0;
   int max_attempts = 3;
-  std::string idempotency_key;     ///< "" for none
-  std::string request_hash;        ///< digest of the request body, compared on key reuse
+  std::string idempotency_key;  ///< "" for none
+  std::string request_hash;     ///< digest of the request body, compared on key reuse
   std::optional<JobId> study_id;
 };
 
@@ -154,7 +154,8 @@ class Store {
   virtual bool put_mesh(const Lease& l, const nlohmann::json& mesh) = 0;
   /// Final outcome. `result` is the summary in API units. False when lease lost.
   virtual bool finish_succeeded(const Lease& l, const nlohmann::json& result) = 0;
-  virtual bool finish_failed(const Lease& l, const std::string& code, const std::string& message) = 0;
+  virtual bool finish_failed(const Lease& l, const std::string& code,
+                             const std::string& message) = 0;
   virtual bool finish_cancelled(const Lease& l) = 0;
   /// Gives the job back to the queue without using up an attempt (graceful shutdown).
   virtual bool release(const Lease& l) = 0;

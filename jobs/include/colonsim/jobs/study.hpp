@@ -14,16 +14,17 @@
 namespace colonsim::jobs {
 
 struct StudyParse {
-  nlohmann::json normalized;             ///< the request with preset expanded and defaults filled
-  std::string reference;                 ///< reference scope, e.g. "SDC"
-  std::vector<nlohmann::json> job_specs; ///< normalized job specs (spec_to_json), scope-major
+  nlohmann::json normalized;              ///< the request with preset expanded and defaults filled
+  std::string reference;                  ///< reference scope, e.g. "SDC"
+  std::vector<nlohmann::json> job_specs;  ///< normalized job specs (spec_to_json), scope-major
   std::vector<FieldError> errors;
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };
 
 /// Validates POST /studies: {"preset": "he2019-table1"} or {"scopes": [...], "betas_deg": [...],
 /// "material", "reference", "mesh", and any other job-spec field but scope and beta_deg}.
-StudyParse parse_study_request(const nlohmann::json& body, const CalibrationResolver& resolver = {});
+StudyParse parse_study_request(const nlohmann::json& body,
+                               const CalibrationResolver& resolver = {});
 
 /// One job of a study, as the table needs it.
 struct StudyJob {

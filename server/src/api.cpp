@@ -1,0 +1,696 @@
+// HTTP layer. This TU includes httplib.h: never include Eigen/Ceres (or colonsim/mesh.hpp) here.
+#include "api.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+#include <sqlite3.h>
+#include <spdlog/spdlog.h>
+
+#include "colonsim/jobs/spec.hpp"
+#include "colonsim/jobs/study.hpp"
+#include "colonsim/openapi.hpp"
+#include "colonsim/version.hpp"
+
+namespace colonsim::server {
+
+using jobs::JobId;
+using jobs::JobState;
+using nlohmann::json;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr const char* kProblem = "application/problem+json";
+constexpr const char* kJson = "application/json";
+
+thread_local Clock::time_point t_request_start{};
+
+const char* status_title(int status) {
+  switch (status) {
+    case 400:
+      return "Bad Request";
+    case 401:
+      return "Unauthorized";
+    case 403:
+      return "Forbidden";
+    case 404:
+      return "Not Found";
+    case 405:
+      return "Method Not Allowed";
+    case 409:
+      return "Conflict";
+    case 413:
+      return "Payload Too Large";
+    case 414:
+      return "URI Too Long";
+    case 415:
+      return "Unsupported Media Type";
+    case 422:
+      return "Unprocessable Content";
+    case 429:
+      return "Too Many Requests";
+    case 500:
+      return "Internal Server Error";
+    case 503:
+      return "Service Unavailable";
+    default:
+      return status < 500 ? "Client Error" : "Server Error";
+  }
+}
+
+void problem(httplib::Response& res, int status, const std::string& detail,
+             const std::vector<jobs::FieldError>& errors = {}, const std::string& type = "") {
+  json p = {{"type", type.empty() ? "about:blank" : "https://colonsim.invalid/problems/" + type},
+            {"title", status_title(status)},
+            {"status", status},
+            {"detail", detail}};
+  if (!errors.empty()) {
+    json e = json::array();
+    for (const auto& fe : errors) e.push_back({{"pointer", fe.pointer}, {"message", fe.message}});
+    p["errors"] = e;
+  }
+  res.status = status;
+  res.set_content(p.dump(), kProblem);
+}
+
+void param_problem(httplib::Response& res, const std::string& name, const std::string& message) {
+  json p = {{"type", "https://colonsim.invalid/problems/invalid-parameter"},
+            {"title", status_title(400)},
+            {"status", 400},
+            {"detail", "invalid query parameter " + name},
+            {"errors", json::array({{{"parameter", name}, {"message", message}}})}};
+  res.status = 400;
+  res.set_content(p.dump(), kProblem);
+}
+
+void send_json(httplib::Response& res, const json& body, int status = 200) {
+  res.status = status;
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), kJson);
+}
+
+json time_or_null(double t) {
+  return t > 0 ? json(jobs::format_time(t)) : json(nullptr);
+}
+
+json job_resource(const jobs::JobRecord& r) {
+  json j = {{"id", std::to_string(r.id)},
+            {"kind", r.kind},
+            {"state", jobs::to_string(r.state)},
+            {"spec", r.spec},
+            {"progress",
+             {{"fraction", r.progress.fraction},
+              {"sim_time_s", r.progress.sim_time_s},
+              {"step", r.progress.step},
+              {"eta_s", r.progress.eta_s}}},
+            {"priority", r.priority},
+            {"attempt", r.attempt},
+            {"max_attempts", r.max_attempts},
+            {"cancel_requested", r.cancel_requested},
+            {"created_at", time_or_null(r.created_at)},
+            {"started_at", time_or_null(r.started_at)},
+            {"finished_at", time_or_null(r.finished_at)},
+            {"updated_at", time_or_null(r.updated_at)},
+            {"study_id", r.study_id ? json(std::to_string(*r.study_id)) : json(nullptr)},
+            {"links",
+             {{"self", "/api/v1/jobs/" + std::to_string(r.id)},
+              {"events", "/api/v1/jobs/" + std::to_string(r.id) + "/events"},
+              {"result", "/api/v1/jobs/" + std::to_string(r.id) + "/result"}}}};
+  if (r.state == JobState::failed || r.state == JobState::cancelled)
+    j["error"] = {{"code", r.error_code}, {"message", r.error_message}};
+  return j;
+}
+
+std::optional<JobId> parse_id(const std::string& s) {
+  if (s.empty() || s.size() > 18) return std::nullopt;
+  JobId v = 0;
+  for (char c : s) {
+    if (c < '0' || c > '9') return std::nullopt;
+    v = v * 10 + (c - '0');
+  }
+  return v;
+}
+
+bool valid_idempotency_key(const std::string& k) {
+  if (k.empty() || k.size() > 200) return false;
+  for (unsigned char c : k)
+    if (c < 0x21 || c > 0x7e) return false;
+  return true;
+}
+
+bool constant_time_equal(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) diff |= a[i] ^ b[i % (b.empty() ? 1 : b.size())];
+  return diff == 0 && !b.empty();
+}
+
+}  // namespace
+
+struct ApiServer::Impl {
+  ApiConfig cfg;
+  jobs::Store& store;
+  jobs::Executor& executor;
+  httplib::Server http;
+  std::atomic<bool> shutting_down{false};
+  std::atomic<int> sse_open{0};
+  const Clock::time_point started = Clock::now();
+
+  // Metrics: requests by status, latency histogram.
+  std::mutex metrics_mu;
+  std::map<int, long long> requests_by_status;
+  static constexpr double kLatencyBounds[] = {0.001, 0.0025, 0.005, 0.01, 0.025,
+                                              0.05,  0.1,    0.5,   1,    5};
+  long long latency_counts[std::size(kLatencyBounds) + 1] = {};
+  double latency_sum = 0.0;
+
+  Impl(ApiConfig c, jobs::Store& s, jobs::Executor& e) : cfg(std::move(c)), store(s), executor(e) {
+    setup();
+  }
+
+  void setup() {
+    const int n_threads = std::max(2, cfg.http_threads);
+    http.new_task_queue = [n_threads] { return new httplib::ThreadPool(n_threads); };
+    http.set_payload_max_length(cfg.payload_max_bytes);
+    http.set_read_timeout(cfg.io_timeout_s, 0);
+    http.set_write_timeout(cfg.io_timeout_s, 0);
+    http.set_keep_alive_timeout(cfg.keep_alive_s);
+    http.set_keep_alive_max_count(100);
+
+    http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      t_request_start = Clock::now();
+      if (!cfg.cors_origin.empty()) {
+        res.set_header("Access-Control-Allow-Origin", cfg.cors_origin);
+        res.set_header("Vary", "Origin");
+      }
+      if (!cfg.token.empty() && req.path.rfind("/api/", 0) == 0 && req.path != "/api/v1/health" &&
+          req.method != "OPTIONS") {
+        const std::string auth = req.get_header_value("Authorization");
+        const std::string prefix = "Bearer ";
+        if (auth.rfind(prefix, 0) != 0 ||
+            !constant_time_equal(auth.substr(prefix.size()), cfg.token)) {
+          res.set_header("WWW-Authenticate", "Bearer realm=\"colonsim\"");
+          problem(res, 401, "a bearer token is required (Authorization: Bearer <token>)");
+          return httplib::Server::HandlerResponse::Handled;
+        }
+      }
+      return httplib::Server::HandlerResponse::Unhandled;
+    });
+
+    http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+      if (!res.body.empty()) return;
+      std::string detail;
+      switch (res.status) {
+        case 404:
+          detail = "no resource at " + req.path;
+          break;
+        case 413:
+          detail = "the request body exceeds the limit";
+          break;
+        case 400:
+          detail = "the request could not be read";
+          break;
+        default:
+          detail = status_title(res.status);
+      }
+      problem(res, res.status, detail);
+    });
+
+    http.set_exception_handler(
+        [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+          std::string what = "unknown";
+          int status = 500;
+          try {
+            if (ep) std::rethrow_exception(ep);
+          } catch (const jobs::StoreError& e) {
+            what = e.what();
+            status = 503;
+            res.set_header("Retry-After", "1");
+          } catch (const std::exception& e) {
+            what = e.what();
+          } catch (...) {  // NOLINT(bugprone-empty-catch): reported below
+          }
+          spdlog::error("{} {}: {}", req.method, req.path, what);
+          problem(res, status, status == 503 ? "the job store is busy; retry" : "internal error");
+        });
+
+    http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+      const double ms =
+          t_request_start == Clock::time_point{}
+              ? 0.0
+              : std::chrono::duration<double, std::milli>(Clock::now() - t_request_start).count();
+      t_request_start = {};
+      {
+        std::lock_guard lock(metrics_mu);
+        ++requests_by_status[res.status];
+        std::size_t b = 0;
+        while (b < std::size(kLatencyBounds) && ms / 1000.0 > kLatencyBounds[b]) ++b;
+        ++latency_counts[b];
+        latency_sum += ms / 1000.0;
+      }
+      spdlog::info("http {} {} {} {:.2f} ms {}", req.method, req.path, res.status, ms,
+                   req.remote_addr);
+    });
+
+    if (!cfg.static_dir.empty() && std::filesystem::is_directory(cfg.static_dir)) {
+      if (!http.set_mount_point("/", cfg.static_dir))
+        spdlog::warn("cannot serve static files from {}", cfg.static_dir);
+    }
+
+    if (!cfg.cors_origin.empty()) {
+      http.Options(R"(/api/v1/.*)", [](const httplib::Request&, httplib::Response& res) {
+        res.set_header("Access-Control-Allow-Methods", "GET, POST, OPTIONS");
+        res.set_header("Access-Control-Allow-Headers",
+                       "Content-Type, Authorization, Idempotency-Key, Last-Event-ID");
+        res.set_header("Access-Control-Max-Age", "600");
+        res.status = 204;
+      });
+    }
+
+    auto get = [this](const std::string& pattern, auto fn) {
+      http.Get(pattern, [this, fn](const httplib::Request& req, httplib::Response& res) {
+        fn(this, req, res);
+      });
+    };
+    auto post = [this](const std::string& pattern, auto fn) {
+      http.Post(pattern, [this, fn](const httplib::Request& req, httplib::Response& res) {
+        fn(this, req, res);
+      });
+    };
+
+    for (const char* base : {"/api/v1", ""}) {
+      const std::string b = base;
+      get(b + "/health", [](Impl* s, const auto& q, auto& r) { s->health(q, r); });
+      get(b + "/metrics", [](Impl* s, const auto& q, auto& r) { s->metrics(q, r); });
+    }
+    get("/api/v1/version", [](Impl* s, const auto& q, auto& r) { s->version(q, r); });
+    get("/api/v1/openapi.json",
+        [](Impl*, const auto&, auto& r) { r.set_content(kOpenApiJson, kJson); });
+    post("/api/v1/jobs", [](Impl* s, const auto& q, auto& r) { s->submit_job(q, r); });
+    get("/api/v1/jobs", [](Impl* s, const auto& q, auto& r) { s->list_jobs(q, r); });
+    get(R"(/api/v1/jobs/([^/]+))", [](Impl* s, const auto& q, auto& r) { s->get_job(q, r); });
+    post(R"(/api/v1/jobs/([^/]+)/cancel)",
+         [](Impl* s, const auto& q, auto& r) { s->cancel_job(q, r); });
+    get(R"(/api/v1/jobs/([^/]+)/events)", [](Impl* s, const auto& q, auto& r) { s->events(q, r); });
+    get(R"(/api/v1/jobs/([^/]+)/result)",
+        [](Impl* s, const auto& q, auto& r) { s->job_result(q, r); });
+    get(R"(/api/v1/jobs/([^/]+)/energies)",
+        [](Impl* s, const auto& q, auto& r) { s->job_series(q, r, "energies"); });
+    get(R"(/api/v1/jobs/([^/]+)/deformation)",
+        [](Impl* s, const auto& q, auto& r) { s->job_series(q, r, "deformation"); });
+    get(R"(/api/v1/jobs/([^/]+)/mesh)", [](Impl* s, const auto& q, auto& r) { s->job_mesh(q, r); });
+    get(R"(/api/v1/jobs/([^/]+)/frames)",
+        [](Impl* s, const auto& q, auto& r) { s->job_frames(q, r); });
+    post("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->submit_study(q, r); });
+    get(R"(/api/v1/studies/([^/]+))",
+        [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, false); });
+    get(R"(/api/v1/studies/([^/]+)/table)",
+        [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, true); });
+    post(R"(/api/v1/studies/([^/]+)/cancel)",
+         [](Impl* s, const auto& q, auto& r) { s->cancel_study(q, r); });
+  }
+
+  // ---- helpers
+
+  /// The job named by the path's first capture, or a 404 problem.
+  std::optional<jobs::JobRecord> path_job(const httplib::Request& req, httplib::Response& res) {
+    const auto id = parse_id(req.matches.size() > 1 ? req.matches[1].str() : "");
+    std::optional<jobs::JobRecord> rec;
+    if (id) rec = store.get(*id);
+    if (!rec)
+      problem(res, 404,
+              "no job with id '" + (req.matches.size() > 1 ? req.matches[1].str() : "") + "'", {},
+              "unknown-job");
+    return rec;
+  }
+
+  std::optional<json> read_body(const httplib::Request& req, httplib::Response& res) {
+    std::string err;
+    auto body = jobs::parse_json_body(req.body, err);
+    if (!body) problem(res, 400, err, {{"", err}}, "malformed-json");
+    return body;
+  }
+
+  // ---- handlers
+
+  void health(const httplib::Request&, httplib::Response& res) {
+    const auto st = executor.stats();
+    send_json(res,
+              {{"status", shutting_down ? "stopping" : "ok"},
+               {"queue_depth", store.queue_depth()},
+               {"executor",
+                {{"name", executor.name()}, {"running", st.running}, {"capacity", st.capacity}}},
+               {"uptime_s", std::chrono::duration<double>(Clock::now() - started).count()}});
+  }
+
+  void version(const httplib::Request&, httplib::Response& res) {
+    send_json(res, {{"version", kVersion},
+                    {"commit", kGitCommit},
+                    {"api", "v1"},
+                    {"sqlite", sqlite3_libversion()},
+                    {"httplib", CPPHTTPLIB_VERSION},
+                    {"compiler", __VERSION__},
+                    {"executor", executor.name()}});
+  }
+
+  void metrics(const httplib::Request&, httplib::Response& res) {
+    const auto st = store.stats();
+    std::string out;
+    auto line = [&](const std::string& s) { out += s + "\n"; };
+    line("# HELP colonsim_jobs Jobs in the store by state.");
+    line("# TYPE colonsim_jobs gauge");
+    for (const auto& [state, n] : st.jobs_by_state)
+      line("colonsim_jobs{state=\"" + state + "\"} " + std::to_string(n));
+    line("# HELP colonsim_queue_depth Jobs waiting to be claimed.");
+    line("# TYPE colonsim_queue_depth gauge");
+    long long queued = 0;
+    for (const auto& [state, n] : st.jobs_by_state)
+      if (state == "queued") queued = n;
+    line("colonsim_queue_depth " + std::to_string(queued));
+    const auto es = executor.stats();
+    line("# HELP colonsim_workers_busy Jobs running in this daemon's executor.");
+    line("# TYPE colonsim_workers_busy gauge");
+    line("colonsim_workers_busy " + std::to_string(es.running));
+    line("# HELP colonsim_job_duration_seconds Wall time from claim to end of finished jobs.");
+    line("# TYPE colonsim_job_duration_seconds histogram");
+    for (const auto& [b, n] : st.duration_buckets) {
+      const std::string le = std::isinf(b) ? "+Inf" : fmt::format("{}", b);
+      line("colonsim_job_duration_seconds_bucket{le=\"" + le + "\"} " + std::to_string(n));
+    }
+    line(fmt::format("colonsim_job_duration_seconds_sum {}", st.duration_sum_s));
+    line("colonsim_job_duration_seconds_count " + std::to_string(st.duration_count));
+    std::lock_guard lock(metrics_mu);
+    line("# HELP colonsim_http_requests_total HTTP requests answered, by status.");
+    line("# TYPE colonsim_http_requests_total counter");
+    for (const auto& [status, n] : requests_by_status)
+      line("colonsim_http_requests_total{status=\"" + std::to_string(status) + "\"} " +
+           std::to_string(n));
+    line("# HELP colonsim_http_request_duration_seconds Request handling latency.");
+    line("# TYPE colonsim_http_request_duration_seconds histogram");
+    long long cum = 0;
+    for (std::size_t i = 0; i <= std::size(kLatencyBounds); ++i) {
+      cum += latency_counts[i];
+      const std::string le =
+          i < std::size(kLatencyBounds) ? fmt::format("{}", kLatencyBounds[i]) : "+Inf";
+      line("colonsim_http_request_duration_seconds_bucket{le=\"" + le + "\"} " +
+           std::to_string(cum));
+    }
+    line(fmt::format("colonsim_http_request_duration_seconds_sum {}", latency_sum));
+    line("colonsim_http_request_duration_seconds_count " + std::to_string(cum));
+    line("# HELP colonsim_sse_streams Open SSE streams.");
+    line("# TYPE colonsim_sse_streams gauge");
+    line("colonsim_sse_streams " + std::to_string(sse_open.load()));
+    res.set_content(out, "text/plain; version=0.0.4");
+  }
+
+  void submit_job(const httplib::Request& req, httplib::Response& res) {
+    if (shutting_down) return problem(res, 503, "the daemon is shutting down");
+    const std::string key = req.get_header_value("Idempotency-Key");
+    if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
+      return problem(res, 400, "Idempotency-Key must be 1 to 200 visible ASCII characters");
+    auto body = read_body(req, res);
+    if (!body) return;
+    auto parsed = jobs::parse_job_spec(*body);
+    if (!parsed.ok())
+      return problem(res, 422, "the job spec is invalid", parsed.errors, "invalid-job-spec");
+    jobs::SubmitRequest sr;
+    sr.spec = jobs::spec_to_json(parsed.spec);
+    sr.max_attempts = cfg.max_attempts;
+    sr.idempotency_key = key;
+    sr.request_hash = jobs::json_digest(*body);
+    const auto out = store.submit(sr);
+    if (out.conflict)
+      return problem(res, 422,
+                     "Idempotency-Key '" + key + "' was used for a different request body", {},
+                     "idempotency-key-reused");
+    if (out.created) executor.wake();
+    const auto rec = store.get(out.id);
+    res.set_header("Location", "/api/v1/jobs/" + std::to_string(out.id));
+    if (!out.created) res.set_header("Idempotent-Replayed", "true");
+    send_json(res, job_resource(*rec), 202);
+  }
+
+  void list_jobs(const httplib::Request& req, httplib::Response& res) {
+    std::optional<JobState> state;
+    if (req.has_param("state")) {
+      state = jobs::parse_state(req.get_param_value("state"));
+      if (!state)
+        return param_problem(res, "state",
+                             "must be queued, running, succeeded, failed or cancelled");
+    }
+    int page_size = 20;
+    if (req.has_param("page_size")) {
+      const auto v = parse_id(req.get_param_value("page_size"));
+      if (!v || *v < 1 || *v > 100)
+        return param_problem(res, "page_size", "must be an integer from 1 to 100");
+      page_size = static_cast<int>(*v);
+    }
+    std::optional<JobId> before;
+    if (req.has_param("page_token") && !req.get_param_value("page_token").empty()) {
+      before = parse_id(req.get_param_value("page_token"));
+      if (!before)
+        return param_problem(res, "page_token", "must be a next_page_token from an earlier page");
+    }
+    const auto page = store.list(state, page_size, before);
+    json items = json::array();
+    for (const auto& r : page.jobs) items.push_back(job_resource(r));
+    send_json(res, {{"jobs", items},
+                    {"next_page_token",
+                     page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}});
+  }
+
+  void get_job(const httplib::Request& req, httplib::Response& res) {
+    if (auto rec = path_job(req, res)) send_json(res, job_resource(*rec));
+  }
+
+  void cancel_job(const httplib::Request& req, httplib::Response& res) {
+    auto rec = path_job(req, res);
+    if (!rec) return;
+    if (rec->state == JobState::succeeded || rec->state == JobState::failed)
+      return problem(res, 409, std::string("the job already ended: ") + jobs::to_string(rec->state),
+                     {}, "job-ended");
+    store.request_cancel(rec->id);
+    executor.cancel(rec->id);
+    send_json(res, job_resource(*store.get(rec->id)), 202);
+  }
+
+  void job_result(const httplib::Request& req, httplib::Response& res) {
+    auto rec = path_job(req, res);
+    if (!rec) return;
+    if (rec->state != JobState::succeeded) {
+      std::string detail = std::string("the job is ") + jobs::to_string(rec->state);
+      if (!rec->error_code.empty()) detail += ": " + rec->error_code + ": " + rec->error_message;
+      return problem(res, 409, detail + "; a result exists once it succeeded", {}, "no-result");
+    }
+    auto r = store.result(rec->id);
+    if (!r) return problem(res, 409, "the job has no stored result", {}, "no-result");
+    json out = *r;
+    out["job_id"] = std::to_string(rec->id);
+    send_json(res, out);
+  }
+
+  void job_series(const httplib::Request& req, httplib::Response& res, const char* group) {
+    auto rec = path_job(req, res);
+    if (!rec) return;
+    json cols = store.series(rec->id)[group];
+    json out = cols.is_object() ? cols : json::object();
+    out["job_id"] = std::to_string(rec->id);
+    out["state"] = jobs::to_string(rec->state);
+    out["complete"] = rec->state == JobState::succeeded;
+    send_json(res, out);
+  }
+
+  void job_mesh(const httplib::Request& req, httplib::Response& res) {
+    auto rec = path_job(req, res);
+    if (!rec) return;
+    auto m = store.mesh(rec->id);
+    if (!m)
+      return problem(res, 409,
+                     std::string("no mesh stored yet (job is ") + jobs::to_string(rec->state) + ")",
+                     {}, "no-mesh");
+    json out = *m;
+    out["job_id"] = std::to_string(rec->id);
+    send_json(res, out);
+  }
+
+  void job_frames(const httplib::Request& req, httplib::Response& res) {
+    auto rec = path_job(req, res);
+    if (!rec) return;
+    const auto times = store.frame_times(rec->id);
+    if (times.empty()) return problem(res, 409, "no frames stored yet", {}, "no-frames");
+    double t = times.back();
+    if (req.has_param("t_s")) {
+      const std::string v = req.get_param_value("t_s");
+      char* end = nullptr;
+      t = std::strtod(v.c_str(), &end);
+      if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(t))
+        return param_problem(res, "t_s", "must be a finite number of seconds");
+    }
+    auto f = store.frame_nearest(rec->id, t);
+    if (!f) return problem(res, 409, "no frames stored yet", {}, "no-frames");
+    send_json(res, {{"job_id", std::to_string(rec->id)},
+                    {"t_s", f->t_s},
+                    {"index", f->index},
+                    {"frame_times_s", times},
+                    {"colon_nodes_mm", f->colon_nodes_mm},
+                    {"scope_nodes_mm", f->scope_nodes_mm}});
+  }
+
+  void events(const httplib::Request& req, httplib::Response& res) {
+    auto rec = path_job(req, res);
+    if (!rec) return;
+    if (shutting_down) return problem(res, 503, "the daemon is shutting down");
+    if (sse_open.fetch_add(1) >= cfg.sse_max) {
+      sse_open.fetch_sub(1);
+      res.set_header("Retry-After", "2");
+      return problem(
+          res, 503,
+          "too many open event streams (" + std::to_string(cfg.sse_max) + "); retry later", {},
+          "sse-capacity");
+    }
+    std::int64_t last_id = -1;
+    if (req.has_header("Last-Event-ID")) {
+      if (auto v = parse_id(req.get_header_value("Last-Event-ID"))) last_id = *v;
+    }
+    const JobId id = rec->id;
+    res.set_header("Cache-Control", "no-cache");
+    res.set_header("X-Accel-Buffering", "no");
+    struct StreamState {
+      std::int64_t last_id;
+      Clock::time_point last_write = Clock::now();
+      bool first = true;
+    };
+    auto st = std::make_shared<StreamState>(StreamState{last_id});
+    res.set_chunked_content_provider(
+        "text/event-stream",
+        [this, id, st](std::size_t, httplib::DataSink& sink) {
+          if (shutting_down) {
+            const std::string bye = "event: shutdown\ndata: {}\n\n";
+            sink.write(bye.data(), bye.size());
+            sink.done();
+            return true;
+          }
+          if (!st->first)
+            std::this_thread::sleep_for(std::chrono::duration<double>(cfg.sse_poll_s));
+          st->first = false;
+          std::optional<jobs::JobRecord> r;
+          try {
+            r = store.get(id);
+          } catch (const std::exception&) {
+            return true;  // busy store: try again next round
+          }
+          if (!r) {
+            sink.done();
+            return true;
+          }
+          const bool terminal = jobs::is_terminal(r->state);
+          if (r->event_seq > st->last_id || terminal) {
+            json data = terminal ? job_resource(*r)
+                                 : json{{"id", std::to_string(r->id)},
+                                        {"state", jobs::to_string(r->state)},
+                                        {"progress",
+                                         {{"fraction", r->progress.fraction},
+                                          {"sim_time_s", r->progress.sim_time_s},
+                                          {"step", r->progress.step},
+                                          {"eta_s", r->progress.eta_s}}}};
+            const std::string msg = "id: " + std::to_string(r->event_seq) +
+                                    "\nevent: " + (terminal ? "state" : "progress") +
+                                    "\ndata: " + data.dump() + "\n\n";
+            if (!sink.write(msg.data(), msg.size())) return false;
+            st->last_id = r->event_seq;
+            st->last_write = Clock::now();
+            if (terminal) {
+              sink.done();
+              return true;
+            }
+          } else if (std::chrono::duration<double>(Clock::now() - st->last_write).count() > 10.0) {
+            const std::string ping = ": keep-alive\n\n";
+            if (!sink.write(ping.data(), ping.size())) return false;
+            st->last_write = Clock::now();
+          }
+          return sink.is_writable();
+        },
+        [this](bool) { sse_open.fetch_sub(1); });
+  }
+
+  void submit_study(const httplib::Request& req, httplib::Response& res) {
+    if (shutting_down) return problem(res, 503, "the daemon is shutting down");
+    auto body = read_body(req, res);
+    if (!body) return;
+    auto sp = jobs::parse_study_request(*body);
+    if (!sp.ok())
+      return problem(res, 422, "the study request is invalid", sp.errors, "invalid-study");
+    std::vector<jobs::SubmitRequest> jobs_req;
+    for (const auto& spec : sp.job_specs) {
+      jobs::SubmitRequest r;
+      r.spec = spec;
+      r.max_attempts = cfg.max_attempts;
+      r.request_hash = jobs::json_digest(spec);
+      jobs_req.push_back(r);
+    }
+    const JobId sid = store.create_study(sp.normalized, sp.reference, jobs_req);
+    executor.wake();
+    const auto study = store.study(sid);
+    json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));
+    res.set_header("Location", "/api/v1/studies/" + std::to_string(sid));
+    send_json(res, out, 202);
+  }
+
+  void get_study(const httplib::Request& req, httplib::Response& res, bool table) {
+    const std::string raw = req.matches.size() > 1 ? req.matches[1].str() : "";
+    const auto id = parse_id(raw);
+    std::optional<jobs::StudyRecord> study;
+    if (id) study = store.study(*id);
+    if (!study) return problem(res, 404, "no study with id '" + raw + "'", {}, "unknown-study");
+    const auto js = jobs::load_study_jobs(store, *study);
+    send_json(res, table ? jobs::study_table(*study, js) : jobs::study_status(*study, js));
+  }
+
+  void cancel_study(const httplib::Request& req, httplib::Response& res) {
+    const std::string raw = req.matches.size() > 1 ? req.matches[1].str() : "";
+    const auto id = parse_id(raw);
+    std::optional<jobs::StudyRecord> study;
+    if (id) study = store.study(*id);
+    if (!study) return problem(res, 404, "no study with id '" + raw + "'", {}, "unknown-study");
+    for (JobId j : study->job_ids) {
+      store.request_cancel(j);
+      executor.cancel(j);
+    }
+    send_json(res, jobs::study_status(*study, jobs::load_study_jobs(store, *study)), 202);
+  }
+};
+
+ApiServer::ApiServer(ApiConfig cfg, jobs::Store& store, jobs::Executor& executor)
+    : impl_(std::make_unique<Impl>(std::move(cfg), store, executor)) {}
+
+ApiServer::~ApiServer() {
+  stop();
+}
+
+int ApiServer::bind() {
+  auto& c = impl_->cfg;
+  if (c.port == 0) {
+    const int p = impl_->http.bind_to_any_port(c.host);
+    if (p > 0) c.port = p;
+    return p > 0 ? p : -1;
+  }
+  return impl_->http.bind_to_port(c.host, c.port) ? c.port : -1;
+}
+
+bool ApiServer::run() {
+  return impl_->http.listen_after_bind();
+}
+
+void ApiServer::stop() {
+  if (!impl_) return;
+  impl_->shutting_down = true;
+  impl_->http.stop();
+}
+
+}  // namespace colonsim::server

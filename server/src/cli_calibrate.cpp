@@ -1,0 +1,135 @@
+// `colonsim calibrate --request REQ.json [--json]` and
+// `colonsim calibrate --predict REPORT.json --protocol P.json [--json]`
+// (../shared/docs/interfaces.md). Exit 0 ok, 2 bad input, 1 calibration failed.
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "cli.hpp"
+#include "colonsim/jobs/calibration_io.hpp"
+
+namespace colonsim::cli {
+
+namespace {
+
+/// Reads a JSON file; on failure prints a one-line reason and returns nullopt.
+std::optional<nlohmann::json> read_json_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) {
+    std::fprintf(stderr, "error: cannot read %s\n", path.c_str());
+    return std::nullopt;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    return nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    std::fprintf(stderr, "error: %s is not valid JSON: %s\n", path.c_str(), e.what());
+    return std::nullopt;
+  }
+}
+
+void print_errors(const std::vector<jobs::FieldError>& errors) {
+  std::string line;
+  for (const auto& e : errors) line += (line.empty() ? "" : "; ") + e.pointer + ": " + e.message;
+  std::fprintf(stderr, "error: invalid input: %s\n", line.c_str());
+}
+
+void print_summary(const nlohmann::json& r) {
+  const auto& b = r["base"];
+  std::printf("base mooney-rivlin-3: RMSE %.6g Pa, NRMSE %.4g, R2 %.5f, AIC %.1f\n",
+              b["rmse_pa"].get<double>(), b["nrmse"].is_number() ? b["nrmse"].get<double>() : 0.0,
+              b["r2"].is_number() ? b["r2"].get<double>() : 0.0, b["aic"].get<double>());
+  for (auto it = b["params"].begin(); it != b["params"].end(); ++it) {
+    const auto& sd = b["std_error"][it.key()];
+    std::printf("  %-18s %.6g +- %s\n", it.key().c_str(), it.value().get<double>(),
+                sd.is_number() ? std::to_string(sd.get<double>()).c_str() : "n/a");
+  }
+  for (const auto& c : r["candidates"]) {
+    std::printf("candidate %-18s RMSE %.6g Pa, dAIC %.1f, held-out %s: %s\n",
+                c["effect"].get<std::string>().c_str(), c["rmse_pa"].get<double>(),
+                c["delta_aic"].get<double>(),
+                c["held_out_rmse_pa"].is_number()
+                    ? std::to_string(c["held_out_rmse_pa"].get<double>()).c_str()
+                    : "n/a",
+                c["accepted"].get<bool>() ? "accepted" : "rejected");
+  }
+  std::printf("selected %s: error %.6g -> %.6g Pa (x%.3g)\n",
+              r["selected_effect"].get<std::string>().c_str(), r["error_before_pa"].get<double>(),
+              r["error_after_pa"].get<double>(), r["improvement_factor"].get<double>());
+}
+
+}  // namespace
+
+void add_calibrate(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("calibrate", "Calibrate the tissue model, or predict from a report");
+  auto request = std::make_shared<std::string>();
+  auto report = std::make_shared<std::string>();
+  auto protocol = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  auto* req_opt = cmd->add_option("--request", *request, "Calibration request JSON file");
+  auto* pred_opt = cmd->add_option("--predict", *report, "A calibration report JSON file");
+  auto* prot_opt = cmd->add_option("--protocol", *protocol, "Protocol {mode, t_s, stretch} JSON file");
+  cmd->add_flag("--json", *json, "Print JSON on stdout");
+  req_opt->excludes(pred_opt);
+  pred_opt->needs(prot_opt);
+  prot_opt->needs(pred_opt);
+  cmd->callback([&action, request, report, protocol, json] {
+    action = [request, report, protocol, json]() -> int {
+      if (!report->empty()) {
+        auto rep = read_json_file(*report);
+        auto prot = read_json_file(*protocol);
+        if (!rep || !prot) return kExitBadInput;
+        auto p = jobs::predict(*rep, *prot);
+        if (!p.ok()) {
+          print_errors(p.errors);
+          return kExitBadInput;
+        }
+        if (*json) {
+          std::cout << p.body.dump() << "\n";
+        } else {
+          const auto& s = p.body["nominal_stress_pa"];
+          for (size_t i = 0; i < s.size(); ++i) {
+            std::printf("%zu %.9g\n", i, s[i].get<double>());
+          }
+        }
+        return kExitOk;
+      }
+      if (request->empty()) {
+        std::fprintf(stderr, "error: give --request REQ.json or --predict REPORT --protocol P\n");
+        return kExitBadInput;
+      }
+      auto body = read_json_file(*request);
+      if (!body) return kExitBadInput;
+      auto parsed = jobs::parse_calibration_request(*body);
+      if (!parsed.ok()) {
+        print_errors(parsed.errors);
+        return kExitBadInput;
+      }
+      const bool tty = stderr_is_tty();
+      auto progress = [tty](double f, const std::string& stage) {
+        if (tty) {
+          std::fprintf(stderr, "\rcalibrate: %3.0f %% %-40s", 100 * f, stage.c_str());
+          if (f >= 1.0) std::fprintf(stderr, "\n");
+        } else {
+          spdlog::info("calibrate: {:.0f} % {}", 100 * f, stage);
+        }
+      };
+      auto r = jobs::run_calibration(parsed.request, progress);
+      if (!r) {
+        std::fprintf(stderr, "error: calibration failed (%s): %s\n", r.error().code.c_str(),
+                     r.error().message.c_str());
+        return r.error().code == "invalid_model" ? kExitBadInput : kExitFailure;
+      }
+      if (*json) std::cout << r.value().dump(2) << "\n";
+      else print_summary(r.value());
+      return kExitOk;
+    };
+  });
+}
+
+}  // namespace colonsim::cli

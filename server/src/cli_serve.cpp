@@ -1,0 +1,237 @@
+// `colonsim serve`: the daemon (REST API, SQLite queue, workers, dashboard).
+#include <csignal>
+#include <cstdio>
+#include <fcntl.h>
+#include <filesystem>
+#include <fstream>
+#include <pthread.h>
+#include <sys/file.h>
+#include <thread>
+#include <unistd.h>
+
+#include <spdlog/spdlog.h>
+
+#include "api.hpp"
+#include "cli.hpp"
+#include "colonsim/jobs/executor.hpp"
+#include "colonsim/jobs/store.hpp"
+
+#if __has_include("colonsim/jobs/slurm_executor.hpp")
+#include "colonsim/jobs/slurm_executor.hpp"
+#define COLONSIM_HAVE_SLURM_EXECUTOR 1
+#endif
+
+namespace colonsim::cli {
+
+namespace {
+
+struct ServeOptions {
+  server::ApiConfig api;
+  jobs::ExecutorOptions exec;
+  std::string db = "colonsim.db";
+  std::string token_file;
+  std::string port_file;
+  double grace_s = 5.0;
+  bool fake_runner = false;
+  std::vector<std::string> executor_opts;
+};
+
+bool is_loopback(const std::string& host) {
+  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+std::string read_token(const std::string& file, std::string& error) {
+  std::ifstream in(file);
+  if (!in) {
+    error = "cannot read --token-file " + file;
+    return "";
+  }
+  std::string tok;
+  std::getline(in, tok);
+  while (!tok.empty() && (tok.back() == '\r' || tok.back() == ' ' || tok.back() == '\t'))
+    tok.pop_back();
+  if (tok.size() < 16) error = "the token in " + file + " must have at least 16 characters";
+  return tok;
+}
+
+int serve(ServeOptions o) {
+  if (!o.token_file.empty()) {
+    std::string err;
+    o.api.token = read_token(o.token_file, err);
+    if (!err.empty()) {
+      spdlog::error("serve: {}", err);
+      return kExitBadInput;
+    }
+  }
+  if (!is_loopback(o.api.host) && o.api.token.empty()) {
+    spdlog::error("serve: binding {} (not loopback) needs --token-file", o.api.host);
+    return kExitBadInput;
+  }
+  for (const auto& kv : o.executor_opts) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) {
+      spdlog::error("serve: --executor-opt wants KEY=VALUE, got '{}'", kv);
+      return kExitBadInput;
+    }
+    o.exec.extra[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
+  if (o.exec.binary.empty()) {
+    std::error_code ec;
+    o.exec.binary = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  }
+
+  // One daemon per database: the lock dies with the process, so kill -9 never leaves it held.
+  const std::string lock_path = o.db + ".lock";
+  const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd < 0 || flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+    spdlog::error("serve: {} is in use by another colonsim daemon (lock {})", o.db, lock_path);
+    return kExitFailure;
+  }
+
+  // Signals are taken by one thread with sigwait; block them before any thread starts.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGINT);
+  sigaddset(&sigs, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+  std::unique_ptr<jobs::Store> store;
+  try {
+    store = jobs::Store::open(o.db);
+    if (const int n = store->recover_orphans("local"); n > 0)
+      spdlog::warn("serve: {} jobs left running by a previous daemon were requeued or failed", n);
+    store->requeue_expired();
+  } catch (const std::exception& e) {
+    spdlog::error("serve: {}", e.what());
+    return kExitFailure;
+  }
+
+  std::unique_ptr<jobs::Executor> executor;
+  try {
+    if (o.exec.name == "local") {
+      jobs::Runner runner;
+      if (o.fake_runner) {
+        runner = jobs::fake_run;
+        o.exec.result_label =
+            "fake (synthetic numbers from colonsim serve --fake-runner; not physics)";
+        spdlog::warn("serve: --fake-runner: jobs produce SYNTHETIC numbers, for testing only");
+      }
+      executor = jobs::make_local_executor(*store, o.exec, runner);
+#ifdef COLONSIM_HAVE_SLURM_EXECUTOR
+    } else if (o.exec.name == "slurm") {
+      executor = jobs::make_slurm_executor(*store, o.exec);
+#endif
+    } else {
+      spdlog::error("serve: unknown executor '{}'", o.exec.name);
+      return kExitBadInput;
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("serve: executor {}: {}", o.exec.name, e.what());
+    return kExitBadInput;
+  }
+
+  o.api.executor_name = o.exec.name;
+  server::ApiServer api(o.api, *store, *executor);
+  const int port = api.bind();
+  if (port < 0) {
+    spdlog::error("serve: cannot bind {}:{}", o.api.host, o.api.port);
+    return kExitFailure;
+  }
+  if (!o.port_file.empty()) {
+    const std::string tmp = o.port_file + ".tmp";
+    {
+      std::ofstream pf(tmp);
+      pf << port << "\n";
+    }
+    std::filesystem::rename(tmp, o.port_file);
+  }
+  executor->start();
+  spdlog::info("serve: listening on http://{}:{}/ (db {}, executor {})", o.api.host, port, o.db,
+               o.exec.name);
+
+  std::thread signal_thread([&api, sigs] {
+    int sig = 0;
+    sigwait(&sigs, &sig);
+    if (sig == 0) return;
+    spdlog::info("serve: signal {}: stopping", sig);
+    api.stop();
+  });
+
+  const bool ok = api.run();
+  api.stop();
+  // Wake the signal thread if the server ended on its own.
+  pthread_kill(signal_thread.native_handle(), SIGTERM);
+  signal_thread.join();
+  spdlog::info("serve: HTTP stopped; stopping executor (grace {} s)", o.grace_s);
+  executor->stop(o.grace_s);
+  executor.reset();
+  store.reset();
+  close(lock_fd);
+  spdlog::info("serve: stopped");
+  return ok ? kExitOk : kExitFailure;
+}
+
+}  // namespace
+
+void add_serve(CLI::App& app, Action& action) {
+  auto* cmd =
+      app.add_subcommand("serve", "Run the daemon: REST API, job queue, workers, dashboard");
+  auto o = std::make_shared<ServeOptions>();
+  o->api.static_dir = std::string(COLONSIM_SOURCE_DIR) + "/web_static";
+  cmd->add_option("--host", o->api.host, "Address to bind (non-loopback needs --token-file)")
+      ->capture_default_str();
+  cmd->add_option("--port", o->api.port, "TCP port; 0 picks a free one (see --port-file)")
+      ->capture_default_str();
+  cmd->add_option("--db", o->db, "SQLite database file")->capture_default_str();
+  cmd->add_option("--workers", o->exec.workers, "Jobs run at once")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  cmd->add_option("--threads-per-job", o->exec.threads_per_job,
+                  "OpenMP threads per job; 0: cores / workers")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
+  cmd->add_option("--token-file", o->token_file, "File whose first line is the bearer token");
+  cmd->add_option("--port-file", o->port_file, "Write the bound port to this file");
+  cmd->add_option("--static-dir", o->api.static_dir, "Dashboard files served at /")
+      ->capture_default_str();
+  cmd->add_option("--cors-origin", o->api.cors_origin,
+                  "Allow this origin (CORS is off without it)");
+  cmd->add_option("--http-threads", o->api.http_threads, "HTTP thread pool size")
+      ->check(CLI::Range(2, 1024))
+      ->capture_default_str();
+  cmd->add_option("--sse-max", o->api.sse_max, "Open SSE streams at most")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  cmd->add_option("--max-attempts", o->api.max_attempts, "Attempts per job before it fails")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  cmd->add_option("--lease-s", o->exec.lease_s, "Job lease, s (heartbeat every lease/4)")
+      ->check(CLI::Range(0.2, 3600.0))
+      ->capture_default_str();
+  cmd->add_option("--progress-interval-s", o->exec.progress_interval_s,
+                  "Progress write interval, s")
+      ->check(CLI::Range(0.01, 60.0))
+      ->capture_default_str();
+  cmd->add_option("--shutdown-grace-s", o->grace_s,
+                  "On SIGINT/SIGTERM, time running jobs get to finish before they are requeued")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
+  std::vector<std::string> executors = {"local"};
+#ifdef COLONSIM_HAVE_SLURM_EXECUTOR
+  executors.push_back("slurm");
+#endif
+  cmd->add_option("--executor", o->exec.name, "Where jobs run")
+      ->check(CLI::IsMember(executors))
+      ->capture_default_str();
+  cmd->add_option("--partition", o->exec.partition, "Slurm partition (executor slurm)");
+  cmd->add_option("--work-dir", o->exec.work_dir,
+                  "Shared directory for job files (executor slurm)");
+  cmd->add_option("--binary", o->exec.binary, "colonsim binary run by out-of-process executors");
+  cmd->add_option("--executor-opt", o->executor_opts, "KEY=VALUE passed to the executor");
+  cmd->add_flag("--fake-runner", o->fake_runner,
+                "TESTING AID: run a synthetic, clearly-labelled job instead of the solver")
+      ->group("Testing");
+  cmd->callback([&action, o] { action = [o] { return serve(*o); }; });
+}
+
+}  // namespace colonsim::cli

@@ -1,0 +1,282 @@
+// The SQLite job store: migrations, atomic claims, leases, recovery, outputs, pagination.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <set>
+#include <thread>
+
+#include <sqlite3.h>
+
+#include "colonsim/jobs/store.hpp"
+
+namespace fs = std::filesystem;
+using namespace colonsim::jobs;
+using nlohmann::json;
+
+namespace {
+
+struct TempDb {
+  fs::path dir;
+  std::string path;
+  TempDb() {
+    std::string t = (fs::temp_directory_path() / "colonsim-store-XXXXXX").string();
+    dir = mkdtemp(t.data());
+    path = (dir / "jobs.db").string();
+  }
+  ~TempDb() { fs::remove_all(dir); }
+};
+
+SubmitRequest job(const std::string& key = "", const std::string& hash = "h") {
+  SubmitRequest r;
+  r.spec = {{"scope", "UTC"}, {"beta_deg", 30}};
+  r.idempotency_key = key;
+  r.request_hash = hash;
+  return r;
+}
+
+int user_version(const std::string& path) {
+  sqlite3* db = nullptr;
+  sqlite3_open(path.c_str(), &db);
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
+  sqlite3_step(s);
+  const int v = sqlite3_column_int(s, 0);
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  return v;
+}
+
+}  // namespace
+
+TEST(Store, MigratesOnceAndReopensWithDataIntact) {
+  TempDb t;
+  JobId id = 0;
+  {
+    auto s = Store::open(t.path);
+    id = s->submit(job()).id;
+  }
+  EXPECT_EQ(user_version(t.path), 1);
+  auto s = Store::open(t.path);
+  EXPECT_EQ(user_version(t.path), 1);
+  ASSERT_TRUE(s->get(id));
+  EXPECT_EQ(s->get(id)->state, JobState::queued);
+  EXPECT_EQ(s->integrity_check(), "ok");
+}
+
+TEST(Store, ConcurrentClaimsHandEachJobToExactlyOneWorker) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  constexpr int kJobs = 40;
+  for (int i = 0; i < kJobs; ++i) s->submit(job());
+  std::mutex mu;
+  std::multiset<JobId> claimed;
+  std::vector<std::thread> threads;
+  for (int w = 0; w < 4; ++w) {
+    threads.emplace_back([&, w] {
+      while (auto l = s->claim("local", "w" + std::to_string(w), {"simulation"}, 30)) {
+        std::lock_guard lock(mu);
+        claimed.insert(l->id);
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(claimed.size(), static_cast<std::size_t>(kJobs));
+  EXPECT_EQ(std::set<JobId>(claimed.begin(), claimed.end()).size(), static_cast<std::size_t>(kJobs));
+  EXPECT_EQ(s->queue_depth(), 0);
+}
+
+TEST(Store, ClaimTakesHigherPriorityThenOlderFirst) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId a = s->submit(job()).id;
+  auto hi = job();
+  hi.priority = 5;
+  const JobId b = s->submit(hi).id;
+  const JobId c = s->submit(job()).id;
+  EXPECT_EQ(s->claim("local", "w", {"simulation"}, 30)->id, b);
+  EXPECT_EQ(s->claim("local", "w", {"simulation"}, 30)->id, a);
+  EXPECT_EQ(s->claim("local", "w", {"simulation"}, 30)->id, c);
+  EXPECT_FALSE(s->claim("local", "w", {"simulation"}, 30));
+}
+
+TEST(Store, ClaimOnlyTakesRequestedKinds) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  auto cal = job();
+  cal.kind = "calibration";
+  s->submit(cal);
+  EXPECT_FALSE(s->claim("local", "w", {"simulation"}, 30));
+  EXPECT_TRUE(s->claim("local", "w", {"simulation", "calibration"}, 30));
+}
+
+TEST(Store, ExpiredLeaseRequeuesAndStaleWorkerCannotWrite) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId id = s->submit(job()).id;
+  auto stale = s->claim("local", "w1", {"simulation"}, 0.05);
+  ASSERT_TRUE(stale);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(s->requeue_expired(), 1);
+  EXPECT_EQ(s->get(id)->state, JobState::queued);
+  auto fresh = s->claim("local", "w2", {"simulation"}, 30);
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(fresh->attempt, 2);
+  EXPECT_FALSE(s->heartbeat(*stale, 30));
+  EXPECT_FALSE(s->record_progress(*stale, {0.5, 0.1, 10, 1}, {}, {}));
+  EXPECT_FALSE(s->finish_succeeded(*stale, {{"final_deformation_mm", 1}}));
+  EXPECT_TRUE(s->finish_succeeded(*fresh, {{"final_deformation_mm", 2}}));
+  EXPECT_EQ((*s->result(id))["final_deformation_mm"], 2);
+}
+
+TEST(Store, FailsWithReasonAfterMaxAttempts) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  auto r = job();
+  r.max_attempts = 2;
+  const JobId id = s->submit(r).id;
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_TRUE(s->claim("local", "w", {"simulation"}, 30));
+    EXPECT_EQ(s->recover_orphans("local"), 1);
+  }
+  const auto rec = s->get(id);
+  EXPECT_EQ(rec->state, JobState::failed);
+  EXPECT_EQ(rec->error_code, "attempts_exhausted");
+  EXPECT_NE(rec->error_message.find("2 attempts"), std::string::npos);
+}
+
+TEST(Store, RecoverOrphansTouchesOnlyTheNamedExecutor) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId a = s->submit(job()).id;
+  const JobId b = s->submit(job()).id;
+  ASSERT_TRUE(s->claim("local", "w", {"simulation"}, 30));
+  ASSERT_TRUE(s->claim("slurm", "w", {"simulation"}, 30));
+  EXPECT_EQ(s->recover_orphans("local"), 1);
+  EXPECT_EQ(s->get(a)->state, JobState::queued);
+  EXPECT_EQ(s->get(b)->state, JobState::running);
+}
+
+TEST(Store, ReleaseGivesTheAttemptBackAndDropsPartialOutputs) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId id = s->submit(job()).id;
+  auto l = s->claim("local", "w", {"simulation"}, 30);
+  Sample smp;
+  smp.t_s = 0.1;
+  ASSERT_TRUE(s->record_progress(*l, {0.3, 0.1, 3, 1}, {smp}, {}));
+  ASSERT_TRUE(s->release(*l));
+  const auto rec = s->get(id);
+  EXPECT_EQ(rec->state, JobState::queued);
+  EXPECT_EQ(rec->attempt, 0);
+  EXPECT_TRUE(s->series(id)["energies"].empty());
+}
+
+TEST(Store, IdempotencyKeyReturnsSameJobOrConflict) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const auto a = s->submit(job("k1", "body-1"));
+  const auto b = s->submit(job("k1", "body-1"));
+  const auto c = s->submit(job("k1", "body-2"));
+  EXPECT_TRUE(a.created);
+  EXPECT_FALSE(b.created);
+  EXPECT_FALSE(b.conflict);
+  EXPECT_EQ(a.id, b.id);
+  EXPECT_TRUE(c.conflict);
+  EXPECT_EQ(s->list(std::nullopt, 100, std::nullopt).jobs.size(), 1u);
+}
+
+TEST(Store, PagesNewestFirstWithoutGapsOrRepeats) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  std::vector<JobId> ids;
+  for (int i = 0; i < 7; ++i) ids.push_back(s->submit(job()).id);
+  std::vector<JobId> seen;
+  std::optional<JobId> before;
+  int pages = 0;
+  do {
+    auto p = s->list(std::nullopt, 3, before);
+    for (const auto& r : p.jobs) seen.push_back(r.id);
+    before = p.next_before;
+    ++pages;
+  } while (before && pages < 10);
+  EXPECT_EQ(pages, 3);
+  std::vector<JobId> expected(ids.rbegin(), ids.rend());
+  EXPECT_EQ(seen, expected);
+  EXPECT_EQ(s->list(JobState::running, 10, std::nullopt).jobs.size(), 0u);
+}
+
+TEST(Store, CancelQueuedIsImmediateAndRunningIsFlagged) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId a = s->submit(job()).id;
+  const JobId b = s->submit(job()).id;
+  auto l = s->claim("local", "w", {"simulation"}, 30);
+  ASSERT_EQ(l->id, a);
+  EXPECT_EQ(s->request_cancel(b), JobState::cancelled);
+  EXPECT_EQ(s->request_cancel(a), JobState::running);
+  ASSERT_EQ(s->cancel_requests("local").size(), 1u);
+  EXPECT_TRUE(s->finish_cancelled(*l));
+  EXPECT_EQ(s->get(a)->state, JobState::cancelled);
+  EXPECT_FALSE(s->request_cancel(12345));
+  EXPECT_FALSE(s->claim("local", "w", {"simulation"}, 30));
+}
+
+TEST(Store, SeriesChunksConcatenateInOrderAndSurviveReopen) {
+  TempDb t;
+  JobId id = 0;
+  {
+    auto s = Store::open(t.path);
+    id = s->submit(job()).id;
+    auto l = s->claim("local", "w", {"simulation"}, 30);
+    for (int chunk = 0; chunk < 3; ++chunk) {
+      std::vector<Sample> v(2);
+      for (int i = 0; i < 2; ++i) {
+        v[i].t_s = chunk * 2 + i;
+        v[i].transverse_deformation_m = 1e-3 * (chunk * 2 + i);
+      }
+      ASSERT_TRUE(s->record_progress(*l, {0.1 * chunk, 0, chunk, 0}, v, {}));
+    }
+    ASSERT_TRUE(s->put_mesh(*l, {{"colon", {{"node_count", 4}}}}));
+    Frame f;
+    f.t_s = 0.5;
+    f.colon_nodes_m = {0.001, 0.002, 0.003};
+    ASSERT_TRUE(s->record_progress(*l, {0.9, 0, 9, 0}, {}, {frame_to_stored(0, f)}));
+    ASSERT_TRUE(s->finish_succeeded(*l, {{"final_deformation_mm", 5.0}}));
+  }
+  auto s = Store::open(t.path);
+  const json ser = s->series(id);
+  ASSERT_EQ(ser["energies"]["t_s"].size(), 6u);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(ser["energies"]["t_s"][i].get<double>(), i);
+    EXPECT_NEAR(ser["deformation"]["transverse_deformation_mm"][i].get<double>(), i, 1e-12);
+  }
+  EXPECT_EQ((*s->mesh(id))["colon"]["node_count"], 4);
+  auto fr = s->frame_nearest(id, 10.0);
+  ASSERT_TRUE(fr);
+  EXPECT_FLOAT_EQ(fr->colon_nodes_mm[2], 3.0f);
+  EXPECT_EQ(s->get(id)->progress.fraction, 1.0);
+}
+
+TEST(Store, StudiesGroupTheirJobs) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId sid = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()});
+  const auto st = s->study(sid);
+  ASSERT_TRUE(st);
+  EXPECT_EQ(st->job_ids.size(), 2u);
+  EXPECT_EQ(*s->get(st->job_ids[0])->study_id, sid);
+  EXPECT_FALSE(s->study(sid + 1));
+}
+
+TEST(Store, StatsCountEveryState) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  s->submit(job());
+  const JobId b = s->submit(job()).id;
+  s->request_cancel(b);
+  const auto st = s->stats();
+  ASSERT_EQ(st.jobs_by_state.size(), 5u);
+  EXPECT_EQ(st.jobs_by_state[0], (std::pair<std::string, long long>{"queued", 1}));
+  EXPECT_EQ(st.jobs_by_state[4], (std::pair<std::string, long long>{"cancelled", 1}));
+}
