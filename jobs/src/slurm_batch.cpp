@@ -266,6 +266,14 @@ RunFailure read_failure(const AttemptPaths& paths, int exit_code) {
       f.message = e["message"].get<std::string>();
     }
   }
+  // cli_run.cpp's failure file: DIR/error.json {"code", "message"}.
+  const auto err = nlohmann::json::parse(read_file(paths.out / "error.json"), nullptr, false);
+  if (f.message.empty() && !err.is_discarded() && err.is_object()) {
+    if (err.contains("code") && err["code"].is_string()) f.code = err["code"].get<std::string>();
+    if (err.contains("message") && err["message"].is_string()) {
+      f.message = err["message"].get<std::string>();
+    }
+  }
   if (f.message.empty()) {
     std::istringstream log(read_file(paths.log));
     for (std::string line; std::getline(log, line);) {

@@ -16,6 +16,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include "colonsim/jobs/run_files.hpp"
@@ -391,6 +392,7 @@ class SlurmExecutor final : public Executor {
     if (const auto p = a.tail.poll()) store_.record_progress(a.lease, *p, {}, {});
     std::error_code ec;
     if (fs::exists(a.paths.out / "result.json", ec)) {
+      normalize_result(a.paths.out / "result.json");
       const auto o = import_run_outputs(store_, a.lease, a.paths.out, opts_.result_label);
       spdlog::info("slurm executor: job {} finished on {} (exit {}): {}", a.lease.id, st.host,
                    st.exit_code,
@@ -402,6 +404,23 @@ class SlurmExecutor final : public Executor {
     store_.finish_failed(a.lease, f.code, f.message);
     spdlog::info("slurm executor: job {} failed on {} (exit {}, no result.json): {}", a.lease.id,
                  st.host, st.exit_code, f.message);
+  }
+
+  /// `colonsim run` (server/src/cli_run.cpp) writes {"spec": …, "result": {summary}}, while
+  /// import_run_outputs (run_files.hpp) reads the bare summary: unwrap it, keeping the original.
+  static void normalize_result(const fs::path& file) {
+    std::ifstream in(file);
+    std::stringstream text;
+    text << in.rdbuf();
+    const auto doc = nlohmann::json::parse(text.str(), nullptr, false);
+    if (doc.is_discarded() || !doc.is_object() || doc.contains("final_deformation_mm") ||
+        doc.contains("error") || !doc.contains("result") || !doc["result"].is_object()) {
+      return;
+    }
+    std::error_code ec;
+    fs::copy_file(file, file.parent_path() / "result.cli.json",
+                  fs::copy_options::overwrite_existing, ec);
+    write_text(file, doc["result"].dump(2) + "\n");
   }
 
   Store& store_;

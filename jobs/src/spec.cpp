@@ -358,12 +358,21 @@ std::string json_digest(const nlohmann::json& value) {
   return buf;
 }
 
+namespace {
+/// Rounds a unit-converted value to 12 significant digits, so that 30° -> rad -> ° reads 30.
+double clean(double v) {
+  if (v == 0.0 || !std::isfinite(v)) return v;
+  const double scale = std::pow(10.0, 11 - std::floor(std::log10(std::fabs(v))));
+  return std::round(v * scale) / scale;
+}
+}  // namespace
+
 nlohmann::json spec_to_json(const JobSpec& s) {
   json motion = json::array();
   for (const auto& p : s.motion)
-    motion.push_back({{"t_s", p.t_s}, {"velocity_mm_s", p.velocity_m_s / kMm}});
-  json scope = {{"diameter_mm", s.scope.diameter_m / kMm},
-                {"length_mm", s.scope.length_m / kMm},
+    motion.push_back({{"t_s", p.t_s}, {"velocity_mm_s", clean(p.velocity_m_s / kMm)}});
+  json scope = {{"diameter_mm", clean(s.scope.diameter_m / kMm)},
+                {"length_mm", clean(s.scope.length_m / kMm)},
                 {"youngs_modulus_pa", s.scope.youngs_modulus_pa},
                 {"poisson_ratio", s.scope.poisson_ratio},
                 {"density_kg_m3", s.scope.density_kg_m3}};
@@ -373,15 +382,15 @@ nlohmann::json spec_to_json(const JobSpec& s) {
                    {"c01_pa", s.material.c01_pa},
                    {"c11_pa", s.material.c11_pa},
                    {"density_kg_m3", s.material.density_kg_m3}};
-  json mesh = {{"element_size_mm", s.mesh.element_size_m / kMm}};
+  json mesh = {{"element_size_mm", clean(s.mesh.element_size_m / kMm)}};
   return {{"scope", s.scope.name == "custom" ? json(scope) : json(s.scope.name)},
-          {"beta_deg", s.beta_rad / kDeg},
+          {"beta_deg", clean(s.beta_rad / kDeg)},
           {"material", s.material.name == "custom" ? json(material) : json(s.material.name)},
           {"mesh", s.mesh.preset == "custom" ? json(mesh) : json(s.mesh.preset)},
           {"colon",
-           {{"inner_diameter_mm", s.colon.inner_diameter_m / kMm},
-            {"wall_thickness_mm", s.colon.wall_thickness_m / kMm},
-            {"apex_radius_mm", s.colon.apex_radius_m / kMm}}},
+           {{"inner_diameter_mm", clean(s.colon.inner_diameter_m / kMm)},
+            {"wall_thickness_mm", clean(s.colon.wall_thickness_m / kMm)},
+            {"apex_radius_mm", clean(s.colon.apex_radius_m / kMm)}}},
           {"motion", motion},
           {"release_time_s", s.release_time_s},
           {"end_time_s", s.end_time_s},

@@ -195,11 +195,11 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
     json fd = json::object(), diff = json::object();
     std::optional<double> ref;
     for (const auto& j : jobs)
-      if (j.scope == study.reference && j.beta_deg == beta) ref = j.final_deformation_mm;
+      if (j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9) ref = j.final_deformation_mm;
     for (const auto& s : scopes) {
       std::optional<double> v;
       for (const auto& j : jobs)
-        if (j.scope == s && j.beta_deg == beta) v = j.final_deformation_mm;
+        if (j.scope == s && std::fabs(j.beta_deg - beta) < 1e-9) v = j.final_deformation_mm;
       if (!v) complete = false;
       fd[s] = v ? json(*v) : json(nullptr);
       if (s != study.reference) diff[s] = v && ref ? json(*v - *ref) : json(nullptr);

@@ -70,7 +70,8 @@ nlohmann::json summary_json(const RunSummary& s) {
 
 namespace {
 
-void write_vtk(const std::filesystem::path& dir, const MeshInfo& mesh, const std::vector<Frame>& frames) {
+void write_vtk(const std::filesystem::path& dir, const MeshInfo& mesh,
+               const std::vector<Frame>& frames) {
   // Legacy-free VTK XML: one .vtu per frame (colon triangles + scope lines) and a .pvd series.
   std::filesystem::create_directories(dir / "vtk");
   std::ofstream pvd(dir / "vtk" / "series.pvd");
@@ -84,8 +85,10 @@ void write_vtk(const std::filesystem::path& dir, const MeshInfo& mesh, const std
       << "<UnstructuredGrid><Piece NumberOfPoints=\"" << nc + ns << "\" NumberOfCells=\"" << nt + nl
       << "\">\n<PointData Vectors=\"displacement\"><DataArray type=\"Float64\" "
          "Name=\"displacement\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-    for (size_t i = 0; i < 3 * nc; ++i) o << frames[f].colon_nodes_m[i] - mesh.colon_nodes_m[i] << ' ';
-    for (size_t i = 0; i < 3 * ns; ++i) o << frames[f].scope_nodes_m[i] - mesh.scope_nodes_m[i] << ' ';
+    for (size_t i = 0; i < 3 * nc; ++i)
+      o << frames[f].colon_nodes_m[i] - mesh.colon_nodes_m[i] << ' ';
+    for (size_t i = 0; i < 3 * ns; ++i)
+      o << frames[f].scope_nodes_m[i] - mesh.scope_nodes_m[i] << ' ';
     o << "\n</DataArray></PointData>\n<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" "
          "format=\"ascii\">\n";
     for (double v : frames[f].colon_nodes_m) o << v << ' ';
@@ -130,9 +133,10 @@ bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& s
        "peak_wall_stretch,max_penetration_mm,tip_x_mm,tip_y_mm,tip_z_mm\n";
   for (const auto& x : samples) {
     std::snprintf(buf, sizeof buf, "%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", x.t_s,
-                  x.transverse_deformation_m * 1e3, x.lateral_deformation_m * 1e3, x.insertion_force_n,
-                  x.contact_force_n, x.peak_wall_stretch, x.max_penetration_m * 1e3,
-                  x.tip_position_m[0] * 1e3, x.tip_position_m[1] * 1e3, x.tip_position_m[2] * 1e3);
+                  x.transverse_deformation_m * 1e3, x.lateral_deformation_m * 1e3,
+                  x.insertion_force_n, x.contact_force_n, x.peak_wall_stretch,
+                  x.max_penetration_m * 1e3, x.tip_position_m[0] * 1e3, x.tip_position_m[1] * 1e3,
+                  x.tip_position_m[2] * 1e3);
     d << buf;
   }
   return static_cast<bool>(r) && static_cast<bool>(e) && static_cast<bool>(d);
@@ -164,7 +168,8 @@ void add_run(CLI::App& app, Action& action) {
       auto parsed = jobs::parse_job_spec(body);
       if (!parsed.ok()) {
         const auto& e = parsed.errors.front();
-        std::cerr << "invalid job spec: " << (e.pointer.empty() ? "/" : e.pointer) << ": " << e.message << "\n";
+        std::cerr << "invalid job spec: " << (e.pointer.empty() ? "/" : e.pointer) << ": "
+                  << e.message << "\n";
         return kExitBadInput;
       }
       JobSpec spec = parsed.spec;
@@ -174,7 +179,9 @@ void add_run(CLI::App& app, Action& action) {
       if (!res) {
         spdlog::error("run failed: {}: {}", res.error().code, res.error().message);
         std::ofstream f(std::filesystem::path(*out) / "error.json");
-        if (f) f << nlohmann::json{{"code", res.error().code}, {"message", res.error().message}}.dump() << "\n";
+        if (f)
+          f << nlohmann::json{{"code", res.error().code}, {"message", res.error().message}}.dump()
+            << "\n";
         return kExitFailure;
       }
       if (!write_run_outputs(*out, jobs::spec_to_json(spec), res.value(), obs.samples)) {
@@ -183,8 +190,9 @@ void add_run(CLI::App& app, Action& action) {
       }
       if (spec.output.vtk) write_vtk(*out, obs.mesh, obs.frames);
       const auto& s = res.value();
-      spdlog::info("run: final deformation {:.2f} mm, peak insertion force {:.3f} N, {} steps, {:.1f} s",
-                   s.final_deformation_m * 1e3, s.peak_insertion_force_n, s.steps, s.wall_time_s);
+      spdlog::info(
+          "run: final deformation {:.2f} mm, peak insertion force {:.3f} N, {} steps, {:.1f} s",
+          s.final_deformation_m * 1e3, s.peak_insertion_force_n, s.steps, s.wall_time_s);
       return kExitOk;
     };
   });

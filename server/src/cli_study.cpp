@@ -1,7 +1,197 @@
-// `colonsim study he2019 [--mesh coarse|default|fine] --out DIR [--json]` (placeholder body
-// replaced below once the run works).
+// `colonsim study he2019 [--mesh coarse|default|fine] --out DIR [--json]`: the paper's 3 scopes
+// × 3 droop angles (He, Bai & Zhou 2019, Table I), run two at a time, printed beside the paper.
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
 #include "cli.hpp"
+#include "cli_run_common.hpp"
+#include "colonsim/jobs/spec.hpp"
+#include "colonsim/run.hpp"
 
 namespace colonsim::cli {
-void add_study(CLI::App& app, Action& action);
+
+namespace {
+
+struct Case {
+  std::string scope;
+  double beta_deg = 0.0;
+  Result<RunSummary> result = Error{"not_run", ""};
+  std::vector<Sample> samples;
+  nlohmann::json spec_json;
+};
+
+class SampleObserver : public RunObserver {
+ public:
+  explicit SampleObserver(std::atomic<double>* progress) : progress_(progress) {}
+  void on_sample(const Sample& s) override { samples.push_back(s); }
+  void on_progress(const Progress& p) override { progress_->store(p.fraction); }
+  std::vector<Sample> samples;
+
+ private:
+  std::atomic<double>* progress_;
+};
+
+// He, Bai & Zhou (2019), Table I: SC − SDC final transverse deformation, cm.
+struct PaperRow {
+  double beta_deg, utc_cm, pdc_cm;
+};
+constexpr PaperRow kPaper[] = {{0, 0.37, 1.30}, {30, -1.67, 0.12}, {45, -4.85, -1.08}};
+
+}  // namespace
+
+void add_study(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("study", "Run a preset study (he2019: the paper's Table I)");
+  auto preset = std::make_shared<std::string>();
+  auto mesh = std::make_shared<std::string>("coarse");
+  auto out = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  auto workers = std::make_shared<int>(2);
+  auto end_time = std::make_shared<double>(0.0);
+  cmd->add_option("preset", *preset, "Study preset")->required()->check(CLI::IsMember({"he2019"}));
+  cmd->add_option("--mesh", *mesh, "Mesh preset")
+      ->check(CLI::IsMember({"coarse", "default", "fine"}));
+  cmd->add_option("--out", *out, "Output directory")->required();
+  cmd->add_flag("--json", *json, "Print the table as JSON (GET /studies/{id}/table)");
+  cmd->add_option("--workers", *workers, "Runs in parallel")->check(CLI::Range(1, 16));
+  cmd->add_option("--end-time", *end_time, "Override end_time_s (s), for quick checks");
+  cmd->callback([&action, mesh, out, json, workers, end_time] {
+    action = [mesh, out, json, workers, end_time]() {
+      const auto wall0 = std::chrono::steady_clock::now();
+      std::vector<Case> cases;
+      for (double b : {0.0, 30.0, 45.0})
+        for (const char* s : {"UTC", "PDC", "SDC"}) {
+          Case c;
+          c.scope = s;
+          c.beta_deg = b;
+          cases.push_back(std::move(c));
+        }
+      std::vector<std::atomic<double>> progress(cases.size());
+      for (auto& p : progress) p.store(0.0);
+      std::atomic<size_t> next{0};
+      std::mutex log_mu;
+      auto worker = [&]() {
+        for (size_t i = next++; i < cases.size(); i = next++) {
+          Case& c = cases[i];
+          nlohmann::json body = {{"scope", c.scope},
+                                 {"beta_deg", c.beta_deg},
+                                 {"material", "he2019"},
+                                 {"mesh", *mesh}};
+          if (*end_time > 0.0) body["end_time_s"] = *end_time;
+          auto parsed = jobs::parse_job_spec(body);
+          if (!parsed.ok()) {
+            c.result = Error{"invalid_model", parsed.errors.front().message};
+            continue;
+          }
+          c.spec_json = jobs::spec_to_json(parsed.spec);
+          SampleObserver obs(&progress[i]);
+          c.result = run(parsed.spec, obs);
+          c.samples = std::move(obs.samples);
+          const auto dir = std::filesystem::path(*out) /
+                           (c.scope + "_beta" + std::to_string(static_cast<int>(c.beta_deg)));
+          if (c.result) write_run_outputs(dir, c.spec_json, c.result.value(), c.samples);
+          std::lock_guard<std::mutex> lk(log_mu);
+          if (c.result)
+            spdlog::info("study: {} beta {} -> final deformation {:.2f} mm ({:.0f} s)", c.scope,
+                         c.beta_deg, c.result.value().final_deformation_m * 1e3,
+                         c.result.value().wall_time_s);
+          else
+            spdlog::error("study: {} beta {} failed: {}: {}", c.scope, c.beta_deg,
+                          c.result.error().code, c.result.error().message);
+        }
+      };
+      std::vector<std::thread> pool;
+      for (int w = 0; w < *workers; ++w) pool.emplace_back(worker);
+      const bool bar = stderr_is_tty() && !*json;
+      while (bar) {
+        double f = 0.0;
+        for (auto& p : progress) f += p.load();
+        f /= static_cast<double>(cases.size());
+        const double el =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+        std::fprintf(stderr, "\rstudy %5.1f%%  elapsed %.0f s  ETA %.0f s   ", 100 * f, el,
+                     f > 0 ? el * (1 - f) / f : 0.0);
+        std::fflush(stderr);
+        if (next.load() >= cases.size() + static_cast<size_t>(*workers)) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      }
+      for (auto& t : pool) t.join();
+      if (bar) std::fprintf(stderr, "\n");
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+
+      bool all_ok = true;
+      nlohmann::json rows = nlohmann::json::array();
+      nlohmann::json runs = nlohmann::json::array();
+      for (const PaperRow& pr : kPaper) {
+        nlohmann::json fin = nlohmann::json::object(), diff = nlohmann::json::object();
+        double sdc = 0.0;
+        bool ok = true;
+        for (const auto& c : cases) {
+          if (c.beta_deg != pr.beta_deg) continue;
+          if (!c.result) {
+            ok = false;
+            continue;
+          }
+          fin[c.scope] = c.result.value().final_deformation_m * 1e3;
+          if (c.scope == "SDC") sdc = c.result.value().final_deformation_m * 1e3;
+        }
+        for (const char* s : {"UTC", "PDC"}) {
+          if (ok && fin.contains(s)) diff[s] = fin[s].get<double>() - sdc;
+        }
+        all_ok = all_ok && ok;
+        rows.push_back(
+            {{"beta_deg", pr.beta_deg},
+             {"final_deformation_mm", fin},
+             {"difference_mm", diff},
+             {"paper_difference_mm", {{"UTC", pr.utc_cm * 10}, {"PDC", pr.pdc_cm * 10}}}});
+      }
+      for (const auto& c : cases) {
+        nlohmann::json r = {{"scope", c.scope}, {"beta_deg", c.beta_deg}};
+        if (c.result)
+          r["result"] = summary_json(c.result.value());
+        else
+          r["error"] = {{"code", c.result.error().code}, {"message", c.result.error().message}};
+        runs.push_back(r);
+      }
+      nlohmann::json table = {{"reference", "SDC"}, {"rows", rows}};
+      nlohmann::json full = table;
+      full["mesh"] = *mesh;
+      full["runs"] = runs;
+      full["wall_time_s"] = wall;
+      std::filesystem::create_directories(*out);
+      std::ofstream(std::filesystem::path(*out) / "table.json") << full.dump(2) << "\n";
+      if (*json) {
+        std::cout << table.dump(2) << "\n";
+      } else {
+        std::printf("Table I: final transverse-colon deformation, SC minus SDC (mm); mesh %s\n",
+                    mesh->c_str());
+        std::printf("%-6s | %9s %9s %9s | %9s %9s | %11s %11s\n", "beta", "UTC", "PDC", "SDC",
+                    "UTC-SDC", "PDC-SDC", "paper UTC", "paper PDC");
+        for (const auto& r : rows) {
+          auto g = [](const nlohmann::json& o, const char* k) {
+            return o.contains(k) ? o.at(k).get<double>() : std::nan("");
+          };
+          std::printf("%4.0f°  | %9.2f %9.2f %9.2f | %+9.2f %+9.2f | %+11.1f %+11.1f\n",
+                      r["beta_deg"].get<double>(), g(r["final_deformation_mm"], "UTC"),
+                      g(r["final_deformation_mm"], "PDC"), g(r["final_deformation_mm"], "SDC"),
+                      g(r["difference_mm"], "UTC"), g(r["difference_mm"], "PDC"),
+                      r["paper_difference_mm"]["UTC"].get<double>(),
+                      r["paper_difference_mm"]["PDC"].get<double>());
+        }
+        std::printf("wall time %.0f s\n", wall);
+      }
+      return all_ok ? kExitOk : kExitFailure;
+    };
+  });
 }
+
+}  // namespace colonsim::cli

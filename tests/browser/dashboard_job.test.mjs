@@ -98,7 +98,8 @@ test('a job submitted through the form finishes and its view shows plots, summar
   await page.locator('[data-testid=energy-plot] canvas').first().waitFor();
   await page.locator('[data-testid=deformation-plot] canvas').first().waitFor();
   await page.waitForTimeout(300);
-  const energyPx = await colouredPixels(page, '[data-testid=energy-plot]');
+  // The energies chart alone (the ratio chart below it carries the red 10 % line).
+  const energyPx = await colouredPixels(page, '[data-testid=energy-plot] [data-plot=energies]');
   const deformPx = await colouredPixels(page, '[data-testid=deformation-plot]');
   console.log(`# coloured pixels: energy ${energyPx}, deformation ${deformPx}`);
   assert.ok(energyPx > 200, `energy plot looks blank (${energyPx} coloured pixels)`);

@@ -5,7 +5,7 @@
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
-import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, colouredPixels } from './lib/harness.mjs';
+import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, colouredPixels, unlabelledControls } from './lib/harness.mjs';
 
 watchdog(560);
 const bin = process.argv[2];
@@ -22,7 +22,7 @@ function signed(v) {
 }
 
 test('the paper study starts with one click and Table I matches the API beside the paper', async () => {
-  daemon = await startDaemon(bin, { extraArgs: [] });
+  daemon = await startDaemon(bin, { extraArgs: ['--workers', '2'] });
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;
   await page.goto(`${daemon.base}/`);
@@ -45,16 +45,24 @@ test('the paper study starts with one click and Table I matches the API beside t
   await page.getByTestId('job-progress').first().waitFor();
   await page.screenshot({ path: join(art, 'study-running.png'), fullPage: true });
 
-  const table = page.locator('[data-testid=table1][data-complete=true]');
+  // First the study's jobs finish (API), then the page must show the complete table promptly.
   await waitFor(async () => {
-    const states = await rows.evaluateAll((trs) => trs.map((tr) => tr.dataset.state));
-    const bad = states.filter((s) => s === 'failed' || s === 'cancelled');
-    if (bad.length) {
+    const st = (await api(daemon.base, 'GET', `/studies/${id}`)).body;
+    if (st.state === 'failed' || st.state === 'cancelled') {
       const details = await Promise.all(jobIds.map((j) => api(daemon.base, 'GET', `/jobs/${j}`)));
-      throw new Error(`study jobs ended ${bad.join(',')}: ${JSON.stringify(details.map((d) => [d.body.id, d.body.state, d.body.error]))}`);
+      throw new Error(`study ended ${st.state}: ${JSON.stringify(details.map((d) => [d.body.id, d.body.state, d.body.error]))}`);
     }
-    return (await table.count()) === 1;
-  }, { timeoutMs: 480000, intervalMs: 1000, what: 'Table I to be complete' });
+    return st.state === 'succeeded';
+  }, { timeoutMs: 480000, intervalMs: 1000, what: 'the study to succeed' });
+  const apiTable = (await api(daemon.base, 'GET', `/studies/${id}/table`)).body;
+  const empty = apiTable.rows.flatMap((r) => Object.entries(r.final_deformation_mm).filter(([, v]) => typeof v !== 'number').map(([s]) => `${s}@${r.beta_deg}`));
+  assert.deepEqual(empty, [], `GET /studies/${id}/table has empty cells although every job succeeded: ${JSON.stringify(apiTable)}`);
+  const table = page.locator('[data-testid=table1][data-complete=true]');
+  await table.waitFor({ timeout: 20000 });
+  // Opening the finished study afresh (a new page load of /#/studies/{id}) shows it too.
+  await page.goto('about:blank');
+  await page.goto(`${daemon.base}/#/studies/${encodeURIComponent(id)}`);
+  await table.waitFor({ timeout: 20000 });
 
   const t = (await api(daemon.base, 'GET', `/studies/${id}/table`)).body;
   assert.equal(t.reference, 'SDC');
@@ -84,6 +92,7 @@ test('the paper study starts with one click and Table I matches the API beside t
   console.log(`# difference-vs-β chart: ${px} coloured pixels`);
   assert.ok(px > 100, `difference chart looks blank (${px})`);
   await page.screenshot({ path: join(art, 'study-table1-1280.png'), fullPage: true });
+  assert.deepEqual(await unlabelledControls(page), [], 'controls without a label');
   await page.setViewportSize({ width: 390, height: 844 });
   await page.waitForTimeout(300);
   await page.screenshot({ path: join(art, 'study-table1-phone.png'), fullPage: true });

@@ -45,8 +45,9 @@ class Daemon {
     port_file_ = dir_ / ("port-" + std::to_string(++starts_));
     fs::remove(port_file_);
     log_ = dir_ / ("daemon-" + std::to_string(starts_) + ".log");
-    std::vector<std::string> args = {COLONSIM_BINARY, "serve", "--host", "127.0.0.1", "--port", "0",
-                                     "--port-file", port_file_.string(), "--db", db_};
+    std::vector<std::string> args = {COLONSIM_BINARY, "serve", "--host",      "127.0.0.1",
+                                     "--port",        "0",     "--port-file", port_file_.string(),
+                                     "--db",          db_};
     args.insert(args.end(), extra_.begin(), extra_.end());
     pid_ = fork();
     if (pid_ == 0) {
@@ -93,7 +94,8 @@ class Daemon {
     if (pid_ <= 0) return -1;
     ::kill(pid_, sig);
     const auto t0 = std::chrono::steady_clock::now();
-    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < timeout_s) {
+    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() <
+           timeout_s) {
       int status = 0;
       if (waitpid(pid_, &status, WNOHANG) == pid_) {
         pid_ = -1;
@@ -131,7 +133,8 @@ class Daemon {
   json wait_terminal(const std::string& id, double timeout_s = 60.0) const {
     const auto t0 = std::chrono::steady_clock::now();
     json last;
-    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < timeout_s) {
+    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() <
+           timeout_s) {
       auto [st, j] = get("/api/v1/jobs/" + id);
       if (st == 200) {
         last = j;
@@ -146,7 +149,8 @@ class Daemon {
   /// Polls until the job's state is `state` (≤ timeout_s).
   bool wait_state(const std::string& id, const std::string& state, double timeout_s = 30.0) const {
     const auto t0 = std::chrono::steady_clock::now();
-    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < timeout_s) {
+    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() <
+           timeout_s) {
       auto [st, j] = get("/api/v1/jobs/" + id);
       if (st == 200 && j.value("state", "") == state) return true;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));

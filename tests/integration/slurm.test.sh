@@ -53,26 +53,23 @@ wait_for() {
   done
 }
 
-# start_daemon NAME ARGS...: starts `colonsim serve` on a free port; sets URL.
+# start_daemon NAME ARGS...: starts `colonsim serve` on a free port (--port 0); sets URL.
 start_daemon() {
   local name="$1"
   shift
-  local port
-  for _ in 1 2 3 4 5; do
-    port=$((20000 + RANDOM % 20000))
-    "$BIN" serve --host 127.0.0.1 --port "$port" --db "$T/$name.db" --fake-runner "$@" \
-      >"$T/$name.log" 2>&1 &
-    local pid=$!
-    PIDS+=("$pid")
-    URL="http://127.0.0.1:$port/api/v1"
-    local deadline=$((SECONDS + 30))
-    while [ $SECONDS -lt $deadline ] && kill -0 "$pid" 2>/dev/null; do
-      if curl -fsS -m 2 "$URL/health" >/dev/null 2>&1; then return 0; fi
-      sleep 0.25
-    done
-    kill -0 "$pid" 2>/dev/null && fail "daemon $name did not answer /health within 30 s"
+  rm -f "$T/$name.port"
+  "$BIN" serve --host 127.0.0.1 --port 0 --port-file "$T/$name.port" --db "$T/$name.db" \
+    --fake-runner "$@" >"$T/$name.log" 2>&1 &
+  local pid=$!
+  PIDS+=("$pid")
+  local deadline=$((SECONDS + 30))
+  until [ -s "$T/$name.port" ]; do
+    kill -0 "$pid" 2>/dev/null || fail "daemon $name exited at start-up (see its log below)"
+    [ $SECONDS -lt $deadline ] || fail "daemon $name wrote no port file within 30 s"
+    sleep 0.1
   done
-  fail "daemon $name did not start (see $T/$name.log)"
+  URL="http://127.0.0.1:$(cat "$T/$name.port")/api/v1"
+  wait_for 30 "daemon $name to answer /health" curl -fsS -m 2 "$URL/health"
 }
 
 stop_daemon() {  # by PID: SIGINT, bounded wait
@@ -131,7 +128,7 @@ jq -e '.rows | length > 0' "$T/table-local.json" >/dev/null || fail "local Table
 mkdir -p "$T/work"
 start_daemon slurm --executor slurm --partition colonsim --work-dir "$T/work" \
   --executor-opt run_args=--fake-runner --executor-opt lost_grace_s=2 \
-  --executor-opt squeue_interval_s=1
+  --executor-opt squeue_interval_s=1 --lease-s 6
 SLURM_URL="$URL"
 run_study | jq -S . >"$T/table-slurm.json"
 diff -u "$T/table-local.json" "$T/table-slurm.json" || fail "Table I differs between executors"
@@ -149,7 +146,7 @@ squeue --json | jq -e --argjson id "$sid" --arg name "colonsim-$jid" \
   fail "Slurm job $sid is not named colonsim-$jid"
 progressed() { api "$URL/jobs/$jid" | jq -e '.progress.fraction > 0'; }
 wait_for 60 "progress of job $jid from its progress file" progressed
-api -X POST "$URL/jobs/$jid/cancel" >/dev/null
+api -X POST -d "" "$URL/jobs/$jid/cancel" >/dev/null
 wait_for 10 "job $jid to be cancelled" job_is "$jid" cancelled
 slurm_cancelled() { [ "$(squeue_state "$sid")" = CANCELLED ]; }
 wait_for 30 "Slurm job $sid to be CANCELLED" slurm_cancelled

@@ -153,7 +153,7 @@ struct Fit {
 
 /// Residual statistics of the base fit that nominate the candidates.
 struct Diagnostics {
-  double runs_z = 0.0;              ///< Wald–Wolfowitz runs test z of residual signs (< −3: structure)
+  double runs_z = 0.0;              ///< Wald–Wolfowitz runs test z of residual signs (< −2: structure)
   double lag1_autocorr = 0.0;       ///< 1, pooled within-test lag-1 autocorrelation
   double corr_strain = 0.0;         ///< 1, Pearson r with (λ − 1)
   double tail_residual = 0.0;       ///< 1, mean r over the top 20 % of strain / RMSE

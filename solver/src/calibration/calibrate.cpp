@@ -209,7 +209,9 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       const Space s = detail::make_space(effect, tests, o, mr3, fibre);
       std::vector<double> start = s.x0;
       for (int j = 0; j < 3; ++j) start[j] = std::clamp(base.x[j], s.lo[j], s.hi[j]);
-      std::vector<std::vector<double>> starts = {start};
+      std::vector<double> neutral = s.neutral;
+      for (int j = 0; j < 3; ++j) neutral[j] = start[j];
+      std::vector<std::vector<double>> starts = {start, neutral};
       if (effect == "viscoelastic") {
         // A second deterministic start: short and long relaxation times.
         std::vector<double> s2 = start;
@@ -217,7 +219,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
         starts.push_back(s2);
       }
-      auto f = detail::fit_space(s, tests, o, starts, n_random, cancel);
+      auto f = detail::fit_space(s, tests, o, starts, std::max(0, o.multistart - 2), cancel);
       if (!f) {
         if (f.error().code == "cancelled") return f.error();
         rep.notes.push_back(effect + " fit failed: " + f.error().message);

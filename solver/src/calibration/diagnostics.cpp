@@ -170,7 +170,8 @@ Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
     d.orientation_eta2 = ss_tot > 0 ? ss_between / ss_tot : 0.0;
   }
   const size_t n_all = r_all.size();
-  d.structured = n_all >= 10 && (d.runs_z < -3.0 || d.lag1_autocorr > 0.5);
+  // Lax on purpose: a nomination only costs a fit; the selection guards against "none".
+  d.structured = n_all >= 10 && (d.runs_z < -2.0 || d.lag1_autocorr > 0.3);
 
   if (!d.structured) return d;
   const std::string structure =
@@ -192,9 +193,9 @@ Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
                                 " orientations explain " + fmt(100 * d.orientation_eta2) +
                                 " % of the residual variance";
   }
-  const bool strain_shaped = std::abs(d.corr_strain) > 0.1 || std::abs(d.tail_residual) > 0.3 ||
-                             std::abs(d.toe_residual) > 0.3;
-  if (strain_shaped) {
+  // Any structure along the loading curve is a shape the base cannot follow: the elastic-shape
+  // effects are all fitted and the selection decides between them.
+  {
     const std::string s = structure + "; corr with strain " + fmt(d.corr_strain) +
                           ", residual/RMSE at the top 20 % of strain " + fmt(d.tail_residual) +
                           ", at the bottom 20 % " + fmt(d.toe_residual);

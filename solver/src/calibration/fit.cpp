@@ -241,6 +241,14 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests,
     s.pname.push_back("series_modulus_pa");
     s.punit.push_back("Pa");
   }
+  s.neutral = s.x0;
+  if (effect == "viscoelastic" || effect == "strain_stiffening" || effect == "anisotropy") {
+    s.neutral[3] = s.lo[3];  // g_total = 0, k1 = 0
+  } else if (effect == "mullins" || effect == "compliance") {
+    s.neutral[3] = s.hi[3];  // r = 50, K = 1e4 K_ref
+  } else if (effect == "slack") {
+    s.neutral[3] = clampd(1.0 / (*coords)[3].scale, s.lo[3], s.hi[3]);  // λ0 = 1
+  }
   s.model = [base, set, effect](const double* x) {
     Model m = base(x);
     m.effect = effect;

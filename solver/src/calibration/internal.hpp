@@ -32,6 +32,7 @@ struct Space {
   std::string effect;
   std::vector<std::string> xname;
   std::vector<double> lo, hi, x0;
+  std::vector<double> neutral;  ///< effect coordinates that reduce the model to the base MR3
   std::function<Model(const double* x)> model;
   std::vector<std::string> pname, punit;
   std::function<std::vector<double>(const double* x)> values;

@@ -11,6 +11,12 @@ Settings default_settings() {
   return Settings{};
 }
 
+std::vector<MotionPoint> default_motion() {
+  // Advance 0.6 (0.30 + 0.01) + 0.6 (0.01 + 0.23 + 0.01) = 0.336 m.
+  return {{0.0, 0.6},  {0.30, 0.6}, {0.32, 0.0}, {0.70, 0.0},
+          {0.72, 0.6}, {0.95, 0.6}, {0.97, 0.0}, {1.20, 0.0}};
+}
+
 double motion_velocity(const std::vector<MotionPoint>& p, double t) {
   if (p.empty()) return 0.0;
   if (t <= p.front().t_s) return p.front().velocity_m_s;

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <thread>
 
+#include <sqlite3.h>
+
 #include "colonsim/jobs/executor.hpp"
 #include "colonsim/jobs/spec.hpp"
 
@@ -27,8 +29,11 @@ struct Fixture {
   ~Fixture() { fs::remove_all(dir); }
   JobId submit() {
     SubmitRequest r;
-    r.spec = spec_to_json(parse_job_spec(json::parse(
-        R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.2})")).spec);
+    r.spec = spec_to_json(
+        parse_job_spec(
+            json::parse(
+                R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.2})"))
+            .spec);
     return store->submit(r).id;
   }
   /// Waits ≤ 20 s for a terminal (or `want`) state.
@@ -110,9 +115,9 @@ TEST(LocalExecutor, SolverErrorBecomesFailedWithItsCode) {
 
 TEST(LocalExecutor, ExceptionInRunnerFailsTheJobNotTheProcess) {
   Fixture f;
-  auto ex = make_local_executor(*f.store, fast_options(), [](const JobSpec&, RunObserver&) -> Result<RunSummary> {
-    throw std::runtime_error("boom");
-  });
+  auto ex = make_local_executor(
+      *f.store, fast_options(),
+      [](const JobSpec&, RunObserver&) -> Result<RunSummary> { throw std::runtime_error("boom"); });
   const JobId id = f.submit();
   ex->start();
   EXPECT_EQ(f.wait(id), JobState::failed);
@@ -165,21 +170,28 @@ TEST(LocalExecutor, StopWithGraceLetsAShortJobFinish) {
 
 TEST(LocalExecutor, WorkerThatLostItsLeaseWritesNoOutcome) {
   Fixture f;
-  auto o = fast_options();
-  auto ex = make_local_executor(*f.store, o, stepping_runner(100000, 1));
+  auto ex = make_local_executor(*f.store, fast_options(), stepping_runner(100000, 1));
   const JobId id = f.submit();
   ex->start();
   ASSERT_EQ(f.wait(id, JobState::running), JobState::running);
-  // Another daemon decides this worker is dead and takes the job over.
-  ASSERT_EQ(f.store->recover_orphans("local"), 1);
-  auto other = f.store->claim("other", "w-other", {"simulation"}, 60);
-  ASSERT_TRUE(other);
+  // Another daemon decides this worker is dead and takes the job over in one statement.
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((f.dir / "jobs.db").c_str(), &db), SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+    const std::string q =
+        "UPDATE jobs SET worker_id = 'w-other', attempt = attempt + 1 WHERE id = " +
+        std::to_string(id);
+    ASSERT_EQ(sqlite3_exec(db, q.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   ex->stop(0.0);
   const auto rec = f.store->get(id);
   EXPECT_EQ(rec->state, JobState::running);
   EXPECT_EQ(rec->worker_id, "w-other");
-  EXPECT_TRUE(f.store->finish_succeeded(*other, {{"final_deformation_mm", 1.0}}));
+  EXPECT_TRUE(f.store->finish_succeeded(Lease{id, "w-other", rec->attempt},
+                                        {{"final_deformation_mm", 1.0}}));
 }
 
 TEST(FakeRunner, ProducesTheDocumentedSyntheticNumbers) {
@@ -188,8 +200,8 @@ TEST(FakeRunner, ProducesTheDocumentedSyntheticNumbers) {
     void on_sample(const Sample&) override { ++samples; }
     void on_frame(const Frame&) override { ++frames; }
   } obs;
-  auto p = parse_job_spec(json::parse(
-      R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.05})"));
+  auto p = parse_job_spec(
+      json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.05})"));
   ASSERT_TRUE(p.ok());
   auto r = fake_run(p.spec, obs);
   ASSERT_TRUE(r.ok());

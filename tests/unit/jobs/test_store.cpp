@@ -11,6 +11,7 @@
 #include "colonsim/jobs/store.hpp"
 
 namespace fs = std::filesystem;
+using namespace colonsim;
 using namespace colonsim::jobs;
 using nlohmann::json;
 
@@ -82,7 +83,8 @@ TEST(Store, ConcurrentClaimsHandEachJobToExactlyOneWorker) {
   }
   for (auto& th : threads) th.join();
   EXPECT_EQ(claimed.size(), static_cast<std::size_t>(kJobs));
-  EXPECT_EQ(std::set<JobId>(claimed.begin(), claimed.end()).size(), static_cast<std::size_t>(kJobs));
+  EXPECT_EQ(std::set<JobId>(claimed.begin(), claimed.end()).size(),
+            static_cast<std::size_t>(kJobs));
   EXPECT_EQ(s->queue_depth(), 0);
 }
 

@@ -22,17 +22,26 @@ export async function renderCalibrations(main) {
     : h('p', { class: 'muted' }, 'None listed. Calibrations are submitted with POST /api/v1/calibrations or `colonsim calibrate`.'));
 }
 
-/** Curves per test: {name, x, xLabel, measured, before, after} from whichever member the report uses. */
+const ascending = (a) => a.every((v, i) => i === 0 || v >= a[i - 1]);
+
+/**
+ * Curves per test from report.curves[]: {name, stretch, t_s?, measured_pa, base_pa, selected_pa}
+ * (jobs/src/calibration_io.cpp). x is the stretch when it only grows, else time (or the sample
+ * index) so that loading-unloading data stays readable.
+ */
 export function curvesOf(rep) {
-  const raw = rep.curves || rep.fits || rep.fit_curves || rep.tests || [];
+  const raw = Array.isArray(rep.curves) ? rep.curves : [];
   const out = [];
-  for (const c of Array.isArray(raw) ? raw : []) {
-    const xKey = ['stretch', 'strain', 't_s', 'displacement_mm'].find((k) => Array.isArray(c[k]));
-    const measured = c.measured_stress_pa || c.data_stress_pa || c.stress_pa || c.measured;
-    const before = c.base_stress_pa || c.before_stress_pa || c.fit_before_stress_pa || c.base;
-    const after = c.fitted_stress_pa || c.after_stress_pa || c.fit_after_stress_pa || c.selected_stress_pa || c.after;
-    if (!xKey || !Array.isArray(measured)) continue;
-    out.push({ name: c.name || c.test || '', x: c[xKey], xLabel: xKey === 't_s' ? 't (s)' : xKey === 'displacement_mm' ? 'displacement (mm)' : `${xKey} (1)`, measured, before, after });
+  for (const c of raw) {
+    const measured = c.measured_pa || c.measured_stress_pa;
+    if (!Array.isArray(measured)) continue;
+    const before = c.base_pa || c.base_stress_pa;
+    const after = c.selected_pa || c.fitted_stress_pa;
+    let x, xLabel;
+    if (Array.isArray(c.stretch) && ascending(c.stretch)) { x = c.stretch; xLabel = 'stretch (1)'; }
+    else if (Array.isArray(c.t_s)) { x = c.t_s; xLabel = 't (s)'; }
+    else { x = measured.map((_, i) => i); xLabel = 'sample'; }
+    out.push({ name: c.name || '', x, xLabel, measured, before, after });
   }
   return out;
 }
@@ -76,7 +85,7 @@ export async function renderCalibration(main, id) {
       h('dt', {}, 'Base fit'), h('dd', {}, `RMSE ${fmt(rep.base?.rmse_pa, 1)} Pa · NRMSE ${fmt(rep.base?.nrmse, 3)} · R² ${fmt(rep.base?.r2, 4)} · AIC ${fmt(rep.base?.aic, 1)}`),
       h('dt', {}, 'Use in a job'), h('dd', {}, h('code', {}, `"material": "calibration:${id}"`)));
     head.replaceChildren(h('div', { class: 'row' }, h('strong', {}, 'State: '), stateBadge(state)), dl);
-    if (rep.base?.params) head.append(h('h3', {}, 'Base parameters'), paramsTable(rep.base.params));
+    if (rep.base?.params) head.append(h('h3', {}, 'Base parameters'), paramsTable(rep.base));
     if (rep.base?.residual_diagnostics) {
       head.append(h('details', {}, h('summary', {}, 'Residual diagnostics (why this effect)'),
         h('pre', { style: 'overflow:auto' }, JSON.stringify(rep.base.residual_diagnostics, null, 2))));
@@ -84,17 +93,18 @@ export async function renderCalibration(main, id) {
 
     const cands = rep.candidates || [];
     tableCard.append(cands.length ? h('div', { class: 'table-wrap' }, h('table', {},
-      h('thead', {}, h('tr', {}, ['effect', 'RMSE (Pa)', 'AIC', 'ΔAIC', 'held-out error (Pa)'].map((t) => h('th', { scope: 'col' }, t)))),
+      h('thead', {}, h('tr', {}, ['effect', 'RMSE (Pa)', 'AIC', 'ΔAIC', 'held-out RMSE (Pa)', 'verdict'].map((t) => h('th', { scope: 'col' }, t)))),
       h('tbody', {}, cands.map((k) => h('tr', { 'data-effect': k.effect, class: k.effect === rep.selected_effect ? 'selected' : '' },
         h('td', {}, k.effect === rep.selected_effect ? h('strong', {}, `${k.effect} (selected)`) : k.effect),
         h('td', { class: 'num' }, fmt(k.rmse_pa, 1)), h('td', { class: 'num' }, fmt(k.aic, 1)), h('td', { class: 'num' }, fmt(k.delta_aic, 1)),
-        h('td', { class: 'num' }, fmt(k.heldout_error_pa ?? k.held_out_rmse_pa ?? k.heldout_rmse_pa, 1)))))))
+        h('td', { class: 'num' }, fmt(k.held_out_rmse_pa, 1)),
+        h('td', {}, k.accepted === undefined ? '' : `${k.accepted ? 'accepted' : 'rejected'}${k.reason ? `: ${k.reason}` : ''}`))))))
       : h('p', { class: 'muted' }, 'No effects were tried.'));
 
     const el = plotCard.querySelector('[data-testid=calibration-plot]');
     const curves = curvesOf(rep);
     if (!curves.length) {
-      el.append(h('p', { class: 'muted' }, 'This report carries no curves to plot (expected "curves": [{name, stretch, measured_stress_pa, base_stress_pa, fitted_stress_pa}]).'));
+      el.append(h('p', { class: 'muted' }, 'This report carries no curves to plot (expected "curves": [{name, stretch, measured_pa, base_pa, selected_pa}]).'));
       return;
     }
     for (const cv of curves) {
@@ -117,12 +127,14 @@ export async function renderCalibration(main, id) {
   load();
 }
 
-/** Parameters as a map {name: value} or a list [{name, unit, value, std_error, at_bound}]. */
-function paramsTable(params) {
-  const list = Array.isArray(params) ? params : Object.entries(params).map(([name, value]) => ({ name, value }));
+/** Fit parameters: params {name: value} with std_error {name: σ} and at_bound {name: bool}. */
+function paramsTable(fit) {
+  const { params } = fit;
+  const list = Array.isArray(params) ? params
+    : Object.entries(params).map(([name, value]) => ({ name, value, std_error: fit.std_error?.[name], at_bound: fit.at_bound?.[name] }));
   return h('table', {}, h('thead', {}, h('tr', {}, ['parameter', 'value', '± std. error', ''].map((t) => h('th', { scope: 'col' }, t)))),
-    h('tbody', {}, list.map((p) => h('tr', {}, h('th', { scope: 'row' }, p.unit ? `${p.name}` : p.name),
-      h('td', { class: 'num' }, typeof p.value === 'number' ? `${fmt(p.value, 4)}${p.unit && p.unit !== '1' ? ` ${p.unit}` : ''}` : JSON.stringify(p.value)),
+    h('tbody', {}, list.map((p) => h('tr', {}, h('th', { scope: 'row' }, p.name),
+      h('td', { class: 'num' }, typeof p.value === 'number' ? fmt(p.value, 4) : JSON.stringify(p.value)),
       h('td', { class: 'num' }, typeof p.std_error === 'number' ? fmt(p.std_error, 2) : '–'),
       h('td', {}, p.at_bound ? 'at bound' : '')))));
 }

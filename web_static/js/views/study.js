@@ -184,7 +184,8 @@ function renderTable(card, t, complete) {
   card.replaceChildren(h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
     h('div', { class: 'table-wrap' }, table),
     h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC.'
-      : 'Partial: some jobs are still running.'));
+      : (t.rows || []).some((r) => Object.values(r.final_deformation_mm || {}).some((v) => typeof v !== 'number'))
+        ? 'Partial: cells without a finished job are empty.' : 'Partial.'));
 }
 
 function renderChart(el, t) {

@@ -90,8 +90,9 @@ class ProgressTail {
   std::string partial_;
 };
 
-/// The error message of a failed run: result.json's "error" {code, message} when present, else
-/// the last non-empty line of the batch log. Code defaults to "run_failed".
+/// The error of a failed run: result.json's "error" {code, message}, else error.json's
+/// {code, message}, else the last non-empty line of the batch log. Code defaults to
+/// "run_failed" ("invalid_spec" for exit status 2).
 struct RunFailure {
   std::string code;
   std::string message;

@@ -1,0 +1,192 @@
+// Bad input against a real daemon: every case gets a 4xx problem+json (with the JSON pointer of
+// the offending field where there is one) and the daemon stays healthy.
+#include "integration/daemon.hpp"
+
+using namespace colonsim::testing;
+
+namespace {
+
+class BadInput : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(make_temp_dir("badinput"));
+    daemon_ = new Daemon(*dir_, {"--fake-runner"});
+    ASSERT_TRUE(daemon_->start()) << daemon_->log();
+  }
+  static void TearDownTestSuite() {
+    EXPECT_EQ(daemon_->stop(SIGINT), 0);
+    delete daemon_;
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+  void TearDown() override {
+    ASSERT_TRUE(daemon_->alive()) << daemon_->log();
+    EXPECT_EQ(daemon_->get("/api/v1/health").first, 200);
+  }
+  /// POSTs `body` and checks a 4xx problem+json with `status` (and `pointer` when given).
+  static void expect_rejected(const std::string& path, const std::string& body, int status,
+                              const std::string& pointer = "") {
+    auto [st, j] = daemon_->post(path, body);
+    EXPECT_EQ(st, status) << body << " -> " << j.dump();
+    EXPECT_TRUE(is_problem(j, status)) << j.dump();
+    if (!pointer.empty()) EXPECT_TRUE(has_pointer(j, pointer)) << body << " -> " << j.dump();
+  }
+  static fs::path* dir_;
+  static Daemon* daemon_;
+};
+fs::path* BadInput::dir_ = nullptr;
+Daemon* BadInput::daemon_ = nullptr;
+
+}  // namespace
+
+TEST_F(BadInput, MalformedJsonIs400) {
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": )", 400);
+  expect_rejected("/api/v1/jobs", "not json at all", 400);
+  expect_rejected("/api/v1/jobs", "{\"scope\": \"UTC\"} trailing", 400);
+  expect_rejected("/api/v1/studies", "{", 400);
+}
+
+TEST_F(BadInput, EmptyBodyIs400) {
+  expect_rejected("/api/v1/jobs", "", 400);
+  expect_rejected("/api/v1/jobs", "   \n", 400);
+}
+
+TEST_F(BadInput, NaNAndInfinityAreNotJson) {
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": NaN, "material": "he2019"})",
+                  400);
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": Infinity, "material": "he2019"})",
+                  400);
+  // A literal that overflows a double is a number but not a finite one.
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 1e999, "material": "he2019"})",
+                  422, "/beta_deg");
+}
+
+TEST_F(BadInput, WrongTypesNameTheField) {
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": "30", "material": "he2019"})",
+                  422, "/beta_deg");
+  expect_rejected("/api/v1/jobs", R"({"scope": 7, "beta_deg": 30, "material": "he2019"})", 422,
+                  "/scope");
+  expect_rejected(
+      "/api/v1/jobs",
+      R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "output": {"vtk": "yes"}})", 422,
+      "/output/vtk");
+  expect_rejected("/api/v1/jobs",
+                  R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "motion": {}})", 422,
+                  "/motion");
+  expect_rejected("/api/v1/jobs", R"([1, 2, 3])", 422, "");
+  expect_rejected("/api/v1/jobs", R"("UTC")", 422, "");
+}
+
+TEST_F(BadInput, OutOfRangeBetaAndDiameter) {
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 61, "material": "he2019"})", 422,
+                  "/beta_deg");
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": -1, "material": "he2019"})", 422,
+                  "/beta_deg");
+  expect_rejected("/api/v1/jobs",
+                  R"({"scope": {"diameter_mm": 0.5}, "beta_deg": 0, "material": "he2019"})", 422,
+                  "/scope/diameter_mm");
+  expect_rejected("/api/v1/jobs",
+                  R"({"scope": {"diameter_mm": 31}, "beta_deg": 0, "material": "he2019"})", 422,
+                  "/scope/diameter_mm");
+  expect_rejected(
+      "/api/v1/jobs",
+      R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "colon": {"inner_diameter_mm": 5}})",
+      422, "/colon/inner_diameter_mm");
+}
+
+TEST_F(BadInput, UnknownScopeAndMaterial) {
+  expect_rejected("/api/v1/jobs", R"({"scope": "XDC", "beta_deg": 0, "material": "he2019"})", 422,
+                  "/scope");
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0, "material": "steel"})", 422,
+                  "/material");
+  expect_rejected("/api/v1/jobs",
+                  R"({"scope": "UTC", "beta_deg": 0, "material": "calibration:nope"})", 422,
+                  "/material");
+  expect_rejected(
+      "/api/v1/jobs",
+      R"({"scope": "UTC", "beta_deg": 0, "material": {"model": "ogden", "c10_pa": 1, "c01_pa": 1, "c11_pa": 1}})",
+      422, "/material/model");
+}
+
+TEST_F(BadInput, UnknownFieldsAreRejectedWhereverTheyAre) {
+  expect_rejected("/api/v1/jobs",
+                  R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "speed": 3})", 422,
+                  "/speed");
+  expect_rejected(
+      "/api/v1/jobs",
+      R"({"scope": {"diameter_mm": 9, "colour": "red"}, "beta_deg": 0, "material": "he2019"})", 422,
+      "/scope/colour");
+  expect_rejected(
+      "/api/v1/jobs",
+      R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "motion": [{"t_s": 0, "velocity_mm_s": 1, "x": 1}]})",
+      422, "/motion/0/x");
+  expect_rejected("/api/v1/studies", R"({"preset": "he2019-table1", "extra": 1})", 422, "/extra");
+}
+
+TEST_F(BadInput, MissingRequiredFields) {
+  expect_rejected("/api/v1/jobs", R"({})", 422, "/scope");
+  expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "material": "he2019"})", 422, "/beta_deg");
+  expect_rejected("/api/v1/studies", R"({})", 422, "/scopes");
+  expect_rejected("/api/v1/studies", R"({"preset": "paper-2"})", 422, "/preset");
+}
+
+TEST_F(BadInput, BodyOverTheLimitIs413) {
+  const std::string big(9u << 20, ' ');
+  auto [st, j] = daemon_->post("/api/v1/jobs", "{\"scope\": \"UTC\"" + big + "}");
+  EXPECT_EQ(st, 413);
+  EXPECT_TRUE(is_problem(j, 413)) << j.dump();
+}
+
+TEST_F(BadInput, DeeplyNestedJsonIsRejectedWithoutCrashing) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  expect_rejected("/api/v1/jobs", deep, 400);
+  expect_rejected("/api/v1/jobs",
+                  "{\"scope\": " + std::string(5000, '[') + std::string(5000, ']') + "}", 400);
+}
+
+TEST_F(BadInput, UnknownJobOrStudyIdIs404) {
+  for (const char* p :
+       {"/api/v1/jobs/424242", "/api/v1/jobs/abc", "/api/v1/jobs/424242/result",
+        "/api/v1/jobs/424242/energies", "/api/v1/jobs/424242/deformation",
+        "/api/v1/jobs/424242/mesh", "/api/v1/jobs/424242/frames", "/api/v1/jobs/424242/events",
+        "/api/v1/studies/424242", "/api/v1/studies/x/table", "/api/v1/no-such-thing"}) {
+    auto [st, j] = daemon_->get(p);
+    EXPECT_EQ(st, 404) << p;
+    EXPECT_TRUE(is_problem(j, 404)) << p << " " << j.dump();
+  }
+  auto [st, j] = daemon_->post("/api/v1/jobs/424242/cancel", "");
+  EXPECT_EQ(st, 404);
+  EXPECT_TRUE(is_problem(j, 404));
+}
+
+TEST_F(BadInput, BadQueryParametersAre400) {
+  for (const char* p :
+       {"/api/v1/jobs?page_size=0", "/api/v1/jobs?page_size=101", "/api/v1/jobs?page_size=x",
+        "/api/v1/jobs?page_token=zz", "/api/v1/jobs?state=sleeping"}) {
+    auto [st, j] = daemon_->get(p);
+    EXPECT_EQ(st, 400) << p;
+    EXPECT_TRUE(is_problem(j, 400)) << p;
+  }
+}
+
+TEST_F(BadInput, BadIdempotencyKeyIs400) {
+  auto [st, j] =
+      daemon_->post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})",
+                    {{"Idempotency-Key", std::string(300, 'k')}});
+  EXPECT_EQ(st, 400);
+  EXPECT_TRUE(is_problem(j, 400));
+}
+
+TEST_F(BadInput, BinaryGarbageNeverGivesA5xx) {
+  std::string garbage;
+  unsigned x = 12345;
+  for (int i = 0; i < 4096; ++i) {
+    x = x * 1103515245u + 12345u;
+    garbage.push_back(static_cast<char>(x >> 16));
+  }
+  for (const char* path : {"/api/v1/jobs", "/api/v1/studies"}) {
+    auto [st, j] = daemon_->post(path, garbage);
+    EXPECT_GE(st, 400) << path;
+    EXPECT_LT(st, 500) << path;
+  }
+}

@@ -1,0 +1,337 @@
+// Lifecycle against a real daemon on 127.0.0.1: submit, poll, SSE, result and series, cancel,
+// idempotency, pagination, studies and Table I. The data-path tests use `--fake-runner`, whose
+// numbers are documented in colonsim/jobs/executor.hpp (fake_run); one test runs the real solver
+// and accepts either outcome.
+#include <atomic>
+#include <set>
+
+#include "integration/daemon.hpp"
+
+using namespace colonsim::testing;
+
+namespace {
+
+const std::string kShortJob =
+    R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.3})";
+const std::string kLongJob =
+    R"({"scope": "SDC", "beta_deg": 0, "material": "he2019", "end_time_s": 60})";
+
+class Lifecycle : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(make_temp_dir("lifecycle"));
+    daemon_ =
+        new Daemon(*dir_, {"--fake-runner", "--workers", "2", "--progress-interval-s", "0.05"});
+    ASSERT_TRUE(daemon_->start()) << daemon_->log();
+  }
+  static void TearDownTestSuite() {
+    EXPECT_EQ(daemon_->stop(SIGINT), 0) << daemon_->log();
+    delete daemon_;
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+  void TearDown() override {
+    auto [st, h] = daemon_->get("/api/v1/health");
+    EXPECT_EQ(st, 200);
+  }
+  static std::string submit(const std::string& body, const httplib::Headers& h = {}) {
+    auto [st, j] = daemon_->post("/api/v1/jobs", body, h);
+    EXPECT_EQ(st, 202) << j.dump();
+    return j.value("id", "");
+  }
+  static fs::path* dir_;
+  static Daemon* daemon_;
+};
+fs::path* Lifecycle::dir_ = nullptr;
+Daemon* Lifecycle::daemon_ = nullptr;
+
+}  // namespace
+
+TEST_F(Lifecycle, SubmitAnswers202WithLocationAndTheJobResource) {
+  auto r = daemon_->client().Post("/api/v1/jobs", kShortJob, "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 202);
+  const json j = json::parse(r->body);
+  EXPECT_EQ(r->get_header_value("Location"), "/api/v1/jobs/" + j["id"].get<std::string>());
+  EXPECT_TRUE(j["state"] == "queued" || j["state"] == "running");
+  EXPECT_EQ(j["spec"]["scope"], "UTC");
+  EXPECT_EQ(j["spec"]["beta_deg"], 30.0);
+  EXPECT_EQ(j["spec"]["mesh"], "default");  // documented default filled in
+  for (const char* k : {"fraction", "sim_time_s", "step", "eta_s"})
+    EXPECT_TRUE(j["progress"].contains(k)) << k;
+  EXPECT_TRUE(j.contains("created_at"));
+}
+
+TEST_F(Lifecycle, PolledJobSucceedsWithResultSeriesMeshAndFrames) {
+  const std::string id = submit(kShortJob);
+  const json done = daemon_->wait_terminal(id);
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
+  EXPECT_EQ(done["progress"]["fraction"], 1.0);
+  auto [rs, res] = daemon_->get("/api/v1/jobs/" + id + "/result");
+  ASSERT_EQ(rs, 200);
+  // fake_run: 10 mm + 0.1 mm/deg · 30 deg + (13.3 − 9.2) mm = 17.1 mm (executor.hpp).
+  EXPECT_NEAR(res["final_deformation_mm"].get<double>(), 17.1, 1e-9);
+  EXPECT_NE(res.value("runner", "").find("fake"), std::string::npos);
+  for (const char* k : {"final_lateral_deformation_mm", "max_deformation_mm",
+                        "peak_insertion_force_n", "peak_wall_stretch", "max_kinetic_internal_ratio",
+                        "energy_balance_error", "steps", "dt_s", "wall_time_s"})
+    EXPECT_TRUE(res.contains(k)) << k;
+
+  auto [es, en] = daemon_->get("/api/v1/jobs/" + id + "/energies");
+  ASSERT_EQ(es, 200);
+  // Samples every 1 ms over 0.3 s: 301 rows.
+  ASSERT_EQ(en["t_s"].size(), 301u);
+  for (const char* k : {"colon_kinetic_j", "colon_internal_j", "scope_kinetic_j",
+                        "scope_internal_j", "contact_j", "damping_j", "external_work_j"})
+    EXPECT_EQ(en[k].size(), 301u) << k;
+  for (std::size_t i = 1; i < en["t_s"].size(); ++i)
+    ASSERT_GT(en["t_s"][i].get<double>(), en["t_s"][i - 1].get<double>());
+  auto [ds, de] = daemon_->get("/api/v1/jobs/" + id + "/deformation");
+  ASSERT_EQ(ds, 200);
+  for (const char* k :
+       {"t_s", "transverse_deformation_mm", "lateral_deformation_mm", "insertion_force_n"})
+    EXPECT_EQ(de[k].size(), 301u) << k;
+  EXPECT_NEAR(de["transverse_deformation_mm"].back().get<double>(), 17.1, 1e-9);
+
+  auto [ms, mesh] = daemon_->get("/api/v1/jobs/" + id + "/mesh");
+  ASSERT_EQ(ms, 200);
+  EXPECT_EQ(mesh["colon"]["node_count"], 4);
+  EXPECT_EQ(mesh["colon"]["triangles"].size(), 6u);
+  EXPECT_EQ(mesh["scope"]["segments"].size(), 2u);
+  EXPECT_TRUE(mesh["node_sets"].contains("transverse"));
+
+  auto [fs_, fr] = daemon_->get("/api/v1/jobs/" + id + "/frames?t_s=0.1");
+  ASSERT_EQ(fs_, 200);
+  EXPECT_NEAR(fr["t_s"].get<double>(), 0.1, 0.011);
+  EXPECT_EQ(fr["colon_nodes_mm"].size(), 12u);
+  EXPECT_GT(fr["frame_times_s"].size(), 5u);
+}
+
+TEST_F(Lifecycle, SseStreamsProgressThenTheFinalStateAndResumes) {
+  const std::string id =
+      submit(R"({"scope": "PDC", "beta_deg": 45, "material": "he2019", "end_time_s": 0.5})");
+  std::string buf;
+  auto r = daemon_->client().Get(("/api/v1/jobs/" + id + "/events").c_str(),
+                                 [&](const char* d, size_t n) {
+                                   buf.append(d, n);
+                                   return true;
+                                 });
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_NE(r->get_header_value("Content-Type").find("text/event-stream"), std::string::npos);
+  std::vector<long> ids;
+  std::vector<std::string> events;
+  std::istringstream in(buf);
+  std::string line, last_data;
+  while (std::getline(in, line)) {
+    if (line.rfind("id: ", 0) == 0) ids.push_back(std::stol(line.substr(4)));
+    if (line.rfind("event: ", 0) == 0) events.push_back(line.substr(7));
+    if (line.rfind("data: ", 0) == 0) last_data = line.substr(6);
+  }
+  ASSERT_GE(events.size(), 2u) << buf;
+  EXPECT_EQ(events.front(), "progress");
+  EXPECT_EQ(events.back(), "state");
+  for (std::size_t i = 1; i < ids.size(); ++i) EXPECT_GT(ids[i], ids[i - 1]);
+  EXPECT_EQ(json::parse(last_data)["state"], "succeeded");
+
+  // Resuming after the last id still ends with the final state (the client learns it ended).
+  std::string again;
+  httplib::Headers h = {{"Last-Event-ID", std::to_string(ids.back())}};
+  auto r2 = daemon_->client().Get(("/api/v1/jobs/" + id + "/events").c_str(), h,
+                                  [&](const char* d, size_t n) {
+                                    again.append(d, n);
+                                    return true;
+                                  });
+  ASSERT_TRUE(r2);
+  EXPECT_NE(again.find("event: state"), std::string::npos);
+  EXPECT_EQ(again.find("event: progress"), std::string::npos) << again;
+}
+
+TEST_F(Lifecycle, SseResumeWithLastEventIdSkipsEventsAlreadySeen) {
+  const std::string id =
+      submit(R"({"scope": "PDC", "beta_deg": 0, "material": "he2019", "end_time_s": 2})");
+  ASSERT_TRUE(daemon_->wait_state(id, "running"));
+  long first_id = -1;
+  {
+    std::string buf;
+    daemon_->client().Get(("/api/v1/jobs/" + id + "/events").c_str(), [&](const char* d, size_t n) {
+      buf.append(d, n);
+      return buf.find("\n\n") == std::string::npos;  // stop after the first event
+    });
+    ASSERT_EQ(buf.rfind("id: ", 0), 0u) << buf;
+    first_id = std::stol(buf.substr(4));
+  }
+  std::string buf;
+  httplib::Headers h = {{"Last-Event-ID", std::to_string(first_id)}};
+  daemon_->client().Get(("/api/v1/jobs/" + id + "/events").c_str(), h,
+                        [&](const char* d, size_t n) {
+                          buf.append(d, n);
+                          return buf.find("\n\n") == std::string::npos;
+                        });
+  ASSERT_EQ(buf.rfind("id: ", 0), 0u) << buf;
+  EXPECT_GT(std::stol(buf.substr(4)), first_id);
+  daemon_->post("/api/v1/jobs/" + id + "/cancel", "");
+}
+
+TEST_F(Lifecycle, CancelStopsARunningJobAndAQueuedOneAtOnce) {
+  const std::string running = submit(kLongJob);
+  ASSERT_TRUE(daemon_->wait_state(running, "running"));
+  auto [cs, cj] = daemon_->post("/api/v1/jobs/" + running + "/cancel", "");
+  EXPECT_EQ(cs, 202);
+  const json done = daemon_->wait_terminal(running, 20);
+  EXPECT_EQ(done.value("state", ""), "cancelled");
+  EXPECT_LT(done["progress"]["fraction"].get<double>(), 1.0);
+  EXPECT_EQ(done["error"]["code"], "cancelled");
+  auto [rs, rj] = daemon_->get("/api/v1/jobs/" + running + "/result");
+  EXPECT_EQ(rs, 409);
+  EXPECT_TRUE(is_problem(rj, 409));
+  // Cancelling again is harmless.
+  EXPECT_EQ(daemon_->post("/api/v1/jobs/" + running + "/cancel", "").first, 202);
+}
+
+TEST_F(Lifecycle, CancellingAFinishedJobIsAConflict) {
+  const std::string id = submit(kShortJob);
+  ASSERT_EQ(daemon_->wait_terminal(id).value("state", ""), "succeeded");
+  auto [st, j] = daemon_->post("/api/v1/jobs/" + id + "/cancel", "");
+  EXPECT_EQ(st, 409);
+  EXPECT_TRUE(is_problem(j, 409));
+}
+
+TEST_F(Lifecycle, SolverFailureEndsFailedWithCodeAndNoResult) {
+  // fake_run fails with "unstable" halfway when contact.friction = 1.5 (executor.hpp).
+  const std::string id = submit(
+      R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "end_time_s": 0.2, "contact": {"friction": 1.5}})");
+  const json done = daemon_->wait_terminal(id);
+  ASSERT_EQ(done.value("state", ""), "failed");
+  EXPECT_EQ(done["error"]["code"], "unstable");
+  auto [st, j] = daemon_->get("/api/v1/jobs/" + id + "/result");
+  EXPECT_EQ(st, 409);
+  EXPECT_NE(j.value("detail", "").find("unstable"), std::string::npos);
+}
+
+TEST_F(Lifecycle, IdempotencyKeyGivesTheSameJobAndRejectsAnotherBody) {
+  const httplib::Headers h = {{"Idempotency-Key", "lifecycle-key-1"}};
+  const std::string a = submit(kShortJob, h);
+  // Same JSON value with other whitespace and key order: same request.
+  const std::string b =
+      submit(R"({ "material": "he2019", "end_time_s": 0.3, "beta_deg": 30, "scope": "UTC" })", h);
+  EXPECT_EQ(a, b);
+  auto [st, j] = daemon_->post("/api/v1/jobs", kLongJob, h);
+  EXPECT_EQ(st, 422);
+  EXPECT_TRUE(is_problem(j, 422));
+  const std::string c = submit(kShortJob, {{"Idempotency-Key", "lifecycle-key-2"}});
+  EXPECT_NE(a, c);
+}
+
+TEST_F(Lifecycle, PaginationVisitsEveryJobOnceNewestFirst) {
+  std::set<std::string> mine;
+  for (int i = 0; i < 5; ++i) mine.insert(submit(kShortJob));
+  std::vector<long> seen;
+  std::string token;
+  for (int page = 0; page < 100; ++page) {
+    auto [st, j] =
+        daemon_->get("/api/v1/jobs?page_size=2" + (token.empty() ? "" : "&page_token=" + token));
+    ASSERT_EQ(st, 200);
+    EXPECT_LE(j["jobs"].size(), 2u);
+    for (const auto& job : j["jobs"]) seen.push_back(std::stol(job["id"].get<std::string>()));
+    if (j["next_page_token"].is_null()) break;
+    token = j["next_page_token"].get<std::string>();
+  }
+  std::set<long> unique(seen.begin(), seen.end());
+  EXPECT_EQ(unique.size(), seen.size());
+  for (std::size_t i = 1; i < seen.size(); ++i) EXPECT_LT(seen[i], seen[i - 1]);
+  for (const auto& id : mine) EXPECT_TRUE(unique.count(std::stol(id))) << id;
+  auto [st, all] = daemon_->get("/api/v1/jobs?page_size=100");
+  EXPECT_EQ(all["jobs"].size(), seen.size());
+  auto [fs_, filtered] = daemon_->get("/api/v1/jobs?state=cancelled&page_size=100");
+  ASSERT_EQ(fs_, 200);
+  for (const auto& job : filtered["jobs"]) EXPECT_EQ(job["state"], "cancelled");
+}
+
+TEST_F(Lifecycle, PresetStudyGivesTableOneFromItsFinishedJobs) {
+  auto [st, s] =
+      daemon_->post("/api/v1/studies", R"({"preset": "he2019-table1", "end_time_s": 0.1})");
+  ASSERT_EQ(st, 202) << s.dump();
+  ASSERT_EQ(s["job_ids"].size(), 9u);
+  const std::string sid = s["id"];
+  for (const auto& jid : s["job_ids"])
+    EXPECT_EQ(daemon_->wait_terminal(jid.get<std::string>()).value("state", ""), "succeeded");
+  auto [ss, study] = daemon_->get("/api/v1/studies/" + sid);
+  ASSERT_EQ(ss, 200);
+  EXPECT_EQ(study["state"], "succeeded");
+  EXPECT_EQ(study["progress"]["fraction"], 1.0);
+  auto [ts, table] = daemon_->get("/api/v1/studies/" + sid + "/table");
+  ASSERT_EQ(ts, 200);
+  EXPECT_EQ(table["reference"], "SDC");
+  ASSERT_EQ(table["rows"].size(), 3u);
+  const double betas[] = {0, 30, 45};
+  for (int i = 0; i < 3; ++i) {
+    const json& row = table["rows"][i];
+    EXPECT_EQ(row["beta_deg"], betas[i]);
+    // fake_run: final = 10 + 0.1·β + (13.3 − d) mm, so UTC − SDC = 4.1 mm, PDC − SDC = 2.2 mm.
+    EXPECT_NEAR(row["final_deformation_mm"]["SDC"].get<double>(), 10 + 0.1 * betas[i], 1e-9);
+    EXPECT_NEAR(row["difference_mm"]["UTC"].get<double>(), 4.1, 1e-9);
+    EXPECT_NEAR(row["difference_mm"]["PDC"].get<double>(), 2.2, 1e-9);
+    EXPECT_FALSE(row["difference_mm"].contains("SDC"));
+    EXPECT_TRUE(row.contains("paper_difference_mm"));
+  }
+  EXPECT_EQ(table["rows"][2]["paper_difference_mm"]["UTC"], -48.5);  // He et al. 2019, Table I
+}
+
+TEST_F(Lifecycle, CustomStudyValidatesAndReportsPointers) {
+  auto [st, j] =
+      daemon_->post("/api/v1/studies", R"({"scopes": ["UTC", "XYZ"], "betas_deg": [0, 90]})");
+  EXPECT_EQ(st, 422);
+  EXPECT_TRUE(has_pointer(j, "/scopes/1")) << j.dump();
+  EXPECT_TRUE(has_pointer(j, "/betas_deg/1")) << j.dump();
+  auto [s2, j2] = daemon_->post(
+      "/api/v1/studies", R"({"scopes": ["UTC", "SDC"], "betas_deg": [10], "end_time_s": 0.1})");
+  ASSERT_EQ(s2, 202) << j2.dump();
+  EXPECT_EQ(j2["job_ids"].size(), 2u);
+  EXPECT_EQ(daemon_->get("/api/v1/studies/999999").first, 404);
+}
+
+TEST_F(Lifecycle, HealthVersionOpenApiAndMetricsAnswer) {
+  auto [hs, h] = daemon_->get("/api/v1/health");
+  EXPECT_EQ(hs, 200);
+  EXPECT_EQ(h["status"], "ok");
+  auto [vs, v] = daemon_->get("/api/v1/version");
+  EXPECT_EQ(vs, 200);
+  EXPECT_TRUE(v.contains("version") && v.contains("commit"));
+  auto [os, o] = daemon_->get("/api/v1/openapi.json");
+  EXPECT_EQ(os, 200);
+  EXPECT_EQ(o.value("openapi", ""), "3.1.0");
+  auto r = daemon_->client().Get("/api/v1/metrics");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  for (const char* m :
+       {"colonsim_jobs{state=\"succeeded\"}", "colonsim_queue_depth",
+        "colonsim_job_duration_seconds_bucket", "colonsim_http_requests_total{status=\"202\"}"})
+    EXPECT_NE(r->body.find(m), std::string::npos) << m;
+}
+
+// The real solver (colonsim::run): a coarse, short job must end, succeeded or failed, with a
+// consistent record either way.
+TEST(RealRunner, CoarseShortJobEndsWithAConsistentRecord) {
+  const fs::path dir = make_temp_dir("real");
+  Daemon d(dir, {"--workers", "1"});
+  ASSERT_TRUE(d.start()) << d.log();
+  auto [st, j] = d.post(
+      "/api/v1/jobs",
+      R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "mesh": "coarse", "end_time_s": 0.05})");
+  ASSERT_EQ(st, 202);
+  const json done = d.wait_terminal(j["id"], 900);
+  const std::string state = done.value("state", "");
+  ASSERT_TRUE(state == "succeeded" || state == "failed") << done.dump();
+  auto [rs, res] = d.get("/api/v1/jobs/" + j["id"].get<std::string>() + "/result");
+  if (state == "succeeded") {
+    EXPECT_EQ(rs, 200);
+    EXPECT_TRUE(res["final_deformation_mm"].is_number());
+    EXPECT_FALSE(res.contains("runner"));
+  } else {
+    EXPECT_EQ(rs, 409);
+    EXPECT_FALSE(done["error"]["code"].get<std::string>().empty());
+  }
+  EXPECT_EQ(d.stop(SIGTERM), 0);
+  fs::remove_all(dir);
+}

@@ -1,0 +1,146 @@
+// Studies (request validation, Table I) and the run files of `colonsim run` with their import.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "colonsim/jobs/run_files.hpp"
+#include "colonsim/jobs/study.hpp"
+
+namespace fs = std::filesystem;
+using namespace colonsim;
+using namespace colonsim::jobs;
+using nlohmann::json;
+
+TEST(Study, PaperPresetExpandsToNineJobsWithReferenceSdc) {
+  auto s = parse_study_request(json::parse(R"({"preset": "he2019-table1", "mesh": "coarse"})"));
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s.reference, "SDC");
+  ASSERT_EQ(s.job_specs.size(), 9u);
+  EXPECT_EQ(s.job_specs[0]["scope"], "UTC");
+  EXPECT_EQ(s.job_specs[0]["beta_deg"], 0.0);
+  EXPECT_EQ(s.job_specs[4]["scope"], "PDC");
+  EXPECT_EQ(s.job_specs[4]["beta_deg"], 30.0);
+  EXPECT_EQ(s.job_specs[8]["beta_deg"], 45.0);
+  for (const auto& j : s.job_specs) {
+    EXPECT_EQ(j["mesh"], "coarse");
+    EXPECT_EQ(j["material"], "he2019");
+  }
+}
+
+TEST(Study, ReferenceDefaultsToTheFirstScopeWithoutSdc) {
+  auto s = parse_study_request(json::parse(R"({"scopes": ["PDC", "UTC"], "betas_deg": [10]})"));
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s.reference, "PDC");
+}
+
+TEST(Study, TableDifferencesAreScopeMinusReference) {
+  StudyRecord st;
+  st.id = 7;
+  st.reference = "SDC";
+  st.request = {
+      {"preset", "he2019-table1"}, {"scopes", {"UTC", "PDC", "SDC"}}, {"betas_deg", {0, 30, 45}}};
+  std::vector<StudyJob> jobs;
+  JobId id = 1;
+  for (const char* sc : {"UTC", "PDC", "SDC"}) {
+    for (double b : {0.0, 30.0, 45.0}) {
+      StudyJob j;
+      j.id = id++;
+      j.scope = sc;
+      j.beta_deg = b;
+      j.state = JobState::succeeded;
+      j.final_deformation_mm = (sc[0] == 'U' ? 100.0 : sc[0] == 'P' ? 50.0 : 20.0) + b;
+      jobs.push_back(j);
+    }
+  }
+  jobs.back().final_deformation_mm.reset();  // SDC at 45° not finished
+  jobs.back().state = JobState::running;
+  const json t = study_table(st, jobs);
+  EXPECT_FALSE(t["complete"]);
+  ASSERT_EQ(t["rows"].size(), 3u);
+  EXPECT_EQ(t["rows"][0]["difference_mm"]["UTC"], 80.0);
+  EXPECT_EQ(t["rows"][1]["difference_mm"]["PDC"], 30.0);
+  EXPECT_TRUE(t["rows"][2]["difference_mm"]["UTC"].is_null());
+  EXPECT_TRUE(t["rows"][2]["final_deformation_mm"]["SDC"].is_null());
+  // He, Bai & Zhou 2019, Table I: UTC at 30° is 1.67 cm less than SDC.
+  EXPECT_EQ(t["rows"][1]["paper_difference_mm"]["UTC"], -16.7);
+  const json s = study_status(st, jobs);
+  EXPECT_EQ(s["state"], "running");
+  EXPECT_NEAR(s["progress"]["fraction"].get<double>(), 8.0 / 9.0, 1e-12);
+}
+
+namespace {
+struct TempDir {
+  fs::path p;
+  TempDir() {
+    std::string t = (fs::temp_directory_path() / "colonsim-files-XXXXXX").string();
+    p = mkdtemp(t.data());
+  }
+  ~TempDir() { fs::remove_all(p); }
+};
+}  // namespace
+
+TEST(RunFiles, WrittenOutputsImportIntoTheStore) {
+  TempDir t;
+  auto store = Store::open((t.p / "jobs.db").string());
+  SubmitRequest r;
+  r.spec = {{"scope", "UTC"}};
+  const JobId id = store->submit(r).id;
+  auto lease = store->claim("slurm", "node1", {"simulation"}, 60);
+  ASSERT_TRUE(lease);
+  std::vector<Sample> samples(3);
+  for (int i = 0; i < 3; ++i) {
+    samples[i].t_s = 0.01 * i;
+    samples[i].colon_internal_j = 0.5 * i;
+    samples[i].transverse_deformation_m = 0.001 * i;
+  }
+  RunSummary sum;
+  sum.final_deformation_m = 0.0425;
+  sum.steps = 99;
+  ASSERT_EQ(write_run_outputs(t.p / "out", Result<RunSummary>(sum), samples), "");
+  const auto out = import_run_outputs(*store, *lease, t.p / "out");
+  ASSERT_TRUE(out.ok) << out.reason;
+  EXPECT_TRUE(out.run_succeeded);
+  EXPECT_EQ(store->get(id)->state, JobState::succeeded);
+  EXPECT_NEAR((*store->result(id))["final_deformation_mm"].get<double>(), 42.5, 1e-12);
+  const json ser = store->series(id);
+  ASSERT_EQ(ser["energies"]["colon_internal_j"].size(), 3u);
+  EXPECT_EQ(ser["energies"]["colon_internal_j"][2], 1.0);
+  EXPECT_NEAR(ser["deformation"]["transverse_deformation_mm"][2].get<double>(), 2.0, 1e-12);
+}
+
+TEST(RunFiles, FailedRunImportsAsFailedWithItsCode) {
+  TempDir t;
+  auto store = Store::open((t.p / "jobs.db").string());
+  const JobId id = store->submit(SubmitRequest{}).id;
+  auto lease = store->claim("slurm", "node1", {"simulation"}, 60);
+  ASSERT_EQ(write_run_outputs(t.p / "out", Result<RunSummary>(Error{"nan", "NaN in forces"}), {}),
+            "");
+  const auto out = import_run_outputs(*store, *lease, t.p / "out");
+  EXPECT_TRUE(out.ok);
+  EXPECT_FALSE(out.run_succeeded);
+  EXPECT_EQ(store->get(id)->error_code, "nan");
+}
+
+TEST(RunFiles, MissingOrBrokenFilesFailTheJobAsImportFailed) {
+  TempDir t;
+  auto store = Store::open((t.p / "jobs.db").string());
+  const JobId id = store->submit(SubmitRequest{}).id;
+  auto lease = store->claim("slurm", "node1", {"simulation"}, 60);
+  fs::create_directories(t.p / "out");
+  std::ofstream(t.p / "out" / "result.json") << R"({"final_deformation_mm": 1})";
+  std::ofstream(t.p / "out" / "energies.csv") << "t_s,colon_kinetic_j\n0,1\n1\n";
+  const auto out = import_run_outputs(*store, *lease, t.p / "out");
+  EXPECT_FALSE(out.ok);
+  EXPECT_EQ(store->get(id)->state, JobState::failed);
+  EXPECT_EQ(store->get(id)->error_code, "import_failed");
+}
+
+TEST(RunFiles, ProgressLinesRoundTrip) {
+  const auto p = parse_progress_line(progress_line({0.25, 0.3, 1200, 4.5}));
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->fraction, 0.25);
+  EXPECT_EQ(p->step, 1200);
+  EXPECT_FALSE(parse_progress_line("garbage"));
+  EXPECT_FALSE(parse_progress_line("{\"step\": 1}"));
+}

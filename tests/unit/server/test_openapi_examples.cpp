@@ -1,0 +1,107 @@
+// The OpenAPI document and the server's validation agree: every request example in
+// api_schema/openapi.json is accepted, and every body in api_schema/invalid_examples.json is
+// rejected with the listed JSON pointer. Also: every path of interfaces.md is documented.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "colonsim/jobs/spec.hpp"
+#include "colonsim/jobs/study.hpp"
+
+using namespace colonsim::jobs;
+using nlohmann::json;
+
+namespace {
+
+json load(const std::string& rel) {
+  std::ifstream in(std::string(COLONSIM_SOURCE_DIR) + "/" + rel);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return json::parse(ss.str());
+}
+
+std::vector<FieldError> validate(const std::string& path, const json& body) {
+  if (path == "/jobs") return parse_job_spec(body).errors;
+  if (path == "/studies") return parse_study_request(body).errors;
+  ADD_FAILURE() << "no validator for " << path;
+  return {};
+}
+
+std::string dump_errors(const std::vector<FieldError>& e) {
+  std::string s;
+  for (const auto& x : e) s += x.pointer + ": " + x.message + "; ";
+  return s;
+}
+
+}  // namespace
+
+TEST(OpenApi, EveryRequestExampleIsAccepted) {
+  const json doc = load("api_schema/openapi.json");
+  int n = 0;
+  for (const auto& [path, item] : doc["paths"].items()) {
+    for (const auto& [method, op] : item.items()) {
+      if (!op.contains("requestBody")) continue;
+      const json& media = op["requestBody"]["content"]["application/json"];
+      ASSERT_TRUE(media.contains("examples")) << path;
+      for (const auto& [name, ex] : media["examples"].items()) {
+        const auto errors = validate(path, ex["value"]);
+        EXPECT_TRUE(errors.empty()) << path << " example " << name << ": " << dump_errors(errors);
+        ++n;
+      }
+    }
+  }
+  for (const char* schema : {"JobSpec", "StudyRequest"}) {
+    for (const auto& ex : doc["components"]["schemas"][schema]["examples"]) {
+      const auto errors = validate(std::string(schema) == "JobSpec" ? "/jobs" : "/studies", ex);
+      EXPECT_TRUE(errors.empty()) << schema << ": " << dump_errors(errors);
+      ++n;
+    }
+  }
+  EXPECT_GE(n, 9);
+}
+
+TEST(OpenApi, EveryInvalidExampleIsRejectedWithItsPointer) {
+  const json cases = load("api_schema/invalid_examples.json");
+  ASSERT_GE(cases.size(), 20u);
+  for (const auto& c : cases) {
+    const auto errors = validate(c["path"], c["body"]);
+    bool found = false;
+    for (const auto& e : errors) found = found || e.pointer == c["pointer"].get<std::string>();
+    EXPECT_TRUE(found) << c["path"] << " " << c["body"].dump() << " wanted " << c["pointer"]
+                       << ", got " << dump_errors(errors);
+  }
+}
+
+TEST(OpenApi, SchemaBoundsMatchTheValidator) {
+  // The schema's minimum/maximum for beta_deg and the preset scope diameter bounds are the
+  // validator's: values just inside pass, just outside fail.
+  const json doc = load("api_schema/openapi.json");
+  const json& beta = doc["components"]["schemas"]["JobSpec"]["properties"]["beta_deg"];
+  const double lo = beta["minimum"], hi = beta["maximum"];
+  auto body = [](double b) {
+    return json{{"scope", "UTC"}, {"beta_deg", b}, {"material", "he2019"}};
+  };
+  EXPECT_TRUE(parse_job_spec(body(lo)).ok());
+  EXPECT_TRUE(parse_job_spec(body(hi)).ok());
+  EXPECT_FALSE(parse_job_spec(body(hi + 1e-9)).ok());
+  EXPECT_FALSE(parse_job_spec(body(lo - 1e-9)).ok());
+  const json& d = doc["components"]["schemas"]["JobSpec"]["properties"]["scope"]["oneOf"][1]
+                     ["properties"]["diameter_mm"];
+  auto scope = [](double mm) {
+    return json{{"scope", {{"diameter_mm", mm}}}, {"beta_deg", 0}, {"material", "he2019"}};
+  };
+  EXPECT_TRUE(parse_job_spec(scope(d["minimum"])).ok());
+  EXPECT_TRUE(parse_job_spec(scope(d["maximum"])).ok());
+  EXPECT_FALSE(parse_job_spec(scope(d["maximum"].get<double>() * 1.001)).ok());
+}
+
+TEST(OpenApi, DocumentsEveryPathOfTheInterfaceContract) {
+  const json doc = load("api_schema/openapi.json");
+  EXPECT_EQ(doc["openapi"], "3.1.0");
+  for (const char* p : {"/jobs", "/jobs/{id}", "/jobs/{id}/cancel", "/jobs/{id}/events",
+                        "/jobs/{id}/result", "/jobs/{id}/energies", "/jobs/{id}/deformation",
+                        "/jobs/{id}/mesh", "/jobs/{id}/frames", "/studies", "/studies/{id}",
+                        "/studies/{id}/table", "/health", "/version", "/openapi.json", "/metrics"})
+    EXPECT_TRUE(doc["paths"].contains(p)) << p;
+}
