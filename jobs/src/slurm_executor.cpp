@@ -81,23 +81,15 @@ std::string trim_line(std::string s) {
   return nl == std::string::npos ? s : s.substr(nl + 1);
 }
 
-/// The flag of `colonsim run` that takes a progress file, read from its --help; "" when none.
-std::string probe_progress_flag(const std::string& binary) {
-  const auto r = slurm::run_command({binary, "run", "--help"}, kCommandTimeoutS);
-  for (const char* flag : {"--progress-file", "--progress"}) {
-    const std::string f = flag;
-    for (std::size_t at = r.out.find(f); at != std::string::npos; at = r.out.find(f, at + 1)) {
-      const std::size_t end = at + f.size();
-      if (end == r.out.size() || r.out[end] == ' ' || r.out[end] == ',' || r.out[end] == '\n') {
-        return f;
-      }
+/// True when `help` (CLI11 output) lists the option `flag`.
+bool lists_flag(const std::string& help, const std::string& flag) {
+  for (std::size_t at = help.find(flag); at != std::string::npos; at = help.find(flag, at + 1)) {
+    const std::size_t end = at + flag.size();
+    if (end == help.size() || help[end] == ' ' || help[end] == ',' || help[end] == '\n') {
+      return true;
     }
   }
-  spdlog::warn(
-      "slurm executor: `{} run --help` lists no progress flag; progress shows only at "
-      "the end of each job",
-      binary);
-  return "";
+  return false;
 }
 
 class SlurmExecutor final : public Executor {
@@ -120,7 +112,21 @@ class SlurmExecutor final : public Executor {
     poll_s_ = std::max(0.2, option_number(opts_, "squeue_interval_s", 2.0));
     run_args_ = split_words(option_text(opts_, "run_args", ""));
     sbatch_args_ = split_words(option_text(opts_, "sbatch_args", ""));
-    progress_flag_ = option_text(opts_, "progress_flag", probe_progress_flag(binary_));
+    // What this build's `colonsim run` accepts (server/src/cli_run.cpp).
+    const auto help = slurm::run_command({binary_, "run", "--help"}, kCommandTimeoutS).out;
+    std::string progress_flag;
+    for (const char* f : {"--progress-file", "--progress"}) {
+      if (progress_flag.empty() && lists_flag(help, f)) progress_flag = f;
+    }
+    progress_flag_ = option_text(opts_, "progress_flag", progress_flag);
+    if (progress_flag_.empty()) {
+      spdlog::warn(
+          "slurm executor: `colonsim run` takes no progress file; a job's progress "
+          "shows only when it ends");
+    }
+    if (lists_flag(help, "--threads")) {
+      run_args_.insert(run_args_.begin(), {"--threads", std::to_string(threads_)});
+    }
     worker_id_ = "slurm@" + hostname() + ":" + std::to_string(::getpid());
     // The daemon cannot work without the Slurm client tools: fail at start-up, not per job.
     const auto probe = slurm::run_command({"squeue", "--version"}, kCommandTimeoutS);

@@ -161,7 +161,7 @@ json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   json ids = json::array();
   for (const auto& j : jobs) {
     ++counts[to_string(j.state)];
-    frac += j.fraction;
+    frac += is_terminal(j.state) ? 1.0 : j.fraction;
     ids.push_back(std::to_string(j.id));
   }
   const int n = static_cast<int>(jobs.size());

@@ -7,9 +7,12 @@ namespace colonsim {
 
 // Each module's suite. Declared here, defined in the module's own verify_*.cpp.
 // Add a module by adding one line to the list below.
+std::vector<VerifyCase> verify_calibration();
 
 const std::vector<VerifySuite>& verify_suites() {
-  static const std::vector<VerifySuite> kSuites = {};
+  static const std::vector<VerifySuite> kSuites = {
+      {"calibration", verify_calibration},
+  };
   return kSuites;
 }
 

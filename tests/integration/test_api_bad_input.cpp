@@ -29,7 +29,9 @@ class BadInput : public ::testing::Test {
     auto [st, j] = daemon_->post(path, body);
     EXPECT_EQ(st, status) << body << " -> " << j.dump();
     EXPECT_TRUE(is_problem(j, status)) << j.dump();
-    if (!pointer.empty()) EXPECT_TRUE(has_pointer(j, pointer)) << body << " -> " << j.dump();
+    if (!pointer.empty()) {
+      EXPECT_TRUE(has_pointer(j, pointer)) << body << " -> " << j.dump();
+    }
   }
   static fs::path* dir_;
   static Daemon* daemon_;

@@ -273,6 +273,8 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
     pen_item_.resize(n);
     fn_item_.resize(n);
     k_item_.resize(n);
+    w_item_.resize(n);
+    k_node_.resize(ctx.nodes->size(), 0.0);
     built_ = true;
     ++rebuilds_;
   }
@@ -298,20 +300,35 @@ void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::siz
     e_item_[q] = pf.energy_j;
     pen_item_[q] = std::max(0.0, -pf.gap_m);
     fn_item_[q] = pf.normal_force_n;
-    // Gershgorin bound of the pair's penalty stiffness k (w ⊗ w): 2k per node; counted while
-    // the pair is within half the skin so that dt shrinks before contact starts.
-    k_item_[q] = pf.gap_m < 0.5 * p_.margin_m ? 2.0 * p_.stiffness_n_m : 0.0;
+    // Gershgorin row sum of the pair's penalty stiffness k (w ⊗ w) ⊗ n nᵀ at node i:
+    // k |w_i| Σ_j |w_j| = 2 k |w_i|. Counted from a gap of 10 % of the skin, so that the step
+    // shrinks just before contact starts.
+    k_item_[q] = pf.gap_m < 0.1 * p_.margin_m ? 2.0 * p_.stiffness_n_m : 0.0;
+    w_item_[q] = {1 - pf.s, pf.s, pf.w[0], pf.w[1], pf.w[2]};
   }
 }
 
 Result<Ok> RodWallContact::finish(const StepContext& /*ctx*/) {
   energy_ = normal_force_ = max_pen_ = 0.0;
   active_ = 0;
+  for (int i : k_touched_) k_node_[i] = 0.0;
+  k_touched_.clear();
   for (std::size_t q = 0; q < pairs_.size(); ++q) {
     energy_ += e_item_[q];
     normal_force_ += fn_item_[q];
     max_pen_ = std::max(max_pen_, pen_item_[q]);
     if (pen_item_[q] > 0.0) ++active_;
+    if (k_item_[q] > 0.0) {
+      const auto [sg, t] = pairs_[q];
+      const std::array<int, 5> id = {rod_first_ + sg, rod_first_ + sg + 1, tri_[t][0], tri_[t][1],
+                                     tri_[t][2]};
+      for (int i = 0; i < 5; ++i) {
+        const double kw = k_item_[q] * std::abs(w_item_[q][i]);
+        if (kw <= 0.0) continue;
+        if (k_node_[id[i]] == 0.0) k_touched_.push_back(id[i]);
+        k_node_[id[i]] += kw;
+      }
+    }
   }
   if (!std::isfinite(energy_)) return Error{"nan", "contact force is not finite"};
   if (max_pen_ > 0.5 * p_.offset_m) {

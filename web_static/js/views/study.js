@@ -147,11 +147,19 @@ export async function renderStudy(main, id) {
   tick();
 }
 
+/** Scope names in the paper's order (UTC, PDC, SDC), then any others alphabetically. */
+const ORDER = ['UTC', 'PDC', 'SDC'];
+function byScope(a, b) {
+  const ia = ORDER.indexOf(a), ib = ORDER.indexOf(b);
+  if (ia >= 0 || ib >= 0) return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib);
+  return a.localeCompare(b);
+}
+
 /** Table I: ours (cm) beside the paper's, plus each scope's final deformation (mm). */
 function renderTable(card, t, complete) {
   const ref = t.reference || 'SDC';
-  const scopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.difference_mm || {})))];
-  const allScopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.final_deformation_mm || {})))];
+  const scopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.difference_mm || {})))].sort(byScope);
+  const allScopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.final_deformation_mm || {})))].sort(byScope);
   const head = [
     h('tr', {}, h('th', { scope: 'col', rowspan: '2' }, 'β'),
       scopes.map((s) => h('th', { scope: 'colgroup', colspan: '2', class: 'num' }, `${s} − ${ref} (cm)`)),
@@ -192,7 +200,7 @@ function renderChart(el, t) {
   const ref = t.reference || 'SDC';
   const rows = [...(t.rows || [])].sort((a, b) => a.beta_deg - b.beta_deg);
   const x = rows.map((r) => r.beta_deg);
-  const scopes = [...new Set(rows.flatMap((r) => Object.keys(r.difference_mm || {})))];
+  const scopes = [...new Set(rows.flatMap((r) => Object.keys(r.difference_mm || {})))].sort(byScope);
   const colours = { UTC: '#cf222e', PDC: '#0b5cad' };
   const series = [];
   for (const s of scopes) {
