@@ -48,6 +48,10 @@ add_subdirectory(bench)
 add_subdirectory(jobs)
 add_subdirectory(server)
 
+if(COLONSIM_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 if(COLONSIM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

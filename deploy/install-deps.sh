@@ -10,7 +10,7 @@ APT_PACKAGES=(
   libgtest-dev libgmock-dev libcli11-dev libceres-dev
   clang clang-format clang-tidy
   nodejs npm chromium
-  slurm-wlm munge
+  slurm-wlm munge jq
 )
 
 SUDO=""

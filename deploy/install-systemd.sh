@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs colonsim as a systemd service on this machine (Debian bookworm, as root):
 #   /usr/local/bin/colonsim                      the binary (built with deploy/build.sh if absent)
-#   /usr/local/share/colonsim/{web_static,api_schema}   files the daemon serves
+#   /usr/local/share/colonsim/web_static        the dashboard (the OpenAPI document is built in)
 #   /usr/local/share/doc/colonsim/deploy.md
 #   /usr/lib/sysusers.d/colonsim.conf            the static "colonsim" system user
 #   /etc/systemd/system/colonsim.service         the unit (database in /var/lib/colonsim)
@@ -42,10 +42,8 @@ install -d "$ROOT/usr/local/bin" "$ROOT/usr/local/share/colonsim" \
 # Replace the binary atomically so a running daemon keeps its old inode until restart.
 install -m 0755 "$BIN" "$ROOT/usr/local/bin/.colonsim.new"
 mv -f "$ROOT/usr/local/bin/.colonsim.new" "$ROOT/usr/local/bin/colonsim"
-for d in web_static api_schema; do
-  rm -rf "$ROOT/usr/local/share/colonsim/$d"
-  cp -r "$d" "$ROOT/usr/local/share/colonsim/$d"
-done
+rm -rf "$ROOT/usr/local/share/colonsim/web_static"
+cp -r web_static "$ROOT/usr/local/share/colonsim/web_static"
 [ -f docs/deploy.md ] && install -m 0644 docs/deploy.md "$ROOT/usr/local/share/doc/colonsim/deploy.md"
 install -m 0644 deploy/systemd/colonsim.sysusers "$ROOT/usr/lib/sysusers.d/colonsim.conf"
 install -m 0644 deploy/systemd/colonsim.service "$ROOT/etc/systemd/system/colonsim.service"

@@ -35,7 +35,6 @@ RUN apt-get update \
  && install -d -o colonsim -g colonsim -m 0750 /var/lib/colonsim
 COPY --from=build /build/bin/colonsim /usr/local/bin/colonsim
 COPY --from=build /src/web_static /usr/local/share/colonsim/web_static
-COPY --from=build /src/api_schema /usr/local/share/colonsim/api_schema
 USER colonsim
 WORKDIR /var/lib/colonsim
 VOLUME ["/var/lib/colonsim"]
@@ -45,4 +44,5 @@ STOPSIGNAL SIGINT
 # it; off loopback it requires a bearer token, read from a mounted secret file.
 ENTRYPOINT ["/usr/local/bin/colonsim"]
 CMD ["--log-json", "serve", "--host", "0.0.0.0", "--port", "8080", \
-     "--db", "/var/lib/colonsim/colonsim.db", "--token-file", "/run/secrets/colonsim_token"]
+     "--db", "/var/lib/colonsim/colonsim.db", "--token-file", "/run/secrets/colonsim_token", \
+     "--static-dir", "/usr/local/share/colonsim/web_static", "--shutdown-grace-s", "30"]

@@ -317,6 +317,8 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
       unit = units[kind];
     else if (kind == "stretch")
       unit = "1";
+    else if (kind == "time")
+      unit = "s";  // interfaces.md: times are in s
     else if (const std::string hu = header_unit(tab.header[col.index]);
              !hu.empty() && unit_factor(kind, hu))
       unit = hu;

@@ -11,6 +11,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "colonsim/jobs/calibration_io.hpp"
+#include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/executor.hpp"
 #include "colonsim/jobs/spec.hpp"
 
@@ -175,7 +177,7 @@ class LocalExecutor final : public Executor {
       }
       std::optional<Lease> lease;
       try {
-        lease = store_.claim(o_.name, worker_id, {"simulation"}, o_.lease_s);
+        lease = store_.claim(o_.name, worker_id, {"simulation", "calibration"}, o_.lease_s);
       } catch (const std::exception& e) {
         spdlog::error("executor {}: claim failed: {}", o_.name, e.what());
       }
@@ -215,7 +217,8 @@ class LocalExecutor final : public Executor {
   void run_job_unguarded(const Lease& lease, std::atomic<int>& stop) {
     const auto rec = store_.get(lease.id);
     if (!rec) return;
-    const SpecParse parsed = parse_job_spec(rec->spec);
+    if (rec->kind == "calibration") return run_calibration_job(lease, *rec, stop);
+    const SpecParse parsed = parse_job_spec(rec->spec, make_calibration_resolver(store_));
     if (!parsed.ok()) {
       store_.finish_failed(lease, "invalid_spec",
                            parsed.errors.front().pointer + ": " + parsed.errors.front().message);
@@ -253,6 +256,47 @@ class LocalExecutor final : public Executor {
       store_.finish_failed(lease, r.error().code, r.error().message);
       spdlog::info("job {}: failed: {}: {}", lease.id, r.error().code, r.error().message);
     }
+  }
+
+  void run_calibration_job(const Lease& lease, const JobRecord& rec, std::atomic<int>& stop) {
+    const CalibrationParse parsed = parse_calibration_request(rec.spec);
+    if (!parsed.ok()) {
+      store_.finish_failed(lease, "invalid_request",
+                           parsed.errors.front().pointer + ": " + parsed.errors.front().message);
+      return;
+    }
+    spdlog::info("calibration {}: attempt {} started on {}", lease.id, lease.attempt,
+                 lease.worker_id);
+    auto last = Clock::now() - std::chrono::hours(1);
+    const auto t0 = Clock::now();
+    auto progress = [&](double fraction, const std::string&) {
+      if (seconds_since(last) < o_.progress_interval_s) return;
+      last = Clock::now();
+      try {
+        Progress p;
+        p.fraction = std::clamp(fraction, 0.0, 1.0);
+        const double el = seconds_since(t0);
+        p.eta_s = p.fraction > 0 ? el * (1 - p.fraction) / p.fraction : 0.0;
+        if (!store_.record_progress(lease, p, {}, {})) stop.store(kLeaseLost);
+      } catch (const std::exception& e) {
+        spdlog::warn("calibration {}: progress write failed: {}", lease.id, e.what());
+      }
+    };
+    auto cancel = [&] { return stop.load() != kRun; };
+    Result<nlohmann::json> r = run_calibration(parsed.request, progress, cancel);
+    const int why = stop.load();
+    if (why == kLeaseLost) return;
+    if (r.ok()) {
+      if (!store_.finish_succeeded(lease, r.value()))
+        spdlog::warn("calibration {}: lease lost", lease.id);
+    } else if (why == kShutdown) {
+      store_.release(lease);
+    } else if (why == kCancel || r.error().code == "cancelled") {
+      store_.finish_cancelled(lease);
+    } else {
+      store_.finish_failed(lease, r.error().code, r.error().message);
+    }
+    spdlog::info("calibration {}: ended in {:.2f} s", lease.id, seconds_since(t0));
   }
 
   void housekeeping_loop() {

@@ -340,6 +340,8 @@ std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string
     return json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
     error = "malformed JSON at byte " + std::to_string(e.byte);
+  } catch (const json::out_of_range& e) {
+    error = "a number in the JSON is out of range";
   } catch (const std::exception& e) {
     error = "malformed JSON";
   }

@@ -14,6 +14,8 @@
 #include <sqlite3.h>
 #include <spdlog/spdlog.h>
 
+#include "colonsim/jobs/calibration_io.hpp"
+#include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/study.hpp"
 #include "colonsim/openapi.hpp"
@@ -312,6 +314,12 @@ struct ApiServer::Impl {
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, false); });
     get(R"(/api/v1/studies/([^/]+)/table)",
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, true); });
+    post("/api/v1/calibrations",
+         [](Impl* s, const auto& q, auto& r) { s->submit_calibration(q, r); });
+    get(R"(/api/v1/calibrations/([^/]+))",
+        [](Impl* s, const auto& q, auto& r) { s->get_calibration(q, r); });
+    post(R"(/api/v1/calibrations/([^/]+)/predict)",
+         [](Impl* s, const auto& q, auto& r) { s->predict_calibration(q, r); });
     post(R"(/api/v1/studies/([^/]+)/cancel)",
          [](Impl* s, const auto& q, auto& r) { s->cancel_study(q, r); });
   }
@@ -416,7 +424,7 @@ struct ApiServer::Impl {
       return problem(res, 400, "Idempotency-Key must be 1 to 200 visible ASCII characters");
     auto body = read_body(req, res);
     if (!body) return;
-    auto parsed = jobs::parse_job_spec(*body);
+    auto parsed = jobs::parse_job_spec(*body, jobs::make_calibration_resolver(store));
     if (!parsed.ok())
       return problem(res, 422, "the job spec is invalid", parsed.errors, "invalid-job-spec");
     jobs::SubmitRequest sr;
@@ -619,11 +627,99 @@ struct ApiServer::Impl {
         [this](bool) { sse_open.fetch_sub(1); });
   }
 
+  /// The calibration named by the path, or a 404 problem.
+  std::optional<jobs::JobRecord> path_calibration(const httplib::Request& req,
+                                                  httplib::Response& res) {
+    const std::string raw = req.matches.size() > 1 ? req.matches[1].str() : "";
+    const auto id = parse_id(raw);
+    std::optional<jobs::JobRecord> rec;
+    if (id) rec = store.get(*id);
+    if (!rec || rec->kind != "calibration") {
+      problem(res, 404, "no calibration with id '" + raw + "'", {}, "unknown-calibration");
+      return std::nullopt;
+    }
+    return rec;
+  }
+
+  /// The report's fields (once succeeded) with the job's id, state, progress and timestamps.
+  json calibration_resource(const jobs::JobRecord& rec) {
+    json out = json::object();
+    if (rec.state == JobState::succeeded)
+      if (auto r = store.result(rec.id); r && r->is_object()) out = *r;
+    json job = job_resource(rec);
+    for (const char* k : {"id", "kind", "state", "progress", "attempt", "max_attempts",
+                          "created_at", "started_at", "finished_at", "updated_at", "error"})
+      if (job.contains(k)) out[k] = job[k];
+    out["links"] = {{"self", "/api/v1/calibrations/" + std::to_string(rec.id)},
+                    {"predict", "/api/v1/calibrations/" + std::to_string(rec.id) + "/predict"}};
+    if (rec.state == JobState::succeeded)
+      out["material_name"] = "calibration:" + std::to_string(rec.id);
+    return out;
+  }
+
+  void submit_calibration(const httplib::Request& req, httplib::Response& res) {
+    if (shutting_down) return problem(res, 503, "the daemon is shutting down");
+    const std::string key = req.get_header_value("Idempotency-Key");
+    if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
+      return problem(res, 400, "Idempotency-Key must be 1 to 200 visible ASCII characters");
+    auto body = read_body(req, res);
+    if (!body) return;
+    const auto parsed = jobs::parse_calibration_request(*body);
+    if (!parsed.ok())
+      return problem(res, 422, "the calibration request is invalid", parsed.errors,
+                     "invalid-calibration");
+    jobs::SubmitRequest sr;
+    sr.kind = "calibration";
+    sr.spec = *body;
+    sr.max_attempts = cfg.max_attempts;
+    sr.idempotency_key = key;
+    sr.request_hash = jobs::json_digest(*body);
+    const auto out = store.submit(sr);
+    if (out.conflict)
+      return problem(res, 422,
+                     "Idempotency-Key '" + key + "' was used for a different request body", {},
+                     "idempotency-key-reused");
+    const auto rec = store.get(out.id);
+    if (rec->kind != "calibration")
+      return problem(res, 422, "Idempotency-Key '" + key + "' belongs to a simulation job", {},
+                     "idempotency-key-reused");
+    if (out.created) executor.wake();
+    res.set_header("Location", "/api/v1/calibrations/" + std::to_string(out.id));
+    send_json(res, calibration_resource(*rec), 202);
+  }
+
+  void get_calibration(const httplib::Request& req, httplib::Response& res) {
+    if (auto rec = path_calibration(req, res)) send_json(res, calibration_resource(*rec));
+  }
+
+  void predict_calibration(const httplib::Request& req, httplib::Response& res) {
+    auto rec = path_calibration(req, res);
+    if (!rec) return;
+    auto body = read_body(req, res);
+    if (!body) return;
+    if (rec->state != JobState::succeeded)
+      return problem(res, 409,
+                     std::string("the calibration is ") + jobs::to_string(rec->state) +
+                         "; predictions need a finished report",
+                     {}, "no-report");
+    const auto report = store.result(rec->id);
+    if (!report) return problem(res, 409, "the calibration has no stored report", {}, "no-report");
+    const auto p = jobs::predict(*report, *body);
+    if (!p.ok()) {
+      for (const auto& e : p.errors)
+        if (e.pointer.empty())
+          return problem(res, 409, "the report has no usable material: " + e.message, {},
+                         "no-material");
+      return problem(res, 422, "the protocol is invalid", p.errors, "invalid-protocol");
+    }
+    send_json(res, p.body);
+  }
+
   void submit_study(const httplib::Request& req, httplib::Response& res) {
     if (shutting_down) return problem(res, 503, "the daemon is shutting down");
     auto body = read_body(req, res);
     if (!body) return;
-    auto sp = jobs::parse_study_request(*body);
+    auto sp = jobs::parse_study_request(*body, jobs::make_calibration_resolver(store));
     if (!sp.ok())
       return problem(res, 422, "the study request is invalid", sp.errors, "invalid-study");
     std::vector<jobs::SubmitRequest> jobs_req;
@@ -690,6 +786,11 @@ bool ApiServer::run() {
 void ApiServer::stop() {
   if (!impl_) return;
   impl_->shutting_down = true;
+  // Let open streams send their "shutdown" event and end (bounded), then stop accepting.
+  const auto t0 = Clock::now();
+  while (impl_->sse_open.load() > 0 &&
+         std::chrono::duration<double>(Clock::now() - t0).count() < 2 * impl_->cfg.sse_poll_s + 1.0)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   impl_->http.stop();
 }
 

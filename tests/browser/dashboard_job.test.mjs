@@ -191,3 +191,29 @@ test('cancel from the list stops a running job', async () => {
   assert.equal(j.body.state, 'cancelled');
   assert.equal(await row.getByRole('button', { name: `Cancel job ${id}` }).isVisible(), false, 'cancel button still shown');
 });
+
+test('the job view draws the series while the job runs, then the full series', async () => {
+  const { page } = browser;
+  await page.setViewportSize({ width: 1280, height: 900 });
+  const endTime = daemon.fakeRunner ? 3 : 0.05;
+  const sub = await api(daemon.base, 'POST', '/jobs', { scope: 'PDC', beta_deg: 45, material: 'he2019', mesh: 'coarse', end_time_s: endTime, release_time_s: endTime / 2 });
+  assert.equal(sub.status, 202, JSON.stringify(sub.body));
+  const id = sub.body.id;
+  await page.goto(`${daemon.base}/#/jobs/${id}`);
+  const dp = page.getByTestId('deformation-plot');
+  if (daemon.fakeRunner) {
+    // 3 s of synthetic time take 6 s of wall time: the partial plot must appear before the end.
+    await page.locator('[data-testid=deformation-plot][data-complete=false] canvas').first().waitFor({ timeout: 20000 });
+    const partial = Number(await dp.getAttribute('data-samples'));
+    assert.ok(partial >= 2, `partial plot has ${partial} samples`);
+    const state = (await api(daemon.base, 'GET', `/jobs/${id}`)).body.state;
+    console.log(`# live plot: ${partial} samples while the job was ${state}`);
+  }
+  await page.locator('[data-testid=deformation-plot][data-complete=true]').waitFor({ timeout: 120000 });
+  const d = (await api(daemon.base, 'GET', `/jobs/${id}/deformation`)).body;
+  const e = (await api(daemon.base, 'GET', `/jobs/${id}/energies`)).body;
+  assert.equal(Number(await dp.getAttribute('data-samples')), d.t_s.length, 'deformation plot lacks samples of the final series');
+  assert.equal(Number(await page.getByTestId('energy-plot').getAttribute('data-samples')), e.t_s.length, 'energy plot lacks samples');
+  await page.locator('[data-testid=result-summary]').waitFor({ timeout: 20000 });
+  await page.screenshot({ path: join(art, 'job-view-after-live.png'), fullPage: true });
+});

@@ -1,6 +1,7 @@
 #pragma once
 // Test helper: a real `colonsim serve` process on 127.0.0.1 (free port, temp database), and an
 // HTTP client for it. Every wait is bounded.
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
@@ -45,9 +46,12 @@ class Daemon {
     port_file_ = dir_ / ("port-" + std::to_string(++starts_));
     fs::remove(port_file_);
     log_ = dir_ / ("daemon-" + std::to_string(starts_) + ".log");
-    std::vector<std::string> args = {COLONSIM_BINARY, "serve", "--host",      "127.0.0.1",
-                                     "--port",        "0",     "--port-file", port_file_.string(),
-                                     "--db",          db_};
+    std::vector<std::string> args = {COLONSIM_BINARY,     "serve", "--port", "0", "--port-file",
+                                     port_file_.string(), "--db",  db_};
+    if (std::find(extra_.begin(), extra_.end(), "--host") == extra_.end()) {
+      args.push_back("--host");
+      args.push_back("127.0.0.1");
+    }
     args.insert(args.end(), extra_.begin(), extra_.end());
     pid_ = fork();
     if (pid_ == 0) {

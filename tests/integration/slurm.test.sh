@@ -1,14 +1,21 @@
 #!/usr/bin/env bash
 # The Slurm executor against a real one-node Slurm (deploy/slurm/start-test-cluster.sh), as root.
 #   bash tests/integration/slurm.test.sh path/to/colonsim
-# 1. The he2019-table1 study runs through a daemon with the local executor and through a daemon
-#    with `--executor slurm`; the two Table I documents must be equal.
-# 2. A long job submitted to the Slurm daemon shows progress read from its progress file while
-#    Slurm runs it, then is cancelled: the daemon says cancelled and Slurm says CANCELLED.
-# 3. A job whose Slurm job disappears without a status file (scancel behind the daemon's back,
-#    as a node failure would) is requeued and succeeds on its second attempt.
-# Both daemons use `--fake-runner` (jobs/src/fake_runner.cpp): made-up numbers, so this proves the
-# plumbing (spec file, sbatch, squeue, status file, import into SQLite, Table I), not physics.
+# 1. The same work runs through a daemon with the local executor and a daemon with
+#    `--executor slurm`, and must give the same outcome:
+#    - when `colonsim run` has --fake-runner: the he2019-table1 study; the two Table I documents
+#      must be equal (the fake runner, jobs/src/fake_runner.cpp, makes up its numbers, so this
+#      proves the plumbing - spec file, sbatch, squeue, status file, import into SQLite,
+#      Table I - not physics);
+#    - otherwise with the real solver: a 2 x 2 study (UTC and SDC, 0 and 45 deg, coarse mesh,
+#      50 ms simulated) whose Table I documents must be equal.
+#    Then two tiny jobs, whose state, error code and summary must match.
+# 2. Cancel: a job held PENDING by a blocker job is cancelled; the daemon says cancelled and
+#    Slurm says CANCELLED. With --fake-runner and a progress flag, a RUNNING job also shows
+#    progress read from its progress file, then is cancelled.
+# 3. Lost job: a job whose Slurm job vanishes without a status file (scancel behind the
+#    daemon's back, as a node failure would) is requeued and ends on its second attempt like
+#    the same job run locally.
 # Every wait is bounded; the cluster and the daemons are stopped by PID on exit.
 set -euo pipefail
 
@@ -58,8 +65,8 @@ start_daemon() {
   local name="$1"
   shift
   rm -f "$T/$name.port"
-  "$BIN" serve --host 127.0.0.1 --port 0 --port-file "$T/$name.port" --db "$T/$name.db" \
-    --fake-runner "$@" >"$T/$name.log" 2>&1 &
+  "$BIN" serve --host 127.0.0.1 --port 0 --port-file "$T/$name.port" --db "$T/$name.db" "$@" \
+    >"$T/$name.log" 2>&1 &
   local pid=$!
   PIDS+=("$pid")
   local deadline=$((SECONDS + 30))
@@ -92,10 +99,9 @@ study_done() {  # every job of study $1 is terminal
     case "$(job_state "$j")" in succeeded | failed | cancelled) ;; *) return 1 ;; esac
   done
 }
-run_study() {  # prints Table I of the preset study on the daemon at URL
+run_study() {  # run_study BODY: prints Table I of the study BODY on the daemon at URL
   local sid
-  sid="$(api -X POST -H 'Content-Type: application/json' -d '{"preset": "he2019-table1"}' \
-    "$URL/studies" | jq -r .id)"
+  sid="$(api -X POST -H 'Content-Type: application/json' -d "$1" "$URL/studies" | jq -r .id)"
   [ -n "$sid" ] && [ "$sid" != null ] || fail "POST /studies gave no id"
   wait_for 300 "study $sid to finish" study_done "$sid"
   for j in $(jq -r '.job_ids[]' "$T/study.json"); do
@@ -119,53 +125,122 @@ hello="$(cd "$T" && sbatch --parsable --wrap hostname --output "$T/hello.out")"
 wait_for 60 "sbatch --wrap hostname to finish" test -s "$T/hello.out"
 echo "ok: one-node Slurm $(sinfo --version) ran job $hello on $(cat "$T/hello.out")"
 
-# --- 1. Table I: local executor vs Slurm executor -------------------------------------------
-start_daemon local
-run_study | jq -S . >"$T/table-local.json"
-stop_daemon
+run_help="$("$BIN" run --help 2>&1 || true)"
+FAKE=0
+grep -q -- '--fake-runner' <<<"$run_help" && FAKE=1
+PROGRESS=0
+grep -q -E -- '--progress(-file)?[ ,]' <<<"$run_help" && PROGRESS=1
+RUN_OPT=()
+LOCAL_OPT=()
+if [ "$FAKE" -eq 1 ]; then
+  RUN_OPT=(--executor-opt run_args=--fake-runner)
+  LOCAL_OPT=(--fake-runner)
+fi
+echo "mode: colonsim run --fake-runner: $FAKE, progress file: $PROGRESS"
+
+tiny() {  # tiny SCOPE BETA: a job body that the real solver finishes quickly
+  printf '{"scope": "%s", "beta_deg": %s, "material": "he2019", "mesh": "coarse", ' "$1" "$2"
+  printf '"release_time_s": 0.02, "end_time_s": 0.05}'
+}
+terminal() { case "$(job_state "$1")" in succeeded | failed | cancelled) ;; *) return 1 ;; esac; }
+outcome() {  # the executor-independent part of a finished job
+  local j
+  j="$(api "$URL/jobs/$1")"
+  if [ "$(jq -r .state <<<"$j")" = succeeded ]; then
+    api "$URL/jobs/$1/result" | jq -S '{state: "succeeded", final_deformation_mm,
+      final_lateral_deformation_mm, max_deformation_mm, peak_insertion_force_n, steps}'
+  else
+    jq -S '{state, error_code: .error.code}' <<<"$j"
+  fi
+}
+submit() { api -X POST -H 'Content-Type: application/json' -d "$1" "$URL/jobs" | jq -r .id; }
+
+# --- 1. the same work through the local and the Slurm executor -----------------------------
+start_daemon local --threads-per-job 1 "${LOCAL_OPT[@]}"
+if [ "$FAKE" -eq 1 ]; then
+  STUDY='{"preset": "he2019-table1"}'
+else  # the real solver: 2 scopes x 2 angles, coarse mesh, 50 ms simulated
+  STUDY='{"scopes": ["UTC", "SDC"], "betas_deg": [0, 45], "material": "he2019",
+    "reference": "SDC", "mesh": "coarse", "release_time_s": 0.02, "end_time_s": 0.05}'
+fi
+run_study "$STUDY" | jq -S . >"$T/table-local.json"
 jq -e '.rows | length > 0' "$T/table-local.json" >/dev/null || fail "local Table I has no rows"
+for case in "UTC 0" "SDC 45"; do
+  j="$(submit "$(tiny $case)")"
+  wait_for 600 "local job $j to end" terminal "$j"
+  outcome "$j" >"$T/local-${case/ /-}.json"
+done
+stop_daemon
 
 mkdir -p "$T/work"
-start_daemon slurm --executor slurm --partition colonsim --work-dir "$T/work" \
-  --executor-opt run_args=--fake-runner --executor-opt lost_grace_s=2 \
+start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
+  --work-dir "$T/work" "${RUN_OPT[@]}" --executor-opt lost_grace_s=2 \
   --executor-opt squeue_interval_s=1 --lease-s 6
-SLURM_URL="$URL"
-run_study | jq -S . >"$T/table-slurm.json"
+run_study "$STUDY" | jq -S . >"$T/table-slurm.json"
 diff -u "$T/table-local.json" "$T/table-slurm.json" || fail "Table I differs between executors"
-n_slurm="$(find "$T/work" -name status.json | wc -l)"
-[ "$n_slurm" -ge 9 ] || fail "expected 9 status files from Slurm batch jobs, found $n_slurm"
-echo "ok: Table I through Slurm ($n_slurm batch jobs) equals the local executor's"
+echo "ok: Table I of $(jq -c . <<<"$STUDY") through Slurm equals the local executor's:" \
+  "$(jq -c .rows "$T/table-slurm.json")"
+for case in "UTC 0" "SDC 45"; do
+  j="$(submit "$(tiny $case)")"
+  wait_for 600 "Slurm job $j to end" terminal "$j"
+  outcome "$j" >"$T/slurm-${case/ /-}.json"
+  diff -u "$T/local-${case/ /-}.json" "$T/slurm-${case/ /-}.json" ||
+    fail "job $case ended differently through Slurm than locally"
+done
+n_status="$(find "$T/work" -name status.json | wc -l)"
+[ "$n_status" -ge 2 ] || fail "expected status files from Slurm batch jobs, found $n_status"
+echo "ok: tiny jobs end the same through Slurm ($n_status batch jobs) as locally:" \
+  "$(jq -c . "$T"/slurm-*.json | tr '\n' ' ')"
 
-# --- 2. progress from the progress file, then cancel ---------------------------------------
-long='{"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 60}'
-jid="$(api -X POST -H 'Content-Type: application/json' -d "$long" "$URL/jobs" | jq -r .id)"
+# --- 2. cancel ------------------------------------------------------------------------------
+cpus="$(sinfo --noheader --format=%c | head -n 1)"
+blocker="$(cd "$T" && sbatch --parsable --job-name blocker --cpus-per-task="$cpus" \
+  --output=/dev/null --wrap 'sleep 600')"
+blocker_runs() { [ "$(squeue_state "$blocker")" = RUNNING ]; }
+wait_for 60 "the blocker job to hold the node" blocker_runs
+jid="$(submit "$(tiny UTC 15)")"
 wait_for 60 "job $jid's Slurm job id" slurm_id_of "$jid" 1
 sid="$(slurm_id_of "$jid" 1)"
 squeue --json | jq -e --argjson id "$sid" --arg name "colonsim-$jid" \
   '.jobs[] | select(.job_id == $id and .name == $name)' >/dev/null ||
   fail "Slurm job $sid is not named colonsim-$jid"
-progressed() { api "$URL/jobs/$jid" | jq -e '.progress.fraction > 0'; }
-wait_for 60 "progress of job $jid from its progress file" progressed
+[ "$(squeue_state "$sid")" = PENDING ] || fail "Slurm job $sid is not PENDING behind the blocker"
 api -X POST -d "" "$URL/jobs/$jid/cancel" >/dev/null
 wait_for 10 "job $jid to be cancelled" job_is "$jid" cancelled
 slurm_cancelled() { [ "$(squeue_state "$sid")" = CANCELLED ]; }
 wait_for 30 "Slurm job $sid to be CANCELLED" slurm_cancelled
-echo "ok: job $jid showed progress while Slurm job $sid ran, and cancel ran scancel"
+echo "ok: cancelling pending job $jid ran scancel on Slurm job $sid"
 
 # --- 3. a lost Slurm job is requeued --------------------------------------------------------
-short='{"scope": "PDC", "beta_deg": 15, "material": "he2019", "end_time_s": 20}'
-jid="$(api -X POST -H 'Content-Type: application/json' -d "$short" "$URL/jobs" | jq -r .id)"
+jid="$(submit "$(tiny UTC 0)")"
 wait_for 60 "job $jid's Slurm job id" slurm_id_of "$jid" 1
 first="$(slurm_id_of "$jid" 1)"
-slurm_running() { [ "$(squeue_state "$first")" = RUNNING ]; }
-wait_for 60 "Slurm job $first to run" slurm_running
-scancel --signal=KILL --full "$first"  # the batch script dies before it writes status.json
+scancel "$first"  # behind the daemon's back: no status file will ever appear
 wait_for 120 "job $jid's second attempt" slurm_id_of "$jid" 2
-wait_for 120 "job $jid to succeed on attempt 2" job_is "$jid" succeeded
+scancel "$blocker"
+wait_for 600 "job $jid to end after its requeue" terminal "$jid"
 [ ! -e "$T/work/job-$jid/a1/status.json" ] || fail "attempt 1 of job $jid left a status file"
-api "$URL/jobs/$jid/result" | jq -e '.final_deformation_mm > 0' >/dev/null ||
-  fail "job $jid has no result after its requeue"
-echo "ok: job $jid lost its Slurm job $first, was requeued and succeeded as $(slurm_id_of "$jid" 2)"
+[ -e "$T/work/job-$jid/a2/status.json" ] || fail "attempt 2 of job $jid left no status file"
+diff -u "$T/local-UTC-0.json" <(outcome "$jid") ||
+  fail "job $jid ended differently after its requeue"
+echo "ok: job $jid lost Slurm job $first, was requeued as $(slurm_id_of "$jid" 2) and ended" \
+  "like the local run"
+
+# --- 4. progress from the progress file while Slurm runs the job, then cancel ---------------
+if [ "$FAKE" -eq 1 ] && [ "$PROGRESS" -eq 1 ]; then
+  jid="$(submit '{"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 60}')"
+  wait_for 60 "job $jid's Slurm job id" slurm_id_of "$jid" 1
+  sid="$(slurm_id_of "$jid" 1)"
+  progressed() { api "$URL/jobs/$jid" | jq -e '.progress.fraction > 0'; }
+  wait_for 60 "progress of job $jid from its progress file" progressed
+  [ "$(squeue_state "$sid")" = RUNNING ] || fail "Slurm job $sid is not RUNNING"
+  api -X POST -d "" "$URL/jobs/$jid/cancel" >/dev/null
+  wait_for 10 "job $jid to be cancelled" job_is "$jid" cancelled
+  wait_for 30 "Slurm job $sid to be CANCELLED" slurm_cancelled
+  echo "ok: running job $jid showed progress from its progress file, and cancel ran scancel"
+else
+  echo "note: progress over Slurm not checked: needs colonsim run --fake-runner and --progress"
+fi
 
 stop_daemon
 echo "slurm.test.sh: all checks passed"

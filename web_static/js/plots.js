@@ -85,47 +85,85 @@ function ratio(ke, ie) {
   return ke.map((k, i) => (ie[i] > 1e-6 * peak && k > 0 ? k / ie[i] : null));  // log axis: positive only
 }
 
-/** Every energy curve (J) plus the colon and scope kinetic/internal ratios with the 10 % line. */
-export function energyPlot(el, e, releaseTime) {
+function energyData(e) {
   const t = e.t_s || [];
   const present = ENERGY_SERIES.filter(([k]) => Array.isArray(e[k]));
   const extra = Object.keys(e).filter((k) => k.endsWith('_j') && !ENERGY_SERIES.some(([n]) => n === k) && Array.isArray(e[k]));
   const series = [...present, ...extra.map((k) => [k, k.replace(/_j$/, ' (J)').replace(/_/g, ' ')])]
     .map(([k, label]) => ({ label, values: e[k] }));
+  const ratios = [];
+  if (e.colon_kinetic_j && e.colon_internal_j) ratios.push({ label: 'colon kinetic/internal', values: ratio(e.colon_kinetic_j, e.colon_internal_j) });
+  if (e.scope_kinetic_j && e.scope_internal_j) ratios.push({ label: 'scope kinetic/internal', values: ratio(e.scope_kinetic_j, e.scope_internal_j), color: COLORS[2] });
+  ratios.push({ label: '10 % limit', values: t.map(() => 0.1), color: '#cf222e', dash: [6, 4], width: 1.2 });
+  return { t, series, ratios };
+}
+
+/**
+ * Every energy curve (J) plus the colon and scope kinetic/internal ratios with the 10 % line.
+ * Returns {update(e)} to redraw with a longer series of the same columns.
+ */
+export function energyPlot(el, e, releaseTime) {
+  const d = energyData(e);
   const markers = vMarkers([{ x: releaseTime, label: 'release' }]);
   const a = el.appendChild(document.createElement('div'));
   a.className = 'plot';
   a.dataset.plot = 'energies';
-  lineChart(a, { x: t, xLabel: 't (s)', series, title: 'Energies', axes: [{ label: 'energy (J)' }], hooks: markers });
-  const ratios = [];
-  if (e.colon_kinetic_j && e.colon_internal_j) ratios.push({ label: 'colon kinetic/internal', values: ratio(e.colon_kinetic_j, e.colon_internal_j) });
-  if (e.scope_kinetic_j && e.scope_internal_j) ratios.push({ label: 'scope kinetic/internal', values: ratio(e.scope_kinetic_j, e.scope_internal_j), color: COLORS[2] });
+  const pa = lineChart(a, { x: d.t, xLabel: 't (s)', series: d.series, title: 'Energies', axes: [{ label: 'energy (J)' }], hooks: markers });
   const b = el.appendChild(document.createElement('div'));
   b.className = 'plot';
   b.dataset.plot = 'ratio';
-  lineChart(b, {
-    x: t, xLabel: 't (s)', title: 'Kinetic / internal energy (quasi-static below 10 %)', height: 200,
-    series: [...ratios, { label: '10 % limit', values: t.map(() => 0.1), color: '#cf222e', dash: [6, 4], width: 1.2 }],
+  const pb = lineChart(b, {
+    x: d.t, xLabel: 't (s)', title: 'Kinetic / internal energy (quasi-static below 10 %)', height: 200,
+    series: d.ratios,
     scales: { y: { distr: 3, log: 10 } },
     axes: [{ label: 'ratio (1, log)' }],
     hooks: markers,
   });
+  el.dataset.samples = String(d.t.length);
+  return {
+    update(e2) {
+      const n = energyData(e2);
+      if (n.series.length !== d.series.length || n.ratios.length !== d.ratios.length) return false;
+      pa.setData([n.t, ...n.series.map((s) => s.values)]);
+      pb.setData([n.t, ...n.ratios.map((s) => s.values)]);
+      el.dataset.samples = String(n.t.length);
+      return true;
+    },
+  };
 }
 
-/** Transverse and lateral deformation (mm) and insertion force (N, right axis), release time marked. */
-export function deformationPlot(el, d, releaseTime) {
+function deformationSeries(d) {
   const series = [
     { label: 'transverse deformation (mm)', values: d.transverse_deformation_mm || [], scale: 'mm' },
     { label: 'lateral deformation (mm)', values: d.lateral_deformation_mm || [], scale: 'mm' },
   ];
   if (d.insertion_force_n) series.push({ label: 'insertion force (N)', values: d.insertion_force_n, scale: 'N', color: COLORS[3] });
+  return series;
+}
+
+/**
+ * Transverse and lateral deformation (mm) and insertion force (N, right axis), release time
+ * marked. Returns {update(d)}.
+ */
+export function deformationPlot(el, d, releaseTime) {
+  const series = deformationSeries(d);
   const div = el.appendChild(document.createElement('div'));
   div.className = 'plot';
   div.dataset.plot = 'deformation';
-  lineChart(div, {
+  const p = lineChart(div, {
     x: d.t_s || [], xLabel: 't (s)', series, title: 'Transverse colon deformation and insertion force',
     scales: { mm: {}, N: {} }, height: 280,
     axes: [{ scale: 'mm', label: 'deformation (mm)' }, { scale: 'N', side: 1, label: 'force (N)', grid: { show: false } }],
-    hooks: vMarkers([{ x: releaseTime, label: `release ${typeof releaseTime === 'number' ? releaseTime + ' s' : ''}` }]),
+    hooks: vMarkers([{ x: releaseTime, label: `release ${typeof releaseTime === 'number' ? `${releaseTime} s` : ''}` }]),
   });
+  el.dataset.samples = String((d.t_s || []).length);
+  return {
+    update(d2) {
+      const s2 = deformationSeries(d2);
+      if (s2.length !== series.length) return false;
+      p.setData([d2.t_s || [], ...s2.map((s) => s.values)]);
+      el.dataset.samples = String((d2.t_s || []).length);
+      return true;
+    },
+  };
 }

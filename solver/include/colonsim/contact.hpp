@@ -71,10 +71,13 @@ PairForces pair_forces(const std::array<Eigen::Vector3d, 5>& x,
                        const std::array<Eigen::Vector3d, 5>& v, const std::array<double, 5>& m,
                        const Params& p);
 
-/// Rod-vs-wall contact as a force contributor (kContact). Broad phase: a uniform spatial hash
-/// of the rod's inflated segment boxes, queried by every wall triangle (O(n_tri + n_seg)), kept
-/// as a Verlet pair list with skin margin_m: rebuilt when the largest rod displacement plus the
-/// largest wall displacement since the last build exceeds the skin.
+/// Rod-vs-wall contact as a force contributor (kContact). A contact is counted once per pair of
+/// closest features (rod node or segment interior; wall vertex, edge or face): when several
+/// (segment, triangle) pairs resolve to the same features (a capsule against a shared vertex or
+/// edge), only the first is kept, so the penalty does not multiply with the valence. Broad phase: a
+/// uniform spatial hash of the rod's inflated segment boxes, queried by every wall triangle
+/// (O(n_tri + n_seg)), kept as a Verlet pair list with skin margin_m: rebuilt when the largest rod
+/// displacement plus the largest wall displacement since the last build exceeds the skin.
 class RodWallContact : public ForceContributor {
  public:
   /// rod_first/n_rod: global ids of the rod nodes (segments i, i+1); wall_first: global id of
@@ -115,9 +118,10 @@ class RodWallContact : public ForceContributor {
   // Per-item slots (size pairs_).
   std::vector<std::array<Vec3, 5>> fc_, fd_;
   std::vector<double> e_item_, pen_item_, fn_item_, k_item_;
-  std::vector<std::array<double, 5>> w_item_;  ///< |weights| of the closest points per pair
-  std::vector<double> k_node_;                 ///< (n_nodes) N/m, Σ 2 k |w_i| over near pairs
-  std::vector<int> k_touched_;                 ///< nodes with k_node_ != 0
+  std::vector<std::array<long long, 2>> feature_;  ///< (rod feature, wall feature) per pair
+  std::vector<std::array<double, 5>> w_item_;      ///< |weights| of the closest points per pair
+  std::vector<double> k_node_;                     ///< (n_nodes) N/m, Σ 2 k |w_i| over near pairs
+  std::vector<int> k_touched_;                     ///< nodes with k_node_ != 0
   double energy_ = 0.0, normal_force_ = 0.0, max_pen_ = 0.0;
   int active_ = 0;
   long long rebuilds_ = 0;

@@ -4,7 +4,7 @@
 //   Membrane: W_e = A0 t0 W(C), C = F^T F, F = [x1-x0, x2-x0] Dm^-1 (3x2), Dm the reference
 //             edge matrix in the element's reference tangent frame.
 //   Bending:  W_h = k_h (theta - theta0)^2 per interior edge, theta the dihedral angle,
-//             k_h = s_b D |e0|^2 / (A0_1 + A0_2), D = E t^3 / (12 (1 - nu^2)) (Grinspun et al.,
+//             k_h = s_b D |e0|^2 / (2 (A0_1 + A0_2)), D = E t^3 / (12 (1 - nu^2)) (Grinspun et al.,
 //             "Discrete Shells", SCA 2003; calibration in docs/solver.md).
 #include <array>
 #include <cstddef>

@@ -274,6 +274,7 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
     fn_item_.resize(n);
     k_item_.resize(n);
     w_item_.resize(n);
+    feature_.resize(n);
     k_node_.resize(ctx.nodes->size(), 0.0);
     built_ = true;
     ++rebuilds_;
@@ -305,10 +306,45 @@ void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::siz
     // shrinks just before contact starts.
     k_item_[q] = pf.gap_m < 0.1 * p_.margin_m ? 2.0 * p_.stiffness_n_m : 0.0;
     w_item_[q] = {1 - pf.s, pf.s, pf.w[0], pf.w[1], pf.w[2]};
+    // Closest features: rod node id (s at an end) or −(segment + 1); wall vertex id, edge
+    // (a, b) or −(triangle + 1), made unique by ranges.
+    const long long big = 1LL << 31;
+    long long fr = -(static_cast<long long>(s) + 1);
+    if (pf.s <= 0.0)
+      fr = id[0];
+    else if (pf.s >= 1.0)
+      fr = id[1];
+    int nz = 0, a = -1, b = -1;
+    for (int k = 0; k < 3; ++k) {
+      if (pf.w[k] > 0.0) {
+        ++nz;
+        (a < 0 ? a : b) = id[2 + k];
+      }
+    }
+    long long fw = -(static_cast<long long>(t) + 1);
+    if (nz == 1)
+      fw = a;
+    else if (nz == 2)
+      fw = big + std::min(a, b) * big + std::max(a, b);
+    feature_[q] = {fr, fw};
   }
 }
 
 Result<Ok> RodWallContact::finish(const StepContext& /*ctx*/) {
+  // Keep one pair per (rod feature, wall feature) among the active or near pairs.
+  std::vector<std::pair<std::array<long long, 2>, std::size_t>> keys;
+  for (std::size_t q = 0; q < pairs_.size(); ++q) {
+    if (k_item_[q] > 0.0) keys.push_back({feature_[q], q});
+  }
+  std::sort(keys.begin(), keys.end());
+  for (std::size_t i = 1; i < keys.size(); ++i) {
+    if (keys[i].first == keys[i - 1].first) {
+      const std::size_t q = keys[i].second;
+      for (auto& f : fc_[q]) f.setZero();
+      for (auto& f : fd_[q]) f.setZero();
+      e_item_[q] = pen_item_[q] = fn_item_[q] = k_item_[q] = 0.0;
+    }
+  }
   energy_ = normal_force_ = max_pen_ = 0.0;
   active_ = 0;
   for (int i : k_touched_) k_node_[i] = 0.0;

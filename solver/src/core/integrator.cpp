@@ -211,7 +211,9 @@ Result<Ok> Integrator::step() {
       r_[i] = r;
       const Vec3 dx = dtp * vm;  // x(n) - x(n-1)
       acc[nd.body[i]] += 0.5 * m * vm.dot(vp);
-      acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + 0.5 * (r_prev_[i] + r).dot(dx);
+      // Loads: trapezoidal rule over [x(n-1), x(n)]. Reactions may be impulsive: exact discrete
+      // work r(n) . (v(n-1/2) + v(n+1/2)) h / 2 of the central-difference update.
+      acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + (0.5 * h) * r.dot(vm + vp);
       acc[nb + 1] -= 0.5 * (fdis_prev_[i] + fdis).dot(dx);
       fext_prev_[i] = fext_[i];
       fdis_prev_[i] = fdis;

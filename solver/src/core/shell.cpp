@@ -14,10 +14,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-double wrap_angle(double a) {
-  while (a > kPi) a -= 2.0 * kPi;
-  while (a <= -kPi) a += 2.0 * kPi;
-  return a;
+double wrap_angle(double a) {  // into [-pi, pi]
+  return std::isfinite(a) ? std::remainder(a, 2.0 * kPi) : a;
 }
 
 double sym2_max_eig(double a, double b, double c) {  // [[a, c], [c, b]]
@@ -160,7 +158,7 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
       const double el2 = (X[h.n[1]] - X[h.n[0]]).squaredNorm();
       const double a1 = 0.5 * (X[h.n[1]] - X[h.n[0]]).cross(X[h.n[2]] - X[h.n[0]]).norm();
       const double a2 = 0.5 * (X[h.n[1]] - X[h.n[0]]).cross(X[h.n[3]] - X[h.n[0]]).norm();
-      h.k = params.bending_scale * sb->d_plate_ * el2 / (a1 + a2);
+      h.k = 0.5 * params.bending_scale * sb->d_plate_ * el2 / (a1 + a2);
       Vec3 g[4];
       if (!dihedral(X[h.n[0]], X[h.n[1]], X[h.n[2]], X[h.n[3]], h.theta0, g))
         return Error{"invalid_model", "degenerate hinge in shell mesh"};
@@ -204,7 +202,7 @@ void ShellBody::compute(const StepContext& ctx, std::size_t begin, std::size_t e
   for (std::size_t i = std::max(begin, ne); i < end; ++i) {
     const std::size_t h = i - ne;
     const HingeRef& r = hinge_[h];
-    double th;
+    double th = r.theta0;
     Vec3 g[4];
     const bool ok = dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
     const double dth = wrap_angle(th - r.theta0);
@@ -275,7 +273,7 @@ void ShellBody::element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f
 
 double ShellBody::hinge_energy(std::size_t h, const std::vector<Vec3>& x) const {
   const HingeRef& r = hinge_[h];
-  double th = 0;
+  double th = r.theta0;
   Vec3 g[4];
   dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
   const double d = wrap_angle(th - r.theta0);
@@ -284,7 +282,7 @@ double ShellBody::hinge_energy(std::size_t h, const std::vector<Vec3>& x) const 
 
 void ShellBody::hinge_forces(std::size_t h, const std::vector<Vec3>& x, Vec3 f[4]) const {
   const HingeRef& r = hinge_[h];
-  double th = 0;
+  double th = r.theta0;
   Vec3 g[4];
   dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
   const double c = -2.0 * r.k * wrap_angle(th - r.theta0);

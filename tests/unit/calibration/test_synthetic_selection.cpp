@@ -2,6 +2,7 @@
 // must name the effect that generated the data, and "none" for a clean set. Noise (1–3 % of the
 // peak stress), rates, modes and protocols vary from case to case.
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 
 #include <gtest/gtest.h>
@@ -14,6 +15,12 @@ namespace syn = colonsim::calibration::synthetic;
 using cal::Mode;
 
 namespace {
+
+/// COLONSIM_SYNTH_SEED shifts every seed, to explore robustness by hand (default 0).
+uint64_t seed(uint64_t s) {
+  const char* e = std::getenv("COLONSIM_SYNTH_SEED");
+  return s + (e ? std::strtoull(e, nullptr, 10) : 0u);
+}
 
 std::string run(const std::vector<cal::TestData>& tests, const std::string& label) {
   cal::Options o;
@@ -43,7 +50,7 @@ cal::Model with(const std::string& effect, const std::function<void(cal::Model&)
 }  // namespace
 
 TEST(SyntheticSelection, CleanSetsGiveNone) {
-  syn::Rng rng(11);
+  syn::Rng rng(seed(11));
   const cal::Model m = syn::he2019();
   // A: one load-unload cycle in time, 1 % noise.
   syn::Protocol a;
@@ -68,7 +75,7 @@ TEST(SyntheticSelection, CleanSetsGiveNone) {
 }
 
 TEST(SyntheticSelection, ViscoelasticIsNamed) {
-  syn::Rng rng(21);
+  syn::Rng rng(seed(21));
   const auto m = with("viscoelastic", [](cal::Model& x) {
     x.prony_g = {0.3, 0.2};
     x.prony_tau_s = {2.0, 30.0};
@@ -94,7 +101,7 @@ TEST(SyntheticSelection, ViscoelasticIsNamed) {
 }
 
 TEST(SyntheticSelection, StrainStiffeningIsNamed) {
-  syn::Rng rng(31);
+  syn::Rng rng(seed(31));
   const auto m = with("strain_stiffening", [](cal::Model& x) {
     x.k1_pa = 5e3;
     x.k2 = 3.0;
@@ -117,7 +124,7 @@ TEST(SyntheticSelection, StrainStiffeningIsNamed) {
 }
 
 TEST(SyntheticSelection, MullinsIsNamed) {
-  syn::Rng rng(41);
+  syn::Rng rng(seed(41));
   const auto m = with("mullins", [](cal::Model& x) {
     x.mullins_r = 1.5;
     x.mullins_m_pa = 20e3;
@@ -140,7 +147,7 @@ TEST(SyntheticSelection, MullinsIsNamed) {
 }
 
 TEST(SyntheticSelection, AnisotropyIsNamed) {
-  syn::Rng rng(51);
+  syn::Rng rng(seed(51));
   const auto m = with("anisotropy", [](cal::Model& x) {
     x.k1_pa = 100e3;
     x.k2 = 2.0;
@@ -169,7 +176,7 @@ TEST(SyntheticSelection, AnisotropyIsNamed) {
 }
 
 TEST(SyntheticSelection, SlackIsNamed) {
-  syn::Rng rng(61);
+  syn::Rng rng(seed(61));
   const auto m = with("slack", [](cal::Model& x) { x.slack_stretch = 1.10; });
   syn::Protocol p;
   p.ramp(1.6, 0.05, 0.2);
@@ -186,7 +193,7 @@ TEST(SyntheticSelection, SlackIsNamed) {
 }
 
 TEST(SyntheticSelection, ComplianceIsNamed) {
-  syn::Rng rng(71);
+  syn::Rng rng(seed(71));
   const auto m = with("compliance", [](cal::Model& x) { x.series_modulus_pa = 1.5e6; });
   syn::Protocol p;
   p.ramp(1.8, 0.05, 0.2);
@@ -200,4 +207,39 @@ TEST(SyntheticSelection, ComplianceIsNamed) {
                  syn::make_test("ps", Mode::pure_shear, "", p2, m2, 0.02, rng, false)},
                 "compliance uni+shear"),
             "compliance");
+}
+
+TEST(SyntheticSelection, ElasticEffectsUnderLoadHistoriesAreNotMistakenForHistoryEffects) {
+  syn::Rng rng(seed(81));
+  // Elastic stiffening under a load-unload cycle in time: viscoelastic and mullins are nominated
+  // by the history, but cannot explain a residual without hysteresis.
+  const auto m = with("strain_stiffening", [](cal::Model& x) {
+    x.k1_pa = 8e3;
+    x.k2 = 4.0;
+  });
+  syn::Protocol p;
+  p.ramp(1.65, 0.02, 0.5).ramp(1.0, 0.02, 0.5);
+  EXPECT_EQ(run({syn::make_test("cycle", Mode::uniaxial, "", p, m, 0.015, rng)}, "stiffening cycle"),
+            "strain_stiffening");
+  // Slack under a cycle with a hold.
+  const auto s = with("slack", [](cal::Model& x) { x.slack_stretch = 1.12; });
+  syn::Protocol q;
+  q.ramp(1.6, 0.02, 0.5).hold(30, 1.0).ramp(1.0, 0.02, 0.5);
+  EXPECT_EQ(run({syn::make_test("cycle", Mode::uniaxial, "", q, s, 0.01, rng)}, "slack cycle+hold"),
+            "slack");
+  // One relaxation test alone names viscoelastic.
+  const auto v = with("viscoelastic", [](cal::Model& x) {
+    x.prony_g = {0.35, 0.25};
+    x.prony_tau_s = {3.0, 40.0};
+  });
+  syn::Protocol r;
+  r.ramp(1.45, 0.1, 0.1).hold(200, 1.0);
+  EXPECT_EQ(run({syn::make_test("relax", Mode::uniaxial, "", r, v, 0.02, rng)}, "visco one relax"),
+            "viscoelastic");
+  // A clean equibiaxial cycle with a hold at 5 % noise stays "none".
+  syn::Protocol c;
+  c.ramp(1.3, 0.01, 1.0).hold(50, 1.0).ramp(1.0, 0.01, 1.0);
+  EXPECT_EQ(run({syn::make_test("clean", Mode::equibiaxial, "", c, syn::he2019(), 0.05, rng)},
+                "clean biax 5%"),
+            "none");
 }

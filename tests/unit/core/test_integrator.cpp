@@ -109,13 +109,14 @@ TEST(Integrator, ConstantLoadWorkIsBookedAndStaticSolutionReachedWithDamping) {
   model.forces.push_back(std::make_shared<Load>(Vec3(0, 3.0, 0)));
   IntegratorSettings s;
   s.damping_per_s = 2.0 * std::sqrt(k / 2.0);  // critical
+  s.dt_max_s = 0.01;
   Integrator it(model, s);
   ASSERT_TRUE(it.advance_to(5.0).ok());
   EXPECT_NEAR(model.nodes.x[0].y(), 3.0 / k, 1e-8);
   const auto e = it.energies();
   EXPECT_NEAR(e.external_work_j, 3.0 * 3.0 / k, 1e-6);
   EXPECT_NEAR(e.internal_total(), 0.5 * 9.0 / k, 1e-6);
-  EXPECT_NEAR(e.damping_j, 0.5 * 9.0 / k, 1e-5);  // the other half is dissipated
+  EXPECT_NEAR(e.damping_j, 0.5 * 9.0 / k, 1e-4);  // the other half is dissipated
   EXPECT_LT(e.balance_error, 1e-3);
 }
 

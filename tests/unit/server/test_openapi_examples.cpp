@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "colonsim/jobs/calibration_io.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/study.hpp"
 
@@ -24,6 +25,7 @@ json load(const std::string& rel) {
 std::vector<FieldError> validate(const std::string& path, const json& body) {
   if (path == "/jobs") return parse_job_spec(body).errors;
   if (path == "/studies") return parse_study_request(body).errors;
+  if (path == "/calibrations") return parse_calibration_request(body).errors;
   ADD_FAILURE() << "no validator for " << path;
   return {};
 }
@@ -41,7 +43,8 @@ TEST(OpenApi, EveryRequestExampleIsAccepted) {
   int n = 0;
   for (const auto& [path, item] : doc["paths"].items()) {
     for (const auto& [method, op] : item.items()) {
-      if (!op.contains("requestBody")) continue;
+      // A prediction protocol is validated against a finished report (integration test).
+      if (!op.contains("requestBody") || path.find("predict") != std::string::npos) continue;
       const json& media = op["requestBody"]["content"]["application/json"];
       ASSERT_TRUE(media.contains("examples")) << path;
       for (const auto& [name, ex] : media["examples"].items()) {
@@ -51,14 +54,17 @@ TEST(OpenApi, EveryRequestExampleIsAccepted) {
       }
     }
   }
-  for (const char* schema : {"JobSpec", "StudyRequest"}) {
+  for (const auto& [schema, path] :
+       std::vector<std::pair<std::string, std::string>>{{"JobSpec", "/jobs"},
+                                                        {"StudyRequest", "/studies"},
+                                                        {"CalibrationRequest", "/calibrations"}}) {
     for (const auto& ex : doc["components"]["schemas"][schema]["examples"]) {
-      const auto errors = validate(std::string(schema) == "JobSpec" ? "/jobs" : "/studies", ex);
+      const auto errors = validate(path, ex);
       EXPECT_TRUE(errors.empty()) << schema << ": " << dump_errors(errors);
       ++n;
     }
   }
-  EXPECT_GE(n, 9);
+  EXPECT_GE(n, 12);
 }
 
 TEST(OpenApi, EveryInvalidExampleIsRejectedWithItsPointer) {

@@ -98,7 +98,8 @@ export async function renderCalibration(main, id) {
         h('td', {}, k.effect === rep.selected_effect ? h('strong', {}, `${k.effect} (selected)`) : k.effect),
         h('td', { class: 'num' }, fmt(k.rmse_pa, 1)), h('td', { class: 'num' }, fmt(k.aic, 1)), h('td', { class: 'num' }, fmt(k.delta_aic, 1)),
         h('td', { class: 'num' }, fmt(k.held_out_rmse_pa, 1)),
-        h('td', {}, k.accepted === undefined ? '' : `${k.accepted ? 'accepted' : 'rejected'}${k.reason ? `: ${k.reason}` : ''}`))))))
+        h('td', {}, k.accepted === undefined ? '' : h('strong', {}, k.accepted ? 'accepted' : 'rejected'),
+          k.reason ? h('details', {}, h('summary', {}, 'why'), h('small', {}, k.reason)) : null))))))
       : h('p', { class: 'muted' }, 'No effects were tried.'));
 
     const el = plotCard.querySelector('[data-testid=calibration-plot]');

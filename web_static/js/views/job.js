@@ -56,41 +56,77 @@ export async function renderJob(main, id) {
     h('p', { class: 'muted' }, specLine(job.spec)), prog, err,
     h('details', {}, h('summary', {}, 'Full spec'), h('pre', { style: 'overflow:auto' }, JSON.stringify(job.spec, null, 2))));
 
-  let loaded = false;
+  const release = job.spec?.release_time_s;
+  const ep = energy.querySelector('[data-testid=energy-plot]');
+  const dp = deform.querySelector('[data-testid=deformation-plot]');
+  let plots = null;      // {energy, deformation} updaters once drawn
+  let seriesBusy = false;
+  let liveTimer = null;
+  onCleanup(() => clearTimeout(liveTimer));
+
+  /** Draws (or extends) both plots from the stored series; partial while the job runs. */
+  async function loadSeries(final) {
+    if (seriesBusy) return;
+    seriesBusy = true;
+    try {
+      const [en, de] = await Promise.allSettled([api.jobPart(id, 'energies'), api.jobPart(id, 'deformation')]);
+      if (!view.alive) return;
+      const ok = en.status === 'fulfilled' && de.status === 'fulfilled';
+      const n = ok ? (de.value.t_s || []).length : 0;
+      if (ok && n >= 2) {
+        if (!plots || !plots.energy.update(en.value) || !plots.deformation.update(de.value)) {
+          ep.replaceChildren();
+          dp.replaceChildren();
+          plots = { energy: energyPlot(ep, en.value, release), deformation: deformationPlot(dp, de.value, release) };
+        }
+        ep.dataset.complete = dp.dataset.complete = String(Boolean(final));
+      } else if (final && !plots) {
+        const why = (r) => (r.status === 'rejected' ? r.reason.message : 'fewer than two samples');
+        ep.replaceChildren(h('p', { class: 'form-error' }, `Energies unavailable: ${why(en)}`));
+        dp.replaceChildren(h('p', { class: 'form-error' }, `Deformation unavailable: ${why(de)}`));
+      }
+    } finally {
+      seriesBusy = false;
+    }
+  }
+
+  function live() {
+    if (!view.alive || !ACTIVE.has(job.state)) return;
+    if (job.state === 'running') loadSeries(false);
+    liveTimer = setTimeout(live, 2000);
+  }
+
+  let finished = false;
   function update(upd) {
     Object.assign(job, upd);
     badge.replaceChildren(stateBadge(job.state));
     setProgress(prog, job);
     cancel.hidden = !ACTIVE.has(job.state);
-    if (job.state === 'failed' && job.error) {
-      err.replaceChildren(h('div', { class: 'error-box' }, `Failed: ${job.error.code || ''} ${job.error.message || ''}`));
+    if ((job.state === 'failed' || job.state === 'cancelled') && job.error) {
+      err.replaceChildren(h('div', { class: 'error-box' }, `${job.state === 'failed' ? 'Failed' : 'Cancelled'}: ${job.error.code || ''} ${job.error.message || ''}`));
     }
-    if (job.state === 'succeeded' && !loaded) { loaded = true; loadResults(); }
+    if (!ACTIVE.has(job.state) && job.state && !finished) { finished = true; loadFinal(); }
   }
 
-  async function loadResults() {
-    const release = job.spec?.release_time_s;
-    const [res, en, de] = await Promise.allSettled([api.jobPart(id, 'result'), api.jobPart(id, 'energies'), api.jobPart(id, 'deformation')]);
+  async function loadFinal() {
+    clearTimeout(liveTimer);
+    if (job.state !== 'succeeded') {
+      summary.replaceChildren(h('h2', { id: 'summary-title' }, 'Result summary'),
+        h('p', { class: 'muted' }, `No result: the job ${job.state}. The plots show the series up to its end.`));
+      await loadSeries(true);
+      return;
+    }
+    const [res] = await Promise.allSettled([api.jobPart(id, 'result'), loadSeries(true)]);
     if (!view.alive) return;
     if (res.status === 'fulfilled') renderSummary(summary, res.value);
     else summary.append(h('p', { class: 'form-error' }, `Result unavailable: ${res.reason.message}`));
-    const ep = energy.querySelector('[data-testid=energy-plot]');
-    if (en.status === 'fulfilled') energyPlot(ep, en.value, release);
-    else ep.append(h('p', { class: 'form-error' }, `Energies unavailable: ${en.reason.message}`));
-    const dp = deform.querySelector('[data-testid=deformation-plot]');
-    if (de.status === 'fulfilled') deformationPlot(dp, de.value, release);
-    else dp.append(h('p', { class: 'form-error' }, `Deformation unavailable: ${de.reason.message}`));
     render3d(view3dCard, id, view);
   }
 
   if (ACTIVE.has(job.state)) {
-    const stop = api.followJob(id, async (upd) => {
-      update(upd);
-      if (upd.state && !ACTIVE.has(upd.state)) {
-        try { update(await api.getJob(id)); } catch { /* keep what the stream said */ }
-      }
-    });
+    const stop = api.followJob(id, update);  // the final event carries state and error
     onCleanup(stop);
+    live();
   }
   update({});
 }

@@ -1,0 +1,103 @@
+// Calibrations through the daemon: queued as jobs of kind "calibration", the report served at
+// /calibrations/{id}, predictions from it, and its material usable by a job. Data: Treloar 1944,
+// 20 °C uniaxial (../shared/data/measured/treloar1944), fitted with the base model alone.
+#include "integration/daemon.hpp"
+
+using namespace colonsim::testing;
+
+namespace {
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+json treloar_request() {
+  const std::string csv = read_text(fs::path(COLONSIM_SHARED_DIR) /
+                                    "data/measured/treloar1944/treloar1944_20C_uniaxial.csv");
+  return {{"tests",
+           {{{"name", "treloar-uniaxial"},
+             {"mode", "uniaxial"},
+             {"csv", csv},
+             {"columns",
+              {{"stretch", "stretch"}, {"stress", "nominal_stress_MPa(=kgf/cm2*0.0980665)"}}},
+             {"units", {{"stress", "MPa"}}}}}},
+          {"base_model", "mooney-rivlin-3"},
+          {"effects", json::array()}};
+}
+
+}  // namespace
+
+TEST(Calibrations, QueuedCalibrationGivesAReportPredictionsAndAMaterial) {
+  const fs::path dir = make_temp_dir("calib");
+  Daemon d(dir, {"--fake-runner"});
+  ASSERT_TRUE(d.start()) << d.log();
+  auto [st, c] = d.post("/api/v1/calibrations", treloar_request().dump());
+  ASSERT_EQ(st, 202) << c.dump();
+  const std::string id = c["id"];
+  EXPECT_EQ(c["kind"], "calibration");
+  json rep;
+  for (int i = 0; i < 6000; ++i) {
+    rep = d.get("/api/v1/calibrations/" + id).second;
+    const std::string s = rep.value("state", "");
+    if (s == "succeeded" || s == "failed" || s == "cancelled") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_EQ(rep.value("state", ""), "succeeded") << rep.dump() << d.log();
+  for (const char* k : {"base", "candidates", "selected_effect", "material"})
+    EXPECT_TRUE(rep.contains(k)) << k;
+  EXPECT_EQ(rep["material_name"], "calibration:" + id);
+
+  auto [ps, pred] = d.post("/api/v1/calibrations/" + id + "/predict",
+                           R"({"mode": "uniaxial", "t_s": [0, 1, 2], "stretch": [1.0, 1.5, 2.0]})");
+  ASSERT_EQ(ps, 200) << pred.dump();
+  ASSERT_EQ(pred["nominal_stress_pa"].size(), 3u);
+  EXPECT_NEAR(pred["nominal_stress_pa"][0].get<double>(), 0.0, 1e-6);  // no stress at stretch 1
+  EXPECT_GT(pred["nominal_stress_pa"][2].get<double>(), pred["nominal_stress_pa"][1].get<double>());
+
+  auto [bs, bad] = d.post("/api/v1/calibrations/" + id + "/predict", R"({"mode": "twisting"})");
+  EXPECT_EQ(bs, 422);
+  EXPECT_TRUE(has_pointer(bad, "/mode")) << bad.dump();
+
+  // The calibrated material is a job material; an unknown calibration is not.
+  auto [js, job] = d.post("/api/v1/jobs", json{{"scope", "UTC"},
+                                               {"beta_deg", 0},
+                                               {"material", "calibration:" + id},
+                                               {"end_time_s", 0.05}}
+                                              .dump());
+  EXPECT_EQ(js, 202) << job.dump();
+  EXPECT_EQ(d.wait_terminal(job.value("id", "0")).value("state", ""), "succeeded");
+  auto [us, unk] =
+      d.post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0, "material": "calibration:999"})");
+  EXPECT_EQ(us, 422);
+  EXPECT_TRUE(has_pointer(unk, "/material"));
+  EXPECT_EQ(d.stop(SIGINT), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Calibrations, BadRequestsAre4xxProblems) {
+  const fs::path dir = make_temp_dir("calib-bad");
+  Daemon d(dir, {"--fake-runner"});
+  ASSERT_TRUE(d.start()) << d.log();
+  auto [s1, j1] = d.post("/api/v1/calibrations", "{}");
+  EXPECT_EQ(s1, 422);
+  EXPECT_TRUE(has_pointer(j1, "/tests")) << j1.dump();
+  auto [s2, j2] = d.post("/api/v1/calibrations", "{");
+  EXPECT_EQ(s2, 400);
+  EXPECT_TRUE(is_problem(j2, 400));
+  EXPECT_EQ(d.get("/api/v1/calibrations/12345").first, 404);
+  auto [s3, j3] = d.post("/api/v1/calibrations/12345/predict", R"({"mode": "uniaxial"})");
+  EXPECT_EQ(s3, 404);
+  EXPECT_TRUE(is_problem(j3, 404));
+  // A simulation job is not a calibration.
+  auto [s4, j4] =
+      d.post("/api/v1/jobs",
+             R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "end_time_s": 0.05})");
+  ASSERT_EQ(s4, 202);
+  EXPECT_EQ(d.get("/api/v1/calibrations/" + j4["id"].get<std::string>()).first, 404);
+  EXPECT_EQ(d.get("/api/v1/health").first, 200);
+  EXPECT_EQ(d.stop(SIGINT), 0);
+  fs::remove_all(dir);
+}
