@@ -3,24 +3,25 @@
 # run. Prints the load client's JSON (errors target 0, p99 target < 10 ms) plus machine/commit.
 # Usage: bench/load/run.sh [path/to/colonsim] [--real]
 #   --real   run the two jobs with the solver (coarse mesh) instead of `serve --fake-runner`
-# Env: CLIENTS (50), SECONDS (30).
+# Env: CLIENTS (50), DURATION_S (30).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 BIN="${1:-$ROOT/build/bin/colonsim}"
 REAL=0
 [ "${2:-}" = "--real" ] && REAL=1
 CLIENTS="${CLIENTS:-50}"
-DURATION="${SECONDS_BUDGET:-${SECONDS:-30}}"
+DURATION="${DURATION_S:-30}"
 WORK="$(mktemp -d)"
 cleanup() { [ -n "${PID:-}" ] && kill -INT "$PID" 2>/dev/null && wait "$PID" 2>/dev/null; rm -rf "$WORK"; }
 trap cleanup EXIT
 g++ -std=c++20 -O2 -DCPPHTTPLIB_OPENSSL_SUPPORT -DCPPHTTPLIB_ZLIB_SUPPORT -DCPPHTTPLIB_BROTLI_SUPPORT \
   -o "$WORK/load_client" "$ROOT/bench/load/load_client.cpp" -lcpp-httplib -lpthread
-ARGS=(serve --host 127.0.0.1 --port 0 --port-file "$WORK/port" --db "$WORK/jobs.db" --workers 2 --log-level warn)
+ARGS=(--log-level warn serve --host 127.0.0.1 --port 0 --port-file "$WORK/port" --db "$WORK/jobs.db" --workers 2)
 [ "$REAL" = 0 ] && ARGS+=(--fake-runner)
 "$BIN" "${ARGS[@]}" 2>"$WORK/daemon.log" &
 PID=$!
 for _ in $(seq 100); do [ -s "$WORK/port" ] && break; sleep 0.1; done
+if [ ! -s "$WORK/port" ]; then cat "$WORK/daemon.log" >&2; exit 1; fi
 PORT="$(cat "$WORK/port")"
 if [ "$REAL" = 0 ]; then
   BODY='{"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 60}'

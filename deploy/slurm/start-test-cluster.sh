@@ -126,7 +126,7 @@ fi
 # --- daemons --------------------------------------------------------------------------------
 if ! alive "$DIR/slurmctld.pid"; then
   log "starting slurmctld"
-  slurmctld -f "$DIR/slurm.conf" -i # -i: ignore stale state from an earlier run of this dir
+  slurmctld -f "$DIR/slurm.conf" -i # -i: do not stop on unreadable state files of an earlier run
 fi
 if ! alive "$DIR/slurmd.pid"; then
   log "starting slurmd"

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/slurm_batch.hpp"
 #include "colonsim/jobs/spec.hpp"
@@ -254,14 +255,26 @@ class SlurmExecutor final : public Executor {
   void submit(const Lease& lease) {
     const auto rec = store_.get(lease.id);
     if (!rec) return;
-    // A job claimed again after a daemon restart may still have its earlier Slurm job alive.
-    if (!rec->executor_ref.empty()) scancel(rec->executor_ref);
+    // A job claimed again (after a daemon restart or a lost lease) may still have the Slurm job
+    // of an earlier attempt alive: the ids are in WORK/job-<id>/a*/slurm_job_id.
+    cancel_earlier_attempts(lease.id);
 
-    const auto parsed = parse_job_spec(rec->spec);
+    const auto parsed = parse_job_spec(rec->spec, make_calibration_resolver(store_));
     if (!parsed.ok()) {
       const auto& e = parsed.errors.front();
       store_.finish_failed(lease, "invalid_spec", e.pointer + ": " + e.message);
       return;
+    }
+    // `colonsim run` has no database: a calibration:<id> material goes to it as parameters.
+    nlohmann::json spec_file = rec->spec;
+    if (spec_file.contains("material") && spec_file["material"].is_string() &&
+        spec_file["material"].get<std::string>().rfind("calibration:", 0) == 0) {
+      const auto& m = parsed.spec.material;
+      spec_file["material"] = {{"model", m.model},
+                               {"c10_pa", m.c10_pa},
+                               {"c01_pa", m.c01_pa},
+                               {"c11_pa", m.c11_pa},
+                               {"density_kg_m3", m.density_kg_m3}};
     }
     Active a{lease, slurm::attempt_paths(work_dir_, lease.id, lease.attempt),
              "",    slurm::ProgressTail({}),
@@ -272,7 +285,7 @@ class SlurmExecutor final : public Executor {
     fs::remove_all(a.paths.dir, ec);
     fs::create_directories(a.paths.out, ec);
     const slurm::ScriptOptions so{binary_, threads_, progress_flag_, run_args_};
-    if (ec || !write_text(a.paths.spec, rec->spec.dump(2) + "\n") ||
+    if (ec || !write_text(a.paths.spec, spec_file.dump(2) + "\n") ||
         !write_text(a.paths.script, slurm::batch_script(a.paths, so))) {
       store_.finish_failed(lease, "slurm_submit_failed",
                            "cannot write to the work directory " + a.paths.dir.string());
@@ -307,6 +320,18 @@ class SlurmExecutor final : public Executor {
     store_.set_executor_ref(lease, id);
     spdlog::info("slurm executor: job {} attempt {} is Slurm job {}", lease.id, lease.attempt, id);
     active_.emplace(lease.id, std::move(a));
+  }
+
+  void cancel_earlier_attempts(JobId id) {
+    std::error_code ec;
+    const fs::path job_dir = work_dir_ / ("job-" + std::to_string(id));
+    for (fs::directory_iterator it(job_dir, ec), end; !ec && it != end; it.increment(ec)) {
+      std::ifstream in(it->path() / "slurm_job_id");
+      std::string sid;
+      if (in >> sid && !sid.empty() && std::all_of(sid.begin(), sid.end(), ::isdigit)) {
+        slurm::run_command({"scancel", "--quiet", sid}, kCommandTimeoutS);
+      }
+    }
   }
 
   void scancel(const std::string& slurm_id) {

@@ -180,6 +180,7 @@ struct ApiServer::Impl {
     const int n_threads = std::max(2, cfg.http_threads);
     http.new_task_queue = [n_threads] { return new httplib::ThreadPool(n_threads); };
     http.set_payload_max_length(cfg.payload_max_bytes);
+    http.set_tcp_nodelay(true);  // headers and body go out in separate writes: no Nagle delay
     http.set_read_timeout(cfg.io_timeout_s, 0);
     http.set_write_timeout(cfg.io_timeout_s, 0);
     http.set_keep_alive_timeout(cfg.keep_alive_s);

@@ -66,14 +66,16 @@ void print_summary(const nlohmann::json& r) {
 }  // namespace
 
 void add_calibrate(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("calibrate", "Calibrate the tissue model, or predict from a report");
+  auto* cmd =
+      app.add_subcommand("calibrate", "Calibrate the tissue model, or predict from a report");
   auto request = std::make_shared<std::string>();
   auto report = std::make_shared<std::string>();
   auto protocol = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   auto* req_opt = cmd->add_option("--request", *request, "Calibration request JSON file");
   auto* pred_opt = cmd->add_option("--predict", *report, "A calibration report JSON file");
-  auto* prot_opt = cmd->add_option("--protocol", *protocol, "Protocol {mode, t_s, stretch} JSON file");
+  auto* prot_opt =
+      cmd->add_option("--protocol", *protocol, "Protocol {mode, t_s, stretch} JSON file");
   cmd->add_flag("--json", *json, "Print JSON on stdout");
   req_opt->excludes(pred_opt);
   pred_opt->needs(prot_opt);
@@ -125,8 +127,10 @@ void add_calibrate(CLI::App& app, Action& action) {
                      r.error().message.c_str());
         return r.error().code == "invalid_model" ? kExitBadInput : kExitFailure;
       }
-      if (*json) std::cout << r.value().dump(2) << "\n";
-      else print_summary(r.value());
+      if (*json)
+        std::cout << r.value().dump(2) << "\n";
+      else
+        print_summary(r.value());
       return kExitOk;
     };
   });

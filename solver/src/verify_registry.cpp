@@ -8,10 +8,14 @@ namespace colonsim {
 // Each module's suite. Declared here, defined in the module's own verify_*.cpp.
 // Add a module by adding one line to the list below.
 std::vector<VerifyCase> verify_calibration();
+std::vector<VerifyCase> verify_shell();
+std::vector<VerifyCase> verify_rod();
 
 const std::vector<VerifySuite>& verify_suites() {
   static const std::vector<VerifySuite> kSuites = {
       {"calibration", verify_calibration},
+      {"shell", verify_shell},
+      {"rod", verify_rod},
   };
   return kSuites;
 }

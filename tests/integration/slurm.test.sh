@@ -16,6 +16,8 @@
 # 3. Lost job: a job whose Slurm job vanishes without a status file (scancel behind the
 #    daemon's back, as a node failure would) is requeued and ends on its second attempt like
 #    the same job run locally.
+# 5. Shutdown: SIGINT with a job still PENDING in Slurm scancels it and puts the job back in the
+#    queue; a daemon restarted on the same database resubmits it, and it ends as it should.
 # Every wait is bounded; the cluster and the daemons are stopped by PID on exit.
 set -euo pipefail
 
@@ -23,7 +25,7 @@ BIN="$(realpath "${1:?usage: slurm.test.sh path/to/colonsim}")"
 HERE="$(cd "$(dirname "$0")" && pwd)"
 ROOT="$(cd "$HERE/../.." && pwd)"
 [ "$(id -u)" -eq 0 ] || { echo "FAIL: slurm.test.sh must run as root (slurmd, munged)"; exit 1; }
-for t in curl jq; do command -v "$t" >/dev/null || { echo "FAIL: needs $t"; exit 1; }; done
+for t in curl jq sqlite3; do command -v "$t" >/dev/null || { echo "FAIL: needs $t"; exit 1; }; done
 
 T="$(mktemp -d /tmp/colonsim-slurm-test.XXXXXX)"
 CLUSTER="$T/cluster"
@@ -118,6 +120,8 @@ slurm_id_of() {  # the Slurm job id of daemon job $1, attempt $2, from the work 
 }
 
 # --- the cluster --------------------------------------------------------------------------
+# A random even port pair, so that daemons left over by a killed earlier run cannot collide.
+export COLONSIM_SLURM_PORT=$((17000 + 2 * (RANDOM % 5000)))
 bash "$ROOT/deploy/slurm/start-test-cluster.sh" "$CLUSTER" >"$T/cluster-start.log" 2>&1 ||
   { cat "$T/cluster-start.log"; fail "the one-node Slurm cluster did not start"; }
 export SLURM_CONF="$CLUSTER/slurm.conf"
@@ -241,6 +245,29 @@ if [ "$FAKE" -eq 1 ] && [ "$PROGRESS" -eq 1 ]; then
 else
   echo "note: progress over Slurm not checked: needs colonsim run --fake-runner and --progress"
 fi
+
+# --- 5. shutdown hands Slurm jobs back; a restart resubmits them -----------------------------
+blocker="$(cd "$T" && sbatch --parsable --job-name blocker --cpus-per-task="$cpus" \
+  --output=/dev/null --wrap 'sleep 600')"
+wait_for 60 "the blocker job to hold the node" blocker_runs
+jid="$(submit "$(tiny UTC 0)")"
+wait_for 60 "job $jid's Slurm job id" slurm_id_of "$jid" 1
+before="$(slurm_id_of "$jid" 1)"
+stop_daemon  # SIGINT; the 5 s grace runs out while the job is PENDING
+slurm_gone() { [ "$(squeue_state "$before")" = CANCELLED ]; }
+wait_for 30 "Slurm job $before to be cancelled by the shutdown" slurm_gone
+state="$(sqlite3 -batch -noheader "$T/slurm.db" "SELECT state FROM jobs WHERE id = $jid")"
+[ "$state" = queued ] || fail "job $jid is '$state' after the shutdown, not queued"
+start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
+  --work-dir "$T/work" "${RUN_OPT[@]}" --executor-opt lost_grace_s=2 \
+  --executor-opt squeue_interval_s=1 --lease-s 6
+resubmitted() { [ -n "$(slurm_id_of "$jid" 1)" ] && [ "$(slurm_id_of "$jid" 1)" != "$before" ]; }
+wait_for 60 "job $jid to be resubmitted after the restart" resubmitted
+scancel "$blocker"
+wait_for 600 "job $jid to end after the restart" terminal "$jid"
+diff -u "$T/local-UTC-0.json" <(outcome "$jid") || fail "job $jid ended differently after restart"
+echo "ok: shutdown cancelled Slurm job $before and requeued job $jid; the restarted daemon" \
+  "resubmitted it as $(slurm_id_of "$jid" 1) and it ended like the local run"
 
 stop_daemon
 echo "slurm.test.sh: all checks passed"

@@ -36,6 +36,8 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
     cursor: { focus: { prox: 16 } },
     hooks: hooks || {},
   };
+  el.setAttribute('role', 'figure');
+  el.setAttribute('aria-label', `${title ? `${title}: ` : ''}${series.map((s) => s.label).join(', ')} against ${xLabel}`);
   const plot = new uPlot(opts, data, el);
   const ro = new ResizeObserver(() => {
     const w = Math.max(280, el.clientWidth);

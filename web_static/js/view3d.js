@@ -69,8 +69,12 @@ function displacement(ref, cur) {
   return d;
 }
 
-/** Creates the viewer in `el`; returns {show(frame)} and a `legend` element to update. */
-export function createViewer(el, mesh, legend) {
+/**
+ * Creates the viewer in `el`; returns {show(frame)}. `legend` shows the time and colour range.
+ * scaleMm: displacement (mm) at the top of the colour map, the same for every frame (e.g. the
+ * run's max_deformation_mm); without it each frame is scaled to its own maximum.
+ */
+export function createViewer(el, mesh, legend, { scaleMm } = {}) {
   const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
   renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
   el.append(renderer.domElement);
@@ -133,17 +137,18 @@ export function createViewer(el, mesh, legend) {
     const cur = frame.colon.length === mesh.colon.x.length ? frame.colon : mesh.colon.x;
     pos.array.set(cur);
     const d = displacement(mesh.colon.x, cur);
-    let max = 0;
-    for (const v of d) max = Math.max(max, v);
+    let frameMax = 0;
+    for (const v of d) frameMax = Math.max(frameMax, v);
+    const max = scaleMm > 0 ? Math.max(scaleMm, frameMax) : frameMax;
     for (let i = 0; i < nc; i++) colour(max > 0 ? d[i] / max : 0, col.array, 3 * i);
     pos.needsUpdate = true;
     col.needsUpdate = true;
     cg.computeVertexNormals();
     const sp = sg.getAttribute('position');
     if (frame.scope.length === sp.array.length) { sp.array.set(frame.scope); sp.needsUpdate = true; }
-    if (legend) legend.textContent = `t = ${typeof frame.t_s === 'number' ? frame.t_s.toFixed(3) : '?'} s · |u| 0 to ${max.toFixed(1)} mm`;
+    if (legend) legend.textContent = `t = ${typeof frame.t_s === 'number' ? frame.t_s.toFixed(3) : '?'} s · max |u| ${frameMax.toFixed(1)} mm · colours 0 to ${max.toFixed(1)} mm`;
     render();
-    return max;
+    return frameMax;
   }
 
   onCleanup(() => { ro.disconnect(); controls.dispose(); renderer.dispose(); cg.dispose(); sg.dispose(); });

@@ -58,18 +58,18 @@ struct TestData {
 ///   slack:     λ = λ_meas / λ0; P = 0 while λ < 1 (a slack specimen carries no compression)
 ///   compliance: λ_meas = λ + P(λ)/K (series grips and machine, K = k L0 / A0)
 struct Model {
-  double c10_pa = 652.01;                                        ///< Pa
-  double c01_pa = 42.8e3;                                        ///< Pa
-  double c11_pa = 219.1e3;                                       ///< Pa
-  std::string effect = "none";                                   ///< an effect name or "none"
-  std::vector<double> prony_g;                                   ///< 1, relaxation fractions
-  std::vector<double> prony_tau_s;                               ///< s, relaxation times
-  double k1_pa = 0.0;                                            ///< Pa, stiffening or fibre
-  double k2 = 0.0;                                               ///< 1, exponent
-  std::string fibre_orientation;                                 ///< anisotropy: fibre tests
-  double mullins_r = 0.0;                                        ///< 1, > 1
-  double mullins_m_pa = 0.0;                                     ///< Pa
-  double slack_stretch = 1.0;                                    ///< 1, λ0
+  double c10_pa = 652.01;                                              ///< Pa
+  double c01_pa = 42.8e3;                                              ///< Pa
+  double c11_pa = 219.1e3;                                             ///< Pa
+  std::string effect = "none";                                         ///< an effect name or "none"
+  std::vector<double> prony_g;                                         ///< 1, relaxation fractions
+  std::vector<double> prony_tau_s;                                     ///< s, relaxation times
+  double k1_pa = 0.0;                                                  ///< Pa, stiffening or fibre
+  double k2 = 0.0;                                                     ///< 1, exponent
+  std::string fibre_orientation;                                       ///< anisotropy: fibre tests
+  double mullins_r = 0.0;                                              ///< 1, > 1
+  double mullins_m_pa = 0.0;                                           ///< Pa
+  double slack_stretch = 1.0;                                          ///< 1, λ0
   double series_modulus_pa = std::numeric_limits<double>::infinity();  ///< Pa, K
 };
 
@@ -108,7 +108,7 @@ struct Options {
   std::vector<std::string> effects;            ///< tried when !auto_effects; empty = base alone
   std::map<std::string, Bound> bounds;         ///< overrides of the default bounds
   std::map<std::string, double> initial;       ///< overrides of the default initial guess
-  bool widen_bounds = true;   ///< an MR3 upper bound the base fit ends on is widened ×10, ≤ ×1e4
+  bool widen_bounds = true;  ///< an MR3 upper bound the base fit ends on is widened ×10, ≤ ×1e4
   std::string loss = "none";  ///< "none", "huber", "cauchy"
   double loss_scale = 0.05;   ///< 1, robust-loss scale as a fraction of the largest |stress|
   int multistart = 4;         ///< starts per fit: the initial guess, then seeded random starts
@@ -118,8 +118,8 @@ struct Options {
 
 /// One fitted parameter.
 struct Param {
-  std::string name;   ///< e.g. "c10_pa"
-  std::string unit;   ///< "Pa", "s" or "1"
+  std::string name;  ///< e.g. "c10_pa"
+  std::string unit;  ///< "Pa", "s" or "1"
   double value = 0.0;
   double std_error = std::numeric_limits<double>::quiet_NaN();  ///< from J^T J covariance
   double lower = 0.0, upper = 0.0;
@@ -130,14 +130,14 @@ struct Param {
 struct FitStats {
   int n_points = 0;
   int n_params = 0;
-  double sse_pa2 = 0.0;   ///< Pa², Σ r²
-  double rmse_pa = 0.0;   ///< Pa, sqrt(SSE/n)
-  double nrmse = 0.0;     ///< 1, RMSE / (max − min of measured stress)
-  double r2 = 0.0;        ///< 1, 1 − SSE/SST
-  double aic = 0.0;       ///< n ln(SSE/n) + 2k
-  double bic = 0.0;       ///< n ln(SSE/n) + k ln n
+  double sse_pa2 = 0.0;  ///< Pa², Σ r²
+  double rmse_pa = 0.0;  ///< Pa, sqrt(SSE/n)
+  double nrmse = 0.0;    ///< 1, RMSE / (max − min of measured stress)
+  double r2 = 0.0;       ///< 1, 1 − SSE/SST
+  double aic = 0.0;      ///< n ln(SSE/n) + 2k
+  double bic = 0.0;      ///< n ln(SSE/n) + k ln n
   double held_out_rmse_pa = std::numeric_limits<double>::quiet_NaN();  ///< Pa, pooled LOTO
-  int iterations = 0;     ///< Ceres iterations of the best start
+  int iterations = 0;  ///< Ceres iterations of the best start
   bool converged = false;
 };
 
@@ -146,24 +146,24 @@ struct Fit {
   std::vector<Param> params;
   FitStats stats;
   Model model;
-  std::vector<std::vector<double>> model_pa;     ///< per test (n_i) Pa, fitted stress
-  std::vector<double> test_rmse_pa;              ///< per test, Pa
-  std::vector<double> held_out_test_rmse_pa;     ///< per test, Pa (empty without LOTO)
+  std::vector<std::vector<double>> model_pa;  ///< per test (n_i) Pa, fitted stress
+  std::vector<double> test_rmse_pa;           ///< per test, Pa
+  std::vector<double> held_out_test_rmse_pa;  ///< per test, Pa (empty without LOTO)
 };
 
 /// Residual statistics of the base fit that nominate the candidates.
 struct Diagnostics {
-  double runs_z = 0.0;              ///< Wald–Wolfowitz runs test z of residual signs (< −2: structure)
-  double lag1_autocorr = 0.0;       ///< 1, pooled within-test lag-1 autocorrelation
-  double corr_strain = 0.0;         ///< 1, Pearson r with (λ − 1)
-  double tail_residual = 0.0;       ///< 1, mean r over the top 20 % of strain / RMSE
-  double toe_residual = 0.0;        ///< 1, mean r over the bottom 20 % of strain / RMSE
-  double corr_strain_rate = 0.0;    ///< 1, Pearson r with dλ/dt (needs time)
-  double load_unload_gap = 0.0;     ///< 1, mean r loading − mean r unloading, / RMSE
-  double corr_below_peak = 0.0;     ///< 1, Pearson r with (λ_max,earlier − λ) on reloading
-  double orientation_eta2 = 0.0;    ///< 1, share of residual variance between orientations
-  double corr_hold_time = 0.0;      ///< 1, Pearson r with time since the stretch stopped changing
-  bool structured = false;          ///< the residual is not white noise
+  double runs_z = 0.0;  ///< Wald–Wolfowitz runs test z of residual signs (< −2: structure)
+  double lag1_autocorr = 0.0;     ///< 1, pooled within-test lag-1 autocorrelation
+  double corr_strain = 0.0;       ///< 1, Pearson r with (λ − 1)
+  double tail_residual = 0.0;     ///< 1, mean r over the top 20 % of strain / RMSE
+  double toe_residual = 0.0;      ///< 1, mean r over the bottom 20 % of strain / RMSE
+  double corr_strain_rate = 0.0;  ///< 1, Pearson r with dλ/dt (needs time)
+  double load_unload_gap = 0.0;   ///< 1, mean r loading − mean r unloading, / RMSE
+  double corr_below_peak = 0.0;   ///< 1, Pearson r with (λ_max,earlier − λ) on reloading
+  double orientation_eta2 = 0.0;  ///< 1, share of residual variance between orientations
+  double corr_hold_time = 0.0;    ///< 1, Pearson r with time since the stretch stopped changing
+  bool structured = false;        ///< the residual is not white noise
   bool has_time = false, has_unloading = false, has_reloading = false, has_holds = false;
   bool multiple_rates = false;
   int n_orientations = 0;
@@ -175,12 +175,12 @@ struct Candidate {
   double delta_aic = 0.0;  ///< candidate − base
   double delta_bic = 0.0;
   double held_out_base_rmse_pa = std::numeric_limits<double>::quiet_NaN();  ///< Pa, base on
-                                                                           ///< the same tests
+                                                                            ///< the same tests
   double held_out_ratio = std::numeric_limits<double>::quiet_NaN();  ///< 1, geometric mean over
                                                                      ///< tests of held-out RMSE
                                                                      ///< candidate / base
-  bool accepted = false;   ///< earns its parameters (docs/calibration.md, "Selection")
-  std::string reason;      ///< why it was accepted or rejected
+  bool accepted = false;  ///< earns its parameters (docs/calibration.md, "Selection")
+  std::string reason;     ///< why it was accepted or rejected
 };
 
 struct Report {
@@ -188,13 +188,13 @@ struct Report {
   Diagnostics diagnostics;
   std::vector<Candidate> candidates;
   std::string selected_effect = "none";
-  double error_before_pa = 0.0;     ///< Pa, base RMSE
-  double error_after_pa = 0.0;      ///< Pa, RMSE of the selected model
-  double improvement_factor = 1.0;  ///< 1, before / after
-  Model model;                      ///< selected model, measurement corrections included
-  Model material;                   ///< what a job uses: measurement effects removed
+  double error_before_pa = 0.0;             ///< Pa, base RMSE
+  double error_after_pa = 0.0;              ///< Pa, RMSE of the selected model
+  double improvement_factor = 1.0;          ///< 1, before / after
+  Model model;                              ///< selected model, measurement corrections included
+  Model material;                           ///< what a job uses: measurement effects removed
   std::map<std::string, Bound> mr3_bounds;  ///< bounds of the base fit after any widening
-  std::vector<std::string> notes;   ///< e.g. widened bounds
+  std::vector<std::string> notes;           ///< e.g. widened bounds
 };
 
 /// fraction in [0, 1]; stage is a short label ("base", "candidate viscoelastic", ...).

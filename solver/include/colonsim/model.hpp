@@ -131,6 +131,9 @@ struct PrescribedVelocity {
   /// Zero: all three components prescribed. Otherwise a unit vector: only the velocity
   /// component along it is prescribed (velocity_m_s(t) is projected on it).
   Vec3 axis = Vec3::Zero();
+  /// Optional, m: prescribed displacement u(t) from x0. When set it replaces velocity_m_s and
+  /// the step velocity is (u(t + dt) - u(t)) / dt, so u is met exactly at every step.
+  std::function<Vec3(double t_s)> displacement_m;
 };
 
 /// The whole model. Built once; the integrator mutates only nodes.x, nodes.v (and nodes.mass

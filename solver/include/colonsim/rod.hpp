@@ -16,6 +16,7 @@
 
 #include "colonsim/job_spec.hpp"
 #include "colonsim/model.hpp"
+#include "colonsim/verify.hpp"
 
 namespace colonsim::rod {
 
@@ -62,6 +63,9 @@ double elastic_energy(const Rod& rod, const std::vector<Eigen::Vector3d>& x,
 /// Critical time step of the undamped rod, s: min over segments of l/c (axial) and
 /// l²/(2 sqrt(EI/ρA)) (bending, from the 4th-difference operator's largest eigenvalue 16/l⁴).
 double critical_dt(const Rod& rod);
+
+/// Verification cases (colonsim verify, module "rod"): Euler buckling, elastica, wave speed.
+std::vector<VerifyCase> verify_cases();
 
 /// The rod's elastic forces as a contributor (kInternal of `body`). Items: the n − 1 stretch
 /// segments, then the n − 2 bending hinges; each writes 3 nodal slots.

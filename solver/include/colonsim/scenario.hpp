@@ -11,6 +11,7 @@
 #include "colonsim/job_spec.hpp"
 #include "colonsim/model.hpp"
 #include "colonsim/rod.hpp"
+#include "colonsim/run.hpp"
 #include "colonsim/shell.hpp"
 
 namespace colonsim::scenario {
@@ -21,13 +22,16 @@ struct Settings {
   double rod_segment_m = 0.0;  ///< m; 0: clamp(0.75 h, 3 mm, 6 mm), h the element size
   double tip_inside_m = 0.01;  ///< m, initial tip-node depth past the splenic entry
   /// 1, penalty stiffness k = scale · E0 · Ā / t, E0 = 6 (C10 + C01), Ā the mean triangle area.
-  double contact_stiffness_scale = 20.0;
+  double contact_stiffness_scale = 40.0;
   double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
   double contact_margin_m = 3e-3;      ///< m, Verlet skin of the contact pair list
   double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon
   double scope_damping_per_s = 0.0;    ///< 1/s, mass-proportional damping of the scope
   double bending_scale = 1.0;          ///< 1, shell bending stiffness factor (1 = plate D)
   double dt_safety = 0.8;              ///< 1, fraction of the stable step
+  /// s; nodes whose stable step would fall below this get mass added (reported). Contact with
+  /// the light wall nodes on the inner side of the bends sets the step otherwise.
+  double mass_scaling_dt_s = 2e-5;
 };
 Settings default_settings();
 
@@ -78,6 +82,9 @@ struct Scene {
   double contact_stiffness_n_m = 0.0;
   double element_size_m = 0.0;
 };
+
+/// run() with explicit settings (run() uses default_settings()).
+Result<RunSummary> run_with(const JobSpec& spec, const Settings& settings, RunObserver& observer);
 
 /// Builds the scene of scenario §1–§5 from a job spec. Errors: "invalid_model".
 Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& settings);

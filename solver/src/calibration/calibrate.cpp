@@ -34,12 +34,12 @@ Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
     for (size_t i = 0; i < n; ++i) {
       if (!std::isfinite(t.stretch[i]) || !std::isfinite(t.stress_pa[i]) ||
           !std::isfinite(t.t_s[i]) || t.stretch[i] <= 0) {
-        return Error{"invalid_model", "test '" + t.name + "': bad value at row " +
-                                          std::to_string(i + 1)};
+        return Error{"invalid_model",
+                     "test '" + t.name + "': bad value at row " + std::to_string(i + 1)};
       }
       if (i > 0 && t.t_s[i] <= t.t_s[i - 1]) {
-        return Error{"invalid_model", "test '" + t.name + "': time not increasing at row " +
-                                          std::to_string(i + 1)};
+        return Error{"invalid_model",
+                     "test '" + t.name + "': time not increasing at row " + std::to_string(i + 1)};
       }
     }
   }
@@ -119,7 +119,8 @@ Result<Fit> fit_model(const std::vector<TestData>& tests, const std::string& eff
   const auto mr3 = detail::mr3_bounds(options);
   const std::string fibre = tests.front().orientation;
   const Space s = detail::make_space(effect, tests, options, mr3, fibre);
-  auto f = detail::fit_space(s, tests, options, {s.x0}, std::max(0, options.multistart - 1), cancel);
+  auto f =
+      detail::fit_space(s, tests, options, {s.x0}, std::max(0, options.multistart - 1), cancel);
   if (!f) return f.error();
   return f.value().fit;
 }
@@ -168,7 +169,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     if (!h) return h.error();
     base_loto = h.value();
     rep.base.held_out_test_rmse_pa = base_loto;
-    rep.base.stats.held_out_rmse_pa = pooled(tests, base_loto, std::vector<bool>(tests.size(), true));
+    rep.base.stats.held_out_rmse_pa =
+        pooled(tests, base_loto, std::vector<bool>(tests.size(), true));
   }
 
   // 2. Diagnose and nominate.
@@ -273,7 +275,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                                    ? rep.base.stats.rmse_pa / cand.fit.stats.rmse_pa
                                    : std::numeric_limits<double>::infinity();
     std::vector<std::string> fails;
-    if (!(cand.delta_aic <= kMaxDeltaAic)) fails.push_back("ΔAIC " + fmt(cand.delta_aic) + " > −10");
+    if (!(cand.delta_aic <= kMaxDeltaAic))
+      fails.push_back("ΔAIC " + fmt(cand.delta_aic) + " > −10");
     if (!(cand.delta_bic < 0)) fails.push_back("ΔBIC " + fmt(cand.delta_bic) + " ≥ 0");
     if (!(improvement >= kMinImprovement)) {
       fails.push_back("RMSE improves only ×" + fmt(improvement));
@@ -289,8 +292,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     }
     cand.accepted = fails.empty();
     if (cand.accepted) {
-      cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) +
-                    ", RMSE ×" + fmt(improvement) + " better" +
+      cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) + ", RMSE ×" +
+                    fmt(improvement) + " better" +
                     (std::isfinite(cand.held_out_ratio)
                          ? ", held-out RMSE ratio to base " + fmt(cand.held_out_ratio) +
                                " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) + " Pa)"
@@ -319,8 +322,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     rep.model = rep.base.model;
     rep.error_after_pa = rep.base.stats.rmse_pa;
   }
-  rep.improvement_factor =
-      rep.error_after_pa > 0 ? rep.error_before_pa / rep.error_after_pa : 1.0;
+  rep.improvement_factor = rep.error_after_pa > 0 ? rep.error_before_pa / rep.error_after_pa : 1.0;
   rep.material = rep.model;
   if (is_measurement_effect(rep.material.effect)) rep.material.effect = "none";
   report_progress(1.0, "done");

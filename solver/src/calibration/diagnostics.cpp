@@ -153,8 +153,7 @@ Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
   d.tail_residual = n_tail ? sum_tail / n_tail / rmse : 0.0;
   d.toe_residual = n_toe ? sum_toe / n_toe / rmse : 0.0;
   d.corr_strain_rate = pearson(r_rate, rate);
-  d.load_unload_gap =
-      n_load && n_unload ? (sum_load / n_load - sum_unload / n_unload) / rmse : 0.0;
+  d.load_unload_gap = n_load && n_unload ? (sum_load / n_load - sum_unload / n_unload) / rmse : 0.0;
   d.corr_below_peak = d.has_reloading ? pearson(r_peak, peak) : 0.0;
   d.corr_hold_time = pearson(r_hold, hold);
   d.n_orientations = static_cast<int>(orientations.size());
@@ -185,8 +184,7 @@ Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
   }
   if (d.has_unloading && (d.has_reloading || std::abs(d.load_unload_gap) > 0.5)) {
     d.nominated["mullins"] = structure + "; load-unload gap " + fmt(d.load_unload_gap) +
-                             ", corr with depth below the earlier peak " +
-                             fmt(d.corr_below_peak);
+                             ", corr with depth below the earlier peak " + fmt(d.corr_below_peak);
   }
   if (d.n_orientations >= 2 && d.orientation_eta2 > 0.05) {
     d.nominated["anisotropy"] = structure + "; " + std::to_string(d.n_orientations) +

@@ -78,7 +78,9 @@ class CancelCallback final : public ceres::IterationCallback {
   const CancelFn& cancel_;
 };
 
-double clampd(double v, double lo, double hi) { return std::min(hi, std::max(lo, v)); }
+double clampd(double v, double lo, double hi) {
+  return std::min(hi, std::max(lo, v));
+}
 
 }  // namespace
 
@@ -126,9 +128,8 @@ std::map<std::string, Bound> mr3_bounds(const Options& o) {
   return b;
 }
 
-Space make_space(const std::string& effect, const std::vector<TestData>& tests,
-                 const Options& o, const std::map<std::string, Bound>& mr3,
-                 const std::string& fibre_orientation) {
+Space make_space(const std::string& effect, const std::vector<TestData>& tests, const Options& o,
+                 const std::map<std::string, Bound>& mr3, const std::string& fibre_orientation) {
   const DataScales d = data_scales(tests, fibre_orientation);
   Space s;
   s.effect = effect;
@@ -315,7 +316,8 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     const std::vector<double>& base = starts.empty() ? space.x0 : starts.front();
     for (int j = 0; j < nx; ++j) {
       // MR3 coordinates stay at the first start (they are well determined); effect ones roam.
-      x[j] = (j < 3 && !starts.empty()) ? base[j] : space.lo[j] + u01(rng) * (space.hi[j] - space.lo[j]);
+      x[j] = (j < 3 && !starts.empty()) ? base[j]
+                                        : space.lo[j] + u01(rng) * (space.hi[j] - space.lo[j]);
     }
     starts.push_back(x);
   }
@@ -333,8 +335,10 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(po);
     ceres::LossFunction* loss = nullptr;
-    if (o.loss == "huber") loss = new ceres::HuberLoss(o.loss_scale);
-    else if (o.loss == "cauchy") loss = new ceres::CauchyLoss(o.loss_scale);
+    if (o.loss == "huber")
+      loss = new ceres::HuberLoss(o.loss_scale);
+    else if (o.loss == "cauchy")
+      loss = new ceres::CauchyLoss(o.loss_scale);
     auto* cost = new StressCost(space, tests, scale, n);
     {
       std::vector<double> r(n);
@@ -442,7 +446,8 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     bool singular = false;
     Eigen::VectorXd inv(sv.size());
     for (int i = 0; i < sv.size(); ++i) {
-      if (sv(i) > cutoff && sv(i) > 0) inv(i) = 1.0 / sv(i);
+      if (sv(i) > cutoff && sv(i) > 0)
+        inv(i) = 1.0 / sv(i);
       else {
         inv(i) = 0.0;
         singular = true;
@@ -451,8 +456,10 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     const Eigen::MatrixXd cx = s2 * svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
     const Eigen::MatrixXd cp = tm * cx * tm.transpose();
     for (int i = 0; i < np; ++i) {
-      if (!singular && cp(i, i) >= 0) sd[i] = std::sqrt(cp(i, i));
-      else if (cp(i, i) >= 0) sd[i] = std::sqrt(cp(i, i));  // pseudo-inverse: a lower bound
+      if (!singular && cp(i, i) >= 0)
+        sd[i] = std::sqrt(cp(i, i));
+      else if (cp(i, i) >= 0)
+        sd[i] = std::sqrt(cp(i, i));  // pseudo-inverse: a lower bound
     }
   }
   for (int i = 0; i < np; ++i) {

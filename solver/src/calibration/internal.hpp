@@ -14,14 +14,14 @@ double true_stretch_compliance(const Model& m, Mode mode, double lm, bool fibre)
 
 /// Scales of the data that set default bounds of the effect parameters.
 struct DataScales {
-  double p_max_pa = 1.0;       ///< Pa, largest |stress|
-  double p_range_pa = 1.0;     ///< Pa, max − min stress
-  double l_max = 1.1;          ///< 1, largest stretch
-  double i1_max = 0.1;         ///< 1, largest I1 − 3
-  double i4_fibre_max = 0.1;   ///< 1, largest λ² − 1 in fibre tests
-  double t_total_s = 1.0;      ///< s, longest test duration
-  double dt_min_s = 1.0;       ///< s, smallest time step
-  double w_ref_pa = 1.0;       ///< Pa, p_max (l_max − 1), an energy scale
+  double p_max_pa = 1.0;      ///< Pa, largest |stress|
+  double p_range_pa = 1.0;    ///< Pa, max − min stress
+  double l_max = 1.1;         ///< 1, largest stretch
+  double i1_max = 0.1;        ///< 1, largest I1 − 3
+  double i4_fibre_max = 0.1;  ///< 1, largest λ² − 1 in fibre tests
+  double t_total_s = 1.0;     ///< s, longest test duration
+  double dt_min_s = 1.0;      ///< s, smallest time step
+  double w_ref_pa = 1.0;      ///< Pa, p_max (l_max − 1), an energy scale
 };
 
 DataScales data_scales(const std::vector<TestData>& tests, const std::string& fibre_orientation);

@@ -15,21 +15,30 @@ double exp_energy(double k1, double k2, double x) {
   if (std::abs(k2) < 1e-12) return 0.5 * k1 * x * x;
   return k1 / (2.0 * k2) * std::expm1(k2 * x * x);
 }
-double exp_energy_d1(double k1, double k2, double x) { return k1 * x * std::exp(k2 * x * x); }
+double exp_energy_d1(double k1, double k2, double x) {
+  return k1 * x * std::exp(k2 * x * x);
+}
 double exp_energy_d2(double k1, double k2, double x) {
   return k1 * (1.0 + 2.0 * k2 * x * x) * std::exp(k2 * x * x);
 }
 
-bool stiffening_on(const Model& m) { return m.effect == "strain_stiffening"; }
-bool fibre_on(const Model& m, bool fibre) { return fibre && m.effect == "anisotropy"; }
+bool stiffening_on(const Model& m) {
+  return m.effect == "strain_stiffening";
+}
+bool fibre_on(const Model& m, bool fibre) {
+  return fibre && m.effect == "anisotropy";
+}
 
 }  // namespace
 
 std::string to_string(Mode mode) {
   switch (mode) {
-    case Mode::uniaxial: return "uniaxial";
-    case Mode::equibiaxial: return "equibiaxial";
-    case Mode::pure_shear: return "pure_shear";
+    case Mode::uniaxial:
+      return "uniaxial";
+    case Mode::equibiaxial:
+      return "equibiaxial";
+    case Mode::pure_shear:
+      return "pure_shear";
   }
   return "uniaxial";
 }
@@ -43,16 +52,19 @@ std::optional<Mode> mode_from_string(const std::string& name) {
 
 double lateral_stretch(Mode mode, double stretch) {
   switch (mode) {
-    case Mode::uniaxial: return 1.0 / std::sqrt(stretch);
-    case Mode::equibiaxial: return stretch;
-    case Mode::pure_shear: return 1.0;
+    case Mode::uniaxial:
+      return 1.0 / std::sqrt(stretch);
+    case Mode::equibiaxial:
+      return stretch;
+    case Mode::pure_shear:
+      return 1.0;
   }
   return 1.0;
 }
 
 const std::vector<std::string>& effect_names() {
-  static const std::vector<std::string> kNames = {"viscoelastic", "strain_stiffening", "mullins",
-                                                  "anisotropy",   "slack",             "compliance"};
+  static const std::vector<std::string> kNames = {
+      "viscoelastic", "strain_stiffening", "mullins", "anisotropy", "slack", "compliance"};
   return kNames;
 }
 
@@ -136,8 +148,10 @@ double true_stretch_compliance(const Model& m, Mode mode, double lm, bool fibre)
   double x = lm;
   double gx = g(x);
   for (int it = 0; it < 60 && std::abs(gx) > 1e-13; ++it) {
-    if (gx > 0) hi = x;
-    else lo = x;
+    if (gx > 0)
+      hi = x;
+    else
+      lo = x;
     const double h = 1e-7 * std::max(1.0, std::abs(x));
     const double slope = (g(x + h) - g(x - h)) / (2.0 * h);
     double xn = slope > 0 ? x - gx / slope : 0.5 * (lo + hi);
@@ -236,8 +250,9 @@ MaterialSpec to_material_spec(const Model& material, const std::string& name) {
     s.k1_pa = material.k1_pa;
     s.k2 = material.k2;
     if (s.effect == "anisotropy") {
-      s.fibre_axis =
-          material.fibre_orientation.find("circ") != std::string::npos ? "circumferential" : "axial";
+      s.fibre_axis = material.fibre_orientation.find("circ") != std::string::npos
+                         ? "circumferential"
+                         : "axial";
     }
   } else if (s.effect == "mullins") {
     s.mullins_r = material.mullins_r;

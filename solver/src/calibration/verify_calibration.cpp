@@ -23,11 +23,10 @@ std::vector<VerifyCase> verify_calibration() {
   {
     const double l = 1.4, i1 = l * l + 2 / l, i2 = 2 * l + 1 / (l * l);
     const double w1 = he.c10_pa + he.c11_pa * (i2 - 3), w2 = he.c01_pa + he.c11_pa * (i1 - 3);
-    out.push_back(make_case("he2019_uniaxial_stress_lambda_1.4", "nominal_stress_pa",
-                            cal::nominal_stress(he, l, cal::lateral_stretch(cal::Mode::uniaxial, l),
-                                                false),
-                            2 * (l - 1 / (l * l)) * (w1 + w2 / l),
-                            "closed form P = 2(λ−λ⁻²)(W1 + W2/λ)", 1e-12));
+    out.push_back(make_case(
+        "he2019_uniaxial_stress_lambda_1.4", "nominal_stress_pa",
+        cal::nominal_stress(he, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false),
+        2 * (l - 1 / (l * l)) * (w1 + w2 / l), "closed form P = 2(λ−λ⁻²)(W1 + W2/λ)", 1e-12));
   }
   // QLV relaxation after a fast ramp and a hold of 50 τ_max: P → (1 − Σg) Pe (Fung 1981).
   {
@@ -45,7 +44,8 @@ std::vector<VerifyCase> verify_calibration() {
       p.stretch.push_back(1.5);
     }
     auto s = cal::predict(m, p);
-    const double pe = cal::nominal_stress(he, 1.5, cal::lateral_stretch(cal::Mode::uniaxial, 1.5), false);
+    const double pe =
+        cal::nominal_stress(he, 1.5, cal::lateral_stretch(cal::Mode::uniaxial, 1.5), false);
     out.push_back(make_case("qlv_long_term_relaxation", "nominal_stress_pa",
                             s ? s.value().back() : std::nan(""), 0.5 * pe,
                             "QLV G(∞) = 1 − Σ g_i (Fung 1981)", 1e-6));
@@ -75,8 +75,10 @@ std::vector<VerifyCase> verify_calibration() {
       return NAN;
     };
     const char* src = "he2019 values (scenario §2) that generated the data";
-    out.push_back(make_case("fit_recovers_he2019_c01", "c01_pa", param("c01_pa"), he.c01_pa, src, 1e-4));
-    out.push_back(make_case("fit_recovers_he2019_c11", "c11_pa", param("c11_pa"), he.c11_pa, src, 1e-4));
+    out.push_back(
+        make_case("fit_recovers_he2019_c01", "c01_pa", param("c01_pa"), he.c01_pa, src, 1e-4));
+    out.push_back(
+        make_case("fit_recovers_he2019_c11", "c11_pa", param("c11_pa"), he.c11_pa, src, 1e-4));
     out.push_back(make_case("fit_recovers_he2019_c10_plus_c01", "c10_plus_c01_pa",
                             param("c10_pa") + param("c01_pa"), he.c10_pa + he.c01_pa, src, 1e-4));
   }

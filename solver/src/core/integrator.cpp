@@ -183,7 +183,9 @@ Result<Ok> Integrator::step() {
   }
   const double th = t_ + 0.5 * dt_;
   for (const auto& p : m_.prescribed) {
-    const Vec3 vp = p.velocity_m_s ? p.velocity_m_s(th) : Vec3::Zero();
+    const Vec3 vp = p.displacement_m ? Vec3((p.displacement_m(t_ + dt_) - p.displacement_m(t_)) / dt_)
+                    : p.velocity_m_s     ? p.velocity_m_s(th)
+                                         : Vec3::Zero();
     for (int i : p.nodes) {
       if (p.axis.isZero())
         nd.v[i] = vp;

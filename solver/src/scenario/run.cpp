@@ -47,19 +47,25 @@ Frame make_frame(const scenario::Scene& sc, double t) {
 }  // namespace
 
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer) {
+  return scenario::run_with(spec, scenario::default_settings(), observer);
+}
+
+namespace scenario {
+
+Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver& observer) {
   const auto wall0 = Clock::now();
   if (!(spec.end_time_s > 0.0)) return Error{"invalid_model", "end_time_s must be positive"};
   if (!(spec.output.sample_interval_s > 0.0) || !(spec.output.frame_interval_s > 0.0))
     return Error{"invalid_model", "output intervals must be positive"};
   JobSpec js = spec;
-  if (js.motion.empty()) js.motion = scenario::default_motion();
-  const scenario::Settings st = scenario::default_settings();
-  auto built = scenario::build_scene(js, st);
+  if (js.motion.empty()) js.motion = default_motion();
+  auto built = build_scene(js, st);
   if (!built) return built.error();
-  scenario::Scene& sc = *built.value();
+  Scene& sc = *built.value();
 
   IntegratorSettings is;
   is.dt_safety = st.dt_safety;
+  is.mass_scaling_dt_s = st.mass_scaling_dt_s;
   is.threads = std::max(1, js.threads);
   Integrator integ(sc.model, is);
   if (auto r = integ.initialize(); !r) return r.error();
@@ -186,4 +192,5 @@ Result<RunSummary> run(const JobSpec& spec, RunObserver& observer) {
   return sum;
 }
 
+}  // namespace scenario
 }  // namespace colonsim

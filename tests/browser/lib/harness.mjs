@@ -12,8 +12,9 @@ import { createRequire } from 'node:module';
 const require = createRequire(import.meta.url);
 
 export const CHROMIUM = '/usr/bin/chromium';
+// The flags of issue 6, plus --disable-dev-shm-usage: containers often give /dev/shm only 64 MiB.
 export const CHROMIUM_ARGS = ['--no-sandbox', '--disable-gpu', '--disable-background-networking',
-  '--disable-component-update', '--disable-sync', '--no-first-run'];
+  '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-dev-shm-usage'];
 
 const cleanups = [];
 let cleaned = false;

@@ -57,7 +57,9 @@ struct Protocol {
 };
 
 /// The he2019 wall (scenario §2) with `effect` set on top.
-inline Model he2019() { return Model{}; }
+inline Model he2019() {
+  return Model{};
+}
 
 /// A test of `model` under `p`, plus noise of standard deviation noise_rel × max|P|.
 inline TestData make_test(const std::string& name, Mode mode, const std::string& orientation,

@@ -11,7 +11,8 @@ using nlohmann::json;
 namespace {
 
 json test_body(const std::string& csv, json columns, json units, json extra = json::object()) {
-  json t = {{"name", "t1"}, {"mode", "uniaxial"}, {"csv", csv}, {"columns", columns}, {"units", units}};
+  json t = {
+      {"name", "t1"}, {"mode", "uniaxial"}, {"csv", csv}, {"columns", columns}, {"units", units}};
   for (auto it = extra.begin(); it != extra.end(); ++it) t[it.key()] = it.value();
   return {{"tests", json::array({t})}, {"effects", "auto"}};
 }
@@ -19,7 +20,8 @@ json test_body(const std::string& csv, json columns, json units, json extra = js
 const std::string kGood =
     "Time,Stretch,Stress\n0,1.0,0\n1,1.1,10\n2,1.2,22\n3,1.3,35\n4,1.4,50\n5,1.5,70\n";
 
-bool has_error(const std::vector<FieldError>& e, const std::string& pointer, const std::string& text) {
+bool has_error(const std::vector<FieldError>& e, const std::string& pointer,
+               const std::string& text) {
   for (const auto& x : e) {
     if (x.pointer == pointer && x.message.find(text) != std::string::npos) return true;
   }
@@ -39,16 +41,16 @@ TEST(CalibrationImport, SemicolonDecimalCommaHeaderAndCommentLines) {
       "# exported by a testing machine\nSpecimen;A7\n"
       "Zeit [s];Weg [mm];Kraft [N]\n"
       "0,0;0,0;0,00\n0,5;1,5;0,25\n1,0;3,0;0,55\n1,5;4,5;0,90\n2,0;6,0;1,30\n2,5;7,5;1,80\n";
-  json body = test_body(csv, {{"time", "Zeit"}, {"displacement", "Weg"}, {"force", "Kraft"}},
-                        json::object(),
-                        {{"specimen", {{"gauge_length_mm", 30}, {"width_mm", 10}, {"thickness_mm", 2}}}});
+  json body = test_body(
+      csv, {{"time", "Zeit"}, {"displacement", "Weg"}, {"force", "Kraft"}}, json::object(),
+      {{"specimen", {{"gauge_length_mm", 30}, {"width_mm", 10}, {"thickness_mm", 2}}}});
   auto p = colonsim::jobs::parse_calibration_request(body);
   ASSERT_TRUE(p.ok()) << dump(p.errors);
   const auto& t = p.request.tests[0];
   ASSERT_EQ(t.stretch.size(), 6u);
   EXPECT_TRUE(t.has_time);
   EXPECT_DOUBLE_EQ(t.t_s[3], 1.5);
-  EXPECT_NEAR(t.stretch[2], 1.0 + 3.0 / 30.0, 1e-12);       // 1 + u/L0
+  EXPECT_NEAR(t.stretch[2], 1.0 + 3.0 / 30.0, 1e-12);        // 1 + u/L0
   EXPECT_NEAR(t.stress_pa[5], 1.80 / (10e-3 * 2e-3), 1e-6);  // F / (w t), Pa
 }
 
@@ -63,8 +65,8 @@ TEST(CalibrationImport, UnitsFromRequestAndHeaderSuffix) {
 }
 
 TEST(CalibrationImport, MissingColumnNamesTheColumnAndTheHeader) {
-  auto p = colonsim::jobs::parse_calibration_request(
-      test_body(kGood, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Kraft"}}, {{"stress", "kPa"}}));
+  auto p = colonsim::jobs::parse_calibration_request(test_body(
+      kGood, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Kraft"}}, {{"stress", "kPa"}}));
   ASSERT_FALSE(p.ok());
   EXPECT_TRUE(has_error(p.errors, "/tests/0/columns/stress", "'Kraft' is not in the header"))
       << dump(p.errors);
@@ -72,10 +74,11 @@ TEST(CalibrationImport, MissingColumnNamesTheColumnAndTheHeader) {
 
 TEST(CalibrationImport, NanCellNamesRowAndColumn) {
   const std::string csv = "Time,Stretch,Stress\n0,1.0,0\n1,1.1,10\n2,1.2,nan\n3,1.3,35\n4,1.4,50\n";
-  auto p = colonsim::jobs::parse_calibration_request(
-      test_body(csv, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Stress"}}, {{"stress", "kPa"}}));
+  auto p = colonsim::jobs::parse_calibration_request(test_body(
+      csv, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Stress"}}, {{"stress", "kPa"}}));
   ASSERT_FALSE(p.ok());
-  EXPECT_TRUE(has_error(p.errors, "/tests/0/csv", "row 3 (line 4), column 'Stress'")) << dump(p.errors);
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/csv", "row 3 (line 4), column 'Stress'"))
+      << dump(p.errors);
 }
 
 TEST(CalibrationImport, TooFewPoints) {
@@ -91,16 +94,18 @@ TEST(CalibrationImport, NonMonotonicStretchWithoutTime) {
   auto p = colonsim::jobs::parse_calibration_request(
       test_body(csv, {{"stretch", "Stretch"}, {"stress", "Stress"}}, {{"stress", "Pa"}}));
   ASSERT_FALSE(p.ok());
-  EXPECT_TRUE(has_error(p.errors, "/tests/0/csv", "row 4 (line 5), column 'Stretch': stretch decreases"))
+  EXPECT_TRUE(
+      has_error(p.errors, "/tests/0/csv", "row 4 (line 5), column 'Stretch': stretch decreases"))
       << dump(p.errors);
 }
 
 TEST(CalibrationImport, TimeMustIncrease) {
   const std::string csv = "Time,Stretch,Stress\n0,1.0,0\n1,1.1,10\n1,1.2,20\n3,1.3,30\n4,1.4,40\n";
-  auto p = colonsim::jobs::parse_calibration_request(
-      test_body(csv, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Stress"}}, {{"stress", "Pa"}}));
+  auto p = colonsim::jobs::parse_calibration_request(test_body(
+      csv, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Stress"}}, {{"stress", "Pa"}}));
   ASSERT_FALSE(p.ok());
-  EXPECT_TRUE(has_error(p.errors, "/tests/0/csv", "row 3 (line 4), column 'Time'")) << dump(p.errors);
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/csv", "row 3 (line 4), column 'Time'"))
+      << dump(p.errors);
 }
 
 TEST(CalibrationImport, ImpossibleAndMissingUnits) {
@@ -108,30 +113,36 @@ TEST(CalibrationImport, ImpossibleAndMissingUnits) {
       test_body(kGood, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Stress"}},
                 {{"stress", "mm"}, {"time", "parsec"}}));
   ASSERT_FALSE(p.ok());
-  EXPECT_TRUE(has_error(p.errors, "/tests/0/units/stress", "'mm' is not a stress unit")) << dump(p.errors);
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/units/stress", "'mm' is not a stress unit"))
+      << dump(p.errors);
   EXPECT_TRUE(has_error(p.errors, "/tests/0/units/time", "not a time unit")) << dump(p.errors);
-  auto q = colonsim::jobs::parse_calibration_request(
-      test_body(kGood, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Stress"}}, json::object()));
+  auto q = colonsim::jobs::parse_calibration_request(test_body(
+      kGood, {{"time", "Time"}, {"stretch", "Stretch"}, {"stress", "Stress"}}, json::object()));
   EXPECT_TRUE(has_error(q.errors, "/tests/0/units/stress", "is required")) << dump(q.errors);
 }
 
 TEST(CalibrationImport, SpecimenRequiredForDisplacementAndForce) {
-  auto p = colonsim::jobs::parse_calibration_request(test_body(
-      kGood, {{"displacement", "Stretch"}, {"force", "Stress"}}, {{"displacement", "mm"}, {"force", "N"}}));
-  EXPECT_TRUE(has_error(p.errors, "/tests/0/specimen/gauge_length_mm", "required")) << dump(p.errors);
-  EXPECT_TRUE(has_error(p.errors, "/tests/0/specimen", "width_mm and thickness_mm")) << dump(p.errors);
+  auto p = colonsim::jobs::parse_calibration_request(
+      test_body(kGood, {{"displacement", "Stretch"}, {"force", "Stress"}},
+                {{"displacement", "mm"}, {"force", "N"}}));
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/specimen/gauge_length_mm", "required"))
+      << dump(p.errors);
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/specimen", "width_mm and thickness_mm"))
+      << dump(p.errors);
 }
 
 TEST(CalibrationImport, RequestLevelErrors) {
-  json body = test_body(kGood, {{"stretch", "Stretch"}, {"strain", "Stretch"}, {"stress", "Stress"}},
-                        {{"stress", "Pa"}});
+  json body =
+      test_body(kGood, {{"stretch", "Stretch"}, {"strain", "Stretch"}, {"stress", "Stress"}},
+                {{"stress", "Pa"}});
   body["effects"] = json::array({"viscoelastic", "magic"});
   body["tests"][0]["mode"] = "torsion";
   body["options"] = {{"bounds", {{"c10_pa", json::array({1, 0})}}}, {"loss", "l7"}};
   auto p = colonsim::jobs::parse_calibration_request(body);
   EXPECT_TRUE(has_error(p.errors, "/effects/1", "must be one of")) << dump(p.errors);
   EXPECT_TRUE(has_error(p.errors, "/tests/0/mode", "uniaxial")) << dump(p.errors);
-  EXPECT_TRUE(has_error(p.errors, "/tests/0/columns", "exactly one of displacement")) << dump(p.errors);
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/columns", "exactly one of displacement"))
+      << dump(p.errors);
   EXPECT_TRUE(has_error(p.errors, "/options/bounds/c10_pa", "lower <= upper")) << dump(p.errors);
   EXPECT_TRUE(has_error(p.errors, "/options/loss", "huber")) << dump(p.errors);
   EXPECT_FALSE(colonsim::jobs::parse_calibration_request(json::array()).ok());
@@ -145,7 +156,8 @@ TEST(CalibrationReport, RunPredictAndMaterialRoundTrip) {
   std::string csv = "stretch;stress [kPa]\n";
   for (int i = 0; i <= 20; ++i) {
     const double l = 1.0 + 0.03 * i;
-    const double p = cal::nominal_stress(he, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false);
+    const double p =
+        cal::nominal_stress(he, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false);
     std::string row = std::to_string(l) + ";" + std::to_string(p / 1e3) + "\n";
     for (char& c : row) {
       if (c == '.') c = ',';
@@ -159,8 +171,8 @@ TEST(CalibrationReport, RunPredictAndMaterialRoundTrip) {
   auto r = colonsim::jobs::run_calibration(p.request);
   ASSERT_TRUE(r.ok()) << r.error().message;
   const json& rep = r.value();
-  for (const char* k : {"base", "candidates", "selected_effect", "error_before_pa", "error_after_pa",
-                        "improvement_factor", "material"}) {
+  for (const char* k : {"base", "candidates", "selected_effect", "error_before_pa",
+                        "error_after_pa", "improvement_factor", "material"}) {
     EXPECT_TRUE(rep.contains(k)) << k;
   }
   for (const char* k : {"params", "rmse_pa", "nrmse", "r2", "aic", "residual_diagnostics"}) {
@@ -174,9 +186,11 @@ TEST(CalibrationReport, RunPredictAndMaterialRoundTrip) {
   EXPECT_NEAR(mat->c01_pa, 42.8e3, 42.8e3 * 1e-3);
   auto pr = colonsim::jobs::predict(rep, {{"mode", "uniaxial"}, {"stretch", {1.0, 1.3, 1.6}}});
   ASSERT_TRUE(pr.ok()) << dump(pr.errors);
-  const double expect = cal::nominal_stress(he, 1.6, cal::lateral_stretch(cal::Mode::uniaxial, 1.6), false);
+  const double expect =
+      cal::nominal_stress(he, 1.6, cal::lateral_stretch(cal::Mode::uniaxial, 1.6), false);
   EXPECT_NEAR(pr.body["nominal_stress_pa"][2].get<double>(), expect, 1e-3 * expect);
-  auto bad = colonsim::jobs::predict(rep, {{"mode", "twist"}, {"stretch", {1.0, -1.0}}, {"t_s", {0, 0}}});
+  auto bad =
+      colonsim::jobs::predict(rep, {{"mode", "twist"}, {"stretch", {1.0, -1.0}}, {"t_s", {0, 0}}});
   EXPECT_TRUE(has_error(bad.errors, "/mode", "uniaxial")) << dump(bad.errors);
   EXPECT_TRUE(has_error(bad.errors, "/stretch/1", "between")) << dump(bad.errors);
   EXPECT_TRUE(has_error(bad.errors, "/t_s/1", "increase")) << dump(bad.errors);

@@ -72,8 +72,9 @@ TEST(CalibrationModels, UniaxialPathIsTractionFreeLaterally) {
   const cal::Model m = model("strain_stiffening");
   for (double l : {1.1, 1.5, 2.0}) {
     const double l2 = cal::lateral_stretch(Mode::uniaxial, l), h = 1e-5;
-    const double dw2 = (cal::strain_energy(m, l, l2 + h, false) - cal::strain_energy(m, l, l2 - h, false)) /
-                       (2 * h);
+    const double dw2 =
+        (cal::strain_energy(m, l, l2 + h, false) - cal::strain_energy(m, l, l2 - h, false)) /
+        (2 * h);
     EXPECT_NEAR(dw2, 0.0, 1e-4 * cal::nominal_stress(m, l, l2, false));
     auto psi = [&](double x) {
       return cal::strain_energy(m, x, cal::lateral_stretch(Mode::uniaxial, x), false);
@@ -100,12 +101,14 @@ TEST(CalibrationModels, MullinsStressIsEtaTimesEnergyDerivative) {
     const double w = cal::strain_energy(m, l, l2, false);
     wmax = std::max(wmax, w);
     const double eta = 1.0 - std::erf((wmax - w) / m.mullins_m_pa) / m.mullins_r;
-    EXPECT_NEAR(s.value()[i], eta * fd_stress(m, l, l2, false), 1e-6 * std::abs(s.value()[i]) + 1e-6);
+    EXPECT_NEAR(s.value()[i], eta * fd_stress(m, l, l2, false),
+                1e-6 * std::abs(s.value()[i]) + 1e-6);
     if (w >= wmax) {
       EXPECT_NEAR(s.value()[i], cal::nominal_stress(m, l, l2, false), 1e-9);
     }
   }
-  EXPECT_LT(s.value()[5], cal::nominal_stress(m, 1.3, cal::lateral_stretch(Mode::uniaxial, 1.3), false));
+  EXPECT_LT(s.value()[5],
+            cal::nominal_stress(m, 1.3, cal::lateral_stretch(Mode::uniaxial, 1.3), false));
 }
 
 TEST(CalibrationModels, QlvMatchesConvolutionIntegral) {
@@ -132,7 +135,8 @@ TEST(CalibrationModels, QlvMatchesConvolutionIntegral) {
   for (int k = 0; k < n; ++k) {
     const double sm = t * (k + 0.5) / n, ds = t / n;
     double g = 1.0;
-    for (size_t j = 0; j < 2; ++j) g -= m.prony_g[j] * (1.0 - std::exp(-(t - sm) / m.prony_tau_s[j]));
+    for (size_t j = 0; j < 2; ++j)
+      g -= m.prony_g[j] * (1.0 - std::exp(-(t - sm) / m.prony_tau_s[j]));
     integral += g * (pe(sm + 0.5 * ds) - pe(sm - 0.5 * ds));
   }
   EXPECT_NEAR(s.value().back(), integral, 2e-3 * integral);
@@ -164,8 +168,8 @@ TEST(CalibrationModels, ComplianceAndSlackMapTheMeasuredStretch) {
   ASSERT_TRUE(q.ok());
   EXPECT_EQ(q.value()[1], 0.0);  // λ_meas = 1.06 < λ0: slack
   const double lt = t.stretch[5] / 1.1;
-  EXPECT_NEAR(q.value()[5], cal::nominal_stress(base, lt, cal::lateral_stretch(Mode::uniaxial, lt), false),
-              1e-9);
+  EXPECT_NEAR(q.value()[5],
+              cal::nominal_stress(base, lt, cal::lateral_stretch(Mode::uniaxial, lt), false), 1e-9);
 }
 
 TEST(CalibrationModels, MaterialSpecCarriesTheMaterialEffectOnly) {

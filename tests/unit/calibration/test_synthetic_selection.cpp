@@ -108,8 +108,9 @@ TEST(SyntheticSelection, StrainStiffeningIsNamed) {
   });
   syn::Protocol p;
   p.ramp(1.7, 0.05, 0.2);
-  EXPECT_EQ(run({syn::make_test("u", Mode::uniaxial, "", p, m, 0.01, rng, false)}, "stiffening uni"),
-            "strain_stiffening");
+  EXPECT_EQ(
+      run({syn::make_test("u", Mode::uniaxial, "", p, m, 0.01, rng, false)}, "stiffening uni"),
+      "strain_stiffening");
   const auto m2 = with("strain_stiffening", [](cal::Model& x) {
     x.k1_pa = 10e3;
     x.k2 = 8.0;
@@ -131,8 +132,12 @@ TEST(SyntheticSelection, MullinsIsNamed) {
   });
   // Cycles to rising peaks, slow enough to be quasi-static, with time: viscoelastic competes.
   syn::Protocol p;
-  p.ramp(1.2, 0.01, 1.0).ramp(1.0, 0.01, 1.0).ramp(1.4, 0.01, 1.0).ramp(1.0, 0.01, 1.0)
-      .ramp(1.6, 0.01, 1.0).ramp(1.0, 0.01, 1.0);
+  p.ramp(1.2, 0.01, 1.0)
+      .ramp(1.0, 0.01, 1.0)
+      .ramp(1.4, 0.01, 1.0)
+      .ramp(1.0, 0.01, 1.0)
+      .ramp(1.6, 0.01, 1.0)
+      .ramp(1.0, 0.01, 1.0);
   EXPECT_EQ(run({syn::make_test("cycles", Mode::uniaxial, "", p, m, 0.01, rng)}, "mullins cycles"),
             "mullins");
   const auto m2 = with("mullins", [](cal::Model& x) {
@@ -197,8 +202,9 @@ TEST(SyntheticSelection, ComplianceIsNamed) {
   const auto m = with("compliance", [](cal::Model& x) { x.series_modulus_pa = 1.5e6; });
   syn::Protocol p;
   p.ramp(1.8, 0.05, 0.2);
-  EXPECT_EQ(run({syn::make_test("u", Mode::uniaxial, "", p, m, 0.01, rng, false)}, "compliance uni"),
-            "compliance");
+  EXPECT_EQ(
+      run({syn::make_test("u", Mode::uniaxial, "", p, m, 0.01, rng, false)}, "compliance uni"),
+      "compliance");
   const auto m2 = with("compliance", [](cal::Model& x) { x.series_modulus_pa = 1e6; });
   syn::Protocol p1, p2;
   p1.ramp(1.7, 0.05, 0.25);
@@ -219,8 +225,9 @@ TEST(SyntheticSelection, ElasticEffectsUnderLoadHistoriesAreNotMistakenForHistor
   });
   syn::Protocol p;
   p.ramp(1.65, 0.02, 0.5).ramp(1.0, 0.02, 0.5);
-  EXPECT_EQ(run({syn::make_test("cycle", Mode::uniaxial, "", p, m, 0.015, rng)}, "stiffening cycle"),
-            "strain_stiffening");
+  EXPECT_EQ(
+      run({syn::make_test("cycle", Mode::uniaxial, "", p, m, 0.015, rng)}, "stiffening cycle"),
+      "strain_stiffening");
   // Slack under a cycle with a hold.
   const auto s = with("slack", [](cal::Model& x) { x.slack_stretch = 1.12; });
   syn::Protocol q;

@@ -19,7 +19,8 @@ using colonsim::Vec3;
 namespace {
 
 cal::Model fitted_mouse_base() {
-  std::ifstream in(std::string(COLONSIM_SHARED_DIR) + "/data/measured/mouse_gi/large_intestine.csv");
+  std::ifstream in(std::string(COLONSIM_SHARED_DIR) +
+                   "/data/measured/mouse_gi/large_intestine.csv");
   std::stringstream ss;
   ss << in.rdbuf();
   nlohmann::json body = {
@@ -44,7 +45,8 @@ cal::Model fitted_mouse_base() {
 double fe_strip_stress(const cal::Model& m, double stretch) {
   const double lx = 0.03, ly = 0.01, t = 0.002;
   const int nx = 6, ny = 3;
-  colonsim::TriMesh mesh = colonsim::make_plate_mesh(lx, ly, nx, ny, colonsim::PlatePattern::kStructured);
+  colonsim::TriMesh mesh =
+      colonsim::make_plate_mesh(lx, ly, nx, ny, colonsim::PlatePattern::kStructured);
   colonsim::ShellParams sp;
   sp.material = colonsim::MooneyRivlin3{m.c10_pa, m.c01_pa, m.c11_pa};
   sp.thickness_m = t;
@@ -69,7 +71,8 @@ double fe_strip_stress(const cal::Model& m, double stretch) {
   for (int i = 0; i < n; ++i) {
     const Vec3 X = mesh.x[i];
     // Start: stretched along x without lateral contraction, plus a wobble of the interior.
-    x[off + i] = Vec3(stretch * X.x() + (left[i] || right[i] ? 0.0 : 2e-4 * std::sin(7.0 * i)), X.y(), 0.0);
+    x[off + i] =
+        Vec3(stretch * X.x() + (left[i] || right[i] ? 0.0 : 2e-4 * std::sin(7.0 * i)), X.y(), 0.0);
   }
   auto forces = [&](const std::vector<Vec3>& xs) {
     std::vector<Vec3> f(model.nodes.size(), Vec3::Zero());
@@ -115,7 +118,8 @@ TEST(FeCrossCheck, FittedBaseModelOnShellStripMatchesAnalyticCurveWithin1Percent
   const cal::Model m = fitted_mouse_base();
   ASSERT_GT(m.c10_pa + m.c01_pa, 0.0);
   for (double l : {1.1, 1.3, 1.6, 1.9}) {
-    const double analytic = cal::nominal_stress(m, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false);
+    const double analytic =
+        cal::nominal_stress(m, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false);
     const double fe = fe_strip_stress(m, l);
     std::printf("λ %.2f  FE %.6g Pa  analytic %.6g Pa  rel %.2e\n", l, fe, analytic,
                 std::abs(fe - analytic) / analytic);

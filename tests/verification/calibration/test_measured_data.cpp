@@ -21,7 +21,8 @@ std::string slurp(const std::string& rel) {
 
 json test(const std::string& name, const std::string& mode, const std::string& file, json columns,
           json units) {
-  return {{"name", name}, {"mode", mode}, {"csv", slurp(file)}, {"columns", columns}, {"units", units}};
+  return {
+      {"name", name}, {"mode", mode}, {"csv", slurp(file)}, {"columns", columns}, {"units", units}};
 }
 
 json vhb(const std::string& stem) {
@@ -53,16 +54,17 @@ double nrmse_of(const std::vector<double>& a, const std::vector<double>& b) {
 TEST(MeasuredData, Treloar1944ThreeModesNeedStrainStiffening) {
   // Treloar 1944 (README): MR3 leaves a wave-shaped residual; chains reach their limit near λ≈7.
   const json mpa = {{"stress", "MPa"}};
-  json body = {{"tests",
-                {test("uniaxial", "uniaxial", "treloar1944/treloar1944_20C_uniaxial.csv",
-                      {{"stretch", "stretch"}, {"stress", "nominal_stress_MPa(=kgf/cm2*0.0980665)"}}, mpa),
-                 test("equibiaxial", "equibiaxial", "treloar1944/treloar1944_20C_equibiaxial.csv",
-                      {{"stretch", "stretch"},
-                       {"stress", "nominal_stress_MPa_as_stored(=col*stretch*0.0980665)"}},
-                      mpa),
-                 test("pure_shear", "pure_shear", "treloar1944/treloar1944_20C_pureshear.csv",
-                      {{"stretch", "stretch"}, {"stress", "nominal_stress_MPa(=kgf/cm2*0.0980665)"}}, mpa)}},
-               {"effects", "auto"}};
+  json body = {
+      {"tests",
+       {test("uniaxial", "uniaxial", "treloar1944/treloar1944_20C_uniaxial.csv",
+             {{"stretch", "stretch"}, {"stress", "nominal_stress_MPa(=kgf/cm2*0.0980665)"}}, mpa),
+        test("equibiaxial", "equibiaxial", "treloar1944/treloar1944_20C_equibiaxial.csv",
+             {{"stretch", "stretch"},
+              {"stress", "nominal_stress_MPa_as_stored(=col*stretch*0.0980665)"}},
+             mpa),
+        test("pure_shear", "pure_shear", "treloar1944/treloar1944_20C_pureshear.csv",
+             {{"stretch", "stretch"}, {"stress", "nominal_stress_MPa(=kgf/cm2*0.0980665)"}}, mpa)}},
+      {"effects", "auto"}};
   const json r = calibrate(body);
   ASSERT_TRUE(r.contains("selected_effect"));
   EXPECT_EQ(r["selected_effect"], "strain_stiffening");
@@ -95,8 +97,9 @@ TEST(MeasuredData, MouseLargeIntestineHasASlackToe) {
 
 TEST(MeasuredData, Vhb4910ViscoelasticPredictsTheLeftOutRate) {
   // Fit 0.01 /s cycle + relaxation to λ = 2; predict the 0.05 /s cycle that was left out.
-  json body = {{"tests", {vhb("uniaxial-loading-unloading_0d01_2d0"), vhb("single-step-relaxation_2d0")}},
-               {"effects", "auto"}};
+  json body = {
+      {"tests", {vhb("uniaxial-loading-unloading_0d01_2d0"), vhb("single-step-relaxation_2d0")}},
+      {"effects", "auto"}};
   const json r = calibrate(body);
   ASSERT_TRUE(r.contains("selected_effect"));
   EXPECT_EQ(r["selected_effect"], "viscoelastic");
@@ -109,7 +112,8 @@ TEST(MeasuredData, Vhb4910ViscoelasticPredictsTheLeftOutRate) {
   const json protocol = {{"mode", "uniaxial"}, {"t_s", t.t_s}, {"stretch", t.stretch}};
   auto pred = colonsim::jobs::predict(r, protocol);
   ASSERT_TRUE(pred.ok());
-  const double nrmse_sel = nrmse_of(pred.body["nominal_stress_pa"].get<std::vector<double>>(), t.stress_pa);
+  const double nrmse_sel =
+      nrmse_of(pred.body["nominal_stress_pa"].get<std::vector<double>>(), t.stress_pa);
   json base = r;
   base["material"] = {{"c10_pa", r["base"]["params"]["c10_pa"]},
                       {"c01_pa", r["base"]["params"]["c01_pa"]},

@@ -53,21 +53,25 @@ export async function renderJob(main, id) {
     cancel.disabled = false;
   });
   head.append(h('div', { class: 'row' }, h('strong', {}, 'State: '), badge, cancel),
-    h('p', { class: 'muted' }, specLine(job.spec)), prog, err,
+    h('p', { class: 'muted' }, specLine(job.spec),
+      job.study_id ? [' · part of ', h('a', { href: `#/studies/${encodeURIComponent(job.study_id)}` }, `study ${job.study_id}`)] : null),
+    prog, err,
     h('details', {}, h('summary', {}, 'Full spec'), h('pre', { style: 'overflow:auto' }, JSON.stringify(job.spec, null, 2))));
 
   const release = job.spec?.release_time_s;
   const ep = energy.querySelector('[data-testid=energy-plot]');
   const dp = deform.querySelector('[data-testid=deformation-plot]');
   let plots = null;      // {energy, deformation} updaters once drawn
-  let seriesBusy = false;
+  let seriesBusy = null;  // Promise of the load in flight
   let liveTimer = null;
   onCleanup(() => clearTimeout(liveTimer));
 
   /** Draws (or extends) both plots from the stored series; partial while the job runs. */
   async function loadSeries(final) {
-    if (seriesBusy) return;
-    seriesBusy = true;
+    if (seriesBusy && !final) return;
+    while (seriesBusy) await seriesBusy;  // the final load waits for a live one in flight
+    let done;
+    seriesBusy = new Promise((r) => { done = r; });
     try {
       const [en, de] = await Promise.allSettled([api.jobPart(id, 'energies'), api.jobPart(id, 'deformation')]);
       if (!view.alive) return;
@@ -86,7 +90,8 @@ export async function renderJob(main, id) {
         dp.replaceChildren(h('p', { class: 'form-error' }, `Deformation unavailable: ${why(de)}`));
       }
     } finally {
-      seriesBusy = false;
+      seriesBusy = null;
+      done();
     }
   }
 
@@ -120,7 +125,7 @@ export async function renderJob(main, id) {
     if (!view.alive) return;
     if (res.status === 'fulfilled') renderSummary(summary, res.value);
     else summary.append(h('p', { class: 'form-error' }, `Result unavailable: ${res.reason.message}`));
-    render3d(view3dCard, id, view);
+    render3d(view3dCard, id, view, res.status === 'fulfilled' ? res.value : {});
   }
 
   if (ACTIVE.has(job.state)) {
@@ -146,7 +151,8 @@ function renderSummary(card, r) {
   card.replaceChildren(h('h2', { id: 'summary-title' }, 'Result summary'), note, dl);
 }
 
-async function render3d(card, id, view) {
+/** 3D view with a time slider over the stored frames; colours span 0 to the run's max displacement. */
+async function render3d(card, id, view, result) {
   const status = h('p', { class: 'muted', role: 'status' }, 'Loading meshes…');
   card.append(status);
   let viewer3d;
@@ -177,7 +183,7 @@ async function render3d(card, id, view) {
     h('label', { for: 'frame-slider' }, 'Time'), slider, tlabel));
   let viewer;
   try {
-    viewer = viewer3d.createViewer(box, mesh, legend);
+    viewer = viewer3d.createViewer(box, mesh, legend, { scaleMm: result.max_deformation_mm });
   } catch (e) {
     box.replaceChildren(h('p', { style: 'color:#fff;padding:1rem' }, `3D view needs WebGL: ${e.message}`));
     box.dataset.webgl = 'unavailable';

@@ -1,0 +1,437 @@
+#include "core/verify_core.hpp"
+
+#include <cmath>
+#include <memory>
+
+#include <Eigen/Geometry>
+
+#include "colonsim/integrator.hpp"
+#include "colonsim/material.hpp"
+#include "colonsim/shell.hpp"
+
+namespace colonsim::core {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// Constant-direction nodal loads f_i * s(t) (kExternal).
+class NodalLoad : public ForceContributor {
+ public:
+  NodalLoad(std::vector<int> nodes, std::vector<Vec3> f, std::function<double(double)> s)
+      : nodes_(std::move(nodes)), f_(std::move(f)), s_(std::move(s)) {}
+  std::string name() const override { return "nodal_load"; }
+  ForceKind kind() const override { return ForceKind::kExternal; }
+  std::size_t num_items() const override { return 0; }
+  void compute(const StepContext&, std::size_t, std::size_t) override {}
+  void gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
+              const ForceTarget& out) const override {
+    const double s = s_(ctx.t_s);
+    for (std::size_t k = 0; k < nodes_.size(); ++k) {
+      const auto i = static_cast<std::size_t>(nodes_[k]);
+      if (i >= n0 && i < n1) out.conservative[i] += s * f_[k];
+    }
+  }
+
+ private:
+  std::vector<int> nodes_;
+  std::vector<Vec3> f_;
+  std::function<double(double)> s_;
+};
+
+/// Follower end moment M(t) about y on the strip end: potential -M phi, phi = atan2(d_z, d_x)
+/// (unwrapped), d = mean(x of `last`) - mean(x of `prev`).
+class EndMoment : public ForceContributor {
+ public:
+  EndMoment(std::vector<int> prev, std::vector<int> last, std::function<double(double)> m)
+      : prev_(std::move(prev)), last_(std::move(last)), m_(std::move(m)) {}
+  std::string name() const override { return "end_moment"; }
+  ForceKind kind() const override { return ForceKind::kExternal; }
+  std::size_t num_items() const override { return 0; }
+  Result<Ok> prepare(const StepContext& ctx) override {
+    Vec3 a = Vec3::Zero(), b = Vec3::Zero();
+    for (int i : prev_) a += ctx.nodes->x[i];
+    for (int i : last_) b += ctx.nodes->x[i];
+    d_ = b / static_cast<double>(last_.size()) - a / static_cast<double>(prev_.size());
+    const double raw = std::atan2(d_.z(), d_.x());
+    phi_ += std::remainder(raw - raw_, 2.0 * kPi);
+    raw_ = raw;
+    mom_ = m_(ctx.t_s);
+    return Ok{};
+  }
+  void compute(const StepContext&, std::size_t, std::size_t) override {}
+  void gather(const StepContext&, std::size_t n0, std::size_t n1,
+              const ForceTarget& out) const override {
+    const double r2 = d_.x() * d_.x() + d_.z() * d_.z();
+    const Vec3 g(-d_.z() / r2, 0.0, d_.x() / r2);  // d phi / d d
+    for (int i : last_)
+      if (static_cast<std::size_t>(i) >= n0 && static_cast<std::size_t>(i) < n1)
+        out.conservative[i] += (mom_ / static_cast<double>(last_.size())) * g;
+    for (int i : prev_)
+      if (static_cast<std::size_t>(i) >= n0 && static_cast<std::size_t>(i) < n1)
+        out.conservative[i] -= (mom_ / static_cast<double>(prev_.size())) * g;
+  }
+  [[nodiscard]] double angle() const { return phi_; }
+
+ private:
+  std::vector<int> prev_, last_;
+  std::function<double(double)> m_;
+  Vec3 d_ = Vec3::UnitX();
+  double phi_ = 0.0, raw_ = 0.0, mom_ = 0.0;
+};
+
+std::vector<int> all_nodes(std::size_t n) {
+  std::vector<int> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<int>(i);
+  return v;
+}
+
+/// Staged displacement along dir: n ramps of `du` (m) over [k T, k T + tr), held in between.
+std::function<Vec3(double)> staged_displacement(double du, double t_ramp, double t_stage, int n,
+                                                Vec3 dir) {
+  return [=](double t) {
+    const int k = std::min(n, static_cast<int>(std::floor(t / t_stage)));
+    const double local = std::min(1.0, (t - k * t_stage) / t_ramp);
+    return Vec3(dir * du * (k + (k < n ? local : 0.0)));
+  };
+}
+
+VerifyCase failed_case(const std::string& name, const std::string& q, const Error& e) {
+  VerifyCase c = make_case(name, q, std::nan(""), 1.0, "run failed: " + e.code + ": " + e.message, 0);
+  c.passed = false;
+  return c;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_uniaxial_strip() {
+  // 30 x 10 x 2 mm strip, MR3 he2019, ../shared/docs/benchmarks.md "Uniaxial strip".
+  const double lx = 0.03, ly = 0.01, t = 0.002;
+  TriMesh mesh = make_plate_mesh(lx, ly, 6, 2, PlatePattern::kStructured);
+  Model model;
+  ShellParams p;
+  p.material = mooney_rivlin_set("he2019").value();
+  p.thickness_m = t;
+  p.bending_scale = 0.0;
+  p.body_name = "strip";
+  if (auto r = ShellBody::add_to(model, mesh, p); !r) return {failed_case("uniaxial_strip", "force_n", r.error())};
+  const auto& left = mesh.node_sets.at("left");
+  model.direction_constraints.push_back({"z", all_nodes(model.nodes.size()), Vec3::UnitZ()});
+  model.direction_constraints.push_back({"left_x", left, Vec3::UnitX()});
+  model.fixed_nodes.push_back(left.front());  // (0, 0): no rigid motion in y
+  const double t_ramp = 0.01, t_stage = 0.05, dl = 0.2 * lx;
+  PrescribedVelocity grip{"grip", mesh.node_sets.at("right"), {}, Vec3::UnitX()};
+  grip.displacement_m = staged_displacement(dl, t_ramp, t_stage, 3, Vec3::UnitX());
+  model.prescribed.push_back(grip);
+  IntegratorSettings s;
+  s.damping_per_s = 1000.0;  // ~ critical for the slowest in-plane mode (~500 rad/s)
+  Integrator it(model, s);
+  const double refs[3] = {1.546737, 5.694715, 12.95131};
+  std::vector<VerifyCase> out;
+  for (int k = 0; k < 3; ++k) {
+    const double lam = 1.2 + 0.2 * k;
+    const std::string name = "uniaxial_strip_lambda_" + std::to_string(lam).substr(0, 3);
+    if (auto r = it.advance_to((k + 1) * t_stage); !r) return {failed_case(name, "force_n", r.error())};
+    out.push_back(make_case(name, "force_n", it.reaction_force(0).x(), refs[k],
+                            "benchmarks.md: closed-form incompressible MR3 nominal stress x A0",
+                            0.01));
+  }
+  return out;
+}
+
+std::vector<VerifyCase> verify_equibiaxial_sheet() {
+  const double l = 0.01, t = 0.002, lam = 1.5;
+  TriMesh mesh = make_plate_mesh(l, l, 4, 4, PlatePattern::kStructured);
+  Model model;
+  ShellParams p;
+  p.material = mooney_rivlin_set("he2019").value();
+  p.thickness_m = t;
+  p.bending_scale = 0.0;
+  if (auto r = ShellBody::add_to(model, mesh, p); !r) return {failed_case("equibiaxial", "force_n", r.error())};
+  model.direction_constraints.push_back({"z", all_nodes(model.nodes.size()), Vec3::UnitZ()});
+  model.direction_constraints.push_back({"left_x", mesh.node_sets.at("left"), Vec3::UnitX()});
+  model.direction_constraints.push_back({"bottom_y", mesh.node_sets.at("bottom"), Vec3::UnitY()});
+  const double t_ramp = 0.01;
+  for (const char* set : {"right", "top"}) {
+    const Vec3 dir = std::string(set) == "right" ? Vec3::UnitX() : Vec3::UnitY();
+    PrescribedVelocity pv{set, mesh.node_sets.at(set), {}, dir};
+    pv.displacement_m = staged_displacement((lam - 1.0) * l, t_ramp, 1.0, 1, dir);
+    model.prescribed.push_back(pv);
+  }
+  IntegratorSettings s;
+  s.damping_per_s = 1500.0;
+  Integrator it(model, s);
+  if (auto r = it.advance_to(0.05); !r) return {failed_case("equibiaxial_sheet_lambda_1.5", "force_n", r.error())};
+  const MooneyRivlin3 m = std::get<MooneyRivlin3>(p.material);
+  const double ref = mr3_equibiaxial_nominal_stress_pa(m, lam) * l * t;
+  return {make_case("equibiaxial_sheet_lambda_1.5", "edge_force_n", it.reaction_force(0).x(), ref,
+                    "closed form P = 2 (l - l^-5)(W1 + l^2 W2) x L t (incompressible, plane stress)",
+                    0.01)};
+}
+
+std::vector<VerifyCase> verify_patch_test() {
+  // Patch test A (Zienkiewicz & Taylor, The FEM vol. 1, §9.3): the affine field x = c + F X on a
+  // distorted mesh must leave every interior node in equilibrium.
+  TriMesh mesh = make_plate_mesh(0.02, 0.015, 5, 4, PlatePattern::kColumns);
+  distort_interior(mesh, 0.004, 0.3, 7);
+  Model model;
+  auto sb = ShellBody::add_to(model, mesh, ShellParams{});
+  if (!sb) return {failed_case("patch_test", "residual", sb.error())};
+  Eigen::Matrix<double, 3, 2> F2;
+  F2 << 1.3, 0.2, -0.1, 0.85, 0.0, 0.0;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix<double, 3, 2> F = R * F2;
+  for (std::size_t i = 0; i < model.nodes.size(); ++i)
+    model.nodes.x[i] = Vec3(0.01, -0.02, 0.03) + F * model.nodes.x0[i].head<2>();
+  Integrator it(model, IntegratorSettings{});
+  if (auto r = it.initialize(); !r) return {failed_case("patch_test", "residual", r.error())};
+  double fel = 0.0, res = 0.0;
+  for (std::size_t e = 0; e < sb.value()->num_elements(); ++e) {
+    Vec3 f[3];
+    sb.value()->element_forces(e, model.nodes.x, f);
+    for (auto& v : f) fel = std::max(fel, v.norm());
+  }
+  for (int i : mesh.node_sets.at("interior")) res = std::max(res, it.nodal_forces()[i].norm());
+  const auto fields = sb.value()->element_fields(model.nodes.x);
+  double smin = 1e300, smax = -1e300;
+  for (const auto& f : fields) {
+    smin = std::min(smin, f.cauchy_max_pa);
+    smax = std::max(smax, f.cauchy_max_pa);
+  }
+  return {make_case("patch_test_distorted_interior_residual", "max|f_interior|/max|f_element|",
+                    res / fel, 0.0, "exact: uniform stress is in equilibrium (patch test A)", 1e-10),
+          make_case("patch_test_distorted_stress_spread", "(max-min)/max principal Cauchy stress",
+                    (smax - smin) / smax, 0.0, "exact: uniform strain gives uniform stress", 1e-10)};
+}
+
+namespace {
+
+struct CantileverResult {
+  Result<Ok> status = Ok{};
+  double tip_w = 0, tip_u = 0, angle = 0;
+};
+
+/// Cantilever strip L x b x t, SVK E = 1e7 Pa, nu = 0, clamped at x = 0 by fixing the nodes of
+/// x in [-h, 0]. Tip shear load P (z) or follower end moment M.
+CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_moment) {
+  const double L = 0.1, b = 0.01, t = 0.002, h = L / nx;
+  TriMesh mesh = make_plate_mesh(L + h, b, nx + 1, ny, PlatePattern::kStructured);
+  for (auto& x : mesh.x) x.x() -= h;
+  Model model;
+  ShellParams p;
+  p.material = SaintVenantKirchhoff{1e7, 0.0};
+  p.density_kg_m3 = 1000.0;
+  p.thickness_m = t;
+  CantileverResult out;
+  if (auto r = ShellBody::add_to(model, mesh, p); !r) {
+    out.status = r.error();
+    return out;
+  }
+  std::vector<int> tip, prev;
+  for (int i = 0; i < static_cast<int>(mesh.x.size()); ++i) {
+    if (mesh.x[i].x() < 1e-9 * L) model.fixed_nodes.push_back(i);
+    if (std::abs(mesh.x[i].x() - L) < 1e-9 * L) tip.push_back(i);
+    if (std::abs(mesh.x[i].x() - (L - h)) < 1e-9 * L) prev.push_back(i);
+  }
+  const double ei = 1e7 * b * t * t * t / 12.0;
+  const double w1 = 3.516 * std::sqrt(ei / (1000.0 * b * t * L * L * L * L));  // rad/s
+  double t_end = 0.0;
+  std::shared_ptr<EndMoment> em;
+  if (tip_load != 0.0) {
+    std::vector<Vec3> f;
+    for (std::size_t k = 0; k < tip.size(); ++k) {
+      const bool end = k == 0 || k + 1 == tip.size();
+      f.emplace_back(0, 0, tip_load / ny * (end ? 0.5 : 1.0));
+    }
+    model.forces.push_back(std::make_shared<NodalLoad>(tip, f, [](double) { return 1.0; }));
+    t_end = 22.0 / w1;
+  } else {
+    const double t_ramp = 12.0 / w1;
+    em = std::make_shared<EndMoment>(prev, tip, [=](double tt) {
+      return end_moment * std::min(1.0, tt / t_ramp);
+    });
+    model.forces.push_back(em);
+    t_end = t_ramp + 16.0 / w1;
+  }
+  IntegratorSettings s;
+  s.damping_per_s = 2.0 * w1;
+  s.dt_update_interval = 10;
+  Integrator it(model, s);
+  out.status = it.advance_to(t_end);
+  if (!out.status) return out;
+  for (int i : tip) {
+    out.tip_w += model.nodes.x[i].z() / static_cast<double>(tip.size());
+    out.tip_u += (model.nodes.x[i].x() - model.nodes.x0[i].x()) / static_cast<double>(tip.size());
+  }
+  if (em) out.angle = em->angle();
+  return out;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_cantilever_tip_load() {
+  const double L = 0.1, b = 0.01, t = 0.002, E = 1e7;
+  const double ei = E * b * t * t * t / 12.0, P = 3.0 * ei * 1e-3 / (L * L * L);  // ~1 mm
+  const auto r = run_cantilever(20, 2, P, 0.0);
+  if (!r.status) return {failed_case("cantilever_tip_load", "tip_deflection_m", r.status.error())};
+  return {make_case("cantilever_tip_load_20x2", "tip_deflection_m", r.tip_w, P * L * L * L / (3 * ei),
+                    "Euler-Bernoulli P L^3 / (3 E I)", 0.03)};
+}
+
+std::vector<VerifyCase> verify_cantilever_end_moment() {
+  const double L = 0.1, b = 0.01, t = 0.002, E = 1e7;
+  const double ei = E * b * t * t * t / 12.0;
+  const auto r = run_cantilever(20, 2, 0.0, 2.0 * kPi * ei / L);
+  if (!r.status) return {failed_case("cantilever_end_moment", "tip_rotation_rad", r.status.error())};
+  return {make_case("cantilever_end_moment_full_circle", "tip_rotation_rad", r.angle, 2.0 * kPi,
+                    "elastica: M = 2 pi E I / L rolls the strip into a circle (Sze et al. 2004)",
+                    0.03),
+          make_case("cantilever_end_moment_tip_u_over_L", "tip_u/L", r.tip_u / L, -1.0,
+                    "elastica: the tip returns to the clamp, u = -L (Sze et al. 2004)", 0.03)};
+}
+
+namespace {
+
+struct InflationResult {
+  Result<Ok> status = Ok{};
+  double p_applied = 0, p_closed = 0, stretch = 1;
+};
+
+/// Long tube, ends held axially (lambda_z = 1), under internal pressure p; MR3 he2019.
+InflationResult run_inflation(int n_circ, double p) {
+  const double R = 0.025, t = 0.002, L = 0.05;
+  const int n_ax = std::max(2, static_cast<int>(std::lround(L / (2 * kPi * R / n_circ))));
+  TriMesh mesh = make_cylinder_mesh(R, L, n_circ, n_ax);
+  Model model;
+  ShellParams sp;
+  sp.material = mooney_rivlin_set("he2019").value();
+  sp.thickness_m = t;
+  InflationResult out;
+  auto sb = ShellBody::add_to(model, mesh, sp);
+  if (!sb) {
+    out.status = sb.error();
+    return out;
+  }
+  std::vector<std::array<int, 3>> tri;
+  for (const auto& e : sb.value()->elements()) tri.push_back(e.n);
+  const double t_ramp = 0.02;
+  model.forces.push_back(std::make_shared<PressureLoad>(
+      tri, model.nodes.size(), [=](double tt) { return p * std::min(1.0, tt / t_ramp); }));
+  for (const char* set : {"end0", "end1"})
+    model.direction_constraints.push_back({set, mesh.node_sets.at(set), Vec3::UnitZ()});
+  IntegratorSettings s;
+  s.damping_per_s = 1000.0;
+  Integrator it(model, s);
+  out.status = it.advance_to(t_ramp + 0.06);
+  if (!out.status) return out;
+  double r = 0;
+  const auto& mid = mesh.node_sets.at("mid");
+  for (int i : mid) r += model.nodes.x[i].head<2>().norm() / static_cast<double>(mid.size());
+  out.stretch = r / R;
+  // Thin membrane, lambda_z = 1, lambda_3 = 1/lambda: p = sigma_theta t / r = sigma t0 / (R l^2).
+  const Eigen::Vector2d sig = mr3_membrane_cauchy_pa(std::get<MooneyRivlin3>(sp.material), out.stretch, 1.0);
+  out.p_closed = sig(0) * t / (R * out.stretch * out.stretch);
+  out.p_applied = p;
+  return out;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_tube_inflation() {
+  const auto r = run_inflation(32, 5000.0);
+  if (!r.status) return {failed_case("tube_inflation", "pressure_pa", r.status.error())};
+  return {make_case("tube_inflation_32_circ_stretch_" + std::to_string(r.stretch).substr(0, 5),
+                    "pressure_pa", r.p_applied, r.p_closed,
+                    "thin membrane p = sigma_theta(l, 1) t0 / (R l^2), MR3 plane stress", 0.01)};
+}
+
+std::vector<VerifyCase> verify_mesh_convergence() {
+  double e[3];
+  const int n[3] = {12, 24, 48};
+  for (int k = 0; k < 3; ++k) {
+    const auto r = run_inflation(n[k], 5000.0);
+    if (!r.status) return {failed_case("mesh_convergence", "rate", r.status.error())};
+    e[k] = std::abs(r.p_closed - r.p_applied) / r.p_applied;
+  }
+  const double rate = std::log2(e[1] / e[2]);
+  return {make_case("mesh_convergence_inflation_12_24_48", "observed_order", rate, 2.0,
+                    "faceting error of the circumference O(h^2): 1 - cos(pi/N)", 0.15)};
+}
+
+std::vector<VerifyCase> verify_free_vibration() {
+  const double R = 0.025, L = 0.1;
+  TriMesh mesh = make_cylinder_mesh(R, L, 16, 8);
+  Model model;
+  if (auto r = ShellBody::add_to(model, mesh, ShellParams{}); !r)
+    return {failed_case("free_vibration", "balance", r.error())};
+  for (const char* set : {"end0", "end1"})
+    for (int i : mesh.node_sets.at(set)) model.fixed_nodes.push_back(i);
+  for (std::size_t i = 0; i < model.nodes.size(); ++i) {
+    const Vec3& x = model.nodes.x0[i];
+    const Vec3 radial(x.x(), x.y(), 0.0);
+    model.nodes.v[i] = 0.5 * std::sin(kPi * x.z() / L) * radial.normalized();
+  }
+  for (int i : model.fixed_nodes) model.nodes.v[i].setZero();
+  Integrator it(model, IntegratorSettings{});
+  if (auto r = it.initialize(); !r) return {failed_case("free_vibration", "balance", r.error())};
+  double worst = 0.0;
+  for (int k = 0; k < 10000; ++k) {
+    if (auto r = it.step(); !r) return {failed_case("free_vibration", "balance", r.error())};
+    worst = std::max(worst, it.energies().balance_error);
+  }
+  VerifyCase c = make_case("free_vibration_1e4_steps", "max_energy_balance_error", worst, 0.0,
+                           "exact: KE + U is conserved without damping or loads", 0.005);
+  return {c};
+}
+
+std::vector<VerifyCase> verify_thread_independence() {
+  auto run = [](int threads, std::vector<Vec3>& x, double& w) -> Result<Ok> {
+    TriMesh mesh = make_cylinder_mesh(0.025, 0.1, 24, 16);
+    Model model;
+    auto sb = ShellBody::add_to(model, mesh, ShellParams{});
+    if (!sb) return sb.error();
+    std::vector<std::array<int, 3>> tri;
+    for (const auto& e : sb.value()->elements()) tri.push_back(e.n);
+    model.forces.push_back(
+        std::make_shared<PressureLoad>(tri, model.nodes.size(), [](double) { return 500.0; }));
+    for (const char* set : {"end0", "end1"})
+      for (int i : mesh.node_sets.at(set)) model.fixed_nodes.push_back(i);
+    IntegratorSettings s;
+    s.threads = threads;
+    s.chunk = 64;
+    Integrator it(model, s);
+    for (int k = 0; k < 200; ++k)
+      if (auto r = it.step(); !r) return r;
+    x = model.nodes.x;
+    w = it.energies().internal_total();
+    return Ok{};
+  };
+  std::vector<Vec3> x1, x2;
+  double w1 = 0, w2 = 0;
+  if (auto r = run(1, x1, w1); !r) return {failed_case("threads", "diff", r.error())};
+  if (auto r = run(2, x2, w2); !r) return {failed_case("threads", "diff", r.error())};
+  double d = 0.0;
+  for (std::size_t i = 0; i < x1.size(); ++i) d = std::max(d, (x1[i] - x2[i]).cwiseAbs().maxCoeff());
+  return {make_case("threads_1_vs_2_positions", "max|x1-x2|_m", d, 0.0,
+                    "exact: deterministic chunked loops and fixed-order gathers", 0.0),
+          make_case("threads_1_vs_2_internal_energy", "|U1-U2|/U1", std::abs(w1 - w2) / w1, 0.0,
+                    "exact: fixed-order reductions", 0.0)};
+}
+
+std::vector<VerifyCase> verify_all() {
+  std::vector<VerifyCase> all;
+  for (auto* f : {verify_uniaxial_strip, verify_equibiaxial_sheet, verify_patch_test,
+                  verify_cantilever_tip_load, verify_cantilever_end_moment, verify_tube_inflation,
+                  verify_free_vibration, verify_mesh_convergence, verify_thread_independence}) {
+    auto c = f();
+    all.insert(all.end(), c.begin(), c.end());
+  }
+  return all;
+}
+
+}  // namespace colonsim::core
+
+namespace colonsim {
+/// The "shell" suite registered in verify_registry.cpp.
+std::vector<VerifyCase> verify_shell() { return core::verify_all(); }
+}  // namespace colonsim

@@ -1,0 +1,32 @@
+// The "shell" suite of `colonsim verify`, one test per problem: every case must pass.
+// References and their sources are in each case (solver/src/core/verify_core.cpp).
+#include <gtest/gtest.h>
+
+#include "core/verify_core.hpp"
+
+namespace colonsim::core {
+namespace {
+
+void expect_all_pass(const std::vector<VerifyCase>& cases) {
+  ASSERT_FALSE(cases.empty());
+  for (const auto& c : cases) {
+    EXPECT_TRUE(c.passed) << c.name << ": " << c.quantity << " = " << c.value << ", reference "
+                          << c.reference << " (" << c.reference_source << "), error " << c.error
+                          << " > tolerance " << c.tolerance;
+    std::printf("%s %s value %.9g ref %.9g err %.3g tol %.3g\n", c.name.c_str(), c.quantity.c_str(),
+                c.value, c.reference, c.error, c.tolerance);
+  }
+}
+
+TEST(ShellVerification, UniaxialStripMatchesClosedFormWithin1Percent) { expect_all_pass(verify_uniaxial_strip()); }
+TEST(ShellVerification, EquibiaxialSheetMatchesClosedFormWithin1Percent) { expect_all_pass(verify_equibiaxial_sheet()); }
+TEST(ShellVerification, PatchTestOnDistortedMeshIsExactToRoundOff) { expect_all_pass(verify_patch_test()); }
+TEST(ShellVerification, CantileverTipLoadMatchesEulerBernoulliWithin3Percent) { expect_all_pass(verify_cantilever_tip_load()); }
+TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin3Percent) { expect_all_pass(verify_cantilever_end_moment()); }
+TEST(ShellVerification, TubeInflationMatchesThinMembraneClosedFormWithin1Percent) { expect_all_pass(verify_tube_inflation()); }
+TEST(ShellVerification, UndampedFreeVibrationBalanceErrorBelowHalfPercentOver1e4Steps) { expect_all_pass(verify_free_vibration()); }
+TEST(ShellVerification, InflationErrorConvergesAtSecondOrder) { expect_all_pass(verify_mesh_convergence()); }
+TEST(ShellVerification, OneAndTwoThreadsGiveIdenticalResults) { expect_all_pass(verify_thread_independence()); }
+
+}  // namespace
+}  // namespace colonsim::core
