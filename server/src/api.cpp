@@ -9,6 +9,8 @@
 #include <mutex>
 #include <thread>
 
+#include <sys/socket.h>
+
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 #include <sqlite3.h>
@@ -162,6 +164,7 @@ struct ApiServer::Impl {
   httplib::Server http;
   std::atomic<bool> shutting_down{false};
   std::atomic<int> sse_open{0};
+  httplib::socket_t listen_fd = INVALID_SOCKET;
   const Clock::time_point started = Clock::now();
 
   // Metrics: requests by status, latency histogram.
@@ -181,6 +184,13 @@ struct ApiServer::Impl {
     http.new_task_queue = [n_threads] { return new httplib::ThreadPool(n_threads); };
     http.set_payload_max_length(cfg.payload_max_bytes);
     http.set_tcp_nodelay(true);  // headers and body go out in separate writes: no Nagle delay
+    // SO_REUSEADDR only (httplib's default adds SO_REUSEPORT, which would let a second daemon
+    // share the port); remember the socket to raise its listen backlog after bind.
+    http.set_socket_options([this](httplib::socket_t sock) {
+      int yes = 1;
+      setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<const char*>(&yes), sizeof yes);
+      listen_fd = sock;
+    });
     http.set_read_timeout(cfg.io_timeout_s, 0);
     http.set_write_timeout(cfg.io_timeout_s, 0);
     http.set_keep_alive_timeout(cfg.keep_alive_s);
@@ -772,12 +782,16 @@ ApiServer::~ApiServer() {
 
 int ApiServer::bind() {
   auto& c = impl_->cfg;
+  int port = -1;
   if (c.port == 0) {
     const int p = impl_->http.bind_to_any_port(c.host);
-    if (p > 0) c.port = p;
-    return p > 0 ? p : -1;
+    if (p > 0) port = c.port = p;
+  } else if (impl_->http.bind_to_port(c.host, c.port)) {
+    port = c.port;
   }
-  return impl_->http.bind_to_port(c.host, c.port) ? c.port : -1;
+  // httplib listens with a backlog of 5: bursts of new connections would wait for SYN retries.
+  if (port > 0 && impl_->listen_fd != INVALID_SOCKET) ::listen(impl_->listen_fd, SOMAXCONN);
+  return port;
 }
 
 bool ApiServer::run() {

@@ -10,12 +10,14 @@ namespace colonsim {
 std::vector<VerifyCase> verify_calibration();
 std::vector<VerifyCase> verify_shell();
 std::vector<VerifyCase> verify_rod();
+std::vector<VerifyCase> verify_contact();
 
 const std::vector<VerifySuite>& verify_suites() {
   static const std::vector<VerifySuite> kSuites = {
       {"calibration", verify_calibration},
       {"shell", verify_shell},
       {"rod", verify_rod},
+      {"contact", verify_contact},
   };
   return kSuites;
 }

@@ -49,6 +49,7 @@ struct TestData {
 /// Base MR3 plus at most one effect. Every parameter is SI; unused ones keep their defaults.
 ///   MR3:       W = C10 (I1−3) + C01 (I2−3) + C11 (I1−3)(I2−3)              (scenario §2)
 ///   strain_stiffening: + k1/(2 k2) [exp(k2 (I1−3)²) − 1]                   (Demiray-type)
+///               or, when jm > 0, − (k1 jm / 2) ln(1 − (I1−3)/jm)           (Gent 1996)
 ///   anisotropy: + k1/(2 k2) [exp(k2 (I4−1)²) − 1], I4 = λf² > 1, fibre along the load
 ///               in tests whose orientation is `fibre_orientation` (Holzapfel–Gasser–Ogden
 ///               2000 fibre term); other tests see no fibre (it is slack there)
@@ -66,6 +67,7 @@ struct Model {
   std::vector<double> prony_tau_s;                                     ///< s, relaxation times
   double k1_pa = 0.0;                                                  ///< Pa, stiffening or fibre
   double k2 = 0.0;                                                     ///< 1, exponent
+  double jm = 0.0;  ///< 1, Gent limit of I1 − 3 (strain_stiffening); 0 = exponential form
   std::string fibre_orientation;                                       ///< anisotropy: fibre tests
   double mullins_r = 0.0;                                              ///< 1, > 1
   double mullins_m_pa = 0.0;                                           ///< Pa

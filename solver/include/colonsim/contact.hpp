@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include "colonsim/model.hpp"
+#include "colonsim/verify.hpp"
 
 namespace colonsim::contact {
 
@@ -54,6 +55,9 @@ struct Params {
   double slip_velocity_m_s = 1e-3;  ///< m/s, ε of the regularised friction
   double margin_m = 3e-3;           ///< m, pair-list skin: pairs are rebuilt when motion exceeds it
 };
+
+/// Verification cases (colonsim verify, module "contact").
+std::vector<VerifyCase> verify_cases();
 
 /// Forces of one pair with damping and friction. x, v: the 2 segment nodes then the 3 triangle
 /// nodes; m_rod, m_wall: lumped masses at the closest points (kg). Fills conservative (fc) and

@@ -63,7 +63,7 @@ class Integrator {
   /// Energies at the start t(n) = time() - dt of the last step (KE needs v(n+1/2)).
   [[nodiscard]] EnergyReport energies() const;
   /// N, total force the driver applies to the nodes of Model::prescribed[i] at the current
-  /// step: sum of m (v_constrained - v_free) / h over its nodes, projected on its axis when
+  /// step: sum of m (1 + a h/2) (v_constrained - v_free) / h over its nodes, projected on its axis when
   /// the axis is set. In a static state this is minus the sum of the nodal forces.
   [[nodiscard]] Vec3 reaction_force(std::size_t prescribed_index) const;
   /// N, current total conservative + dissipative force on node i (no constraint reactions).

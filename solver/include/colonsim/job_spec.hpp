@@ -32,6 +32,7 @@ struct MaterialSpec {
   std::vector<double> prony_tau_s;    ///< s, QLV relaxation times (viscoelastic)
   double k1_pa = 0.0;                 ///< Pa, k1/(2k2)[exp(k2 x^2)-1], x = I1-3 or I4-1
   double k2 = 0.0;                    ///< 1
+  double jm = 0.0;                    ///< 1, Gent limit of I1-3 (strain_stiffening); 0 = exponential
   std::string fibre_axis = "axial";   ///< anisotropy fibre: "axial" or "circumferential"
   double mullins_r = 0.0;             ///< 1, Ogden-Roxburgh r
   double mullins_m_pa = 0.0;          ///< Pa, Ogden-Roxburgh m

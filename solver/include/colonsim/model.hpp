@@ -133,7 +133,7 @@ struct PrescribedVelocity {
   Vec3 axis = Vec3::Zero();
   /// Optional, m: prescribed displacement u(t) from x0. When set it replaces velocity_m_s and
   /// the step velocity is (u(t + dt) - u(t)) / dt, so u is met exactly at every step.
-  std::function<Vec3(double t_s)> displacement_m;
+  std::function<Vec3(double t_s)> displacement_m = nullptr;
 };
 
 /// The whole model. Built once; the integrator mutates only nodes.x, nodes.v (and nodes.mass

@@ -22,7 +22,7 @@ struct Settings {
   double rod_segment_m = 0.0;  ///< m; 0: clamp(0.75 h, 3 mm, 6 mm), h the element size
   double tip_inside_m = 0.01;  ///< m, initial tip-node depth past the splenic entry
   /// 1, penalty stiffness k = scale · E0 · Ā / t, E0 = 6 (C10 + C01), Ā the mean triangle area.
-  double contact_stiffness_scale = 40.0;
+  double contact_stiffness_scale = 60.0;
   double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
   double contact_margin_m = 3e-3;      ///< m, Verlet skin of the contact pair list
   double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon

@@ -74,7 +74,7 @@ Result<std::vector<double>> leave_one_out(const Space& space_all, const FitOutco
       continue;
     }
     auto sim = simulate(f.value().fit.model, tests[i]);
-    if (!sim) continue;
+    if (!sim) continue;  // outside the model's range (e.g. beyond a Gent limit): NaN
     out[i] = detail::stats_of({tests[i]}, {sim.value()}, 0).rmse_pa;
   }
   return out;
@@ -199,16 +199,19 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       rep.notes.push_back(effect + " not fitted: " + why);
       continue;
     }
-    std::vector<std::string> fibres = {""};
+    // Variants: the fibre orientation (anisotropy), the form (strain_stiffening: exponential
+    // or Gent). Each is fitted and judged; the accepted one with the lowest AIC is kept.
+    std::vector<std::string> variants = {""};
     if (effect == "anisotropy") {
       std::set<std::string> labels;
       for (const auto& t : tests) labels.insert(t.orientation);
-      fibres.assign(labels.begin(), labels.end());
+      variants.assign(labels.begin(), labels.end());
+    } else if (effect == "strain_stiffening") {
+      variants = {"", "gent"};
     }
-    std::optional<FitOutcome> best;
-    std::string best_fibre;
-    for (const auto& fibre : fibres) {
-      const Space s = detail::make_space(effect, tests, o, mr3, fibre);
+    std::optional<Candidate> chosen;
+    for (const auto& variant : variants) {
+      const Space s = detail::make_space(effect, tests, o, mr3, variant);
       std::vector<double> start = s.x0;
       for (int j = 0; j < 3; ++j) start[j] = std::clamp(base.x[j], s.lo[j], s.hi[j]);
       std::vector<double> neutral = s.neutral;
@@ -227,84 +230,86 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         rep.notes.push_back(effect + " fit failed: " + f.error().message);
         continue;
       }
-      if (!best || f.value().fit.stats.sse_pa2 < best->fit.stats.sse_pa2) {
-        best = f.value();
-        best_fibre = fibre;
-      }
-    }
-    if (!best) continue;
-    Candidate cand;
-    cand.fit = best->fit;
-    cand.delta_aic = cand.fit.stats.aic - rep.base.stats.aic;
-    cand.delta_bic = cand.fit.stats.bic - rep.base.stats.bic;
-    double ho_base = kNaN;
-    if (loto) {
-      std::vector<bool> use(tests.size(), true);
-      if (effect == "anisotropy") {
-        // A test alone in its orientation leaves the fibre unidentified without it.
-        for (size_t i = 0; i < tests.size(); ++i) {
-          int same = 0;
-          for (const auto& t : tests) same += t.orientation == tests[i].orientation;
-          use[i] = same >= 2;
-        }
-      }
-      if (std::count(use.begin(), use.end(), true) > 0) {
-        const Space s = detail::make_space(effect, tests, o, mr3, best_fibre);
-        auto h = leave_one_out(s, *best, tests, o, mr3, best_fibre, cancel);
-        if (!h) return h.error();
-        cand.fit.held_out_test_rmse_pa = h.value();
-        cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);
-        ho_base = pooled(tests, base_loto, use);
-        cand.held_out_base_rmse_pa = ho_base;
-        double sum_log = 0;
-        int n_log = 0;
-        for (size_t i = 0; i < tests.size(); ++i) {
-          const double a = h.value()[i], b = base_loto[i];
-          if (!use[i]) continue;
-          if (!(std::isfinite(a) && std::isfinite(b) && a > 0 && b > 0)) {
-            n_log = 0;
-            break;
+      const FitOutcome& best = f.value();
+      Candidate cand;
+      cand.fit = best.fit;
+      cand.delta_aic = cand.fit.stats.aic - rep.base.stats.aic;
+      cand.delta_bic = cand.fit.stats.bic - rep.base.stats.bic;
+      double ho_base = kNaN;
+      if (loto) {
+        std::vector<bool> use(tests.size(), true);
+        if (effect == "anisotropy") {
+          // A test alone in its orientation leaves the fibre unidentified without it.
+          for (size_t i = 0; i < tests.size(); ++i) {
+            int same = 0;
+            for (const auto& t : tests) same += t.orientation == tests[i].orientation;
+            use[i] = same >= 2;
           }
-          sum_log += std::log(a / b);
-          ++n_log;
         }
-        if (n_log > 0) cand.held_out_ratio = std::exp(sum_log / n_log);
+        if (std::count(use.begin(), use.end(), true) > 0) {
+          auto h = leave_one_out(s, best, tests, o, mr3, variant, cancel);
+          if (!h) return h.error();
+          cand.fit.held_out_test_rmse_pa = h.value();
+          cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);
+          ho_base = pooled(tests, base_loto, use);
+          cand.held_out_base_rmse_pa = ho_base;
+          double sum_log = 0;
+          int n_log = 0;
+          for (size_t i = 0; i < tests.size(); ++i) {
+            const double a = h.value()[i], b = base_loto[i];
+            if (!use[i]) continue;
+            if (!(std::isfinite(a) && std::isfinite(b) && a > 0 && b > 0)) {
+              n_log = -1;
+              break;
+            }
+            sum_log += std::log(a / b);
+            ++n_log;
+          }
+          if (n_log > 0) cand.held_out_ratio = std::exp(sum_log / n_log);
+          if (n_log < 0) cand.held_out_ratio = std::numeric_limits<double>::infinity();
+        }
       }
+      const double improvement = cand.fit.stats.rmse_pa > 0
+                                     ? rep.base.stats.rmse_pa / cand.fit.stats.rmse_pa
+                                     : std::numeric_limits<double>::infinity();
+      std::vector<std::string> fails;
+      if (!(cand.delta_aic <= kMaxDeltaAic)) {
+        fails.push_back("ΔAIC " + fmt(cand.delta_aic) + " > −10");
+      }
+      if (!(cand.delta_bic < 0)) fails.push_back("ΔBIC " + fmt(cand.delta_bic) + " ≥ 0");
+      if (!(improvement >= kMinImprovement)) {
+        fails.push_back("RMSE improves only ×" + fmt(improvement));
+      }
+      const double ho = cand.fit.stats.held_out_rmse_pa;
+      if (std::isinf(cand.held_out_ratio)) {
+        fails.push_back("a held-out test could not be predicted (fit failed or outside the model's "
+                        "range)");
+      } else if (std::isfinite(cand.held_out_ratio) && !(cand.held_out_ratio <= kMaxHeldOutRatio)) {
+        fails.push_back("held-out RMSE ratio to base " + fmt(cand.held_out_ratio) + " > " +
+                        fmt(kMaxHeldOutRatio) + " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) +
+                        " Pa)");
+      }
+      cand.accepted = fails.empty();
+      if (cand.accepted) {
+        cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) +
+                      ", RMSE ×" + fmt(improvement) + " better" +
+                      (std::isfinite(cand.held_out_ratio)
+                           ? ", held-out RMSE ratio to base " + fmt(cand.held_out_ratio) +
+                                 " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) + " Pa)"
+                           : std::string(", no held-out error (one test)"));
+      } else {
+        std::string r;
+        for (const auto& fl : fails) r += (r.empty() ? "" : "; ") + fl;
+        cand.reason = r;
+      }
+      if (!variant.empty()) cand.reason = "variant " + variant + ": " + cand.reason;
+      cand.reason = todo[c].second + " -> " + cand.reason;
+      const bool better =
+          !chosen || (cand.accepted && !chosen->accepted) ||
+          (cand.accepted == chosen->accepted && cand.fit.stats.aic < chosen->fit.stats.aic);
+      if (better) chosen = std::move(cand);
     }
-    const double improvement = cand.fit.stats.rmse_pa > 0
-                                   ? rep.base.stats.rmse_pa / cand.fit.stats.rmse_pa
-                                   : std::numeric_limits<double>::infinity();
-    std::vector<std::string> fails;
-    if (!(cand.delta_aic <= kMaxDeltaAic))
-      fails.push_back("ΔAIC " + fmt(cand.delta_aic) + " > −10");
-    if (!(cand.delta_bic < 0)) fails.push_back("ΔBIC " + fmt(cand.delta_bic) + " ≥ 0");
-    if (!(improvement >= kMinImprovement)) {
-      fails.push_back("RMSE improves only ×" + fmt(improvement));
-    }
-    const double ho = cand.fit.stats.held_out_rmse_pa;
-    if (loto && !std::isfinite(cand.held_out_ratio) && std::isfinite(ho)) {
-      fails.push_back("held-out fit failed on a test");
-    }
-    if (std::isfinite(cand.held_out_ratio) && !(cand.held_out_ratio <= kMaxHeldOutRatio)) {
-      fails.push_back("held-out RMSE ratio to base " + fmt(cand.held_out_ratio) + " > " +
-                      fmt(kMaxHeldOutRatio) + " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) +
-                      " Pa)");
-    }
-    cand.accepted = fails.empty();
-    if (cand.accepted) {
-      cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) + ", RMSE ×" +
-                    fmt(improvement) + " better" +
-                    (std::isfinite(cand.held_out_ratio)
-                         ? ", held-out RMSE ratio to base " + fmt(cand.held_out_ratio) +
-                               " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) + " Pa)"
-                         : std::string(", no held-out error (one test)"));
-    } else {
-      std::string r;
-      for (const auto& f : fails) r += (r.empty() ? "" : "; ") + f;
-      cand.reason = r;
-    }
-    cand.reason = todo[c].second + " -> " + cand.reason;
-    rep.candidates.push_back(std::move(cand));
+    if (chosen) rep.candidates.push_back(std::move(*chosen));
   }
 
   // 4. Select: the accepted candidate with the lowest AIC.

@@ -21,10 +21,14 @@ double mode_i1(Mode mode, double l) {
 }
 
 /// Residuals (model − measured)/scale over every test; Jacobian by central differences in x.
+/// A robust loss ρ acts per point: r̃ = sign(r) sqrt(ρ(r²)), so Σ r̃² = Σ ρ(r²) (Ceres' own
+/// LossFunction would act on the whole block, i.e. on the total cost).
+///   huber  ρ(s) = s (s ≤ c²), 2c sqrt(s) − c² otherwise;  cauchy  ρ(s) = c² ln(1 + s/c²).
 class StressCost final : public ceres::CostFunction {
  public:
-  StressCost(const Space& space, const std::vector<TestData>& tests, double scale, int n)
-      : space_(space), tests_(tests), scale_(scale) {
+  StressCost(const Space& space, const std::vector<TestData>& tests, double scale, int n,
+             const std::string& loss = "none", double loss_scale = 1.0)
+      : space_(space), tests_(tests), scale_(scale), loss_(loss), c_(loss_scale) {
     set_num_residuals(n);
     mutable_parameter_block_sizes()->push_back(static_cast<int>(space.xname.size()));
   }
@@ -36,10 +40,18 @@ class StressCost final : public ceres::CostFunction {
       auto sim = simulate(m, t);
       if (!sim) return false;
       for (size_t i = 0; i < t.stretch.size(); ++i) {
-        r[k++] = (sim.value()[i] - t.stress_pa[i]) / scale_;
+        r[k++] = robust((sim.value()[i] - t.stress_pa[i]) / scale_);
       }
     }
     return true;
+  }
+
+  [[nodiscard]] double robust(double r) const {
+    if (loss_ == "none") return r;
+    const double s = r * r, c2 = c_ * c_;
+    const double rho =
+        loss_ == "huber" ? (s <= c2 ? s : 2.0 * c_ * std::sqrt(s) - c2) : c2 * std::log1p(s / c2);
+    return std::copysign(std::sqrt(rho), r);
   }
 
   bool Evaluate(double const* const* parameters, double* r, double** jac) const override {
@@ -65,6 +77,8 @@ class StressCost final : public ceres::CostFunction {
   const Space& space_;
   const std::vector<TestData>& tests_;
   double scale_;
+  std::string loss_;
+  double c_;
 };
 
 class CancelCallback final : public ceres::IterationCallback {
@@ -332,23 +346,16 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     for (int j = 0; j < nx; ++j) x[j] = clampd(x[j], space.lo[j], space.hi[j]);
     ceres::Problem::Options po;
     po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-    po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(po);
-    ceres::LossFunction* loss = nullptr;
-    if (o.loss == "huber")
-      loss = new ceres::HuberLoss(o.loss_scale);
-    else if (o.loss == "cauchy")
-      loss = new ceres::CauchyLoss(o.loss_scale);
-    auto* cost = new StressCost(space, tests, scale, n);
+    auto* cost = new StressCost(space, tests, scale, n, o.loss, o.loss_scale);
     {
       std::vector<double> r(n);
       if (!cost->residuals(x.data(), r.data())) {
         delete cost;
-        delete loss;
         continue;
       }
     }
-    problem.AddResidualBlock(cost, loss, x.data());
+    problem.AddResidualBlock(cost, nullptr, x.data());
     for (int j = 0; j < nx; ++j) {
       if (space.hi[j] > space.lo[j]) {
         problem.SetParameterLowerBound(x.data(), j, space.lo[j]);
@@ -407,7 +414,7 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
 
   // Covariance of x: s² (JᵀJ)⁻¹ with s² = SSE/(n − k) on the normalised residuals; mapped to
   // the reported parameters by the delta method, C_p = T C_x Tᵀ, T = ∂p/∂x.
-  StressCost cost(space, tests, scale, n);
+  StressCost cost(space, tests, scale, n, o.loss, o.loss_scale);
   std::vector<double> r(n), jac(static_cast<size_t>(n) * nx);
   const double* params[] = {best.data()};
   double* jacs[] = {jac.data()};

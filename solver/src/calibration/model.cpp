@@ -22,6 +22,27 @@ double exp_energy_d2(double k1, double k2, double x) {
   return k1 * (1.0 + 2.0 * k2 * x * x) * std::exp(k2 * x * x);
 }
 
+/// Gent (1996) limited extensibility: f = −(k1 jm/2) ln(1 − x/jm), f' = (k1/2)/(1 − x/jm),
+/// f'' = (k1/(2 jm))/(1 − x/jm)²; NaN at or beyond the limit x ≥ jm.
+double gent_energy(double k1, double jm, double x) {
+  return x < jm ? -0.5 * k1 * jm * std::log1p(-x / jm) : std::nan("");
+}
+double gent_d1(double k1, double jm, double x) {
+  return x < jm ? 0.5 * k1 / (1.0 - x / jm) : std::nan("");
+}
+double gent_d2(double k1, double jm, double x) {
+  return x < jm ? 0.5 * k1 / (jm * (1.0 - x / jm) * (1.0 - x / jm)) : std::nan("");
+}
+double stiff_energy(const Model& m, double x) {
+  return m.jm > 0 ? gent_energy(m.k1_pa, m.jm, x) : exp_energy(m.k1_pa, m.k2, x);
+}
+double stiff_d1(const Model& m, double x) {
+  return m.jm > 0 ? gent_d1(m.k1_pa, m.jm, x) : exp_energy_d1(m.k1_pa, m.k2, x);
+}
+double stiff_d2(const Model& m, double x) {
+  return m.jm > 0 ? gent_d2(m.k1_pa, m.jm, x) : exp_energy_d2(m.k1_pa, m.k2, x);
+}
+
 bool stiffening_on(const Model& m) {
   return m.effect == "strain_stiffening";
 }
@@ -82,7 +103,7 @@ double strain_energy(const Model& m, double l1, double l2, bool fibre) {
   const double i1 = l1 * l1 + l2 * l2 + l3 * l3;
   const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
   double w = m.c10_pa * (i1 - 3.0) + m.c01_pa * (i2 - 3.0) + m.c11_pa * (i1 - 3.0) * (i2 - 3.0);
-  if (stiffening_on(m)) w += exp_energy(m.k1_pa, m.k2, i1 - 3.0);
+  if (stiffening_on(m)) w += stiff_energy(m, i1 - 3.0);
   if (fibre_on(m, fibre)) {
     const double x = l1 * l1 - 1.0;
     if (x > 0.0) w += exp_energy(m.k1_pa, m.k2, x);
@@ -96,7 +117,7 @@ double nominal_stress(const Model& m, double l1, double l2, bool fibre) {
   const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
   double w1 = m.c10_pa + m.c11_pa * (i2 - 3.0);
   const double w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
-  if (stiffening_on(m)) w1 += exp_energy_d1(m.k1_pa, m.k2, i1 - 3.0);
+  if (stiffening_on(m)) w1 += stiff_d1(m, i1 - 3.0);
   // ∂I1/∂λ1 = 2(λ1 − λ3²/λ1), ∂I2/∂λ1 = −2λ1⁻³ + 2λ3⁻²/λ1 (λ3 = 1/(λ1λ2)).
   const double di1 = 2.0 * (l1 - l3 * l3 / l1);
   const double di2 = -2.0 / (l1 * l1 * l1) + 2.0 / (l3 * l3 * l1);
@@ -119,8 +140,8 @@ double uniaxial_tangent(const Model& m, double l) {
   const double w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
   const double dw2 = m.c11_pa * di1;
   if (stiffening_on(m)) {
-    w1 += exp_energy_d1(m.k1_pa, m.k2, i1 - 3.0);
-    dw1 += exp_energy_d2(m.k1_pa, m.k2, i1 - 3.0) * di1;
+    w1 += stiff_d1(m, i1 - 3.0);
+    dw1 += stiff_d2(m, i1 - 3.0) * di1;
   }
   const double b = w1 + w2 / l;
   const double db = dw1 + dw2 / l - w2 / (l * l);
@@ -249,6 +270,7 @@ MaterialSpec to_material_spec(const Model& material, const std::string& name) {
   } else if (s.effect == "strain_stiffening" || s.effect == "anisotropy") {
     s.k1_pa = material.k1_pa;
     s.k2 = material.k2;
+    s.jm = material.effect == "strain_stiffening" ? material.jm : 0.0;
     if (s.effect == "anisotropy") {
       s.fibre_axis = material.fibre_orientation.find("circ") != std::string::npos
                          ? "circumferential"

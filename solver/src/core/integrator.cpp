@@ -208,8 +208,9 @@ Result<Ok> Integrator::step() {
       const double m = nd.mass[i];
       const Vec3 vm = v_prev_[i], vp = nd.v[i];
       const Vec3 vfree = r_[i];
-      const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vfree);
-      const Vec3 r = constrained_[i] != 0 ? Vec3((m / h) * (vp - vfree)) : Vec3::Zero();
+      const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vp);
+      // m (v+ - v-) / h = f + r - a m (v+ + v-) / 2  =>  r = m (v+ - v_free) / c2.
+      const Vec3 r = constrained_[i] != 0 ? Vec3((m / c2) * (vp - vfree)) : Vec3::Zero();
       r_[i] = r;
       const Vec3 dx = dtp * vm;  // x(n) - x(n-1)
       acc[nd.body[i]] += 0.5 * m * vm.dot(vp);

@@ -131,7 +131,7 @@ std::vector<VerifyCase> verify_uniaxial_strip() {
   for (int k = 0; k < 3; ++k) {
     const double lam = 1.2 + 0.2 * k;
     const std::string name = "uniaxial_strip_lambda_" + std::to_string(lam).substr(0, 3);
-    if (auto r = it.advance_to((k + 1) * t_stage); !r) return {failed_case(name, "force_n", r.error())};
+    if (auto r = it.advance_to((k + 0.8) * t_stage); !r) return {failed_case(name, "force_n", r.error())};
     out.push_back(make_case(name, "force_n", it.reaction_force(0).x(), refs[k],
                             "benchmarks.md: closed-form incompressible MR3 nominal stress x A0",
                             0.01));

@@ -37,13 +37,22 @@ ScopeSpec sdc() {
   return ScopeSpec{};
 }
 
+/// Cantilever of free length L with n segments, clamped by holding nodes 0 and 1: the clamp
+/// sits at the midpoint of edge 0 (x = 0), the tip node at x = L, l = L / (n − 1/2).
+Rod clamped_rod(const ScopeSpec& s, double L, int n) {
+  const double l = L / (n - 0.5);
+  ScopeSpec t = s;
+  t.length_m = n * l + 0.5 * s.diameter_m;  // make_straight_rod puts the tip node at length − d/2
+  return make_straight_rod(t, Vec3(-0.5 * l, 0, 0), Vec3::UnitX(), l);
+}
+
 /// Lowest eigenvalue of the lateral (y) Hessian of E_rod + P x_tip at the straight state
 /// compressed by P/EA, base clamped (nodes 0, 1 held), by central differences of the gradient.
 double lateral_min_eigen(const Rod& r, double P) {
   const int n = static_cast<int>(r.x0.size());
   std::vector<Vec3> x = r.x0;
   const double strain = -P / r.section.ea_n;
-  for (int i = 0; i < n; ++i) x[i].x() = r.x0[i].x() * (1.0 + strain);
+  for (int i = 0; i < n; ++i) x[i].x() = r.x0[0].x() + (r.x0[i].x() - r.x0[0].x()) * (1.0 + strain);
   const int m = n - 2;  // lateral DOFs of nodes 2..n-1
   Eigen::MatrixXd H(m, m);
   const double h = 1e-7;
@@ -65,8 +74,8 @@ double lateral_min_eigen(const Rod& r, double P) {
 
 VerifyCase euler_buckling() {
   const ScopeSpec s = sdc();
-  Rod r = make_straight_rod(s, Vec3::Zero(), Vec3::UnitX(), s.length_m / 80.0);
-  const double L = (r.x0.back() - r.x0.front()).norm();
+  const double L = s.length_m;
+  Rod r = clamped_rod(s, L, 80);
   const double ref = kPi * kPi * r.section.ei_nm2 / (4 * L * L);
   double lo = 0.2 * ref, hi = 3.0 * ref;
   for (int k = 0; k < 50; ++k) {
@@ -120,8 +129,8 @@ std::vector<VerifyCase> large_deflection() {
   for (double alpha : {2.0, 10.0}) {
     Model m;
     const int b = m.add_body("scope");
-    Rod r = make_straight_rod(s, Vec3::Zero(), Vec3::UnitX(), s.length_m / 50.0);
-    const double L = (r.x0.back() - r.x0.front()).norm();
+    const double L = s.length_m;
+    Rod r = clamped_rod(s, L, 50);
     const int first = m.add_nodes(b, r.x0, r.mass);
     const int n = static_cast<int>(r.x0.size());
     const double ei = r.section.ei_nm2;

@@ -1,0 +1,196 @@
+// Verification of rod–wall contact (colonsim verify, module "contact").
+#include <cmath>
+#include <cstdio>
+
+#include "colonsim/contact.hpp"
+#include "colonsim/integrator.hpp"
+#include "colonsim/rod.hpp"
+#include "colonsim/shell.hpp"
+#include "colonsim/verify.hpp"
+
+namespace colonsim::contact {
+
+namespace {
+
+/// Dead load on a set of nodes (kExternal).
+class Loads : public ForceContributor {
+ public:
+  explicit Loads(std::vector<std::pair<int, Vec3>> f) : f_(std::move(f)) {}
+  [[nodiscard]] std::string name() const override { return "loads"; }
+  [[nodiscard]] ForceKind kind() const override { return ForceKind::kExternal; }
+  [[nodiscard]] std::size_t num_items() const override { return 0; }
+  void compute(const StepContext&, std::size_t, std::size_t) override {}
+  void gather(const StepContext&, std::size_t n0, std::size_t n1,
+              const ForceTarget& out) const override {
+    for (const auto& [i, f] : f_) {
+      if (static_cast<std::size_t>(i) >= n0 && static_cast<std::size_t>(i) < n1)
+        out.conservative[i] += f;
+    }
+  }
+
+ private:
+  std::vector<std::pair<int, Vec3>> f_;
+};
+
+/// A fixed flat wall (plate in z = 0, normals +z) and a straight rod along x at height z0.
+struct Bench {
+  Model m;
+  std::shared_ptr<RodWallContact> contact;
+  int rod_first = 0, n_rod = 0;
+  double k = 0.0, offset = 0.0;
+};
+
+std::unique_ptr<Bench> make_bench(double rod_len, int n_seg, double z_gap, Params p,
+                                  double youngs = 16e6) {
+  auto b = std::make_unique<Bench>();
+  TriMesh plate = make_plate_mesh(0.12, 0.06, 24, 12, PlatePattern::kStructured);
+  for (auto& x : plate.x) x -= Vec3(0.02, 0.03, 0.0);
+  const int wall = b->m.add_body("wall");
+  const int wall_first = b->m.add_nodes(wall, plate.x, std::vector<double>(plate.x.size(), 1e-4));
+  for (int i = 0; i < static_cast<int>(plate.x.size()); ++i)
+    b->m.fixed_nodes.push_back(wall_first + i);
+  ScopeSpec s;
+  s.youngs_modulus_pa = youngs;
+  s.length_m = rod_len + 0.5 * s.diameter_m;
+  rod::Rod r = rod::make_straight_rod(s, Vec3(0.0, 0.0013, 0.0), Vec3::UnitX(), rod_len / n_seg);
+  b->offset = r.section.radius_m + 0.001;  // wall thickness 2 mm
+  for (auto& x : r.x0) x.z() = b->offset + z_gap;
+  const int scope = b->m.add_body("scope");
+  b->rod_first = b->m.add_nodes(scope, r.x0, r.mass);
+  b->n_rod = static_cast<int>(r.x0.size());
+  b->m.forces.push_back(std::make_shared<rod::RodForces>(r, scope, b->rod_first));
+  p.offset_m = b->offset;
+  b->k = p.stiffness_n_m;
+  b->contact = std::make_shared<RodWallContact>(b->rod_first, b->n_rod, wall_first, plate.tri,
+                                                static_cast<int>(plate.x.size()), p);
+  b->m.forces.push_back(b->contact);
+  return b;
+}
+
+std::vector<std::pair<int, Vec3>> uniform_load(const Bench& b, double total) {
+  // Lumped like the mass: half weight at the two end nodes.
+  std::vector<std::pair<int, Vec3>> f;
+  const int n = b.n_rod;
+  for (int i = 0; i < n; ++i) {
+    const double w = (i == 0 || i == n - 1) ? 0.5 : 1.0;
+    f.emplace_back(b.rod_first + i, Vec3(0, 0, -total * w / (n - 1)));
+  }
+  return f;
+}
+
+VerifyCase force_balance() {
+  Params p;
+  p.stiffness_n_m = 2e4;
+  p.damping_ratio = 1.0;
+  auto b = make_bench(0.04, 4, 0.0, p);
+  const double F = 2.0;  // N
+  b->m.forces.push_back(std::make_shared<Loads>(uniform_load(*b, F)));
+  IntegratorSettings is;
+  is.damping_per_s = 20.0;
+  Integrator integ(b->m, is);
+  auto ok = integ.advance_to(0.5);
+  const double fn = ok ? b->contact->normal_force_n() : std::nan("");
+  return make_case("rod_pressed_on_wall_force_balance", "contact_normal_force_n", fn, F,
+                   "static equilibrium: sum of normal contact forces = applied load 2 N", 0.005);
+}
+
+VerifyCase friction_dissipation() {
+  Params p;
+  p.stiffness_n_m = 2e4;
+  p.damping_ratio = 1.0;
+  p.friction = 0.3;
+  auto b = make_bench(0.04, 4, 0.0, p);
+  const double N = 2.0, v = 0.1, t0 = 0.1, t1 = 0.3;
+  b->m.forces.push_back(std::make_shared<Loads>(uniform_load(*b, N)));
+  PrescribedVelocity drive;
+  drive.name = "slide";
+  for (int i = 0; i < b->n_rod; ++i) drive.nodes.push_back(b->rod_first + i);
+  drive.axis = Vec3::UnitX();
+  drive.velocity_m_s = [t0, v](double t) { return Vec3(t >= t0 ? v : 0.0, 0, 0); };
+  b->m.prescribed.push_back(drive);
+  IntegratorSettings is;
+  Integrator integ(b->m, is);
+  double d0 = std::nan(""), d1 = std::nan("");
+  auto ok = integ.advance_to(t0);
+  if (ok) d0 = integ.energies().damping_j;
+  const double ts = integ.time();
+  if (ok) ok = integ.advance_to(t1);
+  if (ok) d1 = integ.energies().damping_j;
+  const double slid = v * (integ.time() - ts);
+  return make_case("rod_sliding_friction_dissipation", "dissipated_j", d1 - d0,
+                   p.friction * N * slid, "Coulomb: mu N s, mu 0.3, N 2 N, s = 0.1 m/s x 0.2 s",
+                   0.02);
+}
+
+std::vector<VerifyCase> stable_dt() {
+  // One rod node resting on the fixed wall: a mass m on a penalty spring k. Critical step of
+  // central differences 2 sqrt(m/k); the Gershgorin bound 2k per node gives 2 sqrt(m/(2k)).
+  std::vector<VerifyCase> out;
+  Params p;
+  p.stiffness_n_m = 5e4;
+  p.damping_ratio = 0.0;
+  auto make = [&](double safety, double* ratio, double* drift) {
+    auto b = make_bench(0.02, 1, -1e-4, p, /*youngs=*/1.0);
+    // Stand the rod upright above a triangle centroid: node 0 touches, node 1 is far away.
+    auto& x = b->m.nodes.x;
+    x[b->rod_first] = Vec3(0.0175, 0.0025, b->offset - 1e-4);
+    x[b->rod_first + 1] = Vec3(0.0175, 0.0025, b->offset + 0.02);
+    b->m.nodes.x0[b->rod_first] = x[b->rod_first];
+    b->m.nodes.x0[b->rod_first + 1] = x[b->rod_first + 1];
+    b->m.fixed_nodes.push_back(b->rod_first + 1);
+    const double m0 = b->m.nodes.mass[b->rod_first];
+    IntegratorSettings is;
+    is.dt_safety = safety;
+    Integrator integ(b->m, is);
+    if (auto r = integ.initialize(); !r) {
+      std::fprintf(stderr, "%s %s\n", r.error().code.c_str(), r.error().message.c_str());
+      return false;
+    }
+    *ratio = integ.dt() / (2.0 * std::sqrt(m0 / p.stiffness_n_m));
+    double e0 = -1.0, worst = 0.0;
+    for (int k = 0; k < 4000; ++k) {
+      if (auto r = integ.step(); !r) {
+        std::fprintf(stderr, "%s %s\n", r.error().code.c_str(), r.error().message.c_str());
+        return false;
+      }
+      const auto e = integ.energies();
+      const double tot = e.kinetic_total() + e.internal_total() + e.contact_j;
+      if (e0 < 0.0) e0 = tot;
+      worst = std::max(worst, std::abs(tot - e0) / e0);
+    }
+    *drift = worst;
+    return true;
+  };
+  double ratio = std::nan(""), drift = std::nan("");
+  if (!make(1.0, &ratio, &drift)) ratio = std::nan("");
+  out.push_back(make_case(
+      "contact_stiffness_sets_stable_dt", "dt_over_exact_critical", ratio, 1.0 / std::sqrt(2.0),
+      "Gershgorin bound 2k on a fixed wall: dt = 2 sqrt(m/2k) vs exact 2 sqrt(m/k)", 0.02));
+  // At 95 % of the exact critical step the undamped penalty oscillator stays bounded.
+  double r2 = 0.0, drift2 = std::nan("");
+  if (!make(0.95 * std::sqrt(2.0), &r2, &drift2)) drift2 = std::nan("");
+  out.push_back(
+      make_case("contact_oscillator_bounded_at_0.95_critical_dt", "max_energy_drift", drift2, 0.0,
+                "central differences are stable below 2/omega (Belytschko et al. 2014, §6.2); "
+                "tolerance: relative energy drift",
+                0.2));
+  return out;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_cases() {
+  std::vector<VerifyCase> out;
+  out.push_back(force_balance());
+  out.push_back(friction_dissipation());
+  for (auto& c : stable_dt()) out.push_back(c);
+  return out;
+}
+
+}  // namespace colonsim::contact
+
+namespace colonsim {
+std::vector<VerifyCase> verify_contact() {
+  return contact::verify_cases();
+}
+}  // namespace colonsim

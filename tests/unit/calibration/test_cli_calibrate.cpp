@@ -1,0 +1,79 @@
+// `colonsim calibrate`: exit status 0 / 2 and the JSON on stdout (interfaces.md).
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "colonsim/calibration.hpp"
+
+namespace cal = colonsim::calibration;
+using nlohmann::json;
+
+namespace {
+
+struct Out {
+  int status;
+  std::string stdout_text;
+};
+
+Out run(const std::string& args) {
+  const std::string out = ::testing::TempDir() + "cli_calibrate_out.txt";
+  const std::string cmd = std::string(COLONSIM_BINARY) + " " + args + " > " + out + " 2>/dev/null";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(out);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+}
+
+std::string write(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+}  // namespace
+
+TEST(CalibrateCli, RequestPredictAndBadInputExitCodes) {
+  cal::Model he;
+  std::string csv = "stretch,stress_Pa\n";
+  for (int i = 0; i <= 15; ++i) {
+    const double l = 1.0 + 0.04 * i;
+    csv += std::to_string(l) + "," +
+           std::to_string(
+               cal::nominal_stress(he, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false)) +
+           "\n";
+  }
+  const json req = {{"tests",
+                     {{{"name", "u"},
+                       {"mode", "uniaxial"},
+                       {"csv", csv},
+                       {"columns", {{"stretch", "stretch"}, {"stress", "stress_Pa"}}}}}},
+                    {"effects", json::array()}};
+  const std::string req_path = write("cli_req.json", req.dump());
+  const Out ok = run("calibrate --request " + req_path + " --json");
+  ASSERT_EQ(ok.status, 0);
+  const json rep = json::parse(ok.stdout_text);
+  EXPECT_EQ(rep["selected_effect"], "none");
+  EXPECT_LT(rep["error_after_pa"].get<double>(), 1.0);
+
+  const std::string rep_path = write("cli_report.json", rep.dump());
+  const std::string prot = write("cli_prot.json", R"({"mode": "uniaxial", "stretch": [1.0, 1.2]})");
+  const Out p = run("calibrate --predict " + rep_path + " --protocol " + prot + " --json");
+  ASSERT_EQ(p.status, 0);
+  const json pj = json::parse(p.stdout_text);
+  ASSERT_EQ(pj["nominal_stress_pa"].size(), 2u);
+  const double expect =
+      cal::nominal_stress(he, 1.2, cal::lateral_stretch(cal::Mode::uniaxial, 1.2), false);
+  EXPECT_NEAR(pj["nominal_stress_pa"][1].get<double>(), expect, 1e-3 * expect);
+
+  const std::string bad = write("cli_bad.json", R"({"tests": [{"mode": "twist"}]})");
+  EXPECT_EQ(run("calibrate --request " + bad).status, 2);
+  EXPECT_EQ(run("calibrate --request /nonexistent/req.json").status, 2);
+  const std::string bad_prot = write("cli_bad_prot.json", R"({"mode": "uniaxial", "stretch": []})");
+  EXPECT_EQ(run("calibrate --predict " + rep_path + " --protocol " + bad_prot).status, 2);
+}

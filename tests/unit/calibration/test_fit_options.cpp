@@ -1,0 +1,97 @@
+// Fit options: robust loss against an outlier, cancellation, progress, bound overrides and
+// widening.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "colonsim/calibration.hpp"
+#include "unit/calibration/synthetic.hpp"
+
+namespace cal = colonsim::calibration;
+namespace syn = colonsim::calibration::synthetic;
+
+namespace {
+
+cal::TestData curve(double noise, uint64_t seed) {
+  syn::Rng rng(seed);
+  syn::Protocol p;
+  p.ramp(1.6, 0.05, 0.4);
+  return syn::make_test("u", cal::Mode::uniaxial, "", p, syn::he2019(), noise, rng, false);
+}
+
+double param(const cal::Fit& f, const std::string& n) {
+  for (const auto& p : f.params) {
+    if (p.name == n) return p.value;
+  }
+  return NAN;
+}
+
+}  // namespace
+
+TEST(FitOptions, HuberLossResistsAnOutlier) {
+  cal::TestData t = curve(0.002, 5);
+  t.stress_pa[20] *= 3.0;  // one wild point
+  cal::Options plain, huber;
+  huber.loss = "huber";
+  huber.loss_scale = 0.01;
+  auto a = cal::fit_model({t}, "none", plain);
+  auto b = cal::fit_model({t}, "none", huber);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const double truth = 219.1e3;
+  EXPECT_LT(std::abs(param(b.value(), "c11_pa") - truth),
+            0.5 * std::abs(param(a.value(), "c11_pa") - truth));
+}
+
+TEST(FitOptions, CancelStopsWithCancelledAndProgressReachesOne) {
+  const cal::TestData t = curve(0.01, 6);
+  auto r = cal::calibrate({t}, cal::Options{}, {}, [] { return true; });
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "cancelled");
+  double last = -1;
+  bool monotone = true;
+  auto ok = cal::calibrate({t}, cal::Options{}, [&](double f, const std::string&) {
+    monotone = monotone && f >= last;
+    last = f;
+  });
+  ASSERT_TRUE(ok.ok());
+  EXPECT_TRUE(monotone);
+  EXPECT_DOUBLE_EQ(last, 1.0);
+}
+
+TEST(FitOptions, UserBoundsAreKeptAndDefaultBoundsWidenOnlyWhenHit) {
+  // Stiff data (C10 ≈ 0.3 MPa) against the paper's 0.06 MPa bound: widened, and noted.
+  cal::Model stiff;
+  stiff.c10_pa = 0.3e6;
+  stiff.c01_pa = 0.0;
+  stiff.c11_pa = 0.0;
+  syn::Rng rng(7);
+  syn::Protocol p;
+  p.ramp(2.0, 0.1, 0.2);
+  const cal::TestData t = syn::make_test("u", cal::Mode::uniaxial, "", p, stiff, 0.0, rng, false);
+  auto r = cal::calibrate({t}, cal::Options{});
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(param(r.value().base, "c10_pa"), 0.3e6, 1e-3 * 0.3e6);
+  EXPECT_FALSE(r.value().notes.empty());
+  EXPECT_GT(r.value().mr3_bounds.at("c10_pa").upper, 0.06e6);
+  cal::Options fixed;
+  fixed.bounds["c10_pa"] = {0.0, 0.06e6};
+  auto f = cal::calibrate({t}, fixed);
+  ASSERT_TRUE(f.ok());
+  EXPECT_LE(param(f.value().base, "c10_pa"), 0.06e6 * (1 + 1e-9));
+  EXPECT_DOUBLE_EQ(f.value().mr3_bounds.at("c10_pa").upper, 0.06e6);
+}
+
+TEST(FitOptions, UncertaintyShrinksWithNoise) {
+  auto a = cal::fit_model({curve(0.01, 8)}, "none", cal::Options{});
+  auto b = cal::fit_model({curve(0.04, 8)}, "none", cal::Options{});
+  ASSERT_TRUE(a.ok() && b.ok());
+  double sa = NAN, sb = NAN;
+  for (const auto& p : a.value().params) {
+    if (p.name == "c11_pa") sa = p.std_error;
+  }
+  for (const auto& p : b.value().params) {
+    if (p.name == "c11_pa") sb = p.std_error;
+  }
+  ASSERT_TRUE(std::isfinite(sa) && std::isfinite(sb));
+  EXPECT_NEAR(sb / sa, 4.0, 1.2);  // s.e. ∝ noise
+}
