@@ -20,8 +20,10 @@ RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCOLONSIM_BUILD_TE
  && cmake --build /build --target colonsim \
  && strip /build/bin/colonsim
 # The Debian packages that own the shared libraries the binary links, for the runtime stage.
+# (dpkg's database names some libraries under /lib, others under /usr/lib: try both.)
 RUN ldd /build/bin/colonsim | awk '$3 ~ /^\// {print $3}' | xargs -n1 realpath \
-      | sed 's|^/lib/|/usr/lib/|' | xargs dpkg -S | cut -d: -f1 | sort -u > /build/runtime-packages.txt \
+      | while read -r p; do dpkg -S "$p" 2>/dev/null || dpkg -S "${p#/usr}"; done \
+      | cut -d: -f1 | sort -u > /build/runtime-packages.txt \
  && cat /build/runtime-packages.txt
 
 FROM debian:bookworm-slim AS run

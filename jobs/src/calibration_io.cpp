@@ -552,6 +552,10 @@ json material_json(const cal::Model& m) {
   } else if (m.effect == "strain_stiffening" || m.effect == "anisotropy") {
     j["k1_pa"] = m.k1_pa;
     j["k2"] = m.k2;
+    if (m.effect == "strain_stiffening") {
+      j["jm"] = m.jm;
+      j["stiffening_form"] = m.jm > 0 ? "gent" : "exponential";
+    }
     if (m.effect == "anisotropy") {
       j["fibre_orientation"] = m.fibre_orientation;
       j["fibre_axis"] = cal::to_material_spec(m, "").fibre_axis;
@@ -791,7 +795,7 @@ Result<cal::Model> model_from_report(const json& report) {
   };
   if (!num("c10_pa", out.c10_pa) || !num("c01_pa", out.c01_pa) || !num("c11_pa", out.c11_pa) ||
       !num("k1_pa", out.k1_pa) || !num("k2", out.k2) || !num("mullins_r", out.mullins_r) ||
-      !num("mullins_m_pa", out.mullins_m_pa)) {
+      !num("mullins_m_pa", out.mullins_m_pa) || !num("jm", out.jm)) {
     return Error{"invalid_model", "/material: a parameter is not a finite number"};
   }
   if (!m.contains("c10_pa") || !m.contains("c01_pa") || !m.contains("c11_pa")) {

@@ -172,6 +172,36 @@ std::optional<std::map<std::int64_t, QueueEntry>> parse_squeue_json(const std::s
   return jobs;
 }
 
+std::vector<std::string> squeue_text_command() {
+  return {"squeue", "--noheader", "--states=all", "--format=%i|%j|%T|%r"};
+}
+
+std::map<std::int64_t, QueueEntry> parse_squeue_text(const std::string& text) {
+  std::map<std::int64_t, QueueEntry> jobs;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> f;
+    std::size_t start = 0;
+    for (std::size_t bar; (bar = line.find('|', start)) != std::string::npos; start = bar + 1) {
+      f.push_back(line.substr(start, bar - start));
+    }
+    f.push_back(line.substr(start));
+    if (f.size() != 4) continue;
+    const auto first = f[0].find_first_not_of(' ');
+    if (first == std::string::npos) continue;
+    std::size_t used = 0;
+    std::int64_t id = 0;
+    try {
+      id = std::stoll(f[0].substr(first), &used);
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (used != f[0].size() - first) continue;  // array or het jobs ("12_3", "12+1"): not ours
+    jobs[id] = QueueEntry{id, f[1], f[2], f[3]};
+  }
+  return jobs;
+}
+
 bool is_terminal_state(const std::string& state) {
   static const std::set<std::string> kTerminal = {
       "COMPLETED", "FAILED",   "CANCELLED",    "TIMEOUT", "OUT_OF_MEMORY", "NODE_FAIL",

@@ -365,15 +365,7 @@ class SlurmExecutor final : public Executor {
   void check_jobs(bool poll_queue) {
     if (active_.empty()) return;
     std::optional<std::map<std::int64_t, slurm::QueueEntry>> queue;
-    if (poll_queue) {
-      const auto r = slurm::run_command({"squeue", "--json"}, kCommandTimeoutS);
-      std::string why;
-      if (r.exit_code == 0) queue = slurm::parse_squeue_json(r.out, &why);
-      if (!queue) {
-        spdlog::warn("slurm executor: squeue --json failed: {}",
-                     why.empty() ? trim_line(r.err) : why);
-      }
-    }
+    if (poll_queue) queue = poll_squeue();
     const double t = now();
     for (auto it = active_.begin(); it != active_.end();) {
       Active& a = it->second;
@@ -417,6 +409,31 @@ class SlurmExecutor final : public Executor {
       }
       ++it;
     }
+  }
+
+  /// Every job in the cluster from one squeue call; nullopt when squeue does not answer.
+  std::optional<std::map<std::int64_t, slurm::QueueEntry>> poll_squeue() {
+    std::string why;
+    if (!squeue_text_) {
+      const auto r = slurm::run_command({"squeue", "--json"}, kCommandTimeoutS);
+      if (r.exit_code == 0) {
+        if (auto q = slurm::parse_squeue_json(r.out, &why)) return q;
+      } else {
+        why = r.timed_out ? "timed out" : trim_line(r.err + r.out);
+      }
+    }
+    const auto t = slurm::run_command(slurm::squeue_text_command(), kCommandTimeoutS);
+    if (t.exit_code != 0) {
+      spdlog::warn("slurm executor: squeue failed: {}",
+                   t.timed_out ? "timed out" : trim_line(t.err));
+      return std::nullopt;
+    }
+    if (!squeue_text_) {
+      spdlog::warn("slurm executor: squeue --json unusable ({}); polling with --format instead",
+                   why);
+      squeue_text_ = true;
+    }
+    return slurm::parse_squeue_text(t.out);
   }
 
   void finish(Active& a, const slurm::FinalStatus& st) {
@@ -466,6 +483,7 @@ class SlurmExecutor final : public Executor {
   std::vector<std::string> sbatch_args_;
   std::string progress_flag_;
   std::string worker_id_;
+  bool squeue_text_ = false;  ///< squeue --json failed once: use the --format fallback
 
   std::map<JobId, Active> active_;  ///< touched by the loop thread only
   std::atomic<int> running_{0};

@@ -164,7 +164,7 @@ struct ApiServer::Impl {
   httplib::Server http;
   std::atomic<bool> shutting_down{false};
   std::atomic<int> sse_open{0};
-  httplib::socket_t listen_fd = INVALID_SOCKET;
+  socket_t listen_fd = INVALID_SOCKET;
   const Clock::time_point started = Clock::now();
 
   // Metrics: requests by status, latency histogram.
@@ -186,7 +186,7 @@ struct ApiServer::Impl {
     http.set_tcp_nodelay(true);  // headers and body go out in separate writes: no Nagle delay
     // SO_REUSEADDR only (httplib's default adds SO_REUSEPORT, which would let a second daemon
     // share the port); remember the socket to raise its listen backlog after bind.
-    http.set_socket_options([this](httplib::socket_t sock) {
+    http.set_socket_options([this](socket_t sock) {
       int yes = 1;
       setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<const char*>(&yes), sizeof yes);
       listen_fd = sock;

@@ -1,17 +1,14 @@
 // The calibration view draws the data against the fit before and after the selected effect, the
 // residuals, and shows the selected effect and the error before and after, equal to the report.
 // Data: Treloar (1944) uniaxial rubber, ../shared/data/measured/treloar1944 (see its README).
-// The report comes from the daemon (POST /api/v1/calibrations) when it serves calibrations;
-// until then from `colonsim calibrate --request … --json` (the same calibration, interfaces.md),
-// handed to the page at GET /api/v1/calibrations/{id} by request interception.
+// Also: the job list links the calibration, the form offers it as a material set, and a job
+// with that material is accepted.
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawnSync } from 'node:child_process';
-import { existsSync, readFileSync, writeFileSync, mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { existsSync, readFileSync } from 'node:fs';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, colouredPixels, unlabelledControls, onExit } from './lib/harness.mjs';
+import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, colouredPixels, unlabelledControls } from './lib/harness.mjs';
 
 watchdog(300);
 const bin = process.argv[2];
@@ -41,35 +38,30 @@ test('calibration view shows fits, residuals, the selected effect and the errors
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;
 
-  let id, report;
   const sub = await api(daemon.base, 'POST', '/calibrations', request);
-  if (sub.status === 202) {
-    id = sub.body.id;
-    const done = await waitFor(async () => {
-      const r = await api(daemon.base, 'GET', `/calibrations/${id}`);
-      const state = r.body.state;
-      if (state === 'failed' || state === 'cancelled') throw new Error(`calibration ${id} ${state}: ${JSON.stringify(r.body.error)}`);
-      return (state === 'succeeded' || (!state && r.body.selected_effect)) && r.body;
-    }, { timeoutMs: 120000, intervalMs: 500, what: `calibration ${id}` });
-    report = done.report || done;
-    console.log(`# report from the daemon, calibration ${id}`);
-  } else {
-    assert.ok([404, 405].includes(sub.status), `POST /calibrations: unexpected ${sub.status} ${JSON.stringify(sub.body)}`);
-    const dir = mkdtempSync(join(tmpdir(), 'colonsim-cal-'));
-    onExit(() => rmSync(dir, { recursive: true, force: true }));
-    writeFileSync(join(dir, 'req.json'), JSON.stringify(request));
-    const out = spawnSync(bin, ['calibrate', '--request', join(dir, 'req.json'), '--json'], { encoding: 'utf8', timeout: 120000 });
-    assert.equal(out.status, 0, `colonsim calibrate failed: ${out.stderr}`);
-    report = JSON.parse(out.stdout);
-    id = 'cli-1';
-    await page.route(`**/api/v1/calibrations/${id}`, (route) => route.fulfill({
-      status: 200, contentType: 'application/json', body: JSON.stringify({ id, state: 'succeeded', report }),
-    }));
-    console.log(`# the daemon has no /calibrations yet (${sub.status}); serving the report of colonsim calibrate`);
-  }
+  assert.equal(sub.status, 202, `POST /calibrations: ${JSON.stringify(sub.body)}`);
+  const id = sub.body.id;
+  const done = await waitFor(async () => {
+    const r = await api(daemon.base, 'GET', `/calibrations/${id}`);
+    const state = r.body.state;
+    if (state === 'failed' || state === 'cancelled') throw new Error(`calibration ${id} ${state}: ${JSON.stringify(r.body.error)}`);
+    return state === 'succeeded' && r.body;
+  }, { timeoutMs: 120000, intervalMs: 500, what: `calibration ${id}` });
+  const report = done.report || done;
+
+  // The job list links the calibration to its own view.
+  await page.goto(`${daemon.base}/`);
+  const row = page.locator(`[data-testid=job-list] tr[data-job-id="${id}"]`);
+  await row.waitFor({ timeout: 10000 });
+  assert.equal(await row.getByRole('link', { name: String(id) }).getAttribute('href'), `#/calibrations/${id}`);
+  // The form offers the finished calibration as a material set.
+  const material = page.locator('#f-material');
+  await page.locator('#f-material[data-ready=true]').waitFor({ timeout: 10000 });
+  assert.ok(await material.locator(`option[value="calibration:${id}"]`).count() === 1, 'finished calibration missing from the material sets');
+  await row.getByRole('link', { name: String(id) }).click();
   assert.ok(Array.isArray(report.curves) && report.curves.length === 1, 'report has one curve per test');
 
-  await page.goto(`${daemon.base}/#/calibrations/${encodeURIComponent(id)}`);
+  await page.waitForURL(`**/#/calibrations/${id}`);
   const summary = page.getByTestId('calibration-summary');
   await summary.waitFor({ timeout: 20000 });
   assert.equal((await summary.locator('dd[data-field=selected_effect]').innerText()).trim(), report.selected_effect);
@@ -99,5 +91,22 @@ test('calibration view shows fits, residuals, the selected effect and the errors
   await page.screenshot({ path: join(art, 'calibration-phone.png'), fullPage: true });
   const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
   assert.ok(overflow <= 1, `calibration page overflows a 390 px viewport by ${overflow} px`);
+
+  // "New job with this material" opens the form with it chosen; the job is accepted.
+  await page.setViewportSize({ width: 1280, height: 900 });
+  await page.getByTestId('use-calibration').click();
+  await page.locator('#f-material[data-ready=true]').waitFor({ timeout: 10000 });
+  assert.equal(await material.inputValue(), `calibration:${id}`, 'material not preselected');
+  await page.locator('#f-mesh').selectOption('coarse');
+  await page.getByTestId('job-form').getByRole('button', { name: 'Submit job' }).click();
+  const link = page.locator('#form-status a[data-job-id]');
+  await link.waitFor({ timeout: 15000 });
+  const job = await api(daemon.base, 'GET', `/jobs/${await link.getAttribute('data-job-id')}`);
+  assert.equal(job.status, 200);
+  assert.equal(job.body.kind, 'simulation');
+
+  // The calibrations page lists it.
+  await page.goto(`${daemon.base}/#/calibrations`);
+  await page.locator(`main a[href="#/calibrations/${id}"]`).waitFor({ timeout: 10000 });
   assert.deepEqual(browser.consoleErrors.filter((m) => !/Failed to load resource/.test(m)), [], 'console errors');
 });

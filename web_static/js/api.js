@@ -50,11 +50,18 @@ export const getStudy = (id) => get(`/studies/${encodeURIComponent(id)}`);
 export const getStudyTable = (id) => get(`/studies/${encodeURIComponent(id)}/table`);
 export const getCalibration = (id) => get(`/calibrations/${encodeURIComponent(id)}`);
 
-/** Finished calibrations, or [] when the API has no calibration listing. */
+/**
+ * Finished calibrations: GET /calibrations?state=succeeded when the API has it, else the
+ * calibration-kind jobs of GET /jobs?state=succeeded (calibrations are queued as jobs).
+ */
 export async function listFinishedCalibrations() {
   try {
     const data = await get('/calibrations?state=succeeded');
     return items(data, 'calibrations').filter((c) => !c.state || c.state === 'succeeded');
+  } catch { /* no calibration listing */ }
+  try {
+    const data = await get('/jobs?state=succeeded&page_size=100');
+    return items(data, 'jobs').filter((j) => j.kind === 'calibration');
   } catch {
     return [];
   }

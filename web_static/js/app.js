@@ -8,8 +8,8 @@ import { renderStudies, renderStudy } from './views/study.js';
 import { renderCalibrations, renderCalibration } from './views/calibration.js';
 
 const routes = [
-  [/^#?\/?$/, (m, el) => renderHome(el)],
-  [/^#\/jobs\/?$/, (m, el) => renderHome(el)],
+  [/^#?\/?$/, (m, el, q) => renderHome(el, q)],
+  [/^#\/jobs\/?$/, (m, el, q) => renderHome(el, q)],
   [/^#\/jobs\/([^/]+)$/, (m, el) => renderJob(el, decodeURIComponent(m[1]))],
   [/^#\/studies\/?$/, (m, el) => renderStudies(el)],
   [/^#\/studies\/([^/]+)$/, (m, el) => renderStudy(el, decodeURIComponent(m[1]))],
@@ -21,7 +21,7 @@ async function route() {
   runCleanups();
   const main = document.getElementById('main');
   main.replaceChildren();
-  const hash = location.hash || '#/';
+  const [hash, query = ''] = (location.hash || '#/').split('?');
   for (const a of document.querySelectorAll('.top nav a')) {
     const target = a.getAttribute('href');
     const active = target === '#/' ? /^#\/?(jobs.*)?$/.test(hash) : hash.startsWith(target);
@@ -32,7 +32,7 @@ async function route() {
     const m = hash.match(re);
     if (m) {
       try {
-        await fn(m, main);
+        await fn(m, main, new URLSearchParams(query));
       } catch (e) {
         console.error(e);
         main.append(h('div', { class: 'error-box', role: 'alert' }, `Could not show this page: ${e.message}`));

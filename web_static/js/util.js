@@ -78,8 +78,18 @@ export function setProgress(el, job) {
   eta.textContent = text;
 }
 
+/** Where a job's own view is: simulations at #/jobs/{id}, calibrations at #/calibrations/{id}. */
+export function jobHref(job) {
+  return `#/${job.kind === 'calibration' ? 'calibrations' : 'jobs'}/${encodeURIComponent(job.id)}`;
+}
+
 /** Describes a job spec in one line: "UTC · β 30° · he2019 · coarse". */
-export function specLine(spec = {}) {
+export function specLine(spec = {}, kind) {
+  if (kind === 'calibration') {
+    const n = Array.isArray(spec.tests) ? spec.tests.length : 0;
+    const eff = Array.isArray(spec.effects) ? (spec.effects.join(', ') || 'base only') : (spec.effects || 'auto');
+    return `calibration · ${n} test${n === 1 ? '' : 's'} · effects ${eff}`;
+  }
   const scope = typeof spec.scope === 'string' ? spec.scope : spec.scope ? `⌀ ${fmt(spec.scope.diameter_mm, 1)} mm` : '?';
   const mat = typeof spec.material === 'string' ? spec.material : spec.material ? 'custom material' : '?';
   const mesh = typeof spec.mesh === 'string' ? spec.mesh : spec.mesh?.element_size_mm ? `h ${spec.mesh.element_size_mm} mm` : 'default';

@@ -59,14 +59,14 @@ struct TestData {
 ///   slack:     λ = λ_meas / λ0; P = 0 while λ < 1 (a slack specimen carries no compression)
 ///   compliance: λ_meas = λ + P(λ)/K (series grips and machine, K = k L0 / A0)
 struct Model {
-  double c10_pa = 652.01;                                              ///< Pa
-  double c01_pa = 42.8e3;                                              ///< Pa
-  double c11_pa = 219.1e3;                                             ///< Pa
-  std::string effect = "none";                                         ///< an effect name or "none"
-  std::vector<double> prony_g;                                         ///< 1, relaxation fractions
-  std::vector<double> prony_tau_s;                                     ///< s, relaxation times
-  double k1_pa = 0.0;                                                  ///< Pa, stiffening or fibre
-  double k2 = 0.0;                                                     ///< 1, exponent
+  double c10_pa = 652.01;           ///< Pa
+  double c01_pa = 42.8e3;           ///< Pa
+  double c11_pa = 219.1e3;          ///< Pa
+  std::string effect = "none";      ///< an effect name or "none"
+  std::vector<double> prony_g;      ///< 1, relaxation fractions
+  std::vector<double> prony_tau_s;  ///< s, relaxation times
+  double k1_pa = 0.0;               ///< Pa, stiffening or fibre
+  double k2 = 0.0;                  ///< 1, exponent
   double jm = 0.0;  ///< 1, Gent limit of I1 − 3 (strain_stiffening); 0 = exponential form
   std::string fibre_orientation;                                       ///< anisotropy: fibre tests
   double mullins_r = 0.0;                                              ///< 1, > 1

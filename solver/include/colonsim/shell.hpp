@@ -3,9 +3,14 @@
 // (docs/solver.md, "Shell element").
 //   Membrane: W_e = A0 t0 W(C), C = F^T F, F = [x1-x0, x2-x0] Dm^-1 (3x2), Dm the reference
 //             edge matrix in the element's reference tangent frame.
-//   Bending:  W_h = k_h (theta - theta0)^2 per interior edge, theta the dihedral angle,
-//             k_h = s_b D |e0|^2 / (2 (A0_1 + A0_2)), D = E t^3 / (12 (1 - nu^2)) (Grinspun et al.,
-//             "Discrete Shells", SCA 2003; calibration in docs/solver.md).
+//   Bending:  rotation-free, from the dihedral angles theta_e of the triangle's edges (as in
+//             Grinspun et al., "Discrete Shells", SCA 2003), combined per triangle into a constant
+//             curvature as in Onate & Zarate's rotation-free triangle (IJNME 47, 2000):
+//             W_T = s_b A_T / 2 dth^T G_T dth,  dth_e = theta_e - theta0_e,
+//             G_T = (L_T D_b^-1 L_T^T)^-1,  theta = L_T kappa exactly for quadratic
+//             deflections (L_T from the reference geometry), D_b = D [[1,nu,0],[nu,1,0],
+//             [0,0,(1-nu)/2]], D = E t^3 / (12 (1 - nu^2)). A free edge (no hinge) drops its row:
+//             the energy is then minimal over the unconstrained curvature (M_nn = 0).
 #include <array>
 #include <cstddef>
 #include <functional>
@@ -38,8 +43,15 @@ struct MembraneRef {
 /// Per-hinge reference data: edge (n0, n1), wings n2 (side of triangle a), n3.
 struct HingeRef {
   std::array<int, 4> n;  ///< global node ids
-  double k;              ///< N m, k_h
+  double k;              ///< unused (0), kept for layout stability
   double theta0;         ///< rad, reference dihedral angle
+};
+
+/// Per-triangle bending data.
+struct BendRef {
+  std::array<int, 3> hinge;  ///< hinge ids of the triangle's edges, -1 on a free edge
+  double g[6];               ///< J, s_b A_T G_T (symmetric: 00, 11, 22, 01, 02, 12)
+  double gmax;               ///< J, upper bound of the largest eigenvalue of s_b A_T G_T
 };
 
 class ShellBody : public ForceContributor {
@@ -53,7 +65,7 @@ class ShellBody : public ForceContributor {
   [[nodiscard]] std::string name() const override { return params_.body_name; }
   [[nodiscard]] ForceKind kind() const override { return ForceKind::kInternal; }
   [[nodiscard]] int body() const override { return body_; }
-  [[nodiscard]] std::size_t num_items() const override { return mem_.size() + hinge_.size(); }
+  [[nodiscard]] std::size_t num_items() const override { return mem_.size() + bend_.size(); }
   void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
   Result<Ok> finish(const StepContext& ctx) override;
   void gather(const StepContext& ctx, std::size_t node_begin, std::size_t node_end,
@@ -66,16 +78,19 @@ class ShellBody : public ForceContributor {
   [[nodiscard]] double plate_stiffness_n_m() const { return d_plate_; }  ///< N m, D
   [[nodiscard]] const std::vector<MembraneRef>& elements() const { return mem_; }
   [[nodiscard]] const std::vector<HingeRef>& hinges() const { return hinge_; }
+  [[nodiscard]] std::size_t num_bending() const { return bend_.size(); }
+  /// Node ids of bending item b: (3 edges x 4 hinge nodes), -1 where an edge is free.
+  [[nodiscard]] std::array<int, 12> bending_nodes(std::size_t b) const;
   /// Bytes of reference data, slots and gather tables, per element.
   [[nodiscard]] double memory_bytes_per_element() const;
 
   /// J, membrane energy of element e at positions x (global array). For tests.
   [[nodiscard]] double element_energy(std::size_t e, const std::vector<Vec3>& x) const;
-  /// J, bending energy of hinge h at positions x.
-  [[nodiscard]] double hinge_energy(std::size_t h, const std::vector<Vec3>& x) const;
-  /// N, nodal forces of element e (3 nodes) / hinge h (4 nodes) at x: -dW/dx.
+  /// J, bending energy of triangle b at positions x.
+  [[nodiscard]] double bending_energy(std::size_t b, const std::vector<Vec3>& x) const;
+  /// N, nodal forces of element e (3 nodes) / bending item b (bending_nodes(b)) at x: -dW/dx.
   void element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f[3]) const;
-  void hinge_forces(std::size_t h, const std::vector<Vec3>& x, Vec3 f[4]) const;
+  void bending_forces(std::size_t b, const std::vector<Vec3>& x, Vec3 f[12]) const;
 
   /// Per-element fields at x: largest in-plane principal stretch (1), and Cauchy stress
   /// principal values (Pa) of the membrane.
@@ -93,13 +108,16 @@ class ShellBody : public ForceContributor {
   double d_plate_ = 0.0, energy_ = 0.0;
   std::vector<MembraneRef> mem_;
   std::vector<HingeRef> hinge_;
+  std::vector<BendRef> bend_;
   // Per-item slots written by compute().
   std::vector<Vec3> mem_f_;      ///< (n_elem × 3) N
-  std::vector<Vec3> hinge_f_;    ///< (n_hinge × 4) N
-  std::vector<double> mem_w_, hinge_w_;  ///< J
-  std::vector<double> mem_k_, hinge_k_;  ///< N/m, eigenvalue bounds
+  std::vector<Vec3> bend_f_;     ///< (n_bend × 12) N
+  std::vector<double> mem_w_, bend_w_;  ///< J
+  std::vector<double> mem_k_, bend_k_;  ///< N/m, eigenvalue bounds
   std::vector<char> bad_;        ///< (n_items) 1 = degenerate / inverted
-  SlotGather mem_gather_, hinge_gather_;
+  SlotGather mem_gather_, bend_gather_;
+  double bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k, bool& ok) const;
+  Result<Ok> build_bending(const TriMesh& mesh, int node_offset);
 };
 
 /// A follower pressure on a triangle mesh's nodes: f_node = p(t) A n / 3 per triangle, n the

@@ -282,8 +282,9 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       }
       const double ho = cand.fit.stats.held_out_rmse_pa;
       if (std::isinf(cand.held_out_ratio)) {
-        fails.push_back("a held-out test could not be predicted (fit failed or outside the model's "
-                        "range)");
+        fails.push_back(
+            "a held-out test could not be predicted (fit failed or outside the model's "
+            "range)");
       } else if (std::isfinite(cand.held_out_ratio) && !(cand.held_out_ratio <= kMaxHeldOutRatio)) {
         fails.push_back("held-out RMSE ratio to base " + fmt(cand.held_out_ratio) + " > " +
                         fmt(kMaxHeldOutRatio) + " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) +
@@ -291,8 +292,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       }
       cand.accepted = fails.empty();
       if (cand.accepted) {
-        cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) +
-                      ", RMSE ×" + fmt(improvement) + " better" +
+        cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) + ", RMSE ×" +
+                      fmt(improvement) + " better" +
                       (std::isfinite(cand.held_out_ratio)
                            ? ", held-out RMSE ratio to base " + fmt(cand.held_out_ratio) +
                                  " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) + " Pa)"

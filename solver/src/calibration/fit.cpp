@@ -220,6 +220,17 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     extra = prony;
     s.pname.insert(s.pname.end(), {"g1", "tau1_s", "g2", "tau2_s"});
     s.punit.insert(s.punit.end(), {"1", "s", "1", "s"});
+  } else if (effect == "strain_stiffening" && fibre_orientation == "gent") {
+    // Gent form: the limit jm of I1 − 3 lies beyond the largest I1 − 3 in the data.
+    add("k1_pa", 0.0, 10.0 * d.p_max_pa, 0.05 * d.p_max_pa, false);
+    add("jm", 1.01 * d.i1_max, 1000.0 * d.i1_max, 3.0 * d.i1_max, true);
+    set = [val](Model& m, const double* x) {
+      m.k1_pa = val(x, 3);
+      m.jm = val(x, 4);
+    };
+    extra = [val](const double* x) { return std::vector<double>{val(x, 3), val(x, 4)}; };
+    s.pname.insert(s.pname.end(), {"k1_pa", "jm"});
+    s.punit.insert(s.punit.end(), {"Pa", "1"});
   } else if (effect == "strain_stiffening" || effect == "anisotropy") {
     const double xmax = effect == "anisotropy" ? d.i4_fibre_max : d.i1_max;
     add("k1_pa", 0.0, 20.0 * d.p_max_pa / xmax, 0.1 * d.p_max_pa / xmax, false);
@@ -227,7 +238,7 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     set = [val, fibre_orientation](Model& m, const double* x) {
       m.k1_pa = val(x, 3);
       m.k2 = val(x, 4);
-      m.fibre_orientation = fibre_orientation;
+      if (m.effect == "anisotropy") m.fibre_orientation = fibre_orientation;
     };
     extra = [val](const double* x) { return std::vector<double>{val(x, 3), val(x, 4)}; };
     s.pname.insert(s.pname.end(), {"k1_pa", "k2"});

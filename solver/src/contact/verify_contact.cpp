@@ -131,13 +131,15 @@ std::vector<VerifyCase> stable_dt() {
   p.damping_ratio = 0.0;
   auto make = [&](double safety, double* ratio, double* drift) {
     auto b = make_bench(0.02, 1, -1e-4, p, /*youngs=*/1.0);
-    // Stand the rod upright above a triangle centroid: node 0 touches, node 1 is far away.
+    // Stand the rod upright above a triangle interior: node 0 touches, the others are fixed far
+    // above it.
     auto& x = b->m.nodes.x;
-    x[b->rod_first] = Vec3(0.0175, 0.0025, b->offset - 1e-4);
-    x[b->rod_first + 1] = Vec3(0.0175, 0.0025, b->offset + 0.02);
-    b->m.nodes.x0[b->rod_first] = x[b->rod_first];
-    b->m.nodes.x0[b->rod_first + 1] = x[b->rod_first + 1];
-    b->m.fixed_nodes.push_back(b->rod_first + 1);
+    for (int i = 0; i < b->n_rod; ++i) {
+      const int g = b->rod_first + i;
+      x[g] = Vec3(0.0183, 0.0017, b->offset - (i == 0 ? 1e-4 : -0.01 * i));
+      b->m.nodes.x0[g] = x[g];
+      if (i > 0) b->m.fixed_nodes.push_back(g);
+    }
     const double m0 = b->m.nodes.mass[b->rod_first];
     IntegratorSettings is;
     is.dt_safety = safety;

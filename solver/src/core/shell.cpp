@@ -155,10 +155,7 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
       HingeRef h{};
       h.n = {key.first, key.second, ta.second, tb.second};
       const auto& X = mesh.x;
-      const double el2 = (X[h.n[1]] - X[h.n[0]]).squaredNorm();
-      const double a1 = 0.5 * (X[h.n[1]] - X[h.n[0]]).cross(X[h.n[2]] - X[h.n[0]]).norm();
-      const double a2 = 0.5 * (X[h.n[1]] - X[h.n[0]]).cross(X[h.n[3]] - X[h.n[0]]).norm();
-      h.k = 0.5 * params.bending_scale * sb->d_plate_ * el2 / (a1 + a2);
+      h.k = 0.0;
       Vec3 g[4];
       if (!dihedral(X[h.n[0]], X[h.n[1]], X[h.n[2]], X[h.n[3]], h.theta0, g))
         return Error{"invalid_model", "degenerate hinge in shell mesh"};
@@ -166,20 +163,27 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
       sb->hinge_.push_back(h);
     }
   }
+  if (params.bending_scale > 0.0) {
+    auto r = sb->build_bending(mesh, off);
+    if (!r) return r.error();
+  }
   const std::size_t nglob = model.nodes.size();
   std::vector<int> conn;
   conn.reserve(sb->mem_.size() * 3);
   for (const auto& r : sb->mem_) conn.insert(conn.end(), r.n.begin(), r.n.end());
   sb->mem_gather_.build(nglob, conn, 3);
   conn.clear();
-  for (const auto& h : sb->hinge_) conn.insert(conn.end(), h.n.begin(), h.n.end());
-  sb->hinge_gather_.build(nglob, conn, 4);
+  for (std::size_t b = 0; b < sb->bend_.size(); ++b) {
+    const auto nb = sb->bending_nodes(b);
+    conn.insert(conn.end(), nb.begin(), nb.end());
+  }
+  sb->bend_gather_.build(nglob, conn, 12);
   sb->mem_f_.assign(sb->mem_.size() * 3, Vec3::Zero());
-  sb->hinge_f_.assign(sb->hinge_.size() * 4, Vec3::Zero());
+  sb->bend_f_.assign(sb->bend_.size() * 12, Vec3::Zero());
   sb->mem_w_.assign(sb->mem_.size(), 0.0);
-  sb->hinge_w_.assign(sb->hinge_.size(), 0.0);
+  sb->bend_w_.assign(sb->bend_.size(), 0.0);
   sb->mem_k_.assign(sb->mem_.size(), 0.0);
-  sb->hinge_k_.assign(sb->hinge_.size(), 0.0);
+  sb->bend_k_.assign(sb->bend_.size(), 0.0);
   sb->bad_.assign(sb->num_items(), 0);
   model.forces.push_back(sb);
   return sb;
@@ -200,29 +204,147 @@ void ShellBody::compute(const StepContext& ctx, std::size_t begin, std::size_t e
       },
       params_.material);
   for (std::size_t i = std::max(begin, ne); i < end; ++i) {
-    const std::size_t h = i - ne;
-    const HingeRef& r = hinge_[h];
-    double th = r.theta0;
-    Vec3 g[4];
-    const bool ok = dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
-    const double dth = wrap_angle(th - r.theta0);
-    const double c = -2.0 * r.k * dth;
-    Vec3* f = &hinge_f_[4 * h];
-    double g2 = 0.0;
-    for (int k = 0; k < 4; ++k) {
-      f[k] = c * g[k];
-      g2 += g[k].squaredNorm();
-    }
-    hinge_w_[h] = r.k * dth * dth;
-    if (want_k) hinge_k_[h] = 2.0 * r.k * g2;
+    const std::size_t b = i - ne;
+    bool ok = true;
+    bend_w_[b] = bend_item(b, x, &bend_f_[12 * b], want_k ? &bend_k_[b] : nullptr, ok);
     bad_[i] = ok ? 0 : 1;
   }
+}
+
+/// W = 1/2 dth^T G dth, f = -(G dth)_k grad theta_k; k: gmax sum_k |grad theta_k|^2.
+double ShellBody::bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k, bool& ok) const {
+  const BendRef& r = bend_[b];
+  double th[3] = {0, 0, 0};
+  Vec3 g[3][4];
+  double g2 = 0.0;
+  for (int e = 0; e < 3; ++e) {
+    if (r.hinge[e] < 0) {
+      for (auto& v : g[e]) v.setZero();
+      continue;
+    }
+    const HingeRef& h = hinge_[r.hinge[e]];
+    double t = h.theta0;
+    ok = dihedral(x[h.n[0]], x[h.n[1]], x[h.n[2]], x[h.n[3]], t, g[e]) && ok;
+    th[e] = wrap_angle(t - h.theta0);
+    for (const auto& v : g[e]) g2 += v.squaredNorm();
+  }
+  const double* G = r.g;
+  const double mu[3] = {G[0] * th[0] + G[3] * th[1] + G[4] * th[2],
+                        G[3] * th[0] + G[1] * th[1] + G[5] * th[2],
+                        G[4] * th[0] + G[5] * th[1] + G[2] * th[2]};
+  for (int e = 0; e < 3; ++e)
+    for (int j = 0; j < 4; ++j) f[4 * e + j] = -mu[e] * g[e][j];
+  if (k != nullptr) *k = r.gmax * g2;
+  return 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
+}
+
+std::array<int, 12> ShellBody::bending_nodes(std::size_t b) const {
+  std::array<int, 12> n;
+  n.fill(-1);
+  for (int e = 0; e < 3; ++e)
+    if (bend_[b].hinge[e] >= 0)
+      for (int j = 0; j < 4; ++j) n[4 * e + j] = hinge_[bend_[b].hinge[e]].n[j];
+  return n;
+}
+
+Result<Ok> ShellBody::build_bending(const TriMesh& mesh, int off) {
+  // Hinge lookup by sorted edge (local ids).
+  std::map<std::pair<int, int>, int> hid;
+  for (std::size_t h = 0; h < hinge_.size(); ++h) {
+    const int a = hinge_[h].n[0] - off, c = hinge_[h].n[1] - off;
+    hid[{std::min(a, c), std::max(a, c)}] = static_cast<int>(h);
+  }
+  const double nu = small_strain_poisson(params_.material);
+  Eigen::Matrix3d db;
+  db << 1, nu, 0, nu, 1, 0, 0, 0, 0.5 * (1 - nu);
+  db *= d_plate_;
+  const Eigen::Matrix3d dbi = db.inverse();
+  const auto& X = mesh.x;
+  for (std::size_t t = 0; t < mesh.tri.size(); ++t) {
+    const auto& tr = mesh.tri[t];
+    const Vec3 e1 = X[tr[1]] - X[tr[0]], e2 = X[tr[2]] - X[tr[0]];
+    const Vec3 nrm = e1.cross(e2);
+    const double area = 0.5 * nrm.norm();
+    const Vec3 t1 = e1.normalized(), t2 = nrm.normalized().cross(t1);
+    auto flat = [&](const Vec3& p) { return Eigen::Vector2d((p - X[tr[0]]).dot(t1), (p - X[tr[0]]).dot(t2)); };
+    Eigen::Vector2d p2[3] = {flat(X[tr[0]]), flat(X[tr[1]]), flat(X[tr[2]])};
+    const Eigen::Vector2d cen = (p2[0] + p2[1] + p2[2]) / 3.0;
+    const double hsz = std::sqrt(area);
+    BendRef br{};
+    br.hinge = {-1, -1, -1};
+    Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+    std::vector<int> rows;
+    for (int k = 0; k < 3; ++k) {
+      const int a = tr[k], c = tr[(k + 1) % 3], own = tr[(k + 2) % 3];
+      const auto it = hid.find({std::min(a, c), std::max(a, c)});
+      if (it == hid.end()) continue;
+      br.hinge[k] = it->second;
+      rows.push_back(k);
+      const HingeRef& h = hinge_[it->second];
+      // Flattened 2D positions of the hinge's 4 nodes; the foreign wing unfolded across the edge.
+      Eigen::Vector2d q[4];
+      const Eigen::Vector2d pa = p2[k], pc = p2[(k + 1) % 3], po = p2[(k + 2) % 3];
+      const Eigen::Vector2d ed = (pc - pa).normalized();
+      Eigen::Vector2d nd(-ed.y(), ed.x());
+      if ((po - pa).dot(nd) > 0) nd = -nd;
+      for (int j = 0; j < 4; ++j) {
+        const int id = h.n[j] - off;
+        if (id == a) q[j] = pa;
+        else if (id == c) q[j] = pc;
+        else if (id == own) q[j] = po;
+        else {
+          const Vec3 d3 = X[id] - X[a], ed3 = (X[c] - X[a]).normalized();
+          const double sa = d3.dot(ed3), dist = (d3 - sa * ed3).norm();
+          q[j] = pa + sa * ed + dist * nd;
+        }
+      }
+      const double eps = 1e-5 / hsz;
+      for (int v = 0; v < 3; ++v) {
+        double th[2];
+        for (int sgn = 0; sgn < 2; ++sgn) {
+          Vec3 P[4];
+          for (int j = 0; j < 4; ++j) {
+            const Eigen::Vector2d r2 = q[j] - cen;
+            const double w = v == 0 ? 0.5 * r2.x() * r2.x() : v == 1 ? 0.5 * r2.y() * r2.y() : 0.5 * r2.x() * r2.y();
+            P[j] = Vec3(q[j].x(), q[j].y(), (sgn == 0 ? eps : -eps) * w);
+          }
+          Vec3 g[4];
+          double tv = 0.0;
+          if (!dihedral(P[0], P[1], P[2], P[3], tv, g))
+            return Error{"invalid_model", "degenerate hinge in shell mesh"};
+          th[sgn] = tv;
+        }
+        L(k, v) = (th[0] - th[1]) / (2 * eps);
+      }
+    }
+    if (rows.empty()) continue;
+    const int m = static_cast<int>(rows.size());
+    Eigen::MatrixXd Lm(m, 3);
+    for (int i = 0; i < m; ++i) Lm.row(i) = L.row(rows[i]);
+    const Eigen::MatrixXd S = Lm * dbi * Lm.transpose();
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(S);
+    if (!(svd.singularValues()(m - 1) > 1e-12 * svd.singularValues()(0)))
+      return Error{"invalid_model", "bending of triangle " + std::to_string(t) + " is singular"};
+    const Eigen::MatrixXd Gm = S.inverse() * (params_.bending_scale * area);
+    Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < m; ++j) G(rows[i], rows[j]) = Gm(i, j);
+    br.g[0] = G(0, 0);
+    br.g[1] = G(1, 1);
+    br.g[2] = G(2, 2);
+    br.g[3] = G(0, 1);
+    br.g[4] = G(0, 2);
+    br.g[5] = G(1, 2);
+    br.gmax = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(G, Eigen::EigenvaluesOnly).eigenvalues().cwiseAbs().maxCoeff();
+    bend_.push_back(br);
+  }
+  return Ok{};
 }
 
 Result<Ok> ShellBody::finish(const StepContext& /*ctx*/) {
   double w = 0.0;
   for (double v : mem_w_) w += v;
-  for (double v : hinge_w_) w += v;
+  for (double v : bend_w_) w += v;
   energy_ = w;
   if (!std::isfinite(w) || std::find(bad_.begin(), bad_.end(), 1) != bad_.end()) {
     const auto it = std::find(bad_.begin(), bad_.end(), 1);
@@ -232,7 +354,7 @@ Result<Ok> ShellBody::finish(const StepContext& /*ctx*/) {
       return Error{"element_inversion",
                    name() + ": element " + std::to_string(i) + " inverted or collapsed"};
     return Error{"element_inversion",
-                 name() + ": hinge " + std::to_string(i - mem_.size()) + " degenerate"};
+                 name() + ": bending triangle " + std::to_string(i - mem_.size()) + " degenerate"};
   }
   return Ok{};
 }
@@ -240,18 +362,19 @@ Result<Ok> ShellBody::finish(const StepContext& /*ctx*/) {
 void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
                        const ForceTarget& out) const {
   mem_gather_.add_vec3(mem_f_.data(), n0, n1, out.conservative);
-  hinge_gather_.add_vec3(hinge_f_.data(), n0, n1, out.conservative);
+  bend_gather_.add_vec3(bend_f_.data(), n0, n1, out.conservative);
   if (ctx.want_stiffness && out.stiffness != nullptr) {
     mem_gather_.add_item_scalar(mem_k_.data(), n0, n1, out.stiffness);
-    hinge_gather_.add_item_scalar(hinge_k_.data(), n0, n1, out.stiffness);
+    bend_gather_.add_item_scalar(bend_k_.data(), n0, n1, out.stiffness);
   }
 }
 
 double ShellBody::memory_bytes_per_element() const {
   const double bytes =
       static_cast<double>(mem_.size() * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
-                          hinge_.size() * (sizeof(HingeRef) + 4 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
-                          mem_gather_.memory_bytes() + hinge_gather_.memory_bytes());
+                          hinge_.size() * sizeof(HingeRef) +
+                          bend_.size() * (sizeof(BendRef) + 12 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
+                          mem_gather_.memory_bytes() + bend_gather_.memory_bytes());
   return mem_.empty() ? 0.0 : bytes / static_cast<double>(mem_.size());
 }
 
@@ -271,22 +394,15 @@ void ShellBody::element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f
              params_.material);
 }
 
-double ShellBody::hinge_energy(std::size_t h, const std::vector<Vec3>& x) const {
-  const HingeRef& r = hinge_[h];
-  double th = r.theta0;
-  Vec3 g[4];
-  dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
-  const double d = wrap_angle(th - r.theta0);
-  return r.k * d * d;
+double ShellBody::bending_energy(std::size_t b, const std::vector<Vec3>& x) const {
+  Vec3 f[12];
+  bool ok = true;
+  return bend_item(b, x.data(), f, nullptr, ok);
 }
 
-void ShellBody::hinge_forces(std::size_t h, const std::vector<Vec3>& x, Vec3 f[4]) const {
-  const HingeRef& r = hinge_[h];
-  double th = r.theta0;
-  Vec3 g[4];
-  dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], th, g);
-  const double c = -2.0 * r.k * wrap_angle(th - r.theta0);
-  for (int k = 0; k < 4; ++k) f[k] = c * g[k];
+void ShellBody::bending_forces(std::size_t b, const std::vector<Vec3>& x, Vec3 f[12]) const {
+  bool ok = true;
+  bend_item(b, x.data(), f, nullptr, ok);
 }
 
 std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector<Vec3>& x) const {

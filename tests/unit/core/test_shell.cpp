@@ -50,20 +50,27 @@ TEST_P(ShellFd, ElementAndHingeForcesMatchFiniteDifferenceOfEnergy) {
         EXPECT_NEAR(f[a][d], fd, 1e-5 * fmax) << "element " << e;
       }
   }
-  ASSERT_GT(sb.num_hinges(), 0u);
-  for (std::size_t k = 0; k < sb.num_hinges(); ++k) {
-    Vec3 f[4];
-    sb.hinge_forces(k, x, f);
-    double fmax = 1e-30;
-    for (auto& v : f) fmax = std::max(fmax, v.norm());
-    for (int a = 0; a < 4; ++a)
+  ASSERT_GT(sb.num_bending(), 0u);
+  for (std::size_t k = 0; k < sb.num_bending(); ++k) {
+    Vec3 f[12];
+    sb.bending_forces(k, x, f);
+    const auto nodes = sb.bending_nodes(k);
+    // Sum slots per node, then compare with -dW/dx of the item energy.
+    for (int a = 0; a < 12; ++a) {
+      if (nodes[a] < 0) continue;
+      Vec3 fa = Vec3::Zero();
+      for (int b = 0; b < 12; ++b)
+        if (nodes[b] == nodes[a]) fa += f[b];
+      double fmax = 1e-30;
+      for (auto& v : f) fmax = std::max(fmax, v.norm());
       for (int d = 0; d < 3; ++d) {
         auto xp = x, xm = x;
-        xp[sb.hinges()[k].n[a]][d] += h;
-        xm[sb.hinges()[k].n[a]][d] -= h;
-        const double fd = -(sb.hinge_energy(k, xp) - sb.hinge_energy(k, xm)) / (2 * h);
-        EXPECT_NEAR(f[a][d], fd, 1e-5 * fmax) << "hinge " << k;
+        xp[nodes[a]][d] += h;
+        xm[nodes[a]][d] -= h;
+        const double fd = -(sb.bending_energy(k, xp) - sb.bending_energy(k, xm)) / (2 * h);
+        EXPECT_NEAR(fa[d], fd, 1e-5 * fmax) << "bending item " << k;
       }
+    }
   }
 }
 
@@ -84,11 +91,13 @@ TEST(ShellBody, AssembledForcesEqualSumOfElementKernelsAndEnergyIsTheirSum) {
     for (int a = 0; a < 3; ++a) ref[sb.elements()[e].n[a]] += f[a];
     w += sb.element_energy(e, model.nodes.x);
   }
-  for (std::size_t k = 0; k < sb.num_hinges(); ++k) {
-    Vec3 f[4];
-    sb.hinge_forces(k, model.nodes.x, f);
-    for (int a = 0; a < 4; ++a) ref[sb.hinges()[k].n[a]] += f[a];
-    w += sb.hinge_energy(k, model.nodes.x);
+  for (std::size_t k = 0; k < sb.num_bending(); ++k) {
+    Vec3 f[12];
+    sb.bending_forces(k, model.nodes.x, f);
+    const auto nodes = sb.bending_nodes(k);
+    for (int a = 0; a < 12; ++a)
+      if (nodes[a] >= 0) ref[nodes[a]] += f[a];
+    w += sb.bending_energy(k, model.nodes.x);
   }
   IntegratorSettings s;
   s.chunk = 7;

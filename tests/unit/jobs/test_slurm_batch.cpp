@@ -159,3 +159,18 @@ TEST(SlurmBatchScript, WritesTheStatusFileWhateverTheRunDid) {
   EXPECT_EQ(st2->exit_code, 127);
   fs::remove_all(d);
 }
+
+TEST(SlurmSqueueText, ParsesTheFormatFallbackAndSkipsArrayJobs) {
+  // `squeue --noheader --states=all --format=%i|%j|%T|%r` as Slurm 22.05 prints it.
+  const auto jobs = parse_squeue_text(
+      "11|colonsim-10|RUNNING|None\n"
+      "12|colonsim-11|PENDING|Resources\n"
+      "13_2|array|PENDING|Priority\n"
+      "garbage line\n"
+      "14|colonsim-12|NODE_FAIL|NodeDown\n");
+  ASSERT_EQ(jobs.size(), 3u);
+  EXPECT_EQ(jobs.at(11).state, "RUNNING");
+  EXPECT_EQ(jobs.at(12).reason, "Resources");
+  EXPECT_EQ(jobs.at(14).state, "NODE_FAIL");
+  EXPECT_EQ(squeue_text_command().back(), "--format=%i|%j|%T|%r");
+}

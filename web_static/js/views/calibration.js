@@ -14,8 +14,11 @@ export async function renderCalibrations(main) {
   });
   const list = h('div', {}, h('p', { class: 'muted' }, 'Loading…'));
   main.append(h('h1', {}, 'Calibrations'), h('section', { class: 'card' }, open, h('h2', { style: 'margin-top:1rem' }, 'Known calibrations'), list));
+  // GET /calibrations when the API lists them, else the calibration-kind jobs of GET /jobs.
   let cals = [];
-  try { cals = api.items(await api.get('/calibrations'), 'calibrations'); } catch { /* no listing */ }
+  try { cals = api.items(await api.get('/calibrations'), 'calibrations'); } catch {
+    try { cals = api.items(await api.listJobs({ page_size: 100 }), 'jobs').filter((j) => j.kind === 'calibration'); } catch { /* none */ }
+  }
   list.replaceChildren(cals.length
     ? h('ul', {}, cals.map((c) => h('li', {}, h('a', { href: `#/calibrations/${encodeURIComponent(c.id)}` }, c.id), ' ', c.state ? stateBadge(c.state) : '',
       c.selected_effect ? ` ${c.selected_effect}` : '')))
@@ -83,7 +86,8 @@ export async function renderCalibration(main, id) {
       h('dt', {}, 'Error after (Pa)'), h('dd', { 'data-field': 'error_after_pa' }, fmt(rep.error_after_pa, 1)),
       h('dt', {}, 'Improvement factor'), h('dd', { 'data-field': 'improvement_factor' }, fmt(rep.improvement_factor, 2)),
       h('dt', {}, 'Base fit'), h('dd', {}, `RMSE ${fmt(rep.base?.rmse_pa, 1)} Pa · NRMSE ${fmt(rep.base?.nrmse, 3)} · R² ${fmt(rep.base?.r2, 4)} · AIC ${fmt(rep.base?.aic, 1)}`),
-      h('dt', {}, 'Use in a job'), h('dd', {}, h('code', {}, `"material": "calibration:${id}"`)));
+      h('dt', {}, 'Use in a job'), h('dd', {}, h('code', {}, `"material": "${c.material_name || `calibration:${id}`}"`), ' · ',
+        h('a', { href: `#/?material=${encodeURIComponent(c.material_name || `calibration:${id}`)}`, 'data-testid': 'use-calibration' }, 'new job with this material')));
     head.replaceChildren(h('div', { class: 'row' }, h('strong', {}, 'State: '), stateBadge(state)), dl);
     if (rep.base?.params) head.append(h('h3', {}, 'Base parameters'), paramsTable(rep.base));
     if (rep.base?.residual_diagnostics) {

@@ -1,14 +1,15 @@
 // Home: the job form, the paper's study button, and the live job list.
-import { h, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, ACTIVE } from '../util.js';
+import { h, stateBadge, progressEl, setProgress, specLine, jobHref, onCleanup, viewToken, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { studyStarter } from './study.js';
 
-export async function renderHome(main) {
+/** params: URLSearchParams of the hash (#/?material=calibration:7 preselects a material). */
+export async function renderHome(main, params = new URLSearchParams()) {
   const formCard = h('section', { class: 'card', 'aria-labelledby': 'form-title' });
   const listCard = h('section', { class: 'card', 'aria-labelledby': 'list-title' });
   main.append(h('h1', {}, 'Jobs'), h('div', { class: 'grid' }, h('div', {}, formCard, studyCard()), listCard));
   const list = jobList(listCard);
-  jobForm(formCard, (job) => list.refresh(job));
+  jobForm(formCard, (job) => list.refresh(job), params);
 }
 
 function studyCard() {
@@ -41,7 +42,7 @@ function numberField(name, label, { placeholder, step = 'any', hint } = {}) {
     input, hint ? h('small', { class: 'muted' }, hint) : null, errorEl(name));
 }
 
-function jobForm(card, onSubmitted) {
+function jobForm(card, onSubmitted, params) {
   const scope = h('select', { id: fieldId('scope'), name: 'scope', 'aria-describedby': `${fieldId('scope')}-error` },
     h('option', { value: 'UTC' }, 'UTC, ultrathin, 9.2 mm'),
     h('option', { value: 'PDC' }, 'PDC, paediatric, 11.1 mm'),
@@ -64,14 +65,22 @@ function jobForm(card, onSubmitted) {
   const material = h('select', { id: fieldId('material'), name: 'material', 'aria-describedby': `${fieldId('material')}-error` },
     h('option', { value: 'he2019' }, 'he2019 (paper’s fit)'),
     h('option', { value: 'he2019-initial' }, 'he2019-initial (paper’s initial guess)'));
+  const wanted = params.get('material');
   api.listFinishedCalibrations().then((cals) => {
-    if (!cals.length) return;
-    const group = h('optgroup', { label: 'Finished calibrations' });
-    for (const c of cals) {
-      const effect = c.selected_effect || c.report?.selected_effect;
-      group.append(h('option', { value: `calibration:${c.id}` }, `calibration ${c.id}${effect ? ` (${effect})` : ''}`));
+    const ids = cals.map((c) => String(c.id));
+    const wantedId = wanted && wanted.startsWith('calibration:') ? wanted.slice(12) : null;
+    if (wantedId && !ids.includes(wantedId)) ids.unshift(wantedId);
+    if (ids.length) {
+      const group = h('optgroup', { label: 'Finished calibrations' });
+      for (const id of ids) {
+        const c = cals.find((x) => String(x.id) === id) || {};
+        const effect = c.selected_effect || c.report?.selected_effect;
+        group.append(h('option', { value: `calibration:${id}` }, `calibration ${id}${effect ? ` (${effect})` : ''}`));
+      }
+      material.append(group);
     }
-    material.append(group);
+    if (wanted && [...material.options].some((o) => o.value === wanted)) material.value = wanted;
+    material.dataset.ready = 'true';
   });
 
   const mesh = h('select', { id: fieldId('mesh'), name: 'mesh', 'aria-describedby': `${fieldId('mesh')}-error` },
@@ -245,8 +254,8 @@ function jobList(card) {
       schedule(200);
     });
     const tr = h('tr', { 'data-job-id': job.id, 'data-state': job.state },
-      h('td', {}, h('a', { href: `#/jobs/${encodeURIComponent(job.id)}` }, job.id)),
-      h('td', { class: 'hide-narrow' }, specLine(job.spec)), stateCell, h('td', {}, progress), h('td', {}, cancel));
+      h('td', {}, h('a', { href: jobHref(job) }, job.id)),
+      h('td', { class: 'hide-narrow' }, specLine(job.spec, job.kind)), stateCell, h('td', {}, progress), h('td', {}, cancel));
     return { tr, job: { ...job }, stateCell, progress, cancel };
   }
 

@@ -120,7 +120,7 @@ export async function renderStudy(main, id) {
         const p = progressEl(j);
         const st = h('td', {}, stateBadge(j.state));
         const tr = h('tr', { 'data-job-id': j.id }, h('td', {}, h('a', { href: `#/jobs/${encodeURIComponent(j.id)}` }, j.id)),
-          h('td', { class: 'spec' }, specLine(j.spec)), st, h('td', {}, p));
+          h('td', { class: 'spec' }, specLine(j.spec, j.kind)), st, h('td', {}, p));
         tbody.append(tr);
         r = { tr, p, st };
         jobRows.set(j.id, r);

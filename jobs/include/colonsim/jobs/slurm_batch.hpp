@@ -40,6 +40,12 @@ struct QueueEntry {
 std::optional<std::map<std::int64_t, QueueEntry>> parse_squeue_json(const std::string& text,
                                                                     std::string* error);
 
+/// The arguments of the fallback poll for Slurm builds without `squeue --json` (no
+/// serializer/json plugin): one call, `squeue --noheader --states=all --format=%i|%j|%T|%r`.
+std::vector<std::string> squeue_text_command();
+/// Parses that output. Lines that are not "<id>|<name>|<STATE>|<reason>" are skipped.
+std::map<std::int64_t, QueueEntry> parse_squeue_text(const std::string& text);
+
 /// True for Slurm states after which the job never runs again (COMPLETED, FAILED, NODE_FAIL…).
 bool is_terminal_state(const std::string& state);
 
