@@ -9,7 +9,7 @@ APT_PACKAGES=(
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libspdlog-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libcli11-dev libceres-dev
   clang clang-format clang-tidy
-  nodejs npm chromium
+  chromium
   slurm-wlm munge jq
 )
 
@@ -18,6 +18,10 @@ if [ "$(id -u)" -ne 0 ]; then
   command -v sudo >/dev/null || { echo "install-deps: run as root or install sudo" >&2; exit 1; }
   SUDO="sudo"
 fi
+
+# Node.js: keep whatever node/npm the machine has (e.g. NodeSource); else Debian's.
+command -v node >/dev/null || APT_PACKAGES+=(nodejs)
+command -v npm >/dev/null || APT_PACKAGES+=(npm)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
