@@ -82,7 +82,7 @@ void problem(httplib::Response& res, int status, const std::string& detail,
     p["errors"] = e;
   }
   res.status = status;
-  res.set_content(p.dump(), kProblem);
+  res.set_content(p.dump(-1, ' ', false, json::error_handler_t::replace), kProblem);
 }
 
 void param_problem(httplib::Response& res, const std::string& name, const std::string& message) {
@@ -92,7 +92,7 @@ void param_problem(httplib::Response& res, const std::string& name, const std::s
             {"detail", "invalid query parameter " + name},
             {"errors", json::array({{{"parameter", name}, {"message", message}}})}};
   res.status = 400;
-  res.set_content(p.dump(), kProblem);
+  res.set_content(p.dump(-1, ' ', false, json::error_handler_t::replace), kProblem);
 }
 
 void send_json(httplib::Response& res, const json& body, int status = 200) {

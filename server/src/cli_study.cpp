@@ -63,8 +63,8 @@ void add_study(CLI::App& app, Action& action) {
   cmd->add_flag("--json", *json, "Print the table as JSON (GET /studies/{id}/table)");
   cmd->add_option("--workers", *workers, "Runs in parallel")->check(CLI::Range(1, 16));
   cmd->add_option("--end-time", *end_time, "Override end_time_s (s), for quick checks");
-  cmd->callback([&action, mesh, out, json, workers, end_time] {
-    action = [mesh, out, json, workers, end_time]() {
+  cmd->callback([&action, preset, mesh, out, json, workers, end_time] {
+    action = [preset, mesh, out, json, workers, end_time]() {
       const auto wall0 = std::chrono::steady_clock::now();
       std::vector<Case> cases;
       for (double b : {0.0, 30.0, 45.0})

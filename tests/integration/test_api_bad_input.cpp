@@ -151,7 +151,8 @@ TEST_F(BadInput, UnknownJobOrStudyIdIs404) {
        {"/api/v1/jobs/424242", "/api/v1/jobs/abc", "/api/v1/jobs/424242/result",
         "/api/v1/jobs/424242/energies", "/api/v1/jobs/424242/deformation",
         "/api/v1/jobs/424242/mesh", "/api/v1/jobs/424242/frames", "/api/v1/jobs/424242/events",
-        "/api/v1/studies/424242", "/api/v1/studies/x/table", "/api/v1/no-such-thing"}) {
+        "/api/v1/studies/424242", "/api/v1/studies/x/table", "/api/v1/no-such-thing",
+        "/api/v1/jobs/%ff%fe", "/api/v1/%c3%28"}) {
     auto [st, j] = daemon_->get(p);
     EXPECT_EQ(st, 404) << p;
     EXPECT_TRUE(is_problem(j, 404)) << p << " " << j.dump();

@@ -41,9 +41,9 @@ struct Bench {
 };
 
 std::unique_ptr<Bench> make_bench(double rod_len, int n_seg, double z_gap, Params p,
-                                  double youngs = 16e6) {
+                                  double youngs = 16e6, int nx = 24, int ny = 12) {
   auto b = std::make_unique<Bench>();
-  TriMesh plate = make_plate_mesh(0.12, 0.06, 24, 12, PlatePattern::kStructured);
+  TriMesh plate = make_plate_mesh(0.12, 0.06, nx, ny, PlatePattern::kStructured);
   for (auto& x : plate.x) x -= Vec3(0.02, 0.03, 0.0);
   const int wall = b->m.add_body("wall");
   const int wall_first = b->m.add_nodes(wall, plate.x, std::vector<double>(plate.x.size(), 1e-4));
@@ -88,10 +88,30 @@ VerifyCase force_balance() {
   IntegratorSettings is;
   is.damping_per_s = 20.0;
   Integrator integ(b->m, is);
+  // Time average of the vertical contact force on the rod over [0.5, 1] s: by the momentum
+  // balance it equals the load up to m Δv / T, whether or not the rod has come fully to rest.
+  const std::size_t n = b->m.nodes.size();
+  std::vector<Vec3> fc(n), fd(n);
+  double impulse = 0.0, span = 0.0;
   auto ok = integ.advance_to(0.5);
-  const double fn = ok ? b->contact->normal_force_n() : std::nan("");
-  return make_case("rod_pressed_on_wall_force_balance", "contact_normal_force_n", fn, F,
-                   "static equilibrium: sum of normal contact forces = applied load 2 N", 0.005);
+  if (ok) {
+    ok = integ.advance_to(1.0, [&] {
+      std::fill(fc.begin(), fc.end(), Vec3::Zero());
+      std::fill(fd.begin(), fd.end(), Vec3::Zero());
+      StepContext ctx;
+      ctx.nodes = &b->m.nodes;
+      b->contact->gather(ctx, 0, n, ForceTarget{fc.data(), fd.data(), nullptr});
+      double fz = 0.0;
+      for (int i = 0; i < b->n_rod; ++i) fz += fc[b->rod_first + i].z() + fd[b->rod_first + i].z();
+      impulse += fz * integ.dt();
+      span += integ.dt();
+      return true;
+    });
+  }
+  const double fz = ok && span > 0.0 ? impulse / span : std::nan("");
+  return make_case("rod_pressed_on_wall_force_balance", "contact_force_z_n", fz, F,
+                   "momentum balance: mean vertical contact force on the rod = applied load 2 N",
+                   0.005);
 }
 
 VerifyCase friction_dissipation() {
@@ -130,17 +150,22 @@ std::vector<VerifyCase> stable_dt() {
   p.stiffness_n_m = 5e4;
   p.damping_ratio = 0.0;
   auto make = [&](double safety, double* ratio, double* drift) {
-    auto b = make_bench(0.02, 1, -1e-4, p, /*youngs=*/1.0);
+    // Triangles much larger than the contact cap (radius sqrt(2 r δ) ≈ 1.2 mm): one pair acts.
+    auto b = make_bench(0.02, 1, -1e-4, p, /*youngs=*/1.0, /*nx=*/2, /*ny=*/1);
     // Stand the rod upright above a triangle interior: node 0 touches, the others are fixed far
     // above it.
     auto& x = b->m.nodes.x;
     for (int i = 0; i < b->n_rod; ++i) {
       const int g = b->rod_first + i;
-      x[g] = Vec3(0.0183, 0.0017, b->offset - (i == 0 ? 1e-4 : -0.01 * i));
+      x[g] = Vec3(0.025, 0.0, b->offset - (i == 0 ? 1e-4 : -0.01 * i));
       b->m.nodes.x0[g] = x[g];
       if (i > 0) b->m.fixed_nodes.push_back(g);
     }
     const double m0 = b->m.nodes.mass[b->rod_first];
+    // A dead load holds node 0 on the spring: equilibrium depth F/k = 0.2 mm, start at 0.1 mm,
+    // so it oscillates without leaving contact.
+    b->m.forces.push_back(std::make_shared<Loads>(
+        std::vector<std::pair<int, Vec3>>{{b->rod_first, Vec3(0, 0, -2e-4 * p.stiffness_n_m)}}));
     IntegratorSettings is;
     is.dt_safety = safety;
     Integrator integ(b->m, is);
@@ -149,18 +174,18 @@ std::vector<VerifyCase> stable_dt() {
       return false;
     }
     *ratio = integ.dt() / (2.0 * std::sqrt(m0 / p.stiffness_n_m));
-    double e0 = -1.0, worst = 0.0;
+    const double z_eq = b->offset - 2e-4;
+    double first = 0.0, last = 0.0;
     for (int k = 0; k < 4000; ++k) {
       if (auto r = integ.step(); !r) {
         std::fprintf(stderr, "%s %s\n", r.error().code.c_str(), r.error().message.c_str());
         return false;
       }
-      const auto e = integ.energies();
-      const double tot = e.kinetic_total() + e.internal_total() + e.contact_j;
-      if (e0 < 0.0) e0 = tot;
-      worst = std::max(worst, std::abs(tot - e0) / e0);
+      const double a = std::abs(b->m.nodes.x[b->rod_first].z() - z_eq);
+      (k < 1000 ? first : last) =
+          std::max(k < 1000 ? first : last, k >= 3000 || k < 1000 ? a : 0.0);
     }
-    *drift = worst;
+    *drift = last / first;
     return true;
   };
   double ratio = std::nan(""), drift = std::nan("");
@@ -172,9 +197,10 @@ std::vector<VerifyCase> stable_dt() {
   double r2 = 0.0, drift2 = std::nan("");
   if (!make(0.95 * std::sqrt(2.0), &r2, &drift2)) drift2 = std::nan("");
   out.push_back(
-      make_case("contact_oscillator_bounded_at_0.95_critical_dt", "max_energy_drift", drift2, 0.0,
+      make_case("contact_oscillator_bounded_at_0.95_critical_dt",
+                "amplitude_growth_last_over_first_1000_steps", drift2, 1.0,
                 "central differences are stable below 2/omega (Belytschko et al. 2014, §6.2); "
-                "tolerance: relative energy drift",
+                "no growth",
                 0.2));
   return out;
 }

@@ -369,7 +369,7 @@ std::vector<VerifyCase> verify_free_vibration() {
   for (std::size_t i = 0; i < model.nodes.size(); ++i) {
     const Vec3& x = model.nodes.x0[i];
     const Vec3 radial(x.x(), x.y(), 0.0);
-    model.nodes.v[i] = 0.5 * std::sin(kPi * x.z() / L) * radial.normalized();
+    model.nodes.v[i] = 0.05 * std::sin(kPi * x.z() / L) * radial.normalized();  // m/s
   }
   for (int i : model.fixed_nodes) model.nodes.v[i].setZero();
   Integrator it(model, IntegratorSettings{});

@@ -19,6 +19,11 @@ cal::Model model(const std::string& effect) {
     m.k2 = 2.0;
     m.fibre_orientation = std::string(1, 'L');
   }
+  if (effect == "gent") {
+    m.effect = "strain_stiffening";
+    m.k1_pa = 50e3;
+    m.jm = 8.0;
+  }
   if (effect == "mullins") {
     m.mullins_r = 2.0;
     m.mullins_m_pa = 10e3;
@@ -36,7 +41,7 @@ double fd_stress(const cal::Model& m, double l1, double l2, bool fibre) {
 }  // namespace
 
 TEST(CalibrationModels, NominalStressIsEnergyDerivativeForEveryModelAndMode) {
-  for (const std::string effect : {"none", "strain_stiffening", "anisotropy"}) {
+  for (const std::string effect : {"none", "strain_stiffening", "gent", "anisotropy"}) {
     const cal::Model m = model(effect);
     for (Mode mode : {Mode::uniaxial, Mode::equibiaxial, Mode::pure_shear}) {
       for (bool fibre : {false, true}) {
@@ -53,7 +58,7 @@ TEST(CalibrationModels, NominalStressIsEnergyDerivativeForEveryModelAndMode) {
 }
 
 TEST(CalibrationModels, UniaxialTangentMatchesDerivativeOfStress) {
-  for (const std::string effect : {"none", "strain_stiffening"}) {
+  for (const std::string effect : {"none", "strain_stiffening", "gent"}) {
     const cal::Model m = model(effect);
     for (double l : {1.0, 1.1, 1.6, 2.5}) {
       const double h = 1e-5;
