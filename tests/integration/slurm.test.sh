@@ -261,13 +261,18 @@ state="$(sqlite3 -batch -noheader "$T/slurm.db" "SELECT state FROM jobs WHERE id
 start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
   --work-dir "$T/work" "${RUN_OPT[@]}" --executor-opt lost_grace_s=2 \
   --executor-opt squeue_interval_s=1 --lease-s 6
-resubmitted() { [ -n "$(slurm_id_of "$jid" 1)" ] && [ "$(slurm_id_of "$jid" 1)" != "$before" ]; }
+latest_slurm_id() {  # the Slurm job id of job $1's newest attempt
+  local f
+  f="$(ls -t "$T/work/job-$1"/a*/slurm_job_id 2>/dev/null | head -n 1)"
+  [ -n "$f" ] && cat "$f"
+}
+resubmitted() { [ -n "$(latest_slurm_id "$jid")" ] && [ "$(latest_slurm_id "$jid")" != "$before" ]; }
 wait_for 60 "job $jid to be resubmitted after the restart" resubmitted
 scancel "$blocker"
 wait_for 600 "job $jid to end after the restart" terminal "$jid"
 diff -u "$T/local-UTC-0.json" <(outcome "$jid") || fail "job $jid ended differently after restart"
 echo "ok: shutdown cancelled Slurm job $before and requeued job $jid; the restarted daemon" \
-  "resubmitted it as $(slurm_id_of "$jid" 1) and it ended like the local run"
+  "resubmitted it as $(latest_slurm_id "$jid") and it ended like the local run"
 
 stop_daemon
 echo "slurm.test.sh: all checks passed"

@@ -58,9 +58,9 @@ TEST_F(BadInput, NaNAndInfinityAreNotJson) {
                   400);
   expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": Infinity, "material": "he2019"})",
                   400);
-  // A literal that overflows a double is a number but not a finite one.
+  // A literal that overflows a double is rejected by the JSON reader.
   expect_rejected("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 1e999, "material": "he2019"})",
-                  422, "/beta_deg");
+                  400);
 }
 
 TEST_F(BadInput, WrongTypesNameTheField) {

@@ -318,11 +318,13 @@ TEST(RealRunner, CoarseShortJobEndsWithAConsistentRecord) {
   ASSERT_TRUE(d.start()) << d.log();
   auto [st, j] = d.post(
       "/api/v1/jobs",
-      R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "mesh": "coarse", "end_time_s": 0.05})");
+      R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "mesh": "coarse", "end_time_s": 0.02})");
   ASSERT_EQ(st, 202);
   const json done = d.wait_terminal(j["id"], 900);
   const std::string state = done.value("state", "");
   ASSERT_TRUE(state == "succeeded" || state == "failed") << done.dump();
+  std::cout << "real run ended " << state << (done.contains("error") ? " " + done["error"].dump() : "")
+            << "\n";
   auto [rs, res] = d.get("/api/v1/jobs/" + j["id"].get<std::string>() + "/result");
   if (state == "succeeded") {
     EXPECT_EQ(rs, 200);

@@ -203,9 +203,12 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     // or Gent). Each is fitted and judged; the accepted one with the lowest AIC is kept.
     std::vector<std::string> variants = {""};
     if (effect == "anisotropy") {
-      std::set<std::string> labels;
-      for (const auto& t : tests) labels.insert(t.orientation);
-      variants.assign(labels.begin(), labels.end());
+      variants.clear();
+      for (const auto& t : tests) {
+        if (std::find(variants.begin(), variants.end(), t.orientation) == variants.end()) {
+          variants.push_back(t.orientation);
+        }
+      }
     } else if (effect == "strain_stiffening") {
       variants = {"", "gent"};
     }

@@ -216,7 +216,9 @@ struct CantileverResult {
 CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_moment) {
   const double L = 0.1, b = 0.01, t = 0.002, h = L / nx;
   TriMesh mesh = make_plate_mesh(L + h, b, nx + 1, ny, PlatePattern::kStructured);
-  for (auto& x : mesh.x) x.x() -= h;
+  // Fixed ghost column at x = -h/10: a flat ghost cell clamps the slope at its mid-point, so a
+  // thin ghost cell puts the clamp at x = 0 (a full one would clamp at -h/2).
+  for (auto& x : mesh.x) x.x() = x.x() < 0.5 * h ? -0.1 * h : x.x() - h;
   Model model;
   ShellParams p;
   p.material = SaintVenantKirchhoff{1e7, 0.0};

@@ -9,6 +9,7 @@
 
 #include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/slurm_batch.hpp"
+#include "colonsim/jobs/slurm_run_step.hpp"
 
 namespace fs = std::filesystem;
 using namespace colonsim::jobs::slurm;
@@ -173,4 +174,35 @@ TEST(SlurmSqueueText, ParsesTheFormatFallbackAndSkipsArrayJobs) {
   EXPECT_EQ(jobs.at(12).reason, "Resources");
   EXPECT_EQ(jobs.at(14).state, "NODE_FAIL");
   EXPECT_EQ(squeue_text_command().back(), "--format=%i|%j|%T|%r");
+}
+
+// jobs::run_step, the `colonsim run` body offered to cli_run.cpp, with the fake runner.
+TEST(SlurmRunStep, WritesTheFilesTheExecutorImportsAndProgressLines) {
+  const fs::path d = temp_dir("step");
+  write(d / "spec.json", R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+                             "end_time_s": 0.1})");
+  colonsim::jobs::RunStepOptions o{d / "spec.json",         d / "out", d / "progress.jsonl", 0.0, 1,
+                                   colonsim::jobs::fake_run};
+  std::string err;
+  ASSERT_EQ(colonsim::jobs::run_step(o, err), 0) << err;
+  for (const char* f : {"result.json", "energies.csv", "deformation.csv"}) {
+    EXPECT_TRUE(fs::exists(d / "out" / f)) << f;
+  }
+  ProgressTail tail(d / "progress.jsonl");
+  const auto last = tail.poll();
+  ASSERT_TRUE(last.has_value());
+  EXPECT_DOUBLE_EQ(last->fraction, 1.0);
+
+  write(d / "bad.json", R"({"scope": "UTC", "beta_deg": 300, "material": "he2019"})");
+  o.spec = d / "bad.json";
+  o.out = d / "bad-out";
+  EXPECT_EQ(colonsim::jobs::run_step(o, err), 2);
+  EXPECT_NE(err.find("/beta_deg"), std::string::npos) << err;
+  // The executor reads the failure from result.json's "error" member.
+  AttemptPaths bad = attempt_paths(d, 0, 0);
+  bad.out = d / "bad-out";
+  const auto f = read_failure(bad, 2);
+  EXPECT_EQ(f.code, "invalid_spec");
+  EXPECT_NE(f.message.find("/beta_deg"), std::string::npos) << f.message;
+  fs::remove_all(d);
 }

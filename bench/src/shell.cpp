@@ -1,0 +1,137 @@
+// Shell benchmark: element-update throughput, 2-thread speedup, memory per element, and the
+// "tube under sudden internal pressure" problem of ../shared/docs/benchmarks.md.
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "colonsim/bench.hpp"
+#include "colonsim/integrator.hpp"
+#include "colonsim/shell.hpp"
+
+namespace colonsim::bench {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct TubeRun {
+  int elements = 0;
+  double dt_s = 0, wall_s = 0, peak_radial_m = 0, peak_time_s = 0, mem_per_elem = 0;
+  long long steps = 0;
+  bool ok = true;
+  std::string error;
+};
+
+/// Inner diameter 50 mm, wall 2 mm (mid-surface radius 26 mm), length 200 mm, end rings fixed,
+/// MR3 he2019, 500 Pa from t = 0, undamped, no mass scaling. n_circ nodes per ring.
+TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
+  const double R = 0.026, L = 0.2;
+  const double ring = std::sqrt(3.0) / 2.0 * 2.0 * kPi * R / n_circ;
+  int n_ax = static_cast<int>(std::lround(L / ring));
+  n_ax += n_ax % 2;  // a ring at mid-length
+  TriMesh mesh = make_cylinder_mesh(R, L, n_circ, n_ax);
+  Model model;
+  ShellParams p;  // he2019, 1040 kg/m^3, 2 mm
+  TubeRun out;
+  auto sb = ShellBody::add_to(model, mesh, p);
+  if (!sb) {
+    out.ok = false;
+    out.error = sb.error().message;
+    return out;
+  }
+  std::vector<std::array<int, 3>> tri;
+  for (const auto& e : sb.value()->elements()) tri.push_back(e.n);
+  model.forces.push_back(
+      std::make_shared<PressureLoad>(tri, model.nodes.size(), [](double) { return 500.0; }));
+  for (const char* set : {"end0", "end1"})
+    for (int i : mesh.node_sets.at(set)) model.fixed_nodes.push_back(i);
+  IntegratorSettings s;
+  s.threads = threads;
+  s.damping_per_s = damping;
+  Integrator it(model, s);
+  const auto& mid = mesh.node_sets.at("mid");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = it.initialize();
+  out.dt_s = it.dt();
+  while (r && it.time() < t_end) {
+    r = it.step();
+    double u = 0;
+    for (int i : mid) u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
+    if (u > out.peak_radial_m) {
+      out.peak_radial_m = u;
+      out.peak_time_s = it.time();
+    }
+  }
+  out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!r) {
+    out.ok = false;
+    out.error = r.error().code + ": " + r.error().message;
+  }
+  out.steps = it.steps();
+  out.elements = static_cast<int>(sb.value()->num_elements());
+  out.mem_per_elem = sb.value()->memory_bytes_per_element();
+  if (damping > 0) {  // static: the final value
+    double u = 0;
+    for (int i : mid) u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
+    out.peak_radial_m = u;
+  }
+  return out;
+}
+
+}  // namespace
+
+void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
+  auto log = [&](const std::string& s) {
+    if (opt.log) opt.log(s);
+  };
+  std::vector<int> circ = {28, 56, 106};  // ~2 200, ~8 800, ~31 600 triangles
+  if (opt.quick) circ = {28};
+  nlohmann::json tube = nlohmann::json::array();
+  double best_rate = 0, speedup = 0, mem = 0;
+  for (int nc : circ) {
+    const TubeRun a = run_tube(nc, 1, 0.010, 0.0);
+    const TubeRun b = run_tube(nc, 2, 0.010, 0.0);
+    const double rate1 = a.elements * static_cast<double>(a.steps) / a.wall_s;
+    const double rate2 = b.elements * static_cast<double>(b.steps) / b.wall_s / 2.0;
+    log("tube " + std::to_string(a.elements) + " elements: " + std::to_string(a.steps) +
+        " steps, 1 thread " + std::to_string(a.wall_s) + " s, 2 threads " + std::to_string(b.wall_s) + " s");
+    nlohmann::json j;
+    j["elements"] = a.elements;
+    j["ok"] = a.ok && b.ok;
+    if (!a.ok) j["error"] = a.error;
+    j["dt_s"] = a.dt_s;
+    j["steps_to_10ms"] = a.steps;
+    j["wall_s_1_thread"] = a.wall_s;
+    j["wall_s_2_threads"] = b.wall_s;
+    j["element_updates_per_s_per_thread_1"] = rate1;
+    j["element_updates_per_s_per_thread_2"] = rate2;
+    j["speedup_2_threads"] = a.wall_s / b.wall_s;
+    j["peak_radial_displacement_mm"] = a.peak_radial_m * 1e3;
+    j["peak_time_ms"] = a.peak_time_s * 1e3;
+    j["period_estimate_ms"] = 2.0 * a.peak_time_s * 1e3;  // step load: peak at half a period
+    j["identical_1_vs_2_threads"] = a.peak_radial_m == b.peak_radial_m && a.steps == b.steps;
+    j["memory_bytes_per_element"] = a.mem_per_elem;
+    j["reference"] = "benchmarks.md: static 0.505 mm; solid-shell code peak 0.991 mm at 4.5 ms, period ~9 ms";
+    tube.push_back(j);
+    best_rate = std::max(best_rate, rate1);
+    speedup = a.wall_s / b.wall_s;  // largest mesh last
+    mem = a.mem_per_elem;
+  }
+  // Static answer by dynamic relaxation on the coarse mesh (mass damping ~ critical, 9 ms period).
+  const TubeRun st = run_tube(28, 1, 0.08, 2.0 * 2.0 * kPi / 9e-3);
+  out["tube_sudden_pressure"] = tube;
+  out["tube_static_radial_displacement_mm"] = st.peak_radial_m * 1e3;
+  out["tube_static_reference_mm"] = 0.505;
+  out["shell_element_updates_per_s_per_thread"] = best_rate;
+  out["speedup_2_threads"] = speedup;
+  out["shell_memory_bytes_per_element"] = mem;
+  out["shell_targets"] = {
+      {"element_updates_per_s_per_thread_min", 5e6},
+      {"element_updates_per_s_per_thread_passed", best_rate >= 5e6},
+      {"speedup_2_threads_min", 1.6},
+      {"speedup_2_threads_passed", speedup >= 1.6},
+      {"note", "2 cores shared with other processes: timings may be polluted"}};
+}
+
+}  // namespace colonsim::bench

@@ -1,0 +1,119 @@
+// Scenario assembly: motion profile, boundary conditions, sheath, observer protocol, errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "colonsim/run.hpp"
+#include "colonsim/scenario.hpp"
+
+using namespace colonsim;
+using namespace colonsim::scenario;
+
+TEST(MotionProfile, DefaultAdvanceKeepsTipInsideAtBetaZero) {
+  const auto p = default_motion();
+  EXPECT_NEAR(motion_advance(p, 1.2), 0.6 * 0.31 + 0.6 * 0.25, 1e-12);  // 0.336 m
+  EXPECT_DOUBLE_EQ(motion_velocity(p, 0.5), 0.0);
+  EXPECT_DOUBLE_EQ(motion_velocity(p, 0.8), 0.6);
+  EXPECT_NEAR(motion_velocity(p, 0.31), 0.3, 1e-12);
+  // Tip path: 1 cm start depth + advance < centre-line length at β = 0 (37.85 cm).
+  const Settings st = default_settings();
+  EXPECT_LT(st.tip_inside_m + motion_advance(p, 1.2),
+            geometry::centerline_length(ColonSpec{}, 0.0) - 0.03);
+  EXPECT_NEAR(motion_time_to_advance(p, 0.18, 1.2), 0.3, 1e-9);
+  EXPECT_TRUE(std::isinf(motion_time_to_advance(p, 1.0, 1.2)));
+}
+
+TEST(Scene, BoundaryConditionsSheathAndDrive) {
+  JobSpec js;
+  js.scope.diameter_m = 9.2e-3;
+  js.beta_rad = 30.0 * std::numbers::pi / 180.0;
+  js.mesh.element_size_m = 8e-3;
+  js.motion = default_motion();
+  auto sc = build_scene(js, default_settings());
+  ASSERT_TRUE(sc.ok()) << sc.error().message;
+  const Scene& s = *sc.value();
+  // Fixed: ascending + hepatic flexure + splenic edge, no transverse interior node.
+  const auto& ns = s.colon.mesh.node_sets;
+  EXPECT_GE(s.model.fixed_nodes.size(), ns.at("ascending").size() + ns.at("splenic_edge").size());
+  ASSERT_EQ(s.model.direction_constraints.front().name, "transverse_lateral");
+  EXPECT_DOUBLE_EQ(s.model.direction_constraints.front().t1_s, 0.6);
+  EXPECT_NEAR(s.model.direction_constraints.front().direction.y(), 1.0, 1e-15);
+  // The drive pushes along the entry axis, into the colon.
+  ASSERT_EQ(s.model.prescribed.size(), 1u);
+  const Vec3 v = s.model.prescribed[0].velocity_m_s(0.1);
+  EXPECT_NEAR(v.dot(s.insertion_axis), 0.6, 1e-12);
+  // Sheath constraints release in order of distance behind the entry.
+  double last = 0.0;
+  int n_sheath = 0;
+  for (const auto& c : s.model.direction_constraints) {
+    if (c.name != "sheath") continue;
+    ++n_sheath;
+    EXPECT_GE(c.t1_s, last - 1e-12);
+    last = c.t1_s;
+  }
+  EXPECT_GT(n_sheath, 100);
+  // The tip starts inside the colon, on the entry axis.
+  const Vec3 tip = s.model.nodes.x[s.scope_first + s.n_scope - 1];
+  EXPECT_NEAR((tip - s.entry_point).dot(s.insertion_axis), 0.01, 1e-12);
+  EXPECT_GT(s.contact_stiffness_n_m, 0.0);
+}
+
+namespace {
+struct Recorder : RunObserver {
+  int meshes = 0, progress = 0, frames = 0;
+  std::vector<Sample> samples;
+  bool cancel = false;
+  void on_mesh(const MeshInfo& m) override {
+    ++meshes;
+    EXPECT_FALSE(m.colon_triangles.empty());
+  }
+  void on_progress(const Progress&) override { ++progress; }
+  void on_sample(const Sample& s) override { samples.push_back(s); }
+  void on_frame(const Frame&) override { ++frames; }
+  [[nodiscard]] bool cancel_requested() const override { return cancel; }
+};
+}  // namespace
+
+TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
+  JobSpec js;
+  js.scope.diameter_m = 13.3e-3;
+  js.beta_rad = 0.0;
+  js.mesh.element_size_m = 10e-3;
+  js.end_time_s = 0.02;
+  js.output.sample_interval_s = 0.002;
+  js.output.frame_interval_s = 0.01;
+  Recorder rec;
+  auto r = run(js, rec);
+  ASSERT_TRUE(r.ok()) << r.error().code << ": " << r.error().message;
+  EXPECT_EQ(rec.meshes, 1);
+  EXPECT_GE(rec.frames, 2);
+  EXPECT_GE(rec.samples.size(), 10u);
+  const auto& s = r.value();
+  EXPECT_GT(s.steps, 100);
+  EXPECT_LT(s.energy_balance_error, 0.01);
+  // Free flight inside the colon: the scope moves with the drive, 0.6 m/s × 0.02 s.
+  const auto& a = rec.samples.front().tip_position_m;
+  const auto& b = rec.samples.back().tip_position_m;
+  const double moved = std::hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+  EXPECT_NEAR(moved, 0.6 * rec.samples.back().t_s, 1e-3);
+}
+
+TEST(Run, CancellationAndBadInputComeBackAsErrors) {
+  JobSpec js;
+  js.mesh.element_size_m = 10e-3;
+  js.end_time_s = 1.0;
+  Recorder rec;
+  rec.cancel = true;
+  auto r = run(js, rec);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "cancelled");
+  JobSpec bad;
+  bad.mesh.element_size_m = 10e-3;
+  bad.colon.apex_radius_m = 0.01;
+  bad.beta_rad = 0.5;
+  Recorder rec2;
+  auto r2 = run(bad, rec2);
+  ASSERT_FALSE(r2.ok());
+  EXPECT_EQ(r2.error().code, "invalid_model");
+}
