@@ -57,7 +57,8 @@ TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
   while (r && it.time() < t_end) {
     r = it.step();
     double u = 0;
-    for (int i : mid) u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
+    for (int i : mid)
+      u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
     if (u > out.peak_radial_m) {
       out.peak_radial_m = u;
       out.peak_time_s = it.time();
@@ -73,7 +74,8 @@ TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
   out.mem_per_elem = sb.value()->memory_bytes_per_element();
   if (damping > 0) {  // static: the final value
     double u = 0;
-    for (int i : mid) u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
+    for (int i : mid)
+      u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
     out.peak_radial_m = u;
   }
   return out;
@@ -95,7 +97,8 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
     const double rate1 = a.elements * static_cast<double>(a.steps) / a.wall_s;
     const double rate2 = b.elements * static_cast<double>(b.steps) / b.wall_s / 2.0;
     log("tube " + std::to_string(a.elements) + " elements: " + std::to_string(a.steps) +
-        " steps, 1 thread " + std::to_string(a.wall_s) + " s, 2 threads " + std::to_string(b.wall_s) + " s");
+        " steps, 1 thread " + std::to_string(a.wall_s) + " s, 2 threads " +
+        std::to_string(b.wall_s) + " s");
     nlohmann::json j;
     j["elements"] = a.elements;
     j["ok"] = a.ok && b.ok;
@@ -112,7 +115,8 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
     j["period_estimate_ms"] = 2.0 * a.peak_time_s * 1e3;  // step load: peak at half a period
     j["identical_1_vs_2_threads"] = a.peak_radial_m == b.peak_radial_m && a.steps == b.steps;
     j["memory_bytes_per_element"] = a.mem_per_elem;
-    j["reference"] = "benchmarks.md: static 0.505 mm; solid-shell code peak 0.991 mm at 4.5 ms, period ~9 ms";
+    j["reference"] =
+        "benchmarks.md: static 0.505 mm; solid-shell code peak 0.991 mm at 4.5 ms, period ~9 ms";
     tube.push_back(j);
     best_rate = std::max(best_rate, rate1);
     speedup = a.wall_s / b.wall_s;  // largest mesh last
@@ -126,12 +130,11 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
   out["shell_element_updates_per_s_per_thread"] = best_rate;
   out["speedup_2_threads"] = speedup;
   out["shell_memory_bytes_per_element"] = mem;
-  out["shell_targets"] = {
-      {"element_updates_per_s_per_thread_min", 5e6},
-      {"element_updates_per_s_per_thread_passed", best_rate >= 5e6},
-      {"speedup_2_threads_min", 1.6},
-      {"speedup_2_threads_passed", speedup >= 1.6},
-      {"note", "2 cores shared with other processes: timings may be polluted"}};
+  out["shell_targets"] = {{"element_updates_per_s_per_thread_min", 5e6},
+                          {"element_updates_per_s_per_thread_passed", best_rate >= 5e6},
+                          {"speedup_2_threads_min", 1.6},
+                          {"speedup_2_threads_passed", speedup >= 1.6},
+                          {"note", "2 cores shared with other processes: timings may be polluted"}};
 }
 
 }  // namespace colonsim::bench

@@ -323,8 +323,9 @@ TEST(RealRunner, CoarseShortJobEndsWithAConsistentRecord) {
   const json done = d.wait_terminal(j["id"], 900);
   const std::string state = done.value("state", "");
   ASSERT_TRUE(state == "succeeded" || state == "failed") << done.dump();
-  std::cout << "real run ended " << state << (done.contains("error") ? " " + done["error"].dump() : "")
-            << "\n";
+  std::cout << "real run ended " << state;
+  if (done.contains("error")) std::cout << ' ' << done["error"].dump();
+  std::cout << '\n';
   auto [rs, res] = d.get("/api/v1/jobs/" + j["id"].get<std::string>() + "/result");
   if (state == "succeeded") {
     EXPECT_EQ(rs, 200);

@@ -15,15 +15,15 @@
 namespace colonsim {
 
 struct IntegratorSettings {
-  double dt_safety = 0.9;        ///< 1, fraction of the stable step 2/omega_max taken
-  int dt_update_interval = 1;    ///< steps between stable-step recomputations (>= 1)
+  double dt_safety = 0.9;      ///< 1, fraction of the stable step 2/omega_max taken
+  int dt_update_interval = 1;  ///< steps between stable-step recomputations (>= 1)
   double dt_max_s = std::numeric_limits<double>::infinity();  ///< s, upper bound on dt
-  double dt_min_s = 1e-10;       ///< s, a stable step below this is Error{"dt_collapse"}
+  double dt_min_s = 1e-10;  ///< s, a stable step below this is Error{"dt_collapse"}
   /// s; > 0 adds nodal mass wherever the stable step would fall below it (mass scaling).
   double mass_scaling_dt_s = 0.0;
-  double damping_per_s = 0.0;    ///< 1/s, mass-proportional damping f = -a m v (0: undamped)
-  int threads = 1;               ///< OpenMP threads; results do not depend on it
-  std::size_t chunk = 512;       ///< items / nodes per work chunk (fixed, not thread-dependent)
+  double damping_per_s = 0.0;  ///< 1/s, mass-proportional damping f = -a m v (0: undamped)
+  int threads = 1;             ///< OpenMP threads; results do not depend on it
+  std::size_t chunk = 512;     ///< items / nodes per work chunk (fixed, not thread-dependent)
 };
 
 /// Energy accounting at one instant (J). Balance: KE + U + U_contact + D - W_ext = E0.
@@ -56,15 +56,15 @@ class Integrator {
   Result<Ok> advance_to(double t_end_s, const std::function<bool()>& after_step = {});
 
   [[nodiscard]] double time() const { return t_; }
-  [[nodiscard]] double dt() const { return dt_; }              ///< s, current step
+  [[nodiscard]] double dt() const { return dt_; }                ///< s, current step
   [[nodiscard]] double stable_dt() const { return dt_stable_; }  ///< s, last estimate x safety
   [[nodiscard]] long long steps() const { return steps_; }
   [[nodiscard]] double added_mass_kg() const { return added_mass_; }
   /// Energies at the start t(n) = time() - dt of the last step (KE needs v(n+1/2)).
   [[nodiscard]] EnergyReport energies() const;
   /// N, total force the driver applies to the nodes of Model::prescribed[i] at the current
-  /// step: sum of m (1 + a h/2) (v_constrained - v_free) / h over its nodes, projected on its axis when
-  /// the axis is set. In a static state this is minus the sum of the nodal forces.
+  /// step: sum of m (1 + a h/2) (v_constrained - v_free) / h over its nodes, projected on its axis
+  /// when the axis is set. In a static state this is minus the sum of the nodal forces.
   [[nodiscard]] Vec3 reaction_force(std::size_t prescribed_index) const;
   /// N, current total conservative + dissipative force on node i (no constraint reactions).
   [[nodiscard]] const std::vector<Vec3>& nodal_forces() const { return f_; }

@@ -18,9 +18,9 @@ using Mat32 = Eigen::Matrix<double, 3, 2>;
 /// (C33 = 1/det C):  W = C10 (I1-3) + C01 (I2-3) + C11 (I1-3)(I2-3).
 /// With d = det C (2x2): I1 = tr C + 1/d, I2 = tr C / d + d. Scenario §2.
 struct MooneyRivlin3 {
-  double c10_pa = 652.01;  ///< Pa
-  double c01_pa = 42.8e3;  ///< Pa
-  double c11_pa = 219.1e3; ///< Pa
+  double c10_pa = 652.01;   ///< Pa
+  double c01_pa = 42.8e3;   ///< Pa
+  double c11_pa = 219.1e3;  ///< Pa
 };
 
 /// Compressible Saint-Venant-Kirchhoff in plane stress: S = D E,
@@ -44,8 +44,8 @@ double small_strain_poisson(const ShellMaterial& m);
 /// Returns false if det C <= 0 (inverted or degenerate).
 bool membrane_response(const MooneyRivlin3& m, double c11, double c22, double c12, double& w,
                        double s[3], double* tangent);
-bool membrane_response(const SaintVenantKirchhoff& m, double c11, double c22, double c12,
-                       double& w, double s[3], double* tangent);
+bool membrane_response(const SaintVenantKirchhoff& m, double c11, double c22, double c12, double& w,
+                       double s[3], double* tangent);
 
 /// W(F), J/m^3.
 double energy(const ShellMaterial& m, const Mat32& F);

@@ -39,10 +39,10 @@ struct NodeArrays {
 
 /// Read-only view of the state at one force evaluation.
 struct StepContext {
-  double t_s = 0.0;                ///< s, time of this evaluation
-  double dt_s = 0.0;               ///< s, the step that follows (initial estimate at t = 0)
-  long long step = 0;              ///< steps taken so far
-  bool want_stiffness = false;     ///< true: gather() must fill ForceTarget::stiffness
+  double t_s = 0.0;                   ///< s, time of this evaluation
+  double dt_s = 0.0;                  ///< s, the step that follows (initial estimate at t = 0)
+  long long step = 0;                 ///< steps taken so far
+  bool want_stiffness = false;        ///< true: gather() must fill ForceTarget::stiffness
   const NodeArrays* nodes = nullptr;  ///< positions x are current; velocities v are v(t - dt/2)
 };
 
@@ -116,9 +116,9 @@ class SlotGather {
 /// (the scenario's "birth and death" lateral constraint).
 struct DirectionConstraint {
   std::string name;
-  std::vector<int> nodes;               ///< global node ids
-  Vec3 direction = Vec3::UnitX();       ///< unit vector, 1
-  double t0_s = 0.0;                    ///< s
+  std::vector<int> nodes;                                 ///< global node ids
+  Vec3 direction = Vec3::UnitX();                         ///< unit vector, 1
+  double t0_s = 0.0;                                      ///< s
   double t1_s = std::numeric_limits<double>::infinity();  ///< s
 };
 

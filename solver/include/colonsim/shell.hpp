@@ -110,11 +110,11 @@ class ShellBody : public ForceContributor {
   std::vector<HingeRef> hinge_;
   std::vector<BendRef> bend_;
   // Per-item slots written by compute().
-  std::vector<Vec3> mem_f_;      ///< (n_elem × 3) N
-  std::vector<Vec3> bend_f_;     ///< (n_bend × 12) N
+  std::vector<Vec3> mem_f_;             ///< (n_elem × 3) N
+  std::vector<Vec3> bend_f_;            ///< (n_bend × 12) N
   std::vector<double> mem_w_, bend_w_;  ///< J
   std::vector<double> mem_k_, bend_k_;  ///< N/m, eigenvalue bounds
-  std::vector<char> bad_;        ///< (n_items) 1 = degenerate / inverted
+  std::vector<char> bad_;               ///< (n_items) 1 = degenerate / inverted
   SlotGather mem_gather_, bend_gather_;
   double bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k, bool& ok) const;
   Result<Ok> build_bending(const TriMesh& mesh, int node_offset);

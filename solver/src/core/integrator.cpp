@@ -115,7 +115,8 @@ Result<Ok> Integrator::initialize() {
   constrained_.assign(n, 0);
   for (int i : m_.fixed_nodes) constrained_.at(i) = 2;
   for (const auto& p : m_.prescribed)
-    for (int i : p.nodes) constrained_.at(i) = p.axis.isZero() ? char{2} : std::max(constrained_.at(i), char{1});
+    for (int i : p.nodes)
+      constrained_.at(i) = p.axis.isZero() ? char{2} : std::max(constrained_.at(i), char{1});
   for (const auto& d : m_.direction_constraints)
     for (int i : d.nodes) constrained_.at(i) = std::max(constrained_.at(i), char{1});
   t_ = 0.0;
@@ -183,9 +184,10 @@ Result<Ok> Integrator::step() {
   }
   const double th = t_ + 0.5 * dt_;
   for (const auto& p : m_.prescribed) {
-    const Vec3 vp = p.displacement_m ? Vec3((p.displacement_m(t_ + dt_) - p.displacement_m(t_)) / dt_)
-                    : p.velocity_m_s     ? p.velocity_m_s(th)
-                                         : Vec3::Zero();
+    const Vec3 vp = p.displacement_m
+                        ? Vec3((p.displacement_m(t_ + dt_) - p.displacement_m(t_)) / dt_)
+                    : p.velocity_m_s ? p.velocity_m_s(th)
+                                     : Vec3::Zero();
     for (int i : p.nodes) {
       if (p.axis.isZero())
         nd.v[i] = vp;
@@ -275,7 +277,9 @@ Result<Ok> Integrator::advance_to(double t_end_s, const std::function<bool()>& a
   return Ok{};
 }
 
-EnergyReport Integrator::energies() const { return last_; }
+EnergyReport Integrator::energies() const {
+  return last_;
+}
 
 Vec3 Integrator::reaction_force(std::size_t i) const {
   const auto& p = m_.prescribed.at(i);

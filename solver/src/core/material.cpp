@@ -58,8 +58,8 @@ bool membrane_response(const MooneyRivlin3& m, double c11, double c22, double c1
   return true;
 }
 
-bool membrane_response(const SaintVenantKirchhoff& m, double c11, double c22, double c12,
-                       double& w, double s[3], double* tangent) {
+bool membrane_response(const SaintVenantKirchhoff& m, double c11, double c22, double c12, double& w,
+                       double s[3], double* tangent) {
   const double d = c11 * c22 - c12 * c12;
   if (!(d > 0.0)) return false;
   const double k = m.youngs_pa / (1.0 - m.poisson * m.poisson);
@@ -88,8 +88,7 @@ Resp respond(const ShellMaterial& m, const Mat32& F, bool tangent) {
   Resp r{};
   r.ok = std::visit(
       [&](const auto& mat) {
-        return membrane_response(mat, c(0, 0), c(1, 1), c(0, 1), r.w, r.s,
-                                 tangent ? r.d : nullptr);
+        return membrane_response(mat, c(0, 0), c(1, 1), c(0, 1), r.w, r.s, tangent ? r.d : nullptr);
       },
       m);
   if (!r.ok) r.w = std::numeric_limits<double>::infinity();
@@ -97,7 +96,9 @@ Resp respond(const ShellMaterial& m, const Mat32& F, bool tangent) {
 }
 }  // namespace
 
-double energy(const ShellMaterial& m, const Mat32& F) { return respond(m, F, false).w; }
+double energy(const ShellMaterial& m, const Mat32& F) {
+  return respond(m, F, false).w;
+}
 
 Eigen::Matrix2d second_pk_stress(const ShellMaterial& m, const Mat32& F) {
   const Resp r = respond(m, F, false);

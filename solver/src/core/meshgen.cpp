@@ -19,7 +19,7 @@ void add_plate_sets(TriMesh& m, double lx, double ly) {
   auto& interior = m.node_sets["interior"];
   for (int i = 0; i < static_cast<int>(m.x.size()); ++i) {
     const Vec3& p = m.x[i];
-    const bool l = p.x() < tol, r = p.x() > lx - tol, b = p.y() < tol, t = p.y() > ly - tol;
+    const bool l = p.x()<tol, r = p.x()> lx - tol, b = p.y()<tol, t = p.y()> ly - tol;
     if (l) left.push_back(i);
     if (r) right.push_back(i);
     if (b) bottom.push_back(i);
@@ -64,8 +64,9 @@ TriMesh make_plate_mesh(double lx, double ly, int nx, int ny, PlatePattern patte
       const auto& B = col[i + 1];
       std::size_t a = 0, b = 0;
       while (a + 1 < A.size() || b + 1 < B.size()) {
-        const bool adv_a = b + 1 >= B.size() ||
-                           (a + 1 < A.size() && m.x[A[a + 1]].y() <= m.x[B[b + 1]].y() + 1e-12 * ly);
+        const bool adv_a =
+            b + 1 >= B.size() ||
+            (a + 1 < A.size() && m.x[A[a + 1]].y() <= m.x[B[b + 1]].y() + 1e-12 * ly);
         if (adv_a) {
           m.tri.push_back({A[a], B[b], A[a + 1]});
           ++a;

@@ -266,7 +266,9 @@ Result<Ok> ShellBody::build_bending(const TriMesh& mesh, int off) {
     const Vec3 nrm = e1.cross(e2);
     const double area = 0.5 * nrm.norm();
     const Vec3 t1 = e1.normalized(), t2 = nrm.normalized().cross(t1);
-    auto flat = [&](const Vec3& p) { return Eigen::Vector2d((p - X[tr[0]]).dot(t1), (p - X[tr[0]]).dot(t2)); };
+    auto flat = [&](const Vec3& p) {
+      return Eigen::Vector2d((p - X[tr[0]]).dot(t1), (p - X[tr[0]]).dot(t2));
+    };
     Eigen::Vector2d p2[3] = {flat(X[tr[0]]), flat(X[tr[1]]), flat(X[tr[2]])};
     const Eigen::Vector2d cen = (p2[0] + p2[1] + p2[2]) / 3.0;
     const double hsz = std::sqrt(area);
@@ -289,9 +291,12 @@ Result<Ok> ShellBody::build_bending(const TriMesh& mesh, int off) {
       if ((po - pa).dot(nd) > 0) nd = -nd;
       for (int j = 0; j < 4; ++j) {
         const int id = h.n[j] - off;
-        if (id == a) q[j] = pa;
-        else if (id == c) q[j] = pc;
-        else if (id == own) q[j] = po;
+        if (id == a)
+          q[j] = pa;
+        else if (id == c)
+          q[j] = pc;
+        else if (id == own)
+          q[j] = po;
         else {
           const Vec3 d3 = X[id] - X[a], ed3 = (X[c] - X[a]).normalized();
           const double sa = d3.dot(ed3), dist = (d3 - sa * ed3).norm();
@@ -305,7 +310,9 @@ Result<Ok> ShellBody::build_bending(const TriMesh& mesh, int off) {
           Vec3 P[4];
           for (int j = 0; j < 4; ++j) {
             const Eigen::Vector2d r2 = q[j] - cen;
-            const double w = v == 0 ? 0.5 * r2.x() * r2.x() : v == 1 ? 0.5 * r2.y() * r2.y() : 0.5 * r2.x() * r2.y();
+            const double w = v == 0   ? 0.5 * r2.x() * r2.x()
+                             : v == 1 ? 0.5 * r2.y() * r2.y()
+                                      : 0.5 * r2.x() * r2.y();
             P[j] = Vec3(q[j].x(), q[j].y(), (sgn == 0 ? eps : -eps) * w);
           }
           Vec3 g[4];
@@ -335,7 +342,10 @@ Result<Ok> ShellBody::build_bending(const TriMesh& mesh, int off) {
     br.g[3] = G(0, 1);
     br.g[4] = G(0, 2);
     br.g[5] = G(1, 2);
-    br.gmax = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(G, Eigen::EigenvaluesOnly).eigenvalues().cwiseAbs().maxCoeff();
+    br.gmax = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(G, Eigen::EigenvaluesOnly)
+                  .eigenvalues()
+                  .cwiseAbs()
+                  .maxCoeff();
     bend_.push_back(br);
   }
   return Ok{};
@@ -370,11 +380,11 @@ void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
 }
 
 double ShellBody::memory_bytes_per_element() const {
-  const double bytes =
-      static_cast<double>(mem_.size() * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
-                          hinge_.size() * sizeof(HingeRef) +
-                          bend_.size() * (sizeof(BendRef) + 12 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
-                          mem_gather_.memory_bytes() + bend_gather_.memory_bytes());
+  const double bytes = static_cast<double>(
+      mem_.size() * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
+      hinge_.size() * sizeof(HingeRef) +
+      bend_.size() * (sizeof(BendRef) + 12 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
+      mem_gather_.memory_bytes() + bend_gather_.memory_bytes());
   return mem_.empty() ? 0.0 : bytes / static_cast<double>(mem_.size());
 }
 
@@ -382,16 +392,18 @@ double ShellBody::element_energy(std::size_t e, const std::vector<Vec3>& x) cons
   const MembraneRef& r = mem_[e];
   Vec3 f[3];
   double w = 0;
-  std::visit([&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
-             params_.material);
+  std::visit(
+      [&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
+      params_.material);
   return w;
 }
 
 void ShellBody::element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f[3]) const {
   const MembraneRef& r = mem_[e];
   double w = 0;
-  std::visit([&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
-             params_.material);
+  std::visit(
+      [&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
+      params_.material);
 }
 
 double ShellBody::bending_energy(std::size_t b, const std::vector<Vec3>& x) const {
@@ -413,7 +425,8 @@ std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector
     const Vec3 F1 = e1 * r.dinv[0] + e2 * r.dinv[2];
     const Vec3 F2 = e1 * r.dinv[1] + e2 * r.dinv[3];
     const double c11 = F1.squaredNorm(), c22 = F2.squaredNorm(), c12 = F1.dot(F2);
-    const double m = 0.5 * (c11 + c22), dd = std::sqrt(0.25 * (c11 - c22) * (c11 - c22) + c12 * c12);
+    const double m = 0.5 * (c11 + c22),
+                 dd = std::sqrt(0.25 * (c11 - c22) * (c11 - c22) + c12 * c12);
     out[e].max_stretch = std::sqrt(m + dd);
     out[e].min_stretch = std::sqrt(std::max(0.0, m - dd));
     double w, s[3];

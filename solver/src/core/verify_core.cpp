@@ -1,6 +1,7 @@
 #include "core/verify_core.hpp"
 
 #include <cmath>
+#include <map>
 #include <memory>
 
 #include <Eigen/Geometry>
@@ -39,8 +40,8 @@ class NodalLoad : public ForceContributor {
   std::function<double(double)> s_;
 };
 
-/// Follower end moment M(t) about y on the strip end: potential -M phi, phi = atan2(d_z, d_x)
-/// (unwrapped), d = mean(x of `last`) - mean(x of `prev`).
+/// Follower end moment M(t) about y on the strip end: potential -M phi, phi = atan2(d_z, d_x),
+/// d = mean(x of `last`) - mean(x of `prev`); f = M dphi/dx.
 class EndMoment : public ForceContributor {
  public:
   EndMoment(std::vector<int> prev, std::vector<int> last, std::function<double(double)> m)
@@ -53,9 +54,6 @@ class EndMoment : public ForceContributor {
     for (int i : prev_) a += ctx.nodes->x[i];
     for (int i : last_) b += ctx.nodes->x[i];
     d_ = b / static_cast<double>(last_.size()) - a / static_cast<double>(prev_.size());
-    const double raw = std::atan2(d_.z(), d_.x());
-    phi_ += std::remainder(raw - raw_, 2.0 * kPi);
-    raw_ = raw;
     mom_ = m_(ctx.t_s);
     return Ok{};
   }
@@ -71,13 +69,12 @@ class EndMoment : public ForceContributor {
       if (static_cast<std::size_t>(i) >= n0 && static_cast<std::size_t>(i) < n1)
         out.conservative[i] -= (mom_ / static_cast<double>(prev_.size())) * g;
   }
-  [[nodiscard]] double angle() const { return phi_; }
 
  private:
   std::vector<int> prev_, last_;
   std::function<double(double)> m_;
   Vec3 d_ = Vec3::UnitX();
-  double phi_ = 0.0, raw_ = 0.0, mom_ = 0.0;
+  double mom_ = 0.0;
 };
 
 std::vector<int> all_nodes(std::size_t n) {
@@ -97,7 +94,8 @@ std::function<Vec3(double)> staged_displacement(double du, double t_ramp, double
 }
 
 VerifyCase failed_case(const std::string& name, const std::string& q, const Error& e) {
-  VerifyCase c = make_case(name, q, std::nan(""), 1.0, "run failed: " + e.code + ": " + e.message, 0);
+  VerifyCase c =
+      make_case(name, q, std::nan(""), 1.0, "run failed: " + e.code + ": " + e.message, 0);
   c.passed = false;
   return c;
 }
@@ -114,7 +112,8 @@ std::vector<VerifyCase> verify_uniaxial_strip() {
   p.thickness_m = t;
   p.bending_scale = 0.0;
   p.body_name = "strip";
-  if (auto r = ShellBody::add_to(model, mesh, p); !r) return {failed_case("uniaxial_strip", "force_n", r.error())};
+  if (auto r = ShellBody::add_to(model, mesh, p); !r)
+    return {failed_case("uniaxial_strip", "force_n", r.error())};
   const auto& left = mesh.node_sets.at("left");
   model.direction_constraints.push_back({"z", all_nodes(model.nodes.size()), Vec3::UnitZ()});
   model.direction_constraints.push_back({"left_x", left, Vec3::UnitX()});
@@ -131,7 +130,8 @@ std::vector<VerifyCase> verify_uniaxial_strip() {
   for (int k = 0; k < 3; ++k) {
     const double lam = 1.2 + 0.2 * k;
     const std::string name = "uniaxial_strip_lambda_" + std::to_string(lam).substr(0, 3);
-    if (auto r = it.advance_to((k + 0.8) * t_stage); !r) return {failed_case(name, "force_n", r.error())};
+    if (auto r = it.advance_to((k + 0.8) * t_stage); !r)
+      return {failed_case(name, "force_n", r.error())};
     out.push_back(make_case(name, "force_n", it.reaction_force(0).x(), refs[k],
                             "benchmarks.md: closed-form incompressible MR3 nominal stress x A0",
                             0.01));
@@ -147,7 +147,8 @@ std::vector<VerifyCase> verify_equibiaxial_sheet() {
   p.material = mooney_rivlin_set("he2019").value();
   p.thickness_m = t;
   p.bending_scale = 0.0;
-  if (auto r = ShellBody::add_to(model, mesh, p); !r) return {failed_case("equibiaxial", "force_n", r.error())};
+  if (auto r = ShellBody::add_to(model, mesh, p); !r)
+    return {failed_case("equibiaxial", "force_n", r.error())};
   model.direction_constraints.push_back({"z", all_nodes(model.nodes.size()), Vec3::UnitZ()});
   model.direction_constraints.push_back({"left_x", mesh.node_sets.at("left"), Vec3::UnitX()});
   model.direction_constraints.push_back({"bottom_y", mesh.node_sets.at("bottom"), Vec3::UnitY()});
@@ -161,12 +162,13 @@ std::vector<VerifyCase> verify_equibiaxial_sheet() {
   IntegratorSettings s;
   s.damping_per_s = 1500.0;
   Integrator it(model, s);
-  if (auto r = it.advance_to(0.05); !r) return {failed_case("equibiaxial_sheet_lambda_1.5", "force_n", r.error())};
+  if (auto r = it.advance_to(0.05); !r)
+    return {failed_case("equibiaxial_sheet_lambda_1.5", "force_n", r.error())};
   const MooneyRivlin3 m = std::get<MooneyRivlin3>(p.material);
   const double ref = mr3_equibiaxial_nominal_stress_pa(m, lam) * l * t;
-  return {make_case("equibiaxial_sheet_lambda_1.5", "edge_force_n", it.reaction_force(0).x(), ref,
-                    "closed form P = 2 (l - l^-5)(W1 + l^2 W2) x L t (incompressible, plane stress)",
-                    0.01)};
+  return {make_case(
+      "equibiaxial_sheet_lambda_1.5", "edge_force_n", it.reaction_force(0).x(), ref,
+      "closed form P = 2 (l - l^-5)(W1 + l^2 W2) x L t (incompressible, plane stress)", 0.01)};
 }
 
 std::vector<VerifyCase> verify_patch_test() {
@@ -198,17 +200,18 @@ std::vector<VerifyCase> verify_patch_test() {
     smin = std::min(smin, f.cauchy_max_pa);
     smax = std::max(smax, f.cauchy_max_pa);
   }
-  return {make_case("patch_test_distorted_interior_residual", "max|f_interior|/max|f_element|",
-                    res / fel, 0.0, "exact: uniform stress is in equilibrium (patch test A)", 1e-10),
-          make_case("patch_test_distorted_stress_spread", "(max-min)/max principal Cauchy stress",
-                    (smax - smin) / smax, 0.0, "exact: uniform strain gives uniform stress", 1e-10)};
+  return {
+      make_case("patch_test_distorted_interior_residual", "max|f_interior|/max|f_element|",
+                res / fel, 0.0, "exact: uniform stress is in equilibrium (patch test A)", 1e-10),
+      make_case("patch_test_distorted_stress_spread", "(max-min)/max principal Cauchy stress",
+                (smax - smin) / smax, 0.0, "exact: uniform strain gives uniform stress", 1e-10)};
 }
 
 namespace {
 
 struct CantileverResult {
   Result<Ok> status = Ok{};
-  double tip_w = 0, tip_u = 0, angle = 0;
+  double tip_w = 0, tip_u = 0, angle = 0, tip_w_over_l = 0;
 };
 
 /// Cantilever strip L x b x t, SVK E = 1e7 Pa, nu = 0, clamped at x = 0 by fixing the nodes of
@@ -249,9 +252,8 @@ CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_mome
     t_end = 22.0 / w1;
   } else {
     const double t_ramp = 12.0 / w1;
-    em = std::make_shared<EndMoment>(prev, tip, [=](double tt) {
-      return end_moment * std::min(1.0, tt / t_ramp);
-    });
+    em = std::make_shared<EndMoment>(
+        prev, tip, [=](double tt) { return end_moment * std::min(1.0, tt / t_ramp); });
     model.forces.push_back(em);
     t_end = t_ramp + 16.0 / w1;
   }
@@ -265,7 +267,20 @@ CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_mome
     out.tip_w += model.nodes.x[i].z() / static_cast<double>(tip.size());
     out.tip_u += (model.nodes.x[i].x() - model.nodes.x0[i].x()) / static_cast<double>(tip.size());
   }
-  if (em) out.angle = em->angle();
+  // Rotation of the last segment: sum of the turning angles of the column-mean centre line.
+  std::map<long, std::pair<Vec3, int>> cols;
+  for (std::size_t i = 0; i < mesh.x.size(); ++i) {
+    auto& c = cols[std::lround(mesh.x[i].x() / (0.1 * h))];
+    c.first += model.nodes.x[i];
+    ++c.second;
+  }
+  std::vector<Vec3> cl;
+  for (const auto& [k, c] : cols) cl.push_back(c.first / c.second);
+  for (std::size_t i = 1; i + 1 < cl.size(); ++i) {
+    const Vec3 a = cl[i] - cl[i - 1], c = cl[i + 1] - cl[i];
+    out.angle += std::atan2(a.x() * c.z() - a.z() * c.x(), a.x() * c.x() + a.z() * c.z());
+  }
+  out.tip_w_over_l = out.tip_w / L;
   return out;
 }
 
@@ -276,20 +291,27 @@ std::vector<VerifyCase> verify_cantilever_tip_load() {
   const double ei = E * b * t * t * t / 12.0, P = 3.0 * ei * 1e-3 / (L * L * L);  // ~1 mm
   const auto r = run_cantilever(20, 2, P, 0.0);
   if (!r.status) return {failed_case("cantilever_tip_load", "tip_deflection_m", r.status.error())};
-  return {make_case("cantilever_tip_load_20x2", "tip_deflection_m", r.tip_w, P * L * L * L / (3 * ei),
-                    "Euler-Bernoulli P L^3 / (3 E I)", 0.03)};
+  return {make_case("cantilever_tip_load_20x2", "tip_deflection_m", r.tip_w,
+                    P * L * L * L / (3 * ei), "Euler-Bernoulli P L^3 / (3 E I)", 0.03)};
 }
 
 std::vector<VerifyCase> verify_cantilever_end_moment() {
   const double L = 0.1, b = 0.01, t = 0.002, E = 1e7;
   const double ei = E * b * t * t * t / 12.0;
   const auto r = run_cantilever(20, 2, 0.0, 2.0 * kPi * ei / L);
-  if (!r.status) return {failed_case("cantilever_end_moment", "tip_rotation_rad", r.status.error())};
-  return {make_case("cantilever_end_moment_full_circle", "tip_rotation_rad", r.angle, 2.0 * kPi,
-                    "elastica: M = 2 pi E I / L rolls the strip into a circle (Sze et al. 2004)",
-                    0.03),
-          make_case("cantilever_end_moment_tip_u_over_L", "tip_u/L", r.tip_u / L, -1.0,
-                    "elastica: the tip returns to the clamp, u = -L (Sze et al. 2004)", 0.03)};
+  if (!r.status)
+    return {failed_case("cantilever_end_moment", "tip_rotation_rad", r.status.error())};
+  // The last segment [L - h, L] carries no hinge: its direction is the tangent at L - h/2.
+  return {
+      make_case("cantilever_end_moment_full_circle", "last_segment_rotation_rad", r.angle,
+                2.0 * kPi,
+                "elastica: M = 2 pi E I / L rolls the strip into a circle, tip "
+                "rotation 2 pi (Sze et al. 2004)",
+                0.03),
+      make_case("cantilever_end_moment_tip_u_over_L", "tip_u/L", r.tip_u / L, -1.0,
+                "elastica: the tip returns to the clamp, u = -L (Sze et al. 2004)", 0.03),
+      make_case("cantilever_end_moment_tip_w_over_L", "tip_w/L (absolute error)", r.tip_w_over_l,
+                0.0, "elastica: the tip returns to the clamp, w = 0 (Sze et al. 2004)", 0.03)};
 }
 
 namespace {
@@ -331,7 +353,8 @@ InflationResult run_inflation(int n_circ, double p) {
   for (int i : mid) r += model.nodes.x[i].head<2>().norm() / static_cast<double>(mid.size());
   out.stretch = r / R;
   // Thin membrane, lambda_z = 1, lambda_3 = 1/lambda: p = sigma_theta t / r = sigma t0 / (R l^2).
-  const Eigen::Vector2d sig = mr3_membrane_cauchy_pa(std::get<MooneyRivlin3>(sp.material), out.stretch, 1.0);
+  const Eigen::Vector2d sig =
+      mr3_membrane_cauchy_pa(std::get<MooneyRivlin3>(sp.material), out.stretch, 1.0);
   out.p_closed = sig(0) * t / (R * out.stretch * out.stretch);
   out.p_applied = p;
   return out;
@@ -413,7 +436,8 @@ std::vector<VerifyCase> verify_thread_independence() {
   if (auto r = run(1, x1, w1); !r) return {failed_case("threads", "diff", r.error())};
   if (auto r = run(2, x2, w2); !r) return {failed_case("threads", "diff", r.error())};
   double d = 0.0;
-  for (std::size_t i = 0; i < x1.size(); ++i) d = std::max(d, (x1[i] - x2[i]).cwiseAbs().maxCoeff());
+  for (std::size_t i = 0; i < x1.size(); ++i)
+    d = std::max(d, (x1[i] - x2[i]).cwiseAbs().maxCoeff());
   return {make_case("threads_1_vs_2_positions", "max|x1-x2|_m", d, 0.0,
                     "exact: deterministic chunked loops and fixed-order gathers", 0.0),
           make_case("threads_1_vs_2_internal_energy", "|U1-U2|/U1", std::abs(w1 - w2) / w1, 0.0,
@@ -435,5 +459,7 @@ std::vector<VerifyCase> verify_all() {
 
 namespace colonsim {
 /// The "shell" suite registered in verify_registry.cpp.
-std::vector<VerifyCase> verify_shell() { return core::verify_all(); }
+std::vector<VerifyCase> verify_shell() {
+  return core::verify_all();
+}
 }  // namespace colonsim

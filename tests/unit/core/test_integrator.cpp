@@ -13,7 +13,8 @@ namespace {
 /// Linear springs from each node to its reference position, plus a constant load.
 class Springs : public ForceContributor {
  public:
-  Springs(double k, Vec3 load, double nan_after_t = 1e300) : k_(k), load_(load), nan_t_(nan_after_t) {}
+  Springs(double k, Vec3 load, double nan_after_t = 1e300)
+      : k_(k), load_(load), nan_t_(nan_after_t) {}
   std::string name() const override { return "springs"; }
   ForceKind kind() const override { return ForceKind::kInternal; }
   int body() const override { return 0; }
@@ -37,7 +38,8 @@ class Springs : public ForceContributor {
     for (double w : w_) e_ += w;
     return Ok{};
   }
-  void gather(const StepContext& ctx, std::size_t b, std::size_t e, const ForceTarget& out) const override {
+  void gather(const StepContext& ctx, std::size_t b, std::size_t e,
+              const ForceTarget& out) const override {
     for (std::size_t i = b; i < std::min(e, n_); ++i) {
       out.conservative[i] += f_[i];
       if (ctx.want_stiffness && out.stiffness) out.stiffness[i] += k_;
@@ -63,7 +65,8 @@ class Load : public ForceContributor {
   ForceKind kind() const override { return ForceKind::kExternal; }
   std::size_t num_items() const override { return 0; }
   void compute(const StepContext&, std::size_t, std::size_t) override {}
-  void gather(const StepContext&, std::size_t b, std::size_t e, const ForceTarget& out) const override {
+  void gather(const StepContext&, std::size_t b, std::size_t e,
+              const ForceTarget& out) const override {
     for (std::size_t i = b; i < e; ++i) out.conservative[i] += f_;
   }
 
@@ -137,7 +140,8 @@ TEST(Integrator, DirectionConstraintHoldsOnlyInsideItsWindow) {
 TEST(Integrator, PrescribedVelocityMovesNodesAndReportsTheReaction) {
   const double k = 40.0;
   Model model = oscillator(k, 1.0);
-  model.prescribed.push_back({"drive", {0}, [](double t) { return Vec3(t < 0.5 ? 0.2 : 0.0, 0, 0); }, Vec3::Zero()});
+  model.prescribed.push_back(
+      {"drive", {0}, [](double t) { return Vec3(t < 0.5 ? 0.2 : 0.0, 0, 0); }, Vec3::Zero()});
   IntegratorSettings s;
   s.dt_max_s = 1e-3;
   Integrator it(model, s);
@@ -207,7 +211,8 @@ TEST(Integrator, OneAndTwoThreadsGiveBitIdenticalShellResults) {
     auto sb = ShellBody::add_to(model, mesh, ShellParams{}).value();
     std::vector<std::array<int, 3>> tri;
     for (const auto& e : sb->elements()) tri.push_back(e.n);
-    model.forces.push_back(std::make_shared<PressureLoad>(tri, model.nodes.size(), [](double) { return 500.0; }));
+    model.forces.push_back(
+        std::make_shared<PressureLoad>(tri, model.nodes.size(), [](double) { return 500.0; }));
     for (int i : mesh.node_sets.at("end0")) model.fixed_nodes.push_back(i);
     for (int i : mesh.node_sets.at("end1")) model.fixed_nodes.push_back(i);
     IntegratorSettings s;

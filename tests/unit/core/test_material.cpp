@@ -12,9 +12,15 @@ namespace {
 Mat32 sample_f(int k) {
   Mat32 f;
   switch (k) {
-    case 0: f << 1.3, 0.1, -0.05, 0.8, 0.2, -0.1; break;
-    case 1: f << 0.9, 0.3, 0.1, 1.1, -0.3, 0.2; break;
-    default: f << 1.6, 0.0, 0.0, 0.79, 0.0, 0.0; break;
+    case 0:
+      f << 1.3, 0.1, -0.05, 0.8, 0.2, -0.1;
+      break;
+    case 1:
+      f << 0.9, 0.3, 0.1, 1.1, -0.3, 0.2;
+      break;
+    default:
+      f << 1.6, 0.0, 0.0, 0.79, 0.0, 0.0;
+      break;
   }
   return f;
 }
@@ -60,7 +66,11 @@ TEST(ShellMaterial, TangentMatchesFiniteDifferenceOfStress) {
             c(1, 0) += sign * h;
           }
           double w, s[3];
-          std::visit([&](const auto& mm) { membrane_response(mm, c(0, 0), c(1, 1), c(0, 1), w, s, nullptr); }, m);
+          std::visit(
+              [&](const auto& mm) {
+                membrane_response(mm, c(0, 0), c(1, 1), c(0, 1), w, s, nullptr);
+              },
+              m);
           return Eigen::Vector3d(s[0], s[1], s[2]);
         };
         const Eigen::Vector3d fd = (s_at(1) - s_at(-1)) / (2 * h);
@@ -93,7 +103,9 @@ TEST(MooneyRivlin3, UniaxialTangentMatchesScenarioCheck) {
   // scenario.md §2: dP/dlambda = 0.352 MPa at 10 % strain, 2.19 MPa at 60 % strain.
   const MooneyRivlin3 m = mooney_rivlin_set("he2019").value();
   auto dp = [&](double l) {
-    return (mr3_uniaxial_nominal_stress_pa(m, l + 1e-6) - mr3_uniaxial_nominal_stress_pa(m, l - 1e-6)) / 2e-6;
+    return (mr3_uniaxial_nominal_stress_pa(m, l + 1e-6) -
+            mr3_uniaxial_nominal_stress_pa(m, l - 1e-6)) /
+           2e-6;
   };
   EXPECT_NEAR(dp(1.1) / 1e6, 0.352, 0.0015);
   EXPECT_NEAR(dp(1.6) / 1e6, 2.19, 0.01);

@@ -10,7 +10,6 @@
 namespace colonsim {
 namespace {
 
-
 std::vector<Vec3> perturbed(const std::vector<Vec3>& x0, double scale) {
   std::vector<Vec3> x = x0;
   for (std::size_t i = 0; i < x.size(); ++i) {
@@ -29,8 +28,10 @@ TEST_P(ShellFd, ElementAndHingeForcesMatchFiniteDifferenceOfEnergy) {
   distort_interior(mesh, 0.005, 0.2, 3);
   Model model;
   ShellParams p;
-  if (GetParam() == 0) p.material = MooneyRivlin3{652.01, 42.8e3, 219.1e3};
-  else p.material = SaintVenantKirchhoff{2e6, 0.3};
+  if (GetParam() == 0)
+    p.material = MooneyRivlin3{652.01, 42.8e3, 219.1e3};
+  else
+    p.material = SaintVenantKirchhoff{2e6, 0.3};
   auto shell = ShellBody::add_to(model, mesh, p);
   ASSERT_TRUE(shell.ok());
   const auto& sb = *shell.value();

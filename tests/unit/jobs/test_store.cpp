@@ -75,7 +75,8 @@ TEST(Store, ConcurrentClaimsHandEachJobToExactlyOneWorker) {
   std::vector<std::thread> threads;
   for (int w = 0; w < 4; ++w) {
     threads.emplace_back([&, w] {
-      while (auto l = s->claim("local", "w" + std::to_string(w), {"simulation"}, 30)) {
+      const std::string worker = std::to_string(w);
+      while (auto l = s->claim("local", worker, {"simulation"}, 30)) {
         std::lock_guard lock(mu);
         claimed.insert(l->id);
       }

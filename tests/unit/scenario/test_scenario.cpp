@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "colonsim/run.hpp"
@@ -43,13 +44,13 @@ TEST(Scene, BoundaryConditionsSheathAndDrive) {
   ASSERT_EQ(s.model.prescribed.size(), 1u);
   const Vec3 v = s.model.prescribed[0].velocity_m_s(0.1);
   EXPECT_NEAR(v.dot(s.insertion_axis), 0.6, 1e-12);
-  // Sheath constraints release in order of distance behind the entry.
-  double last = 0.0;
+  // Sheath constraints (listed from the proximal end) release later the further back the node.
+  double last = std::numeric_limits<double>::infinity();
   int n_sheath = 0;
   for (const auto& c : s.model.direction_constraints) {
     if (c.name != "sheath") continue;
     ++n_sheath;
-    EXPECT_GE(c.t1_s, last - 1e-12);
+    EXPECT_LE(c.t1_s, last + 1e-12);
     last = c.t1_s;
   }
   EXPECT_GT(n_sheath, 100);

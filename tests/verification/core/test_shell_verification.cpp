@@ -18,15 +18,33 @@ void expect_all_pass(const std::vector<VerifyCase>& cases) {
   }
 }
 
-TEST(ShellVerification, UniaxialStripMatchesClosedFormWithin1Percent) { expect_all_pass(verify_uniaxial_strip()); }
-TEST(ShellVerification, EquibiaxialSheetMatchesClosedFormWithin1Percent) { expect_all_pass(verify_equibiaxial_sheet()); }
-TEST(ShellVerification, PatchTestOnDistortedMeshIsExactToRoundOff) { expect_all_pass(verify_patch_test()); }
-TEST(ShellVerification, CantileverTipLoadMatchesEulerBernoulliWithin3Percent) { expect_all_pass(verify_cantilever_tip_load()); }
-TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin3Percent) { expect_all_pass(verify_cantilever_end_moment()); }
-TEST(ShellVerification, TubeInflationMatchesThinMembraneClosedFormWithin1Percent) { expect_all_pass(verify_tube_inflation()); }
-TEST(ShellVerification, UndampedFreeVibrationBalanceErrorBelowHalfPercentOver1e4Steps) { expect_all_pass(verify_free_vibration()); }
-TEST(ShellVerification, InflationErrorConvergesAtSecondOrder) { expect_all_pass(verify_mesh_convergence()); }
-TEST(ShellVerification, OneAndTwoThreadsGiveIdenticalResults) { expect_all_pass(verify_thread_independence()); }
+TEST(ShellVerification, UniaxialStripMatchesClosedFormWithin1Percent) {
+  expect_all_pass(verify_uniaxial_strip());
+}
+TEST(ShellVerification, EquibiaxialSheetMatchesClosedFormWithin1Percent) {
+  expect_all_pass(verify_equibiaxial_sheet());
+}
+TEST(ShellVerification, PatchTestOnDistortedMeshIsExactToRoundOff) {
+  expect_all_pass(verify_patch_test());
+}
+TEST(ShellVerification, CantileverTipLoadMatchesEulerBernoulliWithin3Percent) {
+  expect_all_pass(verify_cantilever_tip_load());
+}
+TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin3Percent) {
+  expect_all_pass(verify_cantilever_end_moment());
+}
+TEST(ShellVerification, TubeInflationMatchesThinMembraneClosedFormWithin1Percent) {
+  expect_all_pass(verify_tube_inflation());
+}
+TEST(ShellVerification, UndampedFreeVibrationBalanceErrorBelowHalfPercentOver1e4Steps) {
+  expect_all_pass(verify_free_vibration());
+}
+TEST(ShellVerification, InflationErrorConvergesAtSecondOrder) {
+  expect_all_pass(verify_mesh_convergence());
+}
+TEST(ShellVerification, OneAndTwoThreadsGiveIdenticalResults) {
+  expect_all_pass(verify_thread_independence());
+}
 
 }  // namespace
 }  // namespace colonsim::core
