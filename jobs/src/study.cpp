@@ -195,7 +195,8 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
     json fd = json::object(), diff = json::object();
     std::optional<double> ref;
     for (const auto& j : jobs)
-      if (j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9) ref = j.final_deformation_mm;
+      if (j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9)
+        ref = j.final_deformation_mm;
     for (const auto& s : scopes) {
       std::optional<double> v;
       for (const auto& j : jobs)

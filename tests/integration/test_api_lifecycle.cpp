@@ -292,6 +292,7 @@ TEST_F(Lifecycle, CustomStudyValidatesAndReportsPointers) {
 }
 
 TEST_F(Lifecycle, HealthVersionOpenApiAndMetricsAnswer) {
+  submit(kShortJob);  // at least one 202 for the request counter
   auto [hs, h] = daemon_->get("/api/v1/health");
   EXPECT_EQ(hs, 200);
   EXPECT_EQ(h["status"], "ok");

@@ -104,6 +104,8 @@ class SlotGather {
   void add_vec3(const Vec3* slots, std::size_t n0, std::size_t n1, Vec3* f) const;
   /// k[i] += sum of per_item[s / nk] over the slots s of node i (one scalar per item).
   void add_item_scalar(const double* per_item, std::size_t n0, std::size_t n1, double* k) const;
+  /// k[i] += sum of per_slot[s] over the slots s of node i (one scalar per slot).
+  void add_slot_scalar(const double* per_slot, std::size_t n0, std::size_t n1, double* k) const;
   [[nodiscard]] std::size_t memory_bytes() const;
 
  private:

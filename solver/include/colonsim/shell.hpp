@@ -89,6 +89,7 @@ class ShellBody : public ForceContributor {
   /// J, bending energy of triangle b at positions x.
   [[nodiscard]] double bending_energy(std::size_t b, const std::vector<Vec3>& x) const;
   /// N, nodal forces of element e (3 nodes) / bending item b (bending_nodes(b)) at x: -dW/dx.
+  /// Bending item stiffness bounds go to k (12 slots) when k is non-null.
   void element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f[3]) const;
   void bending_forces(std::size_t b, const std::vector<Vec3>& x, Vec3 f[12]) const;
 
@@ -113,7 +114,7 @@ class ShellBody : public ForceContributor {
   std::vector<Vec3> mem_f_;             ///< (n_elem × 3) N
   std::vector<Vec3> bend_f_;            ///< (n_bend × 12) N
   std::vector<double> mem_w_, bend_w_;  ///< J
-  std::vector<double> mem_k_, bend_k_;  ///< N/m, eigenvalue bounds
+  std::vector<double> mem_k_, bend_k_;  ///< N/m, eigenvalue bounds (bend_k_: per slot)
   std::vector<char> bad_;               ///< (n_items) 1 = degenerate / inverted
   SlotGather mem_gather_, bend_gather_;
   double bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k, bool& ok) const;

@@ -368,7 +368,8 @@ Result<Ok> RodWallContact::finish(const StepContext& /*ctx*/) {
   }
   if (!std::isfinite(energy_)) return Error{"nan", "contact force is not finite"};
   if (max_pen_ > 0.5 * p_.offset_m) {
-    return Error{"penetration", "scope penetrates the colon wall by " + std::to_string(max_pen_ * 1e3) +
+    return Error{"penetration", "scope penetrates the colon wall by " +
+                                    std::to_string(max_pen_ * 1e3) +
                                     " mm, more than half its radius"};
   }
   return Ok{};

@@ -1,6 +1,5 @@
 // Verification of rod–wall contact (colonsim verify, module "contact").
 #include <cmath>
-#include <cstdio>
 
 #include "colonsim/contact.hpp"
 #include "colonsim/integrator.hpp"
@@ -169,18 +168,12 @@ std::vector<VerifyCase> stable_dt() {
     IntegratorSettings is;
     is.dt_safety = safety;
     Integrator integ(b->m, is);
-    if (auto r = integ.initialize(); !r) {
-      std::fprintf(stderr, "%s %s\n", r.error().code.c_str(), r.error().message.c_str());
-      return false;
-    }
+    if (!integ.initialize()) return false;
     *ratio = integ.dt() / (2.0 * std::sqrt(m0 / p.stiffness_n_m));
     const double z_eq = b->offset - 2e-4;
     double first = 0.0, last = 0.0;
     for (int k = 0; k < 4000; ++k) {
-      if (auto r = integ.step(); !r) {
-        std::fprintf(stderr, "%s %s\n", r.error().code.c_str(), r.error().message.c_str());
-        return false;
-      }
+      if (!integ.step()) return false;
       const double a = std::abs(b->m.nodes.x[b->rod_first].z() - z_eq);
       (k < 1000 ? first : last) =
           std::max(k < 1000 ? first : last, k >= 3000 || k < 1000 ? a : 0.0);

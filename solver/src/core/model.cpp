@@ -56,6 +56,16 @@ void SlotGather::add_item_scalar(const double* per_item, std::size_t n0, std::si
   }
 }
 
+void SlotGather::add_slot_scalar(const double* per_slot, std::size_t n0, std::size_t n1,
+                                 double* k) const {
+  const std::size_t end = std::min(n1, offset_.size() - 1);
+  for (std::size_t i = n0; i < end; ++i) {
+    double acc = 0.0;
+    for (int j = offset_[i]; j < offset_[i + 1]; ++j) acc += per_slot[slot_[j]];
+    k[i] += acc;
+  }
+}
+
 std::size_t SlotGather::memory_bytes() const {
   return (offset_.size() + slot_.size()) * sizeof(int);
 }

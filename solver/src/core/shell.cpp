@@ -183,7 +183,7 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
   sb->mem_w_.assign(sb->mem_.size(), 0.0);
   sb->bend_w_.assign(sb->bend_.size(), 0.0);
   sb->mem_k_.assign(sb->mem_.size(), 0.0);
-  sb->bend_k_.assign(sb->bend_.size(), 0.0);
+  sb->bend_k_.assign(sb->bend_.size() * 12, 0.0);
   sb->bad_.assign(sb->num_items(), 0);
   model.forces.push_back(sb);
   return sb;
@@ -206,7 +206,7 @@ void ShellBody::compute(const StepContext& ctx, std::size_t begin, std::size_t e
   for (std::size_t i = std::max(begin, ne); i < end; ++i) {
     const std::size_t b = i - ne;
     bool ok = true;
-    bend_w_[b] = bend_item(b, x, &bend_f_[12 * b], want_k ? &bend_k_[b] : nullptr, ok);
+    bend_w_[b] = bend_item(b, x, &bend_f_[12 * b], want_k ? &bend_k_[12 * b] : nullptr, ok);
     bad_[i] = ok ? 0 : 1;
   }
 }
@@ -234,7 +234,17 @@ double ShellBody::bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k,
                         G[4] * th[0] + G[5] * th[1] + G[2] * th[2]};
   for (int e = 0; e < 3; ++e)
     for (int j = 0; j < 4; ++j) f[4 * e + j] = -mu[e] * g[e][j];
-  if (k != nullptr) *k = r.gmax * g2;
+  if (k != nullptr) {  // the item bound, once per distinct node: k[slot] = bound / multiplicity
+    const double lam = r.gmax * g2;
+    int ids[12];
+    for (int e = 0; e < 3; ++e)
+      for (int j = 0; j < 4; ++j) ids[4 * e + j] = r.hinge[e] >= 0 ? hinge_[r.hinge[e]].n[j] : -1;
+    for (int a = 0; a < 12; ++a) {
+      int mult = 0;
+      for (int b = 0; b < 12; ++b) mult += ids[b] == ids[a] ? 1 : 0;
+      k[a] = ids[a] >= 0 ? lam / mult : 0.0;
+    }
+  }
   return 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
 }
 
@@ -375,7 +385,7 @@ void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
   bend_gather_.add_vec3(bend_f_.data(), n0, n1, out.conservative);
   if (ctx.want_stiffness && out.stiffness != nullptr) {
     mem_gather_.add_item_scalar(mem_k_.data(), n0, n1, out.stiffness);
-    bend_gather_.add_item_scalar(bend_k_.data(), n0, n1, out.stiffness);
+    bend_gather_.add_slot_scalar(bend_k_.data(), n0, n1, out.stiffness);
   }
 }
 
@@ -383,7 +393,7 @@ double ShellBody::memory_bytes_per_element() const {
   const double bytes = static_cast<double>(
       mem_.size() * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
       hinge_.size() * sizeof(HingeRef) +
-      bend_.size() * (sizeof(BendRef) + 12 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
+      bend_.size() * (sizeof(BendRef) + 12 * sizeof(Vec3) + 13 * sizeof(double) + 1) +
       mem_gather_.memory_bytes() + bend_gather_.memory_bytes());
   return mem_.empty() ? 0.0 : bytes / static_cast<double>(mem_.size());
 }

@@ -118,3 +118,14 @@ TEST(Run, CancellationAndBadInputComeBackAsErrors) {
   ASSERT_FALSE(r2.ok());
   EXPECT_EQ(r2.error().code, "invalid_model");
 }
+
+#include "colonsim/jobs/spec.hpp"
+
+TEST(MotionProfile, JobBoundaryDefaultMatchesSolverDefault) {
+  const auto a = jobs::default_motion(), b = default_motion();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_DOUBLE_EQ(a[i].t_s, b[i].t_s);
+    EXPECT_DOUBLE_EQ(a[i].velocity_m_s, b[i].velocity_m_s);
+  }
+}
