@@ -257,6 +257,15 @@ CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_mome
     model.forces.push_back(em);
     t_end = t_ramp + 16.0 / w1;
   }
+  if (end_moment != 0.0) {
+    // Planar elastica: y held. Without it the follower couple (angle in the x-z plane) pumps
+    // energy into out-of-plane motion of the rolled strip and no static state is reached.
+    DirectionConstraint cy;
+    cy.name = "planar_y";
+    cy.nodes = all_nodes(model.nodes.size());
+    cy.direction = Vec3::UnitY();
+    model.direction_constraints.push_back(cy);
+  }
   IntegratorSettings s;
   s.damping_per_s = 2.0 * w1;
   s.dt_update_interval = 10;
@@ -447,10 +456,9 @@ std::vector<VerifyCase> verify_thread_independence() {
 
 std::vector<VerifyCase> verify_all() {
   std::vector<VerifyCase> all;
-  // verify_cantilever_end_moment is not registered: it does not converge yet (docs/solver.md).
   for (auto* f : {verify_uniaxial_strip, verify_equibiaxial_sheet, verify_patch_test,
-                  verify_cantilever_tip_load, verify_tube_inflation, verify_free_vibration,
-                  verify_mesh_convergence, verify_thread_independence}) {
+                  verify_cantilever_tip_load, verify_cantilever_end_moment, verify_tube_inflation,
+                  verify_free_vibration, verify_mesh_convergence, verify_thread_independence}) {
     auto c = f();
     all.insert(all.end(), c.begin(), c.end());
   }

@@ -30,9 +30,7 @@ TEST(ShellVerification, PatchTestOnDistortedMeshIsExactToRoundOff) {
 TEST(ShellVerification, CantileverTipLoadMatchesEulerBernoulliWithin3Percent) {
   expect_all_pass(verify_cantilever_tip_load());
 }
-// DISABLED: the end-moment full-circle case does not reach a static state yet (the rolled strip
-// keeps drifting under the follower moment); reported to the lead, see docs/solver.md.
-TEST(ShellVerification, DISABLED_EndMomentRollsCantileverIntoFullCircleWithin3Percent) {
+TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin3Percent) {
   expect_all_pass(verify_cantilever_end_moment());
 }
 TEST(ShellVerification, TubeInflationMatchesThinMembraneClosedFormWithin1Percent) {
