@@ -194,7 +194,7 @@ std::vector<VerifyCase> stable_dt() {
                 "amplitude_growth_last_over_first_1000_steps", drift2, 1.0,
                 "central differences are stable below 2/omega (Belytschko et al. 2014, §6.2); "
                 "no growth",
-                0.2));
+                0.05));
   return out;
 }
 
