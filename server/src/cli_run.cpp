@@ -12,6 +12,8 @@
 
 #include "cli.hpp"
 #include "cli_run_common.hpp"
+#include "colonsim/jobs/executor.hpp"
+#include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/run.hpp"
 
@@ -21,13 +23,22 @@ namespace {
 
 class CollectingObserver : public RunObserver {
  public:
-  explicit CollectingObserver(bool bar, bool keep_frames) : bar_(bar), keep_frames_(keep_frames) {}
+  CollectingObserver(bool bar, bool keep_frames, std::ofstream* progress)
+      : bar_(bar), keep_frames_(keep_frames), progress_(progress) {}
   void on_mesh(const MeshInfo& m) override { mesh = m; }
   void on_sample(const Sample& s) override { samples.push_back(s); }
   void on_frame(const Frame& f) override {
     if (keep_frames_) frames.push_back(f);
   }
   void on_progress(const Progress& p) override {
+    if (progress_ != nullptr) {
+      // JSON lines for the Slurm executor (run_files.hpp), at most one per 0.5 s plus the last.
+      const auto now = std::chrono::steady_clock::now();
+      if (p.fraction >= 1.0 || now - last_line_ >= std::chrono::milliseconds(500)) {
+        *progress_ << jobs::progress_line(p) << "\n" << std::flush;
+        last_line_ = now;
+      }
+    }
     if (!bar_) return;
     const int width = 40;
     const int fill = static_cast<int>(p.fraction * width);
@@ -44,29 +55,11 @@ class CollectingObserver : public RunObserver {
 
  private:
   bool bar_, keep_frames_;
+  std::ofstream* progress_;
+  std::chrono::steady_clock::time_point last_line_{};
 };
 
 }  // namespace
-
-nlohmann::json summary_json(const RunSummary& s) {
-  return {{"final_deformation_mm", s.final_deformation_m * 1e3},
-          {"final_lateral_deformation_mm", s.final_lateral_deformation_m * 1e3},
-          {"max_deformation_mm", s.max_deformation_m * 1e3},
-          {"peak_insertion_force_n", s.peak_insertion_force_n},
-          {"peak_contact_force_n", s.peak_contact_force_n},
-          {"peak_wall_stretch", s.peak_wall_stretch},
-          {"max_kinetic_internal_ratio", s.max_kinetic_internal_ratio},
-          {"fraction_time_ratio_below_10pct", s.fraction_time_ratio_below_10pct},
-          {"energy_balance_error", s.energy_balance_error},
-          {"max_penetration_mm", s.max_penetration_m * 1e3},
-          {"added_mass_kg", s.added_mass_kg},
-          {"steps", s.steps},
-          {"dt_s", s.dt_s},
-          {"wall_time_s", s.wall_time_s},
-          {"colon_nodes", s.colon_nodes},
-          {"colon_triangles", s.colon_triangles},
-          {"scope_nodes", s.scope_nodes}};
-}
 
 namespace {
 
@@ -112,34 +105,27 @@ void write_vtk(const std::filesystem::path& dir, const MeshInfo& mesh,
 }  // namespace
 
 bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& spec_json,
-                       const RunSummary& s, const std::vector<Sample>& samples) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return false;
-  std::ofstream r(dir / "result.json");
-  r << nlohmann::json{{"spec", spec_json}, {"result", summary_json(s)}}.dump(2) << "\n";
-  std::ofstream e(dir / "energies.csv");
-  e << "t_s,colon_kinetic_j,colon_internal_j,scope_kinetic_j,scope_internal_j,contact_j,damping_j,"
-       "external_work_j,energy_balance_error\n";
+                       const Result<RunSummary>& outcome, const std::vector<Sample>& samples) {
+  // result.json, energies.csv, deformation.csv: the format the daemon imports (run_files.hpp).
+  if (const auto err = jobs::write_run_outputs(dir, outcome, samples); !err.empty()) {
+    spdlog::error("{}", err);
+    return false;
+  }
+  std::ofstream sp(dir / "spec.json");
+  sp << spec_json.dump(2) << "\n";
+  // Series beyond the API's deformation columns (scenario §6).
+  std::ofstream x(dir / "series.csv");
+  x << "t_s,contact_force_n,peak_wall_stretch,max_penetration_mm,energy_balance_error,tip_x_mm,"
+       "tip_y_mm,tip_z_mm\n";
   char buf[512];
-  for (const auto& x : samples) {
-    std::snprintf(buf, sizeof buf, "%.6g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.6g\n", x.t_s,
-                  x.colon_kinetic_j, x.colon_internal_j, x.scope_kinetic_j, x.scope_internal_j,
-                  x.contact_j, x.damping_j, x.external_work_j, x.energy_balance_error);
-    e << buf;
+  for (const auto& v : samples) {
+    std::snprintf(buf, sizeof buf, "%.9g,%.9g,%.9g,%.9g,%.6g,%.9g,%.9g,%.9g\n", v.t_s,
+                  v.contact_force_n, v.peak_wall_stretch, v.max_penetration_m * 1e3,
+                  v.energy_balance_error, v.tip_position_m[0] * 1e3, v.tip_position_m[1] * 1e3,
+                  v.tip_position_m[2] * 1e3);
+    x << buf;
   }
-  std::ofstream d(dir / "deformation.csv");
-  d << "t_s,transverse_deformation_mm,lateral_deformation_mm,insertion_force_n,contact_force_n,"
-       "peak_wall_stretch,max_penetration_mm,tip_x_mm,tip_y_mm,tip_z_mm\n";
-  for (const auto& x : samples) {
-    std::snprintf(buf, sizeof buf, "%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", x.t_s,
-                  x.transverse_deformation_m * 1e3, x.lateral_deformation_m * 1e3,
-                  x.insertion_force_n, x.contact_force_n, x.peak_wall_stretch,
-                  x.max_penetration_m * 1e3, x.tip_position_m[0] * 1e3, x.tip_position_m[1] * 1e3,
-                  x.tip_position_m[2] * 1e3);
-    d << buf;
-  }
-  return static_cast<bool>(r) && static_cast<bool>(e) && static_cast<bool>(d);
+  return static_cast<bool>(sp) && static_cast<bool>(x);
 }
 
 void add_run(CLI::App& app, Action& action) {
@@ -147,12 +133,18 @@ void add_run(CLI::App& app, Action& action) {
   auto spec_path = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto threads = std::make_shared<int>(1);
+  auto progress_path = std::make_shared<std::string>();
+  auto fake = std::make_shared<bool>(false);
   cmd->add_option("--spec", *spec_path, "Job spec JSON file")->required();
+  cmd->add_option("--progress", *progress_path,
+                  "Append progress as JSON lines {fraction, sim_time_s, step, eta_s} to this file");
+  cmd->add_flag("--fake-runner", *fake,
+                "TESTING AID: a synthetic, clearly-labelled run instead of the solver");
   cmd->add_option("--out", *out, "Output directory")->required();
   cmd->add_option("--threads", *threads, "OpenMP threads (results do not depend on it)")
       ->check(CLI::Range(1, 64));
-  cmd->callback([&action, spec_path, out, threads] {
-    action = [spec_path, out, threads]() {
+  cmd->callback([&action, spec_path, out, threads, progress_path, fake] {
+    action = [spec_path, out, threads, progress_path, fake]() {
       std::ifstream in(*spec_path);
       if (!in) {
         std::cerr << "cannot read " << *spec_path << "\n";
@@ -174,18 +166,23 @@ void add_run(CLI::App& app, Action& action) {
       }
       JobSpec spec = parsed.spec;
       spec.threads = *threads;
-      CollectingObserver obs(stderr_is_tty(), spec.output.vtk);
-      auto res = run(spec, obs);
-      if (!res) {
-        spdlog::error("run failed: {}: {}", res.error().code, res.error().message);
-        std::ofstream f(std::filesystem::path(*out) / "error.json");
-        if (f)
-          f << nlohmann::json{{"code", res.error().code}, {"message", res.error().message}}.dump()
-            << "\n";
+      std::ofstream progress_file;
+      if (!progress_path->empty()) {
+        progress_file.open(*progress_path, std::ios::app);
+        if (!progress_file) {
+          std::cerr << "cannot open progress file " << *progress_path << "\n";
+          return kExitBadInput;
+        }
+      }
+      CollectingObserver obs(stderr_is_tty(), spec.output.vtk,
+                             progress_file.is_open() ? &progress_file : nullptr);
+      auto res = *fake ? jobs::fake_run(spec, obs) : run(spec, obs);
+      if (!write_run_outputs(*out, jobs::spec_to_json(spec), res, obs.samples)) {
+        spdlog::error("cannot write outputs to {}", *out);
         return kExitFailure;
       }
-      if (!write_run_outputs(*out, jobs::spec_to_json(spec), res.value(), obs.samples)) {
-        spdlog::error("cannot write outputs to {}", *out);
+      if (!res) {
+        spdlog::error("run failed: {}: {}", res.error().code, res.error().message);
         return kExitFailure;
       }
       if (spec.output.vtk) write_vtk(*out, obs.mesh, obs.frames);

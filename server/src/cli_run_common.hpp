@@ -5,14 +5,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "colonsim/jobs/store.hpp"
 #include "colonsim/run.hpp"
 
 namespace colonsim::cli {
 
-/// The summary in API units (GET /jobs/{id}/result keys plus extras).
-nlohmann::json summary_json(const RunSummary& s);
-/// Writes result.json, energies.csv and deformation.csv into dir. False on an I/O error.
+/// Writes result.json, energies.csv and deformation.csv (jobs/run_files.hpp formats, which the
+/// daemon and the Slurm executor import), plus spec.json and series.csv (contact force, wall
+/// stretch, penetration, balance error, tip path). False on an I/O error.
 bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& spec_json,
-                       const RunSummary& s, const std::vector<Sample>& samples);
+                       const Result<RunSummary>& outcome, const std::vector<Sample>& samples);
 
 }  // namespace colonsim::cli

@@ -97,7 +97,7 @@ void add_study(CLI::App& app, Action& action) {
           c.samples = std::move(obs.samples);
           const auto dir = std::filesystem::path(*out) /
                            (c.scope + "_beta" + std::to_string(static_cast<int>(c.beta_deg)));
-          if (c.result) write_run_outputs(dir, c.spec_json, c.result.value(), c.samples);
+          write_run_outputs(dir, c.spec_json, c.result, c.samples);
           std::lock_guard<std::mutex> lk(log_mu);
           if (c.result)
             spdlog::info("study: {} beta {} -> final deformation {:.2f} mm ({:.0f} s)", c.scope,
@@ -157,7 +157,7 @@ void add_study(CLI::App& app, Action& action) {
       for (const auto& c : cases) {
         nlohmann::json r = {{"scope", c.scope}, {"beta_deg", c.beta_deg}};
         if (c.result)
-          r["result"] = summary_json(c.result.value());
+          r["result"] = jobs::summary_to_json(c.result.value());
         else
           r["error"] = {{"code", c.result.error().code}, {"message", c.result.error().message}};
         runs.push_back(r);
