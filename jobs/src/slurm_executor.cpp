@@ -112,6 +112,12 @@ class SlurmExecutor final : public Executor {
     lost_grace_s_ = option_number(opts_, "lost_grace_s", 15.0);
     poll_s_ = std::max(0.2, option_number(opts_, "squeue_interval_s", 2.0));
     run_args_ = split_words(option_text(opts_, "run_args", ""));
+    if (opts_.result_label.empty() &&
+        std::find(run_args_.begin(), run_args_.end(), "--fake-runner") != run_args_.end()) {
+      opts_.result_label = kFakeRunnerLabel;
+      spdlog::warn(
+          "slurm executor: --fake-runner: jobs produce SYNTHETIC numbers, for testing only");
+    }
     sbatch_args_ = split_words(option_text(opts_, "sbatch_args", ""));
     // What this build's `colonsim run` accepts (server/src/cli_run.cpp).
     const auto help = slurm::run_command({binary_, "run", "--help"}, kCommandTimeoutS).out;

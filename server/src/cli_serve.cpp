@@ -112,13 +112,16 @@ int serve(ServeOptions o) {
       jobs::Runner runner;
       if (o.fake_runner) {
         runner = jobs::fake_run;
-        o.exec.result_label =
-            "fake (synthetic numbers from colonsim serve --fake-runner; not physics)";
+        o.exec.result_label = jobs::kFakeRunnerLabel;
         spdlog::warn("serve: --fake-runner: jobs produce SYNTHETIC numbers, for testing only");
       }
       executor = jobs::make_local_executor(*store, o.exec, runner);
 #ifdef COLONSIM_HAVE_SLURM_EXECUTOR
     } else if (o.exec.name == "slurm") {
+      if (o.fake_runner) {  // the batch steps run `colonsim run --fake-runner`
+        auto& args = o.exec.extra["run_args"];
+        if (args.find("--fake-runner") == std::string::npos) args += " --fake-runner";
+      }
       executor = jobs::make_slurm_executor(*store, o.exec);
 #endif
     } else {

@@ -9,7 +9,8 @@
 #      Table I - not physics);
 #    - otherwise with the real solver: a 2 x 2 study (UTC and SDC, 0 and 45 deg, coarse mesh,
 #      50 ms simulated) whose Table I documents must be equal.
-#    Then two tiny jobs, whose state, error code and summary must match.
+#    Then two real-solver jobs (UTC and SDC at 45 deg, coarse, 0.35 s: the tip reaches the V apex
+#    and deforms the colon), never on the fake runner, whose summaries must be bit-identical.
 # 2. Cancel: a job held PENDING by a blocker job is cancelled; the daemon says cancelled and
 #    Slurm says CANCELLED. With --fake-runner and a progress flag, a RUNNING job also shows
 #    progress read from its progress file, then is cancelled.
@@ -142,7 +143,11 @@ if [ "$FAKE" -eq 1 ]; then
 fi
 echo "mode: colonsim run --fake-runner: $FAKE, progress file: $PROGRESS"
 
-tiny() {  # tiny SCOPE BETA: a job body that the real solver finishes quickly
+tiny() {  # tiny SCOPE BETA: a real-solver job (coarse, 0.35 s: the tip reaches the V apex)
+  printf '{"scope": "%s", "beta_deg": %s, "material": "he2019", "mesh": "coarse", ' "$1" "$2"
+  printf '"end_time_s": 0.35}'
+}
+small() {  # small SCOPE BETA: a job that ends quickly on either runner (sections 2, 3, 5)
   printf '{"scope": "%s", "beta_deg": %s, "material": "he2019", "mesh": "coarse", ' "$1" "$2"
   printf '"release_time_s": 0.02, "end_time_s": 0.05}'
 }
@@ -152,7 +157,7 @@ outcome() {  # the executor-independent part of a finished job
   j="$(api "$URL/jobs/$1")"
   if [ "$(jq -r .state <<<"$j")" = succeeded ]; then
     api "$URL/jobs/$1/result" | jq -S '{state: "succeeded", final_deformation_mm,
-      final_lateral_deformation_mm, max_deformation_mm, peak_insertion_force_n, steps}'
+      final_lateral_deformation_mm, max_deformation_mm, peak_insertion_force_n, steps, runner}'
   else
     jq -S '{state, error_code: .error.code}' <<<"$j"
   fi
@@ -160,6 +165,7 @@ outcome() {  # the executor-independent part of a finished job
 submit() { api -X POST -H 'Content-Type: application/json' -d "$1" "$URL/jobs" | jq -r .id; }
 
 # --- 1. the same work through the local and the Slurm executor -----------------------------
+# 1a. A study (the full preset on the fake runner when offered, else a cut-down real one).
 start_daemon local --threads-per-job 1 "${LOCAL_OPT[@]}"
 if [ "$FAKE" -eq 1 ]; then
   STUDY='{"preset": "he2019-table1"}'
@@ -169,11 +175,9 @@ else  # the real solver: 2 scopes x 2 angles, coarse mesh, 50 ms simulated
 fi
 run_study "$STUDY" | jq -S . >"$T/table-local.json"
 jq -e '.rows | length > 0' "$T/table-local.json" >/dev/null || fail "local Table I has no rows"
-for case in "UTC 0" "SDC 45"; do
-  j="$(submit "$(tiny $case)")"
-  wait_for 600 "local job $j to end" terminal "$j"
-  outcome "$j" >"$T/local-${case/ /-}.json"
-done
+j="$(submit "$(small UTC 0)")"
+wait_for 600 "local job $j to end" terminal "$j"
+outcome "$j" >"$T/local-UTC-0.json"
 stop_daemon
 
 mkdir -p "$T/work"
@@ -184,17 +188,35 @@ run_study "$STUDY" | jq -S . >"$T/table-slurm.json"
 diff -u "$T/table-local.json" "$T/table-slurm.json" || fail "Table I differs between executors"
 echo "ok: Table I of $(jq -c . <<<"$STUDY") through Slurm equals the local executor's:" \
   "$(jq -c .rows "$T/table-slurm.json")"
-for case in "UTC 0" "SDC 45"; do
+stop_daemon
+
+# 1b. Real-solver jobs (never the fake runner) that reach contact end bit-identically.
+start_daemon local --threads-per-job 1
+for case in "UTC 45" "SDC 45"; do
+  j="$(submit "$(tiny $case)")"
+  wait_for 600 "local job $j to end" terminal "$j"
+  outcome "$j" >"$T/local-${case/ /-}.json"
+done
+stop_daemon
+start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
+  --work-dir "$T/work" --executor-opt lost_grace_s=2 --executor-opt squeue_interval_s=1 --lease-s 6
+for case in "UTC 45" "SDC 45"; do
   j="$(submit "$(tiny $case)")"
   wait_for 600 "Slurm job $j to end" terminal "$j"
   outcome "$j" >"$T/slurm-${case/ /-}.json"
+  jq -e '.state == "succeeded" and .max_deformation_mm > 0.01' "$T/slurm-${case/ /-}.json" \
+    >/dev/null || fail "real job $case did not deform the colon: $(cat "$T/slurm-${case/ /-}.json")"
   diff -u "$T/local-${case/ /-}.json" "$T/slurm-${case/ /-}.json" ||
     fail "job $case ended differently through Slurm than locally"
 done
 n_status="$(find "$T/work" -name status.json | wc -l)"
 [ "$n_status" -ge 2 ] || fail "expected status files from Slurm batch jobs, found $n_status"
-echo "ok: tiny jobs end the same through Slurm ($n_status batch jobs) as locally:" \
+echo "ok: real-solver jobs end the same through Slurm ($n_status batch jobs) as locally:" \
   "$(jq -c . "$T"/slurm-*.json | tr '\n' ' ')"
+stop_daemon
+start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
+  --work-dir "$T/work" "${RUN_OPT[@]}" --executor-opt lost_grace_s=2 \
+  --executor-opt squeue_interval_s=1 --lease-s 6
 
 # --- 2. cancel ------------------------------------------------------------------------------
 cpus="$(sinfo --noheader --format=%c | head -n 1)"
@@ -202,7 +224,7 @@ blocker="$(cd "$T" && sbatch --parsable --job-name blocker --cpus-per-task="$cpu
   --output=/dev/null --wrap 'sleep 600')"
 blocker_runs() { [ "$(squeue_state "$blocker")" = RUNNING ]; }
 wait_for 60 "the blocker job to hold the node" blocker_runs
-jid="$(submit "$(tiny UTC 15)")"
+jid="$(submit "$(small UTC 15)")"
 wait_for 60 "job $jid's Slurm job id" slurm_id_of "$jid" 1
 sid="$(slurm_id_of "$jid" 1)"
 squeue --json | jq -e --argjson id "$sid" --arg name "colonsim-$jid" \
@@ -216,7 +238,7 @@ wait_for 30 "Slurm job $sid to be CANCELLED" slurm_cancelled
 echo "ok: cancelling pending job $jid ran scancel on Slurm job $sid"
 
 # --- 3. a lost Slurm job is requeued --------------------------------------------------------
-jid="$(submit "$(tiny UTC 0)")"
+jid="$(submit "$(small UTC 0)")"
 wait_for 60 "job $jid's Slurm job id" slurm_id_of "$jid" 1
 first="$(slurm_id_of "$jid" 1)"
 scancel "$first"  # behind the daemon's back: no status file will ever appear
@@ -250,7 +272,7 @@ fi
 blocker="$(cd "$T" && sbatch --parsable --job-name blocker --cpus-per-task="$cpus" \
   --output=/dev/null --wrap 'sleep 600')"
 wait_for 60 "the blocker job to hold the node" blocker_runs
-jid="$(submit "$(tiny UTC 0)")"
+jid="$(submit "$(small UTC 0)")"
 wait_for 60 "job $jid's Slurm job id" slurm_id_of "$jid" 1
 before="$(slurm_id_of "$jid" 1)"
 stop_daemon  # SIGINT; the 5 s grace runs out while the job is PENDING

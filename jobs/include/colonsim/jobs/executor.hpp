@@ -84,5 +84,8 @@ std::unique_ptr<Executor> make_local_executor(Store& store, const ExecutorOption
 /// up (final deformation = 10 mm + 0.1 mm/deg·β + 1 mm/mm·(13.3 mm − d)), never physics.
 /// A spec with contact.friction == 1.5 fails with Error{"unstable"} halfway, for failure tests.
 Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& observer);
+/// The "runner" label every result of fake_run carries, whichever executor ran it.
+inline constexpr const char* kFakeRunnerLabel =
+    "fake (synthetic numbers from --fake-runner; not physics)";
 
 }  // namespace colonsim::jobs
