@@ -9,8 +9,8 @@
 #      Table I - not physics);
 #    - otherwise with the real solver: a 2 x 2 study (UTC and SDC, 0 and 45 deg, coarse mesh,
 #      50 ms simulated) whose Table I documents must be equal.
-#    Then two real-solver jobs (UTC and SDC at 45 deg, coarse, 0.35 s: the tip reaches the V apex
-#    and deforms the colon), never on the fake runner, whose summaries must be bit-identical.
+#    Then a real-solver study (UTC and SDC at 45 deg, coarse, 0.35 s: the tip reaches the V apex
+#    and deforms the colon), never on the fake runner, whose Table I must be identical.
 # 2. Cancel: a job held PENDING by a blocker job is cancelled; the daemon says cancelled and
 #    Slurm says CANCELLED. With --fake-runner and a progress flag, a RUNNING job also shows
 #    progress read from its progress file, then is cancelled.
@@ -143,10 +143,6 @@ if [ "$FAKE" -eq 1 ]; then
 fi
 echo "mode: colonsim run --fake-runner: $FAKE, progress file: $PROGRESS"
 
-tiny() {  # tiny SCOPE BETA: a real-solver job (coarse, 0.35 s: the tip reaches the V apex)
-  printf '{"scope": "%s", "beta_deg": %s, "material": "he2019", "mesh": "coarse", ' "$1" "$2"
-  printf '"end_time_s": 0.35}'
-}
 small() {  # small SCOPE BETA: a job that ends quickly on either runner (sections 2, 3, 5)
   printf '{"scope": "%s", "beta_deg": %s, "material": "he2019", "mesh": "coarse", ' "$1" "$2"
   printf '"release_time_s": 0.02, "end_time_s": 0.05}'
@@ -190,29 +186,25 @@ echo "ok: Table I of $(jq -c . <<<"$STUDY") through Slurm equals the local execu
   "$(jq -c .rows "$T/table-slurm.json")"
 stop_daemon
 
-# 1b. Real-solver jobs (never the fake runner) that reach contact end bit-identically.
+# 1b. A real-solver study (never the fake runner) whose jobs reach contact: Table I through
+#     Slurm must equal the local one, and the colon must deform.
+REAL_STUDY='{"scopes": ["UTC", "SDC"], "betas_deg": [45], "material": "he2019",
+  "reference": "SDC", "mesh": "coarse", "end_time_s": 0.35}'
 start_daemon local --threads-per-job 1
-for case in "UTC 45" "SDC 45"; do
-  j="$(submit "$(tiny $case)")"
-  wait_for 600 "local job $j to end" terminal "$j"
-  outcome "$j" >"$T/local-${case/ /-}.json"
-done
+run_study "$REAL_STUDY" | jq -S "{reference, rows}" >"$T/real-local.json"
 stop_daemon
 start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
   --work-dir "$T/work" --executor-opt lost_grace_s=2 --executor-opt squeue_interval_s=1 --lease-s 6
-for case in "UTC 45" "SDC 45"; do
-  j="$(submit "$(tiny $case)")"
-  wait_for 600 "Slurm job $j to end" terminal "$j"
-  outcome "$j" >"$T/slurm-${case/ /-}.json"
-  jq -e '.state == "succeeded" and .max_deformation_mm > 0.01' "$T/slurm-${case/ /-}.json" \
-    >/dev/null || fail "real job $case did not deform the colon: $(cat "$T/slurm-${case/ /-}.json")"
-  diff -u "$T/local-${case/ /-}.json" "$T/slurm-${case/ /-}.json" ||
-    fail "job $case ended differently through Slurm than locally"
-done
+run_study "$REAL_STUDY" | jq -S "{reference, rows}" >"$T/real-slurm.json"
+jq -e '.rows[0].final_deformation_mm.SDC > 0.01 and .rows[0].final_deformation_mm.UTC > 0.01
+  and (.rows[0].difference_mm.UTC | type == "number")' "$T/real-slurm.json" >/dev/null ||
+  fail "the real-solver study did not deform the colon: $(jq -c .rows "$T/real-slurm.json")"
+diff -u "$T/real-local.json" "$T/real-slurm.json" ||
+  fail "the real-solver Table I differs between executors"
 n_status="$(find "$T/work" -name status.json | wc -l)"
 [ "$n_status" -ge 2 ] || fail "expected status files from Slurm batch jobs, found $n_status"
-echo "ok: real-solver jobs end the same through Slurm ($n_status batch jobs) as locally:" \
-  "$(jq -c . "$T"/slurm-*.json | tr '\n' ' ')"
+echo "ok: real-solver Table I of $(jq -c . <<<"$REAL_STUDY") through Slurm ($n_status batch" \
+  "jobs) equals the local one: $(jq -c .rows "$T/real-slurm.json")"
 stop_daemon
 start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
   --work-dir "$T/work" "${RUN_OPT[@]}" --executor-opt lost_grace_s=2 \
