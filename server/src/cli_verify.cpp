@@ -11,10 +11,13 @@
 
 namespace colonsim::cli {
 
-bool stderr_is_tty() { return isatty(fileno(stderr)) != 0; }
+bool stderr_is_tty() {
+  return isatty(fileno(stderr)) != 0;
+}
 
 void add_verify(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("verify", "Run the verification problems against their references");
+  auto* cmd =
+      app.add_subcommand("verify", "Run the verification problems against their references");
   auto json = std::make_shared<bool>(false);
   auto only = std::make_shared<std::string>();
   cmd->add_flag("--json", *json, "Print JSON on stdout");
@@ -28,10 +31,15 @@ void add_verify(CLI::App& app, Action& action) {
         spdlog::info("verify: {}", suite.module);
         for (const auto& c : suite.run()) {
           all_passed = all_passed && c.passed;
-          cases.push_back({{"module", suite.module}, {"name", c.name}, {"quantity", c.quantity},
-                           {"value", c.value}, {"reference", c.reference},
-                           {"reference_source", c.reference_source}, {"error", c.error},
-                           {"tolerance", c.tolerance}, {"passed", c.passed}});
+          cases.push_back({{"module", suite.module},
+                           {"name", c.name},
+                           {"quantity", c.quantity},
+                           {"value", c.value},
+                           {"reference", c.reference},
+                           {"reference_source", c.reference_source},
+                           {"error", c.error},
+                           {"tolerance", c.tolerance},
+                           {"passed", c.passed}});
           if (!*json) {
             std::printf("%-4s %-44s %-22s value %-13.6g ref %-13.6g err %-10.3g tol %-8.3g  %s\n",
                         c.passed ? "ok" : "FAIL", c.name.c_str(), c.quantity.c_str(), c.value,

@@ -27,8 +27,8 @@ void setup_logging(const std::string& level, bool json) {
 
 int main(int argc, char** argv) {
   CLI::App app{"colonsim: colonoscope insertion simulation and tissue calibration"};
-  app.set_version_flag("--version",
-                       std::string("colonsim ") + colonsim::kVersion + " (" + colonsim::kGitCommit + ")");
+  app.set_version_flag("--version", std::string("colonsim ") + colonsim::kVersion + " (" +
+                                        colonsim::kGitCommit + ")");
   std::string log_level = "info";
   bool log_json = false;
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical, off")

@@ -9,7 +9,7 @@
 namespace colonsim::bench {
 
 struct BenchOptions {
-  bool quick = false;  ///< smaller problems, for a smoke run
+  bool quick = false;                           ///< smaller problems, for a smoke run
   std::function<void(const std::string&)> log;  ///< progress lines (stderr)
 };
 

@@ -9,79 +9,79 @@ namespace colonsim {
 
 /// Linear elastic colonoscope (scenario §3).
 struct ScopeSpec {
-  std::string name = "SDC";           ///< preset name or "custom"
-  double diameter_m = 13.3e-3;        ///< m; UTC 9.2e-3, PDC 11.1e-3, SDC 13.3e-3
-  double length_m = 0.5;              ///< m
-  double youngs_modulus_pa = 16e6;    ///< Pa
-  double poisson_ratio = 0.3;         ///< 1
-  double density_kg_m3 = 2944.0;      ///< kg/m^3
+  std::string name = "SDC";         ///< preset name or "custom"
+  double diameter_m = 13.3e-3;      ///< m; UTC 9.2e-3, PDC 11.1e-3, SDC 13.3e-3
+  double length_m = 0.5;            ///< m
+  double youngs_modulus_pa = 16e6;  ///< Pa
+  double poisson_ratio = 0.3;       ///< 1
+  double density_kg_m3 = 2944.0;    ///< kg/m^3
 };
 
 /// Colon wall material (scenario §2). Three-parameter Mooney–Rivlin, incompressible.
 struct MaterialSpec {
-  std::string name = "he2019";        ///< "he2019", "he2019-initial", "custom", "calibration:<id>"
+  std::string name = "he2019";  ///< "he2019", "he2019-initial", "custom", "calibration:<id>"
   std::string model = "mooney-rivlin-3";
-  double c10_pa = 652.01;             ///< Pa
-  double c01_pa = 42.8e3;             ///< Pa
-  double c11_pa = 219.1e3;            ///< Pa
-  double density_kg_m3 = 1040.0;      ///< kg/m^3
+  double c10_pa = 652.01;         ///< Pa
+  double c01_pa = 42.8e3;         ///< Pa
+  double c11_pa = 219.1e3;        ///< Pa
+  double density_kg_m3 = 1040.0;  ///< kg/m^3
   // Effect from a calibration (docs/calibration.md, colonsim/calibration.hpp). "none" = MR3 only.
-  std::string effect = "none";        ///< "none", "viscoelastic", "strain_stiffening", "mullins",
-                                      ///< "anisotropy"
-  std::vector<double> prony_g;        ///< 1, QLV relaxation fractions (viscoelastic)
-  std::vector<double> prony_tau_s;    ///< s, QLV relaxation times (viscoelastic)
-  double k1_pa = 0.0;                 ///< Pa, k1/(2k2)[exp(k2 x^2)-1], x = I1-3 or I4-1
-  double k2 = 0.0;                    ///< 1
-  double jm = 0.0;                    ///< 1, Gent limit of I1-3 (strain_stiffening); 0 = exponential
-  std::string fibre_axis = "axial";   ///< anisotropy fibre: "axial" or "circumferential"
-  double mullins_r = 0.0;             ///< 1, Ogden-Roxburgh r
-  double mullins_m_pa = 0.0;          ///< Pa, Ogden-Roxburgh m
+  std::string effect = "none";       ///< "none", "viscoelastic", "strain_stiffening", "mullins",
+                                     ///< "anisotropy"
+  std::vector<double> prony_g;       ///< 1, QLV relaxation fractions (viscoelastic)
+  std::vector<double> prony_tau_s;   ///< s, QLV relaxation times (viscoelastic)
+  double k1_pa = 0.0;                ///< Pa, k1/(2k2)[exp(k2 x^2)-1], x = I1-3 or I4-1
+  double k2 = 0.0;                   ///< 1
+  double jm = 0.0;                   ///< 1, Gent limit of I1-3 (strain_stiffening); 0 = exponential
+  std::string fibre_axis = "axial";  ///< anisotropy fibre: "axial" or "circumferential"
+  double mullins_r = 0.0;            ///< 1, Ogden-Roxburgh r
+  double mullins_m_pa = 0.0;         ///< Pa, Ogden-Roxburgh m
 };
 
 /// Mesh resolution. Presets are documented in docs/solver.md.
 struct MeshSpec {
-  std::string preset = "default";     ///< "coarse", "default", "fine" or "custom"
-  double element_size_m = 0.0;        ///< m; 0 means "take the preset's size"
+  std::string preset = "default";  ///< "coarse", "default", "fine" or "custom"
+  double element_size_m = 0.0;     ///< m; 0 means "take the preset's size"
 };
 
 /// Colon geometry (scenario §1).
 struct ColonSpec {
-  double inner_diameter_m = 0.05;     ///< m [ours]
-  double wall_thickness_m = 0.002;    ///< m [ours]
-  double apex_radius_m = 0.05;        ///< m, rounding of the V apex [ours]
-  double ascending_length_m = 0.10;   ///< m (paper)
-  double flexure_radius_m = 0.05;     ///< m (paper)
-  double flexure_span_m = 0.20;       ///< m, hepatic to splenic straight distance (paper)
+  double inner_diameter_m = 0.05;    ///< m [ours]
+  double wall_thickness_m = 0.002;   ///< m [ours]
+  double apex_radius_m = 0.05;       ///< m, rounding of the V apex [ours]
+  double ascending_length_m = 0.10;  ///< m (paper)
+  double flexure_radius_m = 0.05;    ///< m (paper)
+  double flexure_span_m = 0.20;      ///< m, hepatic to splenic straight distance (paper)
 };
 
 /// One point of the piecewise-linear proximal velocity profile.
 struct MotionPoint {
-  double t_s = 0.0;                   ///< s
-  double velocity_m_s = 0.0;          ///< m/s, along the insertion axis
+  double t_s = 0.0;           ///< s
+  double velocity_m_s = 0.0;  ///< m/s, along the insertion axis
 };
 
 struct ContactSpec {
-  double friction = 0.0;              ///< Coulomb coefficient, 1 (paper: frictionless)
+  double friction = 0.0;  ///< Coulomb coefficient, 1 (paper: frictionless)
 };
 
 struct OutputSpec {
-  double sample_interval_s = 1e-3;    ///< s, time-series sampling
-  double frame_interval_s = 0.02;     ///< s, node-position frames for the 3D view
+  double sample_interval_s = 1e-3;  ///< s, time-series sampling
+  double frame_interval_s = 0.02;   ///< s, node-position frames for the 3D view
   bool vtk = false;
 };
 
 struct JobSpec {
   ScopeSpec scope;
-  double beta_rad = 0.0;              ///< rad, droop angle of the transverse colon, [0, 60°]
+  double beta_rad = 0.0;  ///< rad, droop angle of the transverse colon, [0, 60°]
   MaterialSpec material;
   MeshSpec mesh;
   ColonSpec colon;
-  std::vector<MotionPoint> motion;    ///< empty means the documented default profile
-  double release_time_s = 0.6;        ///< s, end of the lateral "birth and death" constraint
-  double end_time_s = 1.2;            ///< s
+  std::vector<MotionPoint> motion;  ///< empty means the documented default profile
+  double release_time_s = 0.6;      ///< s, end of the lateral "birth and death" constraint
+  double end_time_s = 1.2;          ///< s
   ContactSpec contact;
   OutputSpec output;
-  int threads = 1;                    ///< OpenMP threads for this run; results do not depend on it
+  int threads = 1;  ///< OpenMP threads for this run; results do not depend on it
 };
 
 }  // namespace colonsim

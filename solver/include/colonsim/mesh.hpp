@@ -11,10 +11,10 @@
 namespace colonsim {
 
 struct TriMesh {
-  std::vector<Eigen::Vector3d> x;                       ///< (n_nodes) reference positions, m
-  std::vector<std::array<int, 3>> tri;                  ///< (n_tri) node indices, counter-clockwise
-                                                        ///< seen from the side the normal points to
-  std::map<std::string, std::vector<int>> node_sets;   ///< named node sets, sorted indices
+  std::vector<Eigen::Vector3d> x;                     ///< (n_nodes) reference positions, m
+  std::vector<std::array<int, 3>> tri;                ///< (n_tri) node indices, counter-clockwise
+                                                      ///< seen from the side the normal points to
+  std::map<std::string, std::vector<int>> node_sets;  ///< named node sets, sorted indices
 };
 
 }  // namespace colonsim

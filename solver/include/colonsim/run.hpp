@@ -14,7 +14,7 @@ struct Progress {
   double fraction = 0.0;    ///< 1, of end_time_s
   double sim_time_s = 0.0;  ///< s
   long long step = 0;
-  double eta_s = 0.0;       ///< s, wall-clock estimate to finish
+  double eta_s = 0.0;  ///< s, wall-clock estimate to finish
 };
 
 /// One time-series sample (scenario §6). Energies in J, lengths in m, forces in N.
@@ -23,22 +23,22 @@ struct Sample {
   double colon_kinetic_j = 0.0, colon_internal_j = 0.0;
   double scope_kinetic_j = 0.0, scope_internal_j = 0.0;
   double contact_j = 0.0, damping_j = 0.0, external_work_j = 0.0;
-  double energy_balance_error = 0.0;      ///< 1, |E_total - W_ext| / max(W_ext, E_internal)
-  double transverse_deformation_m = 0.0;  ///< m, max |u| over transverse-colon nodes
-  double lateral_deformation_m = 0.0;     ///< m, max in-plane lateral |u| over transverse nodes
-  double insertion_force_n = 0.0;         ///< N, axial reaction at the driven proximal end
-  double contact_force_n = 0.0;           ///< N, sum of contact normal force magnitudes
-  double peak_wall_stretch = 1.0;         ///< 1, max principal stretch of any wall element
-  double max_penetration_m = 0.0;         ///< m
+  double energy_balance_error = 0.0;       ///< 1, |E_total - W_ext| / max(W_ext, E_internal)
+  double transverse_deformation_m = 0.0;   ///< m, max |u| over transverse-colon nodes
+  double lateral_deformation_m = 0.0;      ///< m, max in-plane lateral |u| over transverse nodes
+  double insertion_force_n = 0.0;          ///< N, axial reaction at the driven proximal end
+  double contact_force_n = 0.0;            ///< N, sum of contact normal force magnitudes
+  double peak_wall_stretch = 1.0;          ///< 1, max principal stretch of any wall element
+  double max_penetration_m = 0.0;          ///< m
   std::array<double, 3> tip_position_m{};  ///< m
 };
 
 /// Meshes for the 3D view and for scripts.
 struct MeshInfo {
-  std::vector<double> colon_nodes_m;   ///< (n_colon × 3) m, reference positions
-  std::vector<int> colon_triangles;    ///< (n_tri × 3) node indices
-  std::vector<double> scope_nodes_m;   ///< (n_scope × 3) m, reference positions
-  std::vector<int> scope_segments;     ///< (n_seg × 2) node indices
+  std::vector<double> colon_nodes_m;                  ///< (n_colon × 3) m, reference positions
+  std::vector<int> colon_triangles;                   ///< (n_tri × 3) node indices
+  std::vector<double> scope_nodes_m;                  ///< (n_scope × 3) m, reference positions
+  std::vector<int> scope_segments;                    ///< (n_seg × 2) node indices
   std::map<std::string, std::vector<int>> node_sets;  ///< colon node sets by name
 };
 
@@ -73,9 +73,9 @@ struct RunSummary {
   double fraction_time_ratio_below_10pct = 0.0;  ///< 1
   double energy_balance_error = 0.0;             ///< 1, max over the run
   double max_penetration_m = 0.0;
-  double added_mass_kg = 0.0;                    ///< mass scaling, 0 when off
+  double added_mass_kg = 0.0;  ///< mass scaling, 0 when off
   long long steps = 0;
-  double dt_s = 0.0;                             ///< s, smallest stable step taken
+  double dt_s = 0.0;  ///< s, smallest stable step taken
   double wall_time_s = 0.0;
   int colon_nodes = 0, colon_triangles = 0, scope_nodes = 0;
 };
