@@ -428,6 +428,20 @@ struct ApiServer::Impl {
     res.set_content(out, "text/plain; version=0.0.4");
   }
 
+  /// Queues `sr` under an optional Idempotency-Key; the key is bound to the body's digest.
+  jobs::SubmitOutcome submit_idempotent(jobs::SubmitRequest& sr, const std::string& key,
+                                        const nlohmann::json& body) {
+    sr.max_attempts = cfg.max_attempts;
+    sr.idempotency_key = key;
+    sr.request_hash = jobs::json_digest(body);
+    return store.submit(sr);
+  }
+
+  static void idempotency_conflict(httplib::Response& res, const std::string& key) {
+    problem(res, 422, "Idempotency-Key '" + key + "' was used for a different request body", {},
+            "idempotency-key-reused");
+  }
+
   void submit_job(const httplib::Request& req, httplib::Response& res) {
     if (shutting_down) return problem(res, 503, "the daemon is shutting down");
     const std::string key = req.get_header_value("Idempotency-Key");
@@ -440,14 +454,8 @@ struct ApiServer::Impl {
       return problem(res, 422, "the job spec is invalid", parsed.errors, "invalid-job-spec");
     jobs::SubmitRequest sr;
     sr.spec = jobs::spec_to_json(parsed.spec);
-    sr.max_attempts = cfg.max_attempts;
-    sr.idempotency_key = key;
-    sr.request_hash = jobs::json_digest(*body);
-    const auto out = store.submit(sr);
-    if (out.conflict)
-      return problem(res, 422,
-                     "Idempotency-Key '" + key + "' was used for a different request body", {},
-                     "idempotency-key-reused");
+    const auto out = submit_idempotent(sr, key, *body);
+    if (out.conflict) return idempotency_conflict(res, key);
     if (out.created) executor.wake();
     const auto rec = store.get(out.id);
     res.set_header("Location", "/api/v1/jobs/" + std::to_string(out.id));
@@ -682,14 +690,8 @@ struct ApiServer::Impl {
     jobs::SubmitRequest sr;
     sr.kind = "calibration";
     sr.spec = *body;
-    sr.max_attempts = cfg.max_attempts;
-    sr.idempotency_key = key;
-    sr.request_hash = jobs::json_digest(*body);
-    const auto out = store.submit(sr);
-    if (out.conflict)
-      return problem(res, 422,
-                     "Idempotency-Key '" + key + "' was used for a different request body", {},
-                     "idempotency-key-reused");
+    const auto out = submit_idempotent(sr, key, *body);
+    if (out.conflict) return idempotency_conflict(res, key);
     const auto rec = store.get(out.id);
     if (rec->kind != "calibration")
       return problem(res, 422, "Idempotency-Key '" + key + "' belongs to a simulation job", {},
