@@ -3,7 +3,10 @@
 # run. Prints the load client's JSON (errors target 0, p99 target < 10 ms) plus machine/commit.
 # Usage: bench/load/run.sh [path/to/colonsim] [--real]
 #   --real   run the two jobs with the solver (coarse mesh) instead of `serve --fake-runner`
-# Env: CLIENTS (50), DURATION_S (30).
+# Env: CLIENTS (50), DURATION_S (30), LOG_LEVEL (warn; "info" writes the access log).
+# Besides the client's figures it reports the daemon's own view of the same requests (its
+# /metrics latency histogram: handler start to response written), the load average before the
+# run and the CPU that other processes used meanwhile (cores), since the machine may be shared.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
 BIN="${1:-$ROOT/build/bin/colonsim}"
@@ -11,12 +14,13 @@ REAL=0
 [ "${2:-}" = "--real" ] && REAL=1
 CLIENTS="${CLIENTS:-50}"
 DURATION="${DURATION_S:-30}"
+LOG_LEVEL="${LOG_LEVEL:-warn}"
 WORK="$(mktemp -d)"
 cleanup() { [ -n "${PID:-}" ] && kill -INT "$PID" 2>/dev/null && wait "$PID" 2>/dev/null; rm -rf "$WORK"; }
 trap cleanup EXIT
 g++ -std=c++20 -O2 -DCPPHTTPLIB_OPENSSL_SUPPORT -DCPPHTTPLIB_ZLIB_SUPPORT -DCPPHTTPLIB_BROTLI_SUPPORT \
   -o "$WORK/load_client" "$ROOT/bench/load/load_client.cpp" -lcpp-httplib -lpthread
-ARGS=(--log-level warn serve --host 127.0.0.1 --port 0 --port-file "$WORK/port" --db "$WORK/jobs.db" --workers 2)
+ARGS=(--log-level "$LOG_LEVEL" serve --host 127.0.0.1 --port 0 --port-file "$WORK/port" --db "$WORK/jobs.db" --workers 2)
 [ "$REAL" = 0 ] && ARGS+=(--fake-runner)
 "$BIN" "${ARGS[@]}" 2>"$WORK/daemon.log" &
 PID=$!
@@ -34,14 +38,47 @@ for _ in 1 2; do
     | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')")
 done
 sleep 1
-"$WORK/load_client" "$PORT" "$CLIENTS" "$DURATION" "/api/v1/jobs/${IDS[0]}" "/api/v1/jobs/${IDS[1]}" \
+busy_ticks() { awk '/^cpu /{print $2 + $3 + $4 + $7 + $8 + $9}' /proc/stat; }  # USER_HZ ticks
+proc_ticks() { awk '{print $14 + $15}' "/proc/$1/stat"; }
+LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
+B0="$(busy_ticks)"
+D0="$(proc_ticks "$PID")"
+/usr/bin/env time -f '%U %S' -o "$WORK/client_time" \
+  "$WORK/load_client" "$PORT" "$CLIENTS" "$DURATION" "/api/v1/jobs/${IDS[0]}" "/api/v1/jobs/${IDS[1]}" \
   > "$WORK/result.json" || true
+B1="$(busy_ticks)"
+D1="$(proc_ticks "$PID")"
+curl -fsS "http://127.0.0.1:$PORT/metrics" > "$WORK/metrics.txt" || true
 STATES="$(for id in "${IDS[@]}"; do curl -fsS "http://127.0.0.1:$PORT/api/v1/jobs/$id" \
   | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'; done | paste -sd, -)"
-python3 - "$WORK/result.json" "$STATES" "$REAL" "$(git -C "$ROOT" rev-parse --short=12 HEAD 2>/dev/null || echo unknown)" <<'PY'
+python3 - "$WORK/result.json" "$STATES" "$REAL" "$(git -C "$ROOT" rev-parse --short=12 HEAD 2>/dev/null || echo unknown)" \
+  "$WORK/metrics.txt" "$LOAD_BEFORE" "$B0 $B1 $D0 $D1" "$WORK/client_time" "$DURATION" "$LOG_LEVEL" <<'PY'
 import json, sys, platform, os
 r = json.load(open(sys.argv[1]))
 r.update({"job_states_after": sys.argv[2], "runner": "solver" if sys.argv[3] == "1" else "fake",
-          "machine": f"{platform.node()} {platform.machine()} {os.cpu_count()} cpus", "commit": sys.argv[4]})
+          "machine": f"{platform.node()} {platform.machine()} {os.cpu_count()} cpus", "commit": sys.argv[4],
+          "log_level": sys.argv[10], "load_avg_before": sys.argv[6]})
+# Daemon-side latency: cumulative histogram buckets (seconds) from /metrics.
+buckets = {}
+for line in open(sys.argv[5]):
+    if line.startswith("colonsim_http_request_duration_seconds_bucket"):
+        le = line.split('le="')[1].split('"')[0]
+        buckets[le] = int(line.split()[-1])
+total = buckets.get("+Inf", 0)
+if total:
+    r["daemon_fraction_within_ms"] = {f"{float(le) * 1e3:g}": round(n / total, 5)
+                                      for le, n in buckets.items() if le != "+Inf"}
+    r["daemon_p99_bucket_ms"] = next((float(le) * 1e3 for le, n in buckets.items()
+                                      if le != "+Inf" and n >= 0.99 * total), None)
+# CPU, in cores, over the client's run: this daemon, the load client, everything else.
+b0, b1, d0, d1 = (int(x) for x in sys.argv[7].split())
+hz, secs = os.sysconf("SC_CLK_TCK"), float(sys.argv[9])
+try:
+    client_s = sum(float(x) for x in open(sys.argv[8]).read().split()[-2:])
+except (OSError, ValueError):
+    client_s = 0.0
+daemon_s = (d1 - d0) / hz
+r["cpu_cores"] = {"daemon": round(daemon_s / secs, 2), "load_client": round(client_s / secs, 2),
+                  "others": round(max(0.0, (b1 - b0) / hz - daemon_s - client_s) / secs, 2)}
 print(json.dumps(r))
 PY

@@ -2,12 +2,15 @@
 // "tube under sudden internal pressure" problem of ../shared/docs/benchmarks.md.
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <string>
 
 #include "colonsim/bench.hpp"
 #include "colonsim/integrator.hpp"
 #include "colonsim/shell.hpp"
+#include "core/tube_problem.hpp"
 
 namespace colonsim::bench {
 
@@ -17,11 +20,19 @@ constexpr double kPi = 3.14159265358979323846;
 
 struct TubeRun {
   int elements = 0;
-  double dt_s = 0, wall_s = 0, peak_radial_m = 0, peak_time_s = 0, mem_per_elem = 0;
+  double dt_s = 0, wall_s = 0, cpu_s = 0, peak_radial_m = 0, peak_time_s = 0, mem_per_elem = 0;
   long long steps = 0;
   bool ok = true;
   std::string error;
 };
+
+/// s, CPU time of this process (all threads): with 1 thread, a rate that other processes on a
+/// shared machine disturb much less than the wall time.
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 /// Inner diameter 50 mm, wall 2 mm (mid-surface radius 26 mm), length 200 mm, end rings fixed,
 /// MR3 he2019, 500 Pa from t = 0, undamped, no mass scaling. n_circ nodes per ring.
@@ -30,54 +41,43 @@ TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
   const double ring = std::sqrt(3.0) / 2.0 * 2.0 * kPi * R / n_circ;
   int n_ax = static_cast<int>(std::lround(L / ring));
   n_ax += n_ax % 2;  // a ring at mid-length
-  TriMesh mesh = make_cylinder_mesh(R, L, n_circ, n_ax);
-  Model model;
-  ShellParams p;  // he2019, 1040 kg/m^3, 2 mm
   TubeRun out;
-  auto sb = ShellBody::add_to(model, mesh, p);
-  if (!sb) {
+  auto tube = core::make_tube(
+      R, L, n_circ, n_ax, ShellParams{}, [](double) { return 500.0; }, core::TubeEnds::kFixed);
+  if (!tube) {
     out.ok = false;
-    out.error = sb.error().message;
+    out.error = tube.error().message;
     return out;
   }
-  std::vector<std::array<int, 3>> tri;
-  for (const auto& e : sb.value()->elements()) tri.push_back(e.n);
-  model.forces.push_back(
-      std::make_shared<PressureLoad>(tri, model.nodes.size(), [](double) { return 500.0; }));
-  for (const char* set : {"end0", "end1"})
-    for (int i : mesh.node_sets.at(set)) model.fixed_nodes.push_back(i);
+  Model& model = tube.value().model;
+  const auto& sb = tube.value().shell;
+  const auto& mid = tube.value().mid;
   IntegratorSettings s;
   s.threads = threads;
   s.damping_per_s = damping;
   Integrator it(model, s);
-  const auto& mid = mesh.node_sets.at("mid");
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = process_cpu_s();
   auto r = it.initialize();
   out.dt_s = it.dt();
   while (r && it.time() < t_end) {
     r = it.step();
-    double u = 0;
-    for (int i : mid)
-      u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
+    const double u = core::mean_radial_displacement(model.nodes, mid, R);
     if (u > out.peak_radial_m) {
       out.peak_radial_m = u;
       out.peak_time_s = it.time();
     }
   }
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.cpu_s = process_cpu_s() - c0;
   if (!r) {
     out.ok = false;
     out.error = r.error().code + ": " + r.error().message;
   }
   out.steps = it.steps();
-  out.elements = static_cast<int>(sb.value()->num_elements());
-  out.mem_per_elem = sb.value()->memory_bytes_per_element();
-  if (damping > 0) {  // static: the final value
-    double u = 0;
-    for (int i : mid)
-      u += (model.nodes.x[i].head<2>().norm() - R) / static_cast<double>(mid.size());
-    out.peak_radial_m = u;
-  }
+  out.elements = static_cast<int>(sb->num_elements());
+  out.mem_per_elem = sb->memory_bytes_per_element();
+  if (damping > 0) out.peak_radial_m = core::mean_radial_displacement(model.nodes, mid, R);
   return out;
 }
 
@@ -109,6 +109,9 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
     j["wall_s_2_threads"] = b.wall_s;
     j["element_updates_per_s_per_thread_1"] = rate1;
     j["element_updates_per_s_per_thread_2"] = rate2;
+    j["element_updates_per_cpu_s_1_thread"] = a.elements * static_cast<double>(a.steps) / a.cpu_s;
+    j["cpu_s_1_thread"] = a.cpu_s;
+    j["cpu_s_2_threads"] = b.cpu_s;
     j["speedup_2_threads"] = a.wall_s / b.wall_s;
     j["peak_radial_displacement_mm"] = a.peak_radial_m * 1e3;
     j["peak_time_ms"] = a.peak_time_s * 1e3;
@@ -130,6 +133,15 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
   out["shell_element_updates_per_s_per_thread"] = best_rate;
   out["speedup_2_threads"] = speedup;
   out["shell_memory_bytes_per_element"] = mem;
+  const char* wait = std::getenv("OMP_WAIT_POLICY");
+  out["omp_wait_policy"] = wait != nullptr ? wait : "(default)";
+  bool runs_ok = st.ok, identical = true;
+  for (const auto& j : tube) {
+    runs_ok = runs_ok && j.at("ok").get<bool>();
+    identical = identical && j.at("identical_1_vs_2_threads").get<bool>();
+  }
+  // The targets of issue 3, asserted here (never in tests): `colonsim bench` exits 1 if not ok.
+  out["shell_ok"] = runs_ok && identical && best_rate >= 5e6 && speedup >= 1.6;
   out["shell_targets"] = {{"element_updates_per_s_per_thread_min", 5e6},
                           {"element_updates_per_s_per_thread_passed", best_rate >= 5e6},
                           {"speedup_2_threads_min", 1.6},

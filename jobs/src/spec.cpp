@@ -14,6 +14,7 @@ using nlohmann::json;
 
 constexpr double kMm = 1e-3;  // m per mm
 constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kMassScalingDtPerM = 2e-5 / 8e-3;  // s per m of element size
 
 /// Collects errors while reading one JSON object.
 class Reader {
@@ -202,7 +203,7 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
   }
   Reader top(body, "", e);
   top.reject_unknown({"scope", "beta_deg", "material", "mesh", "colon", "motion", "release_time_s",
-                      "end_time_s", "contact", "output"});
+                      "end_time_s", "contact", "numerics", "output"});
   if (body.contains("scope"))
     parse_scope(body.at("scope"), s.scope, e);
   else
@@ -287,6 +288,39 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
       cr.number("friction", 0.0, 2.0, 1.0, s.contact.friction);
     }
   }
+  if (body.contains("numerics")) {
+    const json& c = body.at("numerics");
+    if (!c.is_object()) {
+      e.push_back({"/numerics", "must be an object"});
+    } else {
+      NumericsSpec& n = s.numerics;
+      Reader nr(c, "/numerics", e);
+      nr.reject_unknown({"rod_segment_mm", "tip_inside_mm", "contact_stiffness_scale",
+                         "contact_damping_ratio", "contact_skin_mm", "colon_damping_per_s",
+                         "scope_damping_per_s", "scope_relative_damping_per_s", "bending_scale",
+                         "dt_safety", "mass_scaling_dt_s"});
+      if (nr.number("rod_segment_mm", 0.0, 20.0, kMm, n.rod_segment_m) && n.rod_segment_m > 0.0 &&
+          n.rod_segment_m < 1.0 * kMm)
+        nr.error("rod_segment_mm", "must be 0 (automatic) or between 1 and 20");
+      nr.number("tip_inside_mm", 0.0, 100.0, kMm, n.tip_inside_m);
+      nr.number("contact_stiffness_scale", 0.1, 1e4, 1.0, n.contact_stiffness_scale);
+      nr.number("contact_damping_ratio", 0.0, 1.0, 1.0, n.contact_damping_ratio);
+      nr.number("contact_skin_mm", 0.5, 20.0, kMm, n.contact_margin_m);
+      nr.number("colon_damping_per_s", 0.0, 1e4, 1.0, n.colon_damping_per_s);
+      nr.number("scope_damping_per_s", 0.0, 1e4, 1.0, n.scope_damping_per_s);
+      nr.number("scope_relative_damping_per_s", 0.0, 1e4, 1.0, n.scope_relative_damping_per_s);
+      nr.number("bending_scale", 0.01, 100.0, 1.0, n.bending_scale);
+      nr.number("dt_safety", 0.05, 1.0, 1.0, n.dt_safety);
+      nr.number("mass_scaling_dt_s", 0.0, 1e-3, 1.0, n.mass_scaling_dt_s);
+    }
+  }
+  // Mass-scaling floor proportional to the element size unless given: 2e-5 s at 8 mm (coarse),
+  // 1.25e-5 s at 5 mm (default). The penalty frequency on a wall node grows as 1/sqrt(h) and
+  // the shell's bending frequency as 1/h, so a fixed floor adds ever more mass on finer meshes
+  // (docs/reproduction.md, "Mesh").
+  if (!(body.contains("numerics") && body.at("numerics").is_object() &&
+        body.at("numerics").contains("mass_scaling_dt_s")))
+    s.numerics.mass_scaling_dt_s = kMassScalingDtPerM * s.mesh.element_size_m;
   if (body.contains("output")) {
     const json& o = body.at("output");
     if (!o.is_object()) {
@@ -397,6 +431,18 @@ nlohmann::json spec_to_json(const JobSpec& s) {
           {"release_time_s", s.release_time_s},
           {"end_time_s", s.end_time_s},
           {"contact", {{"friction", s.contact.friction}}},
+          {"numerics",
+           {{"rod_segment_mm", clean(s.numerics.rod_segment_m / kMm)},
+            {"tip_inside_mm", clean(s.numerics.tip_inside_m / kMm)},
+            {"contact_stiffness_scale", s.numerics.contact_stiffness_scale},
+            {"contact_damping_ratio", s.numerics.contact_damping_ratio},
+            {"contact_skin_mm", clean(s.numerics.contact_margin_m / kMm)},
+            {"colon_damping_per_s", s.numerics.colon_damping_per_s},
+            {"scope_damping_per_s", s.numerics.scope_damping_per_s},
+            {"scope_relative_damping_per_s", s.numerics.scope_relative_damping_per_s},
+            {"bending_scale", s.numerics.bending_scale},
+            {"dt_safety", s.numerics.dt_safety},
+            {"mass_scaling_dt_s", s.numerics.mass_scaling_dt_s}}},
           {"output",
            {{"sample_interval_s", s.output.sample_interval_s},
             {"frame_interval_s", s.output.frame_interval_s},

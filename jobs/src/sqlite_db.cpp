@@ -107,6 +107,7 @@ Tx::~Tx() {
     } catch (...) {  // NOLINT(bugprone-empty-catch): nothing more to do in a destructor
     }
   }
+  db_.generation_.fetch_add(1, std::memory_order_acq_rel);
 }
 
 void Tx::commit() {

@@ -1,5 +1,6 @@
 #pragma once
 // Thin RAII over sqlite3: cached prepared statements, typed binds and columns, transactions.
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -59,13 +60,20 @@ class Db {
   void exec_script(const char* sql);
   [[nodiscard]] sqlite3* handle() const { return h_; }
   [[noreturn]] void fail(const std::string& what) const;
+  /// Count of write transactions ended (committed or rolled back) through Tx on this handle.
+  [[nodiscard]] std::uint64_t generation() const {
+    return generation_.load(std::memory_order_acquire);
+  }
 
  private:
+  friend class Tx;
   sqlite3* h_ = nullptr;
+  std::atomic<std::uint64_t> generation_{0};
   std::unordered_map<const char*, sqlite3_stmt*> cache_;
 };
 
-/// BEGIN IMMEDIATE ... COMMIT; rolls back unless committed.
+/// BEGIN IMMEDIATE ... COMMIT; rolls back unless committed. Bumps Db::generation() when it ends,
+/// after the commit (or rollback), so a reader that saw the old value read before it.
 class Tx {
  public:
   explicit Tx(Db& db);

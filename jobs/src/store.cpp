@@ -434,15 +434,29 @@ class SqliteStore final : public Store {
       auto s = r->prepare("SELECT id, request, reference, created_at FROM studies WHERE id = ?1");
       s.bind(1, id);
       if (!s.step()) return std::nullopt;
-      out.id = s.i64(0);
-      out.request = json::parse(s.text(1), nullptr, false);
-      out.reference = s.text(2);
-      out.created_at = s.f64(3);
+      out = read_study(s);
     }
-    auto s = r->prepare("SELECT id FROM jobs WHERE study_id = ?1 ORDER BY id");
-    s.bind(1, id);
-    while (s.step()) out.job_ids.push_back(s.i64(0));
+    add_study_jobs(r.db(), out);
     return out;
+  }
+
+  StudyPage list_studies(int page_size, std::optional<JobId> before) override {
+    page_size = std::clamp(page_size, 1, 1000);
+    auto r = reader();
+    StudyPage page;
+    {
+      auto s = r->prepare(
+          "SELECT id, request, reference, created_at FROM studies WHERE id < ?1 ORDER BY id DESC "
+          "LIMIT ?2");
+      s.bind(1, before.value_or(INT64_MAX)).bind(2, page_size + 1);
+      while (s.step()) page.studies.push_back(read_study(s));
+    }
+    if (static_cast<int>(page.studies.size()) > page_size) {
+      page.studies.pop_back();
+      page.next_before = page.studies.back().id;
+    }
+    for (auto& st : page.studies) add_study_jobs(r.db(), st);
+    return page;
   }
 
   StoreStats stats() override {
@@ -479,6 +493,8 @@ class SqliteStore final : public Store {
     return s.step() ? s.i64(0) : 0;
   }
 
+  [[nodiscard]] std::uint64_t generation() const override { return writer_.generation(); }
+
   std::string integrity_check() override {
     auto r = reader();
     auto s = r->prepare("PRAGMA integrity_check");
@@ -486,6 +502,10 @@ class SqliteStore final : public Store {
   }
 
  private:
+  /// Idle read connections kept. Above the number of threads that read at once (HTTP pool,
+  /// workers, housekeeping), so that a burst never opens and closes connections per request.
+  static constexpr std::size_t kReadPoolMax = 256;
+
   /// A pooled read connection, returned to the pool on destruction.
   class ReadHandle {
    public:
@@ -494,9 +514,10 @@ class SqliteStore final : public Store {
     ReadHandle& operator=(const ReadHandle&) = delete;
     ~ReadHandle() {
       std::lock_guard lock(st_.pool_mu_);
-      if (st_.pool_.size() < 16) st_.pool_.push_back(std::move(db_));
+      if (st_.pool_.size() < kReadPoolMax) st_.pool_.push_back(std::move(db_));
     }
     Db* operator->() { return db_.get(); }
+    Db& db() { return *db_; }
 
    private:
     SqliteStore& st_;
@@ -515,6 +536,21 @@ class SqliteStore final : public Store {
     auto db = std::make_unique<Db>(path_);
     db->exec_script("PRAGMA query_only=ON;");
     return ReadHandle(*this, std::move(db));
+  }
+
+  static StudyRecord read_study(const Stmt& s) {
+    StudyRecord out;
+    out.id = s.i64(0);
+    out.request = json::parse(s.text(1), nullptr, false);
+    out.reference = s.text(2);
+    out.created_at = s.f64(3);
+    return out;
+  }
+
+  static void add_study_jobs(Db& db, StudyRecord& st) {
+    auto s = db.prepare("SELECT id FROM jobs WHERE study_id = ?1 ORDER BY id");
+    s.bind(1, st.id);
+    while (s.step()) st.job_ids.push_back(s.i64(0));
   }
 
   static double finite_or(double v, double fallback) { return std::isfinite(v) ? v : fallback; }
@@ -733,6 +769,10 @@ json summary_to_json(const RunSummary& s) {
           {"peak_wall_stretch", s.peak_wall_stretch},
           {"max_kinetic_internal_ratio", s.max_kinetic_internal_ratio},
           {"fraction_time_ratio_below_10pct", s.fraction_time_ratio_below_10pct},
+          {"max_deformational_ratio", s.max_deformational_ratio},
+          {"fraction_time_deformational_ratio_below_10pct",
+           s.fraction_time_deformational_ratio_below_10pct},
+          {"fraction_time_colon_ratio_below_10pct", s.fraction_time_colon_ratio_below_10pct},
           {"energy_balance_error", s.energy_balance_error},
           {"max_penetration_mm", s.max_penetration_m * kMm},
           {"added_mass_kg", s.added_mass_kg},
@@ -758,6 +798,7 @@ json samples_to_columns(const std::vector<Sample>& samples) {
   col(e, "colon_kinetic_j", [](const Sample& s) { return s.colon_kinetic_j; });
   col(e, "colon_internal_j", [](const Sample& s) { return s.colon_internal_j; });
   col(e, "scope_kinetic_j", [](const Sample& s) { return s.scope_kinetic_j; });
+  col(e, "scope_kinetic_relative_j", [](const Sample& s) { return s.scope_kinetic_relative_j; });
   col(e, "scope_internal_j", [](const Sample& s) { return s.scope_internal_j; });
   col(e, "contact_j", [](const Sample& s) { return s.contact_j; });
   col(e, "damping_j", [](const Sample& s) { return s.damping_j; });

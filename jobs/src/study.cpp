@@ -17,8 +17,9 @@ const std::map<int, std::map<std::string, double>> kPaperDifferenceMm = {
     {30, {{"UTC", -16.7}, {"PDC", 1.2}}},
     {45, {{"UTC", -48.5}, {"PDC", -10.8}}}};
 
-const std::set<std::string> kShared = {"material",       "mesh",       "colon",   "motion",
-                                       "release_time_s", "end_time_s", "contact", "output"};
+const std::set<std::string> kShared = {"material", "mesh",           "colon",
+                                       "motion",   "release_time_s", "end_time_s",
+                                       "contact",  "numerics",       "output"};
 
 }  // namespace
 

@@ -1,13 +1,17 @@
 // HTTP layer. This TU includes httplib.h: never include Eigen/Ceres (or colonsim/mesh.hpp) here.
 #include "api.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <mutex>
+#include <regex>
 #include <thread>
+#include <unordered_map>
 
 #include <sys/socket.h>
 
@@ -155,6 +159,35 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
   return diff == 0 && !b.empty();
 }
 
+/// Bodies of GET /jobs/{id}, each valid while Store::generation() equals the value read before
+/// the store read it came from: a hit is byte-for-byte what a fresh read would give.
+class JobBodyCache {
+ public:
+  using Body = std::shared_ptr<const std::string>;
+  Body find(JobId id, std::uint64_t generation) {
+    std::lock_guard lock(mu_);
+    const auto it = map_.find(id);
+    if (it == map_.end() || it->second.generation != generation) return nullptr;
+    return it->second.body;
+  }
+  void put(JobId id, std::uint64_t generation, Body body) {
+    std::lock_guard lock(mu_);
+    if (map_.size() >= kMaxEntries && !map_.contains(id)) map_.clear();
+    auto& e = map_[id];
+    if (e.body && e.generation > generation) return;  // keep the newer one
+    e = {generation, std::move(body)};
+  }
+
+ private:
+  static constexpr std::size_t kMaxEntries = 1024;
+  struct Entry {
+    std::uint64_t generation = 0;
+    Body body;
+  };
+  std::mutex mu_;
+  std::unordered_map<JobId, Entry> map_;
+};
+
 }  // namespace
 
 struct ApiServer::Impl {
@@ -166,6 +199,35 @@ struct ApiServer::Impl {
   std::atomic<int> sse_open{0};
   socket_t listen_fd = INVALID_SOCKET;
   const Clock::time_point started = Clock::now();
+  JobBodyCache job_cache;
+
+  /// Methods served per route pattern: a known path asked with another method gets 405 + Allow.
+  struct Route {
+    std::string pattern;
+    std::regex re;
+    bool get = false, post = false;
+  };
+  std::vector<Route> routes;
+
+  void note_route(const std::string& pattern, bool get, bool post) {
+    auto it = std::find_if(routes.begin(), routes.end(),
+                           [&](const Route& r) { return r.pattern == pattern; });
+    if (it == routes.end())
+      it = routes.insert(routes.end(), Route{pattern, std::regex(pattern), false, false});
+    it->get = it->get || get;
+    it->post = it->post || post;
+  }
+
+  /// The Allow header value for `path`; "" when no route matches it.
+  std::string allowed_methods(const std::string& path) const {
+    for (const auto& r : routes) {
+      if (!std::regex_match(path, r.re)) continue;
+      // httplib answers HEAD with the GET handler.
+      return std::string(r.get ? "GET, HEAD" : "") + (r.get && r.post ? ", " : "") +
+             (r.post ? "POST" : "");
+    }
+    return "";
+  }
 
   // Metrics: requests by status, latency histogram.
   std::mutex metrics_mu;
@@ -194,7 +256,8 @@ struct ApiServer::Impl {
     http.set_read_timeout(cfg.io_timeout_s, 0);
     http.set_write_timeout(cfg.io_timeout_s, 0);
     http.set_keep_alive_timeout(cfg.keep_alive_s);
-    http.set_keep_alive_max_count(100);
+    http.set_keep_alive_max_count(
+        static_cast<std::size_t>(std::max(1, cfg.keep_alive_max_requests)));
 
     http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       t_request_start = Clock::now();
@@ -216,11 +279,16 @@ struct ApiServer::Impl {
       return httplib::Server::HandlerResponse::Unhandled;
     });
 
-    http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    http.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
       if (!res.body.empty()) return;
       std::string detail;
       switch (res.status) {
         case 404:
+          if (const std::string allow = allowed_methods(req.path); !allow.empty()) {
+            res.set_header("Allow", allow);
+            return problem(res, 405,
+                           req.method + " is not allowed on " + req.path + " (" + allow + ")");
+          }
           detail = "no resource at " + req.path;
           break;
         case 413:
@@ -287,11 +355,13 @@ struct ApiServer::Impl {
     }
 
     auto get = [this](const std::string& pattern, auto fn) {
+      note_route(pattern, true, false);
       http.Get(pattern, [this, fn](const httplib::Request& req, httplib::Response& res) {
         fn(this, req, res);
       });
     };
     auto post = [this](const std::string& pattern, auto fn) {
+      note_route(pattern, false, true);
       http.Post(pattern, [this, fn](const httplib::Request& req, httplib::Response& res) {
         fn(this, req, res);
       });
@@ -321,6 +391,7 @@ struct ApiServer::Impl {
     get(R"(/api/v1/jobs/([^/]+)/frames)",
         [](Impl* s, const auto& q, auto& r) { s->job_frames(q, r); });
     post("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->submit_study(q, r); });
+    get("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->list_studies(q, r); });
     get(R"(/api/v1/studies/([^/]+))",
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, false); });
     get(R"(/api/v1/studies/([^/]+)/table)",
@@ -472,18 +543,8 @@ struct ApiServer::Impl {
                              "must be queued, running, succeeded, failed or cancelled");
     }
     int page_size = 20;
-    if (req.has_param("page_size")) {
-      const auto v = parse_id(req.get_param_value("page_size"));
-      if (!v || *v < 1 || *v > 100)
-        return param_problem(res, "page_size", "must be an integer from 1 to 100");
-      page_size = static_cast<int>(*v);
-    }
     std::optional<JobId> before;
-    if (req.has_param("page_token") && !req.get_param_value("page_token").empty()) {
-      before = parse_id(req.get_param_value("page_token"));
-      if (!before)
-        return param_problem(res, "page_token", "must be a next_page_token from an earlier page");
-    }
+    if (!page_params(req, res, page_size, before)) return;
     const auto page = store.list(state, page_size, before);
     json items = json::array();
     for (const auto& r : page.jobs) items.push_back(job_resource(r));
@@ -492,8 +553,44 @@ struct ApiServer::Impl {
                      page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}});
   }
 
+  /// page_size (1..100) and page_token query parameters; false after a 400 problem.
+  static bool page_params(const httplib::Request& req, httplib::Response& res, int& page_size,
+                          std::optional<JobId>& before) {
+    if (req.has_param("page_size")) {
+      const auto v = parse_id(req.get_param_value("page_size"));
+      if (!v || *v < 1 || *v > 100) {
+        param_problem(res, "page_size", "must be an integer from 1 to 100");
+        return false;
+      }
+      page_size = static_cast<int>(*v);
+    }
+    if (req.has_param("page_token") && !req.get_param_value("page_token").empty()) {
+      before = parse_id(req.get_param_value("page_token"));
+      if (!before) {
+        param_problem(res, "page_token", "must be a next_page_token from an earlier page");
+        return false;
+      }
+    }
+    return true;
+  }
+
   void get_job(const httplib::Request& req, httplib::Response& res) {
-    if (auto rec = path_job(req, res)) send_json(res, job_resource(*rec));
+    const std::uint64_t generation = store.generation();  // before the read (JobBodyCache)
+    const auto id = parse_id(req.matches.size() > 1 ? req.matches[1].str() : "");
+    if (id) {
+      if (const auto body = job_cache.find(*id, generation)) {
+        res.status = 200;
+        res.set_content(*body, kJson);
+        return;
+      }
+    }
+    const auto rec = path_job(req, res);
+    if (!rec) return;
+    auto body = std::make_shared<const std::string>(
+        job_resource(*rec).dump(-1, ' ', false, json::error_handler_t::replace));
+    res.status = 200;
+    res.set_content(*body, kJson);
+    job_cache.put(rec->id, generation, std::move(body));
   }
 
   void cancel_job(const httplib::Request& req, httplib::Response& res) {
@@ -749,6 +846,19 @@ struct ApiServer::Impl {
     json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));
     res.set_header("Location", "/api/v1/studies/" + std::to_string(sid));
     send_json(res, out, 202);
+  }
+
+  void list_studies(const httplib::Request& req, httplib::Response& res) {
+    int page_size = 20;
+    std::optional<JobId> before;
+    if (!page_params(req, res, page_size, before)) return;
+    const auto page = store.list_studies(page_size, before);
+    json items = json::array();
+    for (const auto& st : page.studies)
+      items.push_back(jobs::study_status(st, jobs::load_study_jobs(store, st)));
+    send_json(res, {{"studies", items},
+                    {"next_page_token",
+                     page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}});
   }
 
   void get_study(const httplib::Request& req, httplib::Response& res, bool table) {

@@ -18,11 +18,15 @@ struct ApiConfig {
   std::size_t payload_max_bytes = 8u << 20;  ///< larger bodies get 413
   int io_timeout_s = 5;                      ///< s, read and write timeouts
   int keep_alive_s = 1;                      ///< s, idle keep-alive
-  std::string token;                         ///< bearer token; "" disables the check
-  std::string static_dir;                    ///< dashboard files served at /; "" for none
-  std::string cors_origin;                   ///< Access-Control-Allow-Origin; "" means CORS off
-  int max_attempts = 3;                      ///< per job
-  double sse_poll_s = 0.2;                   ///< s, how often a stream looks for changes
+  /// Requests per keep-alive connection before the server closes it. A pool thread serves one
+  /// connection for its lifetime, so this bounds how long a busy client holds a thread when
+  /// connections outnumber threads; each close costs the client a reconnect.
+  int keep_alive_max_requests = 100;
+  std::string token;        ///< bearer token; "" disables the check
+  std::string static_dir;   ///< dashboard files served at /; "" for none
+  std::string cors_origin;  ///< Access-Control-Allow-Origin; "" means CORS off
+  int max_attempts = 3;     ///< per job
+  double sse_poll_s = 0.2;  ///< s, how often a stream looks for changes
   std::string executor_name = "local";
 };
 

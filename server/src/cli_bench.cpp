@@ -33,8 +33,15 @@ void add_bench(CLI::App& app, Action& action) {
         m.run(opt, out);
       }
       out["peak_rss_bytes"] = bench::peak_rss_bytes();
+      // A module asserts its targets in "<module>_ok"; any false one fails the run.
+      bool ok = true;
+      for (const auto& [key, value] : out.items())
+        if (key.size() > 3 && key.ends_with("_ok") && value.is_boolean())
+          ok = ok && value.get<bool>();
+      out["ok"] = ok;
       std::cout << out.dump(*json ? 2 : 2) << "\n";
-      return kExitOk;
+      if (!ok) spdlog::warn("bench: a target was not met (see the *_ok keys)");
+      return ok ? kExitOk : kExitFailure;
     };
   });
 }

@@ -16,6 +16,7 @@
 #include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/run.hpp"
+#include "colonsim/vtk.hpp"
 
 namespace colonsim::cli {
 
@@ -63,43 +64,42 @@ class CollectingObserver : public RunObserver {
 
 namespace {
 
-void write_vtk(const std::filesystem::path& dir, const MeshInfo& mesh,
+/// DIR/vtk/colon_NNNN.vtu (triangles: displacement per node; max/min in-plane stretch and
+/// principal Cauchy stresses per element, of the spec's MR3 wall law without calibration
+/// effects), DIR/vtk/scope_NNNN.vtu (lines: displacement) and the series colon.pvd, scope.pvd.
+bool write_vtk(const std::filesystem::path& dir, const JobSpec& spec, const MeshInfo& mesh,
                const std::vector<Frame>& frames) {
-  // Legacy-free VTK XML: one .vtu per frame (colon triangles + scope lines) and a .pvd series.
-  std::filesystem::create_directories(dir / "vtk");
-  std::ofstream pvd(dir / "vtk" / "series.pvd");
-  pvd << "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";
-  const size_t nc = mesh.colon_nodes_m.size() / 3, ns = mesh.scope_nodes_m.size() / 3;
-  const size_t nt = mesh.colon_triangles.size() / 3, nl = mesh.scope_segments.size() / 2;
-  for (size_t f = 0; f < frames.size(); ++f) {
-    const std::string name = "frame_" + std::to_string(f) + ".vtu";
-    std::ofstream o(dir / "vtk" / name);
-    o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\">\n"
-      << "<UnstructuredGrid><Piece NumberOfPoints=\"" << nc + ns << "\" NumberOfCells=\"" << nt + nl
-      << "\">\n<PointData Vectors=\"displacement\"><DataArray type=\"Float64\" "
-         "Name=\"displacement\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-    for (size_t i = 0; i < 3 * nc; ++i)
-      o << frames[f].colon_nodes_m[i] - mesh.colon_nodes_m[i] << ' ';
-    for (size_t i = 0; i < 3 * ns; ++i)
-      o << frames[f].scope_nodes_m[i] - mesh.scope_nodes_m[i] << ' ';
-    o << "\n</DataArray></PointData>\n<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" "
-         "format=\"ascii\">\n";
-    for (double v : frames[f].colon_nodes_m) o << v << ' ';
-    for (double v : frames[f].scope_nodes_m) o << v << ' ';
-    o << "\n</DataArray></Points>\n<Cells><DataArray type=\"Int64\" Name=\"connectivity\" "
-         "format=\"ascii\">\n";
-    for (int v : mesh.colon_triangles) o << v << ' ';
-    for (int v : mesh.scope_segments) o << v + static_cast<int>(nc) << ' ';
-    o << "\n</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
-    for (size_t c = 1; c <= nt; ++c) o << 3 * c << ' ';
-    for (size_t c = 1; c <= nl; ++c) o << 3 * nt + 2 * c << ' ';
-    o << "\n</DataArray><DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
-    for (size_t c = 0; c < nt; ++c) o << "5 ";
-    for (size_t c = 0; c < nl; ++c) o << "3 ";
-    o << "\n</DataArray></Cells>\n</Piece></UnstructuredGrid>\n</VTKFile>\n";
-    pvd << "<DataSet timestep=\"" << frames[f].t_s << "\" file=\"" << name << "\"/>\n";
+  ShellParams sp;
+  sp.material = MooneyRivlin3{spec.material.c10_pa, spec.material.c01_pa, spec.material.c11_pa};
+  sp.density_kg_m3 = spec.material.density_kg_m3;
+  sp.thickness_m = spec.colon.wall_thickness_m;
+  sp.body_name = "colon";
+  auto colon = ShellVtkSeries::create(mesh.colon_nodes_m, mesh.colon_triangles, sp);
+  if (!colon) {
+    spdlog::error("vtk: {}", colon.error().message);
+    return false;
   }
-  pvd << "</Collection>\n</VTKFile>\n";
+  const auto vdir = dir / "vtk";
+  std::filesystem::create_directories(vdir);
+  std::vector<std::pair<double, std::string>> cs, ss;
+  bool ok = true;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    char num[24];
+    std::snprintf(num, sizeof num, "%04zu", f);
+    const std::string cname = std::string("colon_") + num + ".vtu";
+    std::ofstream(vdir / cname) << colon.value().frame(frames[f].colon_nodes_m);
+    cs.emplace_back(frames[f].t_s, cname);
+    if (!mesh.scope_segments.empty()) {
+      const std::string sname = std::string("scope_") + num + ".vtu";
+      std::ofstream(vdir / sname) << vtu_line_frame(mesh.scope_nodes_m, frames[f].scope_nodes_m,
+                                                    mesh.scope_segments);
+      ss.emplace_back(frames[f].t_s, sname);
+    }
+  }
+  std::ofstream(vdir / "colon.pvd") << pvd_collection(cs);
+  if (!ss.empty()) std::ofstream(vdir / "scope.pvd") << pvd_collection(ss);
+  for (const auto& [t, name] : cs) ok = ok && std::filesystem::exists(vdir / name);
+  return ok && std::filesystem::exists(vdir / "colon.pvd");
 }
 
 }  // namespace
@@ -185,7 +185,10 @@ void add_run(CLI::App& app, Action& action) {
         spdlog::error("run failed: {}: {}", res.error().code, res.error().message);
         return kExitFailure;
       }
-      if (spec.output.vtk) write_vtk(*out, obs.mesh, obs.frames);
+      if (spec.output.vtk && !write_vtk(*out, spec, obs.mesh, obs.frames)) {
+        spdlog::error("cannot write VTK output to {}/vtk", *out);
+        return kExitFailure;
+      }
       const auto& s = res.value();
       spdlog::info(
           "run: final deformation {:.2f} mm, peak insertion force {:.3f} N, {} steps, {:.1f} s",

@@ -9,6 +9,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include <spdlog/async.h>
 #include <spdlog/spdlog.h>
 
 #include "api.hpp"
@@ -54,6 +55,37 @@ std::string read_token(const std::string& file, std::string& error) {
   return tok;
 }
 
+/// Replaces the default logger by an asynchronous one on the same sinks (same pattern and level)
+/// for the daemon's lifetime: request threads only queue the access-log line, one thread writes
+/// it, so no request waits on another's write to stderr. Warnings and errors are flushed at once.
+class AsyncLogging {
+ public:
+  AsyncLogging()
+      : sync_(spdlog::default_logger()),
+        pool_(std::make_shared<spdlog::details::thread_pool>(kQueueItems, 1)) {
+    async_ = std::make_shared<spdlog::async_logger>(sync_->name(), sync_->sinks().begin(),
+                                                    sync_->sinks().end(), pool_,
+                                                    spdlog::async_overflow_policy::block);
+    async_->set_level(sync_->level());
+    async_->flush_on(spdlog::level::warn);
+    spdlog::set_default_logger(async_);
+  }
+  AsyncLogging(const AsyncLogging&) = delete;
+  AsyncLogging& operator=(const AsyncLogging&) = delete;
+  /// Call when no other thread logs any more.
+  ~AsyncLogging() {
+    spdlog::set_default_logger(sync_);
+    async_.reset();
+    pool_.reset();  // writes what is queued, then joins the writer thread
+  }
+
+ private:
+  static constexpr std::size_t kQueueItems = 8192;
+  std::shared_ptr<spdlog::logger> sync_;
+  std::shared_ptr<spdlog::details::thread_pool> pool_;
+  std::shared_ptr<spdlog::async_logger> async_;
+};
+
 int serve(ServeOptions o) {
   if (!o.token_file.empty()) {
     std::string err;
@@ -94,6 +126,7 @@ int serve(ServeOptions o) {
   sigaddset(&sigs, SIGINT);
   sigaddset(&sigs, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+  const AsyncLogging async_logging;  // after the mask: its writer thread never takes a signal
 
   std::unique_ptr<jobs::Store> store;
   try {
@@ -201,6 +234,10 @@ void add_serve(CLI::App& app, Action& action) {
                   "Allow this origin (CORS is off without it)");
   cmd->add_option("--http-threads", o->api.http_threads, "HTTP thread pool size")
       ->check(CLI::Range(2, 1024))
+      ->capture_default_str();
+  cmd->add_option("--keep-alive-max-requests", o->api.keep_alive_max_requests,
+                  "Requests per keep-alive connection before the server closes it")
+      ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
   cmd->add_option("--sse-max", o->api.sse_max, "Open SSE streams at most")
       ->check(CLI::Range(1, 1024))

@@ -1,5 +1,6 @@
 // `colonsim study he2019 [--mesh coarse|default|fine] --out DIR [--json]`: the paper's 3 scopes
 // × 3 droop angles (He, Bai & Zhou 2019, Table I), run two at a time, printed beside the paper.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -14,6 +15,7 @@
 
 #include "cli.hpp"
 #include "cli_run_common.hpp"
+#include "colonsim/jobs/calibration_io.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/run.hpp"
 
@@ -56,6 +58,11 @@ void add_study(CLI::App& app, Action& action) {
   auto json = std::make_shared<bool>(false);
   auto workers = std::make_shared<int>(2);
   auto end_time = std::make_shared<double>(0.0);
+  auto mfile = std::make_shared<std::string>();  // --material
+  auto patch = std::make_shared<std::string>();
+  auto betas = std::make_shared<std::vector<double>>(std::vector<double>{0.0, 30.0, 45.0});
+  auto scopes =
+      std::make_shared<std::vector<std::string>>(std::vector<std::string>{"UTC", "PDC", "SDC"});
   cmd->add_option("preset", *preset, "Study preset")->required()->check(CLI::IsMember({"he2019"}));
   cmd->add_option("--mesh", *mesh, "Mesh preset")
       ->check(CLI::IsMember({"coarse", "default", "fine"}));
@@ -63,12 +70,41 @@ void add_study(CLI::App& app, Action& action) {
   cmd->add_flag("--json", *json, "Print the table as JSON (GET /studies/{id}/table)");
   cmd->add_option("--workers", *workers, "Runs in parallel")->check(CLI::Range(1, 16));
   cmd->add_option("--end-time", *end_time, "Override end_time_s (s), for quick checks");
-  cmd->callback([&action, preset, mesh, out, json, workers, end_time] {
-    action = [preset, mesh, out, json, workers, end_time]() {
+  cmd->add_option("--material", *mfile,
+                  "Calibration report JSON (colonsim calibrate --json): run with its material");
+  cmd->add_option("--set", *patch,
+                  "JSON merge patch applied to every job body, e.g. "
+                  "'{\"colon\": {\"inner_diameter_mm\": 40}}' (sensitivity runs)");
+  cmd->add_option("--betas", *betas, "Subset of the droop angles 0 30 45 (deg)")
+      ->check(CLI::Range(0.0, 60.0));
+  cmd->add_option("--scopes", *scopes, "Subset of the scopes UTC PDC SDC")
+      ->check(CLI::IsMember({"UTC", "PDC", "SDC"}));
+  cmd->callback([&action, preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile] {
+    action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile]() {
       const auto wall0 = std::chrono::steady_clock::now();
+      std::optional<MaterialSpec> mat;  // --material: a calibration report's material (issue 7)
+      if (!mfile->empty()) {
+        std::ifstream in(*mfile);
+        const auto rep = nlohmann::json::parse(in, nullptr, false);
+        if (!rep.is_discarded()) mat = jobs::material_from_report(rep, "calibration:file");
+        if (!mat) {
+          std::fprintf(stderr, "--material %s: not a calibration report\n", mfile->c_str());
+          return kExitBadInput;
+        }
+      }
+      nlohmann::json merge = nlohmann::json::object();
+      if (!patch->empty()) {
+        std::string err;
+        auto j = jobs::parse_json_body(*patch, err);
+        if (!j || !j->is_object()) {
+          std::fprintf(stderr, "--set: %s\n", j ? "must be a JSON object" : err.c_str());
+          return kExitBadInput;
+        }
+        merge = *j;
+      }
       std::vector<Case> cases;
-      for (double b : {0.0, 30.0, 45.0})
-        for (const char* s : {"UTC", "PDC", "SDC"}) {
+      for (double b : *betas)
+        for (const std::string& s : *scopes) {
           Case c;
           c.scope = s;
           c.beta_deg = b;
@@ -86,11 +122,13 @@ void add_study(CLI::App& app, Action& action) {
                                  {"material", "he2019"},
                                  {"mesh", *mesh}};
           if (*end_time > 0.0) body["end_time_s"] = *end_time;
+          body.merge_patch(merge);
           auto parsed = jobs::parse_job_spec(body);
           if (!parsed.ok()) {
             c.result = Error{"invalid_model", parsed.errors.front().message};
             continue;
           }
+          if (mat) parsed.spec.material = *mat;
           c.spec_json = jobs::spec_to_json(parsed.spec);
           SampleObserver obs(&progress[i]);
           c.result = run(parsed.spec, obs);
@@ -132,6 +170,7 @@ void add_study(CLI::App& app, Action& action) {
       nlohmann::json rows = nlohmann::json::array();
       nlohmann::json runs = nlohmann::json::array();
       for (const PaperRow& pr : kPaper) {
+        if (std::find(betas->begin(), betas->end(), pr.beta_deg) == betas->end()) continue;
         nlohmann::json fin = nlohmann::json::object(), diff = nlohmann::json::object();
         double sdc = 0.0;
         bool ok = true;
@@ -145,7 +184,7 @@ void add_study(CLI::App& app, Action& action) {
           if (c.scope == "SDC") sdc = c.result.value().final_deformation_m * 1e3;
         }
         for (const char* s : {"UTC", "PDC"}) {
-          if (ok && fin.contains(s)) diff[s] = fin[s].get<double>() - sdc;
+          if (ok && fin.contains(s) && fin.contains("SDC")) diff[s] = fin[s].get<double>() - sdc;
         }
         all_ok = all_ok && ok;
         rows.push_back(
@@ -165,6 +204,7 @@ void add_study(CLI::App& app, Action& action) {
       nlohmann::json table = {{"reference", "SDC"}, {"rows", rows}};
       nlohmann::json full = table;
       full["mesh"] = *mesh;
+      full["set"] = merge;
       full["runs"] = runs;
       full["wall_time_s"] = wall;
       std::filesystem::create_directories(*out);

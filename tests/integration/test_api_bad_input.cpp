@@ -162,6 +162,28 @@ TEST_F(BadInput, UnknownJobOrStudyIdIs404) {
   EXPECT_TRUE(is_problem(j, 404));
 }
 
+TEST_F(BadInput, KnownPathWithAnotherMethodIs405WithAllow) {
+  auto cli = daemon_->client();
+  struct Case {
+    const char* method;
+    const char* path;
+    const char* allow;
+  };
+  for (const Case& c :
+       {Case{"GET", "/api/v1/jobs/1/cancel", "POST"}, Case{"DELETE", "/api/v1/jobs/1", "GET, HEAD"},
+        Case{"PUT", "/api/v1/jobs", "GET, HEAD, POST"},
+        Case{"POST", "/api/v1/studies/1/table", "GET, HEAD"}}) {
+    httplib::Request req;
+    req.method = c.method;
+    req.path = c.path;
+    auto r = cli.send(req);
+    ASSERT_TRUE(r) << c.method << " " << c.path;
+    EXPECT_EQ(r->status, 405) << c.method << " " << c.path;
+    EXPECT_EQ(r->get_header_value("Allow"), c.allow) << c.method << " " << c.path;
+    EXPECT_TRUE(is_problem(json::parse(r->body, nullptr, false), 405)) << r->body;
+  }
+}
+
 TEST_F(BadInput, BadQueryParametersAre400) {
   for (const char* p :
        {"/api/v1/jobs?page_size=0", "/api/v1/jobs?page_size=101", "/api/v1/jobs?page_size=x",

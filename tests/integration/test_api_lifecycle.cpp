@@ -189,6 +189,27 @@ TEST_F(Lifecycle, CancelStopsARunningJobAndAQueuedOneAtOnce) {
   EXPECT_EQ(daemon_->post("/api/v1/jobs/" + running + "/cancel", "").first, 202);
 }
 
+// GET /jobs/{id} answers from a cache while nothing was written (api.cpp, JobBodyCache): a poll
+// right after a change must show it.
+TEST_F(Lifecycle, PollRightAfterAChangeShowsIt) {
+  const std::string id = submit(kLongJob);
+  ASSERT_TRUE(daemon_->wait_state(id, "running"));
+  auto [s1, a] = daemon_->get("/api/v1/jobs/" + id);
+  auto [s2, b] = daemon_->get("/api/v1/jobs/" + id);
+  ASSERT_EQ(s1, 200);
+  ASSERT_EQ(s2, 200);
+  EXPECT_EQ(a["spec"], b["spec"]);
+  EXPECT_EQ(b["cancel_requested"], false);
+  ASSERT_EQ(daemon_->post("/api/v1/jobs/" + id + "/cancel", "").first, 202);
+  auto [s3, c] = daemon_->get("/api/v1/jobs/" + id);
+  ASSERT_EQ(s3, 200);
+  EXPECT_EQ(c["cancel_requested"], true) << c.dump();
+  const json done = daemon_->wait_terminal(id, 20);
+  EXPECT_EQ(done.value("state", ""), "cancelled");
+  auto [s4, d] = daemon_->get("/api/v1/jobs/" + id);
+  EXPECT_EQ(d, done);
+}
+
 TEST_F(Lifecycle, CancellingAFinishedJobIsAConflict) {
   const std::string id = submit(kShortJob);
   ASSERT_EQ(daemon_->wait_terminal(id).value("state", ""), "succeeded");
@@ -289,6 +310,37 @@ TEST_F(Lifecycle, CustomStudyValidatesAndReportsPointers) {
   ASSERT_EQ(s2, 202) << j2.dump();
   EXPECT_EQ(j2["job_ids"].size(), 2u);
   EXPECT_EQ(daemon_->get("/api/v1/studies/999999").first, 404);
+}
+
+TEST_F(Lifecycle, StudiesListNewestFirstInPages) {
+  std::vector<std::string> mine;
+  for (int i = 0; i < 3; ++i) {
+    auto [st, s] = daemon_->post("/api/v1/studies",
+                                 R"({"scopes": ["UTC"], "betas_deg": [10], "end_time_s": 0.1})");
+    ASSERT_EQ(st, 202) << s.dump();
+    mine.push_back(s["id"]);
+  }
+  std::vector<long> seen;
+  std::string token;
+  for (int page = 0; page < 100; ++page) {
+    auto [st, j] =
+        daemon_->get("/api/v1/studies?page_size=2" + (token.empty() ? "" : "&page_token=" + token));
+    ASSERT_EQ(st, 200) << j.dump();
+    EXPECT_LE(j["studies"].size(), 2u);
+    for (const auto& s : j["studies"]) {
+      seen.push_back(std::stol(s["id"].get<std::string>()));
+      EXPECT_TRUE(s.contains("state") && s.contains("progress") && s.contains("job_ids"));
+    }
+    if (j["next_page_token"].is_null()) break;
+    token = j["next_page_token"].get<std::string>();
+  }
+  for (std::size_t i = 1; i < seen.size(); ++i) EXPECT_LT(seen[i], seen[i - 1]);
+  ASSERT_GE(seen.size(), 3u);
+  EXPECT_EQ(seen[0], std::stol(mine[2]));  // newest first
+  EXPECT_EQ(seen[1], std::stol(mine[1]));
+  EXPECT_EQ(seen[2], std::stol(mine[0]));
+  EXPECT_EQ(daemon_->get("/api/v1/studies?page_size=0").first, 400);
+  EXPECT_EQ(daemon_->get("/api/v1/studies?page_token=x").first, 400);
 }
 
 TEST_F(Lifecycle, HealthVersionOpenApiAndMetricsAnswer) {

@@ -213,6 +213,33 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& opti
 Result<Fit> fit_model(const std::vector<TestData>& tests, const std::string& effect,
                       const Options& options, const CancelFn& cancel = {});
 
+/// A strip specimen in uniaxial tension for the FE-in-the-loop fit (the paper's method): a flat
+/// L x W x t strip of our shell element (membrane only, colonsim/shell.hpp), solved statically
+/// by Newton at each grip stretch, the stress being the grip reaction over W t. `clamped`: the
+/// grips also hold the lateral motion of the end edges, so the strip does not deform
+/// homogeneously (necking between the grips); otherwise the ends slide freely across and the
+/// strip is homogeneous (it then reproduces simulate()).
+struct StripSpecimen {
+  double length_m = 0.03;      ///< m, between the grips
+  double width_m = 0.01;       ///< m
+  double thickness_m = 0.002;  ///< m
+  int elements_along = 6;      ///< 1, rectangles along the length (2 triangles each)
+  int elements_across = 3;     ///< 1
+  bool clamped = true;
+};
+
+/// Nominal stress (Pa) of the strip of MR3 constants `model` at each grip stretch (any order;
+/// each solve continues from the nearest earlier one). The effect of `model` is ignored.
+/// Errors: "invalid_model" (bad strip, Newton failure).
+Result<std::vector<double>> strip_nominal_stress(const Model& model, const StripSpecimen& strip,
+                                                 const std::vector<double>& stretch);
+
+/// FE-in-the-loop fit of the MR3 base (C10, C01, C11; bounds, initial guess and multi-start as
+/// fit_model) to uniaxial tests of the strip: the residual runs the strip at every point.
+/// Errors: "invalid_model" (a test that is not uniaxial, bad data), "cancelled".
+Result<Fit> fit_model_fe(const std::vector<TestData>& tests, const StripSpecimen& strip,
+                         const Options& options, const CancelFn& cancel = {});
+
 /// The job-facing material set: MR3 constants and the material effect. Density keeps its
 /// default (a calibration does not measure it).
 MaterialSpec to_material_spec(const Model& material, const std::string& name);

@@ -124,8 +124,8 @@ class RodWallContact : public ForceContributor {
   std::vector<double> e_item_, pen_item_, fn_item_, k_item_;
   std::vector<std::array<long long, 2>> feature_;  ///< (rod feature, wall feature) per pair
   std::vector<std::array<double, 5>> w_item_;      ///< |weights| of the closest points per pair
-  std::vector<double> k_node_;                     ///< (n_nodes) N/m, Σ 2 k |w_i| over near pairs
-  std::vector<int> k_touched_;                     ///< nodes with k_node_ != 0
+  /// (pairs × 5) N/m, Gershgorin row sum 2 k |w_i| of the pair's penalty stiffness at its nodes
+  std::vector<std::array<double, 5>> k_slot_;
   double energy_ = 0.0, normal_force_ = 0.0, max_pen_ = 0.0;
   int active_ = 0;
   long long rebuilds_ = 0;

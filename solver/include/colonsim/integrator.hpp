@@ -21,9 +21,10 @@ struct IntegratorSettings {
   double dt_min_s = 1e-10;  ///< s, a stable step below this is Error{"dt_collapse"}
   /// s; > 0 adds nodal mass wherever the stable step would fall below it (mass scaling).
   double mass_scaling_dt_s = 0.0;
-  double damping_per_s = 0.0;  ///< 1/s, mass-proportional damping f = -a m v (0: undamped)
-  int threads = 1;             ///< OpenMP threads; results do not depend on it
-  std::size_t chunk = 512;     ///< items / nodes per work chunk (fixed, not thread-dependent)
+  double damping_per_s = 0.0;    ///< 1/s, mass-proportional damping f = -a m v (0: undamped)
+  int threads = 1;               ///< OpenMP threads; results do not depend on it
+  std::size_t chunk = 256;       ///< items per work chunk (fixed, not thread-dependent)
+  std::size_t node_chunk = 128;  ///< nodes per work chunk of the node loops (fixed)
 };
 
 /// Energy accounting at one instant (J). Balance: KE + U + U_contact + D - W_ext = E0.
@@ -79,7 +80,10 @@ class Integrator {
   double t_ = 0.0, dt_ = 0.0, dt_prev_ = 0.0, dt_stable_ = 0.0, added_mass_ = 0.0;
   long long steps_ = 0;
   bool initialized_ = false;
-  std::vector<Vec3> f_, fc_, fd_, fext_, fext_prev_, fdis_prev_, r_, r_prev_, v_prev_;
+  std::vector<Vec3> f_, fc_, fd_, fext_, fext_prev_, fdis_prev_, r_prev_;
+  std::vector<int> cons_off_, cons_op_;  ///< per-node constraint ops (CSR), see initialize()
+  std::vector<char> dir_active_;         ///< (n_direction_constraints) active this step
+  std::vector<Vec3> presc_v_;            ///< (n_prescribed) m/s, prescribed velocity this step
   std::vector<double> k_;
   std::vector<char> constrained_;
   std::vector<double> chunk_scratch_;

@@ -64,6 +64,29 @@ struct ContactSpec {
   double friction = 0.0;  ///< Coulomb coefficient, 1 (paper: frictionless)
 };
 
+/// Numerical settings of the scenario ([ours], docs/reproduction.md "Numerical settings").
+/// API: the "numerics" object of the job spec (lengths in mm there).
+struct NumericsSpec {
+  double rod_segment_m = 0.0;  ///< m; 0: clamp(0.75 h, 3 mm, 6 mm), h the element size
+  double tip_inside_m = 0.01;  ///< m, initial tip-node depth past the splenic entry
+  /// 1, Winkler-type penalty: per (segment, triangle) pair k = scale · E0 · l_seg · d / t
+  /// (N/m), E0 = 6 (C10 + C01), l_seg the rod segment length, d the scope diameter, t the wall.
+  double contact_stiffness_scale = 25.0;
+  double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
+  double contact_margin_m = 3e-3;      ///< m, Verlet skin of the contact pair list
+  double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon
+  double scope_damping_per_s = 0.0;    ///< 1/s, mass-proportional damping of the scope
+  /// 1/s, damping of the scope's motion relative to the prescribed sliding:
+  /// f_i = −α m_i (v_i − v_d(t) τ_i) (cf. LS-DYNA *DAMPING_RELATIVE)
+  double scope_relative_damping_per_s = 0.0;
+  double bending_scale = 1.0;  ///< 1, shell bending stiffness factor (1 = plate D)
+  double dt_safety = 0.8;      ///< 1, fraction of the stable step
+  /// s; nodes whose stable step would fall below this get mass added (reported as
+  /// added_mass_kg); 0 turns mass scaling off. The API's default is 2e-5 s × h / 8 mm
+  /// (jobs/src/spec.cpp), equal to this value at the coarse mesh.
+  double mass_scaling_dt_s = 2e-5;
+};
+
 struct OutputSpec {
   double sample_interval_s = 1e-3;  ///< s, time-series sampling
   double frame_interval_s = 0.02;   ///< s, node-position frames for the 3D view
@@ -80,6 +103,7 @@ struct JobSpec {
   double release_time_s = 0.6;      ///< s, end of the lateral "birth and death" constraint
   double end_time_s = 1.2;          ///< s
   ContactSpec contact;
+  NumericsSpec numerics;
   OutputSpec output;
   int threads = 1;  ///< OpenMP threads for this run; results do not depend on it
 };

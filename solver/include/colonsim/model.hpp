@@ -6,7 +6,9 @@
 // constraints. Contributors are evaluated by the integrator in three phases per force
 // evaluation, so that the result never depends on the thread count:
 //   1. prepare()            serial: broad phase, pair lists, buffer sizes;
-//   2. compute(begin, end)  parallel over items [begin, end), writing only per-item slots;
+//   2. compute(begin, end)  parallel over items [begin, end), writing only per-item slots
+//                           (or compute_phase(p, begin, end) for p < num_phases(), with a
+//                           barrier between phases);
 //   3. finish()             serial: fixed-order reductions (energy, failure flags);
 //   4. gather(n0, n1, out)  parallel over nodes [n0, n1): adds per-item slots to the nodes in
 //                           an order that depends only on the data (SlotGather does this).
@@ -81,6 +83,17 @@ class ForceContributor {
   /// Evaluates items [begin, end) into per-item slots. Called concurrently on disjoint ranges;
   /// must write nothing but the slots of those items. Record failures in per-item flags.
   virtual void compute(const StepContext& ctx, std::size_t begin, std::size_t end) = 0;
+  /// Number of compute phases (>= 1). Phase p of every item finishes before any item of phase
+  /// p + 1 starts (a barrier), so phase p + 1 may read the slots phase p wrote (e.g. per-hinge
+  /// angles, then per-triangle moments). The default is the single phase compute().
+  [[nodiscard]] virtual int num_phases() const { return 1; }
+  /// Number of items of phase p (valid after prepare()); the default is num_items().
+  [[nodiscard]] virtual std::size_t phase_items(int /*phase*/) const { return num_items(); }
+  /// Evaluates items [begin, end) of phase p, like compute(); the default calls compute().
+  virtual void compute_phase(const StepContext& ctx, int /*phase*/, std::size_t begin,
+                             std::size_t end) {
+    compute(ctx, begin, end);
+  }
   /// Serial, after every item is computed: reduce energies in a fixed order, report failures
   /// (Error codes from result.hpp: "element_inversion", "nan", "penetration", ...).
   virtual Result<Ok> finish(const StepContext& /*ctx*/) { return Ok{}; }

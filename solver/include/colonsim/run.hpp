@@ -31,6 +31,9 @@ struct Sample {
   double peak_wall_stretch = 1.0;          ///< 1, max principal stretch of any wall element
   double max_penetration_m = 0.0;          ///< m
   std::array<double, 3> tip_position_m{};  ///< m
+  /// J, scope kinetic energy relative to the prescribed sliding: ½ Σ m_i |v_i − v_d(t) τ_i|²,
+  /// v_d the drive speed, τ_i the unit rod tangent at node i (docs/reproduction.md).
+  double scope_kinetic_relative_j = 0.0;
 };
 
 /// Meshes for the 3D view and for scripts.
@@ -71,7 +74,11 @@ struct RunSummary {
   double peak_wall_stretch = 1.0;
   double max_kinetic_internal_ratio = 0.0;       ///< 1
   double fraction_time_ratio_below_10pct = 0.0;  ///< 1
-  double energy_balance_error = 0.0;             ///< 1, max over the run
+  /// 1, the same for (colon KE + scope KE relative to the drive sliding) / (colon + scope IE)
+  double max_deformational_ratio = 0.0;
+  double fraction_time_deformational_ratio_below_10pct = 0.0;  ///< 1
+  double fraction_time_colon_ratio_below_10pct = 0.0;          ///< 1, colon KE / colon IE
+  double energy_balance_error = 0.0;                           ///< 1, max over the run
   double max_penetration_m = 0.0;
   double added_mass_kg = 0.0;  ///< mass scaling, 0 when off
   long long steps = 0;

@@ -16,23 +16,9 @@
 
 namespace colonsim::scenario {
 
-/// Numerical choices of the scenario that the job spec does not carry ([ours], documented in
-/// docs/reproduction.md). Defaults from default_settings().
-struct Settings {
-  double rod_segment_m = 0.0;  ///< m; 0: clamp(0.75 h, 3 mm, 6 mm), h the element size
-  double tip_inside_m = 0.01;  ///< m, initial tip-node depth past the splenic entry
-  /// 1, penalty stiffness k = scale · E0 · Ā / t, E0 = 6 (C10 + C01), Ā the mean triangle area.
-  double contact_stiffness_scale = 60.0;
-  double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
-  double contact_margin_m = 3e-3;      ///< m, Verlet skin of the contact pair list
-  double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon
-  double scope_damping_per_s = 0.0;    ///< 1/s, mass-proportional damping of the scope
-  double bending_scale = 1.0;          ///< 1, shell bending stiffness factor (1 = plate D)
-  double dt_safety = 0.8;              ///< 1, fraction of the stable step
-  /// s; nodes whose stable step would fall below this get mass added (reported). Contact with
-  /// the light wall nodes on the inner side of the bends sets the step otherwise.
-  double mass_scaling_dt_s = 2e-5;
-};
+/// Numerical choices of the scenario: the job spec's `numerics` ([ours], documented in
+/// docs/reproduction.md). run(spec) uses spec.numerics.
+using Settings = NumericsSpec;
 Settings default_settings();
 
 /// The default proximal velocity profile (scenario §4, [ours], docs/reproduction.md): push at
@@ -66,6 +52,25 @@ class MassDamping : public ForceContributor {
   std::vector<Vec3> f_;
 };
 
+/// −α m_i (v_i − v_d(t) τ_i) on the rod nodes [first, first + count): damps the scope's motion
+/// relative to sliding along its own unit tangent τ_i at the drive speed v_d (dissipative).
+class RelativeDamping : public ForceContributor {
+ public:
+  RelativeDamping(int first, int count, double alpha_per_s, std::vector<MotionPoint> profile);
+  [[nodiscard]] std::string name() const override { return "scope_relative_damping"; }
+  [[nodiscard]] ForceKind kind() const override { return ForceKind::kExternal; }
+  [[nodiscard]] std::size_t num_items() const override { return static_cast<size_t>(count_); }
+  void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
+  void gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
+              const ForceTarget& out) const override;
+
+ private:
+  int first_, count_;
+  double alpha_;
+  std::vector<MotionPoint> profile_;
+  std::vector<Vec3> f_;
+};
+
 /// An assembled scene: the model and the handles the run needs to observe it.
 struct Scene {
   Model model;
@@ -83,7 +88,7 @@ struct Scene {
   double element_size_m = 0.0;
 };
 
-/// run() with explicit settings (run() uses default_settings()).
+/// run() with explicit settings (run() uses spec.numerics).
 Result<RunSummary> run_with(const JobSpec& spec, const Settings& settings, RunObserver& observer);
 
 /// Builds the scene of scenario §1–§5 from a job spec. Errors: "invalid_model".

@@ -15,10 +15,12 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "colonsim/material.hpp"
+#include "colonsim/material_effects.hpp"
 #include "colonsim/mesh.hpp"
 #include "colonsim/model.hpp"
 #include "colonsim/result.hpp"
@@ -31,6 +33,12 @@ struct ShellParams {
   double thickness_m = 0.002;     ///< m
   double bending_scale = 1.0;     ///< 1, s_b: 1 = calibrated to D, 0 = membrane only
   std::string body_name = "colon";
+  /// When set, the membrane uses this material (MR3 plus a calibration effect, with
+  /// per-element history; colonsim/material_effects.hpp) instead of `material`, and the
+  /// bending stiffness its small-strain modulus.
+  std::optional<EffectMaterial> effect;
+  /// (n_tri) unit reference fibre directions, projected on each triangle (anisotropy).
+  std::vector<Vec3> fibre_direction;
 };
 
 /// Per-element reference data of the membrane (56 bytes).
@@ -43,11 +51,12 @@ struct MembraneRef {
 /// Per-hinge reference data: edge (n0, n1), wings n2 (side of triangle a), n3.
 struct HingeRef {
   std::array<int, 4> n;  ///< global node ids
-  double k;              ///< unused (0), kept for layout stability
+  double cos0;           ///< 1, cos theta0
+  double sin0;           ///< 1, sin theta0
   double theta0;         ///< rad, reference dihedral angle
 };
 
-/// Per-triangle bending data.
+/// Per-triangle bending data (one per triangle, aligned with the membrane elements).
 struct BendRef {
   std::array<int, 3> hinge;  ///< hinge ids of the triangle's edges, -1 on a free edge
   double g[6];               ///< J, s_b A_T G_T (symmetric: 00, 11, 22, 01, 02, 12)
@@ -65,8 +74,20 @@ class ShellBody : public ForceContributor {
   [[nodiscard]] std::string name() const override { return params_.body_name; }
   [[nodiscard]] ForceKind kind() const override { return ForceKind::kInternal; }
   [[nodiscard]] int body() const override { return body_; }
-  [[nodiscard]] std::size_t num_items() const override { return mem_.size() + bend_.size(); }
+  /// Two phases per force evaluation: 0 = hinges (angle change and its gradient), 1 = triangles
+  /// (membrane forces, bending moments mu_T = s_b A_T G_T dtheta, energies, stiffness bounds).
+  /// gather() adds membrane slots and hinge forces -(mu_a + mu_b) grad theta per node in a
+  /// fixed order. compute() is phase 1 only.
+  [[nodiscard]] std::size_t num_items() const override { return mem_.size(); }
+  [[nodiscard]] int num_phases() const override { return 2; }
+  [[nodiscard]] std::size_t phase_items(int phase) const override {
+    return phase == 0 ? hinge_.size() : mem_.size();
+  }
   void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
+  void compute_phase(const StepContext& ctx, int phase, std::size_t begin,
+                     std::size_t end) override;
+  /// Commits the effect history when the time moves on (serial).
+  Result<Ok> prepare(const StepContext& ctx) override;
   Result<Ok> finish(const StepContext& ctx) override;
   void gather(const StepContext& ctx, std::size_t node_begin, std::size_t node_end,
               const ForceTarget& out) const override;
@@ -78,8 +99,11 @@ class ShellBody : public ForceContributor {
   [[nodiscard]] double plate_stiffness_n_m() const { return d_plate_; }  ///< N m, D
   [[nodiscard]] const std::vector<MembraneRef>& elements() const { return mem_; }
   [[nodiscard]] const std::vector<HingeRef>& hinges() const { return hinge_; }
+  /// Effect material, fibre directions and per-element history (inactive without one).
+  [[nodiscard]] const EffectField& effects() const { return effects_; }
   [[nodiscard]] std::size_t num_bending() const { return bend_.size(); }
-  /// Node ids of bending item b: (3 edges x 4 hinge nodes), -1 where an edge is free.
+  /// Node ids of bending item b (triangle b): (3 edges x 4 hinge nodes), -1 where an edge is
+  /// free.
   [[nodiscard]] std::array<int, 12> bending_nodes(std::size_t b) const;
   /// Bytes of reference data, slots and gather tables, per element.
   [[nodiscard]] double memory_bytes_per_element() const;
@@ -89,7 +113,6 @@ class ShellBody : public ForceContributor {
   /// J, bending energy of triangle b at positions x.
   [[nodiscard]] double bending_energy(std::size_t b, const std::vector<Vec3>& x) const;
   /// N, nodal forces of element e (3 nodes) / bending item b (bending_nodes(b)) at x: -dW/dx.
-  /// Bending item stiffness bounds go to k (12 slots) when k is non-null.
   void element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f[3]) const;
   void bending_forces(std::size_t b, const std::vector<Vec3>& x, Vec3 f[12]) const;
 
@@ -110,14 +133,24 @@ class ShellBody : public ForceContributor {
   std::vector<MembraneRef> mem_;
   std::vector<HingeRef> hinge_;
   std::vector<BendRef> bend_;
-  // Per-item slots written by compute().
-  std::vector<Vec3> mem_f_;             ///< (n_elem × 3) N
-  std::vector<Vec3> bend_f_;            ///< (n_bend × 12) N
-  std::vector<double> mem_w_, bend_w_;  ///< J
-  std::vector<double> mem_k_, bend_k_;  ///< N/m, eigenvalue bounds (bend_k_: per slot)
-  std::vector<char> bad_;               ///< (n_items) 1 = degenerate / inverted
-  SlotGather mem_gather_, bend_gather_;
-  double bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k, bool& ok) const;
+  std::vector<std::array<int, 2>> hinge_mu_;  ///< (n_hinge) indices into mu_ of its 2 triangles
+  // Per-step slots (compute_phase).
+  std::vector<Vec3> hinge_g_;      ///< (n_hinge × 4) rad/m, grad theta (phase 0)
+  std::vector<double> hinge_dth_;  ///< (n_hinge) rad, theta - theta0 in (-pi, pi] (phase 0)
+  std::vector<double> hinge_g2_;   ///< (n_hinge) rad^2/m^2, sum_j |grad_j theta|^2 (phase 0)
+  std::vector<char> hinge_bad_;    ///< (n_hinge) 1 = degenerate (phase 0)
+  std::vector<Vec3> mem_f_;        ///< (n_elem × 3) N, membrane nodal forces (phase 1)
+  std::vector<double> mu_;         ///< (n_elem × 3) N m, moments s_b A G dth per edge (phase 1)
+  std::vector<double> w_;          ///< (n_elem) J, membrane + bending energy (phase 1)
+  std::vector<double> km_, kb_;    ///< (n_elem) N/m, membrane / bending eigenvalue bounds
+  std::vector<char> bad_;          ///< (n_elem) 1 = inverted or collapsed (phase 1)
+  // Gather tables (CSR over local node ids i = global - first_node_). Node i: membrane slots (3 e +
+  // a) in [gf_off_[2i], gf_off_[2i+1]), hinge slots (4 h + j) in [gf_off_[2i+1], gf_off_[2i+2]),
+  // both increasing; triangles whose bending stencil holds i in [gk_off_[i], gk_off_[i+1]).
+  std::vector<int> gf_off_, gf_slot_, gk_off_, gk_tri_;
+  EffectField effects_;  ///< active when params_.effect is set
+  void build_gather(std::size_t n_nodes);
+  double bend_item(std::size_t b, const Vec3* x, Vec3 f[12], bool& ok) const;
   Result<Ok> build_bending(const TriMesh& mesh, int node_offset);
 };
 

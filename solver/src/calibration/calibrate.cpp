@@ -125,6 +125,25 @@ Result<Fit> fit_model(const std::vector<TestData>& tests, const std::string& eff
   return f.value().fit;
 }
 
+Result<Fit> fit_model_fe(const std::vector<TestData>& tests, const StripSpecimen& strip,
+                         const Options& options, const CancelFn& cancel) {
+  if (auto v = validate(tests, options); !v) return v.error();
+  for (std::size_t i = 0; i < tests.size(); ++i) {
+    if (tests[i].mode != Mode::uniaxial)
+      return Error{"invalid_model", "/tests/" + std::to_string(i) +
+                                        "/mode: the FE strip fit takes uniaxial tests only"};
+  }
+  const auto mr3 = detail::mr3_bounds(options);
+  Space s = detail::make_space("none", tests, options, mr3, "");
+  s.simulator = [strip](const Model& m, const TestData& t) {
+    return strip_nominal_stress(m, strip, t.stretch);
+  };
+  auto f =
+      detail::fit_space(s, tests, options, {s.x0}, std::max(0, options.multistart - 1), cancel);
+  if (!f) return f.error();
+  return f.value().fit;
+}
+
 Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                          const ProgressFn& progress, const CancelFn& cancel) {
   if (auto v = validate(tests, o); !v) return v.error();

@@ -37,7 +37,7 @@ class StressCost final : public ceres::CostFunction {
     const Model m = space_.model(x);
     int k = 0;
     for (const auto& t : tests_) {
-      auto sim = simulate(m, t);
+      auto sim = space_.simulator ? space_.simulator(m, t) : simulate(m, t);
       if (!sim) return false;
       for (size_t i = 0; i < t.stretch.size(); ++i) {
         r[k++] = robust((sim.value()[i] - t.stress_pa[i]) / scale_);
@@ -412,7 +412,7 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
   f.effect = space.effect;
   f.model = space.model(best.data());
   for (const auto& t : tests) {
-    auto sim = simulate(f.model, t);
+    auto sim = space.simulator ? space.simulator(f.model, t) : simulate(f.model, t);
     if (!sim) return sim.error();
     f.model_pa.push_back(sim.value());
   }

@@ -36,6 +36,9 @@ struct Space {
   std::function<Model(const double* x)> model;
   std::vector<std::string> pname, punit;
   std::function<std::vector<double>(const double* x)> values;
+  /// The model's stress history for a test; empty = simulate() (homogeneous). The FE-in-the-loop
+  /// fit puts the shell strip here.
+  std::function<Result<std::vector<double>>(const Model&, const TestData&)> simulator;
 };
 
 /// MR3 bounds after options; `mr3` replaces them when given (widened bounds).

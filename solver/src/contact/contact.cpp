@@ -275,7 +275,7 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
     k_item_.resize(n);
     w_item_.resize(n);
     feature_.resize(n);
-    k_node_.resize(ctx.nodes->size(), 0.0);
+    k_slot_.resize(n);
     built_ = true;
     ++rebuilds_;
   }
@@ -347,24 +347,12 @@ Result<Ok> RodWallContact::finish(const StepContext& /*ctx*/) {
   }
   energy_ = normal_force_ = max_pen_ = 0.0;
   active_ = 0;
-  for (int i : k_touched_) k_node_[i] = 0.0;
-  k_touched_.clear();
   for (std::size_t q = 0; q < pairs_.size(); ++q) {
     energy_ += e_item_[q];
     normal_force_ += fn_item_[q];
     max_pen_ = std::max(max_pen_, pen_item_[q]);
     if (pen_item_[q] > 0.0) ++active_;
-    if (k_item_[q] > 0.0) {
-      const auto [sg, t] = pairs_[q];
-      const std::array<int, 5> id = {rod_first_ + sg, rod_first_ + sg + 1, tri_[t][0], tri_[t][1],
-                                     tri_[t][2]};
-      for (int i = 0; i < 5; ++i) {
-        const double kw = k_item_[q] * std::abs(w_item_[q][i]);
-        if (kw <= 0.0) continue;
-        if (k_node_[id[i]] == 0.0) k_touched_.push_back(id[i]);
-        k_node_[id[i]] += kw;
-      }
-    }
+    for (int i = 0; i < 5; ++i) k_slot_[q][i] = k_item_[q] * std::abs(w_item_[q][i]);
   }
   if (!std::isfinite(energy_)) return Error{"nan", "contact force is not finite"};
   if (max_pen_ > 0.5 * p_.offset_m) {
@@ -381,7 +369,7 @@ void RodWallContact::gather(const StepContext& ctx, std::size_t n0, std::size_t 
   gather_.add_vec3(fc_[0].data(), n0, n1, out.conservative);
   gather_.add_vec3(fd_[0].data(), n0, n1, out.dissipative);
   if (ctx.want_stiffness && out.stiffness)
-    gather_.add_item_scalar(k_item_.data(), n0, n1, out.stiffness);
+    gather_.add_slot_scalar(k_slot_[0].data(), n0, n1, out.stiffness);
 }
 
 }  // namespace colonsim::contact

@@ -21,6 +21,7 @@ double EnergyReport::internal_total() const {
 Integrator::Integrator(Model& model, IntegratorSettings settings) : m_(model), s_(settings) {
   s_.threads = std::max(1, s_.threads);
   s_.chunk = std::max<std::size_t>(1, s_.chunk);
+  s_.node_chunk = std::max<std::size_t>(1, s_.node_chunk);
   s_.dt_update_interval = std::max(1, s_.dt_update_interval);
 }
 
@@ -40,13 +41,26 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
   auto& forces = m_.forces;
 #pragma omp parallel num_threads(s_.threads)
   {
+    // Contributors are independent: the last phase of each ends without a barrier (nowait);
+    // the phases of one contributor are separated by the barrier of `omp for`.
     for (auto& c : forces) {
-      const std::size_t ni = c->num_items();
-      const long nch = static_cast<long>((ni + chunk - 1) / chunk);
+      const int np = std::max(1, c->num_phases());
+      for (int p = 0; p < np; ++p) {
+        const std::size_t ni = c->phase_items(p);
+        const long nch = static_cast<long>((ni + chunk - 1) / chunk);
+        if (p + 1 < np) {
 #pragma omp for schedule(static)
-      for (long ch = 0; ch < nch; ++ch) {
-        const std::size_t b = static_cast<std::size_t>(ch) * chunk;
-        c->compute(ctx, b, std::min(ni, b + chunk));
+          for (long ch = 0; ch < nch; ++ch) {
+            const std::size_t b = static_cast<std::size_t>(ch) * chunk;
+            c->compute_phase(ctx, p, b, std::min(ni, b + chunk));
+          }
+        } else {
+#pragma omp for schedule(static) nowait
+          for (long ch = 0; ch < nch; ++ch) {
+            const std::size_t b = static_cast<std::size_t>(ch) * chunk;
+            c->compute_phase(ctx, p, b, std::min(ni, b + chunk));
+          }
+        }
       }
     }
   }
@@ -54,11 +68,12 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
     auto r = c->finish(ctx);
     if (!r) return r.error();
   }
-  const long nch = static_cast<long>((n + chunk - 1) / chunk);
+  const std::size_t nchunk = s_.node_chunk;
+  const long nch = static_cast<long>((n + nchunk - 1) / nchunk);
   double* kp = want_stiffness ? k_.data() : nullptr;
 #pragma omp parallel for schedule(static) num_threads(s_.threads)
   for (long ch = 0; ch < nch; ++ch) {
-    const std::size_t b = static_cast<std::size_t>(ch) * chunk, e = std::min(n, b + chunk);
+    const std::size_t b = static_cast<std::size_t>(ch) * nchunk, e = std::min(n, b + nchunk);
     for (std::size_t i = b; i < e; ++i) {
       fc_[i].setZero();
       fd_[i].setZero();
@@ -109,7 +124,7 @@ Result<Ok> Integrator::initialize() {
     if (!(m_.nodes.mass[i] > 0.0))
       return Error{"invalid_model", "node " + std::to_string(i) + " has no mass"};
   }
-  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_, &r_prev_, &v_prev_})
+  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_})
     a->assign(n, Vec3::Zero());
   k_.assign(n, 0.0);
   constrained_.assign(n, 0);
@@ -119,6 +134,25 @@ Result<Ok> Integrator::initialize() {
       constrained_.at(i) = p.axis.isZero() ? char{2} : std::max(constrained_.at(i), char{1});
   for (const auto& d : m_.direction_constraints)
     for (int i : d.nodes) constrained_.at(i) = std::max(constrained_.at(i), char{1});
+  // Per-node constraint ops (CSR), in the order they apply: direction constraints, prescribed,
+  // fixed, each in model order. op = 4 index + kind (0 direction, 1 prescribed, 2 fixed).
+  std::vector<std::pair<int, int>> ops;  // (node, op)
+  for (std::size_t k = 0; k < m_.direction_constraints.size(); ++k)
+    for (int i : m_.direction_constraints[k].nodes) ops.emplace_back(i, 4 * static_cast<int>(k));
+  for (std::size_t k = 0; k < m_.prescribed.size(); ++k)
+    for (int i : m_.prescribed[k].nodes) ops.emplace_back(i, 4 * static_cast<int>(k) + 1);
+  for (int i : m_.fixed_nodes) ops.emplace_back(i, 2);
+  std::stable_sort(ops.begin(), ops.end(),
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
+  cons_off_.assign(n + 1, 0);
+  cons_op_.clear();
+  for (const auto& [i, op] : ops) {
+    ++cons_off_[i + 1];
+    cons_op_.push_back(op);
+  }
+  for (std::size_t i = 0; i < n; ++i) cons_off_[i + 1] += cons_off_[i];
+  dir_active_.assign(m_.direction_constraints.size(), 0);
+  presc_v_.assign(m_.prescribed.size(), Vec3::Zero());
   t_ = 0.0;
   steps_ = 0;
   dt_prev_ = 0.0;
@@ -128,7 +162,6 @@ Result<Ok> Integrator::initialize() {
   r = update_stable_dt();
   if (!r) return r;
   dt_ = std::min(dt_stable_, s_.dt_max_s);
-  v_prev_ = m_.nodes.v;
   // Energies at t = 0.
   last_ = EnergyReport{};
   const std::size_t nb = m_.body_names.size();
@@ -165,38 +198,23 @@ Result<Ok> Integrator::step() {
   const double h = steps_ == 0 ? 0.5 * dt_ : 0.5 * (dt_prev_ + dt_);
   const double a = s_.damping_per_s;
   const double c1 = (1.0 - 0.5 * a * h) / (1.0 + 0.5 * a * h), c2 = h / (1.0 + 0.5 * a * h);
-  const std::size_t chunk = s_.chunk;
+  const std::size_t chunk = s_.node_chunk;
   const long nch = static_cast<long>((n + chunk - 1) / chunk);
-  // Pass 1: free update of v(n+1/2); v_prev_ keeps v(n-1/2).
-#pragma omp parallel for schedule(static) num_threads(s_.threads)
-  for (long ch = 0; ch < nch; ++ch) {
-    const std::size_t b = static_cast<std::size_t>(ch) * chunk, e = std::min(n, b + chunk);
-    for (std::size_t i = b; i < e; ++i) {
-      v_prev_[i] = nd.v[i];
-      nd.v[i] = c1 * nd.v[i] + (c2 / nd.mass[i]) * f_[i];
-      r_[i] = nd.v[i];  // v_free, replaced by the reaction below
-    }
-  }
-  // Pass 2 (serial, small sets): constraints on v(n+1/2).
-  for (const auto& d : m_.direction_constraints) {
-    if (!(t_ >= d.t0_s && t_ < d.t1_s)) continue;
-    for (int i : d.nodes) nd.v[i] -= nd.v[i].dot(d.direction) * d.direction;
-  }
+  // Constraint values of this step (serial, one per constraint).
   const double th = t_ + 0.5 * dt_;
-  for (const auto& p : m_.prescribed) {
-    const Vec3 vp = p.displacement_m
-                        ? Vec3((p.displacement_m(t_ + dt_) - p.displacement_m(t_)) / dt_)
-                    : p.velocity_m_s ? p.velocity_m_s(th)
-                                     : Vec3::Zero();
-    for (int i : p.nodes) {
-      if (p.axis.isZero())
-        nd.v[i] = vp;
-      else
-        nd.v[i] += (vp.dot(p.axis) - nd.v[i].dot(p.axis)) * p.axis;
-    }
+  for (std::size_t k = 0; k < m_.direction_constraints.size(); ++k) {
+    const auto& d = m_.direction_constraints[k];
+    dir_active_[k] = t_ >= d.t0_s && t_ < d.t1_s ? 1 : 0;
   }
-  for (int i : m_.fixed_nodes) nd.v[i].setZero();
-  // Pass 3: reactions, energy increments over [x(n-1), x(n)], position update.
+  for (std::size_t k = 0; k < m_.prescribed.size(); ++k) {
+    const auto& p = m_.prescribed[k];
+    presc_v_[k] = p.displacement_m ? Vec3((p.displacement_m(t_ + dt_) - p.displacement_m(t_)) / dt_)
+                  : p.velocity_m_s ? p.velocity_m_s(th)
+                                   : Vec3::Zero();
+  }
+  // One pass per node: free update of v(n+1/2), the node's constraints in model order
+  // (direction constraints, prescribed, fixed), the reaction, energy increments over
+  // [x(n-1), x(n)], position update.
   const std::size_t nb = m_.body_names.size();
   const std::size_t stride = nb + 3;
   chunk_scratch_.assign(static_cast<std::size_t>(nch) * stride, 0.0);
@@ -208,25 +226,47 @@ Result<Ok> Integrator::step() {
     double* acc = &chunk_scratch_[static_cast<std::size_t>(ch) * stride];
     for (std::size_t i = b; i < e; ++i) {
       const double m = nd.mass[i];
-      const Vec3 vm = v_prev_[i], vp = nd.v[i];
-      const Vec3 vfree = r_[i];
-      const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vp);
+      const Vec3 vm = nd.v[i];
+      Vec3 vp = c1 * vm + (c2 / m) * f_[i];
       // m (v+ - v-) / h = f + r - a m (v+ + v-) / 2  =>  r = m (v+ - v_free) / c2.
-      const Vec3 r = constrained_[i] != 0 ? Vec3((m / c2) * (vp - vfree)) : Vec3::Zero();
-      r_[i] = r;
+      // r_prev_ stays zero on unconstrained nodes.
+      Vec3 r = Vec3::Zero();
+      if (constrained_[i] != 0) {
+        const Vec3 vfree = vp;
+        for (int k = cons_off_[i]; k < cons_off_[i + 1]; ++k) {
+          const int op = cons_op_[k], idx = op >> 2;
+          if ((op & 3) == 0) {
+            if (dir_active_[idx] != 0) {
+              const Vec3& d = m_.direction_constraints[idx].direction;
+              vp -= vp.dot(d) * d;
+            }
+          } else if ((op & 3) == 1) {
+            const auto& p = m_.prescribed[idx];
+            if (p.axis.isZero())
+              vp = presc_v_[idx];
+            else
+              vp += (presc_v_[idx].dot(p.axis) - vp.dot(p.axis)) * p.axis;
+          } else {
+            vp.setZero();
+          }
+        }
+        r = (m / c2) * (vp - vfree);
+        r_prev_[i] = r;
+      }
+      nd.v[i] = vp;
+      const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vp);
       const Vec3 dx = dtp * vm;  // x(n) - x(n-1)
       acc[nd.body[i]] += 0.5 * m * vm.dot(vp);
       // Loads: trapezoidal rule over [x(n-1), x(n)]. Reactions may be impulsive: exact discrete
       // work r(n) . (v(n-1/2) + v(n+1/2)) h / 2 of the central-difference update.
       acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + (0.5 * h) * r.dot(vm + vp);
       acc[nb + 1] -= 0.5 * (fdis_prev_[i] + fdis).dot(dx);
-      fext_prev_[i] = fext_[i];
       fdis_prev_[i] = fdis;
-      r_prev_[i] = r;
       nd.x[i] += dt * vp;
       if (!std::isfinite(nd.x[i].x() + nd.x[i].y() + nd.x[i].z())) bad = true;
     }
   }
+  fext_prev_.swap(fext_);  // fext_prev_ = f_ext(n); fext_ is refilled by evaluate_forces()
   EnergyReport rep;
   rep.t_s = t_;
   rep.kinetic_j.assign(nb, 0.0);

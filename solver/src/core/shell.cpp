@@ -8,15 +8,13 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "core/material_kernels.hpp"
+
 namespace colonsim {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-double wrap_angle(double a) {  // into [-pi, pi]
-  return std::isfinite(a) ? std::remainder(a, 2.0 * kPi) : a;
-}
 
 double sym2_max_eig(double a, double b, double c) {  // [[a, c], [c, b]]
   const double m = 0.5 * (a + b), d = 0.5 * (a - b);
@@ -33,8 +31,8 @@ bool membrane_kernel(const Mat& mat, const MembraneRef& r, const Vec3& x0, const
   const Vec3 F1 = e1 * di[0] + e2 * di[2];
   const Vec3 F2 = e1 * di[1] + e2 * di[3];
   const double c11 = F1.squaredNorm(), c22 = F2.squaredNorm(), c12 = F1.dot(F2);
-  double s[3], d[9];
-  const bool ok = membrane_response(mat, c11, c22, c12, w, s, k != nullptr ? d : nullptr);
+  double s[3] = {0, 0, 0}, d[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  const bool ok = kernels::response(mat, c11, c22, c12, w, s, k != nullptr ? d : nullptr);
   w *= r.vol;
   const Vec3 P1 = F1 * s[0] + F2 * s[2];
   const Vec3 P2 = F1 * s[2] + F2 * s[1];
@@ -66,25 +64,46 @@ bool membrane_kernel(const Mat& mat, const MembraneRef& r, const Vec3& x0, const
   return ok && std::isfinite(w);
 }
 
+/// atan2(y, x). For |y| <= x / 64 (|angle| < 0.9 deg, the common case of a hinge angle change
+/// per step) the series atan t = t - t^3/3 + ... + t^13/13, t = y/x, whose remainder
+/// t^15/15 < 2^-90 t is below round-off; otherwise std::atan2.
+inline double angle_of(double y, double x) {
+  if (x > 0.0 && std::abs(y) <= 0.015625 * x) {
+    const double t = y / x, z = t * t;
+    const double p = 1.0 / 13.0 * z - 1.0 / 11.0;  // Horner from the t^13 term down to t
+    return t + t * z * (-1.0 / 3.0 + z * (1.0 / 5.0 + z * (-1.0 / 7.0 + z * (1.0 / 9.0 + z * p))));
+  }
+  return std::atan2(y, x);
+}
+
 /// Dihedral angle theta at edge (x0, x1) with wings x2 (triangle a) and x3 (triangle b), and
 /// its gradient g (4 nodes). Bridson, Marino & Fedkiw, SCA 2003, §4 (their x1, x2, x3, x4 are
 /// our x2, x3, x0, x1). theta > 0 when the surface folds towards the normal of triangle a.
-bool dihedral(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3, double& theta,
-              Vec3 g[4]) {
+/// With (c0, s0) = (cos theta0, sin theta0), returns in `dth` the change theta - theta0 wrapped
+/// into (-pi, pi]: atan2(sin(theta - theta0), cos(theta - theta0)) from the unnormalized
+/// s = |n1||n2| sin theta, c = |n1||n2| cos theta. (c0, s0) = (1, 0) gives theta itself.
+inline bool dihedral(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3, double c0,
+                     double s0, double& dth, Vec3 g[4]) {
   const Vec3 e = x1 - x0;
-  const Vec3 n1 = (x2 - x0).cross(x2 - x1);
-  const Vec3 n2 = (x3 - x1).cross(x3 - x0);
-  const double el = e.norm(), a1 = n1.squaredNorm(), a2 = n2.squaredNorm();
-  if (!(el > 0.0) || !(a1 > 0.0) || !(a2 > 0.0)) return false;
-  const Vec3 eh = e / el;
-  const double s = n1.cross(n2).dot(eh), c = n1.dot(n2);
-  theta = std::atan2(s, c);
-  const Vec3 u1 = n1 / a1, u2 = n2 / a2;
+  const Vec3 d20 = x2 - x0, d21 = x2 - x1, d30 = x3 - x0, d31 = x3 - x1;
+  const Vec3 n1 = d20.cross(d21);
+  const Vec3 n2 = d31.cross(d30);
+  const double el2 = e.squaredNorm(), a1 = n1.squaredNorm(), a2 = n2.squaredNorm();
+  if (!(el2 > 0.0) || !(a1 > 0.0) || !(a2 > 0.0)) return false;
+  const double el = std::sqrt(el2), iel = 1.0 / el;
+  const double s = n1.cross(n2).dot(e) * iel, c = n1.dot(n2);
+  dth = angle_of(s * c0 - c * s0, c * c0 + s * s0);
+  const Vec3 u1 = n1 * (1.0 / a1), u2 = n2 * (1.0 / a2);
   g[2] = -el * u1;
   g[3] = -el * u2;
-  g[0] = -((x2 - x1).dot(eh) * u1 + (x3 - x1).dot(eh) * u2);
-  g[1] = ((x2 - x0).dot(eh) * u1 + (x3 - x0).dot(eh) * u2);
-  return std::isfinite(theta);
+  g[0] = -(d21.dot(e) * iel * u1 + d31.dot(e) * iel * u2);
+  g[1] = d20.dot(e) * iel * u1 + d30.dot(e) * iel * u2;
+  return std::isfinite(dth);
+}
+
+bool dihedral_angle(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3, double& theta) {
+  Vec3 g[4];
+  return dihedral(x0, x1, x2, x3, 1.0, 0.0, theta, g);
 }
 
 }  // namespace
@@ -97,7 +116,9 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
   auto sb = std::shared_ptr<ShellBody>(new ShellBody());
   sb->params_ = params;
   const double t = params.thickness_m;
-  const double e_mod = small_strain_modulus_pa(params.material);
+  const double e_mod = params.effect ? small_strain_modulus_pa(*params.effect)
+                                     : small_strain_modulus_pa(params.material);
+  std::vector<std::array<double, 2>> fibre;  // (n_tri) in the element frames
   const double nu = small_strain_poisson(params.material);
   sb->d_plate_ = e_mod * t * t * t / (12.0 * (1.0 - nu * nu));
   const int nn = static_cast<int>(mesh.x.size());
@@ -118,6 +139,10 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
     Eigen::Matrix2d dm;
     dm << a.dot(t1), b.dot(t1), a.dot(t2), b.dot(t2);
     const Eigen::Matrix2d di = dm.inverse();
+    if (params.effect)
+      fibre.push_back(e < params.fibre_direction.size()
+                          ? fibre_in_element_frame(params.fibre_direction[e], t1, t2)
+                          : std::array<double, 2>{1.0, 0.0});
     MembraneRef r{};
     r.dinv[0] = di(0, 0);
     r.dinv[1] = di(0, 1);
@@ -128,6 +153,7 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
     sb->mem_.push_back(r);
     for (int i : tr) mass[i] += params.density_kg_m3 * t * ar / 3.0;
   }
+  if (params.effect) sb->effects_.init(*params.effect, std::move(fibre), sb->mem_.size());
   sb->body_ = model.add_body(params.body_name);
   sb->first_node_ = model.add_nodes(sb->body_, mesh.x, mass);
   const int off = sb->first_node_;
@@ -155,10 +181,10 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
       HingeRef h{};
       h.n = {key.first, key.second, ta.second, tb.second};
       const auto& X = mesh.x;
-      h.k = 0.0;
-      Vec3 g[4];
-      if (!dihedral(X[h.n[0]], X[h.n[1]], X[h.n[2]], X[h.n[3]], h.theta0, g))
+      if (!dihedral_angle(X[h.n[0]], X[h.n[1]], X[h.n[2]], X[h.n[3]], h.theta0))
         return Error{"invalid_model", "degenerate hinge in shell mesh"};
+      h.cos0 = std::cos(h.theta0);
+      h.sin0 = std::sin(h.theta0);
       for (int& i : h.n) i += off;
       sb->hinge_.push_back(h);
     }
@@ -167,66 +193,97 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
     auto r = sb->build_bending(mesh, off);
     if (!r) return r.error();
   }
-  const std::size_t nglob = model.nodes.size();
-  std::vector<int> conn;
-  conn.reserve(sb->mem_.size() * 3);
-  for (const auto& r : sb->mem_) conn.insert(conn.end(), r.n.begin(), r.n.end());
-  sb->mem_gather_.build(nglob, conn, 3);
-  conn.clear();
-  for (std::size_t b = 0; b < sb->bend_.size(); ++b) {
-    const auto nb = sb->bending_nodes(b);
-    conn.insert(conn.end(), nb.begin(), nb.end());
-  }
-  sb->bend_gather_.build(nglob, conn, 12);
-  sb->mem_f_.assign(sb->mem_.size() * 3, Vec3::Zero());
-  sb->bend_f_.assign(sb->bend_.size() * 12, Vec3::Zero());
-  sb->mem_w_.assign(sb->mem_.size(), 0.0);
-  sb->bend_w_.assign(sb->bend_.size(), 0.0);
-  sb->mem_k_.assign(sb->mem_.size(), 0.0);
-  sb->bend_k_.assign(sb->bend_.size() * 12, 0.0);
-  sb->bad_.assign(sb->num_items(), 0);
+  const std::size_t ne = sb->mem_.size(), nh = sb->hinge_.size();
+  sb->hinge_g_.assign(4 * nh, Vec3::Zero());
+  sb->hinge_dth_.assign(nh, 0.0);
+  sb->hinge_g2_.assign(nh, 0.0);
+  sb->hinge_bad_.assign(nh, 0);
+  sb->mem_f_.assign(3 * ne, Vec3::Zero());
+  sb->mu_.assign(3 * ne, 0.0);
+  sb->w_.assign(ne, 0.0);
+  sb->km_.assign(ne, 0.0);
+  sb->kb_.assign(ne, 0.0);
+  sb->bad_.assign(ne, 0);
+  sb->build_gather(static_cast<std::size_t>(nn));
   model.forces.push_back(sb);
   return sb;
 }
 
+Result<Ok> ShellBody::prepare(const StepContext& ctx) {
+  if (effects_.active()) effects_.begin_evaluation(ctx.t_s);
+  return Ok{};
+}
+
 void ShellBody::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {
+  compute_phase(ctx, 1, begin, end);
+}
+
+/// Phase 0, hinge h: dth_h = theta_h - theta0_h, g_h = grad theta_h (4 nodes), |g_h|^2.
+/// Phase 1, triangle t: membrane kernel; mu_T = s_b A_T G_T dth_T (dth_T the 3 edge angle
+/// changes, 0 on a free edge), W_T += 1/2 dth_T . mu_T, bending bound gmax_T sum_e |g_e|^2.
+void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t begin,
+                              std::size_t end) {
   const Vec3* x = ctx.nodes->x.data();
-  const std::size_t ne = mem_.size();
+  if (phase == 0) {
+    for (std::size_t h = begin; h < end; ++h) {
+      const HingeRef& r = hinge_[h];
+      Vec3* g = &hinge_g_[4 * h];
+      double d = 0.0;
+      const bool ok = dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], r.cos0, r.sin0, d, g);
+      hinge_dth_[h] = d;
+      hinge_g2_[h] =
+          g[0].squaredNorm() + g[1].squaredNorm() + g[2].squaredNorm() + g[3].squaredNorm();
+      hinge_bad_[h] = ok ? 0 : 1;
+    }
+    return;
+  }
   const bool want_k = ctx.want_stiffness;
+  const bool bending = !bend_.empty();
   std::visit(
       [&](const auto& mat) {
-        for (std::size_t e = begin; e < std::min(end, ne); ++e) {
-          const MembraneRef& r = mem_[e];
-          const bool ok = membrane_kernel(mat, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], &mem_f_[3 * e],
-                                          mem_w_[e], want_k ? &mem_k_[e] : nullptr);
-          bad_[e] = ok ? 0 : 1;
+        for (std::size_t t = begin; t < end; ++t) {
+          const MembraneRef& r = mem_[t];
+          double w = 0.0;
+          const bool ok =
+              effects_.active()
+                  ? membrane_kernel(effects_.trial(t), r, x[r.n[0]], x[r.n[1]], x[r.n[2]],
+                                    &mem_f_[3 * t], w, want_k ? &km_[t] : nullptr)
+                  : membrane_kernel(mat, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], &mem_f_[3 * t], w,
+                                    want_k ? &km_[t] : nullptr);
+          bad_[t] = ok ? 0 : 1;
+          if (bending) {
+            const BendRef& br = bend_[t];
+            double th[3], g2 = 0.0;
+            for (int k = 0; k < 3; ++k) {
+              const int h = br.hinge[k];
+              th[k] = h >= 0 ? hinge_dth_[h] : 0.0;
+              g2 += h >= 0 ? hinge_g2_[h] : 0.0;
+            }
+            const double* G = br.g;
+            double* mu = &mu_[3 * t];
+            mu[0] = G[0] * th[0] + G[3] * th[1] + G[4] * th[2];
+            mu[1] = G[3] * th[0] + G[1] * th[1] + G[5] * th[2];
+            mu[2] = G[4] * th[0] + G[5] * th[1] + G[2] * th[2];
+            w += 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
+            kb_[t] = br.gmax * g2;
+          }
+          w_[t] = w;
         }
       },
       params_.material);
-  for (std::size_t i = std::max(begin, ne); i < end; ++i) {
-    const std::size_t b = i - ne;
-    bool ok = true;
-    bend_w_[b] = bend_item(b, x, &bend_f_[12 * b], want_k ? &bend_k_[12 * b] : nullptr, ok);
-    bad_[i] = ok ? 0 : 1;
-  }
 }
 
-/// W = 1/2 dth^T G dth, f = -(G dth)_k grad theta_k; k: gmax sum_k |grad theta_k|^2.
-double ShellBody::bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k, bool& ok) const {
+/// Reference path for one triangle (tests): evaluates its own 3 hinges.
+/// W = 1/2 dth^T G dth, f = -(G dth)_k grad theta_k.
+double ShellBody::bend_item(std::size_t b, const Vec3* x, Vec3 f[12], bool& ok) const {
   const BendRef& r = bend_[b];
   double th[3] = {0, 0, 0};
   Vec3 g[3][4];
-  double g2 = 0.0;
   for (int e = 0; e < 3; ++e) {
-    if (r.hinge[e] < 0) {
-      for (auto& v : g[e]) v.setZero();
-      continue;
-    }
+    for (auto& v : g[e]) v.setZero();
+    if (r.hinge[e] < 0) continue;
     const HingeRef& h = hinge_[r.hinge[e]];
-    double t = h.theta0;
-    ok = dihedral(x[h.n[0]], x[h.n[1]], x[h.n[2]], x[h.n[3]], t, g[e]) && ok;
-    th[e] = wrap_angle(t - h.theta0);
-    for (const auto& v : g[e]) g2 += v.squaredNorm();
+    ok = dihedral(x[h.n[0]], x[h.n[1]], x[h.n[2]], x[h.n[3]], h.cos0, h.sin0, th[e], g[e]) && ok;
   }
   const double* G = r.g;
   const double mu[3] = {G[0] * th[0] + G[3] * th[1] + G[4] * th[2],
@@ -234,18 +291,49 @@ double ShellBody::bend_item(std::size_t b, const Vec3* x, Vec3 f[12], double* k,
                         G[4] * th[0] + G[5] * th[1] + G[2] * th[2]};
   for (int e = 0; e < 3; ++e)
     for (int j = 0; j < 4; ++j) f[4 * e + j] = -mu[e] * g[e][j];
-  if (k != nullptr) {  // the item bound, once per distinct node: k[slot] = bound / multiplicity
-    const double lam = r.gmax * g2;
-    int ids[12];
-    for (int e = 0; e < 3; ++e)
-      for (int j = 0; j < 4; ++j) ids[4 * e + j] = r.hinge[e] >= 0 ? hinge_[r.hinge[e]].n[j] : -1;
-    for (int a = 0; a < 12; ++a) {
-      int mult = 0;
-      for (int b = 0; b < 12; ++b) mult += ids[b] == ids[a] ? 1 : 0;
-      k[a] = ids[a] >= 0 ? lam / mult : 0.0;
-    }
-  }
   return 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
+}
+
+void ShellBody::build_gather(std::size_t nn) {
+  const int off = first_node_;
+  const std::size_t ne = mem_.size(), nh = hinge_.size();
+  // Forces: counting sort of the (node, slot) pairs; slots visited in increasing order.
+  std::vector<int> cnt(2 * nn + 1, 0);
+  for (const auto& r : mem_)
+    for (int i : r.n) ++cnt[2 * (i - off) + 1];
+  for (const auto& r : hinge_)
+    for (int i : r.n) ++cnt[2 * (i - off) + 2];
+  for (std::size_t k = 1; k < cnt.size(); ++k) cnt[k] += cnt[k - 1];
+  gf_off_ = cnt;
+  gf_slot_.assign(static_cast<std::size_t>(cnt.back()), 0);
+  std::vector<int> fill(cnt.begin(), cnt.end() - 1);
+  for (std::size_t e = 0; e < ne; ++e)
+    for (int a = 0; a < 3; ++a) gf_slot_[fill[2 * (mem_[e].n[a] - off)]++] = 3 * e + a;
+  for (std::size_t h = 0; h < nh; ++h)
+    for (int j = 0; j < 4; ++j) gf_slot_[fill[2 * (hinge_[h].n[j] - off) + 1]++] = 4 * h + j;
+  // Stiffness: triangle t adds kb_[t] once to each distinct node of its bending stencil.
+  std::vector<std::vector<int>> tris(nn);
+  for (std::size_t t = 0; t < bend_.size(); ++t) {
+    auto ids = bending_nodes(t);
+    std::sort(ids.begin(), ids.end());
+    for (int k = 0; k < 12; ++k)
+      if (ids[k] >= 0 && (k == 0 || ids[k] != ids[k - 1]))
+        tris[ids[k] - off].push_back(static_cast<int>(t));
+  }
+  gk_off_.assign(nn + 1, 0);
+  gk_tri_.clear();
+  for (std::size_t i = 0; i < nn; ++i) {
+    gk_tri_.insert(gk_tri_.end(), tris[i].begin(), tris[i].end());
+    gk_off_[i + 1] = static_cast<int>(gk_tri_.size());
+  }
+  // Hinge -> the moment entries of its two triangles (for the hinge force in gather()).
+  hinge_mu_.assign(nh, {0, 0});
+  std::vector<int> seen(nh, 0);
+  for (std::size_t t = 0; t < bend_.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int h = bend_[t].hinge[k];
+      if (h >= 0) hinge_mu_[h][seen[h]++ < 1 ? 0 : 1] = static_cast<int>(3 * t + k);
+    }
 }
 
 std::array<int, 12> ShellBody::bending_nodes(std::size_t b) const {
@@ -325,16 +413,18 @@ Result<Ok> ShellBody::build_bending(const TriMesh& mesh, int off) {
                                       : 0.5 * r2.x() * r2.y();
             P[j] = Vec3(q[j].x(), q[j].y(), (sgn == 0 ? eps : -eps) * w);
           }
-          Vec3 g[4];
           double tv = 0.0;
-          if (!dihedral(P[0], P[1], P[2], P[3], tv, g))
+          if (!dihedral_angle(P[0], P[1], P[2], P[3], tv))
             return Error{"invalid_model", "degenerate hinge in shell mesh"};
           th[sgn] = tv;
         }
         L(k, v) = (th[0] - th[1]) / (2 * eps);
       }
     }
-    if (rows.empty()) continue;
+    if (rows.empty()) {  // no hinge: no bending (g = 0)
+      bend_.push_back(br);
+      continue;
+    }
     const int m = static_cast<int>(rows.size());
     Eigen::MatrixXd Lm(m, 3);
     for (int i = 0; i < m; ++i) Lm.row(i) = L.row(rows[i]);
@@ -363,45 +453,73 @@ Result<Ok> ShellBody::build_bending(const TriMesh& mesh, int off) {
 
 Result<Ok> ShellBody::finish(const StepContext& /*ctx*/) {
   double w = 0.0;
-  for (double v : mem_w_) w += v;
-  for (double v : bend_w_) w += v;
+  for (double v : w_) w += v;
   energy_ = w;
-  if (!std::isfinite(w) || std::find(bad_.begin(), bad_.end(), 1) != bad_.end()) {
-    const auto it = std::find(bad_.begin(), bad_.end(), 1);
-    const std::size_t i = static_cast<std::size_t>(it - bad_.begin());
-    if (it == bad_.end()) return Error{"nan", name() + ": strain energy is not finite"};
-    if (i < mem_.size())
-      return Error{"element_inversion",
-                   name() + ": element " + std::to_string(i) + " inverted or collapsed"};
-    return Error{"element_inversion",
-                 name() + ": bending triangle " + std::to_string(i - mem_.size()) + " degenerate"};
-  }
+  const auto bt = std::find(bad_.begin(), bad_.end(), 1);
+  if (bt != bad_.end())
+    return Error{"element_inversion", name() + ": element " + std::to_string(bt - bad_.begin()) +
+                                          " inverted or collapsed"};
+  const auto bh = std::find(hinge_bad_.begin(), hinge_bad_.end(), 1);
+  if (bh != hinge_bad_.end())
+    return Error{"element_inversion", name() + ": bending hinge " +
+                                          std::to_string(bh - hinge_bad_.begin()) + " degenerate"};
+  if (!std::isfinite(w)) return Error{"nan", name() + ": strain energy is not finite"};
   return Ok{};
 }
 
+/// Node i: f_i += sum of membrane slots + sum over hinges h at i of -(mu_a + mu_b) g_h,j;
+/// k_i += sum of km over its triangles + sum of kb over the triangles of its bending stencil.
 void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
                        const ForceTarget& out) const {
-  mem_gather_.add_vec3(mem_f_.data(), n0, n1, out.conservative);
-  bend_gather_.add_vec3(bend_f_.data(), n0, n1, out.conservative);
+  const std::size_t first = static_cast<std::size_t>(first_node_);
+  const std::size_t nn = gk_off_.size() - 1;
+  const std::size_t b = std::max(n0, first), e = std::min(n1, first + nn);
+  const Vec3* mf = mem_f_.data();
+  const Vec3* hg = hinge_g_.data();
+  const double* mu = mu_.data();
+  const int* slot = gf_slot_.data();
+  const int* off = gf_off_.data();
+  for (std::size_t i = b; i < e; ++i) {
+    const std::size_t l = i - first;
+    Vec3 acc = Vec3::Zero();
+    for (int k = off[2 * l]; k < off[2 * l + 1]; ++k) acc += mf[slot[k]];
+    for (int k = off[2 * l + 1]; k < off[2 * l + 2]; ++k) {
+      const int s = slot[k];
+      const auto& m = hinge_mu_[static_cast<std::size_t>(s) >> 2];
+      acc -= (mu[m[0]] + mu[m[1]]) * hg[s];
+    }
+    out.conservative[i] += acc;
+  }
   if (ctx.want_stiffness && out.stiffness != nullptr) {
-    mem_gather_.add_item_scalar(mem_k_.data(), n0, n1, out.stiffness);
-    bend_gather_.add_slot_scalar(bend_k_.data(), n0, n1, out.stiffness);
+    for (std::size_t i = b; i < e; ++i) {
+      const std::size_t l = i - first;
+      double k = 0.0;
+      for (int j = off[2 * l]; j < off[2 * l + 1]; ++j) k += km_[slot[j] / 3];
+      for (int j = gk_off_[l]; j < gk_off_[l + 1]; ++j) k += kb_[gk_tri_[j]];
+      out.stiffness[i] += k;
+    }
   }
 }
 
 double ShellBody::memory_bytes_per_element() const {
+  const std::size_t ne = mem_.size(), nh = hinge_.size();
   const double bytes = static_cast<double>(
-      mem_.size() * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 2 * sizeof(double) + 1) +
-      hinge_.size() * sizeof(HingeRef) +
-      bend_.size() * (sizeof(BendRef) + 12 * sizeof(Vec3) + 13 * sizeof(double) + 1) +
-      mem_gather_.memory_bytes() + bend_gather_.memory_bytes());
-  return mem_.empty() ? 0.0 : bytes / static_cast<double>(mem_.size());
+      ne * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 6 * sizeof(double) + 1) +
+      bend_.size() * sizeof(BendRef) +
+      nh * (sizeof(HingeRef) + 4 * sizeof(Vec3) + 2 * sizeof(double) + 2 * sizeof(int) + 1) +
+      (gf_off_.size() + gf_slot_.size() + gk_off_.size() + gk_tri_.size()) * sizeof(int) +
+      effects_.memory_bytes());
+  return ne == 0 ? 0.0 : bytes / static_cast<double>(ne);
 }
 
 double ShellBody::element_energy(std::size_t e, const std::vector<Vec3>& x) const {
   const MembraneRef& r = mem_[e];
   Vec3 f[3];
   double w = 0;
+  if (effects_.active()) {  // at the committed history, dt = 0
+    membrane_kernel(effects_.committed(e), r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr);
+    return w;
+  }
   std::visit(
       [&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
       params_.material);
@@ -411,6 +529,10 @@ double ShellBody::element_energy(std::size_t e, const std::vector<Vec3>& x) cons
 void ShellBody::element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f[3]) const {
   const MembraneRef& r = mem_[e];
   double w = 0;
+  if (effects_.active()) {  // at the committed history, dt = 0
+    membrane_kernel(effects_.committed(e), r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr);
+    return;
+  }
   std::visit(
       [&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
       params_.material);
@@ -419,12 +541,12 @@ void ShellBody::element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f
 double ShellBody::bending_energy(std::size_t b, const std::vector<Vec3>& x) const {
   Vec3 f[12];
   bool ok = true;
-  return bend_item(b, x.data(), f, nullptr, ok);
+  return bend_item(b, x.data(), f, ok);
 }
 
 void ShellBody::bending_forces(std::size_t b, const std::vector<Vec3>& x, Vec3 f[12]) const {
   bool ok = true;
-  bend_item(b, x.data(), f, nullptr, ok);
+  bend_item(b, x.data(), f, ok);
 }
 
 std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector<Vec3>& x) const {
@@ -440,8 +562,11 @@ std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector
     out[e].max_stretch = std::sqrt(m + dd);
     out[e].min_stretch = std::sqrt(std::max(0.0, m - dd));
     double w, s[3];
-    std::visit([&](const auto& mat) { membrane_response(mat, c11, c22, c12, w, s, nullptr); },
-               params_.material);
+    if (effects_.active())
+      membrane_response(effects_.committed(e), c11, c22, c12, w, s, nullptr);
+    else
+      std::visit([&](const auto& mat) { membrane_response(mat, c11, c22, c12, w, s, nullptr); },
+                 params_.material);
     // Cauchy (plane stress, per current volume): sigma = F S F^T / J, J = l1 l2 l3 (= 1 for MR3).
     Mat32 F;
     F.col(0) = F1;

@@ -9,6 +9,7 @@
 #include "colonsim/integrator.hpp"
 #include "colonsim/material.hpp"
 #include "colonsim/shell.hpp"
+#include "core/tube_problem.hpp"
 
 namespace colonsim::core {
 
@@ -335,32 +336,25 @@ struct InflationResult {
 InflationResult run_inflation(int n_circ, double p) {
   const double R = 0.025, t = 0.002, L = 0.05;
   const int n_ax = std::max(2, static_cast<int>(std::lround(L / (2 * kPi * R / n_circ))));
-  TriMesh mesh = make_cylinder_mesh(R, L, n_circ, n_ax);
-  Model model;
   ShellParams sp;
   sp.material = mooney_rivlin_set("he2019").value();
   sp.thickness_m = t;
   InflationResult out;
-  auto sb = ShellBody::add_to(model, mesh, sp);
-  if (!sb) {
-    out.status = sb.error();
+  const double t_ramp = 0.02;
+  auto tube = make_tube(
+      R, L, n_circ, n_ax, sp, [=](double tt) { return p * std::min(1.0, tt / t_ramp); },
+      TubeEnds::kAxialHeld);
+  if (!tube) {
+    out.status = tube.error();
     return out;
   }
-  std::vector<std::array<int, 3>> tri;
-  for (const auto& e : sb.value()->elements()) tri.push_back(e.n);
-  const double t_ramp = 0.02;
-  model.forces.push_back(std::make_shared<PressureLoad>(
-      tri, model.nodes.size(), [=](double tt) { return p * std::min(1.0, tt / t_ramp); }));
-  for (const char* set : {"end0", "end1"})
-    model.direction_constraints.push_back({set, mesh.node_sets.at(set), Vec3::UnitZ()});
+  Model& model = tube.value().model;
   IntegratorSettings s;
   s.damping_per_s = 1000.0;
   Integrator it(model, s);
   out.status = it.advance_to(t_ramp + 0.06);
   if (!out.status) return out;
-  double r = 0;
-  const auto& mid = mesh.node_sets.at("mid");
-  for (int i : mid) r += model.nodes.x[i].head<2>().norm() / static_cast<double>(mid.size());
+  const double r = R + mean_radial_displacement(model.nodes, tube.value().mid, R);
   out.stretch = r / R;
   // Thin membrane, lambda_z = 1, lambda_3 = 1/lambda: p = sigma_theta t / r = sigma t0 / (R l^2).
   const Eigen::Vector2d sig =
@@ -395,12 +389,9 @@ std::vector<VerifyCase> verify_mesh_convergence() {
 
 std::vector<VerifyCase> verify_free_vibration() {
   const double R = 0.025, L = 0.1;
-  TriMesh mesh = make_cylinder_mesh(R, L, 16, 8);
-  Model model;
-  if (auto r = ShellBody::add_to(model, mesh, ShellParams{}); !r)
-    return {failed_case("free_vibration", "balance", r.error())};
-  for (const char* set : {"end0", "end1"})
-    for (int i : mesh.node_sets.at(set)) model.fixed_nodes.push_back(i);
+  auto tube = make_tube(R, L, 16, 8, ShellParams{}, nullptr, TubeEnds::kFixed);
+  if (!tube) return {failed_case("free_vibration", "balance", tube.error())};
+  Model& model = tube.value().model;
   for (std::size_t i = 0; i < model.nodes.size(); ++i) {
     const Vec3& x = model.nodes.x0[i];
     const Vec3 radial(x.x(), x.y(), 0.0);
@@ -421,16 +412,10 @@ std::vector<VerifyCase> verify_free_vibration() {
 
 std::vector<VerifyCase> verify_thread_independence() {
   auto run = [](int threads, std::vector<Vec3>& x, double& w) -> Result<Ok> {
-    TriMesh mesh = make_cylinder_mesh(0.025, 0.1, 24, 16);
-    Model model;
-    auto sb = ShellBody::add_to(model, mesh, ShellParams{});
-    if (!sb) return sb.error();
-    std::vector<std::array<int, 3>> tri;
-    for (const auto& e : sb.value()->elements()) tri.push_back(e.n);
-    model.forces.push_back(
-        std::make_shared<PressureLoad>(tri, model.nodes.size(), [](double) { return 500.0; }));
-    for (const char* set : {"end0", "end1"})
-      for (int i : mesh.node_sets.at(set)) model.fixed_nodes.push_back(i);
+    auto tube = make_tube(
+        0.025, 0.1, 24, 16, ShellParams{}, [](double) { return 500.0; }, TubeEnds::kFixed);
+    if (!tube) return tube.error();
+    Model& model = tube.value().model;
     IntegratorSettings s;
     s.threads = threads;
     s.chunk = 64;
@@ -454,11 +439,109 @@ std::vector<VerifyCase> verify_thread_independence() {
                     "exact: fixed-order reductions", 0.0)};
 }
 
+namespace {
+
+struct RoofResult {
+  Result<Ok> status = Ok{};
+  double w_mid_edge = 0;  ///< m-equivalent (model units), downward, at the reference load
+  double ke_ratio = 0;    ///< final kinetic energy / internal energy
+  long long steps = 0;
+  std::size_t elements = 0;
+};
+
+/// Scordelis-Lo roof (MacNeal & Harder, Finite Elem. Anal. Des. 1, 1985, problem 5): cylinder
+/// panel R = 25, L = 50, half-angle 40 deg, t = 0.25, E = 4.32e8, nu = 0, self weight 90 per
+/// unit area (consistent units), rigid diaphragms at the ends (u_y = u_z = 0), free straight
+/// edges. Full roof (the rotation-free element has no rotations to impose symmetry with), kColumns
+/// mesh of nx x ny, u_x = 0 on the mid-section (exact by symmetry; removes the rigid x mode).
+/// Solved by dynamic relaxation at load factor 1e-3 (linear range), the result scaled by 1e3.
+RoofResult run_scordelis_lo(int nx, int ny, double t_end = 0.5, double damping = 100.0) {
+  const double R = 25.0, L = 50.0, phi = 40.0 * kPi / 180.0, t = 0.25, q = 90.0, lf = 1e-3;
+  TriMesh mesh = make_plate_mesh(L, 2.0 * phi * R, nx, ny, PlatePattern::kColumns);
+  std::vector<double> yref(mesh.x.size());
+  for (std::size_t i = 0; i < mesh.x.size(); ++i) {
+    const Vec3 p = mesh.x[i];
+    const double a = p.y() / R - phi;
+    yref[i] = p.y();
+    mesh.x[i] = Vec3(p.x() - 0.5 * L, R * std::sin(a), R * std::cos(a));
+  }
+  Model model;
+  ShellParams sp;
+  sp.material = SaintVenantKirchhoff{4.32e8, 0.0};
+  sp.thickness_m = t;
+  sp.density_kg_m3 = 1.0;  // static problem: any density; 1 gives omega_min ~ 50 rad/s
+  sp.body_name = "roof";
+  RoofResult out;
+  auto sb = ShellBody::add_to(model, mesh, sp);
+  if (!sb) {
+    out.status = sb.error();
+    return out;
+  }
+  out.elements = sb.value()->num_elements();
+  // Dead load: q A / 3 per node of every triangle, along -z.
+  std::vector<Vec3> f(mesh.x.size(), Vec3::Zero());
+  for (const auto& tr : mesh.tri) {
+    const double a =
+        0.5 * (mesh.x[tr[1]] - mesh.x[tr[0]]).cross(mesh.x[tr[2]] - mesh.x[tr[0]]).norm();
+    for (int i : tr) f[i].z() -= lf * q * a / 3.0;
+  }
+  model.forces.push_back(
+      std::make_shared<NodalLoad>(all_nodes(mesh.x.size()), f, [](double) { return 1.0; }));
+  for (const char* set : {"left", "right"}) {
+    model.direction_constraints.push_back({"diaphragm_y", mesh.node_sets.at(set), Vec3::UnitY()});
+    model.direction_constraints.push_back({"diaphragm_z", mesh.node_sets.at(set), Vec3::UnitZ()});
+  }
+  std::vector<int> mid, edge_mid;
+  for (int i = 0; i < static_cast<int>(mesh.x.size()); ++i) {
+    if (std::abs(mesh.x[i].x()) < 1e-9 * L) {
+      mid.push_back(i);
+      if (yref[i] < 1e-9 * R || yref[i] > 2.0 * phi * R * (1 - 1e-12)) edge_mid.push_back(i);
+    }
+  }
+  if (edge_mid.size() != 2) {
+    out.status = Error{"invalid_model", "Scordelis-Lo mesh has no node at the free-edge midpoints"};
+    return out;
+  }
+  model.direction_constraints.push_back({"symmetry_x", mid, Vec3::UnitX()});
+  IntegratorSettings s;
+  s.damping_per_s = damping;  // ~ 2 omega_min (Rayleigh quotient of the static solution: ~50 rad/s)
+  s.dt_update_interval = 10;
+  Integrator it(model, s);
+  out.status = it.advance_to(t_end);
+  if (!out.status) return out;
+  out.steps = it.steps();
+  for (int i : edge_mid)
+    out.w_mid_edge -= 0.5 * (model.nodes.x[i].z() - model.nodes.x0[i].z()) / lf;
+  const auto e = it.energies();
+  out.ke_ratio = e.kinetic_total() / std::max(1e-300, e.internal_total());
+  return out;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_scordelis_lo() {
+  // Tolerance 5 %: the CST membrane + rotation-free bending facets converge from below at about
+  // O(h^1.2-1.5) on this problem (docs/solver.md: 16x8 -9.5 %, 24x12 -6.3 %, 32x16 -4.1 %,
+  // 48x24 -2.2 %); 5 % is the discretisation error of the 32x16 mesh plus a margin, not a
+  // modelling tolerance. 0.3006 (deep-shell kinematics) is within 0.6 % of 0.3024.
+  const auto r = run_scordelis_lo(32, 16);
+  if (!r.status)
+    return {failed_case("scordelis_lo_roof_32x16", "w_mid_free_edge", r.status.error())};
+  return {make_case("scordelis_lo_roof_32x16", "vertical_displacement_mid_free_edge", r.w_mid_edge,
+                    0.3024,
+                    "MacNeal & Harder, Finite Elem. Anal. Des. 1 (1985) 3-20, Scordelis-Lo roof "
+                    "0.3024 (consistent units)",
+                    0.05),
+          make_case("scordelis_lo_roof_32x16_static", "kinetic/internal energy at the end",
+                    r.ke_ratio, 0.0, "dynamic relaxation converged: KE -> 0 (static state)", 1e-6)};
+}
+
 std::vector<VerifyCase> verify_all() {
   std::vector<VerifyCase> all;
   for (auto* f : {verify_uniaxial_strip, verify_equibiaxial_sheet, verify_patch_test,
-                  verify_cantilever_tip_load, verify_cantilever_end_moment, verify_tube_inflation,
-                  verify_free_vibration, verify_mesh_convergence, verify_thread_independence}) {
+                  verify_cantilever_tip_load, verify_cantilever_end_moment, verify_scordelis_lo,
+                  verify_tube_inflation, verify_free_vibration, verify_mesh_convergence,
+                  verify_thread_independence}) {
     auto c = f();
     all.insert(all.end(), c.begin(), c.end());
   }

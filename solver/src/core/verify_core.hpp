@@ -12,6 +12,7 @@ std::vector<VerifyCase> verify_equibiaxial_sheet();      ///< case 2
 std::vector<VerifyCase> verify_patch_test();             ///< case 3
 std::vector<VerifyCase> verify_cantilever_tip_load();    ///< case 4a
 std::vector<VerifyCase> verify_cantilever_end_moment();  ///< case 4b
+std::vector<VerifyCase> verify_scordelis_lo();           ///< case 5
 std::vector<VerifyCase> verify_tube_inflation();         ///< case 6
 std::vector<VerifyCase> verify_free_vibration();         ///< case 7
 std::vector<VerifyCase> verify_mesh_convergence();       ///< case 8

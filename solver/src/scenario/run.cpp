@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "colonsim/scenario.hpp"
 
@@ -47,7 +48,7 @@ Frame make_frame(const scenario::Scene& sc, double t) {
 }  // namespace
 
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer) {
-  return scenario::run_with(spec, scenario::default_settings(), observer);
+  return scenario::run_with(spec, spec.numerics, observer);
 }
 
 namespace scenario {
@@ -82,7 +83,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   double next_sample = 0.0, next_frame = 0.0;
   double max_pen_interval = 0.0, max_contact_force = 0.0;
   bool contact_started = false;
-  long long ratio_samples = 0, ratio_below = 0;
+  long long ratio_samples = 0, ratio_below = 0, def_below = 0, colon_below = 0;
   auto last_poll = Clock::now();
   Sample last{};
 
@@ -114,6 +115,16 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     s.max_penetration_m = max_pen_interval;
     for (int k = 0; k < 3; ++k) s.tip_position_m[k] = nd.x[tip][k];
     max_pen_interval = 0.0;
+    // Scope KE relative to the prescribed sliding along its own tangent, v_d(t) τ_i.
+    const double vd = motion_velocity(js.motion, t);
+    double ke_rel = 0.0;
+    for (int i = 0; i < sc.n_scope; ++i) {
+      const int g = sc.scope_first + i;
+      const int a = i > 0 ? g - 1 : g, b = i + 1 < sc.n_scope ? g + 1 : g;
+      const Vec3 tau = (nd.x[b] - nd.x[a]).normalized();
+      ke_rel += 0.5 * nd.mass[g] * (nd.v[g] - vd * tau).squaredNorm();
+    }
+    s.scope_kinetic_relative_j = ke_rel;
 
     // Summary bookkeeping.
     if (s.contact_force_n > 0.0) contact_started = true;
@@ -125,6 +136,12 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
       if (ratio < 0.1) ++ratio_below;
       if (std::isfinite(ratio))
         sum.max_kinetic_internal_ratio = std::max(sum.max_kinetic_internal_ratio, ratio);
+      const double kd = s.colon_kinetic_j + s.scope_kinetic_relative_j;
+      const double rdef = ie > 0.0 ? kd / ie : std::numeric_limits<double>::infinity();
+      if (rdef < 0.1) ++def_below;
+      if (std::isfinite(rdef))
+        sum.max_deformational_ratio = std::max(sum.max_deformational_ratio, rdef);
+      if (s.colon_kinetic_j < 0.1 * s.colon_internal_j) ++colon_below;
     }
     sum.max_deformation_m = std::max(sum.max_deformation_m, umax);
     sum.peak_insertion_force_n =
@@ -183,9 +200,13 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.final_deformation_m = last.transverse_deformation_m;
   sum.final_lateral_deformation_m = last.lateral_deformation_m;
   sum.peak_contact_force_n = max_contact_force;
-  sum.fraction_time_ratio_below_10pct =
-      ratio_samples > 0 ? static_cast<double>(ratio_below) / static_cast<double>(ratio_samples)
-                        : 1.0;
+  auto frac = [&](long long below) {
+    return ratio_samples > 0 ? static_cast<double>(below) / static_cast<double>(ratio_samples)
+                             : 1.0;
+  };
+  sum.fraction_time_ratio_below_10pct = frac(ratio_below);
+  sum.fraction_time_deformational_ratio_below_10pct = frac(def_below);
+  sum.fraction_time_colon_ratio_below_10pct = frac(colon_below);
   sum.added_mass_kg = integ.added_mass_kg();
   sum.steps = integ.steps();
   sum.wall_time_s = seconds_since(wall0);

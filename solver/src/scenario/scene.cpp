@@ -3,6 +3,7 @@
 #include <limits>
 #include <set>
 
+#include "colonsim/calibration_shell.hpp"
 #include "colonsim/scenario.hpp"
 
 namespace colonsim::scenario {
@@ -82,6 +83,31 @@ void MassDamping::gather(const StepContext& /*ctx*/, std::size_t n0, std::size_t
   for (std::size_t i = a; i < b; ++i) out.dissipative[i] += f_[i - first_];
 }
 
+RelativeDamping::RelativeDamping(int first, int count, double alpha,
+                                 std::vector<MotionPoint> profile)
+    : first_(first), count_(count), alpha_(alpha), profile_(std::move(profile)) {
+  f_.assign(static_cast<size_t>(count), Vec3::Zero());
+}
+
+void RelativeDamping::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {
+  const NodeArrays& n = *ctx.nodes;
+  // v holds v(t − dt/2).
+  const double vd = motion_velocity(profile_, ctx.t_s - 0.5 * ctx.dt_s);
+  for (std::size_t i = begin; i < end; ++i) {
+    const int g = first_ + static_cast<int>(i);
+    const int a = i > 0 ? g - 1 : g, b = static_cast<int>(i) + 1 < count_ ? g + 1 : g;
+    const Vec3 tau = (n.x[b] - n.x[a]).normalized();
+    f_[i] = (-alpha_ * n.mass[g]) * (n.v[g] - vd * tau);
+  }
+}
+
+void RelativeDamping::gather(const StepContext& /*ctx*/, std::size_t n0, std::size_t n1,
+                             const ForceTarget& out) const {
+  const std::size_t a = std::max<std::size_t>(n0, first_);
+  const std::size_t b = std::min<std::size_t>(n1, first_ + count_);
+  for (std::size_t i = a; i < b; ++i) out.dissipative[i] += f_[i - first_];
+}
+
 Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& st) {
   auto sc = std::make_unique<Scene>();
   const double h = spec.mesh.element_size_m;
@@ -93,6 +119,12 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
 
   ShellParams sp;
   sp.material = MooneyRivlin3{spec.material.c10_pa, spec.material.c01_pa, spec.material.c11_pa};
+  // A calibrated effect (issue 7): the effect material and, for anisotropy, the fibre
+  // directions of the colon triangles (docs/calibration.md).
+  auto effect = calibration::shell_effect(spec.material, sc->colon);
+  if (!effect) return effect.error();
+  sp.effect = effect.value().material;
+  sp.fibre_direction = std::move(effect.value().fibre_direction);
   sp.density_kg_m3 = spec.material.density_kg_m3;
   sp.thickness_m = spec.colon.wall_thickness_m;
   sp.bending_scale = st.bending_scale;
@@ -125,14 +157,13 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   m.forces.push_back(sc->rod);
 
   // Contact: capsule radius d/2 against the inner surface (mid-surface − t/2).
-  double area = 0.0;
-  for (int t = 0; t < static_cast<int>(mesh.tri.size()); ++t)
-    area += geometry::triangle_area(mesh, t);
-  area /= static_cast<double>(mesh.tri.size());
   const double e0 = 6.0 * (spec.material.c10_pa + spec.material.c01_pa);
   contact::Params cp;
   cp.offset_m = sec.radius_m + 0.5 * spec.colon.wall_thickness_m;
-  cp.stiffness_n_m = st.contact_stiffness_scale * e0 * area / spec.colon.wall_thickness_m;
+  // Winkler foundation of modulus scale · E0 / t over the scope's projected width d, one pair per
+  // rod segment length: independent of the wall and rod mesh sizes to first order.
+  cp.stiffness_n_m = st.contact_stiffness_scale * e0 * (rod_x0[1] - rod_x0[0]).norm() *
+                     spec.scope.diameter_m / spec.colon.wall_thickness_m;
   cp.damping_ratio = st.contact_damping_ratio;
   cp.friction = spec.contact.friction;
   cp.margin_m = st.contact_margin_m;
@@ -143,6 +174,10 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   if (st.colon_damping_per_s > 0.0) {
     m.forces.push_back(std::make_shared<MassDamping>(sc->colon_first, sc->n_colon,
                                                      st.colon_damping_per_s, "colon_damping"));
+  }
+  if (st.scope_relative_damping_per_s > 0.0) {
+    m.forces.push_back(std::make_shared<RelativeDamping>(
+        sc->scope_first, sc->n_scope, st.scope_relative_damping_per_s, spec.motion));
   }
   if (st.scope_damping_per_s > 0.0) {
     m.forces.push_back(std::make_shared<MassDamping>(sc->scope_first, sc->n_scope,

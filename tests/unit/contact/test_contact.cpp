@@ -127,3 +127,37 @@ TEST(BroadPhase, SpatialHashFindsExactlyTheBruteForcePairs) {
   EXPECT_FALSE(b.empty());
   EXPECT_EQ(h, b);
 }
+
+TEST(StableStep, PairStiffnessGoesToNodesByClosestPointWeights) {
+  // Gershgorin row sum of k (w wᵀ) at node i is k |w_i| Σ|w_j| = 2 k |w_i| (Σ|w| = 2: segment
+  // weights sum to 1, triangle weights to 1). A vertical segment beside vertex 0 of a triangle:
+  // the closest points are segment end 0 and vertex 0, so w_rod = (1, 0), w_tri = (1, 0, 0).
+  std::vector<Vec3> x = {Vec3(-0.001, -0.001, 0.005), Vec3(-0.001, -0.001, 0.015), Vec3(0, 0, 0),
+                         Vec3(0.01, 0, 0), Vec3(0, 0.01, 0)};
+  NodeArrays nd;
+  nd.x0 = nd.x = x;
+  nd.v.assign(5, Vec3::Zero());
+  nd.mass.assign(5, 1e-3);
+  nd.body = {0, 0, 1, 1, 1};
+  Params p;
+  p.stiffness_n_m = 1e4;
+  p.offset_m = 0.006;
+  RodWallContact c(0, 2, 2, {{0, 1, 2}}, 3, p);
+  StepContext ctx;
+  ctx.nodes = &nd;
+  ctx.want_stiffness = true;
+  ASSERT_TRUE(c.prepare(ctx).ok());
+  ASSERT_EQ(c.num_items(), 1u);
+  c.compute(ctx, 0, 1);
+  ASSERT_TRUE(c.finish(ctx).ok());
+  EXPECT_GT(c.max_penetration_m(), 0.0);
+  std::vector<Vec3> fc(5, Vec3::Zero()), fd(5, Vec3::Zero());
+  std::vector<double> k(5, 0.0);
+  ForceTarget out{fc.data(), fd.data(), k.data()};
+  c.gather(ctx, 0, 5, out);
+  EXPECT_DOUBLE_EQ(k[0], 2.0 * p.stiffness_n_m);
+  EXPECT_DOUBLE_EQ(k[1], 0.0);
+  EXPECT_DOUBLE_EQ(k[2], 2.0 * p.stiffness_n_m);
+  EXPECT_DOUBLE_EQ(k[3], 0.0);
+  EXPECT_DOUBLE_EQ(k[4], 0.0);
+}

@@ -69,3 +69,36 @@ TEST(JobSpec, SpecToJsonRoundTrips) {
   EXPECT_DOUBLE_EQ(again.spec.contact.friction, 0.1);
   EXPECT_EQ(again.spec.mesh.preset, "coarse");
 }
+
+TEST(JobSpec, NumericsTakeDefaultsConvertAndCarryPointers) {
+  auto d = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019"})"));
+  ASSERT_TRUE(d.ok());
+  const colonsim::NumericsSpec def;
+  EXPECT_DOUBLE_EQ(d.spec.numerics.colon_damping_per_s, def.colon_damping_per_s);
+  // API default: mass-scaling floor 2e-5 s × h / 8 mm; default mesh 5 mm -> 1.25e-5 s.
+  EXPECT_NEAR(d.spec.numerics.mass_scaling_dt_s, 1.25e-5, 1e-18);
+  auto c = parse_job_spec(
+      json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "mesh": "coarse"})"));
+  EXPECT_NEAR(c.spec.numerics.mass_scaling_dt_s, def.mass_scaling_dt_s, 1e-18);
+  auto r = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+      "numerics": {"contact_skin_mm": 2, "rod_segment_mm": 4, "dt_safety": 0.5,
+                   "mass_scaling_dt_s": 0, "contact_stiffness_scale": 40}})"));
+  ASSERT_TRUE(r.ok()) << r.errors.front().pointer;
+  EXPECT_DOUBLE_EQ(r.spec.numerics.contact_margin_m, 2e-3);
+  EXPECT_DOUBLE_EQ(r.spec.numerics.rod_segment_m, 4e-3);
+  EXPECT_DOUBLE_EQ(r.spec.numerics.dt_safety, 0.5);
+  EXPECT_DOUBLE_EQ(r.spec.numerics.mass_scaling_dt_s, 0.0);
+  auto again = parse_job_spec(colonsim::jobs::spec_to_json(r.spec));
+  ASSERT_TRUE(again.ok());
+  EXPECT_DOUBLE_EQ(again.spec.numerics.contact_margin_m, 2e-3);
+  EXPECT_DOUBLE_EQ(again.spec.numerics.contact_stiffness_scale, 40.0);
+  auto bad = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+      "numerics": {"dt_safety": 2, "rod_segment_mm": 0.5, "colon_damping": 1}})"));
+  EXPECT_TRUE(has_pointer(bad, "/numerics/dt_safety"));
+  EXPECT_TRUE(has_pointer(bad, "/numerics/rod_segment_mm"));
+  EXPECT_TRUE(has_pointer(bad, "/numerics/colon_damping"));
+  EXPECT_TRUE(has_pointer(parse_job_spec(json::parse(
+                              R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+                                  "numerics": 3})")),
+                          "/numerics"));
+}

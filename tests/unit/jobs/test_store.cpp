@@ -283,3 +283,58 @@ TEST(Store, StatsCountEveryState) {
   EXPECT_EQ(st.jobs_by_state[0], (std::pair<std::string, long long>{"queued", 1}));
   EXPECT_EQ(st.jobs_by_state[4], (std::pair<std::string, long long>{"cancelled", 1}));
 }
+
+TEST(Store, ListsStudiesNewestFirstInPagesWithTheirJobs) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  std::vector<JobId> sids;
+  for (int i = 0; i < 3; ++i)
+    sids.push_back(s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()}));
+  s->submit(job());  // a job outside any study
+  const auto p1 = s->list_studies(2, std::nullopt);
+  ASSERT_EQ(p1.studies.size(), 2u);
+  EXPECT_EQ(p1.studies[0].id, sids[2]);
+  EXPECT_EQ(p1.studies[1].id, sids[1]);
+  EXPECT_EQ(p1.studies[0].job_ids.size(), 2u);
+  EXPECT_EQ(p1.studies[0].reference, "UTC");
+  ASSERT_TRUE(p1.next_before);
+  const auto p2 = s->list_studies(2, p1.next_before);
+  ASSERT_EQ(p2.studies.size(), 1u);
+  EXPECT_EQ(p2.studies[0].id, sids[0]);
+  EXPECT_FALSE(p2.next_before);
+  EXPECT_TRUE(s->list_studies(5, sids[0]).studies.empty());
+}
+
+// The API's GET /jobs/{id} cache relies on this: every write moves the generation, reads never.
+TEST(Store, GenerationMovesOnEveryWriteAndNeverOnReads) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  auto g = s->generation();
+  auto moved = [&] {
+    const auto now = s->generation();
+    const bool m = now != g;
+    g = now;
+    return m;
+  };
+  const JobId id = s->submit(job()).id;
+  EXPECT_TRUE(moved());
+  s->get(id);
+  s->list(std::nullopt, 10, std::nullopt);
+  s->stats();
+  s->series(id);
+  EXPECT_FALSE(moved());
+  const auto l = s->claim("local", "w", {"simulation"}, 30.0);
+  ASSERT_TRUE(l);
+  EXPECT_TRUE(moved());
+  EXPECT_TRUE(s->record_progress(*l, {0.5, 0.1, 10, 1.0}, {}, {}));
+  EXPECT_TRUE(moved());
+  EXPECT_TRUE(s->heartbeat(*l, 30.0));
+  EXPECT_TRUE(moved());
+  s->request_cancel(id);
+  EXPECT_TRUE(moved());
+  EXPECT_TRUE(s->finish_cancelled(*l));
+  EXPECT_TRUE(moved());
+  EXPECT_FALSE(s->record_progress(*l, {0.6, 0.2, 20, 1.0}, {}, {}));  // lease gone: rolled back
+  EXPECT_TRUE(moved());
+  EXPECT_EQ(s->get(id)->state, JobState::cancelled);
+}

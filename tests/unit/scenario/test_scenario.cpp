@@ -98,6 +98,28 @@ TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
   const auto& b = rec.samples.back().tip_position_m;
   const double moved = std::hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
   EXPECT_NEAR(moved, 0.6 * rec.samples.back().t_s, 1e-3);
+  // Before contact the scope slides rigidly with the drive: its kinetic energy relative to the
+  // prescribed sliding v_d τ is zero (reference), against ½ m v_d² of the plain value.
+  const Sample& mid = rec.samples[rec.samples.size() / 2];
+  EXPECT_GT(mid.scope_kinetic_j, 0.01);
+  EXPECT_LT(mid.scope_kinetic_relative_j, 1e-6 * mid.scope_kinetic_j);
+}
+
+TEST(Scene, NumericsOfTheJobSpecReachTheScene) {
+  // Penalty per pair k = s E0 l_seg d / t (scene.cpp, docs/reproduction.md).
+  JobSpec js;
+  js.mesh.element_size_m = 8e-3;
+  js.motion = default_motion();
+  js.numerics.contact_stiffness_scale = 10.0;
+  js.numerics.rod_segment_m = 5e-3;
+  auto sc = build_scene(js, js.numerics);
+  ASSERT_TRUE(sc.ok()) << sc.error().message;
+  const Scene& s = *sc.value();
+  const double l = (s.model.nodes.x0[s.scope_first + 1] - s.model.nodes.x0[s.scope_first]).norm();
+  EXPECT_NEAR(l, 5e-3, 1e-4);
+  const double e0 = 6.0 * (js.material.c10_pa + js.material.c01_pa);
+  EXPECT_NEAR(s.contact_stiffness_n_m, 10.0 * e0 * l * js.scope.diameter_m / 0.002, 1e-9);
+  EXPECT_DOUBLE_EQ(s.contact->params().damping_ratio, js.numerics.contact_damping_ratio);
 }
 
 TEST(Run, CancellationAndBadInputComeBackAsErrors) {

@@ -1,7 +1,8 @@
-// FE cross-check (issue 7): a base MR3 fitted to measured data (mouse large intestine), run
-// through our own shell element (colonsim/shell.hpp) on a strip in uniaxial tension, reproduces
-// the analytic calibration curve P(λ) within 1 %. The strip is solved statically by Newton on
-// the free in-plane degrees of freedom from a non-homogeneous start.
+// FE cross-check (issue 7): a base MR3 fitted to measured data (mouse large intestine), and an
+// MR3 + strain_stiffening fitted to a he2019-like curve, run through our own shell element
+// (colonsim/shell.hpp, with colonsim/material_effects.hpp for the effect) on a strip in uniaxial
+// tension, reproduce the analytic calibration curve P(λ) within 1 %. The strip is solved
+// statically by Newton on the free in-plane degrees of freedom from a non-homogeneous start.
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -11,7 +12,9 @@
 
 #include "colonsim/calibration.hpp"
 #include "colonsim/jobs/calibration_io.hpp"
+#include "colonsim/material_effects.hpp"
 #include "colonsim/shell.hpp"
+#include "unit/calibration/synthetic.hpp"
 
 namespace cal = colonsim::calibration;
 using colonsim::Vec3;
@@ -49,6 +52,11 @@ double fe_strip_stress(const cal::Model& m, double stretch) {
       colonsim::make_plate_mesh(lx, ly, nx, ny, colonsim::PlatePattern::kStructured);
   colonsim::ShellParams sp;
   sp.material = colonsim::MooneyRivlin3{m.c10_pa, m.c01_pa, m.c11_pa};
+  if (m.effect != "none") {
+    auto em = colonsim::effect_material_from_spec(cal::to_material_spec(m, "strip"));
+    EXPECT_TRUE(em.ok());
+    if (em.ok()) sp.effect = em.value();
+  }
   sp.thickness_m = t;
   sp.bending_scale = 0.0;
   colonsim::Model model;
@@ -125,4 +133,47 @@ TEST(FeCrossCheck, FittedBaseModelOnShellStripMatchesAnalyticCurveWithin1Percent
                 std::abs(fe - analytic) / analytic);
     EXPECT_NEAR(fe, analytic, 0.01 * analytic) << "λ " << l;
   }
+}
+
+namespace {
+
+/// A he2019-like uniaxial curve: the he2019 MR3 plus k1/(2k2)[exp(k2 (I1-3)^2) - 1] with k1 =
+/// 18.39 kPa, k2 = 0.5, which has the paper's measured tangents, 0.360 MPa at 10 % and 2.50 MPa at
+/// 60 % strain (scenario §2), λ 1 -> 1.6 in 61 points, 0.1 % noise (seed 7): the data set of
+/// the Table I study in docs/calibration.md.
+cal::TestData he2019_like_curve() {
+  cal::Model truth;
+  truth.effect = "strain_stiffening";
+  truth.k1_pa = 18392.2;
+  truth.k2 = 0.5;
+  cal::synthetic::Rng rng(7);
+  cal::synthetic::Protocol p;
+  p.ramp(1.6, 0.01, 1.0);
+  return cal::synthetic::make_test("he2019_like", cal::Mode::uniaxial, "", p, truth, 0.001, rng,
+                                   false);
+}
+
+}  // namespace
+
+TEST(FeCrossCheck, FittedStrainStiffeningOnShellStripMatchesAnalyticCurveWithin1Percent) {
+  auto fit = cal::fit_model({he2019_like_curve()}, "strain_stiffening", cal::Options{});
+  ASSERT_TRUE(fit.ok());
+  const cal::Model m = fit.value().model;
+  ASSERT_EQ(m.effect, "strain_stiffening");
+  ASSERT_GT(m.k1_pa, 0.0);
+  cal::Model base = m;
+  base.effect = "none";
+  for (double l : {1.1, 1.3, 1.6}) {
+    const double analytic =
+        cal::nominal_stress(m, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false);
+    const double fe = fe_strip_stress(m, l);
+    const double without = cal::nominal_stress(base, l, 1.0 / std::sqrt(l), false);
+    std::printf(
+        "strain_stiffening λ %.2f  FE %.6g Pa  analytic %.6g Pa  rel %.2e  (effect %.1f %%)\n", l,
+        fe, analytic, std::abs(fe - analytic) / analytic, 100.0 * (analytic - without) / analytic);
+    EXPECT_NEAR(fe, analytic, 0.01 * analytic) << "λ " << l;
+  }
+  // The effect is not negligible at 60 %, so the check can tell it from the base alone.
+  EXPECT_GT(cal::nominal_stress(m, 1.6, 1.0 / std::sqrt(1.6), false),
+            1.02 * cal::nominal_stress(base, 1.6, 1.0 / std::sqrt(1.6), false));
 }

@@ -33,6 +33,9 @@ TEST(ShellVerification, CantileverTipLoadMatchesEulerBernoulliWithin3Percent) {
 TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin3Percent) {
   expect_all_pass(verify_cantilever_end_moment());
 }
+TEST(ShellVerification, ScordelisLoRoofMidEdgeDeflectionWithin5PercentOnA32x16Mesh) {
+  expect_all_pass(verify_scordelis_lo());
+}
 TEST(ShellVerification, TubeInflationMatchesThinMembraneClosedFormWithin1Percent) {
   expect_all_pass(verify_tube_inflation());
 }

@@ -99,6 +99,11 @@ struct StudyRecord {
   std::vector<JobId> job_ids;
 };
 
+struct StudyPage {
+  std::vector<StudyRecord> studies;
+  std::optional<JobId> next_before;  ///< pass as `before` for the next page; nullopt at the end
+};
+
 /// One stored frame, node positions in mm.
 struct StoredFrame {
   int index = 0;
@@ -184,11 +189,19 @@ class Store {
   virtual JobId create_study(const nlohmann::json& request, const std::string& reference,
                              const std::vector<SubmitRequest>& jobs) = 0;
   virtual std::optional<StudyRecord> study(JobId id) = 0;
+  /// Newest first. `before`: only ids below it. page_size in [1, 1000].
+  virtual StudyPage list_studies(int page_size, std::optional<JobId> before) = 0;
 
   virtual StoreStats stats() = 0;
   virtual long long queue_depth() = 0;
   /// PRAGMA integrity_check's first line ("ok" when healthy).
   virtual std::string integrity_check() = 0;
+
+  /// Changes after every write transaction of this store ends (committed or not). A value read
+  /// before a read that equals the value now proves nothing was written since: callers may keep
+  /// what they derived from that read (the API's job cache). The daemon is the database's only
+  /// writer (one daemon per file, by lock).
+  [[nodiscard]] virtual std::uint64_t generation() const = 0;
 };
 
 }  // namespace colonsim::jobs

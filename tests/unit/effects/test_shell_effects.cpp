@@ -1,0 +1,171 @@
+// Effect materials inside the shell (ShellBody with ShellParams::effect): a strip under a
+// homogeneous uniaxial stretch history in time gives the calibration engine's nominal stress
+// (calibration::simulate, the fitted model) for every effect, with the history committed once
+// per time; the explicit run does not depend on the thread count.
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "colonsim/calibration.hpp"
+#include "colonsim/integrator.hpp"
+#include "colonsim/material_effects.hpp"
+#include "colonsim/shell.hpp"
+
+namespace cal = colonsim::calibration;
+using colonsim::Vec3;
+
+namespace {
+
+constexpr double kLx = 0.03, kLy = 0.01, kT = 0.002;  // m
+
+cal::Model engine_model(const std::string& effect) {
+  cal::Model m;  // he2019 base
+  m.effect = effect;
+  if (effect == "strain_stiffening") {
+    m.k1_pa = 60e3;
+    m.k2 = 1.5;
+  } else if (effect == "anisotropy") {
+    m.k1_pa = 120e3;
+    m.k2 = 0.5;
+    m.fibre_orientation = "axial";
+  } else if (effect == "mullins") {
+    m.mullins_r = 1.8;
+    m.mullins_m_pa = 8e3;
+  } else if (effect == "viscoelastic") {
+    m.prony_g = {0.35, 0.25};
+    m.prony_tau_s = {0.04, 0.6};
+  }
+  return m;
+}
+
+/// Shell strip of `m` (bending off); fibre along x (`fibre_x`) or y, distorted mesh so that the
+/// element frames differ from the strip axes.
+struct Strip {
+  colonsim::Model model;
+  std::shared_ptr<colonsim::ShellBody> shell;
+  colonsim::TriMesh mesh;
+};
+
+Strip make_strip(const cal::Model& m, bool fibre_x) {
+  Strip s;
+  s.mesh = colonsim::make_plate_mesh(kLx, kLy, 6, 2, colonsim::PlatePattern::kColumns);
+  colonsim::distort_interior(s.mesh, kLx / 6, 0.2, 3);
+  colonsim::ShellParams sp;
+  sp.material = colonsim::MooneyRivlin3{m.c10_pa, m.c01_pa, m.c11_pa};
+  sp.thickness_m = kT;
+  sp.bending_scale = 0.0;
+  auto em = colonsim::effect_material_from_spec(cal::to_material_spec(m, "strip"));
+  EXPECT_TRUE(em.ok());
+  sp.effect = em.value();
+  sp.fibre_direction.assign(s.mesh.tri.size(), fibre_x ? Vec3::UnitX() : Vec3::UnitY());
+  auto b = colonsim::ShellBody::add_to(s.model, s.mesh, sp);
+  EXPECT_TRUE(b.ok());
+  s.shell = b.value();
+  return s;
+}
+
+/// Nominal stress from the right-edge reaction at the homogeneous state x = (l X, l^-1/2 Y),
+/// evaluated at time t (prepare / compute_phase / finish / gather, as the integrator does).
+double evaluate(Strip& s, double t, double l) {
+  auto& nd = s.model.nodes;
+  for (std::size_t i = 0; i < nd.size(); ++i)
+    nd.x[i] = Vec3(l * nd.x0[i].x(), nd.x0[i].y() / std::sqrt(l), 0.0);
+  colonsim::StepContext ctx;
+  ctx.t_s = t;
+  ctx.nodes = &nd;
+  EXPECT_TRUE(s.shell->prepare(ctx).ok());
+  for (int p = 0; p < s.shell->num_phases(); ++p)
+    s.shell->compute_phase(ctx, p, 0, s.shell->phase_items(p));
+  EXPECT_TRUE(s.shell->finish(ctx).ok());
+  std::vector<Vec3> f(nd.size(), Vec3::Zero()), fd(nd.size(), Vec3::Zero());
+  colonsim::ForceTarget out;
+  out.conservative = f.data();
+  out.dissipative = fd.data();
+  s.shell->gather(ctx, 0, nd.size(), out);
+  double r = 0.0;
+  for (int i : s.mesh.node_sets.at("right")) r -= f[s.shell->first_node() + i].x();
+  return r / (kLy * kT);
+}
+
+/// Ramp to 1.6 in 0.3 s, unload to 1.18, hold, reload to 1.72, hold; 10 ms samples.
+cal::TestData history(const std::string& orientation) {
+  cal::TestData t;
+  t.has_time = true;
+  t.orientation = orientation;
+  const double knots[][2] = {{0.0, 1.0},   {0.30, 1.6},  {0.45, 1.18},
+                             {0.60, 1.18}, {1.00, 1.72}, {1.60, 1.72}};
+  for (int k = 0; k <= 160; ++k) {
+    const double tk = 0.01 * k;
+    int i = 0;
+    while (i < 4 && tk > knots[i + 1][0]) ++i;
+    const double f = (tk - knots[i][0]) / (knots[i + 1][0] - knots[i][0]);
+    t.t_s.push_back(tk);
+    t.stretch.push_back(knots[i][1] + f * (knots[i + 1][1] - knots[i][1]));
+  }
+  t.stress_pa.assign(t.t_s.size(), 0.0);
+  return t;
+}
+
+}  // namespace
+
+TEST(ShellEffects, StripUnderStretchHistoryReproducesCalibrationEngine) {
+  for (const std::string effect : {"strain_stiffening", "anisotropy", "mullins", "viscoelastic"}) {
+    for (const std::string orient : {"axial", "circumferential"}) {
+      const cal::Model m = engine_model(effect);
+      const cal::TestData t = history(orient);
+      const auto ref = cal::simulate(m, t);
+      ASSERT_TRUE(ref.ok());
+      Strip s = make_strip(m, orient == "axial");
+      double worst = 0.0, pmax = 0.0;
+      for (double v : ref.value()) pmax = std::max(pmax, std::abs(v));
+      for (std::size_t k = 0; k < t.t_s.size(); ++k) {
+        const double p = evaluate(s, t.t_s[k], t.stretch[k]);
+        // A second evaluation at the same time (same history) changes nothing.
+        EXPECT_EQ(evaluate(s, t.t_s[k], t.stretch[k]), p);
+        worst = std::max(worst, std::abs(p - ref.value()[k]) / pmax);
+      }
+      std::printf("%-18s fibre %-15s strip vs engine: max rel %.2e (peak %.4g Pa)\n",
+                  effect.c_str(), orient.c_str(), worst, pmax);
+      EXPECT_LT(worst, 1e-9) << effect << " " << orient;
+      if (effect != "anisotropy" || orient == "axial") continue;
+      // Across the fibre the strip carries the base MR3 only (the fibre is compressed).
+      cal::Model base = m;
+      base.effect = "none";
+      EXPECT_NEAR(evaluate(s, 2.0, 1.5), cal::nominal_stress(base, 1.5, 1 / std::sqrt(1.5), false),
+                  1e-9 * pmax);
+    }
+  }
+}
+
+TEST(ShellEffects, ViscoelasticExplicitRunIsIndependentOfThreadCountAndBalancesEnergy) {
+  auto run = [](int threads, double& balance) {
+    Strip s = make_strip(engine_model("viscoelastic"), true);
+    auto& m = s.model;
+    const int off = s.shell->first_node();
+    for (int i : s.mesh.node_sets.at("left")) m.fixed_nodes.push_back(off + i);
+    colonsim::PrescribedVelocity pv;
+    pv.name = "pull";
+    for (int i : s.mesh.node_sets.at("right")) pv.nodes.push_back(off + i);
+    pv.axis = Vec3::UnitX();
+    pv.velocity_m_s = [](double t) { return Vec3(t < 0.01 ? 0.5 : -0.5, 0, 0); };
+    m.prescribed.push_back(pv);
+    colonsim::IntegratorSettings st;
+    st.threads = threads;
+    st.chunk = 4;
+    st.damping_per_s = 50.0;
+    colonsim::Integrator in(m, st);
+    EXPECT_TRUE(in.advance_to(0.02).ok());
+    balance = in.energies().balance_error;
+    return m.nodes.x;
+  };
+  double b1 = 0, b2 = 0;
+  const auto x1 = run(1, b1), x2 = run(2, b2);
+  ASSERT_EQ(x1.size(), x2.size());
+  for (std::size_t i = 0; i < x1.size(); ++i) EXPECT_EQ(x1[i], x2[i]) << "node " << i;
+  std::printf("viscoelastic strip pulled and released: energy balance error %.2e\n", b1);
+  EXPECT_EQ(b1, b2);
+  EXPECT_LT(b1, 0.02);
+}
