@@ -276,11 +276,7 @@ class SlurmExecutor final : public Executor {
     if (spec_file.contains("material") && spec_file["material"].is_string() &&
         spec_file["material"].get<std::string>().rfind("calibration:", 0) == 0) {
       const auto& m = parsed.spec.material;
-      spec_file["material"] = {{"model", m.model},
-                               {"c10_pa", m.c10_pa},
-                               {"c01_pa", m.c01_pa},
-                               {"c11_pa", m.c11_pa},
-                               {"density_kg_m3", m.density_kg_m3}};
+      spec_file["material"] = material_to_json(m);  // constants and the calibrated effect
     }
     Active a{lease, slurm::attempt_paths(work_dir_, lease.id, lease.attempt),
              "",    slurm::ProgressTail({}),

@@ -107,6 +107,71 @@ void parse_scope(const json& v, ScopeSpec& out, std::vector<FieldError>& errors)
   r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
 }
 
+/// The effect of a calibrated material (the fields of a calibration report's "material",
+/// docs/calibration.md §7), so a job body or a Slurm spec file can carry it.
+void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
+                           std::vector<FieldError>& errors) {
+  if (!v.contains("effect")) return;
+  static const std::set<std::string> kEffects = {"none", "viscoelastic", "strain_stiffening",
+                                                 "mullins", "anisotropy"};
+  if (!v.at("effect").is_string() || !kEffects.count(v.at("effect").get<std::string>())) {
+    r.error("effect", "must be none, viscoelastic, strain_stiffening, mullins or anisotropy");
+    return;
+  }
+  out.effect = v.at("effect").get<std::string>();
+  auto array = [&](const char* key, double lo, double hi, std::vector<double>& a) {
+    a.clear();
+    if (!v.contains(key)) return r.error(key, "is required for effect " + out.effect);
+    const json& x = v.at(key);
+    if (!x.is_array() || x.empty() || x.size() > 16)
+      return r.error(key, "must be an array of 1 to 16 numbers");
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (!x[i].is_number() || !std::isfinite(x[i].get<double>()) || x[i].get<double>() <= lo ||
+          x[i].get<double>() > hi) {
+        a.clear();
+        errors.push_back(
+            {r.pointer(key) + "/" + std::to_string(i),
+             "must be a number in (" + Reader::fmt(lo) + ", " + Reader::fmt(hi) + "]"});
+        return;
+      }
+      a.push_back(x[i].get<double>());
+    }
+  };
+  if (out.effect == "viscoelastic") {
+    array("prony_g", 0.0, 1.0, out.prony_g);
+    array("prony_tau_s", 0.0, 1e6, out.prony_tau_s);
+    double sum = 0.0;
+    for (double g : out.prony_g) sum += g;
+    if (!out.prony_g.empty() && sum >= 1.0) r.error("prony_g", "the fractions must sum to < 1");
+    if (!out.prony_g.empty() && !out.prony_tau_s.empty() &&
+        out.prony_g.size() != out.prony_tau_s.size())
+      r.error("prony_tau_s", "must have as many entries as prony_g");
+  } else if (out.effect == "strain_stiffening" || out.effect == "anisotropy") {
+    r.number("k1_pa", 0.0, 1e9, 1.0, out.k1_pa, true);
+    r.number("k2", 0.0, 1e3, 1.0, out.k2, true);
+    if (out.effect == "strain_stiffening") r.number("jm", 0.0, 1e4, 1.0, out.jm);
+    if (v.contains("stiffening_form")) {
+      const json& f = v.at("stiffening_form");
+      const bool gent = f == "gent";
+      if (!(f == "exponential" || gent))
+        r.error("stiffening_form", "must be exponential or gent");
+      else if (gent != (out.jm > 0.0))
+        r.error("stiffening_form", "gent needs jm > 0, exponential needs jm = 0");
+    }
+    if (out.effect == "anisotropy") {
+      if (!v.contains("fibre_axis"))
+        r.error("fibre_axis", "is required for effect anisotropy");
+      else if (!(v.at("fibre_axis") == "axial" || v.at("fibre_axis") == "circumferential"))
+        r.error("fibre_axis", "must be axial or circumferential");
+      else
+        out.fibre_axis = v.at("fibre_axis").get<std::string>();
+    }
+  } else if (out.effect == "mullins") {
+    r.number("mullins_r", 1e-6, 1e3, 1.0, out.mullins_r, true);
+    r.number("mullins_m_pa", 1e-6, 1e9, 1.0, out.mullins_m_pa, true);
+  }
+}
+
 void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& errors,
                     const CalibrationResolver& resolver) {
   if (v.is_string()) {
@@ -134,13 +199,16 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
   out = *material_preset("he2019");
   out.name = "custom";
   Reader r(v, "/material", errors);
-  r.reject_unknown({"model", "c10_pa", "c01_pa", "c11_pa", "density_kg_m3"});
+  r.reject_unknown({"model", "c10_pa", "c01_pa", "c11_pa", "density_kg_m3", "effect", "prony_g",
+                    "prony_tau_s", "k1_pa", "k2", "jm", "stiffening_form", "fibre_axis",
+                    "fibre_orientation", "mullins_r", "mullins_m_pa"});
   if (v.contains("model") && v.at("model") != "mooney-rivlin-3")
     r.error("model", "must be \"mooney-rivlin-3\"");
   r.number("c10_pa", 0.0, 1e8, 1.0, out.c10_pa, true);
   r.number("c01_pa", 0.0, 1e8, 1.0, out.c01_pa, true);
   r.number("c11_pa", 0.0, 1e9, 1.0, out.c11_pa, true);
   r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
+  parse_material_effect(v, r, out, errors);
   if (errors.empty() && out.c10_pa + out.c01_pa <= 0.0) {
     errors.push_back(
         {"/material/c10_pa", "c10_pa + c01_pa must be positive (initial modulus 6(C10+C01))"});
@@ -403,6 +471,29 @@ double clean(double v) {
 }
 }  // namespace
 
+nlohmann::json material_to_json(const MaterialSpec& m) {
+  json j = {{"model", m.model},
+            {"c10_pa", m.c10_pa},
+            {"c01_pa", m.c01_pa},
+            {"c11_pa", m.c11_pa},
+            {"density_kg_m3", m.density_kg_m3}};
+  if (m.effect == "none") return j;
+  j["effect"] = m.effect;
+  if (m.effect == "viscoelastic") {
+    j["prony_g"] = m.prony_g;
+    j["prony_tau_s"] = m.prony_tau_s;
+  } else if (m.effect == "strain_stiffening" || m.effect == "anisotropy") {
+    j["k1_pa"] = m.k1_pa;
+    j["k2"] = m.k2;
+    if (m.effect == "strain_stiffening") j["jm"] = m.jm;
+    if (m.effect == "anisotropy") j["fibre_axis"] = m.fibre_axis;
+  } else if (m.effect == "mullins") {
+    j["mullins_r"] = m.mullins_r;
+    j["mullins_m_pa"] = m.mullins_m_pa;
+  }
+  return j;
+}
+
 nlohmann::json spec_to_json(const JobSpec& s) {
   json motion = json::array();
   for (const auto& p : s.motion)
@@ -413,11 +504,7 @@ nlohmann::json spec_to_json(const JobSpec& s) {
                 {"poisson_ratio", s.scope.poisson_ratio},
                 {"density_kg_m3", s.scope.density_kg_m3}};
   // Round-trips through parse_job_spec: presets by name, anything else as an explicit object.
-  json material = {{"model", s.material.model},
-                   {"c10_pa", s.material.c10_pa},
-                   {"c01_pa", s.material.c01_pa},
-                   {"c11_pa", s.material.c11_pa},
-                   {"density_kg_m3", s.material.density_kg_m3}};
+  const json material = material_to_json(s.material);
   json mesh = {{"element_size_mm", clean(s.mesh.element_size_m / kMm)}};
   return {{"scope", s.scope.name == "custom" ? json(scope) : json(s.scope.name)},
           {"beta_deg", clean(s.beta_rad / kDeg)},

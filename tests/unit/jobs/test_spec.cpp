@@ -102,3 +102,53 @@ TEST(JobSpec, NumericsTakeDefaultsConvertAndCarryPointers) {
                                   "numerics": 3})")),
                           "/numerics"));
 }
+
+// A calibrated material's effect (docs/calibration.md §7) in an explicit material object, as
+// the Slurm executor writes it for `colonsim run`; round-trips through spec_to_json.
+TEST(JobSpec, MaterialObjectCarriesACalibratedEffectAndRoundTrips) {
+  auto r = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material":
+      {"c10_pa": 16903, "c01_pa": 25469, "c11_pa": 183731, "effect": "strain_stiffening",
+       "k1_pa": 62373, "k2": 0.098, "jm": 0, "stiffening_form": "exponential"}})"));
+  ASSERT_TRUE(r.ok()) << r.errors.front().pointer << " " << r.errors.front().message;
+  EXPECT_EQ(r.spec.material.effect, "strain_stiffening");
+  EXPECT_DOUBLE_EQ(r.spec.material.k1_pa, 62373.0);
+  EXPECT_DOUBLE_EQ(r.spec.material.k2, 0.098);
+  auto again = parse_job_spec(colonsim::jobs::spec_to_json(r.spec));
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again.spec.material.effect, "strain_stiffening");
+  EXPECT_DOUBLE_EQ(again.spec.material.k1_pa, 62373.0);
+
+  auto ve = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material":
+      {"c10_pa": 650, "c01_pa": 42800, "c11_pa": 219100, "effect": "viscoelastic",
+       "prony_g": [0.3, 0.2], "prony_tau_s": [0.5, 20]}})"));
+  ASSERT_TRUE(ve.ok());
+  EXPECT_EQ(ve.spec.material.prony_tau_s.size(), 2u);
+  EXPECT_DOUBLE_EQ(
+      parse_job_spec(colonsim::jobs::spec_to_json(ve.spec)).spec.material.prony_tau_s[1], 20.0);
+}
+
+TEST(JobSpec, MaterialEffectViolationsCarryTheirPointers) {
+  auto bad = [](const char* material) {
+    return parse_job_spec(json::parse(std::string(R"({"scope": "UTC", "beta_deg": 30, "material":
+        {"c10_pa": 650, "c01_pa": 42800, "c11_pa": 219100, )") +
+                                      material + "}}"));
+  };
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "plasticity")"), "/material/effect"));
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "strain_stiffening", "k2": 1)"), "/material/k1_pa"));
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "viscoelastic", "prony_g": [0.6, 0.5],
+      "prony_tau_s": [1, 2])"),
+                          "/material/prony_g"));
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "viscoelastic", "prony_g": [0.3],
+      "prony_tau_s": [1, 2])"),
+                          "/material/prony_tau_s"));
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "viscoelastic", "prony_g": [0.3],
+      "prony_tau_s": [-1])"),
+                          "/material/prony_tau_s/0"));
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "anisotropy", "k1_pa": 1, "k2": 1,
+      "fibre_axis": "radial")"),
+                          "/material/fibre_axis"));
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "mullins", "mullins_r": 2)"), "/material/mullins_m_pa"));
+  EXPECT_TRUE(has_pointer(bad(R"("effect": "strain_stiffening", "k1_pa": 1, "k2": 1,
+      "stiffening_form": "gent")"),
+                          "/material/stiffening_form"));
+}

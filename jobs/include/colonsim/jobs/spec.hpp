@@ -51,5 +51,8 @@ std::string json_digest(const nlohmann::json& value);
 
 /// The spec with every default filled in, in API units (the job resource's "spec").
 nlohmann::json spec_to_json(const JobSpec& spec);
+/// A material as the explicit job-body object (constants and, if any, the calibrated effect's
+/// fields); parse_job_spec reads it back to the same MaterialSpec.
+nlohmann::json material_to_json(const MaterialSpec& material);
 
 }  // namespace colonsim::jobs
