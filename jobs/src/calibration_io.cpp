@@ -819,8 +819,8 @@ Result<cal::Model> model_from_report(const json& report) {
   for (double tau : out.prony_tau_s) {
     if (!(tau > 0)) return Error{"invalid_model", "/material/prony_tau_s: must be positive"};
   }
-  if (out.effect == "mullins" && !(out.mullins_r > 0 && out.mullins_m_pa > 0)) {
-    return Error{"invalid_model", "/material: mullins_r and mullins_m_pa must be positive"};
+  if (out.effect == "mullins" && !(out.mullins_r >= 1 && out.mullins_m_pa > 0)) {
+    return Error{"invalid_model", "/material: mullins_r must be >= 1 and mullins_m_pa positive"};
   }
   return out;
 }

@@ -119,27 +119,27 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
     return;
   }
   out.effect = v.at("effect").get<std::string>();
-  auto array = [&](const char* key, double lo, double hi, std::vector<double>& a) {
+  auto array = [&](const char* key, double lo, bool lo_open, double hi, std::vector<double>& a) {
     a.clear();
     if (!v.contains(key)) return r.error(key, "is required for effect " + out.effect);
     const json& x = v.at(key);
     if (!x.is_array() || x.empty() || x.size() > 16)
       return r.error(key, "must be an array of 1 to 16 numbers");
     for (std::size_t i = 0; i < x.size(); ++i) {
-      if (!x[i].is_number() || !std::isfinite(x[i].get<double>()) || x[i].get<double>() <= lo ||
-          x[i].get<double>() > hi) {
+      const double xi = x[i].is_number() ? x[i].get<double>() : std::nan("");
+      if (!std::isfinite(xi) || xi < lo || (lo_open && xi == lo) || xi > hi) {
         a.clear();
-        errors.push_back(
-            {r.pointer(key) + "/" + std::to_string(i),
-             "must be a number in (" + Reader::fmt(lo) + ", " + Reader::fmt(hi) + "]"});
+        errors.push_back({r.pointer(key) + "/" + std::to_string(i),
+                          std::string("must be a number in ") + (lo_open ? "(" : "[") +
+                              Reader::fmt(lo) + ", " + Reader::fmt(hi) + "]"});
         return;
       }
       a.push_back(x[i].get<double>());
     }
   };
   if (out.effect == "viscoelastic") {
-    array("prony_g", 0.0, 1.0, out.prony_g);
-    array("prony_tau_s", 0.0, 1e6, out.prony_tau_s);
+    array("prony_g", 0.0, false, 1.0, out.prony_g);  // a fit may pin one term at 0
+    array("prony_tau_s", 0.0, true, 1e6, out.prony_tau_s);
     double sum = 0.0;
     for (double g : out.prony_g) sum += g;
     if (!out.prony_g.empty() && sum >= 1.0) r.error("prony_g", "the fractions must sum to < 1");
@@ -147,8 +147,8 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
         out.prony_g.size() != out.prony_tau_s.size())
       r.error("prony_tau_s", "must have as many entries as prony_g");
   } else if (out.effect == "strain_stiffening" || out.effect == "anisotropy") {
-    r.number("k1_pa", 0.0, 1e9, 1.0, out.k1_pa, true);
-    r.number("k2", 0.0, 1e3, 1.0, out.k2, true);
+    r.number("k1_pa", 0.0, 1e12, 1.0, out.k1_pa, true);  // the fit bounds reach 20 p_max / x_max
+    r.number("k2", 0.0, 1e6, 1.0, out.k2, true);         // and 20 / x_max^2
     if (out.effect == "strain_stiffening") r.number("jm", 0.0, 1e4, 1.0, out.jm);
     if (v.contains("stiffening_form")) {
       const json& f = v.at("stiffening_form");
@@ -167,7 +167,7 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
         out.fibre_axis = v.at("fibre_axis").get<std::string>();
     }
   } else if (out.effect == "mullins") {
-    r.number("mullins_r", 1e-6, 1e3, 1.0, out.mullins_r, true);
+    r.number("mullins_r", 1.0, 1e3, 1.0, out.mullins_r, true);  // Ogden-Roxburgh needs r >= 1
     r.number("mullins_m_pa", 1e-6, 1e9, 1.0, out.mullins_m_pa, true);
   }
 }

@@ -368,7 +368,7 @@ void RodWallContact::gather(const StepContext& ctx, std::size_t n0, std::size_t 
   if (pairs_.empty()) return;
   gather_.add_vec3(fc_[0].data(), n0, n1, out.conservative);
   gather_.add_vec3(fd_[0].data(), n0, n1, out.dissipative);
-  if (ctx.want_stiffness && out.stiffness)
+  if (ctx.want_stiffness && out.stiffness && !k_slot_.empty())
     gather_.add_slot_scalar(k_slot_[0].data(), n0, n1, out.stiffness);
 }
 

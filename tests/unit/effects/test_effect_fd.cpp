@@ -204,7 +204,7 @@ TEST(EffectMaterialFd, ViscoelasticInstantaneousAndLongTermLimitsAndRelaxation) 
   EXPECT_LT(worst_relax, 1e-12);
 }
 
-TEST(EffectMaterialFd, ViscoelasticCycleDissipatesAndHistoryIsIndependentOfCallRepetition) {
+TEST(EffectMaterialFd, ViscoelasticCycleDissipatesAndWritingTheNextStateDoesNotChangeTheResponse) {
   // Load to C = kStates[0] and back to C = I in 100 steps over 0.2 s: the stress work at the end
   // (no elastic energy left at C = I) is the dissipation, > 0.
   const EffectMaterial m = make("viscoelastic");
@@ -215,7 +215,7 @@ TEST(EffectMaterialFd, ViscoelasticCycleDissipatesAndHistoryIsIndependentOfCallR
   for (int k = 1; k <= 100; ++k) {
     const double f = k <= 50 ? k / 50.0 : (100 - k) / 50.0;
     const Eigen::Vector3d c = c_of(f * e_max);
-    // Evaluating twice from the same history gives the same result (no hidden state).
+    // With and without writing the next state (nullptr) the response is the same.
     double w2, s2[3];
     colonsim::effect_membrane_response(m, c(0), c(1), c(2), kFibre, st.data(), 0.002, nullptr, w2,
                                        s2, nullptr);

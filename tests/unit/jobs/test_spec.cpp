@@ -152,3 +152,16 @@ TEST(JobSpec, MaterialEffectViolationsCarryTheirPointers) {
       "stiffening_form": "gent")"),
                           "/material/stiffening_form"));
 }
+
+// Ogden-Roxburgh needs r >= 1 (material_effects.cpp); a fit may pin one Prony term at 0.
+TEST(JobSpec, MaterialEffectBoundsMatchTheSolverAndTheFit) {
+  auto parse = [](const char* material) {
+    return parse_job_spec(json::parse(std::string(R"({"scope": "UTC", "beta_deg": 30,
+        "material": {"c10_pa": 650, "c01_pa": 42800, "c11_pa": 219100, )") +
+                                      material + "}}"));
+  };
+  EXPECT_TRUE(has_pointer(parse(R"("effect": "mullins", "mullins_r": 0.5, "mullins_m_pa": 10)"),
+                          "/material/mullins_r"));
+  EXPECT_TRUE(
+      parse(R"("effect": "viscoelastic", "prony_g": [0.4, 0], "prony_tau_s": [1, 10])").ok());
+}
