@@ -1,4 +1,5 @@
 #include "colonsim/jobs/calibration_io.hpp"
+#include "colonsim/jobs/spec.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -539,31 +540,12 @@ json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
 }
 
 json material_json(const cal::Model& m) {
-  const MaterialSpec d;
-  json j = {{"model", "mooney-rivlin-3"},
-            {"c10_pa", m.c10_pa},
-            {"c01_pa", m.c01_pa},
-            {"c11_pa", m.c11_pa},
-            {"density_kg_m3", d.density_kg_m3},
-            {"effect", cal::is_measurement_effect(m.effect) ? "none" : m.effect}};
-  if (m.effect == "viscoelastic") {
-    j["prony_g"] = m.prony_g;
-    j["prony_tau_s"] = m.prony_tau_s;
-  } else if (m.effect == "strain_stiffening" || m.effect == "anisotropy") {
-    j["k1_pa"] = m.k1_pa;
-    j["k2"] = m.k2;
-    if (m.effect == "strain_stiffening") {
-      j["jm"] = m.jm;
-      j["stiffening_form"] = m.jm > 0 ? "gent" : "exponential";
-    }
-    if (m.effect == "anisotropy") {
-      j["fibre_orientation"] = m.fibre_orientation;
-      j["fibre_axis"] = cal::to_material_spec(m, "").fibre_axis;
-    }
-  } else if (m.effect == "mullins") {
-    j["mullins_r"] = m.mullins_r;
-    j["mullins_m_pa"] = m.mullins_m_pa;
-  }
+  // The job-body form (spec.cpp) plus two informational fields of the report.
+  const MaterialSpec spec = cal::to_material_spec(m, "");
+  json j = material_to_json(spec);
+  j["effect"] = spec.effect;
+  if (spec.effect == "strain_stiffening") j["stiffening_form"] = m.jm > 0 ? "gent" : "exponential";
+  if (spec.effect == "anisotropy") j["fibre_orientation"] = m.fibre_orientation;
   return j;
 }
 
