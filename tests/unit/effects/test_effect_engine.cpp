@@ -15,6 +15,7 @@
 
 #include "colonsim/calibration.hpp"
 #include "colonsim/material_effects.hpp"
+#include "effect_test_models.hpp"
 
 namespace cal = colonsim::calibration;
 
@@ -28,26 +29,7 @@ struct Pair {
 };
 
 Pair make(const std::string& effect) {
-  cal::Model m;  // he2019 base
-  m.effect = effect;
-  if (effect == "strain_stiffening") {
-    m.k1_pa = 60e3;
-    m.k2 = 1.5;
-  } else if (effect == "gent") {
-    m.effect = "strain_stiffening";
-    m.k1_pa = 40e3;
-    m.jm = 2.5;
-  } else if (effect == "anisotropy") {
-    m.k1_pa = 120e3;
-    m.k2 = 0.5;
-    m.fibre_orientation = "axial";
-  } else if (effect == "mullins") {
-    m.mullins_r = 1.8;
-    m.mullins_m_pa = 8e3;
-  } else if (effect == "viscoelastic") {
-    m.prony_g = {0.35, 0.25};
-    m.prony_tau_s = {0.04, 0.6};
-  }
+  const cal::Model m = effect_test::model(effect);
   auto s = colonsim::effect_material_from_spec(cal::to_material_spec(m, "test"));
   EXPECT_TRUE(s.ok()) << effect;
   return {m, s.ok() ? s.value() : colonsim::EffectMaterial{}};

@@ -13,6 +13,7 @@
 #include "colonsim/integrator.hpp"
 #include "colonsim/material_effects.hpp"
 #include "colonsim/shell.hpp"
+#include "effect_test_models.hpp"
 
 namespace cal = colonsim::calibration;
 using colonsim::Vec3;
@@ -22,23 +23,7 @@ namespace {
 constexpr double kLx = 0.03, kLy = 0.01, kT = 0.002;  // m
 
 cal::Model engine_model(const std::string& effect) {
-  cal::Model m;  // he2019 base
-  m.effect = effect;
-  if (effect == "strain_stiffening") {
-    m.k1_pa = 60e3;
-    m.k2 = 1.5;
-  } else if (effect == "anisotropy") {
-    m.k1_pa = 120e3;
-    m.k2 = 0.5;
-    m.fibre_orientation = "axial";
-  } else if (effect == "mullins") {
-    m.mullins_r = 1.8;
-    m.mullins_m_pa = 8e3;
-  } else if (effect == "viscoelastic") {
-    m.prony_g = {0.35, 0.25};
-    m.prony_tau_s = {0.04, 0.6};
-  }
-  return m;
+  return effect_test::model(effect);
 }
 
 /// Shell strip of `m` (bending off); fibre along x (`fibre_x`) or y, distorted mesh so that the

@@ -1,0 +1,34 @@
+#pragma once
+// Parameter sets of each effect on the he2019 base, shared by the effects tests.
+// "gent" is strain_stiffening in its Gent form (jm > 0).
+#include <string>
+
+#include "colonsim/calibration.hpp"
+
+namespace effect_test {
+
+inline colonsim::calibration::Model model(const std::string& effect) {
+  colonsim::calibration::Model m;  // he2019 base
+  m.effect = effect;
+  if (effect == "strain_stiffening") {
+    m.k1_pa = 60e3;  // Pa
+    m.k2 = 1.5;
+  } else if (effect == "gent") {
+    m.effect = "strain_stiffening";
+    m.k1_pa = 40e3;  // Pa
+    m.jm = 2.5;
+  } else if (effect == "anisotropy") {
+    m.k1_pa = 120e3;  // Pa
+    m.k2 = 0.5;
+    m.fibre_orientation = "axial";
+  } else if (effect == "mullins") {
+    m.mullins_r = 1.8;
+    m.mullins_m_pa = 8e3;  // Pa
+  } else if (effect == "viscoelastic") {
+    m.prony_g = {0.35, 0.25};
+    m.prony_tau_s = {0.04, 0.6};  // s
+  }
+  return m;
+}
+
+}  // namespace effect_test
