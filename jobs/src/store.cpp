@@ -776,6 +776,7 @@ json summary_to_json(const RunSummary& s) {
           {"energy_balance_error", s.energy_balance_error},
           {"max_penetration_mm", s.max_penetration_m * kMm},
           {"added_mass_kg", s.added_mass_kg},
+          {"mass_scaling_energy_j", s.mass_scaling_energy_j},
           {"steps", s.steps},
           {"dt_s", s.dt_s},
           {"wall_time_s", s.wall_time_s},

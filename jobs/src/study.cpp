@@ -146,9 +146,14 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
     if (rec->spec.contains("beta_deg") && rec->spec["beta_deg"].is_number())
       j.beta_deg = rec->spec["beta_deg"].get<double>();
     if (rec->state == JobState::succeeded) {
-      if (auto res = store.result(id); res && res->contains("final_deformation_mm") &&
-                                       (*res)["final_deformation_mm"].is_number())
-        j.final_deformation_mm = (*res)["final_deformation_mm"].get<double>();
+      if (auto res = store.result(id)) {
+        auto num = [&](const char* k) -> std::optional<double> {
+          if (res->contains(k) && (*res)[k].is_number()) return (*res)[k].get<double>();
+          return std::nullopt;
+        };
+        j.final_deformation_mm = num("final_deformation_mm");
+        j.max_deformation_mm = num("max_deformation_mm");
+      }
     }
     out.push_back(j);
   }
@@ -193,20 +198,29 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   bool complete = true;
   json rows = json::array();
   for (double beta : betas) {
-    json fd = json::object(), diff = json::object();
-    std::optional<double> ref;
+    json fd = json::object(), diff = json::object(), md = json::object(), mdiff = json::object();
+    const StudyJob* ref = nullptr;
     for (const auto& j : jobs)
-      if (j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9)
-        ref = j.final_deformation_mm;
+      if (j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9) ref = &j;
     for (const auto& s : scopes) {
-      std::optional<double> v;
+      const StudyJob* v = nullptr;
       for (const auto& j : jobs)
-        if (j.scope == s && std::fabs(j.beta_deg - beta) < 1e-9) v = j.final_deformation_mm;
-      if (!v) complete = false;
-      fd[s] = v ? json(*v) : json(nullptr);
-      if (s != study.reference) diff[s] = v && ref ? json(*v - *ref) : json(nullptr);
+        if (j.scope == s && std::fabs(j.beta_deg - beta) < 1e-9) v = &j;
+      if (!v || !v->final_deformation_mm) complete = false;
+      auto put = [&](json& abs, json& dif, std::optional<double> StudyJob::*f) {
+        const std::optional<double> x = v ? v->*f : std::nullopt;
+        const std::optional<double> r = ref ? ref->*f : std::nullopt;
+        abs[s] = x ? json(*x) : json(nullptr);
+        if (s != study.reference) dif[s] = x && r ? json(*x - *r) : json(nullptr);
+      };
+      put(fd, diff, &StudyJob::final_deformation_mm);
+      put(md, mdiff, &StudyJob::max_deformation_mm);
     }
-    json row = {{"beta_deg", beta}, {"final_deformation_mm", fd}, {"difference_mm", diff}};
+    json row = {{"beta_deg", beta},
+                {"final_deformation_mm", fd},
+                {"difference_mm", diff},
+                {"max_deformation_mm", md},
+                {"max_difference_mm", mdiff}};
     const double rb = std::round(beta);
     if (preset && rb == beta && kPaperDifferenceMm.count(static_cast<int>(rb))) {
       row["paper_difference_mm"] = kPaperDifferenceMm.at(static_cast<int>(rb));

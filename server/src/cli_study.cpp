@@ -171,8 +171,9 @@ void add_study(CLI::App& app, Action& action) {
       nlohmann::json runs = nlohmann::json::array();
       for (const PaperRow& pr : kPaper) {
         if (std::find(betas->begin(), betas->end(), pr.beta_deg) == betas->end()) continue;
+        // Final (Table I) and run-maximum deformation, mm, and their SC - SDC differences.
         nlohmann::json fin = nlohmann::json::object(), diff = nlohmann::json::object();
-        double sdc = 0.0;
+        nlohmann::json mx = nlohmann::json::object(), mdiff = nlohmann::json::object();
         bool ok = true;
         for (const auto& c : cases) {
           if (c.beta_deg != pr.beta_deg) continue;
@@ -181,17 +182,20 @@ void add_study(CLI::App& app, Action& action) {
             continue;
           }
           fin[c.scope] = c.result.value().final_deformation_m * 1e3;
-          if (c.scope == "SDC") sdc = c.result.value().final_deformation_m * 1e3;
+          mx[c.scope] = c.result.value().max_deformation_m * 1e3;
         }
         for (const char* s : {"UTC", "PDC"}) {
-          if (ok && fin.contains(s) && fin.contains("SDC")) diff[s] = fin[s].get<double>() - sdc;
+          if (!ok || !fin.contains(s) || !fin.contains("SDC")) continue;
+          diff[s] = fin[s].get<double>() - fin["SDC"].get<double>();
+          mdiff[s] = mx[s].get<double>() - mx["SDC"].get<double>();
         }
         all_ok = all_ok && ok;
-        rows.push_back(
-            {{"beta_deg", pr.beta_deg},
-             {"final_deformation_mm", fin},
-             {"difference_mm", diff},
-             {"paper_difference_mm", {{"UTC", pr.utc_cm * 10}, {"PDC", pr.pdc_cm * 10}}}});
+        rows.push_back({{"beta_deg", pr.beta_deg},
+                        {"final_deformation_mm", fin},
+                        {"difference_mm", diff},
+                        {"paper_difference_mm", {{"UTC", pr.utc_cm * 10}, {"PDC", pr.pdc_cm * 10}}},
+                        {"max_deformation_mm", mx},
+                        {"max_difference_mm", mdiff}});
       }
       for (const auto& c : cases) {
         nlohmann::json r = {{"scope", c.scope}, {"beta_deg", c.beta_deg}};
@@ -212,20 +216,29 @@ void add_study(CLI::App& app, Action& action) {
       if (*json) {
         std::cout << table.dump(2) << "\n";
       } else {
+        auto g = [](const nlohmann::json& o, const char* k) {
+          return o.contains(k) ? o.at(k).get<double>() : std::nan("");
+        };
         std::printf("Table I: final transverse-colon deformation, SC minus SDC (mm); mesh %s\n",
                     mesh->c_str());
         std::printf("%-6s | %9s %9s %9s | %9s %9s | %11s %11s\n", "beta", "UTC", "PDC", "SDC",
                     "UTC-SDC", "PDC-SDC", "paper UTC", "paper PDC");
         for (const auto& r : rows) {
-          auto g = [](const nlohmann::json& o, const char* k) {
-            return o.contains(k) ? o.at(k).get<double>() : std::nan("");
-          };
           std::printf("%4.0f°  | %9.2f %9.2f %9.2f | %+9.2f %+9.2f | %+11.1f %+11.1f\n",
                       r["beta_deg"].get<double>(), g(r["final_deformation_mm"], "UTC"),
                       g(r["final_deformation_mm"], "PDC"), g(r["final_deformation_mm"], "SDC"),
                       g(r["difference_mm"], "UTC"), g(r["difference_mm"], "PDC"),
                       r["paper_difference_mm"]["UTC"].get<double>(),
                       r["paper_difference_mm"]["PDC"].get<double>());
+        }
+        std::printf("Run maximum of the same deformation, SC minus SDC (mm)\n");
+        std::printf("%-6s | %9s %9s %9s | %9s %9s\n", "beta", "UTC", "PDC", "SDC", "UTC-SDC",
+                    "PDC-SDC");
+        for (const auto& r : rows) {
+          std::printf("%4.0f°  | %9.2f %9.2f %9.2f | %+9.2f %+9.2f\n", r["beta_deg"].get<double>(),
+                      g(r["max_deformation_mm"], "UTC"), g(r["max_deformation_mm"], "PDC"),
+                      g(r["max_deformation_mm"], "SDC"), g(r["max_difference_mm"], "UTC"),
+                      g(r["max_difference_mm"], "PDC"));
         }
         std::printf("wall time %.0f s\n", wall);
       }

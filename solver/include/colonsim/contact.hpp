@@ -41,14 +41,22 @@ Closest closest_segment_triangle(const Eigen::Vector3d& a0, const Eigen::Vector3
                                  const Eigen::Vector3d& y0, const Eigen::Vector3d& y1,
                                  const Eigen::Vector3d& y2);
 
+/// Penalty of penetration δ = −g ≥ 0 with hardening depth δ_h (m; 0 = linear):
+/// U = k (δ²/2 + δ⁴/(4 δ_h²)) J, f = k (δ + δ³/δ_h²) N, tangent k (1 + 3 δ²/δ_h²) N/m.
+struct Penalty {
+  double energy_j = 0.0, force_n = 0.0, tangent_n_m = 0.0;
+};
+Penalty penalty(double penetration_m, double k, double hardening_depth_m);
+
 /// Elastic penalty energy of one pair (J) and its gradient on the 2 + 3 nodes (may be null).
-/// `offset` = r + t/2 (m), `k` N/m.
+/// `offset` = r + t/2 (m), `k` N/m, `hardening_depth` m (see Penalty).
 double pair_energy(const std::array<Eigen::Vector3d, 2>& a, const std::array<Eigen::Vector3d, 3>& y,
                    double offset, double k, std::array<Eigen::Vector3d, 2>* ga = nullptr,
-                   std::array<Eigen::Vector3d, 3>* gy = nullptr);
+                   std::array<Eigen::Vector3d, 3>* gy = nullptr, double hardening_depth = 0.0);
 
 struct Params {
-  double stiffness_n_m = 1e4;       ///< N/m, per pair
+  double stiffness_n_m = 1e4;       ///< N/m, per pair, at zero penetration
+  double hardening_depth_m = 0.0;   ///< m, δ_h of the hardening penalty (0 = linear)
   double offset_m = 0.0;            ///< m, r_scope + t_wall / 2
   double damping_ratio = 0.0;       ///< 1, fraction of critical, per pair
   double friction = 0.0;            ///< 1, Coulomb μ
@@ -64,7 +72,8 @@ std::vector<VerifyCase> verify_cases();
 /// dissipative (fd) nodal forces (N). Returns the gap g (m); forces are zero when g >= 0.
 struct PairForces {
   double gap_m = 0.0;
-  double energy_j = 0.0;                ///< J, ½ k g² when g < 0
+  double energy_j = 0.0;                ///< J, penalty energy (Penalty) when g < 0
+  double tangent_n_m = 0.0;             ///< N/m, penalty tangent stiffness (k at g >= 0)
   double normal_force_n = 0.0;          ///< N, f_n ≥ 0
   std::array<Eigen::Vector3d, 5> fc{};  ///< N, elastic penalty forces
   std::array<Eigen::Vector3d, 5> fd{};  ///< N, damping and friction forces

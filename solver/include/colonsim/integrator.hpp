@@ -27,7 +27,7 @@ struct IntegratorSettings {
   std::size_t node_chunk = 128;  ///< nodes per work chunk of the node loops (fixed)
 };
 
-/// Energy accounting at one instant (J). Balance: KE + U + U_contact + D - W_ext = E0.
+/// Energy accounting at one instant (J). Balance: KE + U + U_contact + D + E_ms - W_ext = E0.
 struct EnergyReport {
   double t_s = 0.0;                ///< s
   std::vector<double> kinetic_j;   ///< (n_bodies) J, 1/2 m v(n-1/2).v(n+1/2)
@@ -35,8 +35,9 @@ struct EnergyReport {
   double contact_j = 0.0;          ///< J, potential of kContact contributors
   double damping_j = 0.0;          ///< J, dissipated by mass damping and dissipative forces
   double external_work_j = 0.0;    ///< J, by kExternal loads and by constraint/drive reactions
+  double mass_scaling_j = 0.0;     ///< J, kinetic energy removed by mass added to moving nodes
   double initial_j = 0.0;          ///< J, KE + U + U_contact at t = 0
-  /// 1, |KE + U + Uc + D - W - E0| / max(|W|, KE + U + Uc + D, |E0|, tiny)
+  /// 1, |KE + U + Uc + D + E_ms - W - E0| / max(|W|, KE + U + Uc + D + E_ms, |E0|, tiny)
   double balance_error = 0.0;
   [[nodiscard]] double kinetic_total() const;
   [[nodiscard]] double internal_total() const;
@@ -87,7 +88,7 @@ class Integrator {
   std::vector<double> k_;
   std::vector<char> constrained_;
   std::vector<double> chunk_scratch_;
-  double damping_j_ = 0.0, ext_work_j_ = 0.0, e0_ = 0.0;
+  double damping_j_ = 0.0, ext_work_j_ = 0.0, e0_ = 0.0, mass_scaling_j_ = 0.0;
   EnergyReport last_;
 };
 

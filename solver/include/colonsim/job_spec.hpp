@@ -72,6 +72,9 @@ struct NumericsSpec {
   /// 1, Winkler-type penalty: per (segment, triangle) pair k = scale · E0 · l_seg · d / t
   /// (N/m), E0 = 6 (C10 + C01), l_seg the rod segment length, d the scope diameter, t the wall.
   double contact_stiffness_scale = 25.0;
+  /// 1, hardening depth of the penalty as a fraction of the wall thickness: δ_h = f · t,
+  /// force k (δ + δ³/δ_h²) (contact::Penalty); 0 = linear penalty
+  double contact_hardening_fraction = 0.05;
   double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
   double contact_margin_m = 3e-3;      ///< m, Verlet skin of the contact pair list
   double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon

@@ -81,6 +81,8 @@ struct RunSummary {
   double energy_balance_error = 0.0;                           ///< 1, max over the run
   double max_penetration_m = 0.0;
   double added_mass_kg = 0.0;  ///< mass scaling, 0 when off
+  /// J, kinetic energy removed by momentum-conserving mass scaling (in the energy balance)
+  double mass_scaling_energy_j = 0.0;
   long long steps = 0;
   double dt_s = 0.0;  ///< s, smallest stable step taken
   double wall_time_s = 0.0;

@@ -99,23 +99,32 @@ Closest closest_segment_triangle(const Vector3d& a0, const Vector3d& a1, const V
   return best;
 }
 
+Penalty penalty(double penetration_m, double k, double hardening_depth_m) {
+  const double d = std::max(0.0, penetration_m);
+  const double q =
+      hardening_depth_m > 0.0 ? (d / hardening_depth_m) * (d / hardening_depth_m) : 0.0;
+  return {k * d * d * (0.5 + 0.25 * q), k * d * (1.0 + q), k * (1.0 + 3.0 * q)};
+}
+
 double pair_energy(const std::array<Vector3d, 2>& a, const std::array<Vector3d, 3>& y,
                    double offset, double k, std::array<Vector3d, 2>* ga,
-                   std::array<Vector3d, 3>* gy) {
+                   std::array<Vector3d, 3>* gy, double hardening_depth) {
   const Closest c = closest_segment_triangle(a[0], a[1], y[0], y[1], y[2]);
   const double g = c.distance - offset;
   if (ga) ga->fill(Vector3d::Zero());
   if (gy) gy->fill(Vector3d::Zero());
   if (g >= 0.0) return 0.0;
+  const Penalty pen = penalty(-g, k, hardening_depth);
   if (ga && gy && c.distance > 0.0) {
     const Vector3d p = (1 - c.s) * a[0] + c.s * a[1];
     const Vector3d q = c.w[0] * y[0] + c.w[1] * y[1] + c.w[2] * y[2];
     const Vector3d n = (p - q) / c.distance;
-    (*ga)[0] = k * g * (1 - c.s) * n;
-    (*ga)[1] = k * g * c.s * n;
-    for (int i = 0; i < 3; ++i) (*gy)[i] = -k * g * c.w[i] * n;
+    // dU/dg = -f.
+    (*ga)[0] = -pen.force_n * (1 - c.s) * n;
+    (*ga)[1] = -pen.force_n * c.s * n;
+    for (int i = 0; i < 3; ++i) (*gy)[i] = pen.force_n * c.w[i] * n;
   }
-  return 0.5 * k * g * g;
+  return pen.energy_j;
 }
 
 PairForces pair_forces(const std::array<Vector3d, 5>& x, const std::array<Vector3d, 5>& v,
@@ -127,6 +136,7 @@ PairForces pair_forces(const std::array<Vector3d, 5>& x, const std::array<Vector
   out.gap_m = c.distance - p.offset_m;
   out.w = c.w;
   out.s = c.s;
+  out.tangent_n_m = p.stiffness_n_m;
   if (out.gap_m >= 0.0) return out;
   const std::array<double, 5> wt = {1 - c.s, c.s, -c.w[0], -c.w[1], -c.w[2]};
   Vector3d n;
@@ -137,9 +147,11 @@ PairForces pair_forces(const std::array<Vector3d, 5>& x, const std::array<Vector
   } else {
     n = (x[3] - x[2]).cross(x[4] - x[2]).normalized();  // inward normal of the triangle
   }
-  const double k = p.stiffness_n_m;
-  const double fel = -k * out.gap_m;
-  out.energy_j = 0.5 * k * out.gap_m * out.gap_m;
+  const Penalty pen = penalty(-out.gap_m, p.stiffness_n_m, p.hardening_depth_m);
+  const double k = pen.tangent_n_m;
+  const double fel = pen.force_n;
+  out.energy_j = pen.energy_j;
+  out.tangent_n_m = k;
   Vector3d vrel = Vector3d::Zero();
   for (int i = 0; i < 5; ++i) vrel += wt[i] * v[i];
   const double vn = vrel.dot(n);
@@ -301,10 +313,10 @@ void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::siz
     e_item_[q] = pf.energy_j;
     pen_item_[q] = std::max(0.0, -pf.gap_m);
     fn_item_[q] = pf.normal_force_n;
-    // Gershgorin row sum of the pair's penalty stiffness k (w ⊗ w) ⊗ n nᵀ at node i:
-    // k |w_i| Σ_j |w_j| = 2 k |w_i|. Counted from a gap of 10 % of the skin, so that the step
+    // Gershgorin row sum of the pair's penalty tangent k_t (w ⊗ w) ⊗ n nᵀ at node i:
+    // k_t |w_i| Σ_j |w_j| = 2 k_t |w_i|. Counted from a gap of 10 % of the skin, so that the step
     // shrinks just before contact starts.
-    k_item_[q] = pf.gap_m < 0.1 * p_.margin_m ? 2.0 * p_.stiffness_n_m : 0.0;
+    k_item_[q] = pf.gap_m < 0.1 * p_.margin_m ? 2.0 * pf.tangent_n_m : 0.0;
     w_item_[q] = {1 - pf.s, pf.s, pf.w[0], pf.w[1], pf.w[2]};
     // Closest features: rod node id (s at an end) or −(segment + 1); wall vertex id, edge
     // (a, b) or −(triangle + 1), made unique by ranges.

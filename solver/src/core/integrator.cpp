@@ -102,6 +102,13 @@ Result<Ok> Integrator::update_stable_dt() {
     if (s_.mass_scaling_dt_s > 0.0) {
       const double need = k_[i] * (s_.mass_scaling_dt_s / two_s) * (s_.mass_scaling_dt_s / two_s);
       if (need > mass[i]) {
+        // Momentum-conserving: v <- v m_old / m_new; the kinetic energy this removes,
+        // 1/2 m_old |v|^2 (1 - m_old / m_new), is booked in mass_scaling_j_ (adding mass at
+        // an unchanged velocity would create 1/2 dm |v|^2 that no force paid for).
+        const double ratio = mass[i] / need;
+        Vec3& v = m_.nodes.v[i];
+        mass_scaling_j_ += 0.5 * mass[i] * v.squaredNorm() * (1.0 - ratio);
+        v *= ratio;
         added_mass_ += need - mass[i];
         mass[i] = need;
       }
@@ -172,7 +179,7 @@ Result<Ok> Integrator::initialize() {
   fill_potentials(last_);
   e0_ = last_.kinetic_total() + last_.internal_total() + last_.contact_j;
   last_.initial_j = e0_;
-  damping_j_ = ext_work_j_ = 0.0;
+  damping_j_ = ext_work_j_ = mass_scaling_j_ = 0.0;
   initialized_ = true;
   return Ok{};
 }
@@ -282,9 +289,11 @@ Result<Ok> Integrator::step() {
   damping_j_ += dd;
   fill_potentials(rep);  // potentials of the evaluation at x(n)
   rep.damping_j = damping_j_;
+  rep.mass_scaling_j = mass_scaling_j_;
   rep.external_work_j = ext_work_j_;
   rep.initial_j = e0_;
-  const double etot = rep.kinetic_total() + rep.internal_total() + rep.contact_j + damping_j_;
+  const double etot =
+      rep.kinetic_total() + rep.internal_total() + rep.contact_j + damping_j_ + mass_scaling_j_;
   const double scale = std::max({std::abs(ext_work_j_), std::abs(etot), std::abs(e0_), 1e-300});
   rep.balance_error = std::abs(etot - ext_work_j_ - e0_) / scale;
   last_ = std::move(rep);

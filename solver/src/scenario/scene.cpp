@@ -164,6 +164,7 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   // rod segment length: independent of the wall and rod mesh sizes to first order.
   cp.stiffness_n_m = st.contact_stiffness_scale * e0 * (rod_x0[1] - rod_x0[0]).norm() *
                      spec.scope.diameter_m / spec.colon.wall_thickness_m;
+  cp.hardening_depth_m = st.contact_hardening_fraction * spec.colon.wall_thickness_m;
   cp.damping_ratio = st.contact_damping_ratio;
   cp.friction = spec.contact.friction;
   cp.margin_m = st.contact_margin_m;

@@ -53,7 +53,8 @@ TEST(PenaltyPair, GradientMatchesFiniteDifferences) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   int checked = 0;
-  for (int trial = 0; trial < 40; ++trial) {
+  for (int trial = 0; trial < 80; ++trial) {
+    const double hard = trial % 2 == 0 ? 0.0 : 5e-4;  // linear and hardening penalty, m
     std::array<Vector3d, 3> y = {Vector3d(0, 0, 0), Vector3d(0.01, 0, 0),
                                  Vector3d(0.004, 0.009, 0)};
     std::array<Vector3d, 2> a = {
@@ -62,10 +63,10 @@ TEST(PenaltyPair, GradientMatchesFiniteDifferences) {
     const double off = 0.0056, k = 2e4;
     std::array<Vector3d, 2> ga;
     std::array<Vector3d, 3> gy;
-    const double e0 = pair_energy(a, y, off, k, &ga, &gy);
+    const double e0 = pair_energy(a, y, off, k, &ga, &gy, hard);
     if (e0 <= 0.0) continue;
     ++checked;
-    auto e = [&] { return pair_energy(a, y, off, k); };
+    auto e = [&] { return pair_energy(a, y, off, k, nullptr, nullptr, hard); };
     for (int i = 0; i < 2; ++i)
       for (int d = 0; d < 3; ++d)
         EXPECT_NEAR(fd(e, a[i][d], 1e-9), ga[i][d], 1e-5 * (ga[i].norm() + 1e-6));
@@ -73,7 +74,24 @@ TEST(PenaltyPair, GradientMatchesFiniteDifferences) {
       for (int d = 0; d < 3; ++d)
         EXPECT_NEAR(fd(e, y[i][d], 1e-9), gy[i][d], 1e-5 * (gy[i].norm() + 1e-6));
   }
-  EXPECT_GT(checked, 10);
+  EXPECT_GT(checked, 20);
+}
+
+TEST(PenaltyPair, HardeningForceAndTangentAreDerivativesOfItsEnergy) {
+  // U = k (δ²/2 + δ⁴/(4 δ_h²)): f = dU/dδ and k_t = df/dδ by central differences.
+  const double k = 3e4, dh = 1e-4;
+  for (double d : {2e-5, 1e-4, 3e-4}) {
+    const Penalty p = penalty(d, k, dh);
+    const double h = 1e-8;
+    const double fd_f = (penalty(d + h, k, dh).energy_j - penalty(d - h, k, dh).energy_j) / (2 * h);
+    const double fd_k = (penalty(d + h, k, dh).force_n - penalty(d - h, k, dh).force_n) / (2 * h);
+    EXPECT_NEAR(p.force_n, fd_f, 1e-6 * p.force_n);
+    EXPECT_NEAR(p.tangent_n_m, fd_k, 1e-6 * p.tangent_n_m);
+  }
+  // k at contact onset, the linear limit, and 1 + 3 = 4 k at δ = δ_h.
+  EXPECT_DOUBLE_EQ(penalty(0.0, k, dh).tangent_n_m, k);
+  EXPECT_DOUBLE_EQ(penalty(2e-4, k, 0.0).force_n, k * 2e-4);
+  EXPECT_DOUBLE_EQ(penalty(dh, k, dh).tangent_n_m, 4.0 * k);
 }
 
 TEST(PenaltyPair, ConservativeForcesAreMinusGradientAndDampingOpposesApproach) {
@@ -87,12 +105,16 @@ TEST(PenaltyPair, ConservativeForcesAreMinusGradientAndDampingOpposesApproach) {
   p.stiffness_n_m = 2e4;
   p.damping_ratio = 0.3;
   p.friction = 0.2;
+  p.hardening_depth_m = 2e-4;
   const std::array<double, 5> m = {2e-3, 2e-3, 1e-4, 1e-4, 1e-4};
   const PairForces pf = pair_forces(x, v, m, p);
   ASSERT_LT(pf.gap_m, 0.0);
   std::array<Vector3d, 2> ga;
   std::array<Vector3d, 3> gy;
-  pair_energy({x[0], x[1]}, {x[2], x[3], x[4]}, p.offset_m, p.stiffness_n_m, &ga, &gy);
+  pair_energy({x[0], x[1]}, {x[2], x[3], x[4]}, p.offset_m, p.stiffness_n_m, &ga, &gy,
+              p.hardening_depth_m);
+  EXPECT_DOUBLE_EQ(pf.tangent_n_m,
+                   penalty(-pf.gap_m, p.stiffness_n_m, p.hardening_depth_m).tangent_n_m);
   EXPECT_LT((pf.fc[0] + ga[0]).norm(), 1e-12);
   EXPECT_LT((pf.fc[4] + gy[2]).norm(), 1e-12);
   // Dissipative forces do negative work on the relative motion and sum to zero.
@@ -160,4 +182,16 @@ TEST(StableStep, PairStiffnessGoesToNodesByClosestPointWeights) {
   EXPECT_DOUBLE_EQ(k[2], 2.0 * p.stiffness_n_m);
   EXPECT_DOUBLE_EQ(k[3], 0.0);
   EXPECT_DOUBLE_EQ(k[4], 0.0);
+  // With a hardening penalty the bound uses the tangent k (1 + 3 δ²/δ_h²).
+  p.hardening_depth_m = 5e-4;
+  RodWallContact ch(0, 2, 2, {{0, 1, 2}}, 3, p);
+  ASSERT_TRUE(ch.prepare(ctx).ok());
+  ch.compute(ctx, 0, 1);
+  ASSERT_TRUE(ch.finish(ctx).ok());
+  std::fill(k.begin(), k.end(), 0.0);
+  ch.gather(ctx, 0, 5, out);
+  const double kt = penalty(ch.max_penetration_m(), p.stiffness_n_m, 5e-4).tangent_n_m;
+  EXPECT_GT(kt, 1.5 * p.stiffness_n_m);
+  EXPECT_DOUBLE_EQ(k[0], 2.0 * kt);
+  EXPECT_DOUBLE_EQ(k[2], 2.0 * kt);
 }

@@ -164,6 +164,58 @@ TEST(Integrator, MassScalingReachesTheTargetStepAndReportsAddedMass) {
   EXPECT_NEAR(it.added_mass_kg(), 3 * (need - 1.0), 1e-9);
 }
 
+/// Hardening spring per node: W = c |u|^4 / 4, f = -c |u|^2 u, stiffness bound 3 c |u|^2.
+class Quartic : public ForceContributor {
+ public:
+  explicit Quartic(double c) : c_(c) {}
+  std::string name() const override { return "quartic"; }
+  ForceKind kind() const override { return ForceKind::kInternal; }
+  int body() const override { return 0; }
+  std::size_t num_items() const override { return 0; }
+  void compute(const StepContext&, std::size_t, std::size_t) override {}
+  Result<Ok> finish(const StepContext& ctx) override {
+    e_ = 0;
+    for (std::size_t i = 0; i < ctx.nodes->size(); ++i)
+      e_ += 0.25 * c_ * std::pow((ctx.nodes->x[i] - ctx.nodes->x0[i]).squaredNorm(), 2);
+    return Ok{};
+  }
+  void gather(const StepContext& ctx, std::size_t b, std::size_t e,
+              const ForceTarget& out) const override {
+    for (std::size_t i = b; i < e; ++i) {
+      const Vec3 u = ctx.nodes->x[i] - ctx.nodes->x0[i];
+      out.conservative[i] -= c_ * u.squaredNorm() * u;
+      if (ctx.want_stiffness && out.stiffness) out.stiffness[i] += 3 * c_ * u.squaredNorm();
+    }
+  }
+  double potential_energy() const override { return e_; }
+
+ private:
+  double c_;
+  double e_ = 0;
+};
+
+TEST(Integrator, MassAddedToAMovingNodeIsInTheEnergyBalance) {
+  // A node launched at 1 m/s into a hardening spring: its stiffness (up to ~4e4 N/m) makes
+  // mass scaling add mass while it still moves. Adding mass at an unchanged velocity would
+  // create 1/2 dm v^2 (~10 % of the 0.5 J here); the balance must close with E_ms instead.
+  Model model;
+  model.add_body("point");
+  model.add_nodes(0, {Vec3::Zero()}, {1.0});
+  model.forces.push_back(std::make_shared<Quartic>(1e8));
+  model.nodes.v[0] = Vec3(1.0, 0, 0);
+  IntegratorSettings s;
+  s.dt_safety = 0.1;
+  s.dt_max_s = 1e-4;
+  s.mass_scaling_dt_s = 1.2e-3;
+  Integrator it(model, s);
+  ASSERT_TRUE(it.advance_to(0.05).ok());
+  const EnergyReport e = it.energies();
+  EXPECT_GT(it.added_mass_kg(), 0.2);
+  EXPECT_GT(e.mass_scaling_j, 0.02);
+  EXPECT_LT(e.balance_error, 2e-3);
+  // Before this accounting (v kept, nothing booked) the balance error here was 0.16.
+}
+
 TEST(Integrator, FailuresComeBackAsErrorValues) {
   {
     Model model = oscillator(1e30, 1e-12);

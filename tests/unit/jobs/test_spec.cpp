@@ -82,7 +82,8 @@ TEST(JobSpec, NumericsTakeDefaultsConvertAndCarryPointers) {
   EXPECT_NEAR(c.spec.numerics.mass_scaling_dt_s, def.mass_scaling_dt_s, 1e-18);
   auto r = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
       "numerics": {"contact_skin_mm": 2, "rod_segment_mm": 4, "dt_safety": 0.5,
-                   "mass_scaling_dt_s": 0, "contact_stiffness_scale": 40}})"));
+                   "mass_scaling_dt_s": 0, "contact_stiffness_scale": 40,
+                   "contact_hardening_fraction": 0}})"));
   ASSERT_TRUE(r.ok()) << r.errors.front().pointer;
   EXPECT_DOUBLE_EQ(r.spec.numerics.contact_margin_m, 2e-3);
   EXPECT_DOUBLE_EQ(r.spec.numerics.rod_segment_m, 4e-3);
@@ -92,8 +93,12 @@ TEST(JobSpec, NumericsTakeDefaultsConvertAndCarryPointers) {
   ASSERT_TRUE(again.ok());
   EXPECT_DOUBLE_EQ(again.spec.numerics.contact_margin_m, 2e-3);
   EXPECT_DOUBLE_EQ(again.spec.numerics.contact_stiffness_scale, 40.0);
+  EXPECT_DOUBLE_EQ(again.spec.numerics.contact_hardening_fraction, 0.0);
+  EXPECT_DOUBLE_EQ(d.spec.numerics.contact_hardening_fraction, 0.05);
   auto bad = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
-      "numerics": {"dt_safety": 2, "rod_segment_mm": 0.5, "colon_damping": 1}})"));
+      "numerics": {"dt_safety": 2, "rod_segment_mm": 0.5, "colon_damping": 1,
+                   "contact_hardening_fraction": -0.1}})"));
+  EXPECT_TRUE(has_pointer(bad, "/numerics/contact_hardening_fraction"));
   EXPECT_TRUE(has_pointer(bad, "/numerics/dt_safety"));
   EXPECT_TRUE(has_pointer(bad, "/numerics/rod_segment_mm"));
   EXPECT_TRUE(has_pointer(bad, "/numerics/colon_damping"));

@@ -50,10 +50,12 @@ TEST(Study, TableDifferencesAreScopeMinusReference) {
       j.beta_deg = b;
       j.state = JobState::succeeded;
       j.final_deformation_mm = (sc[0] == 'U' ? 100.0 : sc[0] == 'P' ? 50.0 : 20.0) + b;
+      j.max_deformation_mm = *j.final_deformation_mm + (sc[0] == 'S' ? 7.0 : 2.0);
       jobs.push_back(j);
     }
   }
   jobs.back().final_deformation_mm.reset();  // SDC at 45° not finished
+  jobs.back().max_deformation_mm.reset();
   jobs.back().state = JobState::running;
   const json t = study_table(st, jobs);
   EXPECT_FALSE(t["complete"]);
@@ -62,6 +64,10 @@ TEST(Study, TableDifferencesAreScopeMinusReference) {
   EXPECT_EQ(t["rows"][1]["difference_mm"]["PDC"], 30.0);
   EXPECT_TRUE(t["rows"][2]["difference_mm"]["UTC"].is_null());
   EXPECT_TRUE(t["rows"][2]["final_deformation_mm"]["SDC"].is_null());
+  // Run maxima: (100 + 2) - (20 + 7) at 0°.
+  EXPECT_EQ(t["rows"][0]["max_difference_mm"]["UTC"], 75.0);
+  EXPECT_EQ(t["rows"][0]["max_deformation_mm"]["SDC"], 27.0);
+  EXPECT_TRUE(t["rows"][2]["max_difference_mm"]["PDC"].is_null());
   // He, Bai & Zhou 2019, Table I: UTC at 30° is 1.67 cm less than SDC.
   EXPECT_EQ(t["rows"][1]["paper_difference_mm"]["UTC"], -16.7);
   const json s = study_status(st, jobs);

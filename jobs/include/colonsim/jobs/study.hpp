@@ -33,7 +33,8 @@ struct StudyJob {
   double beta_deg = 0.0;
   JobState state = JobState::queued;
   double fraction = 0.0;                       ///< 1
-  std::optional<double> final_deformation_mm;  ///< when succeeded
+  std::optional<double> final_deformation_mm;  ///< mm, when succeeded
+  std::optional<double> max_deformation_mm;    ///< mm, run maximum, when succeeded
 };
 
 /// GET /studies/{id}: id, state, progress, job_ids.
