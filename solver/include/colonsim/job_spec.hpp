@@ -80,8 +80,9 @@ struct NumericsSpec {
   double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon
   double scope_damping_per_s = 0.0;    ///< 1/s, mass-proportional damping of the scope
   /// 1/s, damping of the scope's motion relative to the prescribed sliding:
-  /// f_i = −α m_i (v_i − v_d(t) τ_i) (cf. LS-DYNA *DAMPING_RELATIVE)
-  double scope_relative_damping_per_s = 0.0;
+  /// f_i = −α m_i (v_i − v_d(t) τ_i) (cf. LS-DYNA *DAMPING_RELATIVE). Default: the colon's
+  /// constant, which keeps the runs quasi-static (docs/reproduction.md, "Energy checks")
+  double scope_relative_damping_per_s = 20.0;
   double bending_scale = 1.0;  ///< 1, shell bending stiffness factor (1 = plate D)
   double dt_safety = 0.8;      ///< 1, fraction of the stable step
   /// s; nodes whose stable step would fall below this get mass added (reported as

@@ -163,9 +163,11 @@ function renderTable(card, t, complete) {
   const head = [
     h('tr', {}, h('th', { scope: 'col', rowspan: '2' }, 'β'),
       scopes.map((s) => h('th', { scope: 'colgroup', colspan: '2', class: 'num' }, `${s} − ${ref} (cm)`)),
-      allScopes.length ? h('th', { scope: 'colgroup', colspan: String(allScopes.length), class: 'num hide-narrow' }, 'Final deformation (mm)') : null),
+      allScopes.length ? h('th', { scope: 'colgroup', colspan: String(allScopes.length), class: 'num hide-narrow' }, 'Final deformation (mm)') : null,
+      scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' }, `Run maximum, SC − ${ref} (cm)`) : null),
     h('tr', {}, scopes.flatMap(() => [h('th', { scope: 'col', class: 'num' }, 'ours'), h('th', { scope: 'col', class: 'num' }, 'paper')]),
-      allScopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s))),
+      allScopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
+      scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s))),
   ];
   const body = h('tbody');
   for (const r of t.rows || []) {
@@ -184,6 +186,11 @@ function renderTable(card, t, complete) {
     for (const s of allScopes) {
       const v = r.final_deformation_mm?.[s];
       tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '' }, fmt(v, 1)));
+    }
+    for (const s of scopes) {
+      const mm = r.max_difference_mm?.[s];
+      tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-max`, 'data-value-mm': typeof mm === 'number' ? String(mm) : '' },
+        fmtSigned(typeof mm === 'number' ? mm / 10 : null, 2)));
     }
     body.append(tr);
   }
