@@ -363,15 +363,16 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
     } else {
       NumericsSpec& n = s.numerics;
       Reader nr(c, "/numerics", e);
-      nr.reject_unknown({"rod_segment_mm", "tip_inside_mm", "contact_stiffness_scale",
-                         "contact_hardening_fraction", "contact_damping_ratio", "contact_skin_mm",
-                         "colon_damping_per_s", "scope_damping_per_s",
-                         "scope_relative_damping_per_s", "bending_scale", "dt_safety",
-                         "mass_scaling_dt_s"});
+      nr.reject_unknown({"rod_segment_mm", "tip_inside_mm", "entry_tilt_deg",
+                         "contact_stiffness_scale", "contact_hardening_fraction",
+                         "contact_damping_ratio", "contact_skin_mm", "colon_damping_per_s",
+                         "scope_damping_per_s", "scope_relative_damping_per_s", "bending_scale",
+                         "dt_safety", "mass_scaling_dt_s"});
       if (nr.number("rod_segment_mm", 0.0, 20.0, kMm, n.rod_segment_m) && n.rod_segment_m > 0.0 &&
           n.rod_segment_m < 1.0 * kMm)
         nr.error("rod_segment_mm", "must be 0 (automatic) or between 1 and 20");
       nr.number("tip_inside_mm", 0.0, 100.0, kMm, n.tip_inside_m);
+      nr.number("entry_tilt_deg", -20.0, 20.0, kDeg, n.entry_tilt_rad);
       nr.number("contact_stiffness_scale", 0.1, 1e4, 1.0, n.contact_stiffness_scale);
       nr.number("contact_hardening_fraction", 0.0, 1.0, 1.0, n.contact_hardening_fraction);
       nr.number("contact_damping_ratio", 0.0, 1.0, 1.0, n.contact_damping_ratio);
@@ -523,6 +524,7 @@ nlohmann::json spec_to_json(const JobSpec& s) {
           {"numerics",
            {{"rod_segment_mm", clean(s.numerics.rod_segment_m / kMm)},
             {"tip_inside_mm", clean(s.numerics.tip_inside_m / kMm)},
+            {"entry_tilt_deg", clean(s.numerics.entry_tilt_rad / kDeg)},
             {"contact_stiffness_scale", s.numerics.contact_stiffness_scale},
             {"contact_hardening_fraction", s.numerics.contact_hardening_fraction},
             {"contact_damping_ratio", s.numerics.contact_damping_ratio},

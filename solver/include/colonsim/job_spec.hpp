@@ -69,6 +69,9 @@ struct ContactSpec {
 struct NumericsSpec {
   double rod_segment_m = 0.0;  ///< m; 0: clamp(0.75 h, 3 mm, 6 mm), h the element size
   double tip_inside_m = 0.01;  ///< m, initial tip-node depth past the splenic entry
+  /// rad, imperfection: the sheath and drive axis tilted out of the colon's plane by this angle
+  /// (0 = along the entry tangent)
+  double entry_tilt_rad = 0.0;
   /// 1, Winkler-type penalty: per (segment, triangle) pair k = scale · E0 · l_seg · d / t
   /// (N/m), E0 = 6 (C10 + C01), l_seg the rod segment length, d the scope diameter, t the wall.
   double contact_stiffness_scale = 25.0;

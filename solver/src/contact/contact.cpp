@@ -89,7 +89,7 @@ Closest closest_segment_triangle(const Vector3d& a0, const Vector3d& a1, const V
   consider(1.0, closest_point_triangle(a1, y0, y1, y2));
   const Vector3d* ys[3] = {&y0, &y1, &y2};
   for (int e = 0; e < 3; ++e) {
-    double s, u;
+    double s = 0.0, u = 0.0;
     closest_segment_segment(a0, a1, *ys[e], *ys[(e + 1) % 3], s, u);
     Vector3d w = Vector3d::Zero();
     w[e] = 1 - u;
@@ -268,7 +268,7 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
   }
   if (need) {
     pairs_ = hashed_pairs(x);
-    x_ref_.resize(static_cast<size_t>(n_rod_ + n_wall_));
+    x_ref_.resize(static_cast<size_t>(n_rod_) + static_cast<size_t>(n_wall_));
     for (int i = 0; i < n_rod_; ++i) x_ref_[i] = x[rod_first_ + i];
     for (int i = 0; i < n_wall_; ++i) x_ref_[n_rod_ + i] = x[wall_first_ + i];
     std::vector<int> nodes;

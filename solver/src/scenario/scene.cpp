@@ -141,6 +141,11 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   const auto& cl = sc->colon.centerline;
   sc->entry_point = cl.point(cl.length());
   sc->insertion_axis = -cl.tangent(cl.length());
+  if (st.entry_tilt_rad != 0.0) {
+    sc->insertion_axis = (std::cos(st.entry_tilt_rad) * sc->insertion_axis +
+                          std::sin(st.entry_tilt_rad) * Vec3::UnitZ())
+                             .normalized();
+  }
   const double seg = st.rod_segment_m > 0.0 ? st.rod_segment_m : std::clamp(0.75 * h, 3e-3, 6e-3);
   const rod::Section sec = rod::section_of(spec.scope);
   const Vec3 tip = sc->entry_point + st.tip_inside_m * sc->insertion_axis;

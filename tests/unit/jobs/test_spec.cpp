@@ -83,7 +83,7 @@ TEST(JobSpec, NumericsTakeDefaultsConvertAndCarryPointers) {
   auto r = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
       "numerics": {"contact_skin_mm": 2, "rod_segment_mm": 4, "dt_safety": 0.5,
                    "mass_scaling_dt_s": 0, "contact_stiffness_scale": 40,
-                   "contact_hardening_fraction": 0}})"));
+                   "contact_hardening_fraction": 0, "entry_tilt_deg": 5}})"));
   ASSERT_TRUE(r.ok()) << r.errors.front().pointer;
   EXPECT_DOUBLE_EQ(r.spec.numerics.contact_margin_m, 2e-3);
   EXPECT_DOUBLE_EQ(r.spec.numerics.rod_segment_m, 4e-3);
@@ -94,6 +94,7 @@ TEST(JobSpec, NumericsTakeDefaultsConvertAndCarryPointers) {
   EXPECT_DOUBLE_EQ(again.spec.numerics.contact_margin_m, 2e-3);
   EXPECT_DOUBLE_EQ(again.spec.numerics.contact_stiffness_scale, 40.0);
   EXPECT_DOUBLE_EQ(again.spec.numerics.contact_hardening_fraction, 0.0);
+  EXPECT_NEAR(again.spec.numerics.entry_tilt_rad, 5.0 * std::numbers::pi / 180.0, 1e-15);
   EXPECT_DOUBLE_EQ(d.spec.numerics.contact_hardening_fraction, 0.05);
   auto bad = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
       "numerics": {"dt_safety": 2, "rod_segment_mm": 0.5, "colon_damping": 1,

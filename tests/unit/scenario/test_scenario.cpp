@@ -120,6 +120,17 @@ TEST(Scene, NumericsOfTheJobSpecReachTheScene) {
   const double e0 = 6.0 * (js.material.c10_pa + js.material.c01_pa);
   EXPECT_NEAR(s.contact_stiffness_n_m, 10.0 * e0 * l * js.scope.diameter_m / 0.002, 1e-9);
   EXPECT_DOUBLE_EQ(s.contact->params().damping_ratio, js.numerics.contact_damping_ratio);
+  EXPECT_NEAR(s.contact->params().hardening_depth_m,
+              js.numerics.contact_hardening_fraction * js.colon.wall_thickness_m, 1e-15);
+  // Entry tilt: the insertion axis leaves the colon's plane (z = 0) by the angle, and the rod
+  // lies along it.
+  js.numerics.entry_tilt_rad = 0.1;
+  auto tilted = build_scene(js, js.numerics);
+  ASSERT_TRUE(tilted.ok());
+  const Scene& t = *tilted.value();
+  EXPECT_NEAR(std::asin(t.insertion_axis.z()), 0.1, 1e-12);
+  const Vec3 d = t.model.nodes.x0[t.scope_first + 1] - t.model.nodes.x0[t.scope_first];
+  EXPECT_NEAR(d.normalized().dot(t.insertion_axis), 1.0, 1e-12);
 }
 
 TEST(Run, CancellationAndBadInputComeBackAsErrors) {
