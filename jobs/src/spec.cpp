@@ -374,7 +374,9 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
       nr.number("tip_inside_mm", 0.0, 100.0, kMm, n.tip_inside_m);
       nr.number("entry_tilt_deg", -20.0, 20.0, kDeg, n.entry_tilt_rad);
       nr.number("contact_stiffness_scale", 0.1, 1e4, 1.0, n.contact_stiffness_scale);
-      nr.number("contact_hardening_fraction", 0.0, 1.0, 1.0, n.contact_hardening_fraction);
+      if (nr.number("contact_hardening_fraction", 0.0, 1.0, 1.0, n.contact_hardening_fraction) &&
+          n.contact_hardening_fraction > 0.0 && n.contact_hardening_fraction < 0.01)
+        nr.error("contact_hardening_fraction", "must be 0 (linear penalty) or between 0.01 and 1");
       nr.number("contact_damping_ratio", 0.0, 1.0, 1.0, n.contact_damping_ratio);
       nr.number("contact_skin_mm", 0.5, 20.0, kMm, n.contact_margin_m);
       nr.number("colon_damping_per_s", 0.0, 1e4, 1.0, n.colon_damping_per_s);

@@ -174,20 +174,24 @@ void add_study(CLI::App& app, Action& action) {
         // Final (Table I) and run-maximum deformation, mm, and their SC - SDC differences.
         nlohmann::json fin = nlohmann::json::object(), diff = nlohmann::json::object();
         nlohmann::json mx = nlohmann::json::object(), mdiff = nlohmann::json::object();
+        // A failed run leaves null cells, as GET /studies/{id}/table does.
         bool ok = true;
         for (const auto& c : cases) {
           if (c.beta_deg != pr.beta_deg) continue;
           if (!c.result) {
             ok = false;
+            fin[c.scope] = mx[c.scope] = nullptr;
             continue;
           }
           fin[c.scope] = c.result.value().final_deformation_m * 1e3;
           mx[c.scope] = c.result.value().max_deformation_m * 1e3;
         }
         for (const char* s : {"UTC", "PDC"}) {
-          if (!ok || !fin.contains(s) || !fin.contains("SDC")) continue;
-          diff[s] = fin[s].get<double>() - fin["SDC"].get<double>();
-          mdiff[s] = mx[s].get<double>() - mx["SDC"].get<double>();
+          if (!fin.contains(s)) continue;
+          const bool both = fin.contains("SDC") && fin[s].is_number() && fin["SDC"].is_number();
+          diff[s] =
+              both ? nlohmann::json(fin[s].get<double>() - fin["SDC"].get<double>()) : nullptr;
+          mdiff[s] = both ? nlohmann::json(mx[s].get<double>() - mx["SDC"].get<double>()) : nullptr;
         }
         all_ok = all_ok && ok;
         rows.push_back({{"beta_deg", pr.beta_deg},
@@ -217,7 +221,7 @@ void add_study(CLI::App& app, Action& action) {
         std::cout << table.dump(2) << "\n";
       } else {
         auto g = [](const nlohmann::json& o, const char* k) {
-          return o.contains(k) ? o.at(k).get<double>() : std::nan("");
+          return o.contains(k) && o.at(k).is_number() ? o.at(k).get<double>() : std::nan("");
         };
         std::printf("Table I: final transverse-colon deformation, SC minus SDC (mm); mesh %s\n",
                     mesh->c_str());

@@ -73,7 +73,9 @@ class Integrator {
 
  private:
   Result<Ok> evaluate_forces(bool want_stiffness);
-  Result<Ok> update_stable_dt();
+  /// Mass scaling and the stable step; `conserve_momentum` rescales the velocity of a node that
+  /// gets mass (false at t = 0, where E0 is measured afterwards).
+  Result<Ok> update_stable_dt(bool conserve_momentum);
   void fill_potentials(EnergyReport& e) const;
 
   Model& m_;
@@ -82,6 +84,7 @@ class Integrator {
   long long steps_ = 0;
   bool initialized_ = false;
   std::vector<Vec3> f_, fc_, fd_, fext_, fext_prev_, fdis_prev_, r_prev_;
+  std::vector<Vec3> dx_prev_;            ///< (n) m, x(n) - x(n-1) of the last position update
   std::vector<int> cons_off_, cons_op_;  ///< per-node constraint ops (CSR), see initialize()
   std::vector<char> dir_active_;         ///< (n_direction_constraints) active this step
   std::vector<Vec3> presc_v_;            ///< (n_prescribed) m/s, prescribed velocity this step

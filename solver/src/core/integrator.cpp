@@ -92,7 +92,7 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
   return Ok{};
 }
 
-Result<Ok> Integrator::update_stable_dt() {
+Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
   const std::size_t n = m_.nodes.size();
   auto& mass = m_.nodes.mass;
   const double two_s = 2.0 * s_.dt_safety;
@@ -104,11 +104,14 @@ Result<Ok> Integrator::update_stable_dt() {
       if (need > mass[i]) {
         // Momentum-conserving: v <- v m_old / m_new; the kinetic energy this removes,
         // 1/2 m_old |v|^2 (1 - m_old / m_new), is booked in mass_scaling_j_ (adding mass at
-        // an unchanged velocity would create 1/2 dm |v|^2 that no force paid for).
-        const double ratio = mass[i] / need;
-        Vec3& v = m_.nodes.v[i];
-        mass_scaling_j_ += 0.5 * mass[i] * v.squaredNorm() * (1.0 - ratio);
-        v *= ratio;
+        // an unchanged velocity would create 1/2 dm |v|^2 that no force paid for). At t = 0
+        // the initial velocities are kept (E0 is measured after).
+        if (conserve_momentum) {
+          const double ratio = mass[i] / need;
+          Vec3& v = m_.nodes.v[i];
+          mass_scaling_j_ += 0.5 * mass[i] * v.squaredNorm() * (1.0 - ratio);
+          v *= ratio;
+        }
         added_mass_ += need - mass[i];
         mass[i] = need;
       }
@@ -131,7 +134,7 @@ Result<Ok> Integrator::initialize() {
     if (!(m_.nodes.mass[i] > 0.0))
       return Error{"invalid_model", "node " + std::to_string(i) + " has no mass"};
   }
-  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_})
+  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_, &dx_prev_})
     a->assign(n, Vec3::Zero());
   k_.assign(n, 0.0);
   constrained_.assign(n, 0);
@@ -166,7 +169,7 @@ Result<Ok> Integrator::initialize() {
   dt_ = 0.0;
   auto r = evaluate_forces(true);
   if (!r) return r;
-  r = update_stable_dt();
+  r = update_stable_dt(false);
   if (!r) return r;
   dt_ = std::min(dt_stable_, s_.dt_max_s);
   // Energies at t = 0.
@@ -225,7 +228,7 @@ Result<Ok> Integrator::step() {
   const std::size_t nb = m_.body_names.size();
   const std::size_t stride = nb + 3;
   chunk_scratch_.assign(static_cast<std::size_t>(nch) * stride, 0.0);
-  const double dtp = dt_prev_, dt = dt_;
+  const double dt = dt_;
   bool bad = false;
 #pragma omp parallel for schedule(static) num_threads(s_.threads) reduction(|| : bad)
   for (long ch = 0; ch < nch; ++ch) {
@@ -262,14 +265,15 @@ Result<Ok> Integrator::step() {
       }
       nd.v[i] = vp;
       const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vp);
-      const Vec3 dx = dtp * vm;  // x(n) - x(n-1)
+      const Vec3 dx = dx_prev_[i];  // x(n) - x(n-1) (not dtp v(n-1/2): mass scaling rescales v)
       acc[nd.body[i]] += 0.5 * m * vm.dot(vp);
       // Loads: trapezoidal rule over [x(n-1), x(n)]. Reactions may be impulsive: exact discrete
       // work r(n) . (v(n-1/2) + v(n+1/2)) h / 2 of the central-difference update.
       acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + (0.5 * h) * r.dot(vm + vp);
       acc[nb + 1] -= 0.5 * (fdis_prev_[i] + fdis).dot(dx);
       fdis_prev_[i] = fdis;
-      nd.x[i] += dt * vp;
+      dx_prev_[i] = dt * vp;
+      nd.x[i] += dx_prev_[i];
       if (!std::isfinite(nd.x[i].x() + nd.x[i].y() + nd.x[i].z())) bad = true;
     }
   }
@@ -306,7 +310,7 @@ Result<Ok> Integrator::step() {
   auto r = evaluate_forces(update);
   if (!r) return r;
   if (update) {
-    r = update_stable_dt();
+    r = update_stable_dt(true);
     if (!r) return r;
     dt_ = std::min(dt_stable_, s_.dt_max_s);
   }

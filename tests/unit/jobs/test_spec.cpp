@@ -100,6 +100,11 @@ TEST(JobSpec, NumericsTakeDefaultsConvertAndCarryPointers) {
       "numerics": {"dt_safety": 2, "rod_segment_mm": 0.5, "colon_damping": 1,
                    "contact_hardening_fraction": -0.1}})"));
   EXPECT_TRUE(has_pointer(bad, "/numerics/contact_hardening_fraction"));
+  // A hardening depth of nanometres would collapse the step: 0 or 0.01 to 1.
+  EXPECT_TRUE(has_pointer(parse_job_spec(json::parse(
+                              R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+                                  "numerics": {"contact_hardening_fraction": 1e-6}})")),
+                          "/numerics/contact_hardening_fraction"));
   EXPECT_TRUE(has_pointer(bad, "/numerics/dt_safety"));
   EXPECT_TRUE(has_pointer(bad, "/numerics/rod_segment_mm"));
   EXPECT_TRUE(has_pointer(bad, "/numerics/colon_damping"));
