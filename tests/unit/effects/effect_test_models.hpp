@@ -1,11 +1,27 @@
 #pragma once
 // Parameter sets of each effect on the he2019 base, shared by the effects tests.
 // "gent" is strain_stiffening in its Gent form (jm > 0).
+#include <array>
 #include <string>
 
 #include "colonsim/calibration.hpp"
 
 namespace effect_test {
+
+/// Samples a piecewise-linear stretch history (6 knots of (t s, stretch)) every 10 ms over
+/// [0, 1.6] s into t.t_s / t.stretch; the stress column is zero.
+inline void sample_history(colonsim::calibration::TestData& t,
+                           const std::array<std::array<double, 2>, 6>& knots) {
+  for (int k = 0; k <= 160; ++k) {
+    const double tk = 0.01 * k;
+    int i = 0;
+    while (i < 4 && tk > knots[i + 1][0]) ++i;
+    const double f = (tk - knots[i][0]) / (knots[i + 1][0] - knots[i][0]);
+    t.t_s.push_back(tk);
+    t.stretch.push_back(knots[i][1] + f * (knots[i + 1][1] - knots[i][1]));
+  }
+  t.stress_pa.assign(t.t_s.size(), 0.0);
+}
 
 inline colonsim::calibration::Model model(const std::string& effect) {
   colonsim::calibration::Model m;  // he2019 base

@@ -43,21 +43,12 @@ cal::TestData history(cal::Mode mode, double lmax, const std::string& orientatio
   t.orientation = orientation;
   t.has_time = true;
   const double a = lmax - 1.0;
-  const double knots[][2] = {{0.0, 1.0},
-                             {0.30, 1.0 + a},
-                             {0.45, 1.0 + 0.3 * a},
-                             {0.60, 1.0 + 0.3 * a},
-                             {1.00, 1.0 + 1.2 * a},
-                             {1.60, 1.0 + 1.2 * a}};
-  for (int k = 0; k <= 160; ++k) {
-    const double tk = 0.01 * k;
-    int i = 0;
-    while (i < 4 && tk > knots[i + 1][0]) ++i;
-    const double f = (tk - knots[i][0]) / (knots[i + 1][0] - knots[i][0]);
-    t.t_s.push_back(tk);
-    t.stretch.push_back(knots[i][1] + f * (knots[i + 1][1] - knots[i][1]));
-  }
-  t.stress_pa.assign(t.t_s.size(), 0.0);
+  effect_test::sample_history(t, {{{0.0, 1.0},
+                                   {0.30, 1.0 + a},
+                                   {0.45, 1.0 + 0.3 * a},
+                                   {0.60, 1.0 + 0.3 * a},
+                                   {1.00, 1.0 + 1.2 * a},
+                                   {1.60, 1.0 + 1.2 * a}}});
   return t;
 }
 

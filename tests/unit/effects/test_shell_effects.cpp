@@ -80,17 +80,8 @@ cal::TestData history(const std::string& orientation) {
   cal::TestData t;
   t.has_time = true;
   t.orientation = orientation;
-  const double knots[][2] = {{0.0, 1.0},   {0.30, 1.6},  {0.45, 1.18},
-                             {0.60, 1.18}, {1.00, 1.72}, {1.60, 1.72}};
-  for (int k = 0; k <= 160; ++k) {
-    const double tk = 0.01 * k;
-    int i = 0;
-    while (i < 4 && tk > knots[i + 1][0]) ++i;
-    const double f = (tk - knots[i][0]) / (knots[i + 1][0] - knots[i][0]);
-    t.t_s.push_back(tk);
-    t.stretch.push_back(knots[i][1] + f * (knots[i + 1][1] - knots[i][1]));
-  }
-  t.stress_pa.assign(t.t_s.size(), 0.0);
+  effect_test::sample_history(
+      t, {{{0.0, 1.0}, {0.30, 1.6}, {0.45, 1.18}, {0.60, 1.18}, {1.00, 1.72}, {1.60, 1.72}}});
   return t;
 }
 
