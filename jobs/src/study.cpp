@@ -153,6 +153,7 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
         };
         j.final_deformation_mm = num("final_deformation_mm");
         j.max_deformation_mm = num("max_deformation_mm");
+        j.final_range_mm = num("final_deformation_range_mm");
       }
     }
     out.push_back(j);
@@ -199,6 +200,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   json rows = json::array();
   for (double beta : betas) {
     json fd = json::object(), diff = json::object(), md = json::object(), mdiff = json::object();
+    json range = json::object();
     const StudyJob* ref = nullptr;
     for (const auto& j : jobs)
       if (j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9) ref = &j;
@@ -215,12 +217,11 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
       };
       put(fd, diff, &StudyJob::final_deformation_mm);
       put(md, mdiff, &StudyJob::max_deformation_mm);
+      range[s] = v && v->final_range_mm ? json(*v->final_range_mm) : json(nullptr);
     }
-    json row = {{"beta_deg", beta},
-                {"final_deformation_mm", fd},
-                {"difference_mm", diff},
-                {"max_deformation_mm", md},
-                {"max_difference_mm", mdiff}};
+    json row = {{"beta_deg", beta},           {"final_deformation_mm", fd},
+                {"difference_mm", diff},      {"max_deformation_mm", md},
+                {"max_difference_mm", mdiff}, {"final_range_mm", range}};
     const double rb = std::round(beta);
     if (preset && rb == beta && kPaperDifferenceMm.count(static_cast<int>(rb))) {
       row["paper_difference_mm"] = kPaperDifferenceMm.at(static_cast<int>(rb));

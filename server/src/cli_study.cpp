@@ -174,17 +174,19 @@ void add_study(CLI::App& app, Action& action) {
         // Final (Table I) and run-maximum deformation, mm, and their SC - SDC differences.
         nlohmann::json fin = nlohmann::json::object(), diff = nlohmann::json::object();
         nlohmann::json mx = nlohmann::json::object(), mdiff = nlohmann::json::object();
+        nlohmann::json range = nlohmann::json::object();
         // A failed run leaves null cells, as GET /studies/{id}/table does.
         bool ok = true;
         for (const auto& c : cases) {
           if (c.beta_deg != pr.beta_deg) continue;
           if (!c.result) {
             ok = false;
-            fin[c.scope] = mx[c.scope] = nullptr;
+            fin[c.scope] = mx[c.scope] = range[c.scope] = nullptr;
             continue;
           }
           fin[c.scope] = c.result.value().final_deformation_m * 1e3;
           mx[c.scope] = c.result.value().max_deformation_m * 1e3;
+          range[c.scope] = c.result.value().final_deformation_range_m * 1e3;
         }
         for (const char* s : {"UTC", "PDC"}) {
           if (!fin.contains(s)) continue;
@@ -199,7 +201,8 @@ void add_study(CLI::App& app, Action& action) {
                         {"difference_mm", diff},
                         {"paper_difference_mm", {{"UTC", pr.utc_cm * 10}, {"PDC", pr.pdc_cm * 10}}},
                         {"max_deformation_mm", mx},
-                        {"max_difference_mm", mdiff}});
+                        {"max_difference_mm", mdiff},
+                        {"final_range_mm", range}});
       }
       for (const auto& c : cases) {
         nlohmann::json r = {{"scope", c.scope}, {"beta_deg", c.beta_deg}};
@@ -243,6 +246,14 @@ void add_study(CLI::App& app, Action& action) {
                       g(r["max_deformation_mm"], "UTC"), g(r["max_deformation_mm"], "PDC"),
                       g(r["max_deformation_mm"], "SDC"), g(r["max_difference_mm"], "UTC"),
                       g(r["max_difference_mm"], "PDC"));
+        }
+        std::printf("Range of the final value over the last %.1f s of each run (mm; 0 = settled)\n",
+                    kFinalWindowS);
+        std::printf("%-6s | %9s %9s %9s\n", "beta", "UTC", "PDC", "SDC");
+        for (const auto& r : rows) {
+          std::printf("%4.0f°  | %9.2f %9.2f %9.2f\n", r["beta_deg"].get<double>(),
+                      g(r["final_range_mm"], "UTC"), g(r["final_range_mm"], "PDC"),
+                      g(r["final_range_mm"], "SDC"));
         }
         std::printf("wall time %.0f s\n", wall);
       }

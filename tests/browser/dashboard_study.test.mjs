@@ -80,6 +80,8 @@ test('the paper study starts with one click and Table I matches the API beside t
     for (const s of ['UTC', 'PDC', 'SDC']) {
       const cell = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-final"]`);
       assert.equal(Number(await cell.getAttribute('data-value-mm')), r.final_deformation_mm[s], `final ${s} β ${r.beta_deg}`);
+      assert.equal(typeof r.final_range_mm[s], 'number', `API table lacks the final range of ${s} at β ${r.beta_deg}`);
+      assert.equal(Number(await cell.getAttribute('data-range-mm')), r.final_range_mm[s], `final range ${s} β ${r.beta_deg}`);
     }
   }
   const states = await rows.evaluateAll((trs) => trs.map((tr) => tr.dataset.state));

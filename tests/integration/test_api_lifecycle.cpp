@@ -76,6 +76,8 @@ TEST_F(Lifecycle, PolledJobSucceedsWithResultSeriesMeshAndFrames) {
                         "peak_insertion_force_n", "peak_wall_stretch", "max_kinetic_internal_ratio",
                         "energy_balance_error", "steps", "dt_s", "wall_time_s"})
     EXPECT_TRUE(res.contains(k)) << k;
+  // fake_run ramps linearly to 17.1 mm at 0.3 s: over the last 0.1 s it rises by 17.1 / 3 mm.
+  EXPECT_NEAR(res["final_deformation_range_mm"].get<double>(), 17.1 / 3.0, 1e-9);
 
   auto [es, en] = daemon_->get("/api/v1/jobs/" + id + "/energies");
   ASSERT_EQ(es, 200);

@@ -69,6 +69,9 @@ struct RunSummary {
   double final_deformation_m = 0.0;
   double final_lateral_deformation_m = 0.0;
   double max_deformation_m = 0.0;
+  /// m, max - min of the transverse deformation over the samples in the last kFinalWindowS of
+  /// the run: how far the final value is from settled (0 = settled).
+  double final_deformation_range_m = 0.0;
   double peak_insertion_force_n = 0.0;
   double peak_contact_force_n = 0.0;
   double peak_wall_stretch = 1.0;
@@ -88,6 +91,14 @@ struct RunSummary {
   double wall_time_s = 0.0;
   int colon_nodes = 0, colon_triangles = 0, scope_nodes = 0;
 };
+
+/// s, window at the end of a run over which RunSummary::final_deformation_range_m is taken.
+inline constexpr double kFinalWindowS = 0.1;
+
+/// max - min of values[i] over the samples with t[i] >= t.back() - window_s; 0 when empty.
+/// t: sample times, s, ascending; values: same length, any unit.
+double final_window_range(const std::vector<double>& t, const std::vector<double>& values,
+                          double window_s);
 
 /// Runs the insertion scenario of ../shared/docs/scenario.md. Never throws.
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer);

@@ -47,6 +47,19 @@ Frame make_frame(const scenario::Scene& sc, double t) {
 
 }  // namespace
 
+double final_window_range(const std::vector<double>& t, const std::vector<double>& values,
+                          double window_s) {
+  const std::size_t n = std::min(t.size(), values.size());
+  if (n == 0) return 0.0;
+  const double t0 = t[n - 1] - window_s;
+  double lo = values[n - 1], hi = values[n - 1];
+  for (std::size_t i = n; i-- > 0 && t[i] >= t0 - 1e-12;) {
+    lo = std::min(lo, values[i]);
+    hi = std::max(hi, values[i]);
+  }
+  return hi - lo;
+}
+
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer) {
   return scenario::run_with(spec, spec.numerics, observer);
 }
@@ -86,6 +99,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   long long ratio_samples = 0, ratio_below = 0, def_below = 0, colon_below = 0;
   auto last_poll = Clock::now();
   Sample last{};
+  std::vector<double> sample_t, sample_u;  // s, m: transverse deformation history
 
   auto take_sample = [&](double t) {
     Sample s;
@@ -144,6 +158,8 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
       if (s.colon_kinetic_j < 0.1 * s.colon_internal_j) ++colon_below;
     }
     sum.max_deformation_m = std::max(sum.max_deformation_m, umax);
+    sample_t.push_back(t);
+    sample_u.push_back(umax);
     sum.peak_insertion_force_n =
         std::max(sum.peak_insertion_force_n, std::abs(s.insertion_force_n));
     sum.peak_wall_stretch = std::max(sum.peak_wall_stretch, stretch);
@@ -199,6 +215,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
 
   sum.final_deformation_m = last.transverse_deformation_m;
   sum.final_lateral_deformation_m = last.lateral_deformation_m;
+  sum.final_deformation_range_m = final_window_range(sample_t, sample_u, kFinalWindowS);
   sum.peak_contact_force_n = max_contact_force;
   auto frac = [&](long long below) {
     return ratio_samples > 0 ? static_cast<double>(below) / static_cast<double>(ratio_samples)

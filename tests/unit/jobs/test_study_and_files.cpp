@@ -51,11 +51,13 @@ TEST(Study, TableDifferencesAreScopeMinusReference) {
       j.state = JobState::succeeded;
       j.final_deformation_mm = (sc[0] == 'U' ? 100.0 : sc[0] == 'P' ? 50.0 : 20.0) + b;
       j.max_deformation_mm = *j.final_deformation_mm + (sc[0] == 'S' ? 7.0 : 2.0);
+      j.final_range_mm = 0.5 * b;
       jobs.push_back(j);
     }
   }
   jobs.back().final_deformation_mm.reset();  // SDC at 45° not finished
   jobs.back().max_deformation_mm.reset();
+  jobs.back().final_range_mm.reset();
   jobs.back().state = JobState::running;
   const json t = study_table(st, jobs);
   EXPECT_FALSE(t["complete"]);
@@ -68,6 +70,10 @@ TEST(Study, TableDifferencesAreScopeMinusReference) {
   EXPECT_EQ(t["rows"][0]["max_difference_mm"]["UTC"], 75.0);
   EXPECT_EQ(t["rows"][0]["max_deformation_mm"]["SDC"], 27.0);
   EXPECT_TRUE(t["rows"][2]["max_difference_mm"]["PDC"].is_null());
+  // Each scope's settle range passes through; null while the job has no result.
+  EXPECT_EQ(t["rows"][1]["final_range_mm"]["UTC"], 15.0);
+  EXPECT_EQ(t["rows"][2]["final_range_mm"]["PDC"], 22.5);
+  EXPECT_TRUE(t["rows"][2]["final_range_mm"]["SDC"].is_null());
   // He, Bai & Zhou 2019, Table I: UTC at 30° is 1.67 cm less than SDC.
   EXPECT_EQ(t["rows"][1]["paper_difference_mm"]["UTC"], -16.7);
   const json s = study_status(st, jobs);

@@ -103,6 +103,32 @@ TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
   const Sample& mid = rec.samples[rec.samples.size() / 2];
   EXPECT_GT(mid.scope_kinetic_j, 0.01);
   EXPECT_LT(mid.scope_kinetic_relative_j, 1e-6 * mid.scope_kinetic_j);
+  // The summary's settle range is that of the sample stream over the last kFinalWindowS.
+  std::vector<double> ts, us;
+  for (const Sample& x : rec.samples) {
+    ts.push_back(x.t_s);
+    us.push_back(x.transverse_deformation_m);
+  }
+  EXPECT_EQ(s.final_deformation_range_m, final_window_range(ts, us, kFinalWindowS));
+}
+
+TEST(Run, FinalWindowRangeOfASampledSeries) {
+  // Samples every 10 ms over 1 s; window 0.1 s = the 11 samples t = 0.90 ... 1.00.
+  std::vector<double> t, ramp, settled, wave;
+  for (int i = 0; i <= 100; ++i) {
+    const double ti = 0.01 * i;
+    t.push_back(ti);
+    ramp.push_back(2.0 * ti);                                      // range 2 × 0.1 = 0.2
+    settled.push_back(ti < 0.5 ? ti : 0.5);                        // constant over the window: 0
+    wave.push_back(std::sin(2.0 * std::numbers::pi * 10.0 * ti));  // 10 Hz, one period
+  }
+  EXPECT_NEAR(final_window_range(t, ramp, 0.1), 0.2, 1e-12);
+  EXPECT_EQ(final_window_range(t, settled, 0.1), 0.0);
+  // Samples at phases k × 36°, k = 0..10: max − min = 2 sin 72°.
+  EXPECT_NEAR(final_window_range(t, wave, 0.1), 2.0 * std::sin(0.4 * std::numbers::pi), 1e-12);
+  // A window longer than the run covers every sample: max − min of the ramp = 2.
+  EXPECT_NEAR(final_window_range(t, ramp, 5.0), 2.0, 1e-12);
+  EXPECT_EQ(final_window_range({}, {}, 0.1), 0.0);
 }
 
 TEST(Scene, NumericsOfTheJobSpecReachTheScene) {

@@ -185,7 +185,12 @@ function renderTable(card, t, complete) {
     }
     for (const s of allScopes) {
       const v = r.final_deformation_mm?.[s];
-      tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '' }, fmt(v, 1)));
+      // Half the range over the run's last 0.1 s: how settled the final value is.
+      const rg = r.final_range_mm?.[s];
+      const settle = typeof rg === 'number' && rg >= 0.05 ? h('small', { class: 'muted' }, ` ±${fmt(rg / 2, 1)}`) : null;
+      tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '',
+        'data-range-mm': typeof rg === 'number' ? String(rg) : '',
+        title: typeof rg === 'number' ? `varied by ${fmt(rg, 2)} mm over the last 0.1 s of the run` : null }, fmt(v, 1), settle));
     }
     for (const s of scopes) {
       const mm = r.max_difference_mm?.[s];
@@ -198,7 +203,7 @@ function renderTable(card, t, complete) {
     h('caption', { class: 'sr-only' }, 'Table I, ours beside He, Bai & Zhou 2019'), h('thead', {}, head), body);
   card.replaceChildren(h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
     h('div', { class: 'table-wrap' }, table),
-    h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC.'
+    h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC. ±: half the range of the final deformation over the last 0.1 s of the run (how settled it is).'
       : (t.rows || []).some((r) => Object.values(r.final_deformation_mm || {}).some((v) => typeof v !== 'number'))
         ? 'Partial: cells without a finished job are empty.' : 'Partial.'));
 }

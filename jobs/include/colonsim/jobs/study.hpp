@@ -35,6 +35,7 @@ struct StudyJob {
   double fraction = 0.0;                       ///< 1
   std::optional<double> final_deformation_mm;  ///< mm, when succeeded
   std::optional<double> max_deformation_mm;    ///< mm, run maximum, when succeeded
+  std::optional<double> final_range_mm;        ///< mm, range over the run's last 0.1 s
 };
 
 /// GET /studies/{id}: id, state, progress, job_ids.
