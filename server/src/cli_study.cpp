@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <iostream>
 #include <mutex>
 #include <thread>
@@ -26,6 +27,7 @@ namespace {
 struct Case {
   std::string scope;
   double beta_deg = 0.0;
+  int replica = 0;  ///< --replicas: replica k runs with dt_safety × replica_step_factor(k)
   Result<RunSummary> result = Error{"not_run", ""};
   std::vector<Sample> samples;
   nlohmann::json spec_json;
@@ -48,6 +50,29 @@ struct PaperRow {
 };
 constexpr PaperRow kPaper[] = {{0, 0.37, 1.30}, {30, -1.67, 0.12}, {45, -4.85, -1.08}};
 
+/// 1, time-step factor of replica k: 1, 0.95, 0.90, ... A converged, non-chaotic result does
+/// not depend on the step, so the spread over replicas is the numerical uncertainty of a cell.
+double replica_step_factor(int k) {
+  return 1.0 - 0.05 * k;
+}
+
+/// {"mean", "min", "max", "values"} of the numbers in `values` (nulls are failed replicas);
+/// mean/min/max are null when no replica has a number.
+nlohmann::json spread(const nlohmann::json& values) {
+  double sum = 0.0, lo = 0.0, hi = 0.0;
+  int n = 0;
+  for (const auto& v : values) {
+    if (!v.is_number()) continue;
+    const double x = v.get<double>();
+    lo = n ? std::min(lo, x) : x;
+    hi = n ? std::max(hi, x) : x;
+    sum += x;
+    ++n;
+  }
+  if (n == 0) return {{"mean", nullptr}, {"min", nullptr}, {"max", nullptr}, {"values", values}};
+  return {{"mean", sum / n}, {"min", lo}, {"max", hi}, {"values", values}};
+}
+
 }  // namespace
 
 void add_study(CLI::App& app, Action& action) {
@@ -57,6 +82,7 @@ void add_study(CLI::App& app, Action& action) {
   auto out = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   auto workers = std::make_shared<int>(2);
+  auto replicas = std::make_shared<int>(1);
   auto end_time = std::make_shared<double>(0.0);
   auto mfile = std::make_shared<std::string>();  // --material
   auto patch = std::make_shared<std::string>();
@@ -79,8 +105,13 @@ void add_study(CLI::App& app, Action& action) {
       ->check(CLI::Range(0.0, 60.0));
   cmd->add_option("--scopes", *scopes, "Subset of the scopes UTC PDC SDC")
       ->check(CLI::IsMember({"UTC", "PDC", "SDC"}));
-  cmd->callback([&action, preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile] {
-    action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile]() {
+  cmd->add_option("--replicas", *replicas,
+                  "Run every case N times with the time step scaled by 1, 0.95, 0.90, ...; "
+                  "Table I then gives each cell's mean and range (its numerical uncertainty)")
+      ->check(CLI::Range(1, 8));
+  cmd->callback([&action, preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile,
+                 replicas] {
+    action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile, replicas]() {
       const auto wall0 = std::chrono::steady_clock::now();
       std::optional<MaterialSpec> mat;  // --material: a calibration report's material (issue 7)
       if (!mfile->empty()) {
@@ -103,13 +134,15 @@ void add_study(CLI::App& app, Action& action) {
         merge = *j;
       }
       std::vector<Case> cases;
-      for (double b : *betas)
-        for (const std::string& s : *scopes) {
-          Case c;
-          c.scope = s;
-          c.beta_deg = b;
-          cases.push_back(std::move(c));
-        }
+      for (int k = 0; k < *replicas; ++k)
+        for (double b : *betas)
+          for (const std::string& s : *scopes) {
+            Case c;
+            c.scope = s;
+            c.beta_deg = b;
+            c.replica = k;
+            cases.push_back(std::move(c));
+          }
       std::vector<std::atomic<double>> progress(cases.size());
       for (auto& p : progress) p.store(0.0);
       std::atomic<size_t> next{0};
@@ -129,17 +162,19 @@ void add_study(CLI::App& app, Action& action) {
             continue;
           }
           if (mat) parsed.spec.material = *mat;
+          parsed.spec.numerics.dt_safety *= replica_step_factor(c.replica);
           c.spec_json = jobs::spec_to_json(parsed.spec);
           SampleObserver obs(&progress[i]);
           c.result = run(parsed.spec, obs);
           c.samples = std::move(obs.samples);
-          const auto dir = std::filesystem::path(*out) /
-                           (c.scope + "_beta" + std::to_string(static_cast<int>(c.beta_deg)));
+          auto dir = std::filesystem::path(*out);
+          if (c.replica > 0) dir /= "replica" + std::to_string(c.replica);
+          dir /= c.scope + "_beta" + std::to_string(static_cast<int>(c.beta_deg));
           write_run_outputs(dir, c.spec_json, c.result, c.samples);
           std::lock_guard<std::mutex> lk(log_mu);
           if (c.result)
-            spdlog::info("study: {} beta {} -> final deformation {:.2f} mm ({:.0f} s)", c.scope,
-                         c.beta_deg, c.result.value().final_deformation_m * 1e3,
+            spdlog::info("study: {} beta {} replica {} -> final deformation {:.2f} mm ({:.0f} s)",
+                         c.scope, c.beta_deg, c.replica, c.result.value().final_deformation_m * 1e3,
                          c.result.value().wall_time_s);
           else
             spdlog::error("study: {} beta {} failed: {}: {}", c.scope, c.beta_deg,
@@ -178,7 +213,7 @@ void add_study(CLI::App& app, Action& action) {
         // A failed run leaves null cells, as GET /studies/{id}/table does.
         bool ok = true;
         for (const auto& c : cases) {
-          if (c.beta_deg != pr.beta_deg) continue;
+          if (c.beta_deg != pr.beta_deg || c.replica != 0) continue;
           if (!c.result) {
             ok = false;
             fin[c.scope] = mx[c.scope] = range[c.scope] = nullptr;
@@ -196,16 +231,64 @@ void add_study(CLI::App& app, Action& action) {
           mdiff[s] = both ? nlohmann::json(mx[s].get<double>() - mx["SDC"].get<double>()) : nullptr;
         }
         all_ok = all_ok && ok;
-        rows.push_back({{"beta_deg", pr.beta_deg},
-                        {"final_deformation_mm", fin},
-                        {"difference_mm", diff},
-                        {"paper_difference_mm", {{"UTC", pr.utc_cm * 10}, {"PDC", pr.pdc_cm * 10}}},
-                        {"max_deformation_mm", mx},
-                        {"max_difference_mm", mdiff},
-                        {"final_range_mm", range}});
+        nlohmann::json row = {
+            {"beta_deg", pr.beta_deg},
+            {"final_deformation_mm", fin},
+            {"difference_mm", diff},
+            {"paper_difference_mm", {{"UTC", pr.utc_cm * 10}, {"PDC", pr.pdc_cm * 10}}},
+            {"max_deformation_mm", mx},
+            {"max_difference_mm", mdiff},
+            {"final_range_mm", range}};
+        if (*replicas > 1) {
+          // Per replica k: final and run-maximum deformation per scope, and SC − SDC (mm).
+          std::map<std::string, nlohmann::json> rf, rm;  // scope -> values by replica
+          for (const auto& c : cases) {
+            if (c.beta_deg != pr.beta_deg) continue;
+            auto& vf = rf[c.scope];
+            auto& vm = rm[c.scope];
+            if (vf.is_null()) vf = vm = nlohmann::json::array();
+            while (static_cast<int>(vf.size()) <= c.replica) vf.push_back(nullptr);
+            while (static_cast<int>(vm.size()) <= c.replica) vm.push_back(nullptr);
+            if (c.result) {
+              vf[c.replica] = c.result.value().final_deformation_m * 1e3;
+              vm[c.replica] = c.result.value().max_deformation_m * 1e3;
+            } else {
+              all_ok = false;
+            }
+          }
+          nlohmann::json steps = nlohmann::json::array();
+          for (int k = 0; k < *replicas; ++k) steps.push_back(replica_step_factor(k));
+          nlohmann::json rfin = nlohmann::json::object(), rdiff = nlohmann::json::object();
+          nlohmann::json rmdiff = nlohmann::json::object();
+          for (const auto& [sc, vals] : rf) rfin[sc] = spread(vals);
+          for (const char* sc : {"UTC", "PDC"}) {
+            if (!rf.count(sc) || !rf.count("SDC")) continue;
+            nlohmann::json d = nlohmann::json::array(), dm = nlohmann::json::array();
+            for (int k = 0; k < *replicas; ++k) {
+              const auto& a = rf[sc][k];
+              const auto& r = rf["SDC"][k];
+              d.push_back(a.is_number() && r.is_number()
+                              ? nlohmann::json(a.get<double>() - r.get<double>())
+                              : nullptr);
+              const auto& am = rm[sc][k];
+              const auto& rmm = rm["SDC"][k];
+              dm.push_back(am.is_number() && rmm.is_number()
+                               ? nlohmann::json(am.get<double>() - rmm.get<double>())
+                               : nullptr);
+            }
+            rdiff[sc] = spread(d);
+            rmdiff[sc] = spread(dm);
+          }
+          row["replicas"] = {{"n", *replicas},
+                             {"step_factor", steps},
+                             {"final_deformation_mm", rfin},
+                             {"difference_mm", rdiff},
+                             {"max_difference_mm", rmdiff}};
+        }
+        rows.push_back(row);
       }
       for (const auto& c : cases) {
-        nlohmann::json r = {{"scope", c.scope}, {"beta_deg", c.beta_deg}};
+        nlohmann::json r = {{"scope", c.scope}, {"beta_deg", c.beta_deg}, {"replica", c.replica}};
         if (c.result)
           r["result"] = jobs::summary_to_json(c.result.value());
         else
@@ -254,6 +337,31 @@ void add_study(CLI::App& app, Action& action) {
           std::printf("%4.0f°  | %9.2f %9.2f %9.2f\n", r["beta_deg"].get<double>(),
                       g(r["final_range_mm"], "UTC"), g(r["final_range_mm"], "PDC"),
                       g(r["final_range_mm"], "SDC"));
+        }
+        if (*replicas > 1) {
+          std::printf(
+              "Table I over %d replicas (time step x 1, 0.95, ...): mean [min, max] of SC minus "
+              "SDC (mm)\n",
+              *replicas);
+          std::printf("%-6s | %-26s %-26s | %-26s %-26s\n", "beta", "final UTC-SDC",
+                      "final PDC-SDC", "max UTC-SDC", "max PDC-SDC");
+          auto cell = [&g](const nlohmann::json& st) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%+7.2f [%+7.2f, %+7.2f]", g(st, "mean"), g(st, "min"),
+                          g(st, "max"));
+            return std::string(buf);
+          };
+          for (const auto& r : rows) {
+            const auto& rr = r["replicas"];
+            auto at = [&](const char* group, const char* sc) {
+              return rr[group].contains(sc) ? rr[group][sc] : nlohmann::json::object();
+            };
+            std::printf("%4.0f°  | %-26s %-26s | %-26s %-26s\n", r["beta_deg"].get<double>(),
+                        cell(at("difference_mm", "UTC")).c_str(),
+                        cell(at("difference_mm", "PDC")).c_str(),
+                        cell(at("max_difference_mm", "UTC")).c_str(),
+                        cell(at("max_difference_mm", "PDC")).c_str());
+          }
         }
         std::printf("wall time %.0f s\n", wall);
       }

@@ -1,0 +1,97 @@
+// `colonsim study he2019 --replicas N`: every case is run N times with the time step scaled by
+// 1, 0.95, 0.90, ...; each Table I row gets the spread over the replicas
+// (server/src/cli_study.cpp).
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Out {
+  int status;
+  std::string stdout_text;
+};
+
+Out run(const std::string& args) {
+  const std::string out = ::testing::TempDir() + "cli_study_out.txt";
+  const std::string cmd = std::string(COLONSIM_BINARY) + " " + args + " > " + out + " 2>/dev/null";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(out);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+}
+
+json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return json::parse(in);
+}
+
+}  // namespace
+
+TEST(StudyCli, ReplicasScaleTheStepAndReportTheSpreadOfEachCell) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_replicas";
+  fs::remove_all(dir);
+  // 30 ms of free flight on the coarse mesh: 6 runs of a few hundred steps.
+  const Out o =
+      run("study he2019 --mesh coarse --end-time 0.03 --betas 0 --scopes UTC SDC "
+          "--replicas 3 --workers 2 --json --out " +
+          dir.string());
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  const json t = json::parse(o.stdout_text);
+  ASSERT_EQ(t["rows"].size(), 1u);
+  const json& row = t["rows"][0];
+  const json& rep = row["replicas"];
+  EXPECT_EQ(rep["n"], 3);
+  ASSERT_EQ(rep["step_factor"].size(), 3u);
+  EXPECT_DOUBLE_EQ(rep["step_factor"][1].get<double>(), 0.95);
+  EXPECT_DOUBLE_EQ(rep["step_factor"][2].get<double>(), 0.90);
+  // Replica 0 is the plain study: its values are the main cells.
+  const json& fu = rep["final_deformation_mm"]["UTC"];
+  ASSERT_EQ(fu["values"].size(), 3u);
+  EXPECT_EQ(fu["values"][0], row["final_deformation_mm"]["UTC"]);
+  EXPECT_EQ(rep["difference_mm"]["UTC"]["values"][0], row["difference_mm"]["UTC"]);
+  // mean / min / max of the values (reference: computed here from the values).
+  for (const char* group : {"difference_mm", "max_difference_mm"}) {
+    const json& st = rep[group]["UTC"];
+    double sum = 0, lo = 1e300, hi = -1e300;
+    for (const auto& v : st["values"]) {
+      sum += v.get<double>();
+      lo = std::min(lo, v.get<double>());
+      hi = std::max(hi, v.get<double>());
+    }
+    EXPECT_DOUBLE_EQ(st["mean"].get<double>(), sum / 3) << group;
+    EXPECT_EQ(st["min"].get<double>(), lo) << group;
+    EXPECT_EQ(st["max"].get<double>(), hi) << group;
+  }
+  // Replica k runs with dt_safety = 0.8 (the default) × factor_k, in its own directory; in
+  // free flight the stable step is fixed by the mesh, so dt_k / dt_0 = factor_k.
+  EXPECT_DOUBLE_EQ(
+      read_json(dir / "UTC_beta0" / "spec.json")["numerics"]["dt_safety"].get<double>(), 0.8);
+  EXPECT_DOUBLE_EQ(read_json(dir / "replica2" / "UTC_beta0" / "spec.json")["numerics"]["dt_safety"]
+                       .get<double>(),
+                   0.8 * 0.9);
+  const json r0 = read_json(dir / "UTC_beta0" / "result.json");
+  const json r2 = read_json(dir / "replica2" / "UTC_beta0" / "result.json");
+  EXPECT_NEAR(r2["dt_s"].get<double>() / r0["dt_s"].get<double>(), 0.9, 1e-9);
+  // table.json lists all six runs with their replica index.
+  const json full = read_json(dir / "table.json");
+  ASSERT_EQ(full["runs"].size(), 6u);
+  EXPECT_EQ(full["runs"][5]["replica"], 2);
+}
+
+TEST(StudyCli, ReplicasOutOfRangeIsBadInput) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_bad";
+  EXPECT_EQ(run("study he2019 --replicas 9 --out " + dir.string()).status, 2);
+  EXPECT_EQ(run("study he2019 --replicas 0 --out " + dir.string()).status, 2);
+  EXPECT_FALSE(fs::exists(dir / "table.json"));
+}
