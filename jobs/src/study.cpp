@@ -23,6 +23,65 @@ const std::set<std::string> kShared = {"material", "mesh",           "colon",
 
 }  // namespace
 
+double replica_step_factor(int k) {
+  return 1.0 - 0.05 * k;
+}
+
+namespace {
+
+json spread(const std::vector<std::optional<double>>& values) {
+  json vals = json::array();
+  double sum = 0.0, lo = 0.0, hi = 0.0;
+  int n = 0;
+  for (const auto& v : values) {
+    vals.push_back(v ? json(*v) : json(nullptr));
+    if (!v) continue;
+    lo = n ? std::min(lo, *v) : *v;
+    hi = n ? std::max(hi, *v) : *v;
+    sum += *v;
+    ++n;
+  }
+  if (n == 0) return {{"mean", nullptr}, {"min", nullptr}, {"max", nullptr}, {"values", vals}};
+  return {{"mean", sum / n}, {"min", lo}, {"max", hi}, {"values", vals}};
+}
+
+}  // namespace
+
+json replica_summary(int n,
+                     const std::map<std::string, std::vector<std::optional<double>>>& final_mm,
+                     const std::map<std::string, std::vector<std::optional<double>>>& max_mm,
+                     const std::string& reference) {
+  json steps = json::array();
+  for (int k = 0; k < n; ++k) steps.push_back(replica_step_factor(k));
+  json fin = json::object(), diff = json::object(), mdiff = json::object();
+  auto at = [n](const std::map<std::string, std::vector<std::optional<double>>>& m,
+                const std::string& s, int k) -> std::optional<double> {
+    const auto it = m.find(s);
+    if (it == m.end() || k >= static_cast<int>(it->second.size()) || k >= n) return std::nullopt;
+    return it->second[k];
+  };
+  for (const auto& [s, v] : final_mm) {
+    std::vector<std::optional<double>> f(n), d(n), dm(n);
+    for (int k = 0; k < n; ++k) {
+      f[k] = at(final_mm, s, k);
+      const auto r = at(final_mm, reference, k);
+      if (f[k] && r) d[k] = *f[k] - *r;
+      const auto a = at(max_mm, s, k), rm = at(max_mm, reference, k);
+      if (a && rm) dm[k] = *a - *rm;
+    }
+    fin[s] = spread(f);
+    if (s != reference) {
+      diff[s] = spread(d);
+      mdiff[s] = spread(dm);
+    }
+  }
+  return {{"n", n},
+          {"step_factor", steps},
+          {"final_deformation_mm", fin},
+          {"difference_mm", diff},
+          {"max_difference_mm", mdiff}};
+}
+
 StudyParse parse_study_request(const json& body, const CalibrationResolver& resolver) {
   StudyParse r;
   auto& e = r.errors;
@@ -31,7 +90,8 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
     return r;
   }
   for (const auto& [k, v] : body.items()) {
-    if (k != "preset" && k != "scopes" && k != "betas_deg" && k != "reference" && !kShared.count(k))
+    if (k != "preset" && k != "scopes" && k != "betas_deg" && k != "reference" && k != "replicas" &&
+        !kShared.count(k))
       e.push_back({"/" + k, "unknown field"});
   }
   json scopes = json::array({"UTC", "PDC", "SDC"});
@@ -85,6 +145,14 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
       betas = b;
     }
   }
+  if (body.contains("replicas")) {
+    const json& n = body["replicas"];
+    if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > kMaxReplicas) {
+      e.push_back({"/replicas", "must be an integer from 1 to " + std::to_string(kMaxReplicas)});
+    } else {
+      r.replicas = n.get<int>();
+    }
+  }
   if (!e.empty()) return r;
 
   r.reference = "SDC";
@@ -109,15 +177,19 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
     if (body.contains(k)) base[k] = body[k];
   if (!base.contains("material")) base["material"] = "he2019";
   std::set<std::pair<std::string, std::string>> seen_errors;
-  for (const auto& s : scopes) {
-    for (const auto& b : betas) {
-      json job = base;
-      job["scope"] = s;
-      job["beta_deg"] = b;
-      SpecParse p = parse_job_spec(job, resolver);
-      for (const auto& fe : p.errors)
-        if (seen_errors.insert({fe.pointer, fe.message}).second) e.push_back(fe);
-      if (p.ok()) r.job_specs.push_back(spec_to_json(p.spec));
+  for (int k = 0; k < r.replicas; ++k) {
+    for (const auto& s : scopes) {
+      for (const auto& b : betas) {
+        json job = base;
+        job["scope"] = s;
+        job["beta_deg"] = b;
+        SpecParse p = parse_job_spec(job, resolver);
+        for (const auto& fe : p.errors)
+          if (seen_errors.insert({fe.pointer, fe.message}).second) e.push_back(fe);
+        if (!p.ok()) continue;
+        p.spec.numerics.dt_safety *= replica_step_factor(k);
+        r.job_specs.push_back(spec_to_json(p.spec));
+      }
     }
   }
   if (!e.empty()) {
@@ -129,16 +201,25 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   r.normalized["scopes"] = scopes;
   r.normalized["betas_deg"] = betas;
   r.normalized["reference"] = r.reference;
+  if (r.replicas > 1) r.normalized["replicas"] = r.replicas;
   return r;
 }
 
 std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
   std::vector<StudyJob> out;
+  // Jobs were created replica-major (parse_study_request): replica = position / cells.
+  std::size_t cells = 1;
+  if (study.request.contains("scopes") && study.request.contains("betas_deg"))
+    cells = std::max<std::size_t>(
+        1, study.request["scopes"].size() * study.request["betas_deg"].size());
+  std::size_t pos = 0;
   for (JobId id : study.job_ids) {
+    const int replica = static_cast<int>(pos++ / cells);
     auto rec = store.get(id);
     if (!rec) continue;
     StudyJob j;
     j.id = id;
+    j.replica = replica;
     j.state = rec->state;
     j.fraction = is_terminal(rec->state) ? 1.0 : rec->progress.fraction;
     if (rec->spec.contains("scope") && rec->spec["scope"].is_string())
@@ -196,6 +277,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   if (study.request.contains("betas_deg"))
     for (const auto& b : study.request["betas_deg"]) betas.push_back(b.get<double>());
   const bool preset = study.request.value("preset", "") == "he2019-table1";
+  const int replicas = study.request.value("replicas", 1);
   bool complete = true;
   json rows = json::array();
   for (double beta : betas) {
@@ -203,11 +285,12 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
     json range = json::object();
     const StudyJob* ref = nullptr;
     for (const auto& j : jobs)
-      if (j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9) ref = &j;
+      if (j.replica == 0 && j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9)
+        ref = &j;
     for (const auto& s : scopes) {
       const StudyJob* v = nullptr;
       for (const auto& j : jobs)
-        if (j.scope == s && std::fabs(j.beta_deg - beta) < 1e-9) v = &j;
+        if (j.replica == 0 && j.scope == s && std::fabs(j.beta_deg - beta) < 1e-9) v = &j;
       if (!v || !v->final_deformation_mm) complete = false;
       auto put = [&](json& abs, json& dif, std::optional<double> StudyJob::*f) {
         const std::optional<double> x = v ? v->*f : std::nullopt;
@@ -222,6 +305,21 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
     json row = {{"beta_deg", beta},           {"final_deformation_mm", fd},
                 {"difference_mm", diff},      {"max_deformation_mm", md},
                 {"max_difference_mm", mdiff}, {"final_range_mm", range}};
+    if (replicas > 1) {
+      std::map<std::string, std::vector<std::optional<double>>> fin, mx;
+      for (const auto& s : scopes) {
+        fin[s].resize(replicas);
+        mx[s].resize(replicas);
+      }
+      for (const auto& j : jobs) {
+        if (std::fabs(j.beta_deg - beta) >= 1e-9 || j.replica >= replicas || !fin.count(j.scope))
+          continue;
+        fin[j.scope][j.replica] = j.final_deformation_mm;
+        mx[j.scope][j.replica] = j.max_deformation_mm;
+        if (!j.final_deformation_mm) complete = false;
+      }
+      row["replicas"] = replica_summary(replicas, fin, mx, study.reference);
+    }
     const double rb = std::round(beta);
     if (preset && rb == beta && kPaperDifferenceMm.count(static_cast<int>(rb))) {
       row["paper_difference_mm"] = kPaperDifferenceMm.at(static_cast<int>(rb));

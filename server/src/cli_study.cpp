@@ -18,6 +18,7 @@
 #include "cli_run_common.hpp"
 #include "colonsim/jobs/calibration_io.hpp"
 #include "colonsim/jobs/spec.hpp"
+#include "colonsim/jobs/study.hpp"
 #include "colonsim/run.hpp"
 
 namespace colonsim::cli {
@@ -27,7 +28,7 @@ namespace {
 struct Case {
   std::string scope;
   double beta_deg = 0.0;
-  int replica = 0;  ///< --replicas: replica k runs with dt_safety × replica_step_factor(k)
+  int replica = 0;  ///< --replicas: replica k runs with dt_safety × jobs::replica_step_factor(k)
   Result<RunSummary> result = Error{"not_run", ""};
   std::vector<Sample> samples;
   nlohmann::json spec_json;
@@ -49,29 +50,6 @@ struct PaperRow {
   double beta_deg, utc_cm, pdc_cm;
 };
 constexpr PaperRow kPaper[] = {{0, 0.37, 1.30}, {30, -1.67, 0.12}, {45, -4.85, -1.08}};
-
-/// 1, time-step factor of replica k: 1, 0.95, 0.90, ... A converged, non-chaotic result does
-/// not depend on the step, so the spread over replicas is the numerical uncertainty of a cell.
-double replica_step_factor(int k) {
-  return 1.0 - 0.05 * k;
-}
-
-/// {"mean", "min", "max", "values"} of the numbers in `values` (nulls are failed replicas);
-/// mean/min/max are null when no replica has a number.
-nlohmann::json spread(const nlohmann::json& values) {
-  double sum = 0.0, lo = 0.0, hi = 0.0;
-  int n = 0;
-  for (const auto& v : values) {
-    if (!v.is_number()) continue;
-    const double x = v.get<double>();
-    lo = n ? std::min(lo, x) : x;
-    hi = n ? std::max(hi, x) : x;
-    sum += x;
-    ++n;
-  }
-  if (n == 0) return {{"mean", nullptr}, {"min", nullptr}, {"max", nullptr}, {"values", values}};
-  return {{"mean", sum / n}, {"min", lo}, {"max", hi}, {"values", values}};
-}
 
 }  // namespace
 
@@ -108,7 +86,7 @@ void add_study(CLI::App& app, Action& action) {
   cmd->add_option("--replicas", *replicas,
                   "Run every case N times with the time step scaled by 1, 0.95, 0.90, ...; "
                   "Table I then gives each cell's mean and range (its numerical uncertainty)")
-      ->check(CLI::Range(1, 8));
+      ->check(CLI::Range(1, jobs::kMaxReplicas));
   cmd->callback([&action, preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile,
                  replicas] {
     action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile, replicas]() {
@@ -162,7 +140,7 @@ void add_study(CLI::App& app, Action& action) {
             continue;
           }
           if (mat) parsed.spec.material = *mat;
-          parsed.spec.numerics.dt_safety *= replica_step_factor(c.replica);
+          parsed.spec.numerics.dt_safety *= jobs::replica_step_factor(c.replica);
           c.spec_json = jobs::spec_to_json(parsed.spec);
           SampleObserver obs(&progress[i]);
           c.result = run(parsed.spec, obs);
@@ -240,50 +218,19 @@ void add_study(CLI::App& app, Action& action) {
             {"max_difference_mm", mdiff},
             {"final_range_mm", range}};
         if (*replicas > 1) {
-          // Per replica k: final and run-maximum deformation per scope, and SC − SDC (mm).
-          std::map<std::string, nlohmann::json> rf, rm;  // scope -> values by replica
+          std::map<std::string, std::vector<std::optional<double>>> rf, rm;  // mm, by replica
           for (const auto& c : cases) {
             if (c.beta_deg != pr.beta_deg) continue;
-            auto& vf = rf[c.scope];
-            auto& vm = rm[c.scope];
-            if (vf.is_null()) vf = vm = nlohmann::json::array();
-            while (static_cast<int>(vf.size()) <= c.replica) vf.push_back(nullptr);
-            while (static_cast<int>(vm.size()) <= c.replica) vm.push_back(nullptr);
-            if (c.result) {
-              vf[c.replica] = c.result.value().final_deformation_m * 1e3;
-              vm[c.replica] = c.result.value().max_deformation_m * 1e3;
-            } else {
+            rf[c.scope].resize(*replicas);
+            rm[c.scope].resize(*replicas);
+            if (!c.result) {
               all_ok = false;
+              continue;
             }
+            rf[c.scope][c.replica] = c.result.value().final_deformation_m * 1e3;
+            rm[c.scope][c.replica] = c.result.value().max_deformation_m * 1e3;
           }
-          nlohmann::json steps = nlohmann::json::array();
-          for (int k = 0; k < *replicas; ++k) steps.push_back(replica_step_factor(k));
-          nlohmann::json rfin = nlohmann::json::object(), rdiff = nlohmann::json::object();
-          nlohmann::json rmdiff = nlohmann::json::object();
-          for (const auto& [sc, vals] : rf) rfin[sc] = spread(vals);
-          for (const char* sc : {"UTC", "PDC"}) {
-            if (!rf.count(sc) || !rf.count("SDC")) continue;
-            nlohmann::json d = nlohmann::json::array(), dm = nlohmann::json::array();
-            for (int k = 0; k < *replicas; ++k) {
-              const auto& a = rf[sc][k];
-              const auto& r = rf["SDC"][k];
-              d.push_back(a.is_number() && r.is_number()
-                              ? nlohmann::json(a.get<double>() - r.get<double>())
-                              : nullptr);
-              const auto& am = rm[sc][k];
-              const auto& rmm = rm["SDC"][k];
-              dm.push_back(am.is_number() && rmm.is_number()
-                               ? nlohmann::json(am.get<double>() - rmm.get<double>())
-                               : nullptr);
-            }
-            rdiff[sc] = spread(d);
-            rmdiff[sc] = spread(dm);
-          }
-          row["replicas"] = {{"n", *replicas},
-                             {"step_factor", steps},
-                             {"final_deformation_mm", rfin},
-                             {"difference_mm", rdiff},
-                             {"max_difference_mm", rmdiff}};
+          row["replicas"] = jobs::replica_summary(*replicas, rf, rm, "SDC");
         }
         rows.push_back(row);
       }

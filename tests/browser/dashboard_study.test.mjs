@@ -100,5 +100,25 @@ test('the paper study starts with one click and Table I matches the API beside t
   await page.screenshot({ path: join(art, 'study-table1-phone.png'), fullPage: true });
   const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
   assert.ok(overflow <= 1, `study page overflows a 390 px viewport by ${overflow} px`);
+
+  // A study with replicas (POST /studies {"replicas": 2}): Table I gains a column group with each
+  // difference's mean [min, max] over the replicas, equal to the API's.
+  await page.setViewportSize({ width: 1280, height: 900 });
+  const rs = await api(daemon.base, 'POST', '/studies',
+    { scopes: ['UTC', 'SDC'], betas_deg: [0], replicas: 2, mesh: 'coarse', end_time_s: 0.05 });
+  assert.equal(rs.status, 202, JSON.stringify(rs.body));
+  assert.equal(rs.body.job_ids.length, 4);
+  await waitFor(async () => (await api(daemon.base, 'GET', `/studies/${rs.body.id}`)).body.state === 'succeeded',
+    { timeoutMs: 120000, intervalMs: 500, what: 'the replica study to succeed' });
+  await page.goto(`${daemon.base}/#/studies/${encodeURIComponent(rs.body.id)}`);
+  const rtable = page.locator('[data-testid=table1][data-complete=true]');
+  await rtable.waitFor({ timeout: 20000 });
+  const rt = (await api(daemon.base, 'GET', `/studies/${rs.body.id}/table`)).body;
+  const spreadUtc = rt.rows[0].replicas.difference_mm.UTC;
+  assert.equal(rt.rows[0].replicas.n, 2);
+  const rcell = rtable.locator('tr[data-beta="0"] td[data-col="UTC-SDC-replicas"]');
+  assert.equal(Number(await rcell.getAttribute('data-mean-mm')), spreadUtc.mean);
+  assert.equal((await rcell.innerText()).trim(),
+    `${signed(spreadUtc.mean / 10)} [${signed(spreadUtc.min / 10)}, ${signed(spreadUtc.max / 10)}]`);
   assert.deepEqual(browser.consoleErrors.filter((m) => !/Failed to load resource/.test(m)), [], 'console errors');
 });

@@ -301,6 +301,31 @@ TEST_F(Lifecycle, PresetStudyGivesTableOneFromItsFinishedJobs) {
   EXPECT_EQ(table["rows"][2]["paper_difference_mm"]["UTC"], -48.5);  // He et al. 2019, Table I
 }
 
+TEST_F(Lifecycle, StudyWithReplicasRunsEachCellAgainAndReportsTheSpread) {
+  auto [st, s] = daemon_->post(
+      "/api/v1/studies",
+      R"({"scopes": ["UTC", "SDC"], "betas_deg": [30], "replicas": 2, "end_time_s": 0.1})");
+  ASSERT_EQ(st, 202) << s.dump();
+  ASSERT_EQ(s["job_ids"].size(), 4u);
+  for (const auto& jid : s["job_ids"])
+    EXPECT_EQ(daemon_->wait_terminal(jid.get<std::string>()).value("state", ""), "succeeded");
+  // Replica 1 (the last two jobs) runs with dt_safety 0.8 × 0.95.
+  auto [js, job] = daemon_->get("/api/v1/jobs/" + s["job_ids"][3].get<std::string>());
+  ASSERT_EQ(js, 200);
+  EXPECT_DOUBLE_EQ(job["spec"]["numerics"]["dt_safety"].get<double>(), 0.76);
+  auto [ts, table] = daemon_->get("/api/v1/studies/" + s["id"].get<std::string>() + "/table");
+  ASSERT_EQ(ts, 200);
+  EXPECT_TRUE(table["complete"]);
+  const json& row = table["rows"][0];
+  // fake_run does not depend on the step: UTC − SDC = 13.3 − 9.2 = 4.1 mm in both replicas.
+  const json& d = row["replicas"]["difference_mm"]["UTC"];
+  EXPECT_EQ(row["replicas"]["n"], 2);
+  ASSERT_EQ(d["values"].size(), 2u);
+  EXPECT_NEAR(d["mean"].get<double>(), 4.1, 1e-9);
+  EXPECT_NEAR(d["max"].get<double>() - d["min"].get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(row["difference_mm"]["UTC"].get<double>(), 4.1, 1e-9);
+}
+
 TEST_F(Lifecycle, CustomStudyValidatesAndReportsPointers) {
   auto [st, j] =
       daemon_->post("/api/v1/studies", R"({"scopes": ["UTC", "XYZ"], "betas_deg": [0, 90]})");

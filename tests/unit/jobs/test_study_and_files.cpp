@@ -28,6 +28,77 @@ TEST(Study, PaperPresetExpandsToNineJobsWithReferenceSdc) {
   }
 }
 
+TEST(Study, ReplicasRepeatEveryCellWithAScaledTimeStep) {
+  auto s = parse_study_request(
+      json::parse(R"({"scopes": ["UTC", "SDC"], "betas_deg": [0, 30], "replicas": 3})"));
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s.replicas, 3);
+  EXPECT_EQ(s.normalized["replicas"], 3);
+  ASSERT_EQ(s.job_specs.size(), 12u);  // replica-major: 3 × (2 scopes × 2 angles)
+  // dt_safety default 0.8 × (1 − 0.05 k).
+  EXPECT_DOUBLE_EQ(s.job_specs[0]["numerics"]["dt_safety"].get<double>(), 0.8);
+  EXPECT_DOUBLE_EQ(s.job_specs[4]["numerics"]["dt_safety"].get<double>(), 0.8 * 0.95);
+  EXPECT_DOUBLE_EQ(s.job_specs[11]["numerics"]["dt_safety"].get<double>(), 0.8 * 0.90);
+  EXPECT_EQ(s.job_specs[4]["scope"], "UTC");
+  EXPECT_EQ(s.job_specs[4]["beta_deg"], 0.0);
+  // Without replicas the request is unchanged.
+  auto one = parse_study_request(json::parse(R"({"preset": "he2019-table1"})"));
+  EXPECT_EQ(one.replicas, 1);
+  EXPECT_FALSE(one.normalized.contains("replicas"));
+  for (const char* bad : {R"(0)", R"(9)", R"(1.5)", R"("2")"}) {
+    auto b = parse_study_request(
+        json::parse(std::string(R"({"preset": "he2019-table1", "replicas": )") + bad + "}"));
+    ASSERT_FALSE(b.ok()) << bad;
+    EXPECT_EQ(b.errors.front().pointer, "/replicas") << bad;
+  }
+}
+
+TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
+  StudyRecord st;
+  st.id = 8;
+  st.reference = "SDC";
+  st.request = {{"scopes", {"UTC", "SDC"}}, {"betas_deg", {45}}, {"replicas", 2}};
+  // Replica 0: UTC 10, SDC 30 (max 20 / 50); replica 1: UTC 14, SDC 26 (max 21 / 40).
+  std::vector<StudyJob> jobs;
+  const double fin[2][2] = {{10, 30}, {14, 26}}, mx[2][2] = {{20, 50}, {21, 40}};
+  JobId id = 1;
+  for (int k = 0; k < 2; ++k)
+    for (int s = 0; s < 2; ++s) {
+      StudyJob j;
+      j.id = id++;
+      j.scope = s ? "SDC" : "UTC";
+      j.beta_deg = 45;
+      j.replica = k;
+      j.state = JobState::succeeded;
+      j.final_deformation_mm = fin[k][s];
+      j.max_deformation_mm = mx[k][s];
+      jobs.push_back(j);
+    }
+  const json t = study_table(st, jobs);
+  EXPECT_TRUE(t["complete"]);
+  const json& row = t["rows"][0];
+  EXPECT_EQ(row["difference_mm"]["UTC"], -20.0);  // the main cells are replica 0's
+  const json& r = row["replicas"];
+  EXPECT_EQ(r["n"], 2);
+  EXPECT_EQ(r["step_factor"][1], 0.95);
+  // UTC − SDC: −20 and −12 -> mean −16; run maximum −30 and −19 -> mean −24.5.
+  EXPECT_EQ(r["difference_mm"]["UTC"]["mean"], -16.0);
+  EXPECT_EQ(r["difference_mm"]["UTC"]["min"], -20.0);
+  EXPECT_EQ(r["difference_mm"]["UTC"]["max"], -12.0);
+  EXPECT_EQ(r["max_difference_mm"]["UTC"]["mean"], -24.5);
+  EXPECT_EQ(r["final_deformation_mm"]["SDC"]["values"], json({30.0, 26.0}));
+  EXPECT_FALSE(r["difference_mm"].contains("SDC"));
+  // A replica without a result: null value, statistics over the rest, table incomplete.
+  jobs[3].final_deformation_mm.reset();
+  jobs[3].max_deformation_mm.reset();
+  jobs[3].state = JobState::running;
+  const json t2 = study_table(st, jobs);
+  EXPECT_FALSE(t2["complete"]);
+  const json& d2 = t2["rows"][0]["replicas"]["difference_mm"]["UTC"];
+  EXPECT_TRUE(d2["values"][1].is_null());
+  EXPECT_EQ(d2["mean"], -20.0);
+}
+
 TEST(Study, ReferenceDefaultsToTheFirstScopeWithoutSdc) {
   auto s = parse_study_request(json::parse(R"({"scopes": ["PDC", "UTC"], "betas_deg": [10]})"));
   ASSERT_TRUE(s.ok());

@@ -29,6 +29,9 @@ export function studyStarter() {
   const mesh = h('select', { id: 'study-mesh', name: 'study-mesh' },
     h('option', { value: '' }, 'preset’s mesh'), h('option', { value: 'coarse' }, 'coarse (fast)'),
     h('option', { value: 'default' }, 'default'), h('option', { value: 'fine' }, 'fine (slow)'));
+  // Replicas: each cell run again with the time step × 0.95, 0.90, ...: Table I's numerical spread.
+  const replicas = h('select', { id: 'study-replicas', name: 'study-replicas' },
+    [1, 2, 3, 4].map((n) => h('option', { value: String(n) }, n === 1 ? '1 (no spread)' : String(n))));
   const start = h('button', { type: 'button', class: 'primary', 'data-testid': 'start-study' }, 'Run the paper’s study (Table I)');
   start.addEventListener('click', async () => {
     start.disabled = true;
@@ -36,6 +39,7 @@ export function studyStarter() {
     try {
       const body = { preset: 'he2019-table1' };
       if (mesh.value) body.mesh = mesh.value;
+      if (Number(replicas.value) > 1) body.replicas = Number(replicas.value);
       const s = await api.startStudy(body);
       rememberStudy(s.id);
       location.hash = `#/studies/${encodeURIComponent(s.id)}`;
@@ -44,7 +48,8 @@ export function studyStarter() {
       start.disabled = false;
     }
   });
-  return h('div', {}, h('div', { class: 'row' }, start, h('label', { for: 'study-mesh' }, 'Mesh'), mesh), status);
+  return h('div', {}, h('div', { class: 'row' }, start, h('label', { for: 'study-mesh' }, 'Mesh'), mesh,
+    h('label', { for: 'study-replicas' }, 'Replicas'), replicas), status);
 }
 
 export async function renderStudies(main) {
@@ -160,14 +165,18 @@ function renderTable(card, t, complete) {
   const ref = t.reference || 'SDC';
   const scopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.difference_mm || {})))].sort(byScope);
   const allScopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.final_deformation_mm || {})))].sort(byScope);
+  const nRep = Math.max(0, ...(t.rows || []).map((r) => r.replicas?.n || 0));
   const head = [
     h('tr', {}, h('th', { scope: 'col', rowspan: '2' }, 'β'),
       scopes.map((s) => h('th', { scope: 'colgroup', colspan: '2', class: 'num' }, `${s} − ${ref} (cm)`)),
       allScopes.length ? h('th', { scope: 'colgroup', colspan: String(allScopes.length), class: 'num hide-narrow' }, 'Final deformation (mm)') : null,
-      scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' }, `Run maximum, SC − ${ref} (cm)`) : null),
+      scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' }, `Run maximum, SC − ${ref} (cm)`) : null,
+      nRep > 1 && scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' },
+        `Over ${nRep} replicas, SC − ${ref}: mean [min, max] (cm)`) : null),
     h('tr', {}, scopes.flatMap(() => [h('th', { scope: 'col', class: 'num' }, 'ours'), h('th', { scope: 'col', class: 'num' }, 'paper')]),
       allScopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
-      scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s))),
+      scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
+      nRep > 1 ? scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)) : null),
   ];
   const body = h('tbody');
   for (const r of t.rows || []) {
@@ -196,6 +205,15 @@ function renderTable(card, t, complete) {
       const mm = r.max_difference_mm?.[s];
       tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-max`, 'data-value-mm': typeof mm === 'number' ? String(mm) : '' },
         fmtSigned(typeof mm === 'number' ? mm / 10 : null, 2)));
+    }
+    if (nRep > 1) {
+      for (const s of scopes) {
+        const st = r.replicas?.difference_mm?.[s];
+        const cm = (v) => fmtSigned(typeof v === 'number' ? v / 10 : null, 2);
+        tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-replicas`,
+          'data-mean-mm': typeof st?.mean === 'number' ? String(st.mean) : '' },
+        st && typeof st.mean === 'number' ? `${cm(st.mean)} [${cm(st.min)}, ${cm(st.max)}]` : '–'));
+      }
     }
     body.append(tr);
   }

@@ -2,6 +2,7 @@
 // Studies: a sweep of scopes × droop angles β sharing one base spec, and its Table I
 // (final transverse deformation per scope, difference to the reference scope), after
 // He, Bai & Zhou 2019, Table I.
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,9 +15,11 @@
 namespace colonsim::jobs {
 
 struct StudyParse {
-  nlohmann::json normalized;              ///< the request with preset expanded and defaults filled
-  std::string reference;                  ///< reference scope, e.g. "SDC"
-  std::vector<nlohmann::json> job_specs;  ///< normalized job specs (spec_to_json), scope-major
+  nlohmann::json normalized;  ///< the request with preset expanded and defaults filled
+  std::string reference;      ///< reference scope, e.g. "SDC"
+  /// normalized job specs (spec_to_json), replica-major, then scope-major
+  std::vector<nlohmann::json> job_specs;
+  int replicas = 1;  ///< runs per (scope, β); replica k has dt_safety × replica_step_factor(k)
   std::vector<FieldError> errors;
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };
@@ -36,7 +39,24 @@ struct StudyJob {
   std::optional<double> final_deformation_mm;  ///< mm, when succeeded
   std::optional<double> max_deformation_mm;    ///< mm, run maximum, when succeeded
   std::optional<double> final_range_mm;        ///< mm, range over the run's last 0.1 s
+  int replica = 0;                             ///< index k of "replicas" (0 = the plain run)
 };
+
+/// Largest "replicas" of a study (POST /studies, colonsim study --replicas).
+inline constexpr int kMaxReplicas = 8;
+
+/// 1, time-step factor of replica k: 1, 0.95, 0.90, ... A converged, non-chaotic result does
+/// not depend on the step, so the spread over the replicas is a cell's numerical uncertainty.
+double replica_step_factor(int k);
+
+/// A Table I row's "replicas" object: {"n", "step_factor", "final_deformation_mm": {scope:
+/// spread}, "difference_mm": {scope: spread}, "max_difference_mm": {scope: spread}}, spread =
+/// {"mean", "min", "max", "values"} over the replicas (null values: no result yet or failed).
+/// final_mm / max_mm: per scope, mm, indexed by replica (size n).
+nlohmann::json replica_summary(
+    int n, const std::map<std::string, std::vector<std::optional<double>>>& final_mm,
+    const std::map<std::string, std::vector<std::optional<double>>>& max_mm,
+    const std::string& reference);
 
 /// GET /studies/{id}: id, state, progress, job_ids.
 nlohmann::json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs);
