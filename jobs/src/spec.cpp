@@ -383,7 +383,7 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
       nr.number("scope_damping_per_s", 0.0, 1e4, 1.0, n.scope_damping_per_s);
       nr.number("scope_relative_damping_per_s", 0.0, 1e4, 1.0, n.scope_relative_damping_per_s);
       nr.number("bending_scale", 0.01, 100.0, 1.0, n.bending_scale);
-      nr.number("dt_safety", 0.05, 1.0, 1.0, n.dt_safety);
+      nr.number("dt_safety", kMinDtSafety, 1.0, 1.0, n.dt_safety);
       nr.number("mass_scaling_dt_s", 0.0, 1e-3, 1.0, n.mass_scaling_dt_s);
     }
   }

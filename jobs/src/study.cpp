@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <set>
 
@@ -25,6 +26,20 @@ const std::set<std::string> kShared = {"material", "mesh",           "colon",
 
 double replica_step_factor(int k) {
   return 1.0 - 0.05 * k;
+}
+
+std::optional<std::string> apply_replica(NumericsSpec& numerics, int k) {
+  const double f = replica_step_factor(k);
+  if (numerics.dt_safety * f < kMinDtSafety * (1.0 - 1e-12)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "replica %d would run with dt_safety %.4g × %.2f = %.4g, below the minimum %.2g",
+                  k, numerics.dt_safety, f, numerics.dt_safety * f, kMinDtSafety);
+    return std::string(buf);
+  }
+  numerics.dt_safety *= f;
+  numerics.mass_scaling_dt_s *= f;  // 0 (off) stays 0
+  return std::nullopt;
 }
 
 namespace {
@@ -187,7 +202,10 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
         for (const auto& fe : p.errors)
           if (seen_errors.insert({fe.pointer, fe.message}).second) e.push_back(fe);
         if (!p.ok()) continue;
-        p.spec.numerics.dt_safety *= replica_step_factor(k);
+        if (auto err = apply_replica(p.spec.numerics, k)) {
+          if (seen_errors.insert({"/replicas", *err}).second) e.push_back({"/replicas", *err});
+          continue;
+        }
         r.job_specs.push_back(spec_to_json(p.spec));
       }
     }
@@ -318,6 +336,8 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
         mx[j.scope][j.replica] = j.max_deformation_mm;
         if (!j.final_deformation_mm) complete = false;
       }
+      for (const auto& [s, v] : fin)
+        for (const auto& x : v) complete = complete && x.has_value();
       row["replicas"] = replica_summary(replicas, fin, mx, study.reference);
     }
     const double rb = std::round(beta);

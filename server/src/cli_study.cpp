@@ -28,7 +28,7 @@ namespace {
 struct Case {
   std::string scope;
   double beta_deg = 0.0;
-  int replica = 0;  ///< --replicas: replica k runs with dt_safety × jobs::replica_step_factor(k)
+  int replica = 0;  ///< --replicas: replica k runs with jobs::apply_replica(numerics, k)
   Result<RunSummary> result = Error{"not_run", ""};
   std::vector<Sample> samples;
   nlohmann::json spec_json;
@@ -111,6 +111,19 @@ void add_study(CLI::App& app, Action& action) {
         }
         merge = *j;
       }
+      {
+        // The smallest replica step must still be a valid spec: refuse before running anything.
+        nlohmann::json body = {
+            {"scope", "SDC"}, {"beta_deg", 0}, {"material", "he2019"}, {"mesh", *mesh}};
+        body.merge_patch(merge);
+        auto parsed = jobs::parse_job_spec(body);
+        if (parsed.ok()) {
+          if (auto err = jobs::apply_replica(parsed.spec.numerics, *replicas - 1)) {
+            std::fprintf(stderr, "--replicas: %s\n", err->c_str());
+            return kExitBadInput;
+          }
+        }
+      }
       std::vector<Case> cases;
       for (int k = 0; k < *replicas; ++k)
         for (double b : *betas)
@@ -140,7 +153,10 @@ void add_study(CLI::App& app, Action& action) {
             continue;
           }
           if (mat) parsed.spec.material = *mat;
-          parsed.spec.numerics.dt_safety *= jobs::replica_step_factor(c.replica);
+          if (auto err = jobs::apply_replica(parsed.spec.numerics, c.replica)) {
+            c.result = Error{"invalid_model", *err};
+            continue;
+          }
           c.spec_json = jobs::spec_to_json(parsed.spec);
           SampleObserver obs(&progress[i]);
           c.result = run(parsed.spec, obs);

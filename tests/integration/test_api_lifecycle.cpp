@@ -313,6 +313,10 @@ TEST_F(Lifecycle, StudyWithReplicasRunsEachCellAgainAndReportsTheSpread) {
   auto [js, job] = daemon_->get("/api/v1/jobs/" + s["job_ids"][3].get<std::string>());
   ASSERT_EQ(js, 200);
   EXPECT_DOUBLE_EQ(job["spec"]["numerics"]["dt_safety"].get<double>(), 0.76);
+  auto [j0s, job0] = daemon_->get("/api/v1/jobs/" + s["job_ids"][0].get<std::string>());
+  ASSERT_EQ(j0s, 200);
+  EXPECT_DOUBLE_EQ(job["spec"]["numerics"]["mass_scaling_dt_s"].get<double>(),
+                   0.95 * job0["spec"]["numerics"]["mass_scaling_dt_s"].get<double>());
   auto [ts, table] = daemon_->get("/api/v1/studies/" + s["id"].get<std::string>() + "/table");
   ASSERT_EQ(ts, 200);
   EXPECT_TRUE(table["complete"]);
@@ -321,6 +325,8 @@ TEST_F(Lifecycle, StudyWithReplicasRunsEachCellAgainAndReportsTheSpread) {
   const json& d = row["replicas"]["difference_mm"]["UTC"];
   EXPECT_EQ(row["replicas"]["n"], 2);
   ASSERT_EQ(d["values"].size(), 2u);
+  // Both replicas found their jobs (replica index = position in job_ids / cells).
+  for (const auto& v : d["values"]) EXPECT_TRUE(v.is_number()) << d.dump();
   EXPECT_NEAR(d["mean"].get<double>(), 4.1, 1e-9);
   EXPECT_NEAR(d["max"].get<double>() - d["min"].get<double>(), 0.0, 1e-12);
   EXPECT_NEAR(row["difference_mm"]["UTC"].get<double>(), 4.1, 1e-9);

@@ -22,7 +22,8 @@ struct Out {
 };
 
 Out run(const std::string& args) {
-  const std::string out = ::testing::TempDir() + "cli_study_out.txt";
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string out = ::testing::TempDir() + "cli_study_out_" + info->name() + ".txt";
   const std::string cmd = std::string(COLONSIM_BINARY) + " " + args + " > " + out + " 2>/dev/null";
   const int rc = std::system(cmd.c_str());
   std::ifstream in(out);
@@ -80,6 +81,12 @@ TEST(StudyCli, ReplicasScaleTheStepAndReportTheSpreadOfEachCell) {
   EXPECT_DOUBLE_EQ(read_json(dir / "replica2" / "UTC_beta0" / "spec.json")["numerics"]["dt_safety"]
                        .get<double>(),
                    0.8 * 0.9);
+  // The mass-scaling floor scales with it (coarse floor 2e-5 s), so the step in contact shrinks
+  // too.
+  EXPECT_DOUBLE_EQ(
+      read_json(dir / "replica2" / "UTC_beta0" / "spec.json")["numerics"]["mass_scaling_dt_s"]
+          .get<double>(),
+      2e-5 * 0.9);
   const json r0 = read_json(dir / "UTC_beta0" / "result.json");
   const json r2 = read_json(dir / "replica2" / "UTC_beta0" / "result.json");
   EXPECT_NEAR(r2["dt_s"].get<double>() / r0["dt_s"].get<double>(), 0.9, 1e-9);
@@ -91,7 +98,13 @@ TEST(StudyCli, ReplicasScaleTheStepAndReportTheSpreadOfEachCell) {
 
 TEST(StudyCli, ReplicasOutOfRangeIsBadInput) {
   const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_bad";
+  fs::remove_all(dir);
   EXPECT_EQ(run("study he2019 --replicas 9 --out " + dir.string()).status, 2);
   EXPECT_EQ(run("study he2019 --replicas 0 --out " + dir.string()).status, 2);
+  // 0.05 × 0.95: the second replica's dt_safety would be below the spec's minimum.
+  EXPECT_EQ(run("study he2019 --replicas 2 --set '{\"numerics\": {\"dt_safety\": 0.05}}' --out " +
+                dir.string())
+                .status,
+            2);
   EXPECT_FALSE(fs::exists(dir / "table.json"));
 }

@@ -39,6 +39,8 @@ TEST(Study, ReplicasRepeatEveryCellWithAScaledTimeStep) {
   EXPECT_DOUBLE_EQ(s.job_specs[0]["numerics"]["dt_safety"].get<double>(), 0.8);
   EXPECT_DOUBLE_EQ(s.job_specs[4]["numerics"]["dt_safety"].get<double>(), 0.8 * 0.95);
   EXPECT_DOUBLE_EQ(s.job_specs[11]["numerics"]["dt_safety"].get<double>(), 0.8 * 0.90);
+  EXPECT_DOUBLE_EQ(s.job_specs[11]["numerics"]["mass_scaling_dt_s"].get<double>(),
+                   0.90 * s.job_specs[0]["numerics"]["mass_scaling_dt_s"].get<double>());
   EXPECT_EQ(s.job_specs[4]["scope"], "UTC");
   EXPECT_EQ(s.job_specs[4]["beta_deg"], 0.0);
   // Without replicas the request is unchanged.
@@ -51,6 +53,28 @@ TEST(Study, ReplicasRepeatEveryCellWithAScaledTimeStep) {
     ASSERT_FALSE(b.ok()) << bad;
     EXPECT_EQ(b.errors.front().pointer, "/replicas") << bad;
   }
+}
+
+TEST(Study, ApplyReplicaScalesTheStepAndTheMassScalingFloor) {
+  NumericsSpec n;
+  n.dt_safety = 0.8;
+  n.mass_scaling_dt_s = 2e-5;
+  EXPECT_FALSE(apply_replica(n, 2).has_value());
+  EXPECT_DOUBLE_EQ(n.dt_safety, 0.8 * 0.9);
+  EXPECT_DOUBLE_EQ(n.mass_scaling_dt_s, 2e-5 * 0.9);
+  NumericsSpec off;
+  off.mass_scaling_dt_s = 0.0;  // mass scaling off stays off
+  EXPECT_FALSE(apply_replica(off, 1).has_value());
+  EXPECT_EQ(off.mass_scaling_dt_s, 0.0);
+  NumericsSpec low;
+  low.dt_safety = kMinDtSafety;
+  EXPECT_FALSE(apply_replica(low, 0).has_value());  // factor 1
+  EXPECT_TRUE(apply_replica(low, 1).has_value());
+  EXPECT_EQ(low.dt_safety, kMinDtSafety);  // unchanged on error
+  auto bad = parse_study_request(json::parse(
+      R"({"preset": "he2019-table1", "numerics": {"dt_safety": 0.05}, "replicas": 2})"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.errors.front().pointer, "/replicas");
 }
 
 TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
@@ -97,6 +121,12 @@ TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
   const json& d2 = t2["rows"][0]["replicas"]["difference_mm"]["UTC"];
   EXPECT_TRUE(d2["values"][1].is_null());
   EXPECT_EQ(d2["mean"], -20.0);
+  // A replica job the store did not return leaves its slot null and the table incomplete.
+  jobs.pop_back();
+  jobs.pop_back();
+  const json t3 = study_table(st, jobs);
+  EXPECT_FALSE(t3["complete"]);
+  EXPECT_TRUE(t3["rows"][0]["replicas"]["final_deformation_mm"]["UTC"]["values"][1].is_null());
 }
 
 TEST(Study, ReferenceDefaultsToTheFirstScopeWithoutSdc) {

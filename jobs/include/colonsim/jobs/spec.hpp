@@ -13,6 +13,9 @@
 
 namespace colonsim::jobs {
 
+/// 1, smallest numerics.dt_safety a job spec accepts.
+inline constexpr double kMinDtSafety = 0.05;
+
 /// One validation failure (RFC 9457 "errors" member).
 struct FieldError {
   std::string pointer;  ///< RFC 6901 JSON pointer into the request body, e.g. "/beta_deg"

@@ -19,7 +19,7 @@ struct StudyParse {
   std::string reference;      ///< reference scope, e.g. "SDC"
   /// normalized job specs (spec_to_json), replica-major, then scope-major
   std::vector<nlohmann::json> job_specs;
-  int replicas = 1;  ///< runs per (scope, β); replica k has dt_safety × replica_step_factor(k)
+  int replicas = 1;  ///< runs per (scope, β); replica k: apply_replica(numerics, k)
   std::vector<FieldError> errors;
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };
@@ -48,6 +48,12 @@ inline constexpr int kMaxReplicas = 8;
 /// 1, time-step factor of replica k: 1, 0.95, 0.90, ... A converged, non-chaotic result does
 /// not depend on the step, so the spread over the replicas is a cell's numerical uncertainty.
 double replica_step_factor(int k);
+
+/// Scales the time step of replica k: dt_safety and the mass-scaling floor (when on) both by
+/// replica_step_factor(k), so the step shrinks in contact too while the added mass stays the
+/// same (the floor alone would keep the step and add mass). An error message when the scaled
+/// dt_safety falls below kMinDtSafety.
+std::optional<std::string> apply_replica(NumericsSpec& numerics, int k);
 
 /// A Table I row's "replicas" object: {"n", "step_factor", "final_deformation_mm": {scope:
 /// spread}, "difference_mm": {scope: spread}, "max_difference_mm": {scope: spread}}, spread =
