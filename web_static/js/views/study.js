@@ -196,7 +196,7 @@ function renderTable(card, t, complete) {
       const v = r.final_deformation_mm?.[s];
       // Half the range over the run's last 0.1 s: how settled the final value is.
       const rg = r.final_range_mm?.[s];
-      const settle = typeof rg === 'number' && rg >= 0.05 ? h('small', { class: 'muted' }, ` ±${fmt(rg / 2, 1)}`) : null;
+      const settle = typeof rg === 'number' && rg >= 0.1 ? h('small', { class: 'muted' }, ` ±${fmt(rg / 2, 1)}`) : null;
       tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '',
         'data-range-mm': typeof rg === 'number' ? String(rg) : '',
         title: typeof rg === 'number' ? `varied by ${fmt(rg, 2)} mm over the last 0.1 s of the run` : null }, fmt(v, 1), settle));
