@@ -94,7 +94,10 @@ export function specLine(spec = {}, kind) {
   const mat = typeof spec.material === 'string' ? spec.material : spec.material ? 'custom material' : '?';
   const mesh = typeof spec.mesh === 'string' ? spec.mesh : spec.mesh?.element_size_mm ? `h ${spec.mesh.element_size_mm} mm` : 'default';
   const beta = typeof spec.beta_deg === 'number' ? `β ${fmt(spec.beta_deg, 0)}°` : '';
-  return [scope, beta, mat, mesh].filter(Boolean).join(' · ');
+  // A non-default stable-step fraction (e.g. a study replica) tells otherwise equal jobs apart.
+  const dts = spec.numerics?.dt_safety;
+  const step = typeof dts === 'number' && Math.abs(dts - 0.8) > 1e-9 ? `dt_safety ${fmt(dts, 3)}` : '';
+  return [scope, beta, mat, mesh, step].filter(Boolean).join(' · ');
 }
 
 /** Removes every child, closing anything registered with onCleanup by the previous view. */
