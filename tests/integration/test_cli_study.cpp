@@ -11,25 +11,16 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_runner.hpp"
+
 using nlohmann::json;
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Out {
-  int status;
-  std::string stdout_text;
-};
-
+using Out = colonsim::test_support::CliOut;
 Out run(const std::string& args) {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::string out = ::testing::TempDir() + "cli_study_out_" + info->name() + ".txt";
-  const std::string cmd = std::string(COLONSIM_BINARY) + " " + args + " > " + out + " 2>/dev/null";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(out);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+  return colonsim::test_support::run_cli(args);
 }
 
 json read_json(const fs::path& p) {

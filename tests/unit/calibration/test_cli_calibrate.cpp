@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_runner.hpp"
+
 #include "colonsim/calibration.hpp"
 
 namespace cal = colonsim::calibration;
@@ -15,19 +17,9 @@ using nlohmann::json;
 
 namespace {
 
-struct Out {
-  int status;
-  std::string stdout_text;
-};
-
+using Out = colonsim::test_support::CliOut;
 Out run(const std::string& args) {
-  const std::string out = ::testing::TempDir() + "cli_calibrate_out.txt";
-  const std::string cmd = std::string(COLONSIM_BINARY) + " " + args + " > " + out + " 2>/dev/null";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(out);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+  return colonsim::test_support::run_cli(args);
 }
 
 std::string write(const std::string& name, const std::string& text) {
