@@ -69,10 +69,10 @@ json replica_summary(int n,
   json steps = json::array();
   for (int k = 0; k < n; ++k) steps.push_back(replica_step_factor(k));
   json fin = json::object(), diff = json::object(), mdiff = json::object();
-  auto at = [n](const std::map<std::string, std::vector<std::optional<double>>>& m,
-                const std::string& s, int k) -> std::optional<double> {
+  auto at = [](const std::map<std::string, std::vector<std::optional<double>>>& m,
+               const std::string& s, int k) -> std::optional<double> {
     const auto it = m.find(s);
-    if (it == m.end() || k >= static_cast<int>(it->second.size()) || k >= n) return std::nullopt;
+    if (it == m.end() || k >= static_cast<int>(it->second.size())) return std::nullopt;
     return it->second[k];
   };
   for (const auto& [s, v] : final_mm) {
@@ -334,7 +334,6 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
           continue;
         fin[j.scope][j.replica] = j.final_deformation_mm;
         mx[j.scope][j.replica] = j.max_deformation_mm;
-        if (!j.final_deformation_mm) complete = false;
       }
       for (const auto& [s, v] : fin)
         for (const auto& x : v) complete = complete && x.has_value();
