@@ -71,6 +71,8 @@ Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& obs) {
   sum.max_deformation_m = max_u;
   // The synthetic deformation ramps linearly to final_m at end_t.
   sum.final_deformation_range_m = final_m * std::min(1.0, kFinalWindowS / end_t);
+  sum.drive_stop_time_s = end_t;  // the synthetic drive pushes to the end
+  sum.drive_stop_deformation_m = final_m;
   sum.peak_insertion_force_n = 2.0 * end_t;
   sum.steps = n_steps;
   sum.dt_s = dt;

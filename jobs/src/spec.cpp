@@ -256,9 +256,10 @@ std::optional<double> mesh_preset_size_m(const std::string& name) {
 }
 
 std::vector<MotionPoint> default_motion() {
-  // Push 0.6 m/s, pause across the release at 0.6 s, push again, stop. Advance 0.336 m.
+  // Push 0.6 m/s, pause across the release at 0.6 s, push again, rest to equilibrium (0.73 s).
+  // Advance 0.336 m.
   return {{0.0, 0.6},  {0.30, 0.6}, {0.32, 0.0}, {0.70, 0.0},
-          {0.72, 0.6}, {0.95, 0.6}, {0.97, 0.0}, {1.20, 0.0}};
+          {0.72, 0.6}, {0.95, 0.6}, {0.97, 0.0}, {1.70, 0.0}};
 }
 
 SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& resolver) {

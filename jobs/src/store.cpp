@@ -765,6 +765,8 @@ json summary_to_json(const RunSummary& s) {
           {"final_lateral_deformation_mm", s.final_lateral_deformation_m * kMm},
           {"max_deformation_mm", s.max_deformation_m * kMm},
           {"final_deformation_range_mm", s.final_deformation_range_m * kMm},
+          {"drive_stop_time_s", s.drive_stop_time_s},
+          {"drive_stop_deformation_mm", s.drive_stop_deformation_m * kMm},
           {"peak_insertion_force_n", s.peak_insertion_force_n},
           {"peak_contact_force_n", s.peak_contact_force_n},
           {"peak_wall_stretch", s.peak_wall_stretch},

@@ -62,39 +62,42 @@ json spread(const std::vector<std::optional<double>>& values) {
 
 }  // namespace
 
-json replica_summary(int n,
-                     const std::map<std::string, std::vector<std::optional<double>>>& final_mm,
-                     const std::map<std::string, std::vector<std::optional<double>>>& max_mm,
-                     const std::string& reference) {
+json replica_summary(int n, const ReplicaValues& final_mm, const ReplicaValues& max_mm,
+                     const ReplicaValues& stop_mm, const std::string& reference) {
   json steps = json::array();
   for (int k = 0; k < n; ++k) steps.push_back(replica_step_factor(k));
   json fin = json::object(), diff = json::object(), mdiff = json::object();
-  auto at = [](const std::map<std::string, std::vector<std::optional<double>>>& m,
-               const std::string& s, int k) -> std::optional<double> {
+  json sdiff = json::object();
+  auto at = [](const ReplicaValues& m, const std::string& s, int k) -> std::optional<double> {
     const auto it = m.find(s);
     if (it == m.end() || k >= static_cast<int>(it->second.size())) return std::nullopt;
     return it->second[k];
   };
-  for (const auto& [s, v] : final_mm) {
-    std::vector<std::optional<double>> f(n), d(n), dm(n);
+  // Replica-wise scope minus reference of one observable.
+  auto minus_ref = [&](const ReplicaValues& m, const std::string& s) {
+    std::vector<std::optional<double>> d(n);
     for (int k = 0; k < n; ++k) {
-      f[k] = at(final_mm, s, k);
-      const auto r = at(final_mm, reference, k);
-      if (f[k] && r) d[k] = *f[k] - *r;
-      const auto a = at(max_mm, s, k), rm = at(max_mm, reference, k);
-      if (a && rm) dm[k] = *a - *rm;
+      const auto a = at(m, s, k), r = at(m, reference, k);
+      if (a && r) d[k] = *a - *r;
     }
+    return spread(d);
+  };
+  for (const auto& [s, v] : final_mm) {
+    std::vector<std::optional<double>> f(n);
+    for (int k = 0; k < n; ++k) f[k] = at(final_mm, s, k);
     fin[s] = spread(f);
     if (s != reference) {
-      diff[s] = spread(d);
-      mdiff[s] = spread(dm);
+      diff[s] = minus_ref(final_mm, s);
+      mdiff[s] = minus_ref(max_mm, s);
+      sdiff[s] = minus_ref(stop_mm, s);
     }
   }
   return {{"n", n},
           {"step_factor", steps},
           {"final_deformation_mm", fin},
           {"difference_mm", diff},
-          {"max_difference_mm", mdiff}};
+          {"max_difference_mm", mdiff},
+          {"drive_stop_difference_mm", sdiff}};
 }
 
 StudyParse parse_study_request(const json& body, const CalibrationResolver& resolver) {
@@ -253,6 +256,7 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
         j.final_deformation_mm = num("final_deformation_mm");
         j.max_deformation_mm = num("max_deformation_mm");
         j.final_range_mm = num("final_deformation_range_mm");
+        j.drive_stop_mm = num("drive_stop_deformation_mm");
       }
     }
     out.push_back(j);
@@ -300,7 +304,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   json rows = json::array();
   for (double beta : betas) {
     json fd = json::object(), diff = json::object(), md = json::object(), mdiff = json::object();
-    json range = json::object();
+    json range = json::object(), sd = json::object(), sdiff = json::object();
     const StudyJob* ref = nullptr;
     for (const auto& j : jobs)
       if (j.replica == 0 && j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9)
@@ -318,26 +322,34 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
       };
       put(fd, diff, &StudyJob::final_deformation_mm);
       put(md, mdiff, &StudyJob::max_deformation_mm);
+      put(sd, sdiff, &StudyJob::drive_stop_mm);
       range[s] = v && v->final_range_mm ? json(*v->final_range_mm) : json(nullptr);
     }
-    json row = {{"beta_deg", beta},           {"final_deformation_mm", fd},
-                {"difference_mm", diff},      {"max_deformation_mm", md},
-                {"max_difference_mm", mdiff}, {"final_range_mm", range}};
+    json row = {{"beta_deg", beta},
+                {"final_deformation_mm", fd},
+                {"difference_mm", diff},
+                {"max_deformation_mm", md},
+                {"max_difference_mm", mdiff},
+                {"final_range_mm", range},
+                {"drive_stop_deformation_mm", sd},
+                {"drive_stop_difference_mm", sdiff}};
     if (replicas > 1) {
-      std::map<std::string, std::vector<std::optional<double>>> fin, mx;
+      ReplicaValues fin, mx, stop;
       for (const auto& s : scopes) {
         fin[s].resize(replicas);
         mx[s].resize(replicas);
+        stop[s].resize(replicas);
       }
       for (const auto& j : jobs) {
         if (std::fabs(j.beta_deg - beta) >= 1e-9 || j.replica >= replicas || !fin.count(j.scope))
           continue;
         fin[j.scope][j.replica] = j.final_deformation_mm;
         mx[j.scope][j.replica] = j.max_deformation_mm;
+        stop[j.scope][j.replica] = j.drive_stop_mm;
       }
       for (const auto& [s, v] : fin)
         for (const auto& x : v) complete = complete && x.has_value();
-      row["replicas"] = replica_summary(replicas, fin, mx, study.reference);
+      row["replicas"] = replica_summary(replicas, fin, mx, stop, study.reference);
     }
     const double rb = std::round(beta);
     if (preset && rb == beta && kPaperDifferenceMm.count(static_cast<int>(rb))) {

@@ -203,19 +203,21 @@ void add_study(CLI::App& app, Action& action) {
         // Final (Table I) and run-maximum deformation, mm, and their SC - SDC differences.
         nlohmann::json fin = nlohmann::json::object(), diff = nlohmann::json::object();
         nlohmann::json mx = nlohmann::json::object(), mdiff = nlohmann::json::object();
-        nlohmann::json range = nlohmann::json::object();
+        nlohmann::json range = nlohmann::json::object(), sd = nlohmann::json::object();
+        nlohmann::json sdiff = nlohmann::json::object();
         // A failed run leaves null cells, as GET /studies/{id}/table does.
         bool ok = true;
         for (const auto& c : cases) {
           if (c.beta_deg != pr.beta_deg || c.replica != 0) continue;
           if (!c.result) {
             ok = false;
-            fin[c.scope] = mx[c.scope] = range[c.scope] = nullptr;
+            fin[c.scope] = mx[c.scope] = range[c.scope] = sd[c.scope] = nullptr;
             continue;
           }
           fin[c.scope] = c.result.value().final_deformation_m * 1e3;
           mx[c.scope] = c.result.value().max_deformation_m * 1e3;
           range[c.scope] = c.result.value().final_deformation_range_m * 1e3;
+          sd[c.scope] = c.result.value().drive_stop_deformation_m * 1e3;
         }
         for (const char* s : {"UTC", "PDC"}) {
           if (!fin.contains(s)) continue;
@@ -223,6 +225,7 @@ void add_study(CLI::App& app, Action& action) {
           diff[s] =
               both ? nlohmann::json(fin[s].get<double>() - fin["SDC"].get<double>()) : nullptr;
           mdiff[s] = both ? nlohmann::json(mx[s].get<double>() - mx["SDC"].get<double>()) : nullptr;
+          sdiff[s] = both ? nlohmann::json(sd[s].get<double>() - sd["SDC"].get<double>()) : nullptr;
         }
         all_ok = all_ok && ok;
         nlohmann::json row = {
@@ -232,21 +235,25 @@ void add_study(CLI::App& app, Action& action) {
             {"paper_difference_mm", {{"UTC", pr.utc_cm * 10}, {"PDC", pr.pdc_cm * 10}}},
             {"max_deformation_mm", mx},
             {"max_difference_mm", mdiff},
-            {"final_range_mm", range}};
+            {"final_range_mm", range},
+            {"drive_stop_deformation_mm", sd},
+            {"drive_stop_difference_mm", sdiff}};
         if (*replicas > 1) {
-          std::map<std::string, std::vector<std::optional<double>>> rf, rm;  // mm, by replica
+          jobs::ReplicaValues rf, rm, rs;  // mm, by replica
           for (const auto& c : cases) {
             if (c.beta_deg != pr.beta_deg) continue;
             rf[c.scope].resize(*replicas);
             rm[c.scope].resize(*replicas);
+            rs[c.scope].resize(*replicas);
             if (!c.result) {
               all_ok = false;
               continue;
             }
             rf[c.scope][c.replica] = c.result.value().final_deformation_m * 1e3;
             rm[c.scope][c.replica] = c.result.value().max_deformation_m * 1e3;
+            rs[c.scope][c.replica] = c.result.value().drive_stop_deformation_m * 1e3;
           }
-          row["replicas"] = jobs::replica_summary(*replicas, rf, rm, "SDC");
+          row["replicas"] = jobs::replica_summary(*replicas, rf, rm, rs, "SDC");
         }
         rows.push_back(row);
       }
@@ -293,6 +300,16 @@ void add_study(CLI::App& app, Action& action) {
                       g(r["max_deformation_mm"], "SDC"), g(r["max_difference_mm"], "UTC"),
                       g(r["max_difference_mm"], "PDC"));
         }
+        std::printf("At the drive stop (end of the insertion), SC minus SDC (mm)\n");
+        std::printf("%-6s | %9s %9s %9s | %9s %9s\n", "beta", "UTC", "PDC", "SDC", "UTC-SDC",
+                    "PDC-SDC");
+        for (const auto& r : rows) {
+          std::printf(
+              "%4.0f°  | %9.2f %9.2f %9.2f | %+9.2f %+9.2f\n", r["beta_deg"].get<double>(),
+              g(r["drive_stop_deformation_mm"], "UTC"), g(r["drive_stop_deformation_mm"], "PDC"),
+              g(r["drive_stop_deformation_mm"], "SDC"), g(r["drive_stop_difference_mm"], "UTC"),
+              g(r["drive_stop_difference_mm"], "PDC"));
+        }
         std::printf("Range of the final value over the last %.1f s of each run (mm; 0 = settled)\n",
                     kFinalWindowS);
         std::printf("%-6s | %9s %9s %9s\n", "beta", "UTC", "PDC", "SDC");
@@ -306,8 +323,9 @@ void add_study(CLI::App& app, Action& action) {
               "Table I over %d replicas (time step x 1, 0.95, ...): mean [min, max] of SC minus "
               "SDC (mm)\n",
               *replicas);
-          std::printf("%-6s | %-26s %-26s | %-26s %-26s\n", "beta", "final UTC-SDC",
-                      "final PDC-SDC", "max UTC-SDC", "max PDC-SDC");
+          std::printf("%-6s | %-26s %-26s | %-26s %-26s | %-26s %-26s\n", "beta", "final UTC-SDC",
+                      "final PDC-SDC", "max UTC-SDC", "max PDC-SDC", "drive stop UTC-SDC",
+                      "drive stop PDC-SDC");
           auto cell = [&g](const nlohmann::json& st) {
             char buf[64];
             std::snprintf(buf, sizeof buf, "%+7.2f [%+7.2f, %+7.2f]", g(st, "mean"), g(st, "min"),
@@ -319,11 +337,13 @@ void add_study(CLI::App& app, Action& action) {
             auto at = [&](const char* group, const char* sc) {
               return rr[group].contains(sc) ? rr[group][sc] : nlohmann::json::object();
             };
-            std::printf("%4.0f°  | %-26s %-26s | %-26s %-26s\n", r["beta_deg"].get<double>(),
-                        cell(at("difference_mm", "UTC")).c_str(),
+            std::printf("%4.0f°  | %-26s %-26s | %-26s %-26s | %-26s %-26s\n",
+                        r["beta_deg"].get<double>(), cell(at("difference_mm", "UTC")).c_str(),
                         cell(at("difference_mm", "PDC")).c_str(),
                         cell(at("max_difference_mm", "UTC")).c_str(),
-                        cell(at("max_difference_mm", "PDC")).c_str());
+                        cell(at("max_difference_mm", "PDC")).c_str(),
+                        cell(at("drive_stop_difference_mm", "UTC")).c_str(),
+                        cell(at("drive_stop_difference_mm", "PDC")).c_str());
           }
         }
         std::printf("wall time %.0f s\n", wall);

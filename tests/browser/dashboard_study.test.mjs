@@ -76,6 +76,11 @@ test('the paper study starts with one click and Table I matches the API beside t
       assert.equal(Number(await ours.getAttribute('data-value-mm')), mm);
       const paper = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC"][data-source=paper]`);
       assert.equal((await paper.innerText()).trim(), signed(PAPER_CM[r.beta_deg][s]), `paper ${s} β ${r.beta_deg}`);
+      const stop = r.drive_stop_difference_mm[s];
+      assert.equal(typeof stop, 'number', `API table lacks the drive-stop difference of ${s} at β ${r.beta_deg}`);
+      const stopCell = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC-drive-stop"]`);
+      assert.equal(Number(await stopCell.getAttribute('data-value-mm')), stop, `drive stop ${s} β ${r.beta_deg}`);
+      assert.equal((await stopCell.innerText()).trim(), signed(stop / 10), `drive stop text ${s} β ${r.beta_deg}`);
     }
     for (const s of ['UTC', 'PDC', 'SDC']) {
       const cell = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-final"]`);

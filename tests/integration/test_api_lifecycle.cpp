@@ -78,6 +78,9 @@ TEST_F(Lifecycle, PolledJobSucceedsWithResultSeriesMeshAndFrames) {
     EXPECT_TRUE(res.contains(k)) << k;
   // fake_run ramps linearly to 17.1 mm at 0.3 s: over the last 0.1 s it rises by 17.1 / 3 mm.
   EXPECT_NEAR(res["final_deformation_range_mm"].get<double>(), 17.1 / 3.0, 1e-9);
+  // Its drive pushes to the end: the insertion ends at 0.3 s, at the final value.
+  EXPECT_NEAR(res["drive_stop_time_s"].get<double>(), 0.3, 1e-9);
+  EXPECT_NEAR(res["drive_stop_deformation_mm"].get<double>(), 17.1, 1e-9);
 
   auto [es, en] = daemon_->get("/api/v1/jobs/" + id + "/energies");
   ASSERT_EQ(es, 200);

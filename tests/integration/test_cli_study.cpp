@@ -53,7 +53,7 @@ TEST(StudyCli, ReplicasScaleTheStepAndReportTheSpreadOfEachCell) {
   EXPECT_EQ(fu["values"][0], row["final_deformation_mm"]["UTC"]);
   EXPECT_EQ(rep["difference_mm"]["UTC"]["values"][0], row["difference_mm"]["UTC"]);
   // mean / min / max of the values (reference: computed here from the values).
-  for (const char* group : {"difference_mm", "max_difference_mm"}) {
+  for (const char* group : {"difference_mm", "max_difference_mm", "drive_stop_difference_mm"}) {
     const json& st = rep[group]["UTC"];
     double sum = 0, lo = 1e300, hi = -1e300;
     for (const auto& v : st["values"]) {

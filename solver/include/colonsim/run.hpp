@@ -72,6 +72,11 @@ struct RunSummary {
   /// m, max - min of the transverse deformation over the samples in the last kFinalWindowS of
   /// the run: how far the final value is from settled (0 = settled).
   double final_deformation_range_m = 0.0;
+  /// s, end of the insertion, scenario::drive_stop_time of the motion profile
+  double drive_stop_time_s = 0.0;
+  /// m, transverse deformation at drive_stop_time_s (linear between samples): the state at the
+  /// end of the push, before the colon and scope relax in the rest
+  double drive_stop_deformation_m = 0.0;
   double peak_insertion_force_n = 0.0;
   double peak_contact_force_n = 0.0;
   double peak_wall_stretch = 1.0;
@@ -99,6 +104,10 @@ inline constexpr double kFinalWindowS = 0.1;
 /// t: sample times, s, ascending; values: same length, any unit.
 double final_window_range(const std::vector<double>& t, const std::vector<double>& values,
                           double window_s);
+
+/// values at tq, linear between the samples; the first / last value outside; 0 when empty.
+/// t: sample times, s, ascending; values: same length, any unit.
+double sample_at(const std::vector<double>& t, const std::vector<double>& values, double tq);
 
 /// Runs the insertion scenario of ../shared/docs/scenario.md. Never throws.
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer);

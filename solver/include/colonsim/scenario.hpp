@@ -22,7 +22,7 @@ using Settings = NumericsSpec;
 Settings default_settings();
 
 /// The default proximal velocity profile (scenario §4, [ours], docs/reproduction.md): push at
-/// 0.6 m/s, pause across the release at 0.6 s, push again, stop.
+/// 0.6 m/s, pause across the release at 0.6 s, push again, rest until JobSpec{}.end_time_s.
 std::vector<MotionPoint> default_motion();
 
 /// Velocity of a piecewise-linear profile at t (m/s); held at the last point's value after it,
@@ -33,6 +33,10 @@ double motion_advance(const std::vector<MotionPoint>& profile, double t_s);
 /// First time at which the advance reaches `distance_m` (s); +inf if never.
 double motion_time_to_advance(const std::vector<MotionPoint>& profile, double distance_m,
                               double t_end_s);
+/// End of the insertion (s): where the velocity, falling from > 0 to <= 0 for the last time
+/// before t_end_s, reaches 0 (linear within the segment); t_end_s if the drive still pushes
+/// then; 0 if it never pushes.
+double drive_stop_time(const std::vector<MotionPoint>& profile, double t_end_s);
 
 /// −α m v on the nodes [first, first + count): a dissipative contributor.
 class MassDamping : public ForceContributor {

@@ -60,6 +60,19 @@ double final_window_range(const std::vector<double>& t, const std::vector<double
   return hi - lo;
 }
 
+double sample_at(const std::vector<double>& t, const std::vector<double>& values, double tq) {
+  const std::size_t n = std::min(t.size(), values.size());
+  if (n == 0) return 0.0;
+  if (tq <= t[0]) return values[0];
+  for (std::size_t i = 1; i < n; ++i) {
+    if (tq <= t[i]) {
+      const double a = t[i] > t[i - 1] ? (tq - t[i - 1]) / (t[i] - t[i - 1]) : 1.0;
+      return (1.0 - a) * values[i - 1] + a * values[i];
+    }
+  }
+  return values[n - 1];
+}
+
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer) {
   return scenario::run_with(spec, spec.numerics, observer);
 }
@@ -216,6 +229,8 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.final_deformation_m = last.transverse_deformation_m;
   sum.final_lateral_deformation_m = last.lateral_deformation_m;
   sum.final_deformation_range_m = final_window_range(sample_t, sample_u, kFinalWindowS);
+  sum.drive_stop_time_s = drive_stop_time(js.motion, js.end_time_s);
+  sum.drive_stop_deformation_m = sample_at(sample_t, sample_u, sum.drive_stop_time_s);
   sum.peak_contact_force_n = max_contact_force;
   auto frac = [&](long long below) {
     return ratio_samples > 0 ? static_cast<double>(below) / static_cast<double>(ratio_samples)

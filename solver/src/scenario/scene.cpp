@@ -15,7 +15,7 @@ Settings default_settings() {
 std::vector<MotionPoint> default_motion() {
   // Advance 0.6 (0.30 + 0.01) + 0.6 (0.01 + 0.23 + 0.01) = 0.336 m.
   return {{0.0, 0.6},  {0.30, 0.6}, {0.32, 0.0}, {0.70, 0.0},
-          {0.72, 0.6}, {0.95, 0.6}, {0.97, 0.0}, {1.20, 0.0}};
+          {0.72, 0.6}, {0.95, 0.6}, {0.97, 0.0}, {1.70, 0.0}};
 }
 
 double motion_velocity(const std::vector<MotionPoint>& p, double t) {
@@ -63,6 +63,23 @@ double motion_time_to_advance(const std::vector<MotionPoint>& p, double d, doubl
     prev_t = t;
   }
   return std::numeric_limits<double>::infinity();
+}
+
+double drive_stop_time(const std::vector<MotionPoint>& p, double t_end) {
+  if (motion_velocity(p, t_end) > 0.0) return t_end;
+  double stop = 0.0;
+  // Profile before its first point holds the first velocity from t = 0.
+  if (!p.empty() && p.front().velocity_m_s > 0.0 && p.front().t_s > 0.0)
+    stop = std::min(p.front().t_s, t_end);
+  for (size_t i = 0; i + 1 < p.size(); ++i) {
+    const double va = p[i].velocity_m_s, vb = p[i + 1].velocity_m_s;
+    if (p[i].t_s >= t_end) break;
+    if (va > 0.0 && vb <= 0.0) {
+      const double tz = p[i].t_s + (p[i + 1].t_s - p[i].t_s) * va / (va - vb);
+      stop = std::min(tz, t_end);
+    }
+  }
+  return stop;
 }
 
 MassDamping::MassDamping(int first, int count, double alpha, std::string name)

@@ -96,6 +96,7 @@ TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
       j.state = JobState::succeeded;
       j.final_deformation_mm = fin[k][s];
       j.max_deformation_mm = mx[k][s];
+      j.drive_stop_mm = mx[k][s] - 5.0;
       jobs.push_back(j);
     }
   const json t = study_table(st, jobs);
@@ -110,6 +111,8 @@ TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
   EXPECT_EQ(r["difference_mm"]["UTC"]["min"], -20.0);
   EXPECT_EQ(r["difference_mm"]["UTC"]["max"], -12.0);
   EXPECT_EQ(r["max_difference_mm"]["UTC"]["mean"], -24.5);
+  EXPECT_EQ(r["drive_stop_difference_mm"]["UTC"]["mean"], -24.5);  // max - 5 for both scopes
+  EXPECT_EQ(r["drive_stop_difference_mm"]["UTC"]["values"], json({-30.0, -19.0}));
   EXPECT_EQ(r["final_deformation_mm"]["SDC"]["values"], json({30.0, 26.0}));
   EXPECT_FALSE(r["difference_mm"].contains("SDC"));
   // A replica without a result: null value, statistics over the rest, table incomplete.
@@ -153,12 +156,14 @@ TEST(Study, TableDifferencesAreScopeMinusReference) {
       j.final_deformation_mm = (sc[0] == 'U' ? 100.0 : sc[0] == 'P' ? 50.0 : 20.0) + b;
       j.max_deformation_mm = *j.final_deformation_mm + (sc[0] == 'S' ? 7.0 : 2.0);
       j.final_range_mm = 0.5 * b;
+      j.drive_stop_mm = *j.final_deformation_mm + (sc[0] == 'S' ? 11.0 : 1.0);
       jobs.push_back(j);
     }
   }
   jobs.back().final_deformation_mm.reset();  // SDC at 45° not finished
   jobs.back().max_deformation_mm.reset();
   jobs.back().final_range_mm.reset();
+  jobs.back().drive_stop_mm.reset();
   jobs.back().state = JobState::running;
   const json t = study_table(st, jobs);
   EXPECT_FALSE(t["complete"]);
@@ -175,6 +180,10 @@ TEST(Study, TableDifferencesAreScopeMinusReference) {
   EXPECT_EQ(t["rows"][1]["final_range_mm"]["UTC"], 15.0);
   EXPECT_EQ(t["rows"][2]["final_range_mm"]["PDC"], 22.5);
   EXPECT_TRUE(t["rows"][2]["final_range_mm"]["SDC"].is_null());
+  // At the drive stop: (50 + 30 + 1) - (20 + 30 + 11) at 30°.
+  EXPECT_EQ(t["rows"][1]["drive_stop_difference_mm"]["PDC"], 20.0);
+  EXPECT_EQ(t["rows"][1]["drive_stop_deformation_mm"]["SDC"], 61.0);
+  EXPECT_TRUE(t["rows"][2]["drive_stop_difference_mm"]["UTC"].is_null());
   // He, Bai & Zhou 2019, Table I: UTC at 30° is 1.67 cm less than SDC.
   EXPECT_EQ(t["rows"][1]["paper_difference_mm"]["UTC"], -16.7);
   const json s = study_status(st, jobs);

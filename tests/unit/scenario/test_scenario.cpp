@@ -13,13 +13,16 @@ using namespace colonsim::scenario;
 
 TEST(MotionProfile, DefaultAdvanceKeepsTipInsideAtBetaZero) {
   const auto p = default_motion();
-  EXPECT_NEAR(motion_advance(p, 1.2), 0.6 * 0.31 + 0.6 * 0.25, 1e-12);  // 0.336 m
+  const double end = JobSpec{}.end_time_s;  // s
+  EXPECT_DOUBLE_EQ(p.back().t_s, end);      // the profile covers the whole run
+  EXPECT_NEAR(motion_advance(p, end), 0.6 * 0.31 + 0.6 * 0.25, 1e-12);  // 0.336 m
+  EXPECT_DOUBLE_EQ(motion_velocity(p, 1.2), 0.0);                       // rest after 0.97 s
   EXPECT_DOUBLE_EQ(motion_velocity(p, 0.5), 0.0);
   EXPECT_DOUBLE_EQ(motion_velocity(p, 0.8), 0.6);
   EXPECT_NEAR(motion_velocity(p, 0.31), 0.3, 1e-12);
   // Tip path: 1 cm start depth + advance < centre-line length at β = 0 (37.85 cm).
   const Settings st = default_settings();
-  EXPECT_LT(st.tip_inside_m + motion_advance(p, 1.2),
+  EXPECT_LT(st.tip_inside_m + motion_advance(p, end),
             geometry::centerline_length(ColonSpec{}, 0.0) - 0.03);
   EXPECT_NEAR(motion_time_to_advance(p, 0.18, 1.2), 0.3, 1e-9);
   EXPECT_TRUE(std::isinf(motion_time_to_advance(p, 1.0, 1.2)));
@@ -110,6 +113,31 @@ TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
     us.push_back(x.transverse_deformation_m);
   }
   EXPECT_EQ(s.final_deformation_range_m, final_window_range(ts, us, kFinalWindowS));
+  // The drive still pushes at the end, so the insertion ends with the run.
+  EXPECT_DOUBLE_EQ(s.drive_stop_time_s, js.end_time_s);
+  EXPECT_EQ(s.drive_stop_deformation_m, sample_at(ts, us, s.drive_stop_time_s));
+}
+
+TEST(MotionProfile, DriveStopTimeIsTheEndOfTheLastPush) {
+  const auto p = default_motion();
+  EXPECT_NEAR(drive_stop_time(p, 1.7), 0.97, 1e-12);  // second push ends at 0.97 s
+  EXPECT_NEAR(drive_stop_time(p, 0.5), 0.32, 1e-12);  // run ends in the pause
+  EXPECT_DOUBLE_EQ(drive_stop_time(p, 0.8), 0.8);     // still pushing at the end
+  // Linear fall 0.6 -> -0.6 m/s over [1, 2] s crosses 0 at 1.5 s; the retraction is no push.
+  const std::vector<MotionPoint> back = {{0.0, 0.6}, {1.0, 0.6}, {2.0, -0.6}, {3.0, -0.6}};
+  EXPECT_NEAR(drive_stop_time(back, 3.0), 1.5, 1e-12);
+  EXPECT_DOUBLE_EQ(drive_stop_time({{0.0, 0.0}, {1.0, 0.0}}, 1.0), 0.0);  // never pushes
+  EXPECT_DOUBLE_EQ(drive_stop_time({{0.0, 0.5}}, 2.0), 2.0);              // one point: constant
+}
+
+TEST(Run, SampleAtInterpolatesBetweenSamples) {
+  const std::vector<double> t = {0.0, 0.1, 0.3}, u = {0.0, 2.0, 6.0};
+  EXPECT_DOUBLE_EQ(sample_at(t, u, 0.05), 1.0);
+  EXPECT_DOUBLE_EQ(sample_at(t, u, 0.2), 4.0);
+  EXPECT_DOUBLE_EQ(sample_at(t, u, 0.1), 2.0);
+  EXPECT_DOUBLE_EQ(sample_at(t, u, -1.0), 0.0);  // before the first: first value
+  EXPECT_DOUBLE_EQ(sample_at(t, u, 9.0), 6.0);   // after the last: last value
+  EXPECT_DOUBLE_EQ(sample_at({}, {}, 1.0), 0.0);
 }
 
 TEST(Run, FinalWindowRangeOfASampledSeries) {

@@ -9,6 +9,8 @@ const SUMMARY = [
   ['final_lateral_deformation_mm', 'Final lateral deformation (mm)', 2],
   ['max_deformation_mm', 'Max transverse deformation (mm)', 2],
   ['final_deformation_range_mm', 'Range of the deformation over the last 0.1 s (mm; 0 = settled)', 2],
+  ['drive_stop_deformation_mm', 'Transverse deformation when the drive stops (mm)', 2],
+  ['drive_stop_time_s', 'Drive stop: end of the insertion (s)', 3],
   ['peak_insertion_force_n', 'Peak insertion force (N)', 3],
   ['peak_contact_force_n', 'Peak contact force (N)', 3],
   ['peak_wall_stretch', 'Peak wall stretch (1)', 3],

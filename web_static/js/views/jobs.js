@@ -102,7 +102,7 @@ function jobForm(card, onSubmitted, params) {
         'One point a line: time (s), velocity (mm/s). Empty uses the default profile.'),
       errorEl('motion')),
     numberField('release_time_s', 'Release time (s)', { placeholder: '0.6' }),
-    numberField('end_time_s', 'End time (s)', { placeholder: '1.2' }),
+    numberField('end_time_s', 'End time (s)', { placeholder: '1.7' }),
     numberField('friction', 'Friction coefficient', { placeholder: '0' }),
     numberField('sample_interval_s', 'Sample interval (s)', { placeholder: '0.001' }));
 

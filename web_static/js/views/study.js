@@ -171,10 +171,13 @@ function renderTable(card, t, complete) {
       scopes.map((s) => h('th', { scope: 'colgroup', colspan: '2', class: 'num' }, `${s} − ${ref} (cm)`)),
       allScopes.length ? h('th', { scope: 'colgroup', colspan: String(allScopes.length), class: 'num hide-narrow' }, 'Final deformation (mm)') : null,
       scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' }, `Run maximum, SC − ${ref} (cm)`) : null,
+      scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow',
+        title: 'Deformation when the drive stops (the end of the insertion), before the rest' }, `At the drive stop, SC − ${ref} (cm)`) : null,
       nRep > 1 && scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' },
         `Over ${nRep} replicas, SC − ${ref}: mean [min, max] (cm)`) : null),
     h('tr', {}, scopes.flatMap(() => [h('th', { scope: 'col', class: 'num' }, 'ours'), h('th', { scope: 'col', class: 'num' }, 'paper')]),
       allScopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
+      scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
       scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
       nRep > 1 ? scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)) : null),
   ];
@@ -204,6 +207,11 @@ function renderTable(card, t, complete) {
     for (const s of scopes) {
       const mm = r.max_difference_mm?.[s];
       tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-max`, 'data-value-mm': typeof mm === 'number' ? String(mm) : '' },
+        fmtSigned(typeof mm === 'number' ? mm / 10 : null, 2)));
+    }
+    for (const s of scopes) {
+      const mm = r.drive_stop_difference_mm?.[s];
+      tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-drive-stop`, 'data-value-mm': typeof mm === 'number' ? String(mm) : '' },
         fmtSigned(typeof mm === 'number' ? mm / 10 : null, 2)));
     }
     if (nRep > 1) {

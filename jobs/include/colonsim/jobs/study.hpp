@@ -39,6 +39,7 @@ struct StudyJob {
   std::optional<double> final_deformation_mm;  ///< mm, when succeeded
   std::optional<double> max_deformation_mm;    ///< mm, run maximum, when succeeded
   std::optional<double> final_range_mm;        ///< mm, range over the run's last 0.1 s
+  std::optional<double> drive_stop_mm;         ///< mm, deformation when the drive stops
   int replica = 0;                             ///< index k of "replicas" (0 = the plain run)
 };
 
@@ -55,14 +56,15 @@ double replica_step_factor(int k);
 /// dt_safety falls below kMinDtSafety.
 std::optional<std::string> apply_replica(NumericsSpec& numerics, int k);
 
+/// Per scope, mm, indexed by replica (size n); nullopt: no result yet or failed.
+using ReplicaValues = std::map<std::string, std::vector<std::optional<double>>>;
+
 /// A Table I row's "replicas" object: {"n", "step_factor", "final_deformation_mm": {scope:
-/// spread}, "difference_mm": {scope: spread}, "max_difference_mm": {scope: spread}}, spread =
-/// {"mean", "min", "max", "values"} over the replicas (null values: no result yet or failed).
-/// final_mm / max_mm: per scope, mm, indexed by replica (size n).
-nlohmann::json replica_summary(
-    int n, const std::map<std::string, std::vector<std::optional<double>>>& final_mm,
-    const std::map<std::string, std::vector<std::optional<double>>>& max_mm,
-    const std::string& reference);
+/// spread}, "difference_mm", "max_difference_mm", "drive_stop_difference_mm": {scope: spread}},
+/// spread = {"mean", "min", "max", "values"} over the replicas (null values: no result).
+/// final_mm / max_mm / stop_mm: final, run-maximum and drive-stop deformations.
+nlohmann::json replica_summary(int n, const ReplicaValues& final_mm, const ReplicaValues& max_mm,
+                               const ReplicaValues& stop_mm, const std::string& reference);
 
 /// GET /studies/{id}: id, state, progress, job_ids.
 nlohmann::json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs);
