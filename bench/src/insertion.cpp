@@ -76,6 +76,7 @@ void run_insertion_bench(const BenchOptions& opt, nlohmann::json& out) {
   js.mesh.preset = "coarse";
   js.mesh.element_size_m = 8e-3;
   js.motion = scenario::default_motion();
+  // s; kept at the pre-session-5 default end (1.2 s) so the figure compares across sessions.
   js.end_time_s = opt.quick ? 0.05 : 1.2;
   auto built = scenario::build_scene(js, js.numerics);
   nlohmann::json& o = out["insertion_coarse_sdc45"];

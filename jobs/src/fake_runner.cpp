@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "colonsim/jobs/executor.hpp"
+#include "colonsim/scenario.hpp"
 
 namespace colonsim::jobs {
 
@@ -71,8 +72,10 @@ Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& obs) {
   sum.max_deformation_m = max_u;
   // The synthetic deformation ramps linearly to final_m at end_t.
   sum.final_deformation_range_m = final_m * std::min(1.0, kFinalWindowS / end_t);
-  sum.drive_stop_time_s = end_t;  // the synthetic drive pushes to the end
-  sum.drive_stop_deformation_m = final_m;
+  // The drive stops where the spec's profile does; the synthetic deformation is linear in t.
+  sum.drive_stop_time_s = scenario::drive_stop_time(
+      spec.motion.empty() ? scenario::default_motion() : spec.motion, end_t);
+  sum.drive_stop_deformation_m = final_m * std::min(1.0, sum.drive_stop_time_s / end_t);
   sum.peak_insertion_force_n = 2.0 * end_t;
   sum.steps = n_steps;
   sum.dt_s = dt;

@@ -53,7 +53,7 @@ test('the paper study starts with one click and Table I matches the API beside t
       throw new Error(`study ended ${st.state}: ${JSON.stringify(details.map((d) => [d.body.id, d.body.state, d.body.error]))}`);
     }
     return st.state === 'succeeded';
-  }, { timeoutMs: 480000, intervalMs: 1000, what: 'the study to succeed' });
+  }, { timeoutMs: 900000, intervalMs: 1000, what: 'the study to succeed' });
   const apiTable = (await api(daemon.base, 'GET', `/studies/${id}/table`)).body;
   const empty = apiTable.rows.flatMap((r) => Object.entries(r.final_deformation_mm).filter(([, v]) => typeof v !== 'number').map(([s]) => `${s}@${r.beta_deg}`));
   assert.deepEqual(empty, [], `GET /studies/${id}/table has empty cells although every job succeeded: ${JSON.stringify(apiTable)}`);

@@ -52,6 +52,13 @@ TEST(StudyCli, ReplicasScaleTheStepAndReportTheSpreadOfEachCell) {
   ASSERT_EQ(fu["values"].size(), 3u);
   EXPECT_EQ(fu["values"][0], row["final_deformation_mm"]["UTC"]);
   EXPECT_EQ(rep["difference_mm"]["UTC"]["values"][0], row["difference_mm"]["UTC"]);
+  EXPECT_EQ(rep["drive_stop_difference_mm"]["UTC"]["values"][0],
+            row["drive_stop_difference_mm"]["UTC"]);
+  // The row's drive-stop cell is the run's own result (30 ms: the drive still pushes, so the
+  // insertion ends with the run).
+  const json res = read_json(dir / "UTC_beta0" / "result.json");
+  EXPECT_EQ(row["drive_stop_deformation_mm"]["UTC"], res["drive_stop_deformation_mm"]);
+  EXPECT_DOUBLE_EQ(res["drive_stop_time_s"].get<double>(), 0.03);
   // mean / min / max of the values (reference: computed here from the values).
   for (const char* group : {"difference_mm", "max_difference_mm", "drive_stop_difference_mm"}) {
     const json& st = rep[group]["UTC"];

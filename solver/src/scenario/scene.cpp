@@ -68,9 +68,6 @@ double motion_time_to_advance(const std::vector<MotionPoint>& p, double d, doubl
 double drive_stop_time(const std::vector<MotionPoint>& p, double t_end) {
   if (motion_velocity(p, t_end) > 0.0) return t_end;
   double stop = 0.0;
-  // Profile before its first point holds the first velocity from t = 0.
-  if (!p.empty() && p.front().velocity_m_s > 0.0 && p.front().t_s > 0.0)
-    stop = std::min(p.front().t_s, t_end);
   for (size_t i = 0; i + 1 < p.size(); ++i) {
     const double va = p[i].velocity_m_s, vb = p[i + 1].velocity_m_s;
     if (p[i].t_s >= t_end) break;

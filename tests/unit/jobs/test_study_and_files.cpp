@@ -96,7 +96,7 @@ TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
       j.state = JobState::succeeded;
       j.final_deformation_mm = fin[k][s];
       j.max_deformation_mm = mx[k][s];
-      j.drive_stop_mm = mx[k][s] - 5.0;
+      j.drive_stop_mm = mx[k][s] - (s ? 9.0 : 5.0);  // SDC - 9, UTC - 5
       jobs.push_back(j);
     }
   const json t = study_table(st, jobs);
@@ -111,8 +111,9 @@ TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
   EXPECT_EQ(r["difference_mm"]["UTC"]["min"], -20.0);
   EXPECT_EQ(r["difference_mm"]["UTC"]["max"], -12.0);
   EXPECT_EQ(r["max_difference_mm"]["UTC"]["mean"], -24.5);
-  EXPECT_EQ(r["drive_stop_difference_mm"]["UTC"]["mean"], -24.5);  // max - 5 for both scopes
-  EXPECT_EQ(r["drive_stop_difference_mm"]["UTC"]["values"], json({-30.0, -19.0}));
+  // Drive stop: (20 - 5) - (50 - 9) = -26 and (21 - 5) - (40 - 9) = -15 -> mean -20.5.
+  EXPECT_EQ(r["drive_stop_difference_mm"]["UTC"]["mean"], -20.5);
+  EXPECT_EQ(r["drive_stop_difference_mm"]["UTC"]["values"], json({-26.0, -15.0}));
   EXPECT_EQ(r["final_deformation_mm"]["SDC"]["values"], json({30.0, 26.0}));
   EXPECT_FALSE(r["difference_mm"].contains("SDC"));
   // A replica without a result: null value, statistics over the rest, table incomplete.

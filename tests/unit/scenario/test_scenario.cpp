@@ -128,6 +128,10 @@ TEST(MotionProfile, DriveStopTimeIsTheEndOfTheLastPush) {
   EXPECT_NEAR(drive_stop_time(back, 3.0), 1.5, 1e-12);
   EXPECT_DOUBLE_EQ(drive_stop_time({{0.0, 0.0}, {1.0, 0.0}}, 1.0), 0.0);  // never pushes
   EXPECT_DOUBLE_EQ(drive_stop_time({{0.0, 0.5}}, 2.0), 2.0);              // one point: constant
+  const std::vector<MotionPoint> late = {{0.5, 0.6}, {1.0, 0.0}};         // first point after t = 0
+  EXPECT_DOUBLE_EQ(drive_stop_time(late, 2.0), 1.0);
+  EXPECT_DOUBLE_EQ(drive_stop_time(late, 0.2), 0.2);  // ends before the first point, pushing
+  EXPECT_DOUBLE_EQ(drive_stop_time(late, 1.0), 1.0);  // the push ends exactly at the end
 }
 
 TEST(Run, SampleAtInterpolatesBetweenSamples) {
