@@ -108,7 +108,7 @@ struct JobSpec {
   ColonSpec colon;
   std::vector<MotionPoint> motion;  ///< empty means the documented default profile
   double release_time_s = 0.6;      ///< s, end of the lateral "birth and death" constraint
-  double end_time_s = 1.7;          ///< s; the default rest settles every study run
+  double end_time_s = 1.7;          ///< s; the default profile rests from 0.97 s to here
   ContactSpec contact;
   NumericsSpec numerics;
   OutputSpec output;
