@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -98,6 +99,192 @@ json replica_summary(int n, const ReplicaValues& final_mm, const ReplicaValues& 
           {"difference_mm", diff},
           {"max_difference_mm", mdiff},
           {"drive_stop_difference_mm", sdiff}};
+}
+
+namespace {
+
+/// A Table I cell of one observable: index into the β-sorted rows and scope; row < 0 is 0 mm.
+struct Cell {
+  int row = -1;
+  std::string scope;
+};
+/// A comparison a < b that a criterion needs.
+struct Less {
+  Cell a, b;
+};
+
+std::optional<double> plain_value(const std::vector<json>& rows, const std::string& field,
+                                  const Cell& c) {
+  if (c.row < 0) return 0.0;
+  const json& r = rows[static_cast<size_t>(c.row)];
+  if (!r.contains(field) || !r[field].is_object() || !r[field].contains(c.scope) ||
+      !r[field][c.scope].is_number())
+    return std::nullopt;
+  return r[field][c.scope].get<double>();
+}
+
+std::optional<double> replica_value(const std::vector<json>& rows, const std::string& field,
+                                    const Cell& c, int k) {
+  if (c.row < 0) return 0.0;
+  const json& r = rows[static_cast<size_t>(c.row)];
+  if (!r.contains("replicas") || !r["replicas"].contains(field)) return std::nullopt;
+  const json& f = r["replicas"][field];
+  if (!f.contains(c.scope) || !f[c.scope].contains("values")) return std::nullopt;
+  const json& v = f[c.scope]["values"];
+  if (k >= static_cast<int>(v.size()) || !v[static_cast<size_t>(k)].is_number())
+    return std::nullopt;
+  return v[static_cast<size_t>(k)].get<double>();
+}
+
+/// holds / margin_mm of the comparisons on the plain cells; with n > 1 replicas also
+/// replicas_holding and resolved (each comparison's replica ranges disjoint).
+json evaluate(const std::vector<json>& rows, const std::string& field,
+              const std::vector<Less>& comps, int n) {
+  json c = json::object();
+  double margin = std::numeric_limits<double>::infinity();
+  bool missing = comps.empty();
+  for (const auto& q : comps) {
+    const auto a = plain_value(rows, field, q.a), b = plain_value(rows, field, q.b);
+    if (!a || !b) {
+      missing = true;
+      continue;
+    }
+    margin = std::min(margin, *b - *a);
+  }
+  c["holds"] = missing ? json(nullptr) : json(margin > kTrendToleranceMm);
+  c["margin_mm"] = missing ? json(nullptr) : json(margin);
+  if (n > 1) {
+    int holding = 0;
+    bool all = !comps.empty(), resolved = true;
+    for (int k = 0; k < n && all; ++k) {
+      double m = std::numeric_limits<double>::infinity();
+      for (const auto& q : comps) {
+        const auto a = replica_value(rows, field, q.a, k), b = replica_value(rows, field, q.b, k);
+        if (!a || !b) {
+          all = false;
+          break;
+        }
+        m = std::min(m, *b - *a);
+      }
+      if (all && m > kTrendToleranceMm) ++holding;
+    }
+    for (const auto& q : comps) {
+      if (!all) break;
+      double alo = 0, ahi = 0, blo = 0, bhi = 0;
+      for (int k = 0; k < n; ++k) {
+        const double a = *replica_value(rows, field, q.a, k);
+        const double b = *replica_value(rows, field, q.b, k);
+        alo = k ? std::min(alo, a) : a;
+        ahi = k ? std::max(ahi, a) : a;
+        blo = k ? std::min(blo, b) : b;
+        bhi = k ? std::max(bhi, b) : b;
+      }
+      resolved = resolved && (ahi + kTrendToleranceMm < blo || alo > bhi + kTrendToleranceMm);
+    }
+    c["replicas"] = n;
+    c["replicas_holding"] = all ? json(holding) : json(nullptr);
+    c["resolved"] = all ? json(resolved) : json(nullptr);
+  }
+  return c;
+}
+
+std::string deg(double b) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g°", b);
+  return buf;
+}
+
+}  // namespace
+
+json trend_criteria(const json& rows_in, const std::string& reference) {
+  std::vector<json> rows;
+  if (rows_in.is_array())
+    for (const auto& r : rows_in)
+      if (r.is_object() && r.contains("beta_deg") && r["beta_deg"].is_number()) rows.push_back(r);
+  std::stable_sort(rows.begin(), rows.end(), [](const json& a, const json& b) {
+    return a["beta_deg"].get<double>() < b["beta_deg"].get<double>();
+  });
+  // Scopes but the reference: UTC, PDC first (the paper's order), then the others by name.
+  std::vector<std::string> scopes;
+  for (const char* s : {"UTC", "PDC"})
+    for (const auto& r : rows)
+      if (s != reference && r.contains("difference_mm") && r["difference_mm"].contains(s)) {
+        scopes.emplace_back(s);
+        break;
+      }
+  std::set<std::string> others;
+  for (const auto& r : rows)
+    if (r.contains("difference_mm") && r["difference_mm"].is_object())
+      for (const auto& [s, v] : r["difference_mm"].items())
+        if (s != reference && s != "UTC" && s != "PDC") others.insert(s);
+  scopes.insert(scopes.end(), others.begin(), others.end());
+  int n = 1;
+  for (const auto& r : rows)
+    if (r.contains("replicas") && r["replicas"].contains("n") && r["replicas"]["n"].is_number())
+      n = std::max(n, r["replicas"]["n"].get<int>());
+  const int last = static_cast<int>(rows.size()) - 1;
+  std::string path;
+  for (const auto& r : rows) path += (path.empty() ? "" : " → ") + deg(r["beta_deg"].get<double>());
+  const bool has_utc_pdc = std::count(scopes.begin(), scopes.end(), "UTC") &&
+                           std::count(scopes.begin(), scopes.end(), "PDC");
+  bool paper = !rows.empty();
+  for (const auto& r : rows) paper = paper && r.contains("paper_difference_mm");
+
+  json observables = json::object();
+  for (const auto& [name, field] :
+       std::vector<std::pair<std::string, std::string>>{{"final", "difference_mm"},
+                                                        {"drive_stop", "drive_stop_difference_mm"},
+                                                        {"max", "max_difference_mm"},
+                                                        {"paper", "paper_difference_mm"}}) {
+    if (name == "paper" && !paper) continue;
+    const int reps = name == "paper" ? 1 : n;
+    json criteria = json::array();
+    auto add = [&](const std::string& id, const std::string& scope, const std::string& text,
+                   const std::vector<Less>& comps) {
+      json c = evaluate(rows, field, comps, reps);
+      c["id"] = id;
+      c["scope"] = scope;
+      c["description"] = text;
+      criteria.push_back(c);
+    };
+    for (const auto& s : scopes) {
+      std::vector<Less> falls;
+      for (int i = 0; i + 1 <= last; ++i) falls.push_back({{i + 1, s}, {i, s}});
+      add("falls_with_beta", s, s + " − " + reference + " falls as β grows (" + path + ")", falls);
+      if (last >= 0)
+        add("negative_at_largest_beta", s,
+            s + " − " + reference + " < 0 at β = " + deg(rows[last]["beta_deg"].get<double>()),
+            {{{last, s}, {}}});
+    }
+    if (has_utc_pdc && last >= 0)
+      add("utc_below_pdc", "UTC,PDC",
+          "UTC − " + reference + " < PDC − " + reference +
+              " at β = " + deg(rows[last]["beta_deg"].get<double>()),
+          {{{last, "UTC"}, {last, "PDC"}}});
+    bool any_false = false, any_null = criteria.empty();
+    bool resolved = true, resolved_null = false;
+    for (const auto& c : criteria) {
+      any_null = any_null || c["holds"].is_null();
+      any_false = any_false || (c["holds"].is_boolean() && !c["holds"].get<bool>());
+      if (c.contains("resolved")) {
+        resolved_null = resolved_null || c["resolved"].is_null();
+        resolved = resolved && c["resolved"].is_boolean() && c["resolved"].get<bool>();
+      }
+    }
+    json o = {{"field", field},
+              {"holds", any_false  ? json(false)
+                        : any_null ? json(nullptr)
+                                   : json(true)},
+              {"criteria", criteria}};
+    if (reps > 1) o["resolved"] = resolved_null ? json(nullptr) : json(resolved);
+    observables[name] = o;
+  }
+  return {{"source",
+           "scenario.md §7 (He, Bai & Zhou 2019, Table I): the difference falls as β grows, it "
+           "is negative at the largest β for every scope, and more negative for the UTC than "
+           "for the PDC there"},
+          {"reference", reference},
+          {"observables", observables}};
 }
 
 StudyParse parse_study_request(const json& body, const CalibrationResolver& resolver) {
@@ -362,6 +549,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
               {"complete", complete},
               {"rows", rows}};
   if (preset) out["paper_source"] = "He, Bai & Zhou 2019, Table I (cm converted to mm)";
+  out["trend"] = trend_criteria(rows, study.reference);
   return out;
 }
 

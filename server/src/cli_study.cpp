@@ -51,6 +51,43 @@ struct PaperRow {
 };
 constexpr PaperRow kPaper[] = {{0, 0.37, 1.30}, {30, -1.67, 0.12}, {45, -4.85, -1.08}};
 
+/// The table's "trend" (jobs::trend_criteria): one line per criterion and observable.
+void print_trend(const nlohmann::json& trend) {
+  std::printf("Trend criteria (scenario §7): yes / no, margin mm (holds when > %.2f)\n",
+              jobs::kTrendToleranceMm);
+  for (const char* name : {"final", "drive_stop", "max", "paper"}) {
+    if (!trend["observables"].contains(name)) continue;
+    const nlohmann::json& o = trend["observables"][name];
+    const char* all = o["holds"].is_null() ? "n/a" : o["holds"].get<bool>() ? "yes" : "no";
+    std::printf("  %-10s all: %s%s\n", name, all,
+                o.contains("resolved") && o["resolved"].is_boolean()
+                    ? (o["resolved"].get<bool>() ? " (resolved over replicas)"
+                                                 : " (not resolved over replicas)")
+                    : "");
+    for (const auto& c : o["criteria"]) {
+      const std::string verdict = c["holds"].is_null()     ? "n/a"
+                                  : c["holds"].get<bool>() ? "yes"
+                                                           : "no";
+      std::string tail;
+      if (c["margin_mm"].is_number()) {
+        char buf[48];
+        std::snprintf(buf, sizeof buf, ", margin %+.2f", c["margin_mm"].get<double>());
+        tail = buf;
+      }
+      if (c.contains("replicas_holding") && c["replicas_holding"].is_number()) {
+        char buf[80];
+        std::snprintf(
+            buf, sizeof buf, "; %d of %d replicas, %s", c["replicas_holding"].get<int>(),
+            c["replicas"].get<int>(),
+            c["resolved"].is_boolean() && c["resolved"].get<bool>() ? "resolved" : "not resolved");
+        tail += buf;
+      }
+      std::printf("    %-4s %s%s\n", verdict.c_str(), c["description"].get<std::string>().c_str(),
+                  tail.c_str());
+    }
+  }
+}
+
 }  // namespace
 
 void add_study(CLI::App& app, Action& action) {
@@ -265,7 +302,8 @@ void add_study(CLI::App& app, Action& action) {
           r["error"] = {{"code", c.result.error().code}, {"message", c.result.error().message}};
         runs.push_back(r);
       }
-      nlohmann::json table = {{"reference", "SDC"}, {"rows", rows}};
+      nlohmann::json table = {
+          {"reference", "SDC"}, {"rows", rows}, {"trend", jobs::trend_criteria(rows, "SDC")}};
       nlohmann::json full = table;
       full["mesh"] = *mesh;
       full["set"] = merge;
@@ -346,6 +384,7 @@ void add_study(CLI::App& app, Action& action) {
                         cell(at("drive_stop_difference_mm", "PDC")).c_str());
           }
         }
+        print_trend(table["trend"]);
         std::printf("wall time %.0f s\n", wall);
       }
       return all_ok ? kExitOk : kExitFailure;

@@ -89,6 +89,21 @@ test('the paper study starts with one click and Table I matches the API beside t
       assert.equal(Number(await cell.getAttribute('data-range-mm')), r.final_range_mm[s], `final range ${s} β ${r.beta_deg}`);
     }
   }
+  // The trend criteria (scenario §7) per observable: each cell is the API's verdict and margin.
+  const trend = page.getByTestId('table1-trend');
+  for (const [obs, o] of Object.entries(t.trend.observables)) {
+    assert.equal(o.criteria.length, 5, `${obs}: 2 criteria per small scope + UTC below PDC`);
+    for (const c of o.criteria) {
+      const cell = trend.locator(`td[data-criterion="${c.id}:${c.scope}"][data-observable="${obs}"]`);
+      assert.equal(await cell.getAttribute('data-holds'), typeof c.holds === 'boolean' ? String(c.holds) : '', `${obs} ${c.id} ${c.scope}`);
+      assert.equal(Number(await cell.getAttribute('data-margin-mm')), c.margin_mm, `${obs} ${c.id} ${c.scope} margin`);
+      assert.match((await cell.innerText()).trim(), c.holds === true ? /^yes/ : c.holds === false ? /^no/ : /^–/);
+    }
+    const all = trend.locator(`td[data-criterion=all][data-observable="${obs}"]`);
+    assert.equal(await all.getAttribute('data-holds'), String(o.holds), `${obs} all`);
+  }
+  // The paper's own Table I meets its claim (He, Bai & Zhou 2019: −48.5 < −10.8 mm at 45°, ...).
+  assert.equal(t.trend.observables.paper.holds, true);
   const states = await rows.evaluateAll((trs) => trs.map((tr) => tr.dataset.state));
   assert.deepEqual(states, Array(9).fill('succeeded'));
 

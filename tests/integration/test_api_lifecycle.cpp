@@ -302,6 +302,16 @@ TEST_F(Lifecycle, PresetStudyGivesTableOneFromItsFinishedJobs) {
     EXPECT_TRUE(row.contains("paper_difference_mm"));
   }
   EXPECT_EQ(table["rows"][2]["paper_difference_mm"]["UTC"], -48.5);  // He et al. 2019, Table I
+  // Trend criteria: the fake differences are constant in β (+4.1 / +2.2 mm), so nothing falls
+  // (margin 0) and nothing is negative (margin −2.2 mm for the PDC); the paper's own Table I
+  // meets all five criteria.
+  const json& fin = table["trend"]["observables"]["final"];
+  EXPECT_EQ(fin["holds"], false);
+  ASSERT_EQ(fin["criteria"].size(), 5u);
+  EXPECT_NEAR(fin["criteria"][0]["margin_mm"].get<double>(), 0.0, 1e-9);
+  EXPECT_EQ(fin["criteria"][0]["holds"], false);
+  EXPECT_NEAR(fin["criteria"][3]["margin_mm"].get<double>(), -2.2, 1e-9);
+  EXPECT_EQ(table["trend"]["observables"]["paper"]["holds"], true);
 }
 
 TEST_F(Lifecycle, StudyWithReplicasRunsEachCellAgainAndReportsTheSpread) {

@@ -88,10 +88,36 @@ TEST(StudyCli, ReplicasScaleTheStepAndReportTheSpreadOfEachCell) {
   const json r0 = read_json(dir / "UTC_beta0" / "result.json");
   const json r2 = read_json(dir / "replica2" / "UTC_beta0" / "result.json");
   EXPECT_NEAR(r2["dt_s"].get<double>() / r0["dt_s"].get<double>(), 0.9, 1e-9);
+  // The trend criteria (jobs::trend_criteria) read the same cells: at one β only the sign is
+  // known, and its margin is minus the cell; replica-resolved over the three runs.
+  const json& neg = t["trend"]["observables"]["final"]["criteria"][1];
+  EXPECT_EQ(neg["id"], "negative_at_largest_beta");
+  EXPECT_EQ(neg["scope"], "UTC");
+  EXPECT_EQ(neg["margin_mm"].get<double>(), -row["difference_mm"]["UTC"].get<double>());
+  EXPECT_EQ(neg["holds"], row["difference_mm"]["UTC"].get<double>() < -0.01);
+  EXPECT_EQ(neg["replicas"], 3);
+  EXPECT_TRUE(t["trend"]["observables"]["final"]["criteria"][0]["holds"].is_null());
+  // With β = 0 alone, the paper's own UTC − SDC (+3.7 mm) is not negative: the sign criterion
+  // is about the largest β of the table.
+  EXPECT_EQ(t["trend"]["observables"]["paper"]["criteria"][1]["holds"], false);
   // table.json lists all six runs with their replica index.
   const json full = read_json(dir / "table.json");
   ASSERT_EQ(full["runs"].size(), 6u);
   EXPECT_EQ(full["runs"][5]["replica"], 2);
+}
+
+TEST(StudyCli, TextOutputPrintsTheTrendCriteria) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_text";
+  fs::remove_all(dir);
+  const Out o =
+      run("study he2019 --mesh coarse --end-time 0.02 --betas 0 --scopes UTC SDC "
+          "--workers 2 --out " +
+          dir.string());
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  EXPECT_NE(o.stdout_text.find("Trend criteria (scenario §7)"), std::string::npos) << o.stdout_text;
+  EXPECT_NE(o.stdout_text.find("UTC − SDC < 0 at β = 0°"), std::string::npos) << o.stdout_text;
+  // table.json carries the same trend object.
+  EXPECT_EQ(read_json(dir / "table.json")["trend"]["reference"], "SDC");
 }
 
 TEST(StudyCli, ReplicasOutOfRangeIsBadInput) {

@@ -193,6 +193,143 @@ TEST(Study, TableDifferencesAreScopeMinusReference) {
 }
 
 namespace {
+/// Table I rows with the given UTC / PDC differences (mm) in one observable field.
+json rows_with(const std::vector<double>& betas, const std::vector<double>& utc,
+               const std::vector<double>& pdc, const std::string& field = "difference_mm") {
+  json rows = json::array();
+  for (size_t i = 0; i < betas.size(); ++i)
+    rows.push_back({{"beta_deg", betas[i]}, {field, {{"UTC", utc[i]}, {"PDC", pdc[i]}}}});
+  return rows;
+}
+const json* criterion(const json& obs, const std::string& id, const std::string& scope) {
+  for (const auto& c : obs["criteria"])
+    if (c["id"] == id && c["scope"] == scope) return &c;
+  return nullptr;
+}
+}  // namespace
+
+// Reference: He, Bai & Zhou 2019, Table I (cm × 10): UTC − SDC +3.7 / −16.7 / −48.5 mm and
+// PDC − SDC +13.0 / +1.2 / −10.8 mm at 0 / 30 / 45°. The paper's own table must meet the claim
+// that scenario.md §7 states from it, with the margins its numbers give.
+TEST(Trend, PaperTableIMeetsEveryCriterionWithItsMargins) {
+  const json t =
+      trend_criteria(rows_with({0, 30, 45}, {3.7, -16.7, -48.5}, {13.0, 1.2, -10.8}), "SDC");
+  const json& o = t["observables"]["final"];
+  EXPECT_EQ(o["holds"], true);
+  EXPECT_EQ(o["criteria"].size(), 5u);
+  EXPECT_NEAR((*criterion(o, "falls_with_beta", "UTC"))["margin_mm"].get<double>(), 20.4, 1e-9);
+  EXPECT_NEAR((*criterion(o, "falls_with_beta", "PDC"))["margin_mm"].get<double>(), 11.8, 1e-9);
+  EXPECT_NEAR((*criterion(o, "negative_at_largest_beta", "UTC"))["margin_mm"].get<double>(), 48.5,
+              1e-9);
+  EXPECT_NEAR((*criterion(o, "negative_at_largest_beta", "PDC"))["margin_mm"].get<double>(), 10.8,
+              1e-9);
+  EXPECT_NEAR((*criterion(o, "utc_below_pdc", "UTC,PDC"))["margin_mm"].get<double>(), 37.7, 1e-9);
+  EXPECT_FALSE(o.contains("resolved"));  // one run per cell
+  // The other observables have no cells in these rows: not known, not "holds".
+  EXPECT_TRUE(t["observables"]["drive_stop"]["holds"].is_null());
+  EXPECT_FALSE(t["observables"].contains("paper"));  // no paper_difference_mm
+}
+
+// Our settled default Table I, session 5 (docs/reproduction.md, "Table I with the new defaults"):
+// UTC 0 / −7.72 / −3.03, PDC 0 / −1.14 / −2.67 mm. The UTC rises from 30° to 45° by 4.69 mm.
+TEST(Trend, SettledDefaultTableFailsOnlyTheUtcFall) {
+  // Rows out of β order: the criteria sort them.
+  const json t =
+      trend_criteria(rows_with({45, 0, 30}, {-3.03, 0.0, -7.72}, {-2.67, 0.0, -1.14}), "SDC");
+  const json& o = t["observables"]["final"];
+  EXPECT_EQ(o["holds"], false);
+  const json& utc = *criterion(o, "falls_with_beta", "UTC");
+  EXPECT_EQ(utc["holds"], false);
+  EXPECT_NEAR(utc["margin_mm"].get<double>(), -4.69, 1e-9);
+  EXPECT_NE(utc["description"].get<std::string>().find("0° → 30° → 45°"), std::string::npos);
+  const json& pdc = *criterion(o, "falls_with_beta", "PDC");
+  EXPECT_EQ(pdc["holds"], true);
+  EXPECT_NEAR(pdc["margin_mm"].get<double>(), 1.14, 1e-9);  // 0 → −1.14 is the smaller step
+  EXPECT_EQ((*criterion(o, "negative_at_largest_beta", "UTC"))["holds"], true);
+  EXPECT_EQ((*criterion(o, "negative_at_largest_beta", "PDC"))["holds"], true);
+  const json& below = *criterion(o, "utc_below_pdc", "UTC,PDC");
+  EXPECT_EQ(below["holds"], true);
+  EXPECT_NEAR(below["margin_mm"].get<double>(), 0.36, 1e-9);
+  // Differences equal to within kTrendToleranceMm (0.01 mm) do not "fall".
+  const json flat = trend_criteria(rows_with({0, 30}, {0.0, -0.009}, {0.0, -0.011}), "SDC");
+  EXPECT_EQ((*criterion(flat["observables"]["final"], "falls_with_beta", "UTC"))["holds"], false);
+  EXPECT_EQ((*criterion(flat["observables"]["final"], "falls_with_beta", "PDC"))["holds"], true);
+}
+
+TEST(Trend, MissingCellsAndASingleBetaAreNotKnown) {
+  json rows = rows_with({0, 30, 45}, {3.7, -16.7, -48.5}, {13.0, 1.2, -10.8});
+  rows[1]["difference_mm"]["PDC"] = nullptr;  // a job still running
+  const json t = trend_criteria(rows, "SDC");
+  const json& o = t["observables"]["final"];
+  EXPECT_TRUE((*criterion(o, "falls_with_beta", "PDC"))["holds"].is_null());
+  EXPECT_EQ((*criterion(o, "falls_with_beta", "UTC"))["holds"], true);
+  EXPECT_TRUE(o["holds"].is_null());
+  // One β: nothing to fall from; the sign at that β is still known.
+  const json one = trend_criteria(rows_with({45}, {-3.0}, {-2.0}), "SDC")["observables"]["final"];
+  EXPECT_TRUE((*criterion(one, "falls_with_beta", "UTC"))["holds"].is_null());
+  EXPECT_EQ((*criterion(one, "negative_at_largest_beta", "UTC"))["holds"], true);
+  EXPECT_EQ((*criterion(one, "utc_below_pdc", "UTC,PDC"))["holds"], true);
+  // Without a PDC there is no UTC-below-PDC criterion.
+  json only_utc = json::array({{{"beta_deg", 45}, {"difference_mm", {{"UTC", -1.0}}}}});
+  EXPECT_EQ(criterion(trend_criteria(only_utc, "SDC")["observables"]["final"], "utc_below_pdc",
+                      "UTC,PDC"),
+            nullptr);
+}
+
+// study_table carries the trend of every observable, replica-resolved: a comparison is resolved
+// when the replica ranges of its two sides are disjoint.
+TEST(Trend, StudyTableResolvesTheCriteriaOverReplicas) {
+  StudyRecord st;
+  st.id = 9;
+  st.reference = "SDC";
+  st.request = {{"preset", "he2019-table1"},
+                {"scopes", {"UTC", "SDC"}},
+                {"betas_deg", {30, 45}},
+                {"replicas", 2}};
+  // Final UTC − SDC: 30°: −10 / −6, 45°: −12 / −5 (ranges [−10, −6] and [−12, −5] overlap;
+  // replica 0 falls, replica 1 rises). Drive stop: 30°: −2 / −3, 45°: −20 / −22 (disjoint).
+  const double fin_utc[2][2] = {{10, 14}, {8, 15}}, fin_sdc[2][2] = {{20, 20}, {20, 20}};
+  const double stop_utc[2][2] = {{18, 17}, {10, 8}}, stop_sdc[2][2] = {{20, 20}, {30, 30}};
+  std::vector<StudyJob> jobs;
+  JobId id = 1;
+  for (int k = 0; k < 2; ++k)
+    for (int b = 0; b < 2; ++b)
+      for (int s = 0; s < 2; ++s) {
+        StudyJob j;
+        j.id = id++;
+        j.scope = s ? "SDC" : "UTC";
+        j.beta_deg = b ? 45 : 30;
+        j.replica = k;
+        j.state = JobState::succeeded;
+        j.final_deformation_mm = s ? fin_sdc[b][k] : fin_utc[b][k];
+        j.max_deformation_mm = *j.final_deformation_mm;
+        j.drive_stop_mm = s ? stop_sdc[b][k] : stop_utc[b][k];
+        jobs.push_back(j);
+      }
+  const json t = study_table(st, jobs);
+  ASSERT_TRUE(t.contains("trend"));
+  const json& fin = t["trend"]["observables"]["final"];
+  const json& f = *criterion(fin, "falls_with_beta", "UTC");
+  EXPECT_EQ(f["holds"], true);  // replica 0: −10 → −12
+  EXPECT_EQ(f["replicas"], 2);
+  EXPECT_EQ(f["replicas_holding"], 1);  // replica 1: −6 → −5
+  EXPECT_EQ(f["resolved"], false);
+  EXPECT_EQ(fin["resolved"], false);
+  const json& stop = t["trend"]["observables"]["drive_stop"];
+  const json& sf = *criterion(stop, "falls_with_beta", "UTC");
+  EXPECT_EQ(sf["holds"], true);
+  EXPECT_EQ(sf["replicas_holding"], 2);
+  EXPECT_EQ(sf["resolved"], true);
+  EXPECT_NEAR(sf["margin_mm"].get<double>(), 18.0, 1e-9);  // −2 → −20
+  EXPECT_EQ(stop["holds"], true);
+  EXPECT_EQ(stop["resolved"], true);
+  // The preset's paper row is checked as an observable of its own (one value per cell).
+  const json& paper = t["trend"]["observables"]["paper"];
+  EXPECT_EQ(paper["holds"], true);
+  EXPECT_FALSE(paper.contains("resolved"));
+}
+
+namespace {
 struct TempDir {
   fs::path p;
   TempDir() {

@@ -229,9 +229,48 @@ function renderTable(card, t, complete) {
     h('caption', { class: 'sr-only' }, 'Table I, ours beside He, Bai & Zhou 2019'), h('thead', {}, head), body);
   card.replaceChildren(h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
     h('div', { class: 'table-wrap' }, table),
+    trendTable(t.trend),
     h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC. ±: half the range of the final deformation over the last 0.1 s of the run (how settled it is).'
       : (t.rows || []).some((r) => Object.values(r.final_deformation_mm || {}).some((v) => typeof v !== 'number'))
         ? 'Partial: cells without a finished job are empty.' : 'Partial.'));
+}
+
+const OBSERVABLES = [['final', 'final'], ['drive_stop', 'at the drive stop'], ['max', 'run maximum'], ['paper', 'paper']];
+
+/** The paper's trend criteria (GET /studies/{id}/table "trend"), per criterion and observable. */
+function trendTable(trend) {
+  if (!trend?.observables) return null;
+  const obs = OBSERVABLES.filter(([k]) => trend.observables[k]);
+  const first = trend.observables[obs[0]?.[0]];
+  if (!first) return null;
+  const verdict = (v) => (v === true ? 'yes' : v === false ? 'no' : '–');
+  const body = h('tbody');
+  first.criteria.forEach((c0, i) => {
+    const tr = h('tr', {}, h('th', { scope: 'row' }, c0.description));
+    for (const [k] of obs) {
+      const c = trend.observables[k].criteria[i];
+      const rep = typeof c?.replicas_holding === 'number'
+        ? ` (${c.replicas_holding}/${c.replicas}${c.resolved ? ', resolved' : ''})` : '';
+      tr.append(h('td', { class: `num ${c?.holds === true ? 'neg' : c?.holds === false ? 'pos' : ''}`,
+        'data-criterion': `${c0.id}:${c0.scope}`, 'data-observable': k,
+        'data-holds': typeof c?.holds === 'boolean' ? String(c.holds) : '',
+        'data-margin-mm': typeof c?.margin_mm === 'number' ? String(c.margin_mm) : '',
+        title: typeof c?.margin_mm === 'number' ? `margin ${fmt(c.margin_mm, 2)} mm` : null },
+      verdict(c?.holds), h('small', { class: 'muted' }, rep)));
+    }
+    body.append(tr);
+  });
+  const all = h('tr', {}, h('th', { scope: 'row' }, 'all criteria'),
+    obs.map(([k]) => h('td', { class: 'num', 'data-observable': k, 'data-criterion': 'all',
+      'data-holds': typeof trend.observables[k].holds === 'boolean' ? String(trend.observables[k].holds) : '' },
+    verdict(trend.observables[k].holds))));
+  body.append(all);
+  return h('div', { class: 'table-wrap' },
+    h('table', { 'data-testid': 'table1-trend' },
+      h('caption', {}, 'The paper’s trend (scenario §7), per observable'),
+      h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'criterion'), obs.map(([, label]) => h('th', { scope: 'col', class: 'num' }, label)))),
+      body),
+    h('p', { class: 'muted' }, 'yes: every comparison holds by more than 0.01 mm. (k/n): replicas in which it holds; resolved: no replica could flip it.'));
 }
 
 function renderChart(el, t) {

@@ -66,6 +66,22 @@ using ReplicaValues = std::map<std::string, std::vector<std::optional<double>>>;
 nlohmann::json replica_summary(int n, const ReplicaValues& final_mm, const ReplicaValues& max_mm,
                                const ReplicaValues& stop_mm, const std::string& reference);
 
+/// mm: two Table I cells closer than this count as equal in trend_criteria (the printed
+/// resolution of colonsim study is 0.01 mm).
+inline constexpr double kTrendToleranceMm = 0.01;
+
+/// The paper's claim, as scenario.md §7 states it, checked on Table I rows (study_table or
+/// colonsim study) for each observable: "final" (difference_mm), "drive_stop"
+/// (drive_stop_difference_mm) and "max" (max_difference_mm). Criteria, per scope but the
+/// reference: "falls_with_beta" (the difference falls strictly from each β to the next) and
+/// "negative_at_largest_beta"; and "utc_below_pdc" (UTC − ref < PDC − ref at the largest β) when
+/// both scopes are there. Each criterion: "holds" (true, false; null when a cell is missing or
+/// fewer than two β), "margin_mm" (smallest b − a over its comparisons a < b; it holds when
+/// margin_mm > kTrendToleranceMm), and with replicas "replicas_holding" (k of n) and "resolved"
+/// (every comparison's replica ranges are apart by more than kTrendToleranceMm, so no replica
+/// can flip it). An observable "holds" when all criteria do.
+nlohmann::json trend_criteria(const nlohmann::json& rows, const std::string& reference);
+
 /// GET /studies/{id}: id, state, progress, job_ids.
 nlohmann::json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs);
 /// GET /studies/{id}/table. Cells are null until their job succeeded.
