@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <limits>
 #include <map>
 #include <set>
@@ -113,78 +114,96 @@ struct Less {
   Cell a, b;
 };
 
-std::optional<double> plain_value(const std::vector<json>& rows, const std::string& field,
-                                  const Cell& c) {
-  if (c.row < 0) return 0.0;
-  const json& r = rows[static_cast<size_t>(c.row)];
-  if (!r.contains(field) || !r[field].is_object() || !r[field].contains(c.scope) ||
-      !r[field][c.scope].is_number())
-    return std::nullopt;
-  return r[field][c.scope].get<double>();
+/// r[k1][k2]... when every level is an object holding the key; nullptr otherwise.
+const json* dig(const json& r, std::initializer_list<const char*> keys) {
+  const json* p = &r;
+  for (const char* k : keys) {
+    if (!p->is_object() || !p->contains(k)) return nullptr;
+    p = &(*p)[k];
+  }
+  return p;
 }
 
-std::optional<double> replica_value(const std::vector<json>& rows, const std::string& field,
-                                    const Cell& c, int k) {
+/// mm, the plain cell (replica < 0) or replica k's value; nullopt when it has none.
+std::optional<double> cell_value(const std::vector<json>& rows, const std::string& field,
+                                 const Cell& c, int replica) {
   if (c.row < 0) return 0.0;
   const json& r = rows[static_cast<size_t>(c.row)];
-  if (!r.contains("replicas") || !r["replicas"].contains(field)) return std::nullopt;
-  const json& f = r["replicas"][field];
-  if (!f.contains(c.scope) || !f[c.scope].contains("values")) return std::nullopt;
-  const json& v = f[c.scope]["values"];
-  if (k >= static_cast<int>(v.size()) || !v[static_cast<size_t>(k)].is_number())
-    return std::nullopt;
-  return v[static_cast<size_t>(k)].get<double>();
+  const json* v = replica < 0 ? dig(r, {field.c_str(), c.scope.c_str()})
+                              : dig(r, {"replicas", field.c_str(), c.scope.c_str(), "values"});
+  if (v && replica >= 0) {
+    if (!v->is_array() || replica >= static_cast<int>(v->size())) return std::nullopt;
+    v = &(*v)[static_cast<size_t>(replica)];
+  }
+  if (!v || !v->is_number()) return std::nullopt;
+  return v->get<double>();
 }
 
-/// holds / margin_mm of the comparisons on the plain cells; with n > 1 replicas also
-/// replicas_holding and resolved (each comparison's replica ranges disjoint).
-json evaluate(const std::vector<json>& rows, const std::string& field,
-              const std::vector<Less>& comps, int n) {
-  json c = json::object();
+/// Verdict of comparisons that all must hold: the smallest b − a over those with both cells,
+/// false once one of them fails, null while one is missing and none fails.
+struct Verdict {
+  std::optional<bool> holds;
+  std::optional<double> margin_mm;
+};
+Verdict verdict(const std::vector<json>& rows, const std::string& field,
+                const std::vector<Less>& comps, int replica) {
   double margin = std::numeric_limits<double>::infinity();
-  bool missing = comps.empty();
+  bool missing = comps.empty(), any = false;
   for (const auto& q : comps) {
-    const auto a = plain_value(rows, field, q.a), b = plain_value(rows, field, q.b);
+    const auto a = cell_value(rows, field, q.a, replica);
+    const auto b = cell_value(rows, field, q.b, replica);
     if (!a || !b) {
       missing = true;
       continue;
     }
     margin = std::min(margin, *b - *a);
+    any = true;
   }
-  c["holds"] = missing ? json(nullptr) : json(margin > kTrendToleranceMm);
-  c["margin_mm"] = missing ? json(nullptr) : json(margin);
-  if (n > 1) {
-    int holding = 0;
-    bool all = !comps.empty(), resolved = true;
-    for (int k = 0; k < n && all; ++k) {
-      double m = std::numeric_limits<double>::infinity();
-      for (const auto& q : comps) {
-        const auto a = replica_value(rows, field, q.a, k), b = replica_value(rows, field, q.b, k);
-        if (!a || !b) {
-          all = false;
-          break;
-        }
-        m = std::min(m, *b - *a);
-      }
-      if (all && m > kTrendToleranceMm) ++holding;
-    }
-    for (const auto& q : comps) {
-      if (!all) break;
-      double alo = 0, ahi = 0, blo = 0, bhi = 0;
-      for (int k = 0; k < n; ++k) {
-        const double a = *replica_value(rows, field, q.a, k);
-        const double b = *replica_value(rows, field, q.b, k);
-        alo = k ? std::min(alo, a) : a;
-        ahi = k ? std::max(ahi, a) : a;
-        blo = k ? std::min(blo, b) : b;
-        bhi = k ? std::max(bhi, b) : b;
-      }
-      resolved = resolved && (ahi + kTrendToleranceMm < blo || alo > bhi + kTrendToleranceMm);
-    }
-    c["replicas"] = n;
-    c["replicas_holding"] = all ? json(holding) : json(nullptr);
-    c["resolved"] = all ? json(resolved) : json(nullptr);
+  Verdict v;
+  if (any) v.margin_mm = margin;
+  if (any && margin <= kTrendToleranceMm)
+    v.holds = false;
+  else if (!missing)
+    v.holds = true;
+  return v;
+}
+
+json evaluate(const std::vector<json>& rows, const std::string& field,
+              const std::vector<Less>& comps, int n) {
+  const Verdict v = verdict(rows, field, comps, -1);
+  json c = {{"holds", v.holds ? json(*v.holds) : json(nullptr)},
+            {"margin_mm", v.margin_mm ? json(*v.margin_mm) : json(nullptr)}};
+  if (n <= 1) return c;
+  // Over the replicas with every cell: how many hold, and whether every comparison's replica
+  // ranges are apart by more than the tolerance.
+  std::vector<int> known;
+  int holding = 0;
+  for (int k = 0; k < n; ++k) {
+    bool all = !comps.empty();
+    for (const auto& q : comps)
+      all = all && cell_value(rows, field, q.a, k) && cell_value(rows, field, q.b, k);
+    if (!all) continue;
+    known.push_back(k);
+    if (verdict(rows, field, comps, k).holds.value_or(false)) ++holding;
   }
+  bool resolved = known.size() >= 2;
+  for (const auto& q : comps) {
+    if (!resolved) break;
+    double alo = 0, ahi = 0, blo = 0, bhi = 0;
+    for (size_t i = 0; i < known.size(); ++i) {
+      const double x = *cell_value(rows, field, q.a, known[i]);
+      const double y = *cell_value(rows, field, q.b, known[i]);
+      alo = i ? std::min(alo, x) : x;
+      ahi = i ? std::max(ahi, x) : x;
+      blo = i ? std::min(blo, y) : y;
+      bhi = i ? std::max(bhi, y) : y;
+    }
+    resolved = ahi + kTrendToleranceMm < blo || alo > bhi + kTrendToleranceMm;
+  }
+  c["replicas"] = n;
+  c["replicas_known"] = static_cast<int>(known.size());
+  c["replicas_holding"] = known.empty() ? json(nullptr) : json(holding);
+  c["resolved"] = known.size() >= 2 ? json(resolved) : json(nullptr);
   return c;
 }
 
@@ -197,6 +216,17 @@ std::string deg(double b) {
 }  // namespace
 
 json trend_criteria(const json& rows_in, const std::string& reference) {
+  json out = {{"source", "scenario.md §7, after He, Bai & Zhou 2019, Table I"},
+              {"reference", reference},
+              {"applicable", reference == "SDC"},
+              {"observables", json::object()}};
+  if (reference != "SDC") {
+    out["reason"] =
+        "the paper's claim is about the small calibres against the SDC; the study's "
+        "reference is " +
+        reference;
+    return out;
+  }
   std::vector<json> rows;
   if (rows_in.is_array())
     for (const auto& r : rows_in)
@@ -204,33 +234,24 @@ json trend_criteria(const json& rows_in, const std::string& reference) {
   std::stable_sort(rows.begin(), rows.end(), [](const json& a, const json& b) {
     return a["beta_deg"].get<double>() < b["beta_deg"].get<double>();
   });
-  // Scopes but the reference: UTC, PDC first (the paper's order), then the others by name.
-  std::vector<std::string> scopes;
+  std::vector<std::string> scopes;  // the paper's order
   for (const char* s : {"UTC", "PDC"})
     for (const auto& r : rows)
-      if (s != reference && r.contains("difference_mm") && r["difference_mm"].contains(s)) {
+      if (dig(r, {"difference_mm", s})) {
         scopes.emplace_back(s);
         break;
       }
-  std::set<std::string> others;
-  for (const auto& r : rows)
-    if (r.contains("difference_mm") && r["difference_mm"].is_object())
-      for (const auto& [s, v] : r["difference_mm"].items())
-        if (s != reference && s != "UTC" && s != "PDC") others.insert(s);
-  scopes.insert(scopes.end(), others.begin(), others.end());
   int n = 1;
   for (const auto& r : rows)
-    if (r.contains("replicas") && r["replicas"].contains("n") && r["replicas"]["n"].is_number())
-      n = std::max(n, r["replicas"]["n"].get<int>());
+    if (const json* k = dig(r, {"replicas", "n"}); k && k->is_number_integer())
+      n = std::max(n, k->get<int>());
   const int last = static_cast<int>(rows.size()) - 1;
   std::string path;
   for (const auto& r : rows) path += (path.empty() ? "" : " → ") + deg(r["beta_deg"].get<double>());
-  const bool has_utc_pdc = std::count(scopes.begin(), scopes.end(), "UTC") &&
-                           std::count(scopes.begin(), scopes.end(), "PDC");
+  const std::string at_last = last >= 0 ? deg(rows[last]["beta_deg"].get<double>()) : "";
   bool paper = !rows.empty();
   for (const auto& r : rows) paper = paper && r.contains("paper_difference_mm");
 
-  json observables = json::object();
   for (const auto& [name, field] :
        std::vector<std::pair<std::string, std::string>>{{"final", "difference_mm"},
                                                         {"drive_stop", "drive_stop_difference_mm"},
@@ -249,26 +270,21 @@ json trend_criteria(const json& rows_in, const std::string& reference) {
     };
     for (const auto& s : scopes) {
       std::vector<Less> falls;
-      for (int i = 0; i + 1 <= last; ++i) falls.push_back({{i + 1, s}, {i, s}});
-      add("falls_with_beta", s, s + " − " + reference + " falls as β grows (" + path + ")", falls);
-      if (last >= 0)
-        add("negative_at_largest_beta", s,
-            s + " − " + reference + " < 0 at β = " + deg(rows[last]["beta_deg"].get<double>()),
-            {{{last, s}, {}}});
+      for (int i = 0; i < last; ++i) falls.push_back({{i + 1, s}, {i, s}});
+      add("falls_with_beta", s, s + " − SDC falls as β grows (" + path + ")", falls);
+      add("negative_at_largest_beta", s, s + " − SDC < 0 at β = " + at_last, {{{last, s}, {}}});
     }
-    if (has_utc_pdc && last >= 0)
-      add("utc_below_pdc", "UTC,PDC",
-          "UTC − " + reference + " < PDC − " + reference +
-              " at β = " + deg(rows[last]["beta_deg"].get<double>()),
+    if (scopes.size() == 2)
+      add("utc_below_pdc", "UTC,PDC", "UTC − SDC < PDC − SDC at β = " + at_last,
           {{{last, "UTC"}, {last, "PDC"}}});
-    bool any_false = false, any_null = criteria.empty();
-    bool resolved = true, resolved_null = false;
+    bool any_false = false, any_null = criteria.empty(), resolved = !criteria.empty();
+    bool resolved_null = criteria.empty();
     for (const auto& c : criteria) {
       any_null = any_null || c["holds"].is_null();
-      any_false = any_false || (c["holds"].is_boolean() && !c["holds"].get<bool>());
-      if (c.contains("resolved")) {
+      any_false = any_false || c["holds"] == false;
+      if (reps > 1) {
         resolved_null = resolved_null || c["resolved"].is_null();
-        resolved = resolved && c["resolved"].is_boolean() && c["resolved"].get<bool>();
+        resolved = resolved && c["resolved"] == true;
       }
     }
     json o = {{"field", field},
@@ -277,14 +293,9 @@ json trend_criteria(const json& rows_in, const std::string& reference) {
                                    : json(true)},
               {"criteria", criteria}};
     if (reps > 1) o["resolved"] = resolved_null ? json(nullptr) : json(resolved);
-    observables[name] = o;
+    out["observables"][name] = o;
   }
-  return {{"source",
-           "scenario.md §7 (He, Bai & Zhou 2019, Table I): the difference falls as β grows, it "
-           "is negative at the largest β for every scope, and more negative for the UTC than "
-           "for the PDC there"},
-          {"reference", reference},
-          {"observables", observables}};
+  return out;
 }
 
 StudyParse parse_study_request(const json& body, const CalibrationResolver& resolver) {

@@ -55,6 +55,10 @@ constexpr PaperRow kPaper[] = {{0, 0.37, 1.30}, {30, -1.67, 0.12}, {45, -4.85, -
 void print_trend(const nlohmann::json& trend) {
   std::printf("Trend criteria (scenario §7): yes / no, margin mm (holds when > %.2f)\n",
               jobs::kTrendToleranceMm);
+  if (!trend.value("applicable", true)) {
+    std::printf("  not applicable: %s\n", trend.value("reason", "").c_str());
+    return;
+  }
   for (const char* name : {"final", "drive_stop", "max", "paper"}) {
     if (!trend["observables"].contains(name)) continue;
     const nlohmann::json& o = trend["observables"][name];
@@ -71,14 +75,14 @@ void print_trend(const nlohmann::json& trend) {
       std::string tail;
       if (c["margin_mm"].is_number()) {
         char buf[48];
-        std::snprintf(buf, sizeof buf, ", margin %+.2f", c["margin_mm"].get<double>());
+        std::snprintf(buf, sizeof buf, ", margin %+.3f", c["margin_mm"].get<double>());
         tail = buf;
       }
       if (c.contains("replicas_holding") && c["replicas_holding"].is_number()) {
         char buf[80];
         std::snprintf(
-            buf, sizeof buf, "; %d of %d replicas, %s", c["replicas_holding"].get<int>(),
-            c["replicas"].get<int>(),
+            buf, sizeof buf, "; %d of %d replicas with every cell, %s",
+            c["replicas_holding"].get<int>(), c["replicas_known"].get<int>(),
             c["resolved"].is_boolean() && c["resolved"].get<bool>() ? "resolved" : "not resolved");
         tail += buf;
       }

@@ -96,11 +96,12 @@ test('the paper study starts with one click and Table I matches the API beside t
     for (const c of o.criteria) {
       const cell = trend.locator(`td[data-criterion="${c.id}:${c.scope}"][data-observable="${obs}"]`);
       assert.equal(await cell.getAttribute('data-holds'), typeof c.holds === 'boolean' ? String(c.holds) : '', `${obs} ${c.id} ${c.scope}`);
-      assert.equal(Number(await cell.getAttribute('data-margin-mm')), c.margin_mm, `${obs} ${c.id} ${c.scope} margin`);
+      const margin = await cell.getAttribute('data-margin-mm');
+      assert.equal(margin === '' ? null : Number(margin), c.margin_mm, `${obs} ${c.id} ${c.scope} margin`);
       assert.match((await cell.innerText()).trim(), c.holds === true ? /^yes/ : c.holds === false ? /^no/ : /^–/);
     }
     const all = trend.locator(`td[data-criterion=all][data-observable="${obs}"]`);
-    assert.equal(await all.getAttribute('data-holds'), String(o.holds), `${obs} all`);
+    assert.equal(await all.getAttribute('data-holds'), typeof o.holds === 'boolean' ? String(o.holds) : '', `${obs} all`);
   }
   // The paper's own Table I meets its claim (He, Bai & Zhou 2019: −48.5 < −10.8 mm at 45°, ...).
   assert.equal(t.trend.observables.paper.holds, true);

@@ -94,8 +94,11 @@ TEST(StudyCli, ReplicasScaleTheStepAndReportTheSpreadOfEachCell) {
   EXPECT_EQ(neg["id"], "negative_at_largest_beta");
   EXPECT_EQ(neg["scope"], "UTC");
   EXPECT_EQ(neg["margin_mm"].get<double>(), -row["difference_mm"]["UTC"].get<double>());
-  EXPECT_EQ(neg["holds"], row["difference_mm"]["UTC"].get<double>() < -0.01);
   EXPECT_EQ(neg["replicas"], 3);
+  EXPECT_EQ(neg["replicas_known"], 3);
+  int below = 0;  // replicas whose UTC − SDC is below −0.01 mm (jobs::kTrendToleranceMm)
+  for (const auto& v : rep["difference_mm"]["UTC"]["values"]) below += v.get<double>() < -0.01;
+  EXPECT_EQ(neg["replicas_holding"], below);
   EXPECT_TRUE(t["trend"]["observables"]["final"]["criteria"][0]["holds"].is_null());
   // With β = 0 alone, the paper's own UTC − SDC (+3.7 mm) is not negative: the sign criterion
   // is about the largest β of the table.
@@ -115,9 +118,16 @@ TEST(StudyCli, TextOutputPrintsTheTrendCriteria) {
           dir.string());
   ASSERT_EQ(o.status, 0) << o.stdout_text;
   EXPECT_NE(o.stdout_text.find("Trend criteria (scenario §7)"), std::string::npos) << o.stdout_text;
-  EXPECT_NE(o.stdout_text.find("UTC − SDC < 0 at β = 0°"), std::string::npos) << o.stdout_text;
-  // table.json carries the same trend object.
-  EXPECT_EQ(read_json(dir / "table.json")["trend"]["reference"], "SDC");
+  // The printed verdict of each criterion is table.json's.
+  const json trend = read_json(dir / "table.json")["trend"];
+  ASSERT_EQ(trend["observables"]["final"]["criteria"].size(), 2u);
+  for (const auto& c : trend["observables"]["final"]["criteria"]) {
+    const std::string word = c["holds"].is_null() ? "n/a" : c["holds"] == true ? "yes" : "no";
+    const std::string line = "    " + word +
+                             std::string(4 - std::min<size_t>(4, word.size()), ' ') + " " +
+                             c["description"].get<std::string>();
+    EXPECT_NE(o.stdout_text.find(line), std::string::npos) << line << "\n" << o.stdout_text;
+  }
 }
 
 TEST(StudyCli, ReplicasOutOfRangeIsBadInput) {

@@ -201,10 +201,17 @@ json rows_with(const std::vector<double>& betas, const std::vector<double>& utc,
     rows.push_back({{"beta_deg", betas[i]}, {field, {{"UTC", utc[i]}, {"PDC", pdc[i]}}}});
   return rows;
 }
-const json* criterion(const json& obs, const std::string& id, const std::string& scope) {
+/// The criterion id/scope of an observable; null (and a test failure) when it is not there.
+json criterion(const json& obs, const std::string& id, const std::string& scope) {
   for (const auto& c : obs["criteria"])
-    if (c["id"] == id && c["scope"] == scope) return &c;
-  return nullptr;
+    if (c["id"] == id && c["scope"] == scope) return c;
+  ADD_FAILURE() << "no criterion " << id << " " << scope << " in " << obs.dump();
+  return json::object();
+}
+bool has_criterion(const json& obs, const std::string& id) {
+  for (const auto& c : obs["criteria"])
+    if (c["id"] == id) return true;
+  return false;
 }
 }  // namespace
 
@@ -217,13 +224,13 @@ TEST(Trend, PaperTableIMeetsEveryCriterionWithItsMargins) {
   const json& o = t["observables"]["final"];
   EXPECT_EQ(o["holds"], true);
   EXPECT_EQ(o["criteria"].size(), 5u);
-  EXPECT_NEAR((*criterion(o, "falls_with_beta", "UTC"))["margin_mm"].get<double>(), 20.4, 1e-9);
-  EXPECT_NEAR((*criterion(o, "falls_with_beta", "PDC"))["margin_mm"].get<double>(), 11.8, 1e-9);
-  EXPECT_NEAR((*criterion(o, "negative_at_largest_beta", "UTC"))["margin_mm"].get<double>(), 48.5,
+  EXPECT_NEAR((criterion(o, "falls_with_beta", "UTC"))["margin_mm"].get<double>(), 20.4, 1e-9);
+  EXPECT_NEAR((criterion(o, "falls_with_beta", "PDC"))["margin_mm"].get<double>(), 11.8, 1e-9);
+  EXPECT_NEAR((criterion(o, "negative_at_largest_beta", "UTC"))["margin_mm"].get<double>(), 48.5,
               1e-9);
-  EXPECT_NEAR((*criterion(o, "negative_at_largest_beta", "PDC"))["margin_mm"].get<double>(), 10.8,
+  EXPECT_NEAR((criterion(o, "negative_at_largest_beta", "PDC"))["margin_mm"].get<double>(), 10.8,
               1e-9);
-  EXPECT_NEAR((*criterion(o, "utc_below_pdc", "UTC,PDC"))["margin_mm"].get<double>(), 37.7, 1e-9);
+  EXPECT_NEAR((criterion(o, "utc_below_pdc", "UTC,PDC"))["margin_mm"].get<double>(), 37.7, 1e-9);
   EXPECT_FALSE(o.contains("resolved"));  // one run per cell
   // The other observables have no cells in these rows: not known, not "holds".
   EXPECT_TRUE(t["observables"]["drive_stop"]["holds"].is_null());
@@ -238,42 +245,65 @@ TEST(Trend, SettledDefaultTableFailsOnlyTheUtcFall) {
       trend_criteria(rows_with({45, 0, 30}, {-3.03, 0.0, -7.72}, {-2.67, 0.0, -1.14}), "SDC");
   const json& o = t["observables"]["final"];
   EXPECT_EQ(o["holds"], false);
-  const json& utc = *criterion(o, "falls_with_beta", "UTC");
+  const json utc = criterion(o, "falls_with_beta", "UTC");
   EXPECT_EQ(utc["holds"], false);
   EXPECT_NEAR(utc["margin_mm"].get<double>(), -4.69, 1e-9);
   EXPECT_NE(utc["description"].get<std::string>().find("0° → 30° → 45°"), std::string::npos);
-  const json& pdc = *criterion(o, "falls_with_beta", "PDC");
+  const json pdc = criterion(o, "falls_with_beta", "PDC");
   EXPECT_EQ(pdc["holds"], true);
   EXPECT_NEAR(pdc["margin_mm"].get<double>(), 1.14, 1e-9);  // 0 → −1.14 is the smaller step
-  EXPECT_EQ((*criterion(o, "negative_at_largest_beta", "UTC"))["holds"], true);
-  EXPECT_EQ((*criterion(o, "negative_at_largest_beta", "PDC"))["holds"], true);
-  const json& below = *criterion(o, "utc_below_pdc", "UTC,PDC");
+  EXPECT_EQ((criterion(o, "negative_at_largest_beta", "UTC"))["holds"], true);
+  EXPECT_EQ((criterion(o, "negative_at_largest_beta", "PDC"))["holds"], true);
+  const json below = criterion(o, "utc_below_pdc", "UTC,PDC");
   EXPECT_EQ(below["holds"], true);
   EXPECT_NEAR(below["margin_mm"].get<double>(), 0.36, 1e-9);
   // Differences equal to within kTrendToleranceMm (0.01 mm) do not "fall".
   const json flat = trend_criteria(rows_with({0, 30}, {0.0, -0.009}, {0.0, -0.011}), "SDC");
-  EXPECT_EQ((*criterion(flat["observables"]["final"], "falls_with_beta", "UTC"))["holds"], false);
-  EXPECT_EQ((*criterion(flat["observables"]["final"], "falls_with_beta", "PDC"))["holds"], true);
+  EXPECT_EQ((criterion(flat["observables"]["final"], "falls_with_beta", "UTC"))["holds"], false);
+  EXPECT_EQ((criterion(flat["observables"]["final"], "falls_with_beta", "PDC"))["holds"], true);
 }
 
-TEST(Trend, MissingCellsAndASingleBetaAreNotKnown) {
+TEST(Trend, MissingCellsLeaveAVerdictOpenUnlessAComparisonAlreadyFails) {
   json rows = rows_with({0, 30, 45}, {3.7, -16.7, -48.5}, {13.0, 1.2, -10.8});
-  rows[1]["difference_mm"]["PDC"] = nullptr;  // a job still running
+  rows[1]["difference_mm"]["PDC"] = nullptr;  // a job still running (or failed)
   const json t = trend_criteria(rows, "SDC");
   const json& o = t["observables"]["final"];
-  EXPECT_TRUE((*criterion(o, "falls_with_beta", "PDC"))["holds"].is_null());
-  EXPECT_EQ((*criterion(o, "falls_with_beta", "UTC"))["holds"], true);
+  EXPECT_TRUE(criterion(o, "falls_with_beta", "PDC")["holds"].is_null());
+  EXPECT_TRUE(criterion(o, "falls_with_beta", "PDC")["margin_mm"].is_null());
+  EXPECT_EQ(criterion(o, "falls_with_beta", "UTC")["holds"], true);
   EXPECT_TRUE(o["holds"].is_null());
+  // A rise 0° → 30° fails the fall whatever the missing 45° cell will be.
+  json rises = rows_with({0, 30, 45}, {0.0, 2.0, -5.0}, {0.0, -1.0, -2.0});
+  rises[2]["difference_mm"]["UTC"] = nullptr;
+  const json tr = trend_criteria(rises, "SDC");
+  const json fr = criterion(tr["observables"]["final"], "falls_with_beta", "UTC");
+  EXPECT_EQ(fr["holds"], false);
+  EXPECT_NEAR(fr["margin_mm"].get<double>(), -2.0, 1e-12);
+  EXPECT_EQ(tr["observables"]["final"]["holds"], false);
   // One β: nothing to fall from; the sign at that β is still known.
   const json one = trend_criteria(rows_with({45}, {-3.0}, {-2.0}), "SDC")["observables"]["final"];
-  EXPECT_TRUE((*criterion(one, "falls_with_beta", "UTC"))["holds"].is_null());
-  EXPECT_EQ((*criterion(one, "negative_at_largest_beta", "UTC"))["holds"], true);
-  EXPECT_EQ((*criterion(one, "utc_below_pdc", "UTC,PDC"))["holds"], true);
+  EXPECT_TRUE(criterion(one, "falls_with_beta", "UTC")["holds"].is_null());
+  EXPECT_EQ(criterion(one, "negative_at_largest_beta", "UTC")["holds"], true);
+  EXPECT_EQ(criterion(one, "utc_below_pdc", "UTC,PDC")["holds"], true);
   // Without a PDC there is no UTC-below-PDC criterion.
   json only_utc = json::array({{{"beta_deg", 45}, {"difference_mm", {{"UTC", -1.0}}}}});
-  EXPECT_EQ(criterion(trend_criteria(only_utc, "SDC")["observables"]["final"], "utc_below_pdc",
-                      "UTC,PDC"),
-            nullptr);
+  EXPECT_FALSE(
+      has_criterion(trend_criteria(only_utc, "SDC")["observables"]["final"], "utc_below_pdc"));
+  // Only the reference scope: no criteria, nothing known.
+  json sdc_only = json::array({{{"beta_deg", 45}, {"difference_mm", json::object()}}});
+  const json so = trend_criteria(sdc_only, "SDC")["observables"]["final"];
+  EXPECT_TRUE(so["criteria"].empty());
+  EXPECT_TRUE(so["holds"].is_null());
+}
+
+// The claim is about the small calibres against the SDC: with another reference the study's
+// differences are not the paper's, and the check says so instead of answering.
+TEST(Trend, OtherReferenceIsNotApplicable) {
+  const json t = trend_criteria(rows_with({0, 30, 45}, {1, 2, 3}, {1, 2, 3}), "UTC");
+  EXPECT_EQ(t["applicable"], false);
+  EXPECT_NE(t["reason"].get<std::string>().find("UTC"), std::string::npos);
+  EXPECT_TRUE(t["observables"].empty());
+  EXPECT_EQ(trend_criteria(json::array(), "SDC")["applicable"], true);
 }
 
 // study_table carries the trend of every observable, replica-resolved: a comparison is resolved
@@ -309,14 +339,15 @@ TEST(Trend, StudyTableResolvesTheCriteriaOverReplicas) {
   const json t = study_table(st, jobs);
   ASSERT_TRUE(t.contains("trend"));
   const json& fin = t["trend"]["observables"]["final"];
-  const json& f = *criterion(fin, "falls_with_beta", "UTC");
+  const json f = criterion(fin, "falls_with_beta", "UTC");
   EXPECT_EQ(f["holds"], true);  // replica 0: −10 → −12
   EXPECT_EQ(f["replicas"], 2);
   EXPECT_EQ(f["replicas_holding"], 1);  // replica 1: −6 → −5
+  EXPECT_EQ(f["replicas_known"], 2);
   EXPECT_EQ(f["resolved"], false);
   EXPECT_EQ(fin["resolved"], false);
   const json& stop = t["trend"]["observables"]["drive_stop"];
-  const json& sf = *criterion(stop, "falls_with_beta", "UTC");
+  const json sf = criterion(stop, "falls_with_beta", "UTC");
   EXPECT_EQ(sf["holds"], true);
   EXPECT_EQ(sf["replicas_holding"], 2);
   EXPECT_EQ(sf["resolved"], true);
@@ -327,6 +358,17 @@ TEST(Trend, StudyTableResolvesTheCriteriaOverReplicas) {
   const json& paper = t["trend"]["observables"]["paper"];
   EXPECT_EQ(paper["holds"], true);
   EXPECT_FALSE(paper.contains("resolved"));
+  // A replica without a result: counted out; the verdict over the replicas that have every cell.
+  for (auto& j : jobs)
+    if (j.replica == 1 && j.scope == "UTC" && j.beta_deg == 45) {
+      j.final_deformation_mm.reset();
+      j.state = JobState::failed;
+    }
+  const json t2 = study_table(st, jobs);
+  const json f2 = criterion(t2["trend"]["observables"]["final"], "falls_with_beta", "UTC");
+  EXPECT_EQ(f2["replicas_known"], 1);
+  EXPECT_EQ(f2["replicas_holding"], 1);
+  EXPECT_TRUE(f2["resolved"].is_null());  // one replica cannot resolve anything
 }
 
 namespace {

@@ -239,38 +239,39 @@ const OBSERVABLES = [['final', 'final'], ['drive_stop', 'at the drive stop'], ['
 
 /** The paper's trend criteria (GET /studies/{id}/table "trend"), per criterion and observable. */
 function trendTable(trend) {
-  if (!trend?.observables) return null;
-  const obs = OBSERVABLES.filter(([k]) => trend.observables[k]);
-  const first = trend.observables[obs[0]?.[0]];
-  if (!first) return null;
+  if (!trend) return null;
+  if (trend.applicable === false) return h('p', { class: 'muted', 'data-testid': 'table1-trend' }, `Trend criteria: not applicable (${trend.reason || 'reference is not the SDC'}).`);
+  const obs = OBSERVABLES.filter(([k]) => Array.isArray(trend.observables?.[k]?.criteria));
+  if (!obs.length) return null;
+  const rowsOf = new Map();  // "id:scope" -> description, in the first observable's order
+  for (const [k] of obs) for (const c of trend.observables[k].criteria) if (!rowsOf.has(`${c.id}:${c.scope}`)) rowsOf.set(`${c.id}:${c.scope}`, c.description);
   const verdict = (v) => (v === true ? 'yes' : v === false ? 'no' : '–');
   const body = h('tbody');
-  first.criteria.forEach((c0, i) => {
-    const tr = h('tr', {}, h('th', { scope: 'row' }, c0.description));
+  for (const [key, description] of rowsOf) {
+    const tr = h('tr', {}, h('th', { scope: 'row' }, description));
     for (const [k] of obs) {
-      const c = trend.observables[k].criteria[i];
+      const c = trend.observables[k].criteria.find((x) => `${x.id}:${x.scope}` === key);
       const rep = typeof c?.replicas_holding === 'number'
-        ? ` (${c.replicas_holding}/${c.replicas}${c.resolved ? ', resolved' : ''})` : '';
+        ? ` (${c.replicas_holding}/${c.replicas_known ?? c.replicas}${c.resolved ? ', resolved' : ''})` : '';
       tr.append(h('td', { class: `num ${c?.holds === true ? 'neg' : c?.holds === false ? 'pos' : ''}`,
-        'data-criterion': `${c0.id}:${c0.scope}`, 'data-observable': k,
+        'data-criterion': key, 'data-observable': k,
         'data-holds': typeof c?.holds === 'boolean' ? String(c.holds) : '',
         'data-margin-mm': typeof c?.margin_mm === 'number' ? String(c.margin_mm) : '',
-        title: typeof c?.margin_mm === 'number' ? `margin ${fmt(c.margin_mm, 2)} mm` : null },
+        title: typeof c?.margin_mm === 'number' ? `margin ${fmt(c.margin_mm, 3)} mm` : null },
       verdict(c?.holds), h('small', { class: 'muted' }, rep)));
     }
     body.append(tr);
-  });
-  const all = h('tr', {}, h('th', { scope: 'row' }, 'all criteria'),
+  }
+  body.append(h('tr', {}, h('th', { scope: 'row' }, 'all criteria'),
     obs.map(([k]) => h('td', { class: 'num', 'data-observable': k, 'data-criterion': 'all',
       'data-holds': typeof trend.observables[k].holds === 'boolean' ? String(trend.observables[k].holds) : '' },
-    verdict(trend.observables[k].holds))));
-  body.append(all);
+    verdict(trend.observables[k].holds)))));
   return h('div', { class: 'table-wrap' },
     h('table', { 'data-testid': 'table1-trend' },
       h('caption', {}, 'The paper’s trend (scenario §7), per observable'),
       h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'criterion'), obs.map(([, label]) => h('th', { scope: 'col', class: 'num' }, label)))),
       body),
-    h('p', { class: 'muted' }, 'yes: every comparison holds by more than 0.01 mm. (k/n): replicas in which it holds; resolved: no replica could flip it.'));
+    h('p', { class: 'muted' }, 'yes: every comparison holds by more than 0.01 mm. (k/n): replicas in which it holds, of those with every cell; resolved: no replica could flip it.'));
 }
 
 function renderChart(el, t) {

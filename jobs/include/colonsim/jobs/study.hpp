@@ -70,16 +70,16 @@ nlohmann::json replica_summary(int n, const ReplicaValues& final_mm, const Repli
 /// resolution of colonsim study is 0.01 mm).
 inline constexpr double kTrendToleranceMm = 0.01;
 
-/// The paper's claim, as scenario.md §7 states it, checked on Table I rows (study_table or
-/// colonsim study) for each observable: "final" (difference_mm), "drive_stop"
-/// (drive_stop_difference_mm) and "max" (max_difference_mm). Criteria, per scope but the
-/// reference: "falls_with_beta" (the difference falls strictly from each β to the next) and
-/// "negative_at_largest_beta"; and "utc_below_pdc" (UTC − ref < PDC − ref at the largest β) when
-/// both scopes are there. Each criterion: "holds" (true, false; null when a cell is missing or
-/// fewer than two β), "margin_mm" (smallest b − a over its comparisons a < b; it holds when
-/// margin_mm > kTrendToleranceMm), and with replicas "replicas_holding" (k of n) and "resolved"
-/// (every comparison's replica ranges are apart by more than kTrendToleranceMm, so no replica
-/// can flip it). An observable "holds" when all criteria do.
+/// The paper's claim (scenario.md §7) checked on Table I rows, reference SDC only
+/// ({"applicable": false, "reason"} otherwise). {"source", "reference", "applicable",
+/// "observables": {"final" | "drive_stop" | "max" [| "paper" when every row has
+/// paper_difference_mm]: {"field", "holds", ["resolved",] "criteria": [{"id", "scope",
+/// "description", "holds", "margin_mm" [, "replicas", "replicas_known", "replicas_holding",
+/// "resolved"]}]}}}. Criteria per small scope: "falls_with_beta" (from each β to the next),
+/// "negative_at_largest_beta"; "utc_below_pdc" at the largest β. margin_mm: smallest b − a, mm,
+/// over the criterion's comparisons a < b (b = 0 for the sign); it holds when margin_mm >
+/// kTrendToleranceMm; null while a cell is missing and no comparison fails. resolved: over the
+/// replicas with every cell (≥ 2), each comparison's ranges are more than the tolerance apart.
 nlohmann::json trend_criteria(const nlohmann::json& rows, const std::string& reference);
 
 /// GET /studies/{id}: id, state, progress, job_ids.
