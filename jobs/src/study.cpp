@@ -58,8 +58,18 @@ json spread(const std::vector<std::optional<double>>& values) {
     sum += *v;
     ++n;
   }
-  if (n == 0) return {{"mean", nullptr}, {"min", nullptr}, {"max", nullptr}, {"values", vals}};
-  return {{"mean", sum / n}, {"min", lo}, {"max", hi}, {"values", vals}};
+  if (n == 0)
+    return {
+        {"mean", nullptr}, {"min", nullptr}, {"max", nullptr}, {"sd", nullptr}, {"values", vals}};
+  const double mean = sum / n;
+  double ss = 0.0;  // mm², sum of squared deviations
+  for (const auto& v : values)
+    if (v) ss += (*v - mean) * (*v - mean);
+  return {{"mean", mean},
+          {"min", lo},
+          {"max", hi},
+          {"sd", n > 1 ? json(std::sqrt(ss / (n - 1))) : json(nullptr)},
+          {"values", vals}};
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Studies (request validation, Table I) and the run files of `colonsim run` with their import.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -110,6 +111,8 @@ TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
   EXPECT_EQ(r["difference_mm"]["UTC"]["mean"], -16.0);
   EXPECT_EQ(r["difference_mm"]["UTC"]["min"], -20.0);
   EXPECT_EQ(r["difference_mm"]["UTC"]["max"], -12.0);
+  // Sample standard deviation: sqrt((4² + 4²) / (2 − 1)) = 4√2.
+  EXPECT_NEAR(r["difference_mm"]["UTC"]["sd"].get<double>(), 4.0 * std::sqrt(2.0), 1e-12);
   EXPECT_EQ(r["max_difference_mm"]["UTC"]["mean"], -24.5);
   // Drive stop: (20 - 5) - (50 - 9) = -26 and (21 - 5) - (40 - 9) = -15 -> mean -20.5.
   EXPECT_EQ(r["drive_stop_difference_mm"]["UTC"]["mean"], -20.5);
@@ -125,6 +128,7 @@ TEST(Study, TableOfReplicasGivesMeanMinMaxPerCell) {
   const json& d2 = t2["rows"][0]["replicas"]["difference_mm"]["UTC"];
   EXPECT_TRUE(d2["values"][1].is_null());
   EXPECT_EQ(d2["mean"], -20.0);
+  EXPECT_TRUE(d2["sd"].is_null());  // one value
   // A replica job the store did not return leaves its slot null and the table incomplete.
   jobs.pop_back();
   jobs.pop_back();

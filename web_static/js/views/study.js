@@ -219,7 +219,8 @@ function renderTable(card, t, complete) {
         const st = r.replicas?.difference_mm?.[s];
         const cm = (v) => fmtSigned(typeof v === 'number' ? v / 10 : null, 2);
         tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-replicas`,
-          'data-mean-mm': typeof st?.mean === 'number' ? String(st.mean) : '' },
+          'data-mean-mm': typeof st?.mean === 'number' ? String(st.mean) : '',
+          title: typeof st?.sd === 'number' ? `standard deviation ${fmt(st.sd / 10, 2)} cm over ${nRep} replicas` : null },
         st && typeof st.mean === 'number' ? `${cm(st.mean)} [${cm(st.min)}, ${cm(st.max)}]` : '–'));
       }
     }

@@ -61,7 +61,8 @@ using ReplicaValues = std::map<std::string, std::vector<std::optional<double>>>;
 
 /// A Table I row's "replicas" object: {"n", "step_factor", "final_deformation_mm": {scope:
 /// spread}, "difference_mm", "max_difference_mm", "drive_stop_difference_mm": {scope: spread}},
-/// spread = {"mean", "min", "max", "values"} over the replicas (null values: no result).
+/// spread = {"mean", "min", "max", "sd", "values"} over the replicas (null values: no result;
+/// sd: sample standard deviation, n − 1, null with fewer than two values).
 /// final_mm / max_mm / stop_mm: final, run-maximum and drive-stop deformations.
 nlohmann::json replica_summary(int n, const ReplicaValues& final_mm, const ReplicaValues& max_mm,
                                const ReplicaValues& stop_mm, const std::string& reference);
