@@ -262,11 +262,13 @@ json trend_criteria(const json& rows_in, const std::string& reference) {
   bool paper = !rows.empty();
   for (const auto& r : rows) paper = paper && r.contains("paper_difference_mm");
 
-  for (const auto& [name, field] :
+  for (const auto& observable :
        std::vector<std::pair<std::string, std::string>>{{"final", "difference_mm"},
                                                         {"drive_stop", "drive_stop_difference_mm"},
                                                         {"max", "max_difference_mm"},
                                                         {"paper", "paper_difference_mm"}}) {
+    const std::string& name = observable.first;
+    const std::string& field = observable.second;
     if (name == "paper" && !paper) continue;
     const int reps = name == "paper" ? 1 : n;
     json criteria = json::array();
@@ -280,9 +282,14 @@ json trend_criteria(const json& rows_in, const std::string& reference) {
     };
     for (const auto& s : scopes) {
       std::vector<Less> falls;
+      falls.reserve(static_cast<size_t>(std::max(last, 0)));
       for (int i = 0; i < last; ++i) falls.push_back({{i + 1, s}, {i, s}});
-      add("falls_with_beta", s, s + " − SDC falls as β grows (" + path + ")", falls);
-      add("negative_at_largest_beta", s, s + " − SDC < 0 at β = " + at_last, {{{last, s}, {}}});
+      std::string falls_text = s;
+      falls_text.append(" − SDC falls as β grows (").append(path).append(")");
+      add("falls_with_beta", s, falls_text, falls);
+      std::string sign_text = s;
+      sign_text.append(" − SDC < 0 at β = ").append(at_last);
+      add("negative_at_largest_beta", s, sign_text, {{{last, s}, {}}});
     }
     if (scopes.size() == 2)
       add("utc_below_pdc", "UTC,PDC", "UTC − SDC < PDC − SDC at β = " + at_last,
