@@ -153,16 +153,21 @@ void add_study(CLI::App& app, Action& action) {
         merge = *j;
       }
       {
-        // The smallest replica step must still be a valid spec: refuse before running anything.
+        // The patched job body and the smallest replica step must be valid: refuse before running
+        // anything, with a JSON pointer per error.
         nlohmann::json body = {
             {"scope", "SDC"}, {"beta_deg", 0}, {"material", "he2019"}, {"mesh", *mesh}};
+        if (*end_time > 0.0) body["end_time_s"] = *end_time;
         body.merge_patch(merge);
         auto parsed = jobs::parse_job_spec(body);
-        if (parsed.ok()) {
-          if (auto err = jobs::apply_replica(parsed.spec.numerics, *replicas - 1)) {
-            std::fprintf(stderr, "--replicas: %s\n", err->c_str());
-            return kExitBadInput;
-          }
+        if (!parsed.ok()) {
+          for (const auto& e : parsed.errors)
+            std::fprintf(stderr, "--set: %s: %s\n", e.pointer.c_str(), e.message.c_str());
+          return kExitBadInput;
+        }
+        if (auto err = jobs::apply_replica(parsed.spec.numerics, *replicas - 1)) {
+          std::fprintf(stderr, "--replicas: %s\n", err->c_str());
+          return kExitBadInput;
         }
       }
       std::vector<Case> cases;
@@ -190,7 +195,8 @@ void add_study(CLI::App& app, Action& action) {
           body.merge_patch(merge);
           auto parsed = jobs::parse_job_spec(body);
           if (!parsed.ok()) {
-            c.result = Error{"invalid_model", parsed.errors.front().message};
+            c.result = Error{"invalid_model",
+                             parsed.errors.front().pointer + ": " + parsed.errors.front().message};
             continue;
           }
           if (mat) parsed.spec.material = *mat;

@@ -142,3 +142,25 @@ TEST(StudyCli, ReplicasOutOfRangeIsBadInput) {
             2);
   EXPECT_FALSE(fs::exists(dir / "table.json"));
 }
+
+TEST(StudyCli, InvalidSetPatchIsRefusedWithItsPointerBeforeAnyRun) {
+  // spec.cpp: colon.inner_diameter_mm must lie in [20, 100] mm; 5 mm is outside.
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_bad_set";
+  const fs::path err = fs::path(::testing::TempDir()) / "cli_study_bad_set.err";
+  fs::remove_all(dir);
+  const std::string cmd = std::string(COLONSIM_BINARY) +
+                          " study he2019 --betas 0 --scopes UTC SDC --set "
+                          "'{\"colon\": {\"inner_diameter_mm\": 5}, \"end_time_s\": -1}' --out " +
+                          dir.string() + " > /dev/null 2> " + err.string();
+  const int rc = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  std::ifstream in(err);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  // Every error, each with its pointer.
+  EXPECT_NE(ss.str().find("--set: /colon/inner_diameter_mm: "), std::string::npos) << ss.str();
+  EXPECT_NE(ss.str().find("--set: /end_time_s: "), std::string::npos) << ss.str();
+  EXPECT_FALSE(fs::exists(dir / "table.json"));
+  EXPECT_FALSE(fs::exists(dir / "UTC_beta0"));
+}
