@@ -86,7 +86,9 @@ struct RunSummary {
   double max_deformational_ratio = 0.0;
   double fraction_time_deformational_ratio_below_10pct = 0.0;  ///< 1
   double fraction_time_colon_ratio_below_10pct = 0.0;          ///< 1, colon KE / colon IE
-  double energy_balance_error = 0.0;                           ///< 1, max over the run
+  /// 1, max over the samples of |E_total - W_ext - E0| / max over the samples of
+  /// max(|W_ext|, |E_total|, |E0|): the imbalance relative to the run's energy scale
+  double energy_balance_error = 0.0;
   double max_penetration_m = 0.0;
   double added_mass_kg = 0.0;  ///< mass scaling, 0 when off
   /// J, kinetic energy removed by momentum-conserving mass scaling (in the energy balance)

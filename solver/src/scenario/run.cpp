@@ -110,6 +110,10 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   double max_pen_interval = 0.0, max_contact_force = 0.0;
   bool contact_started = false;
   long long ratio_samples = 0, ratio_below = 0, def_below = 0, colon_below = 0;
+  // J, over the samples: the largest |E_total - W_ext - E0| and the largest energy scale
+  // max(|W_ext|, |E_total|, |E0|). Their ratio is the run's balance error: the per-sample ratio
+  // is O(1) in the first steps of a run that starts at rest, where both are ~0.
+  double imbalance_max_j = 0.0, energy_scale_max_j = 0.0;
   auto last_poll = Clock::now();
   Sample last{};
   std::vector<double> sample_t, sample_u;  // s, m: transverse deformation history
@@ -126,6 +130,11 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     s.damping_j = e.damping_j;
     s.external_work_j = e.external_work_j;
     s.energy_balance_error = e.balance_error;
+    const double etot =
+        e.kinetic_total() + e.internal_total() + e.contact_j + e.damping_j + e.mass_scaling_j;
+    imbalance_max_j = std::max(imbalance_max_j, std::abs(etot - e.external_work_j - e.initial_j));
+    energy_scale_max_j = std::max(
+        {energy_scale_max_j, std::abs(e.external_work_j), std::abs(etot), std::abs(e.initial_j)});
     double umax = 0.0, ulat = 0.0;
     for (int n : sc.transverse_nodes) {
       const Vec3 u = nd.x[n] - nd.x0[n];
@@ -176,7 +185,6 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     sum.peak_insertion_force_n =
         std::max(sum.peak_insertion_force_n, std::abs(s.insertion_force_n));
     sum.peak_wall_stretch = std::max(sum.peak_wall_stretch, stretch);
-    sum.energy_balance_error = std::max(sum.energy_balance_error, s.energy_balance_error);
     last = s;
     observer.on_sample(s);
   };
@@ -232,6 +240,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.drive_stop_time_s = drive_stop_time(js.motion, js.end_time_s);
   sum.drive_stop_deformation_m = sample_at(sample_t, sample_u, sum.drive_stop_time_s);
   sum.peak_contact_force_n = max_contact_force;
+  sum.energy_balance_error = energy_scale_max_j > 0.0 ? imbalance_max_j / energy_scale_max_j : 0.0;
   auto frac = [&](long long below) {
     return ratio_samples > 0 ? static_cast<double>(below) / static_cast<double>(ratio_samples)
                              : 1.0;

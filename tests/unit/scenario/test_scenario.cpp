@@ -1,6 +1,7 @@
 // Scenario assembly: motion profile, boundary conditions, sheath, observer protocol, errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -78,6 +79,31 @@ struct Recorder : RunObserver {
   [[nodiscard]] bool cancel_requested() const override { return cancel; }
 };
 }  // namespace
+
+TEST(Run, BalanceErrorOfARunFromRestIsRelativeToTheRunsEnergyScale) {
+  // A drive ramped from rest: in the first samples every energy is ~0, so the per-sample ratio
+  // |E - W - E0| / max(|W|, |E|, |E0|) is O(0.1) (7.5 % at 1 ms in the 0.1 s ramps variant of
+  // docs/reproduction.md, session 7) while the imbalance in joules is tiny. The summary divides
+  // the largest imbalance by the largest energy scale of the run; it must meet the tolerance of
+  // a run that starts moving (ShortCoarseRunReportsSamplesAndBalancesEnergy, 1 %).
+  JobSpec js;
+  js.scope.diameter_m = 13.3e-3;
+  js.beta_rad = 0.0;
+  js.mesh.element_size_m = 10e-3;
+  js.motion = {{0.0, 0.0}, {0.01, 0.6}, {0.03, 0.6}};
+  js.end_time_s = 0.03;
+  js.output.sample_interval_s = 0.001;
+  js.output.frame_interval_s = 0.01;
+  Recorder rec;
+  auto r = run(js, rec);
+  ASSERT_TRUE(r.ok()) << r.error().code << ": " << r.error().message;
+  double per_sample_max = 0.0;
+  for (const auto& s : rec.samples)
+    per_sample_max = std::max(per_sample_max, s.energy_balance_error);
+  EXPECT_GT(per_sample_max, 0.01) << "the start-up ratio this test is about did not occur";
+  EXPECT_LE(r.value().energy_balance_error, per_sample_max);
+  EXPECT_LT(r.value().energy_balance_error, 0.01);
+}
 
 TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
   JobSpec js;
