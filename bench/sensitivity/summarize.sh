@@ -6,15 +6,16 @@
 # R_tot < 0.1, largest final range), from each study's table.json.
 set -euo pipefail
 out="${1:?usage: summarize.sh OUT_DIR}"
-echo "| variant | final 30° | final 45° | drive stop 30° | drive stop 45° | max 30° | max 45° | trend: final / drive stop / max | worst pen. mm | worst balance | min t(R<0.1) | max final range mm | wall s |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| variant | final 30° | final 45° | drive stop 30° | drive stop 45° | max 30° | max 45° | trend: final / drive stop / max | worst pen. mm | worst balance | min t(R<0.1) | max final range mm | wall s | failed runs |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for dir in "$out"/*/; do
   if [ ! -f "$dir/table.json" ]; then
     why=$(grep -m1 -E '^--|error' "$dir/study.err" 2>/dev/null | tr '|' '/' || true)
     echo "| $(cat "$dir/variant.txt" 2>/dev/null || basename "$dir") | no table.json: ${why:-not run or cut off} |"
     continue
   fi
-  jq -r --arg name "$(cat "$dir/variant.txt" 2>/dev/null || basename "$dir")" '
+  name="$(cat "$dir/variant.txt" 2>/dev/null || basename "$dir")"
+  jq -r --arg name "$name" '
     def f: if . == null then "–"
       else (. * 10 | round) as $n
         | (if $n == 0 then "0.0" else ($n / 10 | tostring) end)
@@ -35,13 +36,13 @@ for dir in "$out"/*/; do
       + "\(cell(30; "drive_stop_difference_mm")) | \(cell(45; "drive_stop_difference_mm")) | "
       + "\(cell(30; "max_difference_mm")) | \(cell(45; "max_difference_mm")) | "
       + "\(verdict("final")) / \(verdict("drive_stop")) / \(verdict("max")) | "
-      + "\([$r[].max_penetration_mm] | max | num(1000; "")) | "
-      + "\([$r[].energy_balance_error] | max | num(10000; " %")) | "
-      + "\([$r[].fraction_time_ratio_below_10pct] | min | num(100; " %")) | "
-      + "\([$r[].final_deformation_range_mm] | max | num(100; "")) | "
-      + "\(.wall_time_s | round) |"
+      + "\([$r[].max_penetration_mm | numbers] | max | num(1000; "")) | "
+      + "\([$r[].energy_balance_error | numbers] | max | num(10000; " %")) | "
+      + "\([$r[].fraction_time_ratio_below_10pct | numbers] | min | num(100; " %")) | "
+      + "\([$r[].final_deformation_range_mm | numbers] | max | num(100; "")) | "
+      + "\(.wall_time_s | round) | "
       + (if ([.runs[] | select(.error)] | length) > 0
-         then " failed runs: " + ([.runs[] | select(.error) | "\(.scope) \(.beta_deg)°: \(.error.code)"] | join("; "))
-         else "" end)
-  ' "$dir/table.json"
+         then ([.runs[] | select(.error) | "\(.scope) \(.beta_deg)°: \(.error.code)"] | join("; "))
+         else "–" end) + " |"
+  ' "$dir/table.json" 2>/dev/null || echo "| $name | unreadable table.json |"
 done

@@ -161,8 +161,11 @@ void add_study(CLI::App& app, Action& action) {
         body.merge_patch(merge);
         auto parsed = jobs::parse_job_spec(body);
         if (!parsed.ok()) {
-          for (const auto& e : parsed.errors)
-            std::fprintf(stderr, "--set: %s: %s\n", e.pointer.c_str(), e.message.c_str());
+          for (const auto& e : parsed.errors) {
+            const bool from_end_time = e.pointer == "/end_time_s" && !merge.contains("end_time_s");
+            std::fprintf(stderr, "%s: %s: %s\n", from_end_time ? "--end-time" : "--set",
+                         e.pointer.c_str(), e.message.c_str());
+          }
           return kExitBadInput;
         }
         if (auto err = jobs::apply_replica(parsed.spec.numerics, *replicas - 1)) {
@@ -320,7 +323,14 @@ void add_study(CLI::App& app, Action& action) {
       full["runs"] = runs;
       full["wall_time_s"] = wall;
       std::filesystem::create_directories(*out);
-      std::ofstream(std::filesystem::path(*out) / "table.json") << full.dump(2) << "\n";
+      {
+        // Written whole or not at all: a sweep that resumes (bench/sensitivity) trusts a
+        // table.json.
+        const auto path = std::filesystem::path(*out) / "table.json";
+        const auto tmp = std::filesystem::path(path).concat(".tmp");
+        std::ofstream(tmp) << full.dump(2) << "\n";
+        std::filesystem::rename(tmp, path);
+      }
       if (*json) {
         std::cout << table.dump(2) << "\n";
       } else {

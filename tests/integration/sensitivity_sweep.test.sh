@@ -25,7 +25,7 @@ cat > "$tmp/fix/00/table.json" <<'JSON'
    "final": {"holds": false, "criteria": [
      {"id": "falls_with_beta", "scope": "UTC", "holds": false},
      {"id": "falls_with_beta", "scope": "PDC", "holds": true},
-     {"id": "utc_below_pdc", "scope": "", "holds": false}]},
+     {"id": "utc_below_pdc", "scope": "UTC,PDC", "holds": false}]},
    "drive_stop": {"holds": true, "criteria": []},
    "max": {"holds": null, "criteria": []}}},
  "runs": [
@@ -38,7 +38,7 @@ cat > "$tmp/fix/00/table.json" <<'JSON'
    {"scope": "PDC", "beta_deg": 45, "error": {"code": "solver_failed", "message": "NaN"}}],
  "wall_time_s": 181.6}
 JSON
-want='| fixture | -10.2 / -3.4 | -4.4 / -4.3 | -6.3 / 1.5 | -12.7 / -12.2 | -11.9 / -7.5 | – / -8.7 | no (falls_with_beta:UTC, utc_below_pdc) / yes / n/a | 0.123 | 0.37 % | 71 % | 0.1 | 182 | failed runs: PDC 45°: solver_failed'
+want='| fixture | -10.2 / -3.4 | -4.4 / -4.3 | -6.3 / 1.5 | -12.7 / -12.2 | -11.9 / -7.5 | – / -8.7 | no (falls_with_beta:UTC, utc_below_pdc:UTC,PDC) / yes / n/a | 0.123 | 0.37 % | 71 % | 0.1 | 182 | PDC 45°: solver_failed |'
 got="$("$root/bench/sensitivity/summarize.sh" "$tmp/fix" | sed -n 3p)"
 [ "$got" = "$want" ] || fail "summary row
  got: $got
@@ -51,14 +51,22 @@ cat > "$tmp/v.json" <<'JSON'
  "bad lumen": {"colon": {"inner_diameter_mm": 5}}}
 JSON
 export COLONSIM="$bin" STUDY_ARGS="--betas 0 30 --scopes UTC SDC"
-"$root/bench/sensitivity/run.sh" "$tmp/out" coarse "$tmp/v.json" > "$tmp/run1.txt" 2> "$tmp/run1.err" \
-  || fail "run.sh exited $?: $(cat "$tmp/run1.err")"
+set +e
+"$root/bench/sensitivity/run.sh" "$tmp/out" coarse "$tmp/v.json" > "$tmp/run1.txt" 2> "$tmp/run1.err"
+rc=$?
+set -e
+# Exit 1: one variant (the rejected one) has no table.
+[ "$rc" -eq 1 ] || fail "run.sh exited $rc, want 1: $(cat "$tmp/run1.err")"
 [ "$(grep -c '^|' "$tmp/out/summary.md")" -eq 5 ] || fail "summary: want header, rule, 3 rows: $(cat "$tmp/out/summary.md")"
 for v in 00 01; do
   [ -f "$tmp/out/$v/table.json" ] || fail "variant $v: no table.json"
-  # The variant's patch reached every run of its study.
-  [ "$(jq '[.runs[].result.final_deformation_mm] | length' "$tmp/out/$v/table.json")" -eq 4 ] \
+  [ "$(jq '[.runs[].result.final_deformation_mm | numbers] | length' "$tmp/out/$v/table.json")" -eq 4 ] \
     || fail "variant $v: want 4 finished runs"
+done
+# The variant's patch reached every run of its study (spec.json is the spec each run used).
+for r in UTC_beta0 UTC_beta30 SDC_beta0 SDC_beta30; do
+  [ "$(jq '.colon.inner_diameter_mm' "$tmp/out/01/$r/spec.json")" = 40 ] || fail "01/$r: patch not applied"
+  [ "$(jq '.colon.inner_diameter_mm' "$tmp/out/00/$r/spec.json")" = 50 ] || fail "00/$r: not the default lumen"
 done
 [ "$(jq -c '.set' "$tmp/out/01/table.json")" = '{"colon":{"inner_diameter_mm":40},"end_time_s":0.02}' ] \
   || fail "variant 01: set is $(jq -c '.set' "$tmp/out/01/table.json")"
@@ -72,12 +80,25 @@ grep -q '^| bad lumen | no table.json: --set: /colon/inner_diameter_mm: ' "$tmp/
 
 # 3. A second call keeps the finished studies and retries only the one without a table.
 before="$(stat -c %Y.%s "$tmp/out/00/table.json")"
-"$root/bench/sensitivity/run.sh" "$tmp/out" coarse "$tmp/v.json" > /dev/null 2> "$tmp/run2.err"
+"$root/bench/sensitivity/run.sh" "$tmp/out" coarse "$tmp/v.json" > /dev/null 2> "$tmp/run2.err" || true
 grep -q '\[1/3\] short: done before, kept' "$tmp/run2.err" || fail "resume: $(cat "$tmp/run2.err")"
 grep -q '\[3/3\] bad lumen: {' "$tmp/run2.err" || fail "resume did not retry the rejected variant"
 [ "$(stat -c %Y.%s "$tmp/out/00/table.json")" = "$before" ] || fail "resume rewrote a finished table"
 
-# 4. A variants file that is not a JSON object is refused before anything runs.
+# 4. The same OUT_DIR with another patch under the same name, or another mesh, is refused
+#    before anything runs, and the finished table is left as it was.
+jq '.short.end_time_s = 0.03' "$tmp/v.json" > "$tmp/v2.json"
+set +e
+"$root/bench/sensitivity/run.sh" "$tmp/out" coarse "$tmp/v2.json" > /dev/null 2> "$tmp/run3.err"
+rc=$?
+"$root/bench/sensitivity/run.sh" "$tmp/out" default "$tmp/v.json" > /dev/null 2>> "$tmp/run3.err"
+rc2=$?
+set -e
+[ "$rc" -eq 2 ] && [ "$rc2" -eq 2 ] || fail "another sweep in the same OUT_DIR: exit $rc / $rc2, want 2"
+grep -q 'holds another sweep' "$tmp/run3.err" || fail "refusal message: $(cat "$tmp/run3.err")"
+[ "$(stat -c %Y.%s "$tmp/out/00/table.json")" = "$before" ] || fail "a refused sweep rewrote a table"
+
+# 5. A variants file that is not a JSON object is refused before anything runs.
 echo '[1, 2]' > "$tmp/bad.json"
 set +e
 "$root/bench/sensitivity/run.sh" "$tmp/out2" coarse "$tmp/bad.json" > /dev/null 2> "$tmp/bad.err"

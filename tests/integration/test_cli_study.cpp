@@ -163,4 +163,15 @@ TEST(StudyCli, InvalidSetPatchIsRefusedWithItsPointerBeforeAnyRun) {
   EXPECT_NE(ss.str().find("--set: /end_time_s: "), std::string::npos) << ss.str();
   EXPECT_FALSE(fs::exists(dir / "table.json"));
   EXPECT_FALSE(fs::exists(dir / "UTC_beta0"));
+  // An out-of-range --end-time (spec: at most 100 s) is named as the option it came from.
+  const std::string cmd2 = std::string(COLONSIM_BINARY) + " study he2019 --end-time 200 --out " +
+                           dir.string() + " > /dev/null 2> " + err.string();
+  const int rc2 = std::system(cmd2.c_str());
+  ASSERT_TRUE(WIFEXITED(rc2));
+  EXPECT_EQ(WEXITSTATUS(rc2), 2);
+  std::ifstream in2(err);
+  std::stringstream ss2;
+  ss2 << in2.rdbuf();
+  EXPECT_NE(ss2.str().find("--end-time: /end_time_s: "), std::string::npos) << ss2.str();
+  EXPECT_FALSE(fs::exists(dir / "table.json"));
 }

@@ -23,7 +23,7 @@ struct Sample {
   double colon_kinetic_j = 0.0, colon_internal_j = 0.0;
   double scope_kinetic_j = 0.0, scope_internal_j = 0.0;
   double contact_j = 0.0, damping_j = 0.0, external_work_j = 0.0;
-  double energy_balance_error = 0.0;       ///< 1, |E_total - W_ext| / max(W_ext, E_internal)
+  double energy_balance_error = 0.0;       ///< 1, EnergyReport::balance_error at t_s
   double transverse_deformation_m = 0.0;   ///< m, max |u| over transverse-colon nodes
   double lateral_deformation_m = 0.0;      ///< m, max in-plane lateral |u| over transverse nodes
   double insertion_force_n = 0.0;          ///< N, axial reaction at the driven proximal end
