@@ -23,6 +23,23 @@ Out run(const std::string& args) {
   return colonsim::test_support::run_cli(args);
 }
 
+/// `colonsim ARGS` with stdout discarded: exit status (-1 if it did not exit) and stderr.
+struct Err {
+  int status;
+  std::string text;
+};
+Err run_stderr(const std::string& args) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path err = fs::path(::testing::TempDir()) / (std::string(info->name()) + ".err");
+  const std::string cmd =
+      std::string(COLONSIM_BINARY) + " " + args + " > /dev/null 2> " + err.string();
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(err);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+}
+
 json read_json(const fs::path& p) {
   std::ifstream in(p);
   return json::parse(in);
@@ -146,32 +163,20 @@ TEST(StudyCli, ReplicasOutOfRangeIsBadInput) {
 TEST(StudyCli, InvalidSetPatchIsRefusedWithItsPointerBeforeAnyRun) {
   // spec.cpp: colon.inner_diameter_mm must lie in [20, 100] mm; 5 mm is outside.
   const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_bad_set";
-  const fs::path err = fs::path(::testing::TempDir()) / "cli_study_bad_set.err";
   fs::remove_all(dir);
-  const std::string cmd = std::string(COLONSIM_BINARY) +
-                          " study he2019 --betas 0 --scopes UTC SDC --set "
-                          "'{\"colon\": {\"inner_diameter_mm\": 5}, \"end_time_s\": -1}' --out " +
-                          dir.string() + " > /dev/null 2> " + err.string();
-  const int rc = std::system(cmd.c_str());
-  ASSERT_TRUE(WIFEXITED(rc));
-  EXPECT_EQ(WEXITSTATUS(rc), 2);
-  std::ifstream in(err);
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const Err bad = run_stderr(
+      "study he2019 --betas 0 --scopes UTC SDC --set "
+      "'{\"colon\": {\"inner_diameter_mm\": 5}, \"end_time_s\": -1}' --out " +
+      dir.string());
+  EXPECT_EQ(bad.status, 2);
   // Every error, each with its pointer.
-  EXPECT_NE(ss.str().find("--set: /colon/inner_diameter_mm: "), std::string::npos) << ss.str();
-  EXPECT_NE(ss.str().find("--set: /end_time_s: "), std::string::npos) << ss.str();
+  EXPECT_NE(bad.text.find("--set: /colon/inner_diameter_mm: "), std::string::npos) << bad.text;
+  EXPECT_NE(bad.text.find("--set: /end_time_s: "), std::string::npos) << bad.text;
   EXPECT_FALSE(fs::exists(dir / "table.json"));
   EXPECT_FALSE(fs::exists(dir / "UTC_beta0"));
   // An out-of-range --end-time (spec: at most 100 s) is named as the option it came from.
-  const std::string cmd2 = std::string(COLONSIM_BINARY) + " study he2019 --end-time 200 --out " +
-                           dir.string() + " > /dev/null 2> " + err.string();
-  const int rc2 = std::system(cmd2.c_str());
-  ASSERT_TRUE(WIFEXITED(rc2));
-  EXPECT_EQ(WEXITSTATUS(rc2), 2);
-  std::ifstream in2(err);
-  std::stringstream ss2;
-  ss2 << in2.rdbuf();
-  EXPECT_NE(ss2.str().find("--end-time: /end_time_s: "), std::string::npos) << ss2.str();
+  const Err end = run_stderr("study he2019 --end-time 200 --out " + dir.string());
+  EXPECT_EQ(end.status, 2);
+  EXPECT_NE(end.text.find("--end-time: /end_time_s: "), std::string::npos) << end.text;
   EXPECT_FALSE(fs::exists(dir / "table.json"));
 }

@@ -78,6 +78,18 @@ struct Recorder : RunObserver {
   void on_frame(const Frame&) override { ++frames; }
   [[nodiscard]] bool cancel_requested() const override { return cancel; }
 };
+/// SDC at β = 0 on a 10 mm mesh for end_s (s), sampled every sample_s (s), frames every 0.01 s.
+JobSpec short_sdc_run(double end_s, double sample_s) {
+  JobSpec js;
+  js.scope.diameter_m = 13.3e-3;
+  js.beta_rad = 0.0;
+  js.mesh.element_size_m = 10e-3;
+  js.end_time_s = end_s;
+  js.output.sample_interval_s = sample_s;
+  js.output.frame_interval_s = 0.01;
+  return js;
+}
+
 }  // namespace
 
 TEST(Run, BalanceErrorOfARunFromRestIsRelativeToTheRunsEnergyScale) {
@@ -86,14 +98,8 @@ TEST(Run, BalanceErrorOfARunFromRestIsRelativeToTheRunsEnergyScale) {
   // docs/reproduction.md, session 7) while the imbalance in joules is tiny. The summary divides
   // the largest imbalance by the largest energy scale of the run; it must meet the tolerance of
   // a run that starts moving (ShortCoarseRunReportsSamplesAndBalancesEnergy, 1 %).
-  JobSpec js;
-  js.scope.diameter_m = 13.3e-3;
-  js.beta_rad = 0.0;
-  js.mesh.element_size_m = 10e-3;
+  JobSpec js = short_sdc_run(0.03, 0.001);
   js.motion = {{0.0, 0.0}, {0.01, 0.6}, {0.03, 0.6}};
-  js.end_time_s = 0.03;
-  js.output.sample_interval_s = 0.001;
-  js.output.frame_interval_s = 0.01;
   Recorder rec;
   auto r = run(js, rec);
   ASSERT_TRUE(r.ok()) << r.error().code << ": " << r.error().message;
@@ -106,13 +112,7 @@ TEST(Run, BalanceErrorOfARunFromRestIsRelativeToTheRunsEnergyScale) {
 }
 
 TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
-  JobSpec js;
-  js.scope.diameter_m = 13.3e-3;
-  js.beta_rad = 0.0;
-  js.mesh.element_size_m = 10e-3;
-  js.end_time_s = 0.02;
-  js.output.sample_interval_s = 0.002;
-  js.output.frame_interval_s = 0.01;
+  const JobSpec js = short_sdc_run(0.02, 0.002);
   Recorder rec;
   auto r = run(js, rec);
   ASSERT_TRUE(r.ok()) << r.error().code << ": " << r.error().message;
