@@ -37,7 +37,9 @@ struct EnergyReport {
   double external_work_j = 0.0;    ///< J, by kExternal loads and by constraint/drive reactions
   double mass_scaling_j = 0.0;     ///< J, kinetic energy removed by mass added to moving nodes
   double initial_j = 0.0;          ///< J, KE + U + U_contact at t = 0
-  /// 1, |KE + U + Uc + D + E_ms - W - E0| / max(|W|, KE + U + Uc + D + E_ms, |E0|, tiny)
+  double imbalance_j = 0.0;        ///< J, |KE + U + Uc + D + E_ms - W - E0|
+  double energy_scale_j = 0.0;     ///< J, max(|W|, |KE + U + Uc + D + E_ms|, |E0|)
+  /// 1, imbalance_j / max(energy_scale_j, tiny)
   double balance_error = 0.0;
   [[nodiscard]] double kinetic_total() const;
   [[nodiscard]] double internal_total() const;

@@ -182,6 +182,7 @@ Result<Ok> Integrator::initialize() {
   fill_potentials(last_);
   e0_ = last_.kinetic_total() + last_.internal_total() + last_.contact_j;
   last_.initial_j = e0_;
+  last_.energy_scale_j = std::abs(e0_);  // imbalance_j = 0 at t = 0
   damping_j_ = ext_work_j_ = mass_scaling_j_ = 0.0;
   initialized_ = true;
   return Ok{};
@@ -298,8 +299,9 @@ Result<Ok> Integrator::step() {
   rep.initial_j = e0_;
   const double etot =
       rep.kinetic_total() + rep.internal_total() + rep.contact_j + damping_j_ + mass_scaling_j_;
-  const double scale = std::max({std::abs(ext_work_j_), std::abs(etot), std::abs(e0_), 1e-300});
-  rep.balance_error = std::abs(etot - ext_work_j_ - e0_) / scale;
+  rep.imbalance_j = std::abs(etot - ext_work_j_ - e0_);
+  rep.energy_scale_j = std::max({std::abs(ext_work_j_), std::abs(etot), std::abs(e0_)});
+  rep.balance_error = rep.imbalance_j / std::max(rep.energy_scale_j, 1e-300);
   last_ = std::move(rep);
   if (bad) return Error{"nan", "non-finite node position at t = " + std::to_string(t_) + " s"};
 

@@ -130,11 +130,8 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     s.damping_j = e.damping_j;
     s.external_work_j = e.external_work_j;
     s.energy_balance_error = e.balance_error;
-    const double etot =
-        e.kinetic_total() + e.internal_total() + e.contact_j + e.damping_j + e.mass_scaling_j;
-    imbalance_max_j = std::max(imbalance_max_j, std::abs(etot - e.external_work_j - e.initial_j));
-    energy_scale_max_j = std::max(
-        {energy_scale_max_j, std::abs(e.external_work_j), std::abs(etot), std::abs(e.initial_j)});
+    imbalance_max_j = std::max(imbalance_max_j, e.imbalance_j);
+    energy_scale_max_j = std::max(energy_scale_max_j, e.energy_scale_j);
     double umax = 0.0, ulat = 0.0;
     for (int n : sc.transverse_nodes) {
       const Vec3 u = nd.x[n] - nd.x0[n];
