@@ -76,6 +76,9 @@ Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& obs) {
   sum.drive_stop_time_s = scenario::drive_stop_time(
       spec.motion.empty() ? scenario::default_motion() : spec.motion, end_t);
   sum.drive_stop_deformation_m = final_m * std::min(1.0, sum.drive_stop_time_s / end_t);
+  // A synthetic tip: in the ascending colon at the drive stop and at the end.
+  sum.drive_stop_tip_s_m = sum.final_tip_s_m = 0.05;
+  sum.drive_stop_tip_region = sum.final_tip_region = "ascending";
   sum.peak_insertion_force_n = 2.0 * end_t;
   sum.steps = n_steps;
   sum.dt_s = dt;

@@ -9,7 +9,8 @@ trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 # 1. summarize.sh on a hand-made table.json; the expected row is computed by hand from it:
-#    cells rounded to 0.1 mm, penetration to 0.001 mm, balance to 0.01 %, R fraction to 1 %.
+#    cells rounded to 0.1 mm, 45° tip arc lengths to 1 mm (PDC failed, no SDC 45° run: –),
+#    penetration to 0.001 mm, balance to 0.01 %, R fraction to 1 %.
 mkdir -p "$tmp/fix/00"
 echo "fixture" > "$tmp/fix/00/variant.txt"
 cat > "$tmp/fix/00/table.json" <<'JSON'
@@ -35,10 +36,12 @@ cat > "$tmp/fix/00/table.json" <<'JSON'
    {"scope": "SDC", "beta_deg": 30, "result": {"max_penetration_mm": 0.05,
     "energy_balance_error": 0.001, "fraction_time_ratio_below_10pct": 0.8,
     "final_deformation_range_mm": 0.03}},
+   {"scope": "UTC", "beta_deg": 45, "result": {"drive_stop_tip_arc_length_mm": 105.6,
+    "final_tip_arc_length_mm": 155.4}},
    {"scope": "PDC", "beta_deg": 45, "error": {"code": "solver_failed", "message": "NaN"}}],
  "wall_time_s": 181.6}
 JSON
-want='| fixture | -10.2 / -3.4 | -4.4 / -4.3 | -6.3 / 1.5 | -12.7 / -12.2 | -11.9 / -7.5 | – / -8.7 | no (falls_with_beta:UTC, utc_below_pdc:UTC,PDC) / yes / n/a | 0.123 | 0.37 % | 71 % | 0.1 | 182 | PDC 45°: solver_failed |'
+want='| fixture | -10.2 / -3.4 | -4.4 / -4.3 | -6.3 / 1.5 | -12.7 / -12.2 | -11.9 / -7.5 | – / -8.7 | no (falls_with_beta:UTC, utc_below_pdc:UTC,PDC) / yes / n/a | 106 → 155 / – / – | 0.123 | 0.37 % | 71 % | 0.1 | 182 | PDC 45°: solver_failed |'
 got="$("$root/bench/sensitivity/summarize.sh" "$tmp/fix" | sed -n 3p)"
 [ "$got" = "$want" ] || fail "summary row
  got: $got

@@ -81,6 +81,11 @@ TEST_F(Lifecycle, PolledJobSucceedsWithResultSeriesMeshAndFrames) {
   // Its drive pushes to the end: the insertion ends at 0.3 s, at the final value.
   EXPECT_NEAR(res["drive_stop_time_s"].get<double>(), 0.3, 1e-9);
   EXPECT_NEAR(res["drive_stop_deformation_mm"].get<double>(), 17.1, 1e-9);
+  // fake_run's tip: 50 mm from the ascending end, in the ascending colon (executor.hpp).
+  for (const char* when : {"drive_stop", "final"}) {
+    EXPECT_NEAR(res[std::string(when) + "_tip_arc_length_mm"].get<double>(), 50.0, 1e-9) << when;
+    EXPECT_EQ(res[std::string(when) + "_tip_region"], "ascending") << when;
+  }
 
   auto [es, en] = daemon_->get("/api/v1/jobs/" + id + "/energies");
   ASSERT_EQ(es, 200);
@@ -430,6 +435,9 @@ TEST(RealRunner, CoarseShortJobEndsWithAConsistentRecord) {
     EXPECT_EQ(rs, 200);
     EXPECT_TRUE(res["final_deformation_mm"].is_number());
     EXPECT_FALSE(res.contains("runner"));
+    // 0.02 s at 0.6 m/s from 10 mm inside: the tip is still in the transverse colon.
+    EXPECT_EQ(res["final_tip_region"], "transverse");
+    EXPECT_TRUE(res["final_tip_arc_length_mm"].is_number());
   } else {
     EXPECT_EQ(rs, 409);
     EXPECT_FALSE(done["error"]["code"].get<std::string>().empty());

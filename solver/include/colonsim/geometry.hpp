@@ -43,6 +43,8 @@ class Centerline {
   [[nodiscard]] Eigen::Vector3d tangent(double s) const;
   /// Region name at s.
   [[nodiscard]] const std::string& region(double s) const;
+  /// Arc length of the centre-line point nearest to p (m; p's z ignored), m.
+  [[nodiscard]] double closest_s(const Eigen::Vector3d& p) const;
 
  private:
   [[nodiscard]] size_t piece_index(double s) const;

@@ -77,6 +77,13 @@ struct RunSummary {
   /// m, transverse deformation at drive_stop_time_s (linear between samples): the state at the
   /// end of the push, before the colon and scope relax in the rest
   double drive_stop_deformation_m = 0.0;
+  /// m, centre-line arc length from the ascending end to the point nearest the scope tip, at
+  /// drive_stop_time_s (linear between samples) and at the end: how far the tip got
+  double drive_stop_tip_s_m = 0.0;
+  double final_tip_s_m = 0.0;
+  /// colon region at those arc lengths: "ascending", "hepatic_flexure" or "transverse"
+  std::string drive_stop_tip_region;
+  std::string final_tip_region;
   double peak_insertion_force_n = 0.0;
   double peak_contact_force_n = 0.0;
   double peak_wall_stretch = 1.0;

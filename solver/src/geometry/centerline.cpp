@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "colonsim/geometry.hpp"
@@ -48,6 +49,37 @@ Eigen::Vector3d Centerline::tangent(double s) const {
 
 const std::string& Centerline::region(double s) const {
   return pieces_[piece_index(s)].region;
+}
+
+double Centerline::closest_s(const Eigen::Vector3d& p) const {
+  const Eigen::Vector2d q(p.x(), p.y());
+  double best_s = 0.0, best_d2 = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < pieces_.size(); ++i) {
+    const CurvePiece& c = pieces_[i];
+    const Eigen::Vector2d t0(std::cos(c.heading0), std::sin(c.heading0));
+    double ds = 0.0;
+    if (std::abs(c.curvature) < 1e-12) {
+      ds = (q - c.start).dot(t0);
+    } else {
+      // Centre c.start + n0/k, n0 the left normal; the heading at q's polar angle psi about it is
+      // psi + pi/2 (k > 0) or psi - pi/2 (k < 0). The turn from heading0 is wrapped about the
+      // piece's mid-turn, so an arc turning less than 2 pi maps q to one ds.
+      const double k = c.curvature;
+      const Eigen::Vector2d ctr = c.start + Eigen::Vector2d(-t0.y(), t0.x()) / k;
+      const Eigen::Vector2d r = q - ctr;
+      const double th = std::atan2(r.y(), r.x()) + (k > 0.0 ? 0.5 : -0.5) * std::numbers::pi;
+      const double mid = 0.5 * k * c.length;
+      const double turn = std::remainder(th - c.heading0 - mid, 2.0 * std::numbers::pi) + mid;
+      ds = turn / k;
+    }
+    const double s = s0_[i] + std::clamp(ds, 0.0, c.length);
+    const double d2 = (point(s).head<2>() - q).squaredNorm();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best_s = s;
+    }
+  }
+  return best_s;
 }
 
 double centerline_length(const ColonSpec& c, double beta) {

@@ -117,6 +117,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   auto last_poll = Clock::now();
   Sample last{};
   std::vector<double> sample_t, sample_u;  // s, m: transverse deformation history
+  std::vector<double> sample_tip_s;        // m, centre-line arc length nearest the tip
 
   auto take_sample = [&](double t) {
     Sample s;
@@ -179,6 +180,8 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     sum.max_deformation_m = std::max(sum.max_deformation_m, umax);
     sample_t.push_back(t);
     sample_u.push_back(umax);
+    sample_tip_s.push_back(sc.colon.centerline.closest_s(
+        Vec3(s.tip_position_m[0], s.tip_position_m[1], s.tip_position_m[2])));
     sum.peak_insertion_force_n =
         std::max(sum.peak_insertion_force_n, std::abs(s.insertion_force_n));
     sum.peak_wall_stretch = std::max(sum.peak_wall_stretch, stretch);
@@ -236,6 +239,10 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.final_deformation_range_m = final_window_range(sample_t, sample_u, kFinalWindowS);
   sum.drive_stop_time_s = drive_stop_time(js.motion, js.end_time_s);
   sum.drive_stop_deformation_m = sample_at(sample_t, sample_u, sum.drive_stop_time_s);
+  sum.drive_stop_tip_s_m = sample_at(sample_t, sample_tip_s, sum.drive_stop_time_s);
+  sum.final_tip_s_m = sample_tip_s.empty() ? 0.0 : sample_tip_s.back();
+  sum.drive_stop_tip_region = sc.colon.centerline.region(sum.drive_stop_tip_s_m);
+  sum.final_tip_region = sc.colon.centerline.region(sum.final_tip_s_m);
   sum.peak_contact_force_n = max_contact_force;
   sum.energy_balance_error = energy_scale_max_j > 0.0 ? imbalance_max_j / energy_scale_max_j : 0.0;
   auto frac = [&](long long below) {

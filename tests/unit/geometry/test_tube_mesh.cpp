@@ -44,6 +44,26 @@ TEST(Centerline, SplenicEndLiesTwentyCentimetresFromHepaticFlexureEnd) {
   }
 }
 
+TEST(Centerline, ClosestArcLengthIsTheFootOfANormalOffset) {
+  // A point offset from the centre line along its in-plane normal by less than the smallest
+  // radius of curvature (0.05 m: flexure and apex) has that centre-line point as its foot, so
+  // closest_s returns the s it was built from. Beyond the ends it clamps to 0 and to the length.
+  ColonSpec c;
+  for (double bdeg : {0.0, 30.0, 45.0, 60.0}) {
+    const auto cl = build_centerline(c, bdeg * kDeg).value();
+    for (double s = 0.0; s <= cl.length(); s += 0.005) {
+      const Eigen::Vector3d t = cl.tangent(s), n(-t.y(), t.x(), 0.0);
+      for (double off : {-0.02, 0.0, 0.02}) {
+        const Eigen::Vector3d p = cl.point(s) + off * n + Eigen::Vector3d(0.0, 0.0, 0.01);
+        EXPECT_NEAR(cl.closest_s(p), s, 1e-9) << bdeg << " s " << s << " offset " << off;
+      }
+    }
+    const Eigen::Vector3d t0 = cl.tangent(0.0), t1 = cl.tangent(cl.length());
+    EXPECT_DOUBLE_EQ(cl.closest_s(cl.point(0.0) - 0.03 * t0), 0.0);
+    EXPECT_DOUBLE_EQ(cl.closest_s(cl.point(cl.length()) + 0.03 * t1), cl.length());
+  }
+}
+
 TEST(Centerline, RejectsApexArcThatDoesNotFit) {
   ColonSpec c;
   c.apex_radius_m = 0.2;

@@ -142,6 +142,16 @@ TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
   // The drive still pushes at the end, so the insertion ends with the run.
   EXPECT_DOUBLE_EQ(s.drive_stop_time_s, js.end_time_s);
   EXPECT_EQ(s.drive_stop_deformation_m, sample_at(ts, us, s.drive_stop_time_s));
+  // Where the tip got: at β = 0 it enters at the splenic end (centre-line arc length L, from the
+  // ascending end) tip_inside_m deep and slides with the drive on the centre line, so at time t
+  // it is at L − tip_inside_m − 0.6 m/s × t, in the transverse colon. The drive stop is t_end;
+  // the last sample is the last step's time, up to one step later.
+  const double len = geometry::centerline_length(ColonSpec{}, 0.0);  // 0.3785 m
+  const double s0 = len - default_settings().tip_inside_m;
+  EXPECT_NEAR(s.drive_stop_tip_s_m, s0 - 0.6 * s.drive_stop_time_s, 1e-4);
+  EXPECT_NEAR(s.final_tip_s_m, s0 - 0.6 * rec.samples.back().t_s, 1e-4);
+  EXPECT_EQ(s.final_tip_region, "transverse");
+  EXPECT_EQ(s.drive_stop_tip_region, "transverse");
 }
 
 TEST(MotionProfile, DriveStopTimeIsTheEndOfTheLastPush) {

@@ -81,7 +81,8 @@ std::unique_ptr<Executor> make_local_executor(Store& store, const ExecutorOption
 /// A synthetic run for tests of the queue, workers and API (`colonsim serve --fake-runner`).
 /// Wall time ≈ 2 s per simulated second (end_time_s), polled for cancel every 10 ms; emits a
 /// 2-node "mesh", progress, samples at output.sample_interval_s and frames. Its numbers are made
-/// up (final deformation = 10 mm + 0.1 mm/deg·β + 1 mm/mm·(13.3 mm − d)), never physics.
+/// up (final deformation = 10 mm + 0.1 mm/deg·β + 1 mm/mm·(13.3 mm − d); the tip at 50 mm
+/// along the centre line, in the ascending colon, at the drive stop and the end), never physics.
 /// A spec with contact.friction == 1.5 fails with Error{"unstable"} halfway, for failure tests.
 Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& observer);
 /// The "runner" label every result of fake_run carries, whichever executor ran it.
