@@ -180,8 +180,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     sum.max_deformation_m = std::max(sum.max_deformation_m, umax);
     sample_t.push_back(t);
     sample_u.push_back(umax);
-    sample_tip_s.push_back(sc.colon.centerline.closest_s(
-        Vec3(s.tip_position_m[0], s.tip_position_m[1], s.tip_position_m[2])));
+    sample_tip_s.push_back(sc.colon.centerline.closest_s(nd.x[tip]));
     sum.peak_insertion_force_n =
         std::max(sum.peak_insertion_force_n, std::abs(s.insertion_force_n));
     sum.peak_wall_stretch = std::max(sum.peak_wall_stretch, stretch);
