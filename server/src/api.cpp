@@ -89,12 +89,15 @@ void problem(httplib::Response& res, int status, const std::string& detail,
   res.set_content(p.dump(-1, ' ', false, json::error_handler_t::replace), kProblem);
 }
 
+/// errors[].pointer is "/" + name: a pointer into the query parameters taken as one object,
+/// so clients read every 400 the same way (interfaces.md); errors[].parameter names it too.
 void param_problem(httplib::Response& res, const std::string& name, const std::string& message) {
   json p = {{"type", "https://colonsim.invalid/problems/invalid-parameter"},
             {"title", status_title(400)},
             {"status", 400},
             {"detail", "invalid query parameter " + name},
-            {"errors", json::array({{{"parameter", name}, {"message", message}}})}};
+            {"errors",
+             json::array({{{"pointer", "/" + name}, {"parameter", name}, {"message", message}}})}};
   res.status = 400;
   res.set_content(p.dump(-1, ' ', false, json::error_handler_t::replace), kProblem);
 }

@@ -184,13 +184,18 @@ TEST_F(BadInput, KnownPathWithAnotherMethodIs405WithAllow) {
   }
 }
 
-TEST_F(BadInput, BadQueryParametersAre400) {
-  for (const char* p :
-       {"/api/v1/jobs?page_size=0", "/api/v1/jobs?page_size=101", "/api/v1/jobs?page_size=x",
-        "/api/v1/jobs?page_token=zz", "/api/v1/jobs?state=sleeping"}) {
-    auto [st, j] = daemon_->get(p);
-    EXPECT_EQ(st, 400) << p;
-    EXPECT_TRUE(is_problem(j, 400)) << p;
+TEST_F(BadInput, BadQueryParametersAre400WithAPointerToTheParameter) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/api/v1/jobs?page_size=0", "page_size"}, {"/api/v1/jobs?page_size=101", "page_size"},
+      {"/api/v1/jobs?page_size=x", "page_size"}, {"/api/v1/jobs?page_token=zz", "page_token"},
+      {"/api/v1/jobs?state=sleeping", "state"},  {"/api/v1/studies?page_size=0", "page_size"}};
+  for (const auto& [path, name] : cases) {
+    auto [st, j] = daemon_->get(path);
+    EXPECT_EQ(st, 400) << path;
+    ASSERT_TRUE(is_problem(j, 400)) << path;
+    ASSERT_TRUE(j.contains("errors") && j["errors"].size() == 1) << j.dump();
+    EXPECT_EQ(j["errors"][0].value("pointer", ""), "/" + name) << path;
+    EXPECT_EQ(j["errors"][0].value("parameter", ""), name) << path;
   }
 }
 

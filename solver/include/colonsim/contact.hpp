@@ -6,10 +6,10 @@
 //   elastic   E = ½ k g² for g < 0, normal n from the triangle's closest point to the segment's
 //   damping   f_d = −c v_n, c = 2 ζ sqrt(k m_eff), m_eff = m_rod m_wall / (m_rod + m_wall)
 //   total normal force f_n = max(0, −k g − c v_n) (no adhesion)
-//   friction, regularised (default): f_t = −μ f_n v_t / sqrt(|v_t|² + ε²); it creeps at
+//   friction, regularised: f_t = −μ f_n v_t / sqrt(|v_t|² + ε²); it creeps at
 //             v_t = ε r / sqrt(1 − r²) under a tangential load r μ f_n, r < 1, and, being a
 //             damper c = μ f_n / ε near v_t = 0, chatters when dt > 2 m / c (m the node mass)
-//   friction, stick: an elastic tangential spring with slip (the penalty Coulomb model of
+//   friction, stick (default): an elastic tangential spring with slip (the penalty Coulomb model of
 //             LS-DYNA's contacts, Hallquist, LS-DYNA Theory Manual, "Friction"): per pair the
 //             tangential displacement u_t += v_t dt (kept in the tangent plane), trial force
 //             f* = −k_t u_t (k_t = the normal penalty's current tangent), f_t = f* if |f*| ≤ μ f_n,
@@ -71,7 +71,7 @@ struct Params {
   double damping_ratio = 0.0;       ///< 1, fraction of critical, per pair
   double friction = 0.0;            ///< 1, Coulomb μ
   double slip_velocity_m_s = 1e-3;  ///< m/s, ε of the regularised friction
-  FrictionLaw friction_law = FrictionLaw::kRegularized;
+  FrictionLaw friction_law = FrictionLaw::kStick;
   /// 1, stick law: k_t = factor × the normal penalty's tangent at the current penetration
   double tangential_stiffness_factor = 1.0;
   double margin_m = 3e-3;  ///< m, pair-list skin: pairs are rebuilt when motion exceeds it

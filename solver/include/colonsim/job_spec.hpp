@@ -62,9 +62,10 @@ struct MotionPoint {
 
 struct ContactSpec {
   double friction = 0.0;  ///< Coulomb coefficient, 1 (paper: frictionless)
-  /// "regularized" (f_t = −μ f_n v_t / sqrt(|v_t|² + ε²), ε = 1 mm/s: creeps below μ f_n) or
-  /// "stick" (elastic tangential spring with slip at μ f_n; colonsim/contact.hpp)
-  std::string friction_law = "regularized";
+  /// "stick" (default since session 10: elastic tangential spring with slip at μ f_n;
+  /// colonsim/contact.hpp) or "regularized" (f_t = −μ f_n v_t / sqrt(|v_t|² + ε²), ε = 1 mm/s:
+  /// creeps below μ f_n; the law of sessions 3-9)
+  std::string friction_law = "stick";
 };
 
 /// Numerical settings of the scenario ([ours], docs/reproduction.md "Numerical settings").

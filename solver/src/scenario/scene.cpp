@@ -186,8 +186,8 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   cp.hardening_depth_m = st.contact_hardening_fraction * spec.colon.wall_thickness_m;
   cp.damping_ratio = st.contact_damping_ratio;
   cp.friction = spec.contact.friction;
-  cp.friction_law = spec.contact.friction_law == "stick" ? contact::FrictionLaw::kStick
-                                                         : contact::FrictionLaw::kRegularized;
+  cp.friction_law = spec.contact.friction_law == "regularized" ? contact::FrictionLaw::kRegularized
+                                                               : contact::FrictionLaw::kStick;
   cp.margin_m = st.contact_margin_m;
   sc->contact_stiffness_n_m = cp.stiffness_n_m;
   sc->contact = std::make_shared<contact::RodWallContact>(

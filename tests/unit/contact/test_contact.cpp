@@ -105,6 +105,7 @@ TEST(PenaltyPair, ConservativeForcesAreMinusGradientAndDampingOpposesApproach) {
   p.stiffness_n_m = 2e4;
   p.damping_ratio = 0.3;
   p.friction = 0.2;
+  p.friction_law = FrictionLaw::kRegularized;  // a velocity law: no slip history here
   p.hardening_depth_m = 2e-4;
   const std::array<double, 5> m = {2e-3, 2e-3, 1e-4, 1e-4, 1e-4};
   const PairForces pf = pair_forces(x, v, m, p);

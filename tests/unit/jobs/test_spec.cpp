@@ -61,7 +61,7 @@ TEST(JobSpec, MissingRequiredFieldsAndWrongTypesAreRejected) {
   const auto d =
       parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019"})"));
   ASSERT_TRUE(d.ok());
-  EXPECT_EQ(d.spec.contact.friction_law, "regularized");  // the sessions 3-8 law
+  EXPECT_EQ(d.spec.contact.friction_law, "stick");  // default since session 10
 }
 
 TEST(JobSpec, SpecToJsonRoundTrips) {

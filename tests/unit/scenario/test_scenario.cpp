@@ -216,13 +216,13 @@ TEST(Scene, NumericsOfTheJobSpecReachTheScene) {
   EXPECT_DOUBLE_EQ(s.contact->params().damping_ratio, js.numerics.contact_damping_ratio);
   EXPECT_NEAR(s.contact->params().hardening_depth_m,
               js.numerics.contact_hardening_fraction * js.colon.wall_thickness_m, 1e-15);
-  EXPECT_EQ(s.contact->params().friction_law, contact::FrictionLaw::kRegularized);
-  JobSpec stick = js;
-  stick.contact.friction = 0.3;
-  stick.contact.friction_law = "stick";
-  auto ss = build_scene(stick, stick.numerics);
+  EXPECT_EQ(s.contact->params().friction_law, contact::FrictionLaw::kStick);  // the default
+  JobSpec regularized = js;
+  regularized.contact.friction = 0.3;
+  regularized.contact.friction_law = "regularized";
+  auto ss = build_scene(regularized, regularized.numerics);
   ASSERT_TRUE(ss.ok());
-  EXPECT_EQ(ss.value()->contact->params().friction_law, contact::FrictionLaw::kStick);
+  EXPECT_EQ(ss.value()->contact->params().friction_law, contact::FrictionLaw::kRegularized);
   EXPECT_DOUBLE_EQ(ss.value()->contact->params().friction, 0.3);
   // Entry tilt: the insertion axis leaves the colon's plane (z = 0) by the angle, and the rod
   // lies along it.
