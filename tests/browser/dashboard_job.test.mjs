@@ -42,6 +42,8 @@ test('a job submitted through the form finishes and its view shows plots, summar
   await page.locator('#advanced summary').click();
   await page.locator('#f-end_time_s').fill(String(endTime));
   await page.locator('#f-release_time_s').fill(String(endTime * 0.4));
+  await page.locator('#f-friction').fill('0.2');
+  await form.getByLabel('Friction law').selectOption('regularized');
   await form.getByRole('button', { name: 'Submit job' }).click();
 
   const link = page.locator('#form-status a[data-job-id]');
@@ -55,6 +57,8 @@ test('a job submitted through the form finishes and its view shows plots, summar
   near(submitted.body.spec.beta_deg, 30, 'beta_deg');
   near(submitted.body.spec.end_time_s, endTime, 'end_time_s');
   near(submitted.body.spec.release_time_s, endTime * 0.4, 'release_time_s');
+  near(submitted.body.spec.contact.friction, 0.2, 'contact.friction');
+  assert.equal(submitted.body.spec.contact.friction_law, 'regularized', 'friction law not sent');
 
   // The list shows the job with a live progress bar until it succeeds.
   const row = page.locator(`[data-testid=job-list] tr[data-job-id="${id}"]`);

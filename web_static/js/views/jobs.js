@@ -26,7 +26,8 @@ const POINTERS = {
   scope: '/scope', diameter_mm: '/scope/diameter_mm', beta_deg: '/beta_deg', material: '/material',
   mesh: '/mesh', inner_diameter_mm: '/colon/inner_diameter_mm', wall_thickness_mm: '/colon/wall_thickness_mm',
   apex_radius_mm: '/colon/apex_radius_mm', motion: '/motion', release_time_s: '/release_time_s',
-  end_time_s: '/end_time_s', friction: '/contact/friction', sample_interval_s: '/output/sample_interval_s',
+  end_time_s: '/end_time_s', friction: '/contact/friction', friction_law: '/contact/friction_law',
+  sample_interval_s: '/output/sample_interval_s',
 };
 
 function fieldId(name) { return `f-${name}`; }
@@ -91,6 +92,12 @@ function jobForm(card, onSubmitted, params) {
   const motion = h('textarea', { id: fieldId('motion'), name: 'motion', rows: 4, placeholder: '0, 600\n0.3, 600\n0.32, 0',
     'aria-describedby': `${fieldId('motion')}-hint ${fieldId('motion')}-error` });
 
+  const frictionLaw = h('select', { id: fieldId('friction_law'), name: 'friction_law',
+    'aria-describedby': `${fieldId('friction_law')}-error` },
+    h('option', { value: '', selected: true }, 'server default (stick)'),
+    h('option', { value: 'stick' }, 'stick: holds below μ f_n'),
+    h('option', { value: 'regularized' }, 'regularized: creeps below μ f_n'));
+
   const advanced = h('details', { id: 'advanced' },
     h('summary', {}, 'Advanced (colon, motion, times, friction)'),
     h('fieldset', {}, h('legend', {}, 'Colon'),
@@ -104,6 +111,8 @@ function jobForm(card, onSubmitted, params) {
     numberField('release_time_s', 'Release time (s)', { placeholder: '0.6' }),
     numberField('end_time_s', 'End time (s)', { placeholder: '1.7' }),
     numberField('friction', 'Friction coefficient', { placeholder: '0' }),
+    h('div', { class: 'field' }, h('label', { for: fieldId('friction_law') }, 'Friction law'), frictionLaw,
+      errorEl('friction_law')),
     numberField('sample_interval_s', 'Sample interval (s)', { placeholder: '0.001' }));
 
   const formError = h('div', { class: 'form-error', role: 'alert', id: 'form-error' });
@@ -169,7 +178,10 @@ function readForm(form) {
     body.motion = pts;
   }
   for (const k of ['release_time_s', 'end_time_s']) if (num(k) !== undefined) body[k] = num(k);
-  if (num('friction') !== undefined) body.contact = { friction: num('friction') };
+  const contact = {};
+  if (num('friction') !== undefined) contact.friction = num('friction');
+  if (v('friction_law')) contact.friction_law = v('friction_law');
+  if (Object.keys(contact).length) body.contact = contact;
   if (num('sample_interval_s') !== undefined) body.output = { sample_interval_s: num('sample_interval_s') };
   return { body, errors };
 }
