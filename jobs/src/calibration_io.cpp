@@ -817,7 +817,7 @@ PredictParse predict(const json& report, const json& protocol) {
   PredictParse out;
   auto& e = out.errors;
   if (!protocol.is_object()) {
-    e.push_back({"/", "the protocol must be a JSON object"});
+    e.push_back({"", "the protocol must be a JSON object"});
     return out;
   }
   reject_unknown(protocol, "", {"mode", "t_s", "stretch", "orientation"}, e);
@@ -877,6 +877,7 @@ PredictParse predict(const json& report, const json& protocol) {
   if (!e.empty()) return out;
   auto model = model_from_report(report);
   if (!model) {
+    out.no_material = true;
     e.push_back({"", model.error().message});
     return out;
   }

@@ -183,6 +183,10 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
       std::optional<MaterialSpec> m = resolver ? resolver(id) : std::nullopt;
       if (m)
         out = *m;
+      else if (!resolver)  // the CLI: no job store to look the id up in
+        errors.push_back({"/material", "calibration:" + id +
+                                           " names a calibration of the daemon; here give the "
+                                           "report's \"material\" object instead"});
       else
         errors.push_back({"/material", "no finished calibration with id '" + id + "'"});
     } else {

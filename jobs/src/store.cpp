@@ -71,6 +71,11 @@ CREATE TABLE frames(
   scope BLOB NOT NULL,
   PRIMARY KEY (job_id, idx));
 )sql",
+    R"sql(
+ALTER TABLE studies ADD COLUMN idempotency_key TEXT;
+ALTER TABLE studies ADD COLUMN request_hash TEXT;
+CREATE UNIQUE INDEX studies_idempotency ON studies(idempotency_key);
+)sql",
 };
 
 constexpr const char* kJobColumns =
@@ -405,26 +410,44 @@ class SqliteStore final : public Store {
     return f;
   }
 
-  JobId create_study(const json& request, const std::string& reference,
-                     const std::vector<SubmitRequest>& jobs) override {
+  SubmitOutcome create_study(const json& request, const std::string& reference,
+                             const std::vector<SubmitRequest>& jobs,
+                             const std::string& idempotency_key,
+                             const std::string& request_hash) override {
     std::lock_guard lock(write_mu_);
     Tx tx(writer_);
-    JobId sid = 0;
+    SubmitOutcome out;
+    if (!idempotency_key.empty()) {
+      auto s = writer_.prepare("SELECT id, request_hash FROM studies WHERE idempotency_key = ?1");
+      s.bind(1, idempotency_key);
+      if (s.step()) {
+        out.id = s.i64(0);
+        out.conflict = s.text(1) != request_hash;
+        return out;
+      }
+    }
     {
       auto s = writer_.prepare(
-          "INSERT INTO studies(request, reference, created_at) VALUES (?1, ?2, ?3) RETURNING id");
+          "INSERT INTO studies(request, reference, created_at, idempotency_key, request_hash) "
+          "VALUES (?1, ?2, ?3, ?4, ?5) RETURNING id");
       s.bind(1, request.dump()).bind(2, reference).bind(3, now_unix_s());
+      if (idempotency_key.empty())
+        s.bind_null(4);
+      else
+        s.bind(4, idempotency_key);
+      s.bind(5, request_hash);
       if (!s.step()) writer_.fail("insert study");
-      sid = s.i64(0);
+      out.id = s.i64(0);
       while (s.step()) {
       }
     }
     for (auto j : jobs) {
-      j.study_id = sid;
+      j.study_id = out.id;
       insert_job(j);
     }
     tx.commit();
-    return sid;
+    out.created = true;
+    return out;
   }
 
   std::optional<StudyRecord> study(JobId id) override {

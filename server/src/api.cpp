@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -209,6 +210,7 @@ struct ApiServer::Impl {
     std::string pattern;
     std::regex re;
     bool get = false, post = false;
+    std::function<void(Impl*, const httplib::Request&, httplib::Response&)> post_fn;
   };
   std::vector<Route> routes;
 
@@ -230,6 +232,30 @@ struct ApiServer::Impl {
              (r.post ? "POST" : "");
     }
     return "";
+  }
+
+  /// A request that may carry a body but has neither Content-Length nor Transfer-Encoding, such
+  /// as `curl -X POST URL`. Its body is empty (RFC 9112 §6.3, rule 7); httplib 0.11.4 would read
+  /// it until the read timeout and answer 400.
+  static bool has_no_body(const httplib::Request& req) {
+    const std::string& m = req.method;
+    return (m == "POST" || m == "PUT" || m == "PATCH" || m == "DELETE") &&
+           !req.has_header("Content-Length") && !req.has_header("Transfer-Encoding");
+  }
+
+  /// Routes a body-less request without reading a body: a POST route runs with an empty body;
+  /// anything else gets 404, which the error handler turns into 405 + Allow on a known path.
+  void serve_bodyless(const httplib::Request& req, httplib::Response& res) {
+    if (req.method == "POST") {
+      for (const auto& r : routes) {
+        if (!r.post_fn) continue;
+        httplib::Request q = req;
+        if (!std::regex_match(q.path, q.matches, r.re)) continue;
+        r.post_fn(this, q, res);
+        return;
+      }
+    }
+    res.status = 404;
   }
 
   // Metrics: requests by status, latency histogram.
@@ -278,6 +304,10 @@ struct ApiServer::Impl {
           problem(res, 401, "a bearer token is required (Authorization: Bearer <token>)");
           return httplib::Server::HandlerResponse::Handled;
         }
+      }
+      if (has_no_body(req)) {
+        serve_bodyless(req, res);
+        return httplib::Server::HandlerResponse::Handled;
       }
       return httplib::Server::HandlerResponse::Unhandled;
     });
@@ -365,6 +395,8 @@ struct ApiServer::Impl {
     };
     auto post = [this](const std::string& pattern, auto fn) {
       note_route(pattern, false, true);
+      for (auto& r : routes)
+        if (r.pattern == pattern) r.post_fn = fn;
       http.Post(pattern, [this, fn](const httplib::Request& req, httplib::Response& res) {
         fn(this, req, res);
       });
@@ -511,6 +543,13 @@ struct ApiServer::Impl {
     return store.submit(sr);
   }
 
+  /// errors[].pointer "/Idempotency-Key": into the headers taken as one object (as for query
+  /// parameters, param_problem).
+  static void bad_idempotency_key(httplib::Response& res) {
+    problem(res, 400, "the Idempotency-Key header is invalid",
+            {{"/Idempotency-Key", "must be 1 to 200 visible ASCII characters"}});
+  }
+
   static void idempotency_conflict(httplib::Response& res, const std::string& key) {
     problem(res, 422, "Idempotency-Key '" + key + "' was used for a different request body", {},
             "idempotency-key-reused");
@@ -520,7 +559,7 @@ struct ApiServer::Impl {
     if (shutting_down) return stopping(res);
     const std::string key = req.get_header_value("Idempotency-Key");
     if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
-      return problem(res, 400, "Idempotency-Key must be 1 to 200 visible ASCII characters");
+      return bad_idempotency_key(res);
     auto body = read_body(req, res);
     if (!body) return;
     auto parsed = jobs::parse_job_spec(*body, jobs::make_calibration_resolver(store));
@@ -626,7 +665,8 @@ struct ApiServer::Impl {
     auto rec = path_job(req, res);
     if (!rec) return;
     json cols = store.series(rec->id)[group];
-    json out = cols.is_object() ? cols : json::object();
+    // No samples yet (queued, or cancelled before the first): the same columns, empty.
+    json out = cols.is_object() && !cols.empty() ? cols : jobs::samples_to_columns({})[group];
     out["job_id"] = std::to_string(rec->id);
     out["state"] = jobs::to_string(rec->state);
     out["complete"] = rec->state == JobState::succeeded;
@@ -786,7 +826,7 @@ struct ApiServer::Impl {
     if (shutting_down) return stopping(res);
     const std::string key = req.get_header_value("Idempotency-Key");
     if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
-      return problem(res, 400, "Idempotency-Key must be 1 to 200 visible ASCII characters");
+      return bad_idempotency_key(res);
     auto body = read_body(req, res);
     if (!body) return;
     const auto parsed = jobs::parse_calibration_request(*body);
@@ -804,6 +844,7 @@ struct ApiServer::Impl {
                      "idempotency-key-reused");
     if (out.created) executor.wake();
     res.set_header("Location", "/api/v1/calibrations/" + std::to_string(out.id));
+    if (!out.created) res.set_header("Idempotent-Replayed", "true");
     send_json(res, calibration_resource(*rec), 202);
   }
 
@@ -825,10 +866,9 @@ struct ApiServer::Impl {
     if (!report) return problem(res, 409, "the calibration has no stored report", {}, "no-report");
     const auto p = jobs::predict(*report, *body);
     if (!p.ok()) {
-      for (const auto& e : p.errors)
-        if (e.pointer.empty())
-          return problem(res, 409, "the report has no usable material: " + e.message, {},
-                         "no-material");
+      if (p.no_material)
+        return problem(res, 409, "the report has no usable material: " + p.errors.front().message,
+                       {}, "no-material");
       return problem(res, 422, "the protocol is invalid", p.errors, "invalid-protocol");
     }
     send_json(res, p.body);
@@ -836,6 +876,9 @@ struct ApiServer::Impl {
 
   void submit_study(const httplib::Request& req, httplib::Response& res) {
     if (shutting_down) return stopping(res);
+    const std::string key = req.get_header_value("Idempotency-Key");
+    if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
+      return bad_idempotency_key(res);
     auto body = read_body(req, res);
     if (!body) return;
     auto sp = jobs::parse_study_request(*body, jobs::make_calibration_resolver(store));
@@ -849,11 +892,14 @@ struct ApiServer::Impl {
       r.request_hash = jobs::json_digest(spec);
       jobs_req.push_back(r);
     }
-    const JobId sid = store.create_study(sp.normalized, sp.reference, jobs_req);
-    executor.wake();
-    const auto study = store.study(sid);
+    const auto made =
+        store.create_study(sp.normalized, sp.reference, jobs_req, key, jobs::json_digest(*body));
+    if (made.conflict) return idempotency_conflict(res, key);
+    if (made.created) executor.wake();
+    const auto study = store.study(made.id);
     json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));
-    res.set_header("Location", "/api/v1/studies/" + std::to_string(sid));
+    res.set_header("Location", "/api/v1/studies/" + std::to_string(made.id));
+    if (!made.created) res.set_header("Idempotent-Replayed", "true");
     send_json(res, out, 202);
   }
 

@@ -13,7 +13,11 @@
 #include <thread>
 #include <vector>
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/time.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -131,6 +135,30 @@ class Daemon {
     auto r = client().Post(path.c_str(), headers, body, "application/json");
     if (!r) return {0, json()};
     return {r->status, json::parse(r->body, nullptr, false)};
+  }
+
+  /// Sends `request` (raw HTTP/1.1 text, e.g. a POST with no Content-Length, which no
+  /// httplib::Client sends) and reads until the daemon closes (≤ 15 s per read). Returns the
+  /// status (0 on failure) and the whole response text.
+  [[nodiscard]] std::pair<int, std::string> raw(const std::string& request) const {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0) return {0, ""};
+    timeval tv{15, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(port_));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    std::string out;
+    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0 &&
+        ::send(fd, request.data(), request.size(), 0) == static_cast<ssize_t>(request.size())) {
+      char buf[4096];
+      for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.append(buf, n);
+    }
+    ::close(fd);
+    int status = 0;
+    if (out.rfind("HTTP/1.1 ", 0) == 0) status = std::atoi(out.c_str() + 9);
+    return {status, out};
   }
 
   /// Polls the job until it is in a terminal state (≤ timeout_s). Returns the job resource.

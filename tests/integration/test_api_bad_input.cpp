@@ -199,12 +199,31 @@ TEST_F(BadInput, BadQueryParametersAre400WithAPointerToTheParameter) {
   }
 }
 
-TEST_F(BadInput, BadIdempotencyKeyIs400) {
-  auto [st, j] =
-      daemon_->post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})",
-                    {{"Idempotency-Key", std::string(300, 'k')}});
-  EXPECT_EQ(st, 400);
-  EXPECT_TRUE(is_problem(j, 400));
+TEST_F(BadInput, BadIdempotencyKeyIs400WithAPointerToTheHeader) {
+  for (const char* path : {"/api/v1/jobs", "/api/v1/calibrations"}) {
+    auto [st, j] = daemon_->post(path, R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})",
+                                 {{"Idempotency-Key", std::string(300, 'k')}});
+    EXPECT_EQ(st, 400) << path;
+    EXPECT_TRUE(has_pointer(j, "/Idempotency-Key")) << j.dump();
+  }
+}
+
+// `curl -X POST URL` sends neither Content-Length nor a body: the body is empty (RFC 9112 §6.3),
+// so the daemon answers at once, as for Content-Length: 0, instead of reading to its timeout.
+TEST_F(BadInput, RequestWithoutContentLengthHasAnEmptyBody) {
+  auto raw = [](const std::string& method, const std::string& path) {
+    return method + " " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  };
+  auto [cs, cancel] = daemon_->raw(raw("POST", "/api/v1/jobs/424242/cancel"));
+  EXPECT_EQ(cs, 404) << cancel;  // routed: no such job
+  auto [js, job] = daemon_->raw(raw("POST", "/api/v1/jobs"));
+  EXPECT_EQ(js, 400) << job;  // routed: an empty body is not JSON
+  EXPECT_NE(job.find("application/problem+json"), std::string::npos) << job;
+  auto [ps, put] = daemon_->raw(raw("PUT", "/api/v1/jobs"));
+  EXPECT_EQ(ps, 405) << put;
+  EXPECT_NE(put.find("Allow: GET, HEAD, POST"), std::string::npos) << put;
+  auto [us, unknown] = daemon_->raw(raw("POST", "/api/v1/nothing"));
+  EXPECT_EQ(us, 404) << unknown;
 }
 
 TEST_F(BadInput, BinaryGarbageNeverGivesA5xx) {

@@ -60,6 +60,22 @@ TEST(Calibrations, QueuedCalibrationGivesAReportPredictionsAndAMaterial) {
   auto [bs, bad] = d.post("/api/v1/calibrations/" + id + "/predict", R"({"mode": "twisting"})");
   EXPECT_EQ(bs, 422);
   EXPECT_TRUE(has_pointer(bad, "/mode")) << bad.dump();
+  auto [as, arr] = d.post("/api/v1/calibrations/" + id + "/predict", "[]");
+  EXPECT_EQ(as, 422);
+  EXPECT_TRUE(has_pointer(arr, "")) << arr.dump();  // RFC 6901: "" is the whole document
+
+  // The same Idempotency-Key and body replay the calibration, and say so.
+  const httplib::Headers key = {{"Idempotency-Key", "calibration-key-1"}};
+  auto first =
+      d.client().Post("/api/v1/calibrations", key, treloar_request().dump(), "application/json");
+  auto again =
+      d.client().Post("/api/v1/calibrations", key, treloar_request().dump(), "application/json");
+  ASSERT_TRUE(first && again);
+  EXPECT_EQ(first->status, 202);
+  EXPECT_EQ(again->status, 202);
+  EXPECT_FALSE(first->has_header("Idempotent-Replayed"));
+  EXPECT_EQ(again->get_header_value("Idempotent-Replayed"), "true");
+  EXPECT_EQ(json::parse(first->body)["id"], json::parse(again->body)["id"]);
 
   // The calibrated material is a job material; an unknown calibration is not.
   auto [js, job] = d.post("/api/v1/jobs", json{{"scope", "UTC"},

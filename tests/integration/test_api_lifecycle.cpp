@@ -219,6 +219,34 @@ TEST_F(Lifecycle, PollRightAfterAChangeShowsIt) {
   EXPECT_EQ(d, done);
 }
 
+// A job without samples (queued behind two running ones, then cancelled) still has every column
+// of interfaces.md, as empty arrays.
+TEST_F(Lifecycle, SeriesOfAJobWithoutSamplesHaveEveryColumnEmpty) {
+  const std::string a = submit(kLongJob), b = submit(kLongJob);
+  ASSERT_TRUE(daemon_->wait_state(a, "running"));
+  ASSERT_TRUE(daemon_->wait_state(b, "running"));
+  const std::string queued = submit(kLongJob);
+  ASSERT_EQ(daemon_->post("/api/v1/jobs/" + queued + "/cancel", "").first, 202);
+  EXPECT_EQ(daemon_->wait_terminal(queued, 20).value("state", ""), "cancelled");
+  const std::vector<std::pair<std::string, std::vector<std::string>>> groups = {
+      {"energies",
+       {"t_s", "colon_kinetic_j", "colon_internal_j", "scope_kinetic_j", "scope_internal_j",
+        "contact_j", "damping_j", "external_work_j"}},
+      {"deformation",
+       {"t_s", "transverse_deformation_mm", "lateral_deformation_mm", "insertion_force_n"}}};
+  for (const auto& [group, columns] : groups) {
+    auto [st, j] = daemon_->get("/api/v1/jobs/" + queued + "/" + group);
+    ASSERT_EQ(st, 200) << group;
+    EXPECT_EQ(j.value("state", ""), "cancelled");
+    for (const auto& c : columns) {
+      ASSERT_TRUE(j.contains(c) && j[c].is_array()) << group << " " << c << ": " << j.dump();
+      EXPECT_TRUE(j[c].empty()) << group << " " << c;
+    }
+  }
+  for (const auto& id : {a, b}) daemon_->post("/api/v1/jobs/" + id + "/cancel", "");
+  for (const auto& id : {a, b}) daemon_->wait_terminal(id, 20);
+}
+
 TEST_F(Lifecycle, CancellingAFinishedJobIsAConflict) {
   const std::string id = submit(kShortJob);
   ASSERT_EQ(daemon_->wait_terminal(id).value("state", ""), "succeeded");
@@ -402,6 +430,33 @@ TEST_F(Lifecycle, StudiesListNewestFirstInPages) {
   EXPECT_EQ(seen[2], std::stol(mine[0]));
   EXPECT_EQ(daemon_->get("/api/v1/studies?page_size=0").first, 400);
   EXPECT_EQ(daemon_->get("/api/v1/studies?page_token=x").first, 400);
+}
+
+// A script that retries POST /studies with its Idempotency-Key gets the same study, not a second
+// sweep; another body under the key is refused.
+TEST_F(Lifecycle, StudyIdempotencyKeyReplaysTheStudy) {
+  const httplib::Headers key = {{"Idempotency-Key", "lifecycle-study-key"}};
+  const std::string body = R"({"scopes": ["UTC"], "betas_deg": [10], "end_time_s": 0.1})";
+  auto first = daemon_->client().Post("/api/v1/studies", key, body, "application/json");
+  auto again = daemon_->client().Post(
+      "/api/v1/studies", key, R"({ "end_time_s": 0.1, "betas_deg": [10], "scopes": ["UTC"] })",
+      "application/json");
+  ASSERT_TRUE(first && again);
+  ASSERT_EQ(first->status, 202) << first->body;
+  ASSERT_EQ(again->status, 202) << again->body;
+  EXPECT_FALSE(first->has_header("Idempotent-Replayed"));
+  EXPECT_EQ(again->get_header_value("Idempotent-Replayed"), "true");
+  const json a = json::parse(first->body), b = json::parse(again->body);
+  EXPECT_EQ(a["id"], b["id"]);
+  EXPECT_EQ(a["job_ids"], b["job_ids"]);
+  EXPECT_EQ(again->get_header_value("Location"), "/api/v1/studies/" + a["id"].get<std::string>());
+  auto [cs, conflict] = daemon_->post(
+      "/api/v1/studies", R"({"scopes": ["PDC"], "betas_deg": [10], "end_time_s": 0.1})", key);
+  EXPECT_EQ(cs, 422);
+  EXPECT_TRUE(is_problem(conflict, 422)) << conflict.dump();
+  auto [bs, bad] = daemon_->post("/api/v1/studies", body, {{"Idempotency-Key", "bad key"}});
+  EXPECT_EQ(bs, 400);
+  EXPECT_TRUE(has_pointer(bad, "/Idempotency-Key")) << bad.dump();
 }
 
 TEST_F(Lifecycle, HealthVersionOpenApiAndMetricsAnswer) {

@@ -196,4 +196,10 @@ TEST(CalibrationReport, RunPredictAndMaterialRoundTrip) {
   EXPECT_TRUE(has_error(bad.errors, "/t_s/1", "increase")) << dump(bad.errors);
   auto none = colonsim::jobs::predict(json::object(), {{"mode", "uniaxial"}, {"stretch", {1.0}}});
   EXPECT_TRUE(has_error(none.errors, "", "material")) << dump(none.errors);
+  EXPECT_TRUE(none.no_material);
+  EXPECT_FALSE(bad.no_material);
+  // A protocol that is not an object: the pointer to the whole document is "" (RFC 6901).
+  auto not_object = colonsim::jobs::predict(rep, json::array());
+  EXPECT_TRUE(has_error(not_object.errors, "", "object")) << dump(not_object.errors);
+  EXPECT_FALSE(not_object.no_material);
 }

@@ -185,3 +185,20 @@ TEST(JobSpec, MaterialEffectBoundsMatchTheSolverAndTheFit) {
   EXPECT_TRUE(
       parse(R"("effect": "viscoelastic", "prony_g": [0.4, 0], "prony_tau_s": [1, 10])").ok());
 }
+
+// Without a job store (colonsim run) a calibration id cannot be looked up: the error says what
+// to give instead; with one, an unknown id is named.
+TEST(JobSpec, CalibrationMaterialWithoutAStoreSaysToPasteTheMaterial) {
+  const json body = json::parse(R"({"scope": "UTC", "beta_deg": 0, "material": "calibration:7"})");
+  const auto cli = parse_job_spec(body);
+  ASSERT_TRUE(has_pointer(cli, "/material"));
+  EXPECT_NE(cli.errors.front().message.find("\"material\" object"), std::string::npos)
+      << cli.errors.front().message;
+  const auto api = parse_job_spec(
+      body,
+      [](const std::string&) -> std::optional<colonsim::MaterialSpec> { return std::nullopt; });
+  ASSERT_TRUE(has_pointer(api, "/material"));
+  EXPECT_NE(api.errors.front().message.find("no finished calibration with id '7'"),
+            std::string::npos)
+      << api.errors.front().message;
+}

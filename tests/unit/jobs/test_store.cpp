@@ -57,11 +57,43 @@ TEST(Store, MigratesOnceAndReopensWithDataIntact) {
     auto s = Store::open(t.path);
     id = s->submit(job()).id;
   }
-  EXPECT_EQ(user_version(t.path), 1);
+  EXPECT_EQ(user_version(t.path), 2);
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 1);
+  EXPECT_EQ(user_version(t.path), 2);
   ASSERT_TRUE(s->get(id));
   EXPECT_EQ(s->get(id)->state, JobState::queued);
+  EXPECT_EQ(s->integrity_check(), "ok");
+}
+
+// A database of schema 1 (sessions 1-9: studies without idempotency keys) is brought to 2 with
+// its studies intact.
+TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
+  TempDb t;
+  JobId sid = 0;
+  {
+    auto s = Store::open(t.path);
+    sid = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job()}, "", "h").id;
+  }
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(t.path.c_str(), &db), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db,
+                           "DROP INDEX studies_idempotency; "
+                           "ALTER TABLE studies DROP COLUMN idempotency_key; "
+                           "ALTER TABLE studies DROP COLUMN request_hash; "
+                           "PRAGMA user_version = 1;",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  }
+  ASSERT_EQ(user_version(t.path), 1);
+  auto s = Store::open(t.path);
+  EXPECT_EQ(user_version(t.path), 2);
+  ASSERT_TRUE(s->study(sid));
+  EXPECT_EQ(s->study(sid)->job_ids.size(), 1u);
+  const auto a = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job()}, "k", "h");
+  EXPECT_TRUE(a.created);
   EXPECT_EQ(s->integrity_check(), "ok");
 }
 
@@ -264,12 +296,34 @@ TEST(Store, SeriesChunksConcatenateInOrderAndSurviveReopen) {
 TEST(Store, StudiesGroupTheirJobs) {
   TempDb t;
   auto s = Store::open(t.path);
-  const JobId sid = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()});
+  const auto made = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()}, "", "h");
+  EXPECT_TRUE(made.created);
+  const JobId sid = made.id;
   const auto st = s->study(sid);
   ASSERT_TRUE(st);
   EXPECT_EQ(st->job_ids.size(), 2u);
   EXPECT_EQ(*s->get(st->job_ids[0])->study_id, sid);
   EXPECT_FALSE(s->study(sid + 1));
+}
+
+TEST(Store, StudyIdempotencyKeyReplaysTheStudyOrConflicts) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const auto a = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()}, "key-1", "h1");
+  const auto b = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()}, "key-1", "h1");
+  const auto c = s->create_study({{"scopes", {"PDC"}}}, "PDC", {job()}, "key-1", "h2");
+  const auto d = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job()}, "key-2", "h1");
+  ASSERT_TRUE(a.created);
+  EXPECT_FALSE(b.created);
+  EXPECT_FALSE(b.conflict);
+  EXPECT_EQ(b.id, a.id);
+  EXPECT_TRUE(c.conflict);
+  EXPECT_EQ(c.id, a.id);
+  EXPECT_TRUE(d.created);
+  EXPECT_NE(d.id, a.id);
+  EXPECT_EQ(s->study(a.id)->job_ids.size(), 2u);  // the replays added no jobs
+  // Study keys are apart from job keys.
+  EXPECT_TRUE(s->submit(job("key-1")).created);
 }
 
 TEST(Store, StatsCountEveryState) {
@@ -289,7 +343,7 @@ TEST(Store, ListsStudiesNewestFirstInPagesWithTheirJobs) {
   auto s = Store::open(t.path);
   std::vector<JobId> sids;
   for (int i = 0; i < 3; ++i)
-    sids.push_back(s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()}));
+    sids.push_back(s->create_study({{"scopes", {"UTC"}}}, "UTC", {job(), job()}, "", "h").id);
   s->submit(job());  // a job outside any study
   const auto p1 = s->list_studies(2, std::nullopt);
   ASSERT_EQ(p1.studies.size(), 2u);

@@ -65,13 +65,14 @@ Result<calibration::Model> model_from_report(const nlohmann::json& report);
 
 struct PredictParse {
   nlohmann::json body;             ///< {"nominal_stress_pa": [...]} when ok
-  std::vector<FieldError> errors;  ///< pointers into the protocol ("/stretch/3")
+  std::vector<FieldError> errors;  ///< pointers into the protocol ("/stretch/3", "" = whole)
+  bool no_material = false;        ///< the report has no usable material (not the client's fault)
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };
 
 /// POST /calibrations/{id}/predict: protocol {"mode", "t_s", "stretch", "orientation"?}.
-/// A report without a usable material gives one error with pointer "" (not the client's fault:
-/// the caller decides the status).
+/// A report without a usable material sets `no_material`, with one error of pointer "" (the
+/// caller decides the status).
 PredictParse predict(const nlohmann::json& report, const nlohmann::json& protocol);
 
 }  // namespace colonsim::jobs

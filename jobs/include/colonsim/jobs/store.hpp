@@ -186,8 +186,13 @@ class Store {
   virtual std::vector<double> frame_times(JobId id) = 0;
   virtual std::optional<StoredFrame> frame_nearest(JobId id, double t_s) = 0;
 
-  virtual JobId create_study(const nlohmann::json& request, const std::string& reference,
-                             const std::vector<SubmitRequest>& jobs) = 0;
+  /// A study and its jobs, in one transaction. With a non-empty `idempotency_key` (studies have
+  /// their own key space, apart from the jobs'), a study already under the key is returned
+  /// instead: created = false, conflict = true when its `request_hash` differs.
+  virtual SubmitOutcome create_study(const nlohmann::json& request, const std::string& reference,
+                                     const std::vector<SubmitRequest>& jobs,
+                                     const std::string& idempotency_key,
+                                     const std::string& request_hash) = 0;
   virtual std::optional<StudyRecord> study(JobId id) = 0;
   /// Newest first. `before`: only ids below it. page_size in [1, 1000].
   virtual StudyPage list_studies(int page_size, std::optional<JobId> before) = 0;
