@@ -28,16 +28,24 @@ test('the paper study starts with one click and Table I matches the API beside t
   await page.goto(`${daemon.base}/`);
   // With the real solver, pick the coarse mesh so the nine runs stay short.
   if (!daemon.fakeRunner) await page.locator('#study-mesh').selectOption('coarse');
+  // With the synthetic runner, a friction coefficient too (it changes nothing there).
+  if (daemon.fakeRunner) await page.locator('#study-friction').fill('0.3');
   const posted = page.waitForRequest((r) => r.method() === 'POST' && r.url().endsWith('/api/v1/studies'));
   await page.getByTestId('start-study').click();
   const body = JSON.parse((await posted).postData());
-  assert.deepEqual(body, daemon.fakeRunner ? { preset: 'he2019-table1' } : { preset: 'he2019-table1', mesh: 'coarse' });
+  assert.deepEqual(body, daemon.fakeRunner ? { preset: 'he2019-table1', contact: { friction: 0.3 } }
+    : { preset: 'he2019-table1', mesh: 'coarse' });
   await page.waitForURL(/#\/studies\/[^/]+$/, { timeout: 15000 });
   const id = decodeURIComponent(page.url().split('#/studies/')[1]);
   const study = await api(daemon.base, 'GET', `/studies/${id}`);
   assert.equal(study.status, 200, `GET /studies/${id}: ${JSON.stringify(study.body)}`);
   const jobIds = study.body.job_ids || (study.body.jobs || []).map((j) => j.id);
   assert.equal(jobIds.length, 9, 'the he2019-table1 preset is 3 scopes × 3 angles');
+  if (daemon.fakeRunner) {
+    const job = (await api(daemon.base, 'GET', `/jobs/${jobIds[0]}`)).body;
+    assert.equal(job.spec.contact.friction, 0.3, 'the study\'s jobs do not carry its friction');
+    assert.equal(job.spec.contact.friction_law, 'stick');
+  }
 
   // Progress of the study's jobs is shown while they run.
   const rows = page.locator('[data-testid=job-list] tr[data-job-id]');

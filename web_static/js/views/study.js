@@ -32,6 +32,9 @@ export function studyStarter() {
   // Replicas: each cell run again with the time step × 0.95, 0.90, ...: Table I's numerical spread.
   const replicas = h('select', { id: 'study-replicas', name: 'study-replicas' },
     [1, 2, 3, 4].map((n) => h('option', { value: String(n) }, n === 1 ? '1 (no spread)' : String(n))));
+  // Friction μ (the paper's contact is frictionless: empty = 0); the server's law is "stick".
+  const friction = h('input', { type: 'number', id: 'study-friction', name: 'study-friction', min: 0, max: 2,
+    step: 0.05, placeholder: '0', inputmode: 'decimal' });
   const start = h('button', { type: 'button', class: 'primary', 'data-testid': 'start-study' }, 'Run the paper’s study (Table I)');
   start.addEventListener('click', async () => {
     start.disabled = true;
@@ -40,16 +43,19 @@ export function studyStarter() {
       const body = { preset: 'he2019-table1' };
       if (mesh.value) body.mesh = mesh.value;
       if (Number(replicas.value) > 1) body.replicas = Number(replicas.value);
+      if (friction.value.trim() !== '') body.contact = { friction: Number(friction.value) };
       const s = await api.startStudy(body);
       rememberStudy(s.id);
       location.hash = `#/studies/${encodeURIComponent(s.id)}`;
     } catch (e) {
-      status.textContent = `Could not start the study: ${e.message}`;
+      const why = (e.errors || []).map((x) => `${x.pointer}: ${x.message}`).join('; ');
+      status.textContent = `Could not start the study: ${e.message}${why ? ` (${why})` : ''}`;
       start.disabled = false;
     }
   });
   return h('div', {}, h('div', { class: 'row' }, start, h('label', { for: 'study-mesh' }, 'Mesh'), mesh,
-    h('label', { for: 'study-replicas' }, 'Replicas'), replicas), status);
+    h('label', { for: 'study-replicas' }, 'Replicas'), replicas,
+    h('label', { for: 'study-friction' }, 'Friction μ'), friction), status);
 }
 
 export async function renderStudies(main) {
