@@ -214,13 +214,14 @@ struct ApiServer::Impl {
   };
   std::vector<Route> routes;
 
-  void note_route(const std::string& pattern, bool get, bool post) {
+  Route& note_route(const std::string& pattern, bool get, bool post) {
     auto it = std::find_if(routes.begin(), routes.end(),
                            [&](const Route& r) { return r.pattern == pattern; });
     if (it == routes.end())
-      it = routes.insert(routes.end(), Route{pattern, std::regex(pattern), false, false});
+      it = routes.insert(routes.end(), Route{pattern, std::regex(pattern), false, false, {}});
     it->get = it->get || get;
     it->post = it->post || post;
+    return *it;
   }
 
   /// The Allow header value for `path`; "" when no route matches it.
@@ -247,10 +248,9 @@ struct ApiServer::Impl {
   /// anything else gets 404, which the error handler turns into 405 + Allow on a known path.
   void serve_bodyless(const httplib::Request& req, httplib::Response& res) {
     if (req.method == "POST") {
+      httplib::Request q = req;  // the handlers read the path's captures from q.matches
       for (const auto& r : routes) {
-        if (!r.post_fn) continue;
-        httplib::Request q = req;
-        if (!std::regex_match(q.path, q.matches, r.re)) continue;
+        if (!r.post_fn || !std::regex_match(q.path, q.matches, r.re)) continue;
         r.post_fn(this, q, res);
         return;
       }
@@ -394,9 +394,7 @@ struct ApiServer::Impl {
       });
     };
     auto post = [this](const std::string& pattern, auto fn) {
-      note_route(pattern, false, true);
-      for (auto& r : routes)
-        if (r.pattern == pattern) r.post_fn = fn;
+      note_route(pattern, false, true).post_fn = fn;
       http.Post(pattern, [this, fn](const httplib::Request& req, httplib::Response& res) {
         fn(this, req, res);
       });
