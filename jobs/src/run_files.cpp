@@ -50,7 +50,7 @@ std::vector<std::string> split(const std::string& line) {
 }  // namespace
 
 std::string write_run_outputs(const fs::path& dir, const Result<RunSummary>& outcome,
-                              const std::vector<Sample>& samples) {
+                              const std::vector<Sample>& samples, const std::string& result_label) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return "cannot create " + dir.string() + ": " + ec.message();
@@ -63,10 +63,11 @@ std::string write_run_outputs(const fs::path& dir, const Result<RunSummary>& out
           dir / "deformation.csv", cols["deformation"],
           {"t_s", "transverse_deformation_mm", "lateral_deformation_mm", "insertion_force_n"}))
     return "cannot write deformation.csv";
-  const json result =
+  json result =
       outcome.ok()
           ? summary_to_json(outcome.value())
           : json{{"error", {{"code", outcome.error().code}, {"message", outcome.error().message}}}};
+  if (outcome.ok() && !result_label.empty()) result["runner"] = result_label;
   const fs::path tmp = dir / "result.json.tmp";
   {
     std::ofstream out(tmp);

@@ -39,28 +39,29 @@ void print_errors(const std::vector<jobs::FieldError>& errors) {
   std::fprintf(stderr, "error: invalid input: %s\n", line.c_str());
 }
 
+/// The report in a few lines, for a person at a terminal (stderr; stdout carries the JSON).
 void print_summary(const nlohmann::json& r) {
   const auto& b = r["base"];
-  std::printf("base mooney-rivlin-3: RMSE %.6g Pa, NRMSE %.4g, R2 %.5f, AIC %.1f\n",
-              b["rmse_pa"].get<double>(), b["nrmse"].is_number() ? b["nrmse"].get<double>() : 0.0,
-              b["r2"].is_number() ? b["r2"].get<double>() : 0.0, b["aic"].get<double>());
+  std::fprintf(stderr, "base mooney-rivlin-3: RMSE %.6g Pa, NRMSE %.4g, R2 %.5f, AIC %.1f\n",
+               b["rmse_pa"].get<double>(), b["nrmse"].is_number() ? b["nrmse"].get<double>() : 0.0,
+               b["r2"].is_number() ? b["r2"].get<double>() : 0.0, b["aic"].get<double>());
   for (auto it = b["params"].begin(); it != b["params"].end(); ++it) {
     const auto& sd = b["std_error"][it.key()];
-    std::printf("  %-18s %.6g +- %s\n", it.key().c_str(), it.value().get<double>(),
-                sd.is_number() ? std::to_string(sd.get<double>()).c_str() : "n/a");
+    std::fprintf(stderr, "  %-18s %.6g +- %s\n", it.key().c_str(), it.value().get<double>(),
+                 sd.is_number() ? std::to_string(sd.get<double>()).c_str() : "n/a");
   }
   for (const auto& c : r["candidates"]) {
-    std::printf("candidate %-18s RMSE %.6g Pa, dAIC %.1f, held-out %s: %s\n",
-                c["effect"].get<std::string>().c_str(), c["rmse_pa"].get<double>(),
-                c["delta_aic"].get<double>(),
-                c["held_out_rmse_pa"].is_number()
-                    ? std::to_string(c["held_out_rmse_pa"].get<double>()).c_str()
-                    : "n/a",
-                c["accepted"].get<bool>() ? "accepted" : "rejected");
+    std::fprintf(stderr, "candidate %-18s RMSE %.6g Pa, dAIC %.1f, held-out %s: %s\n",
+                 c["effect"].get<std::string>().c_str(), c["rmse_pa"].get<double>(),
+                 c["delta_aic"].get<double>(),
+                 c["held_out_rmse_pa"].is_number()
+                     ? std::to_string(c["held_out_rmse_pa"].get<double>()).c_str()
+                     : "n/a",
+                 c["accepted"].get<bool>() ? "accepted" : "rejected");
   }
-  std::printf("selected %s: error %.6g -> %.6g Pa (x%.3g)\n",
-              r["selected_effect"].get<std::string>().c_str(), r["error_before_pa"].get<double>(),
-              r["error_after_pa"].get<double>(), r["improvement_factor"].get<double>());
+  std::fprintf(stderr, "selected %s: error %.6g -> %.6g Pa (x%.3g)\n",
+               r["selected_effect"].get<std::string>().c_str(), r["error_before_pa"].get<double>(),
+               r["error_after_pa"].get<double>(), r["improvement_factor"].get<double>());
 }
 
 }  // namespace
@@ -76,7 +77,8 @@ void add_calibrate(CLI::App& app, Action& action) {
   auto* pred_opt = cmd->add_option("--predict", *report, "A calibration report JSON file");
   auto* prot_opt =
       cmd->add_option("--protocol", *protocol, "Protocol {mode, t_s, stretch} JSON file");
-  cmd->add_flag("--json", *json, "Print JSON on stdout");
+  cmd->add_flag("--json", *json,
+                "JSON on stdout only (it is printed either way); no summary on stderr");
   req_opt->excludes(pred_opt);
   pred_opt->needs(prot_opt);
   prot_opt->needs(pred_opt);
@@ -91,14 +93,7 @@ void add_calibrate(CLI::App& app, Action& action) {
           print_errors(p.errors);
           return kExitBadInput;
         }
-        if (*json) {
-          std::cout << p.body.dump() << "\n";
-        } else {
-          const auto& s = p.body["nominal_stress_pa"];
-          for (size_t i = 0; i < s.size(); ++i) {
-            std::printf("%zu %.9g\n", i, s[i].get<double>());
-          }
-        }
+        std::cout << p.body.dump() << "\n";
         return kExitOk;
       }
       if (request->empty()) {
@@ -127,10 +122,9 @@ void add_calibrate(CLI::App& app, Action& action) {
                      r.error().message.c_str());
         return r.error().code == "invalid_model" ? kExitBadInput : kExitFailure;
       }
-      if (*json)
-        std::cout << r.value().dump(2) << "\n";
-      else
-        print_summary(r.value());
+      // interfaces.md: the report is printed as JSON; --json leaves stderr to the logs alone.
+      if (!*json) print_summary(r.value());
+      std::cout << r.value().dump(2) << "\n";
       return kExitOk;
     };
   });

@@ -105,9 +105,10 @@ bool write_vtk(const std::filesystem::path& dir, const JobSpec& spec, const Mesh
 }  // namespace
 
 bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& spec_json,
-                       const Result<RunSummary>& outcome, const std::vector<Sample>& samples) {
+                       const Result<RunSummary>& outcome, const std::vector<Sample>& samples,
+                       const std::string& result_label) {
   // result.json, energies.csv, deformation.csv: the format the daemon imports (run_files.hpp).
-  if (const auto err = jobs::write_run_outputs(dir, outcome, samples); !err.empty()) {
+  if (const auto err = jobs::write_run_outputs(dir, outcome, samples, result_label); !err.empty()) {
     spdlog::error("{}", err);
     return false;
   }
@@ -177,7 +178,8 @@ void add_run(CLI::App& app, Action& action) {
       CollectingObserver obs(stderr_is_tty(), spec.output.vtk,
                              progress_file.is_open() ? &progress_file : nullptr);
       auto res = *fake ? jobs::fake_run(spec, obs) : run(spec, obs);
-      if (!write_run_outputs(*out, jobs::spec_to_json(spec), res, obs.samples)) {
+      if (!write_run_outputs(*out, jobs::spec_to_json(spec), res, obs.samples,
+                             *fake ? jobs::kFakeRunnerLabel : "")) {
         spdlog::error("cannot write outputs to {}", *out);
         return kExitFailure;
       }

@@ -1,6 +1,7 @@
 #pragma once
 // Shared by cli_run.cpp and cli_study.cpp: a run's summary and output files.
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -12,8 +13,10 @@ namespace colonsim::cli {
 
 /// Writes result.json, energies.csv and deformation.csv (jobs/run_files.hpp formats, which the
 /// daemon and the Slurm executor import), plus spec.json and series.csv (contact force, wall
-/// stretch, penetration, balance error, tip path). False on an I/O error.
+/// stretch, penetration, balance error, tip path). A non-empty `result_label` is written into a
+/// successful result as "runner". False on an I/O error.
 bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& spec_json,
-                       const Result<RunSummary>& outcome, const std::vector<Sample>& samples);
+                       const Result<RunSummary>& outcome, const std::vector<Sample>& samples,
+                       const std::string& result_label = "");
 
 }  // namespace colonsim::cli

@@ -1,6 +1,9 @@
-// `colonsim verify` and `colonsim bench` as a script sees them: the JSON keys of
+// `colonsim verify`, `colonsim bench` and `colonsim run --fake-runner` as a script sees them: the
+// JSON keys of
 // ../shared/docs/interfaces.md, the exit status, and bad input (server/src/cli_verify.cpp,
 // server/src/cli_bench.cpp).
+#include <filesystem>
+#include <fstream>
 #include <set>
 #include <string>
 
@@ -53,4 +56,23 @@ TEST(BenchCli, QuickTable1RunsTheNineCoarseCellsAndReportsTheWallTime) {
 
 TEST(BenchCli, UnknownModuleIsBadInput) {
   EXPECT_EQ(run_cli("bench --module nosuch").status, 2);
+}
+
+TEST(RunCli, FakeRunnerLabelsItsResultAsTheDaemonDoes) {
+  // api.md: fake-runner results carry "runner": "fake …", so they cannot pass for physics.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir()) / "run_cli_fake";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "spec.json") << R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+                                          "end_time_s": 0.05})";
+  const std::string args = "run --fake-runner --spec " + (dir / "spec.json").string() + " --out " +
+                           (dir / "out").string();
+  ASSERT_EQ(run_cli(args).status, 0);
+  std::ifstream in(dir / "out" / "result.json");
+  const json r = json::parse(in);
+  ASSERT_TRUE(r.contains("runner")) << r.dump();
+  EXPECT_EQ(r["runner"].get<std::string>().rfind("fake", 0), 0u) << r["runner"];
+  EXPECT_TRUE(r.contains("final_deformation_mm"));
+  fs::remove_all(dir);
 }

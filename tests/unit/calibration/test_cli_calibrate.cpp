@@ -63,6 +63,15 @@ TEST(CalibrateCli, RequestPredictAndBadInputExitCodes) {
       cal::nominal_stress(he, 1.2, cal::lateral_stretch(cal::Mode::uniaxial, 1.2), false);
   EXPECT_NEAR(pj["nominal_stress_pa"][1].get<double>(), expect, 1e-3 * expect);
 
+  // interfaces.md: both print their JSON on stdout without --json too (the summary goes to
+  // stderr), so `colonsim calibrate --request R | jq` works either way.
+  const Out plain = run("calibrate --request " + req_path);
+  ASSERT_EQ(plain.status, 0);
+  EXPECT_EQ(json::parse(plain.stdout_text)["selected_effect"], "none");
+  const Out plain_p = run("calibrate --predict " + rep_path + " --protocol " + prot);
+  ASSERT_EQ(plain_p.status, 0);
+  EXPECT_EQ(json::parse(plain_p.stdout_text), pj);
+
   const std::string bad = write("cli_bad.json", R"({"tests": [{"mode": "twist"}]})");
   EXPECT_EQ(run("calibrate --request " + bad).status, 2);
   EXPECT_EQ(run("calibrate --request /nonexistent/req.json").status, 2);

@@ -22,9 +22,11 @@
 namespace colonsim::jobs {
 
 /// Writes result.json (from `summary` or `error`), energies.csv and deformation.csv into `dir`.
-/// Returns "" on success, else a reason.
+/// A non-empty `result_label` goes into a successful result as "runner" (the fake runner's
+/// label). Returns "" on success, else a reason.
 std::string write_run_outputs(const std::filesystem::path& dir, const Result<RunSummary>& outcome,
-                              const std::vector<Sample>& samples);
+                              const std::vector<Sample>& samples,
+                              const std::string& result_label = "");
 
 /// One progress line, as written to the progress file (no newline).
 std::string progress_line(const Progress& p);
