@@ -37,6 +37,12 @@ void run_table1_bench(const BenchOptions& opt, nlohmann::json& out) {
   std::vector<Cell> cells;
   for (double b : {0.0, 30.0, 45.0})
     for (const auto& [name, d] : scopes) cells.push_back({name, d, b, Error{"not_run", ""}});
+  // The study's dispatch order (cli_study.cpp): bent colons first, then the thicker scope, then the
+  // larger β.
+  std::stable_sort(cells.begin(), cells.end(), [](const Cell& a, const Cell& b) {
+    if ((a.beta_deg > 0.0) != (b.beta_deg > 0.0)) return a.beta_deg > 0.0;
+    return a.diameter_m != b.diameter_m ? a.diameter_m > b.diameter_m : a.beta_deg > b.beta_deg;
+  });
   const double end_time_s = opt.quick ? 0.05 : JobSpec{}.end_time_s;  // s
   std::atomic<std::size_t> next{0};
   auto worker = [&]() {
