@@ -8,7 +8,8 @@ APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config git ca-certificates curl
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libspdlog-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libcli11-dev libceres-dev
-  clang clang-format clang-tidy
+  # libclang-rt-14-dev: libFuzzer and the sanitizer runtimes of fuzz/ (clang only recommends it).
+  clang clang-format clang-tidy libclang-rt-14-dev
   chromium
   slurm-wlm munge jq
 )

@@ -1,14 +1,12 @@
 #!/usr/bin/env bash
 # The README's run command: installs dependencies, builds, starts the daemon on 127.0.0.1:8080
-# with its database under var/. Extra arguments go to `colonsim serve`.
+# with its database under var/. Extra arguments go to `colonsim serve` (e.g. --port 8081).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
 ./deploy/build.sh
 mkdir -p var
 BIN="${COLONSIM_BUILD_DIR:-build}/bin/colonsim"
-if "$BIN" serve --help >/dev/null 2>&1; then
-  echo "colonsim: dashboard at http://127.0.0.1:8080/" >&2
-  exec "$BIN" serve --host 127.0.0.1 --port 8080 --db var/colonsim.db "$@"
-fi
-exec "$BIN" --version
+# The daemon logs "listening on http://HOST:PORT/" (the dashboard) once it has bound the port.
+# Later --host, --port and --db arguments override these (the last value counts).
+exec "$BIN" serve --host 127.0.0.1 --port 8080 --db var/colonsim.db "$@"

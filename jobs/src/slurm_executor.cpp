@@ -107,9 +107,22 @@ class SlurmExecutor final : public Executor {
     if (binary_.empty()) binary_ = fs::read_symlink("/proc/self/exe", ec).string();
     if (binary_.empty()) throw std::runtime_error("--binary: cannot find the colonsim binary");
     binary_ = fs::absolute(binary_, ec).string();
+    for (const auto& [key, value] : opts_.extra) {
+      static const std::set<std::string> known = {"max_jobs", "lost_grace_s", "squeue_interval_s",
+                                                  "run_args", "sbatch_args",  "progress_flag"};
+      if (known.count(key) == 0)
+        throw std::runtime_error("--executor-opt " + key +
+                                 ": unknown key (max_jobs, lost_grace_s, squeue_interval_s, "
+                                 "run_args, sbatch_args, progress_flag)");
+    }
     threads_ = std::max(1, opts_.threads_per_job);
-    capacity_ = static_cast<int>(option_number(opts_, "max_jobs", 256));
+    const double max_jobs = option_number(opts_, "max_jobs", 256);
+    if (!(max_jobs >= 1.0 && max_jobs <= 1e6))
+      throw std::runtime_error("--executor-opt max_jobs: must be between 1 and 1000000");
+    capacity_ = static_cast<int>(max_jobs);
     lost_grace_s_ = option_number(opts_, "lost_grace_s", 15.0);
+    if (!(lost_grace_s_ >= 0.0))
+      throw std::runtime_error("--executor-opt lost_grace_s: must be at least 0");
     poll_s_ = std::max(0.2, option_number(opts_, "squeue_interval_s", 2.0));
     run_args_ = split_words(option_text(opts_, "run_args", ""));
     if (opts_.result_label.empty() &&

@@ -1,5 +1,7 @@
 // `colonsim serve`: the daemon (REST API, SQLite queue, workers, dashboard).
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <fcntl.h>
 #include <filesystem>
@@ -99,6 +101,10 @@ int serve(ServeOptions o) {
     spdlog::error("serve: binding {} (not loopback) needs --token-file", o.api.host);
     return kExitBadInput;
   }
+  if (o.exec.name == "local" && !o.executor_opts.empty()) {
+    spdlog::error("serve: --executor-opt is for --executor slurm; the local executor takes none");
+    return kExitBadInput;
+  }
   for (const auto& kv : o.executor_opts) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos) {
@@ -115,10 +121,17 @@ int serve(ServeOptions o) {
   // One daemon per database: the lock dies with the process, so kill -9 never leaves it held.
   const std::string lock_path = o.db + ".lock";
   const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (lock_fd < 0 || flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+  if (lock_fd < 0) {
+    spdlog::error("serve: --db {}: cannot create {}: {}", o.db, lock_path, std::strerror(errno));
+    return kExitBadInput;
+  }
+  if (flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
     spdlog::error("serve: {} is in use by another colonsim daemon (lock {})", o.db, lock_path);
     return kExitFailure;
   }
+  if (!std::filesystem::exists(std::filesystem::path(o.api.static_dir) / "index.html"))
+    spdlog::warn("serve: --static-dir {} has no index.html: the dashboard at / answers 404",
+                 o.api.static_dir);
 
   // Signals are taken by one thread with sigwait; block them before any thread starts.
   sigset_t sigs;
@@ -170,7 +183,10 @@ int serve(ServeOptions o) {
   server::ApiServer api(o.api, *store, *executor);
   const int port = api.bind();
   if (port < 0) {
-    spdlog::error("serve: cannot bind {}:{}", o.api.host, o.api.port);
+    spdlog::error(
+        "serve: cannot bind {}:{}: the port is in use, or the address is not one of "
+        "this machine's (choose another with --port)",
+        o.api.host, o.api.port);
     return kExitFailure;
   }
   if (!o.port_file.empty()) {
@@ -214,17 +230,24 @@ void add_serve(CLI::App& app, Action& action) {
       app.add_subcommand("serve", "Run the daemon: REST API, job queue, workers, dashboard");
   auto o = std::make_shared<ServeOptions>();
   o->api.static_dir = std::string(COLONSIM_SOURCE_DIR) + "/web_static";
+  // --host, --port and --db may repeat and the last one counts, so that a wrapper's defaults
+  // (deploy/run.sh) can be overridden by the arguments passed after them.
   cmd->add_option("--host", o->api.host, "Address to bind (non-loopback needs --token-file)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
       ->capture_default_str();
   cmd->add_option("--port", o->api.port, "TCP port; 0 picks a free one (see --port-file)")
+      ->check(CLI::Range(0, 65535))
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
       ->capture_default_str();
-  cmd->add_option("--db", o->db, "SQLite database file")->capture_default_str();
+  cmd->add_option("--db", o->db, "SQLite database file")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
+      ->capture_default_str();
   cmd->add_option("--workers", o->exec.workers, "Jobs run at once")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   cmd->add_option("--threads-per-job", o->exec.threads_per_job,
                   "OpenMP threads per job; 0: cores / workers")
-      ->check(CLI::Range(0, 256))
+      ->check(CLI::Range(0, 64))  // colonsim run --threads takes 1-64 (Slurm batch steps)
       ->capture_default_str();
   cmd->add_option("--token-file", o->token_file, "File whose first line is the bearer token");
   cmd->add_option("--port-file", o->port_file, "Write the bound port to this file");

@@ -8,6 +8,8 @@
 #include <fstream>
 
 #include "colonsim/jobs/run_files.hpp"
+#include "colonsim/jobs/slurm_executor.hpp"
+#include "colonsim/jobs/store.hpp"
 #include "colonsim/jobs/slurm_batch.hpp"
 #include "colonsim/jobs/slurm_run_step.hpp"
 
@@ -204,5 +206,30 @@ TEST(SlurmRunStep, WritesTheFilesTheExecutorImportsAndProgressLines) {
   const auto f = read_failure(bad, 2);
   EXPECT_EQ(f.code, "invalid_spec");
   EXPECT_NE(f.message.find("/beta_deg"), std::string::npos) << f.message;
+  fs::remove_all(d);
+}
+
+// docs/deploy.md's --executor-opt table: a misspelt key or an impossible value stops the daemon at
+// start-up (serve exits 2) instead of being ignored.
+TEST(SlurmExecutorOptions, UnknownKeysAndImpossibleValuesAreRefused) {
+  const fs::path d = temp_dir("opts");
+  auto store = colonsim::jobs::Store::open((d / "jobs.db").string());
+  auto refused = [&](const std::string& key, const std::string& value) {
+    colonsim::jobs::ExecutorOptions o;
+    o.work_dir = (d / "work").string();
+    o.binary = "/bin/true";
+    o.extra[key] = value;
+    try {
+      colonsim::jobs::make_slurm_executor(*store, o);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(refused("lost-grace-s", "60").find("unknown key"), std::string::npos);
+  EXPECT_NE(refused("max_jobs", "0").find("max_jobs"), std::string::npos);
+  EXPECT_NE(refused("max_jobs", "1e12").find("max_jobs"), std::string::npos);
+  EXPECT_NE(refused("lost_grace_s", "-1").find("lost_grace_s"), std::string::npos);
+  EXPECT_NE(refused("squeue_interval_s", "fast").find("not a number"), std::string::npos);
   fs::remove_all(d);
 }
