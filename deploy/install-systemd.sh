@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs colonsim as a systemd service on this machine (Debian bookworm, as root):
-#   /usr/local/bin/colonsim                      the binary (built with deploy/build.sh if absent)
+#   /usr/local/bin/colonsim                      the binary (deploy/build.sh, or --binary PATH)
 #   /usr/local/share/colonsim/web_static        the dashboard (the OpenAPI document is built in)
 #   /usr/local/share/doc/colonsim/deploy.md
 #   /usr/lib/sysusers.d/colonsim.conf            the static "colonsim" system user
@@ -13,28 +13,33 @@
 # check the unit offline with systemd-analyze). Idempotent: re-running upgrades in place and
 # restarts the service.
 set -euo pipefail
-cd "$(dirname "$0")/.."
 
 ROOT=""
 START=1
-BIN="${COLONSIM_BUILD_DIR:-build}/bin/colonsim"
+BIN=""
+need_value() { [ $# -ge 2 ] || { echo "install-systemd: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
   case "$1" in
-    --root) ROOT="$2"; shift 2 ;;
+    --root) need_value "$@"; ROOT="$(realpath -m "$2")"; shift 2 ;;
     --no-start) START=0; shift ;;
-    --binary) BIN="$2"; shift 2 ;;
-    -h | --help) sed -n '2,17p' "$0"; exit 0 ;;
+    --binary) need_value "$@"; BIN="$(realpath -m "$2")"; shift 2 ;;
+    -h | --help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "install-systemd: unknown argument $1" >&2; exit 2 ;;
   esac
 done
+cd "$(dirname "$0")/.."  # after the arguments: relative --root / --binary are the caller's
 
 if [ -z "$ROOT" ] && [ "$(id -u)" -ne 0 ]; then
   echo "install-systemd: run as root" >&2
   exit 1
 fi
-if [ ! -x "$BIN" ]; then
+if [ -n "$BIN" ]; then
+  [ -x "$BIN" ] || { echo "install-systemd: --binary $BIN is not an executable file" >&2; exit 2; }
+else
+  # Always (re)build: the build is incremental, and an upgrade must not install a stale binary.
   ./deploy/install-deps.sh
   ./deploy/build.sh
+  BIN="$(realpath "${COLONSIM_BUILD_DIR:-build}/bin/colonsim")"
 fi
 
 install -d "$ROOT/usr/local/bin" "$ROOT/usr/local/share/colonsim" \
@@ -67,6 +72,18 @@ systemctl daemon-reload
 if [ "$START" -eq 1 ]; then
   systemctl enable colonsim.service
   systemctl restart colonsim.service
+  # Type=simple: restart returns once the process exists, so wait for the API to answer.
+  # The effective ExecStart (a drop-in may change the port).
+  port="$(systemctl show colonsim.service -p ExecStart --value | sed -n 's/.*--port \([0-9]*\).*/\1/p' | head -1)"
+  for _ in $(seq 1 100); do
+    curl -fsS -m 1 "http://127.0.0.1:${port:-8080}/api/v1/health" >/dev/null 2>&1 && break
+    sleep 0.1
+  done
+  if ! curl -fsS -m 1 "http://127.0.0.1:${port:-8080}/api/v1/health" >/dev/null 2>&1; then
+    echo "install-systemd: colonsim.service does not answer on port ${port:-8080} after 10 s:" >&2
+    journalctl -u colonsim.service -n 20 --no-pager >&2 || true
+    exit 1
+  fi
   systemctl --no-pager --lines=5 status colonsim.service || true
 else
   echo "install-systemd: installed; start with: systemctl enable --now colonsim" >&2

@@ -17,6 +17,11 @@
 # Stop it with deploy/slurm/stop-test-cluster.sh DIR.
 set -euo pipefail
 
+case "${1:-}" in
+  -h | --help) sed -n '2,17p' "$0"; exit 0 ;;
+  -*) echo "start-test-cluster: unknown option $1 (usage: start-test-cluster.sh [DIR])" >&2; exit 2 ;;
+esac
+[ $# -le 1 ] || { echo "start-test-cluster: one DIR at most (usage: start-test-cluster.sh [DIR])" >&2; exit 2; }
 DIR="${1:-${COLONSIM_SLURM_DIR:-/tmp/colonsim-slurm}}"
 WAIT_S="${COLONSIM_SLURM_WAIT_S:-60}"
 CTLD_PORT="${COLONSIM_SLURM_PORT:-16817}"
@@ -39,11 +44,17 @@ if [ ${#need[@]} -gt 0 ]; then
   apt-get install -y -qq --no-install-recommends "${need[@]}" >&2
 fi
 
-mkdir -p "$DIR"
+# A DIR that exists already keeps its mode unless it is one of ours (an earlier run's
+# slurm.conf), so that e.g. DIR=/tmp never loses its sticky bit.
+if [ ! -d "$DIR" ] || grep -qs '^# Written by deploy/slurm/start-test-cluster.sh' "$DIR/slurm.conf"; then
+  mkdir -p "$DIR"
+  chmod 0755 "$DIR"
+fi
 DIR="$(cd "$DIR" && pwd -P)"
 mkdir -p "$DIR/munge" "$DIR/state" "$DIR/spool" "$DIR/log"
-chmod 0755 "$DIR"
-chmod 0700 "$DIR/munge"
+# 0755 so that clients other than root (e.g. the colonsim service user) reach the munge socket;
+# the key itself stays 0400.
+chmod 0755 "$DIR/munge"
 export SLURM_CONF="$DIR/slurm.conf"
 
 alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
