@@ -321,6 +321,15 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
       cr.number("apex_radius_mm", 10.0, 200.0, kMm, s.colon.apex_radius_m);
     }
   }
+  // The scope must fit in the lumen (each field's own range is checked above).
+  if (s.scope.diameter_m >= s.colon.inner_diameter_m) {
+    const bool custom = body.contains("scope") && body.at("scope").is_object();
+    char msg[128];
+    std::snprintf(msg, sizeof msg,
+                  "the scope (%g mm) must be thinner than the colon's inner diameter (%g mm)",
+                  s.scope.diameter_m / kMm, s.colon.inner_diameter_m / kMm);
+    e.push_back({custom ? "/scope/diameter_mm" : "/scope", msg});
+  }
 
   if (body.contains("motion")) {
     const json& m = body.at("motion");

@@ -202,3 +202,19 @@ TEST(JobSpec, CalibrationMaterialWithoutAStoreSaysToPasteTheMaterial) {
             std::string::npos)
       << api.errors.front().message;
 }
+
+TEST(JobSpec, AScopeThatDoesNotFitTheLumenIsRefused) {
+  // A custom 30 mm scope in a 25 mm colon was queued before (dashboard review, session 11).
+  auto r = parse_job_spec(json::parse(R"({"scope": {"diameter_mm": 30}, "beta_deg": 30,
+      "material": "he2019", "colon": {"inner_diameter_mm": 25}})"));
+  EXPECT_FALSE(r.ok());
+  EXPECT_TRUE(has_pointer(r, "/scope/diameter_mm"));
+  auto preset = parse_job_spec(json::parse(R"({"scope": "SDC", "beta_deg": 30,
+      "material": "he2019", "colon": {"inner_diameter_mm": 20}})"));
+  EXPECT_TRUE(preset.ok());  // 13.3 mm in 20 mm fits
+  auto tight = parse_job_spec(json::parse(R"({"scope": {"diameter_mm": 20}, "beta_deg": 30,
+      "material": "he2019", "colon": {"inner_diameter_mm": 20}})"));
+  EXPECT_TRUE(has_pointer(tight, "/scope/diameter_mm"));
+  EXPECT_TRUE(
+      parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})")).ok());
+}
