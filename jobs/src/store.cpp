@@ -146,14 +146,16 @@ class SqliteStore final : public Store {
     return read_job(s);
   }
 
-  JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before) override {
+  JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before,
+               const std::string& kind) override {
     page_size = std::clamp(page_size, 1, 1000);
     auto r = reader();
-    static const std::string q =
-        jobs_select("WHERE (?1 IS NULL OR state = ?1) AND id < ?2 ORDER BY id DESC LIMIT ?3");
+    static const std::string q = jobs_select(
+        "WHERE (?1 IS NULL OR state = ?1) AND (?4 = '' OR kind = ?4) AND id < ?2 "
+        "ORDER BY id DESC LIMIT ?3");
     auto s = r->prepare(q.c_str());
     if (state) s.bind(1, to_string(*state));
-    s.bind(2, before.value_or(INT64_MAX)).bind(3, page_size + 1);
+    s.bind(2, before.value_or(INT64_MAX)).bind(3, page_size + 1).bind(4, kind);
     JobPage page;
     while (s.step()) page.jobs.push_back(read_job(s));
     if (static_cast<int>(page.jobs.size()) > page_size) {

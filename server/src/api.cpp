@@ -431,6 +431,8 @@ struct ApiServer::Impl {
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, true); });
     post("/api/v1/calibrations",
          [](Impl* s, const auto& q, auto& r) { s->submit_calibration(q, r); });
+    get("/api/v1/calibrations",
+        [](Impl* s, const auto& q, auto& r) { s->list_calibrations(q, r); });
     get(R"(/api/v1/calibrations/([^/]+))",
         [](Impl* s, const auto& q, auto& r) { s->get_calibration(q, r); });
     post(R"(/api/v1/calibrations/([^/]+)/predict)",
@@ -575,6 +577,33 @@ struct ApiServer::Impl {
   }
 
   void list_jobs(const httplib::Request& req, httplib::Response& res) {
+    std::string kind;
+    if (req.has_param("kind")) {
+      kind = req.get_param_value("kind");
+      if (kind != "simulation" && kind != "calibration")
+        return param_problem(res, "kind", "must be simulation or calibration");
+    }
+    list_page(req, res, kind, "jobs", [this](const jobs::JobRecord& r) { return job_resource(r); });
+  }
+
+  /// GET /calibrations: the newest first, each as its report's summary (no fit data).
+  void list_calibrations(const httplib::Request& req, httplib::Response& res) {
+    list_page(req, res, "calibration", "calibrations", [this](const jobs::JobRecord& r) {
+      const json full = calibration_resource(r);
+      json out = json::object();
+      for (const char* k :
+           {"id", "kind", "state", "progress", "created_at", "started_at", "finished_at",
+            "updated_at", "error", "selected_effect", "error_before_pa", "error_after_pa",
+            "improvement_factor", "material_name", "links"})
+        if (full.contains(k)) out[k] = full[k];
+      return out;
+    });
+  }
+
+  /// One page of jobs of `kind` ("" = every kind), filtered by ?state=, under `key`.
+  template <class ToJson>
+  void list_page(const httplib::Request& req, httplib::Response& res, const std::string& kind,
+                 const char* key, ToJson to_json) {
     std::optional<JobState> state;
     if (req.has_param("state")) {
       state = jobs::parse_state(req.get_param_value("state"));
@@ -585,10 +614,10 @@ struct ApiServer::Impl {
     int page_size = 20;
     std::optional<JobId> before;
     if (!page_params(req, res, page_size, before)) return;
-    const auto page = store.list(state, page_size, before);
+    const auto page = store.list(state, page_size, before, kind);
     json items = json::array();
-    for (const auto& r : page.jobs) items.push_back(job_resource(r));
-    send_json(res, {{"jobs", items},
+    for (const auto& r : page.jobs) items.push_back(to_json(r));
+    send_json(res, {{key, items},
                     {"next_page_token",
                      page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}});
   }

@@ -50,6 +50,27 @@ TEST(Calibrations, QueuedCalibrationGivesAReportPredictionsAndAMaterial) {
     EXPECT_TRUE(rep.contains(k)) << k;
   EXPECT_EQ(rep["material_name"], "calibration:" + id);
 
+  // The list: calibrations only, newest first, each a summary of its report.
+  const auto [sim_status, sim] = d.post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0,
+                                                   "material": "he2019"})");
+  ASSERT_EQ(sim_status, 202) << sim.dump();
+  auto [ls, list] = d.get("/api/v1/calibrations");
+  ASSERT_EQ(ls, 200) << list.dump();
+  ASSERT_EQ(list["calibrations"].size(), 1u) << list.dump();
+  EXPECT_EQ(list["calibrations"][0]["id"], id);
+  EXPECT_EQ(list["calibrations"][0]["selected_effect"], rep["selected_effect"]);
+  EXPECT_EQ(list["calibrations"][0]["material_name"], "calibration:" + id);
+  EXPECT_FALSE(list["calibrations"][0].contains("base"));  // a summary, not the report
+  EXPECT_TRUE(list.contains("next_page_token"));
+  auto [ks, kinds] = d.get("/api/v1/jobs?kind=calibration");
+  ASSERT_EQ(ks, 200);
+  ASSERT_EQ(kinds["jobs"].size(), 1u);
+  EXPECT_EQ(kinds["jobs"][0]["id"], id);
+  EXPECT_EQ(d.get("/api/v1/jobs?kind=simulation").second["jobs"][0]["id"], sim["id"]);
+  auto [bk, badkind] = d.get("/api/v1/jobs?kind=rocket");
+  EXPECT_EQ(bk, 400);
+  EXPECT_EQ(badkind["errors"][0]["pointer"], "/kind") << badkind.dump();
+
   auto [ps, pred] = d.post("/api/v1/calibrations/" + id + "/predict",
                            R"({"mode": "uniaxial", "t_s": [0, 1, 2], "stretch": [1.0, 1.5, 2.0]})");
   ASSERT_EQ(ps, 200) << pred.dump();

@@ -218,7 +218,7 @@ TEST(Store, IdempotencyKeyReturnsSameJobOrConflict) {
   EXPECT_FALSE(b.conflict);
   EXPECT_EQ(a.id, b.id);
   EXPECT_TRUE(c.conflict);
-  EXPECT_EQ(s->list(std::nullopt, 100, std::nullopt).jobs.size(), 1u);
+  EXPECT_EQ(s->list(std::nullopt, 100, std::nullopt, "").jobs.size(), 1u);
 }
 
 TEST(Store, PagesNewestFirstWithoutGapsOrRepeats) {
@@ -230,7 +230,7 @@ TEST(Store, PagesNewestFirstWithoutGapsOrRepeats) {
   std::optional<JobId> before;
   int pages = 0;
   do {
-    auto p = s->list(std::nullopt, 3, before);
+    auto p = s->list(std::nullopt, 3, before, "");
     for (const auto& r : p.jobs) seen.push_back(r.id);
     before = p.next_before;
     ++pages;
@@ -238,7 +238,23 @@ TEST(Store, PagesNewestFirstWithoutGapsOrRepeats) {
   EXPECT_EQ(pages, 3);
   std::vector<JobId> expected(ids.rbegin(), ids.rend());
   EXPECT_EQ(seen, expected);
-  EXPECT_EQ(s->list(JobState::running, 10, std::nullopt).jobs.size(), 0u);
+  EXPECT_EQ(s->list(JobState::running, 10, std::nullopt, "").jobs.size(), 0u);
+}
+
+TEST(Store, ListsOneKindOfJob) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId sim = s->submit(job()).id;
+  SubmitRequest cal = job();
+  cal.kind = "calibration";
+  const JobId c = s->submit(cal).id;
+  const auto cals = s->list(std::nullopt, 10, std::nullopt, "calibration").jobs;
+  ASSERT_EQ(cals.size(), 1u);
+  EXPECT_EQ(cals[0].id, c);
+  const auto sims = s->list(std::nullopt, 10, std::nullopt, "simulation").jobs;
+  ASSERT_EQ(sims.size(), 1u);
+  EXPECT_EQ(sims[0].id, sim);
+  EXPECT_EQ(s->list(std::nullopt, 10, std::nullopt, "").jobs.size(), 2u);
 }
 
 TEST(Store, CancelQueuedIsImmediateAndRunningIsFlagged) {
@@ -373,7 +389,7 @@ TEST(Store, GenerationMovesOnEveryWriteAndNeverOnReads) {
   const JobId id = s->submit(job()).id;
   EXPECT_TRUE(moved());
   s->get(id);
-  s->list(std::nullopt, 10, std::nullopt);
+  s->list(std::nullopt, 10, std::nullopt, "");
   s->stats();
   s->series(id);
   EXPECT_FALSE(moved());

@@ -137,9 +137,10 @@ class Store {
 
   virtual SubmitOutcome submit(const SubmitRequest& req) = 0;
   virtual std::optional<JobRecord> get(JobId id) = 0;
-  /// Newest first. `before`: only ids below it. page_size in [1, 1000].
-  virtual JobPage list(std::optional<JobState> state, int page_size,
-                       std::optional<JobId> before) = 0;
+  /// Newest first. `before`: only ids below it. page_size in [1, 1000]. `kind`: "" for every
+  /// kind, else "simulation" or "calibration".
+  virtual JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before,
+                       const std::string& kind) = 0;
   /// Jobs in `state` (all when nullopt), oldest first. For executors' bookkeeping.
   virtual std::vector<JobRecord> jobs_in_state(JobState state, const std::string& executor) = 0;
 
