@@ -10,14 +10,33 @@ export class ApiError extends Error {
   }
 }
 
+/** The daemon did not answer (fetch rejected: stopped, restarting, network down); status 0. */
+export class NetworkError extends Error {
+  constructor(cause) {
+    super('could not reach the daemon');
+    this.status = 0;
+    this.network = true;
+    this.problem = {};
+    this.errors = [];
+    this.cause = cause;
+  }
+}
+
 async function request(method, path, body) {
   const init = { method, headers: { Accept: 'application/json, application/problem+json' } };
   if (body !== undefined) {
     init.headers['Content-Type'] = 'application/json';
     init.body = JSON.stringify(body);
   }
-  const res = await fetch(BASE + path, init);
-  const text = await res.text();
+  let res, text;
+  try {
+    res = await fetch(BASE + path, init);
+    text = await res.text();
+  } catch (e) {
+    // fetch rejects with a TypeError only when no HTTP answer arrived.
+    if (e instanceof TypeError) throw new NetworkError(e);
+    throw e;
+  }
   let data = null;
   if (text) { try { data = JSON.parse(text); } catch { data = { detail: text }; } }
   if (!res.ok) throw new ApiError(res.status, data);
@@ -48,6 +67,14 @@ export const jobPart = (id, part, q = '') => get(`/jobs/${encodeURIComponent(id)
 export const startStudy = (body) => post('/studies', body);
 export const getStudy = (id) => get(`/studies/${encodeURIComponent(id)}`);
 export const getStudyTable = (id) => get(`/studies/${encodeURIComponent(id)}/table`);
+export const cancelStudy = (id) => post(`/studies/${encodeURIComponent(id)}/cancel`);
+/** One page of GET /studies (newest first): {studies, next_page_token}. */
+export const listStudies = (q = {}) => {
+  const p = new URLSearchParams();
+  for (const [k, v] of Object.entries(q)) if (v !== undefined && v !== null && v !== '') p.set(k, v);
+  const s = p.toString();
+  return get(`/studies${s ? `?${s}` : ''}`);
+};
 export const getCalibration = (id) => get(`/calibrations/${encodeURIComponent(id)}`);
 
 /**
@@ -66,12 +93,15 @@ export async function listFinishedCalibrations() {
 /**
  * Follows a job's SSE stream. onUpdate receives partial job objects ({state, progress}).
  * Returns a close function. Falls back to polling GET /jobs/{id} when the stream fails
- * (e.g. 503 above the server's SSE cap).
+ * (e.g. 503 above the server's SSE cap). onConnection({ok, failures, retryMs}) is called after
+ * each failed poll (consecutive count; polls back off from pollMs to maxPollMs) and once when a
+ * poll succeeds again.
  */
-export function followJob(id, onUpdate, { pollMs = 1500 } = {}) {
+export function followJob(id, onUpdate, { pollMs = 1500, maxPollMs = 15000, onConnection = () => {} } = {}) {
   let closed = false;
   let es = null;
   let timer = null;
+  let failures = 0;
   const stop = () => {
     closed = true;
     if (es) es.close();
@@ -87,12 +117,20 @@ export function followJob(id, onUpdate, { pollMs = 1500 } = {}) {
   };
   const poll = async () => {
     if (closed) return;
+    let wait = pollMs;
     try {
       const j = await getJob(id);
+      if (closed) return;
+      if (failures) { failures = 0; onConnection({ ok: true, failures: 0, retryMs: 0 }); }
       onUpdate(j);
       if (finalState(j.state)) { stop(); return; }
-    } catch { /* keep polling */ }
-    timer = setTimeout(poll, pollMs);
+    } catch (e) {
+      if (closed) return;
+      failures += 1;
+      wait = Math.min(maxPollMs, pollMs * 2 ** Math.min(failures - 1, 10));
+      onConnection({ ok: false, failures, retryMs: wait, error: e });
+    }
+    timer = setTimeout(poll, wait);
   };
   try {
     es = new EventSource(`${BASE}/jobs/${encodeURIComponent(id)}/events`);

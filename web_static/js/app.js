@@ -43,16 +43,26 @@ async function route() {
   main.append(h('h1', {}, 'Not found'), h('p', {}, h('a', { href: '#/' }, 'Back to the jobs')));
 }
 
+const HEALTH_MS = 10000;
+let healthTimer = null;
+let version = null;
+
+/** Header badge from GET /health, re-checked every HEALTH_MS (data-health = ok | down). */
 async function health() {
+  clearTimeout(healthTimer);
   const el = document.getElementById('health');
   try {
-    const v = await get('/version').catch(() => null);
+    if (!version) version = await get('/version').catch(() => null);
     await get('/health');
-    el.textContent = `daemon ok${v && v.version ? ` · ${v.version}` : ''}`;
-  } catch {
-    el.textContent = 'daemon unreachable';
+    el.textContent = `daemon ok${version && version.version ? ` · ${version.version}` : ''}`;
+    el.dataset.health = 'ok';
+  } catch (e) {
+    el.textContent = e.network ? 'daemon unreachable, retrying' : `daemon unhealthy: ${e.message}`;
+    el.dataset.health = 'down';
   }
+  healthTimer = setTimeout(health, HEALTH_MS);
 }
+window.addEventListener('online', health);
 
 window.addEventListener('hashchange', () => {
   route();

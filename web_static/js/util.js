@@ -37,9 +37,34 @@ export function fmtSigned(v, digits = 2) {
 /** Seconds as "12 s", "3 min 4 s", "1 h 2 min". */
 export function fmtDuration(s) {
   if (s === undefined || s === null || !Number.isFinite(s) || s < 0) return '–';
-  if (s < 60) return `${Math.round(s)} s`;
-  if (s < 3600) return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
-  return `${Math.floor(s / 3600)} h ${Math.round((s % 3600) / 60)} min`;
+  const r = Math.round(s);  // whole seconds first, so that 119.6 s reads "2 min 0 s"
+  if (r < 60) return `${r} s`;
+  if (r < 3600) return `${Math.floor(r / 60)} min ${r % 60} s`;
+  const m = Math.round(r / 60);
+  return `${Math.floor(m / 60)} h ${m % 60} min`;
+}
+
+/**
+ * Text of a number field -> number, undefined when empty, NaN when it is not a number.
+ * A decimal comma is accepted ("0,8" -> 0.8); "0.3e", "1,2,3" and "Infinity" are not numbers.
+ */
+export function parseNumber(text) {
+  const t = String(text ?? '').trim();
+  if (t === '') return undefined;
+  const dot = /^[+-]?\d+,\d+(e[+-]?\d+)?$/i.test(t) ? t.replace(',', '.') : t;
+  if (!/^[+-]?(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$/i.test(dot)) return NaN;
+  return Number(dot);
+}
+
+/** Value of a numeric <input>: parseNumber of its text, NaN when the browser flags bad input. */
+export function inputNumber(input) {
+  if (input.validity && input.validity.badInput) return NaN;
+  return parseNumber(input.value);
+}
+
+/** Back-off delay after `failures` consecutive failures: base × 2^(failures − 1), capped. */
+export function backoffMs(failures, baseMs = 2000, maxMs = 30000) {
+  return Math.min(maxMs, baseMs * 2 ** Math.max(0, failures - 1));
 }
 
 export function stateBadge(state) {

@@ -105,25 +105,41 @@ export async function startDaemon(bin, { extraArgs = [], timeoutMs = 30000, fast
   const fastArgs = fast ? fastRunnerArgs(help) : [];
   const args = ['serve', '--host', '127.0.0.1', '--port', String(port), '--db', join(dir, 'colonsim.db'),
     ...staticDirArgs(help), ...fastArgs, ...extraArgs];
-  const proc = spawn(bin, args, { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, OMP_NUM_THREADS: '1' } });
-  let log = '';
-  const keep = (b) => { log += b.toString(); if (log.length > 200000) log = log.slice(-100000); };
-  proc.stdout.on('data', keep);
-  proc.stderr.on('data', keep);
-  let exited = null;
-  proc.on('exit', (code, sig) => { exited = { code, sig }; });
-  onExit(() => { if (!exited) proc.kill('SIGKILL'); });
   const base = `http://127.0.0.1:${port}`;
-  try {
-    await waitFor(async () => {
-      if (exited) throw new Error(`daemon exited early (${JSON.stringify(exited)}):\n${log}`);
-      const r = await fetch(`${base}/api/v1/health`, { signal: AbortSignal.timeout(2000) });
-      return r.ok;
-    }, { timeoutMs, what: `colonsim serve on ${base}` });
-  } catch (e) {
-    if (!exited) proc.kill('SIGKILL');
-    throw new Error(`${e.message}\n--- daemon log ---\n${log.slice(-4000)}`);
+  let log = '';
+  let proc = null;
+  let exited = null;
+  const keep = (b) => { log += b.toString(); if (log.length > 200000) log = log.slice(-100000); };
+  onExit(() => { if (proc && !exited) proc.kill('SIGKILL'); });
+  /** Spawns the daemon and waits for /api/v1/health. */
+  async function launch() {
+    exited = null;
+    const p = spawn(bin, args, { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, OMP_NUM_THREADS: '1' } });
+    proc = p;
+    p.stdout.on('data', keep);
+    p.stderr.on('data', keep);
+    p.on('exit', (code, sig) => { if (proc === p) exited = { code, sig }; });
+    try {
+      await waitFor(async () => {
+        if (exited) throw new Error(`daemon exited early (${JSON.stringify(exited)}):\n${log}`);
+        const r = await fetch(`${base}/api/v1/health`, { signal: AbortSignal.timeout(2000) });
+        return r.ok;
+      }, { timeoutMs, what: `colonsim serve on ${base}` });
+    } catch (e) {
+      if (!exited) p.kill('SIGKILL');
+      throw new Error(`${e.message}\n--- daemon log ---\n${log.slice(-4000)}`);
+    }
   }
+  async function stop() {
+    if (!proc || exited) return exited;
+    proc.kill('SIGTERM');
+    const end = Date.now() + 5000;
+    while (!exited && Date.now() < end) await sleep(50);
+    if (!exited) proc.kill('SIGKILL');
+    while (!exited) await sleep(50);
+    return exited;
+  }
+  await launch();
   console.log(`# daemon: ${bin} ${args.join(' ')}`);
   return {
     base, args,
@@ -131,13 +147,11 @@ export async function startDaemon(bin, { extraArgs = [], timeoutMs = 30000, fast
     fakeRunner: fastArgs.length > 0,
     log: () => log,
     /** SIGTERM, then SIGKILL after 5 s. */
-    async stop() {
-      if (exited) return exited;
-      proc.kill('SIGTERM');
-      const end = Date.now() + 5000;
-      while (!exited && Date.now() < end) await sleep(50);
-      if (!exited) proc.kill('SIGKILL');
-      return exited;
+    stop,
+    /** Starts the daemon again on the same port and database (after stop()). */
+    async restart() {
+      if (proc && !exited) await stop();
+      await launch();
     },
   };
 }

@@ -1,7 +1,7 @@
 // Calibration view (#/calibrations/{id}): data against the fit before and after the selected
 // effect, residuals, the selected effect and the error before and after
 // (report fields of ../shared/docs/interfaces.md, "Calibration request and report").
-import { h, fmt, stateBadge, onCleanup, viewToken, ACTIVE } from '../util.js';
+import { h, fmt, stateBadge, onCleanup, viewToken, backoffMs, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 
@@ -14,11 +14,9 @@ export async function renderCalibrations(main) {
   });
   const list = h('div', {}, h('p', { class: 'muted' }, 'Loading…'));
   main.append(h('h1', {}, 'Calibrations'), h('section', { class: 'card' }, open, h('h2', { style: 'margin-top:1rem' }, 'Known calibrations'), list));
-  // GET /calibrations when the API lists them, else the calibration-kind jobs of GET /jobs.
+  // There is no GET /calibrations (405): calibrations are the calibration-kind jobs of GET /jobs.
   let cals = [];
-  try { cals = api.items(await api.get('/calibrations'), 'calibrations'); } catch {
-    try { cals = api.items(await api.listJobs({ page_size: 100 }), 'jobs').filter((j) => j.kind === 'calibration'); } catch { /* none */ }
-  }
+  try { cals = api.items(await api.listJobs({ page_size: 100 }), 'jobs').filter((j) => j.kind === 'calibration'); } catch { /* none */ }
   list.replaceChildren(cals.length
     ? h('ul', {}, cals.map((c) => h('li', {}, h('a', { href: `#/calibrations/${encodeURIComponent(c.id)}` }, c.id), ' ', c.state ? stateBadge(c.state) : '',
       c.selected_effect ? ` ${c.selected_effect}` : '')))
@@ -60,13 +58,31 @@ export async function renderCalibration(main, id) {
   onCleanup(() => clearTimeout(timer));
   const view = viewToken();
 
+  const warning = h('div', { class: 'notice', role: 'status', 'aria-live': 'polite', 'data-testid': 'refresh-warning' });
+  head.after(warning);
+  let failures = 0;  // consecutive failed loads: keep what is shown, retry with back-off; 404 is final
   async function load() {
     if (!view.alive) return;
     let c;
-    try { c = await api.getCalibration(id); } catch (e) {
-      head.replaceChildren(h('div', { class: 'error-box', role: 'alert' }, `Could not load calibration ${id}: ${e.message}`));
+    try {
+      c = await api.getCalibration(id);
+      if (!view.alive) return;
+    } catch (e) {
+      if (!view.alive) return;
+      if (e.status === 404) {
+        warning.textContent = '';
+        head.replaceChildren(h('div', { class: 'error-box', role: 'alert' }, `Could not load calibration ${id}: ${e.message}`));
+        return;
+      }
+      failures += 1;
+      const wait = backoffMs(failures, 2000, 15000);
+      warning.textContent = `${e.network ? 'Connection to the daemon lost' : `Could not load the calibration (${e.message})`}; `
+        + `retrying in ${Math.round(wait / 1000)} s…`;
+      timer = setTimeout(load, wait);
       return;
     }
+    failures = 0;
+    warning.textContent = '';
     const rep = c.report || c;
     const state = c.state || (rep.selected_effect ? 'succeeded' : 'unknown');
     if (ACTIVE.has(state)) {
@@ -89,7 +105,7 @@ export async function renderCalibration(main, id) {
       h('dt', {}, 'Use in a job'), h('dd', {}, h('code', {}, `"material": "${c.material_name || `calibration:${id}`}"`), ' · ',
         h('a', { href: `#/?material=${encodeURIComponent(c.material_name || `calibration:${id}`)}`, 'data-testid': 'use-calibration' }, 'new job with this material')));
     head.replaceChildren(h('div', { class: 'row' }, h('strong', {}, 'State: '), stateBadge(state)), dl);
-    if (rep.base?.params) head.append(h('h3', {}, 'Base parameters'), paramsTable(rep.base));
+    if (rep.base?.params) head.append(h('h3', {}, 'Base parameters'), h('div', { class: 'table-wrap' }, paramsTable(rep.base)));
     if (rep.base?.residual_diagnostics) {
       head.append(h('details', {}, h('summary', {}, 'Residual diagnostics (why this effect)'),
         h('pre', { style: 'overflow:auto' }, JSON.stringify(rep.base.residual_diagnostics, null, 2))));

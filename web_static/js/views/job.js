@@ -54,9 +54,12 @@ export async function renderJob(main, id) {
     head.append(h('div', { class: 'error-box', role: 'alert' }, `Could not load job ${id}: ${e.message}`));
     return;
   }
+  // A calibration has its own view.
+  if (job.kind === 'calibration') { location.replace(`#/calibrations/${encodeURIComponent(id)}`); return; }
   const badge = h('span', {}, stateBadge(job.state));
   const prog = progressEl(job);
   const err = h('div', { role: 'alert' });
+  const notice = h('div', { class: 'notice', role: 'status', 'aria-live': 'polite', 'data-testid': 'connection-notice' });
   const cancel = h('button', { type: 'button', hidden: !ACTIVE.has(job.state) }, 'Cancel job');
   cancel.addEventListener('click', async () => {
     cancel.disabled = true;
@@ -66,7 +69,7 @@ export async function renderJob(main, id) {
   head.append(h('div', { class: 'row' }, h('strong', {}, 'State: '), badge, cancel),
     h('p', { class: 'muted' }, specLine(job.spec),
       job.study_id ? [' · part of ', h('a', { href: `#/studies/${encodeURIComponent(job.study_id)}` }, `study ${job.study_id}`)] : null),
-    prog, err,
+    prog, notice, err,
     h('details', {}, h('summary', {}, 'Full spec'), h('pre', { style: 'overflow:auto' }, JSON.stringify(job.spec, null, 2))));
 
   const release = job.spec?.release_time_s;
@@ -119,7 +122,7 @@ export async function renderJob(main, id) {
     setProgress(prog, job);
     cancel.hidden = !ACTIVE.has(job.state);
     if ((job.state === 'failed' || job.state === 'cancelled') && job.error) {
-      err.replaceChildren(h('div', { class: 'error-box' }, `${job.state === 'failed' ? 'Failed' : 'Cancelled'}: ${job.error.code || ''} ${job.error.message || ''}`));
+      err.replaceChildren(h('div', { class: 'error-box', 'data-testid': 'job-error' }, outcomeText(job.state, job.error)));
     }
     if (!ACTIVE.has(job.state) && job.state && !finished) { finished = true; loadFinal(); }
   }
@@ -140,11 +143,30 @@ export async function renderJob(main, id) {
   }
 
   if (ACTIVE.has(job.state)) {
-    const stop = api.followJob(id, update);  // the final event carries state and error
+    // The final event carries state and error. Failed polls (daemon gone) show a notice.
+    const stop = api.followJob(id, update, { onConnection: ({ ok, failures, retryMs, error }) => {
+      if (!view.alive) return;
+      if (ok) { notice.textContent = ''; delete notice.dataset.failures; return; }
+      notice.dataset.failures = String(failures);
+      notice.textContent = error && !error.network
+        ? `Could not refresh the job (${error.message}); retrying in ${Math.round(retryMs / 1000)} s…`
+        : `Connection to the daemon lost, retrying in ${Math.round(retryMs / 1000)} s… (${failures} failed attempt${failures === 1 ? '' : 's'})`;
+    } });
     onCleanup(stop);
     live();
   }
   update({});
+}
+
+/** "Failed: <message> (<code>)"; "Cancelled on request" rather than "cancelled cancelled on request". */
+function outcomeText(state, error) {
+  const label = state === 'failed' ? 'Failed' : 'Cancelled';
+  const message = (error.message || '').trim();
+  const code = (error.code || '').trim();
+  if (message.toLowerCase().startsWith(state)) return `${label}${message.slice(state.length)}`;
+  const detail = message || code;
+  const showCode = code && message && code !== state && !message.includes(code);
+  return `${label}${detail ? `: ${detail}` : ''}${showCode ? ` (${code})` : ''}`;
 }
 
 function renderSummary(card, r) {
@@ -159,7 +181,7 @@ function renderSummary(card, r) {
   }
   const note = typeof r.runner === 'string'
     ? h('p', { class: 'error-box', 'data-field': 'runner' }, `Runner: ${r.runner}`) : null;
-  card.replaceChildren(h('h2', { id: 'summary-title' }, 'Result summary'), note, dl);
+  card.replaceChildren(...[h('h2', { id: 'summary-title' }, 'Result summary'), note, dl].filter(Boolean));
 }
 
 /** 3D view with a time slider over the stored frames; colours span 0 to the run's max displacement. */

@@ -1,5 +1,5 @@
 // Home: the job form, the paper's study button, and the live job list.
-import { h, stateBadge, progressEl, setProgress, specLine, jobHref, onCleanup, viewToken, ACTIVE } from '../util.js';
+import { h, stateBadge, progressEl, setProgress, specLine, jobHref, onCleanup, viewToken, parseNumber, inputNumber, backoffMs, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { studyStarter } from './study.js';
 
@@ -36,9 +36,11 @@ function errorEl(name) {
   return h('p', { class: 'field-error', id: `${fieldId(name)}-error`, 'data-pointer': POINTERS[name], 'aria-live': 'polite' });
 }
 
-function numberField(name, label, { placeholder, step = 'any', hint } = {}) {
-  const input = h('input', { type: 'number', id: fieldId(name), name, step, placeholder, inputmode: 'decimal',
-    'aria-describedby': `${fieldId(name)}-error` });
+/** Numbers are typed as text (inputmode decimal) and parsed by parseNumber: a decimal comma is
+ * accepted, anything else that is not a number is refused at its field, never dropped. */
+function numberField(name, label, { placeholder, hint } = {}) {
+  const input = h('input', { type: 'text', class: 'num', id: fieldId(name), name, placeholder, inputmode: 'decimal',
+    autocomplete: 'off', 'data-number': 'true', 'aria-describedby': `${fieldId(name)}-error` });
   return h('div', { class: 'field' }, h('label', { for: fieldId(name) }, label),
     input, hint ? h('small', { class: 'muted' }, hint) : null, errorEl(name));
 }
@@ -58,10 +60,13 @@ function jobForm(card, onSubmitted, params) {
 
   const betaRange = h('input', { type: 'range', id: fieldId('beta_range'), min: 0, max: 60, step: 1, value: 30,
     'aria-label': 'β, transverse colon droop angle (slider, degrees)' });
-  const betaNum = h('input', { type: 'number', id: fieldId('beta_deg'), name: 'beta_deg', step: 'any', value: 30,
-    inputmode: 'decimal', 'aria-describedby': `${fieldId('beta_deg')}-error` });
+  const betaNum = h('input', { type: 'text', class: 'num', id: fieldId('beta_deg'), name: 'beta_deg', value: '30',
+    inputmode: 'decimal', autocomplete: 'off', 'data-number': 'true', 'aria-describedby': `${fieldId('beta_deg')}-error` });
   betaRange.addEventListener('input', () => { betaNum.value = betaRange.value; });
-  betaNum.addEventListener('input', () => { if (betaNum.value !== '') betaRange.value = betaNum.value; });
+  betaNum.addEventListener('input', () => {
+    const b = parseNumber(betaNum.value);
+    if (Number.isFinite(b)) betaRange.value = String(b);
+  });
 
   const material = h('select', { id: fieldId('material'), name: 'material', 'aria-describedby': `${fieldId('material')}-error` },
     h('option', { value: 'he2019' }, 'he2019 (paper’s fit)'),
@@ -132,7 +137,7 @@ function jobForm(card, onSubmitted, params) {
   form.addEventListener('submit', async (ev) => {
     ev.preventDefault();
     clearErrors(form, formError);
-    const { body, errors } = readForm(form);
+    const { body, errors, motionLines } = readForm(form);
     if (errors.length) { showErrors(form, formError, errors, advanced); return; }
     submit.disabled = true;
     status.textContent = 'Submitting…';
@@ -143,7 +148,8 @@ function jobForm(card, onSubmitted, params) {
       onSubmitted(job);
     } catch (e) {
       status.textContent = '';
-      if (e.errors && e.errors.length) showErrors(form, formError, e.errors, advanced, e.problem.title);
+      if (e.network) formError.textContent = 'Could not reach the daemon: the job was not sent. Check that colonsim serve is running, then submit again.';
+      else if (e.errors && e.errors.length) showErrors(form, formError, e.errors.map((x) => onMotionLine(x, motionLines)), advanced, e.message);
       else formError.textContent = `The server refused the job: ${e.message}`;
     } finally {
       submit.disabled = false;
@@ -153,37 +159,77 @@ function jobForm(card, onSubmitted, params) {
   card.append(h('h2', { id: 'form-title' }, 'New job'), form);
 }
 
-/** Form -> API body. Empty advanced fields are left out so the server's defaults apply. */
+/**
+ * Form -> API body. Empty advanced fields are left out so the server's defaults apply. A number
+ * field that does not parse is an error at its pointer ("not a number"), never sent.
+ * motionLines[k]: the 1-based textarea line of motion point k (blank lines are skipped).
+ */
 function readForm(form) {
   const v = (n) => form.elements[n].value.trim();
-  const num = (n) => (v(n) === '' ? undefined : Number(v(n)));
   const errors = [];
+  const num = (n) => {
+    const x = inputNumber(form.elements[n]);
+    if (Number.isNaN(x)) {
+      if (!errors.some((e) => e.pointer === POINTERS[n])) errors.push({ pointer: POINTERS[n], message: 'not a number' });
+      return undefined;
+    }
+    return x;
+  };
   const body = {};
-  body.scope = v('scope') === 'custom' ? { diameter_mm: num('diameter_mm') ?? null } : v('scope');
+  if (v('scope') === 'custom') {
+    const d = num('diameter_mm');
+    body.scope = { diameter_mm: d ?? null };
+  } else body.scope = v('scope');
   body.beta_deg = num('beta_deg') ?? null;
   body.material = v('material');
   body.mesh = v('mesh');
   const colon = {};
-  for (const k of ['inner_diameter_mm', 'wall_thickness_mm', 'apex_radius_mm']) if (num(k) !== undefined) colon[k] = num(k);
+  for (const k of ['inner_diameter_mm', 'wall_thickness_mm', 'apex_radius_mm']) {
+    const x = num(k);
+    if (x !== undefined) colon[k] = x;
+  }
   if (Object.keys(colon).length) body.colon = colon;
+  const motionLines = [];
   if (v('motion')) {
     const pts = [];
-    v('motion').split(/\n+/).forEach((line, i) => {
+    // split('\n'), not /\n+/: line numbers must count blank lines.
+    form.elements.motion.value.split('\n').forEach((line, i) => {
       if (!line.trim()) return;
-      const parts = line.split(/[,;\s]+/).filter(Boolean).map(Number);
-      if (parts.length !== 2 || parts.some((x) => !Number.isFinite(x))) {
-        errors.push({ pointer: `/motion/${i}`, message: `line ${i + 1}: expected "time_s, velocity_mm_s"` });
-      } else pts.push({ t_s: parts[0], velocity_mm_s: parts[1] });
+      const nums = splitPoint(line);
+      if (!nums) {
+        errors.push({ pointer: '/motion', message: `line ${i + 1}: expected "time_s, velocity_mm_s"` });
+      } else {
+        motionLines.push(i + 1);
+        pts.push({ t_s: nums[0], velocity_mm_s: nums[1] });
+      }
     });
     body.motion = pts;
   }
-  for (const k of ['release_time_s', 'end_time_s']) if (num(k) !== undefined) body[k] = num(k);
+  for (const k of ['release_time_s', 'end_time_s']) {
+    const x = num(k);
+    if (x !== undefined) body[k] = x;
+  }
   const contact = {};
-  if (num('friction') !== undefined) contact.friction = num('friction');
+  const mu = num('friction');
+  if (mu !== undefined) contact.friction = mu;
   if (v('friction_law')) contact.friction_law = v('friction_law');
   if (Object.keys(contact).length) body.contact = contact;
-  if (num('sample_interval_s') !== undefined) body.output = { sample_interval_s: num('sample_interval_s') };
-  return { body, errors };
+  const dt = num('sample_interval_s');
+  if (dt !== undefined) body.output = { sample_interval_s: dt };
+  return { body, errors, motionLines };
+}
+
+/** "0.3, 600", "0.3 600", "0.3;600" -> [0.3, 600]; null unless exactly two numbers. */
+function splitPoint(line) {
+  const parts = line.trim().split(/\s*[,;]\s*|\s+/).filter(Boolean).map(parseNumber);
+  return parts.length === 2 && parts.every(Number.isFinite) ? parts : null;
+}
+
+/** A server error at /motion/N/... names the textarea line of point N. */
+function onMotionLine(err, motionLines) {
+  const m = /^\/motion\/(\d+)(\/|$)/.exec(err.pointer || '');
+  if (!m || !motionLines || motionLines[Number(m[1])] === undefined) return err;
+  return { ...err, message: `line ${motionLines[Number(m[1])]}: ${err.message}` };
 }
 
 function clearErrors(form, formError) {
@@ -192,11 +238,16 @@ function clearErrors(form, formError) {
   for (const i of form.querySelectorAll('[aria-invalid]')) i.removeAttribute('aria-invalid');
 }
 
-/** Puts each problem+json error beside the field whose pointer is the longest prefix of its pointer. */
-function showErrors(form, formError, errors, advanced, title) {
+/**
+ * Puts each error beside the field whose pointer is the longest prefix of its pointer. Above the
+ * submit button: "Fix the N highlighted fields", and only the errors that had no field.
+ * detail: the server's summary, shown only when no error could be placed.
+ */
+function showErrors(form, formError, errors, advanced, detail) {
   const slots = [...form.querySelectorAll('.field-error[data-pointer]')]
     .filter((p) => !p.closest('[hidden]'));
   const unplaced = [];
+  const placed = new Set();
   let first = null;
   for (const err of errors) {
     const ptr = err.pointer ?? '';
@@ -206,14 +257,17 @@ function showErrors(form, formError, errors, advanced, title) {
       if ((ptr === sp || ptr.startsWith(`${sp}/`)) && (!best || sp.length > best.dataset.pointer.length)) best = s;
     }
     if (!best) { unplaced.push(err); continue; }
+    placed.add(best);
     best.textContent = best.textContent ? `${best.textContent}; ${err.message}` : err.message;
     const input = form.querySelector(`#${best.id.replace(/-error$/, '')}`);
     if (input) { input.setAttribute('aria-invalid', 'true'); first = first || input; }
     if (advanced.contains(best)) advanced.open = true;
   }
-  if (unplaced.length || title) {
-    formError.append(h('p', {}, title || 'The job was not accepted.'));
-    if (unplaced.length) formError.append(h('ul', {}, unplaced.map((e) => h('li', {}, `${e.pointer || '(body)'}: ${e.message}`))));
+  const n = placed.size;
+  if (n) formError.append(h('p', {}, `Fix the ${n} highlighted field${n === 1 ? '' : 's'}.`));
+  if (unplaced.length) {
+    formError.append(h('p', {}, n ? 'Also:' : `The job was not accepted${detail ? ` (${detail})` : ''}:`),
+      h('ul', {}, unplaced.map((e) => h('li', {}, `${e.pointer || '(body)'}: ${e.message}`))));
   }
   if (first) first.focus();
 }
@@ -241,6 +295,7 @@ function jobList(card) {
   const streams = new Map(); // id -> close()
   let pollTimer = null;
   let gen = 0;
+  let failures = 0;  // consecutive failed refreshes
   const view = viewToken();
 
   function updateRow(id, upd) {
@@ -318,9 +373,16 @@ function jobList(card) {
       }
       empty.textContent = jobs.length ? '' : 'No jobs yet.';
       syncStreams();
+      failures = 0;
     } catch (e) {
       if (my !== gen || !view.alive) return;
-      empty.textContent = `Could not list jobs: ${e.message}`;
+      failures += 1;
+      const wait = backoffMs(failures, 3000, 30000);
+      empty.textContent = e.network
+        ? `Connection to the daemon lost; the list may be out of date. Retrying in ${Math.round(wait / 1000)} s…`
+        : `Could not list jobs: ${e.message}`;
+      pollTimer = setTimeout(refresh, wait);
+      return;
     }
     const anyActive = [...rows.values()].some((r) => ACTIVE.has(r.job.state));
     pollTimer = setTimeout(refresh, anyActive ? 3000 : 10000);

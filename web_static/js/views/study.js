@@ -1,6 +1,6 @@
 // Study view (#/studies/{id}): job progress, Table I beside the paper's values, and the
 // difference against β for each scope.
-import { h, fmt, fmtSigned, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, ACTIVE } from '../util.js';
+import { h, fmt, fmtSigned, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, inputNumber, backoffMs, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 
@@ -25,37 +25,70 @@ function rememberedStudies() {
 
 /** The one-click button for the paper's study, with an optional mesh override. */
 export function studyStarter() {
-  const status = h('p', { role: 'status', 'aria-live': 'polite', class: 'muted' });
-  const mesh = h('select', { id: 'study-mesh', name: 'study-mesh' },
+  const status = h('p', { role: 'status', 'aria-live': 'polite', class: 'muted', id: 'study-status' });
+  const formError = h('div', { class: 'form-error', role: 'alert', id: 'study-error' });
+  const errEl = (name) => h('p', { class: 'field-error', id: `${name}-error`, 'aria-live': 'polite' });
+  const mesh = h('select', { id: 'study-mesh', name: 'study-mesh', 'aria-describedby': 'study-mesh-error' },
     h('option', { value: '' }, 'preset’s mesh'), h('option', { value: 'coarse' }, 'coarse (fast)'),
     h('option', { value: 'default' }, 'default'), h('option', { value: 'fine' }, 'fine (slow)'));
   // Replicas: each cell run again with the time step × 0.95, 0.90, ...: Table I's numerical spread.
-  const replicas = h('select', { id: 'study-replicas', name: 'study-replicas' },
+  const replicas = h('select', { id: 'study-replicas', name: 'study-replicas', 'aria-describedby': 'study-replicas-error' },
     [1, 2, 3, 4].map((n) => h('option', { value: String(n) }, n === 1 ? '1 (no spread)' : String(n))));
   // Friction μ (the paper's contact is frictionless: empty = 0); the server's law is "stick".
-  const friction = h('input', { type: 'number', id: 'study-friction', name: 'study-friction', min: 0, max: 2,
-    step: 0.05, placeholder: '0', inputmode: 'decimal' });
+  const friction = h('input', { type: 'text', class: 'num', id: 'study-friction', name: 'study-friction',
+    placeholder: '0', inputmode: 'decimal', autocomplete: 'off', 'aria-describedby': 'study-friction-error' });
+  const fields = [['/mesh', mesh], ['/replicas', replicas], ['/contact', friction]];
+  const errs = { 'study-mesh': errEl('study-mesh'), 'study-replicas': errEl('study-replicas'), 'study-friction': errEl('study-friction') };
+  const clear = () => {
+    formError.replaceChildren();
+    for (const e of Object.values(errs)) e.textContent = '';
+    for (const [, el] of fields) el.removeAttribute('aria-invalid');
+  };
+  /** Each {pointer, message} beside the control whose pointer prefixes it; the rest in formError. */
+  const showErrors = (errors, detail) => {
+    const rest = [];
+    let first = null;
+    for (const x of errors) {
+      const ptr = x.pointer || '';
+      const hit = fields.find(([p]) => ptr === p || ptr.startsWith(`${p}/`));
+      if (!hit) { rest.push(x); continue; }
+      const [, el] = hit;
+      const slot = errs[el.id];
+      slot.textContent = slot.textContent ? `${slot.textContent}; ${x.message}` : x.message;
+      el.setAttribute('aria-invalid', 'true');
+      first = first || el;
+    }
+    if (rest.length || !first) {
+      formError.append(h('p', {}, `Could not start the study${detail ? `: ${detail}` : ''}.`));
+      if (rest.length) formError.append(h('ul', {}, rest.map((x) => h('li', {}, x.message))));
+    }
+    if (first) first.focus();
+  };
   const start = h('button', { type: 'button', class: 'primary', 'data-testid': 'start-study' }, 'Run the paper’s study (Table I)');
   start.addEventListener('click', async () => {
+    clear();
+    const body = { preset: 'he2019-table1' };
+    if (mesh.value) body.mesh = mesh.value;
+    if (Number(replicas.value) > 1) body.replicas = Number(replicas.value);
+    const mu = inputNumber(friction);
+    if (Number.isNaN(mu)) { showErrors([{ pointer: '/contact/friction', message: 'not a number' }]); return; }
+    if (mu !== undefined) body.contact = { friction: mu };
     start.disabled = true;
     status.textContent = 'Starting…';
     try {
-      const body = { preset: 'he2019-table1' };
-      if (mesh.value) body.mesh = mesh.value;
-      if (Number(replicas.value) > 1) body.replicas = Number(replicas.value);
-      if (friction.value.trim() !== '') body.contact = { friction: Number(friction.value) };
       const s = await api.startStudy(body);
       rememberStudy(s.id);
       location.hash = `#/studies/${encodeURIComponent(s.id)}`;
     } catch (e) {
-      const why = (e.errors || []).map((x) => `${x.pointer}: ${x.message}`).join('; ');
-      status.textContent = `Could not start the study: ${e.message}${why ? ` (${why})` : ''}`;
+      status.textContent = '';
+      if (e.network) showErrors([], 'could not reach the daemon; check that colonsim serve is running, then try again');
+      else showErrors(e.errors || [], e.message);
       start.disabled = false;
     }
   });
-  return h('div', {}, h('div', { class: 'row' }, start, h('label', { for: 'study-mesh' }, 'Mesh'), mesh,
-    h('label', { for: 'study-replicas' }, 'Replicas'), replicas,
-    h('label', { for: 'study-friction' }, 'Friction μ'), friction), status);
+  const pair = (label, el) => h('span', { class: 'field-pair' }, h('label', { for: el.id }, label), el, errs[el.id]);
+  return h('div', {}, h('div', { class: 'row' }, start, pair('Mesh', mesh), pair('Replicas', replicas), pair('Friction μ', friction)),
+    formError, status);
 }
 
 export async function renderStudies(main) {
@@ -66,17 +99,45 @@ export async function renderStudies(main) {
     ev.preventDefault();
     if (idInput.value.trim()) location.hash = `#/studies/${encodeURIComponent(idInput.value.trim())}`;
   });
-  const ids = rememberedStudies();
+  const list = h('ul', { 'data-testid': 'study-list' });
+  const status = h('p', { class: 'muted', role: 'status' }, 'Loading…');
+  const more = h('button', { type: 'button', id: 'older-studies', hidden: true }, 'Show older studies');
   main.append(h('h1', {}, 'Studies'),
     h('section', { class: 'card' }, h('p', {}, 'The paper’s 3 × 3 sweep: UTC, PDC and SDC at β = 0°, 30°, 45°.'), studyStarter()),
     h('section', { class: 'card', style: 'margin-top:1rem' }, open,
-      h('h2', { style: 'margin-top:1rem' }, 'Studies started from this browser'),
-      ids.length ? h('ul', {}, ids.map((id) => h('li', {}, h('a', { href: `#/studies/${encodeURIComponent(id)}` }, id))))
-        : h('p', { class: 'muted' }, 'None yet.')));
+      h('h2', { style: 'margin-top:1rem' }, 'Studies'), list, status, more));
+  const view = viewToken();
+  const shown = new Set();
+  const item = (st) => h('li', { 'data-study-id': st.id }, h('a', { href: `#/studies/${encodeURIComponent(st.id)}` }, `study ${st.id}`), ' ',
+    st.state ? stateBadge(st.state) : null,
+    st.request?.preset ? ` ${st.request.preset}` : '',
+    Array.isArray(st.job_ids) ? ` · ${st.job_ids.length} jobs` : '',
+    st.created_at ? h('small', { class: 'muted' }, ` · ${st.created_at}`) : null);
+  let token = null;
+  async function page() {
+    more.disabled = true;
+    try {
+      // GET /studies: newest first, {studies, next_page_token}.
+      const data = await api.listStudies({ page_size: 20, page_token: token });
+      if (!view.alive) return;
+      for (const st of api.items(data, 'studies')) if (!shown.has(st.id)) { shown.add(st.id); list.append(item(st)); }
+      token = data?.next_page_token ?? null;
+      more.hidden = !token;
+      status.textContent = shown.size ? '' : 'None yet.';
+    } catch (e) {
+      if (!view.alive) return;
+      // Without the listing, the studies this browser opened.
+      const ids = rememberedStudies().filter((id) => !shown.has(id));
+      status.textContent = `Could not list studies: ${e.message}.${ids.length ? ' Studies opened from this browser:' : ''}`;
+      for (const id of ids) { shown.add(id); list.append(item({ id })); }
+    }
+    more.disabled = false;
+  }
+  more.addEventListener('click', page);
+  await page();
 }
 
 export async function renderStudy(main, id) {
-  rememberStudy(id);
   const head = h('section', { class: 'card' });
   const jobsCard = h('section', { class: 'card', 'aria-labelledby': 'study-jobs-title' }, h('h2', { id: 'study-jobs-title' }, 'Jobs'));
   const tableCard = h('section', { class: 'card', 'aria-labelledby': 'table1-title' },
@@ -90,7 +151,22 @@ export async function renderStudy(main, id) {
 
   const badge = h('span');
   const prog = h('div');
-  head.append(h('div', { class: 'row' }, h('strong', {}, 'State: '), badge), prog);
+  const warning = h('div', { class: 'notice', role: 'status', 'aria-live': 'polite', 'data-testid': 'refresh-warning' });
+  const fatal = h('div', { role: 'alert' });
+  const cancelErr = h('span', { class: 'form-error', role: 'alert' });
+  const cancel = h('button', { type: 'button', 'data-testid': 'cancel-study', disabled: true }, 'Cancel study');
+  cancel.addEventListener('click', async () => {
+    cancel.disabled = true;
+    cancelErr.textContent = '';
+    try {
+      await api.cancelStudy(id);  // 202 with the study; its jobs stop one by one
+      schedule(0);
+    } catch (e) {
+      cancelErr.textContent = `Could not cancel: ${e.network ? 'could not reach the daemon' : e.message}`;
+      cancel.disabled = false;
+    }
+  });
+  head.append(fatal, h('div', { class: 'row' }, h('strong', {}, 'State: '), badge, cancel, cancelErr), prog, warning);
   const jobRows = new Map();
   const tbody = h('tbody');
   jobsCard.append(h('div', { class: 'table-wrap' }, h('table', { 'data-testid': 'job-list' },
@@ -103,24 +179,45 @@ export async function renderStudy(main, id) {
   onCleanup(() => clearTimeout(timer));
   const view = viewToken();
 
+  let failures = 0;  // consecutive failed loads: the view keeps its content and retries
+  let remembered = false;
   async function tick() {
     if (!view.alive) return;
-    let s;
+    let s, jobs;
     try {
       s = await api.getStudy(id);
+      const ids = s.job_ids || (s.jobs || []).map((j) => j.id);
+      // A job that cannot be read keeps its last row; losing the daemon fails the whole tick.
+      jobs = await Promise.all(ids.map((jid) => {
+        const inline = (s.jobs || []).find((j) => j.id === jid && j.state);
+        return inline ? Promise.resolve(inline) : api.getJob(jid).catch((e) => {
+          if (e.network) throw e;
+          return jobRows.get(jid)?.job || { id: jid, state: 'unknown' };
+        });
+      }));
+      if (!view.alive) return;
     } catch (e) {
-      head.replaceChildren(h('div', { class: 'error-box', role: 'alert' }, `Could not load study ${id}: ${e.message}`));
+      if (!view.alive) return;
+      if (e.status === 404) {
+        fatal.replaceChildren(h('div', { class: 'error-box' }, `Could not load study ${id}: ${e.message}`));
+        cancel.disabled = true;
+        return;
+      }
+      failures += 1;
+      const wait = backoffMs(failures, 2000, 15000);
+      warning.textContent = `${e.network ? 'Connection to the daemon lost' : `Could not refresh the study (${e.message})`}; `
+        + `showing the last state. Retrying in ${Math.round(wait / 1000)} s…`;
+      schedule(wait);
       return;
     }
-    const ids = s.job_ids || (s.jobs || []).map((j) => j.id);
-    const jobs = await Promise.all(ids.map((jid) => {
-      const inline = (s.jobs || []).find((j) => j.id === jid && j.state);
-      return inline ? Promise.resolve(inline) : api.getJob(jid).catch(() => ({ id: jid, state: 'unknown' }));
-    }));
+    failures = 0;
+    warning.textContent = '';
+    if (!remembered) { remembered = true; rememberStudy(id); }
     const done = jobs.filter((j) => j.state === 'succeeded').length;
     const fraction = typeof s.progress?.fraction === 'number' ? s.progress.fraction
       : jobs.reduce((a, j) => a + (j.state === 'succeeded' ? 1 : j.progress?.fraction || 0), 0) / Math.max(1, jobs.length);
     const state = s.state || (jobs.every((j) => !ACTIVE.has(j.state)) ? 'succeeded' : 'running');
+    cancel.disabled = !(ACTIVE.has(state) || jobs.some((j) => ACTIVE.has(j.state)));
     badge.replaceChildren(stateBadge(state), ` ${done} of ${jobs.length} jobs finished`);
     const studyJob = { id, state, progress: { fraction, eta_s: s.progress?.eta_s } };
     if (!prog.firstChild) prog.append(progressEl(studyJob)); else setProgress(prog.firstChild, studyJob);
@@ -136,6 +233,7 @@ export async function renderStudy(main, id) {
         r = { tr, p, st };
         jobRows.set(j.id, r);
       }
+      r.job = j;
       r.tr.dataset.state = j.state;
       r.st.replaceChildren(stateBadge(j.state));
       setProgress(r.p, j);
@@ -153,8 +251,11 @@ export async function renderStudy(main, id) {
         tableCard.querySelector('#table1-status').textContent = `Table not available yet: ${e.message}`;
       }
     }
-    if (view.alive && (!finished || !tableShownComplete)) timer = setTimeout(tick, finished ? 1000 : 2000);
+    // Finished with no succeeded job (e.g. cancelled): no table will come, stop polling.
+    if (!finished || (done > 0 && !tableShownComplete)) schedule(finished ? 1000 : 2000);
   }
+  /** One pending tick at most: a tick ending while another is pending replaces it. */
+  function schedule(ms) { clearTimeout(timer); if (view.alive) timer = setTimeout(tick, ms); }
   tick();
 }
 
@@ -234,12 +335,12 @@ function renderTable(card, t, complete) {
   }
   const table = h('table', { 'data-testid': 'table1', 'data-complete': complete ? 'true' : 'false' },
     h('caption', { class: 'sr-only' }, 'Table I, ours beside He, Bai & Zhou 2019'), h('thead', {}, head), body);
-  card.replaceChildren(h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
+  card.replaceChildren(...[h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
     h('div', { class: 'table-wrap' }, table),
     trendTable(t.trend),
     h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC. ±: half the range of the final deformation over the last 0.1 s of the run (how settled it is).'
       : (t.rows || []).some((r) => Object.values(r.final_deformation_mm || {}).some((v) => typeof v !== 'number'))
-        ? 'Partial: cells without a finished job are empty.' : 'Partial.'));
+        ? 'Partial: cells without a finished job are empty.' : 'Partial.')].filter(Boolean));
 }
 
 const OBSERVABLES = [['final', 'final'], ['drive_stop', 'at the drive stop'], ['max', 'run maximum'], ['paper', 'paper']];
