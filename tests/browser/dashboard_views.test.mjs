@@ -1,6 +1,6 @@
 // View details: a result without "runner" shows no stray "null"; a cancelled job reads
 // "Cancelled on request"; the Studies page lists GET /studies and remembers only studies that
-// loaded; the Calibrations page does not call GET /calibrations (405); a calibration opened at
+// loaded; the Calibrations page lists GET /calibrations ("None listed" when empty); a calibration opened at
 // #/jobs/{id} moves to #/calibrations/{id}; the calibration view retries after failed loads and
 // keeps its parameters table inside .table-wrap at 375 px; fmtDuration rounds before splitting;
 // no favicon 404. Synthetic answers come from page.route where the daemon has no such data.
@@ -76,12 +76,12 @@ test('summary, cancelled text, studies list, calibrations, durations, favicon', 
   const remembered = await page.evaluate(() => localStorage.getItem('colonsim.studies') || '[]');
   assert.ok(!JSON.parse(remembered).includes('424242'), `a study that failed to load was remembered: ${remembered}`);
 
-  // Calibrations page: no GET /calibrations (there is no such route).
+  // Calibrations page: listed from GET /calibrations; none yet.
   calls.length = 0;
   await page.goto(`${daemon.base}/#/calibrations`);
   await page.locator('main').filter({ hasText: /None listed|calibration/ }).waitFor();
   await page.locator('main p.muted').filter({ hasText: /None listed/ }).waitFor({ timeout: 10000 });
-  assert.ok(!calls.includes('GET /api/v1/calibrations'), `GET /calibrations called: ${calls.join(', ')}`);
+  assert.ok(calls.includes('GET /api/v1/calibrations'), `GET /calibrations not called: ${calls.join(', ')}`);
 
   // A calibration at #/jobs/{id} moves to #/calibrations/{id}; its view retries after a network
   // failure and a 503, keeping a warning until it loads.

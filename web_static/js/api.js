@@ -77,17 +77,54 @@ export const listStudies = (q = {}) => {
 };
 export const getCalibration = (id) => get(`/calibrations/${encodeURIComponent(id)}`);
 
+function query(q = {}) {
+  const p = new URLSearchParams();
+  for (const [k, v] of Object.entries(q)) if (v !== undefined && v !== null && v !== '') p.set(k, v);
+  const s = p.toString();
+  return s ? `?${s}` : '';
+}
+
+/** Whether an error means "this daemon has no such route" (an older daemon): 404 or 405. */
+const noRoute = (e) => e instanceof ApiError && (e.status === 404 || e.status === 405);
+
 /**
- * Finished calibrations: the calibration-kind jobs of GET /jobs?state=succeeded (calibrations
- * are queued as jobs; there is no separate listing).
+ * One page of calibrations, newest first: {calibrations, next_page_token, fallback}.
+ * q: {state, page_size, page_token}. GET /calibrations gives summaries (selected_effect,
+ * error_before_pa, error_after_pa, …). A daemon without that route (404/405) is asked GET /jobs
+ * instead and its calibration-kind jobs are kept (fallback: true; no report numbers then).
  */
-export async function listFinishedCalibrations() {
+export async function listCalibrations(q = {}) {
   try {
-    const data = await get('/jobs?state=succeeded&page_size=100');
-    return items(data, 'jobs').filter((j) => j.kind === 'calibration');
-  } catch {
-    return [];
+    const data = await get(`/calibrations${query(q)}`);
+    return { calibrations: items(data, 'calibrations'), next_page_token: data?.next_page_token ?? null, fallback: false };
+  } catch (e) {
+    if (!noRoute(e)) throw e;
   }
+  const data = await get(`/jobs${query(q)}`);
+  return {
+    calibrations: items(data, 'jobs').filter((j) => j.kind === 'calibration'),
+    next_page_token: data?.next_page_token ?? data?.next_token ?? null,
+    fallback: true,
+  };
+}
+
+/**
+ * Succeeded calibrations, newest first: every page of GET /calibrations?state=succeeded up to
+ * `cap` entries (a daemon without the route: its GET /jobs pages, filtered). [] when the daemon
+ * cannot be asked; what was read before a failure is kept.
+ */
+export async function listFinishedCalibrations({ cap = 500 } = {}) {
+  const out = [];
+  let token;
+  try {
+    for (let i = 0; i < 50 && out.length < cap; i++) {
+      const page = await listCalibrations({ state: 'succeeded', page_size: 100, page_token: token });
+      for (const c of page.calibrations) if (!out.some((x) => String(x.id) === String(c.id))) out.push(c);
+      token = page.next_page_token;
+      if (!token) break;
+    }
+  } catch { /* keep what was read */ }
+  return out.slice(0, cap);
 }
 
 /**

@@ -34,6 +34,18 @@ export function fmtSigned(v, digits = 2) {
   return (v > 0 ? '+' : '\u2212') + s;
 }
 
+/** An RFC 3339 timestamp as its UTC date "2026-12-17" ('' when missing or not a timestamp). */
+export function isoDate(ts) {
+  return typeof ts === 'string' && /^\d{4}-\d{2}-\d{2}/.test(ts) ? ts.slice(0, 10) : '';
+}
+
+/** An RFC 3339 timestamp as "2026-12-17 19:32 UTC" ('' when missing or not a timestamp). */
+export function isoMinute(ts) {
+  const d = typeof ts === 'string' ? new Date(ts) : null;
+  if (!d || Number.isNaN(d.getTime())) return '';
+  return `${d.toISOString().slice(0, 16).replace('T', ' ')} UTC`;
+}
+
 /** Seconds as "12 s", "3 min 4 s", "1 h 2 min". */
 export function fmtDuration(s) {
   if (s === undefined || s === null || !Number.isFinite(s) || s < 0) return '–';

@@ -1,7 +1,7 @@
 // Calibration view (#/calibrations/{id}): data against the fit before and after the selected
 // effect, residuals, the selected effect and the error before and after
 // (report fields of ../shared/docs/interfaces.md, "Calibration request and report").
-import { h, fmt, stateBadge, onCleanup, viewToken, backoffMs, ACTIVE } from '../util.js';
+import { h, fmt, stateBadge, onCleanup, viewToken, backoffMs, isoDate, isoMinute, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 
@@ -14,13 +14,97 @@ export async function renderCalibrations(main) {
   });
   const list = h('div', {}, h('p', { class: 'muted' }, 'Loading…'));
   main.append(h('h1', {}, 'Calibrations'), h('section', { class: 'card' }, open, h('h2', { style: 'margin-top:1rem' }, 'Known calibrations'), list));
-  // There is no GET /calibrations (405): calibrations are the calibration-kind jobs of GET /jobs.
-  let cals = [];
-  try { cals = api.items(await api.listJobs({ page_size: 100 }), 'jobs').filter((j) => j.kind === 'calibration'); } catch { /* none */ }
-  list.replaceChildren(cals.length
-    ? h('ul', {}, cals.map((c) => h('li', {}, h('a', { href: `#/calibrations/${encodeURIComponent(c.id)}` }, c.id), ' ', c.state ? stateBadge(c.state) : '',
-      c.selected_effect ? ` ${c.selected_effect}` : '')))
-    : h('p', { class: 'muted' }, 'None listed. Calibrations are submitted with POST /api/v1/calibrations or `colonsim calibrate`.'));
+  calibrationList(list);
+}
+
+const PAGE_SIZE = 20;
+
+/** Date of a calibration: when it was queued (the list's order), else when it last changed. */
+const whenOf = (c) => c.created_at || c.finished_at || c.updated_at || '';
+
+/**
+ * GET /calibrations, newest first, one page at a time ("Show older calibrations" follows
+ * next_page_token). While a listed calibration is queued or running, the loaded pages are read
+ * again every few seconds. A daemon without the route: its calibration-kind jobs (api.js).
+ */
+function calibrationList(box) {
+  const tbody = h('tbody');
+  const table = h('table', { 'data-testid': 'calibration-list' },
+    h('thead', {}, h('tr', {}, ['Calibration', 'State', 'Selected effect', 'Error before → after (Pa)', 'Date']
+      .map((t) => h('th', { scope: 'col' }, t)))),
+    tbody);
+  const wrap = h('div', { class: 'table-wrap' }, table);
+  const note = h('p', { class: 'muted', role: 'status', 'aria-live': 'polite' });
+  const more = h('button', { type: 'button', id: 'older-calibrations', hidden: true }, 'Show older calibrations');
+  const view = viewToken();
+  let pages = 1;
+  let gen = 0;
+  let timer = null;
+  let failures = 0;
+  onCleanup(() => clearTimeout(timer));
+  more.addEventListener('click', () => { pages += 1; load(); });
+  box.replaceChildren(note);
+
+  async function load() {
+    clearTimeout(timer);
+    const my = ++gen;
+    more.disabled = true;
+    const cals = [];
+    let token;
+    let hasMore = false;
+    let fallback = false;
+    try {
+      for (let i = 0; i < pages; i++) {
+        const page = await api.listCalibrations({ page_size: PAGE_SIZE, page_token: token });
+        if (my !== gen || !view.alive) return;
+        fallback = fallback || page.fallback;
+        for (const c of page.calibrations) if (!cals.some((x) => String(x.id) === String(c.id))) cals.push(c);
+        token = page.next_page_token;
+        hasMore = Boolean(token);
+        if (!token) break;
+      }
+    } catch (e) {
+      if (my !== gen || !view.alive) return;
+      failures += 1;
+      const wait = backoffMs(failures, 3000, 30000);
+      note.textContent = `${e.network ? 'Connection to the daemon lost' : `Could not list calibrations (${e.message})`}; `
+        + `retrying in ${Math.round(wait / 1000)} s…`;
+      more.disabled = false;
+      timer = setTimeout(load, wait);
+      return;
+    }
+    failures = 0;
+    more.disabled = false;
+    more.hidden = !hasMore;
+    tbody.replaceChildren(...cals.map(rowOf));
+    if (cals.length) {
+      note.textContent = fallback ? 'This daemon has no GET /calibrations: calibrations found among its jobs.' : '';
+      box.replaceChildren(wrap, note, more);
+    } else {
+      note.textContent = 'None listed. Calibrations are submitted with POST /api/v1/calibrations or `colonsim calibrate`.';
+      box.replaceChildren(note, more);
+    }
+    if (cals.some((c) => ACTIVE.has(c.state))) timer = setTimeout(load, 3000);
+  }
+  load();
+}
+
+function rowOf(c) {
+  const id = String(c.id);
+  const before = c.error_before_pa;
+  const after = c.error_after_pa;
+  const errors = typeof before === 'number' || typeof after === 'number'
+    ? h('span', { title: typeof c.improvement_factor === 'number' ? `improvement ×${fmt(c.improvement_factor, 2)}` : null },
+      `${fmt(before, 1)} → ${fmt(after, 1)}`)
+    : '–';
+  const when = whenOf(c);
+  return h('tr', { 'data-calibration-id': id, 'data-state': c.state || '' },
+    h('td', {}, h('a', { href: `#/calibrations/${encodeURIComponent(id)}` }, id)),
+    h('td', {}, stateBadge(c.state),
+      c.state === 'failed' && c.error ? h('small', { class: 'muted', style: 'display:block' }, [c.error.code, c.error.message].filter(Boolean).join(': ')) : null),
+    h('td', { 'data-field': 'selected_effect' }, c.selected_effect ?? '–'),
+    h('td', { class: 'num', 'data-field': 'errors' }, errors),
+    h('td', { 'data-field': 'date' }, when ? h('time', { datetime: when, title: isoMinute(when) || when }, isoDate(when) || when) : '–'));
 }
 
 const ascending = (a) => a.every((v, i) => i === 0 || v >= a[i - 1]);

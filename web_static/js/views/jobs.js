@@ -1,5 +1,5 @@
 // Home: the job form, the paper's study button, and the live job list.
-import { h, stateBadge, progressEl, setProgress, specLine, jobHref, onCleanup, viewToken, parseNumber, inputNumber, backoffMs, ACTIVE } from '../util.js';
+import { h, stateBadge, progressEl, setProgress, specLine, jobHref, onCleanup, viewToken, parseNumber, inputNumber, backoffMs, isoDate, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { studyStarter } from './study.js';
 
@@ -72,7 +72,9 @@ function jobForm(card, onSubmitted, params) {
     h('option', { value: 'he2019' }, 'he2019 (paper’s fit)'),
     h('option', { value: 'he2019-initial' }, 'he2019-initial (paper’s initial guess)'));
   const wanted = params.get('material');
-  api.listFinishedCalibrations().then((cals) => {
+  // Succeeded calibrations from GET /calibrations?state=succeeded (every page up to 500),
+  // newest first, each "calibration 16 · strain_stiffening · 2026-12-17".
+  api.listFinishedCalibrations({ cap: 500 }).then((cals) => {
     const ids = cals.map((c) => String(c.id));
     const wantedId = wanted && wanted.startsWith('calibration:') ? wanted.slice(12) : null;
     if (wantedId && !ids.includes(wantedId)) ids.unshift(wantedId);
@@ -81,7 +83,9 @@ function jobForm(card, onSubmitted, params) {
       for (const id of ids) {
         const c = cals.find((x) => String(x.id) === id) || {};
         const effect = c.selected_effect || c.report?.selected_effect;
-        group.append(h('option', { value: `calibration:${id}` }, `calibration ${id}${effect ? ` (${effect})` : ''}`));
+        const date = isoDate(c.created_at || c.finished_at || c.updated_at);
+        const label = [`calibration ${id}`, effect, date].filter(Boolean).join(' · ');
+        group.append(h('option', { value: c.material_name || `calibration:${id}` }, label));
       }
       material.append(group);
     }
