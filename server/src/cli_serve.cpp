@@ -28,8 +28,11 @@ namespace colonsim::cli {
 
 namespace {
 
+constexpr const char* kInstalledStaticDir = "/usr/local/share/colonsim/web_static";
+
 struct ServeOptions {
   server::ApiConfig api;
+  bool static_dir_is_default = true;  ///< no --static-dir given
   jobs::ExecutorOptions exec;
   std::string db = "colonsim.db";
   std::string token_file;
@@ -129,7 +132,14 @@ int serve(ServeOptions o) {
     spdlog::error("serve: {} is in use by another colonsim daemon (lock {})", o.db, lock_path);
     return kExitFailure;
   }
-  if (!std::filesystem::exists(std::filesystem::path(o.api.static_dir) / "index.html"))
+  // The default is the source tree's web_static; an installed binary run by hand (no
+  // --static-dir) falls back to deploy/install-systemd.sh's copy.
+  const auto has_index = [](const std::string& d) {
+    return std::filesystem::exists(std::filesystem::path(d) / "index.html");
+  };
+  if (o.static_dir_is_default && !has_index(o.api.static_dir) && has_index(kInstalledStaticDir))
+    o.api.static_dir = kInstalledStaticDir;
+  if (!has_index(o.api.static_dir))
     spdlog::warn("serve: --static-dir {} has no index.html: the dashboard at / answers 404",
                  o.api.static_dir);
 
@@ -251,8 +261,10 @@ void add_serve(CLI::App& app, Action& action) {
       ->capture_default_str();
   cmd->add_option("--token-file", o->token_file, "File whose first line is the bearer token");
   cmd->add_option("--port-file", o->port_file, "Write the bound port to this file");
-  cmd->add_option("--static-dir", o->api.static_dir, "Dashboard files served at /")
-      ->capture_default_str();
+  auto* static_opt = cmd->add_option("--static-dir", o->api.static_dir,
+                                     "Dashboard files served at / (default: the source tree's, "
+                                     "else /usr/local/share/colonsim/web_static)")
+                         ->capture_default_str();
   cmd->add_option("--cors-origin", o->api.cors_origin,
                   "Allow this origin (CORS is off without it)");
   cmd->add_option("--http-threads", o->api.http_threads, "HTTP thread pool size")
@@ -294,7 +306,10 @@ void add_serve(CLI::App& app, Action& action) {
   cmd->add_flag("--fake-runner", o->fake_runner,
                 "TESTING AID: run a synthetic, clearly-labelled job instead of the solver")
       ->group("Testing");
-  cmd->callback([&action, o] { action = [o] { return serve(*o); }; });
+  cmd->callback([&action, o, static_opt] {
+    o->static_dir_is_default = static_opt->count() == 0;
+    action = [o] { return serve(*o); };
+  });
 }
 
 }  // namespace colonsim::cli

@@ -2,7 +2,8 @@
 # Start-up flags of `colonsim serve` (docs/api.md, docs/deploy.md):
 #   bash tests/integration/serve_flags.test.sh path/to/colonsim
 # A. --host, --port and --db take their last value, so `deploy/run.sh --port N` overrides the
-#    wrapper's --port 8080: the daemon binds the later port and uses the later database.
+#    wrapper's --port 8080: the daemon binds the later port and uses the later database. A
+#    --static-dir without index.html is warned about at start-up.
 # B. Bad input exits 2 with a reason on stderr, before binding anything: a port out of 0-65535,
 #    a database in a directory that does not exist, an unknown --executor-opt key.
 # C. A port already in use exits 1 and says why.
@@ -24,7 +25,7 @@ fail() { echo "FAIL: $*"; exit 1; }
 
 # A. The later --port / --db win.
 "$BIN" serve --host 127.0.0.1 --port 8080 --db "$T/first.db" --fake-runner \
-  --port 0 --port-file "$T/port" --db "$T/second.db" >"$T/a.log" 2>&1 &
+  --port 0 --port-file "$T/port" --db "$T/second.db" --static-dir "$T/no-dashboard" >"$T/a.log" 2>&1 &
 PID=$!
 deadline=$((SECONDS + 30))
 until [ -s "$T/port" ]; do
@@ -37,6 +38,7 @@ PORT="$(cat "$T/port")"
 curl -fsS -m 5 "http://127.0.0.1:$PORT/api/v1/health" >/dev/null || fail "A: no /health on $PORT"
 [ -f "$T/second.db" ] || fail "A: the later --db was not used"
 [ ! -e "$T/first.db" ] || fail "A: the first --db was created"
+grep -q "no index.html" "$T/a.log" || fail "A: no warning for a --static-dir without index.html"
 
 # C. The same port again: status 1, and the message says the port is in use.
 set +e
