@@ -160,9 +160,13 @@ void add_run(CLI::App& app, Action& action) {
       }
       auto parsed = jobs::parse_job_spec(body);
       if (!parsed.ok()) {
-        const auto& e = parsed.errors.front();
-        std::cerr << "invalid job spec: " << (e.pointer.empty() ? "/" : e.pointer) << ": "
-                  << e.message << "\n";
+        std::cerr << "invalid job spec:";
+        const char* sep = " ";
+        for (const auto& e : parsed.errors) {
+          std::cerr << sep << (e.pointer.empty() ? "\"\"" : e.pointer) << ": " << e.message;
+          sep = "; ";
+        }
+        std::cerr << "\n";
         return kExitBadInput;
       }
       JobSpec spec = parsed.spec;
