@@ -5,35 +5,20 @@
 // with that material is accepted.
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { existsSync, readFileSync } from 'node:fs';
-import { dirname, join } from 'node:path';
-import { fileURLToPath } from 'node:url';
 import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, colouredPixels, unlabelledControls } from './lib/harness.mjs';
+import { treloarRequest, treloarCsvPath, fmt } from './lib/calibration_data.mjs';
+import { join } from 'node:path';
 
 watchdog(300);
 const bin = process.argv[2];
 const art = artifactsDir('calibration');
-const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
-const csvPath = join(root, '..', 'shared', 'data', 'measured', 'treloar1944', 'treloar1944_20C_uniaxial.csv');
 let daemon, browser;
 after(async () => { await browser?.close(); await daemon?.stop(); });
 
-function fmt(v, digits) {
-  if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e6)) return v.toExponential(digits);
-  return v.toFixed(digits);
-}
 
 test('calibration view shows fits, residuals, the selected effect and the errors', async (t) => {
-  if (!existsSync(csvPath)) { t.skip(`measured data not found: ${csvPath}`); return; }
-  const request = {
-    tests: [{
-      name: 'treloar-uniaxial', mode: 'uniaxial', csv: readFileSync(csvPath, 'utf8'),
-      columns: { stretch: 'stretch', stress: 'nominal_stress_MPa(=kgf/cm2*0.0980665)' },
-      units: { stretch: '1', stress: 'MPa' },
-    }],
-    base_model: 'mooney-rivlin-3',
-    effects: 'auto',
-  };
+  const request = treloarRequest();
+  if (!request) { t.skip(`measured data not found: ${treloarCsvPath}`); return; }
   daemon = await startDaemon(bin);
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;

@@ -7,7 +7,7 @@
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
-import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor } from './lib/harness.mjs';
+import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, textOf } from './lib/harness.mjs';
 
 watchdog(400);
 const bin = process.argv[2];
@@ -15,7 +15,7 @@ const art = artifactsDir('connection');
 let daemon, browser;
 after(async () => { await browser?.close(); await daemon?.stop(); });
 
-const text = async (loc) => ((await loc.count()) ? (await loc.first().innerText()).trim() : '');
+const text = textOf;
 
 test('the dashboard shows a lost daemon and recovers when it is back', async () => {
   daemon = await startDaemon(bin, { extraArgs: ['--workers', '2', '--threads-per-job', '1', '--shutdown-grace-s', '0'] });

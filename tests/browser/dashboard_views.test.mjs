@@ -7,7 +7,7 @@
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
-import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor } from './lib/harness.mjs';
+import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, textOf } from './lib/harness.mjs';
 
 watchdog(300);
 const bin = process.argv[2];
@@ -15,7 +15,7 @@ const art = artifactsDir('views');
 let daemon, browser;
 after(async () => { await browser?.close(); await daemon?.stop(); });
 
-const text = async (loc) => ((await loc.count()) ? (await loc.first().innerText()).trim() : '');
+const text = textOf;
 const spec = { scope: 'SDC', beta_deg: 0, material: 'he2019', mesh: 'coarse' };
 
 test('summary, cancelled text, studies list, calibrations, durations, favicon', async () => {

@@ -220,3 +220,6 @@ export async function unlabelledControls(page) {
       || (el.tagName === 'BUTTON' && el.textContent.trim())))
     .map((el) => el.outerHTML.slice(0, 120)));
 }
+
+/** Trimmed text of the first element a locator matches, '' when it matches none. */
+export const textOf = async (loc) => ((await loc.count()) ? (await loc.first().innerText()).trim() : '');
