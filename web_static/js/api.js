@@ -1,4 +1,6 @@
 // REST client for /api/v1 (../shared/docs/interfaces.md). Errors carry the problem+json body.
+import { backoffMs } from './util.js';
+
 export const BASE = '/api/v1';
 
 export class ApiError extends Error {
@@ -164,7 +166,7 @@ export function followJob(id, onUpdate, { pollMs = 1500, maxPollMs = 15000, onCo
     } catch (e) {
       if (closed) return;
       failures += 1;
-      wait = Math.min(maxPollMs, pollMs * 2 ** Math.min(failures - 1, 10));
+      wait = backoffMs(failures, pollMs, maxPollMs);
       onConnection({ ok: false, failures, retryMs: wait, error: e });
     }
     timer = setTimeout(poll, wait);
