@@ -52,8 +52,12 @@ int main(int argc, char** argv) {
   }
   setup_logging(log_level, log_json);
   if (!action) {
-    std::cout << app.help();
-    return colonsim::cli::kExitOk;
+    // No subcommand is bad input (interfaces.md: status 2 with a one-line reason); a script that
+    // forgot it must not read an empty stdout as success.
+    std::cerr << "colonsim: a subcommand is required (run, study, calibrate, verify, bench or "
+                 "serve)\n\n"
+              << app.help();
+    return colonsim::cli::kExitBadInput;
   }
   try {
     return action();

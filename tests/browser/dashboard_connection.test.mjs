@@ -2,8 +2,8 @@
 // "unreachable" (re-checked every 10 s), the job view shows "connection lost, retrying", the study
 // view keeps its last content under a temporary warning, and the job form says it could not reach
 // the daemon (not "the server refused the job"). After a restart on the same port and database
-// everything recovers without a reload. Then "Cancel study" cancels the study (POST
-// /studies/{id}/cancel) and is disabled once it has finished.
+// everything recovers without a reload, and the job view reopens its event stream. Then "Cancel
+// study" cancels the study (POST /studies/{id}/cancel) and is disabled once it has finished.
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
@@ -30,6 +30,9 @@ test('the dashboard shows a lost daemon and recovers when it is back', async () 
   const jid = job.body.id;
   const sid = study.body.id;
 
+  // Every EventSource request of the job view, to see the stream reopened after the outage.
+  const streamOpens = [];
+  page.on('request', (r) => { if (r.url().includes(`/jobs/${jid}/events`)) streamOpens.push(r.url()); });
   await page.goto(`${daemon.base}/#/jobs/${jid}`);
   await page.getByTestId('job-progress').waitFor();
   const health = page.locator('#health');
@@ -42,6 +45,7 @@ test('the dashboard shows a lost daemon and recovers when it is back', async () 
   await formPage.goto(`${daemon.base}/`);
   await formPage.getByTestId('job-form').waitFor();
 
+  const opensBeforeOutage = streamOpens.length;
   await daemon.stop();
   const t0 = Date.now();
 
@@ -71,6 +75,8 @@ test('the dashboard shows a lost daemon and recovers when it is back', async () 
 
   await daemon.restart();
   await waitFor(async () => (await text(notice)) === '', { timeoutMs: 30000, what: 'the job view\'s notice to clear' });
+  // The follower goes back to the event stream once a poll succeeds, not polling for good.
+  await waitFor(async () => streamOpens.length > opensBeforeOutage, { timeoutMs: 10000, what: 'the job view to reopen its event stream' });
   await waitFor(async () => (await text(warning)) === '', { timeoutMs: 30000, what: 'the study view\'s warning to clear' });
   await waitFor(async () => (await text(health)).startsWith('daemon ok'), { timeoutMs: 15000, what: 'health badge ok again' });
   assert.equal(await rows.count(), 9);

@@ -76,3 +76,11 @@ TEST(RunCli, FakeRunnerLabelsItsResultAsTheDaemonDoes) {
   EXPECT_TRUE(r.contains("final_deformation_mm"));
   fs::remove_all(dir);
 }
+
+TEST(Cli, NoSubcommandIsBadInputAndPrintsNothingOnStdout) {
+  // interfaces.md: status 2 for bad input with a one-line reason (on stderr); `--help` is 0.
+  const auto o = run_cli("");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_EQ(o.stdout_text, "");
+  EXPECT_EQ(run_cli("--help").status, 0);
+}

@@ -134,9 +134,10 @@ export async function listFinishedCalibrations({ cap = 500 } = {}) {
  * Returns a close function. Falls back to polling GET /jobs/{id} when the stream fails
  * (e.g. 503 above the server's SSE cap). onConnection({ok, failures, retryMs}) is called after
  * each failed poll (consecutive count; polls back off from pollMs to maxPollMs) and once when a
- * poll succeeds again.
+ * poll succeeds again. While polling, the stream is reopened as soon as a poll succeeds after
+ * failures (the daemon is back) and otherwise every sseRetryMs (the cap may have freed a slot).
  */
-export function followJob(id, onUpdate, { pollMs = 1500, maxPollMs = 15000, onConnection = () => {} } = {}) {
+export function followJob(id, onUpdate, { pollMs = 1500, maxPollMs = 15000, sseRetryMs = 30000, onConnection = () => {} } = {}) {
   let closed = false;
   let es = null;
   let timer = null;
@@ -154,15 +155,18 @@ export function followJob(id, onUpdate, { pollMs = 1500, maxPollMs = 15000, onCo
     onUpdate(upd);
     if (finalState(upd.state)) stop();
   };
+  let sseOpenedAt = 0;
   const poll = async () => {
     if (closed) return;
     let wait = pollMs;
     try {
       const j = await getJob(id);
       if (closed) return;
-      if (failures) { failures = 0; onConnection({ ok: true, failures: 0, retryMs: 0 }); }
+      const recovered = failures > 0;
+      if (recovered) { failures = 0; onConnection({ ok: true, failures: 0, retryMs: 0 }); }
       onUpdate(j);
       if (finalState(j.state)) { stop(); return; }
+      if (recovered || Date.now() - sseOpenedAt >= sseRetryMs) { openStream(); return; }
     } catch (e) {
       if (closed) return;
       failures += 1;
@@ -171,8 +175,15 @@ export function followJob(id, onUpdate, { pollMs = 1500, maxPollMs = 15000, onCo
     }
     timer = setTimeout(poll, wait);
   };
-  try {
-    es = new EventSource(`${BASE}/jobs/${encodeURIComponent(id)}/events`);
+  const openStream = () => {
+    sseOpenedAt = Date.now();
+    try {
+      es = new EventSource(`${BASE}/jobs/${encodeURIComponent(id)}/events`);
+    } catch {
+      es = null;
+      timer = setTimeout(poll, pollMs);
+      return;
+    }
     for (const t of ['message', 'progress', 'state', 'done', 'end', 'final', 'queued', 'running', 'succeeded', 'failed', 'cancelled']) {
       es.addEventListener(t, handle);
     }
@@ -182,9 +193,8 @@ export function followJob(id, onUpdate, { pollMs = 1500, maxPollMs = 15000, onCo
       es = null;
       poll();
     };
-  } catch {
-    poll();
-  }
+  };
+  openStream();
   return stop;
 }
 
