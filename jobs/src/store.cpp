@@ -76,6 +76,12 @@ ALTER TABLE studies ADD COLUMN idempotency_key TEXT;
 ALTER TABLE studies ADD COLUMN request_hash TEXT;
 CREATE UNIQUE INDEX studies_idempotency ON studies(idempotency_key);
 )sql",
+    // Claim order: priority, then dispatch_key (NULL: the id). A study's jobs get a permutation
+    // of their own ids, so studies stay first come, first served among themselves.
+    R"sql(
+ALTER TABLE jobs ADD COLUMN dispatch_key INTEGER;
+CREATE INDEX jobs_dispatch ON jobs(state, priority DESC, dispatch_key);
+)sql",
 };
 
 constexpr const char* kJobColumns =
@@ -187,7 +193,8 @@ class SqliteStore final : public Store {
         "progress_fraction = 0, progress_sim_time_s = 0, progress_step = 0, progress_eta_s = 0, "
         "error_code = NULL, error_message = NULL, event_seq = event_seq + 1 "
         "WHERE id IN (SELECT id FROM jobs WHERE state = 'queued' AND cancel_requested = 0 AND "
-        "(kind = ?5 OR kind = ?6) ORDER BY priority DESC, id LIMIT 1) RETURNING id, attempt");
+        "(kind = ?5 OR kind = ?6) ORDER BY priority DESC, COALESCE(dispatch_key, id), id LIMIT 1) "
+        "RETURNING id, attempt");
     s.bind(1, now + lease_s).bind(2, worker_id).bind(3, executor).bind(4, now);
     s.bind(5, kinds.empty() ? std::string("simulation") : kinds[0]);
     s.bind(6, kinds.size() > 1 ? kinds[1] : (kinds.empty() ? std::string("simulation") : kinds[0]));
@@ -443,9 +450,17 @@ class SqliteStore final : public Store {
       while (s.step()) {
       }
     }
+    std::vector<JobId> ids;  // ascending: inserted in one transaction
     for (auto j : jobs) {
       j.study_id = out.id;
-      insert_job(j);
+      ids.push_back(insert_job(j).id);
+    }
+    for (size_t i = 0; i < jobs.size(); ++i) {
+      const int rank = jobs[i].dispatch_rank;
+      if (rank < 0 || static_cast<size_t>(rank) >= ids.size()) continue;
+      auto u = writer_.prepare("UPDATE jobs SET dispatch_key = ?1 WHERE id = ?2");
+      u.bind(1, ids[static_cast<size_t>(rank)]).bind(2, ids[i]);
+      u.exec();
     }
     tx.commit();
     out.created = true;

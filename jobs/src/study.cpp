@@ -26,6 +26,20 @@ const std::set<std::string> kShared = {"material", "mesh",           "colon",
 
 }  // namespace
 
+std::vector<size_t> longest_first_order(const std::vector<RunShape>& runs) {
+  std::vector<size_t> order(runs.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    const RunShape& x = runs[a];
+    const RunShape& y = runs[b];
+    const bool bent_x = x.beta_deg > 0.0, bent_y = y.beta_deg > 0.0;
+    if (bent_x != bent_y) return bent_x;
+    if (x.diameter_m != y.diameter_m) return x.diameter_m > y.diameter_m;
+    return x.beta_deg > y.beta_deg;
+  });
+  return order;
+}
+
 double replica_step_factor(int k) {
   return 1.0 - 0.05 * k;
 }
@@ -410,6 +424,7 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
     if (body.contains(k)) base[k] = body[k];
   if (!base.contains("material")) base["material"] = "he2019";
   std::set<std::pair<std::string, std::string>> seen_errors;
+  std::vector<RunShape> shapes;  // per job_specs entry
   for (int k = 0; k < r.replicas; ++k) {
     for (const auto& s : scopes) {
       for (const auto& b : betas) {
@@ -425,6 +440,7 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
           continue;
         }
         r.job_specs.push_back(spec_to_json(p.spec));
+        shapes.push_back({p.spec.scope.diameter_m, b.get<double>()});
       }
     }
   }
@@ -432,6 +448,7 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
     r.job_specs.clear();
     return r;
   }
+  r.dispatch_order = longest_first_order(shapes);
   r.normalized = base;
   if (!preset.empty()) r.normalized["preset"] = preset;
   r.normalized["scopes"] = scopes;

@@ -919,6 +919,9 @@ struct ApiServer::Impl {
       r.request_hash = jobs::json_digest(spec);
       jobs_req.push_back(r);
     }
+    // Longest run first; job_ids keep the documented order.
+    for (size_t k = 0; k < sp.dispatch_order.size(); ++k)
+      jobs_req[sp.dispatch_order[k]].dispatch_rank = static_cast<int>(k);
     const auto made =
         store.create_study(sp.normalized, sp.reference, jobs_req, key, jobs::json_digest(*body));
     if (made.conflict) return idempotency_conflict(res, key);

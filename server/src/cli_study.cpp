@@ -193,21 +193,13 @@ void add_study(CLI::App& app, Action& action) {
             c.replica = k;
             cases.push_back(std::move(c));
           }
-      // Longest expected run first, so that no long run starts last on an otherwise idle
-      // machine: β = 0 runs take about half as long as bent ones, a thicker scope and a larger β
-      // longer (6 mm study, session 11: 0° 75-88 s, 30°/45° 156-229 s, SDC the longest).
-      std::vector<size_t> order(cases.size());
-      for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-      auto diameter = [](const std::string& name) {
-        const auto p = jobs::scope_preset(name);
-        return p ? p->diameter_m : 0.0;
-      };
-      std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-        const bool bent_a = cases[a].beta_deg > 0.0, bent_b = cases[b].beta_deg > 0.0;
-        if (bent_a != bent_b) return bent_a;
-        const double da = diameter(cases[a].scope), db = diameter(cases[b].scope);
-        return da != db ? da > db : cases[a].beta_deg > cases[b].beta_deg;
-      });
+      // Longest expected run first (as the daemon dispatches a study's jobs).
+      std::vector<jobs::RunShape> shapes;
+      for (const Case& c : cases) {
+        const auto p = jobs::scope_preset(c.scope);
+        shapes.push_back({p ? p->diameter_m : 0.0, c.beta_deg});
+      }
+      const std::vector<size_t> order = jobs::longest_first_order(shapes);
       std::vector<std::atomic<double>> progress(cases.size());
       for (auto& p : progress) p.store(0.0);
       std::atomic<size_t> next{0};

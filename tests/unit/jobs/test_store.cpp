@@ -1,6 +1,7 @@
 // The SQLite job store: migrations, atomic claims, leases, recovery, outputs, pagination.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <set>
@@ -57,16 +58,16 @@ TEST(Store, MigratesOnceAndReopensWithDataIntact) {
     auto s = Store::open(t.path);
     id = s->submit(job()).id;
   }
-  EXPECT_EQ(user_version(t.path), 2);
+  EXPECT_EQ(user_version(t.path), 3);
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 2);
+  EXPECT_EQ(user_version(t.path), 3);
   ASSERT_TRUE(s->get(id));
   EXPECT_EQ(s->get(id)->state, JobState::queued);
   EXPECT_EQ(s->integrity_check(), "ok");
 }
 
-// A database of schema 1 (sessions 1-9: studies without idempotency keys) is brought to 2 with
-// its studies intact.
+// A database of schema 1 (sessions 1-9: studies without idempotency keys, jobs without a
+// dispatch key) is brought to 3 with its studies intact.
 TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
   TempDb t;
   JobId sid = 0;
@@ -79,6 +80,8 @@ TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
     ASSERT_EQ(sqlite3_open(t.path.c_str(), &db), SQLITE_OK);
     EXPECT_EQ(sqlite3_exec(db,
                            "DROP INDEX studies_idempotency; "
+                           "DROP INDEX jobs_dispatch; "
+                           "ALTER TABLE jobs DROP COLUMN dispatch_key; "
                            "ALTER TABLE studies DROP COLUMN idempotency_key; "
                            "ALTER TABLE studies DROP COLUMN request_hash; "
                            "PRAGMA user_version = 1;",
@@ -89,7 +92,7 @@ TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
   }
   ASSERT_EQ(user_version(t.path), 1);
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 2);
+  EXPECT_EQ(user_version(t.path), 3);
   ASSERT_TRUE(s->study(sid));
   EXPECT_EQ(s->study(sid)->job_ids.size(), 1u);
   const auto a = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job()}, "k", "h");
@@ -119,6 +122,26 @@ TEST(Store, ConcurrentClaimsHandEachJobToExactlyOneWorker) {
   EXPECT_EQ(std::set<JobId>(claimed.begin(), claimed.end()).size(),
             static_cast<std::size_t>(kJobs));
   EXPECT_EQ(s->queue_depth(), 0);
+}
+
+// A study's jobs are claimed in their dispatch ranks (longest run first), while its job_ids stay
+// in submission order and jobs submitted before or after the study keep their place.
+TEST(Store, StudyJobsAreClaimedInDispatchOrderBetweenEarlierAndLaterJobs) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId before = s->submit(job()).id;
+  std::vector<SubmitRequest> jobs(4, job());
+  const int ranks[] = {2, 0, 3, 1};  // job i is claimed ranks[i]-th
+  for (size_t i = 0; i < jobs.size(); ++i) jobs[i].dispatch_rank = ranks[i];
+  const JobId sid = s->create_study({{"scopes", {"UTC"}}}, "UTC", jobs, "", "h").id;
+  const JobId after = s->submit(job()).id;
+  const auto ids = s->study(sid)->job_ids;
+  ASSERT_EQ(ids.size(), 4u);
+  EXPECT_TRUE(std::is_sorted(ids.begin(), ids.end()));
+  std::vector<JobId> claimed;
+  while (auto l = s->claim("local", "w", {"simulation"}, 30)) claimed.push_back(l->id);
+  const std::vector<JobId> want = {before, ids[1], ids[3], ids[0], ids[2], after};
+  EXPECT_EQ(claimed, want);
 }
 
 TEST(Store, ClaimTakesHigherPriorityThenOlderFirst) {

@@ -29,6 +29,25 @@ TEST(Study, PaperPresetExpandsToNineJobsWithReferenceSdc) {
   }
 }
 
+// The daemon starts a study's longest runs first (6 mm study, session 11: β = 0 runs 75-88 s,
+// bent ones 156-229 s, the SDC the longest), so no long run starts last.
+TEST(Study, DispatchOrderStartsTheLongestRunsFirst) {
+  auto s = parse_study_request(json::parse(R"({"preset": "he2019-table1"})"));
+  ASSERT_TRUE(s.ok());
+  ASSERT_EQ(s.dispatch_order.size(), 9u);
+  std::vector<std::string> got;
+  for (size_t i : s.dispatch_order) {
+    const json& j = s.job_specs.at(i);
+    got.push_back(j["scope"].get<std::string>() + std::to_string(j["beta_deg"].get<int>()));
+  }
+  const std::vector<std::string> want = {"SDC45", "SDC30", "PDC45", "PDC30", "UTC45",
+                                         "UTC30", "SDC0",  "PDC0",  "UTC0"};
+  EXPECT_EQ(got, want);
+  // A custom scope ranks by its diameter; ties keep their order.
+  const auto o = longest_first_order({{9.2e-3, 0}, {20e-3, 30}, {9.2e-3, 30}, {9.2e-3, 30}});
+  EXPECT_EQ(o, (std::vector<size_t>{1, 2, 3, 0}));
+}
+
 TEST(Study, ReplicasRepeatEveryCellWithAScaledTimeStep) {
   auto s = parse_study_request(
       json::parse(R"({"scopes": ["UTC", "SDC"], "betas_deg": [0, 30], "replicas": 3})"));

@@ -78,6 +78,9 @@ struct SubmitRequest {
   std::string idempotency_key;  ///< "" for none
   std::string request_hash;     ///< digest of the request body, compared on key reuse
   std::optional<JobId> study_id;
+  /// create_study only: position in the study's claim order (0 is claimed first); -1 keeps
+  /// submission order. The study's job ids stay in submission order.
+  int dispatch_rank = -1;
 };
 
 struct SubmitOutcome {

@@ -19,10 +19,24 @@ struct StudyParse {
   std::string reference;      ///< reference scope, e.g. "SDC"
   /// normalized job specs (spec_to_json), replica-major, then scope-major
   std::vector<nlohmann::json> job_specs;
+  /// indices into job_specs in the order to start them (longest_first_order)
+  std::vector<size_t> dispatch_order;
   int replicas = 1;  ///< runs per (scope, β); replica k: apply_replica(numerics, k)
   std::vector<FieldError> errors;
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };
+
+/// One run of a study, for ordering: scope diameter (m) and droop angle (deg).
+struct RunShape {
+  double diameter_m = 0.0;  ///< m
+  double beta_deg = 0.0;    ///< deg
+};
+
+/// Indices of `runs` in the order to start them, longest expected run first, so that no long run
+/// starts last on otherwise idle workers: bent (β > 0) before straight, then the thicker scope,
+/// then the larger β; ties keep their order. Source: 6 mm study on this machine (session 11):
+/// β = 0 runs 75-88 s, β = 30°/45° 156-229 s, the SDC the longest.
+std::vector<size_t> longest_first_order(const std::vector<RunShape>& runs);
 
 /// Validates POST /studies: {"preset": "he2019-table1"} or {"scopes": [...], "betas_deg": [...],
 /// "material", "reference", "mesh", and any other job-spec field but scope and beta_deg}.
