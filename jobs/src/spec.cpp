@@ -1,10 +1,14 @@
 #include "colonsim/jobs/spec.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <map>
 #include <numbers>
 #include <set>
+
+#include "colonsim/geometry.hpp"
 
 namespace colonsim::jobs {
 
@@ -111,6 +115,31 @@ void parse_scope(const json& v, ScopeSpec& out, std::vector<FieldError>& errors)
 /// docs/calibration.md §7), so a job body or a Slurm spec file can carry it.
 void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
                            std::vector<FieldError>& errors) {
+  // An effect parameter without its effect would be dropped silently (the run would lack the
+  // effect), so it is an error at its own pointer.
+  static const std::map<std::string, std::vector<std::string>> kParamEffects = {
+      {"prony_g", {"viscoelastic"}},
+      {"prony_tau_s", {"viscoelastic"}},
+      {"k1_pa", {"strain_stiffening", "anisotropy"}},
+      {"k2", {"strain_stiffening", "anisotropy"}},
+      {"jm", {"strain_stiffening"}},
+      {"stiffening_form", {"strain_stiffening"}},
+      {"fibre_axis", {"anisotropy"}},
+      {"fibre_orientation", {"anisotropy"}},
+      {"mullins_r", {"mullins"}},
+      {"mullins_m_pa", {"mullins"}}};
+  const std::string declared = v.contains("effect") && v.at("effect").is_string()
+                                   ? v.at("effect").get<std::string>()
+                                   : std::string("none");
+  for (const auto& [key, effects] : kParamEffects) {
+    if (!v.contains(key) || std::find(effects.begin(), effects.end(), declared) != effects.end())
+      continue;
+    std::string need = "\"effect\": \"" + effects[0] + "\"";
+    if (effects.size() > 1) need += " or \"" + effects[1] + "\"";
+    r.error(key, "belongs to " + need +
+                     (v.contains("effect") ? ", not \"" + declared + "\""
+                                           : "; the material has no effect"));
+  }
   if (!v.contains("effect")) return;
   static const std::set<std::string> kEffects = {"none", "viscoelastic", "strain_stiffening",
                                                  "mullins", "anisotropy"};
@@ -329,6 +358,23 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
                   "the scope (%g mm) must be thinner than the colon's inner diameter (%g mm)",
                   s.scope.diameter_m / kMm, s.colon.inner_diameter_m / kMm);
     e.push_back({custom ? "/scope/diameter_mm" : "/scope", msg});
+  }
+  // The colon must be buildable at this β: the solver's own checks (build_centerline), so that
+  // an impossible geometry is refused here and not after the job waited in the queue.
+  const bool geometry_read = std::none_of(e.begin(), e.end(), [](const FieldError& f) {
+    return f.pointer.rfind("/beta_deg", 0) == 0 || f.pointer.rfind("/colon", 0) == 0;
+  });
+  if (geometry_read) {
+    if (auto cl = geometry::build_centerline(s.colon, s.beta_rad); !cl) {
+      const std::string& why = cl.error().message;
+      const bool apex = why.find("apex") != std::string::npos;
+      char msg[256];
+      std::snprintf(msg, sizeof msg,
+                    "%s (inner diameter %g mm, wall %g mm, apex %g mm, beta %g deg)", why.c_str(),
+                    s.colon.inner_diameter_m / kMm, s.colon.wall_thickness_m / kMm,
+                    s.colon.apex_radius_m / kMm, s.beta_rad * 180.0 / std::numbers::pi);
+      e.push_back({apex ? "/colon/apex_radius_mm" : "/colon/inner_diameter_mm", msg});
+    }
   }
 
   if (body.contains("motion")) {

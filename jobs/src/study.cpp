@@ -584,8 +584,13 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
       row["replicas"] = replica_summary(replicas, fin, mx, stop, study.reference);
     }
     const double rb = std::round(beta);
-    if (preset && rb == beta && kPaperDifferenceMm.count(static_cast<int>(rb))) {
-      row["paper_difference_mm"] = kPaperDifferenceMm.at(static_cast<int>(rb));
+    // The paper's differences are against the SDC: only beside the small scopes run here.
+    if (preset && study.reference == "SDC" && rb == beta &&
+        kPaperDifferenceMm.count(static_cast<int>(rb))) {
+      json paper = json::object();
+      for (const auto& [sc, v] : kPaperDifferenceMm.at(static_cast<int>(rb)))
+        if (std::find(scopes.begin(), scopes.end(), sc) != scopes.end()) paper[sc] = v;
+      if (!paper.empty()) row["paper_difference_mm"] = paper;
     }
     rows.push_back(row);
   }

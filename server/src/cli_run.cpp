@@ -129,6 +129,17 @@ bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& s
   return static_cast<bool>(sp) && static_cast<bool>(x);
 }
 
+std::string check_output_dir(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return ec.message();
+  if (!std::filesystem::is_directory(dir, ec)) return "not a directory";
+  const auto probe = dir / ".colonsim-write-test";
+  const bool ok = static_cast<bool>(std::ofstream(probe) << "");
+  std::filesystem::remove(probe, ec);
+  return ok ? "" : "cannot create a file in it";
+}
+
 void add_run(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("run", "Run one job without the daemon");
   auto spec_path = std::make_shared<std::string>();
@@ -171,6 +182,10 @@ void add_run(CLI::App& app, Action& action) {
       }
       JobSpec spec = parsed.spec;
       spec.threads = *threads;
+      if (const auto why = check_output_dir(*out); !why.empty()) {
+        std::cerr << "--out " << *out << ": " << why << "\n";
+        return kExitBadInput;
+      }
       std::ofstream progress_file;
       if (!progress_path->empty()) {
         progress_file.open(*progress_path, std::ios::app);

@@ -19,4 +19,8 @@ bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& s
                        const Result<RunSummary>& outcome, const std::vector<Sample>& samples,
                        const std::string& result_label = "");
 
+/// Creates `dir` if needed and checks that a file can be written in it, so that a bad --out is
+/// bad input before a run, not an error after it. "" when writable, else the reason.
+std::string check_output_dir(const std::filesystem::path& dir);
+
 }  // namespace colonsim::cli

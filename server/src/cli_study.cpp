@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -24,6 +26,16 @@
 namespace colonsim::cli {
 
 namespace {
+
+/// Run directory suffix: "30" for a whole angle, "12.2" otherwise, so no two angles share one.
+std::string beta_label(double beta_deg) {
+  char buf[32];
+  if (beta_deg == std::round(beta_deg))
+    std::snprintf(buf, sizeof buf, "%d", static_cast<int>(beta_deg));
+  else
+    std::snprintf(buf, sizeof buf, "%.6g", beta_deg);
+  return buf;
+}
 
 struct Case {
   std::string scope;
@@ -96,8 +108,8 @@ void add_study(CLI::App& app, Action& action) {
   auto json = std::make_shared<bool>(false);
   auto workers = std::make_shared<int>(2);
   auto replicas = std::make_shared<int>(1);
-  auto end_time = std::make_shared<double>(0.0);
-  auto mfile = std::make_shared<std::string>();  // --material
+  auto end_time = std::make_shared<double>(std::nan(""));  // NaN: not given
+  auto mfile = std::make_shared<std::string>();            // --material
   auto patch = std::make_shared<std::string>();
   auto betas = std::make_shared<std::vector<double>>(std::vector<double>{0.0, 30.0, 45.0});
   auto scopes =
@@ -148,27 +160,48 @@ void add_study(CLI::App& app, Action& action) {
           return kExitBadInput;
         }
         merge = *j;
+        // Table I compares the scopes and angles of the study: a patch that replaced them would
+        // label every column wrongly.
+        for (const auto& [key, flag] :
+             {std::pair<const char*, const char*>{"scope", "--scopes"}, {"beta_deg", "--betas"}})
+          if (merge.contains(key)) {
+            std::fprintf(stderr, "--set: /%s: not allowed in a study patch; use %s\n", key, flag);
+            return kExitBadInput;
+          }
       }
       {
-        // The patched job body and the smallest replica step must be valid: refuse before running
-        // anything, with a JSON pointer per error.
-        nlohmann::json body = {
-            {"scope", "SDC"}, {"beta_deg", 0}, {"material", "he2019"}, {"mesh", *mesh}};
-        if (*end_time > 0.0) body["end_time_s"] = *end_time;
-        body.merge_patch(merge);
-        auto parsed = jobs::parse_job_spec(body);
-        if (!parsed.ok()) {
-          for (const auto& e : parsed.errors) {
-            const bool from_end_time = e.pointer == "/end_time_s" && !merge.contains("end_time_s");
-            std::fprintf(stderr, "%s: %s: %s\n", from_end_time ? "--end-time" : "--set",
-                         e.pointer.c_str(), e.message.c_str());
+        // Every patched job body (each scope and angle: the geometry checks depend on both) and
+        // the smallest replica step must be valid: refuse before running anything, with a JSON
+        // pointer per error.
+        std::set<std::string> seen;
+        bool bad = false;
+        for (const auto& sc : *scopes)
+          for (double b : *betas) {
+            nlohmann::json body = {
+                {"scope", sc}, {"beta_deg", b}, {"material", "he2019"}, {"mesh", *mesh}};
+            if (!std::isnan(*end_time)) body["end_time_s"] = *end_time;
+            body.merge_patch(merge);
+            auto parsed = jobs::parse_job_spec(body);
+            for (const auto& e : parsed.errors) {
+              const bool from_end_time =
+                  e.pointer == "/end_time_s" && !merge.contains("end_time_s");
+              const std::string line = std::string(from_end_time ? "--end-time" : "--set") + ": " +
+                                       e.pointer + ": " + e.message;
+              if (seen.insert(line).second) std::fprintf(stderr, "%s\n", line.c_str());
+              bad = true;
+            }
+            if (!parsed.ok()) continue;
+            if (auto err = jobs::apply_replica(parsed.spec.numerics, *replicas - 1)) {
+              if (seen.insert(*err).second) std::fprintf(stderr, "--replicas: %s\n", err->c_str());
+              bad = true;
+            }
           }
-          return kExitBadInput;
-        }
-        if (auto err = jobs::apply_replica(parsed.spec.numerics, *replicas - 1)) {
-          std::fprintf(stderr, "--replicas: %s\n", err->c_str());
-          return kExitBadInput;
-        }
+        if (bad) return kExitBadInput;
+      }
+      // The output directory must be writable before hours of runs, not after.
+      if (const auto why = check_output_dir(*out); !why.empty()) {
+        std::fprintf(stderr, "--out %s: %s\n", out->c_str(), why.c_str());
+        return kExitBadInput;
       }
       // A repeated --betas or --scopes value runs once (a Table I row per angle).
       {
@@ -203,6 +236,7 @@ void add_study(CLI::App& app, Action& action) {
       std::vector<std::atomic<double>> progress(cases.size());
       for (auto& p : progress) p.store(0.0);
       std::atomic<size_t> next{0};
+      std::atomic<bool> outputs_ok{true};
       std::mutex log_mu;
       auto worker = [&]() {
         for (size_t k = next++; k < cases.size(); k = next++) {
@@ -212,7 +246,7 @@ void add_study(CLI::App& app, Action& action) {
                                  {"beta_deg", c.beta_deg},
                                  {"material", "he2019"},
                                  {"mesh", *mesh}};
-          if (*end_time > 0.0) body["end_time_s"] = *end_time;
+          if (!std::isnan(*end_time)) body["end_time_s"] = *end_time;
           body.merge_patch(merge);
           auto parsed = jobs::parse_job_spec(body);
           if (!parsed.ok()) {
@@ -231,8 +265,13 @@ void add_study(CLI::App& app, Action& action) {
           c.samples = std::move(obs.samples);
           auto dir = std::filesystem::path(*out);
           if (c.replica > 0) dir /= "replica" + std::to_string(c.replica);
-          dir /= c.scope + "_beta" + std::to_string(static_cast<int>(c.beta_deg));
-          write_run_outputs(dir, c.spec_json, c.result, c.samples);
+          dir /= c.scope + "_beta" + beta_label(c.beta_deg);
+          if (!write_run_outputs(dir, c.spec_json, c.result, c.samples)) {
+            std::lock_guard<std::mutex> lk(log_mu);
+            spdlog::error("study: could not write the outputs of {} beta {} under {}", c.scope,
+                          c.beta_deg, dir.string());
+            outputs_ok = false;
+          }
           std::lock_guard<std::mutex> lk(log_mu);
           if (c.result)
             spdlog::info("study: {} beta {} replica {} -> final deformation {:.2f} mm ({:.0f} s)",
@@ -305,14 +344,20 @@ void add_study(CLI::App& app, Action& action) {
       full["set"] = merge;
       full["runs"] = runs;
       full["wall_time_s"] = wall;
-      std::filesystem::create_directories(*out);
       {
         // Written whole or not at all: a sweep that resumes (bench/sensitivity) trusts a
-        // table.json.
+        // table.json. A failure still prints the table below.
+        std::error_code ec;
+        std::filesystem::create_directories(*out, ec);
         const auto path = std::filesystem::path(*out) / "table.json";
         const auto tmp = std::filesystem::path(path).concat(".tmp");
-        std::ofstream(tmp) << full.dump(2) << "\n";
-        std::filesystem::rename(tmp, path);
+        const bool written = static_cast<bool>(std::ofstream(tmp) << full.dump(2) << "\n");
+        if (written) std::filesystem::rename(tmp, path, ec);
+        if (!written || ec) {
+          spdlog::error("study: could not write {}{}{}", path.string(), ec ? ": " : "",
+                        ec ? ec.message() : "");
+          outputs_ok = false;
+        }
       }
       if (*json) {
         std::cout << table.dump(2) << "\n";
@@ -393,7 +438,7 @@ void add_study(CLI::App& app, Action& action) {
         print_trend(table["trend"]);
         std::printf("wall time %.0f s\n", wall);
       }
-      return all_ok ? kExitOk : kExitFailure;
+      return all_ok && outputs_ok ? kExitOk : kExitFailure;
     };
   });
 }

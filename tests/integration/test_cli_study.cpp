@@ -207,3 +207,74 @@ TEST(StudyCli, JsonIsTheApiTableForAnyAngleAndReference) {
   EXPECT_EQ(read_json(dir / "table.json")["runs"].size(), 2u);
   EXPECT_TRUE(t["trend"].contains("applicable"));
 }
+
+TEST(StudyCli, APatchMayNotReplaceTheStudysScopesOrAngles) {
+  // --set '{"scope": "SDC"}' ran the SDC in every column labelled UTC / PDC (API review).
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_set_scope";
+  fs::remove_all(dir);
+  const Err s = run_stderr("study he2019 --set '{\"scope\": \"SDC\"}' --out " + dir.string());
+  EXPECT_EQ(s.status, 2);
+  EXPECT_NE(s.text.find("--set: /scope: "), std::string::npos) << s.text;
+  const Err b = run_stderr("study he2019 --set '{\"beta_deg\": 10}' --out " + dir.string());
+  EXPECT_EQ(b.status, 2);
+  EXPECT_NE(b.text.find("--set: /beta_deg: "), std::string::npos) << b.text;
+  EXPECT_FALSE(fs::exists(dir / "table.json"));
+}
+
+TEST(StudyCli, AnUnwritableOutOrANonPositiveEndTimeIsBadInputBeforeAnyRun) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_out_file";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path file = dir / "a-file";
+  std::ofstream(file) << "x";
+  // A file as --out: the runs used to go ahead and the table was lost at the end (status 1).
+  const Err o =
+      run_stderr("study he2019 --betas 0 --scopes UTC --end-time 0.002 --out " + file.string());
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.text.find("--out "), std::string::npos) << o.text;
+  EXPECT_EQ(run("run --spec /dev/null --out " + file.string()).status, 2);
+  // --end-time 0 or -1 used to run the full-length study.
+  for (const char* t : {"0", "-1"}) {
+    const Err e =
+        run_stderr(std::string("study he2019 --end-time ") + t + " --out " + (dir / "e").string());
+    EXPECT_EQ(e.status, 2) << t;
+    EXPECT_NE(e.text.find("--end-time: /end_time_s: "), std::string::npos) << e.text;
+  }
+  EXPECT_FALSE(fs::exists(dir / "e" / "table.json"));
+}
+
+TEST(StudyCli, AnglesThatRoundAlikeGetTheirOwnRunDirectories) {
+  // 12.2° and 12.7° both wrote UTC_beta12, one run overwriting the other (API review).
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_beta_dirs";
+  fs::remove_all(dir);
+  const Out o =
+      run("study he2019 --mesh coarse --end-time 0.002 --betas 12.2 12.7 30 "
+          "--scopes UTC --json --out " +
+          dir.string());
+  ASSERT_EQ(o.status, 0);
+  EXPECT_TRUE(fs::exists(dir / "UTC_beta12.2" / "result.json"));
+  EXPECT_TRUE(fs::exists(dir / "UTC_beta12.7" / "result.json"));
+  EXPECT_TRUE(fs::exists(dir / "UTC_beta30" / "result.json"));
+}
+
+TEST(StudyCli, PaperValuesStandOnlyBesideTheSmallScopesRunAgainstTheSdc) {
+  // The paper's Table I is UTC − SDC and PDC − SDC: a UTC-only study against the SDC shows the
+  // UTC's, and a study whose reference is not the SDC shows none.
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_paper_cells";
+  fs::remove_all(dir);
+  const Out a =
+      run("study he2019 --mesh coarse --end-time 0.002 --betas 30 --scopes UTC SDC "
+          "--json --out " +
+          dir.string());
+  ASSERT_EQ(a.status, 0);
+  const json row = json::parse(a.stdout_text)["rows"][0];
+  ASSERT_TRUE(row.contains("paper_difference_mm"));
+  EXPECT_EQ(row["paper_difference_mm"]["UTC"].get<double>(), -16.7);  // He et al. Table I, cm
+  EXPECT_FALSE(row["paper_difference_mm"].contains("PDC"));
+  const Out b =
+      run("study he2019 --mesh coarse --end-time 0.002 --betas 30 --scopes UTC PDC "
+          "--json --out " +
+          dir.string());
+  ASSERT_EQ(b.status, 0);
+  EXPECT_FALSE(json::parse(b.stdout_text)["rows"][0].contains("paper_difference_mm"));
+}

@@ -218,3 +218,48 @@ TEST(JobSpec, AScopeThatDoesNotFitTheLumenIsRefused) {
   EXPECT_TRUE(
       parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})")).ok());
 }
+
+TEST(JobSpec, AColonTheSolverCannotBuildIsRefusedAtItsField) {
+  // solver/src/geometry/centerline.cpp build_centerline: the apex radius must exceed the tube's
+  // mid-surface radius (20 + 10) / 2 = 15 mm; at β = 60° a 200 mm apex trims more than the
+  // 100 mm / cos 60° = 200 mm legs (200 tan 60° = 346 mm); the flexure radius (50 mm) must exceed
+  // the mid-surface radius (100 + 10) / 2 = 55 mm. Each field is in its own range. All three
+  // were queued and then failed in the solver (API review, session 12).
+  auto small_apex = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": "he2019",
+      "colon": {"inner_diameter_mm": 20, "wall_thickness_mm": 10, "apex_radius_mm": 10}})"));
+  EXPECT_TRUE(has_pointer(small_apex, "/colon/apex_radius_mm"));
+  auto long_apex = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 60,
+      "material": "he2019", "colon": {"apex_radius_mm": 200}})"));
+  EXPECT_TRUE(has_pointer(long_apex, "/colon/apex_radius_mm"));
+  auto wide = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": "he2019", "colon": {"inner_diameter_mm": 100, "wall_thickness_mm": 10}})"));
+  EXPECT_TRUE(has_pointer(wide, "/colon/inner_diameter_mm"));
+  // The same apex is fine where the legs are long enough (β = 30°: 50 tan 30° = 29 mm < 115 mm).
+  EXPECT_TRUE(parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": "he2019", "colon": {"apex_radius_mm": 50}})"))
+                  .ok());
+  // β = 0 has no apex: a 10 mm apex in a thick-walled tube is not an error there.
+  EXPECT_TRUE(parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 0,
+      "material": "he2019",
+      "colon": {"inner_diameter_mm": 20, "wall_thickness_mm": 10, "apex_radius_mm": 10}})"))
+                  .ok());
+}
+
+TEST(JobSpec, AnEffectParameterWithoutItsEffectIsRefused) {
+  // Prony terms without "effect": "viscoelastic" were dropped, so the job ran elastic.
+  auto r = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": {"c10_pa": 652, "c01_pa": 42800, "c11_pa": 219100,
+                   "prony_g": [0.5], "prony_tau_s": [0.1]}})"));
+  EXPECT_TRUE(has_pointer(r, "/material/prony_g"));
+  EXPECT_TRUE(has_pointer(r, "/material/prony_tau_s"));
+  auto other = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": {"c10_pa": 652, "c01_pa": 42800, "c11_pa": 219100, "effect": "mullins",
+                   "mullins_r": 2, "mullins_m_pa": 1000, "fibre_orientation": "banana"}})"));
+  EXPECT_TRUE(has_pointer(other, "/material/fibre_orientation"));
+  EXPECT_FALSE(has_pointer(other, "/material/mullins_r"));
+  auto ok = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": {"c10_pa": 652, "c01_pa": 42800, "c11_pa": 219100, "effect": "viscoelastic",
+                   "prony_g": [0.5], "prony_tau_s": [0.1]}})"));
+  EXPECT_TRUE(ok.ok());
+}
