@@ -476,6 +476,20 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
         else
           orr.error("vtk", "must be true or false");
       }
+      // Every frame stores the whole mesh and every sample a series row: bound what one job
+      // writes into the database (fine mesh: ~0.1 MB a frame).
+      auto bound = [&](const char* key, double interval, double most) {
+        const double n = s.end_time_s / interval;
+        if (n <= most) return;
+        char msg[160];
+        std::snprintf(msg, sizeof msg,
+                      "would store %.0f entries over end_time_s %g s; at most %.0f (an interval "
+                      "of at least %g s)",
+                      n, s.end_time_s, most, s.end_time_s / most);
+        orr.error(key, msg);
+      };
+      bound("frame_interval_s", s.output.frame_interval_s, kMaxFrames);
+      bound("sample_interval_s", s.output.sample_interval_s, kMaxSamples);
     }
   }
   return r;

@@ -263,3 +263,22 @@ TEST(JobSpec, AnEffectParameterWithoutItsEffectIsRefused) {
                    "prony_g": [0.5], "prony_tau_s": [0.1]}})"));
   EXPECT_TRUE(ok.ok());
 }
+
+TEST(JobSpec, OutputIntervalsAreBoundedByWhatOneJobMayStore) {
+  // A 1e-4 s frame interval over 1.7 s is 17000 whole-mesh frames (GB in SQLite; API review).
+  auto frames = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": "he2019", "output": {"frame_interval_s": 1e-4}})"));
+  EXPECT_TRUE(has_pointer(frames, "/output/frame_interval_s"));
+  // 1.7 s / 1e-3 s = 1700 frames, under kMaxFrames = 5000.
+  EXPECT_TRUE(parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": "he2019", "output": {"frame_interval_s": 1e-3, "sample_interval_s": 1e-5}})"))
+                  .ok());
+  // 100 s / 1e-5 s = 1e7 samples, over kMaxSamples = 1e6.
+  auto samples = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": "he2019", "end_time_s": 100, "output": {"sample_interval_s": 1e-5}})"));
+  EXPECT_TRUE(has_pointer(samples, "/output/sample_interval_s"));
+  // The defaults (0.02 s, 1e-3 s) pass at the longest end time: 5000 frames, 1e5 samples.
+  EXPECT_TRUE(parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
+      "material": "he2019", "end_time_s": 100})"))
+                  .ok());
+}

@@ -15,6 +15,10 @@ namespace colonsim::jobs {
 
 /// 1, smallest numerics.dt_safety a job spec accepts.
 inline constexpr double kMinDtSafety = 0.05;
+/// Most node-position frames (end_time_s / output.frame_interval_s) and series samples one job
+/// may store (the defaults, 0.02 s and 1e-3 s, stay within them up to the longest end_time_s).
+inline constexpr double kMaxFrames = 5000;
+inline constexpr double kMaxSamples = 1e6;
 
 /// One validation failure (RFC 9457 "errors" member).
 struct FieldError {
