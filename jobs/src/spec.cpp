@@ -524,8 +524,24 @@ std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string
       --depth;
     }
   }
+  // A key given twice would silently take its last value (RFC 8259 leaves it undefined).
+  std::vector<std::set<std::string>> keys;  // per open object
+  std::string duplicate;
+  const json::parser_callback_t cb = [&](int, json::parse_event_t ev, json& parsed) {
+    if (ev == json::parse_event_t::object_start) keys.emplace_back();
+    if (ev == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    if (ev == json::parse_event_t::key && !keys.empty() && duplicate.empty() &&
+        !keys.back().insert(parsed.get<std::string>()).second)
+      duplicate = parsed.get<std::string>();
+    return true;
+  };
   try {
-    return json::parse(text.begin(), text.end());
+    json j = json::parse(text.begin(), text.end(), cb);
+    if (!duplicate.empty()) {
+      error = "the key \"" + duplicate + "\" appears twice in one object";
+      return std::nullopt;
+    }
+    return j;
   } catch (const json::parse_error& e) {
     error = "malformed JSON at byte " + std::to_string(e.byte);
   } catch (const json::out_of_range& e) {

@@ -6,6 +6,7 @@
 #include "colonsim/jobs/spec.hpp"
 
 using colonsim::jobs::parse_job_spec;
+using colonsim::jobs::parse_json_body;
 using nlohmann::json;
 
 namespace {
@@ -281,4 +282,19 @@ TEST(JobSpec, OutputIntervalsAreBoundedByWhatOneJobMayStore) {
   EXPECT_TRUE(parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
       "material": "he2019", "end_time_s": 100})"))
                   .ok());
+}
+
+TEST(JsonBody, AKeyGivenTwiceInOneObjectIsRefused) {
+  // {"beta_deg": 0, "beta_deg": 45} used to run at 45° without a word (API review, session 12).
+  std::string err;
+  EXPECT_FALSE(parse_json_body(R"({"scope": "UTC", "beta_deg": 0, "beta_deg": 45})", err));
+  EXPECT_NE(err.find("\"beta_deg\" appears twice"), std::string::npos) << err;
+  err.clear();
+  EXPECT_FALSE(
+      parse_json_body(R"({"colon": {"wall_thickness_mm": 2, "wall_thickness_mm": 3}})", err));
+  EXPECT_NE(err.find("wall_thickness_mm"), std::string::npos) << err;
+  // The same key in sibling or nested objects is not a duplicate.
+  err.clear();
+  EXPECT_TRUE(parse_json_body(R"({"a": {"t_s": 0}, "b": [{"t_s": 1}, {"t_s": 2}], "t_s": 3})", err))
+      << err;
 }
