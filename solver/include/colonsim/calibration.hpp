@@ -13,6 +13,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "colonsim/job_spec.hpp"
@@ -35,11 +36,18 @@ bool is_effect_name(const std::string& name);
 /// "slack" and "compliance": corrected in the fit, never passed to the solver.
 bool is_measurement_effect(const std::string& name);
 
+/// Specimen orientation labels and the solver fibre axis each means ("axial" or
+/// "circumferential"): longitudinal, axial -> axial; circumferential, hoop -> circumferential.
+const std::vector<std::pair<std::string, std::string>>& orientation_vocabulary();
+/// The fibre axis of an orientation label (case and spaces ignored); nullopt when the label is
+/// not in orientation_vocabulary().
+std::optional<std::string> orientation_axis(const std::string& label);
+
 /// One homogeneous test. Rows are in the order they were measured.
 struct TestData {
   std::string name;
   Mode mode = Mode::uniaxial;
-  std::string orientation;        ///< free label, e.g. "longitudinal"; "" when not stated
+  std::string orientation;        ///< orientation_vocabulary() label; "" when not stated
   bool has_time = false;          ///< false: t_s is the row index and rate effects are not fitted
   std::vector<double> t_s;        ///< (n) s, strictly increasing
   std::vector<double> stretch;    ///< (n) 1, measured stretch along the load (1 + u / L0)
@@ -197,6 +205,16 @@ struct Report {
   Model material;                           ///< what a job uses: measurement effects removed
   std::map<std::string, Bound> mr3_bounds;  ///< bounds of the base fit after any widening
   std::vector<std::string> notes;           ///< e.g. widened bounds
+  /// Effects whose fit was attempted, in order; empty when none was (then no_candidate_reason).
+  std::vector<std::string> candidates_tried;
+  std::string no_candidate_reason;  ///< why nothing was tried ("" when something was)
+  /// Pa, RMSE against the data of `material` alone (what the solver gets: measurement
+  /// corrections removed), evaluated on the measured stretch.
+  double delivered_material_error_pa = 0.0;
+  std::vector<double> delivered_test_rmse_pa;  ///< per test, Pa
+  Diagnostics selected_diagnostics;            ///< residual statistics of the selected model
+  bool residual_unexplained = false;  ///< the selected model's residual is still structured
+  std::vector<std::string> warnings;  ///< results a user must not take at face value
 };
 
 /// fraction in [0, 1]; stage is a short label ("base", "candidate viscoelastic", ...).

@@ -19,6 +19,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kMaxDeltaAic = -10.0;     // AIC must drop by at least 10
 constexpr double kMinImprovement = 1.05;   // RMSE before / after
 constexpr double kMaxHeldOutRatio = 0.97;  // held-out RMSE candidate / base
+// Compliance: largest share of a test's measured extension at its peak stretch that the grips
+// may take, (λ_meas − λ)/(λ_meas − 1) (docs/calibration.md, "Plausibility").
+constexpr double kMaxGripShare = 0.6;
 
 Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   if (tests.empty()) return Error{"invalid_model", "no tests"};
@@ -28,6 +31,11 @@ Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   for (const auto& t : tests) {
     const size_t n = t.stretch.size();
     if (n < 5) return Error{"invalid_model", "test '" + t.name + "' has fewer than 5 points"};
+    if (!t.orientation.empty() && !orientation_axis(t.orientation)) {
+      return Error{"invalid_model", "test '" + t.name + "': orientation '" + t.orientation +
+                                        "' is not one of " +
+                                        "longitudinal, axial, circumferential, hoop"};
+    }
     if (t.stress_pa.size() != n || t.t_s.size() != n) {
       return Error{"invalid_model", "test '" + t.name + "': columns differ in length"};
     }
@@ -41,6 +49,16 @@ Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
         return Error{"invalid_model",
                      "test '" + t.name + "': time not increasing at row " + std::to_string(i + 1)};
       }
+    }
+    // Every mode is a tension test: the stretch must exceed 1 and the stress be positive.
+    const auto [lmin, lmax] = std::minmax_element(t.stretch.begin(), t.stretch.end());
+    if (!(*lmax > 1.0 + 1e-9) || !(*lmax - *lmin > 1e-9)) {
+      return Error{"invalid_model", "test '" + t.name +
+                                        "': the stretch is constant or never above 1 (not a "
+                                        "tension test)"};
+    }
+    if (!(*std::max_element(t.stress_pa.begin(), t.stress_pa.end()) > 0.0)) {
+      return Error{"invalid_model", "test '" + t.name + "': the stress is nowhere positive"};
     }
   }
   for (const auto& [k, b] : o.bounds) {
@@ -109,6 +127,63 @@ std::string not_applicable(const std::string& effect, const std::vector<TestData
   if (effect == "anisotropy" && d.n_orientations < 2) return "needs tests of two orientations";
   (void)tests;
   return "";
+}
+
+/// Why a candidate's parameters are not to be trusted: a parameter on a bound that is not a
+/// physical limit (the fit wanted to go further), or an implausible measurement artefact.
+/// Empty when none applies. MR3: an upper bound the user did not set. Effects: slack λ0 on
+/// either bound; K on its lower bound; k1, k2 on their upper bounds; Gent jm on its lower bound.
+std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
+                                                    const std::vector<TestData>& tests,
+                                                    const Options& o) {
+  std::vector<std::string> out;
+  for (const auto& p : fit.params) {
+    if (!p.at_bound || o.bounds.count(p.name)) continue;
+    const bool upper = std::abs(p.value - p.upper) < std::abs(p.value - p.lower);
+    const bool mr3 = p.name == "c10_pa" || p.name == "c01_pa" || p.name == "c11_pa";
+    const bool bad = (mr3 && upper) || p.name == "slack_stretch" ||
+                     (p.name == "series_modulus_pa" && !upper) ||
+                     ((p.name == "k1_pa" || p.name == "k2") && upper) || (p.name == "jm" && !upper);
+    if (bad) {
+      out.push_back(p.name + " ended on its " + (upper ? "upper" : "lower") + " bound " +
+                    fmt(upper ? p.upper : p.lower));
+    }
+  }
+  if (fit.effect == "compliance") {
+    for (const auto& t : tests) {
+      const auto it = std::max_element(t.stretch.begin(), t.stretch.end());
+      const double lm = *it;
+      const double l = detail::true_stretch_compliance(fit.model, t.mode, lm, false);
+      const double share = (lm - l) / (lm - 1.0);
+      if (std::isfinite(share) && share > kMaxGripShare) {
+        out.push_back("implausible artefact: the grips would take " + fmt(100 * share) +
+                      " % of test '" + t.name + "''s measured extension at its peak (at most " +
+                      fmt(100 * kMaxGripShare) + " %)");
+      }
+    }
+  }
+  return out;
+}
+
+/// RMSE of `m` (measurement corrections removed) against the data, on the measured stretch.
+void delivered_error(const Model& material, const std::vector<TestData>& tests, Report& rep) {
+  Model m = material;
+  if (is_measurement_effect(m.effect)) m.effect = "none";
+  double sse = 0;
+  int n = 0;
+  rep.delivered_test_rmse_pa.clear();
+  for (const auto& t : tests) {
+    auto sim = simulate(m, t);
+    double s = 0;
+    for (size_t i = 0; i < t.stress_pa.size(); ++i) {
+      const double r = sim ? sim.value()[i] - t.stress_pa[i] : kNaN;
+      s += r * r;
+    }
+    rep.delivered_test_rmse_pa.push_back(std::sqrt(s / std::max<size_t>(1, t.stress_pa.size())));
+    sse += s;
+    n += static_cast<int>(t.stress_pa.size());
+  }
+  rep.delivered_material_error_pa = n ? std::sqrt(sse / n) : kNaN;
 }
 
 }  // namespace
@@ -200,13 +275,17 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       auto it = rep.diagnostics.nominated.find(e);
       if (it != rep.diagnostics.nominated.end()) todo.emplace_back(e, it->second);
     }
-    if (!rep.diagnostics.structured) {
-      rep.notes.push_back("the base residual is not structured (runs z " +
-                          fmt(rep.diagnostics.runs_z) + ", lag-1 autocorrelation " +
-                          fmt(rep.diagnostics.lag1_autocorr) + "): no candidate nominated");
+    if (todo.empty()) {
+      rep.no_candidate_reason =
+          "auto: the base residual is not structured (runs z " + fmt(rep.diagnostics.runs_z) +
+          " ≥ −2, lag-1 autocorrelation " + fmt(rep.diagnostics.lag1_autocorr) +
+          " ≤ 0.3), so no effect was nominated and none was fitted; \"none\" means \"not "
+          "tried\" here, not \"tried and rejected\"";
+      rep.notes.push_back(rep.no_candidate_reason);
     }
   } else {
     for (const auto& e : o.effects) todo.emplace_back(e, "requested");
+    if (todo.empty()) rep.no_candidate_reason = "effects: [] (the base model alone was asked for)";
   }
 
   // 3. Fit each candidate.
@@ -224,7 +303,9 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     if (effect == "anisotropy") {
       variants.clear();
       for (const auto& t : tests) {
-        if (std::find(variants.begin(), variants.end(), t.orientation) == variants.end()) {
+        // A fibre needs a named axis: tests without an orientation are never the fibre tests.
+        if (!t.orientation.empty() &&
+            std::find(variants.begin(), variants.end(), t.orientation) == variants.end()) {
           variants.push_back(t.orientation);
         }
       }
@@ -232,27 +313,61 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       variants = {"", "gent"};
     }
     std::optional<Candidate> chosen;
+    rep.candidates_tried.push_back(effect);
     for (const auto& variant : variants) {
-      const Space s = detail::make_space(effect, tests, o, mr3, variant);
-      std::vector<double> start = s.x0;
-      for (int j = 0; j < 3; ++j) start[j] = std::clamp(base.x[j], s.lo[j], s.hi[j]);
-      std::vector<double> neutral = s.neutral;
-      for (int j = 0; j < 3; ++j) neutral[j] = start[j];
-      std::vector<std::vector<double>> starts = {start, neutral};
-      if (effect == "viscoelastic") {
-        // A second deterministic start: short and long relaxation times.
-        std::vector<double> s2 = start;
-        s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
-        s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
-        starts.push_back(s2);
+      // The candidate's MR3 upper bounds are widened like the base's when its fit ends on one
+      // (an effect such as mullins needs a stiffer elastic part than the base).
+      auto cmr3 = mr3;
+      std::optional<FitOutcome> fo;
+      Space s;
+      bool failed = false;
+      for (int attempt = 0;; ++attempt) {
+        s = detail::make_space(effect, tests, o, cmr3, variant);
+        const std::vector<Param>& from = fo ? fo->fit.params : base.fit.params;
+        std::vector<double> start = s.x0;
+        for (int j = 0; j < 3; ++j) {
+          const Bound& b = cmr3.at(s.xname[j]);
+          const double sc = std::max(std::abs(b.lower), std::abs(b.upper));
+          start[j] = std::clamp(from[j].value / (sc > 0 ? sc : 1.0), s.lo[j], s.hi[j]);
+        }
+        if (fo) {
+          for (size_t j = 3; j < start.size(); ++j) start[j] = fo->x[j];
+        }
+        std::vector<double> neutral = s.neutral;
+        for (int j = 0; j < 3; ++j) neutral[j] = start[j];
+        std::vector<std::vector<double>> starts = {start, neutral};
+        if (effect == "viscoelastic") {
+          // A second deterministic start: short and long relaxation times.
+          std::vector<double> s2 = start;
+          s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
+          s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
+          starts.push_back(s2);
+        }
+        auto f = detail::fit_space(s, tests, o, starts, std::max(0, o.multistart - 2), cancel);
+        if (!f) {
+          if (f.error().code == "cancelled") return f.error();
+          rep.notes.push_back(effect + " fit failed: " + f.error().message);
+          failed = true;
+          break;
+        }
+        fo = f.value();
+        bool widened = false;
+        if (o.widen_bounds && attempt < 4) {
+          for (int j = 0; j < 3; ++j) {
+            const Param& p = fo->fit.params[j];
+            Bound& b = cmr3[p.name];
+            if (o.bounds.count(p.name) || !(p.value >= b.upper * (1.0 - 1e-4))) continue;
+            rep.notes.push_back(effect + (variant.empty() ? "" : " (" + variant + ")") +
+                                ": upper bound of " + p.name + " widened from " + fmt(b.upper) +
+                                " to " + fmt(10 * b.upper) + " Pa (the fit ended on it)");
+            b.upper *= 10.0;
+            widened = true;
+          }
+        }
+        if (!widened) break;
       }
-      auto f = detail::fit_space(s, tests, o, starts, std::max(0, o.multistart - 2), cancel);
-      if (!f) {
-        if (f.error().code == "cancelled") return f.error();
-        rep.notes.push_back(effect + " fit failed: " + f.error().message);
-        continue;
-      }
-      const FitOutcome& best = f.value();
+      if (failed) continue;
+      const FitOutcome& best = *fo;
       Candidate cand;
       cand.fit = best.fit;
       cand.delta_aic = cand.fit.stats.aic - rep.base.stats.aic;
@@ -269,7 +384,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
           }
         }
         if (std::count(use.begin(), use.end(), true) > 0) {
-          auto h = leave_one_out(s, best, tests, o, mr3, variant, cancel);
+          auto h = leave_one_out(s, best, tests, o, cmr3, variant, cancel);
           if (!h) return h.error();
           cand.fit.held_out_test_rmse_pa = h.value();
           cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);
@@ -312,6 +427,9 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                         fmt(kMaxHeldOutRatio) + " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) +
                         " Pa)");
       }
+      for (auto& why : bound_or_artefact_problems(cand.fit, tests, o)) {
+        fails.push_back(std::move(why));
+      }
       cand.accepted = fails.empty();
       if (cand.accepted) {
         cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) + ", RMSE ×" +
@@ -353,6 +471,35 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   rep.improvement_factor = rep.error_after_pa > 0 ? rep.error_before_pa / rep.error_after_pa : 1.0;
   rep.material = rep.model;
   if (is_measurement_effect(rep.material.effect)) rep.material.effect = "none";
+
+  // 5. Re-check: the selected model's residual, and the material the solver actually gets.
+  const Fit& sel_fit = sel ? sel->fit : rep.base;
+  rep.selected_diagnostics = sel ? detail::diagnose(tests, sel_fit) : rep.diagnostics;
+  rep.selected_diagnostics.nominated.clear();
+  rep.residual_unexplained = rep.selected_diagnostics.structured;
+  if (rep.residual_unexplained) {
+    rep.warnings.push_back(
+        "the residual of the selected model (" + rep.selected_effect +
+        ") is still structured (runs z " + fmt(rep.selected_diagnostics.runs_z) +
+        ", lag-1 autocorrelation " + fmt(rep.selected_diagnostics.lag1_autocorr) +
+        "): part of the data is not explained by the base model or any tried effect");
+  }
+  delivered_error(rep.material, tests, rep);
+  if (is_measurement_effect(rep.model.effect)) {
+    rep.notes.push_back("the material delivered to the solver excludes the " + rep.model.effect +
+                        " correction; its error against the data is " +
+                        fmt(rep.delivered_material_error_pa) + " Pa (with the correction " +
+                        fmt(rep.error_after_pa) + " Pa)");
+  }
+  if (std::isfinite(sel_fit.stats.r2) && sel_fit.stats.r2 < 0) {
+    rep.warnings.push_back("the final fit has R² = " + fmt(sel_fit.stats.r2) +
+                           " < 0: it is worse than the mean of the data");
+  }
+  if (rep.material.c10_pa == 0 && rep.material.c01_pa == 0 && rep.material.c11_pa == 0) {
+    rep.warnings.push_back(
+        "the delivered material has C10 = C01 = C11 = 0: it carries no stress in the base "
+        "model; check the stretch and stress columns and their units");
+  }
   report_progress(1.0, "done");
   return rep;
 }

@@ -172,6 +172,15 @@ Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
   // Lax on purpose: a nomination only costs a fit; the selection guards against "none".
   d.structured = n_all >= 10 && (d.runs_z < -2.0 || d.lag1_autocorr > 0.3);
 
+  if (n_all < 10) {
+    // The runs test and the autocorrelation have no power on so few points: fit the cheap
+    // shape effects anyway; the selection (ΔAIC ≤ −10 on < 10 points) decides.
+    const std::string s = "only " + std::to_string(n_all) +
+                          " points (< 10): the residual tests cannot see structure, fitted "
+                          "so that the selection decides";
+    for (const char* e : {"strain_stiffening", "slack", "compliance"}) d.nominated[e] = s;
+    return d;
+  }
   if (!d.structured) return d;
   const std::string structure =
       "runs z " + fmt(d.runs_z) + ", lag-1 autocorrelation " + fmt(d.lag1_autocorr);

@@ -260,8 +260,10 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     s.pname.push_back("slack_stretch");
     s.punit.push_back("1");
   } else if (effect == "compliance") {
+    // K_ref = P_max/(λ_max − 1): at K = K_ref the grips would take the whole measured
+    // extension at the peak (λ = 1), so K below it is impossible for P > 0.
     const double k_ref = d.p_max_pa / (d.l_max - 1.0);
-    add("series_modulus_pa", 0.2 * k_ref, 1e4 * k_ref, 5.0 * k_ref, true);
+    add("series_modulus_pa", k_ref, 1e4 * k_ref, 5.0 * k_ref, true);
     set = [val](Model& m, const double* x) { m.series_modulus_pa = val(x, 3); };
     extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
     s.pname.push_back("series_modulus_pa");
@@ -329,7 +331,10 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
   const int nx = static_cast<int>(space.xname.size());
   int n = 0;
   for (const auto& t : tests) n += static_cast<int>(t.stretch.size());
-  if (n <= nx) return Error{"invalid_model", "fewer data points than parameters"};
+  if (n <= nx) {
+    return Error{"invalid_model", std::to_string(n) + " data points for " + std::to_string(nx) +
+                                      " parameters: a fit needs more points than parameters"};
+  }
   const DataScales d = data_scales(tests, "");
   const double scale = d.p_max_pa;
 

@@ -1,5 +1,6 @@
 // Constitutive kernels and homogeneous-test simulation (colonsim/calibration.hpp).
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 
 #include "calibration/internal.hpp"
@@ -148,11 +149,36 @@ double uniaxial_tangent(const Model& m, double l) {
   return 2.0 * (da * b + a * db);
 }
 
+const std::vector<std::pair<std::string, std::string>>& orientation_vocabulary() {
+  // Label -> solver fibre axis (docs/calibration.md §6). Compared after trim and lower case.
+  static const std::vector<std::pair<std::string, std::string>> kVocabulary = {
+      {"longitudinal", "axial"},
+      {"axial", "axial"},
+      {"circumferential", "circumferential"},
+      {"hoop", "circumferential"}};
+  return kVocabulary;
+}
+
+std::optional<std::string> orientation_axis(const std::string& label) {
+  std::string l;
+  for (char c : label) {
+    if (!std::isspace(static_cast<unsigned char>(c))) {
+      l += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    }
+  }
+  for (const auto& [name, axis] : orientation_vocabulary()) {
+    if (l == name) return axis;
+  }
+  return std::nullopt;
+}
+
 namespace detail {
 
 bool fibre_test(const Model& m, const std::string& orientation) {
-  return m.effect == "anisotropy" && !m.fibre_orientation.empty() &&
-         orientation == m.fibre_orientation;
+  if (m.effect != "anisotropy" || m.fibre_orientation.empty()) return false;
+  if (orientation == m.fibre_orientation) return true;
+  const auto a = orientation_axis(orientation), b = orientation_axis(m.fibre_orientation);
+  return a && b && *a == *b;
 }
 
 /// Elastic stress along the load at true stretch λ.
@@ -271,10 +297,9 @@ MaterialSpec to_material_spec(const Model& material, const std::string& name) {
     s.k1_pa = material.k1_pa;
     s.k2 = material.k2;
     s.jm = material.effect == "strain_stiffening" ? material.jm : 0.0;
+    // An unknown label gives an empty axis, which the solver refuses (never a silent guess).
     if (s.effect == "anisotropy") {
-      s.fibre_axis = material.fibre_orientation.find("circ") != std::string::npos
-                         ? "circumferential"
-                         : "axial";
+      s.fibre_axis = orientation_axis(material.fibre_orientation).value_or("");
     }
   } else if (s.effect == "mullins") {
     s.mullins_r = material.mullins_r;

@@ -1,0 +1,178 @@
+// Guards on the selection (docs/calibration.md §3, "Plausibility and re-check"): a candidate
+// on a bound or with an implausible artefact is rejected, the report states the error of the
+// material the solver gets, flags a residual left structured, says when nothing was tried, and
+// fits the shape effects on small data sets.
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "colonsim/calibration.hpp"
+#include "unit/calibration/synthetic.hpp"
+
+namespace cal = colonsim::calibration;
+namespace syn = colonsim::calibration::synthetic;
+using cal::Mode;
+
+namespace {
+
+/// he2019 uniaxial ramp 1 -> 1.6 (n points, no time) with `noise` × peak.
+cal::TestData ramp(int n, double noise, uint64_t seed, const cal::Model& m = syn::he2019()) {
+  syn::Rng rng(seed);
+  syn::Protocol p;  // exactly n points, λ_i = 1 + 0.6 i/(n − 1), t_i = i
+  for (int i = 1; i < n; ++i) {
+    p.t_s.push_back(i);
+    p.stretch.push_back(1.0 + 0.6 * i / (n - 1));
+  }
+  return syn::make_test("u", Mode::uniaxial, "", p, m, noise, rng, false);
+}
+
+/// Softening that no effect of the vocabulary describes: P × (1 − D), D = 0.35 (1 + tanh((λ −
+/// 1.45)/0.05))/2 (up to 35 % above λ ≈ 1.45; the reviewer's damage_plateau case).
+cal::TestData softened(uint64_t seed) {
+  cal::TestData t = ramp(61, 0.0, seed);
+  syn::Rng rng(seed);
+  double pmax = 0;
+  for (size_t i = 0; i < t.stretch.size(); ++i) {
+    const double d = 0.35 * (1.0 + std::tanh((t.stretch[i] - 1.45) / 0.05)) / 2.0;
+    t.stress_pa[i] *= 1.0 - d;
+    pmax = std::max(pmax, std::abs(t.stress_pa[i]));
+  }
+  for (double& v : t.stress_pa) v += 0.02 * pmax * rng.normal();
+  return t;
+}
+
+bool on_bad_bound(const cal::Param& p) {
+  if (!p.at_bound) return false;
+  const bool upper = std::abs(p.value - p.upper) < std::abs(p.value - p.lower);
+  const bool mr3 = p.name == "c10_pa" || p.name == "c01_pa" || p.name == "c11_pa";
+  return (mr3 && upper) || p.name == "slack_stretch" || (p.name == "series_modulus_pa" && !upper);
+}
+
+}  // namespace
+
+// Checks: an undeclared softening is not accepted as compliance or slack whose parameters end on
+// a bound or whose grips take an implausible share of the stretch; the report gives the error of
+// the delivered material, and flags that the residual is still structured. (Old code: compliance
+// accepted with C11 = 2.5 MPa on its bound, no flag.)
+TEST(SelectionGuards, UndeclaredSofteningIsNotBlamedOnAnArtefact) {
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    const cal::TestData t = softened(seed);
+    auto r = cal::calibrate({t}, cal::Options{});
+    ASSERT_TRUE(r) << r.error().message;
+    const auto& rep = r.value();
+    for (const auto& c : rep.candidates) {
+      if (!c.accepted) continue;
+      for (const auto& p : c.fit.params) {
+        EXPECT_FALSE(on_bad_bound(p)) << "seed " << seed << ": accepted " << c.fit.effect
+                                      << " with " << p.name << " = " << p.value << " on a bound";
+      }
+    }
+    EXPECT_NE(rep.selected_effect, "compliance") << "seed " << seed;
+    for (const auto& c : rep.candidates) {
+      if (c.fit.effect == "compliance") {
+        EXPECT_FALSE(c.accepted) << "seed " << seed << ": " << c.reason;
+      }
+    }
+    // The delivered material's error is computed independently here: simulate() on the data.
+    cal::Model m = rep.material;
+    auto sim = cal::simulate(m, t);
+    ASSERT_TRUE(sim);
+    double sse = 0;
+    for (size_t i = 0; i < t.stretch.size(); ++i) {
+      sse += std::pow(sim.value()[i] - t.stress_pa[i], 2);
+    }
+    EXPECT_NEAR(rep.delivered_material_error_pa, std::sqrt(sse / t.stretch.size()),
+                1e-9 * rep.delivered_material_error_pa);
+    EXPECT_TRUE(rep.residual_unexplained) << "seed " << seed;
+    EXPECT_TRUE(rep.selected_diagnostics.structured);
+    EXPECT_FALSE(rep.warnings.empty());
+  }
+}
+
+// Checks: on plain MR3 data with a white residual "auto" says that nothing was tried and why,
+// and the residual is not flagged. (Old code: candidates empty, no reason field.)
+TEST(SelectionGuards, NothingTriedIsSaidSo) {
+  auto r = cal::calibrate({ramp(61, 0.02, 5)}, cal::Options{});
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r.value().selected_effect, "none");
+  EXPECT_TRUE(r.value().candidates_tried.empty());
+  EXPECT_NE(r.value().no_candidate_reason.find("not structured"), std::string::npos);
+  EXPECT_FALSE(r.value().residual_unexplained);
+  EXPECT_NEAR(r.value().delivered_material_error_pa, r.value().error_after_pa,
+              1e-9 * r.value().error_after_pa);
+}
+
+// Checks: with fewer than 10 points (no power for the runs test) "auto" still fits the shape
+// effects: strong stiffening is found, plain MR3 stays "none". (Old code: nothing nominated.)
+TEST(SelectionGuards, SmallDataSetsStillTryTheShapeEffects) {
+  cal::Model st = syn::he2019();
+  st.effect = "strain_stiffening";
+  st.k1_pa = 10e3;
+  st.k2 = 3.0;
+  auto r = cal::calibrate({ramp(9, 0.01, 7, st)}, cal::Options{});
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_FALSE(r.value().candidates_tried.empty());
+  EXPECT_EQ(r.value().selected_effect, "strain_stiffening");
+  for (uint64_t seed = 3000; seed < 3010; ++seed) {
+    auto p = cal::calibrate({ramp(8, 0.02, seed)}, cal::Options{});
+    ASSERT_TRUE(p) << p.error().message;
+    EXPECT_FALSE(p.value().candidates_tried.empty());
+    EXPECT_EQ(p.value().selected_effect, "none") << "seed " << seed;
+  }
+}
+
+// Checks: with as many points as parameters the message says so (old: "fewer data points").
+TEST(SelectionGuards, AsManyPointsAsParametersMessage) {
+  auto f = cal::fit_model({ramp(5, 0.01, 1)}, "strain_stiffening", cal::Options{});
+  ASSERT_FALSE(f);
+  EXPECT_NE(f.error().message.find("5 data points for 5 parameters"), std::string::npos)
+      << f.error().message;
+}
+
+// Checks: the engine refuses what no tension test can be (constant stretch, stretch never above
+// 1, no positive stress) and an orientation outside the vocabulary. (Old code: fitted them.)
+TEST(SelectionGuards, ImpossibleDataAreRefused) {
+  cal::TestData t = ramp(13, 0.0, 1);
+  auto expect_invalid = [](const cal::TestData& x, const std::string& text) {
+    auto r = cal::calibrate({x}, cal::Options{});
+    ASSERT_FALSE(r) << text;
+    EXPECT_EQ(r.error().code, "invalid_model");
+    EXPECT_NE(r.error().message.find(text), std::string::npos) << r.error().message;
+  };
+  cal::TestData zero = t;
+  for (double& v : zero.stress_pa) v = 0.0;
+  expect_invalid(zero, "nowhere positive");
+  cal::TestData neg = t;
+  for (double& v : neg.stress_pa) v = -v;
+  expect_invalid(neg, "nowhere positive");
+  cal::TestData strain = t;
+  for (double& v : strain.stretch) v -= 0.99;
+  expect_invalid(strain, "never above 1");
+  cal::TestData flat = t;
+  for (double& v : flat.stretch) v = 1.2;
+  expect_invalid(flat, "constant");
+  cal::TestData lab = t;
+  lab.orientation = "transverse";
+  expect_invalid(lab, "orientation");
+}
+
+// Checks: the fibre axis comes from the vocabulary; an unknown label gives no axis (the solver
+// then refuses it) instead of silently "axial". (Old code: substring "circ", else axial.)
+TEST(SelectionGuards, FibreAxisFromVocabulary) {
+  EXPECT_EQ(cal::orientation_axis("Longitudinal").value_or("?"), "axial");
+  EXPECT_EQ(cal::orientation_axis("axial").value_or("?"), "axial");
+  EXPECT_EQ(cal::orientation_axis("hoop").value_or("?"), "circumferential");
+  EXPECT_EQ(cal::orientation_axis("circumferential").value_or("?"), "circumferential");
+  for (const char* bad : {"transverse", "90deg", "C", "quer", "circ"}) {
+    EXPECT_FALSE(cal::orientation_axis(bad)) << bad;
+    cal::Model m;
+    m.effect = "anisotropy";
+    m.fibre_orientation = bad;
+    EXPECT_EQ(cal::to_material_spec(m, "x").fibre_axis, "") << bad;
+  }
+  cal::Model m;
+  m.effect = "anisotropy";
+  m.fibre_orientation = "hoop";
+  EXPECT_EQ(cal::to_material_spec(m, "x").fibre_axis, "circumferential");
+}
