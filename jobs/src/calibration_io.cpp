@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 namespace colonsim::jobs {
 
@@ -177,8 +178,31 @@ struct Column {
   double factor = 1.0;  // to SI
 };
 
+std::string orientation_list() {
+  std::string s;
+  for (const auto& [label, axis] : cal::orientation_vocabulary()) {
+    s += (s.empty() ? "" : ", ") + label + " (" + axis + ")";
+  }
+  return s;
+}
+
+/// An orientation label -> its fibre axis ("axial"/"circumferential"), or an error at `ptr`.
+std::optional<std::string> read_orientation(const json& v, const std::string& ptr,
+                                            std::vector<FieldError>& errors) {
+  if (!v.is_string()) {
+    errors.push_back({ptr, "must be a string, one of " + orientation_list()});
+    return std::nullopt;
+  }
+  auto axis = cal::orientation_axis(v.get<std::string>());
+  if (!axis) {
+    errors.push_back({ptr, "'" + v.get<std::string>() +
+                               "' is not a known orientation; use one of " + orientation_list()});
+  }
+  return axis;
+}
+
 void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& out,
-                std::vector<FieldError>& errors) {
+                std::vector<std::string>& warnings, std::vector<FieldError>& errors) {
   if (!t.is_object()) {
     errors.push_back({ptr, "must be an object"});
     return;
@@ -212,11 +236,11 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
       const bool w = read_number(s, "width_mm", sp, 1e-6, 1e6, width_mm, errors);
       const bool th = read_number(s, "thickness_mm", sp, 1e-6, 1e6, thick_mm, errors);
       has_area = w && th;
+      // Stored as the fibre axis it names, so synonyms (longitudinal, axial) are one group.
       if (s.contains("orientation")) {
-        if (s["orientation"].is_string())
-          out.orientation = s["orientation"];
-        else
-          errors.push_back({sp + "/orientation", "must be a string"});
+        if (auto axis = read_orientation(s["orientation"], sp + "/orientation", errors)) {
+          out.orientation = *axis;
+        }
       }
     }
   }
@@ -313,16 +337,26 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
         continue;
       }
     }
+    // The header's unit, when it names one of this kind; a "units" entry must agree with it.
+    std::string hu = header_unit(tab.header[col.index]);
+    if (hu.empty() || !unit_factor(kind, hu)) hu.clear();
     std::string unit;
-    if (units.count(kind))
+    if (units.count(kind)) {
       unit = units[kind];
-    else if (kind == "stretch")
-      unit = "1";
-    else if (kind == "time")
-      unit = "s";  // interfaces.md: times are in s
-    else if (const std::string hu = header_unit(tab.header[col.index]);
-             !hu.empty() && unit_factor(kind, hu))
+      const auto fu = unit_factor(kind, unit);
+      if (!hu.empty() && fu && *fu != *unit_factor(kind, hu)) {
+        errors.push_back({ptr + "/units/" + kind, "'" + unit + "' conflicts with the unit '" + hu +
+                                                      "' in the header '" + tab.header[col.index] +
+                                                      "'; give one or make them agree"});
+        continue;
+      }
+    } else if (!hu.empty()) {
       unit = hu;
+    } else if (kind == "stretch") {
+      unit = "1";
+    } else if (kind == "time") {
+      unit = "s";  // interfaces.md: times are in s
+    }
     if (unit.empty()) {
       errors.push_back({ptr + "/units/" + kind, "is required: the header '" +
                                                     tab.header[col.index] + "' gives no unit (" +
@@ -429,6 +463,66 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
         return;
       }
     }
+  }
+  // Every mode is a tension test: the stretch must vary and exceed 1, the stress be positive.
+  const auto [lmin, lmax] = std::minmax_element(out.stretch.begin(), out.stretch.end());
+  const std::string kin_ptr = ptr + "/columns/" + kin_kind;
+  if (!(*lmax - *lmin > 1e-9)) {
+    errors.push_back({kin_ptr, "the stretch is constant (" + fmt(*lmin) +
+                                   "): a calibration needs a range of stretch"});
+    return;
+  }
+  if (!(*lmax > 1.0 + 1e-9)) {
+    errors.push_back({kin_ptr, "the stretch never exceeds 1 (largest " + fmt(*lmax) +
+                                   "): every mode is a tension test; is a strain (λ − 1) "
+                                   "column given as stretch?"});
+    return;
+  }
+  const std::string st_kind = colspec.count("force") ? "force" : "stress";
+  const double pmax = *std::max_element(out.stress_pa.begin(), out.stress_pa.end());
+  if (!(pmax > 0.0)) {
+    errors.push_back({ptr + "/columns/" + st_kind,
+                      "the stress is nowhere positive (largest " + fmt(pmax) +
+                          " Pa): tension data need positive nominal stress; is the sign "
+                          "convention compressive, or the column empty?"});
+    return;
+  }
+  // Exact duplicate rows (same time, stretch and stress) are one measurement written twice:
+  // kept once, so that AIC/BIC do not count them as independent points.
+  std::set<std::tuple<double, double, double>> seen;
+  std::vector<size_t> keep, dropped;
+  for (size_t i = 0; i < n; ++i) {
+    const double ti = out.has_time ? out.t_s[i] : 0.0;
+    if (seen.insert({ti, out.stretch[i], out.stress_pa[i]}).second)
+      keep.push_back(i);
+    else
+      dropped.push_back(i);
+  }
+  if (!dropped.empty()) {
+    if (keep.size() < 5) {
+      errors.push_back({ptr + "/csv", std::to_string(keep.size()) +
+                                          " distinct data rows after removing exact duplicates; "
+                                          "at least 5 are needed"});
+      return;
+    }
+    std::string lines;
+    for (size_t k = 0; k < dropped.size() && k < 5; ++k) {
+      lines += (k ? ", " : "") + std::to_string(tab.line_of_row[dropped[k]]);
+    }
+    if (dropped.size() > 5) lines += ", ...";
+    warnings.push_back("test '" + out.name + "': " + std::to_string(dropped.size()) +
+                       " exact duplicate rows (same stretch and stress) collapsed, lines " + lines +
+                       "; " + std::to_string(keep.size()) + " rows fitted");
+    cal::TestData c = out;
+    c.t_s.clear();
+    c.stretch.clear();
+    c.stress_pa.clear();
+    for (size_t i : keep) {
+      c.t_s.push_back(out.has_time ? out.t_s[i] : static_cast<double>(c.t_s.size()));
+      c.stretch.push_back(out.stretch[i]);
+      c.stress_pa.push_back(out.stress_pa[i]);
+    }
+    out = std::move(c);
   }
 }
 
@@ -662,7 +756,7 @@ CalibrationParse parse_calibration_request(const json& body) {
     for (size_t i = 0; i < body["tests"].size(); ++i) {
       cal::TestData t;
       const std::string ptr = "/tests/" + std::to_string(i);
-      parse_test(body["tests"][i], ptr, static_cast<int>(i), t, e);
+      parse_test(body["tests"][i], ptr, static_cast<int>(i), t, out.request.warnings, e);
       if (!names.insert(t.name).second) e.push_back({ptr + "/name", "duplicate test name"});
       out.request.tests.push_back(std::move(t));
     }
@@ -741,8 +835,19 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
             {"material", material_json(r.material)},
             {"mr3_bounds", mr3b},
             {"notes", r.notes},
+            {"warnings", r.warnings},
+            {"candidates_tried", r.candidates_tried},
+            {"delivered_material_error_pa", num_or_null(r.delivered_material_error_pa)},
+            {"residual_unexplained", r.residual_unexplained},
+            {"selected_residual_diagnostics", diagnostics_json(r.selected_diagnostics)},
             {"tests", tj},
             {"curves", curves}};
+  if (!r.no_candidate_reason.empty()) j["no_candidate_reason"] = r.no_candidate_reason;
+  json dpt = json::array();
+  for (size_t i = 0; i < tests.size() && i < r.delivered_test_rmse_pa.size(); ++i) {
+    dpt.push_back({{"name", tests[i].name}, {"rmse_pa", num_or_null(r.delivered_test_rmse_pa[i])}});
+  }
+  j["delivered_material_per_test"] = dpt;
   if (r.model.effect == "slack") {
     j["measurement"] = {{"effect", "slack"}, {"slack_stretch", r.model.slack_stretch}};
   } else if (r.model.effect == "compliance") {
@@ -757,7 +862,9 @@ Result<nlohmann::json> run_calibration(const CalibrationRequest& request,
   try {
     auto rep = cal::calibrate(request.tests, request.options, progress, cancel);
     if (!rep) return rep.error();
-    return report_to_json(rep.value(), request.tests);
+    auto& r = rep.value();
+    r.warnings.insert(r.warnings.begin(), request.warnings.begin(), request.warnings.end());
+    return report_to_json(r, request.tests);
   } catch (const std::exception& ex) {
     return Error{"internal", std::string("calibration failed: ") + ex.what()};
   }
@@ -789,6 +896,18 @@ Result<cal::Model> model_from_report(const json& report) {
     return Error{"invalid_model", "/material/effect: not a material effect"};
   }
   out.fibre_orientation = m.value("fibre_orientation", std::string());
+  if (out.effect == "anisotropy") {
+    // The fibre axis comes from the orientation vocabulary, never from a guess at a free label.
+    const std::string label = !out.fibre_orientation.empty() ? out.fibre_orientation
+                                                             : m.value("fibre_axis", std::string());
+    const auto axis = cal::orientation_axis(label);
+    if (!axis) {
+      return Error{"invalid_model", "/material/fibre_orientation: '" + label +
+                                        "' is not a known orientation (" + orientation_list() +
+                                        ")"};
+    }
+    out.fibre_orientation = *axis;
+  }
   try {
     if (m.contains("prony_g")) out.prony_g = m["prony_g"].get<std::vector<double>>();
     if (m.contains("prony_tau_s")) out.prony_tau_s = m["prony_tau_s"].get<std::vector<double>>();
@@ -869,10 +988,9 @@ PredictParse predict(const json& report, const json& protocol) {
     }
   }
   if (protocol.contains("orientation")) {
-    if (protocol["orientation"].is_string())
-      p.orientation = protocol["orientation"];
-    else
-      e.push_back({"/orientation", "must be a string"});
+    if (auto axis = read_orientation(protocol["orientation"], "/orientation", e)) {
+      p.orientation = *axis;
+    }
   }
   if (!e.empty()) return out;
   auto model = model_from_report(report);

@@ -203,3 +203,124 @@ TEST(CalibrationReport, RunPredictAndMaterialRoundTrip) {
   EXPECT_TRUE(has_error(not_object.errors, "", "object")) << dump(not_object.errors);
   EXPECT_FALSE(not_object.no_material);
 }
+
+namespace {
+
+/// he2019 uniaxial stress (Pa) at λ = 1 + 0.05 i, i = 0..12, as "stretch,stress" rows.
+std::string he_rows(double stretch_offset = 0.0, double stress_sign = 1.0, int copies = 1) {
+  cal::Model he;
+  std::string csv;
+  for (int i = 0; i <= 12; ++i) {
+    const double l = 1.0 + 0.05 * i;
+    const double p =
+        cal::nominal_stress(he, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false);
+    for (int k = 0; k < copies; ++k) {
+      csv += std::to_string(l + stretch_offset) + "," + std::to_string(stress_sign * p) + "\n";
+    }
+  }
+  return csv;
+}
+
+const json kStretchStress = {{"stretch", "stretch"}, {"stress", "stress"}};
+
+}  // namespace
+
+// Checks: orientation labels outside the vocabulary are refused with a pointer and the accepted
+// values; synonyms map to the solver's fibre axis. (Old code: any string, "circ" substring.)
+TEST(CalibrationImport, OrientationVocabulary) {
+  const std::string csv = "stretch,stress\n" + he_rows();
+  for (const char* bad : {"transverse", "90deg", "C", "quer"}) {
+    auto p = colonsim::jobs::parse_calibration_request(
+        test_body(csv, kStretchStress, {{"stress", "Pa"}}, {{"specimen", {{"orientation", bad}}}}));
+    ASSERT_FALSE(p.ok()) << bad;
+    EXPECT_TRUE(has_error(p.errors, "/tests/0/specimen/orientation", "longitudinal"))
+        << dump(p.errors);
+    EXPECT_TRUE(has_error(p.errors, "/tests/0/specimen/orientation", "hoop")) << dump(p.errors);
+  }
+  for (const auto& [label, axis] :
+       std::vector<std::pair<std::string, std::string>>{{"longitudinal", "axial"},
+                                                        {"Axial", "axial"},
+                                                        {"hoop", "circumferential"},
+                                                        {"circumferential", "circumferential"}}) {
+    auto p = colonsim::jobs::parse_calibration_request(test_body(
+        csv, kStretchStress, {{"stress", "Pa"}}, {{"specimen", {{"orientation", label}}}}));
+    ASSERT_TRUE(p.ok()) << dump(p.errors);
+    EXPECT_EQ(p.request.tests[0].orientation, axis) << label;
+  }
+  // A report whose anisotropy label is not in the vocabulary has no usable material.
+  json rep = {{"material",
+               {{"c10_pa", 1e3},
+                {"c01_pa", 4e4},
+                {"c11_pa", 2e5},
+                {"effect", "anisotropy"},
+                {"k1_pa", 5e3},
+                {"k2", 1.0},
+                {"fibre_orientation", "transverse"}}}};
+  EXPECT_FALSE(colonsim::jobs::material_from_report(rep, "x").has_value());
+  rep["material"]["fibre_orientation"] = "hoop";
+  auto mat = colonsim::jobs::material_from_report(rep, "x");
+  ASSERT_TRUE(mat.has_value());
+  EXPECT_EQ(mat->fibre_axis, "circumferential");
+  auto pr = colonsim::jobs::predict(
+      rep, {{"mode", "uniaxial"}, {"stretch", {1.0, 1.2}}, {"orientation", "90deg"}});
+  EXPECT_TRUE(has_error(pr.errors, "/orientation", "not a known orientation")) << dump(pr.errors);
+}
+
+// Checks: what no tension test can be is refused with a pointer to the column: all-zero and
+// negative stress, strain values in a stretch column, constant stretch. (Old code: exit 0.)
+TEST(CalibrationImport, ImpossibleTensionDataAreRefused) {
+  auto parse = [](const std::string& rows) {
+    return colonsim::jobs::parse_calibration_request(
+        test_body("stretch,stress\n" + rows, kStretchStress, {{"stress", "Pa"}}));
+  };
+  std::string zero;
+  for (int i = 0; i <= 12; ++i) zero += std::to_string(1.0 + 0.05 * i) + ",0\n";
+  auto p = parse(zero);
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/columns/stress", "nowhere positive")) << dump(p.errors);
+  p = parse(he_rows(0.0, -1.0));
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/columns/stress", "nowhere positive")) << dump(p.errors);
+  p = parse(he_rows(-0.99));
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/columns/stretch", "never exceeds 1")) << dump(p.errors);
+  std::string flat;
+  for (int i = 0; i <= 12; ++i) flat += "1.2," + std::to_string(1000 + i) + "\n";
+  p = parse(flat);
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/columns/stretch", "constant")) << dump(p.errors);
+}
+
+// Checks: a unit in the header that disagrees with "units" is an error, one that agrees is
+// fine. (Old code: "units" silently won.)
+TEST(CalibrationImport, HeaderUnitConflictIsAnError) {
+  const std::string csv = "stretch,stress [kPa]\n" + he_rows();
+  const json cols = {{"stretch", "stretch"}, {"stress", "stress [kPa]"}};
+  auto p = colonsim::jobs::parse_calibration_request(test_body(csv, cols, {{"stress", "Pa"}}));
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/units/stress", "conflicts with the unit 'kPa'"))
+      << dump(p.errors);
+  p = colonsim::jobs::parse_calibration_request(test_body(csv, cols, {{"stress", "kPa"}}));
+  EXPECT_TRUE(p.ok()) << dump(p.errors);
+  p = colonsim::jobs::parse_calibration_request(test_body(csv, cols, json::object()));
+  ASSERT_TRUE(p.ok()) << dump(p.errors);
+  EXPECT_GT(p.request.tests[0].stress_pa.back(), 1e6);  // the Pa numbers read as kPa (×1e3)
+}
+
+// Checks: exact duplicate rows are collapsed to one each, with a warning that reaches the
+// report. (Old code: each copy counted as an independent point.)
+TEST(CalibrationImport, DuplicateRowsAreCollapsedWithAWarning) {
+  json body =
+      test_body("stretch,stress\n" + he_rows(0.0, 1.0, 3), kStretchStress, {{"stress", "Pa"}});
+  body["effects"] = json::array();
+  auto p = colonsim::jobs::parse_calibration_request(body);
+  ASSERT_TRUE(p.ok()) << dump(p.errors);
+  EXPECT_EQ(p.request.tests[0].stretch.size(), 13u);
+  ASSERT_EQ(p.request.warnings.size(), 1u);
+  EXPECT_NE(p.request.warnings[0].find("26 exact duplicate rows"), std::string::npos)
+      << p.request.warnings[0];
+  auto r = colonsim::jobs::run_calibration(p.request);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r.value()["base"]["n_points"], 13);
+  ASSERT_TRUE(r.value()["warnings"].is_array());
+  EXPECT_NE(r.value()["warnings"][0].get<std::string>().find("duplicate"), std::string::npos);
+  EXPECT_EQ(r.value()["candidates_tried"], json::array());
+  EXPECT_TRUE(r.value()["no_candidate_reason"].is_string());
+  EXPECT_TRUE(r.value()["delivered_material_error_pa"].is_number());
+  EXPECT_EQ(r.value()["residual_unexplained"], false);
+}

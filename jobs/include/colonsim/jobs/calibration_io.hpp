@@ -19,6 +19,7 @@ namespace colonsim::jobs {
 struct CalibrationRequest {
   std::vector<calibration::TestData> tests;
   calibration::Options options;
+  std::vector<std::string> warnings;  ///< import warnings (e.g. duplicate rows collapsed)
 };
 
 struct CalibrationParse {
