@@ -173,12 +173,12 @@ Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
   d.structured = n_all >= 10 && (d.runs_z < -2.0 || d.lag1_autocorr > 0.3);
 
   if (n_all < 10) {
-    // The runs test and the autocorrelation have no power on so few points: fit the cheap
-    // shape effects anyway; the selection (ΔAIC ≤ −10 on < 10 points) decides.
-    const std::string s = "only " + std::to_string(n_all) +
-                          " points (< 10): the residual tests cannot see structure, fitted "
-                          "so that the selection decides";
-    for (const char* e : {"strain_stiffening", "slack", "compliance"}) d.nominated[e] = s;
+    // The runs test and the autocorrelation have no power on so few points: fit the
+    // stiffening anyway and let the selection (ΔAIC ≤ −10 on < 10 points) decide. Not slack or
+    // compliance: on plain MR3 data they gave 1 false positive in 20 at n = 6 and at n = 8.
+    d.nominated["strain_stiffening"] = "only " + std::to_string(n_all) +
+                                       " points (< 10): the residual tests cannot see structure, "
+                                       "fitted so that the selection decides";
     return d;
   }
   if (!d.structured) return d;
