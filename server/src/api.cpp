@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -10,7 +11,9 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <regex>
+#include <string_view>
 #include <thread>
 #include <unordered_map>
 
@@ -56,6 +59,8 @@ const char* status_title(int status) {
       return "Method Not Allowed";
     case 409:
       return "Conflict";
+    case 411:
+      return "Length Required";
     case 413:
       return "Payload Too Large";
     case 414:
@@ -157,6 +162,17 @@ bool valid_idempotency_key(const std::string& k) {
   return true;
 }
 
+/// The credentials of an Authorization header `Bearer <token>`; the scheme is case-insensitive
+/// (RFC 9110 §11.1), one or more spaces follow it. nullopt for another scheme.
+std::optional<std::string> bearer_token(const std::string& auth) {
+  constexpr std::string_view kScheme = "bearer";
+  if (auth.size() <= kScheme.size() || auth[kScheme.size()] != ' ') return std::nullopt;
+  for (std::size_t i = 0; i < kScheme.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(auth[i])) != kScheme[i]) return std::nullopt;
+  const auto start = auth.find_first_not_of(' ', kScheme.size());
+  return start == std::string::npos ? std::string() : auth.substr(start);
+}
+
 bool constant_time_equal(const std::string& a, const std::string& b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
   for (std::size_t i = 0; i < a.size(); ++i) diff |= a[i] ^ b[i % (b.empty() ? 1 : b.size())];
@@ -244,6 +260,22 @@ struct ApiServer::Impl {
            !req.has_header("Content-Length") && !req.has_header("Transfer-Encoding");
   }
 
+  /// Sends the response set in `res` as it is, then closes the connection: for answers given
+  /// before the request's body was read (pre-routing). The chunked provider writes the whole
+  /// body and then fails, which is how httplib 0.11.4 can be told to close.
+  static void close_after(httplib::Response& res) {
+    auto body = std::make_shared<const std::string>(std::move(res.body));
+    res.body.clear();
+    const std::string type = res.get_header_value("Content-Type");
+    res.headers.erase("Content-Type");
+    res.set_header("Connection", "close");
+    res.set_chunked_content_provider(type, [body](std::size_t, httplib::DataSink& sink) {
+      sink.write(body->data(), body->size());
+      sink.done();
+      return false;  // ends the connection
+    });
+  }
+
   /// Routes a body-less request without reading a body: a POST route runs with an empty body;
   /// anything else gets 404, which the error handler turns into 405 + Allow on a known path.
   void serve_bodyless(const httplib::Request& req, httplib::Response& res) {
@@ -294,12 +326,18 @@ struct ApiServer::Impl {
         res.set_header("Access-Control-Allow-Origin", cfg.cors_origin);
         res.set_header("Vary", "Origin");
       }
+      // httplib 0.11.4 reads chunked bodies without payload_max_length: refuse them unread,
+      // and close, or the unread chunks would be parsed as further requests.
+      if (req.has_header("Transfer-Encoding")) {
+        problem(res, 411, "a request body needs Content-Length (Transfer-Encoding is not accepted)",
+                {}, "length-required");
+        close_after(res);
+        return httplib::Server::HandlerResponse::Handled;
+      }
       if (!cfg.token.empty() && req.path.rfind("/api/", 0) == 0 && req.path != "/api/v1/health" &&
           req.method != "OPTIONS") {
-        const std::string auth = req.get_header_value("Authorization");
-        const std::string prefix = "Bearer ";
-        if (auth.rfind(prefix, 0) != 0 ||
-            !constant_time_equal(auth.substr(prefix.size()), cfg.token)) {
+        const auto token = bearer_token(req.get_header_value("Authorization"));
+        if (!token || !constant_time_equal(*token, cfg.token)) {
           res.set_header("WWW-Authenticate", "Bearer realm=\"colonsim\"");
           problem(res, 401, "a bearer token is required (Authorization: Bearer <token>)");
           return httplib::Server::HandlerResponse::Handled;
@@ -313,7 +351,7 @@ struct ApiServer::Impl {
     });
 
     http.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
-      if (!res.body.empty()) return;
+      if (!res.body.empty() || res.content_provider_) return;
       std::string detail;
       switch (res.status) {
         case 404:

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -159,6 +160,60 @@ class Daemon {
     int status = 0;
     if (out.rfind("HTTP/1.1 ", 0) == 0) status = std::atoi(out.c_str() + 9);
     return {status, out};
+  }
+
+  /// Sends `head` (request line and headers, ending in an empty line), then `body_bytes` of
+  /// chunked body in 1 MiB chunks from another thread, while reading the answer until the daemon
+  /// closes (≤ 15 s per read and write). Returns the status (0 on failure), the response text
+  /// and the body bytes sent before the daemon stopped taking them (or all of them).
+  struct Upload {
+    int status = 0;
+    std::string response;
+    std::size_t body_sent = 0;
+  };
+  [[nodiscard]] Upload upload_chunked(const std::string& head, std::size_t body_bytes) const {
+    Upload out;
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0) return out;
+    timeval tv{15, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(port_));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+      ::close(fd);
+      return out;
+    }
+    auto send_all = [fd](const std::string& s) {
+      for (std::size_t off = 0; off < s.size();) {
+        const ssize_t n = ::send(fd, s.data() + off, s.size() - off, MSG_NOSIGNAL);
+        if (n <= 0) return false;
+        off += static_cast<std::size_t>(n);
+      }
+      return true;
+    };
+    std::thread writer([&] {
+      if (!send_all(head)) return;
+      const std::size_t kChunk = 1u << 20;
+      const std::string chunk(kChunk, ' ');
+      char size_line[32];
+      while (out.body_sent < body_bytes) {
+        const std::size_t n = std::min(kChunk, body_bytes - out.body_sent);
+        std::snprintf(size_line, sizeof size_line, "%zx\r\n", n);
+        if (!send_all(size_line + chunk.substr(0, n) + "\r\n")) return;
+        out.body_sent += n;
+      }
+      send_all("0\r\n\r\n");
+    });
+    char buf[4096];
+    for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.response.append(buf, n);
+    ::shutdown(fd, SHUT_RDWR);  // ends a writer still blocked in send
+    writer.join();
+    ::close(fd);
+    if (out.response.rfind("HTTP/1.1 ", 0) == 0) out.status = std::atoi(out.response.c_str() + 9);
+    return out;
   }
 
   /// Polls the job until it is in a terminal state (≤ timeout_s). Returns the job resource.

@@ -239,3 +239,29 @@ TEST_F(BadInput, BinaryGarbageNeverGivesA5xx) {
     EXPECT_LT(st, 500) << path;
   }
 }
+
+// httplib does not apply its payload limit to chunked bodies: the daemon refuses them unread
+// (411), whatever their size, and closes the connection, so none is read in full.
+TEST_F(BadInput, ChunkedBodyIs411UnreadAndTheConnectionCloses) {
+  const std::string head =
+      "POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Transfer-Encoding: chunked\r\n\r\n";
+  for (const std::size_t mib : {9u, 40u}) {
+    const auto up = daemon_->upload_chunked(head, mib << 20);
+    EXPECT_EQ(up.status, 411) << mib << " MiB: " << up.response.substr(0, 300);
+    EXPECT_NE(up.response.find("application/problem+json"), std::string::npos) << up.response;
+    EXPECT_NE(up.response.find("Connection: close"), std::string::npos) << up.response;
+    // 9 MiB may fit in the sockets' buffers; 40 MiB does not.
+    if (mib == 40) {
+      EXPECT_LT(up.body_sent, mib << 20) << "the body was read in full";
+    }
+    // Nothing of the body was parsed as a further request.
+    EXPECT_EQ(up.response.find("HTTP/1.1 ", 1), std::string::npos) << up.response;
+  }
+  // A small, valid chunked body is refused too: the cap cannot be checked before reading.
+  const std::string body = R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})";
+  char size_line[16];
+  std::snprintf(size_line, sizeof size_line, "%zx\r\n", body.size());
+  auto [st, text] = daemon_->raw(head + size_line + body + "\r\n0\r\n\r\n");
+  EXPECT_EQ(st, 411) << text;
+}

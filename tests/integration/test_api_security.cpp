@@ -51,6 +51,29 @@ TEST(Security, TokenIsRequiredWhenConfigured) {
   fs::remove_all(dir);
 }
 
+// RFC 9110 §11.1: the auth scheme is case-insensitive; one or more spaces follow it.
+TEST(Security, BearerSchemeIsMatchedInAnyCase) {
+  const fs::path dir = make_temp_dir("sec-scheme");
+  const std::string token = "test-token-0123456789abcdef";
+  std::ofstream(dir / "token") << token << "\n";
+  Daemon d(dir, {"--fake-runner", "--token-file", (dir / "token").string()});
+  ASSERT_TRUE(d.start()) << d.log();
+  auto status = [&](const std::string& auth) {
+    auto r = d.client().Get("/api/v1/jobs", {{"Authorization", auth}});
+    return r ? r->status : 0;
+  };
+  for (const char* scheme : {"Bearer", "bearer", "BEARER", "bEaReR"}) {
+    EXPECT_EQ(status(std::string(scheme) + " " + token), 200) << scheme;
+    EXPECT_EQ(status(std::string(scheme) + "  " + token), 200) << scheme << " with two spaces";
+  }
+  for (const std::string& bad :
+       std::vector<std::string>{"Bearer" + token, "Bearerx " + token, "Basic " + token, "Bearer",
+                                "Bearer ", "", "bearer " + token + "x", "Token " + token})
+    EXPECT_EQ(status(bad), 401) << "'" << bad << "'";
+  EXPECT_EQ(d.stop(SIGINT), 0);
+  fs::remove_all(dir);
+}
+
 TEST(Security, StaticFilesAreServedWithoutPathTraversal) {
   const fs::path dir = make_temp_dir("sec-static");
   fs::create_directories(dir / "www");
