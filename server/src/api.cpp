@@ -700,15 +700,27 @@ struct ApiServer::Impl {
     job_cache.put(rec->id, generation, std::move(body));
   }
 
+  /// The answer follows the state request_cancel saw: 409 when the job had ended, else 202.
   void cancel_job(const httplib::Request& req, httplib::Response& res) {
     auto rec = path_job(req, res);
     if (!rec) return;
-    if (rec->state == JobState::succeeded || rec->state == JobState::failed)
-      return problem(res, 409, std::string("the job already ended: ") + jobs::to_string(rec->state),
-                     {}, "job-ended");
-    store.request_cancel(rec->id);
+    const auto state = store.request_cancel(rec->id);
+    if (!state)
+      return problem(res, 404, "no job with id '" + std::to_string(rec->id) + "'", {},
+                     "unknown-job");
+    if (*state == JobState::succeeded || *state == JobState::failed)
+      return problem(res, 409, std::string("the job already ended: ") + jobs::to_string(*state), {},
+                     "job-ended");
     executor.cancel(rec->id);
-    send_json(res, job_resource(*store.get(rec->id)), 202);
+    auto now = store.get(rec->id);
+    // Ended on its own since the cancel (its worker had not seen the flag): answer with the
+    // state the cancel found, as the 202 says, not the later outcome.
+    if (!now || (now->state != *state && now->state != JobState::cancelled)) {
+      now = rec;
+      now->state = *state;
+      now->cancel_requested = true;
+    }
+    send_json(res, job_resource(*now), 202);
   }
 
   void job_result(const httplib::Request& req, httplib::Response& res) {
