@@ -179,6 +179,31 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
   return diff == 0 && !b.empty();
 }
 
+/// `v` with each number written one way, for request digests: RFC 8259 reads 30, 30.0 and 3e1 as
+/// the same number. Integral values within ±2^53 become integers; other numbers stay doubles.
+json canonical_numbers(const json& v) {
+  if (v.is_object()) {
+    json out = json::object();
+    for (const auto& [k, x] : v.items()) out[k] = canonical_numbers(x);
+    return out;
+  }
+  if (v.is_array()) {
+    json out = json::array();
+    for (const auto& x : v) out.push_back(canonical_numbers(x));
+    return out;
+  }
+  if (!v.is_number()) return v;
+  constexpr double kExact = 9007199254740992.0;  // 2^53
+  const auto d = v.get<double>();
+  if (std::abs(d) <= kExact && d == std::trunc(d)) return json(static_cast<std::int64_t>(d));
+  return json(d);
+}
+
+/// Digest of a request body for Idempotency-Key checks; equal for equal JSON values.
+std::string request_digest(const json& body) {
+  return jobs::json_digest(canonical_numbers(body));
+}
+
 /// Bodies of GET /jobs/{id}, each valid while Store::generation() equals the value read before
 /// the store read it came from: a hit is byte-for-byte what a fresh read would give.
 class JobBodyCache {
@@ -577,7 +602,7 @@ struct ApiServer::Impl {
                                         const nlohmann::json& body) {
     sr.max_attempts = cfg.max_attempts;
     sr.idempotency_key = key;
-    sr.request_hash = jobs::json_digest(body);
+    sr.request_hash = request_digest(body);
     return store.submit(sr);
   }
 
@@ -750,9 +775,18 @@ struct ApiServer::Impl {
     send_json(res, out);
   }
 
+  /// 404 for a calibration job, which has no mesh or frames (it runs no simulation).
+  static bool no_simulation(const jobs::JobRecord& rec, httplib::Response& res, const char* what) {
+    if (rec.kind != "calibration") return false;
+    problem(res, 404,
+            "job " + std::to_string(rec.id) + " is a calibration: calibration jobs have no " + what,
+            {}, "not-a-simulation");
+    return true;
+  }
+
   void job_mesh(const httplib::Request& req, httplib::Response& res) {
     auto rec = path_job(req, res);
-    if (!rec) return;
+    if (!rec || no_simulation(*rec, res, "mesh")) return;
     auto m = store.mesh(rec->id);
     if (!m)
       return problem(res, 409,
@@ -765,7 +799,7 @@ struct ApiServer::Impl {
 
   void job_frames(const httplib::Request& req, httplib::Response& res) {
     auto rec = path_job(req, res);
-    if (!rec) return;
+    if (!rec || no_simulation(*rec, res, "frames")) return;
     const auto times = store.frame_times(rec->id);
     if (times.empty()) return problem(res, 409, "no frames stored yet", {}, "no-frames");
     double t = times.back();
@@ -776,6 +810,10 @@ struct ApiServer::Impl {
       if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(t))
         return param_problem(res, "t_s", "must be a finite number of seconds");
     }
+    // Outside the stored times the nearest frame is an end one; the clamp also keeps the
+    // store's |t_s - t| from rounding every distance to the same value (t_s=1e308).
+    const auto [lo, hi] = std::minmax_element(times.begin(), times.end());
+    t = std::clamp(t, *lo, *hi);
     auto f = store.frame_nearest(rec->id, t);
     if (!f) return problem(res, 409, "no frames stored yet", {}, "no-frames");
     send_json(res, {{"job_id", std::to_string(rec->id)},
@@ -973,7 +1011,7 @@ struct ApiServer::Impl {
     for (size_t k = 0; k < sp.dispatch_order.size(); ++k)
       jobs_req[sp.dispatch_order[k]].dispatch_rank = static_cast<int>(k);
     const auto made =
-        store.create_study(sp.normalized, sp.reference, jobs_req, key, jobs::json_digest(*body));
+        store.create_study(sp.normalized, sp.reference, jobs_req, key, request_digest(*body));
     if (made.conflict) return idempotency_conflict(res, key);
     if (made.created) executor.wake();
     const auto study = store.study(made.id);

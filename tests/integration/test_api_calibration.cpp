@@ -138,3 +138,42 @@ TEST(Calibrations, BadRequestsAre4xxProblems) {
   EXPECT_EQ(d.stop(SIGINT), 0);
   fs::remove_all(dir);
 }
+
+// A calibration job runs no simulation: its mesh and frames are a 404 that says so. A retried
+// calibration whose numbers are written otherwise (50 / 50.0) is the same request.
+TEST(Calibrations, JobEndpointsSayACalibrationHasNoMeshAndRetriesCompareNumbersByValue) {
+  const fs::path dir = make_temp_dir("calib-kind");
+  Daemon d(dir, {"--fake-runner"});
+  ASSERT_TRUE(d.start()) << d.log();
+  json body = treloar_request();
+  body["tests"][0]["specimen"] = {{"gauge_length_mm", 50}, {"width_mm", 10}, {"thickness_mm", 2}};
+  const httplib::Headers key = {{"Idempotency-Key", "calibration-numbers"}};
+  auto [st, c] = d.post("/api/v1/calibrations", body.dump(), key);
+  ASSERT_EQ(st, 202) << c.dump();
+  const std::string id = c["id"];
+  json same = body;
+  same["tests"][0]["specimen"] = {
+      {"gauge_length_mm", 50.0}, {"width_mm", 10.0}, {"thickness_mm", 2.0}};
+  ASSERT_NE(same.dump(), body.dump());  // written otherwise
+  auto [s2, again] = d.post("/api/v1/calibrations", same.dump(), key);
+  EXPECT_EQ(s2, 202) << again.dump();
+  EXPECT_EQ(again.value("id", ""), id);
+  json other = body;
+  other["tests"][0]["specimen"]["gauge_length_mm"] = 51;
+  EXPECT_EQ(d.post("/api/v1/calibrations", other.dump(), key).first, 422);
+
+  for (const char* sub : {"mesh", "frames"}) {
+    auto [ms, m] = d.get("/api/v1/jobs/" + id + "/" + sub);
+    EXPECT_EQ(ms, 404) << sub << ": " << m.dump();
+    EXPECT_TRUE(is_problem(m, 404)) << m.dump();
+    EXPECT_NE(m.value("detail", "").find("calibration"), std::string::npos) << m.dump();
+  }
+  // GET /jobs lists it with the calibration request as its spec (openapi: Job.spec by kind).
+  auto [js, job] = d.get("/api/v1/jobs/" + id);
+  ASSERT_EQ(js, 200);
+  EXPECT_EQ(job["kind"], "calibration");
+  EXPECT_TRUE(job["spec"].contains("tests")) << job.dump().substr(0, 300);
+  d.post("/api/v1/jobs/" + id + "/cancel", "");
+  EXPECT_EQ(d.stop(SIGINT), 0);
+  fs::remove_all(dir);
+}

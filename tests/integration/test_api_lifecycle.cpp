@@ -281,6 +281,64 @@ TEST_F(Lifecycle, IdempotencyKeyGivesTheSameJobAndRejectsAnotherBody) {
   EXPECT_NE(a, c);
 }
 
+// RFC 8259: 30, 30.0 and 3e1 are one number, so a retry that writes it otherwise is the same
+// request; another value is another request.
+TEST_F(Lifecycle, IdempotencyKeyComparesNumbersByValue) {
+  const httplib::Headers h = {{"Idempotency-Key", "lifecycle-numbers"}};
+  const std::string a =
+      submit(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.3})", h);
+  for (const char* same :
+       {R"({"scope": "UTC", "beta_deg": 30.0, "material": "he2019", "end_time_s": 0.3})",
+        R"({"scope": "UTC", "beta_deg": 3e1, "material": "he2019", "end_time_s": 3.0e-1})",
+        R"({"scope": "UTC", "beta_deg": 30.000, "material": "he2019", "end_time_s": 0.30})"}) {
+    auto r = daemon_->client().Post("/api/v1/jobs", h, same, "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 202) << same << " -> " << r->body;
+    EXPECT_EQ(json::parse(r->body, nullptr, false).value("id", ""), a) << same;
+    EXPECT_EQ(r->get_header_value("Idempotent-Replayed"), "true") << same;
+  }
+  for (const char* other :
+       {R"({"scope": "UTC", "beta_deg": 30.5, "material": "he2019", "end_time_s": 0.3})",
+        R"({"scope": "UTC", "beta_deg": 31, "material": "he2019", "end_time_s": 0.3})",
+        R"({"scope": "UTC", "beta_deg": "30", "material": "he2019", "end_time_s": 0.3})"}) {
+    auto [st, j] = daemon_->post("/api/v1/jobs", other, h);
+    EXPECT_EQ(st, 422) << other << " -> " << j.dump();
+  }
+  // Studies alike.
+  const httplib::Headers k = {{"Idempotency-Key", "lifecycle-study-numbers"}};
+  auto [s1, first] = daemon_->post(
+      "/api/v1/studies", R"({"scopes": ["UTC"], "betas_deg": [0, 30], "end_time_s": 0.1})", k);
+  ASSERT_EQ(s1, 202) << first.dump();
+  auto [s2, again] = daemon_->post(
+      "/api/v1/studies", R"({"scopes": ["UTC"], "betas_deg": [0.0, 30.0], "end_time_s": 1e-1})", k);
+  EXPECT_EQ(s2, 202) << again.dump();
+  EXPECT_EQ(again.value("id", ""), first.value("id", "?"));
+  auto [s3, other] = daemon_->post(
+      "/api/v1/studies", R"({"scopes": ["UTC"], "betas_deg": [0, 31], "end_time_s": 0.1})", k);
+  EXPECT_EQ(s3, 422) << other.dump();
+  daemon_->wait_terminal(a);
+  for (const auto& id : first.value("job_ids", json::array())) daemon_->wait_terminal(id);
+}
+
+// Beyond the last stored frame the nearest is the last one, however far (1e308 included).
+TEST_F(Lifecycle, FramesOutsideTheStoredTimesGiveTheNearestEndFrame) {
+  const std::string id = submit(kShortJob);
+  ASSERT_EQ(daemon_->wait_terminal(id).value("state", ""), "succeeded");
+  auto [st, last] = daemon_->get("/api/v1/jobs/" + id + "/frames");
+  ASSERT_EQ(st, 200) << last.dump();
+  const json times = last["frame_times_s"];
+  ASSERT_GT(times.size(), 2u);
+  for (const char* t : {"1e308", "1e17", "1000", "-1e308", "-5"}) {
+    auto [s, f] = daemon_->get("/api/v1/jobs/" + id + "/frames?t_s=" + t);
+    ASSERT_EQ(s, 200) << t;
+    const bool after = t[0] != '-';
+    EXPECT_EQ(f["t_s"], after ? times.back() : times.front()) << t;
+    if (after) {
+      EXPECT_EQ(f["index"], last["index"]) << t;
+    }
+  }
+}
+
 TEST_F(Lifecycle, PaginationVisitsEveryJobOnceNewestFirst) {
   std::set<std::string> mine;
   for (int i = 0; i < 5; ++i) mine.insert(submit(kShortJob));
