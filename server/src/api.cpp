@@ -1083,6 +1083,10 @@ bool ApiServer::run() {
   return impl_->http.listen_after_bind();
 }
 
+void ApiServer::begin_shutdown() {
+  if (impl_) impl_->shutting_down = true;
+}
+
 void ApiServer::stop() {
   if (!impl_) return;
   impl_->shutting_down = true;

@@ -40,7 +40,11 @@ class ApiServer {
   int bind();
   /// Serves until stop(). Returns false when the server could not run.
   bool run();
-  /// Ends SSE streams and stops accepting; safe from any thread.
+  /// From now on: /health says "stopping", submissions and new SSE streams get 503 +
+  /// Retry-After, open streams end; everything else is still served. Safe from any thread.
+  void begin_shutdown();
+  /// begin_shutdown(), waits (bounded) for open streams to end, stops accepting; safe from any
+  /// thread.
   void stop();
 
  private:

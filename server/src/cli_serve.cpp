@@ -1,4 +1,5 @@
 // `colonsim serve`: the daemon (REST API, SQLite queue, workers, dashboard).
+#include <atomic>
 #include <cerrno>
 #include <csignal>
 #include <cstring>
@@ -211,17 +212,23 @@ int serve(ServeOptions o) {
   spdlog::info("serve: listening on http://{}:{}/ (db {}, executor {})", o.api.host, port, o.db,
                o.exec.name);
 
-  std::thread signal_thread([&api, sigs] {
+  // On a signal the API keeps answering through the executor's grace period (503 "stopping" to
+  // submissions, /health "stopping", reads as usual), then stops listening.
+  std::atomic<bool> http_ended{false};
+  std::thread signal_thread([&api, &executor, &http_ended, &o, sigs] {
     int sig = 0;
     sigwait(&sigs, &sig);
-    if (sig == 0) return;
-    spdlog::info("serve: signal {}: stopping", sig);
+    if (http_ended) return;  // woken by the main thread below
+    spdlog::info("serve: signal {}: stopping; executor grace {} s", sig, o.grace_s);
+    api.begin_shutdown();
+    executor->stop(o.grace_s);
     api.stop();
   });
 
   const bool ok = api.run();
+  http_ended = true;
   api.stop();
-  // Wake the signal thread if the server ended on its own.
+  // Wake the signal thread if the server ended on its own; a signal's stop has then run.
   pthread_kill(signal_thread.native_handle(), SIGTERM);
   signal_thread.join();
   spdlog::info("serve: HTTP stopped; stopping executor (grace {} s)", o.grace_s);

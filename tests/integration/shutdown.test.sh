@@ -6,7 +6,8 @@
 #    running job is back in the queue without using up an attempt, the queued job was never
 #    claimed, and the database passes PRAGMA integrity_check.
 # B. SIGTERM while a short job runs, with a grace longer than the job: the job finishes and
-#    succeeds during the drain, and the queued job is still not claimed.
+#    succeeds during the drain, and the queued job is still not claimed. Meanwhile the API still
+#    answers: /health says "stopping", a submission gets 503 with Retry-After, reads work.
 # C. A restart on the same database runs what is left: every job succeeds exactly once.
 # The fake runner's numbers are synthetic; this is about the daemon's life cycle, not physics.
 set -euo pipefail
@@ -112,6 +113,16 @@ echo "ok: SIGINT: exited 0, SSE closed (curl status $sse_rc), job $long requeued
 # --- B: SIGTERM, running job drains to success ------------------------------------------------
 start B --shutdown-grace-s 60
 wait_for 30 "job $long to run again" running_with_progress "$long"
+kill -TERM "$PID"
+wait_for 10 "/health to say stopping" sh -c "curl -sS -m 2 '$URL/health' | jq -e '.status == \"stopping\"'"
+state_is "$long" running || fail "job $long is not running during the drain (or the API is gone)"
+code="$(curl -sS -m 5 -o "$T/503.json" -D "$T/503.headers" -w '%{http_code}' -X POST \
+  -H 'Content-Type: application/json' -d '{"scope": "UTC", "beta_deg": 0, "material": "he2019"}' \
+  "$URL/jobs")" || fail "POST /jobs during the drain: no answer"
+[ "$code" = 503 ] || fail "POST /jobs during the drain answered $code, not 503"
+grep -qi '^Retry-After: 5' "$T/503.headers" || fail "the 503 has no Retry-After: 5"
+jq -e '.status == 503' "$T/503.json" >/dev/null || fail "the 503 is not a problem document"
+echo "ok: SIGTERM: during the drain /health says stopping and POST /jobs gets 503 + Retry-After"
 signal_and_wait TERM 60
 [ "$(db "SELECT state FROM jobs WHERE id = $long")" = succeeded ] ||
   fail "job $long did not finish during the drain: $(db "SELECT state FROM jobs WHERE id = $long")"
