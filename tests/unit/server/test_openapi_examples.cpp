@@ -3,6 +3,7 @@
 // rejected with the listed JSON pointer. Also: every path of interfaces.md is documented.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -110,4 +111,38 @@ TEST(OpenApi, DocumentsEveryPathOfTheInterfaceContract) {
                         "/jobs/{id}/mesh", "/jobs/{id}/frames", "/studies", "/studies/{id}",
                         "/studies/{id}/table", "/health", "/version", "/openapi.json", "/metrics"})
     EXPECT_TRUE(doc["paths"].contains(p)) << p;
+}
+
+// GET /jobs lists calibration jobs too: Job.spec is a JobSpec or a CalibrationRequest, chosen by
+// the job's kind.
+TEST(OpenApi, JobSpecSchemaFollowsTheJobsKind) {
+  const json doc = load("api_schema/openapi.json");
+  const json& job = doc["components"]["schemas"]["Job"];
+  const json one_of = job["properties"]["spec"]["oneOf"];
+  EXPECT_EQ(one_of, json::parse(R"([{"$ref": "#/components/schemas/JobSpec"},
+                                    {"$ref": "#/components/schemas/CalibrationRequest"}])"));
+  ASSERT_TRUE(job.contains("allOf")) << job.dump();
+  const json& rule = job["allOf"][0];
+  EXPECT_EQ(rule["if"]["properties"]["kind"]["const"], "calibration");
+  EXPECT_EQ(rule["then"]["properties"]["spec"]["$ref"], "#/components/schemas/CalibrationRequest");
+  EXPECT_EQ(rule["else"]["properties"]["spec"]["$ref"], "#/components/schemas/JobSpec");
+  // A stored calibration spec is not a JobSpec and a job spec is not a CalibrationRequest, so
+  // oneOf picks exactly one: JobSpec allows no other field, CalibrationRequest needs "tests".
+  const json& spec = doc["components"]["schemas"]["JobSpec"];
+  EXPECT_EQ(spec["additionalProperties"], false);
+  EXPECT_FALSE(spec["properties"].contains("tests"));
+  const json req = doc["components"]["schemas"]["CalibrationRequest"]["required"];
+  EXPECT_NE(std::find(req.begin(), req.end(), "tests"), req.end());
+}
+
+// The daemon refuses chunked bodies with 411 on every route (api.cpp): each POST says so.
+TEST(OpenApi, EveryPostDocumentsLengthRequired) {
+  const json doc = load("api_schema/openapi.json");
+  int n = 0;
+  for (const auto& [path, item] : doc["paths"].items()) {
+    if (!item.contains("post")) continue;
+    EXPECT_TRUE(item["post"]["responses"].contains("411")) << path;
+    ++n;
+  }
+  EXPECT_GE(n, 6);
 }
