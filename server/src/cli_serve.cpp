@@ -122,6 +122,11 @@ int serve(ServeOptions o) {
     o.exec.binary = std::filesystem::read_symlink("/proc/self/exe", ec).string();
   }
 
+  if (std::error_code ec; std::filesystem::is_directory(o.db, ec)) {
+    spdlog::error("serve: --db {} is a directory; give the database file, e.g. {}/colonsim.db",
+                  o.db, o.db);
+    return kExitBadInput;
+  }
   // One daemon per database: the lock dies with the process, so kill -9 never leaves it held.
   const std::string lock_path = o.db + ".lock";
   const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);

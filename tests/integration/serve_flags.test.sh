@@ -5,7 +5,8 @@
 #    wrapper's --port 8080: the daemon binds the later port and uses the later database. A
 #    --static-dir without index.html is warned about at start-up.
 # B. Bad input exits 2 with a reason on stderr, before binding anything: a port out of 0-65535,
-#    a database in a directory that does not exist, an unknown --executor-opt key.
+#    a database in a directory that does not exist or a directory as the database, an unknown
+#    --executor-opt key.
 # C. A port already in use exits 1 and says why.
 set -euo pipefail
 
@@ -65,6 +66,7 @@ expect_bad() {  # expect_bad NAME WORD ARGS...: status 2 and WORD in the output
 expect_bad port-range "port" --port 70000 --db "$T/b.db"
 expect_bad port-negative "port" --port -1 --db "$T/b.db"
 expect_bad db-dir "No such file" --port 0 --db "$T/no/such/dir/x.db"
+expect_bad db-is-dir "is a directory" --port 0 --db "$T"
 expect_bad executor-opt "unknown key" --port 0 --db "$T/b2.db" --executor slurm \
   --work-dir "$T/work" --executor-opt lost-grace-s=60
 echo "PASS serve_flags"
