@@ -117,7 +117,7 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
                            std::vector<FieldError>& errors) {
   // An effect parameter without its effect would be dropped silently (the run would lack the
   // effect), so it is an error at its own pointer.
-  static const std::map<std::string, std::vector<std::string>> kParamEffects = {
+  static const std::map<std::string, std::vector<std::string>> effects_of_param = {
       {"prony_g", {"viscoelastic"}},
       {"prony_tau_s", {"viscoelastic"}},
       {"k1_pa", {"strain_stiffening", "anisotropy"}},
@@ -131,7 +131,7 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
   const std::string declared = v.contains("effect") && v.at("effect").is_string()
                                    ? v.at("effect").get<std::string>()
                                    : std::string("none");
-  for (const auto& [key, effects] : kParamEffects) {
+  for (const auto& [key, effects] : effects_of_param) {
     if (!v.contains(key) || std::find(effects.begin(), effects.end(), declared) != effects.end())
       continue;
     std::string need = "\"effect\": \"" + effects[0] + "\"";
