@@ -18,6 +18,8 @@ using nlohmann::json;
 namespace cal = colonsim::calibration;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Largest stretch accepted from a test: beyond it the column is almost surely in the wrong unit.
+constexpr double kMaxStretch = 20.0;
 
 std::string trim(const std::string& s) {
   size_t a = 0, b = s.size();
@@ -476,6 +478,13 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
     errors.push_back({kin_ptr, "the stretch never exceeds 1 (largest " + fmt(*lmax) +
                                    "): every mode is a tension test; is a strain (λ − 1) "
                                    "column given as stretch?"});
+    return;
+  }
+  if (*lmax > kMaxStretch) {
+    errors.push_back({kin_ptr, "the stretch reaches " + fmt(*lmax) + " (at most " +
+                                   fmt(kMaxStretch) +
+                                   "; no tissue or elastomer test gets there): is the strain "
+                                   "in percent but declared as unit \"1\"?"});
     return;
   }
   const std::string st_kind = colspec.count("force") ? "force" : "stress";

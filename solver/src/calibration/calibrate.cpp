@@ -22,6 +22,10 @@ constexpr double kMaxHeldOutRatio = 0.97;  // held-out RMSE candidate / base
 // Compliance: largest share of a test's measured extension at its peak stretch that the grips
 // may take, (λ_meas − λ)/(λ_meas − 1) (docs/calibration.md, "Plausibility").
 constexpr double kMaxGripShare = 0.6;
+// Slack: largest share of a test's measured extension, (λ0 − 1)/(λ_max − 1), the slack may take.
+constexpr double kMaxSlackShare = 0.6;
+// A test whose largest stretch is below this barely stretches (a strain column given as stretch?).
+constexpr double kMinPeakStretch = 1.01;
 
 Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   if (tests.empty()) return Error{"invalid_model", "no tests"};
@@ -133,12 +137,14 @@ std::string not_applicable(const std::string& effect, const std::vector<TestData
 /// physical limit (the fit wanted to go further), or an implausible measurement artefact.
 /// Empty when none applies. MR3: an upper bound the user did not set. Effects: slack λ0 on
 /// either bound; K on its lower bound; k1, k2 on their upper bounds; Gent jm on its lower bound.
+/// `not_binding`: MR3 bounds shown not to bind (more room does not lower the AIC by 2).
 std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
                                                     const std::vector<TestData>& tests,
-                                                    const Options& o) {
+                                                    const Options& o,
+                                                    const std::set<std::string>& not_binding) {
   std::vector<std::string> out;
   for (const auto& p : fit.params) {
-    if (!p.at_bound || o.bounds.count(p.name)) continue;
+    if (!p.at_bound || o.bounds.count(p.name) || not_binding.count(p.name)) continue;
     const bool upper = std::abs(p.value - p.upper) < std::abs(p.value - p.lower);
     const bool mr3 = p.name == "c10_pa" || p.name == "c01_pa" || p.name == "c11_pa";
     const bool bad = (mr3 && upper) || p.name == "slack_stretch" ||
@@ -147,6 +153,17 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
     if (bad) {
       out.push_back(p.name + " ended on its " + (upper ? "upper" : "lower") + " bound " +
                     fmt(upper ? p.upper : p.lower));
+    }
+  }
+  if (fit.effect == "slack") {
+    for (const auto& t : tests) {
+      const double lm = *std::max_element(t.stretch.begin(), t.stretch.end());
+      const double share = (fit.model.slack_stretch - 1.0) / (lm - 1.0);
+      if (std::isfinite(share) && share > kMaxSlackShare) {
+        out.push_back("implausible artefact: the slack (λ0 = " + fmt(fit.model.slack_stretch) +
+                      ") would take " + fmt(100 * share) + " % of test '" + t.name +
+                      "''s measured extension (at most " + fmt(100 * kMaxSlackShare) + " %)");
+      }
     }
   }
   if (fit.effect == "compliance") {
@@ -228,6 +245,13 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   Report rep;
   const bool loto = o.held_out && tests.size() >= 2;
   const int n_random = std::max(0, o.multistart - 1);
+  for (const auto& t : tests) {
+    const double lm = *std::max_element(t.stretch.begin(), t.stretch.end());
+    if (lm < kMinPeakStretch) {
+      rep.warnings.push_back("test '" + t.name + "' barely stretches (largest stretch " + fmt(lm) +
+                             "): is the column strain (λ − 1) rather than stretch?");
+    }
+  }
 
   // 1. Base MR3, widening an upper bound the fit ends on (unless the user set that bound).
   report_progress(0.0, "base");
@@ -255,6 +279,19 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   }
   rep.mr3_bounds = mr3;
   rep.base = base.fit;
+  // Still on a default MR3 upper bound after every widening: the bounds, not the data, set the
+  // base fit, so no candidate can be judged against it.
+  std::string base_pinned;
+  for (const auto& p : base.fit.params) {
+    if (!o.bounds.count(p.name) && p.value >= mr3.at(p.name).upper * (1.0 - 1e-4)) {
+      base_pinned += (base_pinned.empty() ? "" : ", ") + p.name + " = " + fmt(p.value) + " Pa";
+    }
+  }
+  if (!base_pinned.empty()) {
+    rep.warnings.push_back("the base fit ends on its bounds (" + base_pinned +
+                           "): check the units of stress and stretch; no candidate is accepted "
+                           "against a base fit limited by its bounds");
+  }
   std::vector<double> base_loto;
   if (loto) {
     report_progress(0.1, "base held-out");
@@ -315,65 +352,75 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     std::optional<Candidate> chosen;
     rep.candidates_tried.push_back(effect);
     for (const auto& variant : variants) {
-      // The candidate's MR3 upper bounds are widened like the base's when its fit ends on one
-      // (an effect such as mullins needs a stiffer elastic part than the base).
-      auto cmr3 = mr3;
-      std::optional<FitOutcome> fo;
-      Space s;
-      bool failed = false;
-      for (int attempt = 0;; ++attempt) {
-        s = detail::make_space(effect, tests, o, cmr3, variant);
-        const std::vector<Param>& from = fo ? fo->fit.params : base.fit.params;
-        std::vector<double> start = s.x0;
+      // The candidate's MR3 part gets exactly the base's final bounds: extra room for it alone
+      // would let ΔAIC measure the bounds rather than the effect.
+      const auto& cmr3 = mr3;
+      const Space s = detail::make_space(effect, tests, o, cmr3, variant);
+      std::vector<double> start = s.x0;
+      for (int j = 0; j < 3; ++j) {
+        const Bound& b = cmr3.at(s.xname[j]);
+        const double sc = std::max(std::abs(b.lower), std::abs(b.upper));
+        start[j] = std::clamp(base.fit.params[j].value / (sc > 0 ? sc : 1.0), s.lo[j], s.hi[j]);
+      }
+      std::vector<double> neutral = s.neutral;
+      for (int j = 0; j < 3; ++j) neutral[j] = start[j];
+      std::vector<std::vector<double>> starts = {start, neutral};
+      if (effect == "viscoelastic") {
+        // A second deterministic start: short and long relaxation times.
+        std::vector<double> s2 = start;
+        s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
+        s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
+        starts.push_back(s2);
+      }
+      auto f = detail::fit_space(s, tests, o, starts, std::max(0, o.multistart - 2), cancel);
+      if (!f) {
+        if (f.error().code == "cancelled") return f.error();
+        rep.notes.push_back(effect + " fit failed: " + f.error().message);
+        continue;
+      }
+      FitOutcome best = std::move(f.value());
+      const auto on_mr3_upper = [&](const Fit& fit) {
         for (int j = 0; j < 3; ++j) {
-          const Bound& b = cmr3.at(s.xname[j]);
-          const double sc = std::max(std::abs(b.lower), std::abs(b.upper));
-          start[j] = std::clamp(from[j].value / (sc > 0 ? sc : 1.0), s.lo[j], s.hi[j]);
-        }
-        if (fo) {
-          for (size_t j = 3; j < start.size(); ++j) start[j] = fo->x[j];
-        }
-        std::vector<double> neutral = s.neutral;
-        for (int j = 0; j < 3; ++j) neutral[j] = start[j];
-        std::vector<std::vector<double>> starts = {start, neutral};
-        if (effect == "viscoelastic") {
-          // A second deterministic start: short and long relaxation times.
-          std::vector<double> s2 = start;
-          s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
-          s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
-          starts.push_back(s2);
-        }
-        auto f = detail::fit_space(s, tests, o, starts, std::max(0, o.multistart - 2), cancel);
-        if (!f) {
-          if (f.error().code == "cancelled") return f.error();
-          rep.notes.push_back(effect + " fit failed: " + f.error().message);
-          failed = true;
-          break;
-        }
-        fo = f.value();
-        bool widened = false;
-        if (o.widen_bounds && attempt < 4) {
-          for (int j = 0; j < 3; ++j) {
-            const Param& p = fo->fit.params[j];
-            Bound& b = cmr3[p.name];
-            if (o.bounds.count(p.name) || !(p.value >= b.upper * (1.0 - 1e-4))) continue;
-            rep.notes.push_back(effect + (variant.empty() ? "" : " (" + variant + ")") +
-                                ": upper bound of " + p.name + " widened from " + fmt(b.upper) +
-                                " to " + fmt(10 * b.upper) + " Pa (the fit ended on it)");
-            b.upper *= 10.0;
-            widened = true;
+          const Param& p = fit.params[j];
+          if (!o.bounds.count(p.name) && p.value >= cmr3.at(p.name).upper * (1.0 - 1e-4)) {
+            return true;
           }
         }
-        if (!widened) break;
+        return false;
+      };
+      // An MR3 upper bound the candidate ends on binds only if more room lowers its AIC by more
+      // than 2; otherwise the fit drifted along the C10/C01 trade-off (one equibiaxial test
+      // barely separates them). The wider fit only decides this, it is never reported or
+      // compared with the base.
+      std::set<std::string> not_binding;
+      if (base_pinned.empty() && on_mr3_upper(best.fit)) {
+        auto wide = cmr3;
+        for (int j = 0; j < 3; ++j) {
+          const Param& p = best.fit.params[j];
+          if (!o.bounds.count(p.name) && p.value >= wide.at(p.name).upper * (1.0 - 1e-4)) {
+            wide[p.name].upper *= 10.0;
+          }
+        }
+        const Space sw = detail::make_space(effect, tests, o, wide, variant);
+        std::vector<double> x = best.x;
+        for (int j = 0; j < 3; ++j) {
+          const Bound& b = wide.at(sw.xname[j]);
+          x[j] = best.fit.params[j].value / std::max(std::abs(b.lower), std::abs(b.upper));
+        }
+        auto g = detail::fit_space(sw, tests, o, {x}, 0, cancel);
+        if (!g && g.error().code == "cancelled") return g.error();
+        if (g && !(g.value().fit.stats.aic < best.fit.stats.aic - 2.0)) {
+          for (int j = 0; j < 3; ++j) not_binding.insert(best.fit.params[j].name);
+        }
       }
-      if (failed) continue;
-      const FitOutcome& best = *fo;
       Candidate cand;
       cand.fit = best.fit;
       cand.delta_aic = cand.fit.stats.aic - rep.base.stats.aic;
       cand.delta_bic = cand.fit.stats.bic - rep.base.stats.bic;
       double ho_base = kNaN;
+      std::string no_held_out_why = !o.held_out ? "held_out: false" : "one test";
       if (loto) {
+        no_held_out_why = "no orientation has two tests";
         std::vector<bool> use(tests.size(), true);
         if (effect == "anisotropy") {
           // A test alone in its orientation leaves the fibre unidentified without it.
@@ -427,7 +474,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                         fmt(kMaxHeldOutRatio) + " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) +
                         " Pa)");
       }
-      for (auto& why : bound_or_artefact_problems(cand.fit, tests, o)) {
+      if (!base_pinned.empty()) fails.emplace_back("the base fit ends on its bounds");
+      for (auto& why : bound_or_artefact_problems(cand.fit, tests, o, not_binding)) {
         fails.push_back(std::move(why));
       }
       cand.accepted = fails.empty();
@@ -437,7 +485,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                       (std::isfinite(cand.held_out_ratio)
                            ? ", held-out RMSE ratio to base " + fmt(cand.held_out_ratio) +
                                  " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) + " Pa)"
-                           : std::string(", no held-out error (one test)"));
+                           : ", no held-out error (" + no_held_out_why + ")");
       } else {
         std::string r;
         for (const auto& fl : fails) r += (r.empty() ? "" : "; ") + fl;

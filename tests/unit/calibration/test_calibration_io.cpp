@@ -287,6 +287,22 @@ TEST(CalibrationImport, ImpossibleTensionDataAreRefused) {
   EXPECT_TRUE(has_error(p.errors, "/tests/0/columns/stretch", "constant")) << dump(p.errors);
 }
 
+// Checks: percent strain declared as unit "1" (stretch up to 61) is refused at the strain
+// column with a hint, while the same data declared in % is accepted. (Old code: fitted.)
+TEST(CalibrationImport, StretchBeyondTwentyIsRefused) {
+  std::string rows;
+  for (int i = 0; i <= 12; ++i) {
+    rows += std::to_string(5 * i) + "," + std::to_string(1000.0 * i * (1 + 0.1 * i)) + "\n";
+  }
+  const json cols = {{"strain", "strain"}, {"stress", "stress"}};
+  auto p = colonsim::jobs::parse_calibration_request(
+      test_body("strain,stress\n" + rows, cols, {{"strain", "1"}, {"stress", "Pa"}}));
+  EXPECT_TRUE(has_error(p.errors, "/tests/0/columns/strain", "percent")) << dump(p.errors);
+  p = colonsim::jobs::parse_calibration_request(
+      test_body("strain,stress\n" + rows, cols, {{"strain", "%"}, {"stress", "Pa"}}));
+  EXPECT_TRUE(p.errors.empty()) << dump(p.errors);
+}
+
 // Checks: a unit in the header that disagrees with "units" is an error, one that agrees is
 // fine. (Old code: "units" silently won.)
 TEST(CalibrationImport, HeaderUnitConflictIsAnError) {

@@ -176,3 +176,88 @@ TEST(SelectionGuards, FibreAxisFromVocabulary) {
   m.fibre_orientation = "hoop";
   EXPECT_EQ(cal::to_material_spec(m, "x").fibre_axis, "circumferential");
 }
+
+// Checks: stress 10⁶ too large (Pa data declared as MPa) pins the base fit on its widened MR3
+// bounds; the report says so and accepts no candidate, since candidates get no more MR3 room
+// than the base. (Old code: slack accepted with λ0 ≈ 1 on ×10⁴ wider bounds, no warning.)
+TEST(SelectionGuards, BaseOnItsBoundsWarnsAndAcceptsNothing) {
+  cal::TestData t = ramp(13, 0.01, 7);
+  for (double& v : t.stress_pa) v *= 1e6;
+  auto r = cal::calibrate({t}, cal::Options{});
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& rep = r.value();
+  bool warned = false;
+  for (const auto& w : rep.warnings) warned |= w.find("ends on its bounds") != std::string::npos;
+  EXPECT_TRUE(warned);
+  EXPECT_EQ(rep.selected_effect, "none");
+  for (const auto& c : rep.candidates) {
+    EXPECT_FALSE(c.accepted) << c.fit.effect << ": " << c.reason;
+    for (size_t j = 0; j < 3; ++j) {
+      EXPECT_EQ(c.fit.params[j].upper, rep.mr3_bounds.at(c.fit.params[j].name).upper)
+          << c.fit.effect << " " << c.fit.params[j].name;
+    }
+  }
+}
+
+// Checks: slack that takes more than 60 % of a test's measured extension is rejected with the
+// reason, like the grips' 60 % rule. Data: true slack λ0 = 1.6 with a second test to λ 1.9 (the
+// slack is 67 % of its extension). (Old code: accepted.)
+TEST(SelectionGuards, SlackTakingMostOfATestsExtensionIsRejected) {
+  cal::Model m = syn::he2019();
+  m.effect = "slack";
+  m.slack_stretch = 1.6;
+  syn::Rng rng(5);
+  syn::Protocol a, b;
+  a.ramp(3.0, 0.05, 0.2);
+  b.ramp(1.9, 0.02, 0.2);
+  cal::Options o;
+  o.auto_effects = false;
+  o.effects = {"slack"};
+  auto r = cal::calibrate({syn::make_test("long", Mode::uniaxial, "", a, m, 0.01, rng, false),
+                           syn::make_test("short", Mode::uniaxial, "", b, m, 0.01, rng, false)},
+                          o);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_EQ(r.value().candidates.size(), 1u);
+  const auto& c = r.value().candidates.front();
+  EXPECT_GT(c.fit.model.slack_stretch - 1.0, 0.6 * 0.9);
+  EXPECT_FALSE(c.accepted) << c.reason;
+  EXPECT_NE(c.reason.find("implausible artefact: the slack"), std::string::npos) << c.reason;
+  EXPECT_NE(c.reason.find("'short'"), std::string::npos) << c.reason;
+}
+
+// Checks: with held_out: false the reason says so (old code: "no held-out error (one test)" on
+// two tests), and a test that barely stretches (λ_max < 1.01) draws a warning (old code: none).
+TEST(SelectionGuards, HeldOutOffIsNamedAndATinyStretchIsFlagged) {
+  cal::Model m = syn::he2019();
+  m.effect = "strain_stiffening";
+  m.k1_pa = 5e3;
+  m.k2 = 3.0;
+  syn::Rng rng(3);
+  syn::Protocol a, b;
+  a.ramp(1.7, 0.05, 0.2);
+  b.ramp(1.6, 0.05, 0.2);
+  cal::Options o;
+  o.held_out = false;
+  o.auto_effects = false;
+  o.effects = {"strain_stiffening"};
+  auto r = cal::calibrate({syn::make_test("a", Mode::uniaxial, "", a, m, 0.01, rng, false),
+                           syn::make_test("b", Mode::uniaxial, "", b, m, 0.01, rng, false)},
+                          o);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_FALSE(r.value().candidates.empty());
+  const auto& c = r.value().candidates.front();
+  EXPECT_TRUE(c.accepted) << c.reason;
+  EXPECT_NE(c.reason.find("held_out: false"), std::string::npos) << c.reason;
+  EXPECT_EQ(c.reason.find("one test"), std::string::npos) << c.reason;
+  bool tiny = false;
+  for (const auto& w : r.value().warnings) tiny |= w.find("barely stretches") != std::string::npos;
+  EXPECT_FALSE(tiny);
+
+  syn::Protocol small;
+  small.ramp(1.008, 0.0005, 0.2);
+  auto s = cal::calibrate(
+      {syn::make_test("tiny", Mode::uniaxial, "", small, syn::he2019(), 0.01, rng, false)}, o);
+  ASSERT_TRUE(s) << s.error().message;
+  for (const auto& w : s.value().warnings) tiny |= w.find("barely stretches") != std::string::npos;
+  EXPECT_TRUE(tiny);
+}
