@@ -183,7 +183,8 @@ struct Column {
 std::string orientation_list() {
   std::string s;
   for (const auto& [label, axis] : cal::orientation_vocabulary()) {
-    s += (s.empty() ? "" : ", ") + label + " (" + axis + ")";
+    if (!s.empty()) s += ", ";
+    s.append(label).append(" (").append(axis).append(")");
   }
   return s;
 }
@@ -347,9 +348,11 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
       unit = units[kind];
       const auto fu = unit_factor(kind, unit);
       if (!hu.empty() && fu && *fu != *unit_factor(kind, hu)) {
-        errors.push_back({ptr + "/units/" + kind, "'" + unit + "' conflicts with the unit '" + hu +
-                                                      "' in the header '" + tab.header[col.index] +
-                                                      "'; give one or make them agree"});
+        std::string why = "'";
+        why.append(unit).append("' conflicts with the unit '").append(hu);
+        why.append("' in the header '").append(tab.header[col.index]);
+        why.append("'; give one or make them agree");
+        errors.push_back({ptr + "/units/" + kind, why});
         continue;
       }
     } else if (!hu.empty()) {
