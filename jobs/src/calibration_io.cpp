@@ -123,6 +123,24 @@ std::optional<double> unit_factor(const std::string& kind, const std::string& un
   return std::nullopt;
 }
 
+/// True when every cell is a unit of some kind ("s", "[mm]", "(N)") or empty, and one is not.
+bool is_units_row(const std::vector<std::string>& cells) {
+  bool any = false;
+  for (const auto& raw : cells) {
+    std::string u = trim(raw);
+    if (u.size() >= 2 && (u.front() == '[' || u.front() == '(') &&
+        (u.back() == ']' || u.back() == ')'))
+      u = trim(u.substr(1, u.size() - 2));
+    if (u.empty()) continue;
+    bool known = false;
+    for (const auto& [kind, units] : unit_table())
+      known = known || unit_factor(kind, u).has_value();
+    if (!known) return false;
+    any = true;
+  }
+  return any;
+}
+
 /// The unit written in a header cell: "Force [N]", "Force (N)", "stress_kPa", "time_s".
 std::string header_unit(const std::string& h) {
   const auto a = h.find_last_of("[("), b = h.find_last_of("])");
@@ -723,16 +741,31 @@ Result<CsvTable> read_csv(const std::string& text) {
   CsvTable tab;
   // Header: the nearest line above the data with as many fields.
   bool have_header = false;
+  size_t header_line = 0;  // index into lines
   for (size_t i = first_data; i-- > 0;) {
     const auto f = split(lines[i].second, sep);
     if (f.size() == ncol) {
       for (const auto& h : f) tab.header.push_back(trim(h));
       have_header = true;
+      header_line = i;
       break;
     }
   }
   if (!have_header) {
     for (size_t c = 0; c < ncol; ++c) tab.header.push_back("column " + std::to_string(c + 1));
+  }
+  // A testing machine's export often puts a units row under the names ("Zeit,Weg,Kraft" then
+  // "s,mm,N"): merge it into the names above as "Zeit [s]", so the header gives each unit.
+  if (have_header && header_line > 0 && is_units_row(tab.header)) {
+    const auto names = split(lines[header_line - 1].second, sep);
+    if (names.size() == ncol && !is_units_row(names)) {
+      for (size_t c = 0; c < ncol; ++c) {
+        const std::string u = trim(tab.header[c]);
+        const std::string bare =
+            u.size() >= 2 && (u.front() == '[' || u.front() == '(') ? u.substr(1, u.size() - 2) : u;
+        tab.header[c] = bare.empty() ? trim(names[c]) : trim(names[c]) + " [" + bare + "]";
+      }
+    }
   }
   tab.columns.assign(ncol, {});
   for (size_t i = first_data; i < lines.size(); ++i) {

@@ -54,6 +54,29 @@ TEST(CalibrationImport, SemicolonDecimalCommaHeaderAndCommentLines) {
   EXPECT_NEAR(t.stress_pa[5], 1.80 / (10e-3 * 2e-3), 1e-6);  // F / (w t), Pa
 }
 
+TEST(CalibrationImport, AUnitsRowUnderTheNamesGivesEachColumnItsUnit) {
+  // "Zeit,Weg,Kraft" then "s,mm,N": the units row used to be read as the header, and the
+  // request's column names were "not in the header ('s', 'mm', 'N')" (API review, session 12).
+  const std::string csv =
+      "Zeit,Weg,Kraft\ns,mm,N\n0,0,0\n0.5,1.5,0.25\n1,3,0.55\n1.5,4.5,0.9\n2,6,1.3\n"
+      "2.5,7.5,1.8\n";
+  json body = test_body(
+      csv, {{"time", "Zeit"}, {"displacement", "Weg"}, {"force", "Kraft"}}, json::object(),
+      {{"specimen", {{"gauge_length_mm", 30}, {"width_mm", 10}, {"thickness_mm", 2}}}});
+  auto p = colonsim::jobs::parse_calibration_request(body);
+  ASSERT_TRUE(p.ok()) << dump(p.errors);
+  const auto& t = p.request.tests[0];
+  EXPECT_NEAR(t.stretch[2], 1.0 + 3.0 / 30.0, 1e-12);        // mm from the units row
+  EXPECT_NEAR(t.stress_pa[5], 1.80 / (10e-3 * 2e-3), 1e-6);  // N from the units row
+  // Bracketed units merge the same way; a row of names under names is left alone.
+  auto tab = colonsim::jobs::read_csv("t,u,F\n[s],[mm],[kN]\n0,0,0\n1,1,1\n");
+  ASSERT_TRUE(tab);
+  EXPECT_EQ(tab.value().header, (std::vector<std::string>{"t [s]", "u [mm]", "F [kN]"}));
+  auto names = colonsim::jobs::read_csv("a,b\nt,u\n0,0\n1,1\n");
+  ASSERT_TRUE(names);
+  EXPECT_EQ(names.value().header, (std::vector<std::string>{"t", "u"}));
+}
+
 TEST(CalibrationImport, UnitsFromRequestAndHeaderSuffix) {
   const std::string csv = "time_s,strain,stress_kPa\n0,0,0\n1,5,1\n2,10,2.2\n3,15,3.6\n4,20,5.1\n";
   auto p = colonsim::jobs::parse_calibration_request(
