@@ -20,6 +20,14 @@ json test_body(const std::string& csv, json columns, json units, json extra = js
 const std::string kGood =
     "Time,Stretch,Stress\n0,1.0,0\n1,1.1,10\n2,1.2,22\n3,1.3,35\n4,1.4,50\n5,1.5,70\n";
 
+/// A time / displacement / force test named as a German testing machine exports it, on a
+/// 30 mm × 10 mm × 2 mm specimen.
+json zeit_weg_kraft_body(const std::string& csv) {
+  return test_body(
+      csv, {{"time", "Zeit"}, {"displacement", "Weg"}, {"force", "Kraft"}}, json::object(),
+      {{"specimen", {{"gauge_length_mm", 30}, {"width_mm", 10}, {"thickness_mm", 2}}}});
+}
+
 bool has_error(const std::vector<FieldError>& e, const std::string& pointer,
                const std::string& text) {
   for (const auto& x : e) {
@@ -41,10 +49,7 @@ TEST(CalibrationImport, SemicolonDecimalCommaHeaderAndCommentLines) {
       "# exported by a testing machine\nSpecimen;A7\n"
       "Zeit [s];Weg [mm];Kraft [N]\n"
       "0,0;0,0;0,00\n0,5;1,5;0,25\n1,0;3,0;0,55\n1,5;4,5;0,90\n2,0;6,0;1,30\n2,5;7,5;1,80\n";
-  json body = test_body(
-      csv, {{"time", "Zeit"}, {"displacement", "Weg"}, {"force", "Kraft"}}, json::object(),
-      {{"specimen", {{"gauge_length_mm", 30}, {"width_mm", 10}, {"thickness_mm", 2}}}});
-  auto p = colonsim::jobs::parse_calibration_request(body);
+  auto p = colonsim::jobs::parse_calibration_request(zeit_weg_kraft_body(csv));
   ASSERT_TRUE(p.ok()) << dump(p.errors);
   const auto& t = p.request.tests[0];
   ASSERT_EQ(t.stretch.size(), 6u);
@@ -60,10 +65,7 @@ TEST(CalibrationImport, AUnitsRowUnderTheNamesGivesEachColumnItsUnit) {
   const std::string csv =
       "Zeit,Weg,Kraft\ns,mm,N\n0,0,0\n0.5,1.5,0.25\n1,3,0.55\n1.5,4.5,0.9\n2,6,1.3\n"
       "2.5,7.5,1.8\n";
-  json body = test_body(
-      csv, {{"time", "Zeit"}, {"displacement", "Weg"}, {"force", "Kraft"}}, json::object(),
-      {{"specimen", {{"gauge_length_mm", 30}, {"width_mm", 10}, {"thickness_mm", 2}}}});
-  auto p = colonsim::jobs::parse_calibration_request(body);
+  auto p = colonsim::jobs::parse_calibration_request(zeit_weg_kraft_body(csv));
   ASSERT_TRUE(p.ok()) << dump(p.errors);
   const auto& t = p.request.tests[0];
   EXPECT_NEAR(t.stretch[2], 1.0 + 3.0 / 30.0, 1e-12);        // mm from the units row
