@@ -34,15 +34,6 @@ add_library(colonsim_httplib INTERFACE)
 target_include_directories(colonsim_httplib SYSTEM INTERFACE ${HTTPLIB_INCLUDE_DIR})
 target_link_libraries(colonsim_httplib INTERFACE Threads::Threads)
 
-# Version and commit, read once at configure time.
-execute_process(COMMAND git rev-parse --short=12 HEAD
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-  OUTPUT_VARIABLE COLONSIM_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
-  ERROR_QUIET RESULT_VARIABLE _git_rc)
-if(NOT _git_rc EQUAL 0 OR COLONSIM_GIT_COMMIT STREQUAL "")
-  set(COLONSIM_GIT_COMMIT "unknown")
-endif()
-
 add_subdirectory(solver)
 add_subdirectory(bench)
 add_subdirectory(jobs)

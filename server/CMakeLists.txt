@@ -2,7 +2,16 @@
 # Translation units that include httplib.h must not include Eigen or Ceres (resolv.h defines _res).
 file(GLOB_RECURSE COLONSIM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(REMOVE_ITEM COLONSIM_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
-configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/colonsim/version.hpp @ONLY)
+# The version header is written at build time (cmake/version.cmake), not at configure time, so
+# the commit that --version, /version and bench report follows incremental rebuilds.
+set(COLONSIM_VERSION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/colonsim/version.hpp)
+add_custom_target(colonsim_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+    -DIN=${CMAKE_CURRENT_SOURCE_DIR}/src/version.hpp.in -DOUT=${COLONSIM_VERSION_HEADER}
+    -DPROJECT_VERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${COLONSIM_VERSION_HEADER}
+  COMMENT "Version header"
+  VERBATIM)
 # Debian builds cpp-httplib as a shared library with OpenSSL, zlib and brotli enabled; the
 # header's class layouts depend on those macros, so consumers must define them too.
 find_library(COLONSIM_HTTPLIB_LIBRARY cpp-httplib REQUIRED)
@@ -16,6 +25,7 @@ file(READ ${COLONSIM_OPENAPI_FILE} COLONSIM_OPENAPI_JSON)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/openapi.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/colonsim/openapi.hpp @ONLY)
 add_library(colonsim_server STATIC ${COLONSIM_SERVER_SOURCES})
 add_library(colonsim::server ALIAS colonsim_server)
+add_dependencies(colonsim_server colonsim_version)
 target_include_directories(colonsim_server
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(colonsim_server PUBLIC

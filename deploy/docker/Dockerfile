@@ -1,7 +1,8 @@
 # colonsim container: build on Debian bookworm, run on bookworm-slim as a non-root user with
 # the database on a volume. UNTESTED: no container engine was available where this was written
 # (see docs/deploy.md). Build from the repository root:
-#   docker build -f deploy/docker/Dockerfile -t colonsim .
+#   docker build -f deploy/docker/Dockerfile -t colonsim \
+#     --build-arg COLONSIM_GIT_COMMIT="$(git rev-parse --short=12 HEAD)" .
 #   docker run --rm -p 127.0.0.1:8080:8080 -v colonsim-data:/var/lib/colonsim \
 #     -v "$PWD/token:/run/secrets/colonsim_token:ro" colonsim
 # Extra arguments after the image name replace CMD (they go to `colonsim`), e.g. `verify`.
@@ -14,6 +15,10 @@ RUN apt-get update \
       libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libspdlog-dev libsqlite3-dev \
       libcli11-dev libceres-dev \
  && rm -rf /var/lib/apt/lists/*
+# The context has no .git (Dockerfile.dockerignore): the commit that --version reports comes
+# from this build argument.
+ARG COLONSIM_GIT_COMMIT=unknown
+ENV COLONSIM_GIT_COMMIT=$COLONSIM_GIT_COMMIT
 WORKDIR /src
 COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCOLONSIM_BUILD_TESTS=OFF \
@@ -41,6 +46,9 @@ USER colonsim
 WORKDIR /var/lib/colonsim
 VOLUME ["/var/lib/colonsim"]
 EXPOSE 8080
+# OpenMP threads sleep at barriers instead of spinning: on a shared host a spinning thread
+# stalls its descheduled partner (docs/solver.md, "Integrator").
+ENV OMP_WAIT_POLICY=passive
 STOPSIGNAL SIGINT
 # Inside the container the daemon listens on all interfaces so that the published port reaches
 # it; off loopback it requires a bearer token, read from a mounted secret file.
