@@ -1,8 +1,12 @@
 // colonsim: one binary, subcommands per ../shared/docs/interfaces.md.
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <iostream>
 #include <string>
+
+#include <unistd.h>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -23,9 +27,34 @@ void setup_logging(const std::string& level, bool json) {
   spdlog::set_level(spdlog::level::from_str(level));
 }
 
+// The subcommand: the first argument that is not a global option (--log-level L, --log-json).
+std::string subcommand(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--log-level") {
+      ++i;
+    } else if (a.rfind("--log-", 0) != 0) {
+      return a;
+    }
+  }
+  return {};
+}
+
+// OpenMP threads sleep at barriers unless the caller set OMP_WAIT_POLICY: with libgomp's default
+// spinning, a 2-thread job on a machine shared with other busy processes ran 17x slower than on
+// 1 thread (docs/solver.md, "Integrator"). libgomp reads the variable once, when it is loaded,
+// so it is set and the binary re-executed. `bench` keeps the default, which it reports.
+void default_to_passive_wait(int argc, char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr || subcommand(argc, argv) == "bench") return;
+  if (setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
+  execv("/proc/self/exe", argv);
+  // exec failed (no /proc): carry on with libgomp's default.
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  default_to_passive_wait(argc, argv);
   CLI::App app{"colonsim: colonoscope insertion simulation and tissue calibration"};
   app.set_version_flag("--version", std::string("colonsim ") + colonsim::kVersion + " (" +
                                         colonsim::kGitCommit + ")");

@@ -8,6 +8,8 @@
 #    a database in a directory that does not exist or a directory as the database, an unknown
 #    --executor-opt key.
 # C. A port already in use exits 1 and says why.
+# D. OpenMP waits passively unless the caller chose (server/src/main.cpp): the daemon's
+#    environment holds OMP_WAIT_POLICY=passive when it was unset, and keeps a value given.
 set -euo pipefail
 
 BIN="$(realpath "${1:?usage: serve_flags.test.sh path/to/colonsim}")"
@@ -25,7 +27,7 @@ trap cleanup EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 
 # A. The later --port / --db win.
-"$BIN" serve --host 127.0.0.1 --port 8080 --db "$T/first.db" --fake-runner \
+env -u OMP_WAIT_POLICY "$BIN" serve --host 127.0.0.1 --port 8080 --db "$T/first.db" --fake-runner \
   --port 0 --port-file "$T/port" --db "$T/second.db" --static-dir "$T/no-dashboard" >"$T/a.log" 2>&1 &
 PID=$!
 deadline=$((SECONDS + 30))
@@ -40,6 +42,9 @@ curl -fsS -m 5 "http://127.0.0.1:$PORT/api/v1/health" >/dev/null || fail "A: no 
 [ -f "$T/second.db" ] || fail "A: the later --db was not used"
 [ ! -e "$T/first.db" ] || fail "A: the first --db was created"
 grep -q "no index.html" "$T/a.log" || fail "A: no warning for a --static-dir without index.html"
+# D. (same process: the re-executed binary keeps its PID)
+tr '\0' '\n' <"/proc/$PID/environ" | grep -qx "OMP_WAIT_POLICY=passive" ||
+  fail "D: OMP_WAIT_POLICY is not passive in the daemon's environment"
 
 # C. The same port again: status 1, and the message says the port is in use.
 set +e
@@ -48,6 +53,22 @@ rc=$?
 set -e
 [ "$rc" -eq 1 ] || fail "C: port in use exited $rc, want 1"
 grep -q "in use" "$T/c.log" || fail "C: no reason given: $(cat "$T/c.log")"
+kill -INT "$PID"
+wait "$PID" || true
+PID=""
+
+# D. A value the caller gave is kept.
+OMP_WAIT_POLICY=active "$BIN" serve --host 127.0.0.1 --port 0 --port-file "$T/port-d" \
+  --db "$T/d.db" --fake-runner >"$T/d.log" 2>&1 &
+PID=$!
+deadline=$((SECONDS + 30))
+until [ -s "$T/port-d" ]; do
+  kill -0 "$PID" 2>/dev/null || fail "D: the daemon exited at start-up: $(cat "$T/d.log")"
+  [ $SECONDS -lt $deadline ] || fail "D: no port file within 30 s"
+  sleep 0.1
+done
+tr '\0' '\n' <"/proc/$PID/environ" | grep -qx "OMP_WAIT_POLICY=active" ||
+  fail "D: the caller's OMP_WAIT_POLICY=active was replaced"
 kill -INT "$PID"
 wait "$PID" || true
 PID=""
