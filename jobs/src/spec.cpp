@@ -208,7 +208,18 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
     if (auto p = material_preset(name)) {
       out = *p;
     } else if (name.rfind("calibration:", 0) == 0) {
-      const auto id = name.substr(12);
+      // The id is decimal digits, as in a report's material_name; leading zeros name the same
+      // calibration (as in /calibrations/042) and are dropped, so the stored spec says
+      // calibration:42. A sign, a space or anything else is refused here, by the API and by
+      // colonsim run alike, before any lookup.
+      std::string id = name.substr(12);
+      if (id.empty() || id.find_first_not_of("0123456789") != std::string::npos) {
+        errors.push_back({"/material", "\"" + name +
+                                           "\": the id after calibration: must be decimal "
+                                           "digits only, as in calibration:42"});
+        return;
+      }
+      id.erase(0, std::min(id.find_first_not_of('0'), id.size() - 1));
       std::optional<MaterialSpec> m = resolver ? resolver(id) : std::nullopt;
       if (m)
         out = *m;

@@ -450,6 +450,9 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   }
   r.dispatch_order = longest_first_order(shapes);
   r.normalized = base;
+  // A material named by a string reads as each job names it (calibration:042 -> calibration:42).
+  if (r.normalized["material"].is_string() && !r.job_specs.empty())
+    r.normalized["material"] = r.job_specs.front()["material"];
   if (!preset.empty()) r.normalized["preset"] = preset;
   r.normalized["scopes"] = scopes;
   r.normalized["betas_deg"] = betas;

@@ -106,6 +106,25 @@ TEST(Calibrations, QueuedCalibrationGivesAReportPredictionsAndAMaterial) {
                                               .dump());
   EXPECT_EQ(js, 202) << job.dump();
   EXPECT_EQ(d.wait_terminal(job.value("id", "0")).value("state", ""), "succeeded");
+  // Leading zeros name the same calibration and the job's spec says calibration:<id>; a sign
+  // or a space is refused at /material (before: "calibration:0<id>" was kept as given and
+  // "calibration:+<id>" was reported as an unknown id).
+  auto [zs, zero] = d.post("/api/v1/jobs", json{{"scope", "UTC"},
+                                                {"beta_deg", 0},
+                                                {"material", "calibration:00" + id},
+                                                {"end_time_s", 0.05}}
+                                               .dump());
+  ASSERT_EQ(zs, 202) << zero.dump();
+  EXPECT_EQ(zero["spec"]["material"], "calibration:" + id) << zero.dump();
+  for (const std::string& bad : {"calibration:+" + id, "calibration: " + id}) {
+    auto [bs2, b2] =
+        d.post("/api/v1/jobs", json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", bad}}.dump());
+    EXPECT_EQ(bs2, 422) << bad;
+    ASSERT_TRUE(has_pointer(b2, "/material")) << b2.dump();
+    EXPECT_NE(b2["errors"][0]["message"].get<std::string>().find("decimal digits"),
+              std::string::npos)
+        << b2.dump();
+  }
   auto [us, unk] =
       d.post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0, "material": "calibration:999"})");
   EXPECT_EQ(us, 422);

@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <numbers>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "colonsim/jobs/spec.hpp"
 
@@ -202,6 +205,49 @@ TEST(JobSpec, CalibrationMaterialWithoutAStoreSaysToPasteTheMaterial) {
   EXPECT_NE(api.errors.front().message.find("no finished calibration with id '7'"),
             std::string::npos)
       << api.errors.front().message;
+}
+
+// calibration:<id> takes the id as decimal digits. Leading zeros name the same calibration (as
+// /calibrations/042 does) and the stored spec says calibration:42; a sign, a space, a hex prefix
+// or nothing is refused with the same message by the API (resolver) and colonsim run (none),
+// before any lookup. Before, "calibration:042" was stored as given, and "calibration:+42" or
+// "calibration: 42" were looked up and reported as unknown ids (API review, session 13).
+TEST(JobSpec, CalibrationIdsAreDecimalDigitsAndLeadingZerosAreDropped) {
+  auto body = [](const std::string& material) {
+    return json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", material}};
+  };
+  std::vector<std::string> asked;
+  const colonsim::jobs::CalibrationResolver resolver =
+      [&](const std::string& id) -> std::optional<colonsim::MaterialSpec> {
+    asked.push_back(id);
+    auto m = colonsim::jobs::material_preset("he2019");
+    m->name = "calibration:" + id;  // as material_from_report names it
+    return m;
+  };
+  for (const char* given : {"calibration:42", "calibration:042", "calibration:0000042"}) {
+    asked.clear();
+    const auto r = parse_job_spec(body(given), resolver);
+    ASSERT_TRUE(r.ok()) << given << ": " << r.errors.front().message;
+    ASSERT_EQ(asked, std::vector<std::string>{"42"}) << given;
+    EXPECT_EQ(colonsim::jobs::spec_to_json(r.spec)["material"], "calibration:42") << given;
+  }
+  asked.clear();
+  ASSERT_TRUE(parse_job_spec(body("calibration:000"), resolver).ok());
+  EXPECT_EQ(asked, std::vector<std::string>{"0"});
+  asked.clear();
+  for (const char* given :
+       {"calibration:+42", "calibration: 42", "calibration:42 ", "calibration:-1",
+        "calibration:0x2a", "calibration:", "calibration:4.2", "calibration:4e1"}) {
+    const auto api = parse_job_spec(body(given), resolver);
+    const auto cli = parse_job_spec(body(given));
+    ASSERT_TRUE(has_pointer(api, "/material")) << given;
+    ASSERT_EQ(api.errors.size(), 1u) << given;
+    ASSERT_EQ(cli.errors.size(), 1u) << given;
+    EXPECT_EQ(api.errors.front().message, cli.errors.front().message) << given;
+    EXPECT_NE(api.errors.front().message.find("decimal digits"), std::string::npos)
+        << given << ": " << api.errors.front().message;
+  }
+  EXPECT_TRUE(asked.empty());  // a malformed id is never looked up
 }
 
 TEST(JobSpec, AScopeThatDoesNotFitTheLumenIsRefused) {

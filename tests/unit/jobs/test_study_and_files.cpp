@@ -4,6 +4,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <string>
 
 #include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/study.hpp"
@@ -46,6 +48,28 @@ TEST(Study, DispatchOrderStartsTheLongestRunsFirst) {
   // A custom scope ranks by its diameter; ties keep their order.
   const auto o = longest_first_order({{9.2e-3, 0}, {20e-3, 30}, {9.2e-3, 30}, {9.2e-3, 30}});
   EXPECT_EQ(o, (std::vector<size_t>{1, 2, 3, 0}));
+}
+
+// A study's request (GET /studies/{id} "request") names a calibration as its jobs do: the id
+// without leading zeros. Before, the request kept "calibration:007" beside jobs of
+// "calibration:7".
+TEST(Study, ACalibrationMaterialIsNamedAsItsJobsNameIt) {
+  const CalibrationResolver resolver = [](const std::string& id) -> std::optional<MaterialSpec> {
+    auto m = material_preset("he2019");
+    m->name = "calibration:" + id;
+    return m;
+  };
+  auto s = parse_study_request(json::parse(R"({"scopes": ["UTC"], "betas_deg": [0, 30],
+      "material": "calibration:007"})"),
+                               resolver);
+  ASSERT_TRUE(s.ok()) << s.errors.front().message;
+  EXPECT_EQ(s.normalized["material"], "calibration:7");
+  for (const auto& j : s.job_specs) EXPECT_EQ(j["material"], "calibration:7");
+  auto bad = parse_study_request(json::parse(R"({"scopes": ["UTC"], "betas_deg": [0, 30],
+      "material": "calibration:+7"})"),
+                                 resolver);
+  ASSERT_EQ(bad.errors.size(), 1u);  // once, not once per job
+  EXPECT_EQ(bad.errors.front().pointer, "/material");
 }
 
 TEST(Study, ReplicasRepeatEveryCellWithAScaledTimeStep) {
