@@ -276,6 +276,16 @@ struct ApiServer::Impl {
     return "";
   }
 
+  /// With a token configured, everything under /api/ and the root /metrics needs it, except
+  /// the liveness probes (/health, /api/v1/health), CORS preflights, and both metrics paths
+  /// under --metrics-without-token. The dashboard's static files at / are public.
+  bool needs_token(const httplib::Request& req) const {
+    if (cfg.token.empty() || req.method == "OPTIONS") return false;
+    const bool metrics = req.path == "/metrics" || req.path == "/api/v1/metrics";
+    if (metrics) return !cfg.metrics_without_token;
+    return req.path.rfind("/api/", 0) == 0 && req.path != "/api/v1/health";
+  }
+
   /// A request that may carry a body but has neither Content-Length nor Transfer-Encoding, such
   /// as `curl -X POST URL`. Its body is empty (RFC 9112 §6.3, rule 7); httplib 0.11.4 would read
   /// it until the read timeout and answer 400.
@@ -359,8 +369,7 @@ struct ApiServer::Impl {
         close_after(res);
         return httplib::Server::HandlerResponse::Handled;
       }
-      if (!cfg.token.empty() && req.path.rfind("/api/", 0) == 0 && req.path != "/api/v1/health" &&
-          req.method != "OPTIONS") {
+      if (needs_token(req)) {
         const auto token = bearer_token(req.get_header_value("Authorization"));
         if (!token || !constant_time_equal(*token, cfg.token)) {
           res.set_header("WWW-Authenticate", "Bearer realm=\"colonsim\"");

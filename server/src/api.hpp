@@ -22,7 +22,9 @@ struct ApiConfig {
   /// connection for its lifetime, so this bounds how long a busy client holds a thread when
   /// connections outnumber threads; each close costs the client a reconnect.
   int keep_alive_max_requests = 100;
-  std::string token;        ///< bearer token; "" disables the check
+  std::string token;  ///< bearer token; "" disables the check
+  /// /metrics and /api/v1/metrics answer without the token (for scrapers that cannot send one).
+  bool metrics_without_token = false;
   std::string static_dir;   ///< dashboard files served at /; "" for none
   std::string cors_origin;  ///< Access-Control-Allow-Origin; "" means CORS off
   int max_attempts = 3;     ///< per job

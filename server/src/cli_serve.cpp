@@ -272,6 +272,8 @@ void add_serve(CLI::App& app, Action& action) {
       ->check(CLI::Range(0, 64))  // colonsim run --threads takes 1-64 (Slurm batch steps)
       ->capture_default_str();
   cmd->add_option("--token-file", o->token_file, "File whose first line is the bearer token");
+  cmd->add_flag("--metrics-without-token", o->api.metrics_without_token,
+                "Serve /metrics and /api/v1/metrics without the --token-file token (scrapers)");
   cmd->add_option("--port-file", o->port_file, "Write the bound port to this file");
   auto* static_opt = cmd->add_option("--static-dir", o->api.static_dir,
                                      "Dashboard files served at / (default: the source tree's, "

@@ -47,6 +47,40 @@ TEST(Security, TokenIsRequiredWhenConfigured) {
   auto post = d.post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})");
   EXPECT_EQ(post.first, 401);
   EXPECT_EQ(d.get("/api/v1/health").first, 200);  // liveness stays open for probes
+  EXPECT_EQ(d.get("/health").first, 200);
+  // The root /metrics is the same document as /api/v1/metrics and needs the token as well
+  // (before, it answered anyone while /api/v1/metrics asked for the token).
+  for (const char* path : {"/metrics", "/api/v1/metrics"}) {
+    auto anon = d.client().Get(path);
+    ASSERT_TRUE(anon) << path;
+    EXPECT_EQ(anon->status, 401) << path;
+    EXPECT_EQ(anon->get_header_value("WWW-Authenticate"), "Bearer realm=\"colonsim\"") << path;
+    auto with = c.Get(path, {{"Authorization", "Bearer " + token}});
+    ASSERT_TRUE(with) << path;
+    EXPECT_EQ(with->status, 200) << path;
+    EXPECT_NE(with->body.find("colonsim_queue_depth"), std::string::npos) << path;
+  }
+  EXPECT_EQ(d.stop(SIGINT), 0);
+  fs::remove_all(dir);
+}
+
+// --metrics-without-token opens both metrics paths, for a scraper that cannot send a token,
+// and nothing else.
+TEST(Security, MetricsWithoutTokenOpensOnlyTheMetrics) {
+  const fs::path dir = make_temp_dir("sec-metrics");
+  const std::string token = "test-token-0123456789abcdef";
+  std::ofstream(dir / "token") << token << "\n";
+  Daemon d(dir,
+           {"--fake-runner", "--token-file", (dir / "token").string(), "--metrics-without-token"});
+  ASSERT_TRUE(d.start()) << d.log();
+  for (const char* path : {"/metrics", "/api/v1/metrics"}) {
+    auto r = d.client().Get(path);
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, 200) << path;
+    EXPECT_NE(r->body.find("colonsim_queue_depth"), std::string::npos) << path;
+  }
+  for (const char* path : {"/api/v1/jobs", "/api/v1/version", "/api/v1/openapi.json"})
+    EXPECT_EQ(d.get(path).first, 401) << path;
   EXPECT_EQ(d.stop(SIGINT), 0);
   fs::remove_all(dir);
 }
