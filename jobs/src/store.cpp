@@ -299,6 +299,20 @@ class SqliteStore final : public Store {
   bool release(const Lease& l) override {
     std::lock_guard lock(write_mu_);
     Tx tx(writer_);
+    {
+      // Its cancel was requested before the worker stopped: end it as asked. Back in the queue
+      // with the flag set, claim() would never take it again.
+      auto c = writer_.prepare(
+          "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?4, "
+          "updated_at = ?4, error_code = 'cancelled', error_message = 'cancelled on request', "
+          "event_seq = event_seq + 1" LEASE_GUARD " AND cancel_requested = 1");
+      bind_lease(c, l);
+      c.bind(4, now_unix_s());
+      if (c.exec() == 1) {
+        tx.commit();
+        return true;
+      }
+    }
     auto s = writer_.prepare(
         "UPDATE jobs SET state = 'queued', attempt = attempt - 1, lease_until = NULL, "
         "worker_id = NULL, executor_ref = NULL, progress_fraction = 0, progress_sim_time_s = 0, "
@@ -355,7 +369,19 @@ class SqliteStore final : public Store {
   int requeue_expired() override { return requeue_where("lease_until < ?1", ""); }
 
   int recover_orphans(const std::string& executor) override {
-    return requeue_where("executor = ?2", executor);
+    int n = requeue_where("executor = ?2", executor);
+    // Queued with its cancel requested: left so by release() before it cancelled such jobs.
+    // claim() skips them, so they would stay queued for ever.
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    auto s = writer_.prepare(
+        "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?1, "
+        "updated_at = ?1, error_code = 'cancelled', error_message = 'cancelled on request', "
+        "event_seq = event_seq + 1 WHERE state = 'queued' AND cancel_requested = 1");
+    s.bind(1, now_unix_s());
+    n += s.exec();
+    tx.commit();
+    return n;
   }
 
   std::optional<json> result(JobId id) override {

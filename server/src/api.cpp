@@ -117,6 +117,16 @@ json time_or_null(double t) {
   return t > 0 ? json(jobs::format_time(t)) : json(nullptr);
 }
 
+/// What became of a cancel request: null when none was made; "pending" while the job still
+/// runs; "cancelled"; "too_late" when the run ended (succeeded or failed) before its worker saw
+/// the request, so a 202 cancel can be told from a cancel that took effect.
+json cancel_outcome(const jobs::JobRecord& r) {
+  if (r.state == JobState::cancelled) return "cancelled";
+  if (!r.cancel_requested) return nullptr;
+  if (r.state == JobState::succeeded || r.state == JobState::failed) return "too_late";
+  return "pending";
+}
+
 json job_resource(const jobs::JobRecord& r) {
   json j = {{"id", std::to_string(r.id)},
             {"kind", r.kind},
@@ -131,6 +141,7 @@ json job_resource(const jobs::JobRecord& r) {
             {"attempt", r.attempt},
             {"max_attempts", r.max_attempts},
             {"cancel_requested", r.cancel_requested},
+            {"cancel_outcome", cancel_outcome(r)},
             {"created_at", time_or_null(r.created_at)},
             {"started_at", time_or_null(r.started_at)},
             {"finished_at", time_or_null(r.finished_at)},
@@ -891,6 +902,7 @@ struct ApiServer::Impl {
             json data = terminal ? job_resource(*r)
                                  : json{{"id", std::to_string(r->id)},
                                         {"state", jobs::to_string(r->state)},
+                                        {"cancel_requested", r->cancel_requested},
                                         {"progress",
                                          {{"fraction", r->progress.fraction},
                                           {"sim_time_s", r->progress.sim_time_s},
@@ -936,8 +948,9 @@ struct ApiServer::Impl {
     if (rec.state == JobState::succeeded)
       if (auto r = store.result(rec.id); r && r->is_object()) out = *r;
     json job = job_resource(rec);
-    for (const char* k : {"id", "kind", "state", "progress", "attempt", "max_attempts",
-                          "created_at", "started_at", "finished_at", "updated_at", "error"})
+    for (const char* k :
+         {"id", "kind", "state", "progress", "attempt", "max_attempts", "cancel_requested",
+          "cancel_outcome", "created_at", "started_at", "finished_at", "updated_at", "error"})
       if (job.contains(k)) out[k] = job[k];
     out["links"] = {{"self", "/api/v1/calibrations/" + std::to_string(rec.id)},
                     {"predict", "/api/v1/calibrations/" + std::to_string(rec.id) + "/predict"}};

@@ -230,6 +230,46 @@ TEST(Store, ReleaseGivesTheAttemptBackAndDropsPartialOutputs) {
   EXPECT_TRUE(s->series(id)["energies"].empty());
 }
 
+// A running job whose cancel was requested and which is then released (the daemon stopped
+// before its worker saw the request) ends cancelled. Before, it went back to the queue with
+// cancel_requested set, which claim() skips: it stayed "queued" for ever.
+TEST(Store, ReleasingAJobWhoseCancelWasRequestedCancelsIt) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const JobId id = s->submit(job()).id;
+  auto l = s->claim("local", "w", {"simulation"}, 30);
+  ASSERT_TRUE(l);
+  EXPECT_EQ(s->request_cancel(id), JobState::running);
+  ASSERT_TRUE(s->release(*l));
+  const auto rec = s->get(id);
+  EXPECT_EQ(rec->state, JobState::cancelled);
+  EXPECT_EQ(rec->error_code, "cancelled");
+  EXPECT_GT(rec->finished_at, 0.0);
+  EXPECT_EQ(s->queue_depth(), 0);
+  EXPECT_FALSE(s->release(*l));  // the lease is gone
+}
+
+// A database where an earlier release() left such a job queued with its cancel requested:
+// the next daemon's start-up (recover_orphans) cancels it.
+TEST(Store, StartUpCancelsAQueuedJobWhoseCancelWasRequested) {
+  TempDb t;
+  JobId id = 0;
+  {
+    auto s = Store::open(t.path);
+    id = s->submit(job()).id;
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(t.path.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE jobs SET cancel_requested = 1", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  auto s = Store::open(t.path);
+  EXPECT_EQ(s->get(id)->state, JobState::queued);
+  EXPECT_EQ(s->recover_orphans("local"), 1);
+  EXPECT_EQ(s->get(id)->state, JobState::cancelled);
+  EXPECT_EQ(s->queue_depth(), 0);
+}
+
 TEST(Store, IdempotencyKeyReturnsSameJobOrConflict) {
   TempDb t;
   auto s = Store::open(t.path);

@@ -153,6 +153,17 @@ class CancelRace : public ::testing::Test {
     EXPECT_TRUE(lease && lease->id == id);
     return lease ? *lease : colonsim::jobs::Lease{};
   }
+  std::pair<int, std::string> get(const std::string& path) {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_connection_timeout(5, 0);
+    c.set_read_timeout(10, 0);
+    auto r = c.Get(path);
+    if (!r) return {0, ""};
+    return {r->status, r->body};
+  }
+  json job(JobId id) {
+    return json::parse(get("/api/v1/jobs/" + std::to_string(id)).second, nullptr, false);
+  }
   std::pair<int, json> cancel(JobId id) {
     httplib::Client c("127.0.0.1", port_);
     c.set_connection_timeout(5, 0);
@@ -192,4 +203,51 @@ TEST_F(CancelRace, JobThatEndsJustAfterTheCancelIsAnsweredAsTheCancelFoundIt) {
   EXPECT_EQ(st, 202) << j.dump();
   EXPECT_EQ(j.value("state", ""), "running") << j.dump();
   EXPECT_EQ(j.value("cancel_requested", false), true) << j.dump();
+}
+
+// A 202 does not promise that the job ends cancelled: the job, its final SSE event and its
+// calibration view say what became of the cancel (cancel_outcome). Before, a job that ended
+// succeeded after a 202 cancel looked like any other succeeded job but for cancel_requested,
+// and the calibration view did not carry even that.
+TEST_F(CancelRace, TheJobSaysWhetherTheCancelTookEffect) {
+  const auto lease = running_job();
+  EXPECT_TRUE(job(lease.id).at("cancel_outcome").is_null()) << job(lease.id).dump();
+  store_->after_cancel = [&](JobId) { store_->finish_succeeded(lease, json::object()); };
+  auto [st, j] = cancel(lease.id);
+  ASSERT_EQ(st, 202) << j.dump();
+  EXPECT_EQ(j.value("cancel_outcome", ""), "pending") << j.dump();
+  const json after = job(lease.id);
+  EXPECT_EQ(after.value("state", ""), "succeeded") << after.dump();
+  EXPECT_EQ(after.value("cancel_requested", false), true) << after.dump();
+  EXPECT_EQ(after.value("cancel_outcome", ""), "too_late") << after.dump();
+  const auto [es, events] = get("/api/v1/jobs/" + std::to_string(lease.id) + "/events");
+  ASSERT_EQ(es, 200);
+  const auto data = events.find("data: ");
+  ASSERT_NE(data, std::string::npos) << events;
+  const json final_event = json::parse(events.substr(data + 6, events.find('\n', data) - data - 6));
+  EXPECT_EQ(final_event.value("cancel_outcome", ""), "too_late") << events;
+
+  // A queued job's cancel takes effect at once; a running one's is pending until its worker
+  // stops it.
+  store_->after_cancel = nullptr;
+  colonsim::jobs::SubmitRequest r;
+  r.spec = {{"scope", "UTC"}, {"beta_deg", 0}, {"material", "he2019"}};
+  const JobId queued = store_->submit(r).id;
+  EXPECT_EQ(cancel(queued).second.value("cancel_outcome", ""), "cancelled");
+  EXPECT_EQ(job(queued).value("cancel_outcome", ""), "cancelled");
+  const auto running = running_job();
+  EXPECT_EQ(cancel(running.id).second.value("cancel_outcome", ""), "pending");
+  ASSERT_TRUE(store_->finish_cancelled(running));
+  EXPECT_EQ(job(running.id).value("cancel_outcome", ""), "cancelled");
+
+  // A calibration job's view carries the same fields.
+  colonsim::jobs::SubmitRequest cal;
+  cal.kind = "calibration";
+  cal.spec = json::object();
+  const JobId cid = store_->submit(cal).id;
+  cancel(cid);
+  const json cv =
+      json::parse(get("/api/v1/calibrations/" + std::to_string(cid)).second, nullptr, false);
+  EXPECT_EQ(cv.value("cancel_outcome", ""), "cancelled") << cv.dump();
+  EXPECT_EQ(cv.value("cancel_requested", false), true) << cv.dump();
 }
