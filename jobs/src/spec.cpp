@@ -506,10 +506,54 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
   return r;
 }
 
+namespace {
+/// SAX pass of parse_json_body: the first key given twice in one object. A parse error ends it
+/// (the DOM parse that follows reports it).
+class DuplicateKeys final : public nlohmann::json_sax<json> {
+ public:
+  std::string duplicate;
+  bool null() override { return true; }
+  bool boolean(bool /*val*/) override { return true; }
+  bool number_integer(number_integer_t /*val*/) override { return true; }
+  bool number_unsigned(number_unsigned_t /*val*/) override { return true; }
+  bool number_float(number_float_t /*val*/, const string_t& /*s*/) override { return true; }
+  bool string(string_t& /*val*/) override { return true; }
+  bool binary(binary_t& /*val*/) override { return true; }
+  bool start_object(std::size_t /*elements*/) override {
+    keys_.emplace_back();
+    return true;
+  }
+  bool key(string_t& val) override {
+    if (duplicate.empty() && !keys_.empty() && !keys_.back().insert(val).second) duplicate = val;
+    return true;
+  }
+  bool end_object() override {
+    if (!keys_.empty()) keys_.pop_back();
+    return true;
+  }
+  bool start_array(std::size_t /*elements*/) override { return true; }
+  bool end_array() override { return true; }
+  bool parse_error(std::size_t /*position*/, const std::string& /*last_token*/,
+                   const nlohmann::detail::exception& /*ex*/) override {
+    return false;
+  }
+
+ private:
+  std::vector<std::set<std::string>> keys_;  // per open object
+};
+}  // namespace
+
 std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string& error,
                                               int max_depth) {
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
     error = "the request body is empty; send a JSON object";
+    return std::nullopt;
+  }
+  // nlohmann::json takes a NUL byte outside a string for the end of the input and ignores what
+  // follows; JSON text has no NUL outside a string and none unescaped inside one (RFC 8259 §7).
+  if (const auto nul = text.find('\0'); nul != std::string_view::npos) {
+    error = "a NUL byte at byte " + std::to_string(nul) +
+            " (JSON text cannot contain one; inside a string write \\u0000)";
     return std::nullopt;
   }
   int depth = 0;
@@ -535,24 +579,16 @@ std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string
       --depth;
     }
   }
-  // A key given twice would silently take its last value (RFC 8259 leaves it undefined).
-  std::vector<std::set<std::string>> keys;  // per open object
-  std::string duplicate;
-  const json::parser_callback_t cb = [&](int, json::parse_event_t ev, json& parsed) {
-    if (ev == json::parse_event_t::object_start) keys.emplace_back();
-    if (ev == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
-    if (ev == json::parse_event_t::key && !keys.empty() && duplicate.empty() &&
-        !keys.back().insert(parsed.get<std::string>()).second)
-      duplicate = parsed.get<std::string>();
-    return true;
-  };
+  // A key given twice would silently take its last value (RFC 8259 leaves it undefined). Found
+  // in a SAX pass: nlohmann's callback parser rescans the enclosing array at each object's end,
+  // so 200 000 `{}` in an 800 kB body took 8 s of a request thread.
+  DuplicateKeys keys;
+  if (json::sax_parse(text.begin(), text.end(), &keys) && !keys.duplicate.empty()) {
+    error = "the key \"" + keys.duplicate + "\" appears twice in one object";
+    return std::nullopt;
+  }
   try {
-    json j = json::parse(text.begin(), text.end(), cb);
-    if (!duplicate.empty()) {
-      error = "the key \"" + duplicate + "\" appears twice in one object";
-      return std::nullopt;
-    }
-    return j;
+    return json::parse(text.begin(), text.end());  // a malformed body throws here
   } catch (const json::parse_error& e) {
     error = "malformed JSON at byte " + std::to_string(e.byte);
   } catch (const json::out_of_range& e) {

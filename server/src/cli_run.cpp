@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -162,14 +163,16 @@ void add_run(CLI::App& app, Action& action) {
         std::cerr << "cannot read " << *spec_path << "\n";
         return kExitBadInput;
       }
-      nlohmann::json body;
-      try {
-        body = nlohmann::json::parse(in);
-      } catch (const std::exception& e) {
-        std::cerr << "invalid JSON in " << *spec_path << ": " << e.what() << "\n";
+      // Read as the API reads a body (parse_json_body): a key given twice or a NUL byte is bad
+      // input here too.
+      const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+      std::string json_error;
+      const auto body = jobs::parse_json_body(text, json_error);
+      if (!body) {
+        std::cerr << "invalid JSON in " << *spec_path << ": " << json_error << "\n";
         return kExitBadInput;
       }
-      auto parsed = jobs::parse_job_spec(body);
+      auto parsed = jobs::parse_job_spec(*body);
       if (!parsed.ok()) {
         std::cerr << "invalid job spec:";
         const char* sep = " ";

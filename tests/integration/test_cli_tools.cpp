@@ -6,6 +6,7 @@
 #include <fstream>
 #include <set>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -74,6 +75,31 @@ TEST(RunCli, FakeRunnerLabelsItsResultAsTheDaemonDoes) {
   ASSERT_TRUE(r.contains("runner")) << r.dump();
   EXPECT_EQ(r["runner"].get<std::string>().rfind("fake", 0), 0u) << r["runner"];
   EXPECT_TRUE(r.contains("final_deformation_mm"));
+  fs::remove_all(dir);
+}
+
+// `colonsim run --spec` reads its file as the API reads a body: a key given twice (the API's
+// 400) or a NUL byte is bad input (exit 2), not a run with the last value. Before, both ran.
+TEST(RunCli, ASpecFileIsReadAsTheApiReadsABody) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir()) / "run_cli_strict";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string good = R"({"scope": "UTC", "beta_deg": 0, "material": "he2019",
+                               "end_time_s": 0.05})";
+  const std::vector<std::string> bad = {
+      R"({"scope": "UTC", "beta_deg": 0, "beta_deg": 45, "material": "he2019",
+          "end_time_s": 0.05})",
+      good + std::string(1, '\0') + "trailing", R"({"scope": "UTC", "beta_deg": 0,
+          "material": "calibration:+4", "end_time_s": 0.05})"};
+  auto run = [&](const std::string& text) {
+    std::ofstream(dir / "spec.json", std::ios::binary | std::ios::trunc) << text;
+    return run_cli("run --fake-runner --spec " + (dir / "spec.json").string() + " --out " +
+                   (dir / "out").string())
+        .status;
+  };
+  EXPECT_EQ(run(good), 0);
+  for (const auto& text : bad) EXPECT_EQ(run(text), 2) << text;
   fs::remove_all(dir);
 }
 

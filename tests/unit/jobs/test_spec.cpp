@@ -344,3 +344,38 @@ TEST(JsonBody, AKeyGivenTwiceInOneObjectIsRefused) {
   EXPECT_TRUE(parse_json_body(R"({"a": {"t_s": 0}, "b": [{"t_s": 1}, {"t_s": 2}], "t_s": 3})", err))
       << err;
 }
+
+// nlohmann::json stops at a NUL byte outside a string: `{...}\0garbage` was accepted as `{...}`
+// (API review, session 13). Any NUL byte is refused, with its offset; \u0000 is still a string
+// character.
+TEST(JsonBody, ANulByteIsRefusedWhereverItIs) {
+  using namespace std::string_literals;
+  for (const std::string& body :
+       {R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})"s + '\0' + "garbage{{"s,
+        R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})"s + '\0', "\0{}"s,
+        R"({"scope": "U)"s + '\0' + R"(TC"})"s}) {
+    std::string err;
+    EXPECT_FALSE(parse_json_body(body, err)) << body.size();
+    EXPECT_NE(err.find("NUL byte at byte " + std::to_string(body.find('\0'))), std::string::npos)
+        << err;
+  }
+  std::string err;
+  EXPECT_TRUE(parse_json_body(R"({"name": "a\u0000b"})", err)) << err;
+}
+
+// The duplicate-key check ran nlohmann's callback parser, which rescans the enclosing array at
+// the end of each object: 200 000 `{}` (800 kB) took 8 s, 10^6 would take minutes. This body
+// must parse (and a duplicate deep in it be found) in well under a second; there is no clock
+// here, a regression shows as a test that runs for minutes.
+TEST(JsonBody, ManySmallObjectsInOneArrayAreReadInOnePass) {
+  std::string body = R"({"scope": "UTC", "zzz": [)";
+  for (int i = 0; i < 1000000; ++i) body += i ? ",{}" : "{}";
+  body += "]}";
+  std::string err;
+  const auto j = parse_json_body(body, err);
+  ASSERT_TRUE(j) << err;
+  EXPECT_EQ(j->at("zzz").size(), 1000000u);
+  body.insert(body.size() - 2, R"(,{"a": 1, "b": {"a": 2}, "a": 3})");
+  EXPECT_FALSE(parse_json_body(body, err));
+  EXPECT_NE(err.find("\"a\" appears twice"), std::string::npos) << err;
+}
