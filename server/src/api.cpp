@@ -87,9 +87,13 @@ void problem(httplib::Response& res, int status, const std::string& detail,
             {"status", status},
             {"detail", detail}};
   if (!errors.empty()) {
+    // The first kMaxErrors only: 600 000 unknown keys in a 7 MB body gave a 29 MB answer.
+    constexpr std::size_t kMaxErrors = 100;
     json e = json::array();
-    for (const auto& fe : errors) e.push_back({{"pointer", fe.pointer}, {"message", fe.message}});
+    for (std::size_t i = 0; i < std::min(errors.size(), kMaxErrors); ++i)
+      e.push_back({{"pointer", errors[i].pointer}, {"message", errors[i].message}});
     p["errors"] = e;
+    if (errors.size() > kMaxErrors) p["errors_total"] = errors.size();
   }
   res.status = status;
   res.set_content(p.dump(-1, ' ', false, json::error_handler_t::replace), kProblem);
@@ -164,6 +168,31 @@ std::optional<JobId> parse_id(const std::string& s) {
     v = v * 10 + (c - '0');
   }
   return v;
+}
+
+/// A decimal number as a query parameter: optional sign, digits with an optional fraction,
+/// optional exponent. No white space, hex, inf or nan, which strtod would also take.
+std::optional<double> parse_decimal(const std::string& s) {
+  static const std::regex decimal_re(R"([+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)");
+  if (s.size() > 64 || !std::regex_match(s, decimal_re)) return std::nullopt;
+  const double v = std::strtod(s.c_str(), nullptr);
+  if (!std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+/// The value of a Content-Length header without its surrounding white space, when it is one
+/// decimal number of at most 18 digits.
+bool valid_content_length(std::string v) {
+  const auto b = v.find_first_not_of(" \t");
+  const auto e = v.find_last_not_of(" \t");
+  v = b == std::string::npos ? std::string() : v.substr(b, e - b + 1);
+  return !v.empty() && v.size() <= 18 && v.find_first_not_of("0123456789") == std::string::npos;
+}
+
+/// Methods that httplib routes; it answers any other (TRACE, CONNECT, ...) with a bare 400.
+bool routed_method(const std::string& m) {
+  return m == "GET" || m == "HEAD" || m == "POST" || m == "PUT" || m == "DELETE" ||
+         m == "OPTIONS" || m == "PATCH";
 }
 
 bool valid_idempotency_key(const std::string& k) {
@@ -380,12 +409,39 @@ struct ApiServer::Impl {
         close_after(res);
         return httplib::Server::HandlerResponse::Handled;
       }
+      // One Content-Length, a decimal number (RFC 9112 §6.3): httplib 0.11.4 would read "abc"
+      // as 0 and parse the body as the next request, wait for "-5" as for 2^64 bytes, and take
+      // the first of two different values. Refused unread, and the connection closed.
+      if (req.has_header("Content-Length")) {
+        const std::string first = req.get_header_value("Content-Length");
+        bool ok = valid_content_length(first);
+        for (std::size_t i = 1; ok && i < req.get_header_value_count("Content-Length"); ++i)
+          ok = req.get_header_value("Content-Length", i) == first;
+        if (!ok) {
+          problem(res, 400, "the Content-Length header is invalid",
+                  {{"/Content-Length", "must be given once, as a decimal number of bytes"}},
+                  "bad-content-length");
+          close_after(res);
+          return httplib::Server::HandlerResponse::Handled;
+        }
+      }
       if (needs_token(req)) {
         const auto token = bearer_token(req.get_header_value("Authorization"));
         if (!token || !constant_time_equal(*token, cfg.token)) {
           res.set_header("WWW-Authenticate", "Bearer realm=\"colonsim\"");
           problem(res, 401, "a bearer token is required (Authorization: Bearer <token>)");
           return httplib::Server::HandlerResponse::Handled;
+        }
+      }
+      // A query parameter given twice would silently take its first value (?state=queued&
+      // state=running listed the queued jobs only), as a key given twice in a body would.
+      if (req.path.rfind("/api/", 0) == 0) {
+        for (auto it = req.params.begin(); it != req.params.end();
+             it = req.params.upper_bound(it->first)) {
+          if (req.get_param_value_count(it->first) > 1) {
+            param_problem(res, it->first, "is given more than once; give it once");
+            return httplib::Server::HandlerResponse::Handled;
+          }
         }
       }
       if (has_no_body(req)) {
@@ -411,6 +467,18 @@ struct ApiServer::Impl {
           detail = "the request body exceeds the limit";
           break;
         case 400:
+          // httplib answers a method it does not route (TRACE, CONNECT, or one it does not
+          // know) with 400 before any handler: on a known path it is a 405 as for PUT.
+          if (!routed_method(req.method)) {
+            if (const std::string allow = allowed_methods(req.path); !allow.empty()) {
+              res.set_header("Allow", allow);
+              return problem(res, 405,
+                             req.method + " is not allowed on " + req.path + " (" + allow + ")");
+            }
+            detail = "the request could not be read (method '" + req.method +
+                     "' is not supported; use GET, HEAD or POST)";
+            break;
+          }
           detail = "the request could not be read";
           break;
         default:
@@ -820,16 +888,15 @@ struct ApiServer::Impl {
   void job_frames(const httplib::Request& req, httplib::Response& res) {
     auto rec = path_job(req, res);
     if (!rec || no_simulation(*rec, res, "frames")) return;
+    // The parameter is checked first: a bad t_s is a 400 whether or not frames exist yet.
+    std::optional<double> t_asked;
+    if (req.has_param("t_s")) {
+      t_asked = parse_decimal(req.get_param_value("t_s"));
+      if (!t_asked) return param_problem(res, "t_s", "must be a finite decimal number of seconds");
+    }
     const auto times = store.frame_times(rec->id);
     if (times.empty()) return problem(res, 409, "no frames stored yet", {}, "no-frames");
-    double t = times.back();
-    if (req.has_param("t_s")) {
-      const std::string v = req.get_param_value("t_s");
-      char* end = nullptr;
-      t = std::strtod(v.c_str(), &end);
-      if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(t))
-        return param_problem(res, "t_s", "must be a finite number of seconds");
-    }
+    double t = t_asked.value_or(times.back());
     // Outside the stored times the nearest frame is an end one; the clamp also keeps the
     // store's |t_s - t| from rounding every distance to the same value (t_s=1e308).
     const auto [lo, hi] = std::minmax_element(times.begin(), times.end());

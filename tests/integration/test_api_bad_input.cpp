@@ -265,3 +265,129 @@ TEST_F(BadInput, ChunkedBodyIs411UnreadAndTheConnectionCloses) {
   auto [st, text] = daemon_->raw(head + size_line + body + "\r\n0\r\n\r\n");
   EXPECT_EQ(st, 411) << text;
 }
+
+// A Content-Length that is not one decimal number is refused unread, and the connection closed
+// (RFC 9112 §6.3). Before: "abc" read as 0 (400 "empty body"), then the body was parsed as a
+// second request; "-5" waited for the read timeout and gave 413; of "2" and "3" the first won.
+TEST_F(BadInput, BadContentLengthIs400UnreadAndTheConnectionCloses) {
+  const std::string body = R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})";
+  for (const std::string& header :
+       {std::string("Content-Length: abc\r\n"), std::string("Content-Length: -5\r\n"),
+        std::string("Content-Length: 1e3\r\n"),
+        std::string("Content-Length: 99999999999999999999\r\n"),
+        "Content-Length: " + std::to_string(body.size()) + "\r\nContent-Length: 3\r\n"}) {
+    auto [st, text] =
+        daemon_->raw("POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\n" + header + "\r\n" + body);
+    EXPECT_EQ(st, 400) << header << text;
+    EXPECT_NE(text.find("\"pointer\":\"/Content-Length\""), std::string::npos) << text;
+    EXPECT_NE(text.find("Connection: close"), std::string::npos) << text;
+    EXPECT_EQ(text.find("HTTP/1.1 ", 1), std::string::npos) << "the body was read as a request";
+  }
+  // White space around the number, or the same number twice, is one valid length.
+  for (const std::string& header :
+       {" " + std::to_string(body.size()) + " ",
+        std::to_string(body.size()) + "\r\nContent-Length: " + std::to_string(body.size())}) {
+    auto [st, text] = daemon_->raw(
+        "POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
+        "close\r\nContent-Length: " +
+        header + "\r\n\r\n" + body);
+    EXPECT_EQ(st, 202) << header << text;
+  }
+}
+
+// httplib answers the methods it does not route (TRACE, CONNECT) with a bare 400; on a known
+// path they are 405 with Allow, as PUT and DELETE are.
+TEST_F(BadInput, UnroutedMethodsOnAKnownPathAre405WithAllow) {
+  for (const char* method : {"TRACE", "CONNECT"}) {
+    auto [st, text] = daemon_->raw(std::string(method) +
+                                   " /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
+                                   "close\r\n\r\n");
+    EXPECT_EQ(st, 405) << method << " " << text;
+    EXPECT_NE(text.find("Allow: GET, HEAD, POST"), std::string::npos) << text;
+    EXPECT_NE(text.find("application/problem+json"), std::string::npos) << text;
+  }
+}
+
+// A query parameter given twice with different values took its first value silently
+// (?state=queued&state=running listed the queued jobs only): 400 with its pointer, as for a key
+// given twice in a body.
+TEST_F(BadInput, AQueryParameterGivenTwiceIs400) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/api/v1/jobs?state=queued&state=running", "state"},
+      {"/api/v1/jobs?page_size=1&page_size=2", "page_size"},
+      {"/api/v1/jobs?kind=simulation&page_size=5&kind=calibration", "kind"},
+      {"/api/v1/studies?page_token=5&page_token=6", "page_token"},
+      {"/api/v1/jobs/424242/frames?t_s=0&t_s=1", "t_s"}};
+  for (const auto& [path, name] : cases) {
+    auto [st, j] = daemon_->get(path);
+    EXPECT_EQ(st, 400) << path << " " << j.dump();
+    ASSERT_TRUE(is_problem(j, 400)) << path;
+    EXPECT_TRUE(has_pointer(j, "/" + name)) << path << " " << j.dump();
+  }
+  EXPECT_EQ(daemon_->get("/api/v1/jobs?state=queued&page_size=2").first, 200);
+  // httplib reads the same name=value pair twice as once: no ambiguity, no error.
+  EXPECT_EQ(daemon_->get("/api/v1/jobs?state=queued&state=queued").first, 200);
+}
+
+// t_s is a decimal number (strtod also took "0x10", " 1" and "1e0 "), checked before the job's
+// frames are looked at: a bad t_s is a 400 whether or not the job has frames yet (before: 409
+// until the first frame).
+TEST_F(BadInput, FramesTimeIsADecimalNumberCheckedFirst) {
+  auto [st, job] = daemon_->post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0,
+      "material": "he2019", "end_time_s": 0.05})");
+  ASSERT_EQ(st, 202) << job.dump();
+  const std::string frames = "/api/v1/jobs/" + job["id"].get<std::string>() + "/frames?t_s=";
+  for (const char* bad : {"0x10", "%201", "1%20", "inf", "nan", "1e999", "", "1,5", "--1"}) {
+    auto [bs, b] = daemon_->get(frames + bad);
+    EXPECT_EQ(bs, 400) << bad << " " << b.dump();
+    EXPECT_TRUE(has_pointer(b, "/t_s")) << bad << " " << b.dump();
+  }
+  ASSERT_EQ(daemon_->wait_terminal(job["id"]).value("state", ""), "succeeded");
+  for (const char* good : {"0.01", ".01", "1e-2", "+0.01", "-1", "7"})
+    EXPECT_EQ(daemon_->get(frames + good).first, 200) << good;
+}
+
+// nlohmann::json stops at a NUL byte outside a string, so `{...}\0garbage` was queued as `{...}`.
+TEST_F(BadInput, ANulByteInTheBodyIs400) {
+  const std::string body = R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})";
+  expect_rejected("/api/v1/jobs", body + std::string(1, '\0') + "garbage", 400, "");
+  expect_rejected("/api/v1/studies", R"({"preset": "he2019-table1"})" + std::string(1, '\0'), 400,
+                  "");
+  auto [st, j] = daemon_->post("/api/v1/jobs", body + std::string(1, '\0'));
+  EXPECT_NE(j.value("detail", "").find("NUL byte"), std::string::npos) << j.dump();
+}
+
+// The body is read as JSON whatever its Content-Type, so `curl -d '{...}'` (which sends
+// application/x-www-form-urlencoded) works as api.md shows it.
+TEST_F(BadInput, TheBodyIsReadAsJsonWhateverItsContentType) {
+  const std::string body = R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})";
+  auto cli = daemon_->client();
+  for (const char* type :
+       {"application/x-www-form-urlencoded", "text/plain", "application/json; charset=utf-8"}) {
+    auto r = cli.Post("/api/v1/jobs", body, type);
+    ASSERT_TRUE(r) << type;
+    EXPECT_EQ(r->status, 202) << type << " " << r->body;
+  }
+  auto [st, text] = daemon_->raw(
+      "POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Length: " +
+      std::to_string(body.size()) + "\r\n\r\n" + body);
+  EXPECT_EQ(st, 202) << text;  // no Content-Type at all
+}
+
+// Every error is listed up to 100; beyond, errors_total says how many there were. Before, 600 000
+// unknown keys in a 7 MB body gave a 29 MB problem document.
+TEST_F(BadInput, AProblemListsAtMostAHundredErrors) {
+  std::string body = R"({"scope": "UTC", "beta_deg": 0, "material": "he2019")";
+  for (int i = 0; i < 5000; ++i) body += ",\"k" + std::to_string(i) + "\": 1";
+  body += "}";
+  for (const char* path : {"/api/v1/jobs", "/api/v1/studies", "/api/v1/calibrations"}) {
+    auto [st, j] = daemon_->post(path, body);
+    EXPECT_EQ(st, 422) << path;
+    ASSERT_TRUE(j.contains("errors")) << path;
+    EXPECT_EQ(j["errors"].size(), 100u) << path;
+    EXPECT_GE(j.value("errors_total", 0), 5000) << path;
+  }
+  auto [st, few] = daemon_->post("/api/v1/jobs", R"({"scope": "XDC", "beta_deg": 0})");
+  EXPECT_EQ(st, 422);
+  EXPECT_FALSE(few.contains("errors_total")) << few.dump();
+}
