@@ -26,6 +26,10 @@ constexpr double kMaxGripShare = 0.6;
 constexpr double kMaxSlackShare = 0.6;
 // A test whose largest stretch is below this barely stretches (a strain column given as stretch?).
 constexpr double kMinPeakStretch = 1.01;
+// Slack and compliance are stripped from the delivered material, so they must explain the
+// residual: rejected when theirs is still structured at 3σ, runs z < −3 or lag-1 √n > 3 (the
+// lag-1 autocorrelation of white noise has s.d. ≈ 1/√n). The report's flag uses −2 and 0.3.
+constexpr double kArtefactWhiteZ = 3.0;
 
 Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   if (tests.empty()) return Error{"invalid_model", "no tests"};
@@ -182,13 +186,15 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
   return out;
 }
 
-/// RMSE of `m` (measurement corrections removed) against the data, on the measured stretch.
-void delivered_error(const Model& material, const std::vector<TestData>& tests, Report& rep) {
+/// Pa, RMSE of `material` (measurement corrections removed) against the data, on the measured
+/// stretch; per test in `per_test` when given.
+double delivered_rmse(const Model& material, const std::vector<TestData>& tests,
+                      std::vector<double>* per_test = nullptr) {
   Model m = material;
   if (is_measurement_effect(m.effect)) m.effect = "none";
   double sse = 0;
   int n = 0;
-  rep.delivered_test_rmse_pa.clear();
+  if (per_test) per_test->clear();
   for (const auto& t : tests) {
     auto sim = simulate(m, t);
     double s = 0;
@@ -196,11 +202,27 @@ void delivered_error(const Model& material, const std::vector<TestData>& tests, 
       const double r = sim ? sim.value()[i] - t.stress_pa[i] : kNaN;
       s += r * r;
     }
-    rep.delivered_test_rmse_pa.push_back(std::sqrt(s / std::max<size_t>(1, t.stress_pa.size())));
+    if (per_test) per_test->push_back(std::sqrt(s / std::max<size_t>(1, t.stress_pa.size())));
     sse += s;
     n += static_cast<int>(t.stress_pa.size());
   }
-  rep.delivered_material_error_pa = n ? std::sqrt(sse / n) : kNaN;
+  return n ? std::sqrt(sse / n) : kNaN;
+}
+
+/// "" when the residual of the artefact candidate `fit` is white at 3σ (kArtefactWhiteZ), else
+/// why the correction is not trusted. Not judged below 10 points (the tests have no power).
+std::string artefact_unexplained(const Fit& fit, const std::vector<TestData>& tests,
+                                 double base_rmse_pa) {
+  const Diagnostics d = detail::diagnose(tests, fit);
+  int n = 0;
+  for (const auto& t : tests) n += static_cast<int>(t.stretch.size());
+  const double lag1_z = d.lag1_autocorr * std::sqrt(static_cast<double>(n));
+  if (n < 10 || !(d.runs_z < -kArtefactWhiteZ || lag1_z > kArtefactWhiteZ)) return "";
+  return "with the " + fit.effect + " correction the residual is still structured (runs z " +
+         fmt(d.runs_z) + ", lag-1 autocorrelation " + fmt(d.lag1_autocorr) + " = " + fmt(lag1_z) +
+         " s.d. of white noise; 3σ limits −3 and 3): a correction stripped from "
+         "the material must explain the residual; the material without it is off by " +
+         fmt(delivered_rmse(fit.model, tests)) + " Pa (base " + fmt(base_rmse_pa) + " Pa)";
 }
 
 }  // namespace
@@ -327,6 +349,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
 
   // 3. Fit each candidate.
   const size_t n_todo = todo.size();
+  std::vector<std::pair<double, std::string>> unexplained_artefacts;  // AIC, why
   for (size_t c = 0; c < n_todo; ++c) {
     const std::string& effect = todo[c].first;
     report_progress(0.15 + 0.8 * c / std::max<size_t>(1, n_todo), "candidate " + effect);
@@ -478,6 +501,14 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       for (auto& why : bound_or_artefact_problems(cand.fit, tests, o, not_binding)) {
         fails.push_back(std::move(why));
       }
+      if (is_measurement_effect(effect)) {
+        std::string why = artefact_unexplained(cand.fit, tests, rep.base.stats.rmse_pa);
+        if (!why.empty()) {
+          // Said again in `warnings` when it would otherwise have been selected.
+          if (fails.empty()) unexplained_artefacts.emplace_back(cand.fit.stats.aic, why);
+          fails.push_back(std::move(why));
+        }
+      }
       cand.accepted = fails.empty();
       if (cand.accepted) {
         cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) + ", RMSE ×" +
@@ -532,7 +563,16 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         ", lag-1 autocorrelation " + fmt(rep.selected_diagnostics.lag1_autocorr) +
         "): part of the data is not explained by the base model or any tried effect");
   }
-  delivered_error(rep.material, tests, rep);
+  for (const auto& [aic, why] : unexplained_artefacts) {
+    if (aic < sel_fit.stats.aic) {
+      rep.warnings.push_back(
+          "a measurement correction that lowers the AIC by " + fmt(rep.base.stats.aic - aic) +
+          " was rejected: " + why +
+          "; it stands in for a behaviour that no tried effect describes (e.g. a softening)");
+    }
+  }
+  rep.delivered_material_error_pa =
+      delivered_rmse(rep.material, tests, &rep.delivered_test_rmse_pa);
   if (is_measurement_effect(rep.model.effect)) {
     rep.notes.push_back("the material delivered to the solver excludes the " + rep.model.effect +
                         " correction; its error against the data is " +

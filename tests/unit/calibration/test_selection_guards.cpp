@@ -90,6 +90,38 @@ TEST(SelectionGuards, UndeclaredSofteningIsNotBlamedOnAnArtefact) {
   }
 }
 
+// Checks: the same softening answers "none", not slack: the slack fit lowers the AIC (λ0 ≈ 1.09)
+// but leaves its residual structured beyond 3σ, and a correction stripped from the material must
+// explain the residual; the report warns, flags the residual and delivers the base MR3. True
+// slack and compliance stay selected (SyntheticSelection). (Old code: slack selected, delivered
+// error 89–110 kPa against 20–22 kPa for the base.)
+TEST(SelectionGuards, AnArtefactThatLeavesTheResidualStructuredIsRejected) {
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    const cal::TestData t = softened(seed);
+    auto r = cal::calibrate({t}, cal::Options{});
+    ASSERT_TRUE(r) << r.error().message;
+    const auto& rep = r.value();
+    EXPECT_EQ(rep.selected_effect, "none") << "seed " << seed;
+    EXPECT_TRUE(rep.residual_unexplained) << "seed " << seed;
+    EXPECT_NEAR(rep.delivered_material_error_pa, rep.base.stats.rmse_pa,
+                1e-9 * rep.base.stats.rmse_pa);
+    bool slack_tried = false;
+    for (const auto& c : rep.candidates) {
+      if (c.fit.effect != "slack") continue;
+      slack_tried = true;
+      EXPECT_LT(c.delta_aic, -10.0) << "seed " << seed;  // the information criteria alone accept
+      EXPECT_FALSE(c.accepted) << "seed " << seed << ": " << c.reason;
+      EXPECT_NE(c.reason.find("residual is still structured"), std::string::npos) << c.reason;
+    }
+    EXPECT_TRUE(slack_tried) << "seed " << seed;
+    bool warned = false;
+    for (const auto& w : rep.warnings) {
+      warned |= w.find("measurement correction that lowers the AIC") != std::string::npos;
+    }
+    EXPECT_TRUE(warned) << "seed " << seed;
+  }
+}
+
 // Checks: on plain MR3 data with a white residual "auto" says that nothing was tried and why,
 // and the residual is not flagged. (Old code: candidates empty, no reason field.)
 TEST(SelectionGuards, NothingTriedIsSaidSo) {

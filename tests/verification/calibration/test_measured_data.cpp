@@ -79,8 +79,11 @@ TEST(MeasuredData, Treloar1944ThreeModesNeedStrainStiffening) {
   EXPECT_GT(r["improvement_factor"].get<double>(), 5.0);
 }
 
-TEST(MeasuredData, MouseLargeIntestineHasASlackToe) {
-  // Force ramp (README): the strain jumps to ~20 % at almost no stress before the specimen is taut.
+TEST(MeasuredData, MouseLargeIntestineSlackIsTriedButDoesNotExplainTheCurve) {
+  // Force ramp (README): the strain jumps to ~20 % at almost no stress, then a gap in the strain
+  // from 72.8 to 92.5 %. Slack (λ0 ≈ 1.30) lowers the AIC by 139 but leaves the residual
+  // structured (runs z −10.6): a correction stripped from the material must explain the residual
+  // (docs/calibration.md §3, rule 6), so the answer is "none" with the base MR3 delivered.
   json body = {{"tests",
                 {test("large_intestine", "uniaxial", "mouse_gi/large_intestine.csv",
                       {{"time", "Time"}, {"strain", "Strain"}, {"stress", "Stress"}},
@@ -88,11 +91,22 @@ TEST(MeasuredData, MouseLargeIntestineHasASlackToe) {
                {"effects", "auto"}};
   const json r = calibrate(body);
   ASSERT_TRUE(r.contains("selected_effect"));
-  EXPECT_EQ(r["selected_effect"], "slack");
-  EXPECT_GT(r["improvement_factor"].get<double>(), 1.5);
-  EXPECT_EQ(r["material"]["effect"], "none");  // a measurement artefact never reaches the solver
-  ASSERT_TRUE(r.contains("measurement"));
-  EXPECT_GT(r["measurement"]["slack_stretch"].get<double>(), 1.1);
+  EXPECT_EQ(r["selected_effect"], "none");
+  EXPECT_TRUE(r["residual_unexplained"].get<bool>());
+  EXPECT_FALSE(r.contains("measurement"));
+  EXPECT_NEAR(r["delivered_material_error_pa"].get<double>(), r["error_before_pa"].get<double>(),
+              1e-6 * r["error_before_pa"].get<double>());
+  bool slack = false;
+  for (const auto& c : r["candidates"]) {
+    if (c["effect"] != "slack") continue;
+    slack = true;
+    EXPECT_GT(c["params"]["slack_stretch"].get<double>(), 1.1);  // the toe is seen
+    EXPECT_LT(c["delta_aic"].get<double>(), -100.0);
+    EXPECT_FALSE(c["accepted"].get<bool>());
+    EXPECT_NE(c["reason"].get<std::string>().find("residual is still structured"),
+              std::string::npos);
+  }
+  EXPECT_TRUE(slack);
 }
 
 TEST(MeasuredData, Vhb4910ViscoelasticPredictsTheLeftOutRate) {
