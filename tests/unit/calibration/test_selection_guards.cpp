@@ -257,6 +257,53 @@ TEST(SelectionGuards, SlackTakingMostOfATestsExtensionIsRejected) {
   EXPECT_NE(c.reason.find("'short'"), std::string::npos) << c.reason;
 }
 
+// Checks: compliance whose grips take more than 60 % of a test's measured extension at its peak
+// is rejected with that reason alone (rule 5), although K is off its lower bound K_ref and the
+// information criteria accept it. Data: he2019 behind grips of K = 0.3 MPa, uniaxial to λ 2.0
+// and equibiaxial to 1.3 (the grips take ≈ 62 % and 69 %). The share is recomputed here from
+// predict(): λ + P(λ)/K = λ_meas by bisection. (No test reached this rule before.)
+TEST(SelectionGuards, GripsTakingMostOfATestsExtensionAreRejected) {
+  cal::Model m = syn::he2019();
+  m.effect = "compliance";
+  m.series_modulus_pa = 0.3e6;
+  syn::Rng rng(5);
+  syn::Protocol a, b;
+  a.ramp(2.0, 0.05, 0.2);
+  b.ramp(1.3, 0.02, 0.2);
+  cal::Options o;
+  o.auto_effects = false;
+  o.effects = {"compliance"};
+  const std::vector<cal::TestData> tests = {
+      syn::make_test("uni", Mode::uniaxial, "", a, m, 0.01, rng, false),
+      syn::make_test("biax", Mode::equibiaxial, "", b, m, 0.01, rng, false)};
+  auto r = cal::calibrate(tests, o);
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_EQ(r.value().candidates.size(), 1u);
+  const auto& c = r.value().candidates.front();
+  EXPECT_LT(c.delta_aic, -10.0);
+  EXPECT_LT(c.delta_bic, 0.0);
+  for (const auto& p : c.fit.params) EXPECT_FALSE(on_bad_bound(p)) << p.name;
+  EXPECT_FALSE(c.accepted) << c.reason;
+  EXPECT_EQ(r.value().selected_effect, "none");
+  EXPECT_NE(c.reason.find("implausible artefact: the grips would take"), std::string::npos)
+      << c.reason;
+  EXPECT_NE(c.reason.find("'biax'"), std::string::npos) << c.reason;
+  EXPECT_EQ(c.reason.find("bound"), std::string::npos) << c.reason;
+  EXPECT_EQ(c.reason.find("still structured"), std::string::npos) << c.reason;
+  // The largest share, independently: the true stretch of the equibiaxial peak.
+  cal::Model mat = c.fit.model;
+  mat.effect = "none";
+  const double k = c.fit.model.series_modulus_pa, lm = 1.3;
+  double lo = 1.0, hi = lm;
+  for (int it = 0; it < 60; ++it) {
+    const double l = 0.5 * (lo + hi);
+    auto p = cal::predict(mat, {Mode::equibiaxial, {}, {l}, ""});
+    ASSERT_TRUE(p);
+    (l + p.value()[0] / k < lm ? lo : hi) = l;
+  }
+  EXPECT_GT((lm - lo) / (lm - 1.0), 0.65);
+}
+
 // Checks: with held_out: false the reason says so (old code: "no held-out error (one test)" on
 // two tests), and a test that barely stretches (λ_max < 1.01) draws a warning (old code: none).
 TEST(SelectionGuards, HeldOutOffIsNamedAndATinyStretchIsFlagged) {
