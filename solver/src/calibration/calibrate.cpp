@@ -140,7 +140,10 @@ std::string not_applicable(const std::string& effect, const std::vector<TestData
 /// Why a candidate's parameters are not to be trusted: a parameter on a bound that is not a
 /// physical limit (the fit wanted to go further), or an implausible measurement artefact.
 /// Empty when none applies. MR3: an upper bound the user did not set. Effects: slack λ0 on
-/// either bound; K on its lower bound; k1, k2 on their upper bounds; Gent jm on its lower bound.
+/// either bound; K on its lower bound; k1, k2 on their upper bounds; Gent jm on its lower bound;
+/// mullins_r on its floor 1.01. The floors of K, jm and r are validity edges (grips take the
+/// whole extension; P infinite in the data; η < 0 possible for r < 1): ending there, the model
+/// is saturated. Lower bounds 0 (a term absent) and neutral values are exempt.
 /// `not_binding`: MR3 bounds shown not to bind (more room does not lower the AIC by 2).
 std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
                                                     const std::vector<TestData>& tests,
@@ -153,7 +156,8 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
     const bool mr3 = p.name == "c10_pa" || p.name == "c01_pa" || p.name == "c11_pa";
     const bool bad = (mr3 && upper) || p.name == "slack_stretch" ||
                      (p.name == "series_modulus_pa" && !upper) ||
-                     ((p.name == "k1_pa" || p.name == "k2") && upper) || (p.name == "jm" && !upper);
+                     ((p.name == "k1_pa" || p.name == "k2") && upper) ||
+                     ((p.name == "jm" || p.name == "mullins_r") && !upper);
     if (bad) {
       out.push_back(p.name + " ended on its " + (upper ? "upper" : "lower") + " bound " +
                     fmt(upper ? p.upper : p.lower));

@@ -304,6 +304,38 @@ TEST(SelectionGuards, GripsTakingMostOfATestsExtensionAreRejected) {
   EXPECT_GT((lm - lo) / (lm - 1.0), 0.65);
 }
 
+// Checks: Mullins ending on its floor r = 1.01 is rejected like the other validity edges (K on
+// K_ref, Gent jm on its floor). Data: QLV hysteresis (g 0.3, 0.2; τ 2, 30 s) in one slow cycle
+// without a time column, so viscoelastic cannot be fitted; Mullins mimics the load–unload gap at
+// its extreme softening. True Mullins (r 1.5, 3) ends at r = 1.49–3.17 (SyntheticSelection).
+// (Old code: mullins selected, r = 1.01, and delivered to the solver.)
+TEST(SelectionGuards, MullinsEndingOnItsRFloorIsRejected) {
+  cal::Model m = syn::he2019();
+  m.effect = "viscoelastic";
+  m.prony_g = {0.3, 0.2};
+  m.prony_tau_s = {2.0, 30.0};
+  syn::Rng rng(21);
+  syn::Protocol p;
+  p.ramp(1.5, 0.01, 1.0).ramp(1.0, 0.01, 1.0);
+  auto r = cal::calibrate({syn::make_test("cycle", Mode::uniaxial, "", p, m, 0.01, rng, false)},
+                          cal::Options{});
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& rep = r.value();
+  EXPECT_EQ(rep.selected_effect, "none");  // a rate effect without time is not in reach
+  EXPECT_NE(rep.material.effect, "mullins");
+  bool mullins = false;
+  for (const auto& c : rep.candidates) {
+    if (c.fit.effect != "mullins") continue;
+    mullins = true;
+    EXPECT_LT(c.delta_aic, -10.0);
+    EXPECT_NEAR(c.fit.model.mullins_r, 1.01, 1e-6);
+    EXPECT_FALSE(c.accepted) << c.reason;
+    EXPECT_NE(c.reason.find("mullins_r ended on its lower bound 1.01"), std::string::npos)
+        << c.reason;
+  }
+  EXPECT_TRUE(mullins);
+}
+
 // Checks: with held_out: false the reason says so (old code: "no held-out error (one test)" on
 // two tests), and a test that barely stretches (λ_max < 1.01) draws a warning (old code: none).
 TEST(SelectionGuards, HeldOutOffIsNamedAndATinyStretchIsFlagged) {
