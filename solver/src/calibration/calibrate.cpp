@@ -77,27 +77,70 @@ Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   return Ok{};
 }
 
-/// Held-out (leave-one-test-out) error: each test predicted by a fit to the others.
-/// Returns per-test RMSE (NaN where the fit failed).
-Result<std::vector<double>> leave_one_out(const Space& space_all, const FitOutcome& full,
+/// The deterministic starts of a fit of `s`: the base is started from its initial guess; a
+/// candidate from `base_mr3` (the base optimum, Pa) with its effect at the initial guess and at
+/// neutral, plus short and long relaxation times for viscoelastic. The random starts follow.
+std::vector<std::vector<double>> fit_starts(const Space& s, const std::vector<double>& base_mr3,
+                                            const std::map<std::string, Bound>& mr3) {
+  if (s.effect == "none") return {s.x0};
+  std::vector<double> start = s.x0;
+  for (int j = 0; j < 3; ++j) {
+    const Bound& b = mr3.at(s.xname[j]);
+    const double sc = std::max(std::abs(b.lower), std::abs(b.upper));
+    start[j] = std::clamp(base_mr3[j] / (sc > 0 ? sc : 1.0), s.lo[j], s.hi[j]);
+  }
+  std::vector<double> neutral = s.neutral;
+  for (int j = 0; j < 3; ++j) neutral[j] = start[j];
+  std::vector<std::vector<double>> starts = {start, neutral};
+  if (s.effect == "viscoelastic") {
+    std::vector<double> s2 = start;
+    s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
+    s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
+    starts.push_back(s2);
+  }
+  return starts;
+}
+
+/// Random starts after fit_starts(): multistart − 1 for the base, − 2 for a candidate.
+int n_random_starts(const std::string& effect, const Options& o) {
+  return std::max(0, o.multistart - (effect == "none" ? 1 : 2));
+}
+
+/// Held-out (leave-one-test-out) error: each test predicted by a fit to the others. Each fold
+/// repeats the full fit on its training tests: space and default bounds from them, the same
+/// starts, a candidate started from that fold's base optimum (`fold_base_mr3`, Pa; empty for
+/// the base itself), never from the full-data optimum. The MR3 bounds are the full fit's final
+/// ones. Per-test RMSE (NaN where the fit failed); `fold_mr3` gets each fold's MR3 optimum.
+Result<std::vector<double>> leave_one_out(const std::string& effect,
                                           const std::vector<TestData>& tests, const Options& o,
                                           const std::map<std::string, Bound>& mr3,
-                                          const std::string& fibre, const CancelFn& cancel) {
-  (void)space_all;
+                                          const std::string& fibre,
+                                          const std::vector<std::vector<double>>& fold_base_mr3,
+                                          std::vector<std::vector<double>>* fold_mr3,
+                                          const CancelFn& cancel) {
   std::vector<double> out(tests.size(), kNaN);
+  if (fold_mr3) fold_mr3->assign(tests.size(), {});
   for (size_t i = 0; i < tests.size(); ++i) {
     std::vector<TestData> train;
     for (size_t j = 0; j < tests.size(); ++j) {
       if (j != i) train.push_back(tests[j]);
     }
-    // The space is rebuilt on the training data only, so nothing of the left-out test leaks
-    // into the default bounds; the full fit is the start (clamped to the new box).
-    const Space s = detail::make_space(full.fit.effect, train, o, mr3, fibre);
-    Options oo = o;
-    auto f = detail::fit_space(s, train, oo, {full.x}, 0, cancel);
+    const Space s = detail::make_space(effect, train, o, mr3, fibre);
+    std::vector<double> base_mr3 = {s.x0[0], s.x0[1], s.x0[2]};  // the initial guess, scaled
+    for (int j = 0; j < 3; ++j) {
+      const Bound& b = mr3.at(s.xname[j]);
+      base_mr3[j] *= std::max(std::abs(b.lower), std::abs(b.upper));
+    }
+    if (i < fold_base_mr3.size() && fold_base_mr3[i].size() == 3) base_mr3 = fold_base_mr3[i];
+    auto f = detail::fit_space(s, train, o, fit_starts(s, base_mr3, mr3),
+                               n_random_starts(effect, o), cancel);
     if (!f) {
       if (f.error().code == "cancelled") return f.error();
       continue;
+    }
+    if (fold_mr3) {
+      const auto& q = f.value().fit.params;
+      (*fold_mr3)[i] = {q[0].value, q[1].value, q[2].value};
     }
     auto sim = simulate(f.value().fit.model, tests[i]);
     if (!sim) continue;  // outside the model's range (e.g. beyond a Gent limit): NaN
@@ -319,10 +362,10 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                            "against a base fit limited by its bounds");
   }
   std::vector<double> base_loto;
+  std::vector<std::vector<double>> fold_base_mr3;  // per fold, Pa: the candidates' fold starts
   if (loto) {
     report_progress(0.1, "base held-out");
-    const Space s = detail::make_space("none", tests, o, mr3, "");
-    auto h = leave_one_out(s, base, tests, o, mr3, "", cancel);
+    auto h = leave_one_out("none", tests, o, mr3, "", {}, &fold_base_mr3, cancel);
     if (!h) return h.error();
     base_loto = h.value();
     rep.base.held_out_test_rmse_pa = base_loto;
@@ -383,23 +426,10 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
       // would let ΔAIC measure the bounds rather than the effect.
       const auto& cmr3 = mr3;
       const Space s = detail::make_space(effect, tests, o, cmr3, variant);
-      std::vector<double> start = s.x0;
-      for (int j = 0; j < 3; ++j) {
-        const Bound& b = cmr3.at(s.xname[j]);
-        const double sc = std::max(std::abs(b.lower), std::abs(b.upper));
-        start[j] = std::clamp(base.fit.params[j].value / (sc > 0 ? sc : 1.0), s.lo[j], s.hi[j]);
-      }
-      std::vector<double> neutral = s.neutral;
-      for (int j = 0; j < 3; ++j) neutral[j] = start[j];
-      std::vector<std::vector<double>> starts = {start, neutral};
-      if (effect == "viscoelastic") {
-        // A second deterministic start: short and long relaxation times.
-        std::vector<double> s2 = start;
-        s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
-        s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
-        starts.push_back(s2);
-      }
-      auto f = detail::fit_space(s, tests, o, starts, std::max(0, o.multistart - 2), cancel);
+      const std::vector<double> base_mr3 = {base.fit.params[0].value, base.fit.params[1].value,
+                                            base.fit.params[2].value};
+      const auto starts = fit_starts(s, base_mr3, cmr3);
+      auto f = detail::fit_space(s, tests, o, starts, n_random_starts(effect, o), cancel);
       if (!f) {
         if (f.error().code == "cancelled") return f.error();
         rep.notes.push_back(effect + " fit failed: " + f.error().message);
@@ -458,7 +488,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
           }
         }
         if (std::count(use.begin(), use.end(), true) > 0) {
-          auto h = leave_one_out(s, best, tests, o, cmr3, variant, cancel);
+          auto h = leave_one_out(effect, tests, o, cmr3, variant, fold_base_mr3, nullptr, cancel);
           if (!h) return h.error();
           cand.fit.held_out_test_rmse_pa = h.value();
           cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);

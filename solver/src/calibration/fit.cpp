@@ -353,40 +353,47 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
   }
   if (starts.empty()) starts.push_back(space.x0);
 
-  double best_cost = std::numeric_limits<double>::infinity();
-  std::vector<double> best;
-  int best_iter = 0;
-  bool best_conv = false;
-  for (auto x : starts) {
-    if (cancel && cancel()) return Error{"cancelled", "calibration cancelled"};
-    for (int j = 0; j < nx; ++j) x[j] = clampd(x[j], space.lo[j], space.hi[j]);
+  // One bounded Levenberg–Marquardt solve from x in the box [lo, hi]; coordinates with
+  // lo == hi are held fixed. false: x could not be evaluated.
+  struct Solve {
+    bool ok = false;
+    bool cancelled = false;
+    double cost = std::numeric_limits<double>::infinity();
+    int iterations = 0;
+    bool converged = false;
+  };
+  auto solve = [&](std::vector<double>& x, const std::vector<double>& lo,
+                   const std::vector<double>& hi) {
+    Solve out;
     ceres::Problem::Options po;
     po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(po);
     auto* cost = new StressCost(space, tests, scale, n, o.loss, o.loss_scale);
+    std::vector<int> fixed;
+    for (int j = 0; j < nx; ++j) {
+      if (!(hi[j] > lo[j])) fixed.push_back(j);
+    }
     {
       std::vector<double> r(n);
-      if (!cost->residuals(x.data(), r.data())) {
+      const bool ok = cost->residuals(x.data(), r.data());
+      if (!ok || static_cast<int>(fixed.size()) == nx) {
         delete cost;
-        continue;
+        // Nothing to solve for: the cost of x itself (Ceres' ½ Σ r²).
+        out.ok = ok;
+        out.cost = 0.0;
+        for (double v : r) out.cost += 0.5 * v * v;
+        out.converged = ok;
+        return out;
       }
     }
     problem.AddResidualBlock(cost, nullptr, x.data());
     for (int j = 0; j < nx; ++j) {
-      if (space.hi[j] > space.lo[j]) {
-        problem.SetParameterLowerBound(x.data(), j, space.lo[j]);
-        problem.SetParameterUpperBound(x.data(), j, space.hi[j]);
+      if (hi[j] > lo[j]) {
+        problem.SetParameterLowerBound(x.data(), j, lo[j]);
+        problem.SetParameterUpperBound(x.data(), j, hi[j]);
       }
     }
-    if (nx > 0) {
-      std::vector<int> fixed;
-      for (int j = 0; j < nx; ++j) {
-        if (!(space.hi[j] > space.lo[j])) fixed.push_back(j);
-      }
-      if (!fixed.empty()) {
-        problem.SetManifold(x.data(), new ceres::SubsetManifold(nx, fixed));
-      }
-    }
+    if (!fixed.empty()) problem.SetManifold(x.data(), new ceres::SubsetManifold(nx, fixed));
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
     so.max_num_iterations = 200;
@@ -399,15 +406,69 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     so.callbacks.push_back(&cb);
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
-    if (summary.termination_type == ceres::USER_FAILURE) {
-      return Error{"cancelled", "calibration cancelled"};
-    }
-    if (std::isfinite(summary.final_cost) && summary.final_cost < best_cost) {
-      best_cost = summary.final_cost;
+    out.cancelled = summary.termination_type == ceres::USER_FAILURE;
+    out.ok = std::isfinite(summary.final_cost);
+    out.cost = summary.final_cost;
+    out.iterations = static_cast<int>(summary.iterations.size());
+    out.converged = summary.termination_type == ceres::CONVERGENCE;
+    return out;
+  };
+
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::vector<double> best;
+  int best_iter = 0;
+  bool best_conv = false;
+  std::vector<std::vector<double>> tried;
+  for (auto x : starts) {
+    if (cancel && cancel()) return Error{"cancelled", "calibration cancelled"};
+    for (int j = 0; j < nx; ++j) x[j] = clampd(x[j], space.lo[j], space.hi[j]);
+    // The fit is deterministic: a start equal to an earlier one (the base's random starts keep
+    // the MR3 coordinates of the first) would give the same optimum.
+    if (std::find(tried.begin(), tried.end(), x) != tried.end()) continue;
+    tried.push_back(x);
+    const Solve s = solve(x, space.lo, space.hi);
+    if (s.cancelled) return Error{"cancelled", "calibration cancelled"};
+    if (s.ok && s.cost < best_cost) {
+      best_cost = s.cost;
       best = x;
-      best_iter = static_cast<int>(summary.iterations.size());
-      best_conv = summary.termination_type == ceres::CONVERGENCE;
+      best_iter = s.iterations;
+      best_conv = s.converged;
     }
+  }
+  // Active-set polish of the best start. Ceres projects each step onto the box, so when the
+  // Gauss–Newton step points out of the box in coordinates correlated with the others the solve
+  // stops short of the constrained optimum (Treloar uniaxial + pure shear: SSE 3.9 % high; one
+  // VHB relaxation test: ×100, on a corner). Hold fixed the coordinates on a bound whose
+  // gradient points outward (the KKT condition holds there), free the others, solve; repeat
+  // while the cost falls. Each result is kept only if it lowers the cost.
+  const StressCost polish_cost(space, tests, scale, n, o.loss, o.loss_scale);
+  for (int round = 0; round < 4 && !best.empty(); ++round) {
+    std::vector<double> r(n), jac(static_cast<size_t>(n) * nx);
+    const double* xs[] = {best.data()};
+    double* js[] = {jac.data()};
+    if (!polish_cost.Evaluate(xs, r.data(), js)) break;
+    std::vector<double> lo = space.lo, hi = space.hi;
+    bool any_bound = false;
+    for (int j = 0; j < nx; ++j) {
+      double g = 0;  // ∂(½ Σ r²)/∂x_j
+      for (int i = 0; i < n; ++i) g += jac[static_cast<size_t>(i) * nx + j] * r[i];
+      const double tol = 1e-6 * std::max(1.0, space.hi[j] - space.lo[j]);
+      const bool at_lo = best[j] <= space.lo[j] + tol, at_hi = best[j] >= space.hi[j] - tol;
+      any_bound |= at_lo || at_hi;
+      if ((at_lo && g >= 0) || (at_hi && g <= 0)) lo[j] = hi[j] = best[j];
+    }
+    if (!any_bound) break;
+    const double before = best_cost;
+    std::vector<double> x = best;
+    const Solve s = solve(x, lo, hi);
+    if (s.cancelled) return Error{"cancelled", "calibration cancelled"};
+    if (s.ok && s.cost < best_cost) {
+      best_cost = s.cost;
+      best = x;
+      best_iter += s.iterations;
+      best_conv = s.converged;
+    }
+    if (!(best_cost < before * (1.0 - 1e-9))) break;
   }
   if (best.empty()) return Error{"invalid_model", "no start of the fit could be evaluated"};
 

@@ -1,11 +1,15 @@
 // Calibration of the measured data sets in ../shared/data/measured, read as they are, to the
 // error levels stated in docs/calibration.md. Sources: README.md of that folder.
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "colonsim/calibration.hpp"
 #include "colonsim/jobs/calibration_io.hpp"
 
 using nlohmann::json;
@@ -77,6 +81,92 @@ TEST(MeasuredData, Treloar1944ThreeModesNeedStrainStiffening) {
   }
   EXPECT_LT(after_nrmse, 0.015);
   EXPECT_GT(r["improvement_factor"].get<double>(), 5.0);
+}
+
+namespace {
+
+/// SSE (Pa²) of the exact bounded least-squares MR3 fit: the stress is linear in (C10, C01,
+/// C11), so every active set (each constant free, on 0 or on its upper bound) is solved by QR
+/// and the best feasible one kept.
+double exact_mr3_sse(const std::vector<colonsim::calibration::TestData>& tests,
+                     const double (&upper)[3]) {
+  namespace cal = colonsim::calibration;
+  std::vector<double> y;
+  std::vector<Eigen::Vector3d> rows;
+  for (const auto& t : tests) {
+    for (size_t i = 0; i < t.stretch.size(); ++i) {
+      const double l = t.stretch[i], l2 = cal::lateral_stretch(t.mode, l);
+      Eigen::Vector3d a;
+      for (int k = 0; k < 3; ++k) {
+        cal::Model m;
+        m.c10_pa = k == 0 ? 1.0 : 0.0;
+        m.c01_pa = k == 1 ? 1.0 : 0.0;
+        m.c11_pa = k == 2 ? 1.0 : 0.0;
+        a(k) = cal::nominal_stress(m, l, l2, false);
+      }
+      rows.push_back(a);
+      y.push_back(t.stress_pa[i]);
+    }
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (int code = 0; code < 27; ++code) {
+    const int state[3] = {code % 3, (code / 3) % 3, code / 9};  // 0 free, 1 on 0, 2 on upper
+    std::vector<int> free;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      if (state[k] == 0) free.push_back(k);
+      if (state[k] == 2) c(k) = upper[k];
+    }
+    Eigen::MatrixXd a(rows.size(), free.size());
+    Eigen::VectorXd b(rows.size());
+    for (size_t i = 0; i < rows.size(); ++i) {
+      b(i) = y[i] - rows[i].dot(c);
+      for (size_t k = 0; k < free.size(); ++k) a(i, k) = rows[i](free[k]);
+    }
+    if (!free.empty()) {
+      const Eigen::VectorXd x = a.colPivHouseholderQr().solve(b);
+      for (size_t k = 0; k < free.size(); ++k) c(free[k]) = x(k);
+    }
+    bool feasible = true;
+    for (int k = 0; k < 3; ++k) feasible &= c(k) >= 0.0 && c(k) <= upper[k];
+    if (!feasible) continue;
+    double sse = 0;
+    for (size_t i = 0; i < rows.size(); ++i) sse += std::pow(y[i] - rows[i].dot(c), 2);
+    best = std::min(best, sse);
+  }
+  return best;
+}
+
+}  // namespace
+
+TEST(MeasuredData, BaseFitReachesTheExactBoundedLeastSquaresOptimum) {
+  // Reference: exact_mr3_sse (above). Data: Treloar 1944 uniaxial + pure shear with C10 ≤
+  // 0.6 MPa (its widened bound in the three-mode fit), and the VHB 4910 relaxation to λ 2 alone
+  // (README). Ceres' projected steps stalled on both from the initial guess until the
+  // active-set polish of fit_space: SSE 3.9 % high with C01 on 0, and ×100 on the corner
+  // C01 = 0.06 MPa, C10 = C11 = 0.
+  namespace cal = colonsim::calibration;
+  const json mpa = {{"stress", "MPa"}};
+  const json treloar = {
+      {"tests",
+       {test("uniaxial", "uniaxial", "treloar1944/treloar1944_20C_uniaxial.csv",
+             {{"stretch", "stretch"}, {"stress", "nominal_stress_MPa(=kgf/cm2*0.0980665)"}}, mpa),
+        test("pure_shear", "pure_shear", "treloar1944/treloar1944_20C_pureshear.csv",
+             {{"stretch", "stretch"}, {"stress", "nominal_stress_MPa(=kgf/cm2*0.0980665)"}},
+             mpa)}}};
+  const json relax = {{"tests", {vhb("single-step-relaxation_2d0")}}};
+  for (const auto& [body, c10_upper] : {std::pair{treloar, 0.6e6}, std::pair{relax, 0.06e6}}) {
+    auto p = colonsim::jobs::parse_calibration_request(body);
+    ASSERT_TRUE(p.ok());
+    cal::Options o;
+    o.bounds["c10_pa"] = {0.0, c10_upper};
+    auto f = cal::fit_model(p.request.tests, "none", o);
+    ASSERT_TRUE(f) << f.error().message;
+    const double exact = exact_mr3_sse(p.request.tests, {c10_upper, 0.06e6, 2.5e6});
+    std::printf("%s: SSE fit %.8g, exact %.8g Pa²\n", p.request.tests[0].name.c_str(),
+                f.value().stats.sse_pa2, exact);
+    EXPECT_LT(f.value().stats.sse_pa2, exact * (1.0 + 1e-6)) << p.request.tests[0].name;
+  }
 }
 
 TEST(MeasuredData, MouseLargeIntestineSlackIsTriedButDoesNotExplainTheCurve) {
