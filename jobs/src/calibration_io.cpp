@@ -196,6 +196,7 @@ struct Column {
   std::string name;     // as requested
   int index = -1;       // into the table
   double factor = 1.0;  // to SI
+  std::string unit;     // as declared or read from the header
 };
 
 std::string orientation_list() {
@@ -393,6 +394,7 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
       continue;
     }
     col.factor = *f;
+    col.unit = unit;
     cols.push_back(col);
   }
   for (const auto& [kind, u] : units) {
@@ -495,17 +497,37 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
                                    "): a calibration needs a range of stretch"});
     return;
   }
+  // What to check when the stretch is impossible depends on where it came from.
+  std::string umax_text;  // the largest displacement, when the stretch comes from one
+  if (kin_kind == "displacement") {
+    const auto& u = tab.columns[kin->index];
+    const double umax = *std::max_element(u.begin(), u.end());
+    umax_text = fmt(umax) + " " + kin->unit;
+    if (kin->factor != 1e-3) umax_text += " (" + fmt(umax * kin->factor * 1e3) + " mm)";
+  }
   if (!(*lmax > 1.0 + 1e-9)) {
-    errors.push_back({kin_ptr, "the stretch never exceeds 1 (largest " + fmt(*lmax) +
-                                   "): every mode is a tension test; is a strain (λ − 1) "
-                                   "column given as stretch?"});
+    errors.push_back(
+        {kin_ptr, "the stretch never exceeds 1 (largest " + fmt(*lmax) +
+                      "): every mode is a tension test; " +
+                      (umax_text.empty() ? "is a strain (λ − 1) column given as stretch?"
+                                         : "the largest displacement is " + umax_text +
+                                               ": is the sign convention compressive?")});
     return;
   }
   if (*lmax > kMaxStretch) {
-    errors.push_back({kin_ptr, "the stretch reaches " + fmt(*lmax) + " (at most " +
-                                   fmt(kMaxStretch) +
-                                   "; no tissue or elastomer test gets there): is the strain "
-                                   "in percent but declared as unit \"1\"?"});
+    std::string why = "the stretch reaches " + fmt(*lmax) + " (at most " + fmt(kMaxStretch) +
+                      "; no tissue or elastomer test gets there): ";
+    if (!umax_text.empty()) {
+      why += "it is 1 + u/L0 with the largest displacement " + umax_text +
+             " on a gauge length of " + fmt(gauge_mm) + " mm; check the gauge length (" + ptr +
+             "/specimen/gauge_length_mm) and the displacement unit (" + ptr +
+             "/units/displacement)";
+    } else if (kin_kind == "strain") {
+      why += "is the strain in percent but declared as unit \"1\"?";
+    } else {
+      why += "is a strain in percent given as the stretch column?";
+    }
+    errors.push_back({kin_ptr, why});
     return;
   }
   const std::string st_kind = colspec.count("force") ? "force" : "stress";

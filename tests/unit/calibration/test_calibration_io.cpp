@@ -328,6 +328,40 @@ TEST(CalibrationImport, StretchBeyondTwentyIsRefused) {
   EXPECT_TRUE(p.errors.empty()) << dump(p.errors);
 }
 
+// Checks: a stretch beyond 20 that comes from a displacement names the gauge length and the
+// displacement unit, with the largest displacement and L0, and says nothing of percent strain.
+// (Old code: "is the strain in percent but declared as unit \"1\"?" with no strain column.)
+TEST(CalibrationImport, StretchFromADisplacementNamesTheGaugeLengthAndTheUnit) {
+  const std::string rows = "0,0,0\n0.5,1.5,0.25\n1,3,0.55\n1.5,4.5,0.9\n2,6,1.3\n2.5,7.5,1.8\n";
+  const json cols = {{"time", "Zeit"}, {"displacement", "Weg"}, {"force", "Kraft"}};
+  auto parse = [&](const std::string& csv, double gauge_mm, const std::string& unit) {
+    return colonsim::jobs::parse_calibration_request(test_body(
+        "Zeit,Weg,Kraft\n" + csv, cols, {{"time", "s"}, {"displacement", unit}, {"force", "N"}},
+        {{"specimen", {{"gauge_length_mm", gauge_mm}, {"width_mm", 10}, {"thickness_mm", 2}}}}));
+  };
+  const std::string ptr = "/tests/0/columns/displacement";
+  // Gauge length 0.03 mm for 30 mm: λ = 1 + 7.5/0.03 = 251.
+  auto p = parse(rows, 0.03, "mm");
+  EXPECT_TRUE(has_error(p.errors, ptr, "reaches 251")) << dump(p.errors);
+  for (const char* what : {"/tests/0/specimen/gauge_length_mm", "/tests/0/units/displacement",
+                           "largest displacement 7.5 mm on a gauge length of 0.03 mm"}) {
+    EXPECT_TRUE(has_error(p.errors, ptr, what)) << what << "\n" << dump(p.errors);
+  }
+  EXPECT_FALSE(has_error(p.errors, ptr, "percent")) << dump(p.errors);
+  // Millimetres declared as metres on a 30 mm specimen: λ = 1 + 7500/30 = 251.
+  p = parse(rows, 30, "m");
+  EXPECT_TRUE(has_error(p.errors, ptr, "displacement 7.5 m (7500 mm) on a gauge length of 30 mm"))
+      << dump(p.errors);
+  EXPECT_TRUE(has_error(p.errors, ptr, "/tests/0/units/displacement")) << dump(p.errors);
+  EXPECT_FALSE(has_error(p.errors, ptr, "percent")) << dump(p.errors);
+  // A compressive sign: the displacement is named, not a strain column.
+  p = parse("0,0,0\n0.5,-1.5,0.25\n1,-3,0.55\n1.5,-4.5,0.9\n2,-6,1.3\n2.5,-7.5,1.8\n", 30, "mm");
+  EXPECT_TRUE(has_error(p.errors, ptr, "largest displacement is 0 mm")) << dump(p.errors);
+  EXPECT_FALSE(has_error(p.errors, ptr, "strain")) << dump(p.errors);
+  // The same file with the right gauge length and unit is accepted.
+  EXPECT_TRUE(parse(rows, 30, "mm").ok());
+}
+
 // Checks: a unit in the header that disagrees with "units" is an error, one that agrees is
 // fine. (Old code: "units" silently won.)
 TEST(CalibrationImport, HeaderUnitConflictIsAnError) {
