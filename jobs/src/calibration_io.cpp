@@ -1016,42 +1016,50 @@ PredictParse predict(const json& report, const json& protocol) {
   } else {
     p.mode = *cal::mode_from_string(protocol["mode"].get<std::string>());
   }
+  // true when the array is present and every entry parsed; each fault is reported once.
   auto read_array = [&](const char* key, std::vector<double>& v, bool required) {
+    const std::string ptr = std::string("/") + key;
     if (!protocol.contains(key)) {
-      if (required) e.push_back({std::string("/") + key, "is required"});
-      return;
+      if (required) e.push_back({ptr, "is required"});
+      return false;
     }
     const json& a = protocol[key];
-    if (!a.is_array() || a.empty() || a.size() > 100000) {
-      e.push_back({std::string("/") + key, "must be an array of 1 to 100000 numbers"});
-      return;
+    if (!a.is_array() || a.size() > 100000) {
+      e.push_back({ptr, "must be an array of 1 to 100000 numbers"});
+      return false;
+    }
+    if (a.empty()) {
+      e.push_back({ptr, "is empty: give at least one value"});
+      return false;
     }
     for (size_t i = 0; i < a.size(); ++i) {
       if (!a[i].is_number() || !std::isfinite(a[i].get<double>())) {
-        e.push_back({std::string("/") + key + "/" + std::to_string(i), "must be a finite number"});
-        return;
+        e.push_back({ptr + "/" + std::to_string(i), "must be a finite number"});
+        return false;
       }
       v.push_back(a[i].get<double>());
     }
+    return true;
   };
-  read_array("stretch", p.stretch, true);
-  read_array("t_s", p.t_s, false);
-  for (size_t i = 0; i < p.stretch.size(); ++i) {
+  const bool stretch_ok = read_array("stretch", p.stretch, true);
+  const bool t_ok = read_array("t_s", p.t_s, false);
+  for (size_t i = 0; stretch_ok && i < p.stretch.size(); ++i) {
     if (!(p.stretch[i] > 0.05 && p.stretch[i] < 100)) {
       e.push_back({"/stretch/" + std::to_string(i), "must be between 0.05 and 100"});
       break;
     }
   }
-  if (!p.t_s.empty()) {
-    if (p.t_s.size() != p.stretch.size()) {
-      e.push_back({"/t_s", "must have as many entries as stretch"});
-    } else {
-      for (size_t i = 1; i < p.t_s.size(); ++i) {
-        if (!(p.t_s[i] > p.t_s[i - 1])) {
-          e.push_back({"/t_s/" + std::to_string(i), "must increase"});
-          break;
-        }
+  if (t_ok) {
+    for (size_t i = 1; i < p.t_s.size(); ++i) {
+      if (!(p.t_s[i] > p.t_s[i - 1])) {
+        e.push_back({"/t_s/" + std::to_string(i), "must increase"});
+        break;
       }
+    }
+    // Compared only when both arrays parsed: a partial one has no length to compare.
+    if (stretch_ok && p.t_s.size() != p.stretch.size()) {
+      e.push_back({"/t_s", "must have as many entries as stretch (" + std::to_string(p.t_s.size()) +
+                               " against " + std::to_string(p.stretch.size()) + ")"});
     }
   }
   if (protocol.contains("orientation")) {

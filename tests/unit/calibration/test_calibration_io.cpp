@@ -229,6 +229,33 @@ TEST(CalibrationReport, RunPredictAndMaterialRoundTrip) {
   EXPECT_FALSE(not_object.no_material);
 }
 
+// Checks: a predict protocol gets only its true errors: the length comparison needs both
+// arrays parsed, and an empty stretch says so. (Old code: a false "/t_s must have as many
+// entries as stretch" beside /stretch/1, and beside the empty stretch.)
+TEST(CalibrationReport, PredictReportsOnlyTrueErrors) {
+  const json rep = {{"material", {{"c10_pa", 1e3}, {"c01_pa", 4e4}, {"c11_pa", 2e5}}}};
+  auto only = [](const std::vector<FieldError>& e, const std::string& pointer,
+                 const std::string& text) { return e.size() == 1 && has_error(e, pointer, text); };
+  auto p = colonsim::jobs::predict(
+      rep, {{"mode", "uniaxial"}, {"t_s", {0, 1}}, {"stretch", json::array({1, "2"})}});
+  EXPECT_TRUE(only(p.errors, "/stretch/1", "finite number")) << dump(p.errors);
+  p = colonsim::jobs::predict(rep,
+                              {{"mode", "uniaxial"}, {"t_s", {0, 1}}, {"stretch", json::array()}});
+  EXPECT_TRUE(only(p.errors, "/stretch", "is empty")) << dump(p.errors);
+  p = colonsim::jobs::predict(
+      rep, {{"mode", "uniaxial"}, {"t_s", json::array({0, "x"})}, {"stretch", {1.0, 1.1, 1.2}}});
+  EXPECT_TRUE(only(p.errors, "/t_s/1", "finite number")) << dump(p.errors);
+  // True errors are all still reported: a length mismatch, and it beside a decreasing time.
+  p = colonsim::jobs::predict(rep, {{"mode", "uniaxial"}, {"t_s", {0, 1}}, {"stretch", {1.0}}});
+  EXPECT_TRUE(only(p.errors, "/t_s", "as many entries as stretch (2 against 1)")) << dump(p.errors);
+  p = colonsim::jobs::predict(rep, {{"mode", "uniaxial"}, {"t_s", {1, 0}}, {"stretch", {1.0}}});
+  EXPECT_TRUE(has_error(p.errors, "/t_s/1", "increase")) << dump(p.errors);
+  EXPECT_TRUE(has_error(p.errors, "/t_s", "as many entries")) << dump(p.errors);
+  EXPECT_TRUE(
+      colonsim::jobs::predict(rep, {{"mode", "uniaxial"}, {"t_s", {0, 1}}, {"stretch", {1.0, 1.1}}})
+          .ok());
+}
+
 namespace {
 
 /// he2019 uniaxial stress (Pa) at λ = 1 + 0.05 i, i = 0..12, as "stretch,stress" rows.

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 
@@ -77,4 +78,24 @@ TEST(CalibrateCli, RequestPredictAndBadInputExitCodes) {
   EXPECT_EQ(run("calibrate --request /nonexistent/req.json").status, 2);
   const std::string bad_prot = write("cli_bad_prot.json", R"({"mode": "uniaxial", "stretch": []})");
   EXPECT_EQ(run("calibrate --predict " + rep_path + " --protocol " + bad_prot).status, 2);
+
+  // Only the true errors reach stderr: no length comparison beside a bad or empty stretch.
+  for (const auto& [prot_text, expect_error] :
+       {std::pair<std::string, std::string>{
+            R"({"mode": "uniaxial", "t_s": [0, 1], "stretch": [1, "2"]})",
+            "/stretch/1: must be a finite number"},
+        {R"({"mode": "uniaxial", "t_s": [0, 1], "stretch": []})", "/stretch: is empty"}}) {
+    const std::string path = write("cli_bad_prot2.json", prot_text);
+    const std::string err = ::testing::TempDir() + "cli_bad_prot2.err";
+    std::string cmd = COLONSIM_BINARY;
+    cmd.append(" calibrate --predict ").append(rep_path).append(" --protocol ").append(path);
+    cmd.append(" > /dev/null 2> ").append(err);
+    const int rc = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(rc));
+    EXPECT_EQ(WEXITSTATUS(rc), 2);
+    std::ifstream in(err);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find(expect_error), std::string::npos) << text;
+    EXPECT_EQ(text.find("as many entries"), std::string::npos) << text;
+  }
 }
