@@ -184,9 +184,10 @@ std::string not_applicable(const std::string& effect, const std::vector<TestData
 /// physical limit (the fit wanted to go further), or an implausible measurement artefact.
 /// Empty when none applies. MR3: an upper bound the user did not set. Effects: slack λ0 on
 /// either bound; K on its lower bound; k1, k2 on their upper bounds; Gent jm on its lower bound;
-/// mullins_r on its floor 1.01. The floors of K, jm and r are validity edges (grips take the
-/// whole extension; P infinite in the data; η < 0 possible for r < 1): ending there, the model
-/// is saturated. Lower bounds 0 (a term absent) and neutral values are exempt.
+/// mullins_r on its floor 1.01; g_total = Σg on its edge 0.98. These are validity edges (grips
+/// take the whole extension; P infinite in the data; η < 0 possible for r < 1; no long-term
+/// stiffness at Σg = 1): ending there, the model is saturated. Lower bounds 0 (a term absent)
+/// and neutral values are exempt.
 /// `not_binding`: MR3 bounds shown not to bind (more room does not lower the AIC by 2).
 std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
                                                     const std::vector<TestData>& tests,
@@ -204,6 +205,15 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
     if (bad) {
       out.push_back(p.name + " ended on its " + (upper ? "upper" : "lower") + " bound " +
                     fmt(upper ? p.upper : p.lower));
+    }
+  }
+  // g_total is an internal coordinate: the reported g1, g2 cannot tell its edge from the share's.
+  if (fit.effect == "viscoelastic" && !o.bounds.count("g_total")) {
+    double g = 0;
+    for (double gi : fit.model.prony_g) g += gi;
+    if (g >= detail::kGTotalMax * (1.0 - 1e-6)) {
+      out.push_back("g_total = g1 + g2 ended on its upper bound " + fmt(detail::kGTotalMax) +
+                    " (almost no long-term stiffness left; the fit wanted less)");
     }
   }
   if (fit.effect == "slack") {

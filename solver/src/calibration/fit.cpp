@@ -204,7 +204,7 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
 
   if (effect == "viscoelastic") {
     const double tau_lo = std::max(0.5 * d.dt_min_s, 1e-4), tau_hi = 2.0 * d.t_total_s;
-    add("g_total", 0.0, 0.98, 0.4, false);
+    add("g_total", 0.0, kGTotalMax, 0.4, false);
     add("g_share", 0.0, 1.0, 0.5, false);
     add("tau1_s", tau_lo, tau_hi, std::sqrt(tau_lo * tau_hi) / 3.0, true);
     add("tau_ratio", 3.0, 1000.0, 30.0, true);

@@ -8,6 +8,9 @@
 
 namespace colonsim::calibration::detail {
 
+/// Upper bound of the viscoelastic g_total = Σ g_i: the long-term fraction 1 − Σg stays > 0.
+constexpr double kGTotalMax = 0.98;
+
 bool fibre_test(const Model& m, const std::string& orientation);
 double elastic_stress(const Model& m, Mode mode, double l, bool fibre);
 double true_stretch_compliance(const Model& m, Mode mode, double lm, bool fibre);

@@ -3,6 +3,7 @@
 // material the solver gets, flags a residual left structured, says when nothing was tried, and
 // fits the shape effects on small data sets.
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -334,6 +335,49 @@ TEST(SelectionGuards, MullinsEndingOnItsRFloorIsRejected) {
         << c.reason;
   }
   EXPECT_TRUE(mullins);
+}
+
+// Checks: viscoelastic ending on its edge g_total = g1 + g2 = 0.98 is rejected like the other
+// validity edges (the long-term fraction 1 − Σg is at its 2 % floor; the fit wanted less). Data:
+// QLV relaxing by 99.5 % (g 0.6, 0.395; τ 2, 30 s), ramp and hold. A g_total bound set by the
+// user is exempt, on its edge or off it. (Old code: viscoelastic accepted on the edge.)
+TEST(SelectionGuards, ViscoelasticEndingOnItsGTotalEdgeIsRejected) {
+  cal::Model m = syn::he2019();
+  m.effect = "viscoelastic";
+  m.prony_g = {0.6, 0.395};
+  m.prony_tau_s = {2.0, 30.0};
+  syn::Rng rng(23);
+  syn::Protocol p;
+  p.ramp(1.5, 0.1, 0.2).hold(150, 1.0);
+  const std::vector<cal::TestData> tests = {
+      syn::make_test("relax", Mode::uniaxial, "", p, m, 0.01, rng)};
+  for (const double user_edge : {0.0, 0.98, 0.999}) {
+    cal::Options o;
+    o.auto_effects = false;
+    o.effects = {"viscoelastic"};
+    if (user_edge > 0) o.bounds["g_total"] = {0.0, user_edge};
+    auto r = cal::calibrate(tests, o);
+    ASSERT_TRUE(r) << r.error().message;
+    const auto& rep = r.value();
+    ASSERT_EQ(rep.candidates.size(), 1u);
+    const auto& c = rep.candidates[0];
+    const double g = c.fit.model.prony_g[0] + c.fit.model.prony_g[1];
+    std::printf("user edge %g: g_total %.6f, ΔAIC %.1f, %s\n", user_edge, g, c.delta_aic,
+                c.reason.c_str());
+    if (user_edge < 0.99) {
+      EXPECT_NEAR(g, 0.98, 1e-6);
+    } else {
+      EXPECT_GT(g, 0.985);  // off the edge, towards the truth 0.995
+      EXPECT_LT(g, 0.999 - 1e-4);
+    }
+    EXPECT_LT(c.delta_aic, -10.0);
+    const bool rejected = user_edge == 0.0;
+    EXPECT_EQ(c.accepted, !rejected) << c.reason;
+    EXPECT_EQ(c.reason.find("g_total = g1 + g2 ended on its upper bound 0.98") != std::string::npos,
+              rejected)
+        << c.reason;
+    EXPECT_EQ(rep.selected_effect, rejected ? "none" : "viscoelastic");
+  }
 }
 
 // Checks: with held_out: false the reason says so (old code: "no held-out error (one test)" on
