@@ -77,6 +77,13 @@ Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   return Ok{};
 }
 
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
 /// The deterministic starts of a fit of `s`: the base is started from its initial guess; a
 /// candidate from `base_mr3` (the base optimum, Pa) with its effect at the initial guess and at
 /// neutral, plus short and long relaxation times for viscoelastic. The random starts follow.
@@ -106,41 +113,82 @@ int n_random_starts(const std::string& effect, const Options& o) {
   return std::max(0, o.multistart - (effect == "none" ? 1 : 2));
 }
 
+/// The base MR3 fit of §2: an upper bound it ends on that the user did not set is widened ×10
+/// and the fit repeated (at most 4 times). `mr3` starts as the default bounds and ends as the
+/// final ones; each widening goes to `notes` when given.
+Result<FitOutcome> fit_base_widening(const std::vector<TestData>& tests, const Options& o,
+                                     std::map<std::string, Bound>& mr3,
+                                     std::vector<std::string>* notes, const CancelFn& cancel) {
+  for (int attempt = 0;; ++attempt) {
+    const Space s = detail::make_space("none", tests, o, mr3, "");
+    auto f = detail::fit_space(s, tests, o, {s.x0}, n_random_starts("none", o), cancel);
+    if (!f) return f.error();
+    bool widened = false;
+    if (o.widen_bounds && attempt < 4) {
+      for (const auto& p : f.value().fit.params) {
+        Bound& b = mr3[p.name];
+        if (o.bounds.count(p.name)) continue;
+        if (p.value >= b.upper * (1.0 - 1e-4)) {
+          if (notes) {
+            notes->push_back("upper bound of " + p.name + " widened from " + fmt(b.upper) + " to " +
+                             fmt(10 * b.upper) + " Pa (the fit ended on it)");
+          }
+          b.upper *= 10.0;
+          widened = true;
+        }
+      }
+    }
+    if (!widened) return f;
+  }
+}
+
+/// One held-out fold: its base optimum (Pa, empty when the fold's base fit failed) and final
+/// MR3 bounds, which its candidates take, as the full fit's candidates take the full base's.
+struct Fold {
+  std::vector<double> base_mr3;
+  std::map<std::string, Bound> mr3;
+};
+
 /// Held-out (leave-one-test-out) error: each test predicted by a fit to the others. Each fold
-/// repeats the full fit on its training tests: space and default bounds from them, the same
-/// starts, a candidate started from that fold's base optimum (`fold_base_mr3`, Pa; empty for
-/// the base itself), never from the full-data optimum. The MR3 bounds are the full fit's final
-/// ones. Per-test RMSE (NaN where the fit failed); `fold_mr3` gets each fold's MR3 optimum.
+/// repeats the full procedure on its training tests, nothing comes from the full-data fit: the
+/// base (`effect` "none") from the default bounds with their widening, filling `folds`; a
+/// candidate in its fold's final bounds, started from its fold's base optimum. Per-test RMSE
+/// (NaN where the fit failed).
 Result<std::vector<double>> leave_one_out(const std::string& effect,
                                           const std::vector<TestData>& tests, const Options& o,
-                                          const std::map<std::string, Bound>& mr3,
-                                          const std::string& fibre,
-                                          const std::vector<std::vector<double>>& fold_base_mr3,
-                                          std::vector<std::vector<double>>* fold_mr3,
+                                          const std::string& fibre, std::vector<Fold>& folds,
                                           const CancelFn& cancel) {
   std::vector<double> out(tests.size(), kNaN);
-  if (fold_mr3) fold_mr3->assign(tests.size(), {});
-  for (size_t i = 0; i < tests.size(); ++i) {
+  const bool base = effect == "none";
+  if (base) folds.assign(tests.size(), {{}, detail::mr3_bounds(o)});
+  for (size_t i = 0; i < tests.size() && i < folds.size(); ++i) {
     std::vector<TestData> train;
     for (size_t j = 0; j < tests.size(); ++j) {
       if (j != i) train.push_back(tests[j]);
     }
-    const Space s = detail::make_space(effect, train, o, mr3, fibre);
-    std::vector<double> base_mr3 = {s.x0[0], s.x0[1], s.x0[2]};  // the initial guess, scaled
-    for (int j = 0; j < 3; ++j) {
-      const Bound& b = mr3.at(s.xname[j]);
-      base_mr3[j] *= std::max(std::abs(b.lower), std::abs(b.upper));
+    Result<FitOutcome> f = Error{"invalid_model", "no fold fit"};
+    if (base) {
+      f = fit_base_widening(train, o, folds[i].mr3, nullptr, cancel);
+      if (f) {
+        const auto& q = f.value().fit.params;
+        folds[i].base_mr3 = {q[0].value, q[1].value, q[2].value};
+      }
+    } else {
+      const Space s = detail::make_space(effect, train, o, folds[i].mr3, fibre);
+      std::vector<double> base_mr3 = folds[i].base_mr3;
+      if (base_mr3.size() != 3) {  // the fold's base failed: its initial guess, scaled
+        base_mr3 = {s.x0[0], s.x0[1], s.x0[2]};
+        for (int j = 0; j < 3; ++j) {
+          const Bound& b = folds[i].mr3.at(s.xname[j]);
+          base_mr3[j] *= std::max(std::abs(b.lower), std::abs(b.upper));
+        }
+      }
+      f = detail::fit_space(s, train, o, fit_starts(s, base_mr3, folds[i].mr3),
+                            n_random_starts(effect, o), cancel);
     }
-    if (i < fold_base_mr3.size() && fold_base_mr3[i].size() == 3) base_mr3 = fold_base_mr3[i];
-    auto f = detail::fit_space(s, train, o, fit_starts(s, base_mr3, mr3),
-                               n_random_starts(effect, o), cancel);
     if (!f) {
       if (f.error().code == "cancelled") return f.error();
       continue;
-    }
-    if (fold_mr3) {
-      const auto& q = f.value().fit.params;
-      (*fold_mr3)[i] = {q[0].value, q[1].value, q[2].value};
     }
     auto sim = simulate(f.value().fit.model, tests[i]);
     if (!sim) continue;  // outside the model's range (e.g. beyond a Gent limit): NaN
@@ -161,13 +209,6 @@ double pooled(const std::vector<TestData>& tests, const std::vector<double>& per
     n += ni;
   }
   return n ? std::sqrt(s / n) : kNaN;
-}
-
-std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(4);
-  os << v;
-  return os.str();
 }
 
 /// The applicable-effect check: returns "" when `effect` can be fitted to these tests.
@@ -323,7 +364,6 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   };
   Report rep;
   const bool loto = o.held_out && tests.size() >= 2;
-  const int n_random = std::max(0, o.multistart - 1);
   for (const auto& t : tests) {
     const double lm = *std::max_element(t.stretch.begin(), t.stretch.end());
     if (lm < kMinPeakStretch) {
@@ -335,27 +375,9 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   // 1. Base MR3, widening an upper bound the fit ends on (unless the user set that bound).
   report_progress(0.0, "base");
   auto mr3 = detail::mr3_bounds(o);
-  FitOutcome base;
-  for (int attempt = 0;; ++attempt) {
-    const Space s = detail::make_space("none", tests, o, mr3, "");
-    auto f = detail::fit_space(s, tests, o, {s.x0}, n_random, cancel);
-    if (!f) return f.error();
-    base = f.value();
-    bool widened = false;
-    if (o.widen_bounds && attempt < 4) {
-      for (const auto& p : base.fit.params) {
-        Bound& b = mr3[p.name];
-        if (o.bounds.count(p.name)) continue;
-        if (p.value >= b.upper * (1.0 - 1e-4)) {
-          rep.notes.push_back("upper bound of " + p.name + " widened from " + fmt(b.upper) +
-                              " to " + fmt(10 * b.upper) + " Pa (the fit ended on it)");
-          b.upper *= 10.0;
-          widened = true;
-        }
-      }
-    }
-    if (!widened) break;
-  }
+  auto base_fit = fit_base_widening(tests, o, mr3, &rep.notes, cancel);
+  if (!base_fit) return base_fit.error();
+  const FitOutcome base = std::move(base_fit.value());
   rep.mr3_bounds = mr3;
   rep.base = base.fit;
   // Still on a default MR3 upper bound after every widening: the bounds, not the data, set the
@@ -372,10 +394,10 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                            "against a base fit limited by its bounds");
   }
   std::vector<double> base_loto;
-  std::vector<std::vector<double>> fold_base_mr3;  // per fold, Pa: the candidates' fold starts
+  std::vector<Fold> folds;  // the base of each fold: its candidates' bounds and start
   if (loto) {
     report_progress(0.1, "base held-out");
-    auto h = leave_one_out("none", tests, o, mr3, "", {}, &fold_base_mr3, cancel);
+    auto h = leave_one_out("none", tests, o, "", folds, cancel);
     if (!h) return h.error();
     base_loto = h.value();
     rep.base.held_out_test_rmse_pa = base_loto;
@@ -498,7 +520,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
           }
         }
         if (std::count(use.begin(), use.end(), true) > 0) {
-          auto h = leave_one_out(effect, tests, o, cmr3, variant, fold_base_mr3, nullptr, cancel);
+          auto h = leave_one_out(effect, tests, o, variant, folds, cancel);
           if (!h) return h.error();
           cand.fit.held_out_test_rmse_pa = h.value();
           cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);

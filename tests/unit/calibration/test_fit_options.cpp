@@ -99,49 +99,57 @@ TEST(FitOptions, UncertaintyShrinksWithNoise) {
 // Checks: a held-out error is the prediction of the calibration of the other tests. Leaving
 // test C out of {A, B, C}, the base and the candidate predict C exactly as calibrate({A, B})
 // does: each fold repeats the full procedure on its training tests (the candidate started from
-// the fold's own base optimum), nothing comes from the full-data optimum. (Old code: folds
-// started from the full-data optimum.)
+// the fold's own base optimum, in the fold's own widened bounds), nothing comes from the
+// full-data fit. With C10 = 50 kPa, {A, B} need C10 widened to 0.6 MPa, the full data do not.
+// (Old code: folds started from the full-data optimum; until cal-fixes4 they took the full
+// fit's bounds, C10 ≤ 0.06 MPa, so that fold's base ended on it.)
 TEST(FitOptions, HeldOutErrorIsThePredictionOfTheOtherTestsCalibration) {
-  cal::Model m = syn::he2019();
-  m.effect = "strain_stiffening";
-  m.k1_pa = 10e3;
-  m.k2 = 4.0;
-  syn::Rng rng(9);
-  syn::Protocol a, b, c;
-  a.ramp(1.6, 0.05, 0.25);
-  b.ramp(1.5, 0.05, 0.25);
-  c.ramp(1.35, 0.05, 0.25);
-  const std::vector<cal::TestData> tests = {
-      syn::make_test("u", cal::Mode::uniaxial, "", a, m, 0.02, rng, false),
-      syn::make_test("ps", cal::Mode::pure_shear, "", b, m, 0.02, rng, false),
-      syn::make_test("eb", cal::Mode::equibiaxial, "", c, m, 0.02, rng, false)};
-  cal::Options o;
-  o.auto_effects = false;
-  o.effects = {"strain_stiffening"};
-  auto all = cal::calibrate(tests, o);
-  ASSERT_TRUE(all) << all.error().message;
-  cal::Options o2 = o;
-  o2.held_out = false;
-  auto two = cal::calibrate({tests[0], tests[1]}, o2);
-  ASSERT_TRUE(two) << two.error().message;
-  ASSERT_EQ(all.value().mr3_bounds.at("c10_pa").upper, two.value().mr3_bounds.at("c10_pa").upper);
-  const auto rmse_on_c = [&](const cal::Model& model) {
-    auto sim = cal::simulate(model, tests[2]);
-    EXPECT_TRUE(sim);
-    double s = 0;
-    for (size_t i = 0; i < tests[2].stretch.size(); ++i) {
-      s += std::pow(sim.value()[i] - tests[2].stress_pa[i], 2);
-    }
-    return std::sqrt(s / tests[2].stretch.size());
-  };
-  const double base_ho = all.value().base.held_out_test_rmse_pa.at(2);
-  EXPECT_NEAR(base_ho, rmse_on_c(two.value().base.model), 1e-9 * base_ho);
-  ASSERT_EQ(all.value().candidates.size(), 1u);
-  ASSERT_EQ(two.value().candidates.size(), 1u);
-  const auto& c3 = all.value().candidates[0];
-  const auto& c2 = two.value().candidates[0];
-  // The same variant (form) was kept on both, so the fold is the two-test candidate fit.
-  ASSERT_EQ(c3.fit.model.jm > 0, c2.fit.model.jm > 0);
-  const double cand_ho = c3.fit.held_out_test_rmse_pa.at(2);
-  EXPECT_NEAR(cand_ho, rmse_on_c(c2.fit.model), 1e-9 * cand_ho);
+  for (const double c10_pa : {652.01, 50e3}) {
+    cal::Model m = syn::he2019();
+    m.c10_pa = c10_pa;
+    m.effect = "strain_stiffening";
+    m.k1_pa = 10e3;
+    m.k2 = 4.0;
+    syn::Rng rng(9);
+    syn::Protocol a, b, c;
+    a.ramp(1.6, 0.05, 0.25);
+    b.ramp(1.5, 0.05, 0.25);
+    c.ramp(1.35, 0.05, 0.25);
+    const std::vector<cal::TestData> tests = {
+        syn::make_test("u", cal::Mode::uniaxial, "", a, m, 0.02, rng, false),
+        syn::make_test("ps", cal::Mode::pure_shear, "", b, m, 0.02, rng, false),
+        syn::make_test("eb", cal::Mode::equibiaxial, "", c, m, 0.02, rng, false)};
+    cal::Options o;
+    o.auto_effects = false;
+    o.effects = {"strain_stiffening"};
+    auto all = cal::calibrate(tests, o);
+    ASSERT_TRUE(all) << all.error().message;
+    cal::Options o2 = o;
+    o2.held_out = false;
+    auto two = cal::calibrate({tests[0], tests[1]}, o2);
+    ASSERT_TRUE(two) << two.error().message;
+    const double full_c10 = all.value().mr3_bounds.at("c10_pa").upper;
+    const double fold_c10 = two.value().mr3_bounds.at("c10_pa").upper;
+    EXPECT_DOUBLE_EQ(full_c10, 0.06e6);
+    EXPECT_DOUBLE_EQ(fold_c10, c10_pa > 1e4 ? 0.6e6 : 0.06e6);  // the fold widens on its own
+    const auto rmse_on_c = [&](const cal::Model& model) {
+      auto sim = cal::simulate(model, tests[2]);
+      EXPECT_TRUE(sim);
+      double s = 0;
+      for (size_t i = 0; i < tests[2].stretch.size(); ++i) {
+        s += std::pow(sim.value()[i] - tests[2].stress_pa[i], 2);
+      }
+      return std::sqrt(s / tests[2].stretch.size());
+    };
+    const double base_ho = all.value().base.held_out_test_rmse_pa.at(2);
+    EXPECT_NEAR(base_ho, rmse_on_c(two.value().base.model), 1e-9 * base_ho) << c10_pa;
+    ASSERT_EQ(all.value().candidates.size(), 1u);
+    ASSERT_EQ(two.value().candidates.size(), 1u);
+    const auto& c3 = all.value().candidates[0];
+    const auto& c2 = two.value().candidates[0];
+    // The same variant (form) was kept on both, so the fold is the two-test candidate fit.
+    ASSERT_EQ(c3.fit.model.jm > 0, c2.fit.model.jm > 0);
+    const double cand_ho = c3.fit.held_out_test_rmse_pa.at(2);
+    EXPECT_NEAR(cand_ho, rmse_on_c(c2.fit.model), 1e-9 * cand_ho) << c10_pa;
+  }
 }
