@@ -45,6 +45,11 @@ class Centerline {
   [[nodiscard]] const std::string& region(double s) const;
   /// Arc length of the centre-line point nearest to p (m; p's z ignored), m.
   [[nodiscard]] double closest_s(const Eigen::Vector3d& p) const;
+  /// True when p (z ignored) lies past either open end: its nearest centre-line point is an end
+  /// point and p is beyond the plane normal to the end tangent there (out of the tube's ends).
+  [[nodiscard]] bool beyond_ends(const Eigen::Vector3d& p) const;
+  /// region(closest_s(p)), or "outside" when beyond_ends(p).
+  [[nodiscard]] std::string region_of(const Eigen::Vector3d& p) const;
 
  private:
   [[nodiscard]] size_t piece_index(double s) const;

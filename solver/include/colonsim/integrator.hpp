@@ -14,14 +14,35 @@
 
 namespace colonsim {
 
+/// 1, fraction of the damped stability limit 2 / (sqrt(omega^2 + (r/2)^2) + r/2) taken at nodes
+/// with an explicit damper (ForceTarget::damping_rate); the step is the smaller of it and the
+/// stiffness step dt_safety 2 / omega_max.
+inline constexpr double kDampedStepFraction = 0.9;
+
 struct IntegratorSettings {
   double dt_safety = 0.9;      ///< 1, fraction of the stable step 2/omega_max taken
   int dt_update_interval = 1;  ///< steps between stable-step recomputations (>= 1)
   double dt_max_s = std::numeric_limits<double>::infinity();  ///< s, upper bound on dt
   double dt_min_s = 1e-10;  ///< s, a stable step below this is Error{"dt_collapse"}
-  /// s; > 0 adds nodal mass wherever the stable step would fall below it (mass scaling).
+  /// s; > 0 adds nodal mass wherever the stable step of the stiffness alone would fall below it
+  /// (mass scaling); explicit dampers (ForceTarget::damping_rate) then shorten the step below it.
   double mass_scaling_dt_s = 0.0;
-  double damping_per_s = 0.0;    ///< 1/s, mass-proportional damping f = -a m v (0: undamped)
+  /// 1/s, mass-proportional damping f = -a m v (0: undamped). Averaged over v(n-1/2) and
+  /// v(n+1/2), so it is stable at any a and does not enter the stable step (explicit dampers of
+  /// contributors do, ForceTarget::damping_rate).
+  double damping_per_s = 0.0;
+  /// 1; mass scaling that has added more than this fraction of a body's own mass to the body is
+  /// Error{"mass_scaling_excessive"} (infinity: no limit).
+  double max_added_mass_fraction = std::numeric_limits<double>::infinity();
+  /// 1; Error{"unstable"} when a body's kinetic energy KE = 1/2 m v(n-1/2).v(n+1/2) falls below
+  /// -unstable_kinetic_factor x the energy scale max(|W|, |E_total|, |E0|). KE is negative when
+  /// v flips sign every step; beyond the stable limit the flip grows geometrically (the
+  /// bookkeeping may still balance, e.g. an explicit damper beyond alpha dt = 2). A stable mode
+  /// near the limit flips too, but boundedly: omega dt = 1.9 gives KE down to -9.3 x the mode's
+  /// energy, 1.99 -99 x. (The balance error is no test here: a start near the limit books an
+  /// O(dt^2 f0^2/m) start-up offset, 90 % of the energy scale in the contact oscillator of
+  /// `colonsim verify`.) 0 turns the check off.
+  double unstable_kinetic_factor = 100.0;
   int threads = 1;               ///< OpenMP threads; results do not depend on it
   std::size_t chunk = 256;       ///< items per work chunk (fixed, not thread-dependent)
   std::size_t node_chunk = 128;  ///< nodes per work chunk of the node loops (fixed)
@@ -52,8 +73,8 @@ class Integrator {
 
   /// Evaluates forces at t = 0 and the first stable step. Call once before step().
   Result<Ok> initialize();
-  /// One central-difference step. Errors: "nan", "element_inversion", "dt_collapse", and any
-  /// error a contributor returns.
+  /// One central-difference step. Errors: "nan", "element_inversion", "dt_collapse",
+  /// "unstable", "mass_scaling_excessive", and any error a contributor returns.
   Result<Ok> step();
   /// Steps until time() >= t_end_s. `after_step` (optional) runs after each step; returning
   /// false stops early with Ok.
@@ -64,6 +85,10 @@ class Integrator {
   [[nodiscard]] double stable_dt() const { return dt_stable_; }  ///< s, last estimate x safety
   [[nodiscard]] long long steps() const { return steps_; }
   [[nodiscard]] double added_mass_kg() const { return added_mass_; }
+  /// (n_bodies) kg, mass added by mass scaling to each body
+  [[nodiscard]] const std::vector<double>& added_mass_by_body_kg() const { return added_body_; }
+  /// (n_bodies) kg, each body's lumped mass before mass scaling
+  [[nodiscard]] const std::vector<double>& body_mass_kg() const { return body_mass_; }
   /// Energies at the start t(n) = time() - dt of the last step (KE needs v(n+1/2)).
   [[nodiscard]] EnergyReport energies() const;
   /// N, total force the driver applies to the nodes of Model::prescribed[i] at the current
@@ -91,6 +116,8 @@ class Integrator {
   std::vector<char> dir_active_;         ///< (n_direction_constraints) active this step
   std::vector<Vec3> presc_v_;            ///< (n_prescribed) m/s, prescribed velocity this step
   std::vector<double> k_;
+  std::vector<double> rate_;  ///< (n) 1/s, explicit damping rate bound per node (damping_rate)
+  std::vector<double> added_body_, body_mass_;  ///< (n_bodies) kg
   std::vector<char> constrained_;
   std::vector<double> chunk_scratch_;
   double damping_j_ = 0.0, ext_work_j_ = 0.0, e0_ = 0.0, mass_scaling_j_ = 0.0;

@@ -96,6 +96,9 @@ struct NumericsSpec {
   /// added_mass_kg); 0 turns mass scaling off. The API's default is 2e-5 s × h / 8 mm
   /// (jobs/src/spec.cpp), equal to this value at the coarse mesh.
   double mass_scaling_dt_s = 2e-5;
+  /// 1; a run whose mass scaling adds more than this fraction of a body's own mass (colon or
+  /// scope) fails with Error{"mass_scaling_excessive"} (docs/solver.md, "Mass scaling").
+  double max_added_mass_fraction = 1.0;
 };
 
 struct OutputSpec {

@@ -41,10 +41,11 @@ struct NodeArrays {
 
 /// Read-only view of the state at one force evaluation.
 struct StepContext {
-  double t_s = 0.0;                   ///< s, time of this evaluation
-  double dt_s = 0.0;                  ///< s, the step that follows (initial estimate at t = 0)
-  long long step = 0;                 ///< steps taken so far
-  bool want_stiffness = false;        ///< true: gather() must fill ForceTarget::stiffness
+  double t_s = 0.0;    ///< s, time of this evaluation
+  double dt_s = 0.0;   ///< s, the step that follows (initial estimate at t = 0)
+  long long step = 0;  ///< steps taken so far
+  /// true: gather() must fill ForceTarget::stiffness (and ForceTarget::damping_rate)
+  bool want_stiffness = false;
   const NodeArrays* nodes = nullptr;  ///< positions x are current; velocities v are v(t - dt/2)
 };
 
@@ -56,6 +57,12 @@ struct ForceTarget {
   /// upper bound of that item's largest stiffness eigenvalue (e.g. 2k for a spring of
   /// stiffness k). The integrator takes dt = safety * 2 / sqrt(max_i k_i / m_i).
   double* stiffness = nullptr;
+  /// 1/s or nullptr. When StepContext::want_stiffness: add, for every node of every item whose
+  /// force is a damper evaluated explicitly from v(n-1/2) (f = -c v), an upper bound of the item's
+  /// largest damping eigenvalue divided by the node's mass (alpha for f = -alpha m v). The step
+  /// then obeys dt <= 2 / (sqrt(omega^2 + (r/2)^2) + r/2), r this rate (BLM 2014 §6.2:
+  /// dt <= (2/omega)(sqrt(1 + zeta^2) - zeta), zeta = r / (2 omega)).
+  double* damping_rate = nullptr;
 };
 
 /// How the integrator books a contributor's energy.

@@ -81,7 +81,8 @@ struct RunSummary {
   /// drive_stop_time_s (linear between samples) and at the end: how far the tip got
   double drive_stop_tip_s_m = 0.0;
   double final_tip_s_m = 0.0;
-  /// colon region at those arc lengths: "ascending", "hepatic_flexure" or "transverse"
+  /// colon region of the tip then: "ascending", "hepatic_flexure" or "transverse", or "outside"
+  /// when the tip is past an open end of the colon (geometry::Centerline::region_of)
   std::string drive_stop_tip_region;
   std::string final_tip_region;
   double peak_insertion_force_n = 0.0;
@@ -100,7 +101,15 @@ struct RunSummary {
   /// max(|W_ext|, |E_total|, |E0|): the imbalance relative to the run's energy scale
   double energy_balance_error = 0.0;
   double max_penetration_m = 0.0;
-  double added_mass_kg = 0.0;  ///< mass scaling, 0 when off
+  /// 1, max_penetration_m / wall thickness, and whether it is below kPenetrationTolerance
+  /// (issue 4: penetration under 10 % of the wall thickness in every study run)
+  double max_penetration_wall_fraction = 0.0;
+  bool penetration_within_tolerance = true;
+  double added_mass_kg = 0.0;                                   ///< mass scaling, 0 when off
+  double added_mass_colon_kg = 0.0, added_mass_scope_kg = 0.0;  ///< kg, per body
+  /// 1, largest added mass / own mass over the bodies (the run fails with
+  /// "mass_scaling_excessive" above NumericsSpec::max_added_mass_fraction)
+  double added_mass_fraction = 0.0;
   /// J, kinetic energy removed by momentum-conserving mass scaling (in the energy balance)
   double mass_scaling_energy_j = 0.0;
   long long steps = 0;
@@ -108,6 +117,12 @@ struct RunSummary {
   double wall_time_s = 0.0;
   int colon_nodes = 0, colon_triangles = 0, scope_nodes = 0;
 };
+
+/// 1, penetration tolerance as a fraction of the wall thickness (issue 4).
+inline constexpr double kPenetrationTolerance = 0.1;
+
+/// 1, a run whose summary energy_balance_error exceeds this fails with Error{"unstable"}.
+inline constexpr double kMaxEnergyBalanceError = 0.05;
 
 /// s, window at the end of a run over which RunSummary::final_deformation_range_m is taken.
 inline constexpr double kFinalWindowS = 0.1;

@@ -38,7 +38,8 @@ double motion_time_to_advance(const std::vector<MotionPoint>& profile, double di
 /// then; 0 if it never pushes.
 double drive_stop_time(const std::vector<MotionPoint>& profile, double t_end_s);
 
-/// −α m v on the nodes [first, first + count): a dissipative contributor.
+/// −α m v on the nodes [first, first + count): a dissipative contributor, explicit (from
+/// v(n−½)); it reports α as its damping rate, which enters the stable step.
 class MassDamping : public ForceContributor {
  public:
   MassDamping(int first, int count, double alpha_per_s, std::string name);
@@ -57,7 +58,8 @@ class MassDamping : public ForceContributor {
 };
 
 /// −α m_i (v_i − v_d(t) τ_i) on the rod nodes [first, first + count): damps the scope's motion
-/// relative to sliding along its own unit tangent τ_i at the drive speed v_d (dissipative).
+/// relative to sliding along its own unit tangent τ_i at the drive speed v_d (dissipative,
+/// explicit; its rate α enters the stable step like MassDamping's).
 class RelativeDamping : public ForceContributor {
  public:
   RelativeDamping(int first, int count, double alpha_per_s, std::vector<MotionPoint> profile);

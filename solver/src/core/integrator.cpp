@@ -71,6 +71,7 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
   const std::size_t nchunk = s_.node_chunk;
   const long nch = static_cast<long>((n + nchunk - 1) / nchunk);
   double* kp = want_stiffness ? k_.data() : nullptr;
+  double* rp = want_stiffness ? rate_.data() : nullptr;
 #pragma omp parallel for schedule(static) num_threads(s_.threads)
   for (long ch = 0; ch < nch; ++ch) {
     const std::size_t b = static_cast<std::size_t>(ch) * nchunk, e = std::min(n, b + nchunk);
@@ -79,12 +80,14 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
       fd_[i].setZero();
       fext_[i].setZero();
       if (kp != nullptr) kp[i] = 0.0;
+      if (rp != nullptr) rp[i] = 0.0;
     }
     for (const auto& c : forces) {
       ForceTarget out;
       out.conservative = c->kind() == ForceKind::kExternal ? fext_.data() : fc_.data();
       out.dissipative = fd_.data();
       out.stiffness = kp;
+      out.damping_rate = rp;
       c->gather(ctx, b, e, out);
     }
     for (std::size_t i = b; i < e; ++i) f_[i] = fc_[i] + fd_[i] + fext_[i];
@@ -96,10 +99,17 @@ Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
   const std::size_t n = m_.nodes.size();
   auto& mass = m_.nodes.mass;
   const double two_s = 2.0 * s_.dt_safety;
-  double w2max = 0.0;
+  // Per node, omega^2 = k/m and a = r/2 (r the explicit damping rate, 1/s). Stiffness:
+  // dt = safety 2 / max omega. Explicit dampers: the damped limit 2 / (sqrt(omega^2 + a^2) + a)
+  // (BLM 2014 §6.2, (2/omega)(sqrt(1 + zeta^2) - zeta)) times kDampedStepFraction. The smaller
+  // wins; weak damping (zeta < 1/8 at safety 0.8) leaves the step as it was.
+  double w2max = 0.0, lim_damped = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (constrained_[i] == 2 || !(k_[i] > 0.0)) continue;  // 2: fully fixed or driven
+    const double a = 0.5 * rate_[i];
+    if (constrained_[i] == 2 || (!(k_[i] > 0.0) && !(a > 0.0))) continue;  // 2: fixed or driven
     if (s_.mass_scaling_dt_s > 0.0) {
+      // The target is set on the stiffness alone, omega = 2 s / dt_ms; a damper then shortens the
+      // step below dt_ms by the factor 1 / (sqrt(1 + zeta^2) + zeta), zeta = a / omega.
       const double need = k_[i] * (s_.mass_scaling_dt_s / two_s) * (s_.mass_scaling_dt_s / two_s);
       if (need > mass[i]) {
         // Momentum-conserving: v <- v m_old / m_new; the kinetic energy this removes,
@@ -113,18 +123,34 @@ Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
           v *= ratio;
         }
         added_mass_ += need - mass[i];
+        added_body_[m_.nodes.body[i]] += need - mass[i];
         mass[i] = need;
       }
     }
-    w2max = std::max(w2max, k_[i] / mass[i]);
+    const double w2 = k_[i] > 0.0 ? k_[i] / mass[i] : 0.0;
+    w2max = std::max(w2max, w2);
+    if (a > 0.0) lim_damped = std::max(lim_damped, std::sqrt(w2 + a * a) + a);
   }
-  if (!std::isfinite(w2max)) return Error{"nan", "stable time step: stiffness is not finite"};
+  if (!std::isfinite(w2max) || !std::isfinite(lim_damped))
+    return Error{"nan", "stable time step: stiffness or damping is not finite"};
   dt_stable_ = w2max > 0.0 ? two_s / std::sqrt(w2max) : s_.dt_max_s;
+  if (lim_damped > 0.0) dt_stable_ = std::min(dt_stable_, 2.0 * kDampedStepFraction / lim_damped);
   if (!std::isfinite(dt_stable_))
     return Error{"invalid_model", "no stiffness and no dt_max_s: the time step is undefined"};
   if (dt_stable_ < s_.dt_min_s)
     return Error{"dt_collapse", "stable time step " + std::to_string(dt_stable_) +
                                     " s fell below dt_min_s " + std::to_string(s_.dt_min_s) + " s"};
+  for (std::size_t b = 0; b < added_body_.size(); ++b) {
+    if (added_body_[b] > s_.max_added_mass_fraction * body_mass_[b]) {
+      const std::string name = b < m_.body_names.size() ? m_.body_names[b] : std::to_string(b);
+      return Error{"mass_scaling_excessive",
+                   "mass scaling added " + std::to_string(added_body_[b]) + " kg to body '" + name +
+                       "' of " + std::to_string(body_mass_[b]) + " kg (limit " +
+                       std::to_string(100.0 * s_.max_added_mass_fraction) +
+                       " % of its mass) at t = " + std::to_string(t_) +
+                       " s: the mass-scaling step is too long for this model; shorten it"};
+    }
+  }
   return Ok{};
 }
 
@@ -137,6 +163,16 @@ Result<Ok> Integrator::initialize() {
   for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_, &dx_prev_})
     a->assign(n, Vec3::Zero());
   k_.assign(n, 0.0);
+  rate_.assign(n, 0.0);
+  body_mass_.assign(m_.body_names.size(), 0.0);
+  added_body_.assign(m_.body_names.size(), 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int b = m_.nodes.body[i];
+    if (b < 0 || static_cast<std::size_t>(b) >= body_mass_.size())
+      return Error{"invalid_model", "node " + std::to_string(i) + " has no body"};
+    body_mass_[b] += m_.nodes.mass[i];
+  }
+  added_mass_ = 0.0;
   constrained_.assign(n, 0);
   for (int i : m_.fixed_nodes) constrained_.at(i) = 2;
   for (const auto& p : m_.prescribed)
@@ -304,6 +340,17 @@ Result<Ok> Integrator::step() {
   rep.balance_error = rep.imbalance_j / std::max(rep.energy_scale_j, 1e-300);
   last_ = std::move(rep);
   if (bad) return Error{"nan", "non-finite node position at t = " + std::to_string(t_) + " s"};
+  if (s_.unstable_kinetic_factor > 0.0) {
+    for (std::size_t b = 0; b < nb; ++b) {
+      if (last_.kinetic_j[b] < -s_.unstable_kinetic_factor * last_.energy_scale_j)
+        return Error{"unstable", "explicit step unstable at t = " + std::to_string(t_) +
+                                     " s: the kinetic energy 1/2 m v(n-1/2).v(n+1/2) of body '" +
+                                     m_.body_names[b] + "' is " +
+                                     std::to_string(last_.kinetic_j[b]) +
+                                     " J, velocities flip sign every step and grow (energy scale " +
+                                     std::to_string(last_.energy_scale_j) + " J)"};
+    }
+  }
 
   t_ += dt_;
   ++steps_;

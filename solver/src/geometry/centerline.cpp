@@ -82,6 +82,19 @@ double Centerline::closest_s(const Eigen::Vector3d& p) const {
   return best_s;
 }
 
+bool Centerline::beyond_ends(const Eigen::Vector3d& p) const {
+  if (pieces_.empty()) return false;
+  const Eigen::Vector3d q(p.x(), p.y(), 0.0);
+  const double s = closest_s(q);
+  if (s <= 0.0) return (q - point(0.0)).dot(tangent(0.0)) < 0.0;
+  if (s >= total_) return (q - point(total_)).dot(tangent(total_)) > 0.0;
+  return false;
+}
+
+std::string Centerline::region_of(const Eigen::Vector3d& p) const {
+  return beyond_ends(p) ? std::string("outside") : region(closest_s(p));
+}
+
 double centerline_length(const ColonSpec& c, double beta) {
   const double half = 0.5 * c.flexure_span_m;
   double len = c.ascending_length_m + c.flexure_radius_m * (0.5 * std::numbers::pi + beta);

@@ -93,6 +93,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   IntegratorSettings is;
   is.dt_safety = st.dt_safety;
   is.mass_scaling_dt_s = st.mass_scaling_dt_s;
+  is.max_added_mass_fraction = st.max_added_mass_fraction;
   is.threads = std::max(1, js.threads);
   Integrator integ(sc.model, is);
   if (auto r = integ.initialize(); !r) return r.error();
@@ -118,6 +119,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   Sample last{};
   std::vector<double> sample_t, sample_u;  // s, m: transverse deformation history
   std::vector<double> sample_tip_s;        // m, centre-line arc length nearest the tip
+  std::vector<double> sample_tip_out;      // 1 when the tip is past an open end, else 0
 
   auto take_sample = [&](double t) {
     Sample s;
@@ -181,6 +183,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     sample_t.push_back(t);
     sample_u.push_back(umax);
     sample_tip_s.push_back(sc.colon.centerline.closest_s(nd.x[tip]));
+    sample_tip_out.push_back(sc.colon.centerline.beyond_ends(nd.x[tip]) ? 1.0 : 0.0);
     sum.peak_insertion_force_n =
         std::max(sum.peak_insertion_force_n, std::abs(s.insertion_force_n));
     sum.peak_wall_stretch = std::max(sum.peak_wall_stretch, stretch);
@@ -240,10 +243,19 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.drive_stop_deformation_m = sample_at(sample_t, sample_u, sum.drive_stop_time_s);
   sum.drive_stop_tip_s_m = sample_at(sample_t, sample_tip_s, sum.drive_stop_time_s);
   sum.final_tip_s_m = sample_tip_s.empty() ? 0.0 : sample_tip_s.back();
-  sum.drive_stop_tip_region = sc.colon.centerline.region(sum.drive_stop_tip_s_m);
-  sum.final_tip_region = sc.colon.centerline.region(sum.final_tip_s_m);
+  const auto& cl = sc.colon.centerline;
+  sum.drive_stop_tip_region = sample_at(sample_t, sample_tip_out, sum.drive_stop_time_s) >= 0.5
+                                  ? std::string("outside")
+                                  : cl.region(sum.drive_stop_tip_s_m);
+  sum.final_tip_region = cl.region_of(nd.x[tip]);
   sum.peak_contact_force_n = max_contact_force;
   sum.energy_balance_error = energy_scale_max_j > 0.0 ? imbalance_max_j / energy_scale_max_j : 0.0;
+  if (!(sum.energy_balance_error <= kMaxEnergyBalanceError))
+    return Error{"unstable", "energy balance error " +
+                                 std::to_string(100.0 * sum.energy_balance_error) +
+                                 " % of the run's energy scale exceeds " +
+                                 std::to_string(100.0 * kMaxEnergyBalanceError) +
+                                 " %: the results are not trustworthy"};
   auto frac = [&](long long below) {
     return ratio_samples > 0 ? static_cast<double>(below) / static_cast<double>(ratio_samples)
                              : 1.0;
@@ -253,6 +265,13 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.fraction_time_colon_ratio_below_10pct = frac(colon_below);
   sum.ratio_samples = ratio_samples;
   sum.added_mass_kg = integ.added_mass_kg();
+  sum.added_mass_colon_kg = integ.added_mass_by_body_kg()[sc.colon_body];
+  sum.added_mass_scope_kg = integ.added_mass_by_body_kg()[sc.scope_body];
+  for (std::size_t b = 0; b < integ.body_mass_kg().size(); ++b)
+    sum.added_mass_fraction = std::max(sum.added_mass_fraction,
+                                       integ.added_mass_by_body_kg()[b] / integ.body_mass_kg()[b]);
+  sum.max_penetration_wall_fraction = sum.max_penetration_m / js.colon.wall_thickness_m;
+  sum.penetration_within_tolerance = sum.max_penetration_wall_fraction < kPenetrationTolerance;
   sum.mass_scaling_energy_j = integ.energies().mass_scaling_j;
   sum.steps = integ.steps();
   sum.wall_time_s = seconds_since(wall0);

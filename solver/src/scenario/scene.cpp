@@ -90,11 +90,14 @@ void MassDamping::compute(const StepContext& ctx, std::size_t begin, std::size_t
     f_[i] = (-alpha_ * n.mass[first_ + i]) * n.v[first_ + i];
 }
 
-void MassDamping::gather(const StepContext& /*ctx*/, std::size_t n0, std::size_t n1,
+void MassDamping::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
                          const ForceTarget& out) const {
   const std::size_t a = std::max<std::size_t>(n0, first_);
   const std::size_t b = std::min<std::size_t>(n1, first_ + count_);
   for (std::size_t i = a; i < b; ++i) out.dissipative[i] += f_[i - first_];
+  // Explicit (from v(n-1/2)): its rate alpha limits the step (alpha dt < 2 alone).
+  if (ctx.want_stiffness && out.damping_rate != nullptr)
+    for (std::size_t i = a; i < b; ++i) out.damping_rate[i] += alpha_;
 }
 
 RelativeDamping::RelativeDamping(int first, int count, double alpha,
@@ -115,11 +118,13 @@ void RelativeDamping::compute(const StepContext& ctx, std::size_t begin, std::si
   }
 }
 
-void RelativeDamping::gather(const StepContext& /*ctx*/, std::size_t n0, std::size_t n1,
+void RelativeDamping::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
                              const ForceTarget& out) const {
   const std::size_t a = std::max<std::size_t>(n0, first_);
   const std::size_t b = std::min<std::size_t>(n1, first_ + count_);
   for (std::size_t i = a; i < b; ++i) out.dissipative[i] += f_[i - first_];
+  if (ctx.want_stiffness && out.damping_rate != nullptr)
+    for (std::size_t i = a; i < b; ++i) out.damping_rate[i] += alpha_;
 }
 
 Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& st) {

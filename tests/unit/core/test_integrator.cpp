@@ -256,6 +256,82 @@ TEST(Integrator, FailuresComeBackAsErrorValues) {
   }
 }
 
+/// f = -alpha m v(n-1/2) on every node (explicit); reports alpha as its damping rate if `report`.
+class ExplicitDamper : public ForceContributor {
+ public:
+  ExplicitDamper(double alpha, bool report) : alpha_(alpha), report_(report) {}
+  std::string name() const override { return "damper"; }
+  ForceKind kind() const override { return ForceKind::kExternal; }
+  std::size_t num_items() const override { return 0; }
+  void compute(const StepContext&, std::size_t, std::size_t) override {}
+  void gather(const StepContext& ctx, std::size_t b, std::size_t e,
+              const ForceTarget& out) const override {
+    for (std::size_t i = b; i < e; ++i) {
+      out.dissipative[i] -= alpha_ * ctx.nodes->mass[i] * ctx.nodes->v[i];
+      if (report_ && ctx.want_stiffness && out.damping_rate) out.damping_rate[i] += alpha_;
+    }
+  }
+
+ private:
+  double alpha_;
+  bool report_;
+};
+
+TEST(Integrator, ExplicitDamperEntersTheStableStep) {
+  // k 1e4 N/m, m 1 kg (omega 100 rad/s), alpha 500 1/s: the stiffness alone allows dt = 0.018 s,
+  // where alpha dt = 9 > 2 makes v grow 8x per step. With the damper in the step (BLM 2014
+  // §6.2): dt = 0.9 x 2 / (sqrt(omega^2 + (alpha/2)^2) + alpha/2) = 3.5e-3 s, alpha dt = 1.77.
+  const double k = 1e4, alpha = 500.0;
+  Model model = oscillator(k, 1.0);
+  model.forces.push_back(std::make_shared<ExplicitDamper>(alpha, true));
+  model.nodes.v[0] = Vec3(1.0, 0, 0);
+  IntegratorSettings s;
+  Integrator it(model, s);
+  ASSERT_TRUE(it.initialize().ok());
+  const double a = 0.5 * alpha;
+  EXPECT_NEAR(it.dt(), 2.0 * kDampedStepFraction / (std::sqrt(k + a * a) + a), 1e-15);
+  ASSERT_TRUE(it.advance_to(0.5).ok());
+  // Overdamped (zeta 2.5): the slow mode decays as exp(-t k/(m alpha)) = exp(-10) by 0.5 s.
+  // (No balance check: the first half step from v0 with f0 = -alpha m v0 books an O(alpha dt)
+  // start-up offset, as any start with a force does; docs/solver.md.)
+  EXPECT_LT(model.nodes.x[0].norm(), 1e-4 * 1.0 / 100.0);
+  EXPECT_LT(model.nodes.v[0].norm(), 1e-3);
+}
+
+TEST(Integrator, UnstableStepIsAnErrorValue) {
+  // The same damper, not reporting its rate: dt = 0.018 s, alpha dt = 9; v flips and grows 8x
+  // per step. It must end as Error{"unstable"} within a few steps, not as a number overflow.
+  Model model = oscillator(1e4, 1.0);
+  model.forces.push_back(std::make_shared<ExplicitDamper>(500.0, false));
+  model.nodes.v[0] = Vec3(1.0, 0, 0);
+  Integrator it(model, IntegratorSettings{});
+  auto r = it.advance_to(1.0);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "unstable") << r.error().message;
+  EXPECT_LT(it.steps(), 20);
+}
+
+TEST(Integrator, ExcessiveMassScalingIsAnErrorValue) {
+  // Target 0.05 s on k 1e4 N/m: each 1 kg node needs 1e4 (0.05 / 1.8)^2 = 7.7 kg.
+  Model model = oscillator(1e4, 1.0, 3);
+  IntegratorSettings s;
+  s.mass_scaling_dt_s = 0.05;
+  s.max_added_mass_fraction = 5.0;
+  {
+    Integrator it(model, s);
+    auto r = it.initialize();
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.error().code, "mass_scaling_excessive") << r.error().message;
+  }
+  model = oscillator(1e4, 1.0, 3);
+  s.max_added_mass_fraction = 7.0;
+  Integrator it(model, s);
+  ASSERT_TRUE(it.initialize().ok());
+  ASSERT_EQ(it.added_mass_by_body_kg().size(), 1u);
+  EXPECT_NEAR(it.added_mass_by_body_kg()[0], it.added_mass_kg(), 1e-12);
+  EXPECT_NEAR(it.body_mass_kg()[0], 3.0, 1e-15);
+}
+
 TEST(Integrator, OneAndTwoThreadsGiveBitIdenticalShellResults) {
   auto run = [](int threads) {
     TriMesh mesh = make_cylinder_mesh(0.025, 0.1, 24, 16);

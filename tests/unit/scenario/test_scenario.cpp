@@ -254,6 +254,114 @@ TEST(Run, CancellationAndBadInputComeBackAsErrors) {
   EXPECT_EQ(r2.error().code, "invalid_model");
 }
 
+TEST(Run, HeavyExplicitDampersStayStable) {
+  // Colon damping 1e4 1/s with mass scaling to 2.5e-4 s: the old step (stiffness only, 2e-4 s)
+  // had alpha dt = 2; the deformation grew 30x per ms and the run ended by "penetration". The
+  // scope's relative damping at 1e4 1/s and 2e-4 s ended as "nan". With the dampers in the step,
+  // the colon stays at rest (the scope does not touch it in 30 ms) and the energy balances.
+  // Such steps add 31 x the scope's mass, so the mass-scaling guard is lifted here (with it the
+  // runs end at t = 0 with "mass_scaling_excessive").
+  for (int which = 0; which < 2; ++which) {
+    JobSpec js = short_sdc_run(0.03, 0.001);
+    js.numerics.mass_scaling_dt_s = which == 0 ? 2.5e-4 : 2e-4;
+    (which == 0 ? js.numerics.colon_damping_per_s : js.numerics.scope_relative_damping_per_s) = 1e4;
+    {
+      Recorder guarded;
+      auto g = run(js, guarded);
+      ASSERT_FALSE(g.ok());
+      EXPECT_EQ(g.error().code, "mass_scaling_excessive");
+    }
+    js.numerics.max_added_mass_fraction = 1e3;
+    Recorder rec;
+    auto r = run(js, rec);
+    ASSERT_TRUE(r.ok()) << which << " " << r.error().code << ": " << r.error().message;
+    EXPECT_LT(r.value().max_deformation_m, 1e-4) << which;
+    EXPECT_LT(r.value().energy_balance_error, 0.01) << which;
+    EXPECT_LE(r.value().dt_s * 1e4, 2.0 * kDampedStepFraction) << which;  // alpha dt <= 1.8
+  }
+}
+
+TEST(Run, ExcessiveMassScalingFailsWithAReason) {
+  // 1 ms mass scaling added 57 kg to the ~0.15 kg colon and the run exited 0; a stiff custom MR3
+  // at the default step added 54 kg. Both must fail, at t = 0.
+  JobSpec js = short_sdc_run(0.01, 0.001);
+  js.numerics.mass_scaling_dt_s = 1e-3;
+  Recorder rec;
+  auto r = run(js, rec);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "mass_scaling_excessive") << r.error().message;
+  JobSpec stiff = short_sdc_run(0.01, 0.001);
+  stiff.material.name = "custom";
+  stiff.material.c10_pa =
+      1e8;  // Pa: E0 = 1.2 GPa, 4600 x he2019; the colon would get 13 x its mass
+  stiff.material.c01_pa = 1e8;
+  stiff.material.c11_pa = 1e8;
+  Recorder rec2;
+  auto r2 = run(stiff, rec2);
+  ASSERT_FALSE(r2.ok());
+  EXPECT_EQ(r2.error().code, "mass_scaling_excessive") << r2.error().message;
+  // The default step on this mesh adds next to nothing before contact.
+  Recorder rec3;
+  auto ok = run(short_sdc_run(0.01, 0.001), rec3);
+  ASSERT_TRUE(ok.ok()) << ok.error().message;
+  EXPECT_LT(ok.value().added_mass_fraction, 0.01);
+  EXPECT_LE(ok.value().added_mass_colon_kg + ok.value().added_mass_scope_kg,
+            ok.value().added_mass_kg * (1.0 + 1e-12));
+}
+
+TEST(Run, TipPulledOutOfTheColonIsOutside) {
+  // Drive at -5 m/s for 0.05 s: the tip, 10 mm inside at the start, ends 0.24 m behind the
+  // splenic entry. Its nearest centre-line point is the splenic end (transverse), but it is out.
+  JobSpec js = short_sdc_run(0.05, 0.005);
+  js.motion = {{0.0, -5.0}, {1.0, -5.0}};
+  Recorder rec;
+  auto r = run(js, rec);
+  ASSERT_TRUE(r.ok()) << r.error().code << ": " << r.error().message;
+  EXPECT_EQ(r.value().final_tip_region, "outside");
+  EXPECT_EQ(r.value().drive_stop_tip_region, "transverse");  // never pushes: the stop is t = 0
+  JobSpec fwd = short_sdc_run(0.01, 0.005);
+  Recorder rec2;
+  auto r2 = run(fwd, rec2);
+  ASSERT_TRUE(r2.ok());
+  EXPECT_EQ(r2.value().final_tip_region, "transverse");
+}
+
+TEST(Run, RodContactAndFrictionGiveBitIdenticalResultsOnOneAndTwoThreads) {
+  // Scope tilted 20 deg out of the colon's plane, tip 50 mm in: it starts 1.25 mm off the wall
+  // and presses on it from ~6 ms, with stick friction (mu 0.3).
+  auto once = [](int threads, Recorder& rec) {
+    JobSpec js = short_sdc_run(0.02, 0.001);
+    js.threads = threads;
+    js.contact.friction = 0.3;
+    js.numerics.entry_tilt_rad = 20.0 * std::numbers::pi / 180.0;
+    js.numerics.tip_inside_m = 0.05;
+    return run(js, rec);
+  };
+  Recorder a, b;
+  auto ra = once(1, a), rb = once(2, b);
+  ASSERT_TRUE(ra.ok()) << ra.error().message;
+  ASSERT_TRUE(rb.ok()) << rb.error().message;
+  EXPECT_GT(ra.value().peak_contact_force_n, 1.0);
+  EXPECT_EQ(ra.value().steps, rb.value().steps);
+  ASSERT_EQ(a.samples.size(), b.samples.size());
+  for (std::size_t i = 0; i < a.samples.size(); ++i) {
+    const Sample &x = a.samples[i], &y = b.samples[i];
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(x.tip_position_m[k], y.tip_position_m[k]) << i;
+    ASSERT_EQ(x.contact_force_n, y.contact_force_n) << i;
+    ASSERT_EQ(x.insertion_force_n, y.insertion_force_n) << i;
+    ASSERT_EQ(x.damping_j, y.damping_j) << i;
+    ASSERT_EQ(x.colon_internal_j, y.colon_internal_j) << i;
+    ASSERT_EQ(x.scope_internal_j, y.scope_internal_j) << i;
+    ASSERT_EQ(x.contact_j, y.contact_j) << i;
+    ASSERT_EQ(x.transverse_deformation_m, y.transverse_deformation_m) << i;
+  }
+  // Penetration is reported against the wall thickness (issue 4: under 10 %).
+  const RunSummary& s = ra.value();
+  EXPECT_GT(s.max_penetration_m, 0.0);
+  EXPECT_DOUBLE_EQ(s.max_penetration_wall_fraction, s.max_penetration_m / 0.002);
+  EXPECT_EQ(s.penetration_within_tolerance, s.max_penetration_wall_fraction < 0.1);
+}
+
 #include "colonsim/jobs/spec.hpp"
 
 TEST(MotionProfile, JobBoundaryDefaultMatchesSolverDefault) {
