@@ -212,7 +212,7 @@ namespace {
 
 struct CantileverResult {
   Result<Ok> status = Ok{};
-  double tip_w = 0, tip_u = 0, angle = 0, tip_w_over_l = 0;
+  double tip_w = 0, tip_u = 0, angle = 0;
 };
 
 /// Cantilever strip L x b x t, SVK E = 1e7 Pa, nu = 0, clamped at x = 0 by fixing the nodes of
@@ -291,7 +291,6 @@ CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_mome
     const Vec3 a = cl[i] - cl[i - 1], c = cl[i + 1] - cl[i];
     out.angle += std::atan2(a.x() * c.z() - a.z() * c.x(), a.x() * c.x() + a.z() * c.z());
   }
-  out.tip_w_over_l = out.tip_w / L;
   return out;
 }
 
@@ -308,29 +307,41 @@ std::vector<VerifyCase> verify_cantilever_tip_load() {
 
 std::vector<VerifyCase> verify_cantilever_end_moment() {
   const double L = 0.1, b = 0.01, t = 0.002, E = 1e7;
-  const double ei = E * b * t * t * t / 12.0;
-  const auto r = run_cantilever(20, 2, 0.0, 2.0 * kPi * ei / L);
+  const int nx = 20;
+  const double ei = E * b * t * t * t / 12.0, h = L / nx;
+  const auto r = run_cantilever(nx, 2, 0.0, 2.0 * kPi * ei / L);
   if (!r.status)
     return {failed_case("cantilever_end_moment", "tip_rotation_rad", r.status.error())};
-  // The last segment [L - h, L] carries no hinge: its direction is the tangent at L - h/2.
-  return {
-      make_case("cantilever_end_moment_full_circle", "last_segment_rotation_rad", r.angle,
-                2.0 * kPi,
-                "elastica: M = 2 pi E I / L rolls the strip into a circle, tip "
-                "rotation 2 pi (Sze et al. 2004)",
-                0.03),
-      make_case("cantilever_end_moment_tip_u_over_L", "tip_u/L", r.tip_u / L, -1.0,
-                "elastica: the tip returns to the clamp, u = -L (Sze et al. 2004)", 0.03),
-      make_case("cantilever_end_moment_tip_w_over_L", "tip_w/L (absolute error)", r.tip_w_over_l,
-                0.0, "elastica: the tip returns to the clamp, w = 0 (Sze et al. 2004)", 0.03)};
+  // M = 2 pi EI / L bends the strip to the constant curvature 2 pi / L. The last segment
+  // [L - h, L] carries no hinge: its direction is the tangent at L - h/2, 2 pi (1 - h/(2L)).
+  // 1 %: a bending stiffness 3 % off moves the angle by 3 %, the tip by 0.03 L.
+  const double tip_dist = std::hypot(L + r.tip_u, r.tip_w) / L;
+  return {make_case("cantilever_end_moment_full_circle_20x2", "last_segment_rotation_rad", r.angle,
+                    2.0 * kPi * (1.0 - 0.5 * h / L),
+                    "elastica (Sze et al. 2004): M = 2 pi E I / L gives curvature 2 pi / L; the "
+                    "last segment's direction is the tangent at L - h/2: 2 pi (1 - h/(2L)), h = "
+                    "L/20",
+                    0.01),
+          make_case("cantilever_end_moment_tip_u_over_L", "tip_u/L", r.tip_u / L, -1.0,
+                    "elastica: the tip returns to the clamp, u = -L (Sze et al. 2004)", 0.01),
+          make_case("cantilever_end_moment_tip_distance_from_clamp",
+                    "|x_tip - x_clamp|/L (absolute)", tip_dist, 0.0,
+                    "elastica: the tip returns to the clamp, distance 0 (Sze et al. 2004)", 0.01)};
 }
 
 namespace {
 
 struct InflationResult {
   Result<Ok> status = Ok{};
-  double p_applied = 0, p_closed = 0, stretch = 1;
+  double stretch = 1;        ///< 1, FE circumferential stretch r/R of the mid ring
+  double stretch_exact = 1;  ///< 1, closed-form stretch at the applied pressure
 };
+
+/// Thin membrane, lambda_z = 1, lambda_3 = 1/lambda: p = sigma_theta t / r = sigma t0 / (R l^2).
+/// m: MR3 constants; lambda: circumferential stretch; t0, radius_m: reference thickness, radius, m.
+double inflation_pressure_pa(const MooneyRivlin3& m, double lambda, double t0, double radius_m) {
+  return mr3_membrane_cauchy_pa(m, lambda, 1.0)(0) * t0 / (radius_m * lambda * lambda);
+}
 
 /// Long tube, ends held axially (lambda_z = 1), under internal pressure p; MR3 he2019.
 InflationResult run_inflation(int n_circ, double p) {
@@ -354,13 +365,15 @@ InflationResult run_inflation(int n_circ, double p) {
   Integrator it(model, s);
   out.status = it.advance_to(t_ramp + 0.06);
   if (!out.status) return out;
-  const double r = R + mean_radial_displacement(model.nodes, tube.value().mid, R);
-  out.stretch = r / R;
-  // Thin membrane, lambda_z = 1, lambda_3 = 1/lambda: p = sigma_theta t / r = sigma t0 / (R l^2).
-  const Eigen::Vector2d sig =
-      mr3_membrane_cauchy_pa(std::get<MooneyRivlin3>(sp.material), out.stretch, 1.0);
-  out.p_closed = sig(0) * t / (R * out.stretch * out.stretch);
-  out.p_applied = p;
+  out.stretch = 1.0 + mean_radial_displacement(model.nodes, tube.value().mid, R) / R;
+  // Closed form: p(lambda) is increasing here; bisection on [1, 3].
+  const MooneyRivlin3 m = std::get<MooneyRivlin3>(sp.material);
+  double lo = 1.0, hi = 3.0;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (inflation_pressure_pa(m, mid, t, R) < p ? lo : hi) = mid;
+  }
+  out.stretch_exact = 0.5 * (lo + hi);
   return out;
 }
 
@@ -368,10 +381,13 @@ InflationResult run_inflation(int n_circ, double p) {
 
 std::vector<VerifyCase> verify_tube_inflation() {
   const auto r = run_inflation(32, 5000.0);
-  if (!r.status) return {failed_case("tube_inflation", "pressure_pa", r.status.error())};
-  return {make_case("tube_inflation_32_circ_stretch_" + std::to_string(r.stretch).substr(0, 5),
-                    "pressure_pa", r.p_applied, r.p_closed,
-                    "thin membrane p = sigma_theta(l, 1) t0 / (R l^2), MR3 plane stress", 0.01)};
+  if (!r.status) return {failed_case("tube_inflation", "stretch", r.status.error())};
+  // 0.1 % in stretch is ~1.2 % in pressure on this part of the curve (dp/p ~ 12 dl/l at 5 kPa).
+  return {make_case("tube_inflation_32_circ_p_5kPa", "circumferential_stretch", r.stretch,
+                    r.stretch_exact,
+                    "thin membrane p = sigma_theta(l, 1) t0 / (R l^2), MR3 he2019 plane stress, "
+                    "solved for l at p = 5 kPa",
+                    0.001)};
 }
 
 std::vector<VerifyCase> verify_mesh_convergence() {
@@ -380,34 +396,87 @@ std::vector<VerifyCase> verify_mesh_convergence() {
   for (int k = 0; k < 3; ++k) {
     const auto r = run_inflation(n[k], 5000.0);
     if (!r.status) return {failed_case("mesh_convergence", "rate", r.status.error())};
-    e[k] = std::abs(r.p_closed - r.p_applied) / r.p_applied;
+    e[k] = std::abs(r.stretch - r.stretch_exact) / r.stretch_exact;
   }
-  const double rate = std::log2(e[1] / e[2]);
-  return {make_case("mesh_convergence_inflation_12_24_48", "observed_order", rate, 2.0,
-                    "faceting error of the circumference O(h^2): 1 - cos(pi/N)", 0.15)};
+  const char* src = "faceting error of the circumference O(h^2): 1 - cos(pi/N)";
+  return {make_case("mesh_convergence_inflation_12_24", "observed_order", std::log2(e[0] / e[1]),
+                    2.0, src, 0.15),
+          make_case("mesh_convergence_inflation_24_48", "observed_order", std::log2(e[1] / e[2]),
+                    2.0, src, 0.15)};
 }
 
-std::vector<VerifyCase> verify_free_vibration() {
+namespace {
+
+struct VibrationResult {
+  Result<Ok> status = Ok{};
+  double worst = 0.0;  ///< 1, largest energy balance error over the run
+  double t_end = 0.0;  ///< s
+};
+
+/// Undamped clamped MR3 tube (R 25 mm, L 100 mm, 16 x 8 rings) launched with the radial velocity
+/// v0 sin(pi z / L) (m/s); `steps` steps, or until t_end_s when it is > 0.
+VibrationResult run_free_vibration(double v0, double dt_safety, int steps, double t_end_s) {
   const double R = 0.025, L = 0.1;
+  VibrationResult out;
   auto tube = make_tube(R, L, 16, 8, ShellParams{}, nullptr, TubeEnds::kFixed);
-  if (!tube) return {failed_case("free_vibration", "balance", tube.error())};
+  if (!tube) {
+    out.status = tube.error();
+    return out;
+  }
   Model& model = tube.value().model;
   for (std::size_t i = 0; i < model.nodes.size(); ++i) {
     const Vec3& x = model.nodes.x0[i];
     const Vec3 radial(x.x(), x.y(), 0.0);
-    model.nodes.v[i] = 0.05 * std::sin(kPi * x.z() / L) * radial.normalized();  // m/s
+    model.nodes.v[i] = v0 * std::sin(kPi * x.z() / L) * radial.normalized();
   }
   for (int i : model.fixed_nodes) model.nodes.v[i].setZero();
-  Integrator it(model, IntegratorSettings{});
-  if (auto r = it.initialize(); !r) return {failed_case("free_vibration", "balance", r.error())};
-  double worst = 0.0;
-  for (int k = 0; k < 10000; ++k) {
-    if (auto r = it.step(); !r) return {failed_case("free_vibration", "balance", r.error())};
-    worst = std::max(worst, it.energies().balance_error);
+  IntegratorSettings s;
+  s.dt_safety = dt_safety;
+  Integrator it(model, s);
+  out.status = it.initialize();
+  for (int k = 0; out.status && (t_end_s > 0.0 ? it.time() < t_end_s : k < steps); ++k) {
+    out.status = it.step();
+    out.worst = std::max(out.worst, it.energies().balance_error);
   }
-  VerifyCase c = make_case("free_vibration_1e4_steps", "max_energy_balance_error", worst, 0.0,
-                           "exact: KE + U is conserved without damping or loads", 0.005);
-  return {c};
+  out.t_end = it.time();
+  return out;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_free_vibration() {
+  // Small amplitude: v0 = 0.05 m/s (~0.07 mm radial), dt_safety 0.9 (the default).
+  const auto small = run_free_vibration(0.05, 0.9, 10000, 0.0);
+  if (!small.status) return {failed_case("free_vibration", "balance", small.status.error())};
+  std::vector<VerifyCase> out = {make_case(
+      "free_vibration_1e4_steps_v0_0.05_m_s", "max_energy_balance_error", small.worst, 0.0,
+      "exact: KE + U is conserved without damping or loads; small amplitude only: the O(dt^2) "
+      "error grows with it (v0 = 0.5 m/s: ~2 % at this step, see the order case)",
+      0.005)};
+  // Realistic amplitude, v0 = 0.5 m/s (~0.7 mm radial): the error is the central difference's
+  // O(dt^2) energy error (BLM 2014 §6.2), not a drift. Least-squares slope of ln(max error) on
+  // ln(dt_safety) over six steps, each run for the time of 2000 default steps.
+  const double safety[6] = {0.9, 0.45, 0.3, 0.225, 0.15, 0.1125};
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, e_default = 0;
+  for (double sf : safety) {
+    const auto r = run_free_vibration(0.5, sf, 0, 0.2 * small.t_end);
+    if (!r.status) return {failed_case("free_vibration_v0_0.5", "order", r.status.error())};
+    if (sf == safety[0]) e_default = r.worst;
+    const double x = std::log(sf), y = std::log(r.worst);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+  }
+  const double order = (6 * sxy - sx * sy) / (6 * sxx - sx * sx);
+  out.push_back(make_case("free_vibration_v0_0.5_m_s_balance_error_order_in_dt", "observed_order",
+                          order, 2.0,
+                          "central difference energy error O(dt^2) (BLM 2014 §6.2); fit over "
+                          "dt_safety 0.9 to 0.1125 (max error " +
+                              std::to_string(100.0 * e_default) +
+                              " % at 0.9, 2000 steps; over 1e4 steps at 0.9 it is ~2 %)",
+                          0.1));
+  return out;
 }
 
 std::vector<VerifyCase> verify_thread_independence() {
@@ -520,20 +589,53 @@ RoofResult run_scordelis_lo(int nx, int ny, double t_end = 0.5, double damping =
 }  // namespace
 
 std::vector<VerifyCase> verify_scordelis_lo() {
-  // Tolerance 5 %: the CST membrane + rotation-free bending facets converge from below at about
-  // O(h^1.2-1.5) on this problem (docs/solver.md: 16x8 -9.5 %, 24x12 -6.3 %, 32x16 -4.1 %,
-  // 48x24 -2.2 %); 5 % is the discretisation error of the 32x16 mesh plus a margin, not a
-  // modelling tolerance. 0.3006 (deep-shell kinematics) is within 0.6 % of 0.3024.
-  const auto r = run_scordelis_lo(32, 16);
-  if (!r.status)
-    return {failed_case("scordelis_lo_roof_32x16", "w_mid_free_edge", r.status.error())};
-  return {make_case("scordelis_lo_roof_32x16", "vertical_displacement_mid_free_edge", r.w_mid_edge,
-                    0.3024,
-                    "MacNeal & Harder, Finite Elem. Anal. Des. 1 (1985) 3-20, Scordelis-Lo roof "
-                    "0.3024 (consistent units)",
-                    0.05),
-          make_case("scordelis_lo_roof_32x16_static", "kinetic/internal energy at the end",
-                    r.ke_ratio, 0.0, "dynamic relaxation converged: KE -> 0 (static state)", 1e-6)};
+  // The CST membrane + rotation-free bending facets converge from below at about O(h^1.4) on
+  // this problem (docs/solver.md: 16x8 -9.5 %, 24x12 -6.3 %, 32x16 -4.1 %, 48x24 -2.2 %), so a
+  // single mesh's value is a mesh tolerance. Richardson extrapolation of three meshes,
+  // w(h) = w0 - C h^p (p fitted), removes it: 1.5 % on w0 accepts a stiffness error of
+  // -1.2 .. +1.8 %. 0.3006 (deep-shell kinematics) is 0.6 % below 0.3024.
+  const int nx[3] = {24, 32, 48};
+  double w[3];
+  RoofResult fine;
+  for (int k = 0; k < 3; ++k) {
+    // Mass damping 70 1/s for 0.35 s: the same w as 1.5 s to 1e-5 (100 1/s for 0.5 s is
+    // overdamped and still 2.7e-4 short).
+    const auto r = run_scordelis_lo(nx[k], nx[k] / 2, 0.35, 70.0);
+    if (!r.status)
+      return {failed_case("scordelis_lo_roof_richardson", "w_mid_free_edge", r.status.error())};
+    w[k] = r.w_mid_edge;
+    fine = r;
+  }
+  // (w1 - w0) / (w2 - w1) = (h0^p - h1^p) / (h1^p - h2^p), h = 1/nx; bisection on p in [0.2, 4].
+  double w0 = std::nan(""), order = std::nan("");
+  if (w[0] < w[1] && w[1] < w[2]) {
+    const double h[3] = {1.0 / nx[0], 1.0 / nx[1], 1.0 / nx[2]};
+    const double ratio = (w[1] - w[0]) / (w[2] - w[1]);
+    auto f = [&](double p) {
+      return (std::pow(h[0], p) - std::pow(h[1], p)) / (std::pow(h[1], p) - std::pow(h[2], p)) -
+             ratio;
+    };
+    double lo = 0.2, hi = 4.0;
+    if (f(lo) * f(hi) < 0.0) {
+      for (int k = 0; k < 100; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (f(lo) * f(mid) <= 0.0 ? hi : lo) = mid;
+      }
+      order = 0.5 * (lo + hi);
+      w0 = w[2] +
+           (w[1] - w[0]) / (std::pow(h[0], order) - std::pow(h[1], order)) * std::pow(h[2], order);
+    }
+  }
+  return {
+      make_case("scordelis_lo_roof_richardson_24_32_48", "vertical_displacement_mid_free_edge", w0,
+                0.3024,
+                "MacNeal & Harder, Finite Elem. Anal. Des. 1 (1985) 3-20, Scordelis-Lo roof "
+                "0.3024 (consistent units); ours extrapolated from 24x12 " +
+                    std::to_string(w[0]) + ", 32x16 " + std::to_string(w[1]) + ", 48x24 " +
+                    std::to_string(w[2]) + " (fitted order " + std::to_string(order) + ")",
+                0.015),
+      make_case("scordelis_lo_roof_48x24_static", "kinetic/internal energy at the end",
+                fine.ke_ratio, 0.0, "dynamic relaxation converged: KE -> 0 (static state)", 1e-6)};
 }
 
 std::vector<VerifyCase> verify_all() {

@@ -30,19 +30,19 @@ TEST(ShellVerification, PatchTestOnDistortedMeshIsExactToRoundOff) {
 TEST(ShellVerification, CantileverTipLoadMatchesEulerBernoulliWithin3Percent) {
   expect_all_pass(verify_cantilever_tip_load());
 }
-TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin3Percent) {
+TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin1Percent) {
   expect_all_pass(verify_cantilever_end_moment());
 }
-TEST(ShellVerification, ScordelisLoRoofMidEdgeDeflectionWithin5PercentOnA32x16Mesh) {
+TEST(ShellVerification, ScordelisLoRoofRichardsonExtrapolatedDeflectionWithin1p5Percent) {
   expect_all_pass(verify_scordelis_lo());
 }
-TEST(ShellVerification, TubeInflationMatchesThinMembraneClosedFormWithin1Percent) {
+TEST(ShellVerification, TubeInflationStretchMatchesThinMembraneClosedFormWithin0p1Percent) {
   expect_all_pass(verify_tube_inflation());
 }
-TEST(ShellVerification, UndampedFreeVibrationBalanceErrorBelowHalfPercentOver1e4Steps) {
+TEST(ShellVerification, UndampedFreeVibrationBalanceErrorBelowHalfPercentAndConvergesInDt) {
   expect_all_pass(verify_free_vibration());
 }
-TEST(ShellVerification, InflationErrorConvergesAtSecondOrder) {
+TEST(ShellVerification, InflationErrorConvergesAtSecondOrderOnBothMeshPairs) {
   expect_all_pass(verify_mesh_convergence());
 }
 TEST(ShellVerification, OneAndTwoThreadsGiveIdenticalResults) {
