@@ -36,7 +36,7 @@ class Loads : public ForceContributor {
 struct Bench {
   Model m;
   std::shared_ptr<RodWallContact> contact;
-  int rod_first = 0, n_rod = 0;
+  int rod_first = 0, n_rod = 0, wall_first = 0, n_wall = 0;
   double k = 0.0, offset = 0.0;
 };
 
@@ -47,6 +47,8 @@ std::unique_ptr<Bench> make_bench(double rod_len, int n_seg, double z_gap, Param
   for (auto& x : plate.x) x -= Vec3(0.02, 0.03, 0.0);
   const int wall = b->m.add_body("wall");
   const int wall_first = b->m.add_nodes(wall, plate.x, std::vector<double>(plate.x.size(), 1e-4));
+  b->wall_first = wall_first;
+  b->n_wall = static_cast<int>(plate.x.size());
   for (int i = 0; i < static_cast<int>(plate.x.size()); ++i)
     b->m.fixed_nodes.push_back(wall_first + i);
   ScopeSpec s;
@@ -78,7 +80,7 @@ std::vector<std::pair<int, Vec3>> uniform_load(const Bench& b, double total) {
   return f;
 }
 
-VerifyCase force_balance() {
+std::vector<VerifyCase> force_balance() {
   Params p;
   p.stiffness_n_m = 2e4;
   p.damping_ratio = 1.0;
@@ -90,9 +92,10 @@ VerifyCase force_balance() {
   Integrator integ(b->m, is);
   // Time average of the vertical contact force on the rod over [0.5, 1] s: by the momentum
   // balance it equals the load up to m Δv / T, whether or not the rod has come fully to rest.
+  // The wall (fixed) takes the same force with the opposite sign (Newton's third law per pair).
   const std::size_t n = b->m.nodes.size();
   std::vector<Vec3> fc(n), fd(n);
-  double impulse = 0.0, span = 0.0;
+  double impulse = 0.0, wall_impulse = 0.0, span = 0.0;
   auto ok = integ.advance_to(0.5);
   if (ok) {
     ok = integ.advance_to(1.0, [&] {
@@ -101,16 +104,66 @@ VerifyCase force_balance() {
       StepContext ctx;
       ctx.nodes = &b->m.nodes;
       b->contact->gather(ctx, 0, n, ForceTarget{fc.data(), fd.data(), nullptr});
-      double fz = 0.0;
+      double fz = 0.0, fw = 0.0;
       for (int i = 0; i < b->n_rod; ++i) fz += fc[b->rod_first + i].z() + fd[b->rod_first + i].z();
+      for (int i = 0; i < b->n_wall; ++i)
+        fw += fc[b->wall_first + i].z() + fd[b->wall_first + i].z();
       impulse += fz * integ.dt();
+      wall_impulse += fw * integ.dt();
       span += integ.dt();
       return true;
     });
   }
   const double fz = ok && span > 0.0 ? impulse / span : std::nan("");
-  return make_case("rod_pressed_on_wall_force_balance", "contact_force_z_n", fz, load,
-                   "momentum balance: mean vertical contact force on the rod = applied load 2 N",
+  const double fw = ok && span > 0.0 ? wall_impulse / span : std::nan("");
+  return {
+      make_case("rod_pressed_on_wall_force_balance", "contact_force_z_n", fz, load,
+                "momentum balance: mean vertical contact force on the rod = applied load 2 N",
+                0.005),
+      make_case("rod_pressed_on_wall_wall_reaction", "contact_force_z_on_wall_n", fw, -fz,
+                "Newton's third law per pair: the contact forces on the wall nodes sum to minus "
+                "those on the rod",
+                1e-9)};
+}
+
+/// One capsule end (the rod stood upright over a wall triangle's interior, one contact pair)
+/// pushed onto the fixed wall by a dead load F: the static depth solves the penalty law.
+VerifyCase equilibrium_depth() {
+  Params p;
+  p.stiffness_n_m = 5e4;                 // N/m
+  p.hardening_depth_m = 4e-5;            // m, delta_h: the cubic term matters at F/k = 4e-5 m
+  const double load = 2.0, e_rod = 1.0;  // N; Pa, a nearly slack rod segment
+  auto b = make_bench(0.02, 1, 0.0, p, e_rod, /*nx=*/2, /*ny=*/1);
+  auto& x = b->m.nodes.x;
+  for (int i = 0; i < b->n_rod; ++i) {
+    const int g = b->rod_first + i;
+    x[g] = Vec3(0.025, 0.0, b->offset + 0.02 * i);  // the segment at its rest length
+    b->m.nodes.x0[g] = x[g];
+    if (i > 0) b->m.fixed_nodes.push_back(g);
+  }
+  const int tip = b->rod_first;
+  b->m.forces.push_back(
+      std::make_shared<Loads>(std::vector<std::pair<int, Vec3>>{{tip, Vec3(0, 0, -load)}}));
+  // Reference: k (d + d^3/d_h^2) + (EA/l) d = F, EA/l the segment's spring (its rest length:
+  // 1e-6 of F at E = 1 Pa); bisection.
+  ScopeSpec scope;
+  scope.youngs_modulus_pa = e_rod;
+  const double k_rod = rod::section_of(scope).ea_n / 0.02;
+  double lo = 0.0, hi = load / p.stiffness_n_m;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (penalty(mid, p.stiffness_n_m, p.hardening_depth_m).force_n + k_rod * mid < load ? lo : hi) =
+        mid;
+  }
+  IntegratorSettings is;
+  const double m0 = b->m.nodes.mass[tip];
+  is.damping_per_s = 2.0 * std::sqrt(4.0 * p.stiffness_n_m / m0);  // ~ critical at the end
+  Integrator integ(b->m, is);
+  const auto ok = integ.advance_to(0.05);
+  const double depth = ok ? b->offset - x[tip].z() : std::nan("");
+  return make_case("capsule_end_on_wall_equilibrium_depth", "penetration_m", depth, 0.5 * (lo + hi),
+                   "static penalty law of one pair: k (d + d^3/d_h^2) = F, k 5e4 N/m, d_h 0.04 mm, "
+                   "F 2 N (delta = F/k_eff, k_eff the secant stiffness)",
                    0.005);
 }
 
@@ -147,11 +200,14 @@ VerifyCase friction_dissipation(FrictionLaw law) {
   const double ts = integ.time();
   if (ok) ok = integ.advance_to(t1);
   if (ok) d1 = integ.energies().damping_j;
-  const double slid = v * (integ.time() - ts);
+  const double span = integ.time() - ts;  // s, the steps taken from t0 to t1
   return make_case(law == FrictionLaw::kStick ? "rod_sliding_stick_friction_dissipation"
                                               : "rod_sliding_friction_dissipation",
-                   "dissipated_j", d1 - d0, mu * n_load * slid,
-                   "Coulomb: mu N s, mu 0.3, N 2 N, s = 0.1 m/s x 0.2 s", 0.02);
+                   "dissipated_j", d1 - d0, mu * n_load * v * span,
+                   "Coulomb: mu N s, mu 0.3, N 2 N, s = 0.1 m/s x the simulated span from t0 = "
+                   "0.1 s to t1 = 0.3 s (" +
+                       std::to_string(span) + " s)",
+                   0.02);
 }
 
 /// x-velocity of the rod's centre of mass, m/s, and its mass, kg.
@@ -288,7 +344,8 @@ std::vector<VerifyCase> stable_dt() {
 
 std::vector<VerifyCase> verify_cases() {
   std::vector<VerifyCase> out;
-  out.push_back(force_balance());
+  for (auto& c : force_balance()) out.push_back(c);
+  out.push_back(equilibrium_depth());
   out.push_back(friction_dissipation(FrictionLaw::kRegularized));
   out.push_back(friction_dissipation(FrictionLaw::kStick));
   for (auto& c : friction_laws()) out.push_back(c);

@@ -5,8 +5,8 @@
 
 #include "colonsim/contact.hpp"
 
-TEST(ContactVerification, ForceBalanceFrictionLawsAndStableStepWithinTolerance) {
+TEST(ContactVerification, ForceBalanceDepthFrictionLawsAndStableStepWithinTolerance) {
   const auto cases = colonsim::contact::verify_cases();
-  ASSERT_EQ(cases.size(), 8u);
+  ASSERT_EQ(cases.size(), 10u);
   expect_all_cases_pass(cases);
 }
