@@ -7,6 +7,7 @@
 
 #include "colonsim/contact.hpp"
 #include "colonsim/geometry.hpp"
+#include "colonsim/integrator.hpp"
 
 using namespace colonsim;
 using namespace colonsim::contact;
@@ -195,4 +196,77 @@ TEST(StableStep, PairStiffnessGoesToNodesByClosestPointWeights) {
   EXPECT_GT(kt, 1.5 * p.stiffness_n_m);
   EXPECT_DOUBLE_EQ(k[0], 2.0 * kt);
   EXPECT_DOUBLE_EQ(k[2], 2.0 * kt);
+}
+
+TEST(RodWallContact, AssembledForcesAreMinusTheGradientOfItsPotentialEnergy) {
+  // A bowed rod (7 nodes, 5 mm segments) pressed into a wavy wall patch (6 x 4 structured cells,
+  // 10 mm), several pairs active: face interiors, the sag point inside a segment, and the
+  // feature deduplication of pairs sharing a vertex or edge. Hardening penalty, no damping or
+  // friction: the gathered conservative forces must be -dU/dx of potential_energy().
+  const int nr = 7, nx = 6, ny = 4;
+  std::vector<Vec3> x;
+  for (int i = 0; i < nr; ++i) {
+    const double s = 0.005 * i;
+    x.emplace_back(0.012 + s, 0.013 + 0.2 * s, 0.0073 + 10.0 * (s - 0.016) * (s - 0.016));
+  }
+  std::vector<std::array<int, 3>> tri;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i)
+      x.emplace_back(0.01 * i, 0.01 * j, 3e-4 * std::sin(90.0 * i * 0.01 + 40.0 * j * 0.01));
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const int a = j * (nx + 1) + i, b = a + 1, c = a + nx + 1, d = c + 1;
+      tri.push_back({a, b, d});
+      tri.push_back({a, d, c});
+    }
+  const int nw = (nx + 1) * (ny + 1), n = nr + nw;
+  NodeArrays nd;
+  nd.x0 = nd.x = x;
+  nd.v.assign(n, Vec3::Zero());
+  nd.mass.assign(n, 1e-3);
+  nd.body.assign(n, 0);
+  Params p;
+  p.stiffness_n_m = 2e4;
+  p.hardening_depth_m = 2e-4;
+  p.offset_m = 0.0066 + 0.001;
+  RodWallContact c(0, nr, nr, tri, nw, p);
+  StepContext ctx;
+  ctx.nodes = &nd;
+  auto energy = [&](std::vector<Vec3>* f) {
+    EXPECT_TRUE(c.prepare(ctx).ok());
+    c.compute(ctx, 0, c.num_items());
+    EXPECT_TRUE(c.finish(ctx).ok());
+    if (f != nullptr) {
+      f->assign(n, Vec3::Zero());
+      std::vector<Vec3> fd(n, Vec3::Zero());
+      c.gather(ctx, 0, n, ForceTarget{f->data(), fd.data(), nullptr});
+      for (const auto& v : fd) EXPECT_EQ(v.norm(), 0.0);  // no damping, no friction
+    }
+    return c.potential_energy();
+  };
+  std::vector<Vec3> f;
+  const double u = energy(&f);
+  ASSERT_GT(u, 0.0);
+  ASSERT_GE(c.active_pairs(), 3);
+  double fmax = 0.0;
+  for (const auto& v : f) fmax = std::max(fmax, v.norm());
+  const double h = 1e-9;  // m
+  int checked = 0;
+  for (int i = 0; i < n; ++i) {
+    for (int d = 0; d < 3; ++d) {
+      const double x0 = nd.x[i][d];
+      nd.x[i][d] = x0 + h;
+      const double up = energy(nullptr);
+      nd.x[i][d] = x0 - h;
+      const double um = energy(nullptr);
+      nd.x[i][d] = x0;
+      EXPECT_NEAR(f[i][d], -(up - um) / (2 * h), 1e-6 * fmax) << "node " << i << " dir " << d;
+      if (f[i].norm() > 0.0) ++checked;
+    }
+  }
+  EXPECT_GE(checked, 3 * 6);  // at least 6 nodes carry contact forces
+  // Newton's third law: the forces sum to zero.
+  Vec3 sum = Vec3::Zero();
+  for (const auto& v : f) sum += v;
+  EXPECT_LT(sum.norm(), 1e-12 * fmax);
 }

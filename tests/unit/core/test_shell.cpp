@@ -4,8 +4,13 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <cmath>
+#include <limits>
+#include <random>
+
 #include "colonsim/integrator.hpp"
 #include "colonsim/shell.hpp"
+#include "core/small_angle.hpp"
 
 namespace colonsim {
 namespace {
@@ -14,8 +19,8 @@ std::vector<Vec3> perturbed(const std::vector<Vec3>& x0, double scale) {
   std::vector<Vec3> x = x0;
   for (std::size_t i = 0; i < x.size(); ++i) {
     const double a = static_cast<double>(i);
-    x[i] += scale * Vec3(0.13 * std::sin(1.7 * a) + 0.2 * x0[i].x() / scale * 0.0 + 0.05,
-                         0.11 * std::cos(2.3 * a), 0.09 * std::sin(0.7 * a + 1.0));
+    x[i] += scale * Vec3(0.13 * std::sin(1.7 * a) + 0.05, 0.11 * std::cos(2.3 * a),
+                         0.09 * std::sin(0.7 * a + 1.0));
     x[i].x() *= 1.2;
   }
   return x;
@@ -76,6 +81,124 @@ TEST_P(ShellFd, ElementAndHingeForcesMatchFiniteDifferenceOfEnergy) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Materials, ShellFd, ::testing::Values(0, 1));
+
+/// Membrane forces of element e against central differences of its energy, h = 1e-8 m.
+void expect_membrane_fd(const ShellBody& sb, const std::vector<Vec3>& x, const char* what) {
+  const double h = 1e-8;
+  for (std::size_t e = 0; e < sb.num_elements(); ++e) {
+    Vec3 f[3];
+    sb.element_forces(e, x, f);
+    double fmax = 0;
+    for (auto& v : f) fmax = std::max(fmax, v.norm());
+    for (int a = 0; a < 3; ++a)
+      for (int d = 0; d < 3; ++d) {
+        auto xp = x, xm = x;
+        xp[sb.elements()[e].n[a]][d] += h;
+        xm[sb.elements()[e].n[a]][d] -= h;
+        const double fd = -(sb.element_energy(e, xp) - sb.element_energy(e, xm)) / (2 * h);
+        EXPECT_NEAR(f[a][d], fd, 1e-6 * fmax) << what << " element " << e;
+      }
+  }
+}
+
+TEST(ShellFdEffects, EffectMembraneForcesMatchFiniteDifferenceOfEnergy) {
+  // Calibration effects in the element (parameters of tests/unit/effects/effect_test_models.hpp):
+  // strain stiffening, anisotropy with a fibre off the element axes (projected into each
+  // element's frame), Mullins at a fixed peak W_max set by an earlier, larger stretch.
+  for (const MaterialEffect eff :
+       {MaterialEffect::kStrainStiffening, MaterialEffect::kAnisotropy, MaterialEffect::kMullins}) {
+    TriMesh mesh = make_plate_mesh(0.02, 0.01, 3, 2, PlatePattern::kColumns);
+    distort_interior(mesh, 0.005, 0.2, 3);
+    EffectMaterial em;
+    em.base = MooneyRivlin3{652.01, 42.8e3, 219.1e3};
+    em.effect = eff;
+    if (eff == MaterialEffect::kStrainStiffening) {
+      em.k1_pa = 60e3;
+      em.k2 = 1.5;
+    } else if (eff == MaterialEffect::kAnisotropy) {
+      em.k1_pa = 120e3;
+      em.k2 = 0.5;
+    } else {
+      em.mullins_r = 1.8;
+      em.mullins_m_pa = 8e3;
+    }
+    ShellParams p;
+    p.material = em.base;
+    p.effect = em;
+    p.fibre_direction.assign(mesh.tri.size(), Vec3(1.0, 0.4, 0.2).normalized());
+    Model model;
+    auto shell = ShellBody::add_to(model, mesh, p);
+    ASSERT_TRUE(shell.ok());
+    ShellBody& sb = *shell.value();
+    const std::vector<Vec3> x = perturbed(model.nodes.x0, 1e-3);  // stretch ~1.2 along x
+    // The effect changes the forces (it is not silently off).
+    ShellParams plain = p;
+    plain.effect.reset();
+    Model m0;
+    auto base = ShellBody::add_to(m0, mesh, plain);
+    ASSERT_TRUE(base.ok());
+    if (eff == MaterialEffect::kMullins) {
+      // Peak from x_big = x0 + 1.5 (x - x0), evaluated at t = 1 s and committed at t = 2 s.
+      std::vector<Vec3> xb = model.nodes.x0;
+      for (std::size_t i = 0; i < xb.size(); ++i) xb[i] += 1.5 * (x[i] - model.nodes.x0[i]);
+      model.nodes.x = xb;
+      StepContext ctx;
+      ctx.nodes = &model.nodes;
+      ctx.t_s = 1.0;
+      ASSERT_TRUE(sb.prepare(ctx).ok());
+      sb.compute_phase(ctx, 0, 0, sb.num_hinges());
+      sb.compute_phase(ctx, 1, 0, sb.num_elements());
+      ctx.t_s = 2.0;
+      ASSERT_TRUE(sb.prepare(ctx).ok());
+      for (std::size_t e = 0; e < sb.num_elements(); ++e) {
+        ASSERT_GT(sb.effects().state(e)[0], 0.0);
+        // Below the peak: the Mullins factor eta < 1 softens the element.
+        Vec3 f[3], f0[3];
+        sb.element_forces(e, x, f);
+        base.value()->element_forces(e, x, f0);
+        EXPECT_LT(f[1].norm(), f0[1].norm()) << e;
+      }
+    } else {
+      double df = 0.0;
+      for (std::size_t e = 0; e < sb.num_elements(); ++e) {
+        Vec3 f[3], f0[3];
+        sb.element_forces(e, x, f);
+        base.value()->element_forces(e, x, f0);
+        df = std::max(df, (f[1] - f0[1]).norm() / f0[1].norm());
+      }
+      EXPECT_GT(df, 1e-3) << static_cast<int>(eff);
+    }
+    expect_membrane_fd(sb, x, eff == MaterialEffect::kMullins ? "mullins" : "elastic effect");
+  }
+}
+
+TEST(ShellKernels, SmallAngleSeriesMatchesAtan2ToRoundOff) {
+  // The hinge angle uses t - t^3/3 + ... + t^13/13 for |y| <= x/64 (t = y/x), std::atan2 else.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> ut(-1.0 / 64.0, 1.0 / 64.0), ue(-3.0, 3.0);
+  double worst = 0.0;
+  auto check = [&](double y, double x) {
+    const double a = kernels::angle_of(y, x), r = std::atan2(y, x);
+    if (r == 0.0) {
+      EXPECT_EQ(a, 0.0);
+      return;
+    }
+    worst = std::max(worst, std::abs(a - r) / std::abs(r));
+  };
+  for (int k = 0; k < 200000; ++k) {
+    const double x = std::pow(10.0, ue(rng));
+    check(ut(rng) * x, x);
+  }
+  for (double x : {1e-300, 1e-3, 1.0, 7.0, 1e300}) {
+    for (double t : {1.0 / 64.0, -1.0 / 64.0, 1e-8, -1e-12, 1e-200, 0.0}) check(t * x, x);
+  }
+  std::printf("small-angle series: worst relative error vs atan2 %.3g\n", worst);
+  EXPECT_LE(worst, 2.0 * std::numeric_limits<double>::epsilon());
+  // Outside the series' range, atan2 itself: larger angles, x <= 0.
+  for (const auto& [y, x] : std::vector<std::pair<double, double>>{
+           {0.02, 1.0}, {-1.0, 1.0}, {1.0, 0.0}, {0.001, -1.0}, {-0.0, -1.0}, {0.0, -1.0}})
+    EXPECT_EQ(kernels::angle_of(y, x), std::atan2(y, x)) << y << " " << x;
+}
 
 TEST(ShellBody, AssembledForcesEqualSumOfElementKernelsAndEnergyIsTheirSum) {
   TriMesh mesh = make_cylinder_mesh(0.025, 0.05, 10, 4);

@@ -5,6 +5,9 @@
 #include <numbers>
 #include <random>
 
+#include <Eigen/Eigenvalues>
+
+#include "colonsim/integrator.hpp"
 #include "colonsim/rod.hpp"
 
 using namespace colonsim;
@@ -103,10 +106,66 @@ TEST(RodKernels, TotalForceIsMinusEnergyGradient) {
   }
 }
 
-TEST(RodKernels, CriticalStepIsSetByBendingForFineSegments) {
-  ScopeSpec s;
-  Rod r = make_straight_rod(s, Vector3d::Zero(), Vector3d::UnitX(), 2e-3);
-  const Section& sec = r.section;
-  const double l = r.rest_length[0];
-  EXPECT_NEAR(critical_dt(r), l * l / (2 * std::sqrt(sec.ei_nm2 / sec.mass_per_m)), 1e-15);
+namespace {
+/// Exact central-difference limit 2 / omega_max of a free rod at positions x: omega_max^2 the
+/// largest eigenvalue of M^-1 K, K by central differences of the assembled RodForces; and the
+/// integrator's step from RodForces' per-item bounds (kmax), without the safety factor.
+std::pair<double, double> rod_steps(const Rod& r, const std::vector<Vector3d>& x) {
+  auto eval = [&](const std::vector<Vector3d>& xx) {
+    Model m;
+    const int body = m.add_body("scope");
+    const int first = m.add_nodes(body, r.x0, r.mass);
+    m.forces.push_back(std::make_shared<RodForces>(r, body, first));
+    m.nodes.x = xx;
+    Integrator it(m, IntegratorSettings{});
+    EXPECT_TRUE(it.initialize().ok());
+    return std::make_pair(it.nodal_forces(), it.stable_dt() / IntegratorSettings{}.dt_safety);
+  };
+  const int n = static_cast<int>(x.size());
+  Eigen::MatrixXd k(3 * n, 3 * n);
+  const double h = 1e-9;  // m
+  for (int j = 0; j < 3 * n; ++j) {
+    auto xp = x, xm = x;
+    xp[j / 3][j % 3] += h;
+    xm[j / 3][j % 3] -= h;
+    const auto fp = eval(xp).first, fm = eval(xm).first;
+    for (int i = 0; i < 3 * n; ++i) k(i, j) = -(fp[i / 3][i % 3] - fm[i / 3][i % 3]) / (2 * h);
+  }
+  k = 0.5 * (k + k.transpose()).eval();
+  Eigen::VectorXd minv(3 * n);
+  for (int i = 0; i < 3 * n; ++i) minv(i) = 1.0 / std::sqrt(r.mass[i / 3]);
+  const Eigen::MatrixXd a = minv.asDiagonal() * k * minv.asDiagonal();
+  const double w2 = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a).eigenvalues().maxCoeff();
+  return {2.0 / std::sqrt(w2), eval(x).second};
+}
+}  // namespace
+
+TEST(RodForces, StableStepBoundIsBelowTheExactCentralDifferenceLimit) {
+  // The step the integrator takes for the rod comes from RodForces' bounds (2 EA/l per segment,
+  // 16/3 EI/l^3 per hinge); it must not exceed the exact limit of the chain, straight or bent,
+  // and not be needlessly small. Segments of 2 mm (bending sets the step) and 6 mm (axial).
+  for (double seg : {2e-3, 6e-3}) {
+    ScopeSpec s;
+    s.length_m = 8 * seg + 0.5 * s.diameter_m;  // 8 segments, 9 nodes
+    const Rod r = make_straight_rod(s, Vector3d::Zero(), Vector3d::UnitX(), seg);
+    ASSERT_EQ(r.x0.size(), 9u);
+    std::vector<Vector3d> bent = r.x0;  // an arc turning 0.1 rad per segment, lengths kept
+    for (std::size_t i = 1; i < bent.size(); ++i) {
+      const double th = 0.1 * static_cast<double>(i - 1), l = r.rest_length[i - 1];
+      bent[i] = bent[i - 1] + l * Vector3d(std::cos(th), 0.0, std::sin(th));
+    }
+    for (const std::vector<Vector3d>* x :
+         {&r.x0, static_cast<const std::vector<Vector3d>*>(&bent)}) {
+      const auto [exact, est] = rod_steps(r, *x);
+      EXPECT_LE(est, exact) << seg;
+      EXPECT_GE(est, 0.3 * exact) << seg;
+      std::printf("segment %.0f mm: bound %.4g s, exact %.4g s (%.3f)\n", seg * 1e3, est, exact,
+                  est / exact);
+    }
+    // critical_dt(): the closed-form limit of the uniform chain (axial l/c, bending
+    // l^2 / (2 sqrt(EI/rho A))) against the exact one of the straight chain; the end nodes' half
+    // masses and the tip mass shift it by at most a few per cent.
+    const double exact = rod_steps(r, r.x0).first;
+    EXPECT_NEAR(critical_dt(r) / exact, 1.0, 0.1) << seg;
+  }
 }
