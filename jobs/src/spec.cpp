@@ -47,7 +47,7 @@ class Reader {
     }
     const double d = v.get<double>();
     if (!std::isfinite(d) || d < lo || d > hi) {
-      error(key, "must be between " + fmt(lo) + " and " + fmt(hi));
+      error(key, "must be between " + fmt(lo) + " and " + fmt(hi) + unit_of(key));
       return false;
     }
     out = d * scale;
@@ -78,6 +78,16 @@ class Reader {
   static std::string fmt(double d) {
     json j = d;
     return j.dump();
+  }
+
+  /// " mm", " Pa", ... from the unit suffix of a field name; "" for a field without a unit.
+  static std::string unit_of(const std::string& key) {
+    static const std::pair<std::string_view, std::string_view> suffixes[] = {
+        {"_mm_s", " mm/s"}, {"_kg_m3", " kg/m^3"}, {"_per_s", " 1/s"}, {"_mm", " mm"},
+        {"_pa", " Pa"},     {"_deg", " deg"},      {"_s", " s"}};
+    for (const auto& [suffix, unit] : suffixes)
+      if (key.size() > suffix.size() && key.ends_with(suffix)) return std::string(unit);
+    return "";
   }
 
  private:
@@ -160,7 +170,8 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
         a.clear();
         errors.push_back({r.pointer(key) + "/" + std::to_string(i),
                           std::string("must be a number in ") + (lo_open ? "(" : "[") +
-                              Reader::fmt(lo) + ", " + Reader::fmt(hi) + "]"});
+                              Reader::fmt(lo) + ", " + Reader::fmt(hi) + "]" +
+                              Reader::unit_of(key)});
         return;
       }
       a.push_back(x[i].get<double>());
@@ -507,44 +518,86 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
 }
 
 namespace {
-/// SAX pass of parse_json_body: the first key given twice in one object. A parse error ends it
-/// (the DOM parse that follows reports it).
+/// SAX pass of parse_json_body: the first key given twice in one object, and its JSON pointer.
+/// A parse error ends it (the DOM parse that follows reports it).
 class DuplicateKeys final : public nlohmann::json_sax<json> {
  public:
   std::string duplicate;
-  bool null() override { return true; }
-  bool boolean(bool /*val*/) override { return true; }
-  bool number_integer(number_integer_t /*val*/) override { return true; }
-  bool number_unsigned(number_unsigned_t /*val*/) override { return true; }
-  bool number_float(number_float_t /*val*/, const string_t& /*s*/) override { return true; }
-  bool string(string_t& /*val*/) override { return true; }
-  bool binary(binary_t& /*val*/) override { return true; }
+  std::string pointer;  ///< of the second occurrence, e.g. "/colon/inner_diameter_mm"
+  bool null() override { return value(); }
+  bool boolean(bool /*val*/) override { return value(); }
+  bool number_integer(number_integer_t /*val*/) override { return value(); }
+  bool number_unsigned(number_unsigned_t /*val*/) override { return value(); }
+  bool number_float(number_float_t /*val*/, const string_t& /*s*/) override { return value(); }
+  bool string(string_t& /*val*/) override { return value(); }
+  bool binary(binary_t& /*val*/) override { return value(); }
   bool start_object(std::size_t /*elements*/) override {
-    keys_.emplace_back();
+    value();
+    frames_.push_back({false, 0, {}, {}});
     return true;
   }
   bool key(string_t& val) override {
-    if (duplicate.empty() && !keys_.empty() && !keys_.back().insert(val).second) duplicate = val;
+    if (frames_.empty()) return true;
+    Frame& f = frames_.back();
+    f.key = val;
+    if (duplicate.empty() && !f.keys.insert(val).second) {
+      duplicate = val;
+      pointer = path();
+    }
     return true;
   }
   bool end_object() override {
-    if (!keys_.empty()) keys_.pop_back();
+    if (!frames_.empty()) frames_.pop_back();
     return true;
   }
-  bool start_array(std::size_t /*elements*/) override { return true; }
-  bool end_array() override { return true; }
+  bool start_array(std::size_t /*elements*/) override {
+    value();
+    frames_.push_back({true, 0, {}, {}});
+    return true;
+  }
+  bool end_array() override {
+    if (!frames_.empty()) frames_.pop_back();
+    return true;
+  }
   bool parse_error(std::size_t /*position*/, const std::string& /*last_token*/,
                    const nlohmann::detail::exception& /*ex*/) override {
     return false;
   }
 
  private:
-  std::vector<std::set<std::string>> keys_;  // per open object
+  struct Frame {
+    bool array = false;
+    std::size_t next = 0;        ///< array: index of the next element
+    std::string key;             ///< object: the current member's key (array: its index)
+    std::set<std::string> keys;  ///< object: the keys seen
+  };
+  /// A value starts: in an array it is the next element.
+  bool value() {
+    if (!frames_.empty() && frames_.back().array)
+      frames_.back().key = std::to_string(frames_.back().next++);
+    return true;
+  }
+  [[nodiscard]] std::string path() const {
+    std::string p;
+    for (const auto& f : frames_) {
+      p += '/';
+      p += Reader::escape(f.key);
+    }
+    return p;
+  }
+  std::vector<Frame> frames_;  // per open object or array
 };
 }  // namespace
 
 std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string& error,
                                               int max_depth) {
+  std::string pointer;
+  return parse_json_body(text, error, pointer, max_depth);
+}
+
+std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string& error,
+                                              std::string& error_pointer, int max_depth) {
+  error_pointer.clear();
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
     error = "the request body is empty; send a JSON object";
     return std::nullopt;
@@ -584,7 +637,9 @@ std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string
   // so 200 000 `{}` in an 800 kB body took 8 s of a request thread.
   DuplicateKeys keys;
   if (json::sax_parse(text.begin(), text.end(), &keys) && !keys.duplicate.empty()) {
-    error = "the key \"" + keys.duplicate + "\" appears twice in one object";
+    error =
+        "the key \"" + keys.duplicate + "\" appears twice in one object (at " + keys.pointer + ")";
+    error_pointer = keys.pointer;
     return std::nullopt;
   }
   try {

@@ -607,9 +607,9 @@ struct ApiServer::Impl {
   }
 
   std::optional<json> read_body(const httplib::Request& req, httplib::Response& res) {
-    std::string err;
-    auto body = jobs::parse_json_body(req.body, err);
-    if (!body) problem(res, 400, err, {{"", err}}, "malformed-json");
+    std::string err, pointer;
+    auto body = jobs::parse_json_body(req.body, err, pointer);
+    if (!body) problem(res, 400, err, {{pointer, err}}, "malformed-json");
     return body;
   }
 

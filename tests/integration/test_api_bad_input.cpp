@@ -391,3 +391,14 @@ TEST_F(BadInput, AProblemListsAtMostAHundredErrors) {
   EXPECT_EQ(st, 422);
   EXPECT_FALSE(few.contains("errors_total")) << few.dump();
 }
+
+// A key given twice pointed at "" (the whole body): it points at the key now.
+TEST_F(BadInput, ADuplicateKeyPointsAtTheKey) {
+  expect_rejected("/api/v1/jobs",
+                  R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "scope": "PDC"})", 400,
+                  "/scope");
+  expect_rejected("/api/v1/jobs",
+                  R"({"scope": "UTC", "beta_deg": 0, "material": "he2019",
+                      "colon": {"inner_diameter_mm": 50, "inner_diameter_mm": 40}})",
+                  400, "/colon/inner_diameter_mm");
+}

@@ -250,6 +250,41 @@ TEST(JobSpec, CalibrationIdsAreDecimalDigitsAndLeadingZerosAreDropped) {
   EXPECT_TRUE(asked.empty());  // a malformed id is never looked up
 }
 
+// "must be between 2.0 and 30.0" for /scope/diameter_mm gave no unit (review, session 14): the
+// unit of the field's name follows the range.
+TEST(JobSpec, RangeMessagesCarryTheUnitOfTheFieldName) {
+  auto message = [](const json& body, const std::string& pointer) {
+    for (const auto& e : parse_job_spec(body).errors)
+      if (e.pointer == pointer) return e.message;
+    return std::string("(no error at ") + pointer + ")";
+  };
+  const json base = {{"scope", "UTC"}, {"beta_deg", 0}, {"material", "he2019"}};
+  json b = base;
+  b["scope"] = {{"diameter_mm", 40}};
+  EXPECT_EQ(message(b, "/scope/diameter_mm"), "must be between 2.0 and 30.0 mm");
+  b = base;
+  b["beta_deg"] = 75;
+  EXPECT_EQ(message(b, "/beta_deg"), "must be between 0.0 and 60.0 deg");
+  b = base;
+  b["end_time_s"] = 1000;
+  EXPECT_EQ(message(b, "/end_time_s"), "must be between 0.0001 and 100.0 s");
+  b = base;
+  b["motion"] = {{{"t_s", 0}, {"velocity_mm_s", 9000}}};
+  EXPECT_EQ(message(b, "/motion/0/velocity_mm_s"), "must be between -5000.0 and 5000.0 mm/s");
+  b = base;
+  b["scope"] = {{"diameter_mm", 9}, {"density_kg_m3", 1}, {"poisson_ratio", 0.6}};
+  EXPECT_EQ(message(b, "/scope/density_kg_m3"), "must be between 100.0 and 20000.0 kg/m^3");
+  EXPECT_EQ(message(b, "/scope/poisson_ratio"), "must be between 0.0 and 0.49");  // no unit
+  b = base;
+  b["numerics"] = {{"colon_damping_per_s", -1}};
+  EXPECT_EQ(message(b, "/numerics/colon_damping_per_s"), "must be between 0.0 and 10000.0 1/s");
+  b = base;
+  b["material"] = {{"c10_pa", 650},    {"c01_pa", 42800},
+                   {"c11_pa", 219100}, {"effect", "viscoelastic"},
+                   {"prony_g", {0.2}}, {"prony_tau_s", {-1}}};
+  EXPECT_EQ(message(b, "/material/prony_tau_s/0"), "must be a number in (0.0, 1000000.0] s");
+}
+
 TEST(JobSpec, AScopeThatDoesNotFitTheLumenIsRefused) {
   // A custom 30 mm scope in a 25 mm colon was queued before (dashboard review, session 11).
   auto r = parse_job_spec(json::parse(R"({"scope": {"diameter_mm": 30}, "beta_deg": 30,
@@ -339,6 +374,25 @@ TEST(JsonBody, AKeyGivenTwiceInOneObjectIsRefused) {
   EXPECT_FALSE(
       parse_json_body(R"({"colon": {"wall_thickness_mm": 2, "wall_thickness_mm": 3}})", err));
   EXPECT_NE(err.find("wall_thickness_mm"), std::string::npos) << err;
+  // The error's pointer is the key's (it was "": the whole body; review, session 14), inside
+  // arrays too.
+  std::string pointer;
+  EXPECT_FALSE(parse_json_body(R"({"scope": "UTC", "scope": "PDC"})", err, pointer));
+  EXPECT_EQ(pointer, "/scope");
+  EXPECT_FALSE(parse_json_body(
+      R"({"colon": {"inner_diameter_mm": 50, "wall_thickness_mm": 2, "inner_diameter_mm": 40}})",
+      err, pointer));
+  EXPECT_EQ(pointer, "/colon/inner_diameter_mm");
+  EXPECT_NE(err.find("(at /colon/inner_diameter_mm)"), std::string::npos) << err;
+  EXPECT_FALSE(parse_json_body(
+      R"({"motion": [{"t_s": 0}, 7, [1, {"a": 1}], {"t_s": 1, "velocity_mm_s": 0, "t_s": 2}]})",
+      err, pointer));
+  EXPECT_EQ(pointer, "/motion/3/t_s");
+  EXPECT_FALSE(
+      parse_json_body(R"({"a/b~c": {"x": [{}, {"k": 1, "k": 2}]}, "a/b~c": 0})", err, pointer));
+  EXPECT_EQ(pointer, "/a~1b~0c/x/1/k");  // RFC 6901 escapes; the first duplicate found
+  EXPECT_FALSE(parse_json_body("{", err, pointer));
+  EXPECT_EQ(pointer, "");  // no key to point at
   // The same key in sibling or nested objects is not a duplicate.
   err.clear();
   EXPECT_TRUE(parse_json_body(R"({"a": {"t_s": 0}, "b": [{"t_s": 1}, {"t_s": 2}], "t_s": 3})", err))
@@ -376,6 +430,8 @@ TEST(JsonBody, ManySmallObjectsInOneArrayAreReadInOnePass) {
   ASSERT_TRUE(j) << err;
   EXPECT_EQ(j->at("zzz").size(), 1000000u);
   body.insert(body.size() - 2, R"(,{"a": 1, "b": {"a": 2}, "a": 3})");
-  EXPECT_FALSE(parse_json_body(body, err));
+  std::string pointer;
+  EXPECT_FALSE(parse_json_body(body, err, pointer));
   EXPECT_NE(err.find("\"a\" appears twice"), std::string::npos) << err;
+  EXPECT_EQ(pointer, "/zzz/1000000/a");
 }

@@ -52,6 +52,10 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
 /// (then `error` says why, with the byte offset). Never throws.
 std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string& error,
                                               int max_depth = 32);
+/// The same; `error_pointer` is the JSON pointer of the error where there is one (a key given
+/// twice: "/colon/inner_diameter_mm"), else "".
+std::optional<nlohmann::json> parse_json_body(std::string_view text, std::string& error,
+                                              std::string& error_pointer, int max_depth = 32);
 
 /// FNV-1a 64-bit digest of a value's canonical text (sorted keys), as 16 hex digits.
 std::string json_digest(const nlohmann::json& value);
