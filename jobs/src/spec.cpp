@@ -231,15 +231,24 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
         return;
       }
       id.erase(0, std::min(id.find_first_not_of('0'), id.size() - 1));
-      std::optional<MaterialSpec> m = resolver ? resolver(id) : std::nullopt;
-      if (m)
-        out = *m;
-      else if (!resolver)  // the CLI: no job store to look the id up in
-        errors.push_back({"/material", "calibration:" + id +
-                                           " names a calibration of the daemon; here give the "
-                                           "report's \"material\" object instead"});
-      else
+      const std::string label = "calibration:" + id;
+      const CalibrationLookup m = resolver ? resolver(id) : CalibrationLookup{};
+      if (!m.refusal.empty()) {
+        errors.push_back({"/material", label + " cannot be used: " + m.refusal});
+      } else if (m.material) {
+        // The checks of the object the Slurm executor writes out for it (colonsim run applies
+        // them), so a calibration runs locally exactly when it would run on the cluster.
+        auto bad = check_resolved_material(*m.material, label);
+        if (bad.empty())
+          out = *m.material;
+        else
+          errors.insert(errors.end(), bad.begin(), bad.end());
+      } else if (!resolver) {  // the CLI: no job store to look the id up in
+        errors.push_back({"/material", label + " names a calibration of the daemon; here give the "
+                                               "report's \"material\" object instead"});
+      } else {
         errors.push_back({"/material", "no finished calibration with id '" + id + "'"});
+      }
     } else {
       errors.push_back({"/material",
                         "unknown material set; use he2019, he2019-initial, "
@@ -259,18 +268,54 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
                     "fibre_orientation", "mullins_r", "mullins_m_pa"});
   if (v.contains("model") && v.at("model") != "mooney-rivlin-3")
     r.error("model", "must be \"mooney-rivlin-3\"");
-  r.number("c10_pa", 0.0, 1e8, 1.0, out.c10_pa, true);
-  r.number("c01_pa", 0.0, 1e8, 1.0, out.c01_pa, true);
+  const bool c10 = r.number("c10_pa", 0.0, 1e8, 1.0, out.c10_pa, true);
+  const bool c01 = r.number("c01_pa", 0.0, 1e8, 1.0, out.c01_pa, true);
   r.number("c11_pa", 0.0, 1e9, 1.0, out.c11_pa, true);
   r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
   parse_material_effect(v, r, out, errors);
-  if (errors.empty() && out.c10_pa + out.c01_pa <= 0.0) {
+  // The small-strain modulus E0 = 6 (C10 + C01): positive, and not so small that the constants
+  // were evidently typed in MPa (he2019 in MPa gives 0.26 Pa and a colon that offers no
+  // resistance; the run "succeeds").
+  const double e0 = 6.0 * (out.c10_pa + out.c01_pa);
+  if (c10 && c01 && e0 <= 0.0) {
     errors.push_back(
         {"/material/c10_pa", "c10_pa + c01_pa must be positive (initial modulus 6(C10+C01))"});
+  } else if (c10 && c01 && e0 < kMinSmallStrainModulusPa) {
+    char msg[320];
+    std::snprintf(msg, sizeof msg,
+                  "the small-strain modulus 6(c10_pa + c01_pa) = %.3g Pa is below %g Pa: the "
+                  "constants look like MPa; the fields are in Pa (he2019 is c10_pa 652.01, "
+                  "c01_pa 42800, c11_pa 219100)",
+                  e0, kMinSmallStrainModulusPa);
+    errors.push_back({"/material/c10_pa", msg});
   }
 }
 
 }  // namespace
+
+std::vector<FieldError> check_resolved_material(const MaterialSpec& material,
+                                                const std::string& name) {
+  const json object = material_to_json(material);
+  MaterialSpec parsed;
+  std::vector<FieldError> found;
+  parse_material(object, parsed, found, {});
+  std::vector<FieldError> out;
+  for (const auto& e : found) {
+    // "/material/c10_pa" -> "c10_pa = 600000000.0"; "/material/prony_g/0" -> "prony_g/0 = 1.5"
+    std::string field = e.pointer.size() > 10 ? e.pointer.substr(10) : std::string();
+    if (!field.empty()) {
+      const json::json_pointer at("/" + field);
+      if (object.contains(at)) field += " = " + object.at(at).dump();
+      field += ": ";
+    }
+    std::string message = name;
+    message += "'s material fails the checks of a material object: ";
+    message += field;
+    message += e.message;
+    out.push_back({"/material", std::move(message)});
+  }
+  return out;
+}
 
 std::optional<ScopeSpec> scope_preset(const std::string& name) {
   ScopeSpec s;

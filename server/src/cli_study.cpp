@@ -19,6 +19,7 @@
 #include "cli.hpp"
 #include "cli_run_common.hpp"
 #include "colonsim/jobs/calibration_io.hpp"
+#include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/study.hpp"
 #include "colonsim/run.hpp"
@@ -125,7 +126,9 @@ void add_study(CLI::App& app, Action& action) {
       ->check(CLI::Range(1, 16));
   cmd->add_option("--end-time", *end_time, "Override end_time_s (s), for quick checks");
   cmd->add_option("--material", *mfile,
-                  "Calibration report JSON (colonsim calibrate --json): run with its material");
+                  "Calibration report JSON (colonsim calibrate --json): run with its material "
+                  "(refused, as by the API, when its base fit ends on its bounds or a constant "
+                  "is out of a material object's range)");
   cmd->add_option("--set", *patch,
                   "JSON merge patch applied to every job body, e.g. "
                   "'{\"colon\": {\"inner_diameter_mm\": 40}}' (sensitivity runs)");
@@ -148,6 +151,16 @@ void add_study(CLI::App& app, Action& action) {
         if (!rep.is_discarded()) mat = jobs::material_from_report(rep, "calibration:file");
         if (!mat) {
           std::fprintf(stderr, "--material %s: not a calibration report\n", mfile->c_str());
+          return kExitBadInput;
+        }
+        // As the daemon refuses calibration:<id> (and colonsim run the written-out object).
+        if (const auto why = jobs::calibration_refusal(rep); !why.empty()) {
+          std::fprintf(stderr, "--material %s: cannot be used: %s\n", mfile->c_str(), why.c_str());
+          return kExitBadInput;
+        }
+        if (const auto bad = jobs::check_resolved_material(*mat, "--material " + *mfile);
+            !bad.empty()) {
+          for (const auto& e : bad) std::fprintf(stderr, "%s\n", e.message.c_str());
           return kExitBadInput;
         }
       }

@@ -402,3 +402,13 @@ TEST_F(BadInput, ADuplicateKeyPointsAtTheKey) {
                       "colon": {"inner_diameter_mm": 50, "inner_diameter_mm": 40}})",
                   400, "/colon/inner_diameter_mm");
 }
+
+// Constants in MPa were queued and "succeeded" against a colon of 0.26 Pa.
+TEST_F(BadInput, MaterialConstantsInMpaAre422) {
+  auto [st, j] = daemon_->post(
+      "/api/v1/jobs",
+      R"({"scope": "UTC", "beta_deg": 30, "material": {"c10_pa": 0.00065201, "c01_pa": 0.0428, "c11_pa": 0.2191}})");
+  EXPECT_EQ(st, 422) << j.dump();
+  ASSERT_TRUE(has_pointer(j, "/material/c10_pa")) << j.dump();
+  EXPECT_NE(j.dump().find("look like MPa"), std::string::npos) << j.dump();
+}

@@ -196,3 +196,80 @@ TEST(Calibrations, JobEndpointsSayACalibrationHasNoMeshAndRetriesCompareNumbersB
   EXPECT_EQ(d.stop(SIGINT), 0);
   fs::remove_all(dir);
 }
+
+namespace {
+/// A uniaxial test of the he2019 material on a 30 x 10 x 2 mm strip, every length written in m
+/// in fields and a column labelled mm: stresses 10^6 too large, so the base fit ends on its
+/// bounds (c10_pa = c01_pa = 6e8; documentation review, session 14).
+json specimen_in_metres_request() {
+  constexpr double kC10 = 652.01, kC01 = 42.8e3, kC11 = 219.1e3;
+  std::string csv = "time_s,disp,force_n\n";
+  for (int i = 0; i <= 25; ++i) {
+    const double l = 1.0 + 0.5 * i / 25.0;
+    const double i1 = l * l + 2.0 / l, i2 = 2.0 * l + 1.0 / (l * l);
+    const double p =
+        2.0 * (l - 1.0 / (l * l)) * ((kC10 + kC11 * (i2 - 3.0)) + (kC01 + kC11 * (i1 - 3.0)) / l);
+    char row[96];
+    std::snprintf(row, sizeof row, "%.2f,%.10g,%.10g\n", 0.1 * i, (l - 1.0) * 30e-3, p * 20e-6);
+    csv += row;
+  }
+  return {{"tests",
+           {{{"name", "metres"},
+             {"mode", "uniaxial"},
+             {"specimen", {{"gauge_length_mm", 0.03}, {"width_mm", 0.01}, {"thickness_mm", 0.002}}},
+             {"csv", csv},
+             {"columns", {{"time", "time_s"}, {"displacement", "disp"}, {"force", "force_n"}}},
+             {"units", {{"time", "s"}, {"displacement", "mm"}, {"force", "N"}}}}}},
+          {"effects", "auto"}};
+}
+
+json wait_calibration(const Daemon& d, const std::string& id) {
+  json rep;
+  for (int i = 0; i < 6000; ++i) {
+    rep = d.get("/api/v1/calibrations/" + id).second;
+    const std::string s = rep.value("state", "");
+    if (s == "succeeded" || s == "failed" || s == "cancelled") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return rep;
+}
+}  // namespace
+
+// POST /jobs with such a calibration was accepted and ran (added mass 20 kg), while its material
+// pasted as an object was a 422, and under Slurm `colonsim run` refused the object written out
+// for it. Now a 422 at /material naming the calibration and saying why.
+TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
+  const fs::path dir = make_temp_dir("calib-bounds");
+  Daemon d(dir, {"--fake-runner"});
+  ASSERT_TRUE(d.start()) << d.log();
+  auto [st, c] = d.post("/api/v1/calibrations", specimen_in_metres_request().dump());
+  ASSERT_EQ(st, 202) << c.dump();
+  const std::string id = c["id"];
+  const json rep = wait_calibration(d, id);
+  ASSERT_EQ(rep.value("state", ""), "succeeded") << rep.dump();
+  ASSERT_GE(rep["material"]["c10_pa"].get<double>(), 6e8 * (1 - 1e-4)) << rep["material"].dump();
+  auto [js, job] = d.post("/api/v1/jobs", json{{"scope", "UTC"},
+                                               {"beta_deg", 0},
+                                               {"material", "calibration:" + id},
+                                               {"end_time_s", 0.05}}
+                                              .dump());
+  EXPECT_EQ(js, 422) << job.dump();
+  ASSERT_TRUE(has_pointer(job, "/material")) << job.dump();
+  const std::string message = job["errors"][0]["message"];
+  EXPECT_NE(message.find("calibration:" + id), std::string::npos) << message;
+  EXPECT_NE(message.find("ends on its bounds"), std::string::npos) << message;
+  // A study with it is refused the same way.
+  auto [ss, study] =
+      d.post("/api/v1/studies",
+             json{{"preset", "he2019-table1"}, {"material", "calibration:" + id}}.dump());
+  EXPECT_EQ(ss, 422) << study.dump();
+  EXPECT_NE(study.dump().find("ends on its bounds"), std::string::npos) << study.dump();
+  // The material pasted as an object: 422 at its fields.
+  auto [os, obj] =
+      d.post("/api/v1/jobs",
+             json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", rep["material"]}}.dump());
+  EXPECT_EQ(os, 422);
+  EXPECT_TRUE(has_pointer(obj, "/material/c10_pa")) << obj.dump();
+  EXPECT_EQ(d.stop(SIGINT), 0);
+  fs::remove_all(dir);
+}

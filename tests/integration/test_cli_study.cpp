@@ -278,3 +278,35 @@ TEST(StudyCli, PaperValuesStandOnlyBesideTheSmallScopesRunAgainstTheSdc) {
   ASSERT_EQ(b.status, 0);
   EXPECT_FALSE(json::parse(b.stdout_text)["rows"][0].contains("paper_difference_mm"));
 }
+// `--material REPORT` took any report's material: a fit that ended on its bounds (c10_pa = 6e8,
+// a specimen given in metres) or constants outside a material object's ranges ran. Refused as
+// the daemon refuses calibration:<id>.
+TEST(StudyCli, AMaterialReportThatTheApiWouldRefuseIsBadInput) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_bad_material";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const json metres = {{"model", "mooney-rivlin-3"}, {"c10_pa", 6e8},         {"c01_pa", 6e8},
+                       {"c11_pa", 2.5e10},           {"density_kg_m3", 1040}, {"effect", "none"}};
+  const json pinned = {
+      {"material", metres},
+      {"warnings",
+       {"the base fit ends on its bounds (c10_pa = 6e+08 Pa, c01_pa = 6e+08 Pa, c11_pa = 2.5e+10 "
+        "Pa): check the units of stress and stretch; no candidate is accepted against a base fit "
+        "limited by its bounds"}}};
+  std::ofstream(dir / "pinned.json") << pinned.dump();
+  const Err a = run_stderr("study he2019 --betas 0 --scopes UTC --end-time 0.01 --material " +
+                           (dir / "pinned.json").string() + " --out " + (dir / "out").string());
+  EXPECT_EQ(a.status, 2) << a.text;
+  EXPECT_NE(a.text.find("cannot be used: its report warns \"the base fit ends on its bounds"),
+            std::string::npos)
+      << a.text;
+  const json unwarned = {{"material", metres}, {"warnings", json::array()}};
+  std::ofstream(dir / "unwarned.json") << unwarned.dump();
+  const Err b = run_stderr("study he2019 --betas 0 --scopes UTC --end-time 0.01 --material " +
+                           (dir / "unwarned.json").string() + " --out " + (dir / "out").string());
+  EXPECT_EQ(b.status, 2) << b.text;
+  EXPECT_NE(b.text.find("c10_pa = 600000000.0: must be between 0.0 and 100000000.0 Pa"),
+            std::string::npos)
+      << b.text;
+  EXPECT_FALSE(fs::exists(dir / "out" / "table.json"));
+}

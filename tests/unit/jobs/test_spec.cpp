@@ -250,6 +250,89 @@ TEST(JobSpec, CalibrationIdsAreDecimalDigitsAndLeadingZerosAreDropped) {
   EXPECT_TRUE(asked.empty());  // a malformed id is never looked up
 }
 
+// "material": "calibration:<id>" skipped the checks of an explicit material: a calibration with
+// c10_pa = 6e8 ran through the API, while the same constants pasted as an object were a 422 and,
+// under Slurm, the object written out for colonsim run was refused there (documentation review,
+// session 14). A resolved material gets the object's checks, at /material, naming the
+// calibration; a resolver's refusal is reported as such.
+TEST(JobSpec, ACalibrationsMaterialGetsTheChecksOfAMaterialObject) {
+  auto body = [](const std::string& material) {
+    return json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", material}};
+  };
+  colonsim::MaterialSpec metres = *colonsim::jobs::material_preset("he2019");
+  metres.name = "calibration:7";
+  metres.c10_pa = metres.c01_pa = 6e8;
+  metres.c11_pa = 2.5e10;
+  const auto r = parse_job_spec(
+      body("calibration:7"),
+      [&](const std::string&) -> std::optional<colonsim::MaterialSpec> { return metres; });
+  ASSERT_FALSE(r.ok());
+  ASSERT_EQ(r.errors.size(), 3u);  // c10_pa, c01_pa, c11_pa
+  for (const auto& e : r.errors) {
+    EXPECT_EQ(e.pointer, "/material");
+    EXPECT_NE(e.message.find("calibration:7"), std::string::npos) << e.message;
+  }
+  EXPECT_NE(r.errors[0].message.find("c10_pa = 600000000.0: must be between 0.0 and "
+                                     "100000000.0 Pa"),
+            std::string::npos)
+      << r.errors[0].message;
+  // The same constants as an object: the same verdicts, at the fields.
+  auto object = body("");
+  object["material"] = colonsim::jobs::material_to_json(metres);
+  EXPECT_TRUE(has_pointer(parse_job_spec(object), "/material/c10_pa"));
+  // In MPa: the plausibility floor, as for an object.
+  colonsim::MaterialSpec mpa = metres;
+  mpa.c10_pa = 0.00065201;
+  mpa.c01_pa = 0.0428;
+  mpa.c11_pa = 0.2191;
+  const auto m = parse_job_spec(
+      body("calibration:7"),
+      [&](const std::string&) -> std::optional<colonsim::MaterialSpec> { return mpa; });
+  ASSERT_EQ(m.errors.size(), 1u);
+  EXPECT_NE(m.errors[0].message.find("look like MPa"), std::string::npos) << m.errors[0].message;
+  // A material within the ranges resolves as before.
+  colonsim::MaterialSpec fine = *colonsim::jobs::material_preset("he2019");
+  fine.name = "calibration:7";
+  const auto ok = parse_job_spec(
+      body("calibration:7"),
+      [&](const std::string&) -> std::optional<colonsim::MaterialSpec> { return fine; });
+  ASSERT_TRUE(ok.ok()) << ok.errors.front().message;
+  EXPECT_EQ(ok.spec.material.name, "calibration:7");
+  // A refusal (a report whose fit ends on its bounds) names the calibration and says why.
+  const auto refused = parse_job_spec(body("calibration:7"), [](const std::string&) {
+    colonsim::jobs::CalibrationLookup l;
+    l.refusal = "its report warns \"the base fit ends on its bounds\"";
+    return l;
+  });
+  ASSERT_EQ(refused.errors.size(), 1u);
+  EXPECT_EQ(refused.errors[0].pointer, "/material");
+  EXPECT_EQ(refused.errors[0].message,
+            "calibration:7 cannot be used: its report warns \"the base fit ends on its bounds\"");
+}
+
+// Constants in MPa were accepted and the run "succeeded" against a colon of 0.26 Pa (review,
+// session 14): the small-strain modulus 6 (c10_pa + c01_pa) has a floor of 100 Pa.
+TEST(JobSpec, MaterialConstantsInMpaAreRefusedAsSuch) {
+  auto material = [](double c10, double c01, double c11) {
+    return json{{"scope", "UTC"},
+                {"beta_deg", 0},
+                {"material", {{"c10_pa", c10}, {"c01_pa", c01}, {"c11_pa", c11}}}};
+  };
+  const auto r = parse_job_spec(material(0.00065201, 0.0428, 0.2191));
+  ASSERT_EQ(r.errors.size(), 1u);
+  EXPECT_EQ(r.errors[0].pointer, "/material/c10_pa");
+  EXPECT_NE(r.errors[0].message.find("look like MPa; the fields are in Pa"), std::string::npos)
+      << r.errors[0].message;
+  EXPECT_NE(r.errors[0].message.find("0.261 Pa"), std::string::npos) << r.errors[0].message;
+  // At the floor and above it: accepted (100 Pa = 6 x 16.67 Pa); zero keeps its own message.
+  EXPECT_TRUE(parse_job_spec(material(0.0, 100.0 / 6.0, 0.0)).ok());
+  EXPECT_FALSE(parse_job_spec(material(0.0, 16.0, 0.0)).ok());
+  const auto zero = parse_job_spec(material(0.0, 0.0, 1e5));
+  ASSERT_EQ(zero.errors.size(), 1u);
+  EXPECT_NE(zero.errors[0].message.find("must be positive"), std::string::npos);
+  EXPECT_EQ(colonsim::jobs::kMinSmallStrainModulusPa, 100.0);
+}
+
 // "must be between 2.0 and 30.0" for /scope/diameter_mm gave no unit (review, session 14): the
 // unit of the field's name follows the range.
 TEST(JobSpec, RangeMessagesCarryTheUnitOfTheFieldName) {

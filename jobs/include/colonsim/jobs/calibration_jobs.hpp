@@ -4,12 +4,24 @@
 // material is what a job names with `"material": "calibration:<id>"`.
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/store.hpp"
 
 namespace colonsim::jobs {
 
-/// Resolves "calibration:<id>" to the material of a succeeded calibration job in `store`.
+/// Why a job may not use the material of a calibration with this report: "" when it may. Refused:
+/// a report whose base fit ends on its bounds (the solver's "the base fit ends on its bounds…
+/// check the units" warning, or, for a report without it, a base MR3 constant on a default upper
+/// bound: `request`'s options.bounds are the user's own; pass null when the request is unknown).
+/// Then no effect was accepted and the delivered constants are the bounds', typically a unit
+/// mistake (a specimen in m, a stress column in MPa given as Pa).
+std::string calibration_refusal(const nlohmann::json& report,
+                                const nlohmann::json& request = nullptr);
+
+/// Resolves "calibration:<id>" to the material of a succeeded calibration job in `store`, or to
+/// a refusal (calibration_refusal; a report without a usable material).
 CalibrationResolver make_calibration_resolver(Store& store);
 
 }  // namespace colonsim::jobs

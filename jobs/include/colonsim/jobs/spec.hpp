@@ -26,8 +26,24 @@ struct FieldError {
   std::string message;
 };
 
-/// Looks up a finished calibration's material by id; nullopt when unknown or unfinished.
-using CalibrationResolver = std::function<std::optional<MaterialSpec>(const std::string& id)>;
+/// Smallest small-strain modulus 6 (c10_pa + c01_pa) of a material, Pa. Soft colon tissue is
+/// ~10^5 Pa (he2019: 2.6e5); constants typed in MPa land near 0.3 Pa. Below this a material is
+/// refused as "looks like MPa".
+inline constexpr double kMinSmallStrainModulusPa = 100.0;
+
+/// What a calibration id resolves to: its material, or why a job may not use it.
+struct CalibrationLookup {
+  std::optional<MaterialSpec> material;  ///< nullopt: unknown or unfinished (unless refused)
+  std::string refusal;                   ///< non-empty: the calibration exists but is refused
+  CalibrationLookup() = default;
+  // Implicit, so that a resolver may return an optional<MaterialSpec> (or nullopt) as before.
+  CalibrationLookup(std::optional<MaterialSpec> m)  // NOLINT(google-explicit-constructor)
+      : material(std::move(m)) {}
+  CalibrationLookup(std::nullopt_t /*none*/) {}  // NOLINT(google-explicit-constructor)
+};
+
+/// Looks up a finished calibration's material by id.
+using CalibrationResolver = std::function<CalibrationLookup(const std::string& id)>;
 
 struct SpecParse {
   JobSpec spec;
@@ -46,7 +62,15 @@ std::optional<double> mesh_preset_size_m(const std::string& name);
 std::vector<MotionPoint> default_motion();
 
 /// Parses and validates a job body. `resolver` may be empty (then calibration:<id> is an error).
+/// A resolved calibration's material gets the checks of an explicit material object (errors
+/// at /material naming the calibration), as `colonsim run` applies them to the object the
+/// Slurm executor writes out for it.
 SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& resolver = {});
+
+/// The checks of an explicit material object applied to `material` (a calibration's): one
+/// error at /material per failure, each naming `name` (e.g. "calibration:7") and the field.
+std::vector<FieldError> check_resolved_material(const MaterialSpec& material,
+                                                const std::string& name);
 
 /// Parses a request body: "" when empty, malformed or nested deeper than `max_depth`
 /// (then `error` says why, with the byte offset). Never throws.
