@@ -124,7 +124,9 @@ void add_study(CLI::App& app, Action& action) {
   cmd->add_option("--workers", *workers, "Runs in parallel")
       ->capture_default_str()
       ->check(CLI::Range(1, 16));
-  cmd->add_option("--end-time", *end_time, "Override end_time_s (s), for quick checks");
+  cmd->add_option("--end-time", *end_time,
+                  "Override end_time_s (s), for quick checks; not together with end_time_s in "
+                  "--set (bad input)");
   cmd->add_option("--material", *mfile,
                   "Calibration report JSON (colonsim calibrate --json): run with its material "
                   "(refused, as by the API, when its base fit ends on its bounds or a constant "
@@ -173,6 +175,13 @@ void add_study(CLI::App& app, Action& action) {
           return kExitBadInput;
         }
         merge = *j;
+        // Both would set end_time_s and the patch would win silently: refuse the pair.
+        if (!std::isnan(*end_time) && merge.contains("end_time_s")) {
+          std::fprintf(stderr,
+                       "--set: /end_time_s: given with --end-time as well; give it once (either "
+                       "--end-time or end_time_s in --set)\n");
+          return kExitBadInput;
+        }
         // Table I compares the scopes and angles of the study: a patch that replaced them would
         // label every column wrongly.
         for (const auto& [key, flag] :

@@ -278,6 +278,24 @@ TEST(StudyCli, PaperValuesStandOnlyBesideTheSmallScopesRunAgainstTheSdc) {
   ASSERT_EQ(b.status, 0);
   EXPECT_FALSE(json::parse(b.stdout_text)["rows"][0].contains("paper_difference_mm"));
 }
+
+// `--end-time 0.01 --set '{"end_time_s": 0.03}'` ran to 0.03 s without a word (documentation
+// review, session 14): the pair is bad input, before any run.
+TEST(StudyCli, EndTimeGivenByBothTheOptionAndThePatchIsBadInput) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_end_time_twice";
+  fs::remove_all(dir);
+  const Err both = run_stderr(
+      "study he2019 --betas 0 --scopes UTC --end-time 0.01 --set '{\"end_time_s\": 0.03}' --out " +
+      dir.string());
+  EXPECT_EQ(both.status, 2) << both.text;
+  EXPECT_NE(both.text.find("--set: /end_time_s: given with --end-time as well"), std::string::npos)
+      << both.text;
+  EXPECT_FALSE(fs::exists(dir / "table.json"));
+  const Out help = run("study --help");
+  EXPECT_NE(help.stdout_text.find("not together with end_time_s in"), std::string::npos)
+      << help.stdout_text;
+}
+
 // `--material REPORT` took any report's material: a fit that ended on its bounds (c10_pa = 6e8,
 // a specimen given in metres) or constants outside a material object's ranges ran. Refused as
 // the daemon refuses calibration:<id>.
