@@ -292,6 +292,7 @@ struct ApiServer::Impl {
     std::regex re;
     bool get = false, post = false;
     std::function<void(Impl*, const httplib::Request&, httplib::Response&)> post_fn;
+    std::vector<std::string> get_params;  ///< query parameters of its GET; POST takes none
   };
   std::vector<Route> routes;
 
@@ -299,10 +300,35 @@ struct ApiServer::Impl {
     auto it = std::find_if(routes.begin(), routes.end(),
                            [&](const Route& r) { return r.pattern == pattern; });
     if (it == routes.end())
-      it = routes.insert(routes.end(), Route{pattern, std::regex(pattern), false, false, {}});
+      it = routes.insert(routes.end(), Route{pattern, std::regex(pattern), false, false, {}, {}});
     it->get = it->get || get;
     it->post = it->post || post;
     return *it;
+  }
+
+  /// A query parameter that the route of `req` does not take (the first by name), and that
+  /// route's parameters; nullopt when every parameter is known, or when no route serves the
+  /// path and method (404 and 405 are answered later). A typo (`?pagesize=5`, `frames?t=0.1`)
+  /// would otherwise be ignored silently, as a typo in a body is not.
+  std::optional<std::pair<std::string, std::string>> unknown_param(
+      const httplib::Request& req) const {
+    if (req.params.empty()) return std::nullopt;
+    for (const auto& r : routes) {
+      if (!std::regex_match(req.path, r.re)) continue;
+      const bool get = req.method == "GET" || req.method == "HEAD";
+      if (!(get ? r.get : req.method == "POST" && r.post)) return std::nullopt;
+      const std::vector<std::string> none;
+      const auto& known = get ? r.get_params : none;
+      for (const auto& param : req.params) {
+        const std::string& name = param.first;
+        if (std::find(known.begin(), known.end(), name) != known.end()) continue;
+        std::string takes;
+        for (const auto& k : known) takes += (takes.empty() ? "" : ", ") + k;
+        return std::make_pair(name, takes);
+      }
+      return std::nullopt;
+    }
+    return std::nullopt;
   }
 
   /// The Allow header value for `path`; "" when no route matches it.
@@ -338,17 +364,37 @@ struct ApiServer::Impl {
   /// Sends the response set in `res` as it is, then closes the connection: for answers given
   /// before the request's body was read (pre-routing). The chunked provider writes the whole
   /// body and then fails, which is how httplib 0.11.4 can be told to close.
-  static void close_after(httplib::Response& res) {
+  static void close_after(httplib::Response& res, bool write_body = true) {
     auto body = std::make_shared<const std::string>(std::move(res.body));
     res.body.clear();
     const std::string type = res.get_header_value("Content-Type");
     res.headers.erase("Content-Type");
     res.set_header("Connection", "close");
-    res.set_chunked_content_provider(type, [body](std::size_t, httplib::DataSink& sink) {
-      sink.write(body->data(), body->size());
-      sink.done();
+    auto provider = [body, write_body](std::size_t, httplib::DataSink& sink) {
+      if (write_body) {
+        sink.write(body->data(), body->size());
+        sink.done();
+      }
       return false;  // ends the connection
-    });
+    };
+    res.set_chunked_content_provider(type, provider);
+  }
+
+  /// A GET or HEAD that carries a body (Content-Length > 0 or Transfer-Encoding): 400, the body
+  /// unread and the connection closed (pointer: the header, as for a bad Content-Length).
+  static void body_not_allowed(const httplib::Request& req, httplib::Response& res,
+                               const std::string& header) {
+    const std::string method = req.method;
+    problem(res, 400, "a " + method + " request has no body; the body was not read",
+            {{header, "must be absent on " + method + " (Content-Length: 0 is fine)"}},
+            "body-not-allowed");
+    // httplib 0.11.4 writes no body for a HEAD, so close_after's provider would never run and
+    // the connection would stay open: the request is answered as a GET whose provider writes
+    // nothing (the client gets the headers alone, as for a HEAD) and then ends the connection.
+    // `req` is the server's own non-const Request (httplib::Server::process_request).
+    const bool head = method == "HEAD";
+    if (head) const_cast<httplib::Request&>(req).method = "GET";  // NOLINT
+    close_after(res, !head);
   }
 
   /// Routes a body-less request without reading a body: a POST route runs with an empty body;
@@ -401,6 +447,13 @@ struct ApiServer::Impl {
         res.set_header("Access-Control-Allow-Origin", cfg.cors_origin);
         res.set_header("Vary", "Origin");
       }
+      // httplib 0.11.4 does not read the body of a GET or HEAD: it would be parsed as the next
+      // request on the connection. Refused unread, and the connection closed.
+      const bool bodiless_method = req.method == "GET" || req.method == "HEAD";
+      if (bodiless_method && req.has_header("Transfer-Encoding")) {
+        body_not_allowed(req, res, "/Transfer-Encoding");
+        return httplib::Server::HandlerResponse::Handled;
+      }
       // httplib 0.11.4 reads chunked bodies without payload_max_length: refuse them unread,
       // and close, or the unread chunks would be parsed as further requests.
       if (req.has_header("Transfer-Encoding")) {
@@ -424,6 +477,10 @@ struct ApiServer::Impl {
           close_after(res);
           return httplib::Server::HandlerResponse::Handled;
         }
+        if (bodiless_method && first.find_first_not_of("0 \t") != std::string::npos) {
+          body_not_allowed(req, res, "/Content-Length");
+          return httplib::Server::HandlerResponse::Handled;
+        }
       }
       if (needs_token(req)) {
         const auto token = bearer_token(req.get_header_value("Authorization"));
@@ -443,6 +500,13 @@ struct ApiServer::Impl {
             return httplib::Server::HandlerResponse::Handled;
           }
         }
+      }
+      if (const auto unknown = unknown_param(req)) {
+        const auto& [name, takes] = *unknown;
+        param_problem(res, name,
+                      "is not a query parameter of " + req.method + " " + req.path +
+                          (takes.empty() ? " (it takes none)" : " (it takes " + takes + ")"));
+        return httplib::Server::HandlerResponse::Handled;
       }
       if (has_no_body(req)) {
         serve_bodyless(req, res);
@@ -538,8 +602,9 @@ struct ApiServer::Impl {
       });
     }
 
-    auto get = [this](const std::string& pattern, auto fn) {
-      note_route(pattern, true, false);
+    auto get = [this](const std::string& pattern, auto fn,
+                      const std::vector<std::string>& params = {}) {
+      note_route(pattern, true, false).get_params = params;
       http.Get(pattern, [this, fn](const httplib::Request& req, httplib::Response& res) {
         fn(this, req, res);
       });
@@ -560,7 +625,8 @@ struct ApiServer::Impl {
     get("/api/v1/openapi.json",
         [](Impl*, const auto&, auto& r) { r.set_content(kOpenApiJson, kJson); });
     post("/api/v1/jobs", [](Impl* s, const auto& q, auto& r) { s->submit_job(q, r); });
-    get("/api/v1/jobs", [](Impl* s, const auto& q, auto& r) { s->list_jobs(q, r); });
+    get("/api/v1/jobs", [](Impl* s, const auto& q, auto& r) { s->list_jobs(q, r); },
+        {"state", "kind", "page_size", "page_token"});
     get(R"(/api/v1/jobs/([^/]+))", [](Impl* s, const auto& q, auto& r) { s->get_job(q, r); });
     post(R"(/api/v1/jobs/([^/]+)/cancel)",
          [](Impl* s, const auto& q, auto& r) { s->cancel_job(q, r); });
@@ -573,17 +639,18 @@ struct ApiServer::Impl {
         [](Impl* s, const auto& q, auto& r) { s->job_series(q, r, "deformation"); });
     get(R"(/api/v1/jobs/([^/]+)/mesh)", [](Impl* s, const auto& q, auto& r) { s->job_mesh(q, r); });
     get(R"(/api/v1/jobs/([^/]+)/frames)",
-        [](Impl* s, const auto& q, auto& r) { s->job_frames(q, r); });
+        [](Impl* s, const auto& q, auto& r) { s->job_frames(q, r); }, {"t_s"});
     post("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->submit_study(q, r); });
-    get("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->list_studies(q, r); });
+    get("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->list_studies(q, r); },
+        {"page_size", "page_token"});
     get(R"(/api/v1/studies/([^/]+))",
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, false); });
     get(R"(/api/v1/studies/([^/]+)/table)",
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, true); });
     post("/api/v1/calibrations",
          [](Impl* s, const auto& q, auto& r) { s->submit_calibration(q, r); });
-    get("/api/v1/calibrations",
-        [](Impl* s, const auto& q, auto& r) { s->list_calibrations(q, r); });
+    get("/api/v1/calibrations", [](Impl* s, const auto& q, auto& r) { s->list_calibrations(q, r); },
+        {"state", "page_size", "page_token"});
     get(R"(/api/v1/calibrations/([^/]+))",
         [](Impl* s, const auto& q, auto& r) { s->get_calibration(q, r); });
     post(R"(/api/v1/calibrations/([^/]+)/predict)",

@@ -1,5 +1,7 @@
 // Bad input against a real daemon: every case gets a 4xx problem+json (with the JSON pointer of
 // the offending field where there is one) and the daemon stays healthy.
+#include <map>
+
 #include "integration/daemon.hpp"
 
 using namespace colonsim::testing;
@@ -390,6 +392,105 @@ TEST_F(BadInput, AProblemListsAtMostAHundredErrors) {
   auto [st, few] = daemon_->post("/api/v1/jobs", R"({"scope": "XDC", "beta_deg": 0})");
   EXPECT_EQ(st, 422);
   EXPECT_FALSE(few.contains("errors_total")) << few.dump();
+}
+
+// An unknown query parameter was ignored: `frames?t=0.1` gave the last frame and
+// `jobs?pagesize=5` a page of 20, while a typo in a body is refused (documentation review,
+// session 14). Every operation of the OpenAPI document answers 400 naming the parameter; the
+// parameters it documents are still taken.
+TEST_F(BadInput, AnUnknownQueryParameterIs400OnEveryEndpoint) {
+  std::ifstream in(std::string(COLONSIM_SOURCE_DIR) + "/api_schema/openapi.json");
+  const json doc = json::parse(in);
+  const std::map<std::string, std::string> valid = {{"state", "queued"},
+                                                    {"kind", "simulation"},
+                                                    {"page_size", "5"},
+                                                    {"page_token", ""},
+                                                    {"t_s", "0.1"}};
+  int checked = 0;
+  for (const auto& [templ, item] : doc["paths"].items()) {
+    std::string path = "/api/v1" + templ;
+    if (const auto at = path.find("{id}"); at != std::string::npos) path.replace(at, 4, "424242");
+    for (const auto& [method, op] : item.items()) {
+      auto send = [&](const std::string& query) {
+        auto c = daemon_->client();
+        std::string url = path;
+        url += '?';
+        url += query;
+        auto r = method == "get" ? c.Get(url.c_str()) : c.Post(url.c_str(), "", "application/json");
+        return r ? std::make_pair(r->status, json::parse(r->body, nullptr, false))
+                 : std::make_pair(0, json());
+      };
+      auto [st, j] = send("bogus_param=1");
+      EXPECT_EQ(st, 400) << method << " " << path << " " << j.dump();
+      ASSERT_TRUE(is_problem(j, 400)) << method << " " << path;
+      EXPECT_EQ(j["errors"][0].value("pointer", ""), "/bogus_param") << j.dump();
+      EXPECT_EQ(j["errors"][0].value("parameter", ""), "bogus_param") << j.dump();
+      EXPECT_NE(j["errors"][0].value("message", "").find("is not a query parameter"),
+                std::string::npos)
+          << j.dump();
+      for (const auto& p : op.value("parameters", json::array())) {
+        if (p.value("in", "") != "query") continue;
+        const std::string name = p["name"];
+        ASSERT_TRUE(valid.count(name)) << "no valid value for " << name;
+        auto [ps, pj] = send(name + "=" + valid.at(name));
+        const bool unknown =
+            ps == 400 && pj.dump().find("is not a query parameter") != std::string::npos;
+        EXPECT_FALSE(unknown) << method << " " << path << " " << name << " " << pj.dump();
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 20);
+  // The review's two cases, and the root probes.
+  for (const auto& [url, name] :
+       std::vector<std::pair<std::string, std::string>>{{"/api/v1/jobs/1/frames?t=0.1", "t"},
+                                                        {"/api/v1/jobs?pagesize=5", "pagesize"},
+                                                        {"/health?verbose=1", "verbose"},
+                                                        {"/metrics?x=1", "x"}}) {
+    auto [st, j] = daemon_->get(url);
+    EXPECT_EQ(st, 400) << url;
+    EXPECT_TRUE(has_pointer(j, "/" + name)) << url << " " << j.dump();
+  }
+  const json frames = daemon_->get("/api/v1/jobs/1/frames?t=0.1").second;
+  EXPECT_NE(frames["errors"][0].value("message", "").find("(it takes t_s)"), std::string::npos)
+      << frames.dump();
+  // An unknown path stays a 404, a known path with another method a 405.
+  EXPECT_EQ(daemon_->get("/api/v1/nothing?x=1").first, 404);
+  auto r = daemon_->client().Delete("/api/v1/jobs?x=1");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 405);
+  // The dashboard's files take any query (cache busting).
+  EXPECT_NE(daemon_->get("/?v=2").first, 400);
+}
+
+// httplib 0.11.4 does not read the body of a GET or HEAD: it was parsed as the next request on
+// the connection. Refused unread with 400 at the header, and the connection closed; a GET with
+// Content-Length: 0 is served as usual.
+TEST_F(BadInput, AGetOrHeadWithABodyIs400UnreadAndTheConnectionCloses) {
+  const std::string second = "GET /api/v1/version HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  for (const char* method : {"GET", "HEAD"}) {
+    const std::string head =
+        std::string(method) + " /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+    std::string request = head;
+    request += "Content-Length: " + std::to_string(second.size()) + "\r\n\r\n";
+    request += second;
+    auto [st, text] = daemon_->raw(request);
+    EXPECT_EQ(st, 400) << method << " " << text;
+    EXPECT_NE(text.find("Connection: close"), std::string::npos) << text;
+    EXPECT_EQ(text.find("HTTP/1.1 ", 1), std::string::npos) << "the body was read as a request";
+    if (std::string(method) == "GET")
+      EXPECT_NE(text.find("\"pointer\":\"/Content-Length\""), std::string::npos) << text;
+    else
+      EXPECT_EQ(text.find('{'), std::string::npos) << "a HEAD answer has no body: " << text;
+    auto [ts, chunked] =
+        daemon_->raw(head + "Transfer-Encoding: chunked\r\n\r\n" + "5\r\nhello\r\n0\r\n\r\n");
+    EXPECT_EQ(ts, 400) << method << " " << chunked;
+    EXPECT_EQ(chunked.find("HTTP/1.1 ", 1), std::string::npos) << chunked;
+  }
+  auto [zs, zero] = daemon_->raw(
+      "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Length: "
+      "0\r\n\r\n");
+  EXPECT_EQ(zs, 200) << zero;
 }
 
 // A key given twice pointed at "" (the whole body): it points at the key now.
