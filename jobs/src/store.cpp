@@ -82,7 +82,21 @@ CREATE UNIQUE INDEX studies_idempotency ON studies(idempotency_key);
 ALTER TABLE jobs ADD COLUMN dispatch_key INTEGER;
 CREATE INDEX jobs_dispatch ON jobs(state, priority DESC, dispatch_key);
 )sql",
+    // Calibrations get their own Idempotency-Key space (stored_key): their keys so far shared
+    // the simulation jobs' column as given.
+    R"sql(
+UPDATE jobs SET idempotency_key = 'calibration ' || idempotency_key
+  WHERE kind = 'calibration' AND idempotency_key IS NOT NULL;
+)sql",
 };
+
+/// An Idempotency-Key as stored in jobs.idempotency_key: a simulation job's as given, another
+/// kind's prefixed by the kind and a space, so that each kind has its own keys as studies have
+/// theirs (their own table). The API takes keys of visible ASCII only (no space), so a
+/// simulation job's key cannot spell a calibration's stored one.
+std::string stored_key(const std::string& kind, const std::string& key) {
+  return kind == "simulation" ? key : kind + " " + key;
+}
 
 constexpr const char* kJobColumns =
     "id, kind, state, priority, attempt, max_attempts, lease_until, worker_id, executor, "
@@ -107,6 +121,8 @@ JobRecord read_job(const Stmt& s) {
   r.executor_ref = s.text(9);
   r.cancel_requested = s.i64(10) != 0;
   r.idempotency_key = s.text(11);
+  if (r.kind != "simulation" && r.idempotency_key.rfind(r.kind + " ", 0) == 0)
+    r.idempotency_key.erase(0, r.kind.size() + 1);
   r.spec = json::parse(s.text(12), nullptr, false);
   if (!s.is_null(13)) r.study_id = s.i64(13);
   r.progress.fraction = s.f64(14);
@@ -648,9 +664,11 @@ class SqliteStore final : public Store {
   // Caller holds write_mu_ inside a transaction.
   SubmitOutcome insert_job(const SubmitRequest& req) {
     SubmitOutcome out;
-    if (!req.idempotency_key.empty()) {
+    const std::string key =
+        req.idempotency_key.empty() ? "" : stored_key(req.kind, req.idempotency_key);
+    if (!key.empty()) {
       auto s = writer_.prepare("SELECT id, request_hash FROM jobs WHERE idempotency_key = ?1");
-      s.bind(1, req.idempotency_key);
+      s.bind(1, key);
       if (s.step()) {
         out.id = s.i64(0);
         out.conflict = s.text(1) != req.request_hash;
@@ -663,10 +681,10 @@ class SqliteStore final : public Store {
         "spec, study_id, created_at, updated_at) VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7, "
         "?8, ?8) RETURNING id");
     s.bind(1, req.kind).bind(2, req.priority).bind(3, std::max(1, req.max_attempts));
-    if (req.idempotency_key.empty())
+    if (key.empty())
       s.bind_null(4);
     else
-      s.bind(4, req.idempotency_key);
+      s.bind(4, key);
     s.bind(5, req.request_hash).bind(6, req.spec.dump());
     if (req.study_id)
       s.bind(7, *req.study_id);

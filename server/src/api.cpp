@@ -80,12 +80,15 @@ const char* status_title(int status) {
   }
 }
 
+/// `extra`: further members (RFC 9457 §3.2 extensions), e.g. {"existing": "/api/v1/jobs/12"}.
 void problem(httplib::Response& res, int status, const std::string& detail,
-             const std::vector<jobs::FieldError>& errors = {}, const std::string& type = "") {
+             const std::vector<jobs::FieldError>& errors = {}, const std::string& type = "",
+             const json& extra = json::object()) {
   json p = {{"type", type.empty() ? "about:blank" : "https://colonsim.invalid/problems/" + type},
             {"title", status_title(status)},
             {"status", status},
             {"detail", detail}};
+  for (const auto& [k, v] : extra.items()) p[k] = v;
   if (!errors.empty()) {
     // The first kMaxErrors only: 600 000 unknown keys in a 7 MB body gave a 29 MB answer.
     constexpr std::size_t kMaxErrors = 100;
@@ -768,9 +771,14 @@ struct ApiServer::Impl {
             {{"/Idempotency-Key", "must be 1 to 200 visible ASCII characters"}});
   }
 
-  static void idempotency_conflict(httplib::Response& res, const std::string& key) {
-    problem(res, 422, "Idempotency-Key '" + key + "' was used for a different request body", {},
-            "idempotency-key-reused");
+  /// `what` and `path` name the resource the key was first used for ("job 12",
+  /// "/api/v1/jobs/12"); the problem's `existing` member is its path.
+  static void idempotency_conflict(httplib::Response& res, const std::string& key,
+                                   const std::string& what, const std::string& path) {
+    problem(res, 422,
+            "Idempotency-Key '" + key + "' was used for a different request body: " + what + " (" +
+                path + "); send that body again to get it, or use another key",
+            {}, "idempotency-key-reused", {{"existing", path}});
   }
 
   void submit_job(const httplib::Request& req, httplib::Response& res) {
@@ -786,7 +794,9 @@ struct ApiServer::Impl {
     jobs::SubmitRequest sr;
     sr.spec = jobs::spec_to_json(parsed.spec);
     const auto out = submit_idempotent(sr, key, *body);
-    if (out.conflict) return idempotency_conflict(res, key);
+    if (out.conflict)
+      return idempotency_conflict(res, key, "job " + std::to_string(out.id),
+                                  "/api/v1/jobs/" + std::to_string(out.id));
     if (out.created) executor.wake();
     const auto rec = store.get(out.id);
     res.set_header("Location", "/api/v1/jobs/" + std::to_string(out.id));
@@ -1108,11 +1118,10 @@ struct ApiServer::Impl {
     sr.kind = "calibration";
     sr.spec = *body;
     const auto out = submit_idempotent(sr, key, *body);
-    if (out.conflict) return idempotency_conflict(res, key);
+    if (out.conflict)
+      return idempotency_conflict(res, key, "calibration " + std::to_string(out.id),
+                                  "/api/v1/calibrations/" + std::to_string(out.id));
     const auto rec = store.get(out.id);
-    if (rec->kind != "calibration")
-      return problem(res, 422, "Idempotency-Key '" + key + "' belongs to a simulation job", {},
-                     "idempotency-key-reused");
     if (out.created) executor.wake();
     res.set_header("Location", "/api/v1/calibrations/" + std::to_string(out.id));
     if (!out.created) res.set_header("Idempotent-Replayed", "true");
@@ -1168,7 +1177,9 @@ struct ApiServer::Impl {
       jobs_req[sp.dispatch_order[k]].dispatch_rank = static_cast<int>(k);
     const auto made =
         store.create_study(sp.normalized, sp.reference, jobs_req, key, request_digest(*body));
-    if (made.conflict) return idempotency_conflict(res, key);
+    if (made.conflict)
+      return idempotency_conflict(res, key, "study " + std::to_string(made.id),
+                                  "/api/v1/studies/" + std::to_string(made.id));
     if (made.created) executor.wake();
     const auto study = store.study(made.id);
     json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));

@@ -273,3 +273,49 @@ TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
   EXPECT_EQ(d.stop(SIGINT), 0);
   fs::remove_all(dir);
 }
+
+// A simulation job's Idempotency-Key reused for POST /calibrations gave 422 "was used for a
+// different request body" (review, session 14): calibrations have their own keys, as studies
+// have. A conflict names the earlier resource.
+TEST(Calibrations, HaveTheirOwnIdempotencyKeysAndAConflictNamesTheEarlierOne) {
+  const fs::path dir = make_temp_dir("calib-keys");
+  Daemon d(dir, {"--fake-runner"});
+  ASSERT_TRUE(d.start()) << d.log();
+  const httplib::Headers key = {{"Idempotency-Key", "shared-key"}};
+  auto [js, job] =
+      d.post("/api/v1/jobs",
+             R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "end_time_s": 0.05})", key);
+  ASSERT_EQ(js, 202) << job.dump();
+  auto [cs, cal] = d.post("/api/v1/calibrations", specimen_in_metres_request().dump(), key);
+  ASSERT_EQ(cs, 202) << cal.dump();
+  EXPECT_EQ(cal["kind"], "calibration");
+  EXPECT_NE(cal["id"], job["id"]);
+  auto [rs, replay] = d.post("/api/v1/calibrations", specimen_in_metres_request().dump(), key);
+  EXPECT_EQ(rs, 202);
+  EXPECT_EQ(replay["id"], cal["id"]);
+  json other = specimen_in_metres_request();
+  other["effects"] = json::array();
+  auto [xs, conflict] = d.post("/api/v1/calibrations", other.dump(), key);
+  EXPECT_EQ(xs, 422) << conflict.dump();
+  const std::string cal_path = "/api/v1/calibrations/" + cal["id"].get<std::string>();
+  EXPECT_EQ(conflict.value("existing", ""), cal_path) << conflict.dump();
+  EXPECT_NE(conflict.value("detail", "").find("calibration " + cal["id"].get<std::string>()),
+            std::string::npos)
+      << conflict.dump();
+  auto [ys, job_conflict] =
+      d.post("/api/v1/jobs", R"({"scope": "PDC", "beta_deg": 0, "material": "he2019"})", key);
+  EXPECT_EQ(ys, 422);
+  EXPECT_EQ(job_conflict.value("existing", ""), "/api/v1/jobs/" + job["id"].get<std::string>())
+      << job_conflict.dump();
+  auto [ts, study] = d.post("/api/v1/studies",
+                            R"({"scopes": ["UTC"], "betas_deg": [0], "end_time_s": 0.05})", key);
+  ASSERT_EQ(ts, 202) << study.dump();
+  auto [us, study_conflict] = d.post(
+      "/api/v1/studies", R"({"scopes": ["PDC"], "betas_deg": [0], "end_time_s": 0.05})", key);
+  EXPECT_EQ(us, 422);
+  EXPECT_EQ(study_conflict.value("existing", ""),
+            "/api/v1/studies/" + study["id"].get<std::string>())
+      << study_conflict.dump();
+  EXPECT_EQ(d.stop(SIGINT), 0);
+  fs::remove_all(dir);
+}

@@ -58,16 +58,16 @@ TEST(Store, MigratesOnceAndReopensWithDataIntact) {
     auto s = Store::open(t.path);
     id = s->submit(job()).id;
   }
-  EXPECT_EQ(user_version(t.path), 3);
+  EXPECT_EQ(user_version(t.path), 4);
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 3);
+  EXPECT_EQ(user_version(t.path), 4);
   ASSERT_TRUE(s->get(id));
   EXPECT_EQ(s->get(id)->state, JobState::queued);
   EXPECT_EQ(s->integrity_check(), "ok");
 }
 
 // A database of schema 1 (sessions 1-9: studies without idempotency keys, jobs without a
-// dispatch key) is brought to 3 with its studies intact.
+// dispatch key) is brought to 4 with its studies intact.
 TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
   TempDb t;
   JobId sid = 0;
@@ -92,7 +92,7 @@ TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
   }
   ASSERT_EQ(user_version(t.path), 1);
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 3);
+  EXPECT_EQ(user_version(t.path), 4);
   ASSERT_TRUE(s->study(sid));
   EXPECT_EQ(s->study(sid)->job_ids.size(), 1u);
   const auto a = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job()}, "k", "h");
@@ -282,6 +282,65 @@ TEST(Store, IdempotencyKeyReturnsSameJobOrConflict) {
   EXPECT_EQ(a.id, b.id);
   EXPECT_TRUE(c.conflict);
   EXPECT_EQ(s->list(std::nullopt, 100, std::nullopt, "").jobs.size(), 1u);
+}
+
+// Calibrations have their own keys, as studies have: a simulation job's key used again for a
+// calibration queues the calibration (before: 422 "was used for a different request body").
+// Within a kind a key still replays or conflicts.
+TEST(Store, CalibrationsHaveTheirOwnIdempotencyKeys) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  const auto sim = s->submit(job("shared", "sim-body"));
+  SubmitRequest cal = job("shared", "calibration-body");
+  cal.kind = "calibration";
+  const auto a = s->submit(cal);
+  EXPECT_TRUE(a.created);
+  EXPECT_FALSE(a.conflict);
+  EXPECT_NE(a.id, sim.id);
+  const auto again = s->submit(cal);
+  EXPECT_FALSE(again.created);
+  EXPECT_EQ(again.id, a.id);
+  cal.request_hash = "another-body";
+  const auto other = s->submit(cal);
+  EXPECT_TRUE(other.conflict);
+  EXPECT_EQ(other.id, a.id);  // the earlier calibration, which the API's 422 names
+  const auto sim_again = s->submit(job("shared", "sim-body"));
+  EXPECT_FALSE(sim_again.created);
+  EXPECT_EQ(sim_again.id, sim.id);
+  EXPECT_EQ(s->get(a.id)->idempotency_key, "shared");  // read back as given
+}
+
+// A database of schema 3 whose calibration jobs hold keys in the shared column: the migration
+// moves them to the calibrations' space, so a retried calibration still replays and the key is
+// free for a simulation job.
+TEST(Store, MigratesSharedCalibrationKeysToTheirOwnSpace) {
+  TempDb t;
+  JobId cal_id = 0;
+  {
+    auto s = Store::open(t.path);
+    SubmitRequest cal = job("", "calibration-body");
+    cal.kind = "calibration";
+    cal_id = s->submit(cal).id;
+  }
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(t.path.c_str(), &db), SQLITE_OK);
+    const std::string sql =
+        "UPDATE jobs SET idempotency_key = 'old-key' WHERE id = " + std::to_string(cal_id) +
+        "; PRAGMA user_version = 3;";
+    EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  }
+  auto s = Store::open(t.path);
+  EXPECT_EQ(user_version(t.path), 4);
+  SubmitRequest cal = job("old-key", "calibration-body");
+  cal.kind = "calibration";
+  const auto replay = s->submit(cal);
+  EXPECT_FALSE(replay.created);
+  EXPECT_EQ(replay.id, cal_id);
+  EXPECT_TRUE(s->submit(job("old-key", "sim-body")).created);
+  EXPECT_EQ(s->integrity_check(), "ok");
 }
 
 TEST(Store, PagesNewestFirstWithoutGapsOrRepeats) {

@@ -138,6 +138,9 @@ class Store {
   static std::unique_ptr<Store> open(const std::string& path);
   virtual ~Store() = default;
 
+  /// Queues a job. With a non-empty `idempotency_key` a job of the same kind already under the
+  /// key is returned instead (created = false; conflict = true when its request_hash differs).
+  /// Each kind has its own keys: a simulation job's key may be used again for a calibration.
   virtual SubmitOutcome submit(const SubmitRequest& req) = 0;
   virtual std::optional<JobRecord> get(JobId id) = 0;
   /// Newest first. `before`: only ids below it. page_size in [1, 1000]. `kind`: "" for every
