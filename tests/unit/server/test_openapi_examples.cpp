@@ -146,3 +146,30 @@ TEST(OpenApi, EveryPostDocumentsLengthRequired) {
   }
   EXPECT_GE(n, 6);
 }
+
+// StudyRequest.material lacked the effect fields of JobSpec's (effect, k1_pa, prony_*, ...): the
+// server took a study with "effect": "strain_stiffening" that the schema refused (documentation
+// review, session 14). The two share one Material schema, and every other field a study passes
+// to its jobs is the job spec's own. The /studies example "calibrated_effect" carries such a
+// material: EveryRequestExampleIsAccepted runs it through the server, the lint
+// (tests/integration/openapi_lint.test.sh, warnings fail) through the schema.
+TEST(OpenApi, AStudyTakesTheJobSpecsMaterialSchema) {
+  const json doc = load("api_schema/openapi.json");
+  const json& schemas = doc["components"]["schemas"];
+  const json ref = {{"$ref", "#/components/schemas/Material"}};
+  EXPECT_EQ(schemas["JobSpec"]["properties"]["material"], ref);
+  EXPECT_EQ(schemas["StudyRequest"]["properties"]["material"], ref);
+  const json& object = schemas["Material"]["oneOf"][2]["properties"];
+  for (const char* k : {"effect", "k1_pa", "k2", "jm", "prony_g", "prony_tau_s", "mullins_r",
+                        "mullins_m_pa", "fibre_axis", "stiffening_form"})
+    EXPECT_TRUE(object.contains(k)) << k;
+  for (const auto& [key, schema] : schemas["JobSpec"]["properties"].items()) {
+    if (!schemas["StudyRequest"]["properties"].contains(key)) continue;
+    EXPECT_EQ(schemas["StudyRequest"]["properties"][key], schema) << key;
+  }
+  const json& example = doc["paths"]["/studies"]["post"]["requestBody"]["content"]
+                           ["application/json"]["examples"]["calibrated_effect"]["value"];
+  EXPECT_EQ(example["material"]["effect"], "strain_stiffening");
+  const auto parsed = parse_study_request(example);
+  EXPECT_TRUE(parsed.ok()) << dump_errors(parsed.errors);
+}
