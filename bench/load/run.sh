@@ -45,16 +45,20 @@ B0="$(busy_ticks)"
 D0="$(proc_ticks "$PID")"
 /usr/bin/env time -f '%U %S' -o "$WORK/client_time" \
   "$WORK/load_client" "$PORT" "$CLIENTS" "$DURATION" "/api/v1/jobs/${IDS[0]}" "/api/v1/jobs/${IDS[1]}" \
-  > "$WORK/result.json" || true
+  > "$WORK/result.json" && CLIENT_RC=0 || CLIENT_RC=$?
 B1="$(busy_ticks)"
 D1="$(proc_ticks "$PID")"
 curl -fsS "http://127.0.0.1:$PORT/metrics" > "$WORK/metrics.txt" || true
 STATES="$(for id in "${IDS[@]}"; do curl -fsS "http://127.0.0.1:$PORT/api/v1/jobs/$id" \
   | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'; done | paste -sd, -)"
 python3 - "$WORK/result.json" "$STATES" "$REAL" "$(git -C "$ROOT" rev-parse --short=12 HEAD 2>/dev/null || echo unknown)" \
-  "$WORK/metrics.txt" "$LOAD_BEFORE" "$B0 $B1 $D0 $D1" "$WORK/client_time" "$DURATION" "$LOG_LEVEL" <<'PY'
+  "$WORK/metrics.txt" "$LOAD_BEFORE" "$B0 $B1 $D0 $D1" "$WORK/client_time" "$DURATION" "$LOG_LEVEL" \
+  "$CLIENT_RC" <<'PY'
 import json, sys, platform, os
-r = json.load(open(sys.argv[1]))
+try:
+    r = json.load(open(sys.argv[1]))
+except (OSError, ValueError):
+    r = {}
 r.update({"job_states_after": sys.argv[2], "runner": "solver" if sys.argv[3] == "1" else "fake",
           "machine": f"{platform.node()} {platform.machine()} {os.cpu_count()} cpus", "commit": sys.argv[4],
           "log_level": sys.argv[10], "load_avg_before": sys.argv[6]})
@@ -80,5 +84,10 @@ except (OSError, ValueError):
 daemon_s = (d1 - d0) / hz
 r["cpu_cores"] = {"daemon": round(daemon_s / secs, 2), "load_client": round(client_s / secs, 2),
                   "others": round(max(0.0, (b1 - b0) / hz - daemon_s - client_s) / secs, 2)}
+# The targets (README "Benchmarks"): no failed request, client p99 under 10 ms.
+p99 = r.get("p99_ms")
+r["load_ok"] = (sys.argv[11] == "0" and r.get("errors", 1) == 0
+                and isinstance(p99, (int, float)) and p99 < 10.0)
 print(json.dumps(r))
+sys.exit(0 if r["load_ok"] else 1)
 PY

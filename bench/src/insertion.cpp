@@ -82,6 +82,7 @@ void run_insertion_bench(const BenchOptions& opt, nlohmann::json& out) {
   nlohmann::json& o = out["insertion_coarse_sdc45"];
   if (!built) {
     o["error"] = built.error().message;
+    out["insertion_ok"] = false;
     return;
   }
   scenario::Scene& sc = *built.value();
@@ -128,6 +129,8 @@ void run_insertion_bench(const BenchOptions& opt, nlohmann::json& out) {
                                     {"total_s", s}};
   }
   o["integrator_and_other_s"] = wall - accounted;
+  // No speed target here (the Table I module has one); a failed build or run fails the bench.
+  out["insertion_ok"] = r.ok();
 }
 
 }  // namespace colonsim::bench

@@ -18,7 +18,7 @@ after(async () => { await browser?.close(); await daemon?.stop(); });
 
 test('calibration view shows fits, residuals, the selected effect and the errors', async (t) => {
   const request = treloarRequest();
-  if (!request) { t.skip(`measured data not found: ${treloarCsvPath}`); return; }
+  assert.ok(request, `measured data not found: ${treloarCsvPath} (it is in the repository)`);
   daemon = await startDaemon(bin);
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;

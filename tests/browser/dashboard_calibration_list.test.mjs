@@ -25,7 +25,7 @@ const isList = (url) => new URL(url).pathname === '/api/v1/calibrations';
 
 test('calibrations list with older pages, and the material dropdown from GET /calibrations', async (t) => {
   const request = treloarRequest();
-  if (!request) { t.skip(`measured data not found: ${treloarCsvPath}`); return; }
+  assert.ok(request, `measured data not found: ${treloarCsvPath} (it is in the repository)`);
   daemon = await startDaemon(bin, { extraArgs: ['--workers', '2', '--threads-per-job', '1'] });
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;

@@ -75,11 +75,9 @@ test('three.js build carries the vendored revision', () => {
   assert.ok(src.includes(`"${rev}"`), `three.module.min.js does not contain REVISION "${rev}"`);
 });
 
-test('vendored files are byte-identical to node_modules and its versions', (t) => {
-  if (!existsSync(join(root, 'node_modules'))) {
-    t.skip('node_modules absent (run deploy/install-deps.sh)');
-    return;
-  }
+test('vendored files are byte-identical to node_modules and its versions', () => {
+  // The browser suite itself needs node_modules (playwright-core), so its absence is a fault.
+  assert.ok(existsSync(join(root, 'node_modules')), 'node_modules absent (run deploy/install-deps.sh)');
   for (const [name, pkg] of Object.entries(manifest.packages)) {
     const installed = JSON.parse(readFileSync(join(root, 'node_modules', name, 'package.json'), 'utf8'));
     assert.equal(installed.version, pkg.version, `${name}: node_modules has ${installed.version}`);

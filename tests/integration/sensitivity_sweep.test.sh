@@ -83,7 +83,8 @@ grep -q '^| bad lumen | no table.json: --set: /colon/inner_diameter_mm: ' "$tmp/
 
 # 3. A second call keeps the finished studies and retries only the one without a table.
 before="$(stat -c %Y.%s "$tmp/out/00/table.json")"
-"$root/bench/sensitivity/run.sh" "$tmp/out" coarse "$tmp/v.json" > /dev/null 2> "$tmp/run2.err" || true
+"$root/bench/sensitivity/run.sh" "$tmp/out" coarse "$tmp/v.json" > /dev/null 2> "$tmp/run2.err" && rc=0 || rc=$?
+[ "$rc" -eq 1 ] || fail "resume: run.sh exited $rc, want 1 (the rejected variant still has no table)"
 grep -q '\[1/3\] short: done before, kept' "$tmp/run2.err" || fail "resume: $(cat "$tmp/run2.err")"
 grep -q '\[3/3\] bad lumen: {' "$tmp/run2.err" || fail "resume did not retry the rejected variant"
 [ "$(stat -c %Y.%s "$tmp/out/00/table.json")" = "$before" ] || fail "resume rewrote a finished table"

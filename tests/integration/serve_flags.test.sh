@@ -54,7 +54,8 @@ set -e
 [ "$rc" -eq 1 ] || fail "C: port in use exited $rc, want 1"
 grep -q "in use" "$T/c.log" || fail "C: no reason given: $(cat "$T/c.log")"
 kill -INT "$PID"
-wait "$PID" || true
+wait "$PID" && rc=0 || rc=$?
+[ "$rc" -eq 0 ] || fail "A: SIGINT exited $rc, want 0"
 PID=""
 
 # D. A value the caller gave is kept.
@@ -70,7 +71,8 @@ done
 tr '\0' '\n' <"/proc/$PID/environ" | grep -qx "OMP_WAIT_POLICY=active" ||
   fail "D: the caller's OMP_WAIT_POLICY=active was replaced"
 kill -INT "$PID"
-wait "$PID" || true
+wait "$PID" && rc=0 || rc=$?
+[ "$rc" -eq 0 ] || fail "D: SIGINT exited $rc, want 0"
 PID=""
 
 # B. Bad input: status 2, a reason on stderr.

@@ -3,6 +3,9 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <string>
+#include <tuple>
+#include <utility>
 
 #include <Eigen/Geometry>
 
@@ -99,6 +102,28 @@ VerifyCase failed_case(const std::string& name, const std::string& q, const Erro
       make_case(name, q, std::nan(""), 1.0, "run failed: " + e.code + ": " + e.message, 0);
   c.passed = false;
   return c;
+}
+
+/// Richardson extrapolation of three meshes h0 > h1 > h2 (any unit) with values w_k = w0 + C h^p,
+/// p fitted by bisection on [0.2, 4]: {w0, p}, both NaN when the values do not converge
+/// monotonically at an order in that range.
+std::pair<double, double> richardson(const double (&h)[3], const double (&w)[3]) {
+  const double nan = std::nan("");
+  const double d0 = w[1] - w[0], d1 = w[2] - w[1];
+  if (!(d0 * d1 > 0.0)) return {nan, nan};
+  const double ratio = d0 / d1;
+  auto f = [&](double p) {
+    return (std::pow(h[0], p) - std::pow(h[1], p)) / (std::pow(h[1], p) - std::pow(h[2], p)) -
+           ratio;
+  };
+  double lo = 0.2, hi = 4.0;
+  if (!(f(lo) * f(hi) < 0.0)) return {nan, nan};
+  for (int k = 0; k < 100; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (f(lo) * f(mid) <= 0.0 ? hi : lo) = mid;
+  }
+  const double p = 0.5 * (lo + hi);
+  return {w[2] + d0 / (std::pow(h[0], p) - std::pow(h[1], p)) * std::pow(h[2], p), p};
 }
 
 }  // namespace
@@ -299,10 +324,28 @@ CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_mome
 std::vector<VerifyCase> verify_cantilever_tip_load() {
   const double L = 0.1, b = 0.01, t = 0.002, E = 1e7;
   const double ei = E * b * t * t * t / 12.0, P = 3.0 * ei * 1e-3 / (L * L * L);  // ~1 mm
-  const auto r = run_cantilever(20, 2, P, 0.0);
-  if (!r.status) return {failed_case("cantilever_tip_load", "tip_deflection_m", r.status.error())};
-  return {make_case("cantilever_tip_load_20x2", "tip_deflection_m", r.tip_w,
-                    P * L * L * L / (3 * ei), "Euler-Bernoulli P L^3 / (3 E I)", 0.03)};
+  // A single mesh carries its discretisation error (10x1 +4.1 %, 20x2 +1.7 %, 40x4 +0.65 %;
+  // refining in x alone stalls near +1 %: 40x2 +1.3 %, 80x2 +1.0 %), so 3 % on 20x2 accepted a
+  // bending stiffness -1.3 .. +4.8 % off. Richardson over 10x1, 20x2, 40x4 (order ~1.2: the
+  // clamp's ghost cell puts the clamp h/20 behind x = 0) gives about -0.2 %; 1 % on the limit
+  // accepts a stiffness error of -0.8 .. +1.2 %.
+  const int nx[3] = {10, 20, 40};
+  double w[3];
+  for (int k = 0; k < 3; ++k) {
+    const auto r = run_cantilever(nx[k], nx[k] / 10, P, 0.0);
+    if (!r.status)
+      return {failed_case("cantilever_tip_load", "tip_deflection_m", r.status.error())};
+    w[k] = r.tip_w;
+  }
+  const double h[3] = {1.0 / nx[0], 1.0 / nx[1], 1.0 / nx[2]};
+  const auto [w0, order] = richardson(h, w);
+  return {make_case("cantilever_tip_load_richardson_10x1_20x2_40x4", "tip_deflection_m", w0,
+                    P * L * L * L / (3 * ei),
+                    "Euler-Bernoulli P L^3 / (3 E I) (Timoshenko & Gere, Mechanics of "
+                    "Materials); ours extrapolated from 10x1 " +
+                        std::to_string(w[0]) + ", 20x2 " + std::to_string(w[1]) + ", 40x4 " +
+                        std::to_string(w[2]) + " m (fitted order " + std::to_string(order) + ")",
+                    0.01)};
 }
 
 std::vector<VerifyCase> verify_cantilever_end_moment() {
@@ -606,26 +649,10 @@ std::vector<VerifyCase> verify_scordelis_lo() {
     w[k] = r.w_mid_edge;
     fine = r;
   }
-  // (w1 - w0) / (w2 - w1) = (h0^p - h1^p) / (h1^p - h2^p), h = 1/nx; bisection on p in [0.2, 4].
+  // Converging from below (w0 < w1 < w2); h = 1/nx.
+  const double h[3] = {1.0 / nx[0], 1.0 / nx[1], 1.0 / nx[2]};
   double w0 = std::nan(""), order = std::nan("");
-  if (w[0] < w[1] && w[1] < w[2]) {
-    const double h[3] = {1.0 / nx[0], 1.0 / nx[1], 1.0 / nx[2]};
-    const double ratio = (w[1] - w[0]) / (w[2] - w[1]);
-    auto f = [&](double p) {
-      return (std::pow(h[0], p) - std::pow(h[1], p)) / (std::pow(h[1], p) - std::pow(h[2], p)) -
-             ratio;
-    };
-    double lo = 0.2, hi = 4.0;
-    if (f(lo) * f(hi) < 0.0) {
-      for (int k = 0; k < 100; ++k) {
-        const double mid = 0.5 * (lo + hi);
-        (f(lo) * f(mid) <= 0.0 ? hi : lo) = mid;
-      }
-      order = 0.5 * (lo + hi);
-      w0 = w[2] +
-           (w[1] - w[0]) / (std::pow(h[0], order) - std::pow(h[1], order)) * std::pow(h[2], order);
-    }
-  }
+  if (w[0] < w[1] && w[1] < w[2]) std::tie(w0, order) = richardson(h, w);
   return {
       make_case("scordelis_lo_roof_richardson_24_32_48", "vertical_displacement_mid_free_edge", w0,
                 0.3024,

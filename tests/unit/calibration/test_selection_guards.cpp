@@ -62,6 +62,7 @@ TEST(SelectionGuards, UndeclaredSofteningIsNotBlamedOnAnArtefact) {
     auto r = cal::calibrate({t}, cal::Options{});
     ASSERT_TRUE(r) << r.error().message;
     const auto& rep = r.value();
+    ASSERT_FALSE(rep.candidates.empty()) << "seed " << seed << ": no candidate was fitted";
     for (const auto& c : rep.candidates) {
       if (!c.accepted) continue;
       for (const auto& p : c.fit.params) {
@@ -70,11 +71,14 @@ TEST(SelectionGuards, UndeclaredSofteningIsNotBlamedOnAnArtefact) {
       }
     }
     EXPECT_NE(rep.selected_effect, "compliance") << "seed " << seed;
+    bool compliance_fitted = false;
     for (const auto& c : rep.candidates) {
       if (c.fit.effect == "compliance") {
+        compliance_fitted = true;
         EXPECT_FALSE(c.accepted) << "seed " << seed << ": " << c.reason;
       }
     }
+    EXPECT_TRUE(compliance_fitted) << "seed " << seed << ": compliance was not tried";
     // The delivered material's error is computed independently here: simulate() on the data.
     cal::Model m = rep.material;
     auto sim = cal::simulate(m, t);
@@ -223,6 +227,7 @@ TEST(SelectionGuards, BaseOnItsBoundsWarnsAndAcceptsNothing) {
   for (const auto& w : rep.warnings) warned |= w.find("ends on its bounds") != std::string::npos;
   EXPECT_TRUE(warned);
   EXPECT_EQ(rep.selected_effect, "none");
+  ASSERT_FALSE(rep.candidates.empty()) << "no candidate was fitted";
   for (const auto& c : rep.candidates) {
     EXPECT_FALSE(c.accepted) << c.fit.effect << ": " << c.reason;
     for (size_t j = 0; j < 3; ++j) {

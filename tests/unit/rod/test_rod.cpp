@@ -169,3 +169,46 @@ TEST(RodForces, StableStepBoundIsBelowTheExactCentralDifferenceLimit) {
     EXPECT_NEAR(critical_dt(r) / exact, 1.0, 0.1) << seg;
   }
 }
+
+TEST(RodForces, AssembledForcesAreMinusTheGradientOfTheAssembledEnergy) {
+  // The contributor the runs use (slots, sign, gather) against the FD-checked elastic_energy,
+  // and its own energy against central differences (reference: f = -dE/dx).
+  ScopeSpec s;
+  s.length_m = 0.05;
+  const Rod r = make_straight_rod(s, Vector3d::Zero(), Vector3d::UnitX(), 5e-3);
+  std::vector<Vector3d> x = r.x0;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1e-3, 1e-3);
+  for (auto& p : x) p += Vector3d(u(rng), u(rng), u(rng));
+  auto assembled = [&](const std::vector<Vector3d>& xx) {
+    Model m;
+    const int body = m.add_body("scope");
+    const int first = m.add_nodes(body, r.x0, r.mass);
+    m.forces.push_back(std::make_shared<RodForces>(r, body, first));
+    m.nodes.x = xx;
+    IntegratorSettings st;
+    st.chunk = 3;  // several chunks, so the gather crosses chunk boundaries
+    Integrator it(m, st);
+    EXPECT_TRUE(it.initialize().ok());
+    return std::make_pair(it.nodal_forces(), it.energies().internal_total());
+  };
+  const auto [f, e] = assembled(x);
+  std::vector<Vector3d> fref(x.size(), Vector3d::Zero());
+  const double eref = elastic_energy(r, x, &fref);
+  EXPECT_NEAR(e, eref, 1e-12 * eref);
+  double fmax = 0;
+  for (const auto& v : fref) fmax = std::max(fmax, v.norm());
+  ASSERT_GT(fmax, 0.0);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    EXPECT_LT((f[i] - fref[i]).norm(), 1e-12 * fmax) << i;
+    Vector3d g;
+    for (int k = 0; k < 3; ++k) {
+      const double h = 1e-8;  // m
+      auto xp = x, xm = x;
+      xp[i][k] += h;
+      xm[i][k] -= h;
+      g[k] = (assembled(xp).second - assembled(xm).second) / (2 * h);
+    }
+    EXPECT_LT((g + f[i]).norm(), 1e-5 * (f[i].norm() + 1e-3)) << i;
+  }
+}

@@ -80,6 +80,8 @@ TEST(MeasuredData, Treloar1944ThreeModesNeedStrainStiffening) {
     if (c["effect"] == "strain_stiffening") after_nrmse = c["nrmse"];
   }
   EXPECT_LT(after_nrmse, 0.015);
+  // Regression level, not an outside reference: our run gave x9.63 (docs/calibration.md §4.1,
+  // 53108d6); 5 keeps the claim "about an order of magnitude" with room for solver changes.
   EXPECT_GT(r["improvement_factor"].get<double>(), 5.0);
 }
 
@@ -207,6 +209,8 @@ TEST(MeasuredData, Vhb4910ViscoelasticPredictsTheLeftOutRate) {
   const json r = calibrate(body);
   ASSERT_TRUE(r.contains("selected_effect"));
   EXPECT_EQ(r["selected_effect"], "viscoelastic");
+  // Regression level from our own runs (docs/calibration.md §4.2: x9.86 on six tests, x9.54 /
+  // 0.96 kPa on the four slow ones); 4 is under half of either.
   EXPECT_GT(r["improvement_factor"].get<double>(), 4.0);
 
   auto parsed = colonsim::jobs::parse_calibration_request(
@@ -227,6 +231,8 @@ TEST(MeasuredData, Vhb4910ViscoelasticPredictsTheLeftOutRate) {
   const double nrmse_base =
       nrmse_of(pred_base.body["nominal_stress_pa"].get<std::vector<double>>(), t.stress_pa);
   std::printf("VHB 0.05/s left out: NRMSE selected %.4f, base %.4f\n", nrmse_sel, nrmse_base);
+  // Regression levels from our run (docs/calibration.md §4.2: NRMSE 0.033 against 0.264 for the
+  // base): the prediction error at most about twice that, and under a third of the base's.
   EXPECT_LT(nrmse_sel, 0.08);
   EXPECT_LT(nrmse_sel, 0.3 * nrmse_base);
 }
