@@ -139,7 +139,7 @@ class Daemon {
   }
 
   /// Sends `request` (raw HTTP/1.1 text, e.g. a POST with no Content-Length, which no
-  /// httplib::Client sends) and reads until the daemon closes (≤ 15 s per read). Returns the
+  /// httplib::Client sends) and reads until the daemon closes (≤ 15 s per read, 60 s in all). Returns the
   /// status (0 on failure) and the whole response text.
   [[nodiscard]] std::pair<int, std::string> raw(const std::string& request) const {
     const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -154,7 +154,10 @@ class Daemon {
     if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0 &&
         ::send(fd, request.data(), request.size(), 0) == static_cast<ssize_t>(request.size())) {
       char buf[4096];
-      for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.append(buf, n);
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      for (ssize_t n; std::chrono::steady_clock::now() < deadline &&
+                      (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
+        out.append(buf, n);
     }
     ::close(fd);
     int status = 0;
@@ -164,7 +167,7 @@ class Daemon {
 
   /// Sends `head` (request line and headers, ending in an empty line), then `body_bytes` of
   /// chunked body in 1 MiB chunks from another thread, while reading the answer until the daemon
-  /// closes (≤ 15 s per read and write). Returns the status (0 on failure), the response text
+  /// closes (≤ 15 s per read and write, 60 s of reading in all). Returns the status (0 on failure), the response text
   /// and the body bytes sent before the daemon stopped taking them (or all of them).
   struct Upload {
     int status = 0;
@@ -208,7 +211,10 @@ class Daemon {
       send_all("0\r\n\r\n");
     });
     char buf[4096];
-    for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.response.append(buf, n);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    for (ssize_t n; std::chrono::steady_clock::now() < deadline &&
+                    (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
+      out.response.append(buf, n);
     ::shutdown(fd, SHUT_RDWR);  // ends a writer still blocked in send
     writer.join();
     ::close(fd);

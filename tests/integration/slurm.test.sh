@@ -135,6 +135,9 @@ FAKE=0
 grep -q -- '--fake-runner' <<<"$run_help" && FAKE=1
 PROGRESS=0
 grep -q -E -- '--progress(-file)?[ ,]' <<<"$run_help" && PROGRESS=1
+# Both are in this tree's binary; a build without them must not skip sections silently.
+[ "$FAKE" -eq 1 ] && [ "$PROGRESS" -eq 1 ] ||
+  fail "colonsim run --help lacks --fake-runner or --progress (fake $FAKE, progress $PROGRESS)"
 RUN_OPT=()
 LOCAL_OPT=()
 if [ "$FAKE" -eq 1 ]; then

@@ -73,25 +73,25 @@ export async function waitFor(fn, { timeoutMs = 30000, intervalMs = 200, what = 
 }
 
 /**
- * Flags from `colonsim serve --help` that make jobs finish fast in tests. The service's test-only
- * runner is used when the binary offers it; otherwise jobs run the real solver.
+ * `colonsim serve --help`: the tests need its test-only runner (jobs finish fast) and
+ * --static-dir (the page under test is this checkout's web_static/). A binary without them
+ * fails the suite rather than testing the compiled-in dashboard or the real solver.
  */
 function serveHelp(bin) {
   const help = spawnSync(bin, ['serve', '--help'], { encoding: 'utf8', timeout: 20000 });
   return `${help.stdout || ''}${help.stderr || ''}`;
 }
+function requireFlag(help, flag) {
+  if (!new RegExp(`${flag}\\b`).test(help)) throw new Error(`colonsim serve --help does not offer ${flag}`);
+}
 function fastRunnerArgs(help) {
-  for (const flag of ['--fake-runner', '--test-runner', '--fake-solver']) {
-    if (help.includes(flag)) return [flag];
-  }
-  return [];
+  requireFlag(help, '--fake-runner');
+  return ['--fake-runner'];
 }
 /** Serves this checkout's web_static/, so the page under test is the one in the tree. */
 function staticDirArgs(help) {
-  for (const flag of ['--static-dir', '--web-root', '--static']) {
-    if (new RegExp(`${flag}\\b`).test(help)) return [flag, WEB_STATIC];
-  }
-  return [];
+  requireFlag(help, '--static-dir');
+  return ['--static-dir', WEB_STATIC];
 }
 export const WEB_STATIC = join(dirname(fileURLToPath(import.meta.url)), '..', '..', '..', 'web_static');
 
