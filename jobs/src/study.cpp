@@ -329,6 +329,39 @@ json trend_criteria(const json& rows_in, const std::string& reference) {
   return out;
 }
 
+std::string study_scope_label(const json& entry) {
+  if (entry.is_string()) return entry.get<std::string>();
+  if (entry.is_object() && entry.contains("name") && entry["name"].is_string())
+    return entry["name"].get<std::string>();
+  return "";
+}
+
+namespace {
+
+/// A custom scope's label: 1 to 32 of [A-Za-z0-9._+-], and not a preset's name (a column "UTC"
+/// that is not the UTC would mislabel Table I and the paper's values).
+std::string label_error(const json& name) {
+  if (!name.is_string()) return "must be a string naming the scope in Table I";
+  const std::string n = name.get<std::string>();
+  if (n.empty() || n.size() > 32 ||
+      n.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._+-") !=
+          std::string::npos)
+    return "must be 1 to 32 letters, digits or . _ + -";
+  if (scope_preset(n)) return "is a preset's name; give the preset as the string \"" + n + "\"";
+  return "";
+}
+
+/// The job body's "scope" for a study scope entry: the preset name, or the object without
+/// "name".
+json job_scope(const json& entry) {
+  if (!entry.is_object()) return entry;
+  json o = entry;
+  o.erase("name");
+  return o;
+}
+
+}  // namespace
+
 StudyParse parse_study_request(const json& body, const CalibrationResolver& resolver) {
   StudyParse r;
   auto& e = r.errors;
@@ -360,16 +393,27 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   if (body.contains("scopes") && preset.empty()) {
     const json& s = body["scopes"];
     if (!s.is_array() || s.empty() || s.size() > 10) {
-      e.push_back({"/scopes", "must be an array of 1 to 10 scope preset names"});
+      e.push_back({"/scopes", "must be an array of 1 to 10 scopes (preset names or objects)"});
     } else {
       std::set<std::string> seen;
       for (std::size_t i = 0; i < s.size(); ++i) {
         const std::string ptr = "/scopes/" + std::to_string(i);
-        if (!s[i].is_string() || !scope_preset(s[i].get<std::string>())) {
-          e.push_back({ptr, "must be UTC, PDC or SDC"});
-        } else if (!seen.insert(s[i].get<std::string>()).second) {
-          e.push_back({ptr, "duplicate scope"});
+        if (s[i].is_object()) {
+          if (!s[i].contains("name")) {
+            e.push_back({ptr + "/name", "is required: the scope's label in Table I"});
+            continue;
+          }
+          if (const std::string why = label_error(s[i]["name"]); !why.empty()) {
+            e.push_back({ptr + "/name", why});
+            continue;
+          }
+          // Its other fields are a job's scope object, checked with each job below.
+        } else if (!s[i].is_string() || !scope_preset(s[i].get<std::string>())) {
+          e.push_back({ptr, "must be UTC, PDC, SDC or an object {\"name\", \"diameter_mm\", ...}"});
+          continue;
         }
+        if (!seen.insert(study_scope_label(s[i])).second)
+          e.push_back({s[i].is_object() ? ptr + "/name" : ptr, "duplicate scope"});
       }
       scopes = s;
     }
@@ -407,7 +451,7 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
     const json& ref = body["reference"];
     bool found = false;
     if (ref.is_string())
-      for (const auto& s : scopes) found = found || s == ref;
+      for (const auto& s : scopes) found = found || study_scope_label(s) == ref.get<std::string>();
     if (!found) {
       e.push_back({"/reference", "must be one of the study's scopes"});
       return r;
@@ -416,7 +460,7 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   } else {
     bool has_sdc = false;
     for (const auto& s : scopes) has_sdc = has_sdc || s == "SDC";
-    if (!has_sdc) r.reference = scopes[0].get<std::string>();
+    if (!has_sdc) r.reference = study_scope_label(scopes[0]);
   }
 
   json base = json::object();
@@ -426,14 +470,19 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   std::set<std::pair<std::string, std::string>> seen_errors;
   std::vector<RunShape> shapes;  // per job_specs entry
   for (int k = 0; k < r.replicas; ++k) {
-    for (const auto& s : scopes) {
+    for (std::size_t si = 0; si < scopes.size(); ++si) {
+      const json& s = scopes[si];
       for (const auto& b : betas) {
         json job = base;
-        job["scope"] = s;
+        job["scope"] = job_scope(s);
         job["beta_deg"] = b;
         SpecParse p = parse_job_spec(job, resolver);
-        for (const auto& fe : p.errors)
+        for (auto fe : p.errors) {
+          // The scope's errors at the study's pointer: /scope/diameter_mm -> /scopes/1/diameter_mm.
+          if (fe.pointer == "/scope" || fe.pointer.rfind("/scope/", 0) == 0)
+            fe.pointer = "/scopes/" + std::to_string(si) + fe.pointer.substr(6);
           if (seen_errors.insert({fe.pointer, fe.message}).second) e.push_back(fe);
+        }
         if (!p.ok()) continue;
         if (auto err = apply_replica(p.spec.numerics, k)) {
           if (seen_errors.insert({"/replicas", *err}).second) e.push_back({"/replicas", *err});
@@ -470,7 +519,8 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
         1, study.request["scopes"].size() * study.request["betas_deg"].size());
   std::size_t pos = 0;
   for (JobId id : study.job_ids) {
-    const int replica = static_cast<int>(pos++ / cells);
+    const std::size_t at = pos++;
+    const int replica = static_cast<int>(at / cells);
     auto rec = store.get(id);
     if (!rec) continue;
     StudyJob j;
@@ -478,8 +528,16 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
     j.replica = replica;
     j.state = rec->state;
     j.fraction = is_terminal(rec->state) ? 1.0 : rec->progress.fraction;
-    if (rec->spec.contains("scope") && rec->spec["scope"].is_string())
+    if (rec->spec.contains("scope") && rec->spec["scope"].is_string()) {
       j.scope = rec->spec["scope"].get<std::string>();
+    } else if (cells > 1 || study.request.contains("scopes")) {
+      // A custom scope: its label from the job's position (scope-major within a replica).
+      const json& sc = study.request.value("scopes", json::array());
+      const std::size_t nb =
+          std::max<std::size_t>(1, study.request.value("betas_deg", json::array()).size());
+      const std::size_t si = (at % cells) / nb;
+      if (sc.is_array() && si < sc.size()) j.scope = study_scope_label(sc[si]);
+    }
     if (rec->spec.contains("beta_deg") && rec->spec["beta_deg"].is_number())
       j.beta_deg = rec->spec["beta_deg"].get<double>();
     if (rec->state == JobState::succeeded) {
@@ -530,7 +588,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   std::vector<std::string> scopes;
   std::vector<double> betas;
   if (study.request.contains("scopes"))
-    for (const auto& s : study.request["scopes"]) scopes.push_back(s.get<std::string>());
+    for (const auto& s : study.request["scopes"]) scopes.push_back(study_scope_label(s));
   if (study.request.contains("betas_deg"))
     for (const auto& b : study.request["betas_deg"]) betas.push_back(b.get<double>());
   const bool preset = study.request.value("preset", "") == "he2019-table1";

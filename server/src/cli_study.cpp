@@ -38,8 +38,20 @@ std::string beta_label(double beta_deg) {
   return buf;
 }
 
+/// A --scopes value: a preset name, or NAME=DIAMETER_MM (a custom calibre). Its label (Table I
+/// column, run directory) and the job body's "scope".
+std::string scope_label(const std::string& v) {
+  return v.substr(0, v.find('='));
+}
+nlohmann::json scope_body(const std::string& v) {
+  const auto eq = v.find('=');
+  if (eq == std::string::npos) return v;
+  return {{"diameter_mm", std::strtod(v.c_str() + eq + 1, nullptr)}};
+}
+
 struct Case {
-  std::string scope;
+  std::string scope;      ///< label: the preset's name or a custom scope's NAME
+  std::string scope_arg;  ///< the --scopes value
   double beta_deg = 0.0;
   int replica = 0;  ///< --replicas: replica k runs with jobs::apply_replica(numerics, k)
   Result<RunSummary> result = Error{"not_run", ""};
@@ -136,8 +148,25 @@ void add_study(CLI::App& app, Action& action) {
                   "'{\"colon\": {\"inner_diameter_mm\": 40}}' (sensitivity runs)");
   cmd->add_option("--betas", *betas, "Subset of the droop angles 0 30 45 (deg)")
       ->check(CLI::Range(0.0, 60.0));
-  cmd->add_option("--scopes", *scopes, "Subset of the scopes UTC PDC SDC")
-      ->check(CLI::IsMember({"UTC", "PDC", "SDC"}));
+  cmd->add_option("--scopes", *scopes,
+                  "Scopes to run: UTC PDC SDC, or a custom calibre NAME=DIAMETER_MM (e.g. "
+                  "D10=10; NAME as a custom scope's name in POST /studies)")
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            if (jobs::scope_preset(v)) return "";
+            const auto eq = v.find('=');
+            if (eq == std::string::npos || eq + 1 >= v.size())
+              return "must be UTC, PDC, SDC or NAME=DIAMETER_MM";
+            char* end = nullptr;
+            const double mm = std::strtod(v.c_str() + eq + 1, &end);
+            if (*end != '\0') return "DIAMETER_MM must be a number of millimetres";
+            // The checks of a custom scope in POST /studies (label, diameter range).
+            const nlohmann::json entry = {{"name", v.substr(0, eq)}, {"diameter_mm", mm}};
+            const auto p = jobs::parse_study_request({{"scopes", {entry}}, {"betas_deg", {0}}});
+            return p.ok() ? ""
+                          : p.errors.front().pointer.substr(9) + ": " + p.errors.front().message;
+          },
+          "UTC|PDC|SDC|NAME=MM", "scope"));
   cmd->add_option("--replicas", *replicas,
                   "Run every case N times with the time step scaled by 1, 0.95, 0.90, ...; "
                   "Table I then gives each cell's mean and range (its numerical uncertainty)")
@@ -199,8 +228,10 @@ void add_study(CLI::App& app, Action& action) {
         bool bad = false;
         for (const auto& sc : *scopes)
           for (double b : *betas) {
-            nlohmann::json body = {
-                {"scope", sc}, {"beta_deg", b}, {"material", "he2019"}, {"mesh", *mesh}};
+            nlohmann::json body = {{"scope", scope_body(sc)},
+                                   {"beta_deg", b},
+                                   {"material", "he2019"},
+                                   {"mesh", *mesh}};
             if (!std::isnan(*end_time)) body["end_time_s"] = *end_time;
             body.merge_patch(merge);
             auto parsed = jobs::parse_job_spec(body);
@@ -237,13 +268,21 @@ void add_study(CLI::App& app, Action& action) {
         for (const auto& x : *scopes)
           if (std::find(u.begin(), u.end(), x) == u.end()) u.push_back(x);
         *scopes = u;
+        std::set<std::string> labels;
+        for (const auto& x : *scopes)
+          if (!labels.insert(scope_label(x)).second) {
+            std::fprintf(stderr, "--scopes: %s: the name %s is given twice\n", x.c_str(),
+                         scope_label(x).c_str());
+            return kExitBadInput;
+          }
       }
       std::vector<Case> cases;
       for (int k = 0; k < *replicas; ++k)
         for (double b : *betas)
           for (const std::string& s : *scopes) {
             Case c;
-            c.scope = s;
+            c.scope = scope_label(s);
+            c.scope_arg = s;
             c.beta_deg = b;
             c.replica = k;
             cases.push_back(std::move(c));
@@ -252,7 +291,8 @@ void add_study(CLI::App& app, Action& action) {
       std::vector<jobs::RunShape> shapes;
       for (const Case& c : cases) {
         const auto p = jobs::scope_preset(c.scope);
-        shapes.push_back({p ? p->diameter_m : 0.0, c.beta_deg});
+        const nlohmann::json b = scope_body(c.scope_arg);
+        shapes.push_back({p ? p->diameter_m : b.value("diameter_mm", 0.0) * 1e-3, c.beta_deg});
       }
       const std::vector<size_t> order = jobs::longest_first_order(shapes);
       std::vector<std::atomic<double>> progress(cases.size());
@@ -264,7 +304,7 @@ void add_study(CLI::App& app, Action& action) {
         for (size_t k = next++; k < cases.size(); k = next++) {
           const size_t i = order[k];
           Case& c = cases[i];
-          nlohmann::json body = {{"scope", c.scope},
+          nlohmann::json body = {{"scope", scope_body(c.scope_arg)},
                                  {"beta_deg", c.beta_deg},
                                  {"material", "he2019"},
                                  {"mesh", *mesh}};
@@ -330,8 +370,14 @@ void add_study(CLI::App& app, Action& action) {
       jobs::StudyRecord rec;
       rec.reference = std::find(scopes->begin(), scopes->end(), "SDC") != scopes->end()
                           ? std::string("SDC")
-                          : scopes->front();
-      rec.request = {{"preset", "he2019-table1"}, {"scopes", *scopes}, {"betas_deg", *betas}};
+                          : scope_label(scopes->front());
+      nlohmann::json scope_entries = nlohmann::json::array();
+      for (const auto& sc : *scopes) {
+        nlohmann::json b = scope_body(sc);
+        if (b.is_object()) b["name"] = scope_label(sc);
+        scope_entries.push_back(b);
+      }
+      rec.request = {{"preset", "he2019-table1"}, {"scopes", scope_entries}, {"betas_deg", *betas}};
       if (*replicas > 1) rec.request["replicas"] = *replicas;
       std::vector<jobs::StudyJob> study_jobs;
       nlohmann::json runs = nlohmann::json::array();

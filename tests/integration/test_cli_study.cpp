@@ -208,6 +208,35 @@ TEST(StudyCli, JsonIsTheApiTableForAnyAngleAndReference) {
   EXPECT_TRUE(t["trend"].contains("applicable"));
 }
 
+TEST(StudyCli, ACustomCalibreRunsBesideThePresetsUnderItsName) {
+  // --scopes NAME=DIAMETER_MM, as {"name", "diameter_mm"} in POST /studies (device review: a
+  // 10 mm scope could not be compared with the PDC in a study, so it had no replicas).
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_custom_scope";
+  fs::remove_all(dir);
+  const Out o =
+      run("study he2019 --mesh coarse --end-time 0.02 --betas 30 --scopes D10=10 PDC "
+          "--workers 2 --json --out " +
+          dir.string());
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  const json t = json::parse(o.stdout_text);
+  EXPECT_EQ(t["reference"], "D10");  // no SDC: the first scope, as in POST /studies
+  ASSERT_EQ(t["rows"].size(), 1u);
+  EXPECT_TRUE(t["rows"][0]["final_deformation_mm"]["D10"].is_number());
+  EXPECT_TRUE(t["rows"][0]["difference_mm"]["PDC"].is_number());
+  EXPECT_EQ(read_json(dir / "D10_beta30" / "spec.json")["scope"]["diameter_mm"], 10.0);
+  EXPECT_EQ(read_json(dir / "PDC_beta30" / "spec.json")["scope"], "PDC");
+  for (const char* bad : {"UTC=10", "D10", "D10=1", "D10=10mm"}) {
+    const Err e = run_stderr(std::string("study he2019 --scopes ") + bad + " --out " +
+                             (dir / "bad").string());
+    EXPECT_EQ(e.status, 2) << bad;
+    EXPECT_NE(e.text.find("--scopes"), std::string::npos) << bad << ": " << e.text;
+  }
+  const Err twice = run_stderr("study he2019 --end-time 0.01 --scopes D10=10 D10=11 --out " +
+                               (dir / "twice").string());
+  EXPECT_EQ(twice.status, 2);
+  EXPECT_NE(twice.text.find("given twice"), std::string::npos) << twice.text;
+}
+
 TEST(StudyCli, APatchMayNotReplaceTheStudysScopesOrAngles) {
   // --set '{"scope": "SDC"}' ran the SDC in every column labelled UTC / PDC (API review).
   const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_set_scope";

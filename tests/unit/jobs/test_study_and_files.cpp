@@ -186,6 +186,90 @@ TEST(Study, ReferenceDefaultsToTheFirstScopeWithoutSdc) {
   EXPECT_EQ(s.reference, "PDC");
 }
 
+// A custom calibre beside the presets (a designer's "10 mm against the PDC"): the object's
+// "name" labels its Table I column, its other fields are a job's scope object, errors point into
+// /scopes/i, and replicas repeat it like a preset.
+TEST(Study, ACustomScopeIsAColumnUnderItsName) {
+  auto s = parse_study_request(json::parse(
+      R"({"scopes": [{"name": "D10", "diameter_mm": 10}, "PDC"], "betas_deg": [30],
+          "reference": "PDC", "replicas": 2})"));
+  ASSERT_TRUE(s.ok()) << s.errors.front().pointer << " " << s.errors.front().message;
+  EXPECT_EQ(s.reference, "PDC");
+  ASSERT_EQ(s.job_specs.size(), 4u);
+  EXPECT_EQ(s.job_specs[0]["scope"]["diameter_mm"], 10.0);
+  EXPECT_FALSE(s.job_specs[0]["scope"].contains("name"));
+  EXPECT_EQ(s.job_specs[1]["scope"], "PDC");
+  EXPECT_EQ(s.normalized["scopes"][0]["name"], "D10");
+  EXPECT_EQ(study_scope_label(s.normalized["scopes"][0]), "D10");
+
+  // The same through the store: the table's columns are the labels.
+  std::string tmpl = (fs::temp_directory_path() / "colonsim-study-XXXXXX").string();
+  const fs::path dir = mkdtemp(tmpl.data());
+  {
+    auto store = Store::open((dir / "jobs.db").string());
+    ASSERT_TRUE(store);
+    std::vector<SubmitRequest> reqs;
+    for (const auto& j : s.job_specs) {
+      SubmitRequest r;
+      r.spec = j;
+      reqs.push_back(r);
+    }
+    const auto out = store->create_study(s.normalized, s.reference, reqs, "", "h");
+    ASSERT_TRUE(out.created);
+    // Results by claim order: the custom scope 12 mm (+0.5 in replica 1), the PDC 20 mm.
+    while (auto l = store->claim("local", "w", {"simulation"}, 30)) {
+      const auto rec = store->get(l->id);
+      ASSERT_TRUE(rec);
+      const bool custom = rec->spec["scope"].is_object();
+      const bool rep1 = rec->spec["numerics"]["dt_safety"].get<double>() < 0.8;
+      ASSERT_TRUE(store->finish_succeeded(
+          *l, {{"final_deformation_mm", (custom ? 12.0 : 20.0) + (rep1 ? 0.5 : 0.0)}}));
+    }
+    const auto st = store->study(out.id);
+    ASSERT_TRUE(st);
+    const auto jobs = load_study_jobs(*store, *st);
+    ASSERT_EQ(jobs.size(), 4u);
+    const json t = study_table(*st, jobs);
+    EXPECT_TRUE(t["complete"]);
+    ASSERT_EQ(t["rows"].size(), 1u);
+    EXPECT_EQ(t["rows"][0]["final_deformation_mm"]["D10"], 12.0);
+    EXPECT_EQ(t["rows"][0]["difference_mm"]["D10"], -8.0);
+    EXPECT_EQ(t["rows"][0]["replicas"]["n"], 2);
+    EXPECT_FALSE(t["trend"]["applicable"]);  // the paper's claim is against the SDC
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Study, ACustomScopeNeedsALabelThatIsNotAPresetsName) {
+  struct Case {
+    const char* body;
+    const char* pointer;
+  };
+  for (const Case& c : std::vector<Case>{
+           {R"({"scopes": [{"diameter_mm": 10}], "betas_deg": [30]})", "/scopes/0/name"},
+           {R"({"scopes": [{"name": "UTC", "diameter_mm": 10}], "betas_deg": [30]})",
+            "/scopes/0/name"},
+           {R"({"scopes": [{"name": "a b", "diameter_mm": 10}], "betas_deg": [30]})",
+            "/scopes/0/name"},
+           {R"({"scopes": ["SDC", {"name": "D10", "diameter_mm": 10}, {"name": "D10",
+               "diameter_mm": 11}], "betas_deg": [30]})",
+            "/scopes/2/name"},
+           {R"({"scopes": ["SDC", {"name": "D10", "diameter_mm": 1}], "betas_deg": [30]})",
+            "/scopes/1/diameter_mm"},
+           {R"({"scopes": ["SDC", {"name": "D10", "diameter_mm": 10, "colour": 1}],
+               "betas_deg": [30]})",
+            "/scopes/1/colour"},
+           {R"({"scopes": ["SDC", {"name": "D10"}], "betas_deg": [30]})", "/scopes/1/diameter_mm"},
+           {R"({"scopes": ["XDC"], "betas_deg": [30]})", "/scopes/0"}}) {
+    auto s = parse_study_request(json::parse(c.body));
+    ASSERT_FALSE(s.ok()) << c.body;
+    bool found = false;
+    for (const auto& e : s.errors) found = found || e.pointer == c.pointer;
+    EXPECT_TRUE(found) << c.body << ": first error " << s.errors.front().pointer << " "
+                       << s.errors.front().message;
+  }
+}
+
 TEST(Study, TableDifferencesAreScopeMinusReference) {
   StudyRecord st;
   st.id = 7;

@@ -39,9 +39,13 @@ struct RunShape {
 std::vector<size_t> longest_first_order(const std::vector<RunShape>& runs);
 
 /// Validates POST /studies: {"preset": "he2019-table1"} or {"scopes": [...], "betas_deg": [...],
-/// "material", "reference", "mesh", and any other job-spec field but scope and beta_deg}.
+/// "material", "reference", "mesh", and any other job-spec field but scope and beta_deg}. A
+/// scope is a preset name or {"name": label, <the fields of a job's scope object>}.
 StudyParse parse_study_request(const nlohmann::json& body,
                                const CalibrationResolver& resolver = {});
+
+/// The column label of a study scope entry: the preset name, or a custom scope's "name".
+std::string study_scope_label(const nlohmann::json& entry);
 
 /// One job of a study, as the table needs it.
 struct StudyJob {
