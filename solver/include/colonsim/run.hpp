@@ -126,6 +126,9 @@ inline constexpr double kMaxEnergyBalanceError = 0.05;
 
 /// s, window at the end of a run over which RunSummary::final_deformation_range_m is taken.
 inline constexpr double kFinalWindowS = 0.1;
+/// s, the longest interval between the samples the summary is computed from (100 in the final
+/// window), whatever the output's sample_interval_s.
+inline constexpr double kSummaryIntervalS = 1e-3;
 
 /// max - min of values[i] over the samples with t[i] >= t.back() - window_s; 0 when empty.
 /// t: sample times, s, ascending; values: same length, any unit.

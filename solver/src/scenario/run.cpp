@@ -121,7 +121,10 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   std::vector<double> sample_tip_s;        // m, centre-line arc length nearest the tip
   std::vector<double> sample_tip_out;      // 1 when the tip is past an open end, else 0
 
-  auto take_sample = [&](double t) {
+  // The summary (final range, drive-stop value, energy ratios) is kept at least every
+  // kSummaryIntervalS whatever output.sample_interval_s is; only the output schedule's samples
+  // go to the observer. With the default 1e-3 s both schedules are one.
+  auto take_sample = [&](double t, bool emit) {
     Sample s;
     s.t_s = t;
     const EnergyReport e = integ.energies();
@@ -150,7 +153,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     s.peak_wall_stretch = stretch;
     s.max_penetration_m = max_pen_interval;
     for (int k = 0; k < 3; ++k) s.tip_position_m[k] = nd.x[tip][k];
-    max_pen_interval = 0.0;
+    if (emit) max_pen_interval = 0.0;  // the output sample covers its whole interval
     // Scope KE relative to the prescribed sliding along its own tangent, v_d(t) τ_i.
     const double vd = motion_velocity(js.motion, t);
     double ke_rel = 0.0;
@@ -188,11 +191,13 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
         std::max(sum.peak_insertion_force_n, std::abs(s.insertion_force_n));
     sum.peak_wall_stretch = std::max(sum.peak_wall_stretch, stretch);
     last = s;
-    observer.on_sample(s);
+    if (emit) observer.on_sample(s);
   };
 
-  take_sample(0.0);
+  const double summary_interval_s = std::min(js.output.sample_interval_s, kSummaryIntervalS);
+  take_sample(0.0, true);
   next_sample = js.output.sample_interval_s;
+  double next_summary = summary_interval_s;
   observer.on_frame(make_frame(sc, 0.0));
   next_frame = js.output.frame_interval_s;
   std::optional<Error> failure;
@@ -207,9 +212,14 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     sum.max_penetration_m = std::max(sum.max_penetration_m, pen);
     max_contact_force = std::max(max_contact_force, sc.contact->normal_force_n());
     const double t = integ.time();
-    if (t >= next_sample - 1e-12) {
-      take_sample(t);
+    // The run's last state is always an output sample (the final values are read from it).
+    const bool end = t >= js.end_time_s * (1.0 - 1e-12);
+    const bool output_due = end || t >= next_sample - 1e-12;
+    const bool summary_due = t >= next_summary - 1e-12;
+    if (output_due || summary_due) {
+      take_sample(t, output_due);
       while (next_sample <= t + 1e-12) next_sample += js.output.sample_interval_s;
+      while (next_summary <= t + 1e-12) next_summary += summary_interval_s;
     }
     if (t >= next_frame - 1e-12) {
       observer.on_frame(make_frame(sc, t));
@@ -229,7 +239,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     }
   }
   if (failure) return *failure;
-  if (last.t_s < integ.time()) take_sample(integ.time());
+  if (last.t_s < integ.time()) take_sample(integ.time(), true);
   Progress p;
   p.fraction = 1.0;
   p.sim_time_s = integ.time();

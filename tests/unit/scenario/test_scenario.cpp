@@ -112,7 +112,9 @@ TEST(Run, BalanceErrorOfARunFromRestIsRelativeToTheRunsEnergyScale) {
 }
 
 TEST(Run, ShortCoarseRunReportsSamplesAndBalancesEnergy) {
-  const JobSpec js = short_sdc_run(0.02, 0.002);
+  // Sampled at kSummaryIntervalS, so the output stream is the one the summary is kept on (a
+  // coarser output is kept on its own: RunSampling).
+  const JobSpec js = short_sdc_run(0.02, kSummaryIntervalS);
   Recorder rec;
   auto r = run(js, rec);
   ASSERT_TRUE(r.ok()) << r.error().code << ": " << r.error().message;
