@@ -80,6 +80,13 @@ Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& obs) {
   sum.drive_stop_tip_s_m = sum.final_tip_s_m = 0.05;
   sum.drive_stop_tip_region = sum.final_tip_region = "ascending";
   sum.peak_insertion_force_n = 2.0 * end_t;
+  // A synthetic penetration, checked against the wall as colonsim::run checks it (run.hpp).
+  sum.max_penetration_m = 0.1e-3;
+  sum.max_penetration_wall_fraction = sum.max_penetration_m / spec.colon.wall_thickness_m;
+  sum.penetration_within_tolerance = sum.max_penetration_wall_fraction < kPenetrationTolerance;
+  // 1 g of synthetic mass scaling, all on the colon; a made-up fraction of its own mass.
+  sum.added_mass_kg = sum.added_mass_colon_kg = 1e-3;  // kg
+  sum.added_mass_fraction = 1e-3;                      // 1
   sum.steps = n_steps;
   sum.dt_s = dt;
   sum.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();

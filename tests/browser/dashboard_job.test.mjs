@@ -125,6 +125,22 @@ test('a job submitted through the form finishes and its view shows plots, summar
     assert.equal(Number(await dd.getAttribute('data-value')), result[k], `${k}: page value differs from API`);
     assert.equal((await dd.innerText()).trim(), fmt(result[k], d), `${k}: shown text`);
   }
+  // The run's checks: the penetration as a fraction (and %) of the wall and whether it is within
+  // the 0.1 tolerance, the added mass per body (they were missing from the result and the page).
+  const fraction = result.max_penetration_wall_fraction;
+  assert.equal(typeof fraction, 'number', 'API result lacks max_penetration_wall_fraction');
+  const fdd = page.locator('[data-testid=result-summary] dd[data-field=max_penetration_wall_fraction]');
+  assert.equal(Number(await fdd.getAttribute('data-value')), fraction);
+  assert.equal((await fdd.innerText()).trim(), `${fmt(fraction, 3)} (${fmt(100 * fraction, 1)} % of the wall)`);
+  assert.equal(typeof result.penetration_within_tolerance, 'boolean', 'API result lacks penetration_within_tolerance');
+  assert.equal((await page.locator('[data-testid=result-summary] dd[data-field=penetration_within_tolerance]').innerText()).trim(),
+    result.penetration_within_tolerance ? 'yes' : 'no');
+  for (const k of ['added_mass_colon_kg', 'added_mass_scope_kg', 'added_mass_fraction']) {
+    assert.equal(typeof result[k], 'number', `API result lacks ${k}`);
+    const dd = page.locator(`[data-testid=result-summary] dd[data-field=${k}]`);
+    assert.equal(Number(await dd.getAttribute('data-value')), result[k], `${k}: page value differs from API`);
+    assert.equal((await dd.innerText()).trim(), fmt(result[k], 4), `${k}: shown text`);
+  }
   // Plotted series come from the API's columns: same number of samples in the legend's x data.
   const deformation = (await api(daemon.base, 'GET', `/jobs/${id}/deformation`)).body;
   assert.ok(deformation.t_s.length >= 2, 'deformation series too short to plot');

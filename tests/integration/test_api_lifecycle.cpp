@@ -86,6 +86,20 @@ TEST_F(Lifecycle, PolledJobSucceedsWithResultSeriesMeshAndFrames) {
     EXPECT_EQ(res[std::string(when) + "_tip_region"], "ascending") << when;
   }
 
+  // The penetration check and the added mass per body (RunSummary) are in the result: fake_run's
+  // 0.1 mm against the default 2 mm wall is 0.05 of it, within the 0.1 tolerance (executor.hpp).
+  const json& spec = done["spec"];
+  EXPECT_NEAR(res.at("max_penetration_wall_fraction").get<double>(),
+              res.at("max_penetration_mm").get<double>() /
+                  spec.at("colon").at("wall_thickness_mm").get<double>(),
+              1e-12);
+  EXPECT_NEAR(res["max_penetration_wall_fraction"].get<double>(), 0.05, 1e-12);
+  EXPECT_EQ(res.at("penetration_within_tolerance"), true);
+  EXPECT_NEAR(
+      res.at("added_mass_colon_kg").get<double>() + res.at("added_mass_scope_kg").get<double>(),
+      res.at("added_mass_kg").get<double>(), 1e-15);
+  EXPECT_NEAR(res.at("added_mass_fraction").get<double>(), 1e-3, 1e-15);
+
   auto [es, en] = daemon_->get("/api/v1/jobs/" + id + "/energies");
   ASSERT_EQ(es, 200);
   // Samples every 1 ms over 0.3 s: 301 rows.
@@ -114,6 +128,23 @@ TEST_F(Lifecycle, PolledJobSucceedsWithResultSeriesMeshAndFrames) {
   EXPECT_NEAR(fr["t_s"].get<double>(), 0.1, 0.011);
   EXPECT_EQ(fr["colon_nodes_mm"].size(), 12u);
   EXPECT_GT(fr["frame_times_s"].size(), 5u);
+}
+
+// The penetration is reported against the job's own wall: fake_run's 0.1 mm in a 0.5 mm wall is
+// 0.2 of it, over the 0.1 tolerance (executor.hpp); the job still succeeds.
+TEST_F(Lifecycle, ResultReportsThePenetrationAgainstTheJobsWallThickness) {
+  const std::string id = submit(
+      R"({"scope": "UTC", "beta_deg": 0, "material": "he2019", "end_time_s": 0.1,
+          "colon": {"wall_thickness_mm": 0.5}})");
+  const json done = daemon_->wait_terminal(id);
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
+  auto [rs, res] = daemon_->get("/api/v1/jobs/" + id + "/result");
+  ASSERT_EQ(rs, 200);
+  EXPECT_DOUBLE_EQ(done["spec"]["colon"]["wall_thickness_mm"].get<double>(), 0.5);
+  EXPECT_NEAR(res.at("max_penetration_wall_fraction").get<double>(),
+              res.at("max_penetration_mm").get<double>() / 0.5, 1e-12);
+  EXPECT_NEAR(res["max_penetration_wall_fraction"].get<double>(), 0.2, 1e-12);
+  EXPECT_EQ(res.at("penetration_within_tolerance"), false);
 }
 
 TEST_F(Lifecycle, SseStreamsProgressThenTheFinalStateAndResumes) {
@@ -557,6 +588,39 @@ TEST(RealRunner, CoarseShortJobSucceedsWithTheSolversResult) {
   // 0.02 s at 0.6 m/s from 10 mm inside: the tip is still in the transverse colon.
   EXPECT_EQ(res["final_tip_region"], "transverse");
   EXPECT_TRUE(res["final_tip_arc_length_mm"].is_number());
+  EXPECT_EQ(d.stop(SIGTERM), 0);
+  fs::remove_all(dir);
+}
+
+// The solver's penetration check and the added mass per body reach the result (they stopped at
+// RunSummary), consistent with the job's own wall: a scope that starts 100 mm inside touches the
+// flexure within 0.1 s (coarse, 3 mm wall: 0.0095 mm, 0.0032 of the wall, ~2 s of wall time).
+TEST(RealRunner, ResultCarriesThePenetrationCheckAgainstTheJobsWall) {
+  const fs::path dir = make_temp_dir("real-pen");
+  Daemon d(dir, {"--workers", "1"});
+  ASSERT_TRUE(d.start()) << d.log();
+  auto [st, j] = d.post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+      "mesh": "coarse", "end_time_s": 0.1, "release_time_s": 0.05,
+      "colon": {"wall_thickness_mm": 3}, "numerics": {"tip_inside_mm": 100}})");
+  ASSERT_EQ(st, 202) << j.dump();
+  const json done = d.wait_terminal(j["id"], 900);
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
+  auto [rs, res] = d.get("/api/v1/jobs/" + j["id"].get<std::string>() + "/result");
+  ASSERT_EQ(rs, 200);
+  EXPECT_GT(res.at("ratio_samples").get<long long>(), 0) << "no contact: nothing to check";
+  const double pen_mm = res.at("max_penetration_mm").get<double>();
+  EXPECT_GT(pen_mm, 0.0);
+  const double fraction = res.at("max_penetration_wall_fraction").get<double>();
+  EXPECT_NEAR(fraction, pen_mm / 3.0, 1e-12 * fraction);
+  EXPECT_EQ(res.at("penetration_within_tolerance").get<bool>(), fraction < 0.1);
+  const double colon = res.at("added_mass_colon_kg").get<double>();
+  const double scope = res.at("added_mass_scope_kg").get<double>();
+  EXPECT_GE(colon, 0.0);
+  EXPECT_GE(scope, 0.0);
+  EXPECT_LE(colon + scope, res.at("added_mass_kg").get<double>() * (1.0 + 1e-12) + 1e-15);
+  EXPECT_GE(res.at("added_mass_fraction").get<double>(), 0.0);
+  EXPECT_LE(res.at("added_mass_fraction").get<double>(),
+            done["spec"]["numerics"]["max_added_mass_fraction"].get<double>());
   EXPECT_EQ(d.stop(SIGTERM), 0);
   fs::remove_all(dir);
 }

@@ -530,3 +530,28 @@ TEST(Store, GenerationMovesOnEveryWriteAndNeverOnReads) {
   EXPECT_TRUE(moved());
   EXPECT_EQ(s->get(id)->state, JobState::cancelled);
 }
+
+// The run summary's penetration check and the added mass per body (RunSummary, session 13)
+// reached the solver's summary but not the job result: summary_to_json dropped them. Each goes
+// out in API units: penetration in mm beside its fraction of the wall (1), the masses in kg.
+TEST(SummaryJson, CarriesThePenetrationCheckAndTheAddedMassPerBody) {
+  RunSummary s;
+  s.max_penetration_m = 0.25e-3;            // m: 0.25 mm
+  s.max_penetration_wall_fraction = 0.125;  // 0.25 mm of a 2 mm wall
+  s.penetration_within_tolerance = false;   // 0.125 >= kPenetrationTolerance 0.1
+  s.added_mass_kg = 0.04;                   // kg
+  s.added_mass_colon_kg = 0.03;             // kg
+  s.added_mass_scope_kg = 0.01;             // kg
+  s.added_mass_fraction = 0.2;              // 1
+  const json j = summary_to_json(s);
+  EXPECT_DOUBLE_EQ(j.at("max_penetration_mm").get<double>(), 0.25);
+  EXPECT_DOUBLE_EQ(j.at("max_penetration_wall_fraction").get<double>(), 0.125);
+  ASSERT_TRUE(j.at("penetration_within_tolerance").is_boolean());
+  EXPECT_FALSE(j.at("penetration_within_tolerance").get<bool>());
+  EXPECT_DOUBLE_EQ(j.at("added_mass_kg").get<double>(), 0.04);
+  EXPECT_DOUBLE_EQ(j.at("added_mass_colon_kg").get<double>(), 0.03);
+  EXPECT_DOUBLE_EQ(j.at("added_mass_scope_kg").get<double>(), 0.01);
+  EXPECT_DOUBLE_EQ(j.at("added_mass_fraction").get<double>(), 0.2);
+  s.penetration_within_tolerance = true;
+  EXPECT_TRUE(summary_to_json(s).at("penetration_within_tolerance").get<bool>());
+}

@@ -24,7 +24,12 @@ const SUMMARY = [
   ['ratio_samples', 'Samples in the ratio checks, from the first contact (0: no contact)', 0],
   ['energy_balance_error', 'Energy balance error (1)', 4],
   ['max_penetration_mm', 'Max penetration (mm)', 3],
+  ['max_penetration_wall_fraction', 'Max penetration (fraction of the wall thickness; tolerance 0.1)', 3],
+  ['penetration_within_tolerance', 'Penetration under 10 % of the wall', 0],
   ['added_mass_kg', 'Mass added by mass scaling (kg)', 4],
+  ['added_mass_colon_kg', 'of which on the colon (kg)', 4],
+  ['added_mass_scope_kg', 'of which on the scope (kg)', 4],
+  ['added_mass_fraction', 'Largest added mass / own mass of a body (1)', 4],
   ['mass_scaling_energy_j', 'Kinetic energy removed by mass scaling (J)', 4],
   ['steps', 'Steps', 0],
   ['dt_s', 'Time step (s)', 2],
@@ -173,7 +178,7 @@ function renderSummary(card, r) {
   const dl = h('dl', { class: 'summary', 'data-testid': 'result-summary' });
   for (const [k, label, digits] of SUMMARY) {
     if (r[k] === undefined) continue;
-    dl.append(h('dt', {}, label), h('dd', { 'data-field': k, 'data-value': String(r[k]) }, k === 'dt_s' ? Number(r[k]).toExponential(digits) : fmt(r[k], digits)));
+    dl.append(h('dt', {}, label), h('dd', { 'data-field': k, 'data-value': String(r[k]) }, summaryText(k, r[k], digits)));
   }
   for (const [k, v] of Object.entries(r)) {
     if (SUMMARY.some(([s]) => s === k) || typeof v !== 'number') continue;
@@ -182,6 +187,14 @@ function renderSummary(card, r) {
   const note = typeof r.runner === 'string'
     ? h('p', { class: 'error-box', 'data-field': 'runner' }, `Runner: ${r.runner}`) : null;
   card.replaceChildren(...[h('h2', { id: 'summary-title' }, 'Result summary'), note, dl].filter(Boolean));
+}
+
+/** A summary value as shown: the step in exponent form, the penetration also in % of the wall. */
+function summaryText(k, v, digits) {
+  if (k === 'dt_s') return Number(v).toExponential(digits);
+  if (typeof v === 'boolean') return v ? 'yes' : 'no';
+  if (k === 'max_penetration_wall_fraction' && typeof v === 'number') return `${fmt(v, digits)} (${fmt(100 * v, 1)} % of the wall)`;
+  return fmt(v, digits);
 }
 
 /** 3D view with a time slider over the stored frames; colours span 0 to the run's max displacement. */

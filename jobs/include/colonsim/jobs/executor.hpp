@@ -82,7 +82,9 @@ std::unique_ptr<Executor> make_local_executor(Store& store, const ExecutorOption
 /// Wall time ≈ 2 s per simulated second (end_time_s), polled for cancel every 10 ms; emits a
 /// 2-node "mesh", progress, samples at output.sample_interval_s and frames. Its numbers are made
 /// up (final deformation = 10 mm + 0.1 mm/deg·β + 1 mm/mm·(13.3 mm − d); the tip at 50 mm
-/// along the centre line, in the ascending colon, at the drive stop and the end), never physics.
+/// along the centre line, in the ascending colon, at the drive stop and the end; a penetration of
+/// 0.1 mm, reported against the spec's wall thickness as the solver does, and 1 g of added mass
+/// on the colon, added_mass_fraction 1e-3), never physics.
 /// A spec with contact.friction == 1.5 fails with Error{"unstable"} halfway, for failure tests.
 Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& observer);
 /// The "runner" label every result of fake_run carries, whichever executor ran it.
