@@ -19,6 +19,8 @@ using nlohmann::json;
 constexpr double kMm = 1e-3;  // m per mm
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kMassScalingDtPerM = 2e-5 / 8e-3;  // s per m of element size
+constexpr double kMaxMassScalingDtS = 1e-4;         // s, largest numerics.mass_scaling_dt_s
+constexpr double kMaxAddedMassFraction = 10.0;      // 1, largest numerics.max_added_mass_fraction
 
 /// Collects errors while reading one JSON object.
 class Reader {
@@ -501,7 +503,7 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
                          "contact_stiffness_scale", "contact_hardening_fraction",
                          "contact_damping_ratio", "contact_skin_mm", "colon_damping_per_s",
                          "scope_damping_per_s", "scope_relative_damping_per_s", "bending_scale",
-                         "dt_safety", "mass_scaling_dt_s"});
+                         "dt_safety", "mass_scaling_dt_s", "max_added_mass_fraction"});
       if (nr.number("rod_segment_mm", 0.0, 20.0, kMm, n.rod_segment_m) && n.rod_segment_m > 0.0 &&
           n.rod_segment_m < 1.0 * kMm)
         nr.error("rod_segment_mm", "must be 0 (automatic) or between 1 and 20");
@@ -518,7 +520,35 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
       nr.number("scope_relative_damping_per_s", 0.0, 1e4, 1.0, n.scope_relative_damping_per_s);
       nr.number("bending_scale", 0.01, 100.0, 1.0, n.bending_scale);
       nr.number("dt_safety", kMinDtSafety, 1.0, 1.0, n.dt_safety);
-      nr.number("mass_scaling_dt_s", 0.0, 1e-3, 1.0, n.mass_scaling_dt_s);
+      // 1e-3 s used to be allowed: it added 57 kg to a 0.15 kg colon. The API's defaults are
+      // 2e-5 s (coarse), 1.25e-5 s (default) and 7.5e-6 s (fine); 1e-4 s is 5 x the coarsest.
+      if (c.contains("mass_scaling_dt_s") && c.at("mass_scaling_dt_s").is_number() &&
+          c.at("mass_scaling_dt_s").get<double>() > kMaxMassScalingDtS) {
+        char msg[240];
+        std::snprintf(msg, sizeof msg,
+                      "must be between 0.0 and %g s (the defaults are 2e-05 s coarse, 1.25e-05 s "
+                      "default, 7.5e-06 s fine; a larger floor adds mass to the colon)",
+                      kMaxMassScalingDtS);
+        nr.error("mass_scaling_dt_s", msg);
+      } else {
+        nr.number("mass_scaling_dt_s", 0.0, kMaxMassScalingDtS, 1.0, n.mass_scaling_dt_s);
+      }
+      // 1, the solver's guard (NumericsSpec::max_added_mass_fraction): more mass scaling than
+      // the body's own mass has to be asked for.
+      if (c.contains("max_added_mass_fraction")) {
+        const json& f = c.at("max_added_mass_fraction");
+        if (!f.is_number() || !std::isfinite(f.get<double>()) || f.get<double>() <= 0.0 ||
+            f.get<double>() > kMaxAddedMassFraction) {
+          char msg[200];
+          std::snprintf(msg, sizeof msg,
+                        "must be a number in (0.0, %.1f]: the added mass allowed per body, as a "
+                        "fraction of its own mass (1; 1.0 = its own mass)",
+                        kMaxAddedMassFraction);
+          nr.error("max_added_mass_fraction", msg);
+        } else {
+          n.max_added_mass_fraction = f.get<double>();
+        }
+      }
     }
   }
   // Mass-scaling floor proportional to the element size unless given: 2e-5 s at 8 mm (coarse),
@@ -780,7 +810,8 @@ nlohmann::json spec_to_json(const JobSpec& s) {
             {"scope_relative_damping_per_s", s.numerics.scope_relative_damping_per_s},
             {"bending_scale", s.numerics.bending_scale},
             {"dt_safety", s.numerics.dt_safety},
-            {"mass_scaling_dt_s", s.numerics.mass_scaling_dt_s}}},
+            {"mass_scaling_dt_s", s.numerics.mass_scaling_dt_s},
+            {"max_added_mass_fraction", s.numerics.max_added_mass_fraction}}},
           {"output",
            {{"sample_interval_s", s.output.sample_interval_s},
             {"frame_interval_s", s.output.frame_interval_s},

@@ -368,6 +368,60 @@ TEST(JobSpec, RangeMessagesCarryTheUnitOfTheFieldName) {
   EXPECT_EQ(message(b, "/material/prony_tau_s/0"), "must be a number in (0.0, 1000000.0] s");
 }
 
+// numerics.mass_scaling_dt_s up to 1e-3 s was accepted: before the solver's guard existed it
+// added 57 kg to a 0.15 kg colon (session 13). Now at most 1e-4 s, 5 x the coarse default
+// 2e-5 s. numerics.max_added_mass_fraction (1, in (0, 10], default 1.0) reaches the solver's
+// guard (NumericsSpec::max_added_mass_fraction): more mass scaling is asked for explicitly.
+TEST(JobSpec, MassScalingBoundsAtEachEndWithTheirUnits) {
+  auto numerics = [](const json& n) {
+    return parse_job_spec(
+        json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", "he2019"}, {"numerics", n}});
+  };
+  auto message_at = [](const colonsim::jobs::SpecParse& r, const std::string& pointer) {
+    for (const auto& e : r.errors)
+      if (e.pointer == pointer) return e.message;
+    return std::string("(no error at ") + pointer + ")";
+  };
+  const auto top = numerics({{"mass_scaling_dt_s", 1e-4}});
+  ASSERT_TRUE(top.ok()) << top.errors.front().message;
+  EXPECT_DOUBLE_EQ(top.spec.numerics.mass_scaling_dt_s, 1e-4);
+  const auto over = numerics({{"mass_scaling_dt_s", 1.0001e-4}});
+  ASSERT_EQ(over.errors.size(), 1u);
+  EXPECT_EQ(over.errors[0].pointer, "/numerics/mass_scaling_dt_s");
+  EXPECT_NE(over.errors[0].message.find("must be between 0.0 and 0.0001 s"), std::string::npos)
+      << over.errors[0].message;
+  EXPECT_NE(over.errors[0].message.find("1.25e-05 s default"), std::string::npos)
+      << over.errors[0].message;
+  EXPECT_FALSE(numerics({{"mass_scaling_dt_s", 2e-4}}).ok());
+  EXPECT_FALSE(numerics({{"mass_scaling_dt_s", 1e-3}}).ok());  // allowed before
+  EXPECT_TRUE(numerics({{"mass_scaling_dt_s", 0}}).ok());      // off
+  EXPECT_EQ(message_at(numerics({{"mass_scaling_dt_s", -1e-9}}), "/numerics/mass_scaling_dt_s"),
+            "must be between 0.0 and 0.0001 s");
+
+  // Default 1.0; the bounds (0, 10] with the unit 1 and what the fraction is of.
+  const auto def = numerics(json::object());
+  ASSERT_TRUE(def.ok());
+  EXPECT_DOUBLE_EQ(def.spec.numerics.max_added_mass_fraction, 1.0);
+  for (double ok : {1e-9, 0.5, 10.0}) {
+    const auto r = numerics({{"max_added_mass_fraction", ok}});
+    ASSERT_TRUE(r.ok()) << ok << ": " << r.errors.front().message;
+    EXPECT_DOUBLE_EQ(r.spec.numerics.max_added_mass_fraction, ok);
+    // GET /jobs/{id} echoes it, and it reads back.
+    const json echoed = colonsim::jobs::spec_to_json(r.spec);
+    EXPECT_DOUBLE_EQ(echoed["numerics"]["max_added_mass_fraction"].get<double>(), ok);
+    EXPECT_DOUBLE_EQ(parse_job_spec(echoed).spec.numerics.max_added_mass_fraction, ok);
+  }
+  for (const json& bad : {json(0.0), json(-1.0), json(10.000001), json("1")}) {
+    const auto r = numerics({{"max_added_mass_fraction", bad}});
+    ASSERT_EQ(r.errors.size(), 1u) << bad;
+    EXPECT_EQ(r.errors[0].pointer, "/numerics/max_added_mass_fraction") << bad;
+    EXPECT_EQ(r.errors[0].message,
+              "must be a number in (0.0, 10.0]: the added mass allowed per body, as a fraction "
+              "of its own mass (1; 1.0 = its own mass)")
+        << bad;
+  }
+}
+
 TEST(JobSpec, AScopeThatDoesNotFitTheLumenIsRefused) {
   // A custom 30 mm scope in a 25 mm colon was queued before (dashboard review, session 11).
   auto r = parse_job_spec(json::parse(R"({"scope": {"diameter_mm": 30}, "beta_deg": 30,
