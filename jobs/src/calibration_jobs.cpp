@@ -52,6 +52,31 @@ std::string calibration_refusal(const nlohmann::json& report, const nlohmann::js
          "of the specimen's dimensions, and calibrate again";
 }
 
+namespace {
+/// The material of a succeeded calibration `id` with this report and request, or its refusal.
+CalibrationLookup lookup_report(const nlohmann::json& report, const nlohmann::json& request,
+                                const std::string& id) {
+  CalibrationLookup out;
+  out.refusal = calibration_refusal(report, request);
+  if (!out.refusal.empty()) return out;
+  out.material = material_from_report(report, "calibration:" + id);
+  if (!out.material) out.refusal = "its report has no usable material";
+  return out;
+}
+}  // namespace
+
+std::string calibration_material_refusal(const nlohmann::json& report,
+                                         const nlohmann::json& request, const std::string& id) {
+  CalibrationLookup lookup = lookup_report(report, request, id);
+  // The smallest job with this material, through the job-spec parser: its errors are the 422's.
+  const nlohmann::json job = {{"scope", "SDC"}, {"beta_deg", 0}, {"material", "calibration:" + id}};
+  const SpecParse parsed =
+      parse_job_spec(job, [&lookup](const std::string& /*id*/) { return lookup; });
+  std::string out;
+  for (const auto& e : parsed.errors) out += (out.empty() ? "" : "; ") + e.message;
+  return out;
+}
+
 CalibrationResolver make_calibration_resolver(Store& store) {
   return [&store](const std::string& id) -> CalibrationLookup {
     if (id.empty() || id.size() > 18 || id.find_first_not_of("0123456789") != std::string::npos)
@@ -61,12 +86,7 @@ CalibrationResolver make_calibration_resolver(Store& store) {
       return std::nullopt;
     const auto report = store.result(rec->id);
     if (!report) return std::nullopt;
-    CalibrationLookup out;
-    out.refusal = calibration_refusal(*report, rec->spec);
-    if (!out.refusal.empty()) return out;
-    out.material = material_from_report(*report, "calibration:" + id);
-    if (!out.material) out.refusal = "its report has no usable material";
-    return out;
+    return lookup_report(*report, rec->spec, id);
   };
 }
 

@@ -822,7 +822,7 @@ struct ApiServer::Impl {
       for (const char* k :
            {"id", "kind", "state", "progress", "created_at", "started_at", "finished_at",
             "updated_at", "error", "selected_effect", "error_before_pa", "error_after_pa",
-            "improvement_factor", "material_name", "links"})
+            "improvement_factor", "material_name", "material_refusal", "links"})
         if (full.contains(k)) out[k] = full[k];
       return out;
     });
@@ -1089,8 +1089,14 @@ struct ApiServer::Impl {
   /// The report's fields (once succeeded) with the job's id, state, progress and timestamps.
   json calibration_resource(const jobs::JobRecord& rec) {
     json out = json::object();
-    if (rec.state == JobState::succeeded)
-      if (auto r = store.result(rec.id); r && r->is_object()) out = *r;
+    json refusal = nullptr;  // material_refusal: null when a job may name it
+    if (rec.state == JobState::succeeded) {
+      auto r = store.result(rec.id);
+      const std::string why = jobs::calibration_material_refusal(r ? *r : json(nullptr), rec.spec,
+                                                                 std::to_string(rec.id));
+      if (!why.empty()) refusal = why;
+      if (r && r->is_object()) out = std::move(*r);
+    }
     json job = job_resource(rec);
     for (const char* k :
          {"id", "kind", "state", "progress", "attempt", "max_attempts", "cancel_requested",
@@ -1098,8 +1104,11 @@ struct ApiServer::Impl {
       if (job.contains(k)) out[k] = job[k];
     out["links"] = {{"self", "/api/v1/calibrations/" + std::to_string(rec.id)},
                     {"predict", "/api/v1/calibrations/" + std::to_string(rec.id) + "/predict"}};
-    if (rec.state == JobState::succeeded)
+    if (rec.state == JobState::succeeded) {
       out["material_name"] = "calibration:" + std::to_string(rec.id);
+      // Why POST /jobs would refuse "calibration:<id>" (the 422's message at /material).
+      out["material_refusal"] = std::move(refusal);
+    }
     return out;
   }
 

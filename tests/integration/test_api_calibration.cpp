@@ -49,6 +49,9 @@ TEST(Calibrations, QueuedCalibrationGivesAReportPredictionsAndAMaterial) {
   for (const char* k : {"base", "candidates", "selected_effect", "material"})
     EXPECT_TRUE(rep.contains(k)) << k;
   EXPECT_EQ(rep["material_name"], "calibration:" + id);
+  // A good fit is usable as a material: material_refusal is there, and null.
+  ASSERT_TRUE(rep.contains("material_refusal")) << rep.dump();
+  EXPECT_TRUE(rep["material_refusal"].is_null()) << rep["material_refusal"];
 
   // The list: calibrations only, newest first, each a summary of its report.
   const auto [sim_status, sim] = d.post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 0,
@@ -60,6 +63,8 @@ TEST(Calibrations, QueuedCalibrationGivesAReportPredictionsAndAMaterial) {
   EXPECT_EQ(list["calibrations"][0]["id"], id);
   EXPECT_EQ(list["calibrations"][0]["selected_effect"], rep["selected_effect"]);
   EXPECT_EQ(list["calibrations"][0]["material_name"], "calibration:" + id);
+  ASSERT_TRUE(list["calibrations"][0].contains("material_refusal"));
+  EXPECT_TRUE(list["calibrations"][0]["material_refusal"].is_null());
   EXPECT_FALSE(list["calibrations"][0].contains("base"));  // a summary, not the report
   EXPECT_TRUE(list.contains("next_page_token"));
   auto [ks, kinds] = d.get("/api/v1/jobs?kind=calibration");
@@ -258,6 +263,15 @@ TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
   const std::string message = job["errors"][0]["message"];
   EXPECT_NE(message.find("calibration:" + id), std::string::npos) << message;
   EXPECT_NE(message.find("ends on its bounds"), std::string::npos) << message;
+  // GET /calibrations/{id} and the list say so beforehand: material_refusal is the 422's message
+  // (the dashboard offered every succeeded calibration as a material; review, session 14).
+  ASSERT_TRUE(rep.contains("material_refusal")) << rep.dump();
+  ASSERT_TRUE(rep["material_refusal"].is_string()) << rep["material_refusal"];
+  EXPECT_EQ(rep["material_refusal"].get<std::string>(), message);
+  auto [ls, list] = d.get("/api/v1/calibrations?state=succeeded");
+  ASSERT_EQ(ls, 200) << list.dump();
+  ASSERT_EQ(list["calibrations"].size(), 1u) << list.dump();
+  EXPECT_EQ(list["calibrations"][0]["material_refusal"], message);
   // A study with it is refused the same way.
   auto [ss, study] =
       d.post("/api/v1/studies",

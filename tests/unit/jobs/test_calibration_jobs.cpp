@@ -104,6 +104,8 @@ TEST(CalibrationJobs, AFitThatEndsOnItsBoundsIsRefusedForAJob) {
   EXPECT_EQ(m.rfind("calibration:" + std::to_string(id) + " cannot be used: ", 0), 0u) << m;
   EXPECT_NE(m.find("the base fit ends on its bounds"), std::string::npos) << m;
   EXPECT_NE(m.find("check the units"), std::string::npos) << m;
+  // What GET /calibrations/{id} shows as material_refusal: the same message.
+  EXPECT_EQ(calibration_material_refusal(report, request, std::to_string(id)), m);
   // The same criterion without the warning (a report stored before it existed): the base MR3
   // constants on their default upper bounds.
   json old = report;
@@ -139,6 +141,10 @@ TEST(CalibrationJobs, AnAcceptedReportsMaterialMustBeInTheRangesOfAMaterialObjec
   EXPECT_NE(r.errors[0].message.find("c10_pa = "), std::string::npos) << r.errors[0].message;
   EXPECT_NE(r.errors[0].message.find("must be between 0.0 and 100000000.0 Pa"), std::string::npos)
       << r.errors[0].message;
+  // Not a calibration_refusal, yet refused: material_refusal carries the material's checks.
+  std::string all;
+  for (const auto& e : r.errors) all += (all.empty() ? "" : "; ") + e.message;
+  EXPECT_EQ(calibration_material_refusal(report, request, std::to_string(id)), all);
 }
 
 TEST(CalibrationJobs, AGoodFitResolvesToItsMaterial) {
@@ -153,6 +159,7 @@ TEST(CalibrationJobs, AGoodFitResolvesToItsMaterial) {
   EXPECT_EQ(r.spec.material.name, "calibration:" + std::to_string(id));
   EXPECT_EQ(r.spec.material.c01_pa, report["material"]["c01_pa"].get<double>());
   EXPECT_GT(r.spec.material.c01_pa, 1e3);  // a plausible fit (he2019: 42.8 kPa)
+  EXPECT_EQ(calibration_material_refusal(report, request, std::to_string(id)), "");
   // An unknown id is still "no finished calibration".
   const auto unknown = job_with(*store, id + 100);
   ASSERT_EQ(unknown.errors.size(), 1u);

@@ -101,7 +101,9 @@ function rowOf(c) {
   return h('tr', { 'data-calibration-id': id, 'data-state': c.state || '' },
     h('td', {}, h('a', { href: `#/calibrations/${encodeURIComponent(id)}` }, id)),
     h('td', {}, stateBadge(c.state),
-      c.state === 'failed' && c.error ? h('small', { class: 'muted', style: 'display:block' }, [c.error.code, c.error.message].filter(Boolean).join(': ')) : null),
+      c.state === 'failed' && c.error ? h('small', { class: 'muted', style: 'display:block' }, [c.error.code, c.error.message].filter(Boolean).join(': ')) : null,
+      typeof c.material_refusal === 'string' && c.material_refusal
+        ? h('small', { class: 'muted', style: 'display:block', title: c.material_refusal, 'data-field': 'material_refusal' }, 'not usable as a material') : null),
     h('td', { 'data-field': 'selected_effect' }, c.selected_effect ?? '–'),
     h('td', { class: 'num', 'data-field': 'errors' }, errors),
     h('td', { 'data-field': 'date' }, when ? h('time', { datetime: when, title: isoMinute(when) || when }, isoDate(when) || when) : '–'));
@@ -186,8 +188,7 @@ export async function renderCalibration(main, id) {
       h('dt', {}, 'Error after (Pa)'), h('dd', { 'data-field': 'error_after_pa' }, fmt(rep.error_after_pa, 1)),
       h('dt', {}, 'Improvement factor'), h('dd', { 'data-field': 'improvement_factor' }, fmt(rep.improvement_factor, 2)),
       h('dt', {}, 'Base fit'), h('dd', {}, `RMSE ${fmt(rep.base?.rmse_pa, 1)} Pa · NRMSE ${fmt(rep.base?.nrmse, 3)} · R² ${fmt(rep.base?.r2, 4)} · AIC ${fmt(rep.base?.aic, 1)}`),
-      h('dt', {}, 'Use in a job'), h('dd', {}, h('code', {}, `"material": "${c.material_name || `calibration:${id}`}"`), ' · ',
-        h('a', { href: `#/?material=${encodeURIComponent(c.material_name || `calibration:${id}`)}`, 'data-testid': 'use-calibration' }, 'new job with this material')));
+      h('dt', {}, 'Use in a job'), useInAJob(c, id));
     head.replaceChildren(h('div', { class: 'row' }, h('strong', {}, 'State: '), stateBadge(state)), dl);
     if (rep.base?.params) head.append(h('h3', {}, 'Base parameters'), h('div', { class: 'table-wrap' }, paramsTable(rep.base)));
     if (rep.base?.residual_diagnostics) {
@@ -230,6 +231,20 @@ export async function renderCalibration(main, id) {
     }
   }
   load();
+}
+
+/**
+ * "material": "calibration:<id>" and a link to the form with it chosen; for a calibration the API
+ * refuses as a material (material_refusal: its fit ends on its bounds, ...) the reason instead.
+ */
+function useInAJob(c, id) {
+  const name = c.material_name || `calibration:${id}`;
+  if (typeof c.material_refusal === 'string' && c.material_refusal) {
+    return h('dd', { class: 'form-error', 'data-testid': 'material-refusal' },
+      `Not usable as a job material: ${c.material_refusal}`);
+  }
+  return h('dd', {}, h('code', {}, `"material": "${name}"`), ' · ',
+    h('a', { href: `#/?material=${encodeURIComponent(name)}`, 'data-testid': 'use-calibration' }, 'new job with this material'));
 }
 
 /** Fit parameters: params {name: value}, std_error {name: σ}, at_bound [names] (the report's). */

@@ -68,28 +68,40 @@ function jobForm(card, onSubmitted, params) {
     if (Number.isFinite(b)) betaRange.value = String(b);
   });
 
-  const material = h('select', { id: fieldId('material'), name: 'material', 'aria-describedby': `${fieldId('material')}-error` },
+  const material = h('select', { id: fieldId('material'), name: 'material',
+    'aria-describedby': `${fieldId('material')}-error ${fieldId('material')}-note` },
     h('option', { value: 'he2019' }, 'he2019 (paper’s fit)'),
     h('option', { value: 'he2019-initial' }, 'he2019-initial (paper’s initial guess)'));
+  const materialNote = h('small', { class: 'muted', id: `${fieldId('material')}-note`, 'aria-live': 'polite',
+    'data-testid': 'material-note' });
   const wanted = params.get('material');
   // Succeeded calibrations from GET /calibrations?state=succeeded (every page up to 500),
-  // newest first, each "calibration 16 · strain_stiffening · 2026-12-17".
+  // newest first, each "calibration 16 · strain_stiffening · 2026-12-17". One the API would
+  // refuse as a material (material_refusal, e.g. a fit that ends on its bounds) is listed apart,
+  // disabled, with the reason as its title.
   api.listFinishedCalibrations({ cap: 500 }).then((cals) => {
     const ids = cals.map((c) => String(c.id));
     const wantedId = wanted && wanted.startsWith('calibration:') ? wanted.slice(12) : null;
     if (wantedId && !ids.includes(wantedId)) ids.unshift(wantedId);
-    if (ids.length) {
-      const group = h('optgroup', { label: 'Finished calibrations' });
-      for (const id of ids) {
-        const c = cals.find((x) => String(x.id) === id) || {};
-        const effect = c.selected_effect || c.report?.selected_effect;
-        const date = isoDate(c.created_at || c.finished_at || c.updated_at);
-        const label = [`calibration ${id}`, effect, date].filter(Boolean).join(' · ');
-        group.append(h('option', { value: c.material_name || `calibration:${id}` }, label));
+    const usable = h('optgroup', { label: 'Finished calibrations' });
+    const refused = h('optgroup', { label: 'Not usable as a material', 'data-testid': 'refused-calibrations' });
+    for (const id of ids) {
+      const c = cals.find((x) => String(x.id) === id) || {};
+      const effect = c.selected_effect || c.report?.selected_effect;
+      const date = isoDate(c.created_at || c.finished_at || c.updated_at);
+      const label = [`calibration ${id}`, effect, date].filter(Boolean).join(' · ');
+      const value = c.material_name || `calibration:${id}`;
+      if (typeof c.material_refusal === 'string' && c.material_refusal) {
+        refused.append(h('option', { value, disabled: true, title: c.material_refusal, 'data-refusal': c.material_refusal },
+          `${label} (not usable)`));
+        if (value === wanted) materialNote.textContent = `${value} cannot be chosen: ${c.material_refusal}`;
+      } else {
+        usable.append(h('option', { value }, label));
       }
-      material.append(group);
     }
-    if (wanted && [...material.options].some((o) => o.value === wanted)) material.value = wanted;
+    if (usable.children.length) material.append(usable);
+    if (refused.children.length) material.append(refused);
+    if (wanted && [...material.options].some((o) => o.value === wanted && !o.disabled)) material.value = wanted;
     material.dataset.ready = 'true';
   });
 
@@ -134,7 +146,8 @@ function jobForm(card, onSubmitted, params) {
     h('div', { class: 'field' }, h('label', { for: fieldId('beta_deg') }, 'β, transverse colon droop (°)'),
       h('div', { class: 'inline' }, betaRange, betaNum), h('small', { class: 'muted' }, '0° to 60°; paper: 0, 30, 45'),
       errorEl('beta_deg')),
-    h('div', { class: 'field' }, h('label', { for: fieldId('material') }, 'Material set'), material, errorEl('material')),
+    h('div', { class: 'field' }, h('label', { for: fieldId('material') }, 'Material set'), material, materialNote,
+      errorEl('material')),
     h('div', { class: 'field' }, h('label', { for: fieldId('mesh') }, 'Mesh'), mesh, errorEl('mesh')),
     advanced, formError, h('div', { class: 'row' }, submit, status));
 

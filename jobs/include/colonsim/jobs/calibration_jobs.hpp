@@ -20,6 +20,14 @@ namespace colonsim::jobs {
 std::string calibration_refusal(const nlohmann::json& report,
                                 const nlohmann::json& request = nullptr);
 
+/// What POST /jobs answers at /material for `"material": "calibration:<id>"` when `id` is a
+/// succeeded calibration with this report and request: "" when a job may use it, else the 422's
+/// message (several joined by "; "): a calibration_refusal, a report without a usable material,
+/// or a material that fails the checks of a material object. GET /calibrations and
+/// /calibrations/{id} show it as material_refusal.
+std::string calibration_material_refusal(const nlohmann::json& report,
+                                         const nlohmann::json& request, const std::string& id);
+
 /// Resolves "calibration:<id>" to the material of a succeeded calibration job in `store`, or to
 /// a refusal (calibration_refusal; a report without a usable material).
 CalibrationResolver make_calibration_resolver(Store& store);
