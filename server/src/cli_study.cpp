@@ -365,7 +365,8 @@ void add_study(CLI::App& app, Action& action) {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 
       // Table I is built by the API's own function, so `--json` prints what GET
-      // /studies/{id}/table gives for the same runs (without "study_id": there is no study).
+      // /studies/{id}/table gives for the same runs, every member included ("study_id" null:
+      // there is no stored study; interfaces.md, "the same JSON as GET /studies/{id}/table").
       bool all_ok = true;
       jobs::StudyRecord rec;
       rec.reference = std::find(scopes->begin(), scopes->end(), "SDC") != scopes->end()
@@ -405,7 +406,7 @@ void add_study(CLI::App& app, Action& action) {
         runs.push_back(r);
       }
       nlohmann::json table = jobs::study_table(rec, study_jobs);
-      table.erase("study_id");
+      table["study_id"] = nullptr;
       const nlohmann::json& rows = table["rows"];
       nlohmann::json full = table;
       full["mesh"] = *mesh;

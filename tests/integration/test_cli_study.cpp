@@ -195,7 +195,11 @@ TEST(StudyCli, JsonIsTheApiTableForAnyAngleAndReference) {
   EXPECT_EQ(t["reference"], "UTC");
   EXPECT_EQ(t["complete"], true);
   EXPECT_EQ(t["paper_source"], "He, Bai & Zhou 2019, Table I (cm converted to mm)");
-  EXPECT_FALSE(t.contains("study_id"));
+  // The API table's members, every one: study_id too, null without a stored study (it was
+  // left out, while interfaces.md says "the same JSON as GET /studies/{id}/table").
+  ASSERT_TRUE(t.contains("study_id"));
+  EXPECT_TRUE(t["study_id"].is_null());
+  for (const char* k : {"reference", "complete", "rows", "trend"}) EXPECT_TRUE(t.contains(k)) << k;
   ASSERT_EQ(t["rows"].size(), 1u);  // the repeated 15 runs once
   const json& row = t["rows"][0];
   EXPECT_EQ(row["beta_deg"].get<double>(), 15.0);
