@@ -19,8 +19,10 @@ std::string raw_get(int port, const std::string& target) {
 
 TEST(Security, NonLoopbackBindWithoutTokenRefusesToStart) {
   const fs::path dir = make_temp_dir("sec-bind");
-  // Parsed and refused before any socket is bound.
-  Daemon d(dir, {"--host", "0.0.0.0"});
+  // Parsed and refused before any socket is bound. The later --db cannot be opened, so a
+  // daemon that skipped the check would fail at the database, before it listens on every
+  // interface without a token (and the message below would not name --token-file).
+  Daemon d(dir, {"--host", "0.0.0.0", "--db", "/proc/colonsim-no-such-dir/jobs.db"});
   EXPECT_FALSE(d.start());
   EXPECT_NE(d.log().find("--token-file"), std::string::npos) << d.log();
   fs::remove_all(dir);
