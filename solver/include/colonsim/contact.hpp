@@ -75,6 +75,10 @@ struct Params {
   /// 1, stick law: k_t = factor × the normal penalty's tangent at the current penetration
   double tangential_stiffness_factor = 1.0;
   double margin_m = 3e-3;  ///< m, pair-list skin: pairs are rebuilt when motion exceeds it
+  /// The dashpot's damped limit per active pair enters the stable step
+  /// (RodWallContact::stable_dt_limit_s). Off: the step is the Gershgorin stiffness bound only
+  /// (the scenario's default, docs/solver.md "Stable step with explicit dampers").
+  bool dashpot_in_step = true;
 };
 
 /// Verification cases (colonsim verify, module "contact").
@@ -90,6 +94,7 @@ struct PairForces {
   double energy_j = 0.0;                ///< J, penalty energy (Penalty) when g < 0
   double tangent_n_m = 0.0;             ///< N/m, penalty tangent stiffness (k at g >= 0)
   double normal_force_n = 0.0;          ///< N, f_n ≥ 0
+  double damping_n_s_m = 0.0;           ///< N s/m, dashpot c = 2 ζ sqrt(k m_eff) when g < 0
   std::array<Eigen::Vector3d, 5> fc{};  ///< N, elastic penalty forces
   std::array<Eigen::Vector3d, 5> fd{};  ///< N, damping and friction forces
   Eigen::Vector3d w{1, 0, 0};           ///< triangle weights of the closest point
@@ -98,6 +103,14 @@ struct PairForces {
 PairForces pair_forces(const std::array<Eigen::Vector3d, 5>& x,
                        const std::array<Eigen::Vector3d, 5>& v, const std::array<double, 5>& m,
                        const Params& p, Eigen::Vector3d* slip = nullptr, double dt_s = 0.0);
+
+/// s, the stable step of one pair's normal mode: stiffness k (N/m) and an explicit dashpot c
+/// (N s/m) acting on the relative velocity v_n = Σ w_i v_i · n, whose effective mass is
+/// 1 / inv_mass_kg, inv_mass_kg = Σ w_i² / m_i (1/kg; exact for a pair alone). Central differences
+/// with the dashpot on v(n−½) are stable for dt² k/(4 μ) + dt c/(2 μ) < 1, i.e.
+/// dt < 2 / (a + sqrt(a² + ω²)), ω² = k / μ, a = c / (2 μ) (Belytschko, Liu & Moran 2014, §6.2:
+/// (2/ω)(sqrt(1 + ζ²) − ζ)).
+double pair_damped_step_s(double k_n_m, double c_n_s_m, double inv_mass_kg);
 
 /// Rod-vs-wall contact as a force contributor (kContact). A contact is counted once per pair of
 /// closest features (rod node or segment interior; wall vertex, edge or face): when several
@@ -122,6 +135,11 @@ class RodWallContact : public ForceContributor {
   void gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
               const ForceTarget& out) const override;
   [[nodiscard]] double potential_energy() const override { return energy_; }
+  /// s, with Params::dashpot_in_step: the damped limit of the active pairs' normal modes
+  /// (pair_damped_step_s, each pair alone, fixed or driven nodes rigid), smallest over the pairs.
+  /// Infinity otherwise, and without a dashpot (ζ = 0: the Gershgorin stiffness bound covers the
+  /// pair).
+  [[nodiscard]] double stable_dt_limit_s(const double* inverse_mass) const override;
 
   [[nodiscard]] const Params& params() const { return p_; }
   [[nodiscard]] double normal_force_n() const { return normal_force_; }
@@ -146,6 +164,7 @@ class RodWallContact : public ForceContributor {
   // Per-item slots (size pairs_).
   std::vector<std::array<Vec3, 5>> fc_, fd_;
   std::vector<double> e_item_, pen_item_, fn_item_, k_item_;
+  std::vector<double> kn_item_, c_item_;  ///< N/m, N s/m: normal tangent k and dashpot c per pair
   std::vector<std::array<long long, 2>> feature_;  ///< (rod feature, wall feature) per pair
   std::vector<Vec3> slip_;  ///< m, stick law: tangential displacement u_t per pair (kept across
                             ///< pair-list rebuilds for the pairs that persist)

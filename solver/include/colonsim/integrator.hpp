@@ -104,6 +104,8 @@ class Integrator {
   /// gets mass (false at t = 0, where E0 is measured afterwards).
   Result<Ok> update_stable_dt(bool conserve_momentum);
   void fill_potentials(EnergyReport& e) const;
+  /// inv_mass_ = 1 / mass, 0 on fixed or fully driven nodes (StepContext::inverse_mass).
+  void update_inverse_mass();
 
   Model& m_;
   IntegratorSettings s_;
@@ -119,6 +121,7 @@ class Integrator {
   std::vector<double> rate_;  ///< (n) 1/s, explicit damping rate bound per node (damping_rate)
   std::vector<double> added_body_, body_mass_;  ///< (n_bodies) kg
   std::vector<char> constrained_;
+  std::vector<double> inv_mass_;  ///< (n) 1/kg, see update_inverse_mass()
   std::vector<double> chunk_scratch_;
   double damping_j_ = 0.0, ext_work_j_ = 0.0, e0_ = 0.0, mass_scaling_j_ = 0.0;
   EnergyReport last_;

@@ -83,9 +83,13 @@ struct NumericsSpec {
   /// force k (δ + δ³/δ_h²) (contact::Penalty); 0 = linear penalty
   double contact_hardening_fraction = 0.05;
   double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
-  double contact_margin_m = 3e-3;      ///< m, Verlet skin of the contact pair list
-  double colon_damping_per_s = 20.0;   ///< 1/s, mass-proportional damping of the colon
-  double scope_damping_per_s = 0.0;    ///< 1/s, mass-proportional damping of the scope
+  /// The contact dashpot's damped limit per active pair enters the stable step
+  /// (contact::Params::dashpot_in_step). Off by default: Table I's runs keep their step. It is
+  /// switched on regardless when dt_safety > contact_dashpot_safety_limit(contact_damping_ratio).
+  bool contact_dashpot_in_step = false;
+  double contact_margin_m = 3e-3;     ///< m, Verlet skin of the contact pair list
+  double colon_damping_per_s = 20.0;  ///< 1/s, mass-proportional damping of the colon
+  double scope_damping_per_s = 0.0;   ///< 1/s, mass-proportional damping of the scope
   /// 1/s, damping of the scope's motion relative to the prescribed sliding:
   /// f_i = −α m_i (v_i − v_d(t) τ_i) (cf. LS-DYNA *DAMPING_RELATIVE). Default: the colon's
   /// constant, which keeps the runs quasi-static (docs/reproduction.md, "Energy checks")
@@ -100,6 +104,13 @@ struct NumericsSpec {
   /// scope) fails with Error{"mass_scaling_excessive"} (docs/solver.md, "Mass scaling").
   double max_added_mass_fraction = 1.0;
 };
+
+/// 1, the largest dt_safety at which the explicit contact dashpot of damping ratio ζ is stable
+/// for a node against a rigid (or much heavier) side: there the Gershgorin stiffness bound 2k
+/// per pair takes ω dt = sqrt(2) dt_safety, and the damped limit is ω dt ≤ 2 (sqrt(1 + ζ²) − ζ)
+/// (Belytschko, Liu & Moran 2014, §6.2): sqrt(2) (sqrt(1 + ζ²) − ζ), 0.874 at ζ = 0.5, 0.586 at
+/// ζ = 1. Beyond it the scenario takes the dashpot into the step (docs/solver.md).
+double contact_dashpot_safety_limit(double damping_ratio);
 
 struct OutputSpec {
   double sample_interval_s = 1e-3;  ///< s, time-series sampling

@@ -47,6 +47,9 @@ struct StepContext {
   /// true: gather() must fill ForceTarget::stiffness (and ForceTarget::damping_rate)
   bool want_stiffness = false;
   const NodeArrays* nodes = nullptr;  ///< positions x are current; velocities v are v(t - dt/2)
+  /// (n) 1/kg or nullptr: the inverse mass the next velocity update uses, 0 on nodes whose
+  /// velocity is prescribed (fixed or driven in all components). Set by the Integrator.
+  const double* inverse_mass = nullptr;
 };
 
 /// Where gather() adds its nodal forces. Arrays are indexed by global node id (size n).
@@ -111,6 +114,14 @@ class ForceContributor {
                       const ForceTarget& out) const = 0;
   /// J, potential energy at the last evaluation (kInternal, kContact). Ignored for kExternal.
   [[nodiscard]] virtual double potential_energy() const { return 0.0; }
+  /// s, the largest stable step of this contributor's explicit forces on a relative velocity of
+  /// several nodes (a contact dashpot), which ForceTarget::damping_rate can only bound with a
+  /// large overestimate (a per-node Gershgorin sum). Called serially after every evaluation with
+  /// want_stiffness, after mass scaling; inverse_mass (n, 1/kg) as in StepContext. The integrator
+  /// takes kDampedStepFraction of it. Default: no limit.
+  [[nodiscard]] virtual double stable_dt_limit_s(const double* /*inverse_mass*/) const {
+    return std::numeric_limits<double>::infinity();
+  }
 };
 
 /// Deterministic item-slot -> node scatter, for contributors whose items write nk nodal

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <unordered_map>
 
 namespace colonsim::contact {
@@ -165,6 +166,7 @@ PairForces pair_forces(const std::array<Vector3d, 5>& x, const std::array<Vector
   const double cdamp = 2.0 * p.damping_ratio * std::sqrt(k * meff);
   const double fn = std::max(0.0, fel - cdamp * vn);
   out.normal_force_n = fn;
+  out.damping_n_s_m = cdamp;
   Vector3d fdis = (fn - fel) * n;
   if (p.friction > 0.0) {
     const Vector3d vt = vrel - vn * n;
@@ -309,6 +311,8 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
     pen_item_.resize(n);
     fn_item_.resize(n);
     k_item_.resize(n);
+    kn_item_.resize(n);
+    c_item_.resize(n);
     w_item_.resize(n);
     feature_.resize(n);
     k_slot_.resize(n);
@@ -344,6 +348,8 @@ void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::siz
     e_item_[q] = pf.energy_j;
     pen_item_[q] = std::max(0.0, -pf.gap_m);
     fn_item_[q] = pf.normal_force_n;
+    kn_item_[q] = pf.tangent_n_m;
+    c_item_[q] = pf.damping_n_s_m;
     // Gershgorin row sum of the pair's penalty tangent k_t (w ⊗ w) ⊗ n nᵀ at node i:
     // k_t |w_i| Σ_j |w_j| = 2 k_t |w_i|. Counted from a gap of 10 % of the skin, so that the step
     // shrinks just before contact starts.
@@ -407,6 +413,26 @@ Result<Ok> RodWallContact::finish(const StepContext& /*ctx*/) {
                                     " mm, more than half its radius"};
   }
   return Ok{};
+}
+
+double pair_damped_step_s(double k_n_m, double c_n_s_m, double inv_mass_kg) {
+  const double w2 = k_n_m * inv_mass_kg, a = 0.5 * c_n_s_m * inv_mass_kg;
+  return 2.0 / (a + std::sqrt(a * a + w2));
+}
+
+double RodWallContact::stable_dt_limit_s(const double* inverse_mass) const {
+  double lim = std::numeric_limits<double>::infinity();
+  if (!p_.dashpot_in_step || !(p_.damping_ratio > 0.0) || inverse_mass == nullptr) return lim;
+  for (std::size_t q = 0; q < pairs_.size(); ++q) {
+    if (!(pen_item_[q] > 0.0) || !(c_item_[q] > 0.0)) continue;  // active; duplicates zeroed
+    const auto [s, t] = pairs_[q];
+    const std::array<int, 5> id = {rod_first_ + s, rod_first_ + s + 1, tri_[t][0], tri_[t][1],
+                                   tri_[t][2]};
+    double inv = 0.0;  // 1/kg, Σ w_i² / m_i with the masses of the next update
+    for (int i = 0; i < 5; ++i) inv += w_item_[q][i] * w_item_[q][i] * inverse_mass[id[i]];
+    if (inv > 0.0) lim = std::min(lim, pair_damped_step_s(kn_item_[q], c_item_[q], inv));
+  }
+  return lim;
 }
 
 void RodWallContact::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,

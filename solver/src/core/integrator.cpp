@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace colonsim {
@@ -33,6 +34,7 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
   ctx.step = steps_;
   ctx.want_stiffness = want_stiffness;
   ctx.nodes = &m_.nodes;
+  ctx.inverse_mass = inv_mass_.data();
   for (auto& c : m_.forces) {
     auto r = c->prepare(ctx);
     if (!r) return r.error();
@@ -95,6 +97,13 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
   return Ok{};
 }
 
+void Integrator::update_inverse_mass() {
+  const std::size_t n = m_.nodes.size();
+  inv_mass_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    inv_mass_[i] = constrained_[i] == 2 ? 0.0 : 1.0 / m_.nodes.mass[i];
+}
+
 Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
   const std::size_t n = m_.nodes.size();
   auto& mass = m_.nodes.mass;
@@ -135,6 +144,15 @@ Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
     return Error{"nan", "stable time step: stiffness or damping is not finite"};
   dt_stable_ = w2max > 0.0 ? two_s / std::sqrt(w2max) : s_.dt_max_s;
   if (lim_damped > 0.0) dt_stable_ = std::min(dt_stable_, 2.0 * kDampedStepFraction / lim_damped);
+  // Contributors' own limits (contact dashpots), with the masses after mass scaling.
+  update_inverse_mass();
+  for (const auto& c : m_.forces) {
+    const double lim = c->stable_dt_limit_s(inv_mass_.data());
+    if (std::isnan(lim))
+      return Error{"nan", "stable time step of '" + c->name() + "' is not finite"};
+    if (lim < std::numeric_limits<double>::infinity())
+      dt_stable_ = std::min(dt_stable_, kDampedStepFraction * lim);
+  }
   if (!std::isfinite(dt_stable_))
     return Error{"invalid_model", "no stiffness and no dt_max_s: the time step is undefined"};
   if (dt_stable_ < s_.dt_min_s)
@@ -203,6 +221,7 @@ Result<Ok> Integrator::initialize() {
   steps_ = 0;
   dt_prev_ = 0.0;
   dt_ = 0.0;
+  update_inverse_mass();
   auto r = evaluate_forces(true);
   if (!r) return r;
   r = update_stable_dt(false);

@@ -6,6 +6,15 @@
 #include "colonsim/calibration_shell.hpp"
 #include "colonsim/scenario.hpp"
 
+namespace colonsim {
+
+double contact_dashpot_safety_limit(double damping_ratio) {
+  const double z = std::max(0.0, damping_ratio);
+  return std::sqrt(2.0) * (std::sqrt(1.0 + z * z) - z);
+}
+
+}  // namespace colonsim
+
 namespace colonsim::scenario {
 
 Settings default_settings() {
@@ -190,6 +199,8 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
                      spec.scope.diameter_m / spec.colon.wall_thickness_m;
   cp.hardening_depth_m = st.contact_hardening_fraction * spec.colon.wall_thickness_m;
   cp.damping_ratio = st.contact_damping_ratio;
+  cp.dashpot_in_step = st.contact_dashpot_in_step ||
+                       st.dt_safety > contact_dashpot_safety_limit(st.contact_damping_ratio);
   cp.friction = spec.contact.friction;
   cp.friction_law = spec.contact.friction_law == "regularized" ? contact::FrictionLaw::kRegularized
                                                                : contact::FrictionLaw::kStick;

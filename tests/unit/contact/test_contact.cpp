@@ -270,3 +270,91 @@ TEST(RodWallContact, AssembledForcesAreMinusTheGradientOfItsPotentialEnergy) {
   for (const auto& v : f) sum += v;
   EXPECT_LT(sum.norm(), 1e-12 * fmax);
 }
+
+namespace {
+
+/// Dead load on one node (kExternal).
+class NodeLoad : public ForceContributor {
+ public:
+  NodeLoad(int node, Vec3 f) : node_(node), f_(f) {}
+  std::string name() const override { return "load"; }
+  ForceKind kind() const override { return ForceKind::kExternal; }
+  std::size_t num_items() const override { return 0; }
+  void compute(const StepContext&, std::size_t, std::size_t) override {}
+  void gather(const StepContext&, std::size_t n0, std::size_t n1,
+              const ForceTarget& out) const override {
+    if (static_cast<std::size_t>(node_) >= n0 && static_cast<std::size_t>(node_) < n1)
+      out.conservative[node_] += f_;
+  }
+
+ private:
+  int node_;
+  Vec3 f_;
+};
+
+/// One contact pair: rod node 0 (mass m0, free) over the interior of a fixed wall triangle,
+/// rod node 1 fixed 10 mm above it, the triangle's nodes fixed and heavy (1 kg: m_eff ~ m0).
+/// A dead load F presses node 0 in; the static penetration is F / k (linear penalty).
+struct OnePair {
+  Model m;
+  std::shared_ptr<RodWallContact> contact;
+  double k = 0.0, m0 = 0.0, load = 0.0, offset = 0.006;
+};
+
+std::unique_ptr<OnePair> one_pair(Params p, double m0, double load, double start_depth,
+                                  Vec3 v0 = Vec3::Zero()) {
+  auto b = std::make_unique<OnePair>();
+  b->k = p.stiffness_n_m;
+  b->m0 = m0;
+  b->load = load;
+  p.offset_m = b->offset;
+  const int rod = b->m.add_body("rod"), wall = b->m.add_body("wall");
+  b->m.add_nodes(rod, {Vec3(0.003, 0.003, b->offset - start_depth), Vec3(0.003, 0.003, 0.016)},
+                 {m0, m0});
+  b->m.add_nodes(wall, {Vec3(0, 0, 0), Vec3(0.01, 0, 0), Vec3(0, 0.01, 0)}, {1.0, 1.0, 1.0});
+  b->m.nodes.v[0] = v0;
+  b->m.fixed_nodes = {1, 2, 3, 4};
+  b->contact =
+      std::make_shared<RodWallContact>(0, 2, 2, std::vector<std::array<int, 3>>{{0, 1, 2}}, 3, p);
+  b->m.forces.push_back(b->contact);
+  b->m.forces.push_back(std::make_shared<NodeLoad>(0, Vec3(0, 0, -load)));
+  return b;
+}
+
+}  // namespace
+
+TEST(StableStep, ContactDashpotAtTheWorstAllowedRatioAndSafetyStaysBounded) {
+  // ζ = 1 with dt_safety 1.0 (the largest the API allows): the Gershgorin step takes
+  // ω dt = sqrt(2) (ω² = k / m0), beyond the damped limit ω dt ≤ 2 (sqrt(1 + ζ²) − ζ) = 0.83 of
+  // an explicit dashpot (Belytschko, Liu & Moran 2014, §6.2). Before, the node was thrown off
+  // the wall (f_n ≥ 0: the dashpot only pushes) and flew away from it against the load. With
+  // the pair's damped limit in the step it settles at the static depth F / k.
+  Params p;
+  p.stiffness_n_m = 1e4;  // N/m
+  p.damping_ratio = 1.0;
+  const double m0 = 1e-3, load = 1.0;  // kg, N: static depth 0.1 mm
+  auto b = one_pair(p, m0, load, 0.5 * load / p.stiffness_n_m);
+  IntegratorSettings is;
+  is.dt_safety = 1.0;
+  is.dt_max_s = 1e-3;  // s, a step once the node has no contact (all other nodes are fixed)
+  Integrator integ(b->m, is);
+  ASSERT_TRUE(integ.initialize().ok());
+  // The pair's own limit (m_eff = m0 · 1 kg / (m0 + 1 kg), the wall rigid).
+  const double meff = m0 * 1.0 / (m0 + 1.0);
+  const double c = 2.0 * p.damping_ratio * std::sqrt(p.stiffness_n_m * meff);
+  const double w = std::sqrt(p.stiffness_n_m / m0), a = 0.5 * c / m0;
+  EXPECT_NEAR(integ.dt(), kDampedStepFraction * 2.0 / (a + std::sqrt(a * a + w * w)),
+              1e-12 * integ.dt());
+  const double z_eq = b->offset - load / p.stiffness_n_m;
+  double dev_max = 0.0, dev_late = 0.0;
+  for (int s = 0; s < 4000; ++s) {
+    const auto r = integ.step();
+    ASSERT_TRUE(r.ok()) << s << " " << r.error().code << ": " << r.error().message;
+    const double dev = std::abs(b->m.nodes.x[0].z() - z_eq);
+    dev_max = std::max(dev_max, dev);
+    if (s >= 3000) dev_late = std::max(dev_late, dev);
+  }
+  // Started 0.05 mm from equilibrium: never further than that, and settled.
+  EXPECT_LE(dev_max, 0.5 * load / p.stiffness_n_m * (1.0 + 1e-9));
+  EXPECT_LT(dev_late, 1e-9);
+}

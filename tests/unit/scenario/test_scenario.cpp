@@ -6,6 +6,7 @@
 #include <limits>
 #include <numbers>
 
+#include "colonsim/integrator.hpp"
 #include "colonsim/run.hpp"
 #include "colonsim/scenario.hpp"
 
@@ -281,6 +282,83 @@ TEST(Run, HeavyExplicitDampersStayStable) {
     EXPECT_LT(r.value().energy_balance_error, 0.01) << which;
     EXPECT_LE(r.value().dt_s * 1e4, 2.0 * kDampedStepFraction) << which;  // alpha dt <= 1.8
   }
+}
+
+TEST(Scene, DefaultStepIsTheStiffnessAndDamperBoundWithContact) {
+  // The contact dashpot enters the step only with contact_dashpot_in_step or beyond
+  // dt_safety = contact_dashpot_safety_limit(ζ) (0.874 at ζ = 0.5); the defaults keep the step of
+  // session 13. Reference: that step, recomputed here from the contributors' Gershgorin bounds
+  // and damping rates, min(safety 2 / max ω_i, 0.9 min 2 / (sqrt(ω_i² + a_i²) + a_i)), with the
+  // scope pressed on the wall (tilted 20°, tip 50 mm in, as in the bit-identity test below).
+  JobSpec js = short_sdc_run(0.02, 0.001);
+  js.motion = default_motion();
+  js.numerics.entry_tilt_rad = 20.0 * std::numbers::pi / 180.0;
+  js.numerics.tip_inside_m = 0.05;
+  EXPECT_NEAR(contact_dashpot_safety_limit(0.5), std::sqrt(2.0) * (std::sqrt(1.25) - 0.5), 1e-15);
+  EXPECT_NEAR(contact_dashpot_safety_limit(1.0), std::sqrt(2.0) * (std::sqrt(2.0) - 1.0), 1e-15);
+  // Steps with contact, and among them those whose step differs from the old bound.
+  struct Count {
+    int contact = 0, differ = 0;
+    bool in_step = true;
+  };
+  auto count = [](const JobSpec& spec) {
+    Count out;
+    auto built = build_scene(spec, spec.numerics);
+    EXPECT_TRUE(built.ok());
+    Scene& sc = *built.value();
+    out.in_step = sc.contact->params().dashpot_in_step;
+    IntegratorSettings is;
+    is.dt_safety = spec.numerics.dt_safety;
+    is.mass_scaling_dt_s = spec.numerics.mass_scaling_dt_s;
+    Integrator integ(sc.model, is);
+    EXPECT_TRUE(integ.initialize().ok());
+    const Model& m = sc.model;
+    const std::size_t n = m.nodes.size();
+    std::vector<char> skip(n, 0);
+    for (int i : m.fixed_nodes) skip[i] = 1;
+    for (const auto& p : m.prescribed)
+      for (int i : p.nodes) skip[i] = p.axis.isZero() ? 1 : skip[i];
+    std::vector<Vec3> f(n), fd(n);
+    std::vector<double> k(n), rate(n);
+    while (integ.time() < spec.end_time_s) {
+      EXPECT_TRUE(integ.step().ok());
+      if (sc.contact->active_pairs() == 0) continue;
+      ++out.contact;
+      std::fill(k.begin(), k.end(), 0.0);
+      std::fill(rate.begin(), rate.end(), 0.0);
+      StepContext ctx;
+      ctx.nodes = &m.nodes;
+      ctx.want_stiffness = true;
+      for (const auto& c : m.forces)
+        c->gather(ctx, 0, n, {f.data(), fd.data(), k.data(), rate.data()});
+      double w2max = 0.0, lim = 0.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (skip[i] != 0) continue;
+        const double w2 = k[i] > 0.0 ? k[i] / m.nodes.mass[i] : 0.0, a = 0.5 * rate[i];
+        w2max = std::max(w2max, w2);
+        if (a > 0.0) lim = std::max(lim, std::sqrt(w2 + a * a) + a);
+      }
+      const double old_bound = std::min(2.0 * spec.numerics.dt_safety / std::sqrt(w2max),
+                                        2.0 * kDampedStepFraction / lim);
+      if (integ.stable_dt() != old_bound) ++out.differ;
+    }
+    return out;
+  };
+  const Count def = count(js);
+  EXPECT_FALSE(def.in_step);
+  EXPECT_GT(def.contact, 100);
+  EXPECT_EQ(def.differ, 0);
+  // ζ = 1 at the default dt_safety 0.8 (> 0.586): the scene takes the dashpot into the step
+  // (StableStep.ContactDashpotAtTheWorstAllowedRatioAndSafetyStaysBounded, contact tests).
+  js.numerics.contact_damping_ratio = 1.0;
+  auto z1 = build_scene(js, js.numerics);
+  ASSERT_TRUE(z1.ok());
+  EXPECT_TRUE(z1.value()->contact->params().dashpot_in_step);
+  js.numerics.contact_damping_ratio = 0.5;
+  js.numerics.dt_safety = 0.87;  // just below 0.874
+  auto below = build_scene(js, js.numerics);
+  ASSERT_TRUE(below.ok());
+  EXPECT_FALSE(below.value()->contact->params().dashpot_in_step);
 }
 
 TEST(Run, ExcessiveMassScalingFailsWithAReason) {
