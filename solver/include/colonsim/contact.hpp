@@ -7,8 +7,9 @@
 //   damping   f_d = −c v_n, c = 2 ζ sqrt(k m_eff), m_eff = m_rod m_wall / (m_rod + m_wall)
 //   total normal force f_n = max(0, −k g − c v_n) (no adhesion)
 //   friction, regularised: f_t = −μ f_n v_t / sqrt(|v_t|² + ε²); it creeps at
-//             v_t = ε r / sqrt(1 − r²) under a tangential load r μ f_n, r < 1, and, being a
-//             damper c = μ f_n / ε near v_t = 0, chatters when dt > 2 m / c (m the node mass)
+//             v_t = ε r / sqrt(1 − r²) under a tangential load r μ f_n, r < 1. Near v_t = 0 it is
+//             a damper c = μ f_n / ε, explicit: ε is raised to dt μ f_n / μ_p (μ_p the pair's
+//             effective mass) where that is larger, so that c ≤ μ_p / dt (it chattered before)
 //   friction, stick (default): an elastic tangential spring with slip (the penalty Coulomb model of
 //             LS-DYNA's contacts, Hallquist, LS-DYNA Theory Manual, "Friction"): per pair the
 //             tangential displacement u_t += v_t dt (kept in the tangent plane), trial force
@@ -89,6 +90,8 @@ std::vector<VerifyCase> verify_cases();
 /// dissipative (fd) nodal forces (N). Returns the gap g (m); forces are zero when g >= 0.
 /// Stick law: `slip` is the pair's tangential displacement u_t (m, rod relative to wall),
 /// advanced by dt_s (s) and updated in place; null or the regularised law ignore it.
+/// Regularised law with dt_s > 0: ε is raised to dt_s μ f_n Σ w_i² / m_i where that is larger (the
+/// explicit damper's deadbeat slope); inverse_mass (1/kg per node, 0 = rigid; null: 1 / m).
 struct PairForces {
   double gap_m = 0.0;
   double energy_j = 0.0;                ///< J, penalty energy (Penalty) when g < 0
@@ -102,7 +105,8 @@ struct PairForces {
 };
 PairForces pair_forces(const std::array<Eigen::Vector3d, 5>& x,
                        const std::array<Eigen::Vector3d, 5>& v, const std::array<double, 5>& m,
-                       const Params& p, Eigen::Vector3d* slip = nullptr, double dt_s = 0.0);
+                       const Params& p, Eigen::Vector3d* slip = nullptr, double dt_s = 0.0,
+                       const std::array<double, 5>* inverse_mass = nullptr);
 
 /// s, the stable step of one pair's normal mode: stiffness k (N/m) and an explicit dashpot c
 /// (N s/m) acting on the relative velocity v_n = Σ w_i v_i · n, whose effective mass is

@@ -129,8 +129,8 @@ double pair_energy(const std::array<Vector3d, 2>& a, const std::array<Vector3d, 
 }
 
 PairForces pair_forces(const std::array<Vector3d, 5>& x, const std::array<Vector3d, 5>& v,
-                       const std::array<double, 5>& m, const Params& p, Vector3d* slip,
-                       double dt_s) {
+                       const std::array<double, 5>& m, const Params& p, Vector3d* slip, double dt_s,
+                       const std::array<double, 5>* inverse_mass) {
   PairForces out;
   for (auto& f : out.fc) f.setZero();
   for (auto& f : out.fd) f.setZero();
@@ -182,7 +182,17 @@ PairForces pair_forces(const std::array<Vector3d, 5>& x, const std::array<Vector
       *slip = u;
       fdis += ft;
     } else {
-      const double eps = p.slip_velocity_m_s;
+      // Near v_t = 0 the law is a damper of slope μ f_n / ε on the pair's slip, explicit, stable
+      // only for dt μ f_n Σ w_i² / m_i < 2 ε; beyond that v_t flipped sign every step (amplitude
+      // up to dt μ f_n Σ w_i² / m_i). ε is raised to that value, which makes the slope at most
+      // the deadbeat value μ_p / dt; below it the law is unchanged.
+      double eps = p.slip_velocity_m_s;
+      if (dt_s > 0.0) {
+        double inv = 0.0;  // 1/kg, Σ w_i² / m_i
+        for (int i = 0; i < 5; ++i)
+          inv += wt[i] * wt[i] * (inverse_mass != nullptr ? (*inverse_mass)[i] : 1.0 / m[i]);
+        eps = std::max(eps, dt_s * p.friction * fn * inv);
+      }
       fdis += (-p.friction * fn / std::sqrt(vt.squaredNorm() + eps * eps)) * vt;
     }
   }
@@ -341,8 +351,11 @@ void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::siz
       v[i] = nd.v[id[i]];
       m[i] = nd.mass[id[i]];
     }
+    std::array<double, 5> inv{};
+    for (int i = 0; i < 5; ++i)
+      inv[i] = ctx.inverse_mass != nullptr ? ctx.inverse_mass[id[i]] : 1.0 / m[i];
     const bool stick = p_.friction_law == FrictionLaw::kStick && p_.friction > 0.0;
-    const PairForces pf = pair_forces(x, v, m, p_, stick ? &slip_[q] : nullptr, ctx.dt_s);
+    const PairForces pf = pair_forces(x, v, m, p_, stick ? &slip_[q] : nullptr, ctx.dt_s, &inv);
     fc_[q] = pf.fc;
     fd_[q] = pf.fd;
     e_item_[q] = pf.energy_j;

@@ -358,3 +358,36 @@ TEST(StableStep, ContactDashpotAtTheWorstAllowedRatioAndSafetyStaysBounded) {
   EXPECT_LE(dev_max, 0.5 * load / p.stiffness_n_m * (1.0 + 1e-9));
   EXPECT_LT(dev_late, 1e-9);
 }
+
+TEST(StableStep, RegularisedFrictionDoesNotChatterAtTheStiffnessStep) {
+  // A node sliding at 10 mm/s on a fixed wall, pressed by 1 N, no tangential load, μ 0.3: Coulomb
+  // friction stops it and it stays at rest (reference: v_t = 0). At the stiffness step
+  // (dt = 0.9 · 2 sqrt(m / 2k) = 2.0e-4 s) the regularised law's slope μ N / ε (ε 1 mm/s) is
+  // 60 x its explicit limit 2 m / dt: before, v_t flipped sign every step with an amplitude of
+  // up to dt μ N / m = 0.06 m/s, six times the initial speed. Now ε is raised to dt μ N / m.
+  Params p;
+  p.stiffness_n_m = 1e4;
+  p.damping_ratio = 0.0;
+  p.friction = 0.3;
+  p.friction_law = FrictionLaw::kRegularized;
+  const double m0 = 1e-3, v0 = 0.01;  // kg, m/s
+  auto b = one_pair(p, m0, 1.0, 1e-4, Vec3(v0, 0, 0));
+  Integrator integ(b->m, IntegratorSettings{});
+  ASSERT_TRUE(integ.initialize().ok());
+  EXPECT_GT(integ.dt() * p.friction * 1.0 / m0, 2.0 * 10.0 * p.slip_velocity_m_s);
+  double v_late = 0.0;
+  int flips = 0;
+  double prev = v0;
+  for (int s = 0; s < 2000; ++s) {
+    const auto r = integ.step();
+    ASSERT_TRUE(r.ok()) << s << " " << r.error().code << ": " << r.error().message;
+    const double vx = b->m.nodes.v[0].x();
+    if (s >= 1000) {
+      v_late = std::max(v_late, std::abs(vx));
+      if (vx * prev < 0.0) ++flips;
+    }
+    prev = vx;
+  }
+  EXPECT_LT(v_late, 1e-3 * v0);
+  EXPECT_EQ(flips, 0);
+}
