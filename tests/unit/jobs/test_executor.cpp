@@ -113,6 +113,32 @@ TEST(LocalExecutor, SolverErrorBecomesFailedWithItsCode) {
   EXPECT_EQ(f.store->get(id)->error_message, "time step fell below 1e-9 s");
 }
 
+// A job queued before numerics.mass_scaling_dt_s was limited to 1e-4 s (it took up to 1e-3 s)
+// is parsed again when claimed: it ends failed, invalid_spec with the field's pointer and
+// the limit, and never reaches the runner (not stuck in the queue, not a crash).
+TEST(LocalExecutor, QueuedSpecThatTheLimitsNowRefuseFailsAsInvalidSpec) {
+  Fixture f;
+  std::atomic<int> runs{0};
+  auto ex = make_local_executor(*f.store, fast_options(), [&runs](const JobSpec&, RunObserver&) {
+    ++runs;
+    return Result<RunSummary>(RunSummary{});
+  });
+  SubmitRequest r;
+  r.spec = spec_to_json(
+      parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019"})"))
+          .spec);
+  r.spec["numerics"]["mass_scaling_dt_s"] = 5e-4;  // s: accepted up to 1e-3 s before
+  const JobId id = f.store->submit(r).id;
+  ex->start();
+  ASSERT_EQ(f.wait(id), JobState::failed);
+  const auto rec = f.store->get(id);
+  EXPECT_EQ(rec->error_code, "invalid_spec");
+  EXPECT_EQ(rec->error_message.rfind("/numerics/mass_scaling_dt_s: ", 0), 0u) << rec->error_message;
+  EXPECT_NE(rec->error_message.find("between 0.0 and 0.0001 s"), std::string::npos)
+      << rec->error_message;
+  EXPECT_EQ(runs.load(), 0);
+}
+
 TEST(LocalExecutor, ExceptionInRunnerFailsTheJobNotTheProcess) {
   Fixture f;
   auto ex = make_local_executor(
