@@ -1,5 +1,6 @@
 #include "colonsim/jobs/run_files.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -23,15 +24,7 @@ std::string num(const json& v) {
 
 bool write_csv(const fs::path& file, const json& cols, const std::vector<std::string>& order) {
   std::ofstream out(file);
-  if (!out) return false;
-  for (std::size_t i = 0; i < order.size(); ++i) out << (i ? "," : "") << order[i];
-  out << "\n";
-  const std::size_t n = cols.at(order.front()).size();
-  for (std::size_t r = 0; r < n; ++r) {
-    for (std::size_t i = 0; i < order.size(); ++i)
-      out << (i ? "," : "") << num(cols.at(order[i])[r]);
-    out << "\n";
-  }
+  out << columns_to_csv(cols, order);
   return static_cast<bool>(out);
 }
 
@@ -49,19 +42,41 @@ std::vector<std::string> split(const std::string& line) {
 
 }  // namespace
 
+std::string columns_to_csv(const json& cols, const std::vector<std::string>& order) {
+  std::vector<std::string> names;
+  for (const auto& n : order)
+    if (cols.contains(n) && cols.at(n).is_array()) names.push_back(n);
+  for (const auto& [n, v] : cols.items())
+    if (v.is_array() && std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (i) out += ',';
+    out += names[i];
+  }
+  out += "\n";
+  std::size_t n = 0;
+  for (const auto& c : names) n = std::max(n, cols.at(c).size());
+  for (std::size_t r = 0; r < n; ++r) {
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      const json& c = cols.at(names[i]);
+      if (i) out += ',';
+      out += num(r < c.size() ? c[r] : json(nullptr));
+    }
+    out += "\n";
+  }
+  return out;
+}
+
 std::string write_run_outputs(const fs::path& dir, const Result<RunSummary>& outcome,
                               const std::vector<Sample>& samples, const std::string& result_label) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return "cannot create " + dir.string() + ": " + ec.message();
   const json cols = samples_to_columns(samples);
-  if (!write_csv(dir / "energies.csv", cols["energies"],
-                 {"t_s", "colon_kinetic_j", "colon_internal_j", "scope_kinetic_j",
-                  "scope_internal_j", "contact_j", "damping_j", "external_work_j"}))
+  // Every column of the API's series, in the order of its CSV (energies_columns()).
+  if (!write_csv(dir / "energies.csv", cols["energies"], energies_columns()))
     return "cannot write energies.csv";
-  if (!write_csv(
-          dir / "deformation.csv", cols["deformation"],
-          {"t_s", "transverse_deformation_mm", "lateral_deformation_mm", "insertion_force_n"}))
+  if (!write_csv(dir / "deformation.csv", cols["deformation"], deformation_columns()))
     return "cannot write deformation.csv";
   json result =
       outcome.ok()

@@ -818,4 +818,65 @@ nlohmann::json spec_to_json(const JobSpec& s) {
             {"vtk", s.output.vtk}}}};
 }
 
+json resolved_spec_to_json(const JobSpec& s) {
+  json j = spec_to_json(s);
+  j["material"] = material_to_json(s.material);
+  j["scope"] = {{"diameter_mm", clean(s.scope.diameter_m / kMm)},
+                {"length_mm", clean(s.scope.length_m / kMm)},
+                {"youngs_modulus_pa", s.scope.youngs_modulus_pa},
+                {"poisson_ratio", s.scope.poisson_ratio},
+                {"density_kg_m3", s.scope.density_kg_m3}};
+  return j;
+}
+
+namespace {
+/// m, ∫₀ᵗ v dt of a piecewise-linear profile, held at the first point's velocity before it and
+/// at the last's after it: scenario::motion_advance, restated here because the spec boundary
+/// links without the solver's scene (fuzz/CMakeLists.txt builds spec.cpp on its own); the
+/// SpecWarnings test checks it against motion_advance.
+double profile_advance_m(const std::vector<MotionPoint>& p, double t) {
+  if (p.empty() || t <= 0.0) return 0.0;
+  auto v_at = [&](double tq) {
+    if (tq <= p.front().t_s) return p.front().velocity_m_s;
+    for (std::size_t i = 0; i + 1 < p.size(); ++i)
+      if (tq < p[i + 1].t_s) {
+        const double a = (tq - p[i].t_s) / (p[i + 1].t_s - p[i].t_s);
+        return (1 - a) * p[i].velocity_m_s + a * p[i + 1].velocity_m_s;
+      }
+    return p.back().velocity_m_s;
+  };
+  double x = p.front().velocity_m_s * std::min(t, std::max(0.0, p.front().t_s));
+  for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+    const double a = std::max(p[i].t_s, 0.0), b = std::min(p[i + 1].t_s, t);
+    if (b > a) x += 0.5 * (v_at(a) + v_at(b)) * (b - a);
+  }
+  if (t > p.back().t_s) x += p.back().velocity_m_s * (t - std::max(p.back().t_s, 0.0));
+  return x;
+}
+}  // namespace
+
+std::vector<FieldError> spec_warnings(const JobSpec& s) {
+  std::vector<FieldError> w;
+  char msg[400];
+  const double e0 = 6.0 * (s.material.c10_pa + s.material.c01_pa);
+  if (e0 < kKpaWarningModulusPa) {
+    std::snprintf(msg, sizeof msg,
+                  "the small-strain modulus 6(c10_pa + c01_pa) = %.4g Pa is below %g Pa: the "
+                  "constants look like kPa typed as Pa (he2019 is c10_pa 652.01, c01_pa 42800, "
+                  "c11_pa 219100, 6(C10+C01) = 260.7 kPa); the job runs as given",
+                  e0, kKpaWarningModulusPa);
+    w.push_back({s.material.name == "custom" ? "/material/c10_pa" : "/material", msg});
+  }
+  const double advance_m = profile_advance_m(s.motion, s.end_time_s);
+  if (advance_m < kMinAdvanceWarningM) {
+    std::snprintf(msg, sizeof msg,
+                  "the motion advances the scope by %.3g mm in all (the integral of "
+                  "velocity_mm_s up to end_time_s %g s), under %g mm: velocity_mm_s is in mm/s "
+                  "(the default push is 600 mm/s); the job runs as given",
+                  advance_m / kMm, s.end_time_s, kMinAdvanceWarningM / kMm);
+    w.push_back({"/motion", msg});
+  }
+  return w;
+}
+
 }  // namespace colonsim::jobs

@@ -844,8 +844,92 @@ std::string format_time(double t) {
   return buf;
 }
 
+json result_warnings(const RunSummary& s) {
+  json w = json::array();
+  auto add = [&](const char* code, const std::string& message) {
+    w.push_back({{"code", code}, {"message", message}});
+  };
+  char msg[512];
+  if (!s.penetration_within_tolerance) {
+    std::snprintf(msg, sizeof msg,
+                  "the scope penetrated the wall by up to %.3g mm, %.3g %% of the wall thickness "
+                  "(tolerance %.3g %%): the contact did not hold the scope out of the wall, so "
+                  "deformations and forces are not trustworthy; a material far too soft (check "
+                  "the units: c10_pa, c01_pa, c11_pa are in Pa) is the usual cause",
+                  s.max_penetration_m * kMm, 100.0 * s.max_penetration_wall_fraction,
+                  100.0 * kPenetrationTolerance);
+    add("penetration_beyond_tolerance", msg);
+  }
+  const bool out_stop = s.drive_stop_tip_region == "outside";
+  const bool out_end = s.final_tip_region == "outside";
+  if (out_stop || out_end) {
+    std::snprintf(msg, sizeof msg,
+                  "the scope tip was outside the colon (past its open end) %s: the run left the "
+                  "modelled segment, so the transverse deformation does not describe the "
+                  "insertion",
+                  out_stop && out_end ? "at the drive stop and at the end"
+                  : out_stop          ? "at the drive stop"
+                                      : "at the end");
+    add("tip_outside", msg);
+  }
+  if (s.ratio_samples == 0 || s.peak_contact_force_n == 0.0) {
+    std::snprintf(msg, sizeof msg,
+                  "the scope never touched the colon wall (peak contact force %.3g N, %lld "
+                  "samples in contact): a 0 mm deformation here means no insertion, not a gentle "
+                  "one; check motion velocity_mm_s (mm/s) and end_time_s",
+                  s.peak_contact_force_n, s.ratio_samples);
+    add("no_contact", msg);
+  }
+  if (s.final_deformation_range_m * kMm > kSettledRangeMm) {
+    std::snprintf(msg, sizeof msg,
+                  "the deformation still moved by %.3g mm over the last %.3g s of the run "
+                  "(settled: at most %.3g mm): the final value is not settled; rest longer "
+                  "(a later end_time_s)",
+                  s.final_deformation_range_m * kMm, kFinalWindowS, kSettledRangeMm);
+    add("not_settled", msg);
+  }
+  if (s.fraction_time_ratio_below_10pct < kQuasiStaticMinFraction) {
+    std::snprintf(msg, sizeof msg,
+                  "the kinetic / internal energy ratio was under 10 %% for only %.3g %% of the "
+                  "run from the first contact (quasi-static: at least %.3g %%, scenario section "
+                  "4): inertia, not the wall's stiffness, shaped the result",
+                  100.0 * s.fraction_time_ratio_below_10pct, 100.0 * kQuasiStaticMinFraction);
+    add("not_quasi_static", msg);
+  }
+  return w;
+}
+
+const std::vector<std::string>& energies_columns() {
+  static const std::vector<std::string> c = {"t_s",
+                                             "colon_kinetic_j",
+                                             "colon_internal_j",
+                                             "scope_kinetic_j",
+                                             "scope_kinetic_relative_j",
+                                             "scope_internal_j",
+                                             "contact_j",
+                                             "damping_j",
+                                             "external_work_j",
+                                             "energy_balance_error"};
+  return c;
+}
+
+const std::vector<std::string>& deformation_columns() {
+  static const std::vector<std::string> c = {"t_s",
+                                             "transverse_deformation_mm",
+                                             "lateral_deformation_mm",
+                                             "insertion_force_n",
+                                             "contact_force_n",
+                                             "peak_wall_stretch",
+                                             "max_penetration_mm",
+                                             "tip_x_mm",
+                                             "tip_y_mm",
+                                             "tip_z_mm"};
+  return c;
+}
+
 json summary_to_json(const RunSummary& s) {
-  return {{"final_deformation_mm", s.final_deformation_m * kMm},
+  return {{"warnings", result_warnings(s)},
+          {"final_deformation_mm", s.final_deformation_m * kMm},
           {"final_lateral_deformation_mm", s.final_lateral_deformation_m * kMm},
           {"max_deformation_mm", s.max_deformation_m * kMm},
           {"final_deformation_range_mm", s.final_deformation_range_m * kMm},
@@ -910,6 +994,9 @@ json samples_to_columns(const std::vector<Sample>& samples) {
   col(d, "contact_force_n", [](const Sample& s) { return s.contact_force_n; });
   col(d, "peak_wall_stretch", [](const Sample& s) { return s.peak_wall_stretch; });
   col(d, "max_penetration_mm", [](const Sample& s) { return s.max_penetration_m * kMm; });
+  col(d, "tip_x_mm", [](const Sample& s) { return s.tip_position_m[0] * kMm; });
+  col(d, "tip_y_mm", [](const Sample& s) { return s.tip_position_m[1] * kMm; });
+  col(d, "tip_z_mm", [](const Sample& s) { return s.tip_position_m[2] * kMm; });
   return {{"energies", e}, {"deformation", d}};
 }
 

@@ -550,6 +550,10 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
         j.max_deformation_mm = num("max_deformation_mm");
         j.final_range_mm = num("final_deformation_range_mm");
         j.drive_stop_mm = num("drive_stop_deformation_mm");
+        if (res->contains("warnings") && (*res)["warnings"].is_array())
+          for (const auto& w : (*res)["warnings"])
+            if (w.is_object() && w.contains("code") && w["code"].is_string())
+              j.warnings.push_back(w["code"].get<std::string>());
       }
     }
     out.push_back(j);
@@ -598,6 +602,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   for (double beta : betas) {
     json fd = json::object(), diff = json::object(), md = json::object(), mdiff = json::object();
     json range = json::object(), sd = json::object(), sdiff = json::object();
+    json warned = json::object();  // scope -> codes of result_warnings, scopes that warned only
     const StudyJob* ref = nullptr;
     for (const auto& j : jobs)
       if (j.replica == 0 && j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9)
@@ -617,6 +622,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
       put(md, mdiff, &StudyJob::max_deformation_mm);
       put(sd, sdiff, &StudyJob::drive_stop_mm);
       range[s] = v && v->final_range_mm ? json(*v->final_range_mm) : json(nullptr);
+      if (v && !v->warnings.empty()) warned[s] = v->warnings;
     }
     json row = {{"beta_deg", beta},
                 {"final_deformation_mm", fd},
@@ -625,7 +631,8 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
                 {"max_difference_mm", mdiff},
                 {"final_range_mm", range},
                 {"drive_stop_deformation_mm", sd},
-                {"drive_stop_difference_mm", sdiff}};
+                {"drive_stop_difference_mm", sdiff},
+                {"warnings", warned}};
     if (replicas > 1) {
       ReplicaValues fin, mx, stop;
       for (const auto& s : scopes) {

@@ -26,6 +26,7 @@
 
 #include "colonsim/jobs/calibration_io.hpp"
 #include "colonsim/jobs/calibration_jobs.hpp"
+#include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/study.hpp"
 #include "colonsim/openapi.hpp"
@@ -637,9 +638,9 @@ struct ApiServer::Impl {
     get(R"(/api/v1/jobs/([^/]+)/result)",
         [](Impl* s, const auto& q, auto& r) { s->job_result(q, r); });
     get(R"(/api/v1/jobs/([^/]+)/energies)",
-        [](Impl* s, const auto& q, auto& r) { s->job_series(q, r, "energies"); });
+        [](Impl* s, const auto& q, auto& r) { s->job_series(q, r, "energies"); }, {"format"});
     get(R"(/api/v1/jobs/([^/]+)/deformation)",
-        [](Impl* s, const auto& q, auto& r) { s->job_series(q, r, "deformation"); });
+        [](Impl* s, const auto& q, auto& r) { s->job_series(q, r, "deformation"); }, {"format"});
     get(R"(/api/v1/jobs/([^/]+)/mesh)", [](Impl* s, const auto& q, auto& r) { s->job_mesh(q, r); });
     get(R"(/api/v1/jobs/([^/]+)/frames)",
         [](Impl* s, const auto& q, auto& r) { s->job_frames(q, r); }, {"t_s"});
@@ -663,6 +664,24 @@ struct ApiServer::Impl {
   }
 
   // ---- helpers
+
+  /// The job resource; a simulation job also gets "warnings" (spec_warnings: plausible unit
+  /// slips, pointers into its spec) and "resolved" (resolved_spec_to_json: presets and
+  /// calibration:<id> replaced by their values), both from its stored spec parsed again as the
+  /// executor parses it; "resolved" is null when that parse fails (the job fails with
+  /// invalid_spec when it runs).
+  json job_body(const jobs::JobRecord& r) {
+    json j = job_resource(r);
+    if (r.kind != "simulation") return j;
+    const auto parsed = jobs::parse_job_spec(r.spec, jobs::make_calibration_resolver(store));
+    json w = json::array();
+    if (parsed.ok())
+      for (const auto& f : jobs::spec_warnings(parsed.spec))
+        w.push_back({{"pointer", f.pointer}, {"message", f.message}});
+    j["warnings"] = w;
+    j["resolved"] = parsed.ok() ? jobs::resolved_spec_to_json(parsed.spec) : json(nullptr);
+    return j;
+  }
 
   /// The job named by the path's first capture, or a 404 problem.
   std::optional<jobs::JobRecord> path_job(const httplib::Request& req, httplib::Response& res) {
@@ -801,7 +820,7 @@ struct ApiServer::Impl {
     const auto rec = store.get(out.id);
     res.set_header("Location", "/api/v1/jobs/" + std::to_string(out.id));
     if (!out.created) res.set_header("Idempotent-Replayed", "true");
-    send_json(res, job_resource(*rec), 202);
+    send_json(res, job_body(*rec), 202);
   }
 
   void list_jobs(const httplib::Request& req, httplib::Response& res) {
@@ -811,7 +830,7 @@ struct ApiServer::Impl {
       if (kind != "simulation" && kind != "calibration")
         return param_problem(res, "kind", "must be simulation or calibration");
     }
-    list_page(req, res, kind, "jobs", [this](const jobs::JobRecord& r) { return job_resource(r); });
+    list_page(req, res, kind, "jobs", [this](const jobs::JobRecord& r) { return job_body(r); });
   }
 
   /// GET /calibrations: the newest first, each as its report's summary (no fit data).
@@ -884,7 +903,7 @@ struct ApiServer::Impl {
     const auto rec = path_job(req, res);
     if (!rec) return;
     auto body = std::make_shared<const std::string>(
-        job_resource(*rec).dump(-1, ' ', false, json::error_handler_t::replace));
+        job_body(*rec).dump(-1, ' ', false, json::error_handler_t::replace));
     res.status = 200;
     res.set_content(*body, kJson);
     job_cache.put(rec->id, generation, std::move(body));
@@ -910,7 +929,7 @@ struct ApiServer::Impl {
       now->state = *state;
       now->cancel_requested = true;
     }
-    send_json(res, job_resource(*now), 202);
+    send_json(res, job_body(*now), 202);
   }
 
   void job_result(const httplib::Request& req, httplib::Response& res) {
@@ -928,12 +947,37 @@ struct ApiServer::Impl {
     send_json(res, out);
   }
 
+  /// ?format=json|csv; without it, CSV when the Accept header names text/csv (and not
+  /// application/json before it). JSON: column arrays with job_id, state, complete. CSV: a
+  /// header row and one row per sample, the columns of energies.csv / deformation.csv.
   void job_series(const httplib::Request& req, httplib::Response& res, const char* group) {
+    bool csv = false;
+    if (req.has_param("format")) {
+      const std::string f = req.get_param_value("format");
+      if (f != "json" && f != "csv") return param_problem(res, "format", "must be json or csv");
+      csv = f == "csv";
+    } else {
+      const std::string accept = req.get_header_value("Accept");
+      const auto c = accept.find("text/csv");
+      const auto j = accept.find("application/json");
+      csv = c != std::string::npos && (j == std::string::npos || c < j);
+    }
     auto rec = path_job(req, res);
     if (!rec) return;
     json cols = store.series(rec->id)[group];
     // No samples yet (queued, or cancelled before the first): the same columns, empty.
     json out = cols.is_object() && !cols.empty() ? cols : jobs::samples_to_columns({})[group];
+    if (csv) {
+      const bool energies = std::string(group) == "energies";
+      res.status = 200;
+      res.set_header("Content-Disposition",
+                     "inline; filename=\"job-" + std::to_string(rec->id) + "-" + group + ".csv\"");
+      res.set_header("Colonsim-Job-State", jobs::to_string(rec->state));
+      res.set_content(jobs::columns_to_csv(
+                          out, energies ? jobs::energies_columns() : jobs::deformation_columns()),
+                      "text/csv; charset=utf-8");
+      return;
+    }
     out["job_id"] = std::to_string(rec->id);
     out["state"] = jobs::to_string(rec->state);
     out["complete"] = rec->state == JobState::succeeded;
@@ -1192,6 +1236,18 @@ struct ApiServer::Impl {
     if (made.created) executor.wake();
     const auto study = store.study(made.id);
     json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));
+    // Submit-time warnings of its jobs, each once (the pointers are the study request's too:
+    // /material/c10_pa, /motion).
+    json warnings = json::array();
+    for (const auto& spec : sp.job_specs) {
+      const auto parsed = jobs::parse_job_spec(spec, jobs::make_calibration_resolver(store));
+      if (!parsed.ok()) continue;
+      for (const auto& f : jobs::spec_warnings(parsed.spec)) {
+        const json w = {{"pointer", f.pointer}, {"message", f.message}};
+        if (std::find(warnings.begin(), warnings.end(), w) == warnings.end()) warnings.push_back(w);
+      }
+    }
+    out["warnings"] = warnings;
     res.set_header("Location", "/api/v1/studies/" + std::to_string(made.id));
     if (!made.created) res.set_header("Idempotent-Replayed", "true");
     send_json(res, out, 202);

@@ -397,6 +397,7 @@ void add_study(CLI::App& app, Action& action) {
           j.final_range_mm = v.final_deformation_range_m * 1e3;
           j.drive_stop_mm = v.drive_stop_deformation_m * 1e3;
           r["result"] = jobs::summary_to_json(v);
+          for (const auto& w : r["result"]["warnings"]) j.warnings.push_back(w["code"]);
         } else {
           j.state = jobs::JobState::failed;
           all_ok = false;

@@ -624,3 +624,107 @@ TEST(RealRunner, ResultCarriesThePenetrationCheckAgainstTheJobsWall) {
   EXPECT_EQ(d.stop(SIGTERM), 0);
   fs::remove_all(dir);
 }
+
+// Plausible unit slips were accepted in silence: the he2019 constants in kPa typed as Pa and a
+// push of 0.6 mm/s (m/s as mm/s). POST /jobs answers 202 with "warnings" at their pointers,
+// GET /jobs/{id} keeps them, and a clean spec has none.
+TEST_F(Lifecycle, SubmitWarnsOfPlausibleUnitSlipsAndTheJobKeepsThem) {
+  auto [st, j] =
+      daemon_->post("/api/v1/jobs", R"({"scope": "UTC", "beta_deg": 30, "end_time_s": 0.3,
+      "material": {"model": "mooney-rivlin-3", "c10_pa": 0.65201, "c01_pa": 42.8, "c11_pa": 219.1},
+      "motion": [{"t_s": 0, "velocity_mm_s": 0.6}]})");
+  ASSERT_EQ(st, 202) << j.dump();
+  ASSERT_TRUE(j["warnings"].is_array()) << j.dump();
+  ASSERT_EQ(j["warnings"].size(), 2u) << j.dump();
+  EXPECT_EQ(j["warnings"][0]["pointer"], "/material/c10_pa");
+  EXPECT_EQ(j["warnings"][1]["pointer"], "/motion");
+  auto [gs, g] = daemon_->get("/api/v1/jobs/" + j["id"].get<std::string>());
+  ASSERT_EQ(gs, 200);
+  EXPECT_EQ(g["warnings"], j["warnings"]);
+  auto [cs, c] = daemon_->post("/api/v1/jobs", kShortJob);
+  ASSERT_EQ(cs, 202);
+  EXPECT_EQ(c["warnings"], json::array());
+  auto [ss, study] =
+      daemon_->post("/api/v1/studies", R"({"scopes": ["UTC", "SDC"], "betas_deg": [0],
+      "end_time_s": 0.3, "motion": [{"t_s": 0, "velocity_mm_s": 0.6}]})");
+  ASSERT_EQ(ss, 202) << study.dump();
+  ASSERT_EQ(study["warnings"].size(), 1u) << study.dump();  // once, not once per job
+  EXPECT_EQ(study["warnings"][0]["pointer"], "/motion");
+}
+
+// GET /jobs/{id} echoed "scope": "PDC" and the material by name: "resolved" has both as objects,
+// and submitting it again gives the same resolved spec.
+TEST_F(Lifecycle, ResolvedSpecIsSelfContainedAndResubmitsToItself) {
+  auto [st, j] = daemon_->post("/api/v1/jobs", kShortJob);
+  ASSERT_EQ(st, 202);
+  const json resolved = j.at("resolved");
+  ASSERT_TRUE(resolved["scope"].is_object()) << resolved.dump();
+  EXPECT_EQ(resolved["scope"]["diameter_mm"], 9.2);
+  ASSERT_TRUE(resolved["material"].is_object()) << resolved.dump();
+  EXPECT_EQ(resolved["material"]["c01_pa"], 42800.0);
+  EXPECT_EQ(j["spec"]["scope"], "UTC");  // the spec as given stays
+  auto [st2, j2] = daemon_->post("/api/v1/jobs", resolved.dump());
+  ASSERT_EQ(st2, 202) << j2.dump();
+  EXPECT_EQ(j2["resolved"], resolved);
+}
+
+// Export was JSON only: ?format=csv (or Accept: text/csv) answers text/csv with the columns of
+// energies.csv / deformation.csv, the tip path included; an unknown format is a 400 naming it.
+TEST_F(Lifecycle, SeriesAnswerCsvOnRequestWithTheCliColumns) {
+  const std::string id = submit(kShortJob);
+  ASSERT_EQ(daemon_->wait_terminal(id, 60).value("state", ""), "succeeded");
+  auto [js, jd] = daemon_->get("/api/v1/jobs/" + id + "/deformation");
+  ASSERT_EQ(js, 200);
+  for (const char* c : {"tip_x_mm", "tip_y_mm", "tip_z_mm"})
+    EXPECT_TRUE(jd.contains(c) && jd[c].is_array()) << c;
+  auto cli = daemon_->client();
+  auto r = cli.Get(("/api/v1/jobs/" + id + "/deformation?format=csv").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type").rfind("text/csv", 0), 0u);
+  EXPECT_EQ(r->body.substr(0, r->body.find('\n')),
+            "t_s,transverse_deformation_mm,lateral_deformation_mm,insertion_force_n,"
+            "contact_force_n,peak_wall_stretch,max_penetration_mm,tip_x_mm,tip_y_mm,tip_z_mm");
+  const auto rows = std::count(r->body.begin(), r->body.end(), '\n');
+  EXPECT_EQ(rows, static_cast<long>(jd["t_s"].size()) + 1);
+  auto e = cli.Get(("/api/v1/jobs/" + id + "/energies").c_str(), {{"Accept", "text/csv"}});
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->status, 200);
+  EXPECT_EQ(e->get_header_value("Content-Type").rfind("text/csv", 0), 0u);
+  EXPECT_EQ(e->body.substr(0, e->body.find('\n')),
+            "t_s,colon_kinetic_j,colon_internal_j,scope_kinetic_j,scope_kinetic_relative_j,"
+            "scope_internal_j,contact_j,damping_j,external_work_j,energy_balance_error");
+  auto ej =
+      cli.Get(("/api/v1/jobs/" + id + "/energies?format=json").c_str(), {{"Accept", "text/csv"}});
+  ASSERT_TRUE(ej);
+  EXPECT_EQ(ej->get_header_value("Content-Type").rfind("application/json", 0), 0u);
+  auto [bs, bad] = daemon_->get("/api/v1/jobs/" + id + "/energies?format=xlsx");
+  EXPECT_EQ(bs, 400);
+  EXPECT_EQ(bad["errors"][0]["pointer"], "/format") << bad.dump();
+}
+
+// The review's run: the he2019 constants in kPa typed as Pa (6(C10+C01) = 260.7 Pa) "succeeded"
+// with 0.733 mm of penetration in a 2 mm wall and no word. On a short coarse run starting 100 mm
+// inside (0.2 s, ~3 s of wall time here: 0.25 mm = 12.5 % of the wall) the result says so.
+TEST(RealRunner, KpaMaterialRunWarnsOfThePenetration) {
+  const fs::path dir = make_temp_dir("real-kpa");
+  Daemon d(dir, {"--workers", "1"});
+  ASSERT_TRUE(d.start()) << d.log();
+  auto [st, j] = d.post("/api/v1/jobs", R"({"scope": "SDC", "beta_deg": 30, "mesh": "coarse",
+      "end_time_s": 0.2, "release_time_s": 0.1, "numerics": {"tip_inside_mm": 100},
+      "material": {"model": "mooney-rivlin-3", "c10_pa": 0.65201, "c01_pa": 42.8, "c11_pa": 219.1}})");
+  ASSERT_EQ(st, 202) << j.dump();
+  ASSERT_EQ(j["warnings"].size(), 1u) << j.dump();
+  EXPECT_EQ(j["warnings"][0]["pointer"], "/material/c10_pa");
+  const json done = d.wait_terminal(j["id"], 900);
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
+  auto [rs, res] = d.get("/api/v1/jobs/" + j["id"].get<std::string>() + "/result");
+  ASSERT_EQ(rs, 200);
+  ASSERT_FALSE(res.at("penetration_within_tolerance").get<bool>()) << res.dump();
+  std::vector<std::string> codes;
+  for (const auto& w : res.at("warnings")) codes.push_back(w.at("code"));
+  ASSERT_FALSE(codes.empty()) << res.dump();
+  EXPECT_EQ(codes[0], "penetration_beyond_tolerance") << res.dump();
+  EXPECT_EQ(d.stop(SIGTERM), 0);
+  fs::remove_all(dir);
+}

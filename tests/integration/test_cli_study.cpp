@@ -210,6 +210,17 @@ TEST(StudyCli, JsonIsTheApiTableForAnyAngleAndReference) {
                 row["final_deformation_mm"]["UTC"].get<double>());
   EXPECT_EQ(read_json(dir / "table.json")["runs"].size(), 2u);
   EXPECT_TRUE(t["trend"].contains("applicable"));
+  // The row's warnings are its runs' result warnings by scope, as in the API's table (0.02 s
+  // from 10 mm inside: the scope has not reached the wall, no_contact at least).
+  json want = json::object();
+  const json full = read_json(dir / "table.json");
+  for (const auto& r : full["runs"]) {
+    json codes = json::array();
+    for (const auto& w : r["result"]["warnings"]) codes.push_back(w["code"]);
+    if (!codes.empty()) want[r["scope"].get<std::string>()] = codes;
+  }
+  EXPECT_FALSE(want.empty());
+  EXPECT_EQ(row["warnings"], want) << row.dump();
 }
 
 TEST(StudyCli, ACustomCalibreRunsBesideThePresetsUnderItsName) {

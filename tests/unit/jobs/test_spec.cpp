@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "colonsim/jobs/spec.hpp"
+#include "colonsim/scenario.hpp"
 
 using colonsim::jobs::parse_job_spec;
 using colonsim::jobs::parse_json_body;
@@ -571,4 +572,117 @@ TEST(JsonBody, ManySmallObjectsInOneArrayAreReadInOnePass) {
   EXPECT_FALSE(parse_json_body(body, err, pointer));
   EXPECT_NE(err.find("\"a\" appears twice"), std::string::npos) << err;
   EXPECT_EQ(pointer, "/zzz/1000000/a");
+}
+
+namespace {
+std::vector<colonsim::jobs::FieldError> warnings_of(const std::string& body) {
+  const auto r = parse_job_spec(json::parse(body));
+  EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.errors.front().message);
+  return colonsim::jobs::spec_warnings(r.spec);
+}
+std::string material_body(double c10, double c01) {
+  return R"({"scope": "UTC", "beta_deg": 30, "material": {"model": "mooney-rivlin-3", "c10_pa": )" +
+         std::to_string(c10) + R"(, "c01_pa": )" + std::to_string(c01) + R"(, "c11_pa": 219.1}})";
+}
+}  // namespace
+
+// Plausible unit slips ran without a word (device review): the he2019 constants in kPa typed as
+// Pa (6(C10+C01) = 260.7 Pa, above the 100 Pa refusal) and a push of 0.6 mm/s (m/s typed as
+// mm/s) both "succeeded". They are accepted with a warning at the field's pointer.
+TEST(SpecWarnings, KpaTypedAsPaWarnsAtC10UnderOneKilopascal) {
+  const auto w = warnings_of(material_body(0.65201, 42.8));  // 6 (C10 + C01) = 260.7 Pa
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0].pointer, "/material/c10_pa");
+  EXPECT_NE(w[0].message.find("260.7 Pa"), std::string::npos) << w[0].message;
+  EXPECT_NE(w[0].message.find("kPa"), std::string::npos) << w[0].message;
+  EXPECT_EQ(warnings_of(material_body(0.0, 166.0)).size(), 1u);  // 996 Pa < 1000 Pa
+  EXPECT_TRUE(warnings_of(material_body(0.0, 167.0)).empty());   // 1002 Pa
+  EXPECT_TRUE(warnings_of(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019"})").empty());
+  // Under 100 Pa it stays a refusal ("looks like MPa").
+  EXPECT_FALSE(parse_job_spec(json::parse(material_body(0.0, 16.0))).ok());
+}
+
+TEST(SpecWarnings, MotionAdvancingLessThanTenMillimetresWarnsAtMotion) {
+  // 0.6 mm/s over the default 1.7 s: 1.02 mm.
+  const auto w = warnings_of(
+      R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "motion": [{"t_s": 0, "velocity_mm_s": 0.6}]})");
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0].pointer, "/motion");
+  EXPECT_NE(w[0].message.find("1.02 mm"), std::string::npos) << w[0].message;
+  // The advance is scenario::motion_advance's (restated in spec.cpp): a ramp down and back up,
+  // with the time before the first point and after the last.
+  const auto r =
+      parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+      "end_time_s": 1.5, "motion": [{"t_s": 0.2, "velocity_mm_s": 4}, {"t_s": 0.6, "velocity_mm_s": -1},
+      {"t_s": 1.0, "velocity_mm_s": 3}]})"));
+  ASSERT_TRUE(r.ok());
+  const auto ramp = colonsim::jobs::spec_warnings(r.spec);
+  ASSERT_EQ(ramp.size(), 1u);
+  char want[64];
+  std::snprintf(want, sizeof want, "by %.3g mm",
+                colonsim::scenario::motion_advance(r.spec.motion, 1.5) * 1e3);
+  EXPECT_NE(ramp[0].message.find(want), std::string::npos) << want << " / " << ramp[0].message;
+  // 10 mm/s over 0.99 s: 9.9 mm; over 1.01 s: 10.1 mm.
+  EXPECT_EQ(
+      warnings_of(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.99,
+      "motion": [{"t_s": 0, "velocity_mm_s": 10}]})")
+          .size(),
+      1u);
+  EXPECT_TRUE(
+      warnings_of(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 1.01,
+      "motion": [{"t_s": 0, "velocity_mm_s": 10}]})")
+          .empty());
+}
+
+// GET /jobs/{id} echoed "material": "calibration:1" and "scope": "PDC": an archived spec was not
+// self-contained (colonsim run --spec of it exits 2 for calibration:N). resolved_spec_to_json
+// writes both as objects; parsing it again, without a resolver, gives the same JobSpec values
+// and the same resolved JSON.
+TEST(ResolvedSpec, RoundTripsWithoutTheCalibrationStore) {
+  colonsim::MaterialSpec cal = *colonsim::jobs::material_preset("he2019");
+  cal.name = "calibration:1";
+  cal.c10_pa = 700.0;
+  cal.c01_pa = 40000.0;
+  cal.c11_pa = 200000.0;
+  cal.effect = "viscoelastic";
+  cal.prony_g = {0.2};
+  cal.prony_tau_s = {0.5};
+  const auto resolver = [&](const std::string& id) -> colonsim::jobs::CalibrationLookup {
+    if (id == "1") return std::optional<colonsim::MaterialSpec>(cal);
+    return std::nullopt;
+  };
+  const auto first = parse_job_spec(
+      json::parse(
+          R"({"scope": "PDC", "beta_deg": 30, "material": "calibration:1", "mesh": "coarse"})"),
+      resolver);
+  ASSERT_TRUE(first.ok()) << first.errors.front().message;
+  const json resolved = colonsim::jobs::resolved_spec_to_json(first.spec);
+  ASSERT_TRUE(resolved["material"].is_object()) << resolved.dump();
+  ASSERT_TRUE(resolved["scope"].is_object()) << resolved.dump();
+  EXPECT_EQ(resolved["scope"]["diameter_mm"], 11.1);
+  EXPECT_EQ(resolved["material"]["c10_pa"], 700.0);
+  const auto again = parse_job_spec(resolved);  // as colonsim run --spec reads it
+  ASSERT_TRUE(again.ok()) << again.errors.front().pointer << ": " << again.errors.front().message;
+  EXPECT_EQ(colonsim::jobs::resolved_spec_to_json(again.spec), resolved);
+  const auto& a = first.spec;
+  const auto& b = again.spec;
+  EXPECT_EQ(b.material.c10_pa, a.material.c10_pa);
+  EXPECT_EQ(b.material.c01_pa, a.material.c01_pa);
+  EXPECT_EQ(b.material.c11_pa, a.material.c11_pa);
+  EXPECT_EQ(b.material.density_kg_m3, a.material.density_kg_m3);
+  EXPECT_EQ(b.material.effect, a.material.effect);
+  EXPECT_EQ(b.material.prony_g, a.material.prony_g);
+  EXPECT_EQ(b.material.prony_tau_s, a.material.prony_tau_s);
+  EXPECT_EQ(b.scope.diameter_m, a.scope.diameter_m);
+  EXPECT_EQ(b.scope.length_m, a.scope.length_m);
+  EXPECT_EQ(b.scope.youngs_modulus_pa, a.scope.youngs_modulus_pa);
+  EXPECT_EQ(b.scope.poisson_ratio, a.scope.poisson_ratio);
+  EXPECT_EQ(b.scope.density_kg_m3, a.scope.density_kg_m3);
+  // Every other field as spec_to_json writes it.
+  json sa = colonsim::jobs::spec_to_json(a), sb = colonsim::jobs::spec_to_json(b);
+  for (json* s : {&sa, &sb}) {
+    s->erase("material");
+    s->erase("scope");
+  }
+  EXPECT_EQ(sa, sb);
 }

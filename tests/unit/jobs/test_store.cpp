@@ -9,6 +9,7 @@
 
 #include <sqlite3.h>
 
+#include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/store.hpp"
 
 namespace fs = std::filesystem;
@@ -554,4 +555,123 @@ TEST(SummaryJson, CarriesThePenetrationCheckAndTheAddedMassPerBody) {
   EXPECT_DOUBLE_EQ(j.at("added_mass_fraction").get<double>(), 0.2);
   s.penetration_within_tolerance = true;
   EXPECT_TRUE(summary_to_json(s).at("penetration_within_tolerance").get<bool>());
+}
+
+namespace {
+/// A summary that warns of nothing: within the penetration tolerance, tip in the colon, in
+/// contact, settled, quasi-static (the thresholds of result_warnings, store.hpp).
+RunSummary trusted_summary() {
+  RunSummary s;
+  s.penetration_within_tolerance = true;
+  s.max_penetration_m = 0.1e-3;            // m
+  s.max_penetration_wall_fraction = 0.05;  // 1
+  s.drive_stop_tip_region = "hepatic_flexure";
+  s.final_tip_region = "transverse";
+  s.ratio_samples = 1200;
+  s.peak_contact_force_n = 1.5;             // N
+  s.final_deformation_range_m = 0.05e-3;    // m: 0.05 mm <= kSettledRangeMm 0.1 mm
+  s.fraction_time_ratio_below_10pct = 0.6;  // 1: >= kQuasiStaticMinFraction 0.5
+  return s;
+}
+
+std::vector<std::string> codes(const RunSummary& s) {
+  std::vector<std::string> out;
+  const json j = summary_to_json(s);
+  for (const auto& w : j.at("warnings")) {
+    EXPECT_TRUE(w.at("message").is_string() && !w.at("message").get<std::string>().empty());
+    out.push_back(w.at("code").get<std::string>());
+  }
+  return out;
+}
+using Codes = std::vector<std::string>;
+}  // namespace
+
+// A run that succeeded numerically but whose numbers should not be trusted said nothing (the
+// device review: the he2019 constants in kPa as Pa, 0.733 mm of penetration in a 2 mm wall,
+// tip "outside", "succeeded"). summary_to_json carries "warnings", one per code, each at both
+// sides of its threshold.
+TEST(ResultWarnings, NoneForATrustedRun) {
+  const json w = summary_to_json(trusted_summary()).at("warnings");
+  ASSERT_TRUE(w.is_array());
+  EXPECT_TRUE(w.empty()) << w.dump();
+}
+
+TEST(ResultWarnings, PenetrationBeyondToleranceGivesTheMmAndThePercentOfTheWall) {
+  RunSummary s = trusted_summary();
+  s.max_penetration_m = 0.733e-3;            // m: the review's kPa run
+  s.max_penetration_wall_fraction = 0.3665;  // of a 2 mm wall
+  s.penetration_within_tolerance = false;
+  EXPECT_EQ(codes(s), Codes{"penetration_beyond_tolerance"});
+  const std::string m = summary_to_json(s)["warnings"][0]["message"];
+  EXPECT_NE(m.find("0.733 mm"), std::string::npos) << m;
+  EXPECT_NE(m.find("36.6 %"), std::string::npos) << m;  // 36.65 % to 3 digits
+  s.penetration_within_tolerance = true;
+  EXPECT_EQ(codes(s), Codes{});
+}
+
+TEST(ResultWarnings, TipOutsideAtTheDriveStopOrAtTheEnd) {
+  RunSummary s = trusted_summary();
+  s.final_tip_region = "outside";
+  EXPECT_EQ(codes(s), Codes{"tip_outside"});
+  s.final_tip_region = "transverse";
+  s.drive_stop_tip_region = "outside";
+  EXPECT_EQ(codes(s), Codes{"tip_outside"});
+  s.drive_stop_tip_region = "transverse";
+  EXPECT_EQ(codes(s), Codes{});
+}
+
+TEST(ResultWarnings, NoContactWhenNoSampleWasInContactOrTheForceStayedZero) {
+  RunSummary s = trusted_summary();
+  s.ratio_samples = 0;
+  EXPECT_EQ(codes(s), Codes{"no_contact"});
+  s.ratio_samples = 1;
+  EXPECT_EQ(codes(s), Codes{});
+  s.peak_contact_force_n = 0.0;
+  EXPECT_EQ(codes(s), Codes{"no_contact"});
+  s.peak_contact_force_n = 1e-6;  // N
+  EXPECT_EQ(codes(s), Codes{});
+}
+
+TEST(ResultWarnings, NotSettledAboveTheTableIThreshold) {
+  RunSummary s = trusted_summary();
+  s.final_deformation_range_m = 0.11e-3;  // m: 0.11 mm > 0.1 mm
+  EXPECT_EQ(codes(s), Codes{"not_settled"});
+  s.final_deformation_range_m = 0.09e-3;  // m
+  EXPECT_EQ(codes(s), Codes{});
+  EXPECT_DOUBLE_EQ(kSettledRangeMm, 0.1);  // docs/reproduction.md: "<= 0.1 mm"
+}
+
+TEST(ResultWarnings, NotQuasiStaticWhenTheRatioIsUnderTenPercentForLessThanHalfTheRun) {
+  RunSummary s = trusted_summary();
+  s.fraction_time_ratio_below_10pct = 0.49;
+  EXPECT_EQ(codes(s), Codes{"not_quasi_static"});
+  s.fraction_time_ratio_below_10pct = 0.5;
+  EXPECT_EQ(codes(s), Codes{});
+}
+
+TEST(ResultWarnings, SeveralInTheDocumentedOrder) {
+  RunSummary s;  // defaults: no contact, 0 fraction, empty regions
+  s.penetration_within_tolerance = false;
+  s.final_tip_region = "outside";
+  s.final_deformation_range_m = 1e-3;
+  EXPECT_EQ(codes(s), (Codes{"penetration_beyond_tolerance", "tip_outside", "no_contact",
+                             "not_settled", "not_quasi_static"}));
+}
+
+// The series columns as CSV: a header row in the documented order, "nan" for a null cell.
+TEST(SeriesCsv, ColumnsInTheDocumentedOrderThenOthersAndNanForNull) {
+  std::vector<Sample> v(2);
+  v[1].t_s = 0.001;
+  v[1].transverse_deformation_m = 0.002;  // m
+  v[1].tip_position_m = {0.1, 0.2, 0.3};  // m
+  json cols = samples_to_columns(v)["deformation"];
+  cols["insertion_force_n"][0] = nullptr;
+  cols["extra"] = {1, 2};
+  const std::string csv = columns_to_csv(cols, deformation_columns());
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "t_s,transverse_deformation_mm,lateral_deformation_mm,insertion_force_n,"
+            "contact_force_n,peak_wall_stretch,max_penetration_mm,tip_x_mm,tip_y_mm,tip_z_mm,"
+            "extra");
+  EXPECT_NE(csv.find("\n0,0,0,nan,0,1,0,0,0,0,1\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\n0.001,2,0,0,0,1,0,100,200,300,2\n"), std::string::npos) << csv;
 }

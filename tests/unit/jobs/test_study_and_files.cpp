@@ -577,3 +577,61 @@ TEST(RunFiles, ProgressLinesRoundTrip) {
   EXPECT_FALSE(parse_progress_line("garbage"));
   EXPECT_FALSE(parse_progress_line("{\"step\": 1}"));
 }
+
+// Table I said nothing of a cell whose run warned (result "warnings"): each row's "warnings"
+// names, per scope, the codes of the cells that warned, and no other scope.
+TEST(Study, TableRowsNameTheWarningsOfTheirCells) {
+  TempDir t;
+  auto store = Store::open((t.p / "jobs.db").string());
+  const json request = {{"scopes", {"UTC", "SDC"}}, {"betas_deg", {30}}};
+  std::vector<SubmitRequest> reqs(2);
+  reqs[0].spec = {{"scope", "UTC"}, {"beta_deg", 30}};
+  reqs[1].spec = {{"scope", "SDC"}, {"beta_deg", 30}};
+  const JobId sid = store->create_study(request, "SDC", reqs, "", "h").id;
+  for (int i = 0; i < 2; ++i) {
+    auto lease = store->claim("local", "w", {"simulation"}, 60);
+    ASSERT_TRUE(lease);
+    RunSummary s;  // in contact, settled, quasi-static, in the colon
+    s.ratio_samples = 10;
+    s.peak_contact_force_n = 1.0;
+    s.fraction_time_ratio_below_10pct = 0.9;
+    s.final_tip_region = s.drive_stop_tip_region = "transverse";
+    if (store->get(lease->id)->spec["scope"] == "UTC") s.penetration_within_tolerance = false;
+    ASSERT_TRUE(store->finish_succeeded(*lease, summary_to_json(s)));
+  }
+  const auto study = store->study(sid);
+  ASSERT_TRUE(study);
+  const json tab = study_table(*study, load_study_jobs(*store, *study));
+  ASSERT_EQ(tab["rows"].size(), 1u);
+  EXPECT_EQ(tab["rows"][0]["warnings"], json({{"UTC", {"penetration_beyond_tolerance"}}}))
+      << tab["rows"][0].dump();
+}
+
+// colonsim run's energies.csv and deformation.csv had fewer columns than the API's series
+// (no scope_kinetic_relative_j, energy_balance_error, contact_force_n, peak_wall_stretch,
+// max_penetration_mm), so a Slurm job's imported series lacked them; the tip path was in
+// series.csv only. Now every column of the API, tip_x/y/z_mm included, goes through the files.
+TEST(RunFiles, CsvFilesCarryEveryColumnOfTheApiSeriesAndTheTipPath) {
+  TempDir t;
+  auto store = Store::open((t.p / "jobs.db").string());
+  SubmitRequest r;
+  r.spec = {{"scope", "UTC"}};
+  const JobId id = store->submit(r).id;
+  auto lease = store->claim("slurm", "node1", {"simulation"}, 60);
+  ASSERT_TRUE(lease);
+  std::vector<Sample> samples(2);
+  samples[1].t_s = 0.01;
+  samples[1].scope_kinetic_relative_j = 0.25;     // J
+  samples[1].contact_force_n = 1.5;               // N
+  samples[1].tip_position_m = {0.1, 0.25, -0.5};  // m
+  ASSERT_EQ(write_run_outputs(t.p / "out", Result<RunSummary>(RunSummary{}), samples), "");
+  const auto out = import_run_outputs(*store, *lease, t.p / "out");
+  ASSERT_TRUE(out.ok) << out.reason;
+  const json ser = store->series(id);
+  const json want = samples_to_columns(samples);
+  for (const char* g : {"energies", "deformation"})
+    for (const auto& [name, col] : want[g].items())
+      EXPECT_EQ(ser[g][name], col) << g << "/" << name;
+  EXPECT_EQ(ser["deformation"]["tip_y_mm"][1], 250.0);
+  EXPECT_EQ(ser["energies"]["scope_kinetic_relative_j"][1], 0.25);
+}

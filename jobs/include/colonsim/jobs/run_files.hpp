@@ -33,6 +33,12 @@ std::string progress_line(const Progress& p);
 /// Parses one progress line; nullopt when it is not one.
 std::optional<Progress> parse_progress_line(const std::string& line);
 
+/// Column arrays {"name": [numbers or null]} as CSV text: a header row, then one row per sample;
+/// the columns of `order` that `cols` has, in that order, then any others by name; a null cell
+/// (not finite) is "nan", as read_csv_columns reads it back. Members that are not arrays are
+/// left out.
+std::string columns_to_csv(const nlohmann::json& cols, const std::vector<std::string>& order);
+
 /// Reads a CSV with a header row into column arrays {"name": [numbers]}. nullopt + reason.
 std::optional<nlohmann::json> read_csv_columns(const std::filesystem::path& file,
                                                std::string& error);

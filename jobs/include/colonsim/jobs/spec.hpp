@@ -31,6 +31,14 @@ struct FieldError {
 /// refused as "looks like MPa".
 inline constexpr double kMinSmallStrainModulusPa = 100.0;
 
+/// Pa: below this small-strain modulus 6 (c10_pa + c01_pa) (and at or above
+/// kMinSmallStrainModulusPa, which is refused) a job is accepted with a warning: the he2019
+/// constants typed in kPa as Pa give 260.7 Pa.
+inline constexpr double kKpaWarningModulusPa = 1000.0;
+/// m: a motion profile whose total advance ∫ v dt up to end_time_s is under this gets a
+/// submit-time warning (velocity typed in m/s as mm/s: 0.6 mm/s over 1.7 s advances 1 mm).
+inline constexpr double kMinAdvanceWarningM = 10e-3;
+
 /// What a calibration id resolves to: its material, or why a job may not use it.
 struct CalibrationLookup {
   std::optional<MaterialSpec> material;  ///< nullopt: unknown or unfinished (unless refused)
@@ -86,6 +94,15 @@ std::string json_digest(const nlohmann::json& value);
 
 /// The spec with every default filled in, in API units (the job resource's "spec").
 nlohmann::json spec_to_json(const JobSpec& spec);
+/// spec_to_json with the scope and the material always as objects (presets and
+/// calibration:<id> replaced by their values): a self-contained spec that `colonsim run --spec`
+/// runs as the job ran (GET /jobs/{id} "resolved").
+nlohmann::json resolved_spec_to_json(const JobSpec& spec);
+/// Submit-time warnings of a valid spec (plausible unit slips that are not refused), each with
+/// the pointer of the field in the job body: /material/c10_pa (or /material for a calibration)
+/// when 6 (c10_pa + c01_pa) < kKpaWarningModulusPa, /motion when the advance over the run is
+/// under kMinAdvanceWarningM.
+std::vector<FieldError> spec_warnings(const JobSpec& spec);
 /// A material as the explicit job-body object (constants and, if any, the calibrated effect's
 /// fields); parse_job_spec reads it back to the same MaterialSpec.
 nlohmann::json material_to_json(const MaterialSpec& material);

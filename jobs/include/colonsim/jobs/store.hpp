@@ -124,8 +124,26 @@ struct StoreStats {
   long long duration_count = 0;
 };
 
-/// RunSummary in API units (GET /jobs/{id}/result).
+/// mm: a final deformation is settled when its range over the run's last kFinalWindowS is at
+/// most this (docs/reproduction.md: "every final value is settled: its range over the last
+/// 0.1 s is <= 0.1 mm"); the result's not_settled warning and the study table use it.
+inline constexpr double kSettledRangeMm = 0.1;
+/// 1: a run is quasi-static when the colon's kinetic / internal energy ratio is under 10 % for
+/// at least this fraction of the time from the first contact (scenario §4: "under 10 % for most
+/// of the run").
+inline constexpr double kQuasiStaticMinFraction = 0.5;
+
+/// The result's "warnings": [{"code", "message"}] for a run that succeeded numerically but
+/// whose numbers should not be trusted, in this order: penetration_beyond_tolerance,
+/// tip_outside, no_contact, not_settled, not_quasi_static (docs/api.md, "Result warnings").
+/// Empty array when none.
+nlohmann::json result_warnings(const RunSummary& s);
+/// RunSummary in API units (GET /jobs/{id}/result), with "warnings" (result_warnings).
 nlohmann::json summary_to_json(const RunSummary& s);
+/// Column order of the energies and deformation series, as in energies.csv / deformation.csv
+/// and the CSV of GET /jobs/{id}/energies and /deformation (samples_to_columns' names).
+const std::vector<std::string>& energies_columns();
+const std::vector<std::string>& deformation_columns();
 /// Samples as column arrays in API units: {"energies": {...}, "deformation": {...}}.
 nlohmann::json samples_to_columns(const std::vector<Sample>& samples);
 /// MeshInfo in API units (GET /jobs/{id}/mesh).

@@ -59,6 +59,7 @@ struct StudyJob {
   std::optional<double> final_range_mm;        ///< mm, range over the run's last 0.1 s
   std::optional<double> drive_stop_mm;         ///< mm, deformation when the drive stops
   int replica = 0;                             ///< index k of "replicas" (0 = the plain run)
+  std::vector<std::string> warnings;           ///< codes of the result's warnings
 };
 
 /// Largest "replicas" of a study (POST /studies, colonsim study --replicas).
