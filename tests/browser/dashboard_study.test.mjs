@@ -80,7 +80,10 @@ test('the paper study starts with one click and Table I matches the API beside t
       const mm = r.difference_mm[s];
       assert.equal(typeof mm, 'number', `API table lacks ${s} at β ${r.beta_deg}`);
       const ours = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC"][data-source=ours]`);
-      assert.equal((await ours.innerText()).trim(), signed(mm / 10), `ours ${s} β ${r.beta_deg}`);
+      // A cell whose run (or the reference's) warned is marked, with the codes (rows[].warnings).
+      const codes = [...new Set([...(r.warnings?.[s] || []), ...(r.warnings?.SDC || [])])];
+      assert.equal((await ours.innerText()).trim(), signed(mm / 10) + (codes.length ? ' ⚠' : ''), `ours ${s} β ${r.beta_deg}`);
+      assert.equal((await ours.getAttribute('data-warnings')) || '', codes.join(' '), `warnings ${s} β ${r.beta_deg}`);
       assert.equal(Number(await ours.getAttribute('data-value-mm')), mm);
       const paper = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC"][data-source=paper]`);
       assert.equal((await paper.innerText()).trim(), signed(PAPER_CM[r.beta_deg][s]), `paper ${s} β ${r.beta_deg}`);
@@ -93,6 +96,7 @@ test('the paper study starts with one click and Table I matches the API beside t
     for (const s of ['UTC', 'PDC', 'SDC']) {
       const cell = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-final"]`);
       assert.equal(Number(await cell.getAttribute('data-value-mm')), r.final_deformation_mm[s], `final ${s} β ${r.beta_deg}`);
+      assert.equal((await cell.getAttribute('data-warnings')) || '', (r.warnings?.[s] || []).join(' '), `final warnings ${s} β ${r.beta_deg}`);
       assert.equal(typeof r.final_range_mm[s], 'number', `API table lacks the final range of ${s} at β ${r.beta_deg}`);
       assert.equal(Number(await cell.getAttribute('data-range-mm')), r.final_range_mm[s], `final range ${s} β ${r.beta_deg}`);
     }

@@ -33,17 +33,19 @@ test('summary, cancelled text, studies list, calibrations, durations, favicon', 
   const id = short.body.id;
   await waitFor(async () => (await api(daemon.base, 'GET', `/jobs/${id}`)).body.state === 'succeeded',
     { timeoutMs: 120000, intervalMs: 500, what: `job ${id} to succeed` });
+  let warned = false;  // the result's warnings box (result-warnings) stands before the list
   await page.route(`**/api/v1/jobs/${id}/result`, async (route) => {
     const res = await route.fetch();
     const json = await res.json();
     delete json.runner;
+    warned = Array.isArray(json.warnings) && json.warnings.length > 0;
     await route.fulfill({ response: res, json });
   });
   await page.goto(`${daemon.base}/#/jobs/${id}`);
   const summary = page.locator('section[aria-labelledby=summary-title]');
   await summary.locator('[data-testid=result-summary]').waitFor({ timeout: 20000 });
   const nodes = await summary.evaluate((s) => [...s.childNodes].map((n) => (n.nodeType === 3 ? `#text:${n.textContent}` : n.tagName)));
-  assert.deepEqual(nodes, ['H2', 'DL'], 'stray nodes in the result summary');
+  assert.deepEqual(nodes, warned ? ['H2', 'DIV', 'DL'] : ['H2', 'DL'], 'stray nodes in the result summary');
   await page.unroute(`**/api/v1/jobs/${id}/result`);
 
   // A cancelled job.

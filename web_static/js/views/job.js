@@ -74,7 +74,7 @@ export async function renderJob(main, id) {
   head.append(h('div', { class: 'row' }, h('strong', {}, 'State: '), badge, cancel),
     h('p', { class: 'muted' }, specLine(job.spec),
       job.study_id ? [' · part of ', h('a', { href: `#/studies/${encodeURIComponent(job.study_id)}` }, `study ${job.study_id}`)] : null),
-    prog, notice, err,
+    prog, notice, err, specWarnings(job.warnings),
     h('details', {}, h('summary', {}, 'Full spec'), h('pre', { style: 'overflow:auto' }, JSON.stringify(job.spec, null, 2))));
 
   const release = job.spec?.release_time_s;
@@ -186,7 +186,23 @@ function renderSummary(card, r) {
   }
   const note = typeof r.runner === 'string'
     ? h('p', { class: 'error-box', 'data-field': 'runner' }, `Runner: ${r.runner}`) : null;
-  card.replaceChildren(...[h('h2', { id: 'summary-title' }, 'Result summary'), note, dl].filter(Boolean));
+  card.replaceChildren(...[h('h2', { id: 'summary-title' }, 'Result summary'), resultWarnings(r.warnings), note, dl].filter(Boolean));
+}
+
+/** The result's warnings ({code, message}): a run that succeeded but whose numbers should not be trusted. */
+function resultWarnings(list) {
+  if (!Array.isArray(list) || list.length === 0) return null;
+  return h('div', { class: 'warn-box', role: 'alert', 'data-testid': 'result-warnings' },
+    h('strong', {}, `Do not trust these numbers as they stand (${list.length} warning${list.length === 1 ? '' : 's'}):`),
+    h('ul', {}, ...list.map((w) => h('li', { 'data-code': w.code }, h('code', {}, w.code), ': ', w.message))));
+}
+
+/** The job's submit-time warnings ({pointer, message}): plausible unit slips in the spec. */
+function specWarnings(list) {
+  if (!Array.isArray(list) || list.length === 0) return null;
+  return h('div', { class: 'warn-box', role: 'status', 'data-testid': 'spec-warnings' },
+    h('strong', {}, 'Check the spec:'),
+    h('ul', {}, ...list.map((w) => h('li', { 'data-pointer': w.pointer }, h('code', {}, w.pointer), ': ', w.message))));
 }
 
 /** A summary value as shown: the step in exponent form, the penetration also in % of the wall. */

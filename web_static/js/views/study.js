@@ -297,8 +297,10 @@ function renderTable(card, t, complete) {
     for (const s of scopes) {
       const mm = r.difference_mm?.[s];
       const cm = typeof mm === 'number' ? mm / 10 : null;
-      tr.append(h('td', { class: `num ${cm > 0 ? 'pos' : cm < 0 ? 'neg' : ''}`, 'data-col': `${s}-${ref}`, 'data-source': 'ours',
-        'data-value-mm': typeof mm === 'number' ? String(mm) : '' }, fmtSigned(cm, 2)));
+      const wd = warned(r, s, ref);
+      tr.append(h('td', { class: `num ${cm > 0 ? 'pos' : cm < 0 ? 'neg' : ''}${wd ? ' warned' : ''}`, 'data-col': `${s}-${ref}`, 'data-source': 'ours',
+        'data-value-mm': typeof mm === 'number' ? String(mm) : '', 'data-warnings': wd ? wd.codes : null, title: wd ? wd.title : null },
+      fmtSigned(cm, 2), wd ? warnMark() : null));
       const p = paper?.[s];
       tr.append(h('td', { class: 'num muted', 'data-col': `${s}-${ref}`, 'data-source': 'paper' }, p === undefined ? '–' : fmtSigned(p, 2)));
     }
@@ -307,9 +309,11 @@ function renderTable(card, t, complete) {
       // Half the range over the run's last 0.1 s: how settled the final value is.
       const rg = r.final_range_mm?.[s];
       const settle = typeof rg === 'number' && rg >= 0.1 ? h('small', { class: 'muted' }, ` ±${fmt(rg / 2, 1)}`) : null;
-      tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '',
-        'data-range-mm': typeof rg === 'number' ? String(rg) : '',
-        title: typeof rg === 'number' ? `varied by ${fmt(rg, 2)} mm over the last 0.1 s of the run` : null }, fmt(v, 1), settle));
+      const wf = warned(r, s);
+      const varied = typeof rg === 'number' ? `varied by ${fmt(rg, 2)} mm over the last 0.1 s of the run` : null;
+      tr.append(h('td', { class: `num hide-narrow${wf ? ' warned' : ''}`, 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '',
+        'data-range-mm': typeof rg === 'number' ? String(rg) : '', 'data-warnings': wf ? wf.codes : null,
+        title: [varied, wf?.title].filter(Boolean).join('; ') || null }, fmt(v, 1), settle, wf ? warnMark() : null));
     }
     for (const s of scopes) {
       const mm = r.max_difference_mm?.[s];
@@ -341,6 +345,18 @@ function renderTable(card, t, complete) {
     h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC. ±: half the range of the final deformation over the last 0.1 s of the run (how settled it is).'
       : (t.rows || []).some((r) => Object.values(r.final_deformation_mm || {}).some((v) => typeof v !== 'number'))
         ? 'Partial: cells without a finished job are empty.' : 'Partial.')].filter(Boolean));
+}
+
+/** The warnings of a row's cell (GET /studies/{id}/table rows[].warnings: {scope: [codes]}), its and the reference's. */
+function warned(r, s, ref) {
+  const codes = [...new Set([...(r.warnings?.[s] || []), ...(ref ? (r.warnings?.[ref] || []) : [])])];
+  if (codes.length === 0) return null;
+  const whose = ref && (r.warnings?.[ref] || []).length ? ` (${s} or the reference ${ref})` : '';
+  return { codes: codes.join(' '), title: `the run warned${whose}: ${codes.join(', ')} (see the job's result)` };
+}
+
+function warnMark() {
+  return h('span', { class: 'warn-mark', 'aria-label': 'warning' }, ' ⚠');
 }
 
 const OBSERVABLES = [['final', 'final'], ['drive_stop', 'at the drive stop'], ['max', 'run maximum'], ['paper', 'paper']];
