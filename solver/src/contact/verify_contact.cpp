@@ -145,15 +145,19 @@ VerifyCase equilibrium_depth() {
   b->m.forces.push_back(
       std::make_shared<Loads>(std::vector<std::pair<int, Vec3>>{{tip, Vec3(0, 0, -load)}}));
   // Reference: k (d + d^3/d_h^2) + (EA/l) d = F, EA/l the segment's spring (its rest length:
-  // 1e-6 of F at E = 1 Pa); bisection.
+  // 1e-6 of F at E = 1 Pa); bisection on this closed form, written out here and not through
+  // contact::penalty(), which makes the force under test.
   ScopeSpec scope;
   scope.youngs_modulus_pa = e_rod;
   const double k_rod = rod::section_of(scope).ea_n / 0.02;
-  double lo = 0.0, hi = load / p.stiffness_n_m;
-  for (int k = 0; k < 200; ++k) {
+  const double k = p.stiffness_n_m, dh = p.hardening_depth_m;
+  const auto residual = [&](double d) {
+    return k * (d + d * d * d / (dh * dh)) + k_rod * d - load;
+  };
+  double lo = 0.0, hi = load / k;  // residual(0) = -F < 0, residual(F/k) >= 0
+  for (int it = 0; it < 200; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (penalty(mid, p.stiffness_n_m, p.hardening_depth_m).force_n + k_rod * mid < load ? lo : hi) =
-        mid;
+    (residual(mid) < 0.0 ? lo : hi) = mid;
   }
   IntegratorSettings is;
   const double m0 = b->m.nodes.mass[tip];
@@ -161,10 +165,12 @@ VerifyCase equilibrium_depth() {
   Integrator integ(b->m, is);
   const auto ok = integ.advance_to(0.05);
   const double depth = ok ? b->offset - x[tip].z() : std::nan("");
-  return make_case("capsule_end_on_wall_equilibrium_depth", "penetration_m", depth, 0.5 * (lo + hi),
-                   "static penalty law of one pair: k (d + d^3/d_h^2) = F, k 5e4 N/m, d_h 0.04 mm, "
-                   "F 2 N (delta = F/k_eff, k_eff the secant stiffness)",
-                   0.005);
+  return make_case(
+      "capsule_end_on_wall_equilibrium_depth", "penetration_m", depth, 0.5 * (lo + hi),
+      "static penalty law of one pair: k (d + d^3/d_h^2) = F, k 5e4 N/m, d_h 0.04 mm, "
+      "F 2 N, E_rod 1 Pa (closed form, bisection); tolerance 0.1 %: a force term off by "
+      "0.16 % moves the depth by 0.1 % (d/d_h = 0.68, secant/tangent 0.61)",
+      1e-3);
 }
 
 /// Rod pressed on the wall by N = 2 N and pulled along x by r μ N (μ = 0.3, r ≥ 0), both dead
@@ -325,9 +331,20 @@ std::vector<VerifyCase> stable_dt() {
   };
   double ratio = std::nan(""), drift = std::nan("");
   if (!make(1.0, &ratio, &drift)) ratio = std::nan("");
-  out.push_back(make_case(
-      "contact_stiffness_sets_stable_dt", "dt_over_exact_critical", ratio, 1.0 / std::sqrt(2.0),
-      "Gershgorin bound 2k on a fixed wall: dt = 2 sqrt(m/2k) vs exact 2 sqrt(m/k)", 0.02));
+  // The physical limit, not the integrator's own formula: the step (dt_safety 1) must not exceed
+  // the exact critical step of the undamped pair, 2/omega = 2 sqrt(m/k), and must not waste more
+  // than half of it. error = 1 - dt/dt_exact, pass when 0 <= error <= 0.5 (one-sided: a step
+  // above the exact limit fails however close). The Gershgorin bound gives 1/sqrt(2).
+  const double kMinFraction = 0.5;
+  VerifyCase c = make_case(
+      "contact_stiffness_sets_stable_dt", "dt_over_exact_critical", ratio, 1.0,
+      "exact critical step of the undamped mass-penalty pair 2 sqrt(m/k) (central differences, "
+      "Belytschko, Liu & Moran 2014, §6.2), k 5e4 N/m; error = 1 - dt/dt_exact, pass when the "
+      "step is within [0.5, 1] of it",
+      1.0 - kMinFraction);
+  c.error = 1.0 - ratio;
+  c.passed = std::isfinite(ratio) && ratio <= 1.0 && ratio >= kMinFraction;
+  out.push_back(c);
   // At 95 % of the exact critical step the undamped penalty oscillator stays bounded.
   double r2 = 0.0, drift2 = std::nan("");
   if (!make(0.95 * std::sqrt(2.0), &r2, &drift2)) drift2 = std::nan("");
