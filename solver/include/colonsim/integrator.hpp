@@ -84,6 +84,10 @@ class Integrator {
   [[nodiscard]] double dt() const { return dt_; }                ///< s, current step
   [[nodiscard]] double stable_dt() const { return dt_stable_; }  ///< s, last estimate x safety
   [[nodiscard]] long long steps() const { return steps_; }
+  /// 1, the most OpenMP threads one of the integrator's parallel regions got so far (0 before
+  /// the first force evaluation). IntegratorSettings::threads is a request: OMP_THREAD_LIMIT,
+  /// OMP_DYNAMIC or a nested region can give fewer; the thread-independence tests check this.
+  [[nodiscard]] int threads_used() const { return threads_used_; }
   [[nodiscard]] double added_mass_kg() const { return added_mass_; }
   /// (n_bodies) kg, mass added by mass scaling to each body
   [[nodiscard]] const std::vector<double>& added_mass_by_body_kg() const { return added_body_; }
@@ -111,6 +115,7 @@ class Integrator {
   IntegratorSettings s_;
   double t_ = 0.0, dt_ = 0.0, dt_prev_ = 0.0, dt_stable_ = 0.0, added_mass_ = 0.0;
   long long steps_ = 0;
+  int threads_used_ = 0;  ///< see threads_used()
   bool initialized_ = false;
   std::vector<Vec3> f_, fc_, fd_, fext_, fext_prev_, fdis_prev_, r_prev_;
   std::vector<Vec3> dx_prev_;            ///< (n) m, x(n) - x(n-1) of the last position update

@@ -113,6 +113,9 @@ struct RunSummary {
   /// J, kinetic energy removed by momentum-conserving mass scaling (in the energy balance)
   double mass_scaling_energy_j = 0.0;
   long long steps = 0;
+  /// 1, Integrator::threads_used(): the most OpenMP threads a parallel region got (JobSpec::threads
+  /// is a request); a diagnostic for the thread tests, not in the result JSON
+  int threads_used = 0;
   double dt_s = 0.0;  ///< s, smallest stable step taken
   double wall_time_s = 0.0;
   int colon_nodes = 0, colon_triangles = 0, scope_nodes = 0;

@@ -5,6 +5,8 @@
 #include <limits>
 #include <string>
 
+#include <omp.h>
+
 namespace colonsim {
 
 double EnergyReport::kinetic_total() const {
@@ -41,8 +43,11 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
   }
   const std::size_t chunk = s_.chunk;
   auto& forces = m_.forces;
+  int team = 1;
 #pragma omp parallel num_threads(s_.threads)
   {
+#pragma omp master
+    team = omp_get_num_threads();
     // Contributors are independent: the last phase of each ends without a barrier (nowait);
     // the phases of one contributor are separated by the barrier of `omp for`.
     for (auto& c : forces) {
@@ -66,6 +71,7 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
       }
     }
   }
+  threads_used_ = std::max(threads_used_, team);
   for (auto& c : m_.forces) {
     auto r = c->finish(ctx);
     if (!r) return r.error();
@@ -286,8 +292,13 @@ Result<Ok> Integrator::step() {
   chunk_scratch_.assign(static_cast<std::size_t>(nch) * stride, 0.0);
   const double dt = dt_;
   bool bad = false;
-#pragma omp parallel for schedule(static) num_threads(s_.threads) reduction(|| : bad)
+  int team = 1;
+#pragma omp parallel for schedule(static) num_threads(s_.threads) reduction(||     \
+                                                                            : bad) \
+    reduction(max                                                                  \
+              : team)
   for (long ch = 0; ch < nch; ++ch) {
+    team = std::max(team, omp_get_num_threads());
     const std::size_t b = static_cast<std::size_t>(ch) * chunk, e = std::min(n, b + chunk);
     double* acc = &chunk_scratch_[static_cast<std::size_t>(ch) * stride];
     for (std::size_t i = b; i < e; ++i) {
@@ -358,6 +369,7 @@ Result<Ok> Integrator::step() {
   rep.energy_scale_j = std::max({std::abs(ext_work_j_), std::abs(etot), std::abs(e0_)});
   rep.balance_error = rep.imbalance_j / std::max(rep.energy_scale_j, 1e-300);
   last_ = std::move(rep);
+  threads_used_ = std::max(threads_used_, team);
   if (bad) return Error{"nan", "non-finite node position at t = " + std::to_string(t_) + " s"};
   if (s_.unstable_kinetic_factor > 0.0) {
     for (std::size_t b = 0; b < nb; ++b) {

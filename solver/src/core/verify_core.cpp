@@ -523,7 +523,7 @@ std::vector<VerifyCase> verify_free_vibration() {
 }
 
 std::vector<VerifyCase> verify_thread_independence() {
-  auto run = [](int threads, std::vector<Vec3>& x, double& w) -> Result<Ok> {
+  auto run = [](int threads, std::vector<Vec3>& x, double& w, int& used) -> Result<Ok> {
     auto tube = make_tube(
         0.025, 0.1, 24, 16, ShellParams{}, [](double) { return 500.0; }, TubeEnds::kFixed);
     if (!tube) return tube.error();
@@ -536,12 +536,24 @@ std::vector<VerifyCase> verify_thread_independence() {
       if (auto r = it.step(); !r) return r;
     x = model.nodes.x;
     w = it.energies().internal_total();
+    used = it.threads_used();
     return Ok{};
   };
   std::vector<Vec3> x1, x2;
   double w1 = 0, w2 = 0;
-  if (auto r = run(1, x1, w1); !r) return {failed_case("threads", "diff", r.error())};
-  if (auto r = run(2, x2, w2); !r) return {failed_case("threads", "diff", r.error())};
+  int n1 = 0, n2 = 0;
+  if (auto r = run(1, x1, w1, n1); !r) return {failed_case("threads", "diff", r.error())};
+  if (auto r = run(2, x2, w2, n2); !r) return {failed_case("threads", "diff", r.error())};
+  // num_threads(2) is a request: under OMP_THREAD_LIMIT=1, OMP_DYNAMIC or one core's cpuset the
+  // runtime may give one thread, and the comparison below would then compare 1 with 1.
+  if (n2 != 2) {
+    const Error e{"threads",
+                  "the 2-thread run got " + std::to_string(n2) +
+                      " OpenMP thread(s) (OMP_THREAD_LIMIT, OMP_DYNAMIC or the affinity mask?): "
+                      "thread independence not tested"};
+    return {failed_case("threads_1_vs_2_positions", "max|x1-x2|_m", e),
+            failed_case("threads_1_vs_2_internal_energy", "|U1-U2|/U1", e)};
+  }
   double d = 0.0;
   for (std::size_t i = 0; i < x1.size(); ++i)
     d = std::max(d, (x1[i] - x2[i]).cwiseAbs().maxCoeff());

@@ -284,6 +284,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.penetration_within_tolerance = sum.max_penetration_wall_fraction < kPenetrationTolerance;
   sum.mass_scaling_energy_j = integ.energies().mass_scaling_j;
   sum.steps = integ.steps();
+  sum.threads_used = integ.threads_used();
   sum.wall_time_s = seconds_since(wall0);
   return sum;
 }

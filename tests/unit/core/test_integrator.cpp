@@ -349,6 +349,8 @@ TEST(Integrator, OneAndTwoThreadsGiveBitIdenticalShellResults) {
     Integrator it(model, s);
     EXPECT_TRUE(it.initialize().ok());
     for (int i = 0; i < 100; ++i) EXPECT_TRUE(it.step().ok());
+    // The request is not a guarantee (OMP_THREAD_LIMIT, OMP_DYNAMIC): the runtime's team size.
+    EXPECT_EQ(it.threads_used(), threads);
     return std::make_pair(model.nodes.x, it.energies().internal_total());
   };
   const auto a = run(1), b = run(2);

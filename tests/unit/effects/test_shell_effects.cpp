@@ -134,6 +134,7 @@ TEST(ShellEffects, ViscoelasticExplicitRunIsIndependentOfThreadCountAndBalancesE
     st.damping_per_s = 50.0;
     colonsim::Integrator in(m, st);
     EXPECT_TRUE(in.advance_to(0.02).ok());
+    EXPECT_EQ(in.threads_used(), threads);  // the team the runtime gave, not the request
     balance = in.energies().balance_error;
     return m.nodes.x;
   };

@@ -423,6 +423,9 @@ TEST(Run, RodContactAndFrictionGiveBitIdenticalResultsOnOneAndTwoThreads) {
   ASSERT_TRUE(rb.ok()) << rb.error().message;
   EXPECT_GT(ra.value().peak_contact_force_n, 1.0);
   EXPECT_EQ(ra.value().steps, rb.value().steps);
+  // Two threads really ran (OMP_THREAD_LIMIT=1 or OMP_DYNAMIC would compare 1 with 1).
+  EXPECT_EQ(ra.value().threads_used, 1);
+  EXPECT_EQ(rb.value().threads_used, 2);
   ASSERT_EQ(a.samples.size(), b.samples.size());
   for (std::size_t i = 0; i < a.samples.size(); ++i) {
     const Sample &x = a.samples[i], &y = b.samples[i];
