@@ -335,15 +335,15 @@ std::vector<VerifyCase> stable_dt() {
   // the exact critical step of the undamped pair, 2/omega = 2 sqrt(m/k), and must not waste more
   // than half of it. error = 1 - dt/dt_exact, pass when 0 <= error <= 0.5 (one-sided: a step
   // above the exact limit fails however close). The Gershgorin bound gives 1/sqrt(2).
-  const double kMinFraction = 0.5;
+  const double min_fraction = 0.5;
   VerifyCase c = make_case(
       "contact_stiffness_sets_stable_dt", "dt_over_exact_critical", ratio, 1.0,
       "exact critical step of the undamped mass-penalty pair 2 sqrt(m/k) (central differences, "
       "Belytschko, Liu & Moran 2014, §6.2), k 5e4 N/m; error = 1 - dt/dt_exact, pass when the "
       "step is within [0.5, 1] of it",
-      1.0 - kMinFraction);
+      1.0 - min_fraction);
   c.error = 1.0 - ratio;
-  c.passed = std::isfinite(ratio) && ratio <= 1.0 && ratio >= kMinFraction;
+  c.passed = std::isfinite(ratio) && ratio <= 1.0 && ratio >= min_fraction;
   out.push_back(c);
   // At 95 % of the exact critical step the undamped penalty oscillator stays bounded.
   double r2 = 0.0, drift2 = std::nan("");
