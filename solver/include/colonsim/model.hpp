@@ -66,6 +66,10 @@ struct ForceTarget {
   /// then obeys dt <= 2 / (sqrt(omega^2 + (r/2)^2) + r/2), r this rate (BLM 2014 §6.2:
   /// dt <= (2/omega)(sqrt(1 + zeta^2) - zeta), zeta = r / (2 omega)).
   double* damping_rate = nullptr;
+  /// N or nullptr: the part of what the contributor added to `dissipative` that a prescribed
+  /// drive does (RelativeDamping's +alpha m v_d tau). The force is unchanged (it stays in
+  /// `dissipative`); the integrator books this part's work as external work, not damping.
+  Vec3* drive = nullptr;
 };
 
 /// How the integrator books a contributor's energy.

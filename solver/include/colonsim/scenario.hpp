@@ -59,7 +59,9 @@ class MassDamping : public ForceContributor {
 
 /// −α m_i (v_i − v_d(t) τ_i) on the rod nodes [first, first + count): damps the scope's motion
 /// relative to sliding along its own unit tangent τ_i at the drive speed v_d (dissipative,
-/// explicit; its rate α enters the stable step like MassDamping's).
+/// explicit; its rate α enters the stable step like MassDamping's). Energy: −α m v is booked as
+/// damping, +α m v_d τ (ForceTarget::drive) as external work, so a scope lagging the drive does
+/// not show negative damping.
 class RelativeDamping : public ForceContributor {
  public:
   RelativeDamping(int first, int count, double alpha_per_s, std::vector<MotionPoint> profile);
@@ -74,7 +76,8 @@ class RelativeDamping : public ForceContributor {
   int first_, count_;
   double alpha_;
   std::vector<MotionPoint> profile_;
-  std::vector<Vec3> f_;
+  std::vector<Vec3> f_;      ///< N, the force
+  std::vector<Vec3> drive_;  ///< N, its drive part +alpha m v_d tau (ForceTarget::drive)
 };
 
 /// An assembled scene: the model and the handles the run needs to observe it.

@@ -96,6 +96,7 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
       out.dissipative = fd_.data();
       out.stiffness = kp;
       out.damping_rate = rp;
+      out.drive = fdrv_.data();
       c->gather(ctx, b, e, out);
     }
     for (std::size_t i = b; i < e; ++i) f_[i] = fc_[i] + fd_[i] + fext_[i];
@@ -184,7 +185,8 @@ Result<Ok> Integrator::initialize() {
     if (!(m_.nodes.mass[i] > 0.0))
       return Error{"invalid_model", "node " + std::to_string(i) + " has no mass"};
   }
-  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_, &dx_prev_})
+  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &fdrv_, &fdrv_prev_, &r_prev_,
+                  &dx_prev_})
     a->assign(n, Vec3::Zero());
   k_.assign(n, 0.0);
   rate_.assign(n, 0.0);
@@ -331,12 +333,14 @@ Result<Ok> Integrator::step() {
         r_prev_[i] = r;
       }
       nd.v[i] = vp;
-      const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vp);
+      // The drive part of a dissipative force (ForceTarget::drive) is booked as external work.
+      const Vec3 fdis = fd_[i] - fdrv_[i] - (a * m * 0.5) * (vm + vp);
       const Vec3 dx = dx_prev_[i];  // x(n) - x(n-1) (not dtp v(n-1/2): mass scaling rescales v)
       acc[nd.body[i]] += 0.5 * m * vm.dot(vp);
       // Loads: trapezoidal rule over [x(n-1), x(n)]. Reactions may be impulsive: exact discrete
       // work r(n) . (v(n-1/2) + v(n+1/2)) h / 2 of the central-difference update.
-      acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + (0.5 * h) * r.dot(vm + vp);
+      acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + (0.5 * h) * r.dot(vm + vp) +
+                 0.5 * (fdrv_prev_[i] + fdrv_[i]).dot(dx);
       acc[nb + 1] -= 0.5 * (fdis_prev_[i] + fdis).dot(dx);
       fdis_prev_[i] = fdis;
       dx_prev_[i] = dt * vp;
@@ -345,6 +349,7 @@ Result<Ok> Integrator::step() {
     }
   }
   fext_prev_.swap(fext_);  // fext_prev_ = f_ext(n); fext_ is refilled by evaluate_forces()
+  fdrv_prev_.swap(fdrv_);
   EnergyReport rep;
   rep.t_s = t_;
   rep.kinetic_j.assign(nb, 0.0);

@@ -79,3 +79,31 @@ TEST(Dampers, AFreeBodyUnderMassDampingDissipatesItsKineticEnergy) {
   EXPECT_GT(e.damping_j, 0.5 * ke0);
   EXPECT_LT(e.balance_error, 1e-3);
 }
+
+TEST(Dampers, ARodDraggedBehindTheDriveBooksNoNegativeDamping) {
+  // Three nodes at rest, RelativeDamping with v_d = 0.6 m/s along their tangent: the force
+  // -alpha m (v - v_d tau) pulls them up to the drive speed, v(t) = v_d (1 - exp(-alpha t)).
+  // Its part -alpha m v dissipates (D >= 0 at every step), its part +alpha m v_d tau is the
+  // drive's work (reference: KE + D = W, W = integral of alpha M v_d v dt > 0). Before the split
+  // the whole force was booked as damping, D = -KE - ... < 0 while the rod lagged.
+  const double vd = 0.6, alpha = 50.0;  // m/s, 1/s
+  Model m = three_nodes({Vec3::Zero(), Vec3::Zero(), Vec3::Zero()});
+  m.forces.push_back(std::make_shared<RelativeDamping>(
+      0, 3, alpha, std::vector<MotionPoint>{{0.0, vd}, {1.0, vd}}));
+  IntegratorSettings s;
+  s.dt_max_s = 1e-4;  // alpha dt = 5e-3
+  Integrator it(m, s);
+  ASSERT_TRUE(it.initialize().ok());
+  double min_d = 0.0;
+  ASSERT_TRUE(it.advance_to(0.1, [&] {
+                  min_d = std::min(min_d, it.energies().damping_j);
+                  return true;
+                }).ok());
+  const EnergyReport e = it.energies();
+  EXPECT_GE(min_d, 0.0);
+  const double t = it.time() - it.dt(), v = vd * (1.0 - std::exp(-alpha * t)), mass = 6e-3;
+  EXPECT_NEAR(e.kinetic_total(), 0.5 * mass * v * v, 0.02 * 0.5 * mass * vd * vd);
+  EXPECT_GT(e.damping_j, 0.0);
+  EXPECT_GT(e.external_work_j, e.kinetic_total());
+  EXPECT_LT(e.balance_error, 1e-3);
+}
