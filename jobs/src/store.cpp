@@ -963,7 +963,8 @@ json summary_to_json(const RunSummary& s) {
           {"wall_time_s", s.wall_time_s},
           {"colon_nodes", s.colon_nodes},
           {"colon_triangles", s.colon_triangles},
-          {"scope_nodes", s.scope_nodes}};
+          {"scope_nodes", s.scope_nodes},
+          {"threads_used", s.threads_used}};
 }
 
 json samples_to_columns(const std::vector<Sample>& samples) {

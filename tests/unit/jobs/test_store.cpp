@@ -555,6 +555,8 @@ TEST(SummaryJson, CarriesThePenetrationCheckAndTheAddedMassPerBody) {
   EXPECT_DOUBLE_EQ(j.at("added_mass_fraction").get<double>(), 0.2);
   s.penetration_within_tolerance = true;
   EXPECT_TRUE(summary_to_json(s).at("penetration_within_tolerance").get<bool>());
+  s.threads_used = 2;  // the integrator's count, so a client can see a 2-thread job got 2
+  EXPECT_EQ(summary_to_json(s).at("threads_used").get<int>(), 2);
 }
 
 namespace {
