@@ -139,8 +139,8 @@ class Daemon {
   }
 
   /// Sends `request` (raw HTTP/1.1 text, e.g. a POST with no Content-Length, which no
-  /// httplib::Client sends) and reads until the daemon closes (≤ 15 s per read, 60 s in all). Returns the
-  /// status (0 on failure) and the whole response text.
+  /// httplib::Client sends) and reads until the daemon closes (≤ 15 s per read, 60 s in all).
+  /// Returns the status (0 on failure) and the whole response text.
   [[nodiscard]] std::pair<int, std::string> raw(const std::string& request) const {
     const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
     if (fd < 0) return {0, ""};
@@ -155,8 +155,8 @@ class Daemon {
         ::send(fd, request.data(), request.size(), 0) == static_cast<ssize_t>(request.size())) {
       char buf[4096];
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-      for (ssize_t n; std::chrono::steady_clock::now() < deadline &&
-                      (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
+      for (ssize_t n;
+           std::chrono::steady_clock::now() < deadline && (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
         out.append(buf, n);
     }
     ::close(fd);
@@ -167,8 +167,9 @@ class Daemon {
 
   /// Sends `head` (request line and headers, ending in an empty line), then `body_bytes` of
   /// chunked body in 1 MiB chunks from another thread, while reading the answer until the daemon
-  /// closes (≤ 15 s per read and write, 60 s of reading in all). Returns the status (0 on failure), the response text
-  /// and the body bytes sent before the daemon stopped taking them (or all of them).
+  /// closes (≤ 15 s per read and write, 60 s of reading in all). Returns the status (0 on failure),
+  /// the response text and the body bytes sent before the daemon stopped taking them (or all of
+  /// them).
   struct Upload {
     int status = 0;
     std::string response;
@@ -212,8 +213,8 @@ class Daemon {
     });
     char buf[4096];
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    for (ssize_t n; std::chrono::steady_clock::now() < deadline &&
-                    (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
+    for (ssize_t n;
+         std::chrono::steady_clock::now() < deadline && (n = ::recv(fd, buf, sizeof buf, 0)) > 0;)
       out.response.append(buf, n);
     ::shutdown(fd, SHUT_RDWR);  // ends a writer still blocked in send
     writer.join();
