@@ -1,11 +1,12 @@
 // Hash router: #/ (form + job list), #/jobs/{id}, #/studies, #/studies/{id},
-// #/calibrations, #/calibrations/{id}.
+// #/calibrations, #/calibrations/{id}, #/compare?jobs=a,b[&ref=a].
 import { runCleanups, h } from './util.js';
 import { get } from './api.js';
 import { renderHome } from './views/jobs.js';
 import { renderJob } from './views/job.js';
 import { renderStudies, renderStudy } from './views/study.js';
 import { renderCalibrations, renderCalibration } from './views/calibration.js';
+import { renderCompare } from './views/compare.js';
 
 const routes = [
   [/^#?\/?$/, (m, el, q) => renderHome(el, q)],
@@ -15,6 +16,7 @@ const routes = [
   [/^#\/studies\/([^/]+)$/, (m, el) => renderStudy(el, decodeURIComponent(m[1]))],
   [/^#\/calibrations\/?$/, (m, el) => renderCalibrations(el)],
   [/^#\/calibrations\/([^/]+)$/, (m, el) => renderCalibration(el, decodeURIComponent(m[1]))],
+  [/^#\/compare\/?$/, (m, el, q) => renderCompare(el, q)],
 ];
 
 async function route() {

@@ -14,7 +14,7 @@ export function tick(v) {
 }
 const tickValues = (u, splits) => splits.map(tick);
 
-/** Line chart in `el`. series: [{label, values, scale?, dash?, color?, width?}], x: array. */
+/** Line chart in `el`. series: [{label, values, scale?, dash?, color?, width?, spanGaps?}], x: array. */
 export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], height = 260, title, hooks, xRange }) {
   const data = [x, ...series.map((s) => s.values)];
   const opts = {
@@ -29,7 +29,7 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
       stroke: s.color || COLORS[i % COLORS.length],
       width: s.width ?? 1.6,
       dash: s.dash,
-      spanGaps: false,
+      spanGaps: s.spanGaps ?? false,
       points: { show: s.points ?? false },
     }))],
     legend: { live: true },

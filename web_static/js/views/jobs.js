@@ -2,6 +2,7 @@
 import { h, stateBadge, progressEl, setProgress, specLine, jobHref, onCleanup, viewToken, parseNumber, inputNumber, backoffMs, isoDate, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { studyStarter } from './study.js';
+import { compareHref, MAX_COMPARE } from './compare.js';
 
 /** params: URLSearchParams of the hash (#/?material=calibration:7 preselects a material). */
 export async function renderHome(main, params = new URLSearchParams()) {
@@ -301,12 +302,28 @@ function jobList(card) {
   const more = h('button', { type: 'button', id: 'older-jobs', hidden: true }, 'Show older jobs');
   let pages = 1;
   more.addEventListener('click', () => { pages += 1; refresh(); });
+  const selected = new Set();  // ids ticked for comparison, kept across refreshes
+  const compare = h('button', { type: 'button', id: 'compare-selected', 'data-testid': 'compare-selected', disabled: true },
+    'Compare selected');
+  const compareHint = h('small', { class: 'muted', id: 'compare-hint' });
+  function syncCompare() {
+    const n = selected.size;
+    compare.disabled = n < 2 || n > MAX_COMPARE;
+    compare.textContent = `Compare selected (${n})`;
+    compareHint.textContent = n > MAX_COMPARE ? `at most ${MAX_COMPARE}` : n < 2 ? 'tick 2 or more simulations' : '';
+  }
+  compare.addEventListener('click', () => {
+    const ids = [...rows.values()].map((r) => String(r.job.id)).filter((id) => selected.has(id)).reverse();  // oldest first
+    location.hash = compareHref(ids);
+  });
+  syncCompare();
   const table = h('table', { 'data-testid': 'job-list', 'aria-labelledby': 'list-title' },
-    h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'Job'), h('th', { scope: 'col', class: 'hide-narrow' }, 'Spec'),
+    h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, h('span', { class: 'sr-only' }, 'Compare')), h('th', { scope: 'col' }, 'Job'), h('th', { scope: 'col', class: 'hide-narrow' }, 'Spec'),
       h('th', { scope: 'col' }, 'State'), h('th', { scope: 'col' }, 'Progress'), h('th', { scope: 'col' }, h('span', { class: 'sr-only' }, 'Actions')))),
     tbody);
   card.append(h('div', { class: 'row', style: 'justify-content:space-between' }, h('h2', { id: 'list-title' }, 'Job list'),
-    h('label', { class: 'row' }, 'Show ', filter)), h('div', { class: 'table-wrap' }, table), empty, more);
+    h('label', { class: 'row' }, 'Show ', filter)), h('div', { class: 'table-wrap' }, table), empty, more,
+    h('div', { class: 'row' }, compare, compareHint));
 
   const rows = new Map();   // id -> {tr, job}
   const streams = new Map(); // id -> close()
@@ -337,8 +354,16 @@ function jobList(card) {
       cancel.disabled = false;
       schedule(200);
     });
+    let tick = null;
+    if (job.kind !== 'calibration') {
+      tick = h('input', { type: 'checkbox', class: 'compare-tick', 'aria-label': `Compare job ${job.id}`, checked: selected.has(String(job.id)) });
+      tick.addEventListener('change', () => {
+        if (tick.checked) selected.add(String(job.id)); else selected.delete(String(job.id));
+        syncCompare();
+      });
+    }
     const tr = h('tr', { 'data-job-id': job.id, 'data-state': job.state },
-      h('td', {}, h('a', { href: jobHref(job) }, job.id)),
+      h('td', {}, tick), h('td', {}, h('a', { href: jobHref(job) }, job.id)),
       h('td', { class: 'hide-narrow' }, specLine(job.spec, job.kind)), stateCell, h('td', {}, progress), h('td', {}, cancel));
     return { tr, job: { ...job }, stateCell, progress, cancel };
   }
@@ -380,7 +405,8 @@ function jobList(card) {
       }
       more.hidden = !hasMore;
       const keep = new Set(jobs.map((j) => j.id));
-      for (const [id, r] of rows) if (!keep.has(id)) { r.tr.remove(); rows.delete(id); }
+      for (const [id, r] of rows) if (!keep.has(id)) { r.tr.remove(); rows.delete(id); selected.delete(String(id)); }
+      syncCompare();
       let prev = null;
       for (const j of jobs) {
         let r = rows.get(j.id);

@@ -3,6 +3,7 @@
 import { h, fmt, fmtSigned, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, inputNumber, backoffMs, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
+import { compareHref, MAX_COMPARE } from './compare.js';
 
 /** He, Bai & Zhou (2019), Table I: final transverse deformation minus the SDC's, cm. */
 export const PAPER_TABLE1_CM = {
@@ -172,6 +173,8 @@ export async function renderStudy(main, id) {
   jobsCard.append(h('div', { class: 'table-wrap' }, h('table', { 'data-testid': 'job-list' },
     h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'Job'), h('th', { scope: 'col' }, 'Spec'), h('th', { scope: 'col' }, 'State'), h('th', { scope: 'col' }, 'Progress'))),
     tbody)));
+  const compareLinks = h('p', { 'data-testid': 'study-compare' });
+  jobsCard.append(compareLinks);
 
   let timer = null;
   let tableShownComplete = false;
@@ -238,6 +241,8 @@ export async function renderStudy(main, id) {
       r.st.replaceChildren(stateBadge(j.state));
       setProgress(r.p, j);
     }
+
+    compareLinks.replaceChildren(...studyCompareLinks(jobs, s.reference));
 
     const finished = !ACTIVE.has(state) && jobs.every((j) => !ACTIVE.has(j.state));
     if (done > 0 && !tableShownComplete) {
@@ -411,4 +416,28 @@ function renderChart(el, t) {
   }
   el.classList.add('plot');
   lineChart(el, { x, xLabel: 'β (°)', series, axes: [{ label: 'difference (cm)' }], height: 280, title: `Difference from ${ref} against β` });
+}
+
+/**
+ * Links to #/compare for the runs of each β (the first job of each scope, so replicas are left
+ * out), the reference scope's run as the reference.
+ */
+function studyCompareLinks(jobs, reference) {
+  const byBeta = new Map();  // β -> Map(scope key -> job)
+  for (const j of jobs) {
+    if (typeof j.spec?.beta_deg !== 'number') continue;
+    const key = JSON.stringify(j.spec.scope);
+    if (!byBeta.has(j.spec.beta_deg)) byBeta.set(j.spec.beta_deg, new Map());
+    const m = byBeta.get(j.spec.beta_deg);
+    if (!m.has(key)) m.set(key, j);
+  }
+  const links = [];
+  for (const [beta, m] of [...byBeta.entries()].sort((a, b) => a[0] - b[0])) {
+    const group = [...m.values()].slice(0, MAX_COMPARE);
+    if (group.length < 2) continue;
+    const ref = group.find((j) => j.spec.scope === reference);
+    links.push(h('a', { href: compareHref(group.map((j) => String(j.id)), ref ? String(ref.id) : undefined), 'data-beta': String(beta) },
+      `β ${fmt(beta, 0)}°`));
+  }
+  return links.length ? ['Compare the runs at ', ...links.flatMap((a, i) => (i ? [' · ', a] : [a]))] : [];
 }
