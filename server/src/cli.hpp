@@ -22,6 +22,7 @@ void add_run(CLI::App& app, Action& action);    // cli_run.cpp
 void add_study(CLI::App& app, Action& action);  // cli_study.cpp
 void add_calibrate(CLI::App& app, Action& action);
 void add_serve(CLI::App& app, Action& action);
+void add_compare(CLI::App& app, Action& action);  // cli_compare.cpp
 
 /// True when stderr is a terminal (progress bars go there).
 bool stderr_is_tty();

@@ -72,6 +72,7 @@ int main(int argc, char** argv) {
   colonsim::cli::add_study(app, action);
   colonsim::cli::add_calibrate(app, action);
   colonsim::cli::add_serve(app, action);
+  colonsim::cli::add_compare(app, action);
 
   try {
     app.parse(argc, argv);
