@@ -42,7 +42,7 @@ constexpr Row kRows[] = {
     {"wall_time_s", "wall time (s)", 1},
 };
 
-struct RunDir {
+struct RunDir {  // NOLINT(bugprone-exception-escape): nlohmann::json's special members
   std::string dir;
   json spec;    ///< spec.json, or null when the directory has none
   json result;  ///< result.json: a summary, or {"error": {code, message}} for a failed run
@@ -74,9 +74,19 @@ std::string read_run_dir(const std::string& dir, RunDir& out) {
 /// Every JSON pointer of a leaf value in j (objects and arrays flattened), with the value.
 void leaves(const json& j, const std::string& at, std::vector<std::pair<std::string, json>>& out) {
   if (j.is_object() && !j.empty()) {
-    for (const auto& [k, v] : j.items()) leaves(v, at + "/" + k, out);
+    for (const auto& [k, v] : j.items()) {
+      std::string p = at;
+      p += '/';
+      p += k;
+      leaves(v, p, out);
+    }
   } else if (j.is_array() && !j.empty()) {
-    for (std::size_t i = 0; i < j.size(); ++i) leaves(j[i], at + "/" + std::to_string(i), out);
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      std::string p = at;
+      p += '/';
+      p += std::to_string(i);
+      leaves(j[i], p, out);
+    }
   } else {
     out.emplace_back(at, j);
   }
