@@ -5,6 +5,7 @@
 #include <cmath>
 #include <ctime>
 #include <mutex>
+#include <optional>
 
 #include "sqlite_db.hpp"
 
@@ -897,6 +898,46 @@ json result_warnings(const RunSummary& s) {
     add("not_quasi_static", msg);
   }
   return w;
+}
+
+json stored_result_warnings(const json& result) {
+  if (!result.is_object()) return nullptr;
+  if (result.contains("warnings")) return result["warnings"];
+  // Stored before the warnings existed: the summary fields result_warnings reads, in API units.
+  auto number = [&](const char* k) -> std::optional<double> {
+    const auto it = result.find(k);
+    if (it == result.end() || !it->is_number()) return std::nullopt;
+    return it->get<double>();
+  };
+  auto text = [&](const char* k) -> std::optional<std::string> {
+    const auto it = result.find(k);
+    if (it == result.end() || !it->is_string()) return std::nullopt;
+    return it->get<std::string>();
+  };
+  const auto within = result.find("penetration_within_tolerance");
+  const auto samples = result.find("ratio_samples");
+  const auto pen_mm = number("max_penetration_mm");
+  const auto pen_fraction = number("max_penetration_wall_fraction");
+  const auto stop_region = text("drive_stop_tip_region");
+  const auto final_region = text("final_tip_region");
+  const auto contact_n = number("peak_contact_force_n");
+  const auto range_mm = number("final_deformation_range_mm");
+  const auto quasi = number("fraction_time_ratio_below_10pct");
+  if (within == result.end() || !within->is_boolean() || samples == result.end() ||
+      !samples->is_number_integer() || !pen_mm || !pen_fraction || !stop_region || !final_region ||
+      !contact_n || !range_mm || !quasi)
+    return nullptr;
+  RunSummary s;
+  s.penetration_within_tolerance = within->get<bool>();
+  s.max_penetration_m = *pen_mm / kMm;
+  s.max_penetration_wall_fraction = *pen_fraction;
+  s.drive_stop_tip_region = *stop_region;
+  s.final_tip_region = *final_region;
+  s.ratio_samples = samples->get<long long>();
+  s.peak_contact_force_n = *contact_n;
+  s.final_deformation_range_m = *range_mm / kMm;
+  s.fraction_time_ratio_below_10pct = *quasi;
+  return result_warnings(s);
 }
 
 const std::vector<std::string>& energies_columns() {

@@ -550,8 +550,11 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
         j.max_deformation_mm = num("max_deformation_mm");
         j.final_range_mm = num("final_deformation_range_mm");
         j.drive_stop_mm = num("drive_stop_deformation_mm");
-        if (res->contains("warnings") && (*res)["warnings"].is_array())
-          for (const auto& w : (*res)["warnings"])
+        // The result's warnings as the API gives them (derived for a result stored before
+        // they existed; null, none listed, when they cannot be).
+        const json warnings = stored_result_warnings(*res);
+        if (warnings.is_array())
+          for (const auto& w : warnings)
             if (w.is_object() && w.contains("code") && w["code"].is_string())
               j.warnings.push_back(w["code"].get<std::string>());
       }

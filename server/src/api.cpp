@@ -683,6 +683,19 @@ struct ApiServer::Impl {
     return j;
   }
 
+  /// The data of the SSE "state" event: the job resource and, for a succeeded simulation job,
+  /// "result_warnings": its result's "warnings" ({code, message}, as GET /jobs/{id}/result has
+  /// them), so a client that only watches the stream learns that the numbers are not to be
+  /// trusted. Not "warnings": in GET /jobs/{id} that name holds the submit-time warnings
+  /// ({pointer, message}). Throws when the store is busy (the stream tries again).
+  json final_event(const jobs::JobRecord& r) {
+    json j = job_resource(r);
+    if (r.kind != "simulation" || r.state != JobState::succeeded) return j;
+    const auto res = store.result(r.id);
+    j["result_warnings"] = res ? jobs::stored_result_warnings(*res) : json(nullptr);
+    return j;
+  }
+
   /// The job named by the path's first capture, or a 404 problem.
   std::optional<jobs::JobRecord> path_job(const httplib::Request& req, httplib::Response& res) {
     const auto id = parse_id(req.matches.size() > 1 ? req.matches[1].str() : "");
@@ -943,6 +956,8 @@ struct ApiServer::Impl {
     auto r = store.result(rec->id);
     if (!r) return problem(res, 409, "the job has no stored result", {}, "no-result");
     json out = *r;
+    // A result stored before the warnings existed gets them derived, or null (not computed).
+    if (rec->kind == "simulation") out["warnings"] = jobs::stored_result_warnings(out);
     out["job_id"] = std::to_string(rec->id);
     send_json(res, out);
   }
@@ -1087,15 +1102,23 @@ struct ApiServer::Impl {
           }
           const bool terminal = jobs::is_terminal(r->state);
           if (r->event_seq > st->last_id || terminal) {
-            json data = terminal ? job_resource(*r)
-                                 : json{{"id", std::to_string(r->id)},
-                                        {"state", jobs::to_string(r->state)},
-                                        {"cancel_requested", r->cancel_requested},
-                                        {"progress",
-                                         {{"fraction", r->progress.fraction},
-                                          {"sim_time_s", r->progress.sim_time_s},
-                                          {"step", r->progress.step},
-                                          {"eta_s", r->progress.eta_s}}}};
+            json data;
+            if (terminal) {
+              try {
+                data = final_event(*r);
+              } catch (const std::exception&) {
+                return true;  // busy store: try again next round
+              }
+            } else {
+              data = {{"id", std::to_string(r->id)},
+                      {"state", jobs::to_string(r->state)},
+                      {"cancel_requested", r->cancel_requested},
+                      {"progress",
+                       {{"fraction", r->progress.fraction},
+                        {"sim_time_s", r->progress.sim_time_s},
+                        {"step", r->progress.step},
+                        {"eta_s", r->progress.eta_s}}}};
+            }
             const std::string msg = "id: " + std::to_string(r->event_seq) +
                                     "\nevent: " + (terminal ? "state" : "progress") +
                                     "\ndata: " + data.dump() + "\n\n";

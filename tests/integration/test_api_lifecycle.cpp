@@ -172,7 +172,15 @@ TEST_F(Lifecycle, SseStreamsProgressThenTheFinalStateAndResumes) {
   EXPECT_EQ(events.front(), "progress");
   EXPECT_EQ(events.back(), "state");
   for (std::size_t i = 1; i < ids.size(); ++i) EXPECT_GT(ids[i], ids[i - 1]);
-  EXPECT_EQ(json::parse(last_data)["state"], "succeeded");
+  const json final_event = json::parse(last_data);
+  EXPECT_EQ(final_event["state"], "succeeded");
+  // The final event carries the result's warnings (it had none: a client watching the stream
+  // did not learn that the numbers were not to be trusted), the same objects as the result.
+  auto [rs, res] = daemon_->get("/api/v1/jobs/" + id + "/result");
+  ASSERT_EQ(rs, 200);
+  ASSERT_TRUE(res.at("warnings").is_array()) << res.dump();
+  ASSERT_TRUE(final_event.contains("result_warnings")) << last_data;
+  EXPECT_EQ(final_event["result_warnings"], res["warnings"]) << last_data;
 
   // Resuming after the last id still ends with the final state (the client learns it ended).
   std::string again;

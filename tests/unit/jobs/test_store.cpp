@@ -660,6 +660,37 @@ TEST(ResultWarnings, SeveralInTheDocumentedOrder) {
                              "not_settled", "not_quasi_static"}));
 }
 
+// A result stored before 2026-12-18 has no "warnings" and read as if it had none. From the
+// stored summary (API units) stored_result_warnings derives the same objects as the run's own,
+// messages included, for each code; a row without one of the fields it reads gives null.
+TEST(ResultWarnings, DerivedFromAStoredSummaryWithoutThem) {
+  RunSummary s;  // every code: the review's kPa run, outside, no contact, unsettled, dynamic
+  s.penetration_within_tolerance = false;
+  s.max_penetration_m = 0.733e-3;            // m
+  s.max_penetration_wall_fraction = 0.3665;  // 1
+  s.final_tip_region = "outside";
+  s.drive_stop_tip_region = "transverse";
+  s.final_deformation_range_m = 1.234e-3;     // m
+  s.fraction_time_ratio_below_10pct = 0.125;  // 1
+  for (const RunSummary& run : {s, trusted_summary()}) {
+    json old = summary_to_json(run);
+    const json want = old.at("warnings");
+    EXPECT_EQ(stored_result_warnings(old), want);  // stored today: as stored
+    old.erase("warnings");
+    EXPECT_EQ(stored_result_warnings(old), want) << old.dump();
+  }
+  ASSERT_EQ(summary_to_json(s)["warnings"].size(), 5u);
+  for (const char* k :
+       {"penetration_within_tolerance", "max_penetration_mm", "max_penetration_wall_fraction",
+        "drive_stop_tip_region", "final_tip_region", "ratio_samples", "peak_contact_force_n",
+        "final_deformation_range_mm", "fraction_time_ratio_below_10pct"}) {
+    json old = summary_to_json(trusted_summary());
+    old.erase("warnings");
+    old.erase(k);
+    EXPECT_TRUE(stored_result_warnings(old).is_null()) << k;
+  }
+}
+
 // The series columns as CSV: a header row in the documented order, "nan" for a null cell.
 TEST(SeriesCsv, ColumnsInTheDocumentedOrderThenOthersAndNanForNull) {
   std::vector<Sample> v(2);

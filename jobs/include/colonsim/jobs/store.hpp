@@ -138,6 +138,14 @@ inline constexpr double kQuasiStaticMinFraction = 0.5;
 /// tip_outside, no_contact, not_settled, not_quasi_static (docs/api.md, "Result warnings").
 /// Empty array when none.
 nlohmann::json result_warnings(const RunSummary& s);
+/// The "warnings" of a stored simulation result, as the API gives them: the stored array when the
+/// result has one (every result stored since 2026-12-18); for an older result, result_warnings
+/// of its stored summary fields when it has every one that result_warnings reads
+/// (penetration_within_tolerance, max_penetration_mm, max_penetration_wall_fraction,
+/// drive_stop_tip_region, final_tip_region, ratio_samples, peak_contact_force_n,
+/// final_deformation_range_mm, fraction_time_ratio_below_10pct: then all five codes are
+/// derived); else null ("not computed"), never an empty array that would read as "no warnings".
+nlohmann::json stored_result_warnings(const nlohmann::json& result);
 /// RunSummary in API units (GET /jobs/{id}/result), with "warnings" (result_warnings).
 nlohmann::json summary_to_json(const RunSummary& s);
 /// Column order of the energies and deformation series, as in energies.csv / deformation.csv
