@@ -696,6 +696,26 @@ struct ApiServer::Impl {
     return j;
   }
 
+  /// A study's submit-time warnings: those of its jobs (spec_warnings of each stored spec,
+  /// parsed again as the executor parses it), in job order, each once; the pointers are the
+  /// study request's too (/material/c10_pa, /motion). POST /studies, GET /studies/{id} and
+  /// POST /studies/{id}/cancel give the same.
+  json study_warnings(const jobs::StudyRecord& study) {
+    json warnings = json::array();
+    const auto resolver = jobs::make_calibration_resolver(store);
+    for (JobId id : study.job_ids) {
+      const auto rec = store.get(id);
+      if (!rec || rec->kind != "simulation") continue;
+      const auto parsed = jobs::parse_job_spec(rec->spec, resolver);
+      if (!parsed.ok()) continue;
+      for (const auto& f : jobs::spec_warnings(parsed.spec)) {
+        const json w = {{"pointer", f.pointer}, {"message", f.message}};
+        if (std::find(warnings.begin(), warnings.end(), w) == warnings.end()) warnings.push_back(w);
+      }
+    }
+    return warnings;
+  }
+
   /// The job named by the path's first capture, or a 404 problem.
   std::optional<jobs::JobRecord> path_job(const httplib::Request& req, httplib::Response& res) {
     const auto id = parse_id(req.matches.size() > 1 ? req.matches[1].str() : "");
@@ -1259,18 +1279,7 @@ struct ApiServer::Impl {
     if (made.created) executor.wake();
     const auto study = store.study(made.id);
     json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));
-    // Submit-time warnings of its jobs, each once (the pointers are the study request's too:
-    // /material/c10_pa, /motion).
-    json warnings = json::array();
-    for (const auto& spec : sp.job_specs) {
-      const auto parsed = jobs::parse_job_spec(spec, jobs::make_calibration_resolver(store));
-      if (!parsed.ok()) continue;
-      for (const auto& f : jobs::spec_warnings(parsed.spec)) {
-        const json w = {{"pointer", f.pointer}, {"message", f.message}};
-        if (std::find(warnings.begin(), warnings.end(), w) == warnings.end()) warnings.push_back(w);
-      }
-    }
-    out["warnings"] = warnings;
+    out["warnings"] = study_warnings(*study);
     res.set_header("Location", "/api/v1/studies/" + std::to_string(made.id));
     if (!made.created) res.set_header("Idempotent-Replayed", "true");
     send_json(res, out, 202);
@@ -1296,7 +1305,10 @@ struct ApiServer::Impl {
     if (id) study = store.study(*id);
     if (!study) return problem(res, 404, "no study with id '" + raw + "'", {}, "unknown-study");
     const auto js = jobs::load_study_jobs(store, *study);
-    send_json(res, table ? jobs::study_table(*study, js) : jobs::study_status(*study, js));
+    if (table) return send_json(res, jobs::study_table(*study, js));
+    json out = jobs::study_status(*study, js);
+    out["warnings"] = study_warnings(*study);
+    send_json(res, out);
   }
 
   void cancel_study(const httplib::Request& req, httplib::Response& res) {
@@ -1309,7 +1321,9 @@ struct ApiServer::Impl {
       store.request_cancel(j);
       executor.cancel(j);
     }
-    send_json(res, jobs::study_status(*study, jobs::load_study_jobs(store, *study)), 202);
+    json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));
+    out["warnings"] = study_warnings(*study);
+    send_json(res, out, 202);
   }
 };
 

@@ -658,6 +658,20 @@ TEST_F(Lifecycle, SubmitWarnsOfPlausibleUnitSlipsAndTheJobKeepsThem) {
   ASSERT_EQ(ss, 202) << study.dump();
   ASSERT_EQ(study["warnings"].size(), 1u) << study.dump();  // once, not once per job
   EXPECT_EQ(study["warnings"][0]["pointer"], "/motion");
+  // GET /studies/{id} had none (only the 202 did): it computes them again from the stored jobs,
+  // the same objects in the same order, and a clean study has an empty list.
+  const std::string sid = study["id"].get<std::string>();
+  auto [gs2, got] = daemon_->get("/api/v1/studies/" + sid);
+  ASSERT_EQ(gs2, 200);
+  ASSERT_TRUE(got.contains("warnings")) << got.dump();
+  EXPECT_EQ(got["warnings"], study["warnings"]);
+  auto [cs2, clean] = daemon_->post("/api/v1/studies", R"({"scopes": ["UTC"], "betas_deg": [0],
+      "end_time_s": 0.3})");
+  ASSERT_EQ(cs2, 202) << clean.dump();
+  auto [gs3, got_clean] = daemon_->get("/api/v1/studies/" + clean["id"].get<std::string>());
+  ASSERT_EQ(gs3, 200);
+  EXPECT_EQ(got_clean.at("warnings"), json::array()) << got_clean.dump();
+  daemon_->post("/api/v1/studies/" + sid + "/cancel", "");
 }
 
 // GET /jobs/{id} echoed "scope": "PDC" and the material by name: "resolved" has both as objects,
