@@ -10,6 +10,7 @@
 
 #include "colonsim/jobs/executor.hpp"
 #include "colonsim/jobs/spec.hpp"
+#include "colonsim/jobs/store.hpp"
 
 namespace fs = std::filesystem;
 using namespace colonsim;
@@ -235,4 +236,46 @@ TEST(FakeRunner, ProducesTheDocumentedSyntheticNumbers) {
   EXPECT_NEAR(r.value().final_deformation_m, 17.1e-3, 1e-12);
   EXPECT_EQ(obs.samples, 51);
   EXPECT_GT(obs.frames, 0);
+}
+
+namespace {
+// The codes of result_warnings for fake_run's summary of `body`.
+std::vector<std::string> fake_codes(const std::string& body) {
+  struct Obs : RunObserver {
+  } obs;
+  auto p = parse_job_spec(json::parse(body));
+  EXPECT_TRUE(p.ok()) << body;
+  auto r = fake_run(p.spec, obs);
+  EXPECT_TRUE(r.ok()) << body;
+  std::vector<std::string> out;
+  if (r.ok())
+    for (const auto& w : result_warnings(r.value())) out.push_back(w.at("code"));
+  return out;
+}
+// A push at 600 mm/s for 0.1 s (60 mm, as the default profile's first push), stopped by 0.12 s,
+// then a rest to 0.3 s: the drive stops 0.18 s before the end.
+const std::string kPushThenRest = R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+    "end_time_s": 0.3, "motion": [{"t_s": 0, "velocity_mm_s": 600}, {"t_s": 0.1, "velocity_mm_s": 600},
+                                  {"t_s": 0.12, "velocity_mm_s": 0}, {"t_s": 0.3, "velocity_mm_s": 0}]})";
+}  // namespace
+
+// Every fake job warned (no_contact, not_settled, not_quasi_static): a warning box in the
+// dashboard meant nothing in tests. A push that stops and rests is now a trusted run; a warning
+// comes from the spec, as documented in executor.hpp.
+TEST(FakeRunner, WarnsOfNothingUnlessTheSpecAsksForIt) {
+  using Codes = std::vector<std::string>;
+  EXPECT_EQ(fake_codes(kPushThenRest), Codes{});
+  // The regularized law creeps after the drive stop (2 mm/s: 0.2 mm over the last 0.1 s).
+  std::string creeping = kPushThenRest;
+  creeping.insert(creeping.rfind('}'),
+                  R"(, "contact": {"friction": 0.2, "friction_law": "regularized"})");
+  EXPECT_EQ(fake_codes(creeping), Codes{"not_settled"});
+  // The drive still pushes at the end (the default profile cut at 0.3 s): not settled either.
+  EXPECT_EQ(fake_codes(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+      "end_time_s": 0.3})"),
+            Codes{"not_settled"});
+  // 0.6 mm/s (m/s typed as mm/s) advances 0.18 mm: the scope never reaches the wall.
+  EXPECT_EQ(fake_codes(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
+      "end_time_s": 0.3, "motion": [{"t_s": 0, "velocity_mm_s": 0.6}]})"),
+            (Codes{"no_contact", "not_quasi_static"}));
 }

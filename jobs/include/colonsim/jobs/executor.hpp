@@ -81,10 +81,22 @@ std::unique_ptr<Executor> make_local_executor(Store& store, const ExecutorOption
 /// A synthetic run for tests of the queue, workers and API (`colonsim serve --fake-runner`).
 /// Wall time ≈ 2 s per simulated second (end_time_s), polled for cancel every 10 ms; emits a
 /// 2-node "mesh", progress, samples at output.sample_interval_s and frames. Its numbers are made
-/// up (final deformation = 10 mm + 0.1 mm/deg·β + 1 mm/mm·(13.3 mm − d); the tip at 50 mm
-/// along the centre line, in the ascending colon, at the drive stop and the end; a penetration of
-/// 0.1 mm, reported against the spec's wall thickness as the solver does, and 1 g of added mass
-/// on the colon, added_mass_fraction 1e-3), never physics.
+/// up, never physics, but shaped like a trusted run, so that its result warns of nothing unless
+/// the spec asks for it: final deformation = 10 mm + 0.1 mm/deg·β + 1 mm/mm·(13.3 mm − d),
+/// reached linearly at the profile's drive stop (scenario::drive_stop_time) and held during the
+/// rest; a contact force of 100 N/m times the deformation (in contact from the first sample
+/// after t = 0); colon kinetic / internal energy 0.05 while driving (quasi-static); the tip at
+/// 50 mm along the centre line, in the ascending colon, at the drive stop and the end; a
+/// penetration of 0.1 mm, reported against the spec's wall thickness as the solver does; 1 g of
+/// added mass on the colon, added_mass_fraction 1e-3. Its result warns (result_warnings):
+///  - not_settled when the drive still pushes within the last 0.1 s (a run ending before the
+///    profile's rest: a 0.3 s run's range is a third of its final value), or when
+///    contact.friction_law is "regularized" with friction > 0: the deformation then creeps at
+///    2 mm/s after the drive stop, ending at the final value (that law creeps,
+///    docs/reproduction.md session 9);
+///  - no_contact and not_quasi_static when the motion advances less than kMinAdvanceWarningM
+///    (10 mm, the /motion submit warning): no contact, 0 mm, no penetration;
+///  - penetration_beyond_tolerance when colon.wall_thickness_mm < 1 mm (0.1 mm ≥ 10 % of it).
 /// A spec with contact.friction == 1.5 fails with Error{"unstable"} halfway, for failure tests.
 Result<RunSummary> fake_run(const JobSpec& spec, RunObserver& observer);
 /// The "runner" label every result of fake_run carries, whichever executor ran it.
