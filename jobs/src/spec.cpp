@@ -9,6 +9,7 @@
 #include <set>
 
 #include "colonsim/geometry.hpp"
+#include "colonsim/motion.hpp"
 
 namespace colonsim::jobs {
 
@@ -829,32 +830,6 @@ json resolved_spec_to_json(const JobSpec& s) {
   return j;
 }
 
-namespace {
-/// m, ∫₀ᵗ v dt of a piecewise-linear profile, held at the first point's velocity before it and
-/// at the last's after it: scenario::motion_advance, restated here because the spec boundary
-/// links without the solver's scene (fuzz/CMakeLists.txt builds spec.cpp on its own); the
-/// SpecWarnings test checks it against motion_advance.
-double profile_advance_m(const std::vector<MotionPoint>& p, double t) {
-  if (p.empty() || t <= 0.0) return 0.0;
-  auto v_at = [&](double tq) {
-    if (tq <= p.front().t_s) return p.front().velocity_m_s;
-    for (std::size_t i = 0; i + 1 < p.size(); ++i)
-      if (tq < p[i + 1].t_s) {
-        const double a = (tq - p[i].t_s) / (p[i + 1].t_s - p[i].t_s);
-        return (1 - a) * p[i].velocity_m_s + a * p[i + 1].velocity_m_s;
-      }
-    return p.back().velocity_m_s;
-  };
-  double x = p.front().velocity_m_s * std::min(t, std::max(0.0, p.front().t_s));
-  for (std::size_t i = 0; i + 1 < p.size(); ++i) {
-    const double a = std::max(p[i].t_s, 0.0), b = std::min(p[i + 1].t_s, t);
-    if (b > a) x += 0.5 * (v_at(a) + v_at(b)) * (b - a);
-  }
-  if (t > p.back().t_s) x += p.back().velocity_m_s * (t - std::max(p.back().t_s, 0.0));
-  return x;
-}
-}  // namespace
-
 std::vector<FieldError> spec_warnings(const JobSpec& s) {
   std::vector<FieldError> w;
   char msg[400];
@@ -867,7 +842,7 @@ std::vector<FieldError> spec_warnings(const JobSpec& s) {
                   e0, kKpaWarningModulusPa);
     w.push_back({s.material.name == "custom" ? "/material/c10_pa" : "/material", msg});
   }
-  const double advance_m = profile_advance_m(s.motion, s.end_time_s);
+  const double advance_m = scenario::motion_advance(s.motion, s.end_time_s);
   if (advance_m < kMinAdvanceWarningM) {
     std::snprintf(msg, sizeof msg,
                   "the motion advances the scope by %.3g mm in all (the integral of "

@@ -10,6 +10,7 @@
 #include "colonsim/integrator.hpp"
 #include "colonsim/job_spec.hpp"
 #include "colonsim/model.hpp"
+#include "colonsim/motion.hpp"
 #include "colonsim/rod.hpp"
 #include "colonsim/run.hpp"
 #include "colonsim/shell.hpp"
@@ -25,11 +26,7 @@ Settings default_settings();
 /// 0.6 m/s, pause across the release at 0.6 s, push again, rest until JobSpec{}.end_time_s.
 std::vector<MotionPoint> default_motion();
 
-/// Velocity of a piecewise-linear profile at t (m/s); held at the last point's value after it,
-/// and at the first point's value before it.
-double motion_velocity(const std::vector<MotionPoint>& profile, double t_s);
-/// Advance ∫₀ᵗ v dt (m), exact for the piecewise-linear profile.
-double motion_advance(const std::vector<MotionPoint>& profile, double t_s);
+// motion_velocity and motion_advance (the profile's velocity and advance): colonsim/motion.hpp.
 /// First time at which the advance reaches `distance_m` (s); +inf if never.
 double motion_time_to_advance(const std::vector<MotionPoint>& profile, double distance_m,
                               double t_end_s);

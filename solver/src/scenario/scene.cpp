@@ -27,33 +27,6 @@ std::vector<MotionPoint> default_motion() {
           {0.72, 0.6}, {0.95, 0.6}, {0.97, 0.0}, {1.70, 0.0}};
 }
 
-double motion_velocity(const std::vector<MotionPoint>& p, double t) {
-  if (p.empty()) return 0.0;
-  if (t <= p.front().t_s) return p.front().velocity_m_s;
-  for (size_t i = 0; i + 1 < p.size(); ++i) {
-    if (t < p[i + 1].t_s) {
-      const double a = (t - p[i].t_s) / (p[i + 1].t_s - p[i].t_s);
-      return (1 - a) * p[i].velocity_m_s + a * p[i + 1].velocity_m_s;
-    }
-  }
-  return p.back().velocity_m_s;
-}
-
-double motion_advance(const std::vector<MotionPoint>& p, double t) {
-  if (p.empty() || t <= 0.0) return 0.0;
-  double x = 0.0;
-  // Before the first point: constant first velocity from t = 0.
-  const double t0 = std::min(t, std::max(0.0, p.front().t_s));
-  x += p.front().velocity_m_s * t0;
-  for (size_t i = 0; i + 1 < p.size(); ++i) {
-    const double a = std::max(p[i].t_s, 0.0), b = std::min(p[i + 1].t_s, t);
-    if (b <= a) continue;
-    x += 0.5 * (motion_velocity(p, a) + motion_velocity(p, b)) * (b - a);
-  }
-  if (t > p.back().t_s) x += p.back().velocity_m_s * (t - std::max(p.back().t_s, 0.0));
-  return x;
-}
-
 double motion_time_to_advance(const std::vector<MotionPoint>& p, double d, double t_end) {
   if (d <= 0.0) return 0.0;
   // Bisection on the monotone part; the profile is sampled finely enough to find the first

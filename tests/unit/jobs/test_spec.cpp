@@ -609,8 +609,10 @@ TEST(SpecWarnings, MotionAdvancingLessThanTenMillimetresWarnsAtMotion) {
   ASSERT_EQ(w.size(), 1u);
   EXPECT_EQ(w[0].pointer, "/motion");
   EXPECT_NE(w[0].message.find("1.02 mm"), std::string::npos) << w[0].message;
-  // The advance is scenario::motion_advance's (restated in spec.cpp): a ramp down and back up,
-  // with the time before the first point and after the last.
+  // The advance of a ramp down and back up, with the time before the first point and after the
+  // last (scenario::motion_advance, which spec.cpp calls): by hand, the trapezoids of the
+  // piecewise-linear profile, 4 mm/s · 0.2 s + (4 − 1) / 2 mm/s · 0.4 s + (−1 + 3) / 2 mm/s ·
+  // 0.4 s + 3 mm/s · 0.5 s = 0.8 + 0.6 + 0.4 + 1.5 = 3.3 mm.
   const auto r =
       parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019",
       "end_time_s": 1.5, "motion": [{"t_s": 0.2, "velocity_mm_s": 4}, {"t_s": 0.6, "velocity_mm_s": -1},
@@ -618,10 +620,8 @@ TEST(SpecWarnings, MotionAdvancingLessThanTenMillimetresWarnsAtMotion) {
   ASSERT_TRUE(r.ok());
   const auto ramp = colonsim::jobs::spec_warnings(r.spec);
   ASSERT_EQ(ramp.size(), 1u);
-  char want[64];
-  std::snprintf(want, sizeof want, "by %.3g mm",
-                colonsim::scenario::motion_advance(r.spec.motion, 1.5) * 1e3);
-  EXPECT_NE(ramp[0].message.find(want), std::string::npos) << want << " / " << ramp[0].message;
+  EXPECT_NE(ramp[0].message.find("by 3.3 mm"), std::string::npos) << ramp[0].message;
+  EXPECT_NEAR(colonsim::scenario::motion_advance(r.spec.motion, 1.5), 3.3e-3, 1e-15);
   // 10 mm/s over 0.99 s: 9.9 mm; over 1.01 s: 10.1 mm.
   EXPECT_EQ(
       warnings_of(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019", "end_time_s": 0.99,
