@@ -530,8 +530,9 @@ std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study) {
     j.fraction = is_terminal(rec->state) ? 1.0 : rec->progress.fraction;
     if (rec->spec.contains("scope") && rec->spec["scope"].is_string()) {
       j.scope = rec->spec["scope"].get<std::string>();
-    } else if (cells > 1 || study.request.contains("scopes")) {
-      // A custom scope: its label from the job's position (scope-major within a replica).
+    } else {
+      // A custom scope: its label from the job's position (scope-major within a replica); none
+      // without the request's scopes.
       const json& sc = study.request.value("scopes", json::array());
       const std::size_t nb =
           std::max<std::size_t>(1, study.request.value("betas_deg", json::array()).size());
