@@ -556,7 +556,7 @@ struct ApiServer::Impl {
     });
 
     http.set_exception_handler(
-        [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+        [](const httplib::Request& req, httplib::Response& res, const std::exception_ptr& ep) {
           std::string what = "unknown";
           int status = 500;
           try {

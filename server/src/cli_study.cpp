@@ -345,6 +345,7 @@ void add_study(CLI::App& app, Action& action) {
         }
       };
       std::vector<std::thread> pool;
+      pool.reserve(static_cast<std::size_t>(*workers));
       for (int w = 0; w < *workers; ++w) pool.emplace_back(worker);
       const bool bar = stderr_is_tty() && !*json;
       while (bar) {
