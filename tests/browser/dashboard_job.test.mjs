@@ -141,8 +141,9 @@ test('a job submitted through the form finishes and its view shows plots, summar
     assert.equal(Number(await dd.getAttribute('data-value')), result[k], `${k}: page value differs from API`);
     assert.equal((await dd.innerText()).trim(), fmt(result[k], 4), `${k}: shown text`);
   }
-  // The result's warnings stand in a warning box above the summary, one item per code (the
-  // synthetic run never touches the wall: no_contact at least).
+  // The result's warnings stand in a warning box above the summary, one item per code (a 50 ms
+  // solver run never reaches the wall: no_contact; the synthetic run with friction under the
+  // regularized law creeps after the drive stops: not_settled).
   assert.ok(Array.isArray(result.warnings) && result.warnings.length > 0, `API result lacks warnings: ${JSON.stringify(result.warnings)}`);
   const items = page.locator('[data-testid=result-warnings] li');
   assert.deepEqual(await items.evaluateAll((els) => els.map((e) => e.dataset.code)), result.warnings.map((w) => w.code));
