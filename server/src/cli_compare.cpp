@@ -1,6 +1,8 @@
 // `colonsim compare DIR DIR... [--ref DIR] [--json]`: the results of `colonsim run` (or study)
 // run directories side by side, each number with its difference from the reference run, and the
 // spec fields in which the runs differ. Reads DIR/result.json and DIR/spec.json only.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
+#include "colonsim/jobs/spec.hpp"
 
 namespace colonsim::cli {
 
@@ -44,9 +47,65 @@ constexpr Row kRows[] = {
 
 struct RunDir {  // NOLINT(bugprone-exception-escape): nlohmann::json's special members
   std::string dir;
-  json spec;    ///< spec.json, or null when the directory has none
+  std::string name;  ///< column header: the shortest path suffix that no other run shares
+  json spec;         ///< spec.json, or null when the directory has none
+  /// the spec compared: resolved (presets written out) when it parses, plus its "/scope" name
+  json compared_spec;
   json result;  ///< result.json: a summary, or {"error": {code, message}} for a failed run
 };
+
+/// spec.json as compared: jobs::resolved_spec_to_json, so that a preset scope's diameter meets a
+/// custom scope's, with "/scope/preset" the preset's name (or "custom"); as read when it does not
+/// parse (a calibration:N material, say).
+json comparable_spec(const json& spec) {
+  if (spec.is_null()) return spec;
+  const auto parsed = jobs::parse_job_spec(spec);
+  if (!parsed.ok()) return spec;
+  json j = jobs::resolved_spec_to_json(parsed.spec);
+  j["scope"]["preset"] =
+      spec.contains("scope") && spec["scope"].is_string() ? spec["scope"] : "custom";
+  return j;
+}
+
+/// Run directories under a study directory (those with a result.json), at most 3, for a hint.
+std::string study_runs_hint(const std::filesystem::path& dir) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    if (e.is_directory(ec) && std::filesystem::exists(e.path() / "result.json", ec))
+      found.push_back(e.path().string());
+  }
+  std::sort(found.begin(), found.end());
+  std::string s;
+  for (std::size_t i = 0; i < found.size() && i < 3; ++i) s += (i ? " " : "") + found[i];
+  return s.empty() ? "it has no run directories" : "e.g. " + s;
+}
+
+/// Column headers: the last path component of each directory, or as many as make them unique.
+void name_columns(std::vector<RunDir>& runs) {
+  namespace fs = std::filesystem;
+  std::vector<std::vector<std::string>> parts(runs.size());
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    for (const auto& c : fs::path(runs[i].dir).lexically_normal())
+      if (!c.empty() && c != ".") parts[i].push_back(c.string());
+    if (parts[i].empty()) parts[i].push_back(runs[i].dir);
+  }
+  for (std::size_t depth = 1;; ++depth) {
+    std::set<std::string> seen;
+    bool unique = true;
+    std::size_t longest = 0;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const auto& p = parts[i];
+      longest = std::max(longest, p.size());
+      std::string n;
+      for (std::size_t k = p.size() - std::min(depth, p.size()); k < p.size(); ++k)
+        n += (n.empty() ? "" : "/") + p[k];
+      runs[i].name = n;
+      unique = seen.insert(n).second && unique;
+    }
+    if (unique || depth >= longest) return;
+  }
+}
 
 /// Reads DIR's files; "" on success, else why DIR cannot be compared.
 std::string read_run_dir(const std::string& dir, RunDir& out) {
@@ -57,8 +116,8 @@ std::string read_run_dir(const std::string& dir, RunDir& out) {
   const fs::path result = fs::path(dir) / "result.json";
   if (!fs::exists(result, ec)) {
     if (fs::exists(fs::path(dir) / "table.json", ec))
-      return dir + ": a study directory (table.json); compare its run directories, e.g. " +
-             (fs::path(dir) / "UTC_beta30").string();
+      return dir + ": a study directory (table.json); compare its run directories, " +
+             study_runs_hint(dir);
     return dir + ": no result.json (not a colonsim run --out directory)";
   }
   std::ifstream in(result);
@@ -68,6 +127,7 @@ std::string read_run_dir(const std::string& dir, RunDir& out) {
   std::ifstream sp(fs::path(dir) / "spec.json");
   out.spec = sp ? json::parse(sp, nullptr, false) : json();
   if (out.spec.is_discarded()) out.spec = json();
+  out.compared_spec = comparable_spec(out.spec);
   return "";
 }
 
@@ -92,13 +152,15 @@ void leaves(const json& j, const std::string& at, std::vector<std::pair<std::str
   }
 }
 
-/// [{pointer, values: [one per run, null where absent]}] for the spec leaves that differ.
+/// [{pointer, values: [one per run, null where absent]}] for the spec leaves that differ, over
+/// the runs that have a spec.json.
 json spec_differences(const std::vector<RunDir>& runs) {
   std::vector<std::string> order;
   std::set<std::string> seen;
   std::vector<std::vector<std::pair<std::string, json>>> flat(runs.size());
   for (std::size_t i = 0; i < runs.size(); ++i) {
-    leaves(runs[i].spec, "", flat[i]);
+    if (runs[i].spec.is_null()) continue;
+    leaves(runs[i].compared_spec, "", flat[i]);
     for (const auto& [p, v] : flat[i])
       if (seen.insert(p).second) order.push_back(p);
   }
@@ -106,24 +168,37 @@ json spec_differences(const std::vector<RunDir>& runs) {
   for (const auto& p : order) {
     json values = json::array();
     for (const auto& f : flat) {
-      json v;  // null when this run's spec lacks the pointer
+      json v;  // null when this run's spec lacks the pointer, or the run has no spec.json
       for (const auto& [q, x] : f)
         if (q == p) v = x;
       values.push_back(v);
     }
     bool differ = false;
-    for (const auto& v : values) differ = differ || v != values[0];
+    std::size_t first = runs.size();  // the first run with a spec.json
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      if (runs[i].spec.is_null()) continue;
+      if (first == runs.size()) first = i;
+      differ = differ || values[i] != values[first];
+    }
     if (differ) out.push_back({{"pointer", p}, {"values", values}});
   }
   return out;
 }
 
+/// A number with `digits` decimals, or an exponent when it is tiny or huge (as the dashboard's
+/// fmt); `sign` adds + to a positive value.
+std::string number(double v, int digits, bool sign = false) {
+  char buf[64];
+  const double a = std::abs(v);
+  if (v != 0.0 && (a < 1e-3 || a >= 1e6))
+    std::snprintf(buf, sizeof buf, sign ? "%+.*e" : "%.*e", std::max(digits, 1), v);
+  else
+    std::snprintf(buf, sizeof buf, sign ? "%+.*f" : "%.*f", digits, v);
+  return buf;
+}
+
 std::string cell(const json& v, int digits) {
-  if (v.is_number()) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f", digits, v.get<double>());
-    return buf;
-  }
+  if (v.is_number()) return number(v.get<double>(), digits);
   if (v.is_string()) return v.get<std::string>();
   return v.is_null() ? "-" : v.dump();
 }
@@ -141,9 +216,7 @@ void print_table(const std::vector<RunDir>& runs, std::size_t ref, const json& d
   constexpr int kCol = 22;
   std::printf("%-*s", kLabel, "run");
   for (std::size_t i = 0; i < runs.size(); ++i)
-    std::printf(
-        " %*s", kCol,
-        (std::filesystem::path(runs[i].dir).filename().string() + (i == ref ? "*" : "")).c_str());
+    std::printf(" %*s", kCol, (runs[i].name + (i == ref ? "*" : "")).c_str());
   std::printf("\n");
   for (const auto& row : kRows) {
     std::printf("%-*s", kLabel, row.label);
@@ -152,9 +225,7 @@ void print_table(const std::vector<RunDir>& runs, std::size_t ref, const json& d
       const json& v = runs[i].result.value(row.field, json());
       std::string s = cell(v, row.digits);
       if (i != ref && v.is_number() && rv.is_number()) {
-        char buf[64];
-        std::snprintf(buf, sizeof buf, " (%+.*f)", row.digits, v.get<double>() - rv.get<double>());
-        s += buf;
+        s += " (" + number(v.get<double>() - rv.get<double>(), row.digits, true) + ")";
       }
       std::printf(" %*s", kCol, s.c_str());
     }
@@ -163,15 +234,29 @@ void print_table(const std::vector<RunDir>& runs, std::size_t ref, const json& d
   std::printf("%-*s", kLabel, "warnings");
   for (const auto& r : runs) std::printf(" %*s", kCol, warnings_text(r.result).c_str());
   std::printf("\n* reference; (+x) = the value minus the reference's\n");
+  for (const auto& r : runs)
+    if (r.result.contains("error"))
+      std::printf("%s failed: %s: %s\n", r.name.c_str(),
+                  r.result["error"].value("code", std::string()).c_str(),
+                  r.result["error"].value("message", std::string()).c_str());
+  for (const auto& r : runs)
+    if (r.spec.is_null())
+      std::printf("%s has no spec.json: its spec is not compared\n", r.name.c_str());
+  std::size_t with_spec = 0;
+  for (const auto& r : runs) with_spec += r.spec.is_null() ? 0 : 1;
   if (diffs.empty()) {
-    std::printf("the specs do not differ%s\n",
-                runs[0].spec.is_null() ? " (or a run directory has no spec.json)" : "");
+    std::printf(with_spec < 2 ? "fewer than two runs have a spec.json\n"
+                              : "the specs do not differ\n");
     return;
   }
-  std::printf("spec fields that differ:\n");
+  std::printf("spec fields that differ (presets written out):\n");
   for (const auto& d : diffs) {
     std::printf("  %-*s", kLabel - 2, d["pointer"].get<std::string>().c_str());
-    for (const auto& v : d["values"]) std::printf(" %*s", kCol, cell(v, 6).c_str());
+    for (const auto& v : d["values"]) {
+      char buf[64];
+      if (v.is_number()) std::snprintf(buf, sizeof buf, "%.6g", v.get<double>());
+      std::printf(" %*s", kCol, v.is_number() ? buf : cell(v, 0).c_str());
+    }
     std::printf("\n");
   }
 }
@@ -212,6 +297,13 @@ void add_compare(CLI::App& app, Action& action) {
           return kExitBadInput;
         }
       }
+      if (runs[r].result.contains("error")) {
+        std::cerr << runs[r].dir << ": the reference run failed ("
+                  << runs[r].result["error"].value("code", std::string())
+                  << "), so there is nothing to take differences from; choose another with --ref\n";
+        return kExitBadInput;
+      }
+      name_columns(runs);
       const json diffs = spec_differences(runs);
       if (!*as_json) {
         print_table(runs, r, diffs);
@@ -226,6 +318,7 @@ void add_compare(CLI::App& app, Action& action) {
             if (v.is_number() && runs[r].result.contains(k) && runs[r].result[k].is_number())
               d[k] = v.get<double>() - runs[r].result[k].get<double>();
         list.push_back({{"dir", runs[i].dir},
+                        {"name", runs[i].name},
                         {"spec", runs[i].spec},
                         {"result", runs[i].result},
                         {"difference", i == r ? json() : d}});

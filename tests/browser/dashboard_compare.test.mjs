@@ -28,17 +28,17 @@ test('compare view: table with differences, differing spec rows, overlaid plot, 
   const { page, consoleErrors } = browser;
   // Short jobs: the real solver runs 50 ms of simulated time; the synthetic runner 0.5 s.
   const end = daemon.fakeRunner ? 0.5 : 0.05;
-  const body = (scope, beta) => ({ scope, beta_deg: beta, material: 'he2019', mesh: 'coarse', end_time_s: end, release_time_s: end * 0.4 });
+  const body = (scope, beta, release = 0.4) => ({ scope, beta_deg: beta, material: 'he2019', mesh: 'coarse', end_time_s: end, release_time_s: end * release });
   const ids = [];
-  for (const [scope, beta] of [['UTC', 30], ['SDC', 30], ['SDC', 45]]) {
-    const r = await api(daemon.base, 'POST', '/jobs', body(scope, beta));
+  for (const [scope, beta, release] of [['UTC', 30], ['SDC', 30], ['SDC', 45], ['UTC', 30, 0.5]]) {
+    const r = await api(daemon.base, 'POST', '/jobs', body(scope, beta, release));
     assert.equal(r.status, 202, `POST /jobs: ${JSON.stringify(r.body)}`);
     ids.push(String(r.body.id));
   }
   for (const id of ids) await finished(id);
   const results = {};
   for (const id of ids) results[id] = (await api(daemon.base, 'GET', `/jobs/${id}/result`)).body;
-  const [a, b, c] = ids;
+  const [a, b, c, d] = ids;
 
   // The job list: the button needs two ticks.
   await page.goto(`${daemon.base}/`);
@@ -49,6 +49,12 @@ test('compare view: table with differences, differing spec rows, overlaid plot, 
   assert.ok(await compare.isDisabled(), 'compare enabled with one job ticked');
   await page.getByLabel(`Compare job ${b}`, { exact: true }).check();
   assert.equal((await compare.innerText()).trim(), 'Compare selected (2)');
+  // Ticks survive the state filter hiding their rows.
+  await page.locator('#state-filter').selectOption('queued');
+  await waitFor(async () => (await page.locator(`[data-testid=job-list] tr[data-job-id="${a}"]`).count()) === 0, { what: 'filter to hide the rows' });
+  await page.locator('#state-filter').selectOption('');
+  await page.locator(`[data-testid=job-list] tr[data-job-id="${a}"]`).waitFor({ timeout: 15000 });
+  assert.equal((await compare.innerText()).trim(), 'Compare selected (2)', 'ticks lost when the filter changed');
   await compare.click();
   await page.waitForURL(`**/#/compare?jobs=${a},${b}`);
 
@@ -71,6 +77,8 @@ test('compare view: table with differences, differing spec rows, overlaid plot, 
   assert.equal(await table.locator('tr[data-field=beta_deg]').getAttribute('data-differs'), 'false');
   assert.equal(await table.locator('tr[data-field=material]').getAttribute('data-differs'), 'false');
   assert.equal((await cell('scope', b).innerText()).trim(), 'SDC');
+  assert.equal(await cell('scope', b).getAttribute('data-differs-from-ref'), 'true');
+  assert.match(await cell('scope', a).getAttribute('class'), /\bref\b/, 'the reference column is not marked');
   // Warnings row: the result's codes, or "none".
   const wText = (await cell('warnings', a).innerText()).trim();
   const wWant = results[a].warnings.length ? results[a].warnings.map((w) => w.code).join(', ') : 'none';
@@ -83,7 +91,7 @@ test('compare view: table with differences, differing spec rows, overlaid plot, 
   assert.equal(await plot.getAttribute('data-quantity'), 'transverse_deformation_mm');
   assert.ok((await colouredPixels(page, '[data-testid=compare-plot]')) > 200, 'compare plot looks blank');
   const legend = await page.locator('[data-testid=compare-plot] .u-legend').innerText();
-  assert.match(legend, new RegExp(`job ${a}: UTC`));
+  assert.match(legend, new RegExp(`job ${a} \\(reference\\): UTC`));
   assert.match(legend, new RegExp(`job ${b}: SDC`));
   assert.deepEqual(await unlabelledControls(page), [], 'unlabelled controls on the compare view');
   await page.screenshot({ path: join(art, 'compare.png'), fullPage: true });
@@ -109,6 +117,24 @@ test('compare view: table with differences, differing spec rows, overlaid plot, 
   assert.equal(row[0], series.t_s[0]);
   assert.equal(row[1], series.insertion_force_n[0]);
 
+  // Series on different sample times are interpolated onto the reference's (the solver's
+  // samples fall at step multiples, so two runs rarely share them).
+  const aligned = await page.evaluate(async () => {
+    const m = await import('/js/views/compare.js');
+    return m.alignOnTime([{ t: [0, 0.1, 0.2], v: [0, 1, 2] }, { t: [0, 0.15, 0.3], v: [0, 3, 6] }], 0);
+  });
+  assert.deepEqual(aligned.x, [0, 0.1, 0.2, 0.3]);
+  assert.deepEqual(aligned.ys[0], [0, 1, 2, null]);
+  assert.ok(aligned.ys[1].every((y, i) => Math.abs(y - [0, 2, 4, 6][i]) < 1e-12), `interpolated: ${aligned.ys[1]}`);
+
+  // Any other spec field that differs gets its own row, named by its JSON pointer.
+  await page.goto(`${daemon.base}/#/compare?jobs=${a},${d}`);
+  await page.getByTestId('compare-table').waitFor({ timeout: 15000 });
+  const rel = page.locator('[data-testid=compare-table] tr[data-field="/release_time_s"]');
+  assert.equal(await rel.getAttribute('data-differs'), 'true', 'release_time_s difference not shown');
+  assert.equal(await page.locator('[data-testid=compare-table] tr[data-field=scope]').getAttribute('data-differs'), 'false');
+  assert.equal(await page.locator('[data-testid=compare-table] tr[data-field^="/material"]').count(), 0, 'same material shown as differing');
+
   // A job that does not exist is left out with a message; fewer than two is refused.
   await page.goto(`${daemon.base}/#/compare?jobs=${a},${c},999999`);
   await page.getByTestId('compare-table').waitFor({ timeout: 15000 });
@@ -118,6 +144,9 @@ test('compare view: table with differences, differing spec rows, overlaid plot, 
   await page.goto(`${daemon.base}/#/compare?jobs=${a}`);
   await page.getByTestId('compare-error').waitFor();
   assert.match(await textOf(page.getByTestId('compare-error')), /at least two jobs/);
+  await page.goto(`${daemon.base}/#/compare?jobs=${a},0${a}`);
+  await page.getByTestId('compare-error').waitFor();
+  assert.match(await textOf(page.getByTestId('compare-error')), new RegExp(`Job ${a} is given 2 times`));
   await page.goto(`${daemon.base}/#/compare?jobs=${a},x7`);
   await page.getByTestId('compare-error').waitFor();
   assert.match(await textOf(page.getByTestId('compare-error')), /“x7” is not a job id/);

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <set>
+#include <map>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -31,9 +31,10 @@ fs::path temp_dir(const std::string& leaf) {
 }
 
 /// `colonsim run --fake-runner` (synthetic, labelled) of a short coarse job into root/name.
-fs::path fake_run(const fs::path& root, const std::string& name, const std::string& scope,
+fs::path fake_run(const fs::path& root, const std::string& name, const json& scope,
                   double beta_deg) {
   const fs::path spec = root / (name + ".json");
+  fs::create_directories(spec.parent_path());
   std::ofstream(spec) << json{{"scope", scope},   {"beta_deg", beta_deg}, {"material", "he2019"},
                               {"mesh", "coarse"}, {"end_time_s", 0.3},    {"release_time_s", 0.1}}
                              .dump();
@@ -69,17 +70,54 @@ TEST(CompareCli, JsonDifferencesAreTheResultDifferencesAndTheSpecDifferencesAreL
   ASSERT_GT(std::abs(want), 1e-6);
   EXPECT_DOUBLE_EQ(j["runs"][0]["difference"]["final_deformation_mm"].get<double>(), want);
   EXPECT_EQ(j["runs"][0]["result"], a);
-  // Spec differences: the scope and beta, nothing else.
-  std::set<std::string> pointers;
-  for (const auto& d : j["spec_differences"]) pointers.insert(d["pointer"].get<std::string>());
-  EXPECT_TRUE(pointers.count("/scope")) << j["spec_differences"].dump();
-  EXPECT_TRUE(pointers.count("/beta_deg")) << j["spec_differences"].dump();
-  EXPECT_FALSE(pointers.count("/material"));
-  EXPECT_FALSE(pointers.count("/mesh"));
-  for (const auto& d : j["spec_differences"]) {
-    if (d["pointer"] != "/scope") continue;
-    EXPECT_EQ(d["values"], json::array({"UTC", "SDC"}));
-  }
+  // Spec differences, presets written out: the scope's name and diameter (scenario.md §3: UTC
+  // 9.2 mm, SDC 13.3 mm) and beta, nothing else.
+  std::map<std::string, json> diffs;
+  for (const auto& d : j["spec_differences"]) diffs[d["pointer"].get<std::string>()] = d["values"];
+  EXPECT_EQ(diffs.size(), 3u) << j["spec_differences"].dump();
+  EXPECT_EQ(diffs["/scope/preset"], json::array({"UTC", "SDC"}));
+  EXPECT_EQ(diffs["/scope/diameter_mm"], json::array({9.2, 13.3}));
+  EXPECT_EQ(diffs["/beta_deg"], json::array({30.0, 45.0}));
+}
+
+TEST(CompareCli, ACustomCalibreMeetsThePresetsDiameter) {
+  const fs::path root = temp_dir("runs");
+  const fs::path d10 = fake_run(root, "d10", json{{"diameter_mm", 10}}, 30);
+  const fs::path pdc = fake_run(root, "pdc", "PDC", 30);
+  const auto o = run_cli("compare " + d10.string() + " " + pdc.string() + " --json");
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  const json j = json::parse(o.stdout_text);
+  std::map<std::string, json> diffs;
+  for (const auto& d : j["spec_differences"]) diffs[d["pointer"].get<std::string>()] = d["values"];
+  EXPECT_EQ(diffs.size(), 2u) << o.stdout_text;  // not length, E, density: they are the same
+  EXPECT_EQ(diffs["/scope/diameter_mm"], json::array({10.0, 11.1}));
+  EXPECT_EQ(diffs["/scope/preset"], json::array({"custom", "PDC"}));
+}
+
+TEST(CompareCli, ColumnsAreNamedByTheShortestUniquePathSuffix) {
+  const fs::path root = temp_dir("runs");
+  const fs::path a = fake_run(root / "study_a", "PDC_beta30", "PDC", 30);
+  const fs::path b = fake_run(root / "study_b", "PDC_beta30", "PDC", 45);
+  // A trailing slash, as shell completion adds it, does not empty the name.
+  const auto o = run_cli("compare " + a.string() + "/ " + b.string() + "/ --json");
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  const json j = json::parse(o.stdout_text);
+  EXPECT_EQ(j["runs"][0]["name"], "study_a/PDC_beta30");
+  EXPECT_EQ(j["runs"][1]["name"], "study_b/PDC_beta30");
+}
+
+TEST(CompareCli, AFailedRunIsNamedAndAFailedReferenceIsBadInput) {
+  const fs::path root = temp_dir("runs");
+  const fs::path utc = fake_run(root, "utc30", "UTC", 30);
+  fs::create_directories(root / "failed");
+  std::ofstream(root / "failed" / "result.json")
+      << R"({"error": {"code": "penetration", "message": "scope inside the wall"}})";
+  const auto o = run_cli("compare " + utc.string() + " " + (root / "failed").string());
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  EXPECT_NE(o.stdout_text.find("failed failed: penetration: scope inside the wall"),
+            std::string::npos)
+      << o.stdout_text;
+  EXPECT_EQ(run_cli("compare " + (root / "failed").string() + " " + utc.string()).status, 2);
 }
 
 TEST(CompareCli, TableMarksTheReferenceAndPrintsSignedDifferences) {
@@ -94,7 +132,9 @@ TEST(CompareCli, TableMarksTheReferenceAndPrintsSignedDifferences) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "(%+.2f)", d);
   EXPECT_NE(o.stdout_text.find(buf), std::string::npos) << buf << "\n" << o.stdout_text;
-  EXPECT_NE(o.stdout_text.find("spec fields that differ:\n  /scope"), std::string::npos)
+  EXPECT_NE(
+      o.stdout_text.find("spec fields that differ (presets written out):\n  /scope/diameter_mm"),
+      std::string::npos)
       << o.stdout_text;
 }
 

@@ -1,26 +1,56 @@
 // Compare view (#/compare?jobs=3,5,7&ref=5): the specs and result summaries of up to
 // MAX_COMPARE simulation jobs side by side, each value with its difference from the reference
 // job, the spec fields that differ marked, and one time series of every job on one plot.
-import { h, fmt, fmtSigned, stateBadge, specLine, onCleanup, viewToken, backoffMs, ACTIVE } from '../util.js';
+import { h, fmt, stateBadge, specLine, onCleanup, viewToken, backoffMs, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 
 export const MAX_COMPARE = 8;
 
-/** Spec rows: [key, label, value(job) -> number | string | undefined, digits]. */
+/**
+ * Spec rows: [key, label, value(job) -> number | string | undefined, digits, pointers into the
+ * resolved spec that the row shows]. Any other field of the resolved spec that differs between
+ * the jobs gets a row of its own, labelled with its JSON pointer.
+ */
 const SPEC_ROWS = [
-  ['scope', 'Scope', (j) => (typeof j.spec?.scope === 'string' ? j.spec.scope : 'custom')],
-  ['scope_diameter_mm', 'Scope diameter (mm)', (j) => j.resolved?.scope?.diameter_mm ?? j.spec?.scope?.diameter_mm, 1],
-  ['beta_deg', 'β (°)', (j) => j.spec?.beta_deg, 1],
-  ['material', 'Material', (j) => (typeof j.spec?.material === 'string' ? j.spec.material : 'custom')],
-  ['mesh', 'Mesh', (j) => (typeof j.spec?.mesh === 'string' ? j.spec.mesh : j.spec?.mesh?.element_size_mm !== undefined ? `h ${j.spec.mesh.element_size_mm} mm` : undefined)],
-  ['wall_thickness_mm', 'Wall thickness (mm)', (j) => j.spec?.colon?.wall_thickness_mm, 2],
-  ['inner_diameter_mm', 'Inner diameter (mm)', (j) => j.spec?.colon?.inner_diameter_mm, 1],
-  ['apex_radius_mm', 'Apex radius (mm)', (j) => j.spec?.colon?.apex_radius_mm, 1],
-  ['friction', 'Friction μ (1)', (j) => j.spec?.contact?.friction, 3],
-  ['end_time_s', 'End time (s)', (j) => j.spec?.end_time_s, 3],
-  ['dt_safety', 'Step fraction dt_safety (1)', (j) => j.spec?.numerics?.dt_safety, 3],
+  ['scope', 'Scope', (j) => (typeof j.spec?.scope === 'string' ? j.spec.scope : 'custom'), 0, []],
+  ['scope_diameter_mm', 'Scope diameter (mm)', (j) => j.resolved?.scope?.diameter_mm ?? j.spec?.scope?.diameter_mm, 1, ['/scope/diameter_mm']],
+  ['beta_deg', 'β (°)', (j) => j.spec?.beta_deg, 1, ['/beta_deg']],
+  ['material', 'Material', (j) => (typeof j.spec?.material === 'string' ? j.spec.material : 'custom'), 0, ['/material/name']],
+  ['mesh', 'Mesh', (j) => (typeof j.spec?.mesh === 'string' ? j.spec.mesh : j.spec?.mesh?.element_size_mm !== undefined ? `h ${j.spec.mesh.element_size_mm} mm` : undefined), 0, ['/mesh', '/mesh/element_size_mm']],
+  ['wall_thickness_mm', 'Wall thickness (mm)', (j) => j.spec?.colon?.wall_thickness_mm, 2, ['/colon/wall_thickness_mm']],
+  ['inner_diameter_mm', 'Inner diameter (mm)', (j) => j.spec?.colon?.inner_diameter_mm, 1, ['/colon/inner_diameter_mm']],
+  ['apex_radius_mm', 'Apex radius (mm)', (j) => j.spec?.colon?.apex_radius_mm, 1, ['/colon/apex_radius_mm']],
+  ['friction', 'Friction μ (1)', (j) => j.spec?.contact?.friction, 3, ['/contact/friction']],
+  ['end_time_s', 'End time (s)', (j) => j.spec?.end_time_s, 3, ['/end_time_s']],
+  ['dt_safety', 'Step fraction dt_safety (1)', (j) => j.spec?.numerics?.dt_safety, 3, ['/numerics/dt_safety']],
 ];
+
+/** Every leaf of a JSON value as [pointer, value] (RFC 6901 escapes; empty objects are leaves). */
+export function leaves(v, at = '', out = []) {
+  if (v && typeof v === 'object' && Object.keys(v).length) {
+    for (const [k, x] of Object.entries(v)) leaves(x, `${at}/${String(k).replace(/~/g, '~0').replace(/\//g, '~1')}`, out);
+  } else out.push([at, v]);
+  return out;
+}
+
+/**
+ * Pointers of the jobs' resolved specs (presets and calibrations written out) whose values
+ * differ, leaving out `skip`: [{pointer, values: [one per job, undefined where absent]}].
+ */
+export function otherDifferences(jobs, skip) {
+  const flat = jobs.map((j) => new Map(leaves(j.resolved || j.spec || {})));
+  const pointers = [...new Set(flat.flatMap((m) => [...m.keys()]))].filter((p) => !skip.has(p));
+  return pointers.map((p) => ({ pointer: p, values: flat.map((m) => m.get(p)) }))
+    .filter((d) => new Set(d.values.map((v) => JSON.stringify(v ?? null))).size > 1);
+}
+
+/** A difference in a field's unit: signed, with the digits of fmt (exponent when tiny). */
+export function fmtDelta(d, digits) {
+  if (typeof d !== 'number' || Number.isNaN(d)) return '–';
+  if (d === 0) return '0';
+  return (d > 0 ? '+' : '\u2212') + fmt(Math.abs(d), digits);
+}
 
 /** Result rows: [field of GET /jobs/{id}/result, label, digits]; numbers get a difference. */
 const RESULT_ROWS = [
@@ -58,7 +88,8 @@ export function parseJobIds(text) {
   const parts = String(text ?? '').split(',').map((s) => s.trim()).filter((s) => s !== '');
   const bad = parts.find((s) => !/^\d+$/.test(s));
   if (bad !== undefined) return { ids: [], error: `“${bad}” is not a job id (job ids are whole numbers).` };
-  const ids = [...new Set(parts.map((s) => String(Number(s))))];
+  const ids = [...new Set(parts.map((s) => s.replace(/^0+(?=\d)/, '')))];  // as text: no rounding past 2^53
+  if (ids.length < 2 && parts.length >= 2) return { ids, error: `Job ${ids[0]} is given ${parts.length} times; choose at least two different jobs.` };
   if (ids.length < 2) return { ids, error: 'Choose at least two jobs to compare (tick them in the job list).' };
   if (ids.length > MAX_COMPARE) return { ids, error: `At most ${MAX_COMPARE} jobs can be compared at once; ${ids.length} were given.` };
   return { ids, error: null };
@@ -71,27 +102,38 @@ export function compareHref(ids, ref) {
   return `#/compare?${q.toString().replace(/%2C/g, ',')}`;
 }
 
+/** v(tq) of one series, linear between its samples; null outside [t0, tn] or next to a null. */
+function interpolate(t, v, tq) {
+  if (!t.length || tq < t[0] - 1e-12 || tq > t[t.length - 1] + 1e-12) return null;
+  let lo = 0;
+  let hi = t.length - 1;
+  while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (t[mid] <= tq) lo = mid; else hi = mid; }
+  if (Math.abs(t[lo] - tq) <= 1e-12) return v[lo] ?? null;
+  if (Math.abs(t[hi] - tq) <= 1e-12) return v[hi] ?? null;
+  if (v[lo] === null || v[lo] === undefined || v[hi] === null || v[hi] === undefined) return null;
+  return v[lo] + ((v[hi] - v[lo]) * (tq - t[lo])) / (t[hi] - t[lo]);
+}
+
 /**
- * Series on different time grids -> one x array (the union of the sample times, s, to 1e-9 s)
- * and per series the values at those times, null where a series has no sample.
- * series: [{t: number[], v: number[]}].
+ * Series sampled at their own times -> one time axis and every series on it. The axis is the
+ * reference series' sample times, s, followed by any other series' times past its end; each
+ * series is interpolated linearly onto it, null outside its own time range, so every row of the
+ * plot and of the CSV has a value of every job that ran that long.
+ * series: [{t: number[], v: number[]}]; ref: index of the reference series.
  */
-export function mergeOnTime(series) {
-  const key = (t) => Math.round(t * 1e9);
-  const keys = new Map();
-  for (const s of series) for (const t of s.t) if (typeof t === 'number' && !keys.has(key(t))) keys.set(key(t), t);
-  const x = [...keys.entries()].sort((a, b) => a[0] - b[0]).map(([, t]) => t);
-  const index = new Map(x.map((t, i) => [key(t), i]));
-  const ys = series.map((s) => {
-    const y = new Array(x.length).fill(null);
-    s.t.forEach((t, i) => { if (typeof t === 'number') y[index.get(key(t))] = s.v[i] ?? null; });
-    return y;
-  });
+export function alignOnTime(series, ref = 0) {
+  if (!series.length) return { x: [], ys: [] };
+  const base = series[ref].t.filter((t) => typeof t === 'number');
+  const end = base.length ? base[base.length - 1] : -Infinity;
+  const extra = [...new Set(series.flatMap((s, i) => (i === ref ? [] : s.t.filter((t) => typeof t === 'number' && t > end + 1e-12))))]
+    .sort((a, b) => a - b);
+  const x = base.concat(extra);
+  const ys = series.map((s, i) => (i === ref && !extra.length ? s.v.slice(0, x.length).map((y) => y ?? null) : x.map((tq) => interpolate(s.t, s.v, tq))));
   return { x, ys };
 }
 
-function label(job) {
-  return `job ${job.id}: ${specLine(job.spec, job.kind)}`;
+function label(job, ref) {
+  return `job ${job.id}${String(job.id) === ref ? ' (reference)' : ''}: ${specLine(job.spec, job.kind)}`;
 }
 
 export async function renderCompare(main, params = new URLSearchParams()) {
@@ -101,7 +143,7 @@ export async function renderCompare(main, params = new URLSearchParams()) {
     main.append(h('div', { class: 'error-box', role: 'alert', 'data-testid': 'compare-error' }, error));
     return;
   }
-  let ref = params.get('ref') !== null ? String(Number(params.get('ref'))) : ids[0];
+  let ref = params.get('ref') !== null ? params.get('ref').trim().replace(/^0+(?=\d)/, '') : ids[0];
   if (!ids.includes(ref)) {
     main.append(h('div', { class: 'error-box', role: 'alert', 'data-testid': 'compare-error' },
       `The reference job ${params.get('ref')} is not among the compared jobs (${ids.join(', ')}).`));
@@ -185,40 +227,58 @@ export async function renderCompare(main, params = new URLSearchParams()) {
       return;
     }
     if (!jobs.some((j) => String(j.id) === ref)) ref = String(jobs[0].id);
-    refSelect.replaceChildren(...jobs.map((j) => h('option', { value: String(j.id), selected: String(j.id) === ref }, label(j))));
+    refSelect.replaceChildren(...jobs.map((j) => h('option', { value: String(j.id), selected: String(j.id) === ref }, label(j, null))));
     renderTable();
     drawPlot(false);
     if (jobs.some((j) => ACTIVE.has(j.state))) timer = setTimeout(tick, 3000);
   }
 
   function renderTable() {
-    const head = h('tr', {}, h('th', { scope: 'col' }, 'Quantity'), jobs.map((j) => h('th', { scope: 'col', 'data-job-id': j.id },
+    const isRef = (j) => String(j.id) === ref;
+    const refIndex = jobs.findIndex(isRef);
+    const head = h('tr', {}, h('th', { scope: 'col' }, 'Quantity'), jobs.map((j) => h('th', { scope: 'col', 'data-job-id': j.id, class: isRef(j) ? 'ref' : null },
       h('a', { href: `#/jobs/${encodeURIComponent(j.id)}` }, `job ${j.id}`), String(j.id) === ref ? ' (reference)' : '', h('br'),
       h('small', { class: 'muted' }, specLine(j.spec, j.kind)), h('br'), stateBadge(j.state))));
     const rows = [];
     rows.push(h('tr', { class: 'group' }, h('th', { scope: 'rowgroup', colspan: jobs.length + 1 }, 'Spec')));
-    for (const [key, text, value, digits] of SPEC_ROWS) {
+    const specRow = (key, text, vals, show) => {
+      const shown = vals.map(show);
+      const differs = new Set(shown).size > 1;
+      return h('tr', { 'data-field': key, 'data-differs': String(differs), class: differs ? 'differs' : null },
+        h('th', { scope: 'row' }, text, differs ? h('span', { class: 'tag' }, ' differs') : null),
+        jobs.map((j, i) => {
+          const off = differs && !isRef(j) && shown[i] !== shown[refIndex];
+          return h('td', { 'data-job-id': j.id, class: [isRef(j) ? 'ref' : '', off ? 'off-ref' : ''].join(' ').trim() || null,
+            'data-differs-from-ref': differs && !isRef(j) ? String(off) : null }, shown[i]);
+        }));
+    };
+    const covered = new Set();
+    for (const [key, text, value, digits, pointers] of SPEC_ROWS) {
+      for (const p of pointers) covered.add(p);
       const vals = jobs.map(value);
       if (vals.every((v) => v === undefined)) continue;
-      const show = (v) => (typeof v === 'number' ? fmt(v, digits) : v ?? '–');
-      const differs = new Set(vals.map(show)).size > 1;
-      rows.push(h('tr', { 'data-field': key, 'data-differs': String(differs), class: differs ? 'differs' : null },
-        h('th', { scope: 'row' }, text, differs ? h('span', { class: 'tag' }, ' differs') : null),
-        jobs.map((j, i) => h('td', { 'data-job-id': j.id }, show(vals[i])))));
+      rows.push(specRow(key, text, vals, (v) => (typeof v === 'number' ? fmt(v, digits) : v ?? '–')));
+    }
+    // Whatever else differs: the release time, the friction law, a material's constants, …
+    for (const d of otherDifferences(jobs, covered)) {
+      rows.push(specRow(d.pointer, d.pointer, d.values, (v) => (v === undefined ? '–' : typeof v === 'number' ? String(Number(v.toPrecision(6))) : typeof v === 'string' ? v : JSON.stringify(v))));
     }
     rows.push(h('tr', { class: 'group' }, h('th', { scope: 'rowgroup', colspan: jobs.length + 1 }, 'Result')));
     const refRes = results.get(ref);
     for (const [field, text, digits] of RESULT_ROWS) {
       rows.push(h('tr', { 'data-field': field }, h('th', { scope: 'row' }, text), jobs.map((j) => {
         const r = results.get(String(j.id));
-        if (!r) return h('td', { 'data-job-id': j.id, class: 'muted' }, j.state === 'succeeded' ? '–' : `(${j.state})`);
+        if (!r) return h('td', { 'data-job-id': j.id, class: `muted${isRef(j) ? ' ref' : ''}` }, j.state === 'succeeded' ? '–' : `(${j.state})`);
         const v = r[field];
-        const cell = h('td', { 'data-job-id': j.id, 'data-value': typeof v === 'number' ? String(v) : null },
+        const cell = h('td', { 'data-job-id': j.id, 'data-value': typeof v === 'number' ? String(v) : null, class: isRef(j) ? 'ref' : null },
           typeof v === 'number' ? fmt(v, digits) : v ?? '–');
         const rv = refRes ? refRes[field] : undefined;
-        if (String(j.id) !== ref && typeof v === 'number' && typeof rv === 'number') {
+        if (!isRef(j) && typeof v === 'number' && typeof rv === 'number') {
           const d = v - rv;
-          cell.append(h('br'), h('small', { class: 'delta', 'data-delta': String(d) }, `Δ ${fmtSigned(d, Math.max(digits, 1))}`));
+          const pct = rv !== 0 && Math.abs(d) > 0 ? ` (${fmtDelta((100 * d) / Math.abs(rv), 0)} %)` : '';
+          cell.append(h('br'), h('small', { class: 'delta', 'data-delta': String(d) }, `Δ ${fmtDelta(d, Math.max(digits, 1))}${pct}`));
+        } else if (!isRef(j) && typeof v === 'string' && typeof rv === 'string' && v !== rv) {
+          cell.classList.add('off-ref');
         }
         return cell;
       })));
@@ -226,7 +286,7 @@ export async function renderCompare(main, params = new URLSearchParams()) {
     rows.push(h('tr', { 'data-field': 'warnings' }, h('th', { scope: 'row' }, 'Warnings'), jobs.map((j) => {
       const r = results.get(String(j.id));
       const w = r && Array.isArray(r.warnings) ? r.warnings : null;
-      return h('td', { 'data-job-id': j.id, class: w && w.length ? 'warn' : null },
+      return h('td', { 'data-job-id': j.id, class: [w && w.length ? 'warn' : '', isRef(j) ? 'ref' : ''].join(' ').trim() || null },
         !r ? '–' : w === null ? 'not computed' : w.length ? w.map((x) => x.code).join(', ') : 'none');
     })));
     const table = h('table', { 'data-testid': 'compare-table', 'data-reference': ref }, h('thead', {}, head), h('tbody', {}, rows));
@@ -236,13 +296,14 @@ export async function renderCompare(main, params = new URLSearchParams()) {
   function plotData() {
     const col = quantity.value;
     const have = jobs.filter((j) => Array.isArray(series.get(String(j.id))?.[col]) && (series.get(String(j.id)).t_s || []).length > 0);
-    const merged = mergeOnTime(have.map((j) => ({ t: series.get(String(j.id)).t_s, v: series.get(String(j.id))[col] })));
+    const refAt = Math.max(0, have.findIndex((j) => String(j.id) === ref));
+    const merged = alignOnTime(have.map((j) => ({ t: series.get(String(j.id)).t_s, v: series.get(String(j.id))[col] })), refAt);
     return { col, have, ...merged };
   }
 
   function drawPlot(force) {
     const d = plotData();
-    const sig = `${d.col}|${d.have.map((j) => `${j.id}:${series.get(String(j.id)).t_s.length}`).join(',')}`;
+    const sig = `${d.col}|${ref}|${d.have.map((j) => `${j.id}:${series.get(String(j.id)).t_s.length}`).join(',')}`;
     if (!force && sig === plotted) return;
     plotted = sig;
     plotEl.replaceChildren();
@@ -258,7 +319,7 @@ export async function renderCompare(main, params = new URLSearchParams()) {
     const qLabel = QUANTITIES.find(([k]) => k === d.col)[1];
     lineChart(div, {
       x: d.x, xLabel: 't (s)', title: qLabel, height: 300, axes: [{ label: qLabel }],
-      series: d.have.map((j, i) => ({ label: label(j), values: d.ys[i], spanGaps: true,
+      series: d.have.map((j, i) => ({ label: label(j, ref), values: d.ys[i], spanGaps: true,
         width: String(j.id) === ref ? 2.6 : 1.6 })),
     });
   }

@@ -303,8 +303,8 @@ function jobList(card) {
   let pages = 1;
   more.addEventListener('click', () => { pages += 1; refresh(); });
   const selected = new Set();  // ids ticked for comparison, kept across refreshes
-  const compare = h('button', { type: 'button', id: 'compare-selected', 'data-testid': 'compare-selected', disabled: true },
-    'Compare selected');
+  const compare = h('button', { type: 'button', id: 'compare-selected', 'data-testid': 'compare-selected', disabled: true,
+    'aria-describedby': 'compare-hint' }, 'Compare selected');
   const compareHint = h('small', { class: 'muted', id: 'compare-hint' });
   function syncCompare() {
     const n = selected.size;
@@ -313,7 +313,8 @@ function jobList(card) {
     compareHint.textContent = n > MAX_COMPARE ? `at most ${MAX_COMPARE}` : n < 2 ? 'tick 2 or more simulations' : '';
   }
   compare.addEventListener('click', () => {
-    const ids = [...rows.values()].map((r) => String(r.job.id)).filter((id) => selected.has(id)).reverse();  // oldest first
+    // Oldest first; a ticked job the state filter hides stays ticked.
+    const ids = [...selected].sort((x, y) => (x.length - y.length) || (x < y ? -1 : x > y ? 1 : 0));
     location.hash = compareHref(ids);
   });
   syncCompare();
@@ -405,8 +406,7 @@ function jobList(card) {
       }
       more.hidden = !hasMore;
       const keep = new Set(jobs.map((j) => j.id));
-      for (const [id, r] of rows) if (!keep.has(id)) { r.tr.remove(); rows.delete(id); selected.delete(String(id)); }
-      syncCompare();
+      for (const [id, r] of rows) if (!keep.has(id)) { r.tr.remove(); rows.delete(id); }
       let prev = null;
       for (const j of jobs) {
         let r = rows.get(j.id);
