@@ -48,6 +48,12 @@ struct MembraneRef {
   double vol;            ///< m^3, A0 t0
 };
 
+/// Per-element reference factors of the membrane stiffness bound (ShellBody internals): the
+/// shape-gradient sums a, b, c (1/m^2) and lam, the largest eigenvalue of [[a, b], [b, c]] (1/m^2).
+struct MembraneBound {
+  double a, b, c, lam;
+};
+
 /// Per-hinge reference data: edge (n0, n1), wings n2 (side of triangle a), n3.
 struct HingeRef {
   std::array<int, 4> n;  ///< global node ids
@@ -125,12 +131,16 @@ class ShellBody : public ForceContributor {
     double cauchy_min_pa = 0.0;
   };
   [[nodiscard]] std::vector<ElementField> element_fields(const std::vector<Vec3>& x) const;
+  /// 1, the largest of 1 and every element's max_stretch at x (element_fields' value, without its
+  /// stresses: the run samples it every kSummaryIntervalS).
+  [[nodiscard]] double peak_stretch(const std::vector<Vec3>& x) const;
 
  private:
   ShellParams params_;
   int body_ = -1, first_node_ = 0;
   double d_plate_ = 0.0, energy_ = 0.0;
   std::vector<MembraneRef> mem_;
+  std::vector<MembraneBound> mem_k_;  ///< (n_elem) reference factors of the stiffness bound
   std::vector<HingeRef> hinge_;
   std::vector<BendRef> bend_;
   std::vector<std::array<int, 2>> hinge_mu_;  ///< (n_hinge) indices into mu_ of its 2 triangles

@@ -22,11 +22,27 @@ double sym2_max_eig(double a, double b, double c) {  // [[a, c], [c, b]]
   return m + std::sqrt(d * d + c * c);
 }
 
-/// Membrane CST kernel. f: (3) N, w: J, k: N/m eigenvalue bound (if non-null).
+/// The stiffness bound's reference-only factors of element r (membrane_kernel): with the shape
+/// gradients g_0 = -g_1 - g_2, g_1, g_2 (rows of Dm^-1, 1/m), a = sum g_j0^2, b = sum g_j0 g_j1,
+/// c = sum g_j1^2 (1/m^2) and lam = lambda_max([[a, b], [b, c]]) (1/m^2).
+MembraneBound membrane_bound(const MembraneRef& r) {
+  const double* di = r.dinv;
+  const double g[3][2] = {{-di[0] - di[2], -di[1] - di[3]}, {di[0], di[1]}, {di[2], di[3]}};
+  double a = 0, b = 0, c = 0;
+  for (const auto& gj : g) {
+    a += gj[0] * gj[0];
+    b += gj[0] * gj[1];
+    c += gj[1] * gj[1];
+  }
+  return {a, b, c, sym2_max_eig(a, c, b)};
+}
+
+/// Membrane CST kernel. f: (3) N, w: J, k: N/m eigenvalue bound (if non-null; then kb holds the
+/// element's membrane_bound).
 /// F = [x1-x0, x2-x0] Dm^-1; f_j = -V P g_j with g_1, g_2 the rows of Dm^-1, g_0 = -g_1-g_2.
 template <class Mat>
-bool membrane_kernel(const Mat& mat, const MembraneRef& r, const Vec3& x0, const Vec3& x1,
-                     const Vec3& x2, Vec3 f[3], double& w, double* k) {
+bool membrane_kernel(const Mat& mat, const MembraneRef& r, const MembraneBound* kb, const Vec3& x0,
+                     const Vec3& x1, const Vec3& x2, Vec3 f[3], double& w, double* k) {
   const Vec3 e1 = x1 - x0, e2 = x2 - x0;
   const double* di = r.dinv;
   const Vec3 F1 = e1 * di[0] + e2 * di[2];
@@ -42,13 +58,8 @@ bool membrane_kernel(const Mat& mat, const MembraneRef& r, const Vec3& x0, const
   f[0] = -(f[1] + f[2]);
   if (k != nullptr) {
     // lambda_max(V B^T D B) <= V ||D^1/2 B B^T D^1/2||_F; geometric part V max(0, s_max) |G2|.
-    const double g[3][2] = {{-di[0] - di[2], -di[1] - di[3]}, {di[0], di[1]}, {di[2], di[3]}};
-    double a = 0, b = 0, c = 0;
-    for (const auto& gj : g) {
-      a += gj[0] * gj[0];
-      b += gj[0] * gj[1];
-      c += gj[1] * gj[1];
-    }
+    // a, b, c and |G2| depend on the reference only (membrane_bound, built once).
+    const double a = kb->a, b = kb->b, c = kb->c;
     const double p[9] = {a * c11,           b * c12,           b * c11 + a * c12,
                          b * c12,           c * c22,           c * c12 + b * c22,
                          b * c11 + a * c12, c * c12 + b * c22, c * c11 + 2 * b * c12 + a * c22};
@@ -60,7 +71,7 @@ bool membrane_kernel(const Mat& mat, const MembraneRef& r, const Vec3& x0, const
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) tr += x[3 * i + j] * x[3 * j + i];
     const double smax = std::max(0.0, sym2_max_eig(s[0], s[1], s[2]));
-    *k = r.vol * (std::sqrt(std::abs(tr)) + smax * sym2_max_eig(a, c, b));
+    *k = r.vol * (std::sqrt(std::abs(tr)) + smax * kb->lam);
   }
   return ok && std::isfinite(w);
 }
@@ -142,6 +153,7 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
     r.vol = ar * t;
     r.n = tr;
     sb->mem_.push_back(r);
+    sb->mem_k_.push_back(membrane_bound(r));
     for (int i : tr) mass[i] += params.density_kg_m3 * t * ar / 3.0;
   }
   if (params.effect) sb->effects_.init(*params.effect, std::move(fibre), sb->mem_.size());
@@ -237,10 +249,10 @@ void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t beg
           double w = 0.0;
           const bool ok =
               effects_.active()
-                  ? membrane_kernel(effects_.trial(t), r, x[r.n[0]], x[r.n[1]], x[r.n[2]],
-                                    &mem_f_[3 * t], w, want_k ? &km_[t] : nullptr)
-                  : membrane_kernel(mat, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], &mem_f_[3 * t], w,
-                                    want_k ? &km_[t] : nullptr);
+                  ? membrane_kernel(effects_.trial(t), r, &mem_k_[t], x[r.n[0]], x[r.n[1]],
+                                    x[r.n[2]], &mem_f_[3 * t], w, want_k ? &km_[t] : nullptr)
+                  : membrane_kernel(mat, r, &mem_k_[t], x[r.n[0]], x[r.n[1]], x[r.n[2]],
+                                    &mem_f_[3 * t], w, want_k ? &km_[t] : nullptr);
           bad_[t] = ok ? 0 : 1;
           if (bending) {
             const BendRef& br = bend_[t];
@@ -495,7 +507,8 @@ void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
 double ShellBody::memory_bytes_per_element() const {
   const std::size_t ne = mem_.size(), nh = hinge_.size();
   const double bytes = static_cast<double>(
-      ne * (sizeof(MembraneRef) + 3 * sizeof(Vec3) + 6 * sizeof(double) + 1) +
+      ne * (sizeof(MembraneRef) + sizeof(MembraneBound) + 3 * sizeof(Vec3) + 6 * sizeof(double) +
+            1) +
       bend_.size() * sizeof(BendRef) +
       nh * (sizeof(HingeRef) + 4 * sizeof(Vec3) + 2 * sizeof(double) + 2 * sizeof(int) + 1) +
       (gf_off_.size() + gf_slot_.size() + gk_off_.size() + gk_tri_.size()) * sizeof(int) +
@@ -508,11 +521,14 @@ double ShellBody::element_energy(std::size_t e, const std::vector<Vec3>& x) cons
   Vec3 f[3];
   double w = 0;
   if (effects_.active()) {  // at the committed history, dt = 0
-    membrane_kernel(effects_.committed(e), r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr);
+    membrane_kernel(effects_.committed(e), r, nullptr, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w,
+                    nullptr);
     return w;
   }
   std::visit(
-      [&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
+      [&](const auto& m) {
+        membrane_kernel(m, r, nullptr, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr);
+      },
       params_.material);
   return w;
 }
@@ -521,11 +537,14 @@ void ShellBody::element_forces(std::size_t e, const std::vector<Vec3>& x, Vec3 f
   const MembraneRef& r = mem_[e];
   double w = 0;
   if (effects_.active()) {  // at the committed history, dt = 0
-    membrane_kernel(effects_.committed(e), r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr);
+    membrane_kernel(effects_.committed(e), r, nullptr, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w,
+                    nullptr);
     return;
   }
   std::visit(
-      [&](const auto& m) { membrane_kernel(m, r, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr); },
+      [&](const auto& m) {
+        membrane_kernel(m, r, nullptr, x[r.n[0]], x[r.n[1]], x[r.n[2]], f, w, nullptr);
+      },
       params_.material);
 }
 
@@ -540,16 +559,42 @@ void ShellBody::bending_forces(std::size_t b, const std::vector<Vec3>& x, Vec3 f
   bend_item(b, x.data(), f, ok);
 }
 
+namespace {
+/// Element r at x: deformation gradient columns F1, F2 (1), C = F^T F (c11, c22, c12; 1), and the
+/// mean m and half-difference dd of C's eigenvalues (1): principal stretches sqrt(m +- dd).
+struct StretchState {
+  Vec3 F1, F2;
+  double c11, c22, c12, m, dd;
+};
+inline StretchState stretch_state(const MembraneRef& r, const std::vector<Vec3>& x) {
+  StretchState st;
+  const Vec3 e1 = x[r.n[1]] - x[r.n[0]], e2 = x[r.n[2]] - x[r.n[0]];
+  st.F1 = e1 * r.dinv[0] + e2 * r.dinv[2];
+  st.F2 = e1 * r.dinv[1] + e2 * r.dinv[3];
+  st.c11 = st.F1.squaredNorm();
+  st.c22 = st.F2.squaredNorm();
+  st.c12 = st.F1.dot(st.F2);
+  st.m = 0.5 * (st.c11 + st.c22);
+  st.dd = std::sqrt(0.25 * (st.c11 - st.c22) * (st.c11 - st.c22) + st.c12 * st.c12);
+  return st;
+}
+}  // namespace
+
+double ShellBody::peak_stretch(const std::vector<Vec3>& x) const {
+  double stretch = 1.0;
+  for (const MembraneRef& r : mem_) {
+    const StretchState st = stretch_state(r, x);
+    stretch = std::max(stretch, std::sqrt(st.m + st.dd));
+  }
+  return stretch;
+}
+
 std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector<Vec3>& x) const {
   std::vector<ElementField> out(mem_.size());
   for (std::size_t e = 0; e < mem_.size(); ++e) {
-    const MembraneRef& r = mem_[e];
-    const Vec3 e1 = x[r.n[1]] - x[r.n[0]], e2 = x[r.n[2]] - x[r.n[0]];
-    const Vec3 F1 = e1 * r.dinv[0] + e2 * r.dinv[2];
-    const Vec3 F2 = e1 * r.dinv[1] + e2 * r.dinv[3];
-    const double c11 = F1.squaredNorm(), c22 = F2.squaredNorm(), c12 = F1.dot(F2);
-    const double m = 0.5 * (c11 + c22),
-                 dd = std::sqrt(0.25 * (c11 - c22) * (c11 - c22) + c12 * c12);
+    const StretchState st = stretch_state(mem_[e], x);
+    const Vec3 &F1 = st.F1, &F2 = st.F2;
+    const double c11 = st.c11, c22 = st.c22, c12 = st.c12, m = st.m, dd = st.dd;
     out[e].max_stretch = std::sqrt(m + dd);
     out[e].min_stretch = std::sqrt(std::max(0.0, m - dd));
     double w, s[3];

@@ -148,8 +148,7 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
     s.lateral_deformation_m = ulat;
     s.insertion_force_n = integ.reaction_force(0).dot(sc.insertion_axis);
     s.contact_force_n = sc.contact->normal_force_n();
-    double stretch = 1.0;
-    for (const auto& f : sc.shell->element_fields(nd.x)) stretch = std::max(stretch, f.max_stretch);
+    const double stretch = sc.shell->peak_stretch(nd.x);
     s.peak_wall_stretch = stretch;
     s.max_penetration_m = max_pen_interval;
     for (int k = 0; k < 3; ++k) s.tip_position_m[k] = nd.x[tip][k];

@@ -234,6 +234,26 @@ TEST(ShellBody, AssembledForcesEqualSumOfElementKernelsAndEnergyIsTheirSum) {
   EXPECT_NEAR(integ.energies().internal_total(), w, 1e-12 * w);
 }
 
+TEST(ShellBody, PeakStretchIsTheLargestElementFieldStretch) {
+  // ShellBody::peak_stretch (the run's per-sample wall stretch) against element_fields, exactly;
+  // 1 in the reference state, > 1 once stretched.
+  TriMesh mesh = make_cylinder_mesh(0.025, 0.05, 10, 4);
+  Model model;
+  auto shell = ShellBody::add_to(model, mesh, ShellParams{});
+  ASSERT_TRUE(shell.ok());
+  const auto& sb = *shell.value();
+  auto field_max = [&](const std::vector<Vec3>& x) {
+    double m = 1.0;
+    for (const auto& f : sb.element_fields(x)) m = std::max(m, f.max_stretch);
+    return m;
+  };
+  EXPECT_EQ(sb.peak_stretch(model.nodes.x0), field_max(model.nodes.x0));
+  EXPECT_NEAR(sb.peak_stretch(model.nodes.x0), 1.0, 1e-12);
+  const std::vector<Vec3> x = perturbed(model.nodes.x0, 2e-3);
+  EXPECT_GT(field_max(x), 1.01);
+  EXPECT_EQ(sb.peak_stretch(x), field_max(x));
+}
+
 TEST(ShellBody, StableStepIsBelowTheExactCentralDifferenceLimit) {
   // Exact limit: 2 / omega_max with omega_max^2 the largest eigenvalue of M^-1 K, K by finite
   // differences of the assembled forces.
