@@ -103,6 +103,61 @@ inline bool dihedral(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3&
   return std::isfinite(dth);
 }
 
+/// dihedral() split in stages over a block of up to kHingeBlock hinges, so that the square roots
+/// and divisions of neighbouring hinges overlap instead of forming one dependency chain per hinge.
+/// Every hinge goes through exactly the floating-point operations of dihedral() (same values,
+/// bit for bit); a block with a degenerate hinge is left to dihedral() (returns false).
+constexpr std::size_t kHingeBlock = 8;
+
+bool dihedral_block(const HingeRef* r, std::size_t nb, const Vec3* x, double* dth, Vec3* g) {
+  Vec3 e[kHingeBlock], d20[kHingeBlock], d21[kHingeBlock], d30[kHingeBlock], d31[kHingeBlock];
+  Vec3 n1[kHingeBlock], n2[kHingeBlock];
+  double el2[kHingeBlock], a1[kHingeBlock], a2[kHingeBlock];
+  bool ok = true;
+  for (std::size_t k = 0; k < nb; ++k) {
+    const Vec3 &x0 = x[r[k].n[0]], &x1 = x[r[k].n[1]], &x2 = x[r[k].n[2]], &x3 = x[r[k].n[3]];
+    e[k] = x1 - x0;
+    d20[k] = x2 - x0;
+    d21[k] = x2 - x1;
+    d30[k] = x3 - x0;
+    d31[k] = x3 - x1;
+    n1[k] = d20[k].cross(d21[k]);
+    n2[k] = d31[k].cross(d30[k]);
+    el2[k] = e[k].squaredNorm();
+    a1[k] = n1[k].squaredNorm();
+    a2[k] = n2[k].squaredNorm();
+    ok = ok && el2[k] > 0.0 && a1[k] > 0.0 && a2[k] > 0.0;
+  }
+  if (!ok) return false;
+  double el[kHingeBlock], iel[kHingeBlock], ia1[kHingeBlock], ia2[kHingeBlock];
+  for (std::size_t k = 0; k < nb; ++k) {
+    el[k] = std::sqrt(el2[k]);
+    iel[k] = 1.0 / el[k];
+    ia1[k] = 1.0 / a1[k];
+    ia2[k] = 1.0 / a2[k];
+  }
+  double ay[kHingeBlock] = {}, ax[kHingeBlock] = {}, ser[kHingeBlock];
+  for (std::size_t k = 0; k < nb; ++k) {
+    const double s = n1[k].cross(n2[k]).dot(e[k]) * iel[k], c = n1[k].dot(n2[k]);
+    ay[k] = s * r[k].cos0 - c * r[k].sin0;
+    ax[k] = c * r[k].cos0 + s * r[k].sin0;
+  }
+  // angle_of(ay, ax): its series for every hinge of the block (lanes where it does not apply are
+  // discarded), then atan2 where needed.
+  for (std::size_t k = 0; k < kHingeBlock; ++k) ser[k] = kernels::angle_series(ay[k], ax[k]);
+  for (std::size_t k = 0; k < nb; ++k)
+    dth[k] = kernels::angle_series_applies(ay[k], ax[k]) ? ser[k] : std::atan2(ay[k], ax[k]);
+  for (std::size_t k = 0; k < nb; ++k) {
+    const Vec3 u1 = n1[k] * ia1[k], u2 = n2[k] * ia2[k];
+    Vec3* gk = g + 4 * k;
+    gk[2] = -el[k] * u1;
+    gk[3] = -el[k] * u2;
+    gk[0] = -(d21[k].dot(e[k]) * iel[k] * u1 + d31[k].dot(e[k]) * iel[k] * u2);
+    gk[1] = d20[k].dot(e[k]) * iel[k] * u1 + d30[k].dot(e[k]) * iel[k] * u2;
+  }
+  return true;
+}
+
 bool dihedral_angle(const Vec3& x0, const Vec3& x1, const Vec3& x2, const Vec3& x3, double& theta) {
   Vec3 g[4];
   return dihedral(x0, x1, x2, x3, 1.0, 0.0, theta, g);
@@ -228,15 +283,27 @@ void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t beg
                               std::size_t end) {
   const Vec3* x = ctx.nodes->x.data();
   if (phase == 0) {
-    for (std::size_t h = begin; h < end; ++h) {
-      const HingeRef& r = hinge_[h];
-      Vec3* g = &hinge_g_[4 * h];
-      double d = 0.0;
-      const bool ok = dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], r.cos0, r.sin0, d, g);
-      hinge_dth_[h] = d;
-      hinge_g2_[h] =
-          g[0].squaredNorm() + g[1].squaredNorm() + g[2].squaredNorm() + g[3].squaredNorm();
-      hinge_bad_[h] = ok ? 0 : 1;
+    for (std::size_t h0 = begin; h0 < end; h0 += kHingeBlock) {
+      const std::size_t nb = std::min(kHingeBlock, end - h0);
+      if (dihedral_block(&hinge_[h0], nb, x, &hinge_dth_[h0], &hinge_g_[4 * h0])) {
+        for (std::size_t h = h0; h < h0 + nb; ++h) {
+          const Vec3* g = &hinge_g_[4 * h];
+          hinge_g2_[h] =
+              g[0].squaredNorm() + g[1].squaredNorm() + g[2].squaredNorm() + g[3].squaredNorm();
+          hinge_bad_[h] = std::isfinite(hinge_dth_[h]) ? 0 : 1;
+        }
+        continue;
+      }
+      for (std::size_t h = h0; h < h0 + nb; ++h) {
+        const HingeRef& r = hinge_[h];
+        Vec3* g = &hinge_g_[4 * h];
+        double d = 0.0;
+        const bool ok = dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], r.cos0, r.sin0, d, g);
+        hinge_dth_[h] = d;
+        hinge_g2_[h] =
+            g[0].squaredNorm() + g[1].squaredNorm() + g[2].squaredNorm() + g[3].squaredNorm();
+        hinge_bad_[h] = ok ? 0 : 1;
+      }
     }
     return;
   }

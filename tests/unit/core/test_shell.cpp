@@ -234,6 +234,37 @@ TEST(ShellBody, AssembledForcesEqualSumOfElementKernelsAndEnergyIsTheirSum) {
   EXPECT_NEAR(integ.energies().internal_total(), w, 1e-12 * w);
 }
 
+TEST(ShellBody, ForcesEnergyAndStepAreBitIdenticalWhateverTheWorkChunks) {
+  // The hinge phase runs in blocks of 8 hinges (dihedral_block) within each work chunk; chunks of
+  // 1 (every hinge alone), 3, 7, 8 and 256 items must give the same forces, energy and stable
+  // step, bit for bit (reference: chunk 1, the per-hinge evaluation).
+  TriMesh mesh = make_cylinder_mesh(0.025, 0.05, 10, 4);
+  std::vector<Vec3> f_ref;
+  double w_ref = 0.0, dt_ref = 0.0;
+  for (std::size_t chunk : {1, 3, 7, 8, 256}) {
+    Model model;
+    auto shell = ShellBody::add_to(model, mesh, ShellParams{});
+    ASSERT_TRUE(shell.ok());
+    ASSERT_GT(shell.value()->num_hinges(), 8u * 3u);
+    model.nodes.x = perturbed(model.nodes.x0, 2e-3);
+    IntegratorSettings s;
+    s.chunk = chunk;
+    Integrator integ(model, s);
+    ASSERT_TRUE(integ.initialize().ok());
+    const std::vector<Vec3>& f = integ.nodal_forces();
+    if (chunk == 1) {
+      f_ref = f;
+      w_ref = integ.energies().internal_total();
+      dt_ref = integ.dt();
+      continue;
+    }
+    for (std::size_t i = 0; i < f.size(); ++i)
+      for (int d = 0; d < 3; ++d) EXPECT_EQ(f[i][d], f_ref[i][d]) << "chunk " << chunk;
+    EXPECT_EQ(integ.energies().internal_total(), w_ref) << "chunk " << chunk;
+    EXPECT_EQ(integ.dt(), dt_ref) << "chunk " << chunk;
+  }
+}
+
 TEST(ShellBody, PeakStretchIsTheLargestElementFieldStretch) {
   // ShellBody::peak_stretch (the run's per-sample wall stretch) against element_fields, exactly;
   // 1 in the reference state, > 1 once stretched.
