@@ -120,6 +120,7 @@ Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
   // (BLM 2014 §6.2, (2/omega)(sqrt(1 + zeta^2) - zeta)) times kDampedStepFraction. The smaller
   // wins; weak damping (zeta < 1/8 at safety 0.8) leaves the step as it was.
   double w2max = 0.0, lim_damped = 0.0;
+  bool mass_changed = false;
   for (std::size_t i = 0; i < n; ++i) {
     const double a = 0.5 * rate_[i];
     if (constrained_[i] == 2 || (!(k_[i] > 0.0) && !(a > 0.0))) continue;  // 2: fixed or driven
@@ -141,6 +142,7 @@ Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
         added_mass_ += need - mass[i];
         added_body_[m_.nodes.body[i]] += need - mass[i];
         mass[i] = need;
+        mass_changed = true;
       }
     }
     const double w2 = k_[i] > 0.0 ? k_[i] / mass[i] : 0.0;
@@ -151,8 +153,9 @@ Result<Ok> Integrator::update_stable_dt(bool conserve_momentum) {
     return Error{"nan", "stable time step: stiffness or damping is not finite"};
   dt_stable_ = w2max > 0.0 ? two_s / std::sqrt(w2max) : s_.dt_max_s;
   if (lim_damped > 0.0) dt_stable_ = std::min(dt_stable_, 2.0 * kDampedStepFraction / lim_damped);
-  // Contributors' own limits (contact dashpots), with the masses after mass scaling.
-  update_inverse_mass();
+  // Contributors' own limits (contact dashpots), with the masses after mass scaling. Only mass
+  // scaling changes the masses after initialize(), so 1/m is refreshed only when it did.
+  if (mass_changed || inv_mass_.size() != n) update_inverse_mass();
   for (const auto& c : m_.forces) {
     const double lim = c->stable_dt_limit_s(inv_mass_.data());
     if (std::isnan(lim))
