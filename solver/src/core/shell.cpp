@@ -660,7 +660,6 @@ std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector
   std::vector<ElementField> out(mem_.size());
   for (std::size_t e = 0; e < mem_.size(); ++e) {
     const StretchState st = stretch_state(mem_[e], x);
-    const Vec3 &F1 = st.F1, &F2 = st.F2;
     const double c11 = st.c11, c22 = st.c22, c12 = st.c12, m = st.m, dd = st.dd;
     out[e].max_stretch = std::sqrt(m + dd);
     out[e].min_stretch = std::sqrt(std::max(0.0, m - dd));
@@ -672,8 +671,8 @@ std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector
                  params_.material);
     // Cauchy (plane stress, per current volume): sigma = F S F^T / J, J = l1 l2 l3 (= 1 for MR3).
     Mat32 F;
-    F.col(0) = F1;
-    F.col(1) = F2;
+    F.col(0) = st.F1;
+    F.col(1) = st.F2;
     Eigen::Matrix2d S;
     S << s[0], s[2], s[2], s[1];
     const double j2 = std::sqrt(std::max(1e-300, c11 * c22 - c12 * c12));
