@@ -340,10 +340,37 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
 
 void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {
   const NodeArrays& nd = *ctx.nodes;
+  // m: a pair whose segment and triangle boxes are farther apart than this has a gap of at least
+  // 0.1 margin (the distance of the boxes bounds the distance of the shapes from below; the
+  // 1e-9 m slack covers the round-off of both distances): it is inactive and adds no stiffness,
+  // so its slots are those pair_forces() gives at g >= 0 and the closest points are not needed.
+  const double far = p_.offset_m + 0.1 * p_.margin_m + 1e-9;
+  const bool stick_law = p_.friction_law == FrictionLaw::kStick && p_.friction > 0.0;
   for (std::size_t q = begin; q < end; ++q) {
     const auto [s, t] = pairs_[q];
     const std::array<int, 5> id = {rod_first_ + s, rod_first_ + s + 1, tri_[t][0], tri_[t][1],
                                    tri_[t][2]};
+    {
+      const Vec3 &a0 = nd.x[id[0]], &a1 = nd.x[id[1]];
+      const Vec3 &y0 = nd.x[id[2]], &y1 = nd.x[id[3]], &y2 = nd.x[id[4]];
+      double d2 = 0.0;  // m^2, squared distance of the two boxes
+      for (int k = 0; k < 3; ++k) {
+        const double slo = std::min(a0[k], a1[k]), shi = std::max(a0[k], a1[k]);
+        const double tlo = std::min({y0[k], y1[k], y2[k]}), thi = std::max({y0[k], y1[k], y2[k]});
+        const double g = std::max({0.0, tlo - shi, slo - thi});
+        d2 += g * g;
+      }
+      if (d2 > far * far) {
+        for (auto& f : fc_[q]) f.setZero();
+        for (auto& f : fd_[q]) f.setZero();
+        e_item_[q] = pen_item_[q] = fn_item_[q] = k_item_[q] = c_item_[q] = 0.0;
+        kn_item_[q] = p_.stiffness_n_m;
+        w_item_[q] = {1.0, 0.0, 1.0, 0.0, 0.0};
+        feature_[q] = {-(static_cast<long long>(s) + 1), -(static_cast<long long>(t) + 1)};
+        if (stick_law) slip_[q].setZero();
+        continue;
+      }
+    }
     std::array<Vec3, 5> x, v;
     std::array<double, 5> m;
     for (int i = 0; i < 5; ++i) {

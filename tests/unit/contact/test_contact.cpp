@@ -198,6 +198,53 @@ TEST(StableStep, PairStiffnessGoesToNodesByClosestPointWeights) {
   EXPECT_DOUBLE_EQ(k[2], 2.0 * kt);
 }
 
+TEST(StableStep, NearPairsBoundTheStepFromAGapOfATenthOfTheSkinOnly) {
+  // A pair counts in the step from g < 0.1 margin (RodWallContact::compute); pairs whose boxes
+  // are farther apart skip the closest points. A vertical segment above the interior of a
+  // triangle (distance = box distance = its height z0): at g = 0.1 margin -+ 1 µm the node
+  // stiffness is 2 k |w_i| (w_rod = (1, 0), triangle weights of the foot point) resp. 0, and
+  // neither has a force or energy.
+  Params p;
+  p.stiffness_n_m = 1e4;
+  p.offset_m = 0.006;
+  p.margin_m = 3e-3;
+  for (const double dz : {-1e-6, 1e-6}) {
+    const double z0 = p.offset_m + 0.1 * p.margin_m + dz;
+    std::vector<Vec3> x = {Vec3(0.002, 0.003, z0), Vec3(0.002, 0.003, z0 + 0.01), Vec3(0, 0, 0),
+                           Vec3(0.01, 0, 0), Vec3(0, 0.01, 0)};
+    NodeArrays nd;
+    nd.x0 = nd.x = x;
+    nd.v.assign(5, Vec3::Zero());
+    nd.mass.assign(5, 1e-3);
+    nd.body = {0, 0, 1, 1, 1};
+    RodWallContact c(0, 2, 2, {{0, 1, 2}}, 3, p);
+    StepContext ctx;
+    ctx.nodes = &nd;
+    ctx.want_stiffness = true;
+    ASSERT_TRUE(c.prepare(ctx).ok());
+    ASSERT_EQ(c.num_items(), 1u);  // within the skin: a candidate pair
+    c.compute(ctx, 0, 1);
+    ASSERT_TRUE(c.finish(ctx).ok());
+    EXPECT_EQ(c.max_penetration_m(), 0.0);
+    EXPECT_EQ(c.potential_energy(), 0.0);
+    std::vector<Vec3> fc(5, Vec3::Zero()), fd(5, Vec3::Zero());
+    std::vector<double> k(5, 0.0);
+    ForceTarget out{fc.data(), fd.data(), k.data()};
+    c.gather(ctx, 0, 5, out);
+    for (int i = 0; i < 5; ++i) {
+      EXPECT_EQ(fc[i].norm(), 0.0);
+      EXPECT_EQ(fd[i].norm(), 0.0);
+    }
+    // Foot point (0.002, 0.003, 0): barycentric (0.5, 0.2, 0.3).
+    const double kk = dz < 0.0 ? 2.0 * p.stiffness_n_m : 0.0;
+    EXPECT_DOUBLE_EQ(k[0], kk) << dz;
+    EXPECT_DOUBLE_EQ(k[1], 0.0) << dz;
+    EXPECT_NEAR(k[2], 0.5 * kk, 1e-9 * p.stiffness_n_m) << dz;
+    EXPECT_NEAR(k[3], 0.2 * kk, 1e-9 * p.stiffness_n_m) << dz;
+    EXPECT_NEAR(k[4], 0.3 * kk, 1e-9 * p.stiffness_n_m) << dz;
+  }
+}
+
 TEST(RodWallContact, AssembledForcesAreMinusTheGradientOfItsPotentialEnergy) {
   // A bowed rod (7 nodes, 5 mm segments) pressed into a wavy wall patch (6 x 4 structured cells,
   // 10 mm), several pairs active: face interiors, the sag point inside a segment, and the
