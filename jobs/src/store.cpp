@@ -169,16 +169,37 @@ class SqliteStore final : public Store {
     return read_job(s);
   }
 
-  JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before,
-               const std::string& kind) override {
+  JobPage list_jobs(const JobFilter& f, int page_size, std::optional<JobId> before) override {
     page_size = std::clamp(page_size, 1, 1000);
     auto r = reader();
+    // The spec filters read the stored spec with SQLite's JSON functions, inside CASE so that a
+    // spec that is not JSON (none is written so) never raises: it does not match. A preset is
+    // stored by name (a JSON string), a custom scope, material or mesh as an object.
     static const std::string q = jobs_select(
         "WHERE (?1 IS NULL OR state = ?1) AND (?4 = '' OR kind = ?4) AND id < ?2 "
+        "AND (?5 IS NULL OR CASE WHEN json_valid(spec) THEN CASE WHEN ?5 = 'custom' "
+        "THEN json_type(spec, '$.scope') = 'object' ELSE json_type(spec, '$.scope') = 'text' "
+        "AND json_extract(spec, '$.scope') = ?5 END ELSE 0 END) "
+        "AND (?6 IS NULL OR CASE WHEN json_valid(spec) THEN "
+        "json_type(spec, '$.beta_deg') IN ('integer', 'real') "
+        "AND abs(json_extract(spec, '$.beta_deg') - ?6) <= ?10 ELSE 0 END) "
+        "AND (?7 IS NULL OR CASE WHEN json_valid(spec) THEN CASE WHEN ?7 = 'custom' "
+        "THEN json_type(spec, '$.material') = 'object' ELSE json_type(spec, '$.material') = "
+        "'text' AND json_extract(spec, '$.material') = ?7 END ELSE 0 END) "
+        "AND (?8 IS NULL OR CASE WHEN json_valid(spec) THEN CASE WHEN ?8 = 'custom' "
+        "THEN json_type(spec, '$.mesh') = 'object' ELSE json_type(spec, '$.mesh') = 'text' "
+        "AND json_extract(spec, '$.mesh') = ?8 END ELSE 0 END) "
+        "AND (?9 IS NULL OR study_id = ?9) "
         "ORDER BY id DESC LIMIT ?3");
     auto s = r->prepare(q.c_str());
-    if (state) s.bind(1, to_string(*state));
-    s.bind(2, before.value_or(INT64_MAX)).bind(3, page_size + 1).bind(4, kind);
+    if (f.state) s.bind(1, to_string(*f.state));
+    s.bind(2, before.value_or(INT64_MAX)).bind(3, page_size + 1).bind(4, f.kind);
+    if (f.scope) s.bind(5, *f.scope);
+    if (f.beta_deg) s.bind(6, *f.beta_deg);
+    if (f.material) s.bind(7, *f.material);
+    if (f.mesh) s.bind(8, *f.mesh);
+    if (f.study_id) s.bind(9, *f.study_id);
+    s.bind(10, kBetaFilterToleranceDeg);
     JobPage page;
     while (s.step()) page.jobs.push_back(read_job(s));
     if (static_cast<int>(page.jobs.size()) > page_size) {

@@ -630,7 +630,8 @@ struct ApiServer::Impl {
         [](Impl*, const auto&, auto& r) { r.set_content(kOpenApiJson, kJson); });
     post("/api/v1/jobs", [](Impl* s, const auto& q, auto& r) { s->submit_job(q, r); });
     get("/api/v1/jobs", [](Impl* s, const auto& q, auto& r) { s->list_jobs(q, r); },
-        {"state", "kind", "page_size", "page_token"});
+        {"state", "kind", "scope", "beta_deg", "material", "mesh", "study_id", "page_size",
+         "page_token"});
     get(R"(/api/v1/jobs/([^/]+))", [](Impl* s, const auto& q, auto& r) { s->get_job(q, r); });
     post(R"(/api/v1/jobs/([^/]+)/cancel)",
          [](Impl* s, const auto& q, auto& r) { s->cancel_job(q, r); });
@@ -856,19 +857,58 @@ struct ApiServer::Impl {
     send_json(res, job_body(*rec), 202);
   }
 
+  /// GET /jobs: ?kind=, ?state= and the spec filters (jobs::JobFilter), combined with AND.
   void list_jobs(const httplib::Request& req, httplib::Response& res) {
-    std::string kind;
+    jobs::JobFilter f;
     if (req.has_param("kind")) {
-      kind = req.get_param_value("kind");
-      if (kind != "simulation" && kind != "calibration")
+      f.kind = req.get_param_value("kind");
+      if (f.kind != "simulation" && f.kind != "calibration")
         return param_problem(res, "kind", "must be simulation or calibration");
     }
-    list_page(req, res, kind, "jobs", [this](const jobs::JobRecord& r) { return job_body(r); });
+    if (req.has_param("scope")) {
+      f.scope = req.get_param_value("scope");
+      if (*f.scope != "custom" && !jobs::scope_preset(*f.scope))
+        return param_problem(res, "scope", "must be UTC, PDC, SDC or custom");
+    }
+    if (req.has_param("beta_deg")) {
+      f.beta_deg = parse_decimal(req.get_param_value("beta_deg"));
+      if (!f.beta_deg)
+        return param_problem(res, "beta_deg", "must be a finite decimal number of degrees");
+    }
+    if (req.has_param("material")) {
+      std::string m = req.get_param_value("material");
+      if (m.rfind("calibration:", 0) == 0) {
+        // As a spec names it: decimal digits, leading zeros dropped (calibration:042 -> 42).
+        std::string id = m.substr(12);
+        if (id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
+          return param_problem(res, "material",
+                               "the id after calibration: must be decimal digits, as in "
+                               "calibration:42");
+        id.erase(0, std::min(id.find_first_not_of('0'), id.size() - 1));
+        m = "calibration:" + id;
+      } else if (m != "custom" && !jobs::material_preset(m)) {
+        return param_problem(res, "material",
+                             "must be he2019, he2019-initial, calibration:<id> or custom");
+      }
+      f.material = m;
+    }
+    if (req.has_param("mesh")) {
+      f.mesh = req.get_param_value("mesh");
+      if (*f.mesh != "custom" && !jobs::mesh_preset_size_m(*f.mesh))
+        return param_problem(res, "mesh", "must be coarse, default, fine or custom");
+    }
+    if (req.has_param("study_id")) {
+      f.study_id = parse_id(req.get_param_value("study_id"));
+      if (!f.study_id) return param_problem(res, "study_id", "must be a study id (decimal digits)");
+    }
+    list_page(req, res, f, "jobs", [this](const jobs::JobRecord& r) { return job_body(r); });
   }
 
   /// GET /calibrations: the newest first, each as its report's summary (no fit data).
   void list_calibrations(const httplib::Request& req, httplib::Response& res) {
-    list_page(req, res, "calibration", "calibrations", [this](const jobs::JobRecord& r) {
+    jobs::JobFilter f;
+    f.kind = "calibration";
+    list_page(req, res, f, "calibrations", [this](const jobs::JobRecord& r) {
       const json full = calibration_resource(r);
       json out = json::object();
       for (const char* k :
@@ -880,21 +920,20 @@ struct ApiServer::Impl {
     });
   }
 
-  /// One page of jobs of `kind` ("" = every kind), filtered by ?state=, under `key`.
+  /// One page of the jobs matching `filter` and ?state=, under `key`.
   template <class ToJson>
-  void list_page(const httplib::Request& req, httplib::Response& res, const std::string& kind,
+  void list_page(const httplib::Request& req, httplib::Response& res, jobs::JobFilter filter,
                  const char* key, ToJson to_json) {
-    std::optional<JobState> state;
     if (req.has_param("state")) {
-      state = jobs::parse_state(req.get_param_value("state"));
-      if (!state)
+      filter.state = jobs::parse_state(req.get_param_value("state"));
+      if (!filter.state)
         return param_problem(res, "state",
                              "must be queued, running, succeeded, failed or cancelled");
     }
     int page_size = 20;
     std::optional<JobId> before;
     if (!page_params(req, res, page_size, before)) return;
-    const auto page = store.list(state, page_size, before, kind);
+    const auto page = store.list_jobs(filter, page_size, before);
     json items = json::array();
     for (const auto& r : page.jobs) items.push_back(to_json(r));
     send_json(res, {{key, items},

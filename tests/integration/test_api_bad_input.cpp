@@ -401,9 +401,10 @@ TEST_F(BadInput, AProblemListsAtMostAHundredErrors) {
 TEST_F(BadInput, AnUnknownQueryParameterIs400OnEveryEndpoint) {
   std::ifstream in(std::string(COLONSIM_SOURCE_DIR) + "/api_schema/openapi.json");
   const json doc = json::parse(in);
-  const std::map<std::string, std::string> valid = {{"state", "queued"}, {"kind", "simulation"},
-                                                    {"page_size", "5"},  {"page_token", ""},
-                                                    {"t_s", "0.1"},      {"format", "json"}};
+  const std::map<std::string, std::string> valid = {
+      {"state", "queued"},    {"kind", "simulation"}, {"page_size", "5"}, {"page_token", ""},
+      {"t_s", "0.1"},         {"format", "json"},     {"scope", "SDC"},   {"beta_deg", "30"},
+      {"material", "he2019"}, {"mesh", "coarse"},     {"study_id", "1"}};
   int checked = 0;
   for (const auto& [templ, item] : doc["paths"].items()) {
     std::string path = "/api/v1" + templ;

@@ -380,6 +380,92 @@ TEST(Store, ListsOneKindOfJob) {
   EXPECT_EQ(s->list(std::nullopt, 10, std::nullopt, "").jobs.size(), 2u);
 }
 
+// GET /jobs?scope=&beta_deg=&material=&mesh=&study_id=: each filter matches the stored spec
+// (a preset by name, "custom" any object), combined with AND and applied before paging.
+TEST(Store, ListFiltersBySpecBeforePaging) {
+  TempDb t;
+  auto s = Store::open(t.path);
+  auto spec = [](json scope, double beta, json material, json mesh) {
+    SubmitRequest r;
+    r.spec = {{"scope", scope}, {"beta_deg", beta}, {"material", material}, {"mesh", mesh}};
+    return r;
+  };
+  const json custom_scope = {{"diameter_mm", 10.0}};
+  const json custom_material = {{"c10_pa", 1.0}};
+  const json custom_mesh = {{"element_size_mm", 6.0}};
+  const JobId a = s->submit(spec("UTC", 30, "he2019", "coarse")).id;
+  const JobId b = s->submit(spec("SDC", 30, "calibration:12", "coarse")).id;
+  const JobId c = s->submit(spec(custom_scope, 45, custom_material, custom_mesh)).id;
+  const JobId d = s->submit(spec("UTC", 30.0000005, "he2019", "default")).id;  // 5e-7 deg off
+  const JobId e = s->submit(spec("UTC", 30.00001, "he2019", "coarse")).id;     // 1e-5 deg off
+  SubmitRequest cal;
+  cal.kind = "calibration";
+  cal.spec = {{"protocol", "x"}};  // no scope, beta_deg, material or mesh
+  const JobId f = s->submit(cal).id;
+  const JobId sid =
+      s->create_study({{"scopes", {"PDC"}}}, "PDC",
+                      {spec("PDC", 0, "he2019", "coarse"), spec("PDC", 10, "he2019", "coarse")}, "",
+                      "h")
+          .id;
+  const auto st = s->study(sid);
+  ASSERT_TRUE(st);
+  ASSERT_EQ(st->job_ids.size(), 2u);
+  const JobId g = st->job_ids[0], h = st->job_ids[1];
+  auto ids = [&](const JobFilter& flt, int page_size = 100) {
+    std::vector<JobId> out;
+    std::optional<JobId> before;
+    int pages = 0;
+    do {
+      const auto p = s->list_jobs(flt, page_size, before);
+      EXPECT_LE(static_cast<int>(p.jobs.size()), page_size);
+      for (const auto& r : p.jobs) out.push_back(r.id);
+      before = p.next_before;
+    } while (before && ++pages < 20);
+    return out;
+  };
+  JobFilter flt;
+  EXPECT_EQ(ids(flt).size(), 8u);
+  flt.scope = "UTC";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{e, d, a}));
+  flt.scope = "custom";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{c}));
+  flt = {};
+  flt.beta_deg = 30;  // within 1e-6 deg: 30.0000005 matches, 30.00001 does not
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{d, b, a}));
+  flt = {};
+  flt.material = "calibration:12";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{b}));
+  flt.material = "custom";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{c}));
+  flt = {};
+  flt.mesh = "coarse";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{h, g, e, b, a}));
+  flt.mesh = "custom";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{c}));
+  flt = {};
+  flt.study_id = sid;
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{h, g}));
+  flt = {};
+  flt.kind = "calibration";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{f}));
+  // Combined with AND, and paged over the filtered list: 2 per page, no gap or repeat.
+  flt = {};
+  flt.scope = "UTC";
+  flt.mesh = "coarse";
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{e, a}));
+  flt.beta_deg = 30;
+  EXPECT_EQ(ids(flt), (std::vector<JobId>{a}));
+  flt = {};
+  flt.mesh = "coarse";
+  EXPECT_EQ(ids(flt, 2), (std::vector<JobId>{h, g, e, b, a}));
+  const auto first = s->list_jobs(flt, 2, std::nullopt);
+  EXPECT_EQ(first.jobs.size(), 2u);
+  ASSERT_TRUE(first.next_before);
+  EXPECT_EQ(*first.next_before, g);
+  flt.state = JobState::running;
+  EXPECT_TRUE(ids(flt).empty());
+}
+
 TEST(Store, CancelQueuedIsImmediateAndRunningIsFlagged) {
   TempDb t;
   auto s = Store::open(t.path);

@@ -39,9 +39,9 @@ class RacingStore : public colonsim::jobs::Store {
     return s_->submit(r);
   }
   std::optional<colonsim::jobs::JobRecord> get(JobId id) override { return s_->get(id); }
-  colonsim::jobs::JobPage list(std::optional<JobState> st, int n, std::optional<JobId> before,
-                               const std::string& kind) override {
-    return s_->list(st, n, before, kind);
+  colonsim::jobs::JobPage list_jobs(const colonsim::jobs::JobFilter& f, int n,
+                                    std::optional<JobId> before) override {
+    return s_->list_jobs(f, n, before);
   }
   std::vector<colonsim::jobs::JobRecord> jobs_in_state(JobState st,
                                                        const std::string& ex) override {

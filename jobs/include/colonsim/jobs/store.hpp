@@ -94,6 +94,21 @@ struct JobPage {
   std::optional<JobId> next_before;  ///< pass as `before` for the next page; nullopt at the end
 };
 
+/// GET /jobs filters, combined with AND; an unset member matches every job. The spec filters
+/// read the stored (normalized) spec, so they match simulation jobs only.
+struct JobFilter {
+  std::optional<JobState> state;
+  std::string kind;                     ///< "" for every kind, else "simulation" or "calibration"
+  std::optional<std::string> scope;     ///< a preset name, or "custom": any custom scope object
+  std::optional<double> beta_deg;       ///< deg, matched within kBetaFilterToleranceDeg
+  std::optional<std::string> material;  ///< "he2019", "calibration:12", or "custom": any object
+  std::optional<std::string> mesh;      ///< a preset name, or "custom": any mesh object
+  std::optional<JobId> study_id;        ///< jobs created by this study
+};
+
+/// deg: JobFilter::beta_deg matches a job whose beta_deg is within this of it.
+inline constexpr double kBetaFilterToleranceDeg = 1e-6;
+
 struct StudyRecord {
   JobId id = 0;
   nlohmann::json request;   ///< the normalized study request
@@ -171,8 +186,17 @@ class Store {
   virtual std::optional<JobRecord> get(JobId id) = 0;
   /// Newest first. `before`: only ids below it. page_size in [1, 1000]. `kind`: "" for every
   /// kind, else "simulation" or "calibration".
-  virtual JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before,
-                       const std::string& kind) = 0;
+  JobPage list(std::optional<JobState> state, int page_size, std::optional<JobId> before,
+               const std::string& kind) {
+    JobFilter f;
+    f.state = state;
+    f.kind = kind;
+    return list_jobs(f, page_size, before);
+  }
+  /// Newest first, the jobs matching every member of `filter` (filtered before paging: a page
+  /// holds page_size matching jobs). `before`: only ids below it. page_size in [1, 1000].
+  virtual JobPage list_jobs(const JobFilter& filter, int page_size,
+                            std::optional<JobId> before) = 0;
   /// Jobs in `state` (all when nullopt), oldest first. For executors' bookkeeping.
   virtual std::vector<JobRecord> jobs_in_state(JobState state, const std::string& executor) = 0;
 
