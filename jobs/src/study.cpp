@@ -607,6 +607,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
     json fd = json::object(), diff = json::object(), md = json::object(), mdiff = json::object();
     json range = json::object(), sd = json::object(), sdiff = json::object();
     json warned = json::object();  // scope -> codes of result_warnings, scopes that warned only
+    json ids = json::object();     // scope -> id of the replica-0 job of the cell, when stored
     const StudyJob* ref = nullptr;
     for (const auto& j : jobs)
       if (j.replica == 0 && j.scope == study.reference && std::fabs(j.beta_deg - beta) < 1e-9)
@@ -627,6 +628,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
       put(sd, sdiff, &StudyJob::drive_stop_mm);
       range[s] = v && v->final_range_mm ? json(*v->final_range_mm) : json(nullptr);
       if (v && !v->warnings.empty()) warned[s] = v->warnings;
+      if (v && v->id > 0) ids[s] = std::to_string(v->id);
     }
     json row = {{"beta_deg", beta},
                 {"final_deformation_mm", fd},
@@ -636,7 +638,8 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
                 {"final_range_mm", range},
                 {"drive_stop_deformation_mm", sd},
                 {"drive_stop_difference_mm", sdiff},
-                {"warnings", warned}};
+                {"warnings", warned},
+                {"job_ids", ids}};
     if (replicas > 1) {
       ReplicaValues fin, mx, stop;
       for (const auto& s : scopes) {
@@ -669,9 +672,89 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   json out = {{"study_id", std::to_string(study.id)},
               {"reference", study.reference},
               {"complete", complete},
+              {"scopes", scopes},
               {"rows", rows}};
   if (preset) out["paper_source"] = "He, Bai & Zhou 2019, Table I (cm converted to mm)";
   out["trend"] = trend_criteria(rows, study.reference);
+  return out;
+}
+
+namespace {
+
+/// A CSV cell: RFC 4180 quoting when it holds a comma, a quote or a line break.
+std::string csv_cell(const std::string& v) {
+  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string out = "\"";
+  for (char c : v) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+/// A number as JSON writes it (the shortest text that reads back as the same double); "" for
+/// null or a missing value.
+std::string csv_number(const json& v) {
+  return v.is_number() ? v.dump() : std::string();
+}
+
+/// obj[key][scope], or null.
+const json& at_scope(const json& obj, const char* key, const std::string& scope) {
+  static const json null_value;
+  if (!obj.contains(key) || !obj.at(key).is_object()) return null_value;
+  const json& o = obj.at(key);
+  return o.contains(scope) ? o.at(scope) : null_value;
+}
+
+}  // namespace
+
+std::string study_table_to_csv(const json& table) {
+  static const char* const cell_fields[] = {"final_deformation_mm",
+                                            "difference_mm",
+                                            "max_deformation_mm",
+                                            "max_difference_mm",
+                                            "drive_stop_deformation_mm",
+                                            "drive_stop_difference_mm",
+                                            "final_range_mm",
+                                            "paper_difference_mm"};
+  static const char* const spread_fields[] = {"final_deformation_mm", "difference_mm",
+                                              "max_difference_mm", "drive_stop_difference_mm"};
+  const json& rows = table.value("rows", json::array());
+  bool replicas = false;
+  for (const auto& row : rows) replicas = replicas || row.contains("replicas");
+  std::vector<std::string> scopes;
+  if (table.contains("scopes") && table["scopes"].is_array())
+    for (const auto& s : table["scopes"]) scopes.push_back(s.get<std::string>());
+  std::string out = "beta_deg,scope";
+  for (const char* c : cell_fields) out += std::string(",") + c;
+  out += ",warnings,job_id";
+  if (replicas) {
+    out += ",replicas";
+    for (const char* c : spread_fields) out += std::string(",") + c + "_min," + c + "_max";
+  }
+  out += "\n";
+  for (const auto& row : rows) {
+    for (const auto& s : scopes) {
+      out += csv_number(row.at("beta_deg")) + "," + csv_cell(s);
+      for (const char* c : cell_fields) out += "," + csv_number(at_scope(row, c, s));
+      std::string codes;
+      for (const auto& w : at_scope(row, "warnings", s))
+        codes += (codes.empty() ? "" : ";") + w.get<std::string>();
+      out += "," + csv_cell(codes);
+      const json& id = at_scope(row, "job_ids", s);
+      out += "," + (id.is_string() ? id.get<std::string>() : std::string());
+      if (replicas) {
+        const json& r = row.value("replicas", json::object());
+        out += "," + csv_number(r.value("n", json()));
+        for (const char* c : spread_fields) {
+          const json& spread = at_scope(r, c, s);
+          out += "," + csv_number(spread.is_object() ? spread.value("min", json()) : json());
+          out += "," + csv_number(spread.is_object() ? spread.value("max", json()) : json());
+        }
+      }
+      out += "\n";
+    }
+  }
   return out;
 }
 

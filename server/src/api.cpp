@@ -651,7 +651,7 @@ struct ApiServer::Impl {
     get(R"(/api/v1/studies/([^/]+))",
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, false); });
     get(R"(/api/v1/studies/([^/]+)/table)",
-        [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, true); });
+        [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, true); }, {"format"});
     post("/api/v1/calibrations",
          [](Impl* s, const auto& q, auto& r) { s->submit_calibration(q, r); });
     get("/api/v1/calibrations", [](Impl* s, const auto& q, auto& r) { s->list_calibrations(q, r); },
@@ -1021,14 +1021,15 @@ struct ApiServer::Impl {
     send_json(res, out);
   }
 
-  /// ?format=json|csv; without it, CSV when the Accept header names text/csv (and not
-  /// application/json before it). JSON: column arrays with job_id, state, complete. CSV: a
-  /// header row and one row per sample, the columns of energies.csv / deformation.csv.
-  void job_series(const httplib::Request& req, httplib::Response& res, const char* group) {
-    bool csv = false;
+  /// ?format=json|csv into `csv`; without it, CSV when the Accept header names text/csv (and
+  /// not application/json before it). False after a 400 problem (pointer /format).
+  static bool wants_csv(const httplib::Request& req, httplib::Response& res, bool& csv) {
     if (req.has_param("format")) {
       const std::string f = req.get_param_value("format");
-      if (f != "json" && f != "csv") return param_problem(res, "format", "must be json or csv");
+      if (f != "json" && f != "csv") {
+        param_problem(res, "format", "must be json or csv");
+        return false;
+      }
       csv = f == "csv";
     } else {
       const std::string accept = req.get_header_value("Accept");
@@ -1036,6 +1037,15 @@ struct ApiServer::Impl {
       const auto j = accept.find("application/json");
       csv = c != std::string::npos && (j == std::string::npos || c < j);
     }
+    return true;
+  }
+
+  /// ?format=json|csv; without it, CSV when the Accept header names text/csv (and not
+  /// application/json before it). JSON: column arrays with job_id, state, complete. CSV: a
+  /// header row and one row per sample, the columns of energies.csv / deformation.csv.
+  void job_series(const httplib::Request& req, httplib::Response& res, const char* group) {
+    bool csv = false;
+    if (!wants_csv(req, res, csv)) return;
     auto rec = path_job(req, res);
     if (!rec) return;
     json cols = store.series(rec->id)[group];
@@ -1337,13 +1347,25 @@ struct ApiServer::Impl {
                      page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}});
   }
 
+  /// GET /studies/{id} and, with `table`, GET /studies/{id}/table (?format=json|csv as the job
+  /// series: wants_csv).
   void get_study(const httplib::Request& req, httplib::Response& res, bool table) {
+    bool csv = false;
+    if (table && !wants_csv(req, res, csv)) return;
     const std::string raw = req.matches.size() > 1 ? req.matches[1].str() : "";
     const auto id = parse_id(raw);
     std::optional<jobs::StudyRecord> study;
     if (id) study = store.study(*id);
     if (!study) return problem(res, 404, "no study with id '" + raw + "'", {}, "unknown-study");
     const auto js = jobs::load_study_jobs(store, *study);
+    if (table && csv) {
+      res.status = 200;
+      res.set_header("Content-Disposition",
+                     "inline; filename=\"study-" + std::to_string(study->id) + "-table.csv\"");
+      res.set_content(jobs::study_table_to_csv(jobs::study_table(*study, js)),
+                      "text/csv; charset=utf-8");
+      return;
+    }
     if (table) return send_json(res, jobs::study_table(*study, js));
     json out = jobs::study_status(*study, js);
     out["warnings"] = study_warnings(*study);

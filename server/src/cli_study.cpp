@@ -12,6 +12,7 @@
 #include <mutex>
 #include <set>
 #include <thread>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -420,14 +421,20 @@ void add_study(CLI::App& app, Action& action) {
         // table.json. A failure still prints the table below.
         std::error_code ec;
         std::filesystem::create_directories(*out, ec);
-        const auto path = std::filesystem::path(*out) / "table.json";
-        const auto tmp = std::filesystem::path(path).concat(".tmp");
-        const bool written = static_cast<bool>(std::ofstream(tmp) << full.dump(2) << "\n");
-        if (written) std::filesystem::rename(tmp, path, ec);
-        if (!written || ec) {
-          spdlog::error("study: could not write {}{}{}", path.string(), ec ? ": " : "",
-                        ec ? ec.message() : "");
-          outputs_ok = false;
+        // table.csv: the same Table I as GET /studies/{id}/table?format=csv.
+        const std::pair<const char*, std::string> files[] = {
+            {"table.csv", jobs::study_table_to_csv(table)}, {"table.json", full.dump(2) + "\n"}};
+        for (const auto& [name, text] : files) {
+          ec.clear();
+          const auto path = std::filesystem::path(*out) / name;
+          const auto tmp = std::filesystem::path(path).concat(".tmp");
+          const bool written = static_cast<bool>(std::ofstream(tmp) << text);
+          if (written) std::filesystem::rename(tmp, path, ec);
+          if (!written || ec) {
+            spdlog::error("study: could not write {}{}{}", path.string(), ec ? ": " : "",
+                          ec ? ec.message() : "");
+            outputs_ok = false;
+          }
         }
       }
       if (*json) {

@@ -172,7 +172,7 @@ else  # the real solver: 2 scopes x 2 angles, coarse mesh, 50 ms simulated
   STUDY='{"scopes": ["UTC", "SDC"], "betas_deg": [0, 45], "material": "he2019",
     "reference": "SDC", "mesh": "coarse", "release_time_s": 0.02, "end_time_s": 0.05}'
 fi
-run_study "$STUDY" | jq -S . >"$T/table-local.json"
+run_study "$STUDY" | jq -S "del(.rows[].job_ids)" >"$T/table-local.json"
 jq -e '.rows | length > 0' "$T/table-local.json" >/dev/null || fail "local Table I has no rows"
 j="$(submit "$(small UTC 0)")"
 wait_for 600 "local job $j to end" terminal "$j"
@@ -185,7 +185,7 @@ mkdir -p "$T/work"
 start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
   --work-dir "$T/work" "${RUN_OPT[@]}" --executor-opt lost_grace_s=2 \
   --executor-opt squeue_interval_s=1 --lease-s 6
-run_study "$STUDY" | jq -S . >"$T/table-slurm.json"
+run_study "$STUDY" | jq -S "del(.rows[].job_ids)" >"$T/table-slurm.json"
 diff -u "$T/table-local.json" "$T/table-slurm.json" || fail "Table I differs between executors"
 echo "ok: Table I of $(jq -c . <<<"$STUDY") through Slurm equals the local executor's:" \
   "$(jq -c .rows "$T/table-slurm.json")"
@@ -196,11 +196,12 @@ stop_daemon
 REAL_STUDY='{"scopes": ["UTC", "SDC"], "betas_deg": [45], "material": "he2019",
   "reference": "SDC", "mesh": "coarse", "end_time_s": 0.35}'
 start_daemon local --threads-per-job 1
-run_study "$REAL_STUDY" | jq -S "{reference, rows}" >"$T/real-local.json"
+# (job_ids: each daemon's store numbers its own jobs; the cells must match, not the ids.)
+run_study "$REAL_STUDY" | jq -S "{reference, rows: [.rows[] | del(.job_ids)]}" >"$T/real-local.json"
 stop_daemon
 start_daemon slurm --threads-per-job 1 --executor slurm --partition colonsim \
   --work-dir "$T/work" --executor-opt lost_grace_s=2 --executor-opt squeue_interval_s=1 --lease-s 6
-run_study "$REAL_STUDY" | jq -S "{reference, rows}" >"$T/real-slurm.json"
+run_study "$REAL_STUDY" | jq -S "{reference, rows: [.rows[] | del(.job_ids)]}" >"$T/real-slurm.json"
 jq -e '.rows[0].final_deformation_mm.SDC > 0.01 and .rows[0].final_deformation_mm.UTC > 0.01
   and (.rows[0].difference_mm.UTC | type == "number")' "$T/real-slurm.json" >/dev/null ||
   fail "the real-solver study did not deform the colon: $(jq -c .rows "$T/real-slurm.json")"

@@ -3,6 +3,7 @@
 // numbers are documented in colonsim/jobs/executor.hpp (fake_run); one test runs the real solver.
 #include <atomic>
 #include <set>
+#include <sstream>
 
 #include "integration/daemon.hpp"
 
@@ -721,6 +722,67 @@ TEST_F(Lifecycle, SeriesAnswerCsvOnRequestWithTheCliColumns) {
   ASSERT_TRUE(ej);
   EXPECT_EQ(ej->get_header_value("Content-Type").rfind("application/json", 0), 0u);
   auto [bs, bad] = daemon_->get("/api/v1/jobs/" + id + "/energies?format=xlsx");
+  EXPECT_EQ(bs, 400);
+  EXPECT_EQ(bad["errors"][0]["pointer"], "/format") << bad.dump();
+}
+
+// Table I as CSV for spreadsheets: ?format=csv or Accept: text/csv, as the job series; one row
+// per (β, scope) cell, in the JSON table's order and with its numbers; a bad format is a 400.
+TEST_F(Lifecycle, StudyTableAnswersCsvWithTheJsonTablesCells) {
+  auto [st, s] = daemon_->post(
+      "/api/v1/studies", R"({"scopes": ["UTC", "SDC"], "betas_deg": [0, 30], "end_time_s": 0.1})");
+  ASSERT_EQ(st, 202) << s.dump();
+  const std::string sid = s["id"];
+  for (const auto& jid : s["job_ids"])
+    EXPECT_EQ(daemon_->wait_terminal(jid.get<std::string>()).value("state", ""), "succeeded");
+  auto [ts, table] = daemon_->get("/api/v1/studies/" + sid + "/table");
+  ASSERT_EQ(ts, 200);
+  auto cli = daemon_->client();
+  auto r = cli.Get(("/api/v1/studies/" + sid + "/table?format=csv").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type").rfind("text/csv", 0), 0u);
+  EXPECT_EQ(r->get_header_value("Content-Disposition"),
+            "inline; filename=\"study-" + sid + "-table.csv\"");
+  std::vector<std::vector<std::string>> rows;
+  {
+    std::istringstream in(r->body);
+    std::string line;
+    while (std::getline(in, line)) {
+      std::vector<std::string> cells;
+      std::istringstream ls(line);
+      std::string c;
+      while (std::getline(ls, c, ',')) cells.push_back(c);
+      if (!line.empty() && line.back() == ',') cells.emplace_back();
+      rows.push_back(cells);
+    }
+  }
+  ASSERT_EQ(rows.size(), 5u) << r->body;
+  EXPECT_EQ(rows[0][0], "beta_deg");
+  EXPECT_EQ(rows[0][3], "difference_mm");
+  EXPECT_EQ(rows[0][11], "job_id");
+  const char* scopes[] = {"UTC", "SDC"};
+  for (int i = 0; i < 4; ++i) {
+    const json& row = table["rows"][i / 2];
+    const std::string sc = scopes[i % 2];
+    ASSERT_EQ(rows[i + 1].size(), 12u) << r->body;
+    EXPECT_EQ(std::stod(rows[i + 1][0]), row["beta_deg"].get<double>());
+    EXPECT_EQ(rows[i + 1][1], sc);
+    EXPECT_EQ(std::stod(rows[i + 1][2]), row["final_deformation_mm"][sc].get<double>());
+    EXPECT_EQ(rows[i + 1][11], row["job_ids"][sc]);
+  }
+  // fake_run: UTC − SDC = 13.3 − 9.2 = 4.1 mm (executor.hpp); the reference's own is empty.
+  EXPECT_NEAR(std::stod(rows[1][3]), 4.1, 1e-9);
+  EXPECT_EQ(rows[2][3], "");
+  auto a = cli.Get(("/api/v1/studies/" + sid + "/table").c_str(), {{"Accept", "text/csv"}});
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->get_header_value("Content-Type").rfind("text/csv", 0), 0u);
+  EXPECT_EQ(a->body, r->body);
+  auto j =
+      cli.Get(("/api/v1/studies/" + sid + "/table?format=json").c_str(), {{"Accept", "text/csv"}});
+  ASSERT_TRUE(j);
+  EXPECT_EQ(j->get_header_value("Content-Type").rfind("application/json", 0), 0u);
+  auto [bs, bad] = daemon_->get("/api/v1/studies/" + sid + "/table?format=xlsx");
   EXPECT_EQ(bs, 400);
   EXPECT_EQ(bad["errors"][0]["pointer"], "/format") << bad.dump();
 }

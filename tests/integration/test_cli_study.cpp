@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -221,6 +222,31 @@ TEST(StudyCli, JsonIsTheApiTableForAnyAngleAndReference) {
   }
   EXPECT_FALSE(want.empty());
   EXPECT_EQ(row["warnings"], want) << row.dump();
+  // table.csv beside table.json: the same cells, one line per (β, scope), codes joined by ';',
+  // no job id (the runs are not stored jobs).
+  std::ifstream csv(dir / "table.csv");
+  ASSERT_TRUE(csv.good());
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("beta_deg,scope,final_deformation_mm,difference_mm,", 0), 0u) << header;
+  int lines = 0;
+  while (std::getline(csv, line)) {
+    ++lines;
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    std::string c;
+    while (std::getline(ls, c, ',')) cells.push_back(c);
+    if (line.back() == ',') cells.emplace_back();
+    ASSERT_EQ(cells.size(), 12u) << line;
+    const std::string sc = cells[1];
+    EXPECT_EQ(std::stod(cells[2]), row["final_deformation_mm"][sc].get<double>()) << line;
+    std::string codes;
+    for (const auto& w : want.value(sc, json::array()))
+      codes += (codes.empty() ? "" : ";") + w.get<std::string>();
+    EXPECT_EQ(cells[10], codes) << line;
+    EXPECT_EQ(cells[11], "") << line;
+  }
+  EXPECT_EQ(lines, 2);
 }
 
 TEST(StudyCli, ACustomCalibreRunsBesideThePresetsUnderItsName) {

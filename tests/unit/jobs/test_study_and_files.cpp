@@ -1,10 +1,12 @@
 // Studies (request validation, Table I) and the run files of `colonsim run` with their import.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <sstream>
 #include <string>
 
 #include "colonsim/jobs/run_files.hpp"
@@ -634,4 +636,157 @@ TEST(RunFiles, CsvFilesCarryEveryColumnOfTheApiSeriesAndTheTipPath) {
       EXPECT_EQ(ser[g][name], col) << g << "/" << name;
   EXPECT_EQ(ser["deformation"]["tip_y_mm"][1], 250.0);
   EXPECT_EQ(ser["energies"]["scope_kinetic_relative_j"][1], 0.25);
+}
+
+namespace {
+
+/// Splits CSV text into rows of cells (RFC 4180 quotes; no line break inside a cell here).
+std::vector<std::vector<std::string>> parse_csv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells(1);
+    bool quoted = false;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        cells.back() += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = !quoted;
+      } else if (c == ',' && !quoted) {
+        cells.emplace_back();
+      } else {
+        cells.back() += c;
+      }
+    }
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+}  // namespace
+
+// Table I as CSV (GET /studies/{id}/table?format=csv, colonsim study's table.csv): one row per
+// (β, scope) cell in the table's order, each number the JSON's own, an empty cell where the JSON
+// has null or nothing (never 0).
+TEST(Study, TableCsvHoldsTheJsonsNumbersAndEmptyCellsForMissingOnes) {
+  StudyRecord st;
+  st.id = 3;
+  st.reference = "SDC";
+  st.request = {{"preset", "he2019-table1"},
+                {"scopes", {"UTC", {{"name", "D10, soft"}, {"diameter_mm", 10}}, "SDC"}},
+                {"betas_deg", {0, 45}}};
+  std::vector<StudyJob> jobs;
+  JobId id = 11;
+  for (const char* sc : {"UTC", "D10, soft", "SDC"})
+    for (double b : {0.0, 45.0}) {
+      StudyJob j;
+      j.id = id++;
+      j.scope = sc;
+      j.beta_deg = b;
+      j.state = JobState::succeeded;
+      j.final_deformation_mm = 1.0 / 3.0 + b + (sc[0] == 'U' ? 0.1 : 0.0);
+      j.max_deformation_mm = *j.final_deformation_mm + 0.7;
+      j.final_range_mm = 0.01 * b;
+      j.drive_stop_mm = *j.final_deformation_mm - 0.2;
+      jobs.push_back(j);
+    }
+  jobs[1].warnings = {"penetration", "energy_balance"};  // UTC at 45°
+  // D10 at 45° still running: no values; SDC at 0° stored before drive_stop existed.
+  jobs[3].state = JobState::running;
+  jobs[3].final_deformation_mm.reset();
+  jobs[3].max_deformation_mm.reset();
+  jobs[3].final_range_mm.reset();
+  jobs[3].drive_stop_mm.reset();
+  jobs[4].drive_stop_mm.reset();
+  const json t = study_table(st, jobs);
+  const auto rows = parse_csv(study_table_to_csv(t));
+  const std::vector<std::string> header = {"beta_deg",
+                                           "scope",
+                                           "final_deformation_mm",
+                                           "difference_mm",
+                                           "max_deformation_mm",
+                                           "max_difference_mm",
+                                           "drive_stop_deformation_mm",
+                                           "drive_stop_difference_mm",
+                                           "final_range_mm",
+                                           "paper_difference_mm",
+                                           "warnings",
+                                           "job_id"};
+  ASSERT_EQ(rows.size(), 7u);
+  EXPECT_EQ(rows[0], header);
+  const std::vector<std::string> scopes = {"UTC", "D10, soft", "SDC"};
+  for (std::size_t r = 0; r < 6; ++r) {
+    const auto& cells = rows[r + 1];
+    ASSERT_EQ(cells.size(), header.size()) << r;
+    const json& row = t["rows"][r / 3];
+    const std::string& sc = scopes[r % 3];
+    EXPECT_EQ(std::stod(cells[0]), row["beta_deg"].get<double>());
+    EXPECT_EQ(cells[1], sc);
+    for (std::size_t c = 2; c < 10; ++c) {
+      const json& o = row.value(header[c], json::object());
+      const json v = o.contains(sc) ? o[sc] : json();
+      if (v.is_number())
+        EXPECT_EQ(std::stod(cells[c]), v.get<double>()) << header[c] << " " << sc << " " << r;
+      else
+        EXPECT_EQ(cells[c], "") << header[c] << " " << sc << " " << r;
+    }
+  }
+  // Cells checked by hand: UTC 0°: 1/3 + 0.1 written so that it reads back exactly.
+  EXPECT_EQ(std::stod(rows[1][2]), 1.0 / 3.0 + 0.1);
+  EXPECT_EQ(std::stod(rows[1][3]), 0.1 + 1.0 / 3.0 - 1.0 / 3.0);
+  EXPECT_EQ(rows[1][9], "3.7");  // He et al. 2019, Table I, UTC at 0°: 0.37 cm
+  EXPECT_EQ(rows[2][9], "");     // no paper value for a custom scope
+  EXPECT_EQ(rows[1][11], "11");  // job ids
+  EXPECT_EQ(rows[3][3], "");     // the reference has no difference
+  EXPECT_EQ(rows[4][10], "penetration;energy_balance");
+  EXPECT_EQ(rows[4][9], "-48.5");  // He et al. 2019, Table I, UTC at 45°: -4.85 cm
+  // The running cell: every number empty (not 0), its job id given; its difference empty too.
+  for (std::size_t c = 2; c < 10; ++c) EXPECT_EQ(rows[5][c], "") << header[c];
+  EXPECT_EQ(rows[5][11], "14");
+  EXPECT_EQ(rows[3][6], "");  // SDC 0° without a drive-stop value
+  EXPECT_EQ(rows[1][7], "");  // so UTC's drive-stop difference at 0° is empty
+  // A table without the cell's job (colonsim study: no stored jobs): job_id empty.
+  jobs[0].id = 0;
+  EXPECT_EQ(parse_csv(study_table_to_csv(study_table(st, jobs)))[1][11], "");
+}
+
+// With replicas the cells are replica 0's and the range over the replicas follows.
+TEST(Study, TableCsvWithReplicasAddsTheRangeColumns) {
+  StudyRecord st;
+  st.reference = "SDC";
+  st.request = {{"scopes", {"UTC", "SDC"}}, {"betas_deg", {45}}, {"replicas", 2}};
+  std::vector<StudyJob> jobs;
+  const double fin[2][2] = {{10, 30}, {14, 26}};
+  for (int k = 0; k < 2; ++k)
+    for (int s = 0; s < 2; ++s) {
+      StudyJob j;
+      j.id = 1 + 2 * k + s;
+      j.scope = s ? "SDC" : "UTC";
+      j.beta_deg = 45;
+      j.replica = k;
+      j.state = JobState::succeeded;
+      j.final_deformation_mm = fin[k][s];
+      j.max_deformation_mm = fin[k][s] + 1;
+      j.drive_stop_mm = fin[k][s] + 2;
+      jobs.push_back(j);
+    }
+  const auto rows = parse_csv(study_table_to_csv(study_table(st, jobs)));
+  ASSERT_EQ(rows.size(), 3u);
+  const auto& h = rows[0];
+  auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(h.begin(), h.end(), name) - h.begin());
+  };
+  ASSERT_LT(col("difference_mm_max"), h.size());
+  EXPECT_EQ(h.size(), 12u + 1u + 8u);
+  EXPECT_EQ(rows[1][col("replicas")], "2");
+  // UTC − SDC: −20 (replica 0, the main cell) and −12 (replica 1).
+  EXPECT_EQ(rows[1][col("difference_mm")], "-20.0");
+  EXPECT_EQ(rows[1][col("difference_mm_min")], "-20.0");
+  EXPECT_EQ(rows[1][col("difference_mm_max")], "-12.0");
+  EXPECT_EQ(rows[1][col("final_deformation_mm_max")], "14.0");
+  EXPECT_EQ(rows[2][col("difference_mm_min")], "");  // the reference's own difference
+  EXPECT_EQ(rows[2][col("final_deformation_mm_min")], "26.0");
 }

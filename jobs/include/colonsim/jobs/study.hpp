@@ -107,6 +107,18 @@ nlohmann::json study_status(const StudyRecord& study, const std::vector<StudyJob
 /// GET /studies/{id}/table. Cells are null until their job succeeded.
 nlohmann::json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs);
 
+/// Table I (study_table's JSON) as CSV, for GET /studies/{id}/table?format=csv and colonsim
+/// study's table.csv: a header row, then one row per (β, scope) cell, β in the table's order,
+/// scopes in its "scopes" order. Columns: beta_deg (deg), scope, then the row's members for that
+/// scope, mm: final_deformation_mm, difference_mm, max_deformation_mm, max_difference_mm,
+/// drive_stop_deformation_mm, drive_stop_difference_mm, final_range_mm, paper_difference_mm;
+/// warnings (codes joined by ';'), job_id. An empty cell: no value (a cell without a result, the
+/// reference's own difference, no paper value). The numbers are written as the JSON writes them.
+/// With replicas, the cells are replica 0's (as in the JSON) and the columns replicas (n) and
+/// <name>_min, <name>_max for final_deformation_mm, difference_mm, max_difference_mm and
+/// drive_stop_difference_mm follow: the range over the replicas with a value.
+std::string study_table_to_csv(const nlohmann::json& table);
+
 /// Reads a study's jobs and results from the store.
 std::vector<StudyJob> load_study_jobs(Store& store, const StudyRecord& study);
 
