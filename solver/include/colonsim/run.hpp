@@ -114,7 +114,7 @@ struct RunSummary {
   double mass_scaling_energy_j = 0.0;
   long long steps = 0;
   /// 1, Integrator::threads_used(): the most OpenMP threads a parallel region got (JobSpec::threads
-  /// is a request); a diagnostic for the thread tests, not in the result JSON
+  /// is a request); the result JSON's threads_used
   int threads_used = 0;
   double dt_s = 0.0;  ///< s, smallest stable step taken
   double wall_time_s = 0.0;
