@@ -40,8 +40,25 @@ test('compare view: table with differences, differing spec rows, overlaid plot, 
   for (const id of ids) results[id] = (await api(daemon.base, 'GET', `/jobs/${id}/result`)).body;
   const [a, b, c, d] = ids;
 
-  // The job list: the button needs two ticks.
+  // The job list's spec filters (GET /jobs?scope=&beta_deg=) find the runs to compare.
   await page.goto(`${daemon.base}/`);
+  const listed = async () => (await page.locator('[data-testid=job-list] tr[data-job-id]').evaluateAll((els) => els.map((e) => e.dataset.jobId))).sort();
+  await page.locator(`[data-testid=job-list] tr[data-job-id="${a}"]`).waitFor({ timeout: 15000 });
+  await page.locator('#scope-filter').selectOption('UTC');
+  await waitFor(async () => JSON.stringify(await listed()) === JSON.stringify([a, d].sort()), { what: 'scope filter to list the UTC jobs' });
+  await page.locator('#scope-filter').selectOption('');
+  await page.locator('#beta-filter').fill('45');
+  await page.locator('#beta-filter').press('Enter');
+  await page.locator('#beta-filter').blur();
+  await waitFor(async () => JSON.stringify(await listed()) === JSON.stringify([c]), { what: 'β filter to list the 45° job' });
+  await page.locator('#beta-filter').fill('4x');
+  await page.locator('#beta-filter').blur();
+  await waitFor(async () => (await textOf(page.locator('#filter-error'))) === 'β: not a number', { what: 'β filter error' });
+  await page.locator('#beta-filter').fill('');
+  await page.locator('#beta-filter').blur();
+  await waitFor(async () => (await listed()).length === 4, { what: 'filters cleared' });
+
+  // The job list: the button needs two ticks.
   const compare = page.getByTestId('compare-selected');
   for (const id of [a, b]) await page.locator(`[data-testid=job-list] tr[data-job-id="${id}"]`).waitFor({ timeout: 15000 });
   assert.ok(await compare.isDisabled(), 'compare enabled with nothing ticked');

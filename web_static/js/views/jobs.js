@@ -295,6 +295,12 @@ function showErrors(form, formError, errors, advanced, detail) {
 const MAX_STREAMS = 3;  // SSE streams per page; browsers allow 6 HTTP/1.1 connections per host
 
 function jobList(card) {
+  // Spec filters (GET /jobs?scope=&beta_deg=): to find the runs to compare.
+  const scopeFilter = h('select', { id: 'scope-filter', 'aria-label': 'Filter jobs by scope' },
+    ['', 'UTC', 'PDC', 'SDC', 'custom'].map((s) => h('option', { value: s }, s || 'all scopes')));
+  const betaFilter = h('input', { type: 'text', id: 'beta-filter', class: 'num', inputmode: 'decimal', placeholder: 'any',
+    autocomplete: 'off', 'aria-label': 'Filter jobs by β (degrees)', size: 4 });
+  const filterError = h('small', { class: 'form-error', id: 'filter-error', role: 'alert' });
   const filter = h('select', { id: 'state-filter', 'aria-label': 'Filter jobs by state' },
     ['', 'queued', 'running', 'succeeded', 'failed', 'cancelled'].map((s) => h('option', { value: s }, s || 'all states')));
   const tbody = h('tbody');
@@ -323,7 +329,9 @@ function jobList(card) {
       h('th', { scope: 'col' }, 'State'), h('th', { scope: 'col' }, 'Progress'), h('th', { scope: 'col' }, h('span', { class: 'sr-only' }, 'Actions')))),
     tbody);
   card.append(h('div', { class: 'row', style: 'justify-content:space-between' }, h('h2', { id: 'list-title' }, 'Job list'),
-    h('label', { class: 'row' }, 'Show ', filter)), h('div', { class: 'table-wrap' }, table), empty, more,
+    h('label', { class: 'row' }, 'Show ', filter)),
+    h('div', { class: 'row' }, scopeFilter, h('label', { class: 'row' }, 'β ', betaFilter, '°'), filterError),
+    h('div', { class: 'table-wrap' }, table), empty, more,
     h('div', { class: 'row' }, compare, compareHint));
 
   const rows = new Map();   // id -> {tr, job}
@@ -397,7 +405,13 @@ function jobList(card) {
       let token;
       let hasMore = false;
       for (let i = 0; i < pages; i++) {
-        const data = await api.listJobs({ state: filter.value, page_size: 50, page_token: token });
+        const beta = parseNumber(betaFilter.value);
+        if (Number.isNaN(beta)) {
+          filterError.textContent = 'β: not a number';
+          return;
+        }
+        filterError.textContent = '';
+        const data = await api.listJobs({ state: filter.value, scope: scopeFilter.value, beta_deg: beta, page_size: 50, page_token: token });
         if (my !== gen || !view.alive) return;
         for (const j of api.items(data, 'jobs')) if (!jobs.some((x) => x.id === j.id)) jobs.push(j);
         token = data && (data.next_page_token ?? data.next_token);
@@ -414,7 +428,7 @@ function jobList(card) {
         if (prev) prev.after(r.tr); else tbody.prepend(r.tr);
         prev = r.tr;
       }
-      empty.textContent = jobs.length ? '' : 'No jobs yet.';
+      empty.textContent = jobs.length ? '' : (filter.value || scopeFilter.value || betaFilter.value.trim() ? 'No jobs match these filters.' : 'No jobs yet.');
       syncStreams();
       failures = 0;
     } catch (e) {
@@ -433,6 +447,8 @@ function jobList(card) {
   function schedule(ms) { if (!view.alive) return; clearTimeout(pollTimer); pollTimer = setTimeout(refresh, ms); }
 
   filter.addEventListener('change', () => { pages = 1; refresh(); });
+  scopeFilter.addEventListener('change', () => { pages = 1; refresh(); });
+  betaFilter.addEventListener('change', () => { pages = 1; refresh(); });
   onCleanup(() => { clearTimeout(pollTimer); for (const c of streams.values()) c(); streams.clear(); });
   refresh();
   return { refresh: () => schedule(0) };
