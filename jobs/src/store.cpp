@@ -140,6 +140,16 @@ JobRecord read_job(const Stmt& s) {
   return r;
 }
 
+/// SQL: the spec's `field` matches parameter ?n, a preset's name (stored as a JSON string) or
+/// "custom" (any object); true when ?n is NULL.
+std::string preset_or_custom(const std::string& field, int n) {
+  const std::string p = "?" + std::to_string(n);
+  const std::string path = "'$." + field + "'";
+  return "(" + p + " IS NULL OR CASE WHEN json_valid(spec) THEN CASE WHEN " + p +
+         " = 'custom' THEN json_type(spec, " + path + ") = 'object' ELSE json_type(spec, " + path +
+         ") = 'text' AND json_extract(spec, " + path + ") = " + p + " END ELSE 0 END)";
+}
+
 std::string jobs_select(const std::string& tail) {
   return std::string("SELECT ") + kJobColumns + " FROM jobs " + tail;
 }
@@ -177,19 +187,14 @@ class SqliteStore final : public Store {
     // stored by name (a JSON string), a custom scope, material or mesh as an object.
     static const std::string q = jobs_select(
         "WHERE (?1 IS NULL OR state = ?1) AND (?4 = '' OR kind = ?4) AND id < ?2 "
-        "AND (?5 IS NULL OR CASE WHEN json_valid(spec) THEN CASE WHEN ?5 = 'custom' "
-        "THEN json_type(spec, '$.scope') = 'object' ELSE json_type(spec, '$.scope') = 'text' "
-        "AND json_extract(spec, '$.scope') = ?5 END ELSE 0 END) "
-        "AND (?6 IS NULL OR CASE WHEN json_valid(spec) THEN "
+        "AND " +
+        preset_or_custom("scope", 5) +
+        " AND (?6 IS NULL OR CASE WHEN json_valid(spec) THEN "
         "json_type(spec, '$.beta_deg') IN ('integer', 'real') "
         "AND abs(json_extract(spec, '$.beta_deg') - ?6) <= ?10 ELSE 0 END) "
-        "AND (?7 IS NULL OR CASE WHEN json_valid(spec) THEN CASE WHEN ?7 = 'custom' "
-        "THEN json_type(spec, '$.material') = 'object' ELSE json_type(spec, '$.material') = "
-        "'text' AND json_extract(spec, '$.material') = ?7 END ELSE 0 END) "
-        "AND (?8 IS NULL OR CASE WHEN json_valid(spec) THEN CASE WHEN ?8 = 'custom' "
-        "THEN json_type(spec, '$.mesh') = 'object' ELSE json_type(spec, '$.mesh') = 'text' "
-        "AND json_extract(spec, '$.mesh') = ?8 END ELSE 0 END) "
-        "AND (?9 IS NULL OR study_id = ?9) "
+        "AND " +
+        preset_or_custom("material", 7) + " AND " + preset_or_custom("mesh", 8) +
+        " AND (?9 IS NULL OR study_id = ?9) "
         "ORDER BY id DESC LIMIT ?3");
     auto s = r->prepare(q.c_str());
     if (f.state) s.bind(1, to_string(*f.state));
