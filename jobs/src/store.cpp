@@ -923,6 +923,16 @@ json result_warnings(const RunSummary& s) {
                   100.0 * s.fraction_time_ratio_below_10pct, 100.0 * kQuasiStaticMinFraction);
     add("not_quasi_static", msg);
   }
+  if (!s.energy_plausible) {
+    std::snprintf(msg, sizeof msg,
+                  "at the end the external work (%.3g J) or the dissipated energy (%.3g J) is "
+                  "more than %.3g times the internal energy the colon and scope store (%.3g J): "
+                  "the run dissipated far more than it deformed (sliding friction, contact "
+                  "chatter or heavy damping), so check the energies before trusting it",
+                  s.final_external_work_j, s.final_damping_j, kEnergyPlausibleFactor,
+                  s.final_internal_energy_j);
+    add("energy_implausible", msg);
+  }
   return w;
 }
 
@@ -1025,6 +1035,10 @@ json summary_to_json(const RunSummary& s) {
           {"added_mass_scope_kg", s.added_mass_scope_kg},
           {"added_mass_fraction", s.added_mass_fraction},
           {"mass_scaling_energy_j", s.mass_scaling_energy_j},
+          {"final_internal_energy_j", s.final_internal_energy_j},
+          {"final_external_work_j", s.final_external_work_j},
+          {"final_damping_j", s.final_damping_j},
+          {"energy_plausible", s.energy_plausible},
           {"steps", s.steps},
           {"dt_s", s.dt_s},
           {"wall_time_s", s.wall_time_s},

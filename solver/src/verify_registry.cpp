@@ -11,6 +11,7 @@ std::vector<VerifyCase> verify_calibration();
 std::vector<VerifyCase> verify_shell();
 std::vector<VerifyCase> verify_rod();
 std::vector<VerifyCase> verify_contact();
+std::vector<VerifyCase> verify_energy();
 
 const std::vector<VerifySuite>& verify_suites() {
   static const std::vector<VerifySuite> kSuites = {
@@ -18,6 +19,7 @@ const std::vector<VerifySuite>& verify_suites() {
       {"shell", verify_shell},
       {"rod", verify_rod},
       {"contact", verify_contact},
+      {"energy", verify_energy},
   };
   return kSuites;
 }

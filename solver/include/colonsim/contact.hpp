@@ -144,6 +144,9 @@ class RodWallContact : public ForceContributor {
   /// Infinity otherwise, and without a dashpot (ζ = 0: the Gershgorin stiffness bound covers the
   /// pair).
   [[nodiscard]] double stable_dt_limit_s(const double* inverse_mass) const override;
+  /// s, the smallest damped limit of the active pairs' normal modes, as stable_dt_limit_s, but
+  /// whether or not Params::dashpot_in_step (infinity without a dashpot or an active pair).
+  [[nodiscard]] double dashpot_pair_limit_s(const double* inverse_mass) const;
 
   [[nodiscard]] const Params& params() const { return p_; }
   [[nodiscard]] double normal_force_n() const { return normal_force_; }

@@ -118,9 +118,9 @@ class Integrator {
   int threads_used_ = 0;  ///< see threads_used()
   bool initialized_ = false;
   std::vector<Vec3> f_, fc_, fd_, fext_, fext_prev_, fdis_prev_, r_prev_;
-  std::vector<Vec3> fdrv_,
-      fdrv_prev_;              ///< (n) N, drive part of fd_ (ForceTarget::drive), n and n-1
-  std::vector<Vec3> dx_prev_;  ///< (n) m, x(n) - x(n-1) of the last position update
+  /// (n) W, ForceTarget::drive_power at the evaluations n and n-1
+  std::vector<double> pdrv_, pdrv_prev_;
+  std::vector<Vec3> dx_prev_;            ///< (n) m, x(n) - x(n-1) of the last position update
   std::vector<int> cons_off_, cons_op_;  ///< per-node constraint ops (CSR), see initialize()
   std::vector<char> dir_active_;         ///< (n_direction_constraints) active this step
   std::vector<Vec3> presc_v_;            ///< (n_prescribed) m/s, prescribed velocity this step

@@ -84,9 +84,11 @@ struct NumericsSpec {
   double contact_hardening_fraction = 0.05;
   double contact_damping_ratio = 0.5;  ///< 1, fraction of critical per contact pair
   /// The contact dashpot's damped limit per active pair enters the stable step
-  /// (contact::Params::dashpot_in_step). Off by default: Table I's runs keep their step. It is
-  /// switched on regardless when dt_safety > contact_dashpot_safety_limit(contact_damping_ratio).
-  bool contact_dashpot_in_step = false;
+  /// (contact::Params::dashpot_in_step; docs/solver.md, "Contact dashpot in the step"). On by
+  /// default: without it half the contact steps of a Table I run were beyond the pair's limit.
+  /// Off is kept for measuring what the limit changes; it is switched on regardless when
+  /// dt_safety > contact_dashpot_safety_limit(contact_damping_ratio).
+  bool contact_dashpot_in_step = true;
   double contact_margin_m = 3e-3;     ///< m, Verlet skin of the contact pair list
   double colon_damping_per_s = 20.0;  ///< 1/s, mass-proportional damping of the colon
   double scope_damping_per_s = 0.0;   ///< 1/s, mass-proportional damping of the scope

@@ -66,10 +66,13 @@ struct ForceTarget {
   /// then obeys dt <= 2 / (sqrt(omega^2 + (r/2)^2) + r/2), r this rate (BLM 2014 §6.2:
   /// dt <= (2/omega)(sqrt(1 + zeta^2) - zeta), zeta = r / (2 omega)).
   double* damping_rate = nullptr;
-  /// N or nullptr: the part of what the contributor added to `dissipative` that a prescribed
-  /// drive does (RelativeDamping's +alpha m v_d tau). The force is unchanged (it stays in
-  /// `dissipative`); the integrator books this part's work as external work, not damping.
-  Vec3* drive = nullptr;
+  /// W or nullptr: for a dissipative force relative to a moving frame (RelativeDamping's
+  /// f = -alpha m (v - u), u = v_d tau the prescribed sliding), the power f . u that the frame's
+  /// prescribed motion delivers through it, per node. The force is unchanged (it stays in
+  /// `dissipative`); the integrator books this power as external work and the rest of the
+  /// force's work as damping, so the damping is the dissipation -f . (v - u) = alpha m |v - u|^2
+  /// of the relative motion (0 for a scope sliding exactly at the drive's speed).
+  double* drive_power = nullptr;
 };
 
 /// How the integrator books a contributor's energy.

@@ -112,6 +112,16 @@ struct RunSummary {
   double added_mass_fraction = 0.0;
   /// J, kinetic energy removed by momentum-conserving mass scaling (in the energy balance)
   double mass_scaling_energy_j = 0.0;
+  /// J, at the end of the run: the colon's + the scope's internal (strain) energy, the external
+  /// work (drive and loads) and the dissipated energy (EnergyReport)
+  double final_internal_energy_j = 0.0;
+  double final_external_work_j = 0.0;
+  double final_damping_j = 0.0;
+  /// Whether the end's external work and damping are both within kEnergyPlausibleFactor of the
+  /// internal energy (energies below kEnergyFloorJ count as that floor): a balance that closes
+  /// on two terms far larger than what the colon stores means wrong bookkeeping or a run that
+  /// dissipated far more than it deformed (sliding friction, chatter) — a result warning.
+  bool energy_plausible = true;
   long long steps = 0;
   /// 1, Integrator::threads_used(): the most OpenMP threads a parallel region got (JobSpec::threads
   /// is a request); the result JSON's threads_used
@@ -126,6 +136,15 @@ inline constexpr double kPenetrationTolerance = 0.1;
 
 /// 1, a run whose summary energy_balance_error exceeds this fails with Error{"unstable"}.
 inline constexpr double kMaxEnergyBalanceError = 0.05;
+
+/// 1, see RunSummary::energy_plausible.
+inline constexpr double kEnergyPlausibleFactor = 10.0;
+/// J, the smallest internal energy the plausibility ratio divides by.
+inline constexpr double kEnergyFloorJ = 1e-6;
+
+/// Whether max(|external work|, |damping|) <= kEnergyPlausibleFactor x max(internal,
+/// kEnergyFloorJ) (J each).
+bool energy_is_plausible(double internal_j, double external_work_j, double damping_j);
 
 /// s, window at the end of a run over which RunSummary::final_deformation_range_m is taken.
 inline constexpr double kFinalWindowS = 0.1;

@@ -56,9 +56,10 @@ class MassDamping : public ForceContributor {
 
 /// −α m_i (v_i − v_d(t) τ_i) on the rod nodes [first, first + count): damps the scope's motion
 /// relative to sliding along its own unit tangent τ_i at the drive speed v_d (dissipative,
-/// explicit; its rate α enters the stable step like MassDamping's). Energy: −α m v is booked as
-/// damping, +α m v_d τ (ForceTarget::drive) as external work, so a scope lagging the drive does
-/// not show negative damping.
+/// explicit; its rate α enters the stable step like MassDamping's). Energy: the power f · v_d τ
+/// the prescribed sliding delivers through it is external work (ForceTarget::drive_power), the
+/// rest is damping: α m |v − v_d τ|², the dissipation of the relative motion only (a scope
+/// sliding at the drive's speed dissipates nothing).
 class RelativeDamping : public ForceContributor {
  public:
   RelativeDamping(int first, int count, double alpha_per_s, std::vector<MotionPoint> profile);
@@ -73,8 +74,8 @@ class RelativeDamping : public ForceContributor {
   int first_, count_;
   double alpha_;
   std::vector<MotionPoint> profile_;
-  std::vector<Vec3> f_;      ///< N, the force
-  std::vector<Vec3> drive_;  ///< N, its drive part +alpha m v_d tau (ForceTarget::drive)
+  std::vector<Vec3> f_;        ///< N, the force
+  std::vector<double> power_;  ///< W, f . v_d tau per node (ForceTarget::drive_power)
 };
 
 /// An assembled scene: the model and the handles the run needs to observe it.

@@ -461,8 +461,13 @@ double pair_damped_step_s(double k_n_m, double c_n_s_m, double inv_mass_kg) {
 }
 
 double RodWallContact::stable_dt_limit_s(const double* inverse_mass) const {
+  if (!p_.dashpot_in_step) return std::numeric_limits<double>::infinity();
+  return dashpot_pair_limit_s(inverse_mass);
+}
+
+double RodWallContact::dashpot_pair_limit_s(const double* inverse_mass) const {
   double lim = std::numeric_limits<double>::infinity();
-  if (!p_.dashpot_in_step || !(p_.damping_ratio > 0.0) || inverse_mass == nullptr) return lim;
+  if (!(p_.damping_ratio > 0.0) || inverse_mass == nullptr) return lim;
   for (std::size_t q = 0; q < pairs_.size(); ++q) {
     if (!(pen_item_[q] > 0.0) || !(c_item_[q] > 0.0)) continue;  // active; duplicates zeroed
     const auto [s, t] = pairs_[q];

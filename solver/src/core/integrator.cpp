@@ -87,6 +87,7 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
       fc_[i].setZero();
       fd_[i].setZero();
       fext_[i].setZero();
+      pdrv_[i] = 0.0;
       if (kp != nullptr) kp[i] = 0.0;
       if (rp != nullptr) rp[i] = 0.0;
     }
@@ -96,7 +97,7 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
       out.dissipative = fd_.data();
       out.stiffness = kp;
       out.damping_rate = rp;
-      out.drive = fdrv_.data();
+      out.drive_power = pdrv_.data();
       c->gather(ctx, b, e, out);
     }
     for (std::size_t i = b; i < e; ++i) f_[i] = fc_[i] + fd_[i] + fext_[i];
@@ -188,9 +189,10 @@ Result<Ok> Integrator::initialize() {
     if (!(m_.nodes.mass[i] > 0.0))
       return Error{"invalid_model", "node " + std::to_string(i) + " has no mass"};
   }
-  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &fdrv_, &fdrv_prev_, &r_prev_,
-                  &dx_prev_})
+  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_, &dx_prev_})
     a->assign(n, Vec3::Zero());
+  pdrv_.assign(n, 0.0);
+  pdrv_prev_.assign(n, 0.0);
   k_.assign(n, 0.0);
   rate_.assign(n, 0.0);
   body_mass_.assign(m_.body_names.size(), 0.0);
@@ -296,6 +298,7 @@ Result<Ok> Integrator::step() {
   const std::size_t stride = nb + 3;
   chunk_scratch_.assign(static_cast<std::size_t>(nch) * stride, 0.0);
   const double dt = dt_;
+  const double dtp = dt_prev_;  // s, t(n) - t(n-1): the step that produced x(n) (0 at step 0)
   bool bad = false;
   int team = 1;
 #pragma omp parallel for schedule(static) num_threads(s_.threads) reduction(||     \
@@ -336,15 +339,16 @@ Result<Ok> Integrator::step() {
         r_prev_[i] = r;
       }
       nd.v[i] = vp;
-      // The drive part of a dissipative force (ForceTarget::drive) is booked as external work.
-      const Vec3 fdis = fd_[i] - fdrv_[i] - (a * m * 0.5) * (vm + vp);
+      const Vec3 fdis = fd_[i] - (a * m * 0.5) * (vm + vp);
       const Vec3 dx = dx_prev_[i];  // x(n) - x(n-1) (not dtp v(n-1/2): mass scaling rescales v)
+      // Work of a moving frame through a relative damper (ForceTarget::drive_power), trapezoidal
+      // over [t(n-1), t(n)]: external work; the dissipation is the rest of the force's work.
+      const double wdrv = (0.5 * dtp) * (pdrv_prev_[i] + pdrv_[i]);
       acc[nd.body[i]] += 0.5 * m * vm.dot(vp);
       // Loads: trapezoidal rule over [x(n-1), x(n)]. Reactions may be impulsive: exact discrete
       // work r(n) . (v(n-1/2) + v(n+1/2)) h / 2 of the central-difference update.
-      acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + (0.5 * h) * r.dot(vm + vp) +
-                 0.5 * (fdrv_prev_[i] + fdrv_[i]).dot(dx);
-      acc[nb + 1] -= 0.5 * (fdis_prev_[i] + fdis).dot(dx);
+      acc[nb] += 0.5 * (fext_prev_[i] + fext_[i]).dot(dx) + (0.5 * h) * r.dot(vm + vp) + wdrv;
+      acc[nb + 1] += wdrv - 0.5 * (fdis_prev_[i] + fdis).dot(dx);
       fdis_prev_[i] = fdis;
       dx_prev_[i] = dt * vp;
       nd.x[i] += dx_prev_[i];
@@ -352,7 +356,7 @@ Result<Ok> Integrator::step() {
     }
   }
   fext_prev_.swap(fext_);  // fext_prev_ = f_ext(n); fext_ is refilled by evaluate_forces()
-  fdrv_prev_.swap(fdrv_);
+  pdrv_prev_.swap(pdrv_);  // pdrv_ is cleared and refilled by evaluate_forces()
   EnergyReport rep;
   rep.t_s = t_;
   rep.kinetic_j.assign(nb, 0.0);

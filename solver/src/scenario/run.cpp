@@ -73,6 +73,11 @@ double sample_at(const std::vector<double>& t, const std::vector<double>& values
   return values[n - 1];
 }
 
+bool energy_is_plausible(double internal_j, double external_work_j, double damping_j) {
+  const double bound = kEnergyPlausibleFactor * std::max(internal_j, kEnergyFloorJ);
+  return std::abs(external_work_j) <= bound && std::abs(damping_j) <= bound;
+}
+
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer) {
   return scenario::run_with(spec, spec.numerics, observer);
 }
@@ -282,6 +287,11 @@ Result<RunSummary> run_with(const JobSpec& spec, const Settings& st, RunObserver
   sum.max_penetration_wall_fraction = sum.max_penetration_m / js.colon.wall_thickness_m;
   sum.penetration_within_tolerance = sum.max_penetration_wall_fraction < kPenetrationTolerance;
   sum.mass_scaling_energy_j = integ.energies().mass_scaling_j;
+  sum.final_internal_energy_j = last.colon_internal_j + last.scope_internal_j;
+  sum.final_external_work_j = last.external_work_j;
+  sum.final_damping_j = last.damping_j;
+  sum.energy_plausible = energy_is_plausible(sum.final_internal_energy_j, sum.final_external_work_j,
+                                             sum.final_damping_j);
   sum.steps = integ.steps();
   sum.threads_used = integ.threads_used();
   sum.wall_time_s = seconds_since(wall0);

@@ -86,7 +86,7 @@ RelativeDamping::RelativeDamping(int first, int count, double alpha,
                                  std::vector<MotionPoint> profile)
     : first_(first), count_(count), alpha_(alpha), profile_(std::move(profile)) {
   f_.assign(static_cast<size_t>(count), Vec3::Zero());
-  drive_.assign(static_cast<size_t>(count), Vec3::Zero());
+  power_.assign(static_cast<size_t>(count), 0.0);
 }
 
 void RelativeDamping::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {
@@ -98,7 +98,7 @@ void RelativeDamping::compute(const StepContext& ctx, std::size_t begin, std::si
     const int a = i > 0 ? g - 1 : g, b = static_cast<int>(i) + 1 < count_ ? g + 1 : g;
     const Vec3 tau = (n.x[b] - n.x[a]).normalized();
     f_[i] = (-alpha_ * n.mass[g]) * (n.v[g] - vd * tau);
-    drive_[i] = (alpha_ * n.mass[g] * vd) * tau;  // its drive part, booked as external work
+    power_[i] = f_[i].dot(vd * tau);  // W, booked as external work (ForceTarget::drive_power)
   }
 }
 
@@ -107,8 +107,8 @@ void RelativeDamping::gather(const StepContext& ctx, std::size_t n0, std::size_t
   const std::size_t a = std::max<std::size_t>(n0, first_);
   const std::size_t b = std::min<std::size_t>(n1, first_ + count_);
   for (std::size_t i = a; i < b; ++i) out.dissipative[i] += f_[i - first_];
-  if (out.drive != nullptr)
-    for (std::size_t i = a; i < b; ++i) out.drive[i] += drive_[i - first_];
+  if (out.drive_power != nullptr)
+    for (std::size_t i = a; i < b; ++i) out.drive_power[i] += power_[i - first_];
   if (ctx.want_stiffness && out.damping_rate != nullptr)
     for (std::size_t i = a; i < b; ++i) out.damping_rate[i] += alpha_;
 }

@@ -284,12 +284,15 @@ TEST(Run, HeavyExplicitDampersStayStable) {
   }
 }
 
-TEST(Scene, DefaultStepIsTheStiffnessAndDamperBoundWithContact) {
-  // The contact dashpot enters the step only with contact_dashpot_in_step or beyond
-  // dt_safety = contact_dashpot_safety_limit(ζ) (0.874 at ζ = 0.5); the defaults keep the step of
-  // session 13. Reference: that step, recomputed here from the contributors' Gershgorin bounds
-  // and damping rates, min(safety 2 / max ω_i, 0.9 min 2 / (sqrt(ω_i² + a_i²) + a_i)), with the
-  // scope pressed on the wall (tilted 20°, tip 50 mm in, as in the bit-identity test below).
+TEST(Scene, DefaultStepRespectsTheContactDashpotLimitOfEveryActivePair) {
+  // By default the contact dashpot's damped limit per active pair enters the step
+  // (contact_dashpot_in_step): at every contact step the step is at most kDampedStepFraction x
+  // the smallest pair limit 2 / (a_p + sqrt(a_p^2 + w_p^2)) (contact::pair_damped_step_s, here
+  // RodWallContact::dashpot_pair_limit_s with the masses of the next update). Without the flag
+  // (and with dt_safety below contact_dashpot_safety_limit(zeta), 0.874 at zeta = 0.5) the step
+  // is the stiffness and damper bound min(safety 2 / max w_i, 0.9 min 2 / (sqrt(w_i^2 + a_i^2) +
+  // a_i)), recomputed here from the contributors' Gershgorin bounds and damping rates. The scope
+  // is pressed on the wall (tilted 20°, tip 50 mm in, as in the bit-identity test below).
   JobSpec js = short_sdc_run(0.02, 0.001);
   js.motion = default_motion();
   js.numerics.entry_tilt_rad = 20.0 * std::numbers::pi / 180.0;
@@ -298,7 +301,7 @@ TEST(Scene, DefaultStepIsTheStiffnessAndDamperBoundWithContact) {
   EXPECT_NEAR(contact_dashpot_safety_limit(1.0), std::sqrt(2.0) * (std::sqrt(2.0) - 1.0), 1e-15);
   // Steps with contact, and among them those whose step differs from the old bound.
   struct Count {
-    int contact = 0, differ = 0;
+    int contact = 0, differ = 0, beyond_pair_limit = 0;
     bool in_step = true;
   };
   auto count = [](const JobSpec& spec) {
@@ -341,13 +344,26 @@ TEST(Scene, DefaultStepIsTheStiffnessAndDamperBoundWithContact) {
       const double old_bound = std::min(2.0 * spec.numerics.dt_safety / std::sqrt(w2max),
                                         2.0 * kDampedStepFraction / lim);
       if (integ.stable_dt() != old_bound) ++out.differ;
+      std::vector<double> inv(n);
+      for (std::size_t i = 0; i < n; ++i) inv[i] = skip[i] != 0 ? 0.0 : 1.0 / m.nodes.mass[i];
+      const double pair = sc.contact->dashpot_pair_limit_s(inv.data());
+      if (integ.stable_dt() > kDampedStepFraction * pair * (1.0 + 1e-12)) ++out.beyond_pair_limit;
     }
     return out;
   };
   const Count def = count(js);
-  EXPECT_FALSE(def.in_step);
+  EXPECT_TRUE(def.in_step);
   EXPECT_GT(def.contact, 100);
-  EXPECT_EQ(def.differ, 0);
+  EXPECT_EQ(def.beyond_pair_limit, 0);
+  // The integrator takes exactly kDampedStepFraction x the pair limit when it binds:
+  // StableStep.ContactDashpotAtTheWorstAllowedRatioAndSafetyStaysBounded (contact tests). In
+  // this short scene it does not bind (the step is at most 0.63 of it), so the default's step
+  // is the old bound too; in the coarse SDC 30° run it binds at about half the contact steps.
+  js.numerics.contact_dashpot_in_step = false;
+  const Count off = count(js);
+  EXPECT_FALSE(off.in_step);
+  EXPECT_GT(off.contact, 100);
+  EXPECT_EQ(off.differ, 0);
   // ζ = 1 at the default dt_safety 0.8 (> 0.586): the scene takes the dashpot into the step
   // (StableStep.ContactDashpotAtTheWorstAllowedRatioAndSafetyStaysBounded, contact tests).
   js.numerics.contact_damping_ratio = 1.0;
@@ -355,7 +371,7 @@ TEST(Scene, DefaultStepIsTheStiffnessAndDamperBoundWithContact) {
   ASSERT_TRUE(z1.ok());
   EXPECT_TRUE(z1.value()->contact->params().dashpot_in_step);
   js.numerics.contact_damping_ratio = 0.5;
-  js.numerics.dt_safety = 0.87;  // just below 0.874
+  js.numerics.dt_safety = 0.87;  // just below 0.874, with contact_dashpot_in_step off
   auto below = build_scene(js, js.numerics);
   ASSERT_TRUE(below.ok());
   EXPECT_FALSE(below.value()->contact->params().dashpot_in_step);
