@@ -47,6 +47,19 @@ bool membrane_response(const MooneyRivlin3& m, double c11, double c22, double c1
 bool membrane_response(const SaintVenantKirchhoff& m, double c11, double c22, double c12, double& w,
                        double s[3], double* tangent);
 
+/// Bending stiffness ratio D(C)/D(I) of the MR3 plane-stress membrane (docs/solver.md, "Shell
+/// element"): s = (t/t0)^3 cbar(C)/cbar(I), t/t0 = lambda3 = det C^-1/2, cbar the mean of the
+/// principal diagonal entries c_1111, c_2222 of the spatial plane-stress tangent
+/// c_aaaa = 4 lambda_a^4 d2W/dC_aa^2. At C = (c11, c22, c12): s, g = ds/dE (Voigt, like S) and,
+/// when `hessian` is non-null, d2s/dE2 (3x3 Voigt, row-major, like D). false if det C <= 0.
+bool mr3_bending_ratio(const MooneyRivlin3& m, double c11, double c22, double c12, double& s,
+                       double g[3], double* hessian);
+/// Closed form of the spatial plane-stress tangent of MR3 along principal direction 1 (Pa):
+/// c_1111 = 4 lambda1^4 d2W/dC11^2 = lambda1^2 d2W^/dl1^2 - lambda1 dW^/dl1,
+/// W^(l1, l2) = W(l1, l2, 1/(l1 l2)) (the bending modulus of a sheet pre-stretched to (l1, l2)
+/// and bent along 1 with 2 held).
+double mr3_spatial_tangent_pa(const MooneyRivlin3& m, double l1, double l2);
+
 /// W(F), J/m^3.
 double energy(const ShellMaterial& m, const Mat32& F);
 /// Second Piola-Kirchhoff stress S = 2 dW/dC (2x2), Pa.

@@ -6,11 +6,14 @@
 //   Bending:  rotation-free, from the dihedral angles theta_e of the triangle's edges (as in
 //             Grinspun et al., "Discrete Shells", SCA 2003), combined per triangle into a constant
 //             curvature as in Onate & Zarate's rotation-free triangle (IJNME 47, 2000):
-//             W_T = s_b A_T / 2 dth^T G_T dth,  dth_e = theta_e - theta0_e,
+//             W_T = s_T(C_T) s_b A_T / 2 dth^T G_T dth,  dth_e = theta_e - theta0_e,
 //             G_T = (L_T D_b^-1 L_T^T)^-1,  theta = L_T kappa exactly for quadratic
 //             deflections (L_T from the reference geometry), D_b = D [[1,nu,0],[nu,1,0],
 //             [0,0,(1-nu)/2]], D = E t^3 / (12 (1 - nu^2)). A free edge (no hinge) drops its row:
 //             the energy is then minimal over the unconstrained curvature (M_nn = 0).
+//             s_T = (t/t0)^3 cbar(C_T)/cbar(I) (mr3_bending_ratio, C_T of the triangle's membrane,
+//             t/t0 = lambda3) for MR3 (or an effect's MR3 base); s_T = 1 for SVK. The forces are
+//             -grad W_T, including -W0_T grad s_T on the triangle's nodes.
 #include <array>
 #include <cstddef>
 #include <functional>
@@ -35,7 +38,8 @@ struct ShellParams {
   std::string body_name = "colon";
   /// When set, the membrane uses this material (MR3 plus a calibration effect, with
   /// per-element history; colonsim/material_effects.hpp) instead of `material`, and the
-  /// bending stiffness its small-strain modulus.
+  /// bending stiffness its small-strain modulus at F = I, scaled at the current stretch by the
+  /// ratio s_T of its MR3 base (the effect itself does not enter s_T).
   std::optional<EffectMaterial> effect;
   /// (n_tri) unit reference fibre directions, projected on each triangle (anisotropy).
   std::vector<Vec3> fibre_direction;
@@ -159,6 +163,10 @@ class ShellBody : public ForceContributor {
   // both increasing; triangles whose bending stencil holds i in [gk_off_[i], gk_off_[i+1]).
   std::vector<int> gf_off_, gf_slot_, gk_off_, gk_tri_;
   EffectField effects_;  ///< active when params_.effect is set
+  /// Bending scaled by s(C) = (t/t0)^3 cbar(C)/cbar(I) of this MR3 law (mr3_bending_ratio); false
+  /// (SVK): s = 1.
+  bool bend_mr3_ = false;
+  MooneyRivlin3 bend_mat_{};
   void build_gather(std::size_t n_nodes);
   double bend_item(std::size_t b, const Vec3* x, Vec3 f[12], bool& ok) const;
   Result<Ok> build_bending(const TriMesh& mesh, int node_offset);

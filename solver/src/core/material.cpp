@@ -33,6 +33,21 @@ bool membrane_response(const SaintVenantKirchhoff& m, double c11, double c22, do
   return kernels::response(m, c11, c22, c12, w, s, tangent);
 }
 
+bool mr3_bending_ratio(const MooneyRivlin3& m, double c11, double c22, double c12, double& s,
+                       double g[3], double* hessian) {
+  return kernels::bending_ratio(m, c11, c22, c12, s, g, hessian);
+}
+
+// c_1111 = 4 x^2 d2W/dx^2 at (x, y) = (l1^2, l2^2), W = C10 a + C01 b + C11 a b with
+// a = x + y + 1/(x y) - 3, b = 1/x + 1/y + x y - 3:
+// 8 (W1/(x y) + W2/x + C11 (x^2 y + 1/(x^2 y) - 2)).
+double mr3_spatial_tangent_pa(const MooneyRivlin3& m, double l1, double l2) {
+  const double x = l1 * l1, y = l2 * l2;
+  const double a = x + y + 1.0 / (x * y) - 3.0, b = 1.0 / x + 1.0 / y + x * y - 3.0;
+  const double w1 = m.c10_pa + m.c11_pa * b, w2 = m.c01_pa + m.c11_pa * a;
+  return 8.0 * (w1 / (x * y) + w2 / x + m.c11_pa * (x * x * y + 1.0 / (x * x * y) - 2.0));
+}
+
 namespace {
 struct Resp {
   bool ok;

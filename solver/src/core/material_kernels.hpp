@@ -1,6 +1,8 @@
 #pragma once
 // Inline membrane responses (material.hpp membrane_response), shared by material.cpp and the
 // element loops of shell.cpp so that the compiler can inline them there. Private to solver/.
+#include <cmath>
+
 #include "colonsim/material.hpp"
 
 namespace colonsim::kernels {
@@ -58,6 +60,54 @@ inline bool response(const SaintVenantKirchhoff& m, double c11, double c22, doub
     for (int i = 0; i < 9; ++i) tangent[i] = t[i];
   }
   return true;
+}
+
+/// Bending stiffness ratio of the MR3 plane-stress membrane at C = (c11, c22, c12) (docs/solver.md,
+/// "Shell element", bending at the current stretch):
+///   s = (t/t0)^3 cbar(C) / cbar(I),  t/t0 = lambda3 = det C^-1/2,
+///   cbar = (c_1111 + c_2222)/2 in the principal frame, c_aaaa = 4 lambda_a^4 d2W/dC_aa^2 the
+///   spatial (push-forward) plane-stress tangent, which for MR3 is, with tr = tr C, d = det C:
+///   cbar / 4 = K(tr, d) = 2 C10/d + C01 tr/d + C11 (4 tr/d^2 + tr^2/d - 3 tr/d - 6/d + d tr - 2),
+///   K(2, 1) = 2 (C10 + C01) (cbar(I) = E/(1 - nu^2) = 8 (C10 + C01)).
+/// g: ds/dE (Voigt, g_k = j_k ds/dc_k, j = (2, 2, 1), as S in response()); h (if non-null):
+/// d2s/dE2 (3x3 row-major, j_p j_q d2s/dc_p dc_q). Returns false if det C <= 0.
+inline bool bending_ratio(const MooneyRivlin3& m, double c11, double c22, double c12, double& s,
+                          double g[3], double* h) {
+  const double d = c11 * c22 - c12 * c12;
+  if (!(d > 0.0)) return false;
+  const double a = m.c10_pa, b = m.c01_pa, c = m.c11_pa;
+  const double tr = c11 + c22, u = 1.0 / d, u2 = u * u, u3 = u2 * u;
+  const double k = 2.0 * a * u + b * tr * u +
+                   c * (4.0 * tr * u2 + tr * tr * u - 3.0 * tr * u - 6.0 * u + d * tr - 2.0);
+  const double kt = b * u + c * (4.0 * u2 + 2.0 * tr * u - 3.0 * u + d);
+  const double kd = -2.0 * a * u2 - b * tr * u2 +
+                    c * (-8.0 * tr * u3 - tr * tr * u2 + 3.0 * tr * u2 + 6.0 * u2 + tr);
+  const double k0 = 1.0 / (2.0 * (a + b));
+  const double p = u * std::sqrt(u) * k0;  // d^-3/2 / K(I)
+  const double pd = -1.5 * p * u;          // dp/dd
+  s = p * k;
+  const double st = p * kt, sd = pd * k + p * kd;
+  const double gd[3] = {c22, c11, -2.0 * c12};  // grad d
+  const double gt[3] = {1.0, 1.0, 0.0};         // grad tr
+  const double jv[3] = {2.0, 2.0, 1.0};
+  for (int q = 0; q < 3; ++q) g[q] = jv[q] * (st * gt[q] + sd * gd[q]);
+  if (h != nullptr) {
+    const double u4 = u2 * u2;
+    const double ktt = 2.0 * c * u;
+    const double ktd = -b * u2 + c * (-8.0 * u3 - 2.0 * tr * u2 + 3.0 * u2 + 1.0);
+    const double kdd = 4.0 * a * u3 + 2.0 * b * tr * u3 +
+                       c * (24.0 * tr * u4 + 2.0 * tr * tr * u3 - 6.0 * tr * u3 - 12.0 * u3);
+    const double pdd = -2.5 * pd * u;  // d2p/dd2 = 15/4 d^-7/2 / K(I)
+    const double stt = p * ktt, std_ = pd * kt + p * ktd;
+    const double sdd = pdd * k + 2.0 * pd * kd + p * kdd;
+    static constexpr double hd[3][3] = {{0, 1, 0}, {1, 0, 0}, {0, 0, -2}};  // Hessian of d
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        h[3 * i + j] = jv[i] * jv[j] *
+                       (stt * gt[i] * gt[j] + std_ * (gt[i] * gd[j] + gd[i] * gt[j]) +
+                        sdd * gd[i] * gd[j] + sd * hd[i][j]);
+  }
+  return std::isfinite(s);
 }
 
 }  // namespace colonsim::kernels

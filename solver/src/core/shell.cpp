@@ -37,6 +37,28 @@ MembraneBound membrane_bound(const MembraneRef& r) {
   return {a, b, c, sym2_max_eig(a, c, b)};
 }
 
+/// Upper bound of the largest eigenvalue (per unit volume, 1/m^2 x the stress unit) of the nodal
+/// Hessian of a function of C with first derivative q = d./dE (Voigt, as S) and second derivative
+/// dd = d2./dE2 (3x3 Voigt row-major, as D), symmetric of either sign:
+/// lambda_max(B^T dd B) <= ||dd^1/2 B B^T dd^1/2||_F = sqrt(tr((dd P)^2)), P = B B^T; geometric
+/// part max(0, q_max) |G2|. a, b, c and |G2| depend on the reference only (membrane_bound).
+inline double hessian_bound(const MembraneBound& kb, double c11, double c22, double c12,
+                            const double q[3], const double dd[9]) {
+  const double a = kb.a, b = kb.b, c = kb.c;
+  const double p[9] = {a * c11,           b * c12,           b * c11 + a * c12,
+                       b * c12,           c * c22,           c * c12 + b * c22,
+                       b * c11 + a * c12, c * c12 + b * c22, c * c11 + 2 * b * c12 + a * c22};
+  double x[9];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      x[3 * i + j] = dd[3 * i] * p[j] + dd[3 * i + 1] * p[3 + j] + dd[3 * i + 2] * p[6 + j];
+  double tr = 0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) tr += x[3 * i + j] * x[3 * j + i];
+  const double smax = std::max(0.0, sym2_max_eig(q[0], q[1], q[2]));
+  return std::sqrt(std::abs(tr)) + smax * kb.lam;
+}
+
 /// Membrane CST kernel. f: (3) N, w: J, k: N/m eigenvalue bound (if non-null; then kb holds the
 /// element's membrane_bound).
 /// F = [x1-x0, x2-x0] Dm^-1; f_j = -V P g_j with g_1, g_2 the rows of Dm^-1, g_0 = -g_1-g_2.
@@ -56,24 +78,32 @@ bool membrane_kernel(const Mat& mat, const MembraneRef& r, const MembraneBound* 
   f[1] = -r.vol * (P1 * di[0] + P2 * di[1]);
   f[2] = -r.vol * (P1 * di[2] + P2 * di[3]);
   f[0] = -(f[1] + f[2]);
-  if (k != nullptr) {
-    // lambda_max(V B^T D B) <= V ||D^1/2 B B^T D^1/2||_F; geometric part V max(0, s_max) |G2|.
-    // a, b, c and |G2| depend on the reference only (membrane_bound, built once).
-    const double a = kb->a, b = kb->b, c = kb->c;
-    const double p[9] = {a * c11,           b * c12,           b * c11 + a * c12,
-                         b * c12,           c * c22,           c * c12 + b * c22,
-                         b * c11 + a * c12, c * c12 + b * c22, c * c11 + 2 * b * c12 + a * c22};
-    double x[9];
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        x[3 * i + j] = d[3 * i] * p[j] + d[3 * i + 1] * p[3 + j] + d[3 * i + 2] * p[6 + j];
-    double tr = 0;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) tr += x[3 * i + j] * x[3 * j + i];
-    const double smax = std::max(0.0, sym2_max_eig(s[0], s[1], s[2]));
-    *k = r.vol * (std::sqrt(std::abs(tr)) + smax * kb->lam);
-  }
+  if (k != nullptr) *k = r.vol * hessian_bound(*kb, c11, c22, c12, s, d);
   return ok && std::isfinite(w);
+}
+
+/// C = F^T F (c = (c11, c22, c12)) of element r at x0, x1, x2, and F's columns F1, F2.
+inline void element_c(const MembraneRef& r, const Vec3& x0, const Vec3& x1, const Vec3& x2,
+                      Vec3& F1, Vec3& F2, double c[3]) {
+  const Vec3 e1 = x1 - x0, e2 = x2 - x0;
+  const double* di = r.dinv;
+  F1 = e1 * di[0] + e2 * di[2];
+  F2 = e1 * di[1] + e2 * di[3];
+  c[0] = F1.squaredNorm();
+  c[1] = F2.squaredNorm();
+  c[2] = F1.dot(F2);
+}
+
+/// Nodal gradient (3 nodes) of a function of C whose derivative dq/dE is q (Voigt, as S):
+/// grad_j = (F Q) g_j, Q = [[q0, q2], [q2, q1]], g_j the shape gradients (membrane_kernel).
+inline void c_gradient(const MembraneRef& r, const Vec3& F1, const Vec3& F2, const double q[3],
+                       Vec3 gr[3]) {
+  const double* di = r.dinv;
+  const Vec3 P1 = F1 * q[0] + F2 * q[2];
+  const Vec3 P2 = F1 * q[2] + F2 * q[1];
+  gr[1] = P1 * di[0] + P2 * di[1];
+  gr[2] = P1 * di[2] + P2 * di[3];
+  gr[0] = -(gr[1] + gr[2]);
 }
 
 using kernels::angle_of;
@@ -212,6 +242,14 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
     for (int i : tr) mass[i] += params.density_kg_m3 * t * ar / 3.0;
   }
   if (params.effect) sb->effects_.init(*params.effect, std::move(fibre), sb->mem_.size());
+  // Bending at the current stretch: the MR3 law of the membrane (the effect's MR3 base).
+  if (params.effect) {
+    sb->bend_mr3_ = true;
+    sb->bend_mat_ = params.effect->base;
+  } else if (const auto* mr = std::get_if<MooneyRivlin3>(&params.material)) {
+    sb->bend_mr3_ = true;
+    sb->bend_mat_ = *mr;
+  }
   sb->body_ = model.add_body(params.body_name);
   sb->first_node_ = model.add_nodes(sb->body_, mesh.x, mass);
   const int off = sb->first_node_;
@@ -334,8 +372,34 @@ void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t beg
             mu[0] = G[0] * th[0] + G[3] * th[1] + G[4] * th[2];
             mu[1] = G[3] * th[0] + G[1] * th[1] + G[5] * th[2];
             mu[2] = G[4] * th[0] + G[5] * th[1] + G[2] * th[2];
-            w += 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
-            kb_[t] = br.gmax * g2;
+            const double w0 = 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
+            if (bend_mr3_) {
+              // W_T = s(C) W0_T: moments s mu0, forces -s mu0 grad theta (gather) and
+              // -W0 grad s on the triangle's own nodes (membrane slots).
+              Vec3 F1, F2, gr[3];
+              double c[3], sg[3] = {0, 0, 0}, sh[9] = {}, s = 1.0;
+              element_c(r, x[r.n[0]], x[r.n[1]], x[r.n[2]], F1, F2, c);
+              if (!kernels::bending_ratio(bend_mat_, c[0], c[1], c[2], s, sg,
+                                          want_k ? sh : nullptr))
+                bad_[t] = 1;
+              c_gradient(r, F1, F2, sg, gr);
+              Vec3* mf = &mem_f_[3 * t];
+              for (int j = 0; j < 3; ++j) mf[j] -= w0 * gr[j];
+              const double m2 = mu[0] * mu[0] + mu[1] * mu[1] + mu[2] * mu[2];
+              for (int k = 0; k < 3; ++k) mu[k] *= s;
+              w += s * w0;
+              // Hessian s H0 + grad s (x) grad W0 + grad W0 (x) grad s + W0 H_s:
+              // s gmax sum|grad theta|^2 + 2 |grad s| |grad W0| + W0 lambda_max(H_s), with
+              // |grad W0| <= |mu0| (sum |grad theta|^2)^1/2.
+              if (want_k) {
+                const double gs2 = gr[0].squaredNorm() + gr[1].squaredNorm() + gr[2].squaredNorm();
+                kb_[t] = s * br.gmax * g2 + 2.0 * std::sqrt(gs2 * m2 * g2) +
+                         w0 * hessian_bound(mem_k_[t], c[0], c[1], c[2], sg, sh);
+              }
+            } else {
+              w += w0;
+              kb_[t] = br.gmax * g2;
+            }
           }
           w_[t] = w;
         }
@@ -359,9 +423,28 @@ double ShellBody::bend_item(std::size_t b, const Vec3* x, Vec3 f[12], bool& ok) 
   const double mu[3] = {G[0] * th[0] + G[3] * th[1] + G[4] * th[2],
                         G[3] * th[0] + G[1] * th[1] + G[5] * th[2],
                         G[4] * th[0] + G[5] * th[1] + G[2] * th[2]};
+  const double w0 = 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
+  if (!bend_mr3_) {
+    for (int e = 0; e < 3; ++e)
+      for (int j = 0; j < 4; ++j) f[4 * e + j] = -mu[e] * g[e][j];
+    return w0;
+  }
+  // W = s(C_T) W0: f = -s mu0_e grad theta_e - W0 grad s (grad s on the triangle's 3 nodes, put in
+  // the first slot of that node in bending_nodes(b)).
+  const MembraneRef& m = mem_[b];
+  Vec3 F1, F2, gr[3];
+  double c[3], sg[3] = {0, 0, 0}, s = 1.0;
+  element_c(m, x[m.n[0]], x[m.n[1]], x[m.n[2]], F1, F2, c);
+  ok = kernels::bending_ratio(bend_mat_, c[0], c[1], c[2], s, sg, nullptr) && ok;
+  c_gradient(m, F1, F2, sg, gr);
   for (int e = 0; e < 3; ++e)
-    for (int j = 0; j < 4; ++j) f[4 * e + j] = -mu[e] * g[e][j];
-  return 0.5 * (th[0] * mu[0] + th[1] * mu[1] + th[2] * mu[2]);
+    for (int j = 0; j < 4; ++j) f[4 * e + j] = -(s * mu[e]) * g[e][j];
+  const auto nodes = bending_nodes(b);
+  for (int a = 0; a < 3; ++a) {
+    const auto it = std::find(nodes.begin(), nodes.end(), m.n[a]);
+    if (it != nodes.end()) f[it - nodes.begin()] -= w0 * gr[a];
+  }
+  return s * w0;
 }
 
 void ShellBody::build_gather(std::size_t nn) {

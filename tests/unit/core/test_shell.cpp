@@ -4,7 +4,9 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -22,6 +24,19 @@ std::vector<Vec3> perturbed(const std::vector<Vec3>& x0, double scale) {
     x[i] += scale * Vec3(0.13 * std::sin(1.7 * a) + 0.05, 0.11 * std::cos(2.3 * a),
                          0.09 * std::sin(0.7 * a + 1.0));
     x[i].x() *= 1.2;
+  }
+  return x;
+}
+
+/// The plate's reference mesh mapped to a pre-stretched, bent state: equibiaxial stretch lambda
+/// about the plate centre, then wrapped onto a cylinder of radius r (axis along y, through
+/// (0, 0, r)); the mid-surface stretch is lambda along the arc and along y, the curvature 1/r.
+std::vector<Vec3> stretched_cylinder(const std::vector<Vec3>& x0, double lx, double ly,
+                                     double lambda, double r) {
+  std::vector<Vec3> x(x0.size());
+  for (std::size_t i = 0; i < x0.size(); ++i) {
+    const double u = lambda * (x0[i].x() - 0.5 * lx), v = lambda * (x0[i].y() - 0.5 * ly);
+    x[i] = Vec3(r * std::sin(u / r), v, r * (1.0 - std::cos(u / r)));
   }
   return x;
 }
@@ -288,14 +303,18 @@ TEST(ShellBody, PeakStretchIsTheLargestElementFieldStretch) {
 TEST(ShellBody, StableStepIsBelowTheExactCentralDifferenceLimit) {
   // Exact limit: 2 / omega_max with omega_max^2 the largest eigenvalue of M^-1 K, K by finite
   // differences of the assembled forces.
-  for (int mat = 0; mat < 2; ++mat) {
+  // States: MR3 and SVK slightly deformed; MR3 stretched 1.3 equibiaxially and bent to r = 25 mm
+  // (bending scaled by s = 4.1, with the grad s terms of the bound).
+  for (int mat = 0; mat < 3; ++mat) {
     TriMesh mesh = make_plate_mesh(0.02, 0.012, 4, 3, PlatePattern::kStructured);
     ShellParams p;
     if (mat == 1) p.material = SaintVenantKirchhoff{2e6, 0.3};
     p.thickness_m = 0.002;
     Model model;
     ASSERT_TRUE(ShellBody::add_to(model, mesh, p).ok());
-    const std::vector<Vec3> x = perturbed(model.nodes.x0, 1e-3);
+    const std::vector<Vec3> x =
+        mat == 2 ? perturbed(stretched_cylinder(model.nodes.x0, 0.02, 0.012, 1.3, 0.025), 3e-4)
+                 : perturbed(model.nodes.x0, 1e-3);
     const int n = static_cast<int>(x.size());
     auto forces_at = [&](const std::vector<Vec3>& xx) {
       Model m2;
@@ -321,8 +340,121 @@ TEST(ShellBody, StableStepIsBelowTheExactCentralDifferenceLimit) {
     const double w2 = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A).eigenvalues().maxCoeff();
     const double dt_exact = 2.0 / std::sqrt(w2);
     const double dt_est = forces_at(x).second / IntegratorSettings{}.dt_safety;
+    std::printf("state %d: dt estimate / exact limit %.3f\n", mat, dt_est / dt_exact);
     EXPECT_LE(dt_est, dt_exact) << "material " << mat;
     EXPECT_GE(dt_est, 0.3 * dt_exact) << "material " << mat;  // not needlessly conservative
+  }
+}
+
+/// Closed-form bending stiffness (N m) of an incompressible MR3 sheet of reference thickness t0,
+/// pre-stretched to (l1, l2), bent along 1 (cylindrical, direction 2 held), per current area:
+/// D = t^3/12 (l1^2 d2W^/dl1^2 - l1 dW^/dl1), t = t0/(l1 l2), W^(l1, l2) = W(l1, l2, 1/(l1 l2))
+/// (docs/solver.md, "Shell element"; at l = 1: 8 (C10 + C01) t0^3/12 = E t0^3/(12 (1 - nu^2))).
+double mr3_sheet_bending_stiffness(const MooneyRivlin3& m, double l1, double l2, double t0) {
+  const double i1 = l1 * l1 + l2 * l2 + 1.0 / (l1 * l1 * l2 * l2);
+  const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + l1 * l1 * l2 * l2;
+  const double w1 = m.c10_pa + m.c11_pa * (i2 - 3.0), w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
+  const double i1p = 2.0 * l1 - 2.0 / (l1 * l1 * l1 * l2 * l2);
+  const double i1pp = 2.0 + 6.0 / (l1 * l1 * l1 * l1 * l2 * l2);
+  const double i2p = -2.0 / (l1 * l1 * l1) + 2.0 * l1 * l2 * l2;
+  const double i2pp = 6.0 / (l1 * l1 * l1 * l1) + 2.0 * l2 * l2;
+  const double wp = w1 * i1p + w2 * i2p;
+  const double wpp = w1 * i1pp + w2 * i2pp + 2.0 * m.c11_pa * i1p * i2p;
+  const double t = t0 / (l1 * l2);
+  return t * t * t / 12.0 * (l1 * l1 * wpp - l1 * wp);
+}
+
+TEST(ShellBending, PreStretchedSheetBendsWithTheTangentAtTheCurrentThickness) {
+  // Verification against a closed form at large stretch. A flat MR3 (he2019) sheet 20 x 18.5 mm,
+  // t0 = 2 mm, stretched equibiaxially to lambda = 1.3 (t = t0/lambda^2), then bent onto a
+  // cylinder of radius 0.5 m: the bending energy per current area of the triangles with three
+  // hinges must be 1/2 D(lambda) kappa^2 with D(lambda) of mr3_sheet_bending_stiffness
+  // (4.12 x the small-strain D at 1.3, 0.21 of it from the thickness (lambda^-6), 19.9 from the
+  // tangent). Both mesh patterns; lambda = 1 gives the small-strain D.
+  const MooneyRivlin3 m{652.01, 42.8e3, 219.1e3};
+  const double lx = 0.02, ly = 8 * 2.0 / std::sqrt(3.0) * 0.002, t0 = 0.002, r = 0.5;
+  for (const PlatePattern pat : {PlatePattern::kColumns, PlatePattern::kStructured}) {
+    const TriMesh mesh = make_plate_mesh(lx, ly, 10, 8, pat);
+    ShellParams p;
+    p.material = m;
+    p.thickness_m = t0;
+    Model model;
+    auto shell = ShellBody::add_to(model, mesh, p);
+    ASSERT_TRUE(shell.ok());
+    const auto& sb = *shell.value();
+    for (const double lambda : {1.0, 1.3}) {
+      const std::vector<Vec3> x = stretched_cylinder(model.nodes.x0, lx, ly, lambda, r);
+      double w = 0.0, area = 0.0;
+      int n_in = 0;
+      for (std::size_t b = 0; b < sb.num_bending(); ++b) {
+        const auto nodes = sb.bending_nodes(b);
+        if (std::find(nodes.begin(), nodes.end(), -1) != nodes.end()) continue;  // free edge
+        const auto& e = sb.elements()[b].n;
+        const Vec3& X0 = model.nodes.x0[e[0]];
+        area += 0.5 * lambda * lambda *
+                (model.nodes.x0[e[1]] - X0).cross(model.nodes.x0[e[2]] - X0).norm();
+        w += sb.bending_energy(b, x);
+        ++n_in;
+      }
+      ASSERT_GT(n_in, 50);
+      const double d = mr3_sheet_bending_stiffness(m, lambda, lambda, t0);
+      const double expect = 0.5 * d / (r * r);
+      std::printf(
+          "pattern %d lambda %.1f: W/A %.6e J/m^2, closed form %.6e (D %.4e N m, D0 %.4e)\n",
+          static_cast<int>(pat), lambda, w / area, expect, d, sb.plate_stiffness_n_m());
+      EXPECT_NEAR(w / area, expect, 1e-4 * expect) << static_cast<int>(pat) << " " << lambda;
+    }
+  }
+}
+
+TEST(ShellBending, ForcesMatchFiniteDifferencesOnAStretchedBentState) {
+  // -dW/dx of the bending items, including the -W0 grad s term of the stretch-dependent
+  // stiffness, at a large stretch and curvature (lambda 1.3 equibiaxial, r = 25 mm, plus a
+  // perturbation): MR3 and MR3 + strain stiffening (s from the MR3 base).
+  const double lx = 0.02, ly = 0.012;
+  TriMesh mesh = make_plate_mesh(lx, ly, 5, 3, PlatePattern::kColumns);
+  distort_interior(mesh, 0.004, 0.2, 5);
+  for (int mat = 0; mat < 2; ++mat) {
+    ShellParams p;
+    p.material = MooneyRivlin3{652.01, 42.8e3, 219.1e3};
+    if (mat == 1) {
+      EffectMaterial em;
+      em.base = std::get<MooneyRivlin3>(p.material);
+      em.effect = MaterialEffect::kStrainStiffening;
+      em.k1_pa = 60e3;
+      em.k2 = 1.5;
+      p.effect = em;
+    }
+    Model model;
+    auto shell = ShellBody::add_to(model, mesh, p);
+    ASSERT_TRUE(shell.ok());
+    const auto& sb = *shell.value();
+    std::vector<Vec3> x = stretched_cylinder(model.nodes.x0, lx, ly, 1.3, 0.025);
+    x = perturbed(x, 3e-4);
+    const double h = 1e-8;
+    double worst = 0.0;
+    for (std::size_t k = 0; k < sb.num_bending(); ++k) {
+      Vec3 f[12];
+      sb.bending_forces(k, x, f);
+      const auto nodes = sb.bending_nodes(k);
+      double fmax = 1e-30;
+      for (auto& v : f) fmax = std::max(fmax, v.norm());
+      for (int a = 0; a < 12; ++a) {
+        if (nodes[a] < 0) continue;
+        Vec3 fa = Vec3::Zero();
+        for (int b = 0; b < 12; ++b)
+          if (nodes[b] == nodes[a]) fa += f[b];
+        for (int d = 0; d < 3; ++d) {
+          auto xp = x, xm = x;
+          xp[nodes[a]][d] += h;
+          xm[nodes[a]][d] -= h;
+          const double fd = -(sb.bending_energy(k, xp) - sb.bending_energy(k, xm)) / (2 * h);
+          worst = std::max(worst, std::abs(fa[d] - fd) / fmax);
+          EXPECT_NEAR(fa[d], fd, 1e-6 * fmax) << "material " << mat << " item " << k;
+        }
+      }
+    }
+    std::printf("material %d: worst |f - fd| / max|f| = %.2e\n", mat, worst);
   }
 }
 
