@@ -44,18 +44,111 @@ double replica_step_factor(int k) {
   return 1.0 - 0.05 * k;
 }
 
-std::optional<std::string> apply_replica(NumericsSpec& numerics, int k) {
-  const double f = replica_step_factor(k);
+std::vector<double> study_step_factors(int replicas, bool step_convergence) {
+  if (step_convergence) return {kStepConvergenceFactors.begin(), kStepConvergenceFactors.end()};
+  std::vector<double> f;
+  for (int k = 0; k < std::max(replicas, 1); ++k) f.push_back(replica_step_factor(k));
+  return f;
+}
+
+std::optional<std::string> apply_step_factor(NumericsSpec& numerics, double f,
+                                             const std::string& what) {
   if (numerics.dt_safety * f < kMinDtSafety * (1.0 - 1e-12)) {
-    char buf[160];
+    char buf[200];
     std::snprintf(buf, sizeof buf,
-                  "replica %d would run with dt_safety %.4g × %.2f = %.4g, below the minimum %.2g",
-                  k, numerics.dt_safety, f, numerics.dt_safety * f, kMinDtSafety);
+                  "%s would run with dt_safety %.4g × %.2f = %.4g, below the minimum %.2g",
+                  what.c_str(), numerics.dt_safety, f, numerics.dt_safety * f, kMinDtSafety);
     return std::string(buf);
   }
   numerics.dt_safety *= f;
   numerics.mass_scaling_dt_s *= f;  // 0 (off) stays 0
   return std::nullopt;
+}
+
+std::optional<std::string> apply_replica(NumericsSpec& numerics, int k) {
+  return apply_step_factor(numerics, replica_step_factor(k), "replica " + std::to_string(k));
+}
+
+StepVerdict step_convergence_verdict(const std::vector<std::optional<double>>& values) {
+  StepVerdict v;
+  if (values.size() < 2 || !values.front() || !values.back()) return v;
+  const double coarse = *values.front(), fine = *values.back();
+  v.spread_mm = std::fabs(coarse - fine);
+  v.tolerance_mm = std::max(kStepConvergenceRelTol * std::fabs(fine), kStepConvergenceAbsTolMm);
+  bool all = true;
+  for (const auto& x : values) all = all && x.has_value();
+  if (all) v.converged = *v.spread_mm <= *v.tolerance_mm;
+  return v;
+}
+
+json step_convergence_cell(const std::vector<std::optional<double>>& values) {
+  json vals = json::array();
+  for (const auto& x : values) vals.push_back(x ? json(*x) : json(nullptr));
+  const StepVerdict v = step_convergence_verdict(values);
+  auto opt = [](const auto& o) { return o ? json(*o) : json(nullptr); };
+  return {{"values", vals},
+          {"spread_mm", opt(v.spread_mm)},
+          {"tolerance_mm", opt(v.tolerance_mm)},
+          {"converged", opt(v.converged)}};
+}
+
+json step_convergence_row(const ReplicaValues& final_mm, const std::string& reference) {
+  const std::size_t n = kStepConvergenceFactors.size();
+  auto at = [&](const std::string& s, std::size_t k) -> std::optional<double> {
+    const auto it = final_mm.find(s);
+    if (it == final_mm.end() || k >= it->second.size()) return std::nullopt;
+    return it->second[k];
+  };
+  json fin = json::object(), diff = json::object();
+  for (const auto& [s, v] : final_mm) {
+    std::vector<std::optional<double>> f(n), d(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      f[k] = at(s, k);
+      const auto r = at(reference, k);
+      if (f[k] && r) d[k] = *f[k] - *r;
+    }
+    fin[s] = step_convergence_cell(f);
+    if (s != reference) diff[s] = step_convergence_cell(d);
+  }
+  return {{"step_factor", kStepConvergenceFactors},
+          {"final_deformation_mm", fin},
+          {"difference_mm", diff}};
+}
+
+json step_convergence_summary(const json& rows) {
+  int total = 0, converged = 0;
+  json failed = json::array(), unknown = json::array();
+  if (rows.is_array())
+    for (const auto& row : rows) {
+      if (!row.is_object() || !row.contains("step_convergence")) continue;
+      const json& cells = row["step_convergence"].value("difference_mm", json::object());
+      for (const auto& [scope, c] : cells.items()) {
+        ++total;
+        const json& ok = c.value("converged", json());
+        if (ok.is_boolean() && ok.get<bool>()) {
+          ++converged;
+        } else if (ok.is_boolean()) {
+          failed.push_back({{"beta_deg", row.value("beta_deg", json())},
+                            {"scope", scope},
+                            {"spread_mm", c.value("spread_mm", json())},
+                            {"tolerance_mm", c.value("tolerance_mm", json())}});
+        } else {
+          unknown.push_back({{"beta_deg", row.value("beta_deg", json())}, {"scope", scope}});
+        }
+      }
+    }
+  json all = !failed.empty()                  ? json(false)
+             : !unknown.empty() || total == 0 ? json(nullptr)
+                                              : json(true);
+  return {{"field", "difference_mm"},
+          {"step_factor", kStepConvergenceFactors},
+          {"relative_tolerance", kStepConvergenceRelTol},
+          {"absolute_tolerance_mm", kStepConvergenceAbsTolMm},
+          {"cells_total", total},
+          {"cells_converged", converged},
+          {"cells_not_converged", failed},
+          {"cells_unknown", unknown},
+          {"converged", all}};
 }
 
 namespace {
@@ -90,8 +183,14 @@ json spread(const std::vector<std::optional<double>>& values) {
 
 json replica_summary(int n, const ReplicaValues& final_mm, const ReplicaValues& max_mm,
                      const ReplicaValues& stop_mm, const std::string& reference) {
-  json steps = json::array();
-  for (int k = 0; k < n; ++k) steps.push_back(replica_step_factor(k));
+  return replica_summary(study_step_factors(n, false), final_mm, max_mm, stop_mm, reference);
+}
+
+json replica_summary(const std::vector<double>& step_factors, const ReplicaValues& final_mm,
+                     const ReplicaValues& max_mm, const ReplicaValues& stop_mm,
+                     const std::string& reference) {
+  const int n = static_cast<int>(step_factors.size());
+  const json steps = step_factors;
   json fin = json::object(), diff = json::object(), mdiff = json::object();
   json sdiff = json::object();
   auto at = [](const ReplicaValues& m, const std::string& s, int k) -> std::optional<double> {
@@ -371,7 +470,7 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   }
   for (const auto& [k, v] : body.items()) {
     if (k != "preset" && k != "scopes" && k != "betas_deg" && k != "reference" && k != "replicas" &&
-        !kShared.count(k))
+        k != "step_convergence" && !kShared.count(k))
       e.push_back({"/" + k, "unknown field"});
   }
   json scopes = json::array({"UTC", "PDC", "SDC"});
@@ -444,6 +543,21 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
       r.replicas = n.get<int>();
     }
   }
+  if (body.contains("step_convergence")) {
+    const json& sc = body["step_convergence"];
+    if (!sc.is_boolean()) {
+      e.push_back({"/step_convergence", "must be true or false"});
+    } else if (sc.get<bool>() && body.contains("replicas")) {
+      // Both set the replicas' steps: step_convergence runs its own three.
+      e.push_back({"/step_convergence",
+                   "not allowed together with replicas (step_convergence runs every cell at the "
+                   "step × 1, 0.75 and 0.5)"});
+    } else if (sc.get<bool>()) {
+      r.step_convergence = true;
+      r.replicas = static_cast<int>(kStepConvergenceFactors.size());
+    }
+  }
+  r.step_factors = study_step_factors(r.replicas, r.step_convergence);
   if (!e.empty()) return r;
 
   r.reference = "SDC";
@@ -484,8 +598,14 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
           if (seen_errors.insert({fe.pointer, fe.message}).second) e.push_back(fe);
         }
         if (!p.ok()) continue;
-        if (auto err = apply_replica(p.spec.numerics, k)) {
-          if (seen_errors.insert({"/replicas", *err}).second) e.push_back({"/replicas", *err});
+        const std::string field = r.step_convergence ? "/step_convergence" : "/replicas";
+        char what[64];
+        std::snprintf(what, sizeof what, "%s %d (step × %g)",
+                      r.step_convergence ? "step-convergence run" : "replica", k,
+                      r.step_factors[static_cast<size_t>(k)]);
+        if (auto err =
+                apply_step_factor(p.spec.numerics, r.step_factors[static_cast<size_t>(k)], what)) {
+          if (seen_errors.insert({field, *err}).second) e.push_back({field, *err});
           continue;
         }
         r.job_specs.push_back(spec_to_json(p.spec));
@@ -506,7 +626,10 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   r.normalized["scopes"] = scopes;
   r.normalized["betas_deg"] = betas;
   r.normalized["reference"] = r.reference;
-  if (r.replicas > 1) r.normalized["replicas"] = r.replicas;
+  if (r.step_convergence)
+    r.normalized["step_convergence"] = true;
+  else if (r.replicas > 1)
+    r.normalized["replicas"] = r.replicas;
   return r;
 }
 
@@ -600,7 +723,12 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   if (study.request.contains("betas_deg"))
     for (const auto& b : study.request["betas_deg"]) betas.push_back(b.get<double>());
   const bool preset = study.request.value("preset", "") == "he2019-table1";
-  const int replicas = study.request.value("replicas", 1);
+  // A step-convergence study stores "step_convergence": true and no "replicas" (its three
+  // replicas are implied); its jobs are replica-major as any study's.
+  const bool step_conv = study.request.value("step_convergence", false);
+  const std::vector<double> factors =
+      study_step_factors(study.request.value("replicas", 1), step_conv);
+  const int replicas = static_cast<int>(factors.size());
   bool complete = true;
   json rows = json::array();
   for (double beta : betas) {
@@ -656,7 +784,8 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
       }
       for (const auto& [s, v] : fin)
         for (const auto& x : v) complete = complete && x.has_value();
-      row["replicas"] = replica_summary(replicas, fin, mx, stop, study.reference);
+      row["replicas"] = replica_summary(factors, fin, mx, stop, study.reference);
+      if (step_conv) row["step_convergence"] = step_convergence_row(fin, study.reference);
     }
     const double rb = std::round(beta);
     // The paper's differences are against the SDC: only beside the small scopes run here.
@@ -676,6 +805,7 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
               {"rows", rows}};
   if (preset) out["paper_source"] = "He, Bai & Zhou 2019, Table I (cm converted to mm)";
   out["trend"] = trend_criteria(rows, study.reference);
+  if (step_conv) out["step_convergence"] = step_convergence_summary(rows);
   return out;
 }
 
@@ -720,8 +850,11 @@ std::string study_table_to_csv(const json& table) {
   static const char* const spread_fields[] = {"final_deformation_mm", "difference_mm",
                                               "max_difference_mm", "drive_stop_difference_mm"};
   const json& rows = table.value("rows", json::array());
-  bool replicas = false;
-  for (const auto& row : rows) replicas = replicas || row.contains("replicas");
+  bool replicas = false, step_conv = false;
+  for (const auto& row : rows) {
+    replicas = replicas || row.contains("replicas");
+    step_conv = step_conv || row.contains("step_convergence");
+  }
   std::vector<std::string> scopes;
   if (table.contains("scopes") && table["scopes"].is_array())
     for (const auto& s : table["scopes"]) scopes.push_back(s.get<std::string>());
@@ -731,6 +864,14 @@ std::string study_table_to_csv(const json& table) {
   if (replicas) {
     out += ",replicas";
     for (const char* c : spread_fields) out += std::string(",") + c + "_min," + c + "_max";
+  }
+  if (step_conv) {
+    for (double f : kStepConvergenceFactors) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, ",difference_mm_step%g", f);
+      out += buf;
+    }
+    out += ",step_spread_mm,step_tolerance_mm,step_converged";
   }
   out += "\n";
   for (const auto& row : rows) {
@@ -751,6 +892,17 @@ std::string study_table_to_csv(const json& table) {
           out += "," + csv_number(spread.is_object() ? spread.value("min", json()) : json());
           out += "," + csv_number(spread.is_object() ? spread.value("max", json()) : json());
         }
+      }
+      if (step_conv) {
+        const json sc = row.value("step_convergence", json::object());
+        const json& cell = at_scope(sc, "difference_mm", s);
+        const json vals = cell.is_object() ? cell.value("values", json::array()) : json::array();
+        for (std::size_t k = 0; k < kStepConvergenceFactors.size(); ++k)
+          out += "," + csv_number(k < vals.size() ? vals[k] : json());
+        for (const char* f : {"spread_mm", "tolerance_mm"})
+          out += "," + csv_number(cell.is_object() ? cell.value(f, json()) : json());
+        const json ok = cell.is_object() ? cell.value("converged", json()) : json();
+        out += "," + (ok.is_boolean() ? ok.dump() : std::string());
       }
       out += "\n";
     }

@@ -790,3 +790,226 @@ TEST(Study, TableCsvWithReplicasAddsTheRangeColumns) {
   EXPECT_EQ(rows[2][col("difference_mm_min")], "");  // the reference's own difference
   EXPECT_EQ(rows[2][col("final_deformation_mm_min")], "26.0");
 }
+
+// Step convergence (POST /studies "step_convergence": true): a cell converges when its value at
+// the step × 1 and × 0.5 differ by at most max(2 % of |value at × 0.5|, 0.5 mm).
+TEST(StepConvergence, VerdictHoldsTheSpreadAgainstTheLargerOfTwoPercentAndHalfAMillimetre) {
+  // Absolute branch: |10 − 10.4| = 0.4 ≤ max(0.208, 0.5).
+  StepVerdict a = step_convergence_verdict({10.0, 10.2, 10.4});
+  ASSERT_TRUE(a.converged.has_value());
+  EXPECT_TRUE(*a.converged);
+  EXPECT_NEAR(*a.spread_mm, 0.4, 1e-12);
+  EXPECT_DOUBLE_EQ(*a.tolerance_mm, 0.5);
+  // At the tolerance exactly: converged.
+  EXPECT_EQ(step_convergence_verdict({0.0, 0.25, 0.5}).converged, std::optional<bool>(true));
+  // 1.5 mm off at 48.5 mm: the 2 % (0.97 mm) does not cover it.
+  const StepVerdict b = step_convergence_verdict({50.0, 49.0, 48.5});
+  EXPECT_EQ(b.converged, std::optional<bool>(false));
+  EXPECT_NEAR(*b.tolerance_mm, 0.97, 1e-12);
+  // Relative branch: 1.9 mm at 98.1 mm is within 2 % (1.962 mm); 2 mm at 98 mm (1.96) is not.
+  EXPECT_EQ(step_convergence_verdict({100.0, 99.0, 98.1}).converged, std::optional<bool>(true));
+  EXPECT_EQ(step_convergence_verdict({100.0, 99.0, 98.0}).converged, std::optional<bool>(false));
+  // The tolerance is relative to |value|: −30.7 mm allows 0.614 mm, so 0.7 mm misses it.
+  const StepVerdict n = step_convergence_verdict({-30.0, -30.2, -30.7});
+  EXPECT_NEAR(*n.tolerance_mm, 0.614, 1e-12);
+  EXPECT_EQ(n.converged, std::optional<bool>(false));
+  // The × 0.75 value is reported, not compared: a far-off middle does not decide.
+  EXPECT_EQ(step_convergence_verdict({5.0, 9.0, 5.1}).converged, std::optional<bool>(true));
+  // A missing run: no verdict; the spread still when the × 1 and × 0.5 runs have values.
+  const StepVerdict m = step_convergence_verdict({1.0, std::nullopt, 1.1});
+  EXPECT_FALSE(m.converged.has_value());
+  EXPECT_NEAR(*m.spread_mm, 0.1, 1e-12);
+  const StepVerdict e = step_convergence_verdict({1.0, 1.0, std::nullopt});
+  EXPECT_FALSE(e.converged.has_value());
+  EXPECT_FALSE(e.spread_mm.has_value());
+  EXPECT_FALSE(e.tolerance_mm.has_value());
+  const json c = step_convergence_cell({1.0, std::nullopt, 1.1});
+  EXPECT_EQ(c["values"], json({1.0, nullptr, 1.1}));
+  EXPECT_TRUE(c["converged"].is_null());
+  EXPECT_NEAR(c["spread_mm"].get<double>(), 0.1, 1e-12);
+  EXPECT_EQ(c["tolerance_mm"], 0.5);
+}
+
+TEST(StepConvergence, StudyRequestRunsEveryCellAtTheStepTimesOneThreeQuartersAndAHalf) {
+  auto s = parse_study_request(
+      json::parse(R"({"scopes": ["UTC", "SDC"], "betas_deg": [0, 30], "step_convergence": true})"));
+  ASSERT_TRUE(s.ok());
+  EXPECT_TRUE(s.step_convergence);
+  EXPECT_EQ(s.replicas, 3);
+  EXPECT_EQ(s.step_factors, std::vector<double>({1.0, 0.75, 0.5}));
+  EXPECT_EQ(s.normalized["step_convergence"], true);
+  EXPECT_FALSE(s.normalized.contains("replicas"));  // implied; resubmitting it is valid
+  EXPECT_TRUE(parse_study_request(s.normalized).ok());
+  ASSERT_EQ(s.job_specs.size(), 12u);  // replica-major: 3 × (2 scopes × 2 angles)
+  EXPECT_DOUBLE_EQ(s.job_specs[0]["numerics"]["dt_safety"].get<double>(), 0.8);
+  EXPECT_DOUBLE_EQ(s.job_specs[4]["numerics"]["dt_safety"].get<double>(), 0.8 * 0.75);
+  EXPECT_DOUBLE_EQ(s.job_specs[11]["numerics"]["dt_safety"].get<double>(), 0.8 * 0.5);
+  EXPECT_DOUBLE_EQ(s.job_specs[11]["numerics"]["mass_scaling_dt_s"].get<double>(),
+                   0.5 * s.job_specs[0]["numerics"]["mass_scaling_dt_s"].get<double>());
+  // false is the plain study; replicas keep their own steps beside it.
+  auto off = parse_study_request(
+      json::parse(R"({"preset": "he2019-table1", "step_convergence": false, "replicas": 2})"));
+  ASSERT_TRUE(off.ok());
+  EXPECT_EQ(off.step_factors, std::vector<double>({1.0, 0.95}));
+  EXPECT_FALSE(off.normalized.contains("step_convergence"));
+  // Bad input, each at /step_convergence: not a boolean, given with replicas (even 1), or a
+  // step × 0.5 below the smallest dt_safety (0.09 × 0.5 = 0.045 < 0.05).
+  for (const char* bad :
+       {R"("step_convergence": "yes")", R"("step_convergence": 1)",
+        R"("step_convergence": true, "replicas": 2)", R"("step_convergence": true, "replicas": 1)",
+        R"("step_convergence": true, "numerics": {"dt_safety": 0.09})"}) {
+    auto b = parse_study_request(
+        json::parse(std::string(R"({"preset": "he2019-table1", )") + bad + "}"));
+    ASSERT_FALSE(b.ok()) << bad;
+    EXPECT_EQ(b.errors.front().pointer, "/step_convergence") << bad;
+    EXPECT_TRUE(b.job_specs.empty()) << bad;
+  }
+  // apply_step_factor is apply_replica's scaling for any factor.
+  NumericsSpec n;
+  EXPECT_FALSE(apply_step_factor(n, 0.5, "x").has_value());
+  EXPECT_DOUBLE_EQ(n.dt_safety, 0.4);
+  EXPECT_DOUBLE_EQ(n.mass_scaling_dt_s, 1e-5);
+}
+
+namespace {
+
+/// A step-convergence study of UTC, PDC, SDC at β = 30° and 45°; final deformations (mm) by
+/// [β][scope][step factor index], NaN: no result.
+std::vector<StudyJob> step_jobs(const double fin[2][3][3]) {
+  std::vector<StudyJob> jobs;
+  const char* scopes[] = {"UTC", "PDC", "SDC"};
+  const double betas[] = {30, 45};
+  JobId id = 1;
+  for (int k = 0; k < 3; ++k)
+    for (int s = 0; s < 3; ++s)
+      for (int b = 0; b < 2; ++b) {
+        StudyJob j;
+        j.id = id++;
+        j.scope = scopes[s];
+        j.beta_deg = betas[b];
+        j.replica = k;
+        const double v = fin[b][s][k];
+        j.state = std::isnan(v) ? JobState::failed : JobState::succeeded;
+        if (!std::isnan(v)) {
+          j.final_deformation_mm = v;
+          j.max_deformation_mm = v + 1;
+          j.drive_stop_mm = v + 2;
+        }
+        jobs.push_back(j);
+      }
+  return jobs;
+}
+
+}  // namespace
+
+TEST(StepConvergence, TableGivesEveryDifferenceItsVerdictAndTheStudyASummary) {
+  StudyRecord st;
+  st.id = 9;
+  st.reference = "SDC";
+  st.request = {
+      {"scopes", {"UTC", "PDC", "SDC"}}, {"betas_deg", {30, 45}}, {"step_convergence", true}};
+  const double nan = std::nan("");
+  // 30°: UTC − SDC −10, −10, −9.9 (converged); PDC − SDC −5, −4.1, −3.2 (1.8 mm: not).
+  // 45°: UTC − SDC −30 at every step (converged); the PDC's run at × 0.75 failed (unknown).
+  const double fin[2][3][3] = {{{10, 10.1, 10.3}, {15, 16, 17}, {20, 20.1, 20.2}},
+                               {{10, 10, 10}, {12, nan, 12}, {40, 40, 40}}};
+  const json t = study_table(st, step_jobs(fin));
+  const json& r30 = t["rows"][0];
+  const json& sc = r30["step_convergence"];
+  EXPECT_EQ(sc["step_factor"], json({1.0, 0.75, 0.5}));
+  EXPECT_FALSE(sc["difference_mm"].contains("SDC"));
+  const json& u = sc["difference_mm"]["UTC"];
+  ASSERT_EQ(u["values"].size(), 3u);
+  EXPECT_NEAR(u["values"][2].get<double>(), -9.9, 1e-12);
+  EXPECT_NEAR(u["spread_mm"].get<double>(), 0.1, 1e-12);
+  EXPECT_EQ(u["tolerance_mm"], 0.5);
+  EXPECT_EQ(u["converged"], true);
+  const json& p = sc["difference_mm"]["PDC"];
+  EXPECT_NEAR(p["spread_mm"].get<double>(), 1.8, 1e-12);
+  EXPECT_EQ(p["converged"], false);
+  // The final deformation of each scope too, the reference's included (20 → 20.2: converged).
+  EXPECT_EQ(sc["final_deformation_mm"]["SDC"]["converged"], true);
+  EXPECT_NEAR(sc["final_deformation_mm"]["PDC"]["spread_mm"].get<double>(), 2.0, 1e-12);
+  // The replicas' own summary lists the same steps.
+  EXPECT_EQ(r30["replicas"]["n"], 3);
+  EXPECT_EQ(r30["replicas"]["step_factor"], json({1.0, 0.75, 0.5}));
+  const json& p45 = t["rows"][1]["step_convergence"]["difference_mm"]["PDC"];
+  EXPECT_TRUE(p45["converged"].is_null());
+  EXPECT_TRUE(p45["values"][1].is_null());
+  EXPECT_EQ(p45["spread_mm"], 0.0);  // the × 1 and × 0.5 runs agree, but one step failed
+  // The study's summary: 2 of 4 cells converged; PDC at 30° did not; PDC at 45° is unknown.
+  const json& sum = t["step_convergence"];
+  EXPECT_EQ(sum["field"], "difference_mm");
+  EXPECT_EQ(sum["cells_total"], 4);
+  EXPECT_EQ(sum["cells_converged"], 2);
+  ASSERT_EQ(sum["cells_not_converged"].size(), 1u);
+  EXPECT_EQ(sum["cells_not_converged"][0]["scope"], "PDC");
+  EXPECT_EQ(sum["cells_not_converged"][0]["beta_deg"], 30.0);
+  EXPECT_NEAR(sum["cells_not_converged"][0]["spread_mm"].get<double>(), 1.8, 1e-12);
+  EXPECT_EQ(sum["cells_not_converged"][0]["tolerance_mm"], 0.5);
+  EXPECT_EQ(sum["cells_unknown"], json::parse(R"([{"beta_deg": 45.0, "scope": "PDC"}])"));
+  EXPECT_EQ(sum["converged"], false);
+  EXPECT_EQ(sum["relative_tolerance"], 0.02);
+  EXPECT_EQ(sum["absolute_tolerance_mm"], 0.5);
+  EXPECT_FALSE(t["complete"]);
+  // Without the failed cell the verdict is open (null) while a run is missing ...
+  const double fin2[2][3][3] = {{{10, 10.1, 10.3}, {15, 15, 15}, {20, 20.1, 20.2}},
+                                {{10, 10, 10}, {12, nan, 12}, {40, 40, 40}}};
+  const json t2 = study_table(st, step_jobs(fin2));
+  EXPECT_TRUE(t2["step_convergence"]["converged"].is_null());
+  EXPECT_EQ(t2["step_convergence"]["cells_converged"], 3);
+  // ... and true once every cell converged.
+  const double fin3[2][3][3] = {{{10, 10.1, 10.3}, {15, 15, 15}, {20, 20.1, 20.2}},
+                                {{10, 10, 10}, {12, 12.1, 12}, {40, 40, 40}}};
+  const json t3 = study_table(st, step_jobs(fin3));
+  EXPECT_EQ(t3["step_convergence"]["converged"], true);
+  EXPECT_EQ(t3["step_convergence"]["cells_converged"], 4);
+  EXPECT_TRUE(t3["step_convergence"]["cells_not_converged"].empty());
+  // A plain study and one with replicas carry none of it.
+  st.request = {{"scopes", {"UTC", "PDC", "SDC"}}, {"betas_deg", {30, 45}}, {"replicas", 3}};
+  const json t4 = study_table(st, step_jobs(fin3));
+  EXPECT_FALSE(t4.contains("step_convergence"));
+  EXPECT_FALSE(t4["rows"][0].contains("step_convergence"));
+  EXPECT_EQ(t4["rows"][0]["replicas"]["step_factor"][2], 0.9);
+}
+
+TEST(StepConvergence, TableCsvAddsTheThreeValuesTheSpreadTheToleranceAndTheVerdict) {
+  StudyRecord st;
+  st.reference = "SDC";
+  st.request = {
+      {"scopes", {"UTC", "PDC", "SDC"}}, {"betas_deg", {30, 45}}, {"step_convergence", true}};
+  const double nan = std::nan("");
+  const double fin[2][3][3] = {{{10, 10.1, 10.3}, {15, 16, 17}, {20, 20.1, 20.2}},
+                               {{10, 10, 10}, {12, nan, 12}, {40, 40, 40}}};
+  const json t = study_table(st, step_jobs(fin));
+  const auto rows = parse_csv(study_table_to_csv(t));
+  ASSERT_EQ(rows.size(), 7u);  // header + 2 β × 3 scopes
+  const auto& h = rows[0];
+  const std::vector<std::string> tail(h.end() - 6, h.end());
+  EXPECT_EQ(tail, std::vector<std::string>({"difference_mm_step1", "difference_mm_step0.75",
+                                            "difference_mm_step0.5", "step_spread_mm",
+                                            "step_tolerance_mm", "step_converged"}));
+  // 12 cell columns, replicas (n) + 4 × min/max, then the 6 step-convergence columns.
+  EXPECT_EQ(h.size(), 12u + 9u + 6u);
+  auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(h.begin(), h.end(), name) - h.begin());
+  };
+  for (const auto& r : rows) ASSERT_EQ(r.size(), h.size());
+  // 30°: UTC, PDC, SDC; 45°: UTC, PDC, SDC. Values as the JSON writes them.
+  const json& u = t["rows"][0]["step_convergence"]["difference_mm"]["UTC"];
+  EXPECT_EQ(rows[1][col("difference_mm_step0.75")], u["values"][1].dump());
+  EXPECT_EQ(rows[1][col("step_spread_mm")], u["spread_mm"].dump());
+  EXPECT_EQ(rows[1][col("step_tolerance_mm")], "0.5");
+  EXPECT_EQ(rows[1][col("step_converged")], "true");
+  EXPECT_EQ(rows[2][col("step_converged")], "false");  // PDC at 30°
+  EXPECT_EQ(rows[3][col("step_converged")], "");       // the reference has no difference
+  EXPECT_EQ(rows[3][col("difference_mm_step1")], "");
+  EXPECT_EQ(rows[5][col("difference_mm_step0.75")], "");  // PDC at 45°: the failed run
+  EXPECT_EQ(rows[5][col("difference_mm_step1")], "-28.0");
+  EXPECT_EQ(rows[5][col("step_spread_mm")], "0.0");
+  EXPECT_EQ(rows[5][col("step_converged")], "");  // unknown, not false
+  // A study without step_convergence has none of the columns.
+  st.request.erase("step_convergence");
+  const auto plain = parse_csv(study_table_to_csv(study_table(st, step_jobs(fin))));
+  EXPECT_EQ(std::find(plain[0].begin(), plain[0].end(), "step_converged"), plain[0].end());
+}
