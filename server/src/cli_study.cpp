@@ -1,5 +1,6 @@
 // `colonsim study he2019 [--mesh coarse|default|fine] --out DIR [--json]`: the paper's 3 scopes
 // × 3 droop angles (He, Bai & Zhou 2019, Table I), run two at a time, printed beside the paper.
+// --replicas N or --step-convergence run every case again at scaled time steps.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -54,7 +55,7 @@ struct Case {
   std::string scope;      ///< label: the preset's name or a custom scope's NAME
   std::string scope_arg;  ///< the --scopes value
   double beta_deg = 0.0;
-  int replica = 0;  ///< --replicas: replica k runs with jobs::apply_replica(numerics, k)
+  int replica = 0;  ///< replica k runs at the step × jobs::study_step_factors(...)[k]
   Result<RunSummary> result = Error{"not_run", ""};
   std::vector<Sample> samples;
   nlohmann::json spec_json;
@@ -70,6 +71,70 @@ class SampleObserver : public RunObserver {
  private:
   std::atomic<double>* progress_;
 };
+
+/// A run's directory under --out: SCOPE_betaB, under replicaK/ for --replicas and under
+/// step0.75/, step0.5/ for --step-convergence (the plain run, step × 1, at the top).
+std::filesystem::path case_dir(const std::string& out, const Case& c, bool step_convergence,
+                               double factor) {
+  auto dir = std::filesystem::path(out);
+  if (c.replica > 0) {
+    char buf[32];
+    if (step_convergence)
+      std::snprintf(buf, sizeof buf, "step%g", factor);
+    else
+      std::snprintf(buf, sizeof buf, "replica%d", c.replica);
+    dir /= buf;
+  }
+  return dir / (c.scope + "_beta" + beta_label(c.beta_deg));
+}
+
+/// The table's step-convergence cells (jobs::step_convergence_row) and summary: one line per
+/// (β, scope) difference, then the count and the cells that missed the tolerance.
+void print_step_convergence(const nlohmann::json& table, const std::string& reference) {
+  const nlohmann::json& sum = table["step_convergence"];
+  std::printf(
+      "Step convergence of SC minus %s (mm): the step x 1, 0.75, 0.5; spread |x1 - x0.5| "
+      "against the tolerance max(%.0f %% of |x0.5|, %.1f mm)\n",
+      reference.c_str(), 100 * jobs::kStepConvergenceRelTol, jobs::kStepConvergenceAbsTolMm);
+  std::printf("%-6s %-6s | %9s %9s %9s | %9s %9s | %s\n", "beta", "scope", "x1", "x0.75", "x0.5",
+              "spread", "tolerance", "converged");
+  auto num = [](const nlohmann::json& v) {
+    char buf[32];
+    if (v.is_number())
+      std::snprintf(buf, sizeof buf, "%9.2f", v.get<double>());
+    else
+      std::snprintf(buf, sizeof buf, "%9s", "n/a");
+    return std::string(buf);
+  };
+  for (const auto& r : table["rows"]) {
+    if (!r.contains("step_convergence")) continue;
+    for (const auto& sc : table["scopes"]) {
+      const std::string s = sc.get<std::string>();
+      const nlohmann::json& cells = r["step_convergence"]["difference_mm"];
+      if (!cells.contains(s)) continue;
+      const nlohmann::json& c = cells[s];
+      const nlohmann::json& v = c["values"];
+      const std::string ok = c["converged"].is_null() ? "n/a"
+                             : c["converged"] == true ? "yes"
+                                                      : "no";
+      std::printf("%4.0f°  %-6s | %s %s %s | %s %s | %s\n", r["beta_deg"].get<double>(), s.c_str(),
+                  num(v[0]).c_str(), num(v[1]).c_str(), num(v[2]).c_str(),
+                  num(c["spread_mm"]).c_str(), num(c["tolerance_mm"]).c_str(), ok.c_str());
+    }
+  }
+  std::string missed;
+  for (const auto& c : sum["cells_not_converged"]) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s%s at %g° (spread %.2f > %.2f mm)",
+                  missed.empty() ? "" : ", ", c["scope"].get<std::string>().c_str(),
+                  c["beta_deg"].get<double>(), c["spread_mm"].get<double>(),
+                  c["tolerance_mm"].get<double>());
+    missed += buf;
+  }
+  std::printf("  %d of %d cells converged%s%s%s\n", sum["cells_converged"].get<int>(),
+              sum["cells_total"].get<int>(), missed.empty() ? "" : "; not: ", missed.c_str(),
+              sum["cells_unknown"].empty() ? "" : "; some cells have a run without a result");
+}
 
 /// The table's "trend" (jobs::trend_criteria): one line per criterion and observable.
 void print_trend(const nlohmann::json& trend) {
@@ -122,6 +187,7 @@ void add_study(CLI::App& app, Action& action) {
   auto json = std::make_shared<bool>(false);
   auto workers = std::make_shared<int>(2);
   auto replicas = std::make_shared<int>(1);
+  auto step_conv = std::make_shared<bool>(false);
   auto end_time = std::make_shared<double>(std::nan(""));  // NaN: not given
   auto mfile = std::make_shared<std::string>();            // --material
   auto patch = std::make_shared<std::string>();
@@ -168,13 +234,39 @@ void add_study(CLI::App& app, Action& action) {
                           : p.errors.front().pointer.substr(9) + ": " + p.errors.front().message;
           },
           "UTC|PDC|SDC|NAME=MM", "scope"));
-  cmd->add_option("--replicas", *replicas,
-                  "Run every case N times with the time step scaled by 1, 0.95, 0.90, ...; "
-                  "Table I then gives each cell's mean and range (its numerical uncertainty)")
-      ->check(CLI::Range(1, jobs::kMaxReplicas));
+  auto* replicas_opt =
+      cmd->add_option("--replicas", *replicas,
+                      "Run every case N times with the time step scaled by 1, 0.95, 0.90, ...; "
+                      "Table I then gives each cell's mean and range (its numerical uncertainty)")
+          ->check(CLI::Range(1, jobs::kMaxReplicas));
+  cmd->add_flag("--step-convergence", *step_conv,
+                "Run every case at the time step x 1, 0.75 and 0.5 (runs under DIR/step0.75, "
+                "DIR/step0.5) and give each Table I difference's spread |x1 - x0.5| against "
+                "max(2 % of |x0.5|, 0.5 mm): converged or not (POST /studies "
+                "\"step_convergence\": true); not together with --replicas (bad input)");
   cmd->callback([&action, preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile,
-                 replicas] {
-    action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile, replicas]() {
+                 replicas, step_conv, replicas_opt] {
+    if (*step_conv && replicas_opt->count() > 0) {
+      action = [] {
+        std::fprintf(stderr,
+                     "--step-convergence: not together with --replicas (it runs every case at "
+                     "the step x 1, 0.75 and 0.5)\n");
+        return kExitBadInput;
+      };
+      return;
+    }
+    if (*step_conv) *replicas = static_cast<int>(jobs::kStepConvergenceFactors.size());
+    action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile, replicas,
+              step_conv]() {
+      const std::vector<double> factors = jobs::study_step_factors(*replicas, *step_conv);
+      const char* step_flag = *step_conv ? "--step-convergence" : "--replicas";
+      auto what = [&](int k) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%s %d (step × %g)",
+                      *step_conv ? "step-convergence run" : "replica", k,
+                      factors[static_cast<size_t>(k)]);
+        return std::string(buf);
+      };
       const auto wall0 = std::chrono::steady_clock::now();
       std::optional<MaterialSpec> mat;  // --material: a calibration report's material (issue 7)
       if (!mfile->empty()) {
@@ -245,8 +337,11 @@ void add_study(CLI::App& app, Action& action) {
               bad = true;
             }
             if (!parsed.ok()) continue;
-            if (auto err = jobs::apply_replica(parsed.spec.numerics, *replicas - 1)) {
-              if (seen.insert(*err).second) std::fprintf(stderr, "--replicas: %s\n", err->c_str());
+            // The smallest step is the last replica's.
+            if (auto err = jobs::apply_step_factor(parsed.spec.numerics, factors.back(),
+                                                   what(*replicas - 1))) {
+              if (seen.insert(*err).second)
+                std::fprintf(stderr, "%s: %s\n", step_flag, err->c_str());
               bad = true;
             }
           }
@@ -318,7 +413,8 @@ void add_study(CLI::App& app, Action& action) {
             continue;
           }
           if (mat) parsed.spec.material = *mat;
-          if (auto err = jobs::apply_replica(parsed.spec.numerics, c.replica)) {
+          if (auto err = jobs::apply_step_factor(
+                  parsed.spec.numerics, factors[static_cast<size_t>(c.replica)], what(c.replica))) {
             c.result = Error{"invalid_model", *err};
             continue;
           }
@@ -326,9 +422,7 @@ void add_study(CLI::App& app, Action& action) {
           SampleObserver obs(&progress[i]);
           c.result = run(parsed.spec, obs);
           c.samples = std::move(obs.samples);
-          auto dir = std::filesystem::path(*out);
-          if (c.replica > 0) dir /= "replica" + std::to_string(c.replica);
-          dir /= c.scope + "_beta" + beta_label(c.beta_deg);
+          const auto dir = case_dir(*out, c, *step_conv, factors[static_cast<size_t>(c.replica)]);
           if (!write_run_outputs(dir, c.spec_json, c.result, c.samples)) {
             std::lock_guard<std::mutex> lk(log_mu);
             spdlog::error("study: could not write the outputs of {} beta {} under {}", c.scope,
@@ -381,7 +475,10 @@ void add_study(CLI::App& app, Action& action) {
         scope_entries.push_back(b);
       }
       rec.request = {{"preset", "he2019-table1"}, {"scopes", scope_entries}, {"betas_deg", *betas}};
-      if (*replicas > 1) rec.request["replicas"] = *replicas;
+      if (*step_conv)
+        rec.request["step_convergence"] = true;
+      else if (*replicas > 1)
+        rec.request["replicas"] = *replicas;
       std::vector<jobs::StudyJob> study_jobs;
       nlohmann::json runs = nlohmann::json::array();
       for (const auto& c : cases) {
@@ -390,7 +487,10 @@ void add_study(CLI::App& app, Action& action) {
         j.beta_deg = c.beta_deg;
         j.replica = c.replica;
         j.fraction = 1.0;
-        nlohmann::json r = {{"scope", c.scope}, {"beta_deg", c.beta_deg}, {"replica", c.replica}};
+        nlohmann::json r = {{"scope", c.scope},
+                            {"beta_deg", c.beta_deg},
+                            {"replica", c.replica},
+                            {"step_factor", factors[static_cast<size_t>(c.replica)]}};
         if (c.result) {
           const RunSummary& v = c.result.value();
           j.state = jobs::JobState::succeeded;
@@ -487,9 +587,9 @@ void add_study(CLI::App& app, Action& action) {
         }
         if (*replicas > 1) {
           std::printf(
-              "Table I over %d replicas (time step x 1, 0.95, ...): mean [min, max] of SC minus "
+              "Table I over %d replicas (time step x %s): mean [min, max] of SC minus "
               "%s (mm)\n",
-              *replicas, rec.reference.c_str());
+              *replicas, *step_conv ? "1, 0.75, 0.5" : "1, 0.95, ...", rec.reference.c_str());
           std::printf("%-6s | %-26s %-26s | %-26s %-26s | %-26s %-26s\n", "beta", "final UTC-SDC",
                       "final PDC-SDC", "max UTC-SDC", "max PDC-SDC", "drive stop UTC-SDC",
                       "drive stop PDC-SDC");
@@ -513,6 +613,7 @@ void add_study(CLI::App& app, Action& action) {
                         cell(at("drive_stop_difference_mm", "PDC")).c_str());
           }
         }
+        if (table.contains("step_convergence")) print_step_convergence(table, rec.reference);
         print_trend(table["trend"]);
         std::printf("wall time %.0f s\n", wall);
       }

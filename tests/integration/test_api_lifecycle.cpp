@@ -4,6 +4,7 @@
 #include <atomic>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "integration/daemon.hpp"
 
@@ -484,6 +485,60 @@ TEST_F(Lifecycle, StudyWithReplicasRunsEachCellAgainAndReportsTheSpread) {
   EXPECT_NEAR(d["mean"].get<double>(), 4.1, 1e-9);
   EXPECT_NEAR(d["max"].get<double>() - d["min"].get<double>(), 0.0, 1e-12);
   EXPECT_NEAR(row["difference_mm"]["UTC"].get<double>(), 4.1, 1e-9);
+}
+
+// "step_convergence": true runs every cell at the step × 1, 0.75, 0.5 and the table gives each
+// difference its spread, tolerance and verdict, and the study a summary (JSON and CSV).
+TEST_F(Lifecycle, StudyWithStepConvergenceGivesEachDifferenceAVerdict) {
+  auto [st, s] = daemon_->post(
+      "/api/v1/studies",
+      R"({"scopes": ["UTC", "SDC"], "betas_deg": [30], "step_convergence": true, "end_time_s": 0.1})");
+  ASSERT_EQ(st, 202) << s.dump();
+  ASSERT_EQ(s["job_ids"].size(), 6u);
+  EXPECT_EQ(s["request"]["step_convergence"], true);
+  EXPECT_FALSE(s["request"].contains("replicas"));
+  for (const auto& jid : s["job_ids"])
+    EXPECT_EQ(daemon_->wait_terminal(jid.get<std::string>()).value("state", ""), "succeeded");
+  // Replica-major: jobs 0-1 at the step × 1, 2-3 × 0.75, 4-5 × 0.5 (dt_safety 0.8 × factor).
+  for (const auto& [i, f] : {std::pair<int, double>{0, 1.0}, {3, 0.75}, {5, 0.5}}) {
+    auto [js, job] = daemon_->get("/api/v1/jobs/" + s["job_ids"][i].get<std::string>());
+    ASSERT_EQ(js, 200);
+    EXPECT_DOUBLE_EQ(job["spec"]["numerics"]["dt_safety"].get<double>(), 0.8 * f) << i;
+  }
+  const std::string sid = s["id"];
+  auto [ts, table] = daemon_->get("/api/v1/studies/" + sid + "/table");
+  ASSERT_EQ(ts, 200);
+  EXPECT_TRUE(table["complete"]);
+  // fake_run does not depend on the step: UTC − SDC = 4.1 mm at every step, spread 0.
+  const json& d = table["rows"][0]["step_convergence"]["difference_mm"]["UTC"];
+  ASSERT_EQ(d["values"].size(), 3u) << d.dump();
+  for (const auto& v : d["values"]) EXPECT_NEAR(v.get<double>(), 4.1, 1e-9) << d.dump();
+  EXPECT_NEAR(d["spread_mm"].get<double>(), 0.0, 1e-12);
+  EXPECT_EQ(d["tolerance_mm"], 0.5);  // 2 % of 4.1 mm is below 0.5 mm
+  EXPECT_EQ(d["converged"], true);
+  const json& sum = table["step_convergence"];
+  EXPECT_EQ(sum["cells_total"], 1);
+  EXPECT_EQ(sum["cells_converged"], 1);
+  EXPECT_EQ(sum["converged"], true);
+  auto r = daemon_->client().Get(("/api/v1/studies/" + sid + "/table?format=csv").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  std::istringstream in(r->body);
+  std::string header, utc;
+  std::getline(in, header);
+  std::getline(in, utc);
+  EXPECT_TRUE(header.ends_with(",step_spread_mm,step_tolerance_mm,step_converged")) << header;
+  EXPECT_TRUE(utc.ends_with(",0.5,true")) << utc;
+  // Bad input: 422 at /step_convergence, no study made.
+  for (
+      const char* bad :
+      {R"({"preset": "he2019-table1", "step_convergence": true, "replicas": 2})",
+       R"({"preset": "he2019-table1", "step_convergence": "yes"})",
+       R"({"preset": "he2019-table1", "step_convergence": true, "numerics": {"dt_safety": 0.09}})"}) {
+    auto [bs, b] = daemon_->post("/api/v1/studies", bad);
+    EXPECT_EQ(bs, 422) << bad;
+    EXPECT_TRUE(has_pointer(b, "/step_convergence")) << b.dump();
+  }
 }
 
 TEST_F(Lifecycle, CustomStudyValidatesAndReportsPointers) {

@@ -1,12 +1,15 @@
 // `colonsim study he2019 --replicas N`: every case is run N times with the time step scaled by
-// 1, 0.95, 0.90, ...; each Table I row gets the spread over the replicas
-// (server/src/cli_study.cpp).
+// 1, 0.95, 0.90, ...; each Table I row gets the spread over the replicas; --step-convergence:
+// the step × 1, 0.75, 0.5 and a verdict per difference (server/src/cli_study.cpp).
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -397,4 +400,104 @@ TEST(StudyCli, AMaterialReportThatTheApiWouldRefuseIsBadInput) {
             std::string::npos)
       << b.text;
   EXPECT_FALSE(fs::exists(dir / "out" / "table.json"));
+}
+
+// `--step-convergence`: every case at the step × 1, 0.75, 0.5 (step0.75/, step0.5/ beside the
+// plain runs), and each difference's spread against max(2 % of |× 0.5|, 0.5 mm).
+TEST(StudyCli, StepConvergenceRunsThreeStepsAndGivesEachDifferenceAVerdict) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_step_convergence";
+  fs::remove_all(dir);
+  // 20 ms of free flight on the coarse mesh: 6 runs of a few hundred steps.
+  const Out o =
+      run("study he2019 --mesh coarse --end-time 0.02 --betas 0 --scopes UTC SDC "
+          "--step-convergence --workers 2 --json --out " +
+          dir.string());
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  const json t = json::parse(o.stdout_text);
+  const json& row = t["rows"][0];
+  const json& sc = row["step_convergence"];
+  EXPECT_EQ(sc["step_factor"], json({1.0, 0.75, 0.5}));
+  EXPECT_EQ(row["replicas"]["step_factor"], json({1.0, 0.75, 0.5}));
+  const json& d = sc["difference_mm"]["UTC"];
+  // The values are the runs' differences, step by step (replica k: the step × factor k).
+  EXPECT_EQ(d["values"], row["replicas"]["difference_mm"]["UTC"]["values"]);
+  EXPECT_EQ(d["values"][0], row["difference_mm"]["UTC"]);
+  const double v1 = d["values"][0].get<double>(), v5 = d["values"][2].get<double>();
+  EXPECT_DOUBLE_EQ(d["spread_mm"].get<double>(), std::fabs(v1 - v5));
+  EXPECT_DOUBLE_EQ(d["tolerance_mm"].get<double>(), std::max(0.02 * std::fabs(v5), 0.5));
+  EXPECT_EQ(d["converged"], d["spread_mm"].get<double>() <= d["tolerance_mm"].get<double>());
+  const json& sum = t["step_convergence"];
+  EXPECT_EQ(sum["cells_total"], 1);
+  EXPECT_EQ(sum["cells_converged"], d["converged"] == true ? 1 : 0);
+  EXPECT_EQ(sum["converged"], d["converged"]);
+  // The runs' own steps: dt_safety 0.8 × factor, the mass-scaling floor with it (coarse 2e-5 s).
+  for (const auto& [sub, f] :
+       {std::pair<std::string, double>{"", 1.0}, {"step0.75", 0.75}, {"step0.5", 0.5}}) {
+    const json spec = read_json(dir / sub / "UTC_beta0" / "spec.json");
+    EXPECT_DOUBLE_EQ(spec["numerics"]["dt_safety"].get<double>(), 0.8 * f) << sub;
+    EXPECT_DOUBLE_EQ(spec["numerics"]["mass_scaling_dt_s"].get<double>(), 2e-5 * f) << sub;
+  }
+  const json r0 = read_json(dir / "UTC_beta0" / "result.json");
+  const json r2 = read_json(dir / "step0.5" / "UTC_beta0" / "result.json");
+  EXPECT_NEAR(r2["dt_s"].get<double>() / r0["dt_s"].get<double>(), 0.5, 1e-9);
+  const json full = read_json(dir / "table.json");
+  ASSERT_EQ(full["runs"].size(), 6u);
+  EXPECT_EQ(full["runs"][5]["step_factor"], 0.5);
+  EXPECT_EQ(full["step_convergence"], sum);
+  // table.csv: the step-convergence columns of the UTC row are the JSON's.
+  std::ifstream csv(dir / "table.csv");
+  std::string header, utc;
+  std::getline(csv, header);
+  std::getline(csv, utc);
+  EXPECT_NE(header.find(",difference_mm_step1,difference_mm_step0.75,difference_mm_step0.5,"
+                        "step_spread_mm,step_tolerance_mm,step_converged"),
+            std::string::npos)
+      << header;
+  const std::string want_tail = "," + d["values"][0].dump() + "," + d["values"][1].dump() + "," +
+                                d["values"][2].dump() + "," + d["spread_mm"].dump() + "," +
+                                d["tolerance_mm"].dump() + "," + d["converged"].dump();
+  ASSERT_GE(utc.size(), want_tail.size());
+  EXPECT_EQ(utc.substr(utc.size() - want_tail.size()), want_tail) << utc;
+}
+
+TEST(StudyCli, StepConvergenceTextOutputPrintsTheVerdictsAndTheCount) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_step_convergence_text";
+  fs::remove_all(dir);
+  const Out o =
+      run("study he2019 --mesh coarse --end-time 0.01 --betas 30 --scopes UTC SDC "
+          "--step-convergence --workers 2 --out " +
+          dir.string());
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  EXPECT_NE(o.stdout_text.find("Step convergence of SC minus SDC (mm): the step x 1, 0.75, 0.5"),
+            std::string::npos)
+      << o.stdout_text;
+  const json sum = read_json(dir / "table.json")["step_convergence"];
+  const std::string count =
+      std::to_string(sum["cells_converged"].get<int>()) + " of 1 cells converged";
+  EXPECT_NE(o.stdout_text.find(count), std::string::npos) << o.stdout_text;
+}
+
+TEST(StudyCli, StepConvergenceWithReplicasOrTooSmallAStepIsBadInput) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_step_convergence_bad";
+  fs::remove_all(dir);
+  for (const char* n : {"1", "3"}) {
+    const Err e = run_stderr(std::string("study he2019 --step-convergence --replicas ") + n +
+                             " --out " + dir.string());
+    EXPECT_EQ(e.status, 2) << n;
+    EXPECT_NE(e.text.find("--step-convergence: not together with --replicas"), std::string::npos)
+        << e.text;
+  }
+  // 0.09 × 0.5 = 0.045: the step × 0.5 run's dt_safety would be below the minimum 0.05.
+  const Err s = run_stderr(
+      "study he2019 --step-convergence --set '{\"numerics\": {\"dt_safety\": 0.09}}' --out " +
+      dir.string());
+  EXPECT_EQ(s.status, 2);
+  EXPECT_NE(s.text.find("--step-convergence: step-convergence run 2 (step × 0.5) would run with "
+                        "dt_safety 0.09"),
+            std::string::npos)
+      << s.text;
+  EXPECT_FALSE(fs::exists(dir / "table.json"));
+  EXPECT_FALSE(fs::exists(dir / "UTC_beta0"));
+  const Out help = run("study --help");
+  EXPECT_NE(help.stdout_text.find("--step-convergence"), std::string::npos);
 }
