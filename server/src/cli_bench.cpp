@@ -1,4 +1,5 @@
 // `colonsim bench [--json]`: performance benchmarks (bench/), with machine and commit.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -16,11 +17,18 @@ void add_bench(CLI::App& app, Action& action) {
   auto json = std::make_shared<bool>(false);
   auto quick = std::make_shared<bool>(false);
   auto only = std::make_shared<std::string>();
+  auto end_time = std::make_shared<double>(std::nan(""));  // NaN: not given
   cmd->add_flag("--json", *json, "Print JSON on stdout");
   cmd->add_flag("--quick", *quick, "Smaller problems (a smoke run, not for reporting)");
-  cmd->add_option("--module", *only, "Run one module only");
-  cmd->callback([&action, json, quick, only] {
-    action = [json, quick, only]() {
+  std::string names;
+  for (const auto& m : bench::bench_modules()) names += (names.empty() ? "" : ", ") + m.name;
+  cmd->add_option("--module", *only, "Run one module only: " + names);
+  cmd->add_option("--end-time", *end_time,
+                  "End time (s) of the convergence module's runs, for a short check (default: "
+                  "the study's 1.7 s; 0.05 s with --quick)")
+      ->check(CLI::Range(1e-3, 100.0));
+  cmd->callback([&action, json, quick, only, end_time] {
+    action = [json, quick, only, end_time]() {
       bool known = only->empty();
       for (const auto& m : bench::bench_modules()) known = known || m.name == *only;
       if (!known) {
@@ -36,6 +44,7 @@ void add_bench(CLI::App& app, Action& action) {
       out["version"] = kVersion;
       bench::BenchOptions opt;
       opt.quick = *quick;
+      opt.end_time_s = *end_time;
       opt.log = [](const std::string& s) { spdlog::info("bench: {}", s); };
       for (const auto& m : bench::bench_modules()) {
         if (!only->empty() && m.name != *only) continue;
@@ -56,6 +65,9 @@ void add_bench(CLI::App& app, Action& action) {
         for (const auto& [key, value] : out.items())
           std::cout << key << ": " << (value.is_string() ? value.get<std::string>() : value.dump())
                     << "\n";
+        // Then the modules' own tables.
+        for (const auto& m : bench::bench_modules())
+          if (m.print && (only->empty() || m.name == *only)) m.print(out, std::cout);
       }
       if (!ok) spdlog::warn("bench: a target was not met (see the *_ok keys)");
       return ok ? kExitOk : kExitFailure;
