@@ -1,5 +1,6 @@
 #include "core/verify_core.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -158,9 +159,12 @@ std::vector<VerifyCase> verify_uniaxial_strip() {
     const std::string name = "uniaxial_strip_lambda_" + std::to_string(lam).substr(0, 3);
     if (auto r = it.advance_to((k + 0.8) * t_stage); !r)
       return {failed_case(name, "force_n", r.error())};
+    // 1e-4: the CST reproduces the homogeneous state, so dynamic relaxation reaches ~2e-7; C10
+    // carries 0.85 % of the force at λ 1.2 (1 % accepted C10 doubled).
     out.push_back(make_case(name, "force_n", it.reaction_force(0).x(), refs[k],
-                            "benchmarks.md: closed-form incompressible MR3 nominal stress x A0",
-                            0.01));
+                            "benchmarks.md \"Uniaxial strip\": closed-form incompressible MR3 "
+                            "he2019 nominal stress x A0, 1.546737 / 5.694715 / 12.95131 N",
+                            1e-4));
   }
   return out;
 }
@@ -194,7 +198,7 @@ std::vector<VerifyCase> verify_equibiaxial_sheet() {
   const double ref = mr3_equibiaxial_nominal_stress_pa(m, lam) * l * t;
   return {make_case(
       "equibiaxial_sheet_lambda_1.5", "edge_force_n", it.reaction_force(0).x(), ref,
-      "closed form P = 2 (l - l^-5)(W1 + l^2 W2) x L t (incompressible, plane stress)", 0.01)};
+      "closed form P = 2 (l - l^-5)(W1 + l^2 W2) x L t (incompressible, plane stress)", 1e-4)};
 }
 
 std::vector<VerifyCase> verify_patch_test() {
@@ -233,6 +237,87 @@ std::vector<VerifyCase> verify_patch_test() {
                 (smax - smin) / smax, 0.0, "exact: uniform strain gives uniform stress", 1e-10)};
 }
 
+std::vector<VerifyCase> verify_bending_patch_test() {
+  // Bending patch test (Onate & Zarate, IJNME 47, 2000: the rotation-free triangle is exact for
+  // quadratic deflections): w = (a x^2 + 2 b x y + c y^2) / 2 on a distorted mesh has the
+  // constant curvature (kxx, kyy, kxy) = (a, c, b), Kirchhoff moments Mxx = D (a + nu c),
+  // Myy = D (c + nu a), Mxy = D (1 - nu) b and energy density
+  // D/2 [(a + c)^2 - 2 (1 - nu)(a c - b^2)], D = E t^3 / (12 (1 - nu^2)) (Timoshenko &
+  // Woinowsky-Krieger, Theory of Plates and Shells, §10 and §11). Every triangle with three
+  // hinges must carry them; a triangle on the free edge drops that hinge (M_nn = 0) and is not
+  // compared.
+  std::vector<VerifyCase> out;
+  const double E = 1e7, t = 0.002, lx = 0.02, ly = 0.015;
+  for (double nu : {0.3, 0.5}) {
+    const std::string tag = "bending_patch_test_nu_" + std::to_string(nu).substr(0, 3);
+    TriMesh mesh = make_plate_mesh(lx, ly, 5, 4, PlatePattern::kColumns);
+    distort_interior(mesh, 0.004, 0.3, 11);
+    Model model;
+    ShellParams p;
+    p.material = SaintVenantKirchhoff{E, nu};
+    p.thickness_m = t;
+    auto sb = ShellBody::add_to(model, mesh, p);
+    if (!sb) return {failed_case(tag, "energy", sb.error())};
+    const ShellBody& body = *sb.value();
+    const double d = E * t * t * t / (12.0 * (1.0 - nu * nu));
+    // 1/m; small: the dihedral angle is linear in the curvature to O(slope^2) ~ 1e-8.
+    const double k0[3] = {0.01, 0.004, -0.006};  // a, b, c
+    auto place = [&](const double(&k)[3]) {
+      for (std::size_t i = 0; i < model.nodes.size(); ++i) {
+        const Vec3 X = model.nodes.x0[i] - Vec3(0.5 * lx, 0.5 * ly, 0.0);
+        const double w =
+            0.5 * (k[0] * X.x() * X.x() + 2.0 * k[1] * X.x() * X.y() + k[2] * X.y() * X.y());
+        model.nodes.x[i] = model.nodes.x0[i] + Vec3(0.0, 0.0, w);
+      }
+    };
+    double e_err = 0.0, m_err = 0.0;
+    int full = 0;
+    const double a = k0[0], b = k0[1], c = k0[2];
+    const double w_exact = 0.5 * d * ((a + c) * (a + c) - 2.0 * (1.0 - nu) * (a * c - b * b));
+    const double m_exact[3] = {d * (a + nu * c), d * (1.0 - nu) * b, d * (c + nu * a)};
+    const double m_scale =
+        std::max({std::abs(m_exact[0]), std::abs(m_exact[1]), std::abs(m_exact[2])});
+    for (std::size_t tri = 0; tri < body.num_bending(); ++tri) {
+      const auto nodes = body.bending_nodes(tri);
+      if (nodes[0] < 0 || nodes[4] < 0 || nodes[8] < 0) continue;
+      ++full;
+      const auto& n = body.elements()[tri].n;
+      const auto& x0 = model.nodes.x0;
+      const double area = 0.5 * (x0[n[1]] - x0[n[0]]).cross(x0[n[2]] - x0[n[0]]).norm();
+      place(k0);
+      const double w = body.bending_energy(tri, model.nodes.x) / area;
+      e_err = std::max(e_err, std::abs(w - w_exact) / w_exact);
+      // Moments dW/dkappa by central differences in a, b, c (W is quadratic in them).
+      for (int j = 0; j < 3; ++j) {
+        double kp[3] = {a, b, c}, km[3] = {a, b, c};
+        const double h = 1e-3;
+        kp[j] += h;
+        km[j] -= h;
+        place(kp);
+        const double wp = body.bending_energy(tri, model.nodes.x);
+        place(km);
+        const double wm = body.bending_energy(tri, model.nodes.x);
+        const double m = (wp - wm) / (2.0 * h * area) / (j == 1 ? 2.0 : 1.0);
+        m_err = std::max(m_err, std::abs(m - m_exact[j]) / m_scale);
+      }
+    }
+    const std::string src =
+        "exact for quadratic w (Onate & Zarate 2000), Kirchhoff plate D = E t^3/(12(1-nu^2)), "
+        "E 10 MPa, t 2 mm, nu " +
+        std::to_string(nu).substr(0, 3) + "; w = (a x^2 + 2 b x y + c y^2)/2, (a, b, c) = " +
+        "(0.01, 0.004, -0.006) 1/m, 5x4 kColumns mesh with 30 % node jitter, " +
+        std::to_string(full) + " triangles with three hinges";
+    // 1e-6: the dihedral angle is linear in the curvature to O(slope^2) (slope ~ 1e-4 here).
+    out.push_back(make_case(tag + "_energy", "max |W_T/A_T - W|/W", e_err, 0.0,
+                            src + "; W = D/2 [(a + c)^2 - 2 (1 - nu)(a c - b^2)]", 1e-6));
+    out.push_back(make_case(tag + "_moments", "max |M_T - M|/max|M|", m_err, 0.0,
+                            src + "; M = D (a + nu c, (1 - nu) b, c + nu a) (Mxx, Mxy, Myy), "
+                                  "M_T = dW_T/dkappa / A_T by central differences",
+                            1e-6));
+  }
+  return out;
+}
+
 namespace {
 
 struct CantileverResult {
@@ -240,9 +325,10 @@ struct CantileverResult {
   double tip_w = 0, tip_u = 0, angle = 0;
 };
 
-/// Cantilever strip L x b x t, SVK E = 1e7 Pa, nu = 0, clamped at x = 0 by fixing the nodes of
+/// Cantilever strip L x b x t, SVK E = 1e7 Pa and nu, clamped at x = 0 by fixing the nodes of
 /// x in [-h, 0]. Tip shear load P (z) or follower end moment M.
-CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_moment) {
+CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_moment,
+                                double nu = 0.0) {
   const double L = 0.1, b = 0.01, t = 0.002, h = L / nx;
   TriMesh mesh = make_plate_mesh(L + h, b, nx + 1, ny, PlatePattern::kStructured);
   // Fixed ghost column at x = -h/10: a flat ghost cell clamps the slope at its mid-point, so a
@@ -250,7 +336,7 @@ CantileverResult run_cantilever(int nx, int ny, double tip_load, double end_mome
   for (auto& x : mesh.x) x.x() = x.x() < 0.5 * h ? -0.1 * h : x.x() - h;
   Model model;
   ShellParams p;
-  p.material = SaintVenantKirchhoff{1e7, 0.0};
+  p.material = SaintVenantKirchhoff{1e7, nu};
   p.density_kg_m3 = 1000.0;
   p.thickness_m = t;
   CantileverResult out;
@@ -346,6 +432,101 @@ std::vector<VerifyCase> verify_cantilever_tip_load() {
                         std::to_string(w[0]) + ", 20x2 " + std::to_string(w[1]) + ", 40x4 " +
                         std::to_string(w[2]) + " m (fitted order " + std::to_string(order) + ")",
                     0.01)};
+}
+
+namespace {
+
+struct PureBendingResult {
+  Result<Ok> status = Ok{};
+  std::vector<double> x, w;  ///< m: column x and the column-mean deflection z
+};
+
+/// Free-free strip L x b x t, SVK E = 1e7 Pa and nu, nx x ny kStructured cells, bent by the
+/// follower couples +M (last cell) and -M (first cell), ramped, y held (planar); z and x held at
+/// the two mid-length edge nodes (rigid modes). Dynamic relaxation.
+PureBendingResult run_pure_bending(double nu, int nx, int ny, double moment) {
+  const double L = 0.1, b = 0.01, t = 0.002, E = 1e7, h = L / nx;
+  TriMesh mesh = make_plate_mesh(L, b, nx, ny, PlatePattern::kStructured);
+  Model model;
+  ShellParams p;
+  p.material = SaintVenantKirchhoff{E, nu};
+  p.density_kg_m3 = 1000.0;
+  p.thickness_m = t;
+  PureBendingResult out;
+  if (auto r = ShellBody::add_to(model, mesh, p); !r) {
+    out.status = r.error();
+    return out;
+  }
+  std::vector<std::vector<int>> col(nx + 1);
+  for (int i = 0; i < static_cast<int>(mesh.x.size()); ++i)
+    col[std::lround(mesh.x[i].x() / h)].push_back(i);
+  std::vector<int> hold;
+  for (int i : col[nx / 2])
+    if (mesh.x[i].y() < 1e-9 * b || mesh.x[i].y() > b * (1 - 1e-9)) hold.push_back(i);
+  model.direction_constraints.push_back({"planar_y", all_nodes(model.nodes.size()), Vec3::UnitY()});
+  model.direction_constraints.push_back({"mid_z", hold, Vec3::UnitZ()});
+  model.direction_constraints.push_back({"mid_x", hold, Vec3::UnitX()});
+  const double ei = E * b * t * t * t / 12.0;
+  // rad/s, lowest elastic mode: symmetric about the held mid-line, i.e. a cantilever of L/2.
+  const double w1 = 3.516 * std::sqrt(ei / (1000.0 * b * t * std::pow(0.5 * L, 4)));
+  const double t_ramp = 12.0 / w1;
+  auto m = [=](double tt) { return moment * std::min(1.0, tt / t_ramp); };
+  model.forces.push_back(std::make_shared<EndMoment>(col[nx - 1], col[nx], m));
+  model.forces.push_back(
+      std::make_shared<EndMoment>(col[0], col[1], [=](double tt) { return -m(tt); }));
+  IntegratorSettings s;
+  s.damping_per_s = 2.0 * w1;
+  s.dt_update_interval = 10;
+  Integrator it(model, s);
+  out.status = it.advance_to(t_ramp + 16.0 / w1);
+  if (!out.status) return out;
+  for (int c = 0; c <= nx; ++c) {
+    double z = 0.0;
+    for (int i : col[c]) z += model.nodes.x[i].z();
+    out.x.push_back(c * h);
+    out.w.push_back(z / static_cast<double>(col[c].size()));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_cantilever_poisson() {
+  // Pure bending with nu != 0 (Timoshenko & Woinowsky-Krieger, Theory of Plates and Shells,
+  // §10): end couples M on a strip with free long edges give Myy = 0, so
+  // w = -M / (2 D (1 - nu^2) b) (x^2 - nu y^2): constant curvature k = M / (E I),
+  // E I = E b t^3 / 12 = D (1 - nu^2) b, the anticlastic curvature -nu k across. Each half of
+  // the strip is a cantilever of length L/2 from the symmetry plane x = L/2 (whose section may
+  // curl, unlike a clamp): tip deflection k (L/2)^2 / 2 relative to it. The field is quadratic,
+  // so the element is exact in the interior (bending patch test) and at the free edges
+  // (M_nn = 0); only the couples' application on the last cell disturbs the end cell. A full clamp
+  // would hold the anticlastic curvature at the root: the tip-load cantilever of case 4a
+  // (10x1, 20x2, 40x4, Richardson) comes out 1.3 % (nu 0.3) and 3.2 % (nu 0.5) stiffer than
+  // P L^3 / (3 E I), a plate effect of order nu^2 b / L with no closed form, so it is not a case.
+  const double L = 0.1, b = 0.01, t = 0.002, E = 1e7;
+  const int nx = 20;
+  const double ei = E * b * t * t * t / 12.0, kappa = 0.1, M = kappa * ei;  // 1/m, N m
+  std::vector<VerifyCase> out;
+  for (double nu : {0.3, 0.5}) {
+    const std::string tag =
+        "half_strip_cantilever_pure_bending_nu_" + std::to_string(nu).substr(0, 3);
+    const auto r = run_pure_bending(nu, nx, 2, M);
+    if (!r.status) return {failed_case(tag, "tip_deflection_m", r.status.error())};
+    const int c = nx / 2, q = nx / 4;
+    const double tip = 0.5 * (r.w[0] + r.w[nx]) - r.w[c];
+    const double dq = r.x[c] - r.x[q];
+    const double k_mid = 0.5 * (r.w[q] + r.w[nx - q] - 2.0 * r.w[c]) * 2.0 / (dq * dq);
+    const std::string src =
+        "pure bending of a strip with free long edges, M = " + std::to_string(M) +
+        " N m, E 10 MPa, nu " + std::to_string(nu).substr(0, 3) +
+        ", 100x10x2 mm, 20x2 cells (Timoshenko & Woinowsky-Krieger §10): ";
+    out.push_back(
+        make_case(tag + "_tip_deflection", "tip_deflection_m", tip, 0.5 * (M / ei) * 0.25 * L * L,
+                  src + "M (L/2)^2 / (2 E I), E I = E b t^3 / 12 = D (1 - nu^2) b", 0.003));
+    out.push_back(make_case(tag + "_curvature_mid_half", "curvature_1_m", k_mid, M / ei,
+                            src + "k = M / (E I) from w(L/4), w(L/2), w(3L/4)", 1e-4));
+  }
+  return out;
 }
 
 std::vector<VerifyCase> verify_cantilever_end_moment() {
@@ -522,6 +703,141 @@ std::vector<VerifyCase> verify_free_vibration() {
   return out;
 }
 
+namespace {
+
+struct SuddenPressureResult {
+  Result<Ok> status = Ok{};
+  std::vector<double> t, u;  ///< s, m: mean radial displacement of the mid ring after each step
+  std::size_t elements = 0;
+  double dt = 0.0;  ///< s, the first step
+};
+
+/// benchmarks.md, "Tube under sudden internal pressure": inner diameter 50 mm, wall 2 mm
+/// (mid-surface radius 26 mm), length 200 mm, both end rings fixed, MR3 he2019 (the ShellParams
+/// defaults: C10 652.01 Pa, C01 42.8 kPa, C11 219.1 kPa, 1040 kg/m^3, 2 mm), 500 Pa from t = 0,
+/// undamped, no mass scaling; n_circ nodes per ring, the rings of `colonsim bench` (shell).
+SuddenPressureResult run_sudden_pressure(int n_circ, double t_end) {
+  const double R = 0.026, L = 0.2;
+  const double ring = std::sqrt(3.0) / 2.0 * 2.0 * kPi * R / n_circ;
+  int n_ax = static_cast<int>(std::lround(L / ring));
+  n_ax += n_ax % 2;  // a ring at mid-length
+  SuddenPressureResult out;
+  auto tube = make_tube(
+      R, L, n_circ, n_ax, ShellParams{}, [](double) { return 500.0; }, TubeEnds::kFixed);
+  if (!tube) {
+    out.status = tube.error();
+    return out;
+  }
+  Model& model = tube.value().model;
+  const auto& mid = tube.value().mid;
+  out.elements = tube.value().shell->num_elements();
+  Integrator it(model, IntegratorSettings{});
+  out.status = it.initialize();
+  if (!out.status) return out;
+  out.dt = it.dt();
+  out.t.push_back(0.0);
+  out.u.push_back(mean_radial_displacement(model.nodes, mid, R));
+  out.status = it.advance_to(t_end, [&] {
+    out.t.push_back(it.time());
+    out.u.push_back(mean_radial_displacement(model.nodes, mid, R));
+    return true;
+  });
+  return out;
+}
+
+struct FirstCycle {
+  double period = std::nan("");     ///< s
+  double mean = std::nan("");       ///< signal units, the mean over the cycle
+  double peak_time = std::nan("");  ///< s, the first maximum (parabola through 3 samples)
+  double peak = std::nan("");       ///< signal units, its value
+};
+
+/// The first cycle of a sampled oscillation u(t), its period from the crossings of its mean
+/// (not from the peak time): crossings c_0 < c_1 < c_2 of u - m (linear interpolation),
+/// T = c_2 - c_0 (the same direction), m the trapezoidal mean of u over [c_0, c_2] (five
+/// passes, the first m the mean over the run). The peak is the largest sample in [c_0, c_1]
+/// refined by the parabola through it and its neighbours.
+FirstCycle first_cycle(const std::vector<double>& t, const std::vector<double>& u) {
+  FirstCycle out;
+  const std::size_t n = t.size();
+  if (n < 4) return out;
+  auto mean_over = [&](double a, double b) {
+    double s = 0.0;
+    for (std::size_t i = 1; i < n; ++i) {
+      const double t0 = std::max(a, t[i - 1]), t1 = std::min(b, t[i]);
+      if (t1 <= t0) continue;
+      auto at = [&](double tt) {
+        return u[i - 1] + (u[i] - u[i - 1]) * (tt - t[i - 1]) / (t[i] - t[i - 1]);
+      };
+      s += 0.5 * (at(t0) + at(t1)) * (t1 - t0);
+    }
+    return s / (b - a);
+  };
+  double m = mean_over(t.front(), t.back());
+  std::vector<double> c;
+  for (int pass = 0; pass < 5; ++pass) {
+    c.clear();
+    for (std::size_t i = 1; i < n; ++i) {
+      const double a = u[i - 1] - m, b = u[i] - m;
+      if ((a < 0.0) != (b < 0.0)) c.push_back(t[i - 1] + (t[i] - t[i - 1]) * a / (a - b));
+    }
+    if (c.size() < 3) return FirstCycle{};
+    m = mean_over(c[0], c[2]);
+  }
+  out.period = c[2] - c[0];
+  out.mean = m;
+  std::size_t ip = 1;
+  for (std::size_t i = 1; i + 1 < n && t[i] <= c[1]; ++i)
+    if (t[i] >= c[0] && u[i] > u[ip]) ip = i;
+  // Vertex of the parabola through (t, u) at ip - 1, ip, ip + 1 (unequal steps).
+  const double t0 = t[ip - 1], t1 = t[ip], t2 = t[ip + 1];
+  const double d1 = (u[ip] - u[ip - 1]) / (t1 - t0), d2 = (u[ip + 1] - u[ip]) / (t2 - t1);
+  const double a = (d2 - d1) / (t2 - t0);    // half the second derivative
+  const double slope1 = d1 + a * (t1 - t0);  // du/dt at t1
+  out.peak_time = a < 0.0 ? t1 - slope1 / (2.0 * a) : t1;
+  out.peak = u[ip] + (a < 0.0 ? -slope1 * slope1 / (4.0 * a) : 0.0);
+  return out;
+}
+
+}  // namespace
+
+std::vector<VerifyCase> verify_tube_sudden_pressure() {
+  // benchmarks.md, "Tube under sudden internal pressure": another code (8-node reduced-integration
+  // solid shells) gave a peak radial displacement of 0.991 mm at 4.5 ms against a static
+  // 0.505 mm, and "its vibration period was about 9 ms". The period is measured over the first
+  // cycle, the reference's window (the benchmark runs to 10 ms): beyond it the mid ring's signal
+  // is not periodic (the step excites the odd axial modes, whose frequencies differ; over
+  // 2.5 cycles the mean crossings give 8.80 ms, the extrema are 8.4-9.0 ms apart and the peaks
+  // grow to 1.6 mm by 80 ms, without damping or energy error). "About 9 ms" is 2 x 4.5 ms (the
+  // peak of a step response is at half a period), so it carries the 4.5's precision
+  // (+-0.05 ms, 1.1 %); 2 % on it. Measured (first cycle, 2 240 / 8 960 / 31 800 triangles):
+  // period 8.890 / 8.895 / 8.889 ms, peak time 4.513 / 4.516 / 4.517 ms, mean 0.5044 / 0.5049 /
+  // 0.5046 mm. Mass density +11 % moves both by +5.4 %.
+  const auto r = run_sudden_pressure(56, 0.012);
+  if (!r.status) return {failed_case("tube_sudden_pressure", "period_s", r.status.error())};
+  const FirstCycle s = first_cycle(r.t, r.u);
+  const std::string src =
+      "benchmarks.md \"Tube under sudden internal pressure\" (ID 50 mm, wall "
+      "2 mm, L 200 mm, ends fixed, MR3 he2019, 1040 kg/m^3, 500 Pa step, "
+      "undamped), another code's 8-node solid shells: ";
+  const std::string mesh = "; ours " + std::to_string(r.elements) + " triangles, dt " +
+                           std::to_string(r.dt * 1e6) + " us, mid-ring mean radial displacement";
+  return {
+      make_case("tube_sudden_pressure_period_first_cycle", "period_s", s.period, 9e-3,
+                src + "period about 9 ms (= 2 x 4.5 ms)" + mesh +
+                    ", T = c2 - c0 over the first three crossings of its mean",
+                0.02),
+      make_case("tube_sudden_pressure_peak_time", "peak_time_s", s.peak_time, 4.5e-3,
+                src + "peak 0.991 mm at 4.5 ms" + mesh +
+                    ", first maximum (parabola through three samples)",
+                0.02),
+      make_case("tube_sudden_pressure_first_cycle_mean", "radial_displacement_m", s.mean, 0.505e-3,
+                src + "static answer 0.505 mm" + mesh +
+                    ", mean over the first cycle (a step response oscillates about the "
+                    "static state)",
+                0.01)};
+}
+
 std::vector<VerifyCase> verify_thread_independence() {
   auto run = [](int threads, std::vector<Vec3>& x, double& w, int& used) -> Result<Ok> {
     auto tube = make_tube(
@@ -680,8 +996,9 @@ std::vector<VerifyCase> verify_scordelis_lo() {
 std::vector<VerifyCase> verify_all() {
   std::vector<VerifyCase> all;
   for (auto* f : {verify_uniaxial_strip, verify_equibiaxial_sheet, verify_patch_test,
-                  verify_cantilever_tip_load, verify_cantilever_end_moment, verify_scordelis_lo,
-                  verify_tube_inflation, verify_free_vibration, verify_mesh_convergence,
+                  verify_bending_patch_test, verify_cantilever_tip_load, verify_cantilever_poisson,
+                  verify_cantilever_end_moment, verify_scordelis_lo, verify_tube_inflation,
+                  verify_free_vibration, verify_tube_sudden_pressure, verify_mesh_convergence,
                   verify_thread_independence}) {
     auto c = f();
     all.insert(all.end(), c.begin(), c.end());

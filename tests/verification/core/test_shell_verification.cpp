@@ -18,16 +18,22 @@ void expect_all_pass(const std::vector<VerifyCase>& cases) {
   }
 }
 
-TEST(ShellVerification, UniaxialStripMatchesClosedFormWithin1Percent) {
+TEST(ShellVerification, UniaxialStripMatchesClosedFormWithin1e4) {
   expect_all_pass(verify_uniaxial_strip());
 }
-TEST(ShellVerification, EquibiaxialSheetMatchesClosedFormWithin1Percent) {
+TEST(ShellVerification, EquibiaxialSheetMatchesClosedFormWithin1e4) {
   expect_all_pass(verify_equibiaxial_sheet());
 }
 TEST(ShellVerification, PatchTestOnDistortedMeshIsExactToRoundOff) {
   expect_all_pass(verify_patch_test());
 }
-TEST(ShellVerification, CantileverTipLoadMatchesEulerBernoulliWithin3Percent) {
+TEST(ShellVerification, BendingPatchTestWithPoissonIsExact) {
+  expect_all_pass(verify_bending_patch_test());
+}
+TEST(ShellVerification, CantileverWithPoissonMatchesNarrowStripClosedForm) {
+  expect_all_pass(verify_cantilever_poisson());
+}
+TEST(ShellVerification, CantileverTipLoadRichardsonMatchesEulerBernoulliWithin1Percent) {
   expect_all_pass(verify_cantilever_tip_load());
 }
 TEST(ShellVerification, EndMomentRollsCantileverIntoFullCircleWithin1Percent) {
@@ -41,6 +47,9 @@ TEST(ShellVerification, TubeInflationStretchMatchesThinMembraneClosedFormWithin0
 }
 TEST(ShellVerification, UndampedFreeVibrationBalanceErrorBelowHalfPercentAndConvergesInDt) {
   expect_all_pass(verify_free_vibration());
+}
+TEST(ShellVerification, TubeUnderSuddenPressurePeriodAndPeakTimeWithin2Percent) {
+  expect_all_pass(verify_tube_sudden_pressure());
 }
 TEST(ShellVerification, InflationErrorConvergesAtSecondOrderOnBothMeshPairs) {
   expect_all_pass(verify_mesh_convergence());
