@@ -28,6 +28,27 @@ std::vector<VerifyCase> verify_calibration() {
         cal::nominal_stress(he, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false),
         2 * (l - 1 / (l * l)) * (w1 + w2 / l), "closed form P = 2(λ−λ⁻²)(W1 + W2/λ)", 1e-12));
   }
+  // The FE strip of the FE-in-the-loop fit (fe_strip.cpp: our shell membrane on a 6 x 3 plate
+  // mesh, Newton) with grips free to slide across, so homogeneous: its nominal stress must be
+  // the benchmark's closed-form force / A0 to round-off (the CST is exact for a homogeneous
+  // state). 1e-4: C10 carries 0.85 % of the stress at λ 1.2 (0.3 % at 1.6), so a C10 off by
+  // 2 % fails at λ 1.2.
+  {
+    cal::StripSpecimen sp;  // 30 x 10 x 2 mm, 6 x 3 rectangles
+    sp.clamped = false;
+    const double a0 = sp.width_m * sp.thickness_m;
+    const double lam[3] = {1.2, 1.4, 1.6}, force_n[3] = {1.546737, 5.694715, 12.95131};
+    auto fe = cal::strip_nominal_stress(he, sp, {lam[0], lam[1], lam[2]});
+    for (int k = 0; k < 3; ++k) {
+      out.push_back(make_case(
+          "fe_strip_free_grips_lambda_" + std::to_string(lam[k]).substr(0, 3), "nominal_stress_pa",
+          fe ? fe.value()[k] : std::nan(""), force_n[k] / a0,
+          "benchmarks.md \"Uniaxial strip\": 30 x 10 x 2 mm MR3 he2019, closed-form "
+          "incompressible force 1.546737 / 5.694715 / 12.95131 N at λ 1.2 / 1.4 / 1.6, / A0 = 20 "
+          "mm^2",
+          1e-4));
+    }
+  }
   // QLV relaxation after a fast ramp and a hold of 50 τ_max: P → (1 − Σg) Pe (Fung 1981).
   {
     cal::Model m = he;

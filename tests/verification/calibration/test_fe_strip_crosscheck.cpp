@@ -1,8 +1,9 @@
 // FE cross-check (issue 7): a base MR3 fitted to measured data (mouse large intestine), and an
 // MR3 + strain_stiffening fitted to a he2019-like curve, run through our own shell element
 // (colonsim/shell.hpp, with colonsim/material_effects.hpp for the effect) on a strip in uniaxial
-// tension, reproduce the analytic calibration curve P(λ) within 1 %. The strip is solved
-// statically by Newton on the free in-plane degrees of freedom from a non-homogeneous start.
+// tension, reproduce the analytic calibration curve P(λ) to 1e-4 relative (the CST is exact for
+// the homogeneous strip: 1e-12 is reached). The strip is solved statically by Newton on the free
+// in-plane degrees of freedom from a non-homogeneous start.
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -122,7 +123,7 @@ double fe_strip_stress(const cal::Model& m, double stretch) {
 
 }  // namespace
 
-TEST(FeCrossCheck, FittedBaseModelOnShellStripMatchesAnalyticCurveWithin1Percent) {
+TEST(FeCrossCheck, FittedBaseModelOnShellStripMatchesAnalyticCurveWithin1e4) {
   const cal::Model m = fitted_mouse_base();
   ASSERT_GT(m.c10_pa + m.c01_pa, 0.0);
   for (double l : {1.1, 1.3, 1.6, 1.9}) {
@@ -131,7 +132,7 @@ TEST(FeCrossCheck, FittedBaseModelOnShellStripMatchesAnalyticCurveWithin1Percent
     const double fe = fe_strip_stress(m, l);
     std::printf("λ %.2f  FE %.6g Pa  analytic %.6g Pa  rel %.2e\n", l, fe, analytic,
                 std::abs(fe - analytic) / analytic);
-    EXPECT_NEAR(fe, analytic, 0.01 * analytic) << "λ " << l;
+    EXPECT_NEAR(fe, analytic, 1e-4 * analytic) << "λ " << l;
   }
 }
 
@@ -155,7 +156,7 @@ cal::TestData he2019_like_curve() {
 
 }  // namespace
 
-TEST(FeCrossCheck, FittedStrainStiffeningOnShellStripMatchesAnalyticCurveWithin1Percent) {
+TEST(FeCrossCheck, FittedStrainStiffeningOnShellStripMatchesAnalyticCurveWithin1e4) {
   auto fit = cal::fit_model({he2019_like_curve()}, "strain_stiffening", cal::Options{});
   ASSERT_TRUE(fit.ok());
   const cal::Model m = fit.value().model;
@@ -171,7 +172,7 @@ TEST(FeCrossCheck, FittedStrainStiffeningOnShellStripMatchesAnalyticCurveWithin1
     std::printf(
         "strain_stiffening λ %.2f  FE %.6g Pa  analytic %.6g Pa  rel %.2e  (effect %.1f %%)\n", l,
         fe, analytic, std::abs(fe - analytic) / analytic, 100.0 * (analytic - without) / analytic);
-    EXPECT_NEAR(fe, analytic, 0.01 * analytic) << "λ " << l;
+    EXPECT_NEAR(fe, analytic, 1e-4 * analytic) << "λ " << l;
   }
   // The effect is not negligible at 60 %, so the check can tell it from the base alone.
   EXPECT_GT(cal::nominal_stress(m, 1.6, 1.0 / std::sqrt(1.6), false),

@@ -1,6 +1,7 @@
 // The calibration suite of `colonsim verify` (solver/src/calibration/verify_calibration.cpp):
 // each case names its reference (scenario §2 tangents and E = 6 (C10 + C01), the closed-form
-// MR3 stress, QLV G(∞), the fit's recovered parameters) and must pass its tolerance.
+// MR3 stress, the FE strip against benchmarks.md, QLV G(∞), the fit's recovered parameters) and
+// must pass its tolerance.
 #include <gtest/gtest.h>
 
 #include "verification/expect_cases.hpp"
@@ -13,7 +14,7 @@ TEST(CalibrationVerification, EveryCasePassesItsTolerance) {
     if (s.module == "calibration") suite = &s;
   ASSERT_NE(suite, nullptr);
   const auto cases = suite->run();
-  ASSERT_EQ(cases.size(), 8u);
+  ASSERT_EQ(cases.size(), 11u);
   for (const auto& c : cases) EXPECT_FALSE(c.reference_source.empty()) << c.name;
   expect_all_cases_pass(cases);
 }
