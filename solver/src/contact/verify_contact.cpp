@@ -331,20 +331,19 @@ std::vector<VerifyCase> stable_dt() {
   };
   double ratio = std::nan(""), drift = std::nan("");
   if (!make(1.0, &ratio, &drift)) ratio = std::nan("");
-  // The physical limit, not the integrator's own formula: the step (dt_safety 1) must not exceed
-  // the exact critical step of the undamped pair, 2/omega = 2 sqrt(m/k), and must not waste more
-  // than half of it. error = 1 - dt/dt_exact, pass when 0 <= error <= 0.5 (one-sided: a step
-  // above the exact limit fails however close). The Gershgorin bound gives 1/sqrt(2).
-  const double min_fraction = 0.5;
-  VerifyCase c = make_case(
-      "contact_stiffness_sets_stable_dt", "dt_over_exact_critical", ratio, 1.0,
-      "exact critical step of the undamped mass-penalty pair 2 sqrt(m/k) (central differences, "
-      "Belytschko, Liu & Moran 2014, §6.2), k 5e4 N/m; error = 1 - dt/dt_exact, pass when the "
-      "step is within [0.5, 1] of it",
-      1.0 - min_fraction);
-  c.error = 1.0 - ratio;
-  c.passed = std::isfinite(ratio) && ratio <= 1.0 && ratio >= min_fraction;
-  out.push_back(c);
+  // The step at dt_safety 1 is set by the pair's stiffness bound: the Gershgorin row sum of the
+  // penalty tangent k (w ⊗ w) ⊗ n nᵀ at the rod node, k |w_rod| Σ|w| = 2 k (w = (1, -1) for a
+  // rod node on a wall vertex or (1, -w_1, -w_2, -w_3) inside a triangle, Σ w_i = 1), so
+  // dt = 2 sqrt(m / (2 k)) = 2 sqrt(m/k) / sqrt(2). The exact critical step of this pair (the wall
+  // fixed: one mass on one spring) is 2 sqrt(m/k) (Belytschko, Liu & Moran 2014, §6.2): the bound
+  // is safe by sqrt(2) here (it is exact for two equal free masses), and the next case runs at
+  // 0.95 of the exact step to show that the margin is the bound's, not a missing stiffness.
+  out.push_back(make_case(
+      "contact_stiffness_sets_stable_dt", "dt_over_exact_critical", ratio, 1.0 / std::sqrt(2.0),
+      "Gershgorin bound of the pair's penalty tangent, row sum 2k at the rod node: dt = 2 sqrt(m "
+      "/ (2k)) = 2 sqrt(m/k) / sqrt(2), k 5e4 N/m; the exact critical step 2 sqrt(m/k) of the "
+      "mass-penalty pair (central differences, Belytschko, Liu & Moran 2014, §6.2) is the unit",
+      0.02));
   // At 95 % of the exact critical step the undamped penalty oscillator stays bounded.
   double r2 = 0.0, drift2 = std::nan("");
   if (!make(0.95 * std::sqrt(2.0), &r2, &drift2)) drift2 = std::nan("");
