@@ -2,7 +2,10 @@
 // "tube under sudden internal pressure" problem of ../shared/docs/benchmarks.md.
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <memory>
 #include <string>
@@ -18,8 +21,30 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+/// FNV-1a (64 bit) over the bytes of every double added, in order.
+struct Fnv1a {
+  std::uint64_t h = 14695981039346656037ULL;
+  void add(double d) {
+    unsigned char b[sizeof d];
+    std::memcpy(b, &d, sizeof d);
+    for (unsigned char c : b) {
+      h ^= c;
+      h *= 1099511628211ULL;
+    }
+  }
+  [[nodiscard]] std::string hex() const {
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+  }
+};
+
 struct TubeRun {
   int elements = 0;
+  int threads_used = 0;
+  /// Hash of every sampled series: after each step t, dt, the mid-ring radial displacement, the
+  /// kinetic and internal energy; then the final position and velocity of every node.
+  Fnv1a series;
   double dt_s = 0, wall_s = 0, cpu_s = 0, peak_radial_m = 0, peak_time_s = 0, mem_per_elem = 0;
   long long steps = 0;
   bool ok = true;
@@ -63,6 +88,9 @@ TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
   while (r && it.time() < t_end) {
     r = it.step();
     const double u = core::mean_radial_displacement(model.nodes, mid, R);
+    const auto e = it.energies();
+    for (double d : {it.time(), it.dt(), u, e.kinetic_total(), e.internal_total()})
+      out.series.add(d);
     if (u > out.peak_radial_m) {
       out.peak_radial_m = u;
       out.peak_time_s = it.time();
@@ -74,6 +102,12 @@ TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
     out.ok = false;
     out.error = r.error().code + ": " + r.error().message;
   }
+  for (std::size_t i = 0; i < model.nodes.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      out.series.add(model.nodes.x[i](k));
+      out.series.add(model.nodes.v[i](k));
+    }
+  out.threads_used = it.threads_used();
   out.steps = it.steps();
   out.elements = static_cast<int>(sb->num_elements());
   out.mem_per_elem = sb->memory_bytes_per_element();
@@ -116,7 +150,13 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
     j["peak_radial_displacement_mm"] = a.peak_radial_m * 1e3;
     j["peak_time_ms"] = a.peak_time_s * 1e3;
     j["period_estimate_ms"] = 2.0 * a.peak_time_s * 1e3;  // step load: peak at half a period
-    j["identical_1_vs_2_threads"] = a.peak_radial_m == b.peak_radial_m && a.steps == b.steps;
+    // Every sampled series (see TubeRun::series), not only the peak and the step count; a
+    // 2-thread run that got one OpenMP thread compares nothing and counts as not identical.
+    j["series_hash_1_thread"] = a.series.hex();
+    j["series_hash_2_threads"] = b.series.hex();
+    j["threads_used_2_thread_run"] = b.threads_used;
+    j["identical_1_vs_2_threads"] =
+        a.series.h == b.series.h && a.steps == b.steps && b.threads_used == 2;
     j["memory_bytes_per_element"] = a.mem_per_elem;
     j["reference"] =
         "benchmarks.md: static 0.505 mm; solid-shell code peak 0.991 mm at 4.5 ms, period ~9 ms";
