@@ -808,9 +808,9 @@ std::vector<VerifyCase> verify_tube_sudden_pressure() {
   // cycle, the reference's window (the benchmark runs to 10 ms): beyond it the mid ring's signal
   // is not periodic (the step excites the odd axial modes, whose frequencies differ; over
   // 2.5 cycles the mean crossings give 8.80 ms, the extrema are 8.4-9.0 ms apart and the peaks
-  // grow to 1.6 mm by 80 ms, without damping or energy error). "About 9 ms" is 2 x 4.5 ms (the
-  // peak of a step response is at half a period), so it carries the 4.5's precision
-  // (+-0.05 ms, 1.1 %); 2 % on it. Measured (first cycle, 2 240 / 8 960 / 31 800 triangles):
+  // grow to 1.6 mm by 80 ms, undamped). "About 9 ms" is 2 x 4.5 ms (the peak of a step
+  // response is at half a period), so it carries the 4.5's precision (+-0.05 ms, 1.1 %); 2 % on
+  // it. Measured (first cycle, 2 240 / 8 960 / 31 800 triangles):
   // period 8.890 / 8.895 / 8.889 ms, peak time 4.513 / 4.516 / 4.517 ms, mean 0.5044 / 0.5049 /
   // 0.5046 mm. Mass density +11 % moves both by +5.4 %.
   const auto r = run_sudden_pressure(56, 0.012);
