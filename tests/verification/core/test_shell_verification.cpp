@@ -30,7 +30,7 @@ TEST(ShellVerification, PatchTestOnDistortedMeshIsExactToRoundOff) {
 TEST(ShellVerification, BendingPatchTestWithPoissonIsExact) {
   expect_all_pass(verify_bending_patch_test());
 }
-TEST(ShellVerification, CantileverWithPoissonMatchesNarrowStripClosedForm) {
+TEST(ShellVerification, PureBendingHalfStripCantileverWithPoissonMatchesClosedForm) {
   expect_all_pass(verify_cantilever_poisson());
 }
 TEST(ShellVerification, CantileverTipLoadRichardsonMatchesEulerBernoulliWithin1Percent) {
