@@ -737,13 +737,36 @@ TEST(ResultWarnings, NotQuasiStaticWhenTheRatioIsUnderTenPercentForLessThanHalfT
   EXPECT_EQ(codes(s), Codes{});
 }
 
+TEST(ResultWarnings, EnergyImplausibleWhenWorkOrDampingExceedsTenTimesTheStoredEnergy) {
+  // docs/solver.md, "Energy accounting": the coarse SDC 30° run once reported 3400.6 J of damping
+  // and 3400.8 J of external work for 9.3 mJ stored in the colon.
+  EXPECT_TRUE(energy_is_plausible(9.3e-3, 9.3e-2, 0.0));    // exactly 10x: plausible
+  EXPECT_FALSE(energy_is_plausible(9.3e-3, 9.31e-2, 0.0));  // just over
+  EXPECT_FALSE(energy_is_plausible(9.3e-3, 1e-3, 3400.6));  // the damping alone
+  EXPECT_TRUE(energy_is_plausible(0.0, 1e-5, 1e-5));        // under the 1e-6 J floor x 10
+  EXPECT_FALSE(energy_is_plausible(0.0, 1.1e-5, 0.0));
+  RunSummary s = trusted_summary();
+  s.final_internal_energy_j = 9.3e-3;
+  s.final_external_work_j = 3400.8;
+  s.final_damping_j = 3400.6;
+  s.energy_plausible =
+      energy_is_plausible(s.final_internal_energy_j, s.final_external_work_j, s.final_damping_j);
+  EXPECT_EQ(codes(s), Codes{"energy_implausible"});
+  const json j = summary_to_json(s);
+  EXPECT_FALSE(j.at("energy_plausible").get<bool>());
+  EXPECT_DOUBLE_EQ(j.at("final_damping_j").get<double>(), 3400.6);
+  s.energy_plausible = true;
+  EXPECT_EQ(codes(s), Codes{});
+}
+
 TEST(ResultWarnings, SeveralInTheDocumentedOrder) {
   RunSummary s;  // defaults: no contact, 0 fraction, empty regions
   s.penetration_within_tolerance = false;
   s.final_tip_region = "outside";
   s.final_deformation_range_m = 1e-3;
+  s.energy_plausible = false;
   EXPECT_EQ(codes(s), (Codes{"penetration_beyond_tolerance", "tip_outside", "no_contact",
-                             "not_settled", "not_quasi_static"}));
+                             "not_settled", "not_quasi_static", "energy_implausible"}));
 }
 
 // A result stored before 2026-12-18 has no "warnings" and read as if it had none. From the
