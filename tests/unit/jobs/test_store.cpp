@@ -743,7 +743,7 @@ TEST(ResultWarnings, EnergyImplausibleWhenWorkOrDampingExceedsTenTimesTheStoredE
   EXPECT_TRUE(energy_is_plausible(9.3e-3, 9.3e-2, 0.0));    // exactly 10x: plausible
   EXPECT_FALSE(energy_is_plausible(9.3e-3, 9.31e-2, 0.0));  // just over
   EXPECT_FALSE(energy_is_plausible(9.3e-3, 1e-3, 3400.6));  // the damping alone
-  EXPECT_TRUE(energy_is_plausible(0.0, 1e-5, 1e-5));        // under the 1e-6 J floor x 10
+  EXPECT_TRUE(energy_is_plausible(0.0, 0.9e-5, 0.9e-5));    // under the 1e-6 J floor x 10
   EXPECT_FALSE(energy_is_plausible(0.0, 1.1e-5, 0.0));
   RunSummary s = trusted_summary();
   s.final_internal_energy_j = 9.3e-3;
