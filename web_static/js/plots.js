@@ -14,7 +14,10 @@ export function tick(v) {
 }
 const tickValues = (u, splits) => splits.map(tick);
 
-/** Line chart in `el`. series: [{label, values, scale?, dash?, color?, width?, spanGaps?}], x: array. */
+/**
+ * Line chart in `el`. series: [{label, values, scale?, dash?, color?, width?, spanGaps?, value?}],
+ * x: array. Returns the uPlot instance; its `dispose()` removes it before the view is left.
+ */
 export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], height = 260, title, hooks, xRange }) {
   const data = [x, ...series.map((s) => s.values)];
   const opts = {
@@ -31,6 +34,7 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
       dash: s.dash,
       spanGaps: s.spanGaps ?? false,
       points: { show: s.points ?? false },
+      ...(s.value ? { value: s.value } : {}),
     }))],
     legend: { live: true },
     cursor: { focus: { prox: 16 } },
@@ -44,7 +48,14 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
     if (Math.abs(w - plot.width) > 4) plot.setSize({ width: w, height });
   });
   ro.observe(el);
-  onCleanup(() => { ro.disconnect(); plot.destroy(); });
+  let disposed = false;
+  plot.dispose = () => {
+    if (disposed) return;
+    disposed = true;
+    ro.disconnect();
+    plot.destroy();
+  };
+  onCleanup(plot.dispose);
   return plot;
 }
 
@@ -76,10 +87,28 @@ export function vMarkers(markers) {
 }
 
 const ENERGY_SERIES = [
-  ['colon_kinetic_j', 'colon kinetic (J)'], ['colon_internal_j', 'colon internal (J)'],
-  ['scope_kinetic_j', 'scope kinetic (J)'], ['scope_internal_j', 'scope internal (J)'],
-  ['contact_j', 'contact (J)'], ['damping_j', 'damping (J)'], ['external_work_j', 'external work (J)'],
+  ['colon_kinetic_j', 'colon kinetic'], ['colon_internal_j', 'colon internal'],
+  ['scope_kinetic_j', 'scope kinetic'], ['scope_internal_j', 'scope internal'],
+  ['contact_j', 'contact'], ['damping_j', 'damping'], ['external_work_j', 'external work'],
 ];
+
+/** The log energy axis spans at most this many decades below its top (1e-12 of the largest). */
+const LOG_DECADES = 12;
+const SCALE_KEY = 'colonsim.energyScale';
+let energyScale = null;  // 'log' | 'linear': the last choice, kept across redraws and views
+let energyPlots = 0;     // radio group names
+
+function savedScale() {
+  if (energyScale) return energyScale;
+  let v = null;
+  try { v = localStorage.getItem(SCALE_KEY); } catch { /* storage unavailable */ }
+  energyScale = v === 'linear' ? 'linear' : 'log';
+  return energyScale;
+}
+function saveScale(v) {
+  energyScale = v;
+  try { localStorage.setItem(SCALE_KEY, v); } catch { /* storage unavailable */ }
+}
 
 /** Kinetic/internal ratio, null where the internal energy is too small to divide by. */
 function ratio(ke, ie) {
@@ -91,8 +120,8 @@ function energyData(e) {
   const t = e.t_s || [];
   const present = ENERGY_SERIES.filter(([k]) => Array.isArray(e[k]));
   const extra = Object.keys(e).filter((k) => k.endsWith('_j') && !ENERGY_SERIES.some(([n]) => n === k) && Array.isArray(e[k]));
-  const series = [...present, ...extra.map((k) => [k, k.replace(/_j$/, ' (J)').replace(/_/g, ' ')])]
-    .map(([k, label]) => ({ label, values: e[k] }));
+  const series = [...present, ...extra.map((k) => [k, k.replace(/_j$/, '').replace(/_/g, ' ')])]
+    .map(([k, name]) => ({ key: k, name, values: e[k] }));
   const ratios = [];
   if (e.colon_kinetic_j && e.colon_internal_j) ratios.push({ label: 'colon kinetic/internal', values: ratio(e.colon_kinetic_j, e.colon_internal_j) });
   if (e.scope_kinetic_j && e.scope_internal_j) ratios.push({ label: 'scope kinetic/internal', values: ratio(e.scope_kinetic_j, e.scope_internal_j), color: COLORS[2] });
@@ -100,17 +129,140 @@ function energyData(e) {
   return { t, series, ratios };
 }
 
+/** mJ while every energy stays below 1 J in magnitude, J from 1 J on. */
+function energyUnit(series) {
+  let peak = 0;
+  for (const s of series) for (const v of s.values) if (typeof v === 'number' && Number.isFinite(v)) peak = Math.max(peak, Math.abs(v));
+  return peak < 1 ? { name: 'mJ', factor: 1e3 } : { name: 'J', factor: 1 };
+}
+
+/** Plotted values: in the unit, and on the log axis null where not positive (a gap, not -inf). */
+function scaled(values, unit, log) {
+  return values.map((v) => {
+    if (typeof v !== 'number' || !Number.isFinite(v)) return null;
+    const w = v * unit.factor;
+    return log && !(w > 0) ? null : w;
+  });
+}
+
 /**
- * Every energy curve (J) plus the colon and scope kinetic/internal ratios with the 10 % line.
+ * Log axis range: whole decades around the positive data, at most LOG_DECADES deep, one decade
+ * more where the data come within 0.1 decade of an end (a constant series would lie on the frame).
+ */
+function logRange(u, min, max) {
+  if (!(max > 0)) return [1e-3, 1];  // nothing positive yet: an empty three-decade axis
+  const top = Math.log10(max);
+  const bottom = Math.log10(min > 0 ? min : max);
+  let hi = Math.ceil(top);
+  if (hi - top < 0.1) hi += 1;
+  let lo = Math.floor(bottom);
+  if (bottom - lo < 0.1) lo -= 1;
+  lo = Math.max(lo, hi - LOG_DECADES);
+  return [10 ** lo, 10 ** hi];
+}
+
+/** Ticks and grid lines on whole decades only, one in two or more where 28 px a label do not fit. */
+function decadeSplits(u, axisIdx, min, max) {
+  const lo = Math.round(Math.log10(min)), hi = Math.round(Math.log10(max));
+  const room = Math.max(2, Math.floor(u.bbox.height / uPlot.pxRatio / 28));
+  const step = Math.max(1, Math.ceil((hi - lo) / room));
+  const out = [];
+  for (let k = hi; k >= lo; k -= step) out.unshift(10 ** k);
+  return out;
+}
+
+/** Decade tick text: 0.001 to 10000 as numbers, 1e-7 beyond. */
+const decadeValues = (u, splits) => splits.map((v) => {
+  if (v === null || v === undefined) return '';
+  return v >= 1e-3 && v < 1e5 ? tick(v) : `1e${Math.round(Math.log10(v))}`;
+});
+
+const legendValue = (u, v) => (v === null || v === undefined ? '--' : tick(v));
+
+/**
+ * Every energy curve plus the colon and scope kinetic/internal ratios with the 10 % line. The
+ * energies are in mJ while all stay below 1 J, on a log axis (values <= 0 left out) or a linear
+ * one, chosen with the "Energy axis" radios; the choice is kept across updates and views.
  * Returns {update(e)} to redraw with a longer series of the same columns.
  */
 export function energyPlot(el, e, releaseTime) {
-  const d = energyData(e);
+  let d = energyData(e);
   const markers = vMarkers([{ x: releaseTime, label: 'release' }]);
+
+  const controls = el.appendChild(document.createElement('fieldset'));
+  controls.className = 'plot-toggle';
+  const legend = controls.appendChild(document.createElement('legend'));
+  legend.textContent = 'Energy axis';
+  const radios = {};
+  const group = `energy-scale-${++energyPlots}`;
+  for (const v of ['linear', 'log']) {
+    const label = controls.appendChild(document.createElement('label'));
+    const input = label.appendChild(document.createElement('input'));
+    input.type = 'radio';
+    input.name = group;
+    input.value = v;
+    label.append(` ${v}`);
+    radios[v] = input;
+  }
+
   const a = el.appendChild(document.createElement('div'));
   a.className = 'plot';
   a.dataset.plot = 'energies';
-  const pa = lineChart(a, { x: d.t, xLabel: 't (s)', series: d.series, title: 'Energies', axes: [{ label: 'energy (J)' }], hooks: markers });
+  const note = el.appendChild(document.createElement('p'));
+  note.className = 'muted plot-note';
+  note.dataset.role = 'log-note';
+
+  let mode = savedScale();
+  let unit = energyUnit(d.series);
+  let pa = null;
+
+  /** Mirrors the chart's state on data attributes for tests and scripts. */
+  function mirror(u) {
+    a.dataset.scale = mode;
+    a.dataset.unit = unit.name;
+    a.dataset.yMin = String(u.scales.y.min);
+    a.dataset.yMax = String(u.scales.y.max);
+  }
+
+  function noteText() {
+    if (mode !== 'log') return '';
+    const none = d.series.filter((s) => !s.values.some((v) => v > 0)).map((s) => s.name);
+    return `Log axis: values at or below 0 are left out${none.length ? `; never above 0, so not drawn: ${none.join(', ')}` : ''}.`;
+  }
+
+  function plotData() {
+    return [d.t, ...d.series.map((s) => scaled(s.values, unit, mode === 'log'))];
+  }
+
+  function draw() {
+    pa?.dispose();
+    a.replaceChildren();
+    const log = mode === 'log';
+    const values = plotData();
+    pa = lineChart(a, {
+      x: d.t, xLabel: 't (s)', title: 'Energies',
+      series: d.series.map((s, i) => ({ label: `${s.name} (${unit.name})`, values: values[i + 1], value: legendValue })),
+      scales: log ? { y: { distr: 3, log: 10, range: logRange } } : {},
+      axes: [{ label: `energy (${unit.name}${log ? ', log' : ''})`, ...(log ? { splits: decadeSplits, filter: (u, splits) => splits, values: decadeValues } : {}) }],
+      hooks: { ...markers, setScale: [(u, key) => { if (key === 'y') mirror(u); }] },
+    });
+    a.uplot = pa;
+    mirror(pa);
+    radios[mode].checked = true;
+    note.textContent = noteText();
+    note.hidden = !note.textContent;
+  }
+
+  for (const r of Object.values(radios)) {
+    r.addEventListener('change', () => {
+      if (!r.checked || r.value === mode) return;
+      mode = r.value;
+      saveScale(mode);
+      draw();
+    });
+  }
+  draw();
+
   const b = el.appendChild(document.createElement('div'));
   b.className = 'plot';
   b.dataset.plot = 'ratio';
@@ -121,12 +273,22 @@ export function energyPlot(el, e, releaseTime) {
     axes: [{ label: 'ratio (1, log)' }],
     hooks: markers,
   });
+  b.uplot = pb;
   el.dataset.samples = String(d.t.length);
   return {
     update(e2) {
       const n = energyData(e2);
       if (n.series.length !== d.series.length || n.ratios.length !== d.ratios.length) return false;
-      pa.setData([n.t, ...n.series.map((s) => s.values)]);
+      d = n;
+      const u2 = energyUnit(d.series);
+      if (u2.name !== unit.name) {
+        unit = u2;
+        draw();  // labels and axis name change with the unit
+      } else {
+        pa.setData(plotData());
+        note.textContent = noteText();
+        note.hidden = !note.textContent;
+      }
       pb.setData([n.t, ...n.ratios.map((s) => s.values)]);
       el.dataset.samples = String(n.t.length);
       return true;
