@@ -78,7 +78,7 @@ export async function renderJob(main, id) {
   head.append(h('div', { class: 'row' }, h('strong', {}, 'State: '), badge, cancel),
     h('p', { class: 'muted' }, specLine(job.spec),
       job.study_id ? [' · part of ', h('a', { href: `#/studies/${encodeURIComponent(job.study_id)}` }, `study ${job.study_id}`)] : null),
-    prog, notice, err, specWarnings(job.warnings),
+    prog, notice, err, specWarnings(job.warnings) ?? '',
     h('details', {}, h('summary', {}, 'Full spec'), h('pre', { style: 'overflow:auto' }, JSON.stringify(job.spec, null, 2))));
 
   const release = job.spec?.release_time_s;
