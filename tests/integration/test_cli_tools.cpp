@@ -22,7 +22,7 @@ TEST(VerifyCli, JsonListsEveryCaseWithItsReferenceAndExitsZero) {
   ASSERT_EQ(o.status, 0) << o.stdout_text;
   const json j = json::parse(o.stdout_text);
   EXPECT_EQ(j["passed"], true);
-  ASSERT_EQ(j["cases"].size(), 8u);
+  ASSERT_EQ(j["cases"].size(), 11u);
   for (const auto& c : j["cases"]) {
     for (const char* k : {"name", "quantity", "value", "reference", "reference_source", "error",
                           "tolerance", "passed"})
