@@ -927,8 +927,9 @@ json result_warnings(const RunSummary& s) {
     std::snprintf(msg, sizeof msg,
                   "at the end the external work (%.3g J) or the dissipated energy (%.3g J) is "
                   "more than %.3g times the internal energy the colon and scope store (%.3g J): "
-                  "the run dissipated far more than it deformed (sliding friction, contact "
-                  "chatter or heavy damping), so check the energies before trusting it",
+                  "the run dissipated far more than it keeps (a snap-through that released "
+                  "stored energy into the dampers, sliding friction, contact chatter or heavy "
+                  "damping); check energies.csv before trusting it",
                   s.final_external_work_j, s.final_damping_j, kEnergyPlausibleFactor,
                   s.final_internal_energy_j);
     add("energy_implausible", msg);
