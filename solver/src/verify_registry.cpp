@@ -15,11 +15,8 @@ std::vector<VerifyCase> verify_energy();
 
 const std::vector<VerifySuite>& verify_suites() {
   static const std::vector<VerifySuite> kSuites = {
-      {"calibration", verify_calibration},
-      {"shell", verify_shell},
-      {"rod", verify_rod},
-      {"contact", verify_contact},
-      {"energy", verify_energy},
+      {"calibration", verify_calibration}, {"shell", verify_shell},   {"rod", verify_rod},
+      {"contact", verify_contact},         {"energy", verify_energy},
   };
   return kSuites;
 }
