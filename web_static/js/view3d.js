@@ -1,8 +1,10 @@
-// 3D view of colon (triangles) and scope (segments) at one stored frame, coloured by the
-// displacement magnitude from the reference mesh. Lengths in mm on screen.
+// 3D view of colon (triangles) and scope (segments) at one stored frame, coloured by a per-node
+// field (displacement magnitude by default; the player passes wall stretch) with the contact
+// region drawn on top. Lengths in mm on screen.
 import * as THREE from 'three';
 import { OrbitControls } from '../vendor/three/OrbitControls.js';
 import { onCleanup } from './util.js';
+import { displacementField, scaledPositions } from './field3d.js';
 
 /** First array-valued member among `keys` of `o`. */
 function pick(o, keys) {
@@ -58,21 +60,13 @@ function colour(s, out, i) {
   for (let c = 0; c < 3; c++) out[i + c] = (STOPS[k][c] + f * (STOPS[k + 1][c] - STOPS[k][c])) / 255;
 }
 
-/** Displacement magnitude per node, mm. */
-function displacement(ref, cur) {
-  const n = Math.min(ref.length, cur.length) / 3;
-  const d = new Float32Array(n);
-  for (let i = 0; i < n; i++) {
-    const dx = cur[3 * i] - ref[3 * i], dy = cur[3 * i + 1] - ref[3 * i + 1], dz = cur[3 * i + 2] - ref[3 * i + 2];
-    d[i] = Math.hypot(dx, dy, dz);
-  }
-  return d;
-}
-
 /**
- * Creates the viewer in `el`; returns {show(frame)}. `legend` shows the time and colour range.
- * scaleMm: displacement (mm) at the top of the colour map, the same for every frame (e.g. the
- * run's max_deformation_mm); without it each frame is scaled to its own maximum.
+ * Creates the viewer in `el`; returns {show(frame, opts)}. `legend` (optional) gets a one-line
+ * text of the frame. Without opts, show() colours by displacement magnitude from 0 to
+ * max(scaleMm, the frame's maximum); the player passes opts:
+ *   field: Float32Array per colon node; lo, hi: its colour range;
+ *   contact: Uint8Array mask of colon nodes drawn in the contact colour;
+ *   scale: displacement scale factor for drawing the colon (X + scale (x − X)).
  */
 export function createViewer(el, mesh, legend, { scaleMm } = {}) {
   const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
@@ -131,22 +125,29 @@ export function createViewer(el, mesh, legend, { scaleMm } = {}) {
   ro.observe(el);
   resize();
 
-  function show(frame) {
+  const CONTACT = [1.0, 0.2, 0.9];  // magenta, outside the Turbo map
+  function show(frame, opts = {}) {
     const pos = cg.getAttribute('position');
     const col = cg.getAttribute('color');
     const cur = frame.colon.length === mesh.colon.x.length ? frame.colon : mesh.colon.x;
-    pos.array.set(cur);
-    const d = displacement(mesh.colon.x, cur);
+    const k = opts.scale > 0 ? opts.scale : 1;
+    pos.array.set(k === 1 ? cur : scaledPositions(mesh.colon.x, cur, k));
+    const d = opts.field ?? displacementField(mesh.colon.x, cur);
     let frameMax = 0;
     for (const v of d) frameMax = Math.max(frameMax, v);
-    const max = scaleMm > 0 ? Math.max(scaleMm, frameMax) : frameMax;
-    for (let i = 0; i < nc; i++) colour(max > 0 ? d[i] / max : 0, col.array, 3 * i);
+    const lo = opts.field ? opts.lo : 0;
+    const hi = opts.field ? opts.hi : (scaleMm > 0 ? Math.max(scaleMm, frameMax) : frameMax);
+    const span = hi - lo;
+    for (let i = 0; i < nc; i++) {
+      if (opts.contact?.[i]) { col.array.set(CONTACT, 3 * i); continue; }
+      colour(span > 0 ? (d[i] - lo) / span : 0, col.array, 3 * i);
+    }
     pos.needsUpdate = true;
     col.needsUpdate = true;
     cg.computeVertexNormals();
     const sp = sg.getAttribute('position');
     if (frame.scope.length === sp.array.length) { sp.array.set(frame.scope); sp.needsUpdate = true; }
-    if (legend) legend.textContent = `t = ${typeof frame.t_s === 'number' ? frame.t_s.toFixed(3) : '?'} s · max |u| ${frameMax.toFixed(1)} mm · colours 0 to ${max.toFixed(1)} mm`;
+    if (legend && !opts.field) legend.textContent = `t = ${typeof frame.t_s === 'number' ? frame.t_s.toFixed(3) : '?'} s · max |u| ${frameMax.toFixed(1)} mm · colours 0 to ${hi.toFixed(1)} mm`;
     render();
     return frameMax;
   }

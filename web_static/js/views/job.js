@@ -2,6 +2,7 @@
 import { h, fmt, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { energyPlot, deformationPlot } from '../plots.js';
+import { render3d } from '../player3d.js';
 
 /** Result fields shown in the summary: [field, label, digits]. */
 const SUMMARY = [
@@ -215,60 +216,4 @@ function summaryText(k, v, digits) {
   if (typeof v === 'boolean') return v ? 'yes' : 'no';
   if (k === 'max_penetration_wall_fraction' && typeof v === 'number') return `${fmt(v, digits)} (${fmt(100 * v, 1)} % of the wall)`;
   return fmt(v, digits);
-}
-
-/** 3D view with a time slider over the stored frames; colours span 0 to the run's max displacement. */
-async function render3d(card, id, view, result) {
-  const status = h('p', { class: 'muted', role: 'status' }, 'Loading meshes…');
-  card.append(status);
-  let viewer3d;
-  try {
-    viewer3d = await import('../view3d.js');
-  } catch (e) {
-    status.textContent = `3D view unavailable: ${e.message}`;
-    return;
-  }
-  let mesh, first;
-  try {
-    mesh = viewer3d.normaliseMesh(await api.jobPart(id, 'mesh'));
-    first = viewer3d.normaliseFrame(await api.jobPart(id, 'frames', '?t_s=0'));
-    if (!view.alive) return;
-  } catch (e) {
-    status.textContent = `3D view unavailable: ${e.message}`;
-    return;
-  }
-  if (!mesh.colon.x.length) { status.textContent = '3D view unavailable: the mesh has no colon nodes.'; return; }
-  const times = first.times.length ? first.times : [first.t_s ?? 0];
-  const box = h('div', { class: 'view3d', 'data-testid': 'view3d', tabindex: 0 });
-  const legend = h('div', { class: 'legend3d', 'aria-live': 'polite' });
-  box.append(h('div', { class: 'legend3d', style: 'top:auto;bottom:8px' }, h('div', { class: 'colorbar', 'aria-hidden': 'true' }), 'displacement magnitude'), legend);
-  const slider = h('input', { type: 'range', id: 'frame-slider', min: 0, max: Math.max(0, times.length - 1), step: 1, value: 0 });
-  const tlabel = h('output', { for: 'frame-slider' }, `${(times[0] ?? 0).toFixed(3)} s`);
-  status.remove();
-  card.append(box, h('div', { class: 'inline', style: 'margin-top:.5rem' },
-    h('label', { for: 'frame-slider' }, 'Time'), slider, tlabel));
-  let viewer;
-  try {
-    viewer = viewer3d.createViewer(box, mesh, legend, { scaleMm: result.max_deformation_mm });
-  } catch (e) {
-    box.replaceChildren(h('p', { style: 'color:#fff;padding:1rem' }, `3D view needs WebGL: ${e.message}`));
-    box.dataset.webgl = 'unavailable';
-    return;
-  }
-  viewer.show(first);
-  box.dataset.frameT = String(first.t_s);
-  let req = 0;
-  slider.addEventListener('input', async () => {
-    const t = times[Number(slider.value)];
-    tlabel.textContent = `${Number(t).toFixed(3)} s`;
-    const mine = ++req;
-    try {
-      const f = viewer3d.normaliseFrame(await api.jobPart(id, 'frames', `?t_s=${encodeURIComponent(t)}`));
-      if (mine !== req) return;
-      viewer.show(f);
-      box.dataset.frameT = String(f.t_s);
-    } catch (e) {
-      legend.textContent = `frame unavailable: ${e.message}`;
-    }
-  });
 }
