@@ -29,6 +29,7 @@
 #include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/study.hpp"
+#include "colonsim/jobs/vtk_export.hpp"
 #include "colonsim/openapi.hpp"
 #include "colonsim/version.hpp"
 
@@ -645,6 +646,7 @@ struct ApiServer::Impl {
     get(R"(/api/v1/jobs/([^/]+)/mesh)", [](Impl* s, const auto& q, auto& r) { s->job_mesh(q, r); });
     get(R"(/api/v1/jobs/([^/]+)/frames)",
         [](Impl* s, const auto& q, auto& r) { s->job_frames(q, r); }, {"t_s"});
+    get(R"(/api/v1/jobs/([^/]+)/vtk)", [](Impl* s, const auto& q, auto& r) { s->job_vtk(q, r); });
     post("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->submit_study(q, r); });
     get("/api/v1/studies", [](Impl* s, const auto& q, auto& r) { s->list_studies(q, r); },
         {"page_size", "page_token"});
@@ -1114,6 +1116,24 @@ struct ApiServer::Impl {
                     {"frame_times_s", times},
                     {"colon_nodes_mm", f->colon_nodes_mm},
                     {"scope_nodes_mm", f->scope_nodes_mm}});
+  }
+
+  /// The ParaView series of the job's stored frames as a ZIP (jobs/vtk_export.hpp), built on
+  /// request from the mesh and frames in the store.
+  void job_vtk(const httplib::Request& req, httplib::Response& res) {
+    auto rec = path_job(req, res);
+    if (!rec || no_simulation(*rec, res, "frames")) return;
+    if (!store.mesh(rec->id))
+      return problem(res, 409,
+                     std::string("no mesh stored yet (job is ") + jobs::to_string(rec->state) + ")",
+                     {}, "no-mesh");
+    if (store.frame_times(rec->id).empty())
+      return problem(res, 409, "no frames stored yet", {}, "no-frames");
+    auto zip = jobs::job_vtk_zip(store, rec->id);
+    if (!zip) return problem(res, 409, zip.error().message, {}, "no-frames");
+    res.set_header("Content-Disposition",
+                   "attachment; filename=job-" + std::to_string(rec->id) + "-vtk.zip");
+    res.set_content(zip.value(), "application/zip");
   }
 
   /// 503 while the daemon stops: a client retries against the restarted daemon.

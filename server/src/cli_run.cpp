@@ -16,8 +16,8 @@
 #include "colonsim/jobs/executor.hpp"
 #include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/spec.hpp"
+#include "colonsim/jobs/vtk_export.hpp"
 #include "colonsim/run.hpp"
-#include "colonsim/vtk.hpp"
 
 namespace colonsim::cli {
 
@@ -65,42 +65,24 @@ class CollectingObserver : public RunObserver {
 
 namespace {
 
-/// DIR/vtk/colon_NNNN.vtu (triangles: displacement per node; max/min in-plane stretch and
-/// principal Cauchy stresses per element, of the spec's MR3 wall law without calibration
-/// effects), DIR/vtk/scope_NNNN.vtu (lines: displacement) and the series colon.pvd, scope.pvd.
+/// DIR/vtk/colon.pvd, scope.pvd, colon_NNNN.vtu, scope_NNNN.vtu (jobs::vtk_series: binary, mm
+/// and kPa; the same files as in the daemon's GET /jobs/{id}/vtk).
 bool write_vtk(const std::filesystem::path& dir, const JobSpec& spec, const MeshInfo& mesh,
                const std::vector<Frame>& frames) {
-  ShellParams sp;
-  sp.material = MooneyRivlin3{spec.material.c10_pa, spec.material.c01_pa, spec.material.c11_pa};
-  sp.density_kg_m3 = spec.material.density_kg_m3;
-  sp.thickness_m = spec.colon.wall_thickness_m;
-  sp.body_name = "colon";
-  auto colon = ShellVtkSeries::create(mesh.colon_nodes_m, mesh.colon_triangles, sp);
-  if (!colon) {
-    spdlog::error("vtk: {}", colon.error().message);
+  auto files = jobs::vtk_series(spec, mesh, frames);
+  if (!files) {
+    spdlog::error("vtk: {}", files.error().message);
     return false;
   }
   const auto vdir = dir / "vtk";
   std::filesystem::create_directories(vdir);
-  std::vector<std::pair<double, std::string>> cs, ss;
   bool ok = true;
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    char num[24];
-    std::snprintf(num, sizeof num, "%04zu", f);
-    const std::string cname = std::string("colon_") + num + ".vtu";
-    std::ofstream(vdir / cname) << colon.value().frame(frames[f].colon_nodes_m);
-    cs.emplace_back(frames[f].t_s, cname);
-    if (!mesh.scope_segments.empty()) {
-      const std::string sname = std::string("scope_") + num + ".vtu";
-      std::ofstream(vdir / sname) << vtu_line_frame(mesh.scope_nodes_m, frames[f].scope_nodes_m,
-                                                    mesh.scope_segments);
-      ss.emplace_back(frames[f].t_s, sname);
-    }
+  for (const auto& [name, data] : files.value()) {
+    std::ofstream f(vdir / name, std::ios::binary);
+    f << data;
+    ok = ok && static_cast<bool>(f);
   }
-  std::ofstream(vdir / "colon.pvd") << pvd_collection(cs);
-  if (!ss.empty()) std::ofstream(vdir / "scope.pvd") << pvd_collection(ss);
-  for (const auto& [t, name] : cs) ok = ok && std::filesystem::exists(vdir / name);
-  return ok && std::filesystem::exists(vdir / "colon.pvd");
+  return ok;
 }
 
 }  // namespace

@@ -109,6 +109,14 @@ test('the 3D player opens at the end, colours by stretch, marks contact, plays a
   await waitFor(async () => (await num('frame-index')) < n - 1, { timeoutMs: 10000, what: 'the loop to wrap' });
   await page.getByTestId('play').click();
 
+  // The VTK download link answers with the job's ZIP.
+  const href = await page.getByTestId('vtk-download').getAttribute('href');
+  const zip = await fetch(new URL(href, daemon.base));
+  assert.equal(zip.status, 200, `GET ${href}`);
+  assert.equal(zip.headers.get('content-type'), 'application/zip');
+  const bytes = new Uint8Array(await zip.arrayBuffer());
+  assert.deepEqual([...bytes.slice(0, 4)], [0x50, 0x4b, 0x03, 0x04], 'not a ZIP');
+
   assert.deepEqual(await unlabelledControls(page), [], 'controls without a label');
   await page.screenshot({ path: join(art, 'player-1400.png'), fullPage: true });
   await page.setViewportSize({ width: 390, height: 844 });

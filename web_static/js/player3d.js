@@ -83,6 +83,7 @@ export async function render3d(card, id, view, result) {
     h('div', { class: 'inline player3d', style: 'margin-top:.5rem' },
       h('label', { for: 'p3-field' }, 'Colour'), field, h('label', { for: 'p3-range' }, 'range'), range,
       h('label', { for: 'p3-scale' }, 'Deformation ×'), scale,
+      h('a', { href: `${api.BASE}/jobs/${encodeURIComponent(id)}/vtk`, download: `job-${id}-vtk.zip`, 'data-testid': 'vtk-download' }, 'VTK for ParaView (zip)'),
       h('label', { title: reach === null ? 'the job has no resolved scope diameter and wall thickness' : `colon nodes within ${reach.toFixed(2)} mm of the scope axis (r + t/2 + ${CONTACT_TOL_MM} mm)` }, contact, ' contact region (magenta)')));
   let viewer;
   try {

@@ -1,5 +1,6 @@
 #pragma once
 // VTK XML output (ParaView) serialized to strings: solver/ does no I/O, the caller writes files.
+// Inputs in SI (m, Pa); the files in mm and kPa, like the tool's other output.
 #include <memory>
 #include <string>
 #include <utility>
@@ -11,13 +12,15 @@
 
 namespace colonsim {
 
-/// One ASCII .vtu frame (UnstructuredGrid, triangles) of a shell body at the current state:
-/// points x (m); point data "displacement_m" (x - x0, m); cell data "max_stretch",
-/// "min_stretch" (1), "cauchy_max_pa", "cauchy_min_pa" (Pa) from ShellBody::element_fields.
+/// One .vtu frame (UnstructuredGrid, triangles; binary: raw appended Float32, Int32 cells) of a
+/// shell body at the current state, in the units of the rest of the tool's output: points x
+/// (mm); point data "displacement_mm" (x - x0, mm); cell data "max_stretch", "min_stretch" (1),
+/// "cauchy_max_kpa", "cauchy_min_kpa" (kPa) from ShellBody::element_fields.
 std::string vtu_shell_frame(const ShellBody& body, const NodeArrays& nodes);
 
-/// One ASCII .vtu frame of line segments (e.g. the scope): points x (m), point data
-/// "displacement_m" (x - x0, m), VTK_LINE cells. x0_m, x_m: (n × 3) m flat; segments: (n_seg × 2).
+/// One .vtu frame of line segments (e.g. the scope), binary like vtu_shell_frame: points x
+/// (mm), point data "displacement_mm" (x - x0, mm), VTK_LINE cells. x0_m, x_m: (n × 3) m flat;
+/// segments: (n_seg × 2).
 std::string vtu_line_frame(const std::vector<double>& x0_m, const std::vector<double>& x_m,
                            const std::vector<int>& segments);
 

@@ -1,9 +1,68 @@
 #include "colonsim/vtk.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <sstream>
+#include <vector>
 
 namespace colonsim {
+namespace {
+
+constexpr double kMm = 1e3;    // m -> mm
+constexpr double kKpa = 1e-3;  // Pa -> kPa
+
+/// A VTK XML file with its arrays in one raw appended block (VTK file formats, "Appended data
+/// section": each array is a UInt32 byte count followed by its bytes, and `offset` counts from
+/// the byte after the '_'). Float32 for coordinates and fields: 7 significant digits, 1e-5 mm
+/// on a 100 mm colon; Int32 / UInt8 for the cells.
+class AppendedVtu {
+ public:
+  template <class T>
+  void array(std::ostringstream& xml, const char* type, const char* name, int components,
+             const std::vector<T>& v) {
+    xml << "<DataArray type=\"" << type << "\" Name=\"" << name << "\"";
+    if (components > 1) xml << " NumberOfComponents=\"" << components << "\"";
+    xml << " format=\"appended\" offset=\"" << data_.size() << "\"/>\n";
+    const auto bytes = static_cast<std::uint32_t>(v.size() * sizeof(T));
+    put(&bytes, sizeof bytes);
+    put(v.data(), bytes);
+  }
+  /// The whole file: `xml` holds everything up to and including </UnstructuredGrid>.
+  [[nodiscard]] std::string finish(const std::ostringstream& xml) const {
+    std::string out = xml.str();
+    out += "<AppendedData encoding=\"raw\">\n_";
+    out += data_;
+    out += "\n</AppendedData>\n</VTKFile>\n";
+    return out;
+  }
+
+ private:
+  void put(const void* p, std::size_t n) { data_.append(static_cast<const char*>(p), n); }
+  std::string data_;
+};
+
+void header(std::ostringstream& o, std::size_t points, std::size_t cells) {
+  o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "
+       "byte_order=\"LittleEndian\" header_type=\"UInt32\">\n<UnstructuredGrid>\n<Piece "
+       "NumberOfPoints=\""
+    << points << "\" NumberOfCells=\"" << cells << "\">\n";
+}
+
+/// Cells of `nodes_per_cell` nodes (connectivity ids local to the piece), all of `vtk_type`.
+void cells(std::ostringstream& o, AppendedVtu& a, const std::vector<std::int32_t>& conn,
+           int nodes_per_cell, std::uint8_t vtk_type) {
+  const std::size_t nc = conn.size() / static_cast<std::size_t>(nodes_per_cell);
+  std::vector<std::int32_t> offsets(nc);
+  for (std::size_t c = 0; c < nc; ++c)
+    offsets[c] = static_cast<std::int32_t>((c + 1) * static_cast<std::size_t>(nodes_per_cell));
+  o << "<Cells>\n";
+  a.array(o, "Int32", "connectivity", 1, conn);
+  a.array(o, "Int32", "offsets", 1, offsets);
+  a.array(o, "UInt8", "types", 1, std::vector<std::uint8_t>(nc, vtk_type));
+  o << "</Cells>\n";
+}
+
+}  // namespace
 
 std::string vtu_shell_frame(const ShellBody& body, const NodeArrays& nodes) {
   const int first = body.first_node();
@@ -12,71 +71,59 @@ std::string vtu_shell_frame(const ShellBody& body, const NodeArrays& nodes) {
   const int np = last - first + 1;
   const auto fields = body.element_fields(nodes.x);
   std::ostringstream o;
-  o.precision(9);
-  o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "
-       "byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n<Piece NumberOfPoints=\""
-    << np << "\" NumberOfCells=\"" << body.num_elements() << "\">\n";
-  o << "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+  AppendedVtu a;
+  header(o, static_cast<std::size_t>(np), body.num_elements());
+  std::vector<float> x, u;
   for (int i = first; i <= last; ++i)
-    o << nodes.x[i].x() << ' ' << nodes.x[i].y() << ' ' << nodes.x[i].z() << '\n';
-  o << "</DataArray>\n</Points>\n<Cells>\n"
-       "<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n";
+    for (int k = 0; k < 3; ++k) {
+      x.push_back(static_cast<float>(nodes.x[i](k) * kMm));
+      u.push_back(static_cast<float>((nodes.x[i](k) - nodes.x0[i](k)) * kMm));
+    }
+  o << "<Points>\n";
+  a.array(o, "Float32", "points_mm", 3, x);
+  o << "</Points>\n";
+  std::vector<std::int32_t> conn;
   for (const auto& e : body.elements())
-    o << e.n[0] - first << ' ' << e.n[1] - first << ' ' << e.n[2] - first << '\n';
-  o << "</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n";
-  for (std::size_t e = 0; e < body.num_elements(); ++e) o << 3 * (e + 1) << '\n';
-  o << "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
-  for (std::size_t e = 0; e < body.num_elements(); ++e) o << "5\n";  // VTK_TRIANGLE
-  o << "</DataArray>\n</Cells>\n<PointData Vectors=\"displacement_m\">\n"
-       "<DataArray type=\"Float64\" Name=\"displacement_m\" NumberOfComponents=\"3\" "
-       "format=\"ascii\">\n";
-  for (int i = first; i <= last; ++i) {
-    const Vec3 u = nodes.x[i] - nodes.x0[i];
-    o << u.x() << ' ' << u.y() << ' ' << u.z() << '\n';
-  }
-  o << "</DataArray>\n</PointData>\n<CellData Scalars=\"max_stretch\">\n";
+    for (int k = 0; k < 3; ++k) conn.push_back(e.n[k] - first);
+  cells(o, a, conn, 3, 5);  // VTK_TRIANGLE
+  o << "<PointData Vectors=\"displacement_mm\">\n";
+  a.array(o, "Float32", "displacement_mm", 3, u);
+  o << "</PointData>\n<CellData Scalars=\"max_stretch\">\n";
   auto cell = [&](const char* name, auto get) {
-    o << "<DataArray type=\"Float64\" Name=\"" << name << "\" format=\"ascii\">\n";
-    for (const auto& f : fields) o << get(f) << '\n';
-    o << "</DataArray>\n";
+    std::vector<float> v;
+    v.reserve(fields.size());
+    for (const auto& f : fields) v.push_back(static_cast<float>(get(f)));
+    a.array(o, "Float32", name, 1, v);
   };
   using F = ShellBody::ElementField;
   cell("max_stretch", [](const F& f) { return f.max_stretch; });
   cell("min_stretch", [](const F& f) { return f.min_stretch; });
-  cell("cauchy_max_pa", [](const F& f) { return f.cauchy_max_pa; });
-  cell("cauchy_min_pa", [](const F& f) { return f.cauchy_min_pa; });
-  o << "</CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
-  return o.str();
+  cell("cauchy_max_kpa", [](const F& f) { return f.cauchy_max_pa * kKpa; });
+  cell("cauchy_min_kpa", [](const F& f) { return f.cauchy_min_pa * kKpa; });
+  o << "</CellData>\n</Piece>\n</UnstructuredGrid>\n";
+  return a.finish(o);
 }
 
 std::string vtu_line_frame(const std::vector<double>& x0_m, const std::vector<double>& x_m,
                            const std::vector<int>& segments) {
   const std::size_t np = x_m.size() / 3, nc = segments.size() / 2;
   std::ostringstream o;
-  o.precision(9);
-  o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "
-       "byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n<Piece NumberOfPoints=\""
-    << np << "\" NumberOfCells=\"" << nc << "\">\n";
-  o << "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-  for (std::size_t i = 0; i < np; ++i)
-    o << x_m[3 * i] << ' ' << x_m[3 * i + 1] << ' ' << x_m[3 * i + 2] << '\n';
-  o << "</DataArray>\n</Points>\n<Cells>\n"
-       "<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n";
-  for (std::size_t c = 0; c < nc; ++c) o << segments[2 * c] << ' ' << segments[2 * c + 1] << '\n';
-  o << "</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n";
-  for (std::size_t c = 0; c < nc; ++c) o << 2 * (c + 1) << '\n';
-  o << "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
-  for (std::size_t c = 0; c < nc; ++c) o << "3\n";  // VTK_LINE
-  o << "</DataArray>\n</Cells>\n<PointData Vectors=\"displacement_m\">\n"
-       "<DataArray type=\"Float64\" Name=\"displacement_m\" NumberOfComponents=\"3\" "
-       "format=\"ascii\">\n";
-  for (std::size_t i = 0; i < np; ++i) {
-    const double* a = &x_m[3 * i];
-    const double* b = 3 * i + 2 < x0_m.size() ? &x0_m[3 * i] : a;
-    o << a[0] - b[0] << ' ' << a[1] - b[1] << ' ' << a[2] - b[2] << '\n';
+  AppendedVtu a;
+  header(o, np, nc);
+  std::vector<float> x, u;
+  for (std::size_t i = 0; i < 3 * np; ++i) {
+    x.push_back(static_cast<float>(x_m[i] * kMm));
+    u.push_back(static_cast<float>((x_m[i] - (i < x0_m.size() ? x0_m[i] : x_m[i])) * kMm));
   }
-  o << "</DataArray>\n</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
-  return o.str();
+  o << "<Points>\n";
+  a.array(o, "Float32", "points_mm", 3, x);
+  o << "</Points>\n";
+  cells(o, a, std::vector<std::int32_t>(segments.begin(), segments.begin() + 2 * nc), 2,
+        3);  // VTK_LINE
+  o << "<PointData Vectors=\"displacement_mm\">\n";
+  a.array(o, "Float32", "displacement_mm", 3, u);
+  o << "</PointData>\n</Piece>\n</UnstructuredGrid>\n";
+  return a.finish(o);
 }
 
 Result<ShellVtkSeries> ShellVtkSeries::create(const std::vector<double>& x0_m,

@@ -1,9 +1,14 @@
 // VTK output: the serializers produce well-formed VTK XML UnstructuredGrid / Collection files
-// whose arrays have the sizes the headers declare and the values of the state, and
-// `colonsim run` writes such a series (colon with per-element fields, scope) when asked.
+// (raw appended binary arrays, decoded here as the VTK file-format document describes them: a
+// UInt32 byte count, then the bytes, at `offset` from the byte after '_') whose arrays have the
+// sizes the headers declare and the values of the state in mm and kPa, and `colonsim run`
+// writes such a series (colon with per-element fields, scope) when asked.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -30,6 +35,7 @@ struct Xml {
   std::map<std::string, std::string> attr;
   std::string text;
   std::vector<Xml> kids;
+  std::vector<double> data;  ///< a DataArray's decoded appended values
   [[nodiscard]] const Xml* find(const std::string& t) const {
     if (tag == t) return this;
     for (const auto& k : kids)
@@ -41,6 +47,7 @@ struct Xml {
     for (const auto& k : kids) k.all(t, out);
   }
   [[nodiscard]] std::vector<double> numbers() const {
+    if (attr.count("format") && attr.at("format") == "appended") return data;
     std::istringstream in(text);
     std::vector<double> v;
     double d;
@@ -49,7 +56,52 @@ struct Xml {
   }
 };
 
+bool parse_tags(const std::string& s, Xml& root);
+
+/// Decodes the appended arrays of every DataArray under `e` from `raw` (the bytes after '_').
+bool decode_appended(Xml& e, const std::string& raw) {
+  if (e.tag == "DataArray" && e.attr.count("format") && e.attr.at("format") == "appended") {
+    const std::size_t off = std::stoul(e.attr.at("offset"));
+    if (off + 4 > raw.size()) return false;
+    std::uint32_t bytes = 0;
+    std::memcpy(&bytes, raw.data() + off, 4);
+    if (off + 4 + bytes > raw.size()) return false;
+    const char* p = raw.data() + off + 4;
+    const std::string& type = e.attr.at("type");
+    auto take = [&](auto zero) {
+      using T = decltype(zero);
+      if (bytes % sizeof(T) != 0) return false;
+      for (std::size_t i = 0; i < bytes / sizeof(T); ++i) {
+        T v;
+        std::memcpy(&v, p + i * sizeof(T), sizeof(T));
+        e.data.push_back(static_cast<double>(v));
+      }
+      return true;
+    };
+    if (type == "Float32") return take(float{});
+    if (type == "Int32") return take(std::int32_t{});
+    if (type == "UInt8") return take(std::uint8_t{});
+    return false;
+  }
+  for (auto& k : e.kids)
+    if (!decode_appended(k, raw)) return false;
+  return true;
+}
+
+/// The XML part (everything before <AppendedData>) parsed as tags, the appended block decoded.
 bool parse_xml(const std::string& s, Xml& root) {
+  const auto ad = s.find("<AppendedData encoding=\"raw\">");
+  if (ad == std::string::npos) return parse_tags(s, root);
+  const auto us = s.find('_', ad);
+  const std::string tail = "\n</AppendedData>\n</VTKFile>\n";
+  if (us == std::string::npos || s.size() < us + 1 + tail.size() ||
+      s.compare(s.size() - tail.size(), tail.size(), tail) != 0)
+    return false;
+  if (!parse_tags(s.substr(0, ad) + "</VTKFile>\n", root)) return false;
+  return decode_appended(root, s.substr(us + 1, s.size() - tail.size() - us - 1));
+}
+
+bool parse_tags(const std::string& s, Xml& root) {
   std::vector<Xml*> stack;
   root = Xml{};
   root.tag = "#document";
@@ -149,9 +201,21 @@ TEST(Vtk, ShellFrameHasEveryPointCellAndFieldAndPvdListsFrames) {
   for (std::size_t i = 1; i < model.nodes.size(); ++i) model.nodes.x[i].x() *= 1.25;
   const std::string v = vtu_shell_frame(*sb, model.nodes);
   EXPECT_NE(v.find("NumberOfPoints=\"6\" NumberOfCells=\"4\""), std::string::npos);
-  EXPECT_EQ(count(v, "Name=\""), 8);  // connectivity offsets types + 1 point + 4 cell arrays
-  EXPECT_NE(v.find("\n0 1 4\n"), std::string::npos);  // local ids
-  EXPECT_NE(v.find("\n1.25\n"), std::string::npos);   // max_stretch of a uniform stretch
+  EXPECT_EQ(count(v, "Name=\""), 9);  // points, connectivity offsets types, 1 point + 4 cell arrays
+  Xml doc;
+  ASSERT_TRUE(parse_xml(v, doc));
+  check_vtu(doc, 6, 4);
+  std::vector<const Xml*> arrays;
+  doc.find("Cells")->all("DataArray", arrays);
+  const auto conn = arrays.at(0)->numbers();
+  EXPECT_EQ(*std::min_element(conn.begin(), conn.end()),
+            0.0);  // local ids: the shell's first node is 0
+  EXPECT_EQ(*std::max_element(conn.begin(), conn.end()), 5.0);
+  const auto cells = named_arrays(doc, "CellData");
+  for (double s : cells.at("max_stretch")) EXPECT_NEAR(s, 1.25, 1e-6);
+  // Points in mm: the stretched plate's far corner at x = 1.25 * 20 mm.
+  const auto pts = doc.find("Points")->kids.at(0).numbers();
+  EXPECT_NEAR(*std::max_element(pts.begin(), pts.end()), 25.0, 1e-5);
   const std::string p = pvd_collection({{0.0, "f0.vtu"}, {0.5, "f1.vtu"}});
   EXPECT_EQ(count(p, "<DataSet "), 2);
   EXPECT_NE(p.find("timestep=\"0.5\""), std::string::npos);
@@ -174,23 +238,25 @@ TEST(Vtk, SeriesFromFlatArraysIsWellFormedWithDisplacementStretchAndCauchyStress
   ASSERT_TRUE(parse_xml(series.value().frame(x), doc));
   check_vtu(doc, mesh.x.size(), mesh.tri.size());
   const auto pd = named_arrays(doc, "PointData");
-  ASSERT_EQ(pd.count("displacement_m"), 1u);
-  for (std::size_t i = 0; i < mesh.x.size(); ++i)
-    EXPECT_NEAR(pd.at("displacement_m")[3 * i], 0.25 * mesh.x[i].x(), 1e-9);
+  ASSERT_EQ(pd.count("displacement_mm"), 1u);
+  for (std::size_t i = 0; i < mesh.x.size(); ++i)  // mm, Float32
+    EXPECT_NEAR(pd.at("displacement_mm")[3 * i], 0.25 * mesh.x[i].x() * 1e3, 1e-5);
   const auto cd = named_arrays(doc, "CellData");
   // Incompressible plane stress: sigma_1 at (1.25, 1) (mr3_membrane_cauchy_pa), sigma_3 = 0.
-  const double s1 = mr3_membrane_cauchy_pa(std::get<MooneyRivlin3>(sp.material), 1.25, 1.0)(0);
+  // In kPa, Float32 (relative 1e-7).
+  const double s1 =
+      1e-3 * mr3_membrane_cauchy_pa(std::get<MooneyRivlin3>(sp.material), 1.25, 1.0)(0);
   for (std::size_t e = 0; e < mesh.tri.size(); ++e) {
-    EXPECT_NEAR(cd.at("max_stretch")[e], 1.25, 1e-8);
-    EXPECT_NEAR(cd.at("min_stretch")[e], 1.0, 1e-8);
-    EXPECT_NEAR(cd.at("cauchy_max_pa")[e], s1, 1e-6 * s1);
-    EXPECT_NEAR(cd.at("cauchy_min_pa")[e], 0.0, 1e-6 * s1);
+    EXPECT_NEAR(cd.at("max_stretch")[e], 1.25, 1e-6);
+    EXPECT_NEAR(cd.at("min_stretch")[e], 1.0, 1e-6);
+    EXPECT_NEAR(cd.at("cauchy_max_kpa")[e], s1, 1e-6 * s1);
+    EXPECT_NEAR(cd.at("cauchy_min_kpa")[e], 0.0, 1e-6 * s1);
   }
   const std::vector<double> l0 = {0, 0, 0, 1, 0, 0, 2, 0, 0}, l1 = {0, 0, 1, 1, 0, 1, 2, 0, 1};
   Xml line;
   ASSERT_TRUE(parse_xml(vtu_line_frame(l0, l1, {0, 1, 1, 2}), line));
   check_vtu(line, 3, 2, false);
-  EXPECT_EQ(named_arrays(line, "PointData").at("displacement_m")[5], 1.0);
+  EXPECT_EQ(named_arrays(line, "PointData").at("displacement_mm")[5], 1000.0);
   Xml pvd;
   ASSERT_TRUE(parse_xml(pvd_collection({{0.0, "a.vtu"}, {0.1, "b.vtu"}}), pvd));
   std::vector<const Xml*> ds;
@@ -236,10 +302,10 @@ TEST(Vtk, ColonsimRunWritesAParaViewSeriesWithFieldsPerElement) {
     EXPECT_GT(nc, 100u);
     check_vtu(f, np, nc);
     const auto cd = named_arrays(f, "CellData");
-    for (const char* name : {"max_stretch", "min_stretch", "cauchy_max_pa", "cauchy_min_pa"})
+    for (const char* name : {"max_stretch", "min_stretch", "cauchy_max_kpa", "cauchy_min_kpa"})
       EXPECT_EQ(cd.count(name), 1u) << name;
     for (double s : cd.at("max_stretch")) EXPECT_GT(s, 0.5);
-    EXPECT_EQ(named_arrays(f, "PointData").count("displacement_m"), 1u);
+    EXPECT_EQ(named_arrays(f, "PointData").count("displacement_mm"), 1u);
   }
   Xml scope;
   ASSERT_TRUE(parse_xml(read(v / "scope.pvd"), scope));
