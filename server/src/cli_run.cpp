@@ -112,6 +112,17 @@ bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& s
   return static_cast<bool>(sp) && static_cast<bool>(x);
 }
 
+int log_result_warnings(const nlohmann::json& warnings, const std::string& prefix) {
+  if (!warnings.is_array()) return 0;
+  int n = 0;
+  for (const auto& w : warnings) {
+    if (!w.is_object()) continue;
+    spdlog::warn("{}: warning {}: {}", prefix, w.value("code", "?"), w.value("message", ""));
+    ++n;
+  }
+  return n;
+}
+
 std::string check_output_dir(const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -130,16 +141,20 @@ void add_run(CLI::App& app, Action& action) {
   auto threads = std::make_shared<int>(1);
   auto progress_path = std::make_shared<std::string>();
   auto fake = std::make_shared<bool>(false);
+  auto strict = std::make_shared<bool>(false);
   cmd->add_option("--spec", *spec_path, "Job spec JSON file")->required();
   cmd->add_option("--progress", *progress_path,
                   "Append progress as JSON lines {fraction, sim_time_s, step, eta_s} to this file");
   cmd->add_flag("--fake-runner", *fake,
                 "TESTING AID: a synthetic, clearly-labelled run instead of the solver");
   cmd->add_option("--out", *out, "Output directory")->required();
+  cmd->add_flag("--strict", *strict,
+                "Exit 3 when the run succeeded but its result warns (no_contact, not_settled, "
+                "...; each warning is logged on stderr either way)");
   cmd->add_option("--threads", *threads, "OpenMP threads (results do not depend on it)")
       ->check(CLI::Range(1, 64));
-  cmd->callback([&action, spec_path, out, threads, progress_path, fake] {
-    action = [spec_path, out, threads, progress_path, fake]() {
+  cmd->callback([&action, spec_path, out, threads, progress_path, fake, strict] {
+    action = [spec_path, out, threads, progress_path, fake, strict]() {
       std::ifstream in(*spec_path);
       if (!in) {
         std::cerr << "cannot read " << *spec_path << "\n";
@@ -199,7 +214,13 @@ void add_run(CLI::App& app, Action& action) {
       spdlog::info(
           "run: final deformation {:.2f} mm, peak insertion force {:.3f} N, {} steps, {:.1f} s",
           s.final_deformation_m * 1e3, s.peak_insertion_force_n, s.steps, s.wall_time_s);
-      return kExitOk;
+      // The result's warnings (result.json "warnings") where the user looks: a 0 mm deformation
+      // of a run that never touched the wall must not read as a gentle insertion.
+      const int warned = log_result_warnings(jobs::result_warnings(s), "run");
+      if (warned > 0)
+        spdlog::warn("run: {} warning{} (result.json \"warnings\"){}", warned,
+                     warned == 1 ? "" : "s", *strict ? "; --strict: exit 3" : "");
+      return warned > 0 && *strict ? kExitWarnings : kExitOk;
     };
   });
 }

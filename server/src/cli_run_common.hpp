@@ -11,6 +11,14 @@
 
 namespace colonsim::cli {
 
+/// Exit status of `colonsim run --strict` and `colonsim study --strict` when every run succeeded
+/// but a result warned (jobs::result_warnings): 3, apart from 0 ok, 1 failure and 2 bad input.
+inline constexpr int kExitWarnings = 3;
+
+/// Logs each warning of a result ({"code", "message"}, as in result.json) on stderr, one line
+/// each: "PREFIX: warning CODE: MESSAGE". The number of warnings.
+int log_result_warnings(const nlohmann::json& warnings, const std::string& prefix);
+
 /// Writes result.json, energies.csv and deformation.csv (jobs/run_files.hpp formats, which the
 /// daemon and the Slurm executor import), plus spec.json and series.csv (contact force, wall
 /// stretch, penetration, balance error, tip path). A non-empty `result_label` is written into a

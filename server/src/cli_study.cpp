@@ -136,9 +136,32 @@ void print_step_convergence(const nlohmann::json& table, const std::string& refe
               sum["cells_unknown"].empty() ? "" : "; some cells have a run without a result");
 }
 
+/// A cell of the terminal tables, right-aligned in `width` columns: the number with 2 decimals
+/// (with its sign when `sign`), "—" when there is none (a scope left out or a run without a
+/// result), and "*" after a number when `warned` (a warning of the cell's run or of the
+/// reference's).
+std::string table_cell(const nlohmann::json& v, bool sign, bool warned, int width = 9) {
+  char buf[48];
+  std::string text;
+  int shown = 0;  // display columns: "—" is one column in three bytes
+  if (v.is_number()) {
+    std::snprintf(buf, sizeof buf, sign ? "%+.2f" : "%.2f", v.get<double>());
+    text = buf;
+    shown = static_cast<int>(text.size());
+  } else {
+    text = "—";
+    shown = 1;
+  }
+  if (warned && v.is_number()) {
+    text += "*";
+    ++shown;
+  }
+  return std::string(static_cast<size_t>(std::max(0, width - shown)), ' ') + text;
+}
+
 /// The table's "trend" (jobs::trend_criteria): one line per criterion and observable.
 void print_trend(const nlohmann::json& trend) {
-  std::printf("Trend criteria (scenario §7): yes / no, margin mm (holds when > %.2f)\n",
+  std::printf("Trend criteria of He, Bai & Zhou 2019: yes / no, margin mm (holds when > %.2f)\n",
               jobs::kTrendToleranceMm);
   if (!trend.value("applicable", true)) {
     std::printf("  not applicable: %s\n", trend.value("reason", "").c_str());
@@ -188,6 +211,7 @@ void add_study(CLI::App& app, Action& action) {
   auto workers = std::make_shared<int>(2);
   auto replicas = std::make_shared<int>(1);
   auto step_conv = std::make_shared<bool>(false);
+  auto strict = std::make_shared<bool>(false);
   auto end_time = std::make_shared<double>(std::nan(""));  // NaN: not given
   auto mfile = std::make_shared<std::string>();            // --material
   auto patch = std::make_shared<std::string>();
@@ -239,13 +263,16 @@ void add_study(CLI::App& app, Action& action) {
                       "Run every case N times with the time step scaled by 1, 0.95, 0.90, ...; "
                       "Table I then gives each cell's mean and range (its numerical uncertainty)")
           ->check(CLI::Range(1, jobs::kMaxReplicas));
+  cmd->add_flag("--strict", *strict,
+                "Exit 3 when every run succeeded but one warned (not_settled, no_contact, ...; "
+                "each warning is logged on stderr and its cells carry a * either way)");
   cmd->add_flag("--step-convergence", *step_conv,
                 "Run every case at the time step x 1, 0.75 and 0.5 (runs under DIR/step0.75, "
                 "DIR/step0.5) and give each Table I difference's spread |x1 - x0.5| against "
                 "max(2 % of |x0.5|, 0.5 mm): converged or not (POST /studies "
                 "\"step_convergence\": true); not together with --replicas (bad input)");
   cmd->callback([&action, preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile,
-                 replicas, step_conv, replicas_opt] {
+                 replicas, step_conv, replicas_opt, strict] {
     if (*step_conv && replicas_opt->count() > 0) {
       action = [] {
         std::fprintf(stderr,
@@ -257,7 +284,7 @@ void add_study(CLI::App& app, Action& action) {
     }
     if (*step_conv) *replicas = static_cast<int>(jobs::kStepConvergenceFactors.size());
     action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile, replicas,
-              step_conv]() {
+              step_conv, strict]() {
       const std::vector<double> factors = jobs::study_step_factors(*replicas, *step_conv);
       const char* step_flag = *step_conv ? "--step-convergence" : "--replicas";
       auto what = [&](int k) {
@@ -430,11 +457,14 @@ void add_study(CLI::App& app, Action& action) {
             outputs_ok = false;
           }
           std::lock_guard<std::mutex> lk(log_mu);
-          if (c.result)
+          if (c.result) {
             spdlog::info("study: {} beta {} replica {} -> final deformation {:.2f} mm ({:.0f} s)",
                          c.scope, c.beta_deg, c.replica, c.result.value().final_deformation_m * 1e3,
                          c.result.value().wall_time_s);
-          else
+            log_result_warnings(
+                jobs::result_warnings(c.result.value()),
+                fmt::format("study: {} beta {} replica {}", c.scope, c.beta_deg, c.replica));
+          } else
             spdlog::error("study: {} beta {} failed: {}: {}", c.scope, c.beta_deg,
                           c.result.error().code, c.result.error().message);
         }
@@ -481,6 +511,7 @@ void add_study(CLI::App& app, Action& action) {
         rec.request["replicas"] = *replicas;
       std::vector<jobs::StudyJob> study_jobs;
       nlohmann::json runs = nlohmann::json::array();
+      int warned_cells = 0;  // runs whose result warned
       for (const auto& c : cases) {
         jobs::StudyJob j;
         j.scope = c.scope;
@@ -500,6 +531,7 @@ void add_study(CLI::App& app, Action& action) {
           j.drive_stop_mm = v.drive_stop_deformation_m * 1e3;
           r["result"] = jobs::summary_to_json(v);
           for (const auto& w : r["result"]["warnings"]) j.warnings.push_back(w["code"]);
+          if (!j.warnings.empty()) ++warned_cells;
         } else {
           j.state = jobs::JobState::failed;
           all_ok = false;
@@ -540,50 +572,76 @@ void add_study(CLI::App& app, Action& action) {
       if (*json) {
         std::cout << table.dump(2) << "\n";
       } else {
-        auto g = [](const nlohmann::json& o, const char* k) {
-          return o.contains(k) && o.at(k).is_number() ? o.at(k).get<double>() : std::nan("");
+        // Missing cells (a scope left out, a run without a result) print as "—"; a cell whose
+        // run warned (or whose reference run warned, for a difference) carries a "*".
+        const std::vector<std::string> cols = {"UTC", "PDC", "SDC"};
+        auto at = [](const nlohmann::json& o, const std::string& k) {
+          return o.is_object() && o.contains(k) ? o.at(k) : nlohmann::json();
+        };
+        auto warned = [&](const nlohmann::json& r, const std::string& sc) {
+          const nlohmann::json w = at(r, "warnings");
+          return w.is_object() && w.contains(sc) && !w.at(sc).empty();
+        };
+        auto print_rows = [&](const char* abs, const char* dif, bool paper) {
+          for (const auto& r : rows) {
+            char b[32];
+            std::snprintf(b, sizeof b, "%4.0f°  |", r["beta_deg"].get<double>());
+            std::string line = b;
+            for (const auto& sc : cols)
+              line += " " + table_cell(at(r, abs)[sc], false, warned(r, sc));
+            if (dif != nullptr) {
+              line += " |";
+              for (const std::string sc : {"UTC", "PDC"})
+                line += " " + table_cell(at(at(r, dif), sc), true,
+                                         warned(r, sc) || warned(r, rec.reference));
+            }
+            if (paper) {
+              line += " |";
+              for (const std::string sc : {"UTC", "PDC"}) {
+                const nlohmann::json p = at(at(r, "paper_difference_mm"), sc);
+                char pb[32];
+                if (p.is_number())
+                  std::snprintf(pb, sizeof pb, " %+11.1f", p.get<double>());
+                else
+                  std::snprintf(pb, sizeof pb, " %s", table_cell(p, true, false, 11).c_str());
+                line += pb;
+              }
+            }
+            std::printf("%s\n", line.c_str());
+          }
         };
         std::printf("Table I: final transverse-colon deformation, SC minus %s (mm); mesh %s\n",
                     rec.reference.c_str(), mesh->c_str());
         std::printf("%-6s | %9s %9s %9s | %9s %9s | %11s %11s\n", "beta", "UTC", "PDC", "SDC",
                     ("UTC-" + rec.reference).c_str(), ("PDC-" + rec.reference).c_str(), "paper UTC",
                     "paper PDC");
-        for (const auto& r : rows) {
-          std::printf("%4.0f°  | %9.2f %9.2f %9.2f | %+9.2f %+9.2f | %+11.1f %+11.1f\n",
-                      r["beta_deg"].get<double>(), g(r["final_deformation_mm"], "UTC"),
-                      g(r["final_deformation_mm"], "PDC"), g(r["final_deformation_mm"], "SDC"),
-                      g(r["difference_mm"], "UTC"), g(r["difference_mm"], "PDC"),
-                      g(r.value("paper_difference_mm", nlohmann::json::object()), "UTC"),
-                      g(r.value("paper_difference_mm", nlohmann::json::object()), "PDC"));
-        }
+        print_rows("final_deformation_mm", "difference_mm", true);
         std::printf("Run maximum of the same deformation, SC minus %s (mm)\n",
                     rec.reference.c_str());
         std::printf("%-6s | %9s %9s %9s | %9s %9s\n", "beta", "UTC", "PDC", "SDC",
                     ("UTC-" + rec.reference).c_str(), ("PDC-" + rec.reference).c_str());
-        for (const auto& r : rows) {
-          std::printf("%4.0f°  | %9.2f %9.2f %9.2f | %+9.2f %+9.2f\n", r["beta_deg"].get<double>(),
-                      g(r["max_deformation_mm"], "UTC"), g(r["max_deformation_mm"], "PDC"),
-                      g(r["max_deformation_mm"], "SDC"), g(r["max_difference_mm"], "UTC"),
-                      g(r["max_difference_mm"], "PDC"));
-        }
+        print_rows("max_deformation_mm", "max_difference_mm", false);
         std::printf("At the drive stop (end of the insertion), SC minus %s (mm)\n",
                     rec.reference.c_str());
         std::printf("%-6s | %9s %9s %9s | %9s %9s\n", "beta", "UTC", "PDC", "SDC",
                     ("UTC-" + rec.reference).c_str(), ("PDC-" + rec.reference).c_str());
-        for (const auto& r : rows) {
-          std::printf(
-              "%4.0f°  | %9.2f %9.2f %9.2f | %+9.2f %+9.2f\n", r["beta_deg"].get<double>(),
-              g(r["drive_stop_deformation_mm"], "UTC"), g(r["drive_stop_deformation_mm"], "PDC"),
-              g(r["drive_stop_deformation_mm"], "SDC"), g(r["drive_stop_difference_mm"], "UTC"),
-              g(r["drive_stop_difference_mm"], "PDC"));
-        }
+        print_rows("drive_stop_deformation_mm", "drive_stop_difference_mm", false);
         std::printf("Range of the final value over the last %.1f s of each run (mm; 0 = settled)\n",
                     kFinalWindowS);
         std::printf("%-6s | %9s %9s %9s\n", "beta", "UTC", "PDC", "SDC");
-        for (const auto& r : rows) {
-          std::printf("%4.0f°  | %9.2f %9.2f %9.2f\n", r["beta_deg"].get<double>(),
-                      g(r["final_range_mm"], "UTC"), g(r["final_range_mm"], "PDC"),
-                      g(r["final_range_mm"], "SDC"));
+        print_rows("final_range_mm", nullptr, false);
+        if (warned_cells > 0) {
+          std::printf("* %d of %zu runs warned (logged on stderr; table.json \"warnings\"):\n",
+                      warned_cells, cases.size());
+          for (const auto& r : rows) {
+            const nlohmann::json w = at(r, "warnings");
+            for (const auto& [sc, codes] : w.items()) {
+              std::string list;
+              for (const auto& c : codes) list += (list.empty() ? "" : ", ") + c.get<std::string>();
+              std::printf("  %s at %g°: %s\n", sc.c_str(), r["beta_deg"].get<double>(),
+                          list.c_str());
+            }
+          }
         }
         if (*replicas > 1) {
           std::printf(
@@ -593,31 +651,36 @@ void add_study(CLI::App& app, Action& action) {
           std::printf("%-6s | %-26s %-26s | %-26s %-26s | %-26s %-26s\n", "beta", "final UTC-SDC",
                       "final PDC-SDC", "max UTC-SDC", "max PDC-SDC", "drive stop UTC-SDC",
                       "drive stop PDC-SDC");
-          auto cell = [&g](const nlohmann::json& st) {
-            char buf[64];
-            std::snprintf(buf, sizeof buf, "%+7.2f [%+7.2f, %+7.2f]", g(st, "mean"), g(st, "min"),
-                          g(st, "max"));
-            return std::string(buf);
+          auto cell = [&at](const nlohmann::json& st) {
+            return table_cell(at(st, "mean"), true, false, 7) + " [" +
+                   table_cell(at(st, "min"), true, false, 7) + ", " +
+                   table_cell(at(st, "max"), true, false, 7) + "]";
           };
           for (const auto& r : rows) {
             const auto& rr = r["replicas"];
-            auto at = [&](const char* group, const char* sc) {
+            auto in = [&](const char* group, const char* sc) {
               return rr[group].contains(sc) ? rr[group][sc] : nlohmann::json::object();
             };
             std::printf("%4.0f°  | %-26s %-26s | %-26s %-26s | %-26s %-26s\n",
-                        r["beta_deg"].get<double>(), cell(at("difference_mm", "UTC")).c_str(),
-                        cell(at("difference_mm", "PDC")).c_str(),
-                        cell(at("max_difference_mm", "UTC")).c_str(),
-                        cell(at("max_difference_mm", "PDC")).c_str(),
-                        cell(at("drive_stop_difference_mm", "UTC")).c_str(),
-                        cell(at("drive_stop_difference_mm", "PDC")).c_str());
+                        r["beta_deg"].get<double>(), cell(in("difference_mm", "UTC")).c_str(),
+                        cell(in("difference_mm", "PDC")).c_str(),
+                        cell(in("max_difference_mm", "UTC")).c_str(),
+                        cell(in("max_difference_mm", "PDC")).c_str(),
+                        cell(in("drive_stop_difference_mm", "UTC")).c_str(),
+                        cell(in("drive_stop_difference_mm", "PDC")).c_str());
           }
         }
         if (table.contains("step_convergence")) print_step_convergence(table, rec.reference);
         print_trend(table["trend"]);
+        if (warned_cells > 0)
+          std::printf("  (the criteria read the cells as they are, * cells included)\n");
         std::printf("wall time %.0f s\n", wall);
       }
-      return all_ok && outputs_ok ? kExitOk : kExitFailure;
+      if (!all_ok || !outputs_ok) return kExitFailure;
+      if (warned_cells > 0)
+        spdlog::warn("study: {} of {} runs warned{}", warned_cells, cases.size(),
+                     *strict ? "; --strict: exit 3" : "");
+      return warned_cells > 0 && *strict ? kExitWarnings : kExitOk;
     };
   });
 }

@@ -138,7 +138,8 @@ TEST(StudyCli, TextOutputPrintsTheTrendCriteria) {
           "--workers 2 --out " +
           dir.string());
   ASSERT_EQ(o.status, 0) << o.stdout_text;
-  EXPECT_NE(o.stdout_text.find("Trend criteria (scenario §7)"), std::string::npos) << o.stdout_text;
+  EXPECT_NE(o.stdout_text.find("Trend criteria of He, Bai & Zhou 2019"), std::string::npos)
+      << o.stdout_text;
   // The printed verdict of each criterion is table.json's.
   const json trend = read_json(dir / "table.json")["trend"];
   ASSERT_EQ(trend["observables"]["final"]["criteria"].size(), 2u);
