@@ -25,8 +25,15 @@ namespace {
 
 class CollectingObserver : public RunObserver {
  public:
-  CollectingObserver(bool bar, bool keep_frames, std::ofstream* progress)
-      : bar_(bar), keep_frames_(keep_frames), progress_(progress) {}
+  /// bar: a progress bar redrawn on stderr (a terminal); else, when every_s > 0, a progress line
+  /// logged on stderr every every_s of wall time (a log file, a pipe, a batch job's output).
+  CollectingObserver(bool bar, bool keep_frames, std::ofstream* progress, double every_s,
+                     double end_time_s)
+      : bar_(bar),
+        keep_frames_(keep_frames),
+        progress_(progress),
+        every_s_(every_s),
+        end_time_s_(end_time_s) {}
   void on_mesh(const MeshInfo& m) override { mesh = m; }
   void on_sample(const Sample& s) override { samples.push_back(s); }
   void on_frame(const Frame& f) override {
@@ -41,7 +48,15 @@ class CollectingObserver : public RunObserver {
         last_line_ = now;
       }
     }
-    if (!bar_) return;
+    if (!bar_) {
+      if (every_s_ <= 0) return;
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_plain_ < std::chrono::duration<double>(every_s_) || p.fraction >= 1.0) return;
+      last_plain_ = now;
+      spdlog::info("run: {:.1f} %, simulated {:.3f} of {:.3f} s, step {}, ETA {:.0f} s",
+                   100.0 * p.fraction, p.sim_time_s, end_time_s_, p.step, p.eta_s);
+      return;
+    }
     const int width = 40;
     const int fill = static_cast<int>(p.fraction * width);
     std::fprintf(stderr, "\r[%s%s] %5.1f%%  t=%.3f s  step %lld  ETA %.0f s ",
@@ -59,6 +74,8 @@ class CollectingObserver : public RunObserver {
   bool bar_, keep_frames_;
   std::ofstream* progress_;
   std::chrono::steady_clock::time_point last_line_{};
+  double every_s_, end_time_s_;
+  std::chrono::steady_clock::time_point last_plain_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace
@@ -142,7 +159,15 @@ void add_run(CLI::App& app, Action& action) {
   auto progress_path = std::make_shared<std::string>();
   auto fake = std::make_shared<bool>(false);
   auto strict = std::make_shared<bool>(false);
-  cmd->add_option("--spec", *spec_path, "Job spec JSON file")->required();
+  auto every = std::make_shared<double>(10.0);
+  cmd->add_option("--spec", *spec_path,
+                  "Job spec JSON file (without \"mesh\": the coarse mesh, as colonsim study)")
+      ->required();
+  cmd->add_option("--progress-every", *every,
+                  "When stderr is not a terminal, log a progress line (fraction, simulated time, "
+                  "ETA) every S seconds of wall time; 0: none")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
   cmd->add_option("--progress", *progress_path,
                   "Append progress as JSON lines {fraction, sim_time_s, step, eta_s} to this file");
   cmd->add_flag("--fake-runner", *fake,
@@ -153,8 +178,8 @@ void add_run(CLI::App& app, Action& action) {
                 "...; each warning is logged on stderr either way)");
   cmd->add_option("--threads", *threads, "OpenMP threads (results do not depend on it)")
       ->check(CLI::Range(1, 64));
-  cmd->callback([&action, spec_path, out, threads, progress_path, fake, strict] {
-    action = [spec_path, out, threads, progress_path, fake, strict]() {
+  cmd->callback([&action, spec_path, out, threads, progress_path, fake, strict, every] {
+    action = [spec_path, out, threads, progress_path, fake, strict, every]() {
       std::ifstream in(*spec_path);
       if (!in) {
         std::cerr << "cannot read " << *spec_path << "\n";
@@ -164,11 +189,14 @@ void add_run(CLI::App& app, Action& action) {
       // input here too.
       const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
       std::string json_error;
-      const auto body = jobs::parse_json_body(text, json_error);
+      auto body = jobs::parse_json_body(text, json_error);
       if (!body) {
         std::cerr << "invalid JSON in " << *spec_path << ": " << json_error << "\n";
         return kExitBadInput;
       }
+      // The mesh of colonsim study when the spec names none (the API's default is `default`;
+      // a spec the daemon writes out, e.g. for the Slurm executor, always names its mesh).
+      if (body->is_object() && !body->contains("mesh")) (*body)["mesh"] = "coarse";
       auto parsed = jobs::parse_job_spec(*body);
       if (!parsed.ok()) {
         std::cerr << "invalid job spec:";
@@ -195,7 +223,8 @@ void add_run(CLI::App& app, Action& action) {
         }
       }
       CollectingObserver obs(stderr_is_tty(), spec.output.vtk,
-                             progress_file.is_open() ? &progress_file : nullptr);
+                             progress_file.is_open() ? &progress_file : nullptr, *every,
+                             spec.end_time_s);
       auto res = *fake ? jobs::fake_run(spec, obs) : run(spec, obs);
       if (!write_run_outputs(*out, jobs::spec_to_json(spec), res, obs.samples,
                              *fake ? jobs::kFakeRunnerLabel : "")) {
