@@ -1,4 +1,4 @@
-// REST client for /api/v1 (../shared/docs/interfaces.md). Errors carry the problem+json body.
+// REST client for /api/v1 (docs/api.md). Errors carry the problem+json body.
 import { backoffMs } from './util.js';
 
 export const BASE = '/api/v1';

@@ -1,6 +1,6 @@
 // Calibration view (#/calibrations/{id}): data against the fit before and after the selected
 // effect, residuals, the selected effect and the error before and after
-// (report fields of ../shared/docs/interfaces.md, "Calibration request and report").
+// (report fields of docs/api.md, "Calibrations").
 import { h, fmt, stateBadge, onCleanup, viewToken, backoffMs, isoDate, isoMinute, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
