@@ -29,6 +29,7 @@
 #include "colonsim/jobs/run_files.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/study.hpp"
+#include "colonsim/jobs/study_overview.hpp"
 #include "colonsim/jobs/vtk_export.hpp"
 #include "colonsim/openapi.hpp"
 #include "colonsim/version.hpp"
@@ -652,6 +653,8 @@ struct ApiServer::Impl {
         {"page_size", "page_token"});
     get(R"(/api/v1/studies/([^/]+))",
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, false); });
+    get(R"(/api/v1/studies/([^/]+)/events)",
+        [](Impl* s, const auto& q, auto& r) { s->study_events(q, r); });
     get(R"(/api/v1/studies/([^/]+)/table)",
         [](Impl* s, const auto& q, auto& r) { s->get_study(q, r, true); }, {"format"});
     post("/api/v1/calibrations",
@@ -1387,9 +1390,106 @@ struct ApiServer::Impl {
       return;
     }
     if (table) return send_json(res, jobs::study_table(*study, js));
-    json out = jobs::study_status(*study, js);
+    json out = study_overview(*study, js);
     out["warnings"] = study_warnings(*study);
     send_json(res, out);
+  }
+
+  /// GET /studies/{id} without its submit-time warnings: study_status with the β × scope "grid"
+  /// (jobs::study_grid) and the study's ETA in progress.eta_s (jobs::study_eta_s). `seq`, when
+  /// given, gets the sum of the jobs' event_seq: it grows on every change of one of them (the
+  /// study stream's event ids).
+  json study_overview(const jobs::StudyRecord& study, const std::vector<jobs::StudyJob>& js,
+                      std::int64_t* seq = nullptr) {
+    std::map<JobId, jobs::StudyJobTimes> times;
+    std::int64_t sum = 0;
+    for (JobId j : study.job_ids)
+      if (const auto r = store.get(j)) {
+        times[j] = {r->progress.eta_s, r->started_at, r->finished_at};
+        sum += r->event_seq;
+      }
+    if (seq != nullptr) *seq = sum;
+    const double now =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    json out = jobs::study_status(study, js);
+    const auto eta = jobs::study_eta_s(js, times, now);
+    out["progress"]["eta_s"] = eta ? json(*eta) : json(nullptr);
+    out["grid"] = jobs::study_grid(study, js, times);
+    return out;
+  }
+
+  /// GET /studies/{id}/events: the study's overview (study_overview) as SSE, bounded as the job
+  /// streams (cfg.sse_max open streams, shared with them): an event "progress" whenever one of
+  /// its jobs changes, then "state" once every job has ended, and the stream ends. Event ids are
+  /// the sum of the jobs' event_seq (Last-Event-ID: no event until a job changes after it).
+  void study_events(const httplib::Request& req, httplib::Response& res) {
+    const std::string raw = req.matches.size() > 1 ? req.matches[1].str() : "";
+    const auto id = parse_id(raw);
+    std::optional<jobs::StudyRecord> study;
+    if (id) study = store.study(*id);
+    if (!study) return problem(res, 404, "no study with id '" + raw + "'", {}, "unknown-study");
+    if (shutting_down) return stopping(res);
+    if (sse_open.fetch_add(1) >= cfg.sse_max) {
+      sse_open.fetch_sub(1);
+      res.set_header("Retry-After", "2");
+      return problem(
+          res, 503,
+          "too many open event streams (" + std::to_string(cfg.sse_max) + "); retry later", {},
+          "sse-capacity");
+    }
+    std::int64_t last_id = -1;
+    if (req.has_header("Last-Event-ID")) {
+      if (auto v = parse_id(req.get_header_value("Last-Event-ID"))) last_id = *v;
+    }
+    res.set_header("Cache-Control", "no-cache");
+    res.set_header("X-Accel-Buffering", "no");
+    struct StreamState {
+      std::int64_t last_id;
+      Clock::time_point last_write = Clock::now();
+      bool first = true;
+    };
+    auto st = std::make_shared<StreamState>(StreamState{last_id});
+    const jobs::StudyRecord rec = *study;
+    res.set_chunked_content_provider(
+        "text/event-stream",
+        [this, rec, st](std::size_t, httplib::DataSink& sink) {
+          if (shutting_down) {
+            const std::string bye = "event: shutdown\ndata: {}\n\n";
+            sink.write(bye.data(), bye.size());
+            sink.done();
+            return true;
+          }
+          if (!st->first)
+            std::this_thread::sleep_for(std::chrono::duration<double>(cfg.sse_poll_s));
+          st->first = false;
+          json data;
+          std::int64_t seq = 0;
+          try {
+            data = study_overview(rec, jobs::load_study_jobs(store, rec), &seq);
+          } catch (const std::exception&) {
+            return true;  // busy store: try again next round
+          }
+          const std::string state = data.value("state", "");
+          const bool terminal = state != "queued" && state != "running";
+          if (seq > st->last_id || terminal) {
+            const std::string msg = "id: " + std::to_string(seq) +
+                                    "\nevent: " + (terminal ? "state" : "progress") +
+                                    "\ndata: " + data.dump() + "\n\n";
+            if (!sink.write(msg.data(), msg.size())) return false;
+            st->last_id = seq;
+            st->last_write = Clock::now();
+            if (terminal) {
+              sink.done();
+              return true;
+            }
+          } else if (std::chrono::duration<double>(Clock::now() - st->last_write).count() > 10.0) {
+            const std::string ping = ": keep-alive\n\n";
+            if (!sink.write(ping.data(), ping.size())) return false;
+            st->last_write = Clock::now();
+          }
+          return sink.is_writable();
+        },
+        [this](bool) { sse_open.fetch_sub(1); });
   }
 
   void cancel_study(const httplib::Request& req, httplib::Response& res) {

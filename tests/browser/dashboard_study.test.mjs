@@ -1,7 +1,7 @@
 // One click starts the paper's study (POST /studies {"preset": "he2019-table1"}); the study view
 // follows its jobs and, once they finish, shows Table I with our differences equal to
-// GET /studies/{id}/table (mm -> cm) beside the paper's values (He, Bai & Zhou 2019, Table I:
-// UTC−SDC / PDC−SDC at 0°: +0.37/+1.30, 30°: −1.67/+0.12, 45°: −4.85/−1.08 cm).
+// GET /studies/{id}/table (mm, to 0.1 mm) beside the paper's values (He, Bai & Zhou 2019,
+// Table I: UTC−SDC / PDC−SDC at 0°: +3.7/+13.0, 30°: −16.7/+1.2, 45°: −48.5/−10.8 mm).
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
@@ -13,12 +13,13 @@ const art = artifactsDir('study');
 let daemon, browser;
 after(async () => { await browser?.close(); await daemon?.stop(); });
 
-const PAPER_CM = { 0: { UTC: 0.37, PDC: 1.3 }, 30: { UTC: -1.67, PDC: 0.12 }, 45: { UTC: -4.85, PDC: -1.08 } };
-/** Same formatting as web_static/js/util.js fmtSigned(). */
+const PAPER_MM = { 0: { UTC: 3.7, PDC: 13.0 }, 30: { UTC: -16.7, PDC: 1.2 }, 45: { UTC: -48.5, PDC: -10.8 } };
+/** Same formatting as web_static/js/views/study.js fmtSignedMm(): mm to 0.1 mm, minus U+2212. */
 function signed(v) {
-  const s = Math.abs(v).toFixed(2);
+  const r = Math.round(v / 0.1) * 0.1;
+  const s = Math.abs(r).toFixed(1);
   if (Number(s) === 0) return s;
-  return (v > 0 ? '+' : '\u2212') + s;
+  return (r > 0 ? '+' : '\u2212') + s;
 }
 
 test('the paper study starts with one click and Table I matches the API beside the paper', async () => {
@@ -82,16 +83,16 @@ test('the paper study starts with one click and Table I matches the API beside t
       const ours = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC"][data-source=ours]`);
       // A cell whose run (or the reference's) warned is marked, with the codes (rows[].warnings).
       const codes = [...new Set([...(r.warnings?.[s] || []), ...(r.warnings?.SDC || [])])];
-      assert.equal((await ours.innerText()).trim(), signed(mm / 10) + (codes.length ? ' ⚠' : ''), `ours ${s} β ${r.beta_deg}`);
+      assert.equal((await ours.innerText()).trim(), signed(mm) + (codes.length ? ' ⚠' : ''), `ours ${s} β ${r.beta_deg}`);
       assert.equal((await ours.getAttribute('data-warnings')) || '', codes.join(' '), `warnings ${s} β ${r.beta_deg}`);
       assert.equal(Number(await ours.getAttribute('data-value-mm')), mm);
       const paper = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC"][data-source=paper]`);
-      assert.equal((await paper.innerText()).trim(), signed(PAPER_CM[r.beta_deg][s]), `paper ${s} β ${r.beta_deg}`);
+      assert.equal((await paper.innerText()).trim(), signed(PAPER_MM[r.beta_deg][s]), `paper ${s} β ${r.beta_deg}`);
       const stop = r.drive_stop_difference_mm[s];
       assert.equal(typeof stop, 'number', `API table lacks the drive-stop difference of ${s} at β ${r.beta_deg}`);
       const stopCell = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-SDC-drive-stop"]`);
       assert.equal(Number(await stopCell.getAttribute('data-value-mm')), stop, `drive stop ${s} β ${r.beta_deg}`);
-      assert.equal((await stopCell.innerText()).trim(), signed(stop / 10), `drive stop text ${s} β ${r.beta_deg}`);
+      assert.equal((await stopCell.innerText()).trim(), signed(stop), `drive stop text ${s} β ${r.beta_deg}`);
     }
     for (const s of ['UTC', 'PDC', 'SDC']) {
       const cell = table.locator(`tr[data-beta="${r.beta_deg}"] td[data-col="${s}-final"]`);
@@ -101,7 +102,7 @@ test('the paper study starts with one click and Table I matches the API beside t
       assert.equal(Number(await cell.getAttribute('data-range-mm')), r.final_range_mm[s], `final range ${s} β ${r.beta_deg}`);
     }
   }
-  // The trend criteria (scenario §7) per observable: each cell is the API's verdict and margin.
+  // The paper's trend criteria per observable: each cell is the API's verdict and margin.
   const trend = page.getByTestId('table1-trend');
   for (const [obs, o] of Object.entries(t.trend.observables)) {
     assert.equal(o.criteria.length, 5, `${obs}: 2 criteria per small scope + UTC below PDC`);
@@ -152,6 +153,6 @@ test('the paper study starts with one click and Table I matches the API beside t
   const rcell = rtable.locator('tr[data-beta="0"] td[data-col="UTC-SDC-replicas"]');
   assert.equal(Number(await rcell.getAttribute('data-mean-mm')), spreadUtc.mean);
   assert.equal((await rcell.innerText()).trim(),
-    `${signed(spreadUtc.mean / 10)} [${signed(spreadUtc.min / 10)}, ${signed(spreadUtc.max / 10)}]`);
+    `${signed(spreadUtc.mean)} [${signed(spreadUtc.min)}, ${signed(spreadUtc.max)}]`);
   assert.deepEqual(browser.consoleErrors.filter((m) => !/Failed to load resource/.test(m)), [], 'console errors');
 });

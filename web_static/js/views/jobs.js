@@ -341,19 +341,42 @@ function jobList(card) {
   let failures = 0;  // consecutive failed refreshes
   const view = viewToken();
 
+  // Result warnings of succeeded simulation jobs (GET /jobs/{id}/result "warnings"), read once
+  // per job: a result does not change. A failed read is tried again at the next refresh.
+  const resultWarnings = new Map();  // id -> Promise<[{code, message}] | null>
+  function showWarnings(r) {
+    const job = r.job;
+    if (job.kind === 'calibration' || job.state !== 'succeeded') { r.warnSlot.replaceChildren(); return; }
+    if (!resultWarnings.has(job.id)) {
+      resultWarnings.set(job.id, api.jobPart(job.id, 'result')
+        .then((res) => (Array.isArray(res?.warnings) ? res.warnings : null))
+        .catch(() => { resultWarnings.delete(job.id); return null; }));
+    }
+    resultWarnings.get(job.id).then((w) => {
+      if (!view.alive || rows.get(job.id) !== r) return;
+      if (!w || !w.length) { r.warnSlot.replaceChildren(); return; }
+      const codes = w.map((x) => x.code);
+      r.warnSlot.replaceChildren(h('a', { class: 'warn-badge', 'data-testid': 'warning-badge', 'data-codes': codes.join(' '),
+        href: jobHref(job), title: w.map((x) => `${x.code}: ${x.message}`).join('\n'),
+        'aria-label': `${w.length} result warning${w.length === 1 ? '' : 's'}: ${codes.join(', ')}` }, `⚠ ${w.length}`));
+    });
+  }
+
   function updateRow(id, upd) {
     const r = rows.get(id);
     if (!r) return;
     Object.assign(r.job, upd);
     r.tr.dataset.state = r.job.state;
-    r.stateCell.replaceChildren(stateBadge(r.job.state));
+    r.stateCell.replaceChildren(stateBadge(r.job.state), r.warnSlot);
+    showWarnings(r);
     setProgress(r.progress, r.job);
     r.cancel.hidden = !ACTIVE.has(r.job.state);
     if (filter.value && filter.value !== r.job.state) schedule(300);
   }
 
   function rowFor(job) {
-    const stateCell = h('td', {}, stateBadge(job.state));
+    const warnSlot = h('span', { class: 'warn-slot' });
+    const stateCell = h('td', {}, stateBadge(job.state), warnSlot);
     const progress = progressEl(job);
     const cancel = h('button', { type: 'button', 'aria-label': `Cancel job ${job.id}` }, 'Cancel');
     cancel.hidden = !ACTIVE.has(job.state);
@@ -374,7 +397,9 @@ function jobList(card) {
     const tr = h('tr', { 'data-job-id': job.id, 'data-state': job.state },
       h('td', {}, tick), h('td', {}, h('a', { href: jobHref(job) }, job.id)),
       h('td', { class: 'hide-narrow' }, specLine(job.spec, job.kind)), stateCell, h('td', {}, progress), h('td', {}, cancel));
-    return { tr, job: { ...job }, stateCell, progress, cancel };
+    const r = { tr, job: { ...job }, stateCell, progress, cancel, warnSlot };
+    showWarnings(r);
+    return r;
   }
 
   function syncStreams() {

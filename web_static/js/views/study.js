@@ -1,16 +1,34 @@
-// Study view (#/studies/{id}): job progress, Table I beside the paper's values, and the
-// difference against β for each scope.
-import { h, fmt, fmtSigned, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, inputNumber, backoffMs, ACTIVE } from '../util.js';
+// Study view (#/studies/{id}): the β × scope grid filling as the jobs run (GET /studies/{id}
+// "grid"), Table I beside the paper's values (mm, as the API), and the difference against β.
+import { h, fmt, fmtSigned, fmtDuration, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, inputNumber, backoffMs, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 import { compareHref, MAX_COMPARE } from './compare.js';
 
-/** He, Bai & Zhou (2019), Table I: final transverse deformation minus the SDC's, cm. */
-export const PAPER_TABLE1_CM = {
-  0: { UTC: 0.37, PDC: 1.30 },
-  30: { UTC: -1.67, PDC: 0.12 },
-  45: { UTC: -4.85, PDC: -1.08 },
+/** He, Bai & Zhou (2019), Table I: final transverse deformation minus the SDC's, mm (the paper gives cm). */
+export const PAPER_TABLE1_MM = {
+  0: { UTC: 3.7, PDC: 13.0 },
+  30: { UTC: -16.7, PDC: 1.2 },
+  45: { UTC: -48.5, PDC: -10.8 },
 };
+
+/**
+ * mm: the resolution the study's values are shown at, the settle threshold of a final value
+ * (result warning not_settled: a range over the last 0.1 s above 0.1 mm). A finer digit is
+ * noise: a 0° cell whose runs agree prints 0.0, not 6.1e-13.
+ */
+export const SHOWN_MM = 0.1;
+/** A length in mm at SHOWN_MM ("12.3", "0.0"; '–' when missing). */
+export function fmtMm(v) {
+  if (typeof v !== 'number' || !Number.isFinite(v)) return '–';
+  const r = Math.round(v / SHOWN_MM) * SHOWN_MM;
+  return (Object.is(r, -0) || Math.abs(r) < SHOWN_MM / 2 ? 0 : r).toFixed(1);
+}
+/** A signed length in mm at SHOWN_MM (+3.7, −16.7, 0.0). */
+export function fmtSignedMm(v) {
+  if (typeof v !== 'number' || !Number.isFinite(v)) return '–';
+  return fmtSigned(Math.round(v / SHOWN_MM) * SHOWN_MM, 1);
+}
 
 const KEY = 'colonsim.studies';
 export function rememberStudy(id) {
@@ -146,8 +164,16 @@ export async function renderStudy(main, id) {
     h('p', { class: 'muted', id: 'table1-status' }, 'Filled in as the jobs finish.'));
   const chartCard = h('section', { class: 'card', 'aria-labelledby': 'chart-title' },
     h('h2', { id: 'chart-title' }, 'Difference against β'), h('div', { 'data-testid': 'table1-chart' }));
+  const gridCard = h('section', { class: 'card', 'aria-labelledby': 'study-grid-title' },
+    h('h2', { id: 'study-grid-title' }, 'Runs by β and scope'), h('div', { class: 'table-wrap', 'data-testid': 'study-grid-wrap' }));
+  const sid = encodeURIComponent(id);
+  const downloads = h('p', { class: 'downloads', 'data-testid': 'study-downloads' }, 'Table I as ',
+    h('a', { href: `/api/v1/studies/${sid}/table?format=csv`, download: `study-${id}-table.csv`, 'data-testid': 'table1-csv' }, 'CSV'),
+    ' · ', h('a', { href: `/api/v1/studies/${sid}/table`, download: `study-${id}-table.json`, 'data-testid': 'table1-json' }, 'JSON'));
+  // Table I takes the page's width (its columns are not cut off at 1400 px); the chart beside the grid.
   main.append(h('p', {}, h('a', { href: '#/studies' }, '← Studies')), h('h1', {}, `Study ${id}`), head,
-    h('div', { class: 'grid2', style: 'margin-top:1rem' }, tableCard, chartCard),
+    h('div', { class: 'grid2', style: 'margin-top:1rem' }, gridCard, chartCard),
+    h('div', { style: 'margin-top:1rem' }, tableCard),
     h('div', { style: 'margin-top:1rem' }, jobsCard));
 
   const badge = h('span');
@@ -224,6 +250,8 @@ export async function renderStudy(main, id) {
     badge.replaceChildren(stateBadge(state), ` ${done} of ${jobs.length} jobs finished`);
     const studyJob = { id, state, progress: { fraction, eta_s: s.progress?.eta_s } };
     if (!prog.firstChild) prog.append(progressEl(studyJob)); else setProgress(prog.firstChild, studyJob);
+    prog.firstChild.dataset.testid = 'study-progress';
+    if (s.grid) renderGrid(gridCard.querySelector('[data-testid=study-grid-wrap]'), s.grid, s.reference);
 
     for (const j of jobs) {
       let r = jobRows.get(j.id);
@@ -249,7 +277,7 @@ export async function renderStudy(main, id) {
       try {
         const t = await api.getStudyTable(id);
         const complete = finished && t.complete !== false;
-        renderTable(tableCard, t, complete);
+        renderTable(tableCard, t, complete, downloads);
         if (finished) tableShownComplete = true;
         if (complete && !chartDrawn) { chartDrawn = true; renderChart(chartCard.querySelector('[data-testid=table1-chart]'), t); }
       } catch (e) {
@@ -272,21 +300,54 @@ function byScope(a, b) {
   return a.localeCompare(b);
 }
 
-/** Table I: ours (cm) beside the paper's, plus each scope's final deformation (mm). */
-function renderTable(card, t, complete) {
+/** The β × scope grid (GET /studies/{id} "grid"): each cell's state, progress, ETA, final value and warnings. */
+function renderGrid(wrap, grid, ref) {
+  const scopes = grid.scopes || [];
+  const byKey = new Map((grid.cells || []).map((c) => [`${c.beta_deg}|${c.scope}`, c]));
+  let table = wrap.querySelector('table');
+  if (!table) {
+    table = h('table', { 'data-testid': 'study-grid' },
+      h('caption', { class: 'sr-only' }, 'The study’s runs by droop angle β and scope'),
+      h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'β'), scopes.map((sc) => h('th', { scope: 'col' }, sc === ref ? `${sc} (reference)` : sc)))),
+      h('tbody', {}, (grid.betas_deg || []).map((b) => h('tr', { 'data-beta': String(b) }, h('th', { scope: 'row' }, `${fmt(b, 0)}°`),
+        scopes.map((sc) => h('td', { 'data-beta': String(b), 'data-scope': sc, class: 'grid-cell' }))))));
+    wrap.replaceChildren(table);
+  }
+  for (const td of table.querySelectorAll('td.grid-cell')) {
+    const c = byKey.get(`${td.dataset.beta}|${td.dataset.scope}`);
+    if (!c) continue;
+    const codes = c.warnings || [];
+    td.dataset.state = c.state;
+    td.dataset.fraction = String(c.fraction ?? 0);
+    td.dataset.valueMm = typeof c.final_deformation_mm === 'number' ? String(c.final_deformation_mm) : '';
+    td.dataset.warnings = codes.join(' ');
+    td.classList.toggle('warned', codes.length > 0);
+    td.title = codes.length ? `the run warned: ${codes.join(', ')} (see the job's result)` : '';
+    const pct = Math.round(100 * Math.max(0, Math.min(1, c.fraction || 0)));
+    const line = c.state === 'running' ? `${pct} % · ETA ${typeof c.eta_s === 'number' ? fmtDuration(c.eta_s) : '–'}`
+      : c.state === 'succeeded' ? `${fmtMm(c.final_deformation_mm)} mm` : c.state;
+    const first = (c.job_ids || [])[0];
+    td.replaceChildren(stateBadge(c.state),
+      h('progress', { max: 1, value: Math.max(0, Math.min(1, c.fraction || 0)), 'aria-label': `${c.scope} at ${fmt(c.beta_deg, 0)}°: ${pct} %` }),
+      h('div', { class: 'grid-line' }, first ? h('a', { href: `#/jobs/${encodeURIComponent(first)}` }, line) : line, codes.length ? warnMark() : null));
+  }
+}
+
+/** Table I: ours beside the paper's, plus each scope's final deformation; all in mm, as the API. */
+function renderTable(card, t, complete, downloads) {
   const ref = t.reference || 'SDC';
   const scopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.difference_mm || {})))].sort(byScope);
   const allScopes = [...new Set((t.rows || []).flatMap((r) => Object.keys(r.final_deformation_mm || {})))].sort(byScope);
   const nRep = Math.max(0, ...(t.rows || []).map((r) => r.replicas?.n || 0));
   const head = [
     h('tr', {}, h('th', { scope: 'col', rowspan: '2' }, 'β'),
-      scopes.map((s) => h('th', { scope: 'colgroup', colspan: '2', class: 'num' }, `${s} − ${ref} (cm)`)),
+      scopes.map((s) => h('th', { scope: 'colgroup', colspan: '2', class: 'num' }, `${s} − ${ref} (mm)`)),
       allScopes.length ? h('th', { scope: 'colgroup', colspan: String(allScopes.length), class: 'num hide-narrow' }, 'Final deformation (mm)') : null,
-      scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' }, `Run maximum, SC − ${ref} (cm)`) : null,
+      scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' }, `Run maximum, SC − ${ref} (mm)`) : null,
       scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow',
-        title: 'Deformation when the drive stops (the end of the insertion), before the rest' }, `At the drive stop, SC − ${ref} (cm)`) : null,
+        title: 'Deformation when the drive stops (the end of the insertion), before the rest' }, `At the drive stop, SC − ${ref} (mm)`) : null,
       nRep > 1 && scopes.length ? h('th', { scope: 'colgroup', colspan: String(scopes.length), class: 'num hide-narrow' },
-        `Over ${nRep} replicas, SC − ${ref}: mean [min, max] (cm)`) : null),
+        `Over ${nRep} replicas, SC − ${ref}: mean [min, max] (mm)`) : null),
     h('tr', {}, scopes.flatMap(() => [h('th', { scope: 'col', class: 'num' }, 'ours'), h('th', { scope: 'col', class: 'num' }, 'paper')]),
       allScopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
       scopes.map((s) => h('th', { scope: 'col', class: 'num hide-narrow' }, s)),
@@ -295,19 +356,17 @@ function renderTable(card, t, complete) {
   ];
   const body = h('tbody');
   for (const r of t.rows || []) {
-    const paper = r.paper_difference_mm
-      ? Object.fromEntries(Object.entries(r.paper_difference_mm).map(([k, v]) => [k, v / 10]))
-      : PAPER_TABLE1_CM[r.beta_deg];
+    const paper = r.paper_difference_mm || PAPER_TABLE1_MM[r.beta_deg];
     const tr = h('tr', { 'data-beta': String(r.beta_deg) }, h('th', { scope: 'row' }, `${fmt(r.beta_deg, 0)}°`));
     for (const s of scopes) {
       const mm = r.difference_mm?.[s];
-      const cm = typeof mm === 'number' ? mm / 10 : null;
+      const shown = typeof mm === 'number' ? Math.round(mm / SHOWN_MM) * SHOWN_MM : null;
       const wd = warned(r, s, ref);
-      tr.append(h('td', { class: `num ${cm > 0 ? 'pos' : cm < 0 ? 'neg' : ''}${wd ? ' warned' : ''}`, 'data-col': `${s}-${ref}`, 'data-source': 'ours',
+      tr.append(h('td', { class: `num ${shown > 0 ? 'pos' : shown < 0 ? 'neg' : ''}${wd ? ' warned' : ''}`, 'data-col': `${s}-${ref}`, 'data-source': 'ours',
         'data-value-mm': typeof mm === 'number' ? String(mm) : '', 'data-warnings': wd ? wd.codes : null, title: wd ? wd.title : null },
-      fmtSigned(cm, 2), wd ? warnMark() : null));
+      fmtSignedMm(mm), wd ? warnMark() : null));
       const p = paper?.[s];
-      tr.append(h('td', { class: 'num muted', 'data-col': `${s}-${ref}`, 'data-source': 'paper' }, p === undefined ? '–' : fmtSigned(p, 2)));
+      tr.append(h('td', { class: 'num muted', 'data-col': `${s}-${ref}`, 'data-source': 'paper' }, p === undefined ? '–' : fmtSignedMm(p)));
     }
     for (const s of allScopes) {
       const v = r.final_deformation_mm?.[s];
@@ -318,26 +377,26 @@ function renderTable(card, t, complete) {
       const varied = typeof rg === 'number' ? `varied by ${fmt(rg, 2)} mm over the last 0.1 s of the run` : null;
       tr.append(h('td', { class: `num hide-narrow${wf ? ' warned' : ''}`, 'data-col': `${s}-final`, 'data-value-mm': typeof v === 'number' ? String(v) : '',
         'data-range-mm': typeof rg === 'number' ? String(rg) : '', 'data-warnings': wf ? wf.codes : null,
-        title: [varied, wf?.title].filter(Boolean).join('; ') || null }, fmt(v, 1), settle, wf ? warnMark() : null));
+        title: [varied, wf?.title].filter(Boolean).join('; ') || null }, fmtMm(v), settle, wf ? warnMark() : null));
     }
     for (const s of scopes) {
       const mm = r.max_difference_mm?.[s];
       tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-max`, 'data-value-mm': typeof mm === 'number' ? String(mm) : '' },
-        fmtSigned(typeof mm === 'number' ? mm / 10 : null, 2)));
+        fmtSignedMm(mm)));
     }
     for (const s of scopes) {
       const mm = r.drive_stop_difference_mm?.[s];
       tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-drive-stop`, 'data-value-mm': typeof mm === 'number' ? String(mm) : '' },
-        fmtSigned(typeof mm === 'number' ? mm / 10 : null, 2)));
+        fmtSignedMm(mm)));
     }
     if (nRep > 1) {
       for (const s of scopes) {
         const st = r.replicas?.difference_mm?.[s];
-        const cm = (v) => fmtSigned(typeof v === 'number' ? v / 10 : null, 2);
+        const mm = fmtSignedMm;
         tr.append(h('td', { class: 'num hide-narrow', 'data-col': `${s}-${ref}-replicas`,
           'data-mean-mm': typeof st?.mean === 'number' ? String(st.mean) : '',
-          title: typeof st?.sd === 'number' ? `standard deviation ${fmt(st.sd / 10, 2)} cm over ${nRep} replicas` : null },
-        st && typeof st.mean === 'number' ? `${cm(st.mean)} [${cm(st.min)}, ${cm(st.max)}]` : '–'));
+          title: typeof st?.sd === 'number' ? `standard deviation ${fmt(st.sd, 2)} mm over ${nRep} replicas` : null },
+        st && typeof st.mean === 'number' ? `${mm(st.mean)} [${mm(st.min)}, ${mm(st.max)}]` : '–'));
       }
     }
     body.append(tr);
@@ -346,8 +405,9 @@ function renderTable(card, t, complete) {
     h('caption', { class: 'sr-only' }, 'Table I, ours beside He, Bai & Zhou 2019'), h('thead', {}, head), body);
   card.replaceChildren(...[h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
     h('div', { class: 'table-wrap' }, table),
+    downloads,
     trendTable(t.trend),
-    h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I. Negative means less deformation than the SDC. ±: half the range of the final deformation over the last 0.1 s of the run (how settled it is).'
+    h('p', { class: 'muted', id: 'table1-status' }, complete ? 'Paper: He, Bai & Zhou (2019), Table I (given in cm there). Negative means less deformation than the SDC. Values to 0.1 mm, the settle threshold of a final value. ±: half the range of the final deformation over the last 0.1 s of the run (how settled it is).'
       : (t.rows || []).some((r) => Object.values(r.final_deformation_mm || {}).some((v) => typeof v !== 'number'))
         ? 'Partial: cells without a finished job are empty.' : 'Partial.')].filter(Boolean));
 }
@@ -397,7 +457,7 @@ function trendTable(trend) {
     verdict(trend.observables[k].holds)))));
   return h('div', { class: 'table-wrap' },
     h('table', { 'data-testid': 'table1-trend' },
-      h('caption', {}, 'The paper’s trend (scenario §7), per observable'),
+      h('caption', {}, 'The trend of He, Bai & Zhou 2019 (each small scope’s difference from the SDC falls with β and is negative at the largest β; the UTC’s below the PDC’s there), per observable'),
       h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'criterion'), obs.map(([, label]) => h('th', { scope: 'col', class: 'num' }, label)))),
       body),
     h('p', { class: 'muted' }, 'yes: every comparison holds by more than 0.01 mm. (k/n): replicas in which it holds, of those with every cell; resolved: no replica could flip it.'));
@@ -411,11 +471,11 @@ function renderChart(el, t) {
   const colours = { UTC: '#cf222e', PDC: '#0b5cad' };
   const series = [];
   for (const s of scopes) {
-    series.push({ label: `${s} − ${ref}, ours (cm)`, values: rows.map((r) => (typeof r.difference_mm?.[s] === 'number' ? r.difference_mm[s] / 10 : null)), color: colours[s], points: true, width: 2 });
-    series.push({ label: `${s} − ${ref}, paper (cm)`, values: rows.map((r) => (r.paper_difference_mm ? r.paper_difference_mm[s] / 10 : PAPER_TABLE1_CM[r.beta_deg]?.[s]) ?? null), color: colours[s], dash: [6, 4], points: true });
+    series.push({ label: `${s} − ${ref}, ours (mm)`, values: rows.map((r) => (typeof r.difference_mm?.[s] === 'number' ? r.difference_mm[s] : null)), color: colours[s], points: true, width: 2 });
+    series.push({ label: `${s} − ${ref}, paper (mm)`, values: rows.map((r) => (r.paper_difference_mm ? r.paper_difference_mm[s] : PAPER_TABLE1_MM[r.beta_deg]?.[s]) ?? null), color: colours[s], dash: [6, 4], points: true });
   }
   el.classList.add('plot');
-  lineChart(el, { x, xLabel: 'β (°)', series, axes: [{ label: 'difference (cm)' }], height: 280, title: `Difference from ${ref} against β` });
+  lineChart(el, { x, xLabel: 'β (°)', series, axes: [{ label: 'difference (mm)' }], height: 280, title: `Difference from ${ref} against β` });
 }
 
 /**
