@@ -356,8 +356,8 @@ function jobList(card) {
       if (!view.alive || rows.get(job.id) !== r) return;
       if (!w || !w.length) { r.warnSlot.replaceChildren(); return; }
       const codes = w.map((x) => x.code);
-      r.warnSlot.replaceChildren(h('a', { class: 'warn-badge', 'data-testid': 'warning-badge', 'data-codes': codes.join(' '),
-        href: jobHref(job), title: w.map((x) => `${x.code}: ${x.message}`).join('\n'),
+      r.warnSlot.replaceChildren(h('span', { class: 'warn-badge', role: 'img', 'data-testid': 'warning-badge', 'data-codes': codes.join(' '),
+        title: w.map((x) => `${x.code}: ${x.message}`).join('\n'),
         'aria-label': `${w.length} result warning${w.length === 1 ? '' : 's'}: ${codes.join(', ')}` }, `⚠ ${w.length}`));
     });
   }
