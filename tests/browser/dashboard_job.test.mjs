@@ -118,12 +118,13 @@ test('a job submitted through the form finishes and its view shows plots, summar
 
   // Summary numbers equal the API's.
   const result = (await api(daemon.base, 'GET', `/jobs/${id}/result`)).body;
-  const digits = { final_deformation_mm: 2, final_lateral_deformation_mm: 2, max_deformation_mm: 2, peak_insertion_force_n: 3, steps: 0 };
-  for (const [k, d] of Object.entries(digits)) {
+  // Shown with their units (the grouped summary: web_static/js/views/job.js SUMMARY_GROUPS).
+  const digits = { final_deformation_mm: [2, ' mm'], final_lateral_deformation_mm: [2, ' mm'], max_deformation_mm: [2, ' mm'], peak_insertion_force_n: [3, ' N'], steps: [0, ''] };
+  for (const [k, [d, unit]] of Object.entries(digits)) {
     assert.equal(typeof result[k], 'number', `API result lacks ${k}`);
     const dd = page.locator(`[data-testid=result-summary] dd[data-field=${k}]`);
     assert.equal(Number(await dd.getAttribute('data-value')), result[k], `${k}: page value differs from API`);
-    assert.equal((await dd.innerText()).trim(), fmt(result[k], d), `${k}: shown text`);
+    assert.equal((await dd.innerText()).trim(), (d === 0 ? String(result[k]) : fmt(result[k], d)) + unit, `${k}: shown text`);
   }
   // The run's checks: the penetration as a fraction (and %) of the wall and whether it is within
   // the 0.1 tolerance, the added mass per body (they were missing from the result and the page).
@@ -131,15 +132,16 @@ test('a job submitted through the form finishes and its view shows plots, summar
   assert.equal(typeof fraction, 'number', 'API result lacks max_penetration_wall_fraction');
   const fdd = page.locator('[data-testid=result-summary] dd[data-field=max_penetration_wall_fraction]');
   assert.equal(Number(await fdd.getAttribute('data-value')), fraction);
-  assert.equal((await fdd.innerText()).trim(), `${fmt(fraction, 3)} (${fmt(100 * fraction, 1)} % of the wall)`);
+  assert.equal((await fdd.innerText()).trim(), `${fmt(100 * fraction, 1)} %`);
   assert.equal(typeof result.penetration_within_tolerance, 'boolean', 'API result lacks penetration_within_tolerance');
   assert.equal((await page.locator('[data-testid=result-summary] dd[data-field=penetration_within_tolerance]').innerText()).trim(),
     result.penetration_within_tolerance ? 'yes' : 'no');
-  for (const k of ['added_mass_colon_kg', 'added_mass_scope_kg', 'added_mass_fraction']) {
+  for (const [k, text] of [['added_mass_colon_kg', (v) => `${fmt(v, 4)} kg`], ['added_mass_scope_kg', (v) => `${fmt(v, 4)} kg`],
+    ['added_mass_fraction', (v) => `${fmt(100 * v, 2)} %`]]) {
     assert.equal(typeof result[k], 'number', `API result lacks ${k}`);
     const dd = page.locator(`[data-testid=result-summary] dd[data-field=${k}]`);
     assert.equal(Number(await dd.getAttribute('data-value')), result[k], `${k}: page value differs from API`);
-    assert.equal((await dd.innerText()).trim(), fmt(result[k], 4), `${k}: shown text`);
+    assert.equal((await dd.innerText()).trim(), text(result[k]), `${k}: shown text`);
   }
   // The result's warnings stand in a warning box above the summary, one item per code (a 50 ms
   // solver run never reaches the wall: no_contact; the synthetic run with friction under the

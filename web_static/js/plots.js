@@ -59,16 +59,25 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
   return plot;
 }
 
-/** Draws vertical marker lines at x values (in x-scale units) with labels. */
+/**
+ * Draws vertical marker lines at x values (in x-scale units) with labels: [{x, label, color?}].
+ * The array is read at every draw, so a caller may change its contents and redraw.
+ */
 export function vMarkers(markers) {
   return {
     draw: [(u) => {
       const { ctx } = u;
       const { top, height } = u.bbox;
       ctx.save();
-      for (const m of markers) {
-        if (typeof m.x !== 'number') continue;
+      ctx.font = `${11 * uPlot.pxRatio}px system-ui, sans-serif`;
+      ctx.textAlign = 'left';  // the axes leave their own alignment on the context
+      ctx.textBaseline = 'alphabetic';
+      // A label that would run into the previous one goes on the next line.
+      let prevEnd = -Infinity, row = 0;
+      for (const m of [...markers].filter((x) => typeof x.x === 'number').sort((a, b) => a.x - b.x)) {
         const px = Math.round(u.valToPos(m.x, 'x', true));
+        row = px + 4 * uPlot.pxRatio < prevEnd ? row + 1 : 0;
+        prevEnd = Math.max(row ? prevEnd : -Infinity, px + 4 * uPlot.pxRatio + ctx.measureText(m.label).width + 6 * uPlot.pxRatio);
         ctx.strokeStyle = m.color || '#6e7781';
         ctx.lineWidth = 1.5 * uPlot.pxRatio;
         ctx.setLineDash([6 * uPlot.pxRatio, 4 * uPlot.pxRatio]);
@@ -78,12 +87,29 @@ export function vMarkers(markers) {
         ctx.stroke();
         ctx.setLineDash([]);
         ctx.fillStyle = m.color || '#57606a';
-        ctx.font = `${11 * uPlot.pxRatio}px system-ui, sans-serif`;
-        ctx.fillText(m.label, px + 4 * uPlot.pxRatio, top + 12 * uPlot.pxRatio);
+        ctx.fillText(m.label, px + 4 * uPlot.pxRatio, top + (12 + 13 * row) * uPlot.pxRatio);
       }
       ctx.restore();
     }],
   };
+}
+
+/** Time markers of a job's plots: an array of {x, label, kind?, color?} (a bare number: the release time). */
+function markerList(m) {
+  const list = typeof m === 'number' ? [{ x: m, label: `release ${m} s`, kind: 'release' }]
+    : Array.isArray(m) ? m.filter((x) => typeof x?.x === 'number').map((x) => ({ ...x })) : [];
+  return list;
+}
+/** Mirrors the markers on `el` (data-marker-<kind> = x, s) for tests and scripts. */
+function mirrorMarkers(el, list) {
+  for (const k of Object.keys(el.dataset)) if (k.startsWith('marker')) delete el.dataset[k];
+  for (const m of list) if (m.kind) el.dataset[`marker${m.kind.replace(/(^|-)(\w)/g, (_, __, c) => c.toUpperCase())}`] = String(m.x);
+}
+/** Replaces the contents of `shared` (the array vMarkers reads) and redraws the plots. */
+function setMarkersOn(shared, el, next, plots) {
+  shared.splice(0, shared.length, ...markerList(next));
+  mirrorMarkers(el, shared);
+  for (const p of plots()) p?.redraw(false, true);
 }
 
 const ENERGY_SERIES = [
@@ -185,9 +211,11 @@ const legendValue = (u, v) => (v === null || v === undefined ? '--' : tick(v));
  * one, chosen with the "Energy axis" radios; the choice is kept across updates and views.
  * Returns {update(e)} to redraw with a longer series of the same columns.
  */
-export function energyPlot(el, e, releaseTime) {
+export function energyPlot(el, e, markerSpec) {
   let d = energyData(e);
-  const markers = vMarkers([{ x: releaseTime, label: 'release' }]);
+  const shared = markerList(markerSpec);
+  mirrorMarkers(el, shared);
+  const markers = vMarkers(shared);
 
   const controls = el.appendChild(document.createElement('fieldset'));
   controls.className = 'plot-toggle';
@@ -276,6 +304,8 @@ export function energyPlot(el, e, releaseTime) {
   b.uplot = pb;
   el.dataset.samples = String(d.t.length);
   return {
+    /** Replaces the time markers ([{x, label, kind?, color?}]) and redraws. */
+    setMarkers(next) { setMarkersOn(shared, el, next, () => [pa, pb]); },
     update(e2) {
       const n = energyData(e2);
       if (n.series.length !== d.series.length || n.ratios.length !== d.ratios.length) return false;
@@ -306,11 +336,13 @@ function deformationSeries(d) {
 }
 
 /**
- * Transverse and lateral deformation (mm) and insertion force (N, right axis), release time
- * marked. Returns {update(d)}.
+ * Transverse and lateral deformation (mm) and insertion force (N, right axis), with time
+ * markers (the release and, once known, the drive stop). Returns {update(d), setMarkers(m)}.
  */
-export function deformationPlot(el, d, releaseTime) {
+export function deformationPlot(el, d, markerSpec) {
   const series = deformationSeries(d);
+  const shared = markerList(markerSpec);
+  mirrorMarkers(el, shared);
   const div = el.appendChild(document.createElement('div'));
   div.className = 'plot';
   div.dataset.plot = 'deformation';
@@ -318,10 +350,13 @@ export function deformationPlot(el, d, releaseTime) {
     x: d.t_s || [], xLabel: 't (s)', series, title: 'Transverse colon deformation and insertion force',
     scales: { mm: {}, N: {} }, height: 280,
     axes: [{ scale: 'mm', label: 'deformation (mm)' }, { scale: 'N', side: 1, label: 'force (N)', grid: { show: false } }],
-    hooks: vMarkers([{ x: releaseTime, label: `release ${typeof releaseTime === 'number' ? `${releaseTime} s` : ''}` }]),
+    hooks: vMarkers(shared),
   });
+  div.uplot = p;
   el.dataset.samples = String((d.t_s || []).length);
   return {
+    /** Replaces the time markers ([{x, label, kind?, color?}]) and redraws. */
+    setMarkers(next) { setMarkersOn(shared, el, next, () => [p]); },
     update(d2) {
       const s2 = deformationSeries(d2);
       if (s2.length !== series.length) return false;

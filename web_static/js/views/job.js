@@ -4,42 +4,61 @@ import * as api from '../api.js';
 import { energyPlot, deformationPlot } from '../plots.js';
 import { render3d } from '../player3d.js';
 
-/** Result fields shown in the summary: [field, label, digits]. */
-const SUMMARY = [
-  ['final_deformation_mm', 'Final transverse deformation (mm)', 2],
-  ['final_lateral_deformation_mm', 'Final lateral deformation (mm)', 2],
-  ['max_deformation_mm', 'Max transverse deformation (mm)', 2],
-  ['final_deformation_range_mm', 'Range of the deformation over the last 0.1 s (mm; 0 = settled)', 2],
-  ['drive_stop_deformation_mm', 'Transverse deformation when the drive stops (mm)', 2],
-  ['drive_stop_time_s', 'Drive stop: end of the insertion (s)', 3],
-  ['drive_stop_tip_region', 'Tip region when the drive stops', 0],
-  ['drive_stop_tip_arc_length_mm', 'Tip when the drive stops: centre-line distance from the ascending end (mm)', 1],
-  ['final_tip_region', 'Tip region at the end', 0],
-  ['final_tip_arc_length_mm', 'Tip at the end: centre-line distance from the ascending end (mm)', 1],
-  ['peak_insertion_force_n', 'Peak insertion force (N)', 3],
-  ['peak_contact_force_n', 'Peak contact force (N)', 3],
-  ['peak_wall_stretch', 'Peak wall stretch (1)', 3],
-  ['max_kinetic_internal_ratio', 'Max kinetic/internal ratio (1)', 3],
-  ['fraction_time_ratio_below_10pct', 'Time fraction with ratio below 10 % (1)', 3],
-  ['fraction_time_deformational_ratio_below_10pct', 'Time fraction with deformational ratio below 10 % (1)', 3],
-  ['ratio_samples', 'Samples in the ratio checks, from the first contact (0: no contact)', 0],
-  ['energy_balance_error', 'Energy balance error (1)', 4],
-  ['final_internal_energy_j', 'Internal energy of colon and scope at the end (J)', 4],
-  ['final_external_work_j', 'External work at the end (J)', 4],
-  ['final_damping_j', 'Dissipated energy at the end (J)', 4],
-  ['energy_plausible', 'Work and dissipation within 10 x the stored energy', 0],
-  ['max_penetration_mm', 'Max penetration (mm)', 3],
-  ['max_penetration_wall_fraction', 'Max penetration (fraction of the wall thickness; tolerance 0.1)', 3],
-  ['penetration_within_tolerance', 'Penetration under 10 % of the wall', 0],
-  ['added_mass_kg', 'Mass added by mass scaling (kg)', 4],
-  ['added_mass_colon_kg', 'of which on the colon (kg)', 4],
-  ['added_mass_scope_kg', 'of which on the scope (kg)', 4],
-  ['added_mass_fraction', 'Largest added mass / own mass of a body (1)', 4],
-  ['mass_scaling_energy_j', 'Kinetic energy removed by mass scaling (J)', 4],
-  ['steps', 'Steps', 0],
-  ['dt_s', 'Time step (s)', 2],
-  ['wall_time_s', 'Wall time (s)', 2],
+/**
+ * The result summary, in groups: [title, [[field, plain label, unit, digits | format]]]. Units
+ * are those of GET /jobs/{id}/result (mm, N, J, s, kg); '%' shows a fraction (1) in per cent.
+ * A field not listed here is shown under "Other" with its API name.
+ */
+export const SUMMARY_GROUPS = [
+  ['Deformation', [
+    ['final_deformation_mm', 'Final transverse deformation', 'mm', 2],
+    ['final_lateral_deformation_mm', 'Final lateral deformation', 'mm', 2],
+    ['max_deformation_mm', 'Largest transverse deformation during the run', 'mm', 2],
+    ['final_deformation_range_mm', 'Change over the last 0.1 s (0 = settled)', 'mm', 2],
+    ['drive_stop_deformation_mm', 'Transverse deformation when the drive stops', 'mm', 2],
+    ['drive_stop_time_s', 'Drive stops (end of the insertion) at', 's', 3],
+    ['drive_stop_tip_region', 'Tip region when the drive stops', '', 'text'],
+    ['drive_stop_tip_arc_length_mm', 'Tip when the drive stops, along the centre line from the ascending end', 'mm', 1],
+    ['final_tip_region', 'Tip region at the end', '', 'text'],
+    ['final_tip_arc_length_mm', 'Tip at the end, along the centre line from the ascending end', 'mm', 1],
+    ['peak_wall_stretch', 'Largest wall stretch (1 = unstretched)', '', 3],
+  ]],
+  ['Contact', [
+    ['peak_insertion_force_n', 'Largest insertion force', 'N', 3],
+    ['peak_contact_force_n', 'Largest contact force', 'N', 3],
+    ['max_penetration_mm', 'Deepest penetration of the scope into the wall', 'mm', 3],
+    ['max_penetration_wall_fraction', 'Deepest penetration, share of the wall thickness (tolerance 10 %)', '%', 1],
+    ['penetration_within_tolerance', 'Penetration within the tolerance', '', 'bool'],
+  ]],
+  ['Energy', [
+    ['max_kinetic_internal_ratio', 'Largest kinetic / internal energy', '%', 1],
+    ['fraction_time_ratio_below_10pct', 'Share of the run with kinetic under 10 % of internal energy', '%', 1],
+    ['max_deformational_ratio', 'Largest kinetic / internal energy, scope sliding left out', '%', 1],
+    ['fraction_time_deformational_ratio_below_10pct', 'Share of the run under 10 %, scope sliding left out', '%', 1],
+    ['fraction_time_colon_ratio_below_10pct', 'Share of the run under 10 %, colon alone', '%', 1],
+    ['ratio_samples', 'Samples in these checks, from the first contact (0: no contact)', '', 0],
+    ['final_internal_energy_j', 'Energy stored in colon and scope at the end', 'J', 4],
+    ['final_external_work_j', 'Work done by the drive at the end', 'J', 4],
+    ['final_damping_j', 'Energy dissipated by the end', 'J', 4],
+    ['energy_plausible', 'Work and dissipation within 10 × the stored energy', '', 'bool'],
+    ['energy_balance_error', 'Energy balance error', '%', 2],
+    ['mass_scaling_energy_j', 'Kinetic energy removed by mass scaling', 'J', 4],
+  ]],
+  ['Numerics', [
+    ['steps', 'Time steps', '', 0],
+    ['dt_s', 'Time step', 's', 'exp'],
+    ['wall_time_s', 'Wall time', 's', 1],
+    ['threads_used', 'Threads used', '', 0],
+    ['colon_nodes', 'Colon mesh nodes', '', 0],
+    ['colon_triangles', 'Colon mesh triangles', '', 0],
+    ['scope_nodes', 'Scope nodes', '', 0],
+    ['added_mass_kg', 'Mass added by mass scaling', 'kg', 4],
+    ['added_mass_colon_kg', 'of which on the colon', 'kg', 4],
+    ['added_mass_scope_kg', 'of which on the scope', 'kg', 4],
+    ['added_mass_fraction', 'Largest added mass, share of a body’s own mass', '%', 2],
+  ]],
 ];
+const LISTED = new Set(SUMMARY_GROUPS.flatMap(([, rows]) => rows.map(([k]) => k)));
 
 export async function renderJob(main, id) {
   const title = h('h1', {}, `Job ${id}`);
@@ -105,7 +124,7 @@ export async function renderJob(main, id) {
         if (!plots || !plots.energy.update(en.value) || !plots.deformation.update(de.value)) {
           ep.replaceChildren();
           dp.replaceChildren();
-          plots = { energy: energyPlot(ep, en.value, release), deformation: deformationPlot(dp, de.value, release) };
+          plots = { energy: energyPlot(ep, en.value, markersOf(release)), deformation: deformationPlot(dp, de.value, markersOf(release)) };
         }
         ep.dataset.complete = dp.dataset.complete = String(Boolean(final));
       } else if (final && !plots) {
@@ -149,6 +168,11 @@ export async function renderJob(main, id) {
     if (!view.alive) return;
     if (res.status === 'fulfilled') renderSummary(summary, res.value);
     else summary.append(h('p', { class: 'form-error' }, `Result unavailable: ${res.reason.message}`));
+    if (res.status === 'fulfilled' && plots) {
+      const m = markersOf(release, res.value.drive_stop_time_s);
+      plots.energy.setMarkers(m);
+      plots.deformation.setMarkers(m);
+    }
     render3d(view3dCard, id, view, res.status === 'fulfilled' ? res.value : {});
   }
 
@@ -168,6 +192,14 @@ export async function renderJob(main, id) {
   update({});
 }
 
+/** Plot markers, s: the release of the lateral constraint (spec) and the drive stop, the end of the insertion (result). */
+function markersOf(release, driveStop) {
+  const m = [];
+  if (typeof release === 'number') m.push({ x: release, label: `release ${fmt(release, 2)} s`, kind: 'release' });
+  if (typeof driveStop === 'number') m.push({ x: driveStop, label: `drive stop ${fmt(driveStop, 2)} s`, kind: 'drive-stop', color: '#24292f' });
+  return m;
+}
+
 /** "Failed: <message> (<code>)"; "Cancelled on request" rather than "cancelled cancelled on request". */
 function outcomeText(state, error) {
   const label = state === 'failed' ? 'Failed' : 'Cancelled';
@@ -180,18 +212,26 @@ function outcomeText(state, error) {
 }
 
 function renderSummary(card, r) {
-  const dl = h('dl', { class: 'summary', 'data-testid': 'result-summary' });
-  for (const [k, label, digits] of SUMMARY) {
-    if (r[k] === undefined) continue;
-    dl.append(h('dt', {}, label), h('dd', { 'data-field': k, 'data-value': String(r[k]) }, summaryText(k, r[k], digits)));
-  }
-  for (const [k, v] of Object.entries(r)) {
-    if (SUMMARY.some(([s]) => s === k) || typeof v !== 'number') continue;
-    dl.append(h('dt', {}, k.replace(/_/g, ' ')), h('dd', { 'data-field': k, 'data-value': String(v) }, Number.isInteger(v) ? String(v) : fmt(v, 3)));
-  }
+  const box = h('div', { class: 'summary-groups', 'data-testid': 'result-summary' });
+  const dlOf = (title, rows) => {
+    const dl = h('dl', { class: 'summary' });
+    for (const [k, label, unit, digits] of rows) {
+      if (r[k] === undefined) continue;
+      dl.append(h('dt', {}, label), h('dd', { 'data-field': k, 'data-value': String(r[k]), 'data-unit': unit }, summaryText(k, r[k], unit, digits)));
+    }
+    if (!dl.childElementCount) return null;
+    const slug = title.toLowerCase();
+    return h('section', { class: 'summary-group', 'data-group': slug, 'aria-labelledby': `summary-${slug}` },
+      h('h3', { id: `summary-${slug}` }, title), dl);
+  };
+  for (const [title, rows] of SUMMARY_GROUPS) box.append(dlOf(title, rows) ?? '');
+  // Fields this page does not know yet (a newer daemon), under their API names.
+  const other = Object.entries(r).filter(([k, v]) => !LISTED.has(k) && (typeof v === 'number' || typeof v === 'boolean'))
+    .map(([k, v]) => [k, k.replace(/_/g, ' '), '', typeof v === 'boolean' ? 'bool' : Number.isInteger(v) ? 0 : 3]);
+  if (other.length) box.append(dlOf('Other', other));
   const note = typeof r.runner === 'string'
     ? h('p', { class: 'error-box', 'data-field': 'runner' }, `Runner: ${r.runner}`) : null;
-  card.replaceChildren(...[h('h2', { id: 'summary-title' }, 'Result summary'), resultWarnings(r.warnings), note, dl].filter(Boolean));
+  card.replaceChildren(...[h('h2', { id: 'summary-title' }, 'Result summary'), resultWarnings(r.warnings), note, box].filter(Boolean));
 }
 
 /** The result's warnings ({code, message}): a run that succeeded but whose numbers should not be trusted. */
@@ -210,10 +250,12 @@ function specWarnings(list) {
     h('ul', {}, ...list.map((w) => h('li', { 'data-pointer': w.pointer }, h('code', {}, w.pointer), ': ', w.message))));
 }
 
-/** A summary value as shown: the step in exponent form, the penetration also in % of the wall. */
-function summaryText(k, v, digits) {
-  if (k === 'dt_s') return Number(v).toExponential(digits);
-  if (typeof v === 'boolean') return v ? 'yes' : 'no';
-  if (k === 'max_penetration_wall_fraction' && typeof v === 'number') return `${fmt(v, digits)} (${fmt(100 * v, 1)} % of the wall)`;
-  return fmt(v, digits);
+/** A summary value as shown, with its unit: fractions in per cent, the step in exponent form. */
+export function summaryText(k, v, unit, digits) {
+  if (typeof v === 'boolean' || digits === 'bool') return v ? 'yes' : 'no';
+  if (digits === 'text' || typeof v !== 'number') return String(v ?? '–').replace(/_/g, ' ');
+  if (digits === 'exp') return `${v.toExponential(2)} ${unit}`;
+  if (unit === '%') return `${fmt(100 * v, digits)} %`;
+  const text = Number.isInteger(v) && digits === 0 ? String(v) : fmt(v, digits);
+  return unit ? `${text} ${unit}` : text;
 }
