@@ -1,8 +1,11 @@
 // GET /studies/{id} gives the β × scope grid (each cell's state, progress, ETA, final value and
 // warnings) and the study's ETA; GET /studies/{id}/events streams the same as SSE until every
 // job has ended, bounded like the job streams (--fake-runner: 2 s of wall time per simulated s).
+#include <algorithm>
+#include <chrono>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
