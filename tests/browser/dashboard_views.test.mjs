@@ -45,7 +45,8 @@ test('summary, cancelled text, studies list, calibrations, durations, favicon', 
   const summary = page.locator('section[aria-labelledby=summary-title]');
   await summary.locator('[data-testid=result-summary]').waitFor({ timeout: 20000 });
   const nodes = await summary.evaluate((s) => [...s.childNodes].map((n) => (n.nodeType === 3 ? `#text:${n.textContent}` : n.tagName)));
-  assert.deepEqual(nodes, warned ? ['H2', 'DIV', 'DL'] : ['H2', 'DL'], 'stray nodes in the result summary');
+  // The summary is a block of groups (a div of sections, each a heading and a dl).
+  assert.deepEqual(nodes, warned ? ['H2', 'DIV', 'DIV'] : ['H2', 'DIV'], 'stray nodes in the result summary');
   await page.unroute(`**/api/v1/jobs/${id}/result`);
 
   // A cancelled job.
