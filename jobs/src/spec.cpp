@@ -414,10 +414,18 @@ SpecParse parse_job_spec(const nlohmann::json& body, const CalibrationResolver& 
       e.push_back({"/colon", "must be an object"});
     } else {
       Reader cr(c, "/colon", e);
-      cr.reject_unknown({"inner_diameter_mm", "wall_thickness_mm", "apex_radius_mm"});
+      cr.reject_unknown(
+          {"inner_diameter_mm", "wall_thickness_mm", "apex_radius_mm", "ascending_end"});
       cr.number("inner_diameter_mm", 20.0, 100.0, kMm, s.colon.inner_diameter_m);
       cr.number("wall_thickness_mm", 0.5, 10.0, kMm, s.colon.wall_thickness_m);
       cr.number("apex_radius_mm", 10.0, 200.0, kMm, s.colon.apex_radius_m);
+      if (c.contains("ascending_end")) {
+        const json& end = c.at("ascending_end");
+        if (end.is_string() && (end == "open" || end == "closed"))
+          s.colon.ascending_end = end.get<std::string>();
+        else
+          cr.error("ascending_end", "must be \"open\" or \"closed\"");
+      }
     }
   }
   // The scope must fit in the lumen (each field's own range is checked above).
@@ -793,7 +801,8 @@ nlohmann::json spec_to_json(const JobSpec& s) {
           {"colon",
            {{"inner_diameter_mm", clean(s.colon.inner_diameter_m / kMm)},
             {"wall_thickness_mm", clean(s.colon.wall_thickness_m / kMm)},
-            {"apex_radius_mm", clean(s.colon.apex_radius_m / kMm)}}},
+            {"apex_radius_mm", clean(s.colon.apex_radius_m / kMm)},
+            {"ascending_end", s.colon.ascending_end}}},
           {"motion", motion},
           {"release_time_s", s.release_time_s},
           {"end_time_s", s.end_time_s},

@@ -52,6 +52,10 @@ struct ColonSpec {
   double ascending_length_m = 0.10;  ///< m (paper)
   double flexure_radius_m = 0.05;    ///< m (paper)
   double flexure_span_m = 0.20;      ///< m, hepatic to splenic straight distance (paper)
+  /// "open" (the tube ends at s = 0) or "closed": a hemispherical cap of the mid-surface radius
+  /// closes the ascending end, standing for the cecum, a blind pouch [ours]
+  /// (geometry::build_colon_mesh, docs/ascending_end.md)
+  std::string ascending_end = "open";
 };
 
 /// One point of the piecewise-linear proximal velocity profile.

@@ -86,7 +86,11 @@ bool Centerline::beyond_ends(const Eigen::Vector3d& p) const {
   if (pieces_.empty()) return false;
   const Eigen::Vector3d q(p.x(), p.y(), 0.0);
   const double s = closest_s(q);
-  if (s <= 0.0) return (q - point(0.0)).dot(tangent(0.0)) < 0.0;
+  if (s <= 0.0) {
+    const bool past_plane = (q - point(0.0)).dot(tangent(0.0)) < 0.0;
+    if (!start_closed()) return past_plane;
+    return past_plane && (p - point(0.0)).norm() > start_cap_radius_;
+  }
   if (s >= total_) return (q - point(total_)).dot(tangent(total_)) > 0.0;
   return false;
 }
@@ -109,6 +113,9 @@ double centerline_length(const ColonSpec& c, double beta) {
 
 Result<Centerline> build_centerline(const ColonSpec& c, double beta) {
   constexpr double kPi = std::numbers::pi;
+  if (c.ascending_end != "open" && c.ascending_end != "closed") {
+    return Error{"invalid_model", "ascending_end must be \"open\" or \"closed\""};
+  }
   if (!(beta >= 0.0 && beta <= kPi / 3.0 + 1e-12)) {
     return Error{"invalid_model", "beta must lie in [0, 60] degrees"};
   }
@@ -127,9 +134,12 @@ Result<Centerline> build_centerline(const ColonSpec& c, double beta) {
   const Eigen::Vector3d e = tmp.point(tmp.length());
   const Eigen::Vector2d hep_end(e.x(), e.y());
   const double half = 0.5 * c.flexure_span_m;
+  const double cap = c.ascending_end == "closed" ? r_mid : 0.0;
   if (beta <= 0.0) {
     pieces.push_back({"transverse", hep_end, 0.0, 2.0 * half, 0.0});
-    return Centerline(std::move(pieces));
+    Centerline out(std::move(pieces));
+    out.close_start(cap);
+    return out;
   }
   const double leg = half / std::cos(beta);
   const double Ra = c.apex_radius_m;
@@ -147,7 +157,9 @@ Result<Centerline> build_centerline(const ColonSpec& c, double beta) {
   Centerline tmp2(pieces);
   const Eigen::Vector3d a1 = tmp2.point(tmp2.length());
   pieces.push_back({"transverse", {a1.x(), a1.y()}, beta, leg - trim, 0.0});
-  return Centerline(std::move(pieces));
+  Centerline out(std::move(pieces));
+  out.close_start(cap);
+  return out;
 }
 
 }  // namespace colonsim::geometry
