@@ -1,5 +1,7 @@
 #include "colonsim/jobs/study.hpp"
 
+#include "colonsim/jobs/robustness.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -461,6 +463,92 @@ json job_scope(const json& entry) {
 
 }  // namespace
 
+namespace {
+
+/// Sample k's inputs as text, for an error message: "/colon/wall_thickness_mm = 2.1, ...".
+std::string sample_text(const RobustnessPlan& plan, int k) {
+  std::string t;
+  for (size_t j = 0; j < plan.inputs.size(); ++j)
+    t += (j ? ", " : "") + plan.inputs[j].pointer + " = " +
+         plan.values[j][static_cast<size_t>(k)].dump();
+  return t;
+}
+
+/// The robustness plan of a study request, or nullopt with errors: the "robustness" member
+/// (with the he2019-robustness preset's inputs as its defaults) checked against the study's
+/// first job, then every input's ends (each categorical value) against every job of the study,
+/// so that a range the job spec refuses names its end: /robustness/vary/i/min or /max.
+std::optional<RobustnessPlan> robustness_plan(const json& body, const std::string& preset,
+                                              const json& base, const json& scopes,
+                                              const json& betas,
+                                              const CalibrationResolver& resolver,
+                                              std::vector<FieldError>& e) {
+  std::vector<json> specs;  // normalized job spec of every (scope, β)
+  std::set<std::pair<std::string, std::string>> seen;
+  for (std::size_t si = 0; si < scopes.size(); ++si)
+    for (const auto& b : betas) {
+      json job = base;
+      job["scope"] = job_scope(scopes[si]);
+      job["beta_deg"] = b;
+      SpecParse p = parse_job_spec(job, resolver);
+      for (auto fe : p.errors) {
+        if (fe.pointer == "/scope" || fe.pointer.rfind("/scope/", 0) == 0)
+          fe.pointer = "/scopes/" + std::to_string(si) + fe.pointer.substr(6);
+        if (seen.insert({fe.pointer, fe.message}).second) e.push_back(fe);
+      }
+      if (p.ok()) specs.push_back(spec_to_json(p.spec));
+    }
+  if (!e.empty() || specs.empty()) return std::nullopt;
+  const std::vector<RobustInput> defaults =
+      preset == "he2019-robustness" ? he2019_robustness_inputs() : std::vector<RobustInput>{};
+  const json member = body.value("robustness", json::object());
+  auto plan = parse_robustness(member, specs.front(), defaults, e);
+  if (!plan) return std::nullopt;
+  // Where an input was given: its "vary" entry, or the preset that brought it.
+  auto where = [&](const std::string& pointer) {
+    const json vary = member.is_object() ? member.value("vary", json::array()) : json::array();
+    for (std::size_t i = 0; i < vary.size(); ++i)
+      if (vary[i].is_object() && vary[i].value("pointer", "") == pointer)
+        return "/robustness/vary/" + std::to_string(i);
+    return std::string("/preset");
+  };
+  auto refuse = [&](const std::string& at, const std::string& msg) {
+    if (seen.insert({at, msg}).second) e.push_back({at, msg});
+  };
+  for (const auto& in : plan->inputs) {
+    std::vector<std::pair<std::string, json>> ends;
+    if (in.categorical) {
+      for (std::size_t l = 0; l < in.levels.size(); ++l)
+        ends.emplace_back("/values/" + std::to_string(l), in.levels[l]);
+    } else {
+      ends = {{"/min", in.min}, {"/max", in.max}};
+    }
+    for (const auto& [end, value] : ends) {
+      const std::string at = where(in.pointer) == "/preset" ? "/preset" : where(in.pointer) + end;
+      for (const auto& sj : specs) {
+        RobustnessPlan one;
+        one.inputs = {in};
+        one.values = {{value}};
+        json probe = sj;
+        const double step = apply_sample_to_json(one, 0, probe);
+        SpecParse p = parse_job_spec(probe, resolver);
+        for (const auto& fe : p.errors)
+          refuse(at, in.pointer + " = " + value.dump() + " is refused by the job spec at scope " +
+                         sj["scope"].dump() + ", beta " + sj["beta_deg"].dump() + ": " +
+                         fe.pointer + ": " + fe.message);
+        if (p.ok())
+          if (auto err =
+                  apply_step_factor(p.spec.numerics, step, in.pointer + " = " + value.dump()))
+            refuse(at, *err);
+      }
+    }
+  }
+  if (!e.empty()) return std::nullopt;
+  return plan;
+}
+
+}  // namespace
+
 StudyParse parse_study_request(const json& body, const CalibrationResolver& resolver) {
   StudyParse r;
   auto& e = r.errors;
@@ -470,7 +558,7 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   }
   for (const auto& [k, v] : body.items()) {
     if (k != "preset" && k != "scopes" && k != "betas_deg" && k != "reference" && k != "replicas" &&
-        k != "step_convergence" && !kShared.count(k))
+        k != "step_convergence" && k != "robustness" && !kShared.count(k))
       e.push_back({"/" + k, "unknown field"});
   }
   json scopes = json::array({"UTC", "PDC", "SDC"});
@@ -478,10 +566,13 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   std::string preset;
   if (body.contains("preset")) {
     const json& p = body["preset"];
-    if (!p.is_string() || p.get<std::string>() != "he2019-table1") {
-      e.push_back({"/preset", "unknown preset; use \"he2019-table1\""});
+    if (!p.is_string() ||
+        (p.get<std::string>() != "he2019-table1" && p.get<std::string>() != "he2019-robustness")) {
+      e.push_back({"/preset", "unknown preset; use \"he2019-table1\" or \"he2019-robustness\""});
     } else {
-      preset = "he2019-table1";
+      // he2019-robustness: the scopes and angles of he2019-table1, and a robustness study over
+      // he2019_robustness_inputs() unless "robustness" says otherwise.
+      preset = p.get<std::string>();
     }
     if (body.contains("scopes")) e.push_back({"/scopes", "not allowed together with preset"});
     if (body.contains("betas_deg")) e.push_back({"/betas_deg", "not allowed together with preset"});
@@ -557,6 +648,11 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
       r.replicas = static_cast<int>(kStepConvergenceFactors.size());
     }
   }
+  const bool robust = body.contains("robustness") || preset == "he2019-robustness";
+  if (robust && (body.contains("replicas") || r.step_convergence))
+    e.push_back({body.contains("replicas") ? "/replicas" : "/step_convergence",
+                 "not allowed together with a robustness study (its samples vary the time step "
+                 "through /study/step_factor)"});
   r.step_factors = study_step_factors(r.replicas, r.step_convergence);
   if (!e.empty()) return r;
 
@@ -583,6 +679,12 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   if (!base.contains("material")) base["material"] = "he2019";
   std::set<std::pair<std::string, std::string>> seen_errors;
   std::vector<RunShape> shapes;  // per job_specs entry
+  std::optional<RobustnessPlan> plan;
+  if (robust) {
+    plan = robustness_plan(body, preset, base, scopes, betas, resolver, e);
+    if (!plan) return r;
+    r.replicas = plan->samples;
+  }
   for (int k = 0; k < r.replicas; ++k) {
     for (std::size_t si = 0; si < scopes.size(); ++si) {
       const json& s = scopes[si];
@@ -591,6 +693,20 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
         job["scope"] = job_scope(s);
         job["beta_deg"] = b;
         SpecParse p = parse_job_spec(job, resolver);
+        double step = r.step_factors[plan ? 0 : static_cast<size_t>(k)];
+        if (plan && p.ok()) {
+          // Sample k's inputs, the same for every scope and β of the sample.
+          json sj = spec_to_json(p.spec);
+          step = apply_sample_to_json(*plan, k, sj);
+          p = parse_job_spec(sj, resolver);
+          for (const auto& fe : p.errors) {
+            const std::string msg = "sample " + std::to_string(k) + " (" + sample_text(*plan, k) +
+                                    ") at " + study_scope_label(s) + ", beta " + b.dump() + ": " +
+                                    fe.pointer + ": " + fe.message;
+            if (seen_errors.insert({"/robustness", msg}).second) e.push_back({"/robustness", msg});
+          }
+          if (!p.ok()) continue;
+        }
         for (auto fe : p.errors) {
           // The scope's errors at the study's pointer: /scope/diameter_mm -> /scopes/1/diameter_mm.
           if (fe.pointer == "/scope" || fe.pointer.rfind("/scope/", 0) == 0)
@@ -598,13 +714,16 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
           if (seen_errors.insert({fe.pointer, fe.message}).second) e.push_back(fe);
         }
         if (!p.ok()) continue;
-        const std::string field = r.step_convergence ? "/step_convergence" : "/replicas";
+        const std::string field = plan                 ? "/robustness"
+                                  : r.step_convergence ? "/step_convergence"
+                                                       : "/replicas";
         char what[64];
         std::snprintf(what, sizeof what, "%s %d (step × %g)",
-                      r.step_convergence ? "step-convergence run" : "replica", k,
-                      r.step_factors[static_cast<size_t>(k)]);
-        if (auto err =
-                apply_step_factor(p.spec.numerics, r.step_factors[static_cast<size_t>(k)], what)) {
+                      plan                 ? "sample"
+                      : r.step_convergence ? "step-convergence run"
+                                           : "replica",
+                      k, step);
+        if (auto err = apply_step_factor(p.spec.numerics, step, what)) {
           if (seen_errors.insert({field, *err}).second) e.push_back({field, *err});
           continue;
         }
@@ -618,6 +737,17 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
     return r;
   }
   r.dispatch_order = longest_first_order(shapes);
+  if (plan) {
+    // Sample by sample (the longest run of each first), so that a study stopped part of the way
+    // holds whole samples, each a Table I of its own.
+    const std::size_t per = shapes.size() / static_cast<std::size_t>(plan->samples);
+    r.dispatch_order.clear();
+    for (int k = 0; k < plan->samples; ++k) {
+      const auto first = shapes.begin() + static_cast<std::ptrdiff_t>(k * per);
+      for (std::size_t i : longest_first_order({first, first + static_cast<std::ptrdiff_t>(per)}))
+        r.dispatch_order.push_back(k * per + i);
+    }
+  }
   r.normalized = base;
   // A material named by a string reads as each job names it (calibration:042 -> calibration:42).
   if (r.normalized["material"].is_string() && !r.job_specs.empty())
@@ -628,8 +758,9 @@ StudyParse parse_study_request(const json& body, const CalibrationResolver& reso
   r.normalized["reference"] = r.reference;
   if (r.step_convergence)
     r.normalized["step_convergence"] = true;
-  else if (r.replicas > 1)
+  else if (r.replicas > 1 && !plan)
     r.normalized["replicas"] = r.replicas;
+  if (plan) r.normalized["robustness"] = plan->normalized;
   return r;
 }
 
@@ -722,7 +853,8 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
     for (const auto& s : study.request["scopes"]) scopes.push_back(study_scope_label(s));
   if (study.request.contains("betas_deg"))
     for (const auto& b : study.request["betas_deg"]) betas.push_back(b.get<double>());
-  const bool preset = study.request.value("preset", "") == "he2019-table1";
+  const bool preset = study.request.value("preset", "") == "he2019-table1" ||
+                      study.request.value("preset", "") == "he2019-robustness";
   // A step-convergence study stores "step_convergence": true and no "replicas" (its three
   // replicas are implied); its jobs are replica-major as any study's.
   const bool step_conv = study.request.value("step_convergence", false);
@@ -806,6 +938,16 @@ json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs) {
   if (preset) out["paper_source"] = "He, Bai & Zhou 2019, Table I (cm converted to mm)";
   out["trend"] = trend_criteria(rows, study.reference);
   if (step_conv) out["step_convergence"] = step_convergence_summary(rows);
+  if (study.request.contains("robustness") && study.request["robustness"].is_object()) {
+    // The rows above are sample 0's; the robustness object is Table I over every sample.
+    std::vector<RobustRun> runs;
+    for (const auto& j : jobs)
+      runs.push_back({j.replica, j.scope, j.beta_deg, is_terminal(j.state), j.final_deformation_mm,
+                      j.drive_stop_mm, j.warnings});
+    out["robustness"] =
+        robustness_summary(study.request["robustness"], scopes, betas, study.reference, runs);
+    out["complete"] = complete && out["robustness"]["complete"].get<bool>();
+  }
   return out;
 }
 
@@ -873,6 +1015,15 @@ std::string study_table_to_csv(const json& table) {
     }
     out += ",step_spread_mm,step_tolerance_mm,step_converged";
   }
+  static const char* const band_fields[] = {"final_deformation_mm", "difference_mm"};
+  static const char* const band_stats[] = {"median", "p05", "p95", "min", "max"};
+  const json rob = table.value("robustness", json());
+  const bool robust = rob.is_object();
+  if (robust) {
+    out += ",samples,samples_with_value";
+    for (const char* c : band_fields)
+      for (const char* st : band_stats) out += std::string(",") + c + "_" + st;
+  }
   out += "\n";
   for (const auto& row : rows) {
     for (const auto& s : scopes) {
@@ -903,6 +1054,19 @@ std::string study_table_to_csv(const json& table) {
           out += "," + csv_number(cell.is_object() ? cell.value(f, json()) : json());
         const json ok = cell.is_object() ? cell.value("converged", json()) : json();
         out += "," + (ok.is_boolean() ? ok.dump() : std::string());
+      }
+      if (robust) {
+        json rrow = json::object();
+        for (const auto& x : rob.value("rows", json::array()))
+          if (x.value("beta_deg", json()) == row.at("beta_deg")) rrow = x;
+        out += "," + csv_number(rob.value("samples", json()));
+        const json& fband = at_scope(rrow, "final_deformation_mm", s);
+        out += "," + csv_number(fband.is_object() ? fband.value("n", json()) : json());
+        for (const char* c : band_fields) {
+          const json& band = at_scope(rrow, c, s);
+          for (const char* st : band_stats)
+            out += "," + csv_number(band.is_object() ? band.value(st, json()) : json());
+        }
       }
       out += "\n";
     }

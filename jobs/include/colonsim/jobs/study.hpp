@@ -41,11 +41,16 @@ struct RunShape {
 /// β = 0 runs 75-88 s, β = 30°/45° 156-229 s, the SDC the longest.
 std::vector<size_t> longest_first_order(const std::vector<RunShape>& runs);
 
-/// Validates POST /studies: {"preset": "he2019-table1"} or {"scopes": [...], "betas_deg": [...],
-/// "material", "reference", "mesh", and any other job-spec field but scope and beta_deg}. A
-/// scope is a preset name or {"name": label, <the fields of a job's scope object>}. "replicas":
-/// N (1 to kMaxReplicas) or "step_convergence": true (not both: an error at /step_convergence)
-/// runs every cell again at scaled steps.
+/// Validates POST /studies: {"preset": "he2019-table1" | "he2019-robustness"} or {"scopes": [...],
+/// "betas_deg": [...], "material", "reference", "mesh", and any other job-spec field but scope and
+/// beta_deg}. A scope is a preset name or {"name": label, <the fields of a job's scope object>}.
+/// "replicas": N (1 to kMaxReplicas) or "step_convergence": true (not both: an error at
+/// /step_convergence) runs every cell again at scaled steps. "robustness": {"samples", "seed",
+/// "vary"} (or the preset he2019-robustness) runs the table once per sample of a Latin hypercube
+/// over the varied inputs (parse_robustness, robustness.hpp): sample k's jobs follow replica k's
+/// place (sample- major), every scope and β of a sample with the same inputs; not with replicas or
+/// step_convergence. A range the job spec refuses is an error at its end
+/// (/robustness/vary/i/min, /max, /values/l).
 StudyParse parse_study_request(const nlohmann::json& body,
                                const CalibrationResolver& resolver = {});
 
@@ -164,7 +169,8 @@ nlohmann::json trend_criteria(const nlohmann::json& rows, const std::string& ref
 
 /// GET /studies/{id}: id, state, progress, job_ids.
 nlohmann::json study_status(const StudyRecord& study, const std::vector<StudyJob>& jobs);
-/// GET /studies/{id}/table. Cells are null until their job succeeded.
+/// GET /studies/{id}/table. Cells are null until their job succeeded. A robustness study's rows
+/// are sample 0's, and "robustness" (robustness_summary) is the table over every sample.
 nlohmann::json study_table(const StudyRecord& study, const std::vector<StudyJob>& jobs);
 
 /// Table I (study_table's JSON) as CSV, for GET /studies/{id}/table?format=csv and colonsim
