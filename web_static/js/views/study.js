@@ -4,6 +4,7 @@ import { h, fmt, fmtSigned, fmtDuration, stateBadge, progressEl, setProgress, sp
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 import { compareHref, MAX_COMPARE } from './compare.js';
+import { renderRobustness } from './robustness.js';
 
 /** He, Bai & Zhou (2019), Table I: final transverse deformation minus the SDC's, mm (the paper gives cm). */
 export const PAPER_TABLE1_MM = {
@@ -278,6 +279,7 @@ export async function renderStudy(main, id) {
         const t = await api.getStudyTable(id);
         const complete = finished && t.complete !== false;
         renderTable(tableCard, t, complete, downloads);
+        renderRobustness(tableCard, t);
         if (finished) tableShownComplete = true;
         if (complete && !chartDrawn) { chartDrawn = true; renderChart(chartCard.querySelector('[data-testid=table1-chart]'), t); }
       } catch (e) {
