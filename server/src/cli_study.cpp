@@ -20,6 +20,7 @@
 
 #include "cli.hpp"
 #include "cli_run_common.hpp"
+#include "cli_study_robustness.hpp"
 #include "colonsim/jobs/calibration_io.hpp"
 #include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/spec.hpp"
@@ -271,8 +272,35 @@ void add_study(CLI::App& app, Action& action) {
                 "DIR/step0.5) and give each Table I difference's spread |x1 - x0.5| against "
                 "max(2 % of |x0.5|, 0.5 mm): converged or not (POST /studies "
                 "\"step_convergence\": true); not together with --replicas (bad input)");
+  auto robust = std::make_shared<RobustnessCliOptions>();
+  auto robust_on = std::make_shared<bool>(false);
+  cmd->add_flag(
+      "--robustness", *robust_on,
+      "Run Table I once per sample of a Latin hypercube over the he2019-robustness inputs (wall "
+      "thickness, friction, lumen, V apex radius, advance, time step; docs/reproduction.md) and "
+      "give each cell's median, p05-p95 band, the fraction of samples per trend criterion and "
+      "each input's Spearman rank correlation (POST /studies \"robustness\")");
+  cmd->add_option("--samples", robust->samples, "Samples of --robustness")
+      ->capture_default_str()
+      ->check(CLI::Range(jobs::kMinRobustnessSamples, jobs::kMaxRobustnessSamples));
+  cmd->add_option("--seed", robust->seed, "Seed of the --robustness design")->capture_default_str();
+  cmd->add_option("--vary", robust->vary,
+                  "An input of --robustness: POINTER=MIN:MAX (a numeric job-spec field, e.g. "
+                  "/colon/wall_thickness_mm=1.5:3, or /study/step_factor, /study/advance_scale) "
+                  "or POINTER=V1,V2,... (a list of values); replaces the preset's range of the "
+                  "same pointer");
   cmd->callback([&action, preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile,
-                 replicas, step_conv, replicas_opt, strict] {
+                 replicas, step_conv, replicas_opt, strict, robust, robust_on] {
+    if (*robust_on && (*step_conv || replicas_opt->count() > 0)) {
+      action = [] {
+        std::fprintf(stderr,
+                     "--robustness: not together with --replicas or --step-convergence (its "
+                     "samples vary the time step through /study/step_factor)\n");
+        return kExitBadInput;
+      };
+      return;
+    }
+    if (!*robust_on) robust->samples = 0;  // not a robustness study
     if (*step_conv && replicas_opt->count() > 0) {
       action = [] {
         std::fprintf(stderr,
@@ -284,7 +312,7 @@ void add_study(CLI::App& app, Action& action) {
     }
     if (*step_conv) *replicas = static_cast<int>(jobs::kStepConvergenceFactors.size());
     action = [preset, mesh, out, json, workers, end_time, patch, betas, scopes, mfile, replicas,
-              step_conv, strict]() {
+              step_conv, strict, robust]() {
       const std::vector<double> factors = jobs::study_step_factors(*replicas, *step_conv);
       const char* step_flag = *step_conv ? "--step-convergence" : "--replicas";
       auto what = [&](int k) {
@@ -398,6 +426,23 @@ void add_study(CLI::App& app, Action& action) {
                          scope_label(x).c_str());
             return kExitBadInput;
           }
+      }
+      if (robust->samples > 0) {
+        RobustnessCliOptions o = *robust;
+        o.mesh = *mesh;
+        o.out = *out;
+        o.json = *json;
+        o.workers = *workers;
+        o.end_time_s = *end_time;
+        o.patch = merge;
+        o.material = mat;
+        o.betas = *betas;
+        for (const auto& sc : *scopes) {
+          nlohmann::json b = scope_body(sc);
+          if (b.is_object()) b["name"] = scope_label(sc);
+          o.scopes.push_back(b);
+        }
+        return run_robustness_study(o);
       }
       std::vector<Case> cases;
       for (int k = 0; k < *replicas; ++k)
