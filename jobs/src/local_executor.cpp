@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <unistd.h>
 
@@ -22,22 +23,27 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-enum StopReason : int { kRun = 0, kCancel = 1, kShutdown = 2, kLeaseLost = 3 };
+enum StopReason : int { kRun = 0, kCancel = 1, kShutdown = 2, kLeaseLost = 3, kStoreDown = 4 };
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// Buffers what a run emits and writes it to the store at intervals.
+/// Buffers what a run emits and writes it to the store at intervals. A write that fails (the
+/// store busy past its timeout, the disk full) keeps everything buffered and is tried again at
+/// the next interval, so no sample or frame is lost; when the store has failed every write for
+/// store_retry_s, the run is stopped (kStoreDown) and the job fails with store_unavailable.
 class JobObserver final : public RunObserver {
  public:
-  JobObserver(Store& store, const Lease& lease, double interval_s, std::atomic<int>& stop)
-      : store_(store), lease_(lease), interval_s_(interval_s), stop_(stop) {}
+  enum class Flush { ok, lease_lost, store_down };
+
+  JobObserver(Store& store, const Lease& lease, double interval_s, double retry_s,
+              std::atomic<int>& stop)
+      : store_(store), lease_(lease), interval_s_(interval_s), retry_s_(retry_s), stop_(stop) {}
 
   void on_mesh(const MeshInfo& mesh) override {
-    guarded([&] {
-      if (!store_.put_mesh(lease_, mesh_to_json(mesh))) lost();
-    });
+    mesh_ = mesh_to_json(mesh);
+    flush();
   }
   void on_progress(const Progress& p) override {
     progress_ = p;
@@ -53,42 +59,70 @@ class JobObserver final : public RunObserver {
   }
   [[nodiscard]] bool cancel_requested() const override { return stop_.load() != kRun; }
 
-  /// Writes everything buffered. False when the lease was lost.
-  bool flush() {
-    bool ok = true;
-    guarded([&] {
-      ok = store_.record_progress(lease_, progress_, samples_, frames_);
-      if (!ok) lost();
-    });
-    samples_.clear();
-    frames_.clear();
+  /// Writes everything buffered once.
+  Flush flush() {
     last_flush_ = Clock::now();
-    return ok && stop_.load() != kLeaseLost;
+    if (stop_.load() == kLeaseLost) return Flush::lease_lost;
+    try {
+      if (mesh_) {
+        if (!store_.put_mesh(lease_, *mesh_)) return lost();
+        mesh_.reset();
+      }
+      if (!store_.record_progress(lease_, progress_, samples_, frames_)) return lost();
+      samples_.clear();
+      frames_.clear();
+      failing_since_.reset();
+      return Flush::ok;
+    } catch (const std::exception& e) {
+      if (!failing_since_) failing_since_ = Clock::now();
+      error_ = e.what();
+      spdlog::warn("job {}: store write failed ({} samples, {} frames kept for the retry): {}",
+                   lease_.id, samples_.size(), frames_.size(), e.what());
+      if (seconds_since(*failing_since_) < retry_s_) return Flush::ok;
+      int expected = kRun;
+      stop_.compare_exchange_strong(expected, kStoreDown);
+      return Flush::store_down;
+    }
   }
+
+  /// At the end of the run: writes what is buffered, trying again until the store has failed
+  /// for store_retry_s.
+  Flush flush_final() {
+    while (true) {
+      const Flush f = flush();
+      if (f != Flush::ok || !failing_since_) return f;
+      std::this_thread::sleep_for(
+          std::chrono::duration<double>(std::clamp(interval_s_, 0.05, 1.0)));
+    }
+  }
+
+  [[nodiscard]] bool store_down() const {
+    return failing_since_ && seconds_since(*failing_since_) >= retry_s_;
+  }
+  [[nodiscard]] const std::string& last_error() const { return error_; }
 
  private:
   void maybe_flush() {
     if (seconds_since(last_flush_) >= interval_s_) flush();
   }
-  void lost() { stop_.store(kLeaseLost); }
-  template <class F>
-  void guarded(F&& f) {
-    try {
-      f();
-    } catch (const std::exception& e) {
-      spdlog::warn("job {}: store write failed: {}", lease_.id, e.what());
-    }
+  Flush lost() {
+    stop_.store(kLeaseLost);
+    return Flush::lease_lost;
   }
 
   Store& store_;
   Lease lease_;
   double interval_s_;
+  double retry_s_;
   std::atomic<int>& stop_;
   Progress progress_;
+  std::optional<nlohmann::json> mesh_;
   std::vector<Sample> samples_;
   std::vector<StoredFrame> frames_;
   int next_frame_ = 0;
   Clock::time_point last_flush_ = Clock::now();
+  std::optional<Clock::time_point> failing_since_;
+  std::string error_;
 };
 
 class LocalExecutor final : public Executor {
@@ -227,7 +261,7 @@ class LocalExecutor final : public Executor {
     JobSpec spec = parsed.spec;
     spec.threads = o_.threads_per_job;
     spdlog::info("job {}: attempt {} started on {}", lease.id, lease.attempt, lease.worker_id);
-    JobObserver obs(store_, lease, o_.progress_interval_s, stop);
+    JobObserver obs(store_, lease, o_.progress_interval_s, o_.store_retry_s, stop);
     const auto t0 = Clock::now();
     Result<RunSummary> r = Error{"internal_error", "runner did not return"};
     try {
@@ -235,10 +269,19 @@ class LocalExecutor final : public Executor {
     } catch (const std::exception& e) {
       r = Error{"internal_error", std::string("the run threw: ") + e.what()};
     }
-    const bool still_owned = obs.flush();
+    const auto flushed = obs.flush_final();
     const int why = stop.load();
-    if (!still_owned || why == kLeaseLost) {
+    if (flushed == JobObserver::Flush::lease_lost || why == kLeaseLost) {
       spdlog::warn("job {}: lease lost; outcome discarded", lease.id);
+      return;
+    }
+    if (flushed == JobObserver::Flush::store_down || why == kStoreDown) {
+      // Its series would have a gap: never succeeded. The store may be back for this write.
+      const std::string msg = "the job store failed every write for " +
+                              fmt::format("{:g}", o_.store_retry_s) +
+                              " s; the outputs are incomplete: " + obs.last_error();
+      spdlog::error("job {}: {}", lease.id, msg);
+      store_.finish_failed(lease, "store_unavailable", msg);
       return;
     }
     if (r.ok()) {
@@ -326,7 +369,9 @@ class LocalExecutor final : public Executor {
         for (const auto& l : store_.cancel_requests(o_.name)) cancel(l.id);
         if (seconds_since(last_requeue) >= std::max(1.0, o_.poll_interval_s * 4)) {
           last_requeue = Clock::now();
-          if (const int n = store_.requeue_expired(); n > 0) {
+          // Not its own running jobs: it knows they live (their heartbeats may be late when
+          // the store is busy, and a wall clock step must not requeue them).
+          if (const int n = store_.requeue_expired(id_prefix_); n > 0) {
             spdlog::warn("executor {}: {} jobs with expired leases requeued or failed", o_.name, n);
             cv_.notify_all();
           }

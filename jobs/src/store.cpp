@@ -6,6 +6,7 @@
 #include <ctime>
 #include <mutex>
 #include <optional>
+#include <unordered_map>
 
 #include "sqlite_db.hpp"
 
@@ -89,6 +90,12 @@ CREATE INDEX jobs_dispatch ON jobs(state, priority DESC, dispatch_key);
 UPDATE jobs SET idempotency_key = 'calibration ' || idempotency_key
   WHERE kind = 'calibration' AND idempotency_key IS NOT NULL;
 )sql",
+    // daemon_crashes: requeues of a job whose daemon died while it ran, counted apart from its
+    // attempts (kMaxDaemonCrashes). jobs_state_id: GET /jobs?state= pages newest first.
+    R"sql(
+ALTER TABLE jobs ADD COLUMN daemon_crashes INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX jobs_state_id ON jobs(state, id);
+)sql",
 };
 
 /// An Idempotency-Key as stored in jobs.idempotency_key: a simulation job's as given, another
@@ -103,7 +110,7 @@ constexpr const char* kJobColumns =
     "id, kind, state, priority, attempt, max_attempts, lease_until, worker_id, executor, "
     "executor_ref, cancel_requested, idempotency_key, spec, study_id, progress_fraction, "
     "progress_sim_time_s, progress_step, progress_eta_s, created_at, started_at, finished_at, "
-    "updated_at, error_code, error_message, event_seq";
+    "updated_at, error_code, error_message, event_seq, daemon_crashes";
 
 // Lease guard: parameters ?1 id, ?2 worker_id, ?3 attempt.
 #define LEASE_GUARD " WHERE id = ?1 AND worker_id = ?2 AND attempt = ?3 AND state = 'running'"
@@ -137,6 +144,7 @@ JobRecord read_job(const Stmt& s) {
   r.error_code = s.text(22);
   r.error_message = s.text(23);
   r.event_seq = s.i64(24);
+  r.daemon_crashes = static_cast<int>(s.i64(25));
   return r;
 }
 
@@ -247,6 +255,7 @@ class SqliteStore final : public Store {
     }
     delete_outputs(l.id);
     tx.commit();
+    set_deadline(l, lease_s);
     return l;
   }
 
@@ -258,6 +267,7 @@ class SqliteStore final : public Store {
     s.bind(4, now_unix_s() + lease_s);
     const bool ok = s.exec() == 1;
     tx.commit();
+    if (ok) set_deadline(l, lease_s);
     return ok;
   }
 
@@ -409,10 +419,68 @@ class SqliteStore final : public Store {
     return out;
   }
 
-  int requeue_expired() override { return requeue_where("lease_until < ?1", ""); }
+  int requeue_expired(const std::string& own_worker_prefix) override {
+    std::lock_guard lock(write_mu_);
+    Tx tx(writer_);
+    const double now = now_unix_s();
+    const auto steady_now = std::chrono::steady_clock::now();
+    std::vector<JobId> expired;
+    {
+      auto s = writer_.prepare(
+          "SELECT id, worker_id, attempt, lease_until FROM jobs WHERE state = 'running'");
+      std::lock_guard dl(deadline_mu_);
+      while (s.step()) {
+        const JobId id = s.i64(0);
+        const std::string worker = s.text(1);
+        if (!own_worker_prefix.empty() && worker.rfind(own_worker_prefix, 0) == 0) continue;
+        const auto it = deadlines_.find(id);
+        const bool ours = it != deadlines_.end() && it->second.worker_id == worker &&
+                          it->second.attempt == static_cast<int>(s.i64(2));
+        if (ours ? it->second.deadline < steady_now : (!s.is_null(3) && s.f64(3) < now))
+          expired.push_back(id);
+      }
+    }
+    int n = 0;
+    for (JobId id : expired) n += requeue_one(id, now);
+    tx.commit();
+    return n;
+  }
 
   int recover_orphans(const std::string& executor) override {
-    int n = requeue_where("executor = ?2", executor);
+    int n = 0;
+    {
+      // The daemon that ran them died: requeued without using up an attempt, failed once they
+      // took down kMaxDaemonCrashes daemons (a job that crashes its daemon itself).
+      std::lock_guard lock(write_mu_);
+      Tx tx(writer_);
+      const double now = now_unix_s();
+      const std::string c = " WHERE state = 'running' AND executor = ?2";
+      static const std::string q1 =
+          "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?1, "
+          "updated_at = ?1, error_code = 'cancelled', error_message = 'cancelled on request', "
+          "event_seq = event_seq + 1" +
+          c + " AND cancel_requested = 1";
+      static const std::string q2 =
+          "UPDATE jobs SET state = 'failed', lease_until = NULL, finished_at = ?1, "
+          "updated_at = ?1, daemon_crashes = daemon_crashes + 1, error_code = 'daemon_crashes', "
+          "error_message = 'the daemon running this job died ' || (daemon_crashes + 1) || "
+          "' times while it ran (limit ' || ?3 || '): it may be what crashes it', "
+          "event_seq = event_seq + 1" +
+          c + " AND daemon_crashes + 1 >= ?3";
+      static const std::string q3 =
+          "UPDATE jobs SET state = 'queued', attempt = max(0, attempt - 1), lease_until = NULL, "
+          "worker_id = NULL, executor_ref = NULL, daemon_crashes = daemon_crashes + 1, "
+          "progress_fraction = 0, progress_sim_time_s = 0, progress_step = 0, "
+          "progress_eta_s = 0, updated_at = ?1, event_seq = event_seq + 1" +
+          c;
+      for (const auto* q : {&q1, &q2, &q3}) {
+        auto s = writer_.prepare(q->c_str());
+        s.bind(1, now).bind(2, executor);
+        if (q == &q2) s.bind(3, kMaxDaemonCrashes);
+        n += s.exec();
+      }
+      tx.commit();
+    }
     // Queued with its cancel requested: left so by release() before it cancelled such jobs.
     // claim() skips them, so they would stay queued for ever.
     std::lock_guard lock(write_mu_);
@@ -782,49 +850,60 @@ class SqliteStore final : public Store {
     s.exec();
   }
 
-  // Running jobs matching `cond` (?1 = now, ?2 = arg): cancelled when asked, failed after
-  // max_attempts, otherwise queued again.
-  int requeue_where(const char* cond, const std::string& arg) {
-    std::lock_guard lock(write_mu_);
-    Tx tx(writer_);
-    const double now = now_unix_s();
-    int n = 0;
-    const std::string c = std::string(" WHERE state = 'running' AND ") + cond;
-    const std::string q1 =
-        "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?1, updated_at = "
-        "?1, "
-        "error_code = 'cancelled', error_message = 'cancelled on request', event_seq = event_seq + "
-        "1" +
-        c + " AND cancel_requested = 1 AND (?2 = ?2)";
-    const std::string q2 =
+  // A running job whose lease expired: cancelled when asked, failed after max_attempts,
+  // otherwise queued again. Caller holds write_mu_ inside a transaction.
+  int requeue_one(JobId id, double now) {
+    static const std::string c = " WHERE state = 'running' AND id = ?2";
+    static const std::string q1 =
+        "UPDATE jobs SET state = 'cancelled', lease_until = NULL, finished_at = ?1, "
+        "updated_at = ?1, error_code = 'cancelled', error_message = 'cancelled on request', "
+        "event_seq = event_seq + 1" +
+        c + " AND cancel_requested = 1";
+    static const std::string q2 =
         "UPDATE jobs SET state = 'failed', lease_until = NULL, finished_at = ?1, updated_at = ?1, "
         "error_code = 'attempts_exhausted', error_message = 'the worker was lost on each of ' || "
-        "attempt || ' attempts (lease expired or daemon restarted)', event_seq = event_seq + 1" +
-        c + " AND attempt >= max_attempts AND (?2 = ?2)";
-    const std::string q3 =
-        "UPDATE jobs SET state = 'queued', lease_until = NULL, worker_id = NULL, executor_ref = "
-        "NULL, "
-        "progress_fraction = 0, progress_sim_time_s = 0, progress_step = 0, progress_eta_s = 0, "
-        "updated_at = ?1, event_seq = event_seq + 1" +
-        c + " AND (?2 = ?2)";
-    // Three fixed statements per condition; keep them alive for the statement cache.
-    auto& cache = requeue_sql_[cond];
-    if (cache.empty()) cache = {q1, q2, q3};
-    for (const auto& q : cache) {
-      auto s = writer_.prepare(q.c_str());
-      s.bind(1, now).bind(2, arg);
+        "attempt || ' attempts (lease expired)', event_seq = event_seq + 1" +
+        c + " AND attempt >= max_attempts";
+    static const std::string q3 =
+        "UPDATE jobs SET state = 'queued', lease_until = NULL, worker_id = NULL, "
+        "executor_ref = NULL, progress_fraction = 0, progress_sim_time_s = 0, progress_step = 0, "
+        "progress_eta_s = 0, updated_at = ?1, event_seq = event_seq + 1" +
+        c;
+    int n = 0;
+    for (const auto* q : {&q1, &q2, &q3}) {
+      auto s = writer_.prepare(q->c_str());
+      s.bind(1, now).bind(2, id);
       n += s.exec();
     }
-    tx.commit();
+    std::lock_guard dl(deadline_mu_);
+    deadlines_.erase(id);
     return n;
   }
+
+  /// The lease's end on the steady clock: requeue_expired judges the leases this store granted
+  /// by it, so a step of the wall clock does not expire them.
+  void set_deadline(const Lease& l, double lease_s) {
+    std::lock_guard dl(deadline_mu_);
+    if (deadlines_.size() > 100000) deadlines_.clear();  // leases of ended jobs, never many
+    deadlines_[l.id] = {l.worker_id, l.attempt,
+                        std::chrono::steady_clock::now() +
+                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(lease_s))};
+  }
+
+  struct SteadyLease {
+    std::string worker_id;
+    int attempt = 0;
+    std::chrono::steady_clock::time_point deadline;
+  };
 
   std::string path_;
   std::mutex write_mu_;
   Db writer_;
   std::mutex pool_mu_;
   std::vector<std::unique_ptr<Db>> pool_;
-  std::unordered_map<std::string, std::vector<std::string>> requeue_sql_;
+  std::mutex deadline_mu_;
+  std::unordered_map<JobId, SteadyLease> deadlines_;
 };
 
 }  // namespace

@@ -112,12 +112,16 @@ void crash_and_recover(KillPoint kp) {
     for (std::size_t i = 1; i < en["t_s"].size(); ++i)
       ASSERT_GT(en["t_s"][i].get<double>(), en["t_s"][i - 1].get<double>());
   }
-  // A job running at a kill takes one more attempt; right after submit it may not have started.
+  // A kill does not cost the running job an attempt; it counts in daemon_crashes instead (right
+  // after submit the job may not have started).
   const int attempts = d.get("/api/v1/jobs/" + ids[0]).second["attempt"].get<int>();
+  EXPECT_EQ(attempts, 1);
+  const long long crashes =
+      count_rows(d.db(), "SELECT daemon_crashes FROM jobs WHERE id = " + ids[0]);
   if (kp == KillPoint::AfterSubmit)
-    EXPECT_TRUE(attempts == 1 || attempts == 2) << attempts;
+    EXPECT_TRUE(crashes == 0 || crashes == 1) << crashes;
   else
-    EXPECT_EQ(attempts, kp == KillPoint::TwiceInARow ? 3 : 2);
+    EXPECT_EQ(crashes, kp == KillPoint::TwiceInARow ? 2 : 1);
   auto [ls, list] = d.get("/api/v1/jobs?page_size=100");
   EXPECT_EQ(list["jobs"].size(), ids.size());  // none lost, none duplicated
   EXPECT_EQ(d.stop(SIGINT), 0);

@@ -59,16 +59,16 @@ TEST(Store, MigratesOnceAndReopensWithDataIntact) {
     auto s = Store::open(t.path);
     id = s->submit(job()).id;
   }
-  EXPECT_EQ(user_version(t.path), 4);
+  EXPECT_EQ(user_version(t.path), 5);
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 4);
+  EXPECT_EQ(user_version(t.path), 5);
   ASSERT_TRUE(s->get(id));
   EXPECT_EQ(s->get(id)->state, JobState::queued);
   EXPECT_EQ(s->integrity_check(), "ok");
 }
 
 // A database of schema 1 (sessions 1-9: studies without idempotency keys, jobs without a
-// dispatch key) is brought to 4 with its studies intact.
+// dispatch key) is brought to 5 with its studies intact.
 TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
   TempDb t;
   JobId sid = 0;
@@ -82,7 +82,9 @@ TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
     EXPECT_EQ(sqlite3_exec(db,
                            "DROP INDEX studies_idempotency; "
                            "DROP INDEX jobs_dispatch; "
+                           "DROP INDEX jobs_state_id; "
                            "ALTER TABLE jobs DROP COLUMN dispatch_key; "
+                           "ALTER TABLE jobs DROP COLUMN daemon_crashes; "
                            "ALTER TABLE studies DROP COLUMN idempotency_key; "
                            "ALTER TABLE studies DROP COLUMN request_hash; "
                            "PRAGMA user_version = 1;",
@@ -93,7 +95,7 @@ TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
   }
   ASSERT_EQ(user_version(t.path), 1);
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 4);
+  EXPECT_EQ(user_version(t.path), 5);
   ASSERT_TRUE(s->study(sid));
   EXPECT_EQ(s->study(sid)->job_ids.size(), 1u);
   const auto a = s->create_study({{"scopes", {"UTC"}}}, "UTC", {job()}, "k", "h");
@@ -195,8 +197,9 @@ TEST(Store, FailsWithReasonAfterMaxAttempts) {
   r.max_attempts = 2;
   const JobId id = s->submit(r).id;
   for (int i = 0; i < 2; ++i) {
-    ASSERT_TRUE(s->claim("local", "w", {"simulation"}, 30));
-    EXPECT_EQ(s->recover_orphans("local"), 1);
+    ASSERT_TRUE(s->claim("local", "w", {"simulation"}, 0.02));
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    EXPECT_EQ(s->requeue_expired(), 1);
   }
   const auto rec = s->get(id);
   EXPECT_EQ(rec->state, JobState::failed);
@@ -328,13 +331,14 @@ TEST(Store, MigratesSharedCalibrationKeysToTheirOwnSpace) {
     ASSERT_EQ(sqlite3_open(t.path.c_str(), &db), SQLITE_OK);
     const std::string sql =
         "UPDATE jobs SET idempotency_key = 'old-key' WHERE id = " + std::to_string(cal_id) +
-        "; PRAGMA user_version = 3;";
+        "; DROP INDEX jobs_state_id; ALTER TABLE jobs DROP COLUMN daemon_crashes; "
+        "PRAGMA user_version = 3;";
     EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
         << sqlite3_errmsg(db);
     sqlite3_close(db);
   }
   auto s = Store::open(t.path);
-  EXPECT_EQ(user_version(t.path), 4);
+  EXPECT_EQ(user_version(t.path), 5);
   SubmitRequest cal = job("old-key", "calibration-body");
   cal.kind = "calibration";
   const auto replay = s->submit(cal);

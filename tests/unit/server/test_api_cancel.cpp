@@ -81,7 +81,7 @@ class RacingStore : public colonsim::jobs::Store {
   std::vector<colonsim::jobs::Lease> cancel_requests(const std::string& ex) override {
     return s_->cancel_requests(ex);
   }
-  int requeue_expired() override { return s_->requeue_expired(); }
+  int requeue_expired(const std::string& own) override { return s_->requeue_expired(own); }
   int recover_orphans(const std::string& ex) override { return s_->recover_orphans(ex); }
   std::optional<json> result(JobId id) override { return s_->result(id); }
   json series(JobId id) override { return s_->series(id); }

@@ -18,7 +18,8 @@
 //  7. on stop(grace_s): claims nothing more, lets running jobs finish for up to grace_s, then
 //     interrupts them and release()s them, and returns once its threads have exited.
 // Crash recovery is the store's: at daemon start-up Store::recover_orphans(name()) requeues the
-// jobs a dead process held, and Store::requeue_expired() runs periodically for everyone.
+// jobs a dead process held (not counted as attempts), and Store::requeue_expired(own prefix)
+// runs periodically for the jobs of others whose leases expired.
 // A job's spec is JSON in API units (JobRecord::spec); parse it with parse_job_spec().
 //
 // Adding an executor without editing this module: provide the header
@@ -47,7 +48,10 @@ struct ExecutorOptions {
   double lease_s = 30.0;             ///< s, lease length; heartbeat every lease_s / 4
   double progress_interval_s = 0.5;  ///< s, between progress writes
   double poll_interval_s = 0.5;      ///< s, queue polling and housekeeping period
-  std::string result_label;          ///< when not empty, added to each result as "runner"
+  /// s: a failing progress write is retried (its samples and frames kept) for this long; then the
+  /// job fails with store_unavailable rather than succeed with a gap in its series.
+  double store_retry_s = 60.0;
+  std::string result_label;  ///< when not empty, added to each result as "runner"
   // For out-of-process executors:
   std::string binary;     ///< path of the colonsim binary to run on compute nodes
   std::string partition;  ///< Slurm partition, "" for the default

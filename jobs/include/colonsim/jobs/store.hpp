@@ -61,7 +61,14 @@ struct JobRecord {
   std::string error_code, error_message;
   std::optional<JobId> study_id;
   std::int64_t event_seq = 0;  ///< increments on every progress or state change (SSE ids)
+  /// Times the daemon running this job died (recover_orphans); not attempts (kMaxDaemonCrashes).
+  int daemon_crashes = 0;
 };
+
+/// A job whose daemon died while it ran is requeued without using up an attempt; the
+/// kMaxDaemonCrashes-th such death fails it (error code daemon_crashes), so that a job that
+/// itself crashes the daemon stops being retried.
+inline constexpr int kMaxDaemonCrashes = 5;
 
 /// Proof of ownership of a running job.
 struct Lease {
@@ -229,10 +236,16 @@ class Store {
   virtual std::vector<Lease> cancel_requests(const std::string& executor) = 0;
 
   /// Running jobs whose lease expired go back to the queue, or fail after max_attempts.
-  /// Returns the number of jobs touched.
-  virtual int requeue_expired() = 0;
+  /// Returns the number of jobs touched. A lease granted or renewed through this Store expires
+  /// on the steady clock (a step of the wall clock expires none); any other by its stored
+  /// lease_until (wall clock). Jobs whose worker_id starts with `own_worker_prefix` (an
+  /// executor's own running jobs, whose liveness it knows) are never touched.
+  virtual int requeue_expired(const std::string& own_worker_prefix) = 0;
+  int requeue_expired() { return requeue_expired(std::string()); }
   /// At start-up of the only daemon on this database: every running job of `executor` was
-  /// orphaned by a previous process; same treatment as an expired lease.
+  /// orphaned by a previous process that died. Requeued without using up an attempt, as
+  /// release() does, and counted in daemon_crashes: the kMaxDaemonCrashes-th fails the job
+  /// (daemon_crashes); a cancel requested before the death ends it cancelled.
   virtual int recover_orphans(const std::string& executor) = 0;
 
   virtual std::optional<nlohmann::json> result(JobId id) = 0;
