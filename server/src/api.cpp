@@ -4,10 +4,13 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <functional>
+#include <future>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -17,7 +20,12 @@
 #include <thread>
 #include <unordered_map>
 
+#include <poll.h>
 #include <sys/socket.h>
+#include <unistd.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -33,6 +41,7 @@
 #include "colonsim/jobs/vtk_export.hpp"
 #include "colonsim/openapi.hpp"
 #include "colonsim/version.hpp"
+#include "guard.hpp"
 
 namespace colonsim::server {
 
@@ -279,18 +288,173 @@ class JobBodyCache {
   std::unordered_map<JobId, Entry> map_;
 };
 
+/// httplib's server with its accept loop kept and its connection handling replaced: each
+/// accepted socket goes to the connection gate (guard.hpp), which hands it to the thread pool only
+/// once a whole request head has arrived; the pool thread serves that one request
+/// (process_request) and gives a kept connection back to the gate. A slow client thus holds a
+/// file descriptor in the gate, never a pool thread.
+class GuardedServer : public httplib::Server {
+ public:
+  std::function<void(socket_t)> on_accept;
+  bool serve_request(httplib::Stream& strm, bool close_connection, bool& connection_closed) {
+    return process_request(strm, close_connection, connection_closed, nullptr);
+  }
+
+ private:
+  bool process_and_close_socket(socket_t sock) override {
+    on_accept(sock);
+    return true;
+  }
+};
+
+/// Runs httplib's per-connection task at once on the accept thread: it only hands the socket to
+/// the gate (GuardedServer::process_and_close_socket).
+class InlineQueue final : public httplib::TaskQueue {
+ public:
+  void enqueue(std::function<void()> fn) override { fn(); }
+  void shutdown() override {}
+};
+
+/// A connection's socket as httplib reads it: the bytes the gate read first, then the socket,
+/// each read and write bounded by its timeout.
+class ConnStream final : public httplib::Stream {
+ public:
+  ConnStream(guard::Conn& c, int read_timeout_s, int write_timeout_s)
+      : c_(c), read_ms_(read_timeout_s * 1000), write_ms_(write_timeout_s * 1000) {}
+  [[nodiscard]] bool is_readable() const override {
+    return c_.pos < c_.buf.size() || wait(POLLIN, read_ms_);
+  }
+  [[nodiscard]] bool is_writable() const override { return wait(POLLOUT, write_ms_); }
+  ssize_t read(char* ptr, size_t size) override {
+    if (c_.pos >= c_.buf.size()) {
+      c_.buf.clear();
+      c_.pos = 0;
+      if (!wait(POLLIN, read_ms_)) return -1;
+      if (size >= kChunk) return ::recv(c_.fd, ptr, size, 0);
+      char tmp[kChunk];
+      const ssize_t n = ::recv(c_.fd, tmp, sizeof tmp, 0);
+      if (n <= 0) return n;
+      c_.buf.assign(tmp, static_cast<std::size_t>(n));
+    }
+    const std::size_t n = std::min(size, c_.buf.size() - c_.pos);
+    std::memcpy(ptr, c_.buf.data() + c_.pos, n);
+    c_.pos += n;
+    return static_cast<ssize_t>(n);
+  }
+  ssize_t write(const char* ptr, size_t size) override {
+    if (!wait(POLLOUT, write_ms_)) return -1;
+    return ::send(c_.fd, ptr, size, MSG_NOSIGNAL);
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override {
+    name(::getpeername, ip, port);
+  }
+  void get_local_ip_and_port(std::string& ip, int& port) const override {
+    name(::getsockname, ip, port);
+  }
+  [[nodiscard]] socket_t socket() const override { return c_.fd; }
+
+ private:
+  static constexpr std::size_t kChunk = 4096;
+  [[nodiscard]] bool wait(short events, int ms) const {
+    pollfd p{c_.fd, events, 0};
+    int rc = 0;
+    do {
+      rc = ::poll(&p, 1, ms);
+    } while (rc < 0 && errno == EINTR);
+    return rc > 0 && (p.revents & (events | POLLHUP | POLLERR)) != 0;
+  }
+  template <class F>
+  void name(F f, std::string& ip, int& port) const {
+    sockaddr_storage ss{};
+    socklen_t len = sizeof ss;
+    ip.clear();
+    port = 0;
+    if (f(c_.fd, reinterpret_cast<sockaddr*>(&ss), &len) != 0) return;
+    char buf[INET6_ADDRSTRLEN] = "";
+    if (ss.ss_family == AF_INET) {
+      const auto* a = reinterpret_cast<const sockaddr_in*>(&ss);
+      inet_ntop(AF_INET, &a->sin_addr, buf, sizeof buf);
+      port = ntohs(a->sin_port);
+    } else if (ss.ss_family == AF_INET6) {
+      const auto* a = reinterpret_cast<const sockaddr_in6*>(&ss);
+      inet_ntop(AF_INET6, &a->sin6_addr, buf, sizeof buf);
+      port = ntohs(a->sin6_port);
+    }
+    ip = buf;
+  }
+  guard::Conn& c_;
+  int read_ms_, write_ms_;
+};
+
+/// Bodies of list pages (GET /jobs, /calibrations) by request target, each valid while
+/// Store::generation() is at least the value read before the store read it came from, as for
+/// JobBodyCache. Concurrent requests for the same page and generation wait for the one that
+/// computes it, so that a write (a progress update invalidates every page) costs one store read
+/// per page, not one per client.
+class PageCache {
+ public:
+  using Body = std::shared_ptr<const std::string>;
+  template <class Make>
+  Body get(const std::string& key, std::uint64_t generation, Make make) {
+    std::shared_future<Body> f;
+    std::promise<Body> p;
+    bool mine = false;
+    {
+      std::lock_guard lock(mu_);
+      const auto it = map_.find(key);
+      if (it != map_.end() && it->second.generation >= generation) {
+        f = it->second.body;
+      } else {
+        if (map_.size() >= kMaxEntries) map_.clear();
+        f = p.get_future().share();
+        map_[key] = {generation, f};
+        mine = true;
+      }
+    }
+    if (mine) {
+      try {
+        p.set_value(make());
+      } catch (...) {
+        p.set_exception(std::current_exception());
+        std::lock_guard lock(mu_);
+        const auto it = map_.find(key);
+        if (it != map_.end() && it->second.generation == generation) map_.erase(it);
+      }
+    }
+    return f.get();
+  }
+
+ private:
+  static constexpr std::size_t kMaxEntries = 256;
+  struct Entry {
+    std::uint64_t generation = 0;
+    std::shared_future<Body> body;
+  };
+  std::mutex mu_;
+  std::unordered_map<std::string, Entry> map_;
+};
+
 }  // namespace
 
 struct ApiServer::Impl {
   ApiConfig cfg;
   jobs::Store& store;
   jobs::Executor& executor;
-  httplib::Server http;
+  GuardedServer http;
+  std::unique_ptr<httplib::ThreadPool> pool;
+  std::unique_ptr<guard::ConnectionGate> gate;
   std::atomic<bool> shutting_down{false};
+  std::atomic<bool> serving_stopped{false};
   std::atomic<int> sse_open{0};
   socket_t listen_fd = INVALID_SOCKET;
   const Clock::time_point started = Clock::now();
   JobBodyCache job_cache;
+  PageCache page_cache;
+  /// A simulation job's "warnings" and "resolved", by id: derived from its stored spec, which
+  /// never changes, and kept once the spec parsed (a calibration:<id> it names has then
+  /// succeeded, and a succeeded calibration's result never changes).
+  std::mutex derived_mu;
+  std::unordered_map<JobId, std::shared_ptr<const std::pair<json, json>>> derived;
 
   /// Methods served per route pattern: a known path asked with another method gets 405 + Allow.
   struct Route {
@@ -337,6 +501,12 @@ struct ApiServer::Impl {
     return std::nullopt;
   }
 
+  /// A POST route serves `path`.
+  bool post_route(const std::string& path) const {
+    return std::any_of(routes.begin(), routes.end(),
+                       [&](const Route& r) { return r.post && std::regex_match(path, r.re); });
+  }
+
   /// The Allow header value for `path`; "" when no route matches it.
   std::string allowed_methods(const std::string& path) const {
     for (const auto& r : routes) {
@@ -356,6 +526,42 @@ struct ApiServer::Impl {
     const bool metrics = req.path == "/metrics" || req.path == "/api/v1/metrics";
     if (metrics) return !cfg.metrics_without_token;
     return req.path.rfind("/api/", 0) == 0 && req.path != "/api/v1/health";
+  }
+
+  /// The Host rule (no token: a loopback name or --allowed-host; DNS rebinding) and the Origin
+  /// rule (only the daemon's own origin or --cors-origin; cross-site requests); true after a 403.
+  bool refused_by_host_or_origin(const httplib::Request& req, httplib::Response& res) const {
+    const std::string host = req.get_header_value("Host");
+    if (cfg.token.empty() && !guard::host_allowed(host, cfg.allowed_hosts)) {
+      problem(res, 403,
+              "the Host header '" + host +
+                  "' is not a loopback address or an --allowed-host of this daemon",
+              {{"/Host", "must name 127.0.0.1, ::1, localhost or an --allowed-host"}},
+              "host-not-allowed");
+      return true;
+    }
+    if (req.has_header("Origin") &&
+        !guard::origin_allowed(req.get_header_value("Origin"), host, cfg.cors_origin)) {
+      problem(res, 403,
+              "requests from origin '" + req.get_header_value("Origin") +
+                  "' are refused: only the daemon's own origin" +
+                  (cfg.cors_origin.empty() ? "" : " and " + cfg.cors_origin) + " may call it",
+              {{"/Origin", "must be the daemon's own origin or its --cors-origin"}},
+              "origin-not-allowed");
+      return true;
+    }
+    return false;
+  }
+
+  /// A POST's body is JSON by its Content-Type, or the POST has no body and no Content-Type
+  /// (`curl -X POST .../cancel`). A form or text/plain body, which any web page may send
+  /// cross-site without a preflight, is not.
+  static bool json_body_or_none(const httplib::Request& req) {
+    if (req.has_header("Content-Type"))
+      return guard::is_json_content_type(req.get_header_value("Content-Type"));
+    const std::string len = req.get_header_value("Content-Length");
+    return !req.has_header("Transfer-Encoding") &&
+           len.find_first_not_of("0 \t") == std::string::npos;
   }
 
   /// A request that may carry a body but has neither Content-Length nor Transfer-Encoding, such
@@ -417,6 +623,17 @@ struct ApiServer::Impl {
     res.status = 404;
   }
 
+  /// One request of `c` (its head has arrived), then the connection goes back to the gate to
+  /// wait for the next one, or is closed.
+  void serve_connection(std::unique_ptr<guard::Conn> c) {
+    ConnStream strm(*c, cfg.io_timeout_s, cfg.io_timeout_s);
+    ++c->requests;
+    const bool last = serving_stopped || c->requests >= std::max(1, cfg.keep_alive_max_requests);
+    bool closed = false;
+    const bool ok = http.serve_request(strm, last, closed);
+    if (ok && !closed && !last && !serving_stopped) gate->again(std::move(c));
+  }
+
   // Metrics: requests by status, latency histogram.
   std::mutex metrics_mu;
   std::map<int, long long> requests_by_status;
@@ -431,7 +648,18 @@ struct ApiServer::Impl {
 
   void setup() {
     const int n_threads = std::max(2, cfg.http_threads);
-    http.new_task_queue = [n_threads] { return new httplib::ThreadPool(n_threads); };
+    pool = std::make_unique<httplib::ThreadPool>(n_threads);
+    guard::GateOptions gate_options;
+    gate_options.head_timeout_s = cfg.head_timeout_s;
+    gate_options.keep_alive_s = cfg.keep_alive_s;
+    gate_options.per_address_max = cfg.per_address_max;
+    gate = std::make_unique<guard::ConnectionGate>(
+        gate_options, [this](std::unique_ptr<guard::Conn> c) {
+          auto shared = std::make_shared<std::unique_ptr<guard::Conn>>(std::move(c));
+          pool->enqueue([this, shared] { serve_connection(std::move(*shared)); });
+        });
+    http.on_accept = [this](socket_t sock) { gate->add(sock); };
+    http.new_task_queue = [] { return new InlineQueue; };
     http.set_payload_max_length(cfg.payload_max_bytes);
     http.set_tcp_nodelay(true);  // headers and body go out in separate writes: no Nagle delay
     // SO_REUSEADDR only (httplib's default adds SO_REUSEPORT, which would let a second daemon
@@ -488,6 +716,7 @@ struct ApiServer::Impl {
           return httplib::Server::HandlerResponse::Handled;
         }
       }
+      if (refused_by_host_or_origin(req, res)) return httplib::Server::HandlerResponse::Handled;
       if (needs_token(req)) {
         const auto token = bearer_token(req.get_header_value("Authorization"));
         if (!token || !constant_time_equal(*token, cfg.token)) {
@@ -512,6 +741,12 @@ struct ApiServer::Impl {
         param_problem(res, name,
                       "is not a query parameter of " + req.method + " " + req.path +
                           (takes.empty() ? " (it takes none)" : " (it takes " + takes + ")"));
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      if (req.method == "POST" && post_route(req.path) && !json_body_or_none(req)) {
+        problem(res, 415, "a POST body must be JSON: send Content-Type: application/json", {},
+                "unsupported-media-type");
+        close_after(res);  // the body stays unread
         return httplib::Server::HandlerResponse::Handled;
       }
       if (has_no_body(req)) {
@@ -571,7 +806,8 @@ struct ApiServer::Impl {
             what = e.what();
           } catch (...) {  // NOLINT(bugprone-empty-catch): reported below
           }
-          spdlog::error("{} {}: {}", req.method, req.path, what);
+          spdlog::error("{} {}: {}", guard::escape_log(req.method), guard::escape_log(req.path),
+                        guard::escape_log(what));
           problem(res, status, status == 503 ? "the job store is busy; retry" : "internal error");
         });
 
@@ -589,8 +825,10 @@ struct ApiServer::Impl {
         ++latency_counts[b];
         latency_sum += ms / 1000.0;
       }
-      spdlog::info("http {} {} {} {:.2f} ms {}", req.method, req.path, res.status, ms,
-                   req.remote_addr);
+      // Method and path come from the client: escaped (guard::escape_log), as are all logged
+      // request fields.
+      spdlog::info("http {} {} {} {:.2f} ms {}", guard::escape_log(req.method),
+                   guard::escape_log(req.path), res.status, ms, req.remote_addr);
     });
 
     if (!cfg.static_dir.empty() && std::filesystem::is_directory(cfg.static_dir)) {
@@ -679,6 +917,14 @@ struct ApiServer::Impl {
   json job_body(const jobs::JobRecord& r) {
     json j = job_resource(r);
     if (r.kind != "simulation") return j;
+    {
+      std::lock_guard lock(derived_mu);
+      if (const auto it = derived.find(r.id); it != derived.end()) {
+        j["warnings"] = it->second->first;
+        j["resolved"] = it->second->second;
+        return j;
+      }
+    }
     const auto parsed = jobs::parse_job_spec(r.spec, jobs::make_calibration_resolver(store));
     json w = json::array();
     if (parsed.ok())
@@ -686,6 +932,11 @@ struct ApiServer::Impl {
         w.push_back({{"pointer", f.pointer}, {"message", f.message}});
     j["warnings"] = w;
     j["resolved"] = parsed.ok() ? jobs::resolved_spec_to_json(parsed.spec) : json(nullptr);
+    if (parsed.ok()) {
+      std::lock_guard lock(derived_mu);
+      if (derived.size() >= 20000) derived.clear();
+      derived[r.id] = std::make_shared<const std::pair<json, json>>(j["warnings"], j["resolved"]);
+    }
     return j;
   }
 
@@ -938,12 +1189,23 @@ struct ApiServer::Impl {
     int page_size = 20;
     std::optional<JobId> before;
     if (!page_params(req, res, page_size, before)) return;
-    const auto page = store.list_jobs(filter, page_size, before);
-    json items = json::array();
-    for (const auto& r : page.jobs) items.push_back(to_json(r));
-    send_json(res, {{key, items},
-                    {"next_page_token",
-                     page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}});
+    // The page's key: the path and its (validated, each once) parameters in name order.
+    std::string cache_key = req.path;
+    for (const auto& [name, value] : req.params) cache_key += "\n" + name + "=" + value;
+    const std::uint64_t generation = store.generation();  // before the read (PageCache)
+    const auto body = page_cache.get(cache_key, generation, [&] {
+      const auto page = store.list_jobs(filter, page_size, before);
+      json items = json::array();
+      for (const auto& r : page.jobs) items.push_back(to_json(r));
+      const json out = {
+          {key, items},
+          {"next_page_token",
+           page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}};
+      return std::make_shared<const std::string>(
+          out.dump(-1, ' ', false, json::error_handler_t::replace));
+    });
+    res.status = 200;
+    res.set_content(*body, kJson);
   }
 
   /// page_size (1..100) and page_token query parameters; false after a 400 problem.
@@ -1546,6 +1808,9 @@ void ApiServer::stop() {
          std::chrono::duration<double>(Clock::now() - t0).count() < 2 * impl_->cfg.sse_poll_s + 1.0)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   impl_->http.stop();
+  if (impl_->serving_stopped.exchange(true)) return;
+  impl_->gate->stop();
+  impl_->pool->shutdown();  // serves the requests already handed over, then joins
 }
 
 }  // namespace colonsim::server

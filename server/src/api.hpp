@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "colonsim/jobs/executor.hpp"
 #include "colonsim/jobs/store.hpp"
@@ -22,7 +23,15 @@ struct ApiConfig {
   /// connection for its lifetime, so this bounds how long a busy client holds a thread when
   /// connections outnumber threads; each close costs the client a reconnect.
   int keep_alive_max_requests = 100;
+  /// s: a request head (request line and headers) must arrive whole within this, else 408 and
+  /// the connection is closed; heads are awaited off the thread pool (guard::ConnectionGate).
+  double head_timeout_s = 10.0;
+  /// Connections whose request head is still arriving, per client address; above it the oldest
+  /// is closed.
+  int per_address_max = 16;
   std::string token;  ///< bearer token; "" disables the check
+  /// Without a token, the Host header must name a loopback address or one of these names.
+  std::vector<std::string> allowed_hosts;
   /// /metrics and /api/v1/metrics answer without the token (for scrapers that cannot send one).
   bool metrics_without_token = false;
   std::string static_dir;   ///< dashboard files served at /; "" for none

@@ -16,6 +16,7 @@
 #include <spdlog/spdlog.h>
 
 #include "api.hpp"
+#include "guard.hpp"
 #include "cli.hpp"
 #include "colonsim/jobs/executor.hpp"
 #include "colonsim/jobs/store.hpp"
@@ -42,10 +43,6 @@ struct ServeOptions {
   bool fake_runner = false;
   std::vector<std::string> executor_opts;
 };
-
-bool is_loopback(const std::string& host) {
-  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
-}
 
 std::string read_token(const std::string& file, std::string& error) {
   std::ifstream in(file);
@@ -101,7 +98,7 @@ int serve(ServeOptions o) {
       return kExitBadInput;
     }
   }
-  if (!is_loopback(o.api.host) && o.api.token.empty()) {
+  if (!server::guard::is_loopback_host(o.api.host) && o.api.token.empty()) {
     spdlog::error("serve: binding {} (not loopback) needs --token-file", o.api.host);
     return kExitBadInput;
   }
@@ -128,7 +125,12 @@ int serve(ServeOptions o) {
     return kExitBadInput;
   }
   // One daemon per database: the lock dies with the process, so kill -9 never leaves it held.
-  const std::string lock_path = o.db + ".lock";
+  // It sits beside the database's real path (symlinks resolved, as SQLite places its -wal and
+  // -shm files), so every name of one database file takes the same lock.
+  std::error_code canon_ec;
+  const auto real_db = std::filesystem::weakly_canonical(o.db, canon_ec);
+  const std::string lock_path =
+      (canon_ec ? std::filesystem::absolute(o.db) : real_db).string() + ".lock";
   const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (lock_fd < 0) {
     spdlog::error("serve: --db {}: cannot create {}: {}", o.db, lock_path, std::strerror(errno));
@@ -281,6 +283,17 @@ void add_serve(CLI::App& app, Action& action) {
                          ->capture_default_str();
   cmd->add_option("--cors-origin", o->api.cors_origin,
                   "Allow this origin (CORS is off without it)");
+  cmd->add_option("--allowed-host", o->api.allowed_hosts,
+                  "Without --token-file, a Host name besides loopback that requests may name "
+                  "(repeatable)");
+  cmd->add_option("--head-timeout-s", o->api.head_timeout_s,
+                  "A request head (line and headers) must arrive within this, else 408")
+      ->check(CLI::Range(0.1, 600.0))
+      ->capture_default_str();
+  cmd->add_option("--per-address-max", o->api.per_address_max,
+                  "Connections per client address whose request head is still arriving")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
   cmd->add_option("--http-threads", o->api.http_threads, "HTTP thread pool size")
       ->check(CLI::Range(2, 1024))
       ->capture_default_str();
@@ -296,6 +309,11 @@ void add_serve(CLI::App& app, Action& action) {
       ->capture_default_str();
   cmd->add_option("--lease-s", o->exec.lease_s, "Job lease, s (heartbeat every lease/4)")
       ->check(CLI::Range(0.2, 3600.0))
+      ->capture_default_str();
+  cmd->add_option("--store-retry-s", o->exec.store_retry_s,
+                  "A failing progress write is retried this long, then the job fails "
+                  "(store_unavailable)")
+      ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
   cmd->add_option("--progress-interval-s", o->exec.progress_interval_s,
                   "Progress write interval, s")

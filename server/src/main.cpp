@@ -9,17 +9,37 @@
 #include <unistd.h>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/pattern_formatter.h>
 #include <spdlog/spdlog.h>
 
 #include "cli.hpp"
 #include "colonsim/version.hpp"
+#include "guard.hpp"
 
 namespace {
+
+/// %j: the message as the contents of a JSON string (guard::escape_log), so that no message,
+/// whatever a client put in it, can end the "msg" field or the record.
+class JsonMessageFlag final : public spdlog::custom_flag_formatter {
+ public:
+  void format(const spdlog::details::log_msg& msg, const std::tm&,
+              spdlog::memory_buf_t& dest) override {
+    const std::string e = colonsim::server::guard::escape_log(
+        std::string_view(msg.payload.data(), msg.payload.size()));
+    dest.append(e.data(), e.data() + e.size());
+  }
+  [[nodiscard]] std::unique_ptr<custom_flag_formatter> clone() const override {
+    return spdlog::details::make_unique<JsonMessageFlag>();
+  }
+};
 
 void setup_logging(const std::string& level, bool json) {
   auto logger = spdlog::stderr_color_mt("colonsim");
   if (json) {
-    logger->set_pattern(R"({"ts":"%Y-%m-%dT%H:%M:%S.%e%z","level":"%l","thread":%t,"msg":"%v"})");
+    auto f = std::make_unique<spdlog::pattern_formatter>();
+    f->add_flag<JsonMessageFlag>('j').set_pattern(
+        R"({"ts":"%Y-%m-%dT%H:%M:%S.%e%z","level":"%l","thread":%t,"msg":"%j"})");
+    logger->set_formatter(std::move(f));
   } else {
     logger->set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
   }

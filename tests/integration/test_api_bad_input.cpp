@@ -291,7 +291,7 @@ TEST_F(BadInput, BadContentLengthIs400UnreadAndTheConnectionCloses) {
         std::to_string(body.size()) + "\r\nContent-Length: " + std::to_string(body.size())}) {
     auto [st, text] = daemon_->raw(
         "POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
-        "close\r\nContent-Length: " +
+        "close\r\nContent-Type: application/json\r\nContent-Length: " +
         header + "\r\n\r\n" + body);
     EXPECT_EQ(st, 202) << header << text;
   }
@@ -361,19 +361,23 @@ TEST_F(BadInput, ANulByteInTheBodyIs400) {
 
 // The body is read as JSON whatever its Content-Type, so `curl -d '{...}'` (which sends
 // application/x-www-form-urlencoded) works as api.md shows it.
-TEST_F(BadInput, TheBodyIsReadAsJsonWhateverItsContentType) {
+// A POST body is read only as Content-Type: application/json (415 otherwise): the types a web
+// page may send cross-site without a preflight are refused (docs/api.md, "Request rules").
+TEST_F(BadInput, APostBodyMustBeSentAsJson) {
   const std::string body = R"({"scope": "UTC", "beta_deg": 0, "material": "he2019"})";
   auto cli = daemon_->client();
-  for (const char* type :
-       {"application/x-www-form-urlencoded", "text/plain", "application/json; charset=utf-8"}) {
+  for (const char* type : {"application/x-www-form-urlencoded", "text/plain"}) {
     auto r = cli.Post("/api/v1/jobs", body, type);
     ASSERT_TRUE(r) << type;
-    EXPECT_EQ(r->status, 202) << type << " " << r->body;
+    EXPECT_EQ(r->status, 415) << type << " " << r->body;
   }
+  auto r = cli.Post("/api/v1/jobs", body, "application/json; charset=utf-8");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 202) << r->body;
   auto [st, text] = daemon_->raw(
       "POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Length: " +
       std::to_string(body.size()) + "\r\n\r\n" + body);
-  EXPECT_EQ(st, 202) << text;  // no Content-Type at all
+  EXPECT_EQ(st, 415) << text;  // no Content-Type at all
 }
 
 // Every error is listed up to 100; beyond, errors_total says how many there were. Before, 600 000
