@@ -856,6 +856,46 @@ CalibrationParse parse_calibration_request(const json& body) {
   return out;
 }
 
+namespace {
+
+json range_json(const cal::CalibratedRange& g) {
+  json modes = json::array();
+  for (auto m : g.modes) modes.push_back(cal::to_string(m));
+  return {{"stretch", {g.stretch_min, g.stretch_max}},
+          {"rate_per_s", std::isfinite(g.rate_min_per_s) ? json{g.rate_min_per_s, g.rate_max_per_s}
+                                                         : json(nullptr)},
+          {"modes", modes}};
+}
+
+/// The calibrated range of a report; nullopt for a report stored before it existed.
+std::optional<cal::CalibratedRange> range_from_json(const json& report) {
+  if (!report.is_object() || !report.contains("calibrated_range")) return std::nullopt;
+  const json& g = report["calibrated_range"];
+  if (!g.is_object() || !g.contains("stretch") || !g["stretch"].is_array() ||
+      g["stretch"].size() != 2 || !g["stretch"][0].is_number() || !g["stretch"][1].is_number()) {
+    return std::nullopt;
+  }
+  cal::CalibratedRange r;
+  r.stretch_min = g["stretch"][0].get<double>();
+  r.stretch_max = g["stretch"][1].get<double>();
+  if (g.contains("rate_per_s") && g["rate_per_s"].is_array() && g["rate_per_s"].size() == 2 &&
+      g["rate_per_s"][0].is_number() && g["rate_per_s"][1].is_number()) {
+    r.rate_min_per_s = g["rate_per_s"][0].get<double>();
+    r.rate_max_per_s = g["rate_per_s"][1].get<double>();
+  }
+  if (g.contains("modes") && g["modes"].is_array()) {
+    for (const auto& m : g["modes"]) {
+      if (m.is_string()) {
+        if (auto mode = cal::mode_from_string(m.get<std::string>())) r.modes.push_back(*mode);
+      }
+    }
+  }
+  if (r.modes.empty()) return std::nullopt;
+  return r;
+}
+
+}  // namespace
+
 json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& tests) {
   json base = fit_json(r.base, tests);
   base["residual_diagnostics"] = diagnostics_json(r.diagnostics);
@@ -906,6 +946,8 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
             {"candidates_tried", r.candidates_tried},
             {"delivered_material_error_pa", num_or_null(r.delivered_material_error_pa)},
             {"residual_unexplained", r.residual_unexplained},
+            {"noise_estimate_pa", r.noise_estimate_pa},
+            {"calibrated_range", range_json(r.range)},
             {"selected_residual_diagnostics", diagnostics_json(r.selected_diagnostics)},
             {"tests", tj},
             {"curves", curves}};
@@ -919,6 +961,8 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
     j["measurement"] = {{"effect", "slack"}, {"slack_stretch", r.model.slack_stretch}};
   } else if (r.model.effect == "compliance") {
     j["measurement"] = {{"effect", "compliance"}, {"series_modulus_pa", r.model.series_modulus_pa}};
+  } else if (r.model.effect == "offset") {
+    j["measurement"] = {{"effect", "offset"}, {"offset_pa", r.model.offset_pa}};
   }
   return j;
 }
@@ -1081,6 +1125,11 @@ PredictParse predict(const json& report, const json& protocol) {
     return out;
   }
   out.body = {{"nominal_stress_pa", s.value()}};
+  json warnings = json::array();
+  if (auto range = range_from_json(report)) {
+    for (auto& w : cal::range_warnings(*range, p)) warnings.push_back(std::move(w));
+  }
+  out.body["warnings"] = warnings;
   return out;
 }
 

@@ -59,6 +59,9 @@ void print_summary(const nlohmann::json& r) {
                      : "n/a",
                  c["accepted"].get<bool>() ? "accepted" : "rejected");
   }
+  for (const auto& w : r["warnings"]) {
+    std::fprintf(stderr, "warning: %s\n", w.get<std::string>().c_str());
+  }
   std::fprintf(stderr, "selected %s: error %.6g -> %.6g Pa (x%.3g)\n",
                r["selected_effect"].get<std::string>().c_str(), r["error_before_pa"].get<double>(),
                r["error_after_pa"].get<double>(), r["improvement_factor"].get<double>());
@@ -92,6 +95,11 @@ void add_calibrate(CLI::App& app, Action& action) {
         if (!p.ok()) {
           print_errors(p.errors);
           return kExitBadInput;
+        }
+        if (!*json && p.body.contains("warnings")) {
+          for (const auto& w : p.body["warnings"]) {
+            std::fprintf(stderr, "warning: %s\n", w.get<std::string>().c_str());
+          }
         }
         std::cout << p.body.dump() << "\n";
         return kExitOk;

@@ -33,7 +33,7 @@ double lateral_stretch(Mode mode, double stretch);
 /// Effect vocabulary of ../shared/docs/interfaces.md (without "none").
 const std::vector<std::string>& effect_names();
 bool is_effect_name(const std::string& name);
-/// "slack" and "compliance": corrected in the fit, never passed to the solver.
+/// "slack", "compliance" and "offset": corrected in the fit, never passed to the solver.
 bool is_measurement_effect(const std::string& name);
 
 /// Specimen orientation labels and the solver fibre axis each means ("axial" or
@@ -66,6 +66,7 @@ struct TestData {
 ///   mullins:   P = η Pe, η = 1 − erf((W_max − W)/m)/r (Ogden & Roxburgh 1999, β = 0)
 ///   slack:     λ = λ_meas / λ0; P = 0 while λ < 1 (a slack specimen carries no compression)
 ///   compliance: λ_meas = λ + P(λ)/K (series grips and machine, K = k L0 / A0)
+///   offset:    P_meas = P + P0 (a load-cell zero offset: the stress at λ = 1 is not zero)
 struct Model {
   double c10_pa = 652.01;           ///< Pa
   double c01_pa = 42.8e3;           ///< Pa
@@ -81,6 +82,7 @@ struct Model {
   double mullins_m_pa = 0.0;                                           ///< Pa
   double slack_stretch = 1.0;                                          ///< 1, λ0
   double series_modulus_pa = std::numeric_limits<double>::infinity();  ///< Pa, K
+  double offset_pa = 0.0;                                              ///< Pa, P0
 };
 
 /// Elastic energy Ŵ(λ1, λ2) in Pa (J/m³) with λ3 = 1/(λ1 λ2). `fibre`: the anisotropy fibre
@@ -104,6 +106,30 @@ struct Protocol {
 Result<std::vector<double>> simulate(const Model& model, const TestData& test);
 /// Nominal stress (n) in Pa for a protocol. Measurement effects in `model` are ignored.
 Result<std::vector<double>> predict(const Model& model, const Protocol& protocol);
+
+/// What the data covered: a prediction outside it is an extrapolation (range_warnings()).
+struct CalibratedRange {
+  double stretch_min = 1.0, stretch_max = 1.0;  ///< 1, over every test
+  /// 1/s, smallest and largest median |dλ/dt| of the loading and unloading segments of the tests
+  /// with time (NaN without time).
+  double rate_min_per_s = std::numeric_limits<double>::quiet_NaN();
+  double rate_max_per_s = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Mode> modes;  ///< the modes of the tests
+};
+
+CalibratedRange calibrated_range(const std::vector<TestData>& tests);
+
+/// Warnings for a prediction outside `range`: a stretch beyond the calibrated one (by more than
+/// 2 % of its span), a rate outside [rate_min / 2, 2 rate_max] when the data had time, a mode
+/// the data did not contain. Empty when the protocol stays inside.
+std::vector<std::string> range_warnings(const CalibratedRange& range, const Protocol& protocol);
+
+/// Pa, the measurement noise estimated from the data alone: each interior point against the
+/// straight line through its neighbours (in time, or row order), d = y_i − (w y_{i−1} +
+/// (1 − w) y_{i+1}), σ = 1.4826 median(|d| / sqrt(1 + w² + (1 − w)²)) over every test. The median
+/// keeps the kinks of a load history (reversals, holds) from counting as noise; a smooth curve
+/// sampled densely contributes its curvature only, h² P''/2.
+double noise_estimate(const std::vector<TestData>& tests);
 
 /// A lower and upper bound in the parameter's SI unit.
 struct Bound {
@@ -213,7 +239,11 @@ struct Report {
   double delivered_material_error_pa = 0.0;
   std::vector<double> delivered_test_rmse_pa;  ///< per test, Pa
   Diagnostics selected_diagnostics;            ///< residual statistics of the selected model
-  bool residual_unexplained = false;  ///< the selected model's residual is still structured
+  /// The selected model's residual is still structured (runs z < −2 or lag-1 > 0.3) AND its
+  /// RMSE exceeds 1.5 × noise_estimate_pa: structure the size of the noise is not flagged.
+  bool residual_unexplained = false;
+  double noise_estimate_pa = 0.0;     ///< Pa, noise_estimate() of the data
+  CalibratedRange range;              ///< what the data covered
   std::vector<std::string> warnings;  ///< results a user must not take at face value
 };
 

@@ -30,6 +30,21 @@ constexpr double kMinPeakStretch = 1.01;
 // residual: rejected when theirs is still structured at 3σ, runs z < −3 or lag-1 √n > 3 (the
 // lag-1 autocorrelation of white noise has s.d. ≈ 1/√n). The report's flag uses −2 and 0.3.
 constexpr double kArtefactWhiteZ = 3.0;
+// Physical ranges of a tension test on a soft solid: no elastomer or tissue carries a nominal
+// stress of 1 GPa (rubber breaks near 30 MPa, soft tissue near 10 MPa), stretches beyond 20 or
+// below 0.05 are not reached by any of them (the importer refuses a stretch beyond 20 too).
+constexpr double kMaxStressPa = 1e9;
+constexpr double kMaxStretch = 20.0;
+constexpr double kMinStretch = 0.05;
+// The shear-modulus level 2 c_ref (detail::DataScales) of soft solids: hydrogels from about
+// 10 Pa, filled rubbers up to about 30 MPa. Outside, a stress unit is probably wrong.
+constexpr double kMinShearModulusPa = 10.0;
+constexpr double kMaxShearModulusPa = 30e6;
+// A derived bound (one the code set from the data, not a physical limit) that a fit ends on is
+// widened ×10 and the fit repeated, at most this many times.
+constexpr int kMaxDerivedWidenings = 3;
+// residual_unexplained: the selected model's RMSE must exceed this multiple of the noise.
+constexpr double kUnexplainedNoiseFactor = 1.5;
 
 Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   if (tests.empty()) return Error{"invalid_model", "no tests"};
@@ -53,6 +68,13 @@ Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
         return Error{"invalid_model",
                      "test '" + t.name + "': bad value at row " + std::to_string(i + 1)};
       }
+      if (std::abs(t.stress_pa[i]) > kMaxStressPa) {
+        std::ostringstream os;
+        os << "test '" << t.name << "': physical_range: the stress " << t.stress_pa[i]
+           << " Pa at row " << i + 1
+           << " is beyond what a soft solid carries (|P| <= 1 GPa); check the stress unit";
+        return Error{"invalid_model", os.str()};
+      }
       if (i > 0 && t.t_s[i] <= t.t_s[i - 1]) {
         return Error{"invalid_model",
                      "test '" + t.name + "': time not increasing at row " + std::to_string(i + 1)};
@@ -67,6 +89,15 @@ Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
     }
     if (!(*std::max_element(t.stress_pa.begin(), t.stress_pa.end()) > 0.0)) {
       return Error{"invalid_model", "test '" + t.name + "': the stress is nowhere positive"};
+    }
+    for (size_t i = 0; i < n; ++i) {
+      if (t.stretch[i] > kMaxStretch || t.stretch[i] < kMinStretch) {
+        std::ostringstream os;
+        os << "test '" << t.name << "': physical_range: the stretch " << t.stretch[i] << " at row "
+           << i + 1 << " is outside 0.05 to 20 (no soft solid's tension test); is it a strain in "
+           << "percent or a displacement?";
+        return Error{"invalid_model", os.str()};
+      }
     }
   }
   for (const auto& [k, b] : o.bounds) {
@@ -142,6 +173,62 @@ Result<FitOutcome> fit_base_widening(const std::vector<TestData>& tests, const O
   }
 }
 
+/// Upper bounds the code derives from the data (not physical limits): a fit that ends on one is
+/// widened and refitted rather than judged.
+bool is_derived_upper(const std::string& name) {
+  return name == "c10_pa" || name == "c01_pa" || name == "c11_pa" || name == "k1_pa" ||
+         name == "k2";
+}
+
+/// Widens the derived bounds (is_derived_upper) that the candidate `best` ends on ×10 and refits
+/// from its optimum, at most kMaxDerivedWidenings times, while the room lowers its AIC by more
+/// than 2. `o` and `mr3` come in as the candidate's bounds and end as the final ones;
+/// `not_binding` gets the bounds that more room did not help (the fit drifted along a flat
+/// valley, e.g. the C10/C01 trade-off of one equibiaxial test); `notes` each widening kept.
+Result<FitOutcome> widen_derived(const std::string& effect, const std::string& variant,
+                                 const std::vector<TestData>& tests, Options& o,
+                                 std::map<std::string, Bound>& mr3, FitOutcome best,
+                                 std::set<std::string>& not_binding,
+                                 std::vector<std::string>* notes, const CancelFn& cancel) {
+  const std::map<std::string, Bound> user = o.bounds;
+  for (int w = 0; w < kMaxDerivedWidenings && o.widen_bounds; ++w) {
+    std::vector<std::string> hit;
+    auto wide_mr3 = mr3;
+    Options wide_o = o;
+    std::vector<std::string> msgs;
+    for (const auto& p : best.fit.params) {
+      if (!is_derived_upper(p.name) || user.count(p.name) || !(p.value >= p.upper * (1.0 - 1e-4)))
+        continue;
+      hit.push_back(p.name);
+      msgs.push_back(effect + (variant.empty() ? "" : " (" + variant + ")") + ": upper bound of " +
+                     p.name + " widened from " + fmt(p.upper) + " to " + fmt(10 * p.upper) + " " +
+                     p.unit + " (a derived bound the candidate ended on)");
+      if (wide_mr3.count(p.name)) {
+        wide_mr3[p.name].upper *= 10.0;
+      } else {
+        wide_o.bounds[p.name] = {p.lower, 10.0 * p.upper};
+      }
+    }
+    if (hit.empty()) break;
+    const Space before = detail::make_space(effect, tests, o, mr3, variant);
+    const Space after = detail::make_space(effect, tests, wide_o, wide_mr3, variant);
+    auto g =
+        detail::fit_space(after, tests, wide_o, {detail::remap(before, after, best.x)}, 0, cancel);
+    if (!g && g.error().code == "cancelled") return g.error();
+    if (!g || !(g.value().fit.stats.aic < best.fit.stats.aic - 2.0)) {
+      for (const auto& n : hit) not_binding.insert(n);
+      break;
+    }
+    best = std::move(g.value());
+    mr3 = std::move(wide_mr3);
+    o = std::move(wide_o);
+    if (notes) {
+      for (auto& m : msgs) notes->push_back(std::move(m));
+    }
+  }
+  return best;
+}
+
 /// One held-out fold: its base optimum (Pa, empty when the fold's base fit failed) and final
 /// MR3 bounds, which its candidates take, as the full fit's candidates take the full base's.
 struct Fold {
@@ -160,12 +247,13 @@ Result<std::vector<double>> leave_one_out(const std::string& effect,
                                           const CancelFn& cancel) {
   std::vector<double> out(tests.size(), kNaN);
   const bool base = effect == "none";
-  if (base) folds.assign(tests.size(), {{}, detail::mr3_bounds(o)});
+  if (base) folds.assign(tests.size(), {});
   for (size_t i = 0; i < tests.size() && i < folds.size(); ++i) {
     std::vector<TestData> train;
     for (size_t j = 0; j < tests.size(); ++j) {
       if (j != i) train.push_back(tests[j]);
     }
+    if (base) folds[i].mr3 = detail::mr3_bounds(o, train);
     Result<FitOutcome> f = Error{"invalid_model", "no fold fit"};
     if (base) {
       f = fit_base_widening(train, o, folds[i].mr3, nullptr, cancel);
@@ -185,6 +273,13 @@ Result<std::vector<double>> leave_one_out(const std::string& effect,
       }
       f = detail::fit_space(s, train, o, fit_starts(s, base_mr3, folds[i].mr3),
                             n_random_starts(effect, o), cancel);
+      if (f) {  // the fold widens its candidate's derived bounds as the full fit does
+        Options fo = o;
+        auto fmr3 = folds[i].mr3;
+        std::set<std::string> nb;
+        f = widen_derived(effect, fibre, train, fo, fmr3, std::move(f.value()), nb, nullptr,
+                          cancel);
+      }
     }
     if (!f) {
       if (f.error().code == "cancelled") return f.error();
@@ -221,15 +316,15 @@ std::string not_applicable(const std::string& effect, const std::vector<TestData
   return "";
 }
 
-/// Why a candidate's parameters are not to be trusted: a parameter on a bound that is not a
-/// physical limit (the fit wanted to go further), or an implausible measurement artefact.
-/// Empty when none applies. MR3: an upper bound the user did not set. Effects: slack λ0 on
-/// either bound; K on its lower bound; k1, k2 on their upper bounds; Gent jm on its lower bound;
-/// mullins_r on its floor 1.01; g_total = Σg on its edge 0.98. These are validity edges (grips
-/// take the whole extension; P infinite in the data; η < 0 possible for r < 1; no long-term
-/// stiffness at Σg = 1): ending there, the model is saturated. Lower bounds 0 (a term absent)
-/// and neutral values are exempt.
-/// `not_binding`: MR3 bounds shown not to bind (more room does not lower the AIC by 2).
+/// Why a candidate's parameters are not to be trusted: a parameter on a physical limit (the
+/// model is saturated there), on a derived bound it still reached after kMaxDerivedWidenings
+/// widenings (a runaway), or an implausible measurement artefact. Empty when none applies.
+/// Physical limits: slack λ0 on either bound; K on its lower bound (the grips take the whole
+/// extension); Gent jm on its lower bound (P infinite in the data); mullins_r on its floor 1.01
+/// (η < 0 possible for r < 1); g_total = Σg on its edge 0.98 (no long-term stiffness); the
+/// offset on ±half the stress range. Derived: the MR3 upper bounds, k1 and k2 upper bounds.
+/// Bounds the user set, lower bounds 0 (a term absent), neutral values and `not_binding` (derived
+/// bounds ×10 more room did not lower the AIC by 2 for) are exempt.
 std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
                                                     const std::vector<TestData>& tests,
                                                     const Options& o,
@@ -238,14 +333,16 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
   for (const auto& p : fit.params) {
     if (!p.at_bound || o.bounds.count(p.name) || not_binding.count(p.name)) continue;
     const bool upper = std::abs(p.value - p.upper) < std::abs(p.value - p.lower);
-    const bool mr3 = p.name == "c10_pa" || p.name == "c01_pa" || p.name == "c11_pa";
-    const bool bad = (mr3 && upper) || p.name == "slack_stretch" ||
-                     (p.name == "series_modulus_pa" && !upper) ||
-                     ((p.name == "k1_pa" || p.name == "k2") && upper) ||
-                     ((p.name == "jm" || p.name == "mullins_r") && !upper);
-    if (bad) {
+    const bool derived = upper && is_derived_upper(p.name);
+    const bool physical = p.name == "slack_stretch" || p.name == "offset_pa" ||
+                          (p.name == "series_modulus_pa" && !upper) ||
+                          ((p.name == "jm" || p.name == "mullins_r") && !upper);
+    if (derived) {
+      out.push_back(p.name + " ended on its upper bound " + fmt(p.upper) +
+                    ", a derived bound it still reached after widening (a runaway)");
+    } else if (physical) {
       out.push_back(p.name + " ended on its " + (upper ? "upper" : "lower") + " bound " +
-                    fmt(upper ? p.upper : p.lower));
+                    fmt(upper ? p.upper : p.lower) + ", a physical limit of the model");
     }
   }
   // g_total is an internal coordinate: the reported g1, g2 cannot tell its edge from the share's.
@@ -325,10 +422,59 @@ std::string artefact_unexplained(const Fit& fit, const std::vector<TestData>& te
 
 }  // namespace
 
+namespace detail {
+
+HeldOutVerdict held_out_verdict(const std::vector<double>& candidate,
+                                const std::vector<double>& base, const std::vector<int>& n,
+                                const std::vector<bool>& use) {
+  HeldOutVerdict v;
+  double sc = 0, sb = 0, sum_log = 0;
+  int nn = 0, n_log = 0;
+  bool failed = false;
+  for (size_t i = 0; i < candidate.size() && i < base.size() && i < n.size(); ++i) {
+    if (!use[i]) continue;
+    const double a = candidate[i], b = base[i];
+    if (!(std::isfinite(a) && std::isfinite(b) && a > 0 && b > 0)) {
+      failed = true;
+      continue;
+    }
+    sum_log += std::log(a / b);
+    ++n_log;
+    sc += a * a * n[i];
+    sb += b * b * n[i];
+    nn += n[i];
+  }
+  if (failed) {
+    v.ratio = std::numeric_limits<double>::infinity();
+    v.failure = "a held-out test could not be predicted (fit failed or outside the model's range)";
+    return v;
+  }
+  if (n_log == 0) return v;
+  v.ratio = std::exp(sum_log / n_log);
+  v.pooled_candidate_pa = std::sqrt(sc / nn);
+  v.pooled_base_pa = std::sqrt(sb / nn);
+  if (!(v.ratio <= kMaxHeldOutRatio)) {
+    v.failure = "held-out RMSE ratio to base " + fmt(v.ratio) + " > " + fmt(kMaxHeldOutRatio) +
+                " (pooled " + fmt(v.pooled_candidate_pa) + " Pa vs " + fmt(v.pooled_base_pa) +
+                " Pa)";
+  } else if (n_log == 2 && !(v.pooled_candidate_pa < v.pooled_base_pa)) {
+    // With two tests the geometric mean can pass while the pooled error is worse (one test much
+    // better, the other much worse): both must favour the candidate. Not with three or more,
+    // where the pooled error lets one extrapolated test decide alone (Treloar: the uniaxial test
+    // to λ 7.6 predicted from the other two modes, docs/calibration.md §4.1).
+    v.failure = "pooled held-out RMSE " + fmt(v.pooled_candidate_pa) +
+                " Pa is not below the base's " + fmt(v.pooled_base_pa) + " Pa (ratio to base " +
+                fmt(v.ratio) + ")";
+  }
+  return v;
+}
+
+}  // namespace detail
+
 Result<Fit> fit_model(const std::vector<TestData>& tests, const std::string& effect,
                       const Options& options, const CancelFn& cancel) {
   if (auto v = validate(tests, options); !v) return v.error();
-  const auto mr3 = detail::mr3_bounds(options);
+  const auto mr3 = detail::mr3_bounds(options, tests);
   const std::string fibre = tests.front().orientation;
   const Space s = detail::make_space(effect, tests, options, mr3, fibre);
   auto f =
@@ -345,7 +491,7 @@ Result<Fit> fit_model_fe(const std::vector<TestData>& tests, const StripSpecimen
       return Error{"invalid_model", "/tests/" + std::to_string(i) +
                                         "/mode: the FE strip fit takes uniaxial tests only"};
   }
-  const auto mr3 = detail::mr3_bounds(options);
+  const auto mr3 = detail::mr3_bounds(options, tests);
   Space s = detail::make_space("none", tests, options, mr3, "");
   s.simulator = [strip](const Model& m, const TestData& t) {
     return strip_nominal_stress(m, strip, t.stretch);
@@ -372,9 +518,28 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     }
   }
 
+  // The stress level as a shear modulus, 2 c_ref: outside the range of soft solids a unit is
+  // probably wrong (kPa numbers declared as MPa give ×1000).
+  {
+    const double mu = 2.0 * detail::data_scales(tests, "").c_ref_pa;
+    if (mu > kMaxShearModulusPa || mu < kMinShearModulusPa) {
+      const bool high = mu > kMaxShearModulusPa;
+      rep.warnings.push_back(
+          "unit_magnitude: the data's stress level is that of a shear modulus of about " + fmt(mu) +
+          " Pa (2 P/P_neo-Hooke at each test's peak), " +
+          (high ? "above the 30 MPa of the stiffest soft solids: is the stress in kPa (or Pa) "
+                  "but declared as MPa (or kPa)?"
+                : "below the 10 Pa of the softest gels: is the stress in kPa or MPa but "
+                  "declared as Pa?") +
+          " The fit and the material follow the numbers as given");
+    }
+  }
+  rep.range = calibrated_range(tests);
+  rep.noise_estimate_pa = noise_estimate(tests);
+
   // 1. Base MR3, widening an upper bound the fit ends on (unless the user set that bound).
   report_progress(0.0, "base");
-  auto mr3 = detail::mr3_bounds(o);
+  auto mr3 = detail::mr3_bounds(o, tests);
   auto base_fit = fit_base_widening(tests, o, mr3, &rep.notes, cancel);
   if (!base_fit) return base_fit.error();
   const FitOutcome base = std::move(base_fit.value());
@@ -468,45 +633,26 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         continue;
       }
       FitOutcome best = std::move(f.value());
-      const auto on_mr3_upper = [&](const Fit& fit) {
-        for (int j = 0; j < 3; ++j) {
-          const Param& p = fit.params[j];
-          if (!o.bounds.count(p.name) && p.value >= cmr3.at(p.name).upper * (1.0 - 1e-4)) {
-            return true;
-          }
-        }
-        return false;
-      };
-      // An MR3 upper bound the candidate ends on binds only if more room lowers its AIC by more
-      // than 2; otherwise the fit drifted along the C10/C01 trade-off (one equibiaxial test
-      // barely separates them). The wider fit only decides this, it is never reported or
-      // compared with the base.
+      // A derived bound (the code set it from the data: the MR3 upper bounds, the stiffening's
+      // k1 and k2 upper bounds) that the candidate ends on is widened ×10 and the candidate
+      // refitted from its optimum, at most kMaxDerivedWidenings times. The base is not refitted:
+      // it ends inside its bounds (else base_pinned), so more room leaves its optimum where it
+      // is, and ΔAIC still measures the effect. Bounds the user gave and physical limits stay.
+      auto cmr3_w = cmr3;
+      Options oc = o;
       std::set<std::string> not_binding;
-      if (base_pinned.empty() && on_mr3_upper(best.fit)) {
-        auto wide = cmr3;
-        for (int j = 0; j < 3; ++j) {
-          const Param& p = best.fit.params[j];
-          if (!o.bounds.count(p.name) && p.value >= wide.at(p.name).upper * (1.0 - 1e-4)) {
-            wide[p.name].upper *= 10.0;
-          }
-        }
-        const Space sw = detail::make_space(effect, tests, o, wide, variant);
-        std::vector<double> x = best.x;
-        for (int j = 0; j < 3; ++j) {
-          const Bound& b = wide.at(sw.xname[j]);
-          x[j] = best.fit.params[j].value / std::max(std::abs(b.lower), std::abs(b.upper));
-        }
-        auto g = detail::fit_space(sw, tests, o, {x}, 0, cancel);
-        if (!g && g.error().code == "cancelled") return g.error();
-        if (g && !(g.value().fit.stats.aic < best.fit.stats.aic - 2.0)) {
-          for (int j = 0; j < 3; ++j) not_binding.insert(best.fit.params[j].name);
-        }
+      if (base_pinned.empty()) {
+        auto w = widen_derived(effect, variant, tests, oc, cmr3_w, std::move(best), not_binding,
+                               &rep.notes, cancel);
+        if (!w) return w.error();
+        best = std::move(w.value());
       }
       Candidate cand;
       cand.fit = best.fit;
       cand.delta_aic = cand.fit.stats.aic - rep.base.stats.aic;
       cand.delta_bic = cand.fit.stats.bic - rep.base.stats.bic;
       double ho_base = kNaN;
+      detail::HeldOutVerdict held_out;
       std::string no_held_out_why = !o.held_out ? "held_out: false" : "one test";
       if (loto) {
         no_held_out_why = "no orientation has two tests";
@@ -523,23 +669,13 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
           auto h = leave_one_out(effect, tests, o, variant, folds, cancel);
           if (!h) return h.error();
           cand.fit.held_out_test_rmse_pa = h.value();
-          cand.fit.stats.held_out_rmse_pa = pooled(tests, h.value(), use);
-          ho_base = pooled(tests, base_loto, use);
+          std::vector<int> npts;
+          for (const auto& t : tests) npts.push_back(static_cast<int>(t.stretch.size()));
+          held_out = detail::held_out_verdict(h.value(), base_loto, npts, use);
+          cand.fit.stats.held_out_rmse_pa = held_out.pooled_candidate_pa;
+          ho_base = held_out.pooled_base_pa;
           cand.held_out_base_rmse_pa = ho_base;
-          double sum_log = 0;
-          int n_log = 0;
-          for (size_t i = 0; i < tests.size(); ++i) {
-            const double a = h.value()[i], b = base_loto[i];
-            if (!use[i]) continue;
-            if (!(std::isfinite(a) && std::isfinite(b) && a > 0 && b > 0)) {
-              n_log = -1;
-              break;
-            }
-            sum_log += std::log(a / b);
-            ++n_log;
-          }
-          if (n_log > 0) cand.held_out_ratio = std::exp(sum_log / n_log);
-          if (n_log < 0) cand.held_out_ratio = std::numeric_limits<double>::infinity();
+          cand.held_out_ratio = held_out.ratio;
         }
       }
       const double improvement = cand.fit.stats.rmse_pa > 0
@@ -554,15 +690,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         fails.push_back("RMSE improves only ×" + fmt(improvement));
       }
       const double ho = cand.fit.stats.held_out_rmse_pa;
-      if (std::isinf(cand.held_out_ratio)) {
-        fails.push_back(
-            "a held-out test could not be predicted (fit failed or outside the model's "
-            "range)");
-      } else if (std::isfinite(cand.held_out_ratio) && !(cand.held_out_ratio <= kMaxHeldOutRatio)) {
-        fails.push_back("held-out RMSE ratio to base " + fmt(cand.held_out_ratio) + " > " +
-                        fmt(kMaxHeldOutRatio) + " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) +
-                        " Pa)");
-      }
+      if (!held_out.failure.empty()) fails.push_back(held_out.failure);
       if (!base_pinned.empty()) fails.emplace_back("the base fit ends on its bounds");
       for (auto& why : bound_or_artefact_problems(cand.fit, tests, o, not_binding)) {
         fails.push_back(std::move(why));
@@ -621,13 +749,20 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   const Fit& sel_fit = sel ? sel->fit : rep.base;
   rep.selected_diagnostics = sel ? detail::diagnose(tests, sel_fit) : rep.diagnostics;
   rep.selected_diagnostics.nominated.clear();
-  rep.residual_unexplained = rep.selected_diagnostics.structured;
+  // Structure alone is not enough: a residual the size of the noise (an error after within
+  // 1.5× the noise estimate) leaves nothing a material could explain.
+  rep.residual_unexplained = rep.selected_diagnostics.structured &&
+                             rep.error_after_pa > kUnexplainedNoiseFactor * rep.noise_estimate_pa;
   if (rep.residual_unexplained) {
     rep.warnings.push_back(
-        "the residual of the selected model (" + rep.selected_effect +
+        "residual_unexplained: the residual of the selected model (" + rep.selected_effect +
         ") is still structured (runs z " + fmt(rep.selected_diagnostics.runs_z) +
         ", lag-1 autocorrelation " + fmt(rep.selected_diagnostics.lag1_autocorr) +
-        "): part of the data is not explained by the base model or any tried effect");
+        ") and its RMSE " + fmt(rep.error_after_pa) + " Pa is " +
+        fmt(rep.error_after_pa / std::max(rep.noise_estimate_pa, 1e-300)) +
+        " × the noise estimate " + fmt(rep.noise_estimate_pa) +
+        " Pa: part of the data is not explained by the base model or any tried effect (an "
+        "artefact such as a drift, or a behaviour outside the vocabulary)");
   }
   for (const auto& [aic, why] : unexplained_artefacts) {
     if (aic < sel_fit.stats.aic) {

@@ -209,8 +209,104 @@ Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base) {
     d.nominated["strain_stiffening"] = s;
     d.nominated["slack"] = s;
     d.nominated["compliance"] = s;
+    d.nominated["offset"] = s;
   }
   return d;
 }
 
 }  // namespace colonsim::calibration::detail
+
+namespace colonsim::calibration {
+
+namespace {
+
+/// 1/s, the median |dλ/dt| of the moving rows of a history (NaN when nothing moves).
+double median_rate(const std::vector<double>& t_s, const std::vector<double>& stretch) {
+  const size_t n = stretch.size();
+  if (n < 2 || t_s.size() != n) return std::numeric_limits<double>::quiet_NaN();
+  const auto [lo, hi] = std::minmax_element(stretch.begin(), stretch.end());
+  const double eps = 1e-4 * std::max(*hi - *lo, 1e-12);
+  std::vector<double> rates;
+  for (size_t i = 1; i < n; ++i) {
+    const double dl = stretch[i] - stretch[i - 1], dt = t_s[i] - t_s[i - 1];
+    if (std::abs(dl) > eps && dt > 0) rates.push_back(std::abs(dl / dt));
+  }
+  if (rates.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::nth_element(rates.begin(), rates.begin() + rates.size() / 2, rates.end());
+  return rates[rates.size() / 2];
+}
+
+std::string fmt4(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+CalibratedRange calibrated_range(const std::vector<TestData>& tests) {
+  CalibratedRange r;
+  bool first = true;
+  for (const auto& t : tests) {
+    if (t.stretch.empty()) continue;
+    const auto [lo, hi] = std::minmax_element(t.stretch.begin(), t.stretch.end());
+    r.stretch_min = first ? *lo : std::min(r.stretch_min, *lo);
+    r.stretch_max = first ? *hi : std::max(r.stretch_max, *hi);
+    first = false;
+    if (std::find(r.modes.begin(), r.modes.end(), t.mode) == r.modes.end())
+      r.modes.push_back(t.mode);
+    if (!t.has_time) continue;
+    const double rate = median_rate(t.t_s, t.stretch);
+    if (!std::isfinite(rate)) continue;
+    r.rate_min_per_s = std::isfinite(r.rate_min_per_s) ? std::min(r.rate_min_per_s, rate) : rate;
+    r.rate_max_per_s = std::isfinite(r.rate_max_per_s) ? std::max(r.rate_max_per_s, rate) : rate;
+  }
+  return r;
+}
+
+std::vector<std::string> range_warnings(const CalibratedRange& range, const Protocol& protocol) {
+  std::vector<std::string> out;
+  if (protocol.stretch.empty()) return out;
+  const auto [lo, hi] = std::minmax_element(protocol.stretch.begin(), protocol.stretch.end());
+  const double tol = 0.02 * std::max(range.stretch_max - range.stretch_min, 1e-6);
+  if (*hi > range.stretch_max + tol || *lo < range.stretch_min - tol) {
+    out.push_back("outside_range: the protocol's stretch " + fmt4(*lo) + " to " + fmt4(*hi) +
+                  " leaves the calibrated range " + fmt4(range.stretch_min) + " to " +
+                  fmt4(range.stretch_max) + ": the prediction is an extrapolation");
+  }
+  if (std::find(range.modes.begin(), range.modes.end(), protocol.mode) == range.modes.end()) {
+    out.push_back("outside_range: mode " + to_string(protocol.mode) +
+                  " was not among the calibration tests: the prediction is an extrapolation");
+  }
+  if (!protocol.t_s.empty() && std::isfinite(range.rate_min_per_s)) {
+    const double rate = median_rate(protocol.t_s, protocol.stretch);
+    if (std::isfinite(rate) &&
+        (rate > 2.0 * range.rate_max_per_s || rate < 0.5 * range.rate_min_per_s)) {
+      out.push_back("outside_range: the protocol's stretch rate " + fmt4(rate) +
+                    " 1/s leaves the calibrated rates " + fmt4(range.rate_min_per_s) + " to " +
+                    fmt4(range.rate_max_per_s) +
+                    " 1/s (by more than a factor 2): the prediction is an extrapolation");
+    }
+  }
+  return out;
+}
+
+double noise_estimate(const std::vector<TestData>& tests) {
+  std::vector<double> d;
+  for (const auto& t : tests) {
+    const size_t n = t.stress_pa.size();
+    for (size_t i = 1; i + 1 < n; ++i) {
+      const double h0 = t.t_s[i] - t.t_s[i - 1], h1 = t.t_s[i + 1] - t.t_s[i];
+      if (!(h0 > 0 && h1 > 0)) continue;
+      const double w = h1 / (h0 + h1);  // weight of y_{i−1} in the interpolation at t_i
+      const double di = t.stress_pa[i] - (w * t.stress_pa[i - 1] + (1.0 - w) * t.stress_pa[i + 1]);
+      d.push_back(std::abs(di) / std::sqrt(1.0 + w * w + (1.0 - w) * (1.0 - w)));
+    }
+  }
+  if (d.empty()) return 0.0;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return 1.4826 * d[d.size() / 2];
+}
+
+}  // namespace colonsim::calibration

@@ -128,13 +128,40 @@ DataScales data_scales(const std::vector<TestData>& tests, const std::string& fi
   if (!(s.t_total_s > 0)) s.t_total_s = 1.0;
   if (!std::isfinite(s.dt_min_s) || s.dt_min_s <= 0) s.dt_min_s = s.t_total_s / 100.0;
   s.w_ref_pa = s.p_max_pa * (s.l_max - 1.0);
+  Model nh;
+  nh.c10_pa = 1.0;
+  nh.c01_pa = 0.0;
+  nh.c11_pa = 0.0;
+  double c_ref = 0.0;
+  for (const auto& t : tests) {
+    if (t.stress_pa.empty()) continue;
+    // The first point nearest a quarter of the test's extension: a secant below the
+    // stiffening of the upper range, above the noise of the toe.
+    const double lmax = *std::max_element(t.stretch.begin(), t.stretch.end());
+    const double target = 1.0 + 0.25 * (lmax - 1.0);
+    size_t k = 0;
+    for (size_t i = 1; i < t.stretch.size(); ++i) {
+      if (std::abs(t.stretch[i] - target) < std::abs(t.stretch[k] - target)) k = i;
+    }
+    const double l = t.stretch[k];
+    const double pnh = std::abs(nominal_stress(nh, l, lateral_stretch(t.mode, l), false));
+    if (pnh > 1e-9) c_ref = std::max(c_ref, std::abs(t.stress_pa[k]) / pnh);
+  }
+  s.c_ref_pa = c_ref > 0 ? c_ref : s.p_max_pa;
   return s;
 }
 
-std::map<std::string, Bound> mr3_bounds(const Options& o) {
-  // Paper's bounds (scenario §2): C10, C01 in [0, 0.06 MPa], C11 in [0, 2.5 MPa].
+std::map<std::string, Bound> mr3_bounds(const Options& o, const std::vector<TestData>& tests) {
+  // Paper's bounds (scenario §2): C10, C01 in [0, 0.06 MPa], C11 in [0, 2.5 MPa]. When the data's
+  // stress level c_ref exceeds 10× the C10 bound (stiff rubbers, or a stress unit ×1000), all
+  // three are multiplied by the power of ten that puts the C10 bound at 10 c_ref or above.
+  const double c_ref = data_scales(tests, "").c_ref_pa;
+  double f = 1.0;
+  if (c_ref > 0.6e6) {
+    while (0.06e6 * f < 10.0 * c_ref && f < 1e12) f *= 10.0;
+  }
   std::map<std::string, Bound> b = {
-      {"c10_pa", {0.0, 0.06e6}}, {"c01_pa", {0.0, 0.06e6}}, {"c11_pa", {0.0, 2.5e6}}};
+      {"c10_pa", {0.0, 0.06e6 * f}}, {"c01_pa", {0.0, 0.06e6 * f}}, {"c11_pa", {0.0, 2.5e6 * f}}};
   for (auto& [k, v] : b) {
     auto it = o.bounds.find(k);
     if (it != o.bounds.end()) v = it->second;
@@ -175,6 +202,8 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
       init /= scale;
     }
     coords->push_back({log, scale});
+    s.is_log.push_back(log);
+    s.xscale.push_back(scale);
     s.xname.push_back(name);
     s.lo.push_back(lo);
     s.hi.push_back(hi);
@@ -268,6 +297,13 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
     s.pname.push_back("series_modulus_pa");
     s.punit.push_back("Pa");
+  } else if (effect == "offset") {
+    // A zero offset of the load cell: at most half the measured stress range either way.
+    add("offset_pa", -0.5 * d.p_range_pa, 0.5 * d.p_range_pa, 0.0, false);
+    set = [val](Model& m, const double* x) { m.offset_pa = val(x, 3); };
+    extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
+    s.pname.push_back("offset_pa");
+    s.punit.push_back("Pa");
   }
   s.neutral = s.x0;
   if (effect == "viscoelastic" || effect == "strain_stiffening" || effect == "anisotropy") {
@@ -276,6 +312,8 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     s.neutral[3] = s.hi[3];  // r = 50, K = 1e4 K_ref
   } else if (effect == "slack") {
     s.neutral[3] = clampd(1.0 / (*coords)[3].scale, s.lo[3], s.hi[3]);  // λ0 = 1
+  } else if (effect == "offset") {
+    s.neutral[3] = 0.0;  // P0 = 0
   }
   s.model = [base, set, effect](const double* x) {
     Model m = base(x);
@@ -290,6 +328,15 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     return v;
   };
   return s;
+}
+
+std::vector<double> remap(const Space& from, const Space& to, const std::vector<double>& x) {
+  std::vector<double> y = x;
+  for (size_t j = 0; j < x.size() && j < to.xname.size(); ++j) {
+    if (from.is_log[j] || to.is_log[j]) continue;
+    y[j] = std::clamp(x[j] * from.xscale[j] / to.xscale[j], to.lo[j], to.hi[j]);
+  }
+  return y;
 }
 
 FitStats stats_of(const std::vector<TestData>& tests, const std::vector<std::vector<double>>& model,

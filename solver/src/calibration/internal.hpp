@@ -1,6 +1,7 @@
 #pragma once
 // Private to the calibration module: parameter spaces, the Ceres fit, diagnostics.
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,12 @@ struct DataScales {
   double t_total_s = 1.0;     ///< s, longest test duration
   double dt_min_s = 1.0;      ///< s, smallest time step
   double w_ref_pa = 1.0;      ///< Pa, p_max (l_max − 1), an energy scale
+  /// Pa, the data's stress level as a modulus: the largest over tests of the secant P / P_nH at
+  /// the first point nearest λ = 1 + (λ_max − 1)/4, P_nH being the nominal stress of a
+  /// neo-Hookean C10 = 1 Pa in the test's mode (a neo-Hookean solid gives its C10; the shear
+  /// modulus is about 2 c_ref_pa). A quarter of the extension keeps the stiffening of the upper
+  /// range out (he2019 to λ 1.6: 55 kPa at λ 1.15 against 180 kPa at the peak).
+  double c_ref_pa = 1.0;
 };
 
 DataScales data_scales(const std::vector<TestData>& tests, const std::string& fibre_orientation);
@@ -36,6 +43,8 @@ struct Space {
   std::vector<std::string> xname;
   std::vector<double> lo, hi, x0;
   std::vector<double> neutral;  ///< effect coordinates that reduce the model to the base MR3
+  std::vector<bool> is_log;     ///< x = log10 v; otherwise x = v / xscale
+  std::vector<double> xscale;   ///< the linear coordinates' scale
   std::function<Model(const double* x)> model;
   std::vector<std::string> pname, punit;
   std::function<std::vector<double>(const double* x)> values;
@@ -49,8 +58,14 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests,
                  const Options& options, const std::map<std::string, Bound>& mr3,
                  const std::string& fibre_orientation);
 
-/// Default MR3 bounds with the options' overrides.
-std::map<std::string, Bound> mr3_bounds(const Options& options);
+/// Default MR3 bounds with the options' overrides: the paper's, C10, C01 in [0, 0.06 MPa], C11 in
+/// [0, 2.5 MPa]; when the data's stress level c_ref_pa exceeds 0.6 MPa (10× the C10 bound: stiff
+/// rubbers, or stresses in the wrong unit) all three times the power of ten that puts the C10
+/// bound at 10 c_ref_pa or above.
+std::map<std::string, Bound> mr3_bounds(const Options& options, const std::vector<TestData>& tests);
+
+/// The internal coordinates of `from` at x mapped to those of `to` (same effect, other bounds).
+std::vector<double> remap(const Space& from, const Space& to, const std::vector<double>& x);
 
 struct FitOutcome {
   std::vector<double> x;  ///< best internal coordinates
@@ -68,5 +83,19 @@ FitStats stats_of(const std::vector<TestData>& tests, const std::vector<std::vec
                   int k);
 
 Diagnostics diagnose(const std::vector<TestData>& tests, const Fit& base);
+
+/// The held-out verdict on a candidate from the per-test held-out RMSE (Pa) of the candidate
+/// and of the base, the tests' point counts and which tests count (`use`).
+struct HeldOutVerdict {
+  double ratio = std::numeric_limits<double>::quiet_NaN();  ///< geometric mean cand/base; inf:
+                                                            ///< a test could not be predicted
+  double pooled_candidate_pa = std::numeric_limits<double>::quiet_NaN();
+  double pooled_base_pa = std::numeric_limits<double>::quiet_NaN();
+  std::string failure;  ///< "" when the candidate passes: ratio ≤ 0.97 and, with exactly two
+                        ///< tests, the pooled error below the base's
+};
+HeldOutVerdict held_out_verdict(const std::vector<double>& candidate,
+                                const std::vector<double>& base, const std::vector<int>& n,
+                                const std::vector<bool>& use);
 
 }  // namespace colonsim::calibration::detail

@@ -86,7 +86,8 @@ double lateral_stretch(Mode mode, double stretch) {
 
 const std::vector<std::string>& effect_names() {
   static const std::vector<std::string> kNames = {
-      "viscoelastic", "strain_stiffening", "mullins", "anisotropy", "slack", "compliance"};
+      "viscoelastic", "strain_stiffening", "mullins", "anisotropy",
+      "slack",        "compliance",        "offset"};
   return kNames;
 }
 
@@ -96,7 +97,7 @@ bool is_effect_name(const std::string& name) {
 }
 
 bool is_measurement_effect(const std::string& name) {
-  return name == "slack" || name == "compliance";
+  return name == "slack" || name == "compliance" || name == "offset";
 }
 
 double strain_energy(const Model& m, double l1, double l2, bool fibre) {
@@ -256,6 +257,9 @@ Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
     }
   } else {
     out = pe;
+  }
+  if (m.effect == "offset") {
+    for (double& v : out) v += m.offset_pa;
   }
   for (double v : out) {
     if (!std::isfinite(v)) return Error{"invalid_model", "stress is not finite"};

@@ -214,14 +214,26 @@ TEST(SelectionGuards, FibreAxisFromVocabulary) {
   EXPECT_EQ(cal::to_material_spec(m, "x").fibre_axis, "circumferential");
 }
 
-// Checks: stress 10⁶ too large (Pa data declared as MPa) pins the base fit on its widened MR3
-// bounds; the report says so and accepts no candidate, since candidates get no more MR3 room
-// than the base. (Old code: slack accepted with λ0 ≈ 1 on ×10⁴ wider bounds, no warning.)
+// Checks: a base fit pinned on its MR3 bounds (he2019 × 3, so C01 ≈ 128 kPa, against the
+// paper's 60 kPa, with widen_bounds: false) makes the report say so and accept no
+// candidate, since candidates get no more MR3 room than the base. Stresses 10⁶ too large (Pa
+// data declared as MPa, 9 GPa) are refused outright as outside the physical range. (Old code:
+// slack accepted with λ0 ≈ 1 on ×10⁴ wider bounds, no warning.)
 TEST(SelectionGuards, BaseOnItsBoundsWarnsAndAcceptsNothing) {
   cal::TestData t = ramp(13, 0.01, 7);
-  for (double& v : t.stress_pa) v *= 1e6;
-  auto r = cal::calibrate({t}, cal::Options{});
+  cal::TestData mega = t;
+  for (double& v : mega.stress_pa) v *= 1e6;
+  auto refused = cal::calibrate({mega}, cal::Options{});
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("physical_range"), std::string::npos);
+  for (double& v : t.stress_pa) v *= 3.0;
+  cal::Options o;
+  o.widen_bounds = false;
+  o.auto_effects = false;
+  o.effects = {"strain_stiffening", "slack", "compliance", "offset"};
+  auto r = cal::calibrate({t}, o);
   ASSERT_TRUE(r) << r.error().message;
+  EXPECT_DOUBLE_EQ(r.value().mr3_bounds.at("c01_pa").upper, 0.06e6);
   const auto& rep = r.value();
   bool warned = false;
   for (const auto& w : rep.warnings) warned |= w.find("ends on its bounds") != std::string::npos;
