@@ -690,8 +690,32 @@ json material_json(const cal::Model& m) {
   const MaterialSpec spec = cal::to_material_spec(m, "");
   json j = material_to_json(spec);
   j["effect"] = spec.effect;
-  if (spec.effect == "strain_stiffening") j["stiffening_form"] = m.jm > 0 ? "gent" : "exponential";
-  if (spec.effect == "anisotropy") j["fibre_orientation"] = m.fibre_orientation;
+  // A chain ("a+b"): every effect's fields, and the chain as a list.
+  const cal::Model mat = cal::without_measurement(m);
+  json effects = json::array();
+  if (mat.effect != "none") effects.push_back(mat.effect);
+  for (const auto& e : mat.more_effects) effects.push_back(e);
+  j["effects"] = effects;
+  if (cal::has_effect(mat, "viscoelastic")) {
+    j["prony_g"] = spec.prony_g;
+    j["prony_tau_s"] = spec.prony_tau_s;
+  }
+  if (cal::has_effect(mat, "strain_stiffening") || cal::has_effect(mat, "anisotropy")) {
+    j["k1_pa"] = spec.k1_pa;
+    j["k2"] = spec.k2;
+  }
+  if (cal::has_effect(mat, "strain_stiffening")) {
+    j["jm"] = spec.jm;
+    j["stiffening_form"] = m.jm > 0 ? "gent" : "exponential";
+  }
+  if (cal::has_effect(mat, "anisotropy")) {
+    j["fibre_axis"] = spec.fibre_axis;
+    j["fibre_orientation"] = m.fibre_orientation;
+  }
+  if (cal::has_effect(mat, "mullins")) {
+    j["mullins_r"] = spec.mullins_r;
+    j["mullins_m_pa"] = spec.mullins_m_pa;
+  }
   return j;
 }
 
@@ -914,11 +938,23 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
   }
   json mr3b = json::object();
   for (const auto& [k, b] : r.mr3_bounds) mr3b[k] = {b.lower, b.upper};
+  json steps = json::array();
+  for (const auto& st : r.steps) {
+    steps.push_back({{"effect", st.effect},
+                     {"error_after_pa", st.error_after_pa},
+                     {"delta_aic", st.delta_aic},
+                     {"reason", st.reason}});
+  }
   json tj = json::array();
   json curves = json::array();
   const cal::Fit* sel = &r.base;
+  const std::string chain = [&] {
+    std::string c;
+    for (const auto& e : r.selected_effects) c += (c.empty() ? "" : "+") + e;
+    return c;
+  }();
   for (const auto& c : r.candidates) {
-    if (c.fit.effect == r.selected_effect) sel = &c.fit;
+    if (!chain.empty() && c.fit.effect == chain) sel = &c.fit;
   }
   for (size_t i = 0; i < tests.size(); ++i) {
     const auto& t = tests[i];
@@ -936,6 +972,8 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
   json j = {{"base", base},
             {"candidates", cands},
             {"selected_effect", r.selected_effect},
+            {"selected_effects", r.selected_effects},
+            {"steps", steps},
             {"error_before_pa", r.error_before_pa},
             {"error_after_pa", r.error_after_pa},
             {"improvement_factor", r.improvement_factor},
@@ -957,11 +995,11 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
     dpt.push_back({{"name", tests[i].name}, {"rmse_pa", num_or_null(r.delivered_test_rmse_pa[i])}});
   }
   j["delivered_material_per_test"] = dpt;
-  if (r.model.effect == "slack") {
+  if (cal::has_effect(r.model, "slack")) {
     j["measurement"] = {{"effect", "slack"}, {"slack_stretch", r.model.slack_stretch}};
-  } else if (r.model.effect == "compliance") {
+  } else if (cal::has_effect(r.model, "compliance")) {
     j["measurement"] = {{"effect", "compliance"}, {"series_modulus_pa", r.model.series_modulus_pa}};
-  } else if (r.model.effect == "offset") {
+  } else if (cal::has_effect(r.model, "offset")) {
     j["measurement"] = {{"effect", "offset"}, {"offset_pa", r.model.offset_pa}};
   }
   return j;
@@ -1002,12 +1040,27 @@ Result<cal::Model> model_from_report(const json& report) {
     return Error{"invalid_model", "/material: c10_pa, c01_pa and c11_pa are required"};
   }
   out.effect = m.value("effect", std::string("none"));
-  if (out.effect != "none" &&
-      (!cal::is_effect_name(out.effect) || cal::is_measurement_effect(out.effect))) {
-    return Error{"invalid_model", "/material/effect: not a material effect"};
+  if (out.effect.find('+') != std::string::npos) {  // a chain "a+b"
+    std::vector<std::string> chain;
+    std::string rest = out.effect;
+    for (size_t at; (at = rest.find('+')) != std::string::npos; rest = rest.substr(at + 1)) {
+      chain.push_back(rest.substr(0, at));
+    }
+    chain.push_back(rest);
+    out.effect = chain[0];
+    out.more_effects.assign(chain.begin() + 1, chain.end());
+  }
+  for (const std::string& e : [&] {
+         std::vector<std::string> all = {out.effect};
+         all.insert(all.end(), out.more_effects.begin(), out.more_effects.end());
+         return all;
+       }()) {
+    if (e != "none" && (!cal::is_effect_name(e) || cal::is_measurement_effect(e))) {
+      return Error{"invalid_model", "/material/effect: '" + e + "' is not a material effect"};
+    }
   }
   out.fibre_orientation = m.value("fibre_orientation", std::string());
-  if (out.effect == "anisotropy") {
+  if (cal::has_effect(out, "anisotropy")) {
     // The fibre axis comes from the orientation vocabulary, never from a guess at a free label.
     const std::string label = !out.fibre_orientation.empty() ? out.fibre_orientation
                                                              : m.value("fibre_axis", std::string());
@@ -1031,7 +1084,7 @@ Result<cal::Model> model_from_report(const json& report) {
   for (double tau : out.prony_tau_s) {
     if (!(tau > 0)) return Error{"invalid_model", "/material/prony_tau_s: must be positive"};
   }
-  if (out.effect == "mullins" && !(out.mullins_r >= 1 && out.mullins_m_pa > 0)) {
+  if (cal::has_effect(out, "mullins") && !(out.mullins_r >= 1 && out.mullins_m_pa > 0)) {
     return Error{"invalid_model", "/material: mullins_r must be >= 1 and mullins_m_pa positive"};
   }
   return out;

@@ -54,7 +54,8 @@ struct TestData {
   std::vector<double> stress_pa;  ///< (n) Pa, measured nominal (first Piola) stress along the load
 };
 
-/// Base MR3 plus at most one effect. Every parameter is SI; unused ones keep their defaults.
+/// Base MR3 plus one effect, or a chain of them (more_effects). Every parameter is SI; unused ones
+/// keep their defaults.
 ///   MR3:       W = C10 (I1−3) + C01 (I2−3) + C11 (I1−3)(I2−3)              (scenario §2)
 ///   strain_stiffening: + k1/(2 k2) [exp(k2 (I1−3)²) − 1]                   (Demiray-type)
 ///               or, when jm > 0, − (k1 jm / 2) ln(1 − (I1−3)/jm)           (Gent 1996)
@@ -83,7 +84,15 @@ struct Model {
   double slack_stretch = 1.0;                                          ///< 1, λ0
   double series_modulus_pa = std::numeric_limits<double>::infinity();  ///< Pa, K
   double offset_pa = 0.0;                                              ///< Pa, P0
+  /// Effects combined with `effect` (a forward-selection chain, in order). Composition: the
+  /// measured stretch is mapped by slack then compliance; the elastic stress Pe is MR3 plus
+  /// strain_stiffening or the anisotropy fibre (they share k1, k2, so never both); mullins
+  /// multiplies it by η; viscoelastic convolves the result; offset is added last.
+  std::vector<std::string> more_effects;
 };
+
+/// `effect` is `model.effect` or one of `model.more_effects`.
+bool has_effect(const Model& model, const std::string& effect);
 
 /// Elastic energy Ŵ(λ1, λ2) in Pa (J/m³) with λ3 = 1/(λ1 λ2). `fibre`: the anisotropy fibre
 /// lies along 1 (used only when model.effect == "anisotropy").
@@ -104,6 +113,8 @@ struct Protocol {
 /// Nominal stress history (n) in Pa of `model` under `test`'s stretch history, including the
 /// measurement effects (slack, compliance) when `model.effect` is one; `test.stress_pa` unused.
 Result<std::vector<double>> simulate(const Model& model, const TestData& test);
+/// `model` with the measurement effects (slack, compliance, offset) removed from its chain.
+Model without_measurement(const Model& model);
 /// Nominal stress (n) in Pa for a protocol. Measurement effects in `model` are ignored.
 Result<std::vector<double>> predict(const Model& model, const Protocol& protocol);
 
@@ -219,18 +230,28 @@ struct Candidate {
   std::string reason;     ///< why it was accepted or rejected
 };
 
+/// One step of the forward selection: the effect added and the chain's error after it.
+struct ChainStep {
+  std::string effect;           ///< the effect added at this step
+  double error_after_pa = 0.0;  ///< Pa, RMSE of the chain up to this step
+  double delta_aic = 0.0;       ///< against the previous step (the base for the first)
+  std::string reason;           ///< why it was accepted
+};
+
 struct Report {
   Fit base;
   Diagnostics diagnostics;
   std::vector<Candidate> candidates;
-  std::string selected_effect = "none";
-  double error_before_pa = 0.0;             ///< Pa, base RMSE
-  double error_after_pa = 0.0;              ///< Pa, RMSE of the selected model
-  double improvement_factor = 1.0;          ///< 1, before / after
-  Model model;                              ///< selected model, measurement corrections included
-  Model material;                           ///< what a job uses: measurement effects removed
-  std::map<std::string, Bound> mr3_bounds;  ///< bounds of the base fit after any widening
-  std::vector<std::string> notes;           ///< e.g. widened bounds
+  std::string selected_effect = "none";       ///< the first effect of the chain
+  std::vector<std::string> selected_effects;  ///< the chain, in order (empty: none)
+  std::vector<ChainStep> steps;               ///< one per effect of the chain
+  double error_before_pa = 0.0;               ///< Pa, base RMSE
+  double error_after_pa = 0.0;                ///< Pa, RMSE of the selected model
+  double improvement_factor = 1.0;            ///< 1, before / after
+  Model model;                                ///< selected model, measurement corrections included
+  Model material;                             ///< what a job uses: measurement effects removed
+  std::map<std::string, Bound> mr3_bounds;    ///< bounds of the base fit after any widening
+  std::vector<std::string> notes;             ///< e.g. widened bounds
   /// Effects whose fit was attempted, in order; empty when none was (then no_candidate_reason).
   std::vector<std::string> candidates_tried;
   std::string no_candidate_reason;  ///< why nothing was tried ("" when something was)

@@ -45,6 +45,8 @@ constexpr double kMaxShearModulusPa = 30e6;
 constexpr int kMaxDerivedWidenings = 3;
 // residual_unexplained: the selected model's RMSE must exceed this multiple of the noise.
 constexpr double kUnexplainedNoiseFactor = 1.5;
+// Forward selection: the longest chain of effects.
+constexpr int kMaxChain = 3;
 
 Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   if (tests.empty()) return Error{"invalid_model", "no tests"};
@@ -130,10 +132,12 @@ std::vector<std::vector<double>> fit_starts(const Space& s, const std::vector<do
   std::vector<double> neutral = s.neutral;
   for (int j = 0; j < 3; ++j) neutral[j] = start[j];
   std::vector<std::vector<double>> starts = {start, neutral};
-  if (s.effect == "viscoelastic") {
+  const auto tau = std::find(s.xname.begin(), s.xname.end(), "tau1_s");
+  if (tau != s.xname.end() && tau + 1 != s.xname.end()) {  // tau1_s, then tau_ratio
+    const size_t j = static_cast<size_t>(tau - s.xname.begin());
     std::vector<double> s2 = start;
-    s2[5] = s.lo[5] + 0.25 * (s.hi[5] - s.lo[5]);
-    s2[6] = s.lo[6] + 0.75 * (s.hi[6] - s.lo[6]);
+    s2[j] = s.lo[j] + 0.25 * (s.hi[j] - s.lo[j]);
+    s2[j + 1] = s.lo[j + 1] + 0.75 * (s.hi[j + 1] - s.lo[j + 1]);
     starts.push_back(s2);
   }
   return starts;
@@ -228,6 +232,18 @@ Result<FitOutcome> widen_derived(const std::string& effect, const std::string& v
   }
   return best;
 }
+
+/// The state a forward-selection step builds on: its fit (the base, or the chain so far), the
+/// chain label with variants ("a@v+b"), its optimum in internal coordinates, its options and
+/// MR3 bounds after any widening, and its per-test held-out RMSE.
+struct StepState {
+  const Fit* fit = nullptr;
+  std::string label;
+  std::vector<double> x;
+  Options o;
+  std::map<std::string, Bound> mr3;
+  std::vector<double> loto;
+};
 
 /// One held-out fold: its base optimum (Pa, empty when the fold's base fit failed) and final
 /// MR3 bounds, which its candidates take, as the full fit's candidates take the full base's.
@@ -346,7 +362,7 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
     }
   }
   // g_total is an internal coordinate: the reported g1, g2 cannot tell its edge from the share's.
-  if (fit.effect == "viscoelastic" && !o.bounds.count("g_total")) {
+  if (has_effect(fit.model, "viscoelastic") && !o.bounds.count("g_total")) {
     double g = 0;
     for (double gi : fit.model.prony_g) g += gi;
     if (g >= detail::kGTotalMax * (1.0 - 1e-6)) {
@@ -354,7 +370,7 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
                     " (almost no long-term stiffness left; the fit wanted less)");
     }
   }
-  if (fit.effect == "slack") {
+  if (has_effect(fit.model, "slack")) {
     for (const auto& t : tests) {
       const double lm = *std::max_element(t.stretch.begin(), t.stretch.end());
       const double share = (fit.model.slack_stretch - 1.0) / (lm - 1.0);
@@ -365,7 +381,7 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
       }
     }
   }
-  if (fit.effect == "compliance") {
+  if (has_effect(fit.model, "compliance")) {
     for (const auto& t : tests) {
       const auto it = std::max_element(t.stretch.begin(), t.stretch.end());
       const double lm = *it;
@@ -385,8 +401,7 @@ std::vector<std::string> bound_or_artefact_problems(const Fit& fit,
 /// stretch; per test in `per_test` when given.
 double delivered_rmse(const Model& material, const std::vector<TestData>& tests,
                       std::vector<double>* per_test = nullptr) {
-  Model m = material;
-  if (is_measurement_effect(m.effect)) m.effect = "none";
+  const Model m = without_measurement(material);
   double sse = 0;
   int n = 0;
   if (per_test) per_test->clear();
@@ -592,148 +607,247 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   }
 
   // 3. Fit each candidate.
-  const size_t n_todo = todo.size();
   std::vector<std::pair<double, std::string>> unexplained_artefacts;  // AIC, why
-  for (size_t c = 0; c < n_todo; ++c) {
-    const std::string& effect = todo[c].first;
-    report_progress(0.15 + 0.8 * c / std::max<size_t>(1, n_todo), "candidate " + effect);
-    if (const std::string why = not_applicable(effect, tests, rep.diagnostics); !why.empty()) {
-      rep.notes.push_back(effect + " not fitted: " + why);
-      continue;
-    }
-    // Variants: the fibre orientation (anisotropy), the form (strain_stiffening: exponential
-    // or Gent). Each is fitted and judged; the accepted one with the lowest AIC is kept.
-    std::vector<std::string> variants = {""};
-    if (effect == "anisotropy") {
-      variants.clear();
-      for (const auto& t : tests) {
-        // A fibre needs a named axis: tests without an orientation are never the fibre tests.
-        if (!t.orientation.empty() &&
-            std::find(variants.begin(), variants.end(), t.orientation) == variants.end()) {
-          variants.push_back(t.orientation);
-        }
-      }
-    } else if (effect == "strain_stiffening") {
-      variants = {"", "gent"};
-    }
-    std::optional<Candidate> chosen;
-    rep.candidates_tried.push_back(effect);
-    for (const auto& variant : variants) {
-      // The candidate's MR3 part gets exactly the base's final bounds: extra room for it alone
-      // would let ΔAIC measure the bounds rather than the effect.
-      const auto& cmr3 = mr3;
-      const Space s = detail::make_space(effect, tests, o, cmr3, variant);
-      const std::vector<double> base_mr3 = {base.fit.params[0].value, base.fit.params[1].value,
-                                            base.fit.params[2].value};
-      const auto starts = fit_starts(s, base_mr3, cmr3);
-      auto f = detail::fit_space(s, tests, o, starts, n_random_starts(effect, o), cancel);
-      if (!f) {
-        if (f.error().code == "cancelled") return f.error();
-        rep.notes.push_back(effect + " fit failed: " + f.error().message);
+  // A step of the forward selection: each effect of `todo` added to `prev` (the base at the first
+  // step), fitted, and judged against `prev` with the guards above. Its candidates are appended
+  // to rep.candidates and their states to `states`.
+  std::vector<StepState> states;
+  auto run_step = [&](const std::vector<std::pair<std::string, std::string>>& todo,
+                      const StepState& prev, double p0, double p1) -> Result<Ok> {
+    const size_t n_todo = todo.size();
+    const Fit& pfit = *prev.fit;
+    const bool first = prev.label.empty();
+    for (size_t c = 0; c < n_todo; ++c) {
+      const std::string& effect = todo[c].first;
+      report_progress(p0 + (p1 - p0) * c / std::max<size_t>(1, n_todo),
+                      "candidate " + (first ? "" : prev.label + "+") + effect);
+      if (const std::string why = not_applicable(effect, tests, rep.diagnostics); !why.empty()) {
+        rep.notes.push_back(effect + " not fitted: " + why);
         continue;
       }
-      FitOutcome best = std::move(f.value());
-      // A derived bound (the code set it from the data: the MR3 upper bounds, the stiffening's
-      // k1 and k2 upper bounds) that the candidate ends on is widened ×10 and the candidate
-      // refitted from its optimum, at most kMaxDerivedWidenings times. The base is not refitted:
-      // it ends inside its bounds (else base_pinned), so more room leaves its optimum where it
-      // is, and ΔAIC still measures the effect. Bounds the user gave and physical limits stay.
-      auto cmr3_w = cmr3;
-      Options oc = o;
-      std::set<std::string> not_binding;
-      if (base_pinned.empty()) {
-        auto w = widen_derived(effect, variant, tests, oc, cmr3_w, std::move(best), not_binding,
-                               &rep.notes, cancel);
-        if (!w) return w.error();
-        best = std::move(w.value());
-      }
-      Candidate cand;
-      cand.fit = best.fit;
-      cand.delta_aic = cand.fit.stats.aic - rep.base.stats.aic;
-      cand.delta_bic = cand.fit.stats.bic - rep.base.stats.bic;
-      double ho_base = kNaN;
-      detail::HeldOutVerdict held_out;
-      std::string no_held_out_why = !o.held_out ? "held_out: false" : "one test";
-      if (loto) {
-        no_held_out_why = "no orientation has two tests";
-        std::vector<bool> use(tests.size(), true);
-        if (effect == "anisotropy") {
-          // A test alone in its orientation leaves the fibre unidentified without it.
-          for (size_t i = 0; i < tests.size(); ++i) {
-            int same = 0;
-            for (const auto& t : tests) same += t.orientation == tests[i].orientation;
-            use[i] = same >= 2;
+      // Variants: the fibre orientation (anisotropy), the form (strain_stiffening: exponential
+      // or Gent). Each is fitted and judged; the accepted one with the lowest AIC is kept.
+      std::vector<std::string> variants = {""};
+      if (effect == "anisotropy") {
+        variants.clear();
+        for (const auto& t : tests) {
+          // A fibre needs a named axis: tests without an orientation are never the fibre tests.
+          if (!t.orientation.empty() &&
+              std::find(variants.begin(), variants.end(), t.orientation) == variants.end()) {
+            variants.push_back(t.orientation);
           }
         }
-        if (std::count(use.begin(), use.end(), true) > 0) {
-          auto h = leave_one_out(effect, tests, o, variant, folds, cancel);
-          if (!h) return h.error();
-          cand.fit.held_out_test_rmse_pa = h.value();
-          std::vector<int> npts;
-          for (const auto& t : tests) npts.push_back(static_cast<int>(t.stretch.size()));
-          held_out = detail::held_out_verdict(h.value(), base_loto, npts, use);
-          cand.fit.stats.held_out_rmse_pa = held_out.pooled_candidate_pa;
-          ho_base = held_out.pooled_base_pa;
-          cand.held_out_base_rmse_pa = ho_base;
-          cand.held_out_ratio = held_out.ratio;
+      } else if (effect == "strain_stiffening") {
+        variants = {"", "gent"};
+      }
+      std::optional<Candidate> chosen;
+      std::optional<StepState> chosen_state;
+      rep.candidates_tried.push_back(first ? effect : prev.label + "+" + effect);
+      for (const auto& variant : variants) {
+        // The candidate's MR3 part gets exactly the previous step's final bounds: extra room for
+        // it alone would let ΔAIC measure the bounds rather than the effect.
+        const auto& cmr3 = prev.mr3;
+        const Options& po = prev.o;
+        // A chain step fits "prev+effect@variant" (fit.cpp, make_space); the first step the
+        // effect alone with its variant.
+        const std::string label =
+            first ? effect : prev.label + "+" + effect + (variant.empty() ? "" : "@" + variant);
+        const std::string sv = first ? variant : "";
+        const Space s = detail::make_space(first ? effect : label, tests, po, cmr3, sv);
+        const std::vector<double> base_mr3 = {base.fit.params[0].value, base.fit.params[1].value,
+                                              base.fit.params[2].value};
+        auto starts = fit_starts(s, base_mr3, cmr3);
+        if (!first) {  // from the previous optimum, the new effect at its initial guess and neutral
+          std::vector<double> a = prev.x, b = prev.x;
+          for (size_t j = prev.x.size(); j < s.x0.size(); ++j) {
+            a.push_back(s.x0[j]);
+            b.push_back(s.neutral[j]);
+          }
+          starts.insert(starts.begin(), {a, b});
         }
-      }
-      const double improvement = cand.fit.stats.rmse_pa > 0
-                                     ? rep.base.stats.rmse_pa / cand.fit.stats.rmse_pa
-                                     : std::numeric_limits<double>::infinity();
-      std::vector<std::string> fails;
-      if (!(cand.delta_aic <= kMaxDeltaAic)) {
-        fails.push_back("ΔAIC " + fmt(cand.delta_aic) + " > −10");
-      }
-      if (!(cand.delta_bic < 0)) fails.push_back("ΔBIC " + fmt(cand.delta_bic) + " ≥ 0");
-      if (!(improvement >= kMinImprovement)) {
-        fails.push_back("RMSE improves only ×" + fmt(improvement));
-      }
-      const double ho = cand.fit.stats.held_out_rmse_pa;
-      if (!held_out.failure.empty()) fails.push_back(held_out.failure);
-      if (!base_pinned.empty()) fails.emplace_back("the base fit ends on its bounds");
-      for (auto& why : bound_or_artefact_problems(cand.fit, tests, o, not_binding)) {
-        fails.push_back(std::move(why));
-      }
-      if (is_measurement_effect(effect)) {
-        std::string why = artefact_unexplained(cand.fit, tests, rep.base.stats.rmse_pa);
-        if (!why.empty()) {
-          // Said again in `warnings` when it would otherwise have been selected.
-          if (fails.empty()) unexplained_artefacts.emplace_back(cand.fit.stats.aic, why);
+        auto f = detail::fit_space(s, tests, po, starts, n_random_starts(effect, o), cancel);
+        if (!f) {
+          if (f.error().code == "cancelled") return f.error();
+          rep.notes.push_back(effect + " fit failed: " + f.error().message);
+          continue;
+        }
+        FitOutcome best = std::move(f.value());
+        // A derived bound (the code set it from the data: the MR3 upper bounds, the stiffening's
+        // k1 and k2 upper bounds) that the candidate ends on is widened ×10 and the candidate
+        // refitted from its optimum, at most kMaxDerivedWidenings times. The base is not refitted:
+        // it ends inside its bounds (else base_pinned), so more room leaves its optimum where it
+        // is, and ΔAIC still measures the effect. Bounds the user gave and physical limits stay.
+        auto cmr3_w = cmr3;
+        Options oc = po;
+        std::set<std::string> not_binding;
+        if (base_pinned.empty()) {
+          auto w = widen_derived(first ? effect : label, sv, tests, oc, cmr3_w, std::move(best),
+                                 not_binding, &rep.notes, cancel);
+          if (!w) return w.error();
+          best = std::move(w.value());
+        }
+        Candidate cand;
+        cand.fit = best.fit;
+        cand.delta_aic = cand.fit.stats.aic - pfit.stats.aic;
+        cand.delta_bic = cand.fit.stats.bic - pfit.stats.bic;
+        double ho_base = kNaN;
+        detail::HeldOutVerdict held_out;
+        std::string no_held_out_why = !o.held_out ? "held_out: false" : "one test";
+        const double improvement = cand.fit.stats.rmse_pa > 0
+                                       ? pfit.stats.rmse_pa / cand.fit.stats.rmse_pa
+                                       : std::numeric_limits<double>::infinity();
+        // A chain step's held-out fits (one chain fit per fold) are run only for a candidate that
+        // passes the in-sample guards: the others are rejected whatever they give.
+        const bool in_sample_ok =
+            cand.delta_aic <= kMaxDeltaAic && cand.delta_bic < 0 && improvement >= kMinImprovement;
+        if (!first && !in_sample_ok) no_held_out_why = "not computed: rejected in sample";
+        if (loto && (first || in_sample_ok)) {
+          no_held_out_why = "no orientation has two tests";
+          std::vector<bool> use(tests.size(), true);
+          if (effect == "anisotropy") {
+            // A test alone in its orientation leaves the fibre unidentified without it.
+            for (size_t i = 0; i < tests.size(); ++i) {
+              int same = 0;
+              for (const auto& t : tests) same += t.orientation == tests[i].orientation;
+              use[i] = same >= 2;
+            }
+          }
+          if (std::count(use.begin(), use.end(), true) > 0) {
+            auto h = leave_one_out(first ? effect : label, tests, po, sv, folds, cancel);
+            if (!h) return h.error();
+            cand.fit.held_out_test_rmse_pa = h.value();
+            std::vector<int> npts;
+            for (const auto& t : tests) npts.push_back(static_cast<int>(t.stretch.size()));
+            held_out = detail::held_out_verdict(h.value(), prev.loto, npts, use);
+            cand.fit.stats.held_out_rmse_pa = held_out.pooled_candidate_pa;
+            ho_base = held_out.pooled_base_pa;
+            cand.held_out_base_rmse_pa = ho_base;
+            cand.held_out_ratio = held_out.ratio;
+          }
+        }
+        std::vector<std::string> fails;
+        if (!(cand.delta_aic <= kMaxDeltaAic)) {
+          fails.push_back("ΔAIC " + fmt(cand.delta_aic) + " > −10");
+        }
+        if (!(cand.delta_bic < 0)) fails.push_back("ΔBIC " + fmt(cand.delta_bic) + " ≥ 0");
+        if (!(improvement >= kMinImprovement)) {
+          fails.push_back("RMSE improves only ×" + fmt(improvement));
+        }
+        const double ho = cand.fit.stats.held_out_rmse_pa;
+        if (!held_out.failure.empty()) fails.push_back(held_out.failure);
+        if (!base_pinned.empty()) fails.emplace_back("the base fit ends on its bounds");
+        for (auto& why : bound_or_artefact_problems(cand.fit, tests, o, not_binding)) {
           fails.push_back(std::move(why));
         }
+        if (is_measurement_effect(effect)) {
+          std::string why = artefact_unexplained(cand.fit, tests, pfit.stats.rmse_pa);
+          if (!why.empty()) {
+            // Said again in `warnings` when it would otherwise have been selected.
+            if (fails.empty()) unexplained_artefacts.emplace_back(cand.fit.stats.aic, why);
+            fails.push_back(std::move(why));
+          }
+        }
+        cand.accepted = fails.empty();
+        if (cand.accepted) {
+          cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) +
+                        ", RMSE ×" + fmt(improvement) + " better" +
+                        (std::isfinite(cand.held_out_ratio)
+                             ? ", held-out RMSE ratio to " +
+                                   std::string(first ? "base " : "the previous step ") +
+                                   fmt(cand.held_out_ratio) + " (pooled " + fmt(ho) + " Pa vs " +
+                                   fmt(ho_base) + " Pa)"
+                             : ", no held-out error (" + no_held_out_why + ")");
+        } else {
+          std::string r;
+          for (const auto& fl : fails) r += (r.empty() ? "" : "; ") + fl;
+          cand.reason = r;
+        }
+        if (!variant.empty()) cand.reason = "variant " + variant + ": " + cand.reason;
+        cand.reason = todo[c].second + " -> " + cand.reason;
+        const bool better =
+            !chosen || (cand.accepted && !chosen->accepted) ||
+            (cand.accepted == chosen->accepted && cand.fit.stats.aic < chosen->fit.stats.aic);
+        if (better) {
+          chosen = std::move(cand);
+          chosen_state =
+              StepState{nullptr, label, best.x, oc, cmr3_w, chosen->fit.held_out_test_rmse_pa};
+        }
       }
-      cand.accepted = fails.empty();
-      if (cand.accepted) {
-        cand.reason = "ΔAIC " + fmt(cand.delta_aic) + ", ΔBIC " + fmt(cand.delta_bic) + ", RMSE ×" +
-                      fmt(improvement) + " better" +
-                      (std::isfinite(cand.held_out_ratio)
-                           ? ", held-out RMSE ratio to base " + fmt(cand.held_out_ratio) +
-                                 " (pooled " + fmt(ho) + " Pa vs " + fmt(ho_base) + " Pa)"
-                           : ", no held-out error (" + no_held_out_why + ")");
-      } else {
-        std::string r;
-        for (const auto& fl : fails) r += (r.empty() ? "" : "; ") + fl;
-        cand.reason = r;
+      if (chosen) {
+        rep.candidates.push_back(std::move(*chosen));
+        states.push_back(std::move(*chosen_state));
       }
-      if (!variant.empty()) cand.reason = "variant " + variant + ": " + cand.reason;
-      cand.reason = todo[c].second + " -> " + cand.reason;
-      const bool better =
-          !chosen || (cand.accepted && !chosen->accepted) ||
-          (cand.accepted == chosen->accepted && cand.fit.stats.aic < chosen->fit.stats.aic);
-      if (better) chosen = std::move(cand);
     }
-    if (chosen) rep.candidates.push_back(std::move(*chosen));
-  }
+    return Ok{};
+  };
+  StepState base_state{&rep.base, "", base.x, o, mr3, base_loto};
+  if (auto st = run_step(todo, base_state, 0.15, 0.6); !st) return st.error();
 
-  // 4. Select: the accepted candidate with the lowest AIC.
-  const Candidate* sel = nullptr;
-  for (const auto& c : rep.candidates) {
-    if (c.accepted && (!sel || c.fit.stats.aic < sel->fit.stats.aic)) sel = &c;
+  // 4. Select: the accepted candidate with the lowest AIC. Then forward selection: while the
+  // chain's residual is still structured with an error above 1.5× the noise, each remaining
+  // candidate is added to the chain and judged against it with the same guards; the accepted
+  // one with the lowest AIC extends the chain. At most kMaxChain effects.
+  const auto best_accepted = [&](size_t from) {
+    int k = -1;
+    for (size_t i = from; i < rep.candidates.size(); ++i) {
+      const auto& c = rep.candidates[i];
+      if (c.accepted && (k < 0 || c.fit.stats.aic < rep.candidates[k].fit.stats.aic)) {
+        k = static_cast<int>(i);
+      }
+    }
+    return k;
+  };
+  int sel_i = best_accepted(0);
+  const auto add_step = [&](int i, const std::string& effect) {
+    const Candidate& c = rep.candidates[i];
+    rep.selected_effects.push_back(effect);
+    rep.steps.push_back({effect, c.fit.stats.rmse_pa, c.delta_aic, c.reason});
+  };
+  if (sel_i >= 0) add_step(sel_i, rep.candidates[sel_i].fit.effect);
+  while (sel_i >= 0 && static_cast<int>(rep.selected_effects.size()) < kMaxChain) {
+    const Fit prev_fit = rep.candidates[sel_i].fit;
+    const Diagnostics d = detail::diagnose(tests, prev_fit);
+    if (!(d.structured && prev_fit.stats.rmse_pa > kUnexplainedNoiseFactor * rep.noise_estimate_pa))
+      break;
+    const auto in_chain = [&](const std::string& e) {
+      if (std::find(rep.selected_effects.begin(), rep.selected_effects.end(), e) !=
+          rep.selected_effects.end())
+        return true;
+      // strain_stiffening and anisotropy share k1 and k2: never both.
+      const bool ss = e == "strain_stiffening" || e == "anisotropy";
+      for (const auto& c : rep.selected_effects) {
+        if (ss && (c == "strain_stiffening" || c == "anisotropy")) return true;
+      }
+      return false;
+    };
+    std::vector<std::pair<std::string, std::string>> next;
+    const std::string chain = detail::join_chain(rep.selected_effects);
+    if (o.auto_effects) {
+      for (const auto& e : effect_names()) {
+        auto it = d.nominated.find(e);
+        if (it != d.nominated.end() && !in_chain(e)) {
+          next.emplace_back(e, "residual of " + chain + ": " + it->second);
+        }
+      }
+    } else {
+      for (const auto& e : o.effects) {
+        if (!in_chain(e)) next.emplace_back(e, "requested, on top of " + chain);
+      }
+    }
+    if (next.empty()) break;
+    StepState st = states[sel_i];
+    st.fit = &prev_fit;
+    const size_t from = rep.candidates.size();
+    if (auto r = run_step(next, st, 0.6, 0.95); !r) return r.error();
+    const int k = best_accepted(from);
+    if (k < 0) break;
+    sel_i = k;
+    add_step(k, detail::split_chain(rep.candidates[k].fit.effect).back());
   }
+  const Candidate* sel = sel_i >= 0 ? &rep.candidates[sel_i] : nullptr;
   rep.error_before_pa = rep.base.stats.rmse_pa;
   if (sel) {
-    rep.selected_effect = sel->fit.effect;
+    rep.selected_effect = rep.selected_effects.front();
     rep.model = sel->fit.model;
     rep.error_after_pa = sel->fit.stats.rmse_pa;
   } else {
@@ -742,8 +856,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     rep.error_after_pa = rep.base.stats.rmse_pa;
   }
   rep.improvement_factor = rep.error_after_pa > 0 ? rep.error_before_pa / rep.error_after_pa : 1.0;
-  rep.material = rep.model;
-  if (is_measurement_effect(rep.material.effect)) rep.material.effect = "none";
+  rep.material = without_measurement(rep.model);
 
   // 5. Re-check: the selected model's residual, and the material the solver actually gets.
   const Fit& sel_fit = sel ? sel->fit : rep.base;
@@ -774,8 +887,13 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   }
   rep.delivered_material_error_pa =
       delivered_rmse(rep.material, tests, &rep.delivered_test_rmse_pa);
-  if (is_measurement_effect(rep.model.effect)) {
-    rep.notes.push_back("the material delivered to the solver excludes the " + rep.model.effect +
+  if (rep.material.effect != rep.model.effect ||
+      rep.material.more_effects != rep.model.more_effects) {
+    std::string removed;
+    for (const auto& e : rep.selected_effects) {
+      if (is_measurement_effect(e)) removed += (removed.empty() ? "" : " and ") + e;
+    }
+    rep.notes.push_back("the material delivered to the solver excludes the " + removed +
                         " correction; its error against the data is " +
                         fmt(rep.delivered_material_error_pa) + " Pa (with the correction " +
                         fmt(rep.error_after_pa) + " Pa)");

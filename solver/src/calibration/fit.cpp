@@ -171,7 +171,23 @@ std::map<std::string, Bound> mr3_bounds(const Options& o, const std::vector<Test
 
 Space make_space(const std::string& effect, const std::vector<TestData>& tests, const Options& o,
                  const std::map<std::string, Bound>& mr3, const std::string& fibre_orientation) {
-  const DataScales d = data_scales(tests, fibre_orientation);
+  // One block of coordinates per effect of the chain ("a+b", each "name" or "name@variant").
+  std::vector<std::pair<std::string, std::string>> chain;
+  if (effect != "none") {
+    if (effect.find('+') == std::string::npos && effect.find('@') == std::string::npos) {
+      chain.emplace_back(effect, fibre_orientation);
+    } else {
+      for (const auto& el : split_chain(effect)) {
+        const auto at = el.find('@');
+        chain.emplace_back(el.substr(0, at), at == std::string::npos ? "" : el.substr(at + 1));
+      }
+    }
+  }
+  std::string fibre_tests = fibre_orientation;
+  for (const auto& [e, variant] : chain) {
+    if (e == "anisotropy") fibre_tests = variant;
+  }
+  const DataScales d = data_scales(tests, fibre_tests);
   Space s;
   s.effect = effect;
   // Internal coordinate: linear x = v / scale, or log x = log10 v. `add` takes SI values.
@@ -231,93 +247,123 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
   };
   std::function<void(Model&, const double*)> set = [](Model&, const double*) {};
 
-  if (effect == "viscoelastic") {
-    const double tau_lo = std::max(0.5 * d.dt_min_s, 1e-4), tau_hi = 2.0 * d.t_total_s;
-    add("g_total", 0.0, kGTotalMax, 0.4, false);
-    add("g_share", 0.0, 1.0, 0.5, false);
-    add("tau1_s", tau_lo, tau_hi, std::sqrt(tau_lo * tau_hi) / 3.0, true);
-    add("tau_ratio", 3.0, 1000.0, 30.0, true);
-    auto prony = [val](const double* x) {
-      const double g = val(x, 3), sh = val(x, 4), t1 = val(x, 5), ratio = val(x, 6);
-      return std::vector<double>{g * sh, t1, g * (1.0 - sh), t1 * ratio};
-    };
-    set = [prony](Model& m, const double* x) {
-      const auto p = prony(x);
-      m.prony_g = {p[0], p[2]};
-      m.prony_tau_s = {p[1], p[3]};
-    };
-    extra = prony;
-    s.pname.insert(s.pname.end(), {"g1", "tau1_s", "g2", "tau2_s"});
-    s.punit.insert(s.punit.end(), {"1", "s", "1", "s"});
-  } else if (effect == "strain_stiffening" && fibre_orientation == "gent") {
-    // Gent form: the limit jm of I1 − 3 lies beyond the largest I1 − 3 in the data.
-    add("k1_pa", 0.0, 10.0 * d.p_max_pa, 0.05 * d.p_max_pa, false);
-    add("jm", 1.01 * d.i1_max, 1000.0 * d.i1_max, 3.0 * d.i1_max, true);
-    set = [val](Model& m, const double* x) {
-      m.k1_pa = val(x, 3);
-      m.jm = val(x, 4);
-    };
-    extra = [val](const double* x) { return std::vector<double>{val(x, 3), val(x, 4)}; };
-    s.pname.insert(s.pname.end(), {"k1_pa", "jm"});
-    s.punit.insert(s.punit.end(), {"Pa", "1"});
-  } else if (effect == "strain_stiffening" || effect == "anisotropy") {
-    const double xmax = effect == "anisotropy" ? d.i4_fibre_max : d.i1_max;
-    add("k1_pa", 0.0, 20.0 * d.p_max_pa / xmax, 0.1 * d.p_max_pa / xmax, false);
-    add("k2", 0.0, 20.0 / (xmax * xmax), 0.5 / (xmax * xmax), false);
-    set = [val, fibre_orientation](Model& m, const double* x) {
-      m.k1_pa = val(x, 3);
-      m.k2 = val(x, 4);
-      if (m.effect == "anisotropy") m.fibre_orientation = fibre_orientation;
-    };
-    extra = [val](const double* x) { return std::vector<double>{val(x, 3), val(x, 4)}; };
-    s.pname.insert(s.pname.end(), {"k1_pa", "k2"});
-    s.punit.insert(s.punit.end(), {"Pa", "1"});
-  } else if (effect == "mullins") {
-    add("mullins_r", 1.01, 50.0, 2.0, false);
-    add("mullins_m_pa", 1e-4 * d.w_ref_pa, 10.0 * d.w_ref_pa, 0.1 * d.w_ref_pa, true);
-    set = [val](Model& m, const double* x) {
-      m.mullins_r = val(x, 3);
-      m.mullins_m_pa = val(x, 4);
-    };
-    extra = [val](const double* x) { return std::vector<double>{val(x, 3), val(x, 4)}; };
-    s.pname.insert(s.pname.end(), {"mullins_r", "mullins_m_pa"});
-    s.punit.insert(s.punit.end(), {"1", "Pa"});
-  } else if (effect == "slack") {
-    add("slack_stretch", 0.95, 1.0 + 0.5 * (d.l_max - 1.0), 1.0 + 0.05 * (d.l_max - 1.0), false);
-    set = [val](Model& m, const double* x) { m.slack_stretch = val(x, 3); };
-    extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
-    s.pname.push_back("slack_stretch");
-    s.punit.push_back("1");
-  } else if (effect == "compliance") {
-    // K_ref = P_max/(λ_max − 1): at K = K_ref the grips would take the whole measured
-    // extension at the peak (λ = 1), so K below it is impossible for P > 0.
-    const double k_ref = d.p_max_pa / (d.l_max - 1.0);
-    add("series_modulus_pa", k_ref, 1e4 * k_ref, 5.0 * k_ref, true);
-    set = [val](Model& m, const double* x) { m.series_modulus_pa = val(x, 3); };
-    extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
-    s.pname.push_back("series_modulus_pa");
-    s.punit.push_back("Pa");
-  } else if (effect == "offset") {
-    // A zero offset of the load cell: at most half the measured stress range either way.
-    add("offset_pa", -0.5 * d.p_range_pa, 0.5 * d.p_range_pa, 0.0, false);
-    set = [val](Model& m, const double* x) { m.offset_pa = val(x, 3); };
-    extra = [val](const double* x) { return std::vector<double>{val(x, 3)}; };
-    s.pname.push_back("offset_pa");
-    s.punit.push_back("Pa");
-  }
   s.neutral = s.x0;
-  if (effect == "viscoelastic" || effect == "strain_stiffening" || effect == "anisotropy") {
-    s.neutral[3] = s.lo[3];  // g_total = 0, k1 = 0
-  } else if (effect == "mullins" || effect == "compliance") {
-    s.neutral[3] = s.hi[3];  // r = 50, K = 1e4 K_ref
-  } else if (effect == "slack") {
-    s.neutral[3] = clampd(1.0 / (*coords)[3].scale, s.lo[3], s.hi[3]);  // λ0 = 1
-  } else if (effect == "offset") {
-    s.neutral[3] = 0.0;  // P0 = 0
+  std::vector<std::string> names;
+  for (const auto& [e, variant] : chain) {
+    names.push_back(e);
+    const int b0 = static_cast<int>(s.xname.size());
+    std::function<std::vector<double>(const double*)> cur_extra = [](const double*) {
+      return std::vector<double>{};
+    };
+    std::function<void(Model&, const double*)> cur_set = [](Model&, const double*) {};
+    if (e == "viscoelastic") {
+      const double tau_lo = std::max(0.5 * d.dt_min_s, 1e-4), tau_hi = 2.0 * d.t_total_s;
+      add("g_total", 0.0, kGTotalMax, 0.4, false);
+      add("g_share", 0.0, 1.0, 0.5, false);
+      add("tau1_s", tau_lo, tau_hi, std::sqrt(tau_lo * tau_hi) / 3.0, true);
+      add("tau_ratio", 3.0, 1000.0, 30.0, true);
+      auto prony = [val, b0](const double* x) {
+        const double g = val(x, b0 + 0), sh = val(x, b0 + 1), t1 = val(x, b0 + 2),
+                     ratio = val(x, b0 + 3);
+        return std::vector<double>{g * sh, t1, g * (1.0 - sh), t1 * ratio};
+      };
+      cur_set = [prony](Model& m, const double* x) {
+        const auto p = prony(x);
+        m.prony_g = {p[0], p[2]};
+        m.prony_tau_s = {p[1], p[3]};
+      };
+      cur_extra = prony;
+      s.pname.insert(s.pname.end(), {"g1", "tau1_s", "g2", "tau2_s"});
+      s.punit.insert(s.punit.end(), {"1", "s", "1", "s"});
+    } else if (e == "strain_stiffening" && variant == "gent") {
+      // Gent form: the limit jm of I1 − 3 lies beyond the largest I1 − 3 in the data.
+      add("k1_pa", 0.0, 10.0 * d.p_max_pa, 0.05 * d.p_max_pa, false);
+      add("jm", 1.01 * d.i1_max, 1000.0 * d.i1_max, 3.0 * d.i1_max, true);
+      cur_set = [val, b0](Model& m, const double* x) {
+        m.k1_pa = val(x, b0 + 0);
+        m.jm = val(x, b0 + 1);
+      };
+      cur_extra = [val, b0](const double* x) {
+        return std::vector<double>{val(x, b0 + 0), val(x, b0 + 1)};
+      };
+      s.pname.insert(s.pname.end(), {"k1_pa", "jm"});
+      s.punit.insert(s.punit.end(), {"Pa", "1"});
+    } else if (e == "strain_stiffening" || e == "anisotropy") {
+      const double xmax = e == "anisotropy" ? d.i4_fibre_max : d.i1_max;
+      add("k1_pa", 0.0, 20.0 * d.p_max_pa / xmax, 0.1 * d.p_max_pa / xmax, false);
+      add("k2", 0.0, 20.0 / (xmax * xmax), 0.5 / (xmax * xmax), false);
+      cur_set = [val, b0, variant, e](Model& m, const double* x) {
+        m.k1_pa = val(x, b0 + 0);
+        m.k2 = val(x, b0 + 1);
+        if (e == "anisotropy") m.fibre_orientation = variant;
+      };
+      cur_extra = [val, b0](const double* x) {
+        return std::vector<double>{val(x, b0 + 0), val(x, b0 + 1)};
+      };
+      s.pname.insert(s.pname.end(), {"k1_pa", "k2"});
+      s.punit.insert(s.punit.end(), {"Pa", "1"});
+    } else if (e == "mullins") {
+      add("mullins_r", 1.01, 50.0, 2.0, false);
+      add("mullins_m_pa", 1e-4 * d.w_ref_pa, 10.0 * d.w_ref_pa, 0.1 * d.w_ref_pa, true);
+      cur_set = [val, b0](Model& m, const double* x) {
+        m.mullins_r = val(x, b0 + 0);
+        m.mullins_m_pa = val(x, b0 + 1);
+      };
+      cur_extra = [val, b0](const double* x) {
+        return std::vector<double>{val(x, b0 + 0), val(x, b0 + 1)};
+      };
+      s.pname.insert(s.pname.end(), {"mullins_r", "mullins_m_pa"});
+      s.punit.insert(s.punit.end(), {"1", "Pa"});
+    } else if (e == "slack") {
+      add("slack_stretch", 0.95, 1.0 + 0.5 * (d.l_max - 1.0), 1.0 + 0.05 * (d.l_max - 1.0), false);
+      cur_set = [val, b0](Model& m, const double* x) { m.slack_stretch = val(x, b0 + 0); };
+      cur_extra = [val, b0](const double* x) { return std::vector<double>{val(x, b0 + 0)}; };
+      s.pname.push_back("slack_stretch");
+      s.punit.push_back("1");
+    } else if (e == "compliance") {
+      // K_ref = P_max/(λ_max − 1): at K = K_ref the grips would take the whole measured
+      // extension at the peak (λ = 1), so K below it is impossible for P > 0.
+      const double k_ref = d.p_max_pa / (d.l_max - 1.0);
+      add("series_modulus_pa", k_ref, 1e4 * k_ref, 5.0 * k_ref, true);
+      cur_set = [val, b0](Model& m, const double* x) { m.series_modulus_pa = val(x, b0 + 0); };
+      cur_extra = [val, b0](const double* x) { return std::vector<double>{val(x, b0 + 0)}; };
+      s.pname.push_back("series_modulus_pa");
+      s.punit.push_back("Pa");
+    } else if (e == "offset") {
+      // A zero offset of the load cell: at most half the measured stress range either way.
+      add("offset_pa", -0.5 * d.p_range_pa, 0.5 * d.p_range_pa, 0.0, false);
+      cur_set = [val, b0](Model& m, const double* x) { m.offset_pa = val(x, b0 + 0); };
+      cur_extra = [val, b0](const double* x) { return std::vector<double>{val(x, b0 + 0)}; };
+      s.pname.push_back("offset_pa");
+      s.punit.push_back("Pa");
+    }
+    s.neutral.resize(s.xname.size());
+    for (size_t j = b0; j < s.xname.size(); ++j) s.neutral[j] = s.x0[j];
+    if (e == "viscoelastic" || e == "strain_stiffening" || e == "anisotropy") {
+      s.neutral[b0] = s.lo[b0];  // g_total = 0, k1 = 0
+    } else if (e == "mullins" || e == "compliance") {
+      s.neutral[b0] = s.hi[b0];  // r = 50, K = 1e4 K_ref
+    } else if (e == "slack") {
+      s.neutral[b0] = clampd(1.0 / (*coords)[b0].scale, s.lo[b0], s.hi[b0]);  // λ0 = 1
+    } else if (e == "offset") {
+      s.neutral[b0] = 0.0;  // P0 = 0
+    }
+    set = [set, cur_set](Model& m, const double* x) {
+      set(m, x);
+      cur_set(m, x);
+    };
+    extra = [extra, cur_extra](const double* x) {
+      auto v = extra(x);
+      const auto w = cur_extra(x);
+      v.insert(v.end(), w.begin(), w.end());
+      return v;
+    };
   }
-  s.model = [base, set, effect](const double* x) {
+  s.effect = chain.size() > 1 ? join_chain(names) : effect;
+  s.model = [base, set, names](const double* x) {
     Model m = base(x);
-    m.effect = effect;
+    m.effect = names.empty() ? "none" : names[0];
+    m.more_effects.assign(names.begin() + (names.empty() ? 0 : 1), names.end());
     set(m, x);
     return m;
   };
@@ -328,6 +374,25 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     return v;
   };
   return s;
+}
+
+std::vector<std::string> split_chain(const std::string& label) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= label.size()) {
+    const size_t plus = label.find('+', start);
+    out.push_back(
+        label.substr(start, plus == std::string::npos ? std::string::npos : plus - start));
+    if (plus == std::string::npos) break;
+    start = plus + 1;
+  }
+  return out;
+}
+
+std::string join_chain(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : "+") + n;
+  return out;
 }
 
 std::vector<double> remap(const Space& from, const Space& to, const std::vector<double>& x) {

@@ -53,7 +53,10 @@ struct Space {
   std::function<Result<std::vector<double>>(const Model&, const TestData&)> simulator;
 };
 
-/// MR3 bounds after options; `mr3` replaces them when given (widened bounds).
+/// MR3 bounds after options; `mr3` replaces them when given (widened bounds). `effect` is one
+/// effect (its variant in `fibre_orientation`: the fibre tests' label, or "gent") or a chain
+/// "a+b" whose elements are "name" or "name@variant"; a chain's coordinates are the MR3 ones
+/// followed by one block per element, in order.
 Space make_space(const std::string& effect, const std::vector<TestData>& tests,
                  const Options& options, const std::map<std::string, Bound>& mr3,
                  const std::string& fibre_orientation);
@@ -63,6 +66,10 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests,
 /// rubbers, or stresses in the wrong unit) all three times the power of ten that puts the C10
 /// bound at 10 c_ref_pa or above.
 std::map<std::string, Bound> mr3_bounds(const Options& options, const std::vector<TestData>& tests);
+
+/// "a+b@v" -> {"a", "b@v"}; join_chain({"a", "b"}) = "a+b".
+std::vector<std::string> split_chain(const std::string& label);
+std::string join_chain(const std::vector<std::string>& names);
 
 /// The internal coordinates of `from` at x mapped to those of `to` (same effect, other bounds).
 std::vector<double> remap(const Space& from, const Space& to, const std::vector<double>& x);

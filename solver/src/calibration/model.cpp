@@ -45,13 +45,18 @@ double stiff_d2(const Model& m, double x) {
 }
 
 bool stiffening_on(const Model& m) {
-  return m.effect == "strain_stiffening";
+  return has_effect(m, "strain_stiffening");
 }
 bool fibre_on(const Model& m, bool fibre) {
-  return fibre && m.effect == "anisotropy";
+  return fibre && has_effect(m, "anisotropy");
 }
 
 }  // namespace
+
+bool has_effect(const Model& m, const std::string& effect) {
+  return m.effect == effect ||
+         std::find(m.more_effects.begin(), m.more_effects.end(), effect) != m.more_effects.end();
+}
 
 std::string to_string(Mode mode) {
   switch (mode) {
@@ -176,7 +181,7 @@ std::optional<std::string> orientation_axis(const std::string& label) {
 namespace detail {
 
 bool fibre_test(const Model& m, const std::string& orientation) {
-  if (m.effect != "anisotropy" || m.fibre_orientation.empty()) return false;
+  if (!has_effect(m, "anisotropy") || m.fibre_orientation.empty()) return false;
   if (orientation == m.fibre_orientation) return true;
   const auto a = orientation_axis(orientation), b = orientation_axis(m.fibre_orientation);
   return a && b && *a == *b;
@@ -220,13 +225,15 @@ Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
   std::vector<double> lam(n), pe(n);
   for (size_t i = 0; i < n; ++i) {
     double l = test.stretch[i];
-    if (m.effect == "slack") l = l / m.slack_stretch;
-    if (m.effect == "compliance") l = detail::true_stretch_compliance(m, test.mode, l, fibre);
+    const bool slack = has_effect(m, "slack");
+    if (slack) l = l / m.slack_stretch;
+    if (has_effect(m, "compliance")) l = detail::true_stretch_compliance(m, test.mode, l, fibre);
     if (!(l > 0.0)) return Error{"invalid_model", "non-positive stretch"};
     lam[i] = l;
-    pe[i] = (m.effect == "slack" && l < 1.0) ? 0.0 : detail::elastic_stress(m, test.mode, l, fibre);
+    pe[i] = (slack && l < 1.0) ? 0.0 : detail::elastic_stress(m, test.mode, l, fibre);
   }
-  if (m.effect == "mullins") {
+  out = pe;
+  if (has_effect(m, "mullins")) {
     double wmax = 0.0;
     const double r = m.mullins_r, mm = m.mullins_m_pa;
     for (size_t i = 0; i < n; ++i) {
@@ -235,7 +242,9 @@ Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
       const double eta = 1.0 - std::erf((wmax - w) / mm) / r;
       out[i] = eta * pe[i];
     }
-  } else if (m.effect == "viscoelastic" && test.has_time) {
+    pe = out;
+  }
+  if (has_effect(m, "viscoelastic") && test.has_time) {
     const size_t nt = std::min(m.prony_g.size(), m.prony_tau_s.size());
     double ginf = 1.0;
     for (size_t j = 0; j < nt; ++j) ginf -= m.prony_g[j];
@@ -255,10 +264,8 @@ Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
       }
       out[i] = p;
     }
-  } else {
-    out = pe;
   }
-  if (m.effect == "offset") {
+  if (has_effect(m, "offset")) {
     for (double& v : out) v += m.offset_pa;
   }
   for (double v : out) {
@@ -267,9 +274,21 @@ Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
   return out;
 }
 
-Result<std::vector<double>> predict(const Model& model, const Protocol& protocol) {
+Model without_measurement(const Model& model) {
   Model m = model;
-  if (is_measurement_effect(m.effect)) m.effect = "none";
+  std::vector<std::string> chain = {m.effect};
+  chain.insert(chain.end(), m.more_effects.begin(), m.more_effects.end());
+  std::vector<std::string> kept;
+  for (const auto& e : chain) {
+    if (e != "none" && !is_measurement_effect(e)) kept.push_back(e);
+  }
+  m.effect = kept.empty() ? "none" : kept[0];
+  m.more_effects.assign(kept.begin() + (kept.empty() ? 0 : 1), kept.end());
+  return m;
+}
+
+Result<std::vector<double>> predict(const Model& model, const Protocol& protocol) {
+  const Model m = without_measurement(model);
   TestData t;
   t.mode = protocol.mode;
   t.orientation = protocol.orientation;
@@ -286,26 +305,32 @@ Result<std::vector<double>> predict(const Model& model, const Protocol& protocol
   return simulate(m, t);
 }
 
-MaterialSpec to_material_spec(const Model& material, const std::string& name) {
+MaterialSpec to_material_spec(const Model& model, const std::string& name) {
+  const Model material = without_measurement(model);
   MaterialSpec s;
   s.name = name;
   s.model = "mooney-rivlin-3";
   s.c10_pa = material.c10_pa;
   s.c01_pa = material.c01_pa;
   s.c11_pa = material.c11_pa;
-  s.effect = is_measurement_effect(material.effect) ? "none" : material.effect;
-  if (s.effect == "viscoelastic") {
+  // A chain is named "a+b" with every effect's fields set; the shell's effect material refuses a
+  // combination it does not implement (never a silent drop of an effect).
+  s.effect = material.effect;
+  for (const auto& e : material.more_effects) s.effect += "+" + e;
+  if (has_effect(material, "viscoelastic")) {
     s.prony_g = material.prony_g;
     s.prony_tau_s = material.prony_tau_s;
-  } else if (s.effect == "strain_stiffening" || s.effect == "anisotropy") {
+  }
+  if (has_effect(material, "strain_stiffening") || has_effect(material, "anisotropy")) {
     s.k1_pa = material.k1_pa;
     s.k2 = material.k2;
-    s.jm = material.effect == "strain_stiffening" ? material.jm : 0.0;
+    s.jm = has_effect(material, "strain_stiffening") ? material.jm : 0.0;
     // An unknown label gives an empty axis, which the solver refuses (never a silent guess).
-    if (s.effect == "anisotropy") {
+    if (has_effect(material, "anisotropy")) {
       s.fibre_axis = orientation_axis(material.fibre_orientation).value_or("");
     }
-  } else if (s.effect == "mullins") {
+  }
+  if (has_effect(material, "mullins")) {
     s.mullins_r = material.mullins_r;
     s.mullins_m_pa = material.mullins_m_pa;
   }

@@ -125,7 +125,11 @@ Result<EffectMaterial> effect_material_from_spec(const MaterialSpec& spec) {
     m.mullins_r = spec.mullins_r;
     m.mullins_m_pa = spec.mullins_m_pa;
   } else {
-    return bad("unknown effect '" + e + "' (slack and compliance never reach the solver)");
+    return bad("unknown effect '" + e + "'" +
+               (e.find('+') != std::string::npos
+                    ? ": the shell takes one effect; a calibrated chain of effects is not "
+                      "implemented in the shell"
+                    : " (slack, compliance and offset never reach the solver)"));
   }
   return m;
 }

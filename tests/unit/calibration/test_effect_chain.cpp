@@ -1,0 +1,172 @@
+// Effects that combine (docs/calibration.md, "Forward selection"): after the first effect is
+// accepted the new residual is diagnosed and each remaining candidate is tried on top, with the
+// same guards, until nothing passes. The report lists the chain and the error after each step.
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "colonsim/calibration.hpp"
+#include "colonsim/jobs/calibration_io.hpp"
+#include "colonsim/material_effects.hpp"
+#include "unit/calibration/synthetic.hpp"
+
+namespace cal = colonsim::calibration;
+namespace syn = colonsim::calibration::synthetic;
+using cal::Mode;
+
+namespace {
+
+double peak(const std::vector<cal::TestData>& tests) {
+  double p = 0;
+  for (const auto& t : tests) {
+    for (double v : t.stress_pa) p = std::max(p, std::abs(v));
+  }
+  return p;
+}
+
+}  // namespace
+
+// Checks: three uniaxial load-unload cycles at rates 0.01, 0.1 and 1 /s of a material with both
+// viscoelasticity (QLV, g 0.3 / 0.2, τ 2 / 40 s) and Demiray strain stiffening (k1 50 kPa,
+// k2 10), 0.5 % noise: the chain names both effects, the error after is within 1.5× the noise, and
+// the error after each step falls. (Old code: viscoelastic alone, error after 3× the noise.)
+TEST(EffectChain, TwoEffectsAreBothSelected) {
+  cal::Model m = syn::he2019();
+  m.effect = "viscoelastic";
+  m.more_effects = {"strain_stiffening"};
+  m.prony_g = {0.3, 0.2};
+  m.prony_tau_s = {2.0, 40.0};
+  m.k1_pa = 50e3;
+  m.k2 = 10.0;
+  syn::Rng rng(21);
+  std::vector<cal::TestData> tests;
+  const double noise = 0.005;
+  for (double rate : {0.01, 0.1, 1.0}) {
+    syn::Protocol p;
+    const double dt = 0.5 / rate / 30.0;
+    p.ramp(1.5, rate, dt).ramp(1.0, rate, dt);
+    tests.push_back(
+        syn::make_test("rate " + std::to_string(rate), Mode::uniaxial, "", p, m, noise, rng));
+  }
+  auto r = cal::calibrate(tests, cal::Options{});
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& rep = r.value();
+  for (const auto& c : rep.candidates) {
+    std::printf("%-32s %s RMSE %.4g Pa: %s\n", c.fit.effect.c_str(),
+                c.accepted ? "accepted" : "rejected", c.fit.stats.rmse_pa, c.reason.c_str());
+  }
+  std::printf("noise estimate %.4g Pa, error after %.4g Pa\n", rep.noise_estimate_pa,
+              rep.error_after_pa);
+  ASSERT_EQ(rep.selected_effects.size(), 2u) << rep.selected_effect;
+  EXPECT_EQ(rep.selected_effect, rep.selected_effects[0]);
+  const bool both =
+      (rep.selected_effects[0] == "viscoelastic" &&
+       rep.selected_effects[1] == "strain_stiffening") ||
+      (rep.selected_effects[1] == "viscoelastic" && rep.selected_effects[0] == "strain_stiffening");
+  EXPECT_TRUE(both) << rep.selected_effects[0] << " + " << rep.selected_effects[1];
+  ASSERT_EQ(rep.steps.size(), 2u);
+  EXPECT_LT(rep.steps[1].error_after_pa, rep.steps[0].error_after_pa);
+  EXPECT_DOUBLE_EQ(rep.steps[1].error_after_pa, rep.error_after_pa);
+  // Noise: 1 % of each test's own peak; the largest is the bound used here.
+  const double sigma = noise * peak(tests);
+  EXPECT_LT(rep.error_after_pa, 1.5 * sigma) << "noise " << sigma;
+  EXPECT_FALSE(rep.residual_unexplained);
+  // The delivered material carries both effects.
+  EXPECT_TRUE(cal::has_effect(rep.material, "viscoelastic"));
+  EXPECT_TRUE(cal::has_effect(rep.material, "strain_stiffening"));
+  EXPECT_NEAR(rep.delivered_material_error_pa, rep.error_after_pa, 1e-9 * rep.error_after_pa);
+}
+
+// Checks: on data of one effect the chain stops after it (the second step's candidates are
+// rejected or not tried) and `selected_effects` has that effect alone.
+TEST(EffectChain, OneEffectStopsTheChain) {
+  cal::Model m = syn::he2019();
+  m.effect = "strain_stiffening";
+  m.k1_pa = 20e3;
+  m.k2 = 3.0;
+  syn::Rng rng(5);
+  syn::Protocol p;
+  p.ramp(1.6, 0.05, 0.2);
+  auto r = cal::calibrate({syn::make_test("u", Mode::uniaxial, "", p, m, 0.01, rng, false)},
+                          cal::Options{});
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_EQ(r.value().selected_effects.size(), 1u);
+  EXPECT_EQ(r.value().selected_effects[0], "strain_stiffening");
+  ASSERT_EQ(r.value().steps.size(), 1u);
+}
+
+// Checks: the combined model's stress is the composition the docs state: the Mullins factor on
+// the stiffened elastic stress, then the QLV convolution; with the second effect's parameters
+// neutral it reduces to the first effect alone.
+TEST(EffectChain, CombinedModelReducesToEachEffect) {
+  cal::TestData t;
+  t.mode = Mode::uniaxial;
+  t.has_time = true;
+  for (int i = 0; i <= 40; ++i) {
+    t.t_s.push_back(0.1 * i);
+    t.stretch.push_back(i <= 20 ? 1.0 + 0.025 * i : 1.5 - 0.025 * (i - 20));
+  }
+  t.stress_pa.assign(t.stretch.size(), 0.0);
+  cal::Model v = syn::he2019();
+  v.effect = "viscoelastic";
+  v.prony_g = {0.3};
+  v.prony_tau_s = {1.0};
+  cal::Model vs = v;
+  vs.more_effects = {"strain_stiffening"};
+  vs.k1_pa = 0.0;
+  vs.k2 = 2.0;
+  auto a = cal::simulate(v, t), b = cal::simulate(vs, t);
+  ASSERT_TRUE(a && b);
+  for (size_t i = 0; i < t.stretch.size(); ++i) EXPECT_DOUBLE_EQ(a.value()[i], b.value()[i]);
+  cal::Model mv = syn::he2019();
+  mv.effect = "mullins";
+  mv.more_effects = {"viscoelastic"};
+  mv.mullins_r = 2.0;
+  mv.mullins_m_pa = 5e3;
+  mv.prony_g = {0.0};
+  mv.prony_tau_s = {1.0};
+  cal::Model mo = mv;
+  mo.more_effects.clear();
+  auto c = cal::simulate(mv, t), d = cal::simulate(mo, t);
+  ASSERT_TRUE(c && d);
+  for (size_t i = 0; i < t.stretch.size(); ++i) EXPECT_NEAR(c.value()[i], d.value()[i], 1e-9);
+  // With g > 0 the chain differs from Mullins alone (the QLV acts on η Pe).
+  mv.prony_g = {0.3};
+  auto e = cal::simulate(mv, t);
+  ASSERT_TRUE(e);
+  EXPECT_GT(std::abs(e.value()[20] - d.value()[20]), 1.0);
+}
+
+// Checks: a chained material reaches the job side named "a+b" with every effect's fields, reads
+// back from the report's JSON as the same chain, and is refused by the shell's effect material
+// (which takes one effect) instead of running with an effect dropped.
+TEST(EffectChain, ChainedMaterialRoundTripsAndTheShellRefusesIt) {
+  cal::Model m = syn::he2019();
+  m.effect = "viscoelastic";
+  m.more_effects = {"strain_stiffening", "offset"};
+  m.prony_g = {0.3};
+  m.prony_tau_s = {2.0};
+  m.k1_pa = 5e3;
+  m.k2 = 2.0;
+  m.offset_pa = 100.0;
+  const auto spec = cal::to_material_spec(m, "x");
+  EXPECT_EQ(spec.effect, "viscoelastic+strain_stiffening");
+  EXPECT_DOUBLE_EQ(spec.k1_pa, 5e3);
+  ASSERT_EQ(spec.prony_g.size(), 1u);
+  auto shell = colonsim::effect_material_from_spec(spec);
+  ASSERT_FALSE(shell);
+  EXPECT_NE(shell.error().message.find("chain"), std::string::npos) << shell.error().message;
+  cal::Report rep;
+  rep.material = cal::without_measurement(m);
+  rep.model = m;
+  const auto j = colonsim::jobs::report_to_json(rep, {});
+  EXPECT_EQ(j["material"]["effects"].size(), 2u) << j["material"].dump();
+  auto back = colonsim::jobs::model_from_report(j);
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back.value().effect, "viscoelastic");
+  ASSERT_EQ(back.value().more_effects.size(), 1u);
+  EXPECT_EQ(back.value().more_effects[0], "strain_stiffening");
+  EXPECT_DOUBLE_EQ(back.value().k2, 2.0);
+}
