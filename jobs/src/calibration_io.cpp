@@ -643,14 +643,17 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
   }
 }
 
-json params_json(const std::vector<cal::Param>& ps, json& sd, json& bounds, json& at_bound) {
+json params_json(const std::vector<cal::Param>& ps, json& sd, json& ci, json& bounds,
+                 json& at_bound) {
   json v = json::object();
   sd = json::object();
+  ci = json::object();
   bounds = json::object();
   at_bound = json::array();
   for (const auto& p : ps) {
     v[p.name] = p.value;
     sd[p.name] = num_or_null(p.std_error);
+    ci[p.name] = {num_or_null(p.ci95_lower), num_or_null(p.ci95_upper)};
     bounds[p.name] = {p.lower, p.upper};
     if (p.at_bound) at_bound.push_back(p.name);
   }
@@ -658,9 +661,18 @@ json params_json(const std::vector<cal::Param>& ps, json& sd, json& bounds, json
 }
 
 json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
-  json sd, b, ab;
-  json j = {{"params", params_json(f.params, sd, b, ab)},
+  json sd, ci, b, ab;
+  json corr = json::array();
+  for (const auto& row : f.correlation) {
+    json r = json::array();
+    for (double v : row) r.push_back(num_or_null(v));
+    corr.push_back(r);
+  }
+  json j = {{"params", params_json(f.params, sd, ci, b, ab)},
             {"std_error", sd},
+            {"ci95", ci},
+            {"correlation", corr},
+            {"residual_lag1", f.residual_lag1},
             {"bounds", b},
             {"at_bound", ab},
             {"rmse_pa", f.stats.rmse_pa},

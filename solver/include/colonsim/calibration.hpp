@@ -168,7 +168,12 @@ struct Param {
   std::string name;  ///< e.g. "c10_pa"
   std::string unit;  ///< "Pa", "s" or "1"
   double value = 0.0;
-  double std_error = std::numeric_limits<double>::quiet_NaN();  ///< from J^T J covariance
+  /// s² (JᵀJ)⁻¹ by the delta method, inflated by (1 + ρ)/(1 − ρ) for the residuals' pooled
+  /// lag-1 autocorrelation ρ ≥ 0 (the variance of a mean of AR(1) noise), so correlated
+  /// residuals do not give flattering errors.
+  double std_error = std::numeric_limits<double>::quiet_NaN();
+  double ci95_lower = std::numeric_limits<double>::quiet_NaN();  ///< value − 1.96 std_error
+  double ci95_upper = std::numeric_limits<double>::quiet_NaN();  ///< value + 1.96 std_error
   double lower = 0.0, upper = 0.0;
   bool at_bound = false;
 };
@@ -196,6 +201,9 @@ struct Fit {
   std::vector<std::vector<double>> model_pa;  ///< per test (n_i) Pa, fitted stress
   std::vector<double> test_rmse_pa;           ///< per test, Pa
   std::vector<double> held_out_test_rmse_pa;  ///< per test, Pa (empty without LOTO)
+  /// (n_params x n_params) correlation of the reported parameters (NaN where undefined).
+  std::vector<std::vector<double>> correlation;
+  double residual_lag1 = 0.0;  ///< 1, pooled within-test lag-1 autocorrelation of the residual
 };
 
 /// Residual statistics of the base fit that nominate the candidates.

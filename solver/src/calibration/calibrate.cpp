@@ -898,6 +898,31 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                         fmt(rep.delivered_material_error_pa) + " Pa (with the correction " +
                         fmt(rep.error_after_pa) + " Pa)");
   }
+  // Identifiability of the selected fit: an interval spanning zero for a parameter that is not
+  // on its bound, or two parameters correlated beyond 0.99.
+  {
+    std::string why;
+    const auto& ps = sel_fit.params;
+    for (const auto& p : ps) {
+      if (!p.at_bound && p.ci95_lower < 0 && p.ci95_upper > 0) {
+        why += (why.empty() ? "" : "; ") + p.name + " = " + fmt(p.value) + " ± " +
+               fmt(1.96 * p.std_error) + " (95 %) spans zero";
+      }
+    }
+    for (size_t i = 0; i < ps.size() && i < sel_fit.correlation.size(); ++i) {
+      for (size_t j = i + 1; j < ps.size() && j < sel_fit.correlation[i].size(); ++j) {
+        if (std::abs(sel_fit.correlation[i][j]) > 0.99) {
+          why += (why.empty() ? "" : "; ") + ps[i].name + " and " + ps[j].name + " correlated " +
+                 fmt(sel_fit.correlation[i][j]);
+        }
+      }
+    }
+    if (!why.empty()) {
+      rep.warnings.push_back("identifiability: " + why +
+                             ": these data do not determine them separately (add a test of "
+                             "another mode, or fix one by a bound)");
+    }
+  }
   if (std::isfinite(sel_fit.stats.r2) && sel_fit.stats.r2 < 0) {
     rep.warnings.push_back("the final fit has R² = " + fmt(sel_fit.stats.r2) +
                            " < 0: it is worse than the mean of the data");

@@ -650,12 +650,32 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
       }
     }
     const Eigen::MatrixXd cx = s2 * svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
-    const Eigen::MatrixXd cp = tm * cx * tm.transpose();
+    // Pooled within-test lag-1 autocorrelation of the residual: AR(1) noise of coefficient ρ
+    // inflates the variance of a least-squares estimate by about (1 + ρ)/(1 − ρ).
+    double num = 0, den = 0;
+    int k0 = 0;
+    for (const auto& t : tests) {
+      const int nt = static_cast<int>(t.stretch.size());
+      for (int i = 0; i < nt; ++i) {
+        den += r[k0 + i] * r[k0 + i];
+        if (i + 1 < nt) num += r[k0 + i] * r[k0 + i + 1];
+      }
+      k0 += nt;
+    }
+    const double rho = den > 0 ? std::clamp(num / den, 0.0, 0.99) : 0.0;
+    f.residual_lag1 = den > 0 ? num / den : 0.0;
+    const double inflation = (1.0 + rho) / (1.0 - rho);
+    const Eigen::MatrixXd cp = inflation * (tm * cx * tm.transpose());
+    (void)singular;  // with the pseudo-inverse the error is a lower bound
     for (int i = 0; i < np; ++i) {
-      if (!singular && cp(i, i) >= 0)
-        sd[i] = std::sqrt(cp(i, i));
-      else if (cp(i, i) >= 0)
-        sd[i] = std::sqrt(cp(i, i));  // pseudo-inverse: a lower bound
+      if (cp(i, i) >= 0) sd[i] = std::sqrt(cp(i, i));
+    }
+    f.correlation.assign(np, std::vector<double>(np, kNaN));
+    for (int i = 0; i < np; ++i) {
+      for (int j = 0; j < np; ++j) {
+        const double d = cp(i, i) * cp(j, j);
+        if (d > 0) f.correlation[i][j] = cp(i, j) / std::sqrt(d);
+      }
     }
   }
   for (int i = 0; i < np; ++i) {
@@ -664,6 +684,8 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     p.unit = space.punit[i];
     p.value = values[i];
     p.std_error = sd[i];
+    p.ci95_lower = values[i] - 1.96 * sd[i];
+    p.ci95_upper = values[i] + 1.96 * sd[i];
     p.at_bound = at_bound[i];
     // Reported bounds: the internal box mapped through T's dominant coordinate.
     int jmax = 0;
