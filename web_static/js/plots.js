@@ -18,7 +18,7 @@ const tickValues = (u, splits) => splits.map(tick);
  * Line chart in `el`. series: [{label, values, scale?, dash?, color?, width?, spanGaps?, value?}],
  * x: array. Returns the uPlot instance; its `dispose()` removes it before the view is left.
  */
-export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], height = 260, title, hooks, xRange }) {
+export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], height = 260, title, hooks, xRange, exportName }) {
   const data = [x, ...series.map((s) => s.values)];
   const opts = {
     title,
@@ -43,6 +43,9 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
   el.setAttribute('role', 'figure');
   el.setAttribute('aria-label', `${title ? `${title}: ` : ''}${series.map((s) => s.label).join(', ')} against ${xLabel}`);
   const plot = new uPlot(opts, data, el);
+  el.uplot = plot;
+  const bar = exportBar(plot, exportName || slug(title), title);
+  el.append(bar);
   const ro = new ResizeObserver(() => {
     const w = Math.max(280, el.clientWidth);
     if (Math.abs(w - plot.width) > 4) plot.setSize({ width: w, height });
@@ -53,45 +56,283 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
     if (disposed) return;
     disposed = true;
     ro.disconnect();
+    bar.remove();
     plot.destroy();
   };
   onCleanup(plot.dispose);
   return plot;
 }
 
+/* ---- Export: PNG (the chart's canvas with its title and legend) and SVG (the same data as vectors). ---- */
+
+const slug = (s) => String(s || 'plot').toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-+|-+$/g, '').slice(0, 40) || 'plot';
+/** The page part of an export's file name, from the address: "job-12", "study-3", "compare". */
+function pageSlug() {
+  const m = /^#\/(jobs|studies|calibrations)\/([^/?]+)/.exec(location.hash);
+  if (m) return `${{ jobs: 'job', studies: 'study', calibrations: 'calibration' }[m[1]]}-${slug(decodeURIComponent(m[2]))}`;
+  const n = /^#\/(\w+)/.exec(location.hash);
+  return n ? n[1] : 'colonsim';
+}
+
+const FONT = 'system-ui, -apple-system, "Segoe UI", Roboto, sans-serif';
+const TITLE_H = 26;   // px above the chart for its title
+const LEGEND_ROW = 18;
+const xmlEsc = (s) => String(s).replace(/&/g, '&amp;').replace(/</g, '&lt;').replace(/>/g, '&gt;').replace(/"/g, '&quot;');
+const num = (v) => (Math.round(v * 100) / 100).toString();
+const colourOf = (f, u, i) => (typeof f === 'function' ? f(u, i) : f) || '#000';
+
+let measureCtx = null;
+function textWidth(text, px = 12) {
+  measureCtx = measureCtx || document.createElement('canvas').getContext('2d');
+  measureCtx.font = `${px}px ${FONT}`;
+  return measureCtx.measureText(text).width;
+}
+
+/** The shown series (index, label, colour, width, dash), laid out in legend rows across `width` px. */
+function legendLayout(u, width) {
+  const items = [];
+  let x = 8, y = 0;
+  u.series.forEach((s, i) => {
+    if (i === 0 || !s.show) return;
+    const label = String(s.label ?? `series ${i}`);
+    const w = 26 + textWidth(label) + 16;
+    if (x > 8 && x + w > width) { x = 8; y += LEGEND_ROW; }
+    items.push({ i, label, x, y, colour: colourOf(s.stroke, u, i), width: s.width ?? 1, dash: s.dash || null });
+    x += w;
+  });
+  return { items, height: items.length ? y + LEGEND_ROW + 8 : 0 };
+}
+
+/** The plot area in CSS px: {L, T, W, H}. */
+function plotBox(u) {
+  const pr = uPlot.pxRatio;
+  return { L: u.bbox.left / pr, T: u.bbox.top / pr, W: u.bbox.width / pr, H: u.bbox.height / pr };
+}
+
+/**
+ * The chart as an SVG document: its title, the axes with the ticks, tick labels, grid lines and
+ * axis labels uPlot drew, one <path> per shown series (data-series = its label, data-points =
+ * the points drawn; a gap in the data starts a new subpath), the time markers and the legend.
+ */
+export function plotSvg(u, title) {
+  const { L, T, W, H } = plotBox(u);
+  const top = title ? TITLE_H : 0;
+  const legend = legendLayout(u, u.width);
+  const width = u.width, height = top + u.height + legend.height;
+  const out = [];
+  out.push(`<svg xmlns="http://www.w3.org/2000/svg" width="${width}" height="${height}" viewBox="0 0 ${width} ${height}" font-family="${xmlEsc(FONT)}" font-size="12">`);
+  out.push(`<rect width="${width}" height="${height}" fill="#ffffff"/>`);
+  if (title) out.push(`<text class="title" x="${num(width / 2)}" y="18" text-anchor="middle" font-size="14" font-weight="bold">${xmlEsc(title)}</text>`);
+  out.push(`<g class="chart" transform="translate(0 ${top})">`);
+  out.push(`<defs><clipPath id="plot-area"><rect x="${num(L)}" y="${num(T)}" width="${num(W)}" height="${num(H)}"/></clipPath></defs>`);
+  // Axes: grid, ticks and tick labels at uPlot's own splits and texts, then the axis label.
+  u.axes.forEach((a, i) => {
+    if (!a.show || !a._show || !Array.isArray(a._splits)) return;
+    const side = a.side, ori = side % 2, dir = side === 0 || side === 3 ? -1 : 1;
+    const stroke = colourOf(a.stroke, u, i);
+    const g = [`<g class="axis" data-side="${side}" data-scale="${xmlEsc(a.scale)}">`];
+    const tickSize = a.ticks?.show === false ? 0 : (a.ticks?.size ?? 10);
+    const base = a._pos;
+    a._splits.forEach((v, k) => {
+      const p = (ori === 0 ? L : T) + u.valToPos(v, a.scale);
+      if (!Number.isFinite(p)) return;
+      if (a.grid?.show !== false) {
+        g.push(ori === 0 ? `<line class="grid" x1="${num(p)}" y1="${num(T)}" x2="${num(p)}" y2="${num(T + H)}" stroke="#000" stroke-opacity="0.07"/>`
+          : `<line class="grid" x1="${num(L)}" y1="${num(p)}" x2="${num(L + W)}" y2="${num(p)}" stroke="#000" stroke-opacity="0.07"/>`);
+      }
+      if (tickSize) {
+        g.push(ori === 0 ? `<line class="tick" x1="${num(p)}" y1="${num(base)}" x2="${num(p)}" y2="${num(base + dir * tickSize)}" stroke="#000" stroke-opacity="0.07"/>`
+          : `<line class="tick" x1="${num(base)}" y1="${num(p)}" x2="${num(base + dir * tickSize)}" y2="${num(p)}" stroke="#000" stroke-opacity="0.07"/>`);
+      }
+      const text = a._values?.[k];
+      if (text === null || text === undefined || text === '') return;
+      const at = base + dir * (tickSize + (a.gap ?? 5));
+      if (ori === 0) g.push(`<text class="tick-label" x="${num(p)}" y="${num(at)}" text-anchor="middle" dominant-baseline="${side === 2 ? 'hanging' : 'auto'}" fill="${xmlEsc(stroke)}">${xmlEsc(text)}</text>`);
+      else g.push(`<text class="tick-label" x="${num(at)}" y="${num(p)}" text-anchor="${side === 3 ? 'end' : 'start'}" dominant-baseline="middle" fill="${xmlEsc(stroke)}">${xmlEsc(text)}</text>`);
+    });
+    if (a.label) {
+      const lp = a._lpos + (a.labelGap ?? 0) * dir;
+      if (ori === 0) g.push(`<text class="axis-label" x="${num(L + W / 2)}" y="${num(lp)}" text-anchor="middle" dominant-baseline="${side === 2 ? 'hanging' : 'auto'}" font-weight="bold" fill="${xmlEsc(stroke)}">${xmlEsc(a.label)}</text>`);
+      else g.push(`<text class="axis-label" transform="translate(${num(lp)} ${num(T + H / 2)}) rotate(${side === 3 ? -90 : 90})" text-anchor="middle" dominant-baseline="auto" font-weight="bold" fill="${xmlEsc(stroke)}">${xmlEsc(a.label)}</text>`);
+    }
+    g.push('</g>');
+    out.push(g.join(''));
+  });
+  out.push(`<rect class="frame" x="${num(L)}" y="${num(T)}" width="${num(W)}" height="${num(H)}" fill="none" stroke="#000" stroke-opacity="0.15"/>`);
+  // Series: the data as uPlot maps it (its scales, log or linear), clipped to the plot area.
+  const xs = u.data[0] || [];
+  out.push('<g class="series" clip-path="url(#plot-area)">');
+  u.series.forEach((s, i) => {
+    if (i === 0 || !s.show) return;
+    const ys = u.data[i] || [];
+    const d = [];
+    const pts = [];
+    let pen = false;
+    for (let j = 0; j < xs.length; j++) {
+      const y = ys[j];
+      const px = L + u.valToPos(xs[j], 'x'), py = T + u.valToPos(y, s.scale);
+      if (typeof y !== 'number' || !Number.isFinite(y) || !Number.isFinite(px) || !Number.isFinite(py)) {
+        if (!s.spanGaps) pen = false;
+        continue;
+      }
+      d.push(`${pen ? 'L' : 'M'}${num(px)} ${num(py)}`);
+      pts.push([px, py]);
+      pen = true;
+    }
+    const colour = colourOf(s.stroke, u, i);
+    const dash = Array.isArray(s.dash) && s.dash.length ? ` stroke-dasharray="${s.dash.join(' ')}"` : '';
+    out.push(`<path class="series-line" data-series="${xmlEsc(s.label ?? '')}" data-points="${pts.length}" d="${d.join(' ')}" fill="none" stroke="${xmlEsc(colour)}" stroke-width="${s.width ?? 1}"${dash} stroke-linejoin="round"/>`);
+    const show = typeof s.points?.show === 'function' ? s.points.show(u, i) : s.points?.show;
+    if (show) out.push(`<g class="series-points" fill="${xmlEsc(colour)}">${pts.map(([px, py]) => `<circle cx="${num(px)}" cy="${num(py)}" r="3"/>`).join('')}</g>`);
+  });
+  out.push('</g>');
+  // Time markers (vMarkers): dashed vertical lines with their labels.
+  const markers = (u.hooks?.draw || []).flatMap((f) => (Array.isArray(f.markers) ? f.markers : []))
+    .filter((m) => typeof m.x === 'number').sort((a, b) => a.x - b.x);
+  let prevEnd = -Infinity, row = 0;
+  for (const m of markers) {
+    const px = L + u.valToPos(m.x, 'x');
+    if (!Number.isFinite(px)) continue;
+    row = px + 4 < prevEnd ? row + 1 : 0;
+    prevEnd = Math.max(row ? prevEnd : -Infinity, px + 4 + textWidth(m.label, 11) + 6);
+    out.push(`<g class="marker" data-x="${m.x}"><line x1="${num(px)}" y1="${num(T)}" x2="${num(px)}" y2="${num(T + H)}" stroke="${xmlEsc(m.color || '#6e7781')}" stroke-width="1.5" stroke-dasharray="6 4"/>`
+      + `<text x="${num(px + 4)}" y="${num(T + 12 + 13 * row)}" font-size="11" fill="${xmlEsc(m.color || '#57606a')}">${xmlEsc(m.label)}</text></g>`);
+  }
+  out.push('</g>');
+  // Legend: a line in each series' stroke and dash, and its label.
+  const ly = top + u.height + 4;
+  out.push(`<g class="legend" transform="translate(0 ${ly})">`);
+  for (const it of legend.items) {
+    const dash = it.dash ? ` stroke-dasharray="${it.dash.join(' ')}"` : '';
+    out.push(`<g class="legend-item" data-series="${xmlEsc(it.label)}"><line x1="${num(it.x)}" y1="${it.y + 9}" x2="${num(it.x + 20)}" y2="${it.y + 9}" stroke="${xmlEsc(it.colour)}" stroke-width="${Math.max(2, it.width)}"${dash}/>`
+      + `<text x="${num(it.x + 26)}" y="${it.y + 9}" dominant-baseline="middle">${xmlEsc(it.label)}</text></g>`);
+  }
+  out.push('</g></svg>');
+  return out.join('\n');
+}
+
+/** The chart as a PNG canvas: white ground, the title, uPlot's canvas (axes, series, markers) and the legend. */
+export function plotCanvas(u, title) {
+  const pr = uPlot.pxRatio;
+  const top = title ? TITLE_H : 0;
+  const legend = legendLayout(u, u.width);
+  const src = u.ctx.canvas;
+  const c = document.createElement('canvas');
+  c.width = src.width;
+  c.height = Math.round((top + legend.height) * pr) + src.height;
+  const ctx = c.getContext('2d');
+  ctx.fillStyle = '#ffffff';
+  ctx.fillRect(0, 0, c.width, c.height);
+  ctx.scale(pr, pr);
+  ctx.fillStyle = '#000';
+  if (title) {
+    ctx.font = `bold 14px ${FONT}`;
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'alphabetic';
+    ctx.fillText(title, u.width / 2, 18);
+  }
+  ctx.drawImage(src, 0, top, src.width / pr, src.height / pr);
+  const ly = top + src.height / pr + 4;
+  ctx.font = `12px ${FONT}`;
+  ctx.textAlign = 'left';
+  ctx.textBaseline = 'middle';
+  for (const it of legend.items) {
+    ctx.strokeStyle = it.colour;
+    ctx.lineWidth = Math.max(2, it.width);
+    ctx.setLineDash(it.dash || []);
+    ctx.beginPath();
+    ctx.moveTo(it.x, ly + it.y + 9);
+    ctx.lineTo(it.x + 20, ly + it.y + 9);
+    ctx.stroke();
+    ctx.setLineDash([]);
+    ctx.fillStyle = '#000';
+    ctx.fillText(it.label, it.x + 26, ly + it.y + 9);
+  }
+  return c;
+}
+
+function saveBlob(blob, filename) {
+  const url = URL.createObjectURL(blob);
+  const a = document.createElement('a');
+  a.href = url;
+  a.download = filename;
+  a.hidden = true;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 30000);
+}
+
+/** Saves the chart as `<page>-<name>.png` or `.svg`. */
+export function exportPlot(u, format, name, title) {
+  const file = `${pageSlug()}-${name}.${format}`;
+  if (format === 'svg') {
+    saveBlob(new Blob([plotSvg(u, title)], { type: 'image/svg+xml' }), file);
+    return Promise.resolve(file);
+  }
+  return new Promise((resolve, reject) => {
+    plotCanvas(u, title).toBlob((b) => {
+      if (!b) { reject(new Error('the browser could not encode the PNG')); return; }
+      saveBlob(b, file);
+      resolve(file);
+    }, 'image/png');
+  });
+}
+
+/** "PNG" and "SVG" download buttons for a chart. */
+function exportBar(u, name, title) {
+  const bar = document.createElement('div');
+  bar.className = 'plot-export';
+  bar.dataset.export = name;
+  const what = title || name;
+  for (const format of ['png', 'svg']) {
+    const b = bar.appendChild(document.createElement('button'));
+    b.type = 'button';
+    b.textContent = format.toUpperCase();
+    b.dataset.format = format;
+    b.setAttribute('aria-label', `${format.toUpperCase()}: download the plot “${what}”`);
+    b.title = `Download this plot as ${format === 'png' ? 'a PNG image' : 'an SVG (vector) file'}`;
+    b.addEventListener('click', () => {
+      exportPlot(u, format, name, title).catch((e) => console.error(e));
+    });
+  }
+  return bar;
+}
+
 /**
  * Draws vertical marker lines at x values (in x-scale units) with labels: [{x, label, color?}].
  * The array is read at every draw, so a caller may change its contents and redraw.
+ * The draw hook carries the array as `.markers`, so that an SVG export draws the same lines.
  */
 export function vMarkers(markers) {
-  return {
-    draw: [(u) => {
-      const { ctx } = u;
-      const { top, height } = u.bbox;
-      ctx.save();
-      ctx.font = `${11 * uPlot.pxRatio}px system-ui, sans-serif`;
-      ctx.textAlign = 'left';  // the axes leave their own alignment on the context
-      ctx.textBaseline = 'alphabetic';
-      // A label that would run into the previous one goes on the next line.
-      let prevEnd = -Infinity, row = 0;
-      for (const m of [...markers].filter((x) => typeof x.x === 'number').sort((a, b) => a.x - b.x)) {
-        const px = Math.round(u.valToPos(m.x, 'x', true));
-        row = px + 4 * uPlot.pxRatio < prevEnd ? row + 1 : 0;
-        prevEnd = Math.max(row ? prevEnd : -Infinity, px + 4 * uPlot.pxRatio + ctx.measureText(m.label).width + 6 * uPlot.pxRatio);
-        ctx.strokeStyle = m.color || '#6e7781';
-        ctx.lineWidth = 1.5 * uPlot.pxRatio;
-        ctx.setLineDash([6 * uPlot.pxRatio, 4 * uPlot.pxRatio]);
-        ctx.beginPath();
-        ctx.moveTo(px, top);
-        ctx.lineTo(px, top + height);
-        ctx.stroke();
-        ctx.setLineDash([]);
-        ctx.fillStyle = m.color || '#57606a';
-        ctx.fillText(m.label, px + 4 * uPlot.pxRatio, top + (12 + 13 * row) * uPlot.pxRatio);
-      }
-      ctx.restore();
-    }],
+  const draw = (u) => {
+    const { ctx } = u;
+    const { top, height } = u.bbox;
+    ctx.save();
+    ctx.font = `${11 * uPlot.pxRatio}px system-ui, sans-serif`;
+    ctx.textAlign = 'left';  // the axes leave their own alignment on the context
+    ctx.textBaseline = 'alphabetic';
+    // A label that would run into the previous one goes on the next line.
+    let prevEnd = -Infinity, row = 0;
+    for (const m of [...markers].filter((x) => typeof x.x === 'number').sort((a, b) => a.x - b.x)) {
+      const px = Math.round(u.valToPos(m.x, 'x', true));
+      row = px + 4 * uPlot.pxRatio < prevEnd ? row + 1 : 0;
+      prevEnd = Math.max(row ? prevEnd : -Infinity, px + 4 * uPlot.pxRatio + ctx.measureText(m.label).width + 6 * uPlot.pxRatio);
+      ctx.strokeStyle = m.color || '#6e7781';
+      ctx.lineWidth = 1.5 * uPlot.pxRatio;
+      ctx.setLineDash([6 * uPlot.pxRatio, 4 * uPlot.pxRatio]);
+      ctx.beginPath();
+      ctx.moveTo(px, top);
+      ctx.lineTo(px, top + height);
+      ctx.stroke();
+      ctx.setLineDash([]);
+      ctx.fillStyle = m.color || '#57606a';
+      ctx.fillText(m.label, px + 4 * uPlot.pxRatio, top + (12 + 13 * row) * uPlot.pxRatio);
+    }
+    ctx.restore();
   };
+  draw.markers = markers;
+  return { draw: [draw] };
 }
 
 /** Time markers of a job's plots: an array of {x, label, kind?, color?} (a bare number: the release time). */
@@ -268,7 +509,7 @@ export function energyPlot(el, e, markerSpec) {
     const log = mode === 'log';
     const values = plotData();
     pa = lineChart(a, {
-      x: d.t, xLabel: 't (s)', title: 'Energies',
+      x: d.t, xLabel: 't (s)', title: 'Energies', exportName: 'energies',
       series: d.series.map((s, i) => ({ label: `${s.name} (${unit.name})`, values: values[i + 1], value: legendValue })),
       scales: log ? { y: { distr: 3, log: 10, range: logRange } } : {},
       axes: [{ label: `energy (${unit.name}${log ? ', log' : ''})`, ...(log ? { splits: decadeSplits, filter: (u, splits) => splits, values: decadeValues } : {}) }],
@@ -295,7 +536,7 @@ export function energyPlot(el, e, markerSpec) {
   b.className = 'plot';
   b.dataset.plot = 'ratio';
   const pb = lineChart(b, {
-    x: d.t, xLabel: 't (s)', title: 'Kinetic / internal energy (quasi-static below 10 %)', height: 200,
+    x: d.t, xLabel: 't (s)', title: 'Kinetic / internal energy (quasi-static below 10 %)', height: 200, exportName: 'energy-ratio',
     series: d.ratios,
     scales: { y: { distr: 3, log: 10 } },
     axes: [{ label: 'ratio (1, log)' }],
@@ -347,7 +588,7 @@ export function deformationPlot(el, d, markerSpec) {
   div.className = 'plot';
   div.dataset.plot = 'deformation';
   const p = lineChart(div, {
-    x: d.t_s || [], xLabel: 't (s)', series, title: 'Transverse colon deformation and insertion force',
+    x: d.t_s || [], xLabel: 't (s)', series, title: 'Transverse colon deformation and insertion force', exportName: 'deformation',
     scales: { mm: {}, N: {} }, height: 280,
     axes: [{ scale: 'mm', label: 'deformation (mm)' }, { scale: 'N', side: 1, label: 'force (N)', grid: { show: false } }],
     hooks: vMarkers(shared),

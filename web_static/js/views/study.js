@@ -477,7 +477,7 @@ function renderChart(el, t) {
     series.push({ label: `${s} − ${ref}, paper (mm)`, values: rows.map((r) => (r.paper_difference_mm ? r.paper_difference_mm[s] : PAPER_TABLE1_MM[r.beta_deg]?.[s]) ?? null), color: colours[s], dash: [6, 4], points: true });
   }
   el.classList.add('plot');
-  lineChart(el, { x, xLabel: 'β (°)', series, axes: [{ label: 'difference (mm)' }], height: 280, title: `Difference from ${ref} against β` });
+  lineChart(el, { x, xLabel: 'β (°)', series, axes: [{ label: 'difference (mm)' }], height: 280, title: `Difference from ${ref} against β`, exportName: 'table1-chart' });
 }
 
 /**
