@@ -34,7 +34,8 @@ test('the paper study starts with one click and Table I matches the API beside t
   const posted = page.waitForRequest((r) => r.method() === 'POST' && r.url().endsWith('/api/v1/studies'));
   await page.getByTestId('start-study').click();
   const body = JSON.parse((await posted).postData());
-  assert.deepEqual(body, daemon.fakeRunner ? { preset: 'he2019-table1', contact: { friction: 0.3 } }
+  // The mesh is always named (coarse unless chosen otherwise).
+  assert.deepEqual(body, daemon.fakeRunner ? { preset: 'he2019-table1', mesh: 'coarse', contact: { friction: 0.3 } }
     : { preset: 'he2019-table1', mesh: 'coarse' });
   await page.waitForURL(/#\/studies\/[^/]+$/, { timeout: 15000 });
   const id = decodeURIComponent(page.url().split('#/studies/')[1]);

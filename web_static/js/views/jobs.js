@@ -15,8 +15,7 @@ export async function renderHome(main, params = new URLSearchParams()) {
 
 function studyCard() {
   return h('section', { class: 'card', style: 'margin-top:1rem', 'aria-labelledby': 'study-title' },
-    h('h2', { id: 'study-title' }, 'He, Bai & Zhou 2019, Table I'),
-    h('p', { class: 'muted' }, 'Three scopes (UTC, PDC, SDC) × β = 0°, 30°, 45°, material he2019.'),
+    h('h2', { id: 'study-title' }, 'Start a study'),
     studyStarter());
 }
 

@@ -1,6 +1,6 @@
 // Study view (#/studies/{id}): the β × scope grid filling as the jobs run (GET /studies/{id}
 // "grid"), Table I beside the paper's values (mm, as the API), and the difference against β.
-import { h, fmt, fmtSigned, fmtDuration, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, inputNumber, backoffMs, ACTIVE } from '../util.js';
+import { h, fmt, fmtSigned, fmtDuration, isoMinute, stateBadge, progressEl, setProgress, specLine, onCleanup, viewToken, inputNumber, backoffMs, ACTIVE } from '../util.js';
 import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 import { compareHref, MAX_COMPARE } from './compare.js';
@@ -43,22 +43,73 @@ function rememberedStudies() {
   try { return JSON.parse(localStorage.getItem(KEY) || '[]'); } catch { return []; }
 }
 
-/** The one-click button for the paper's study, with an optional mesh override. */
+/**
+ * The presets this page knows: what each runs and how many runs it makes (× replicas where it
+ * takes them). A preset the daemon offers that is not here is offered under its name, with the
+ * daemon's description and no duration estimate.
+ */
+export const PRESETS = {
+  'he2019-table1': { runs: 9, replicas: true,
+    text: 'The paper’s Table I: UTC, PDC and SDC at β = 0°, 30°, 45° (9 runs), reference SDC.' },
+  'he2019-robustness': { runs: 9 * 16, replicas: false,
+    text: 'Table I once per sample of the inputs the paper does not state (wall thickness, friction, colon size, advance, time step): 16 samples × 9 runs.' },
+};
+
+/**
+ * Wall time of one run, s, by mesh: measured with the real solver on AMD EPYC, 2 cores (coarse:
+ * the 27 runs of the step-convergence study, 42–209 s, docs/reproduction.md; default: the
+ * nine runs of the default study, 200–270 s each). `fine` is not measured.
+ */
+export const RUN_SECONDS = { coarse: [42, 209], default: [200, 270] };
+
+/** A study's wall time as "about 6–31 min" (runs one after another on a 2-core machine), or null. */
+export function studyEstimate(preset, mesh, replicas = 1) {
+  const p = PRESETS[preset];
+  const per = RUN_SECONDS[mesh];
+  if (!p || !per) return null;
+  const runs = p.runs * (p.replicas ? replicas : 1);
+  const [lo, hi] = per.map((x) => x * runs);
+  const text = hi >= 5400 ? `${fmt(lo / 3600, 1)}–${fmt(hi / 3600, 1)} h` : `${Math.round(lo / 60)}–${Math.round(hi / 60)} min`;
+  return { runs, lo, hi, text: `about ${text}` };
+}
+
+/** The presets the daemon offers: POST /studies's "preset" enum in GET /openapi.json. */
+let offered = null;
+async function offeredPresets() {
+  if (offered) return offered;
+  try {
+    const doc = await api.get('/openapi.json');
+    const prop = doc?.components?.schemas?.StudyRequest?.properties?.preset;
+    if (Array.isArray(prop?.enum) && prop.enum.every((x) => typeof x === 'string') && prop.enum.length) {
+      offered = { names: prop.enum, description: prop.description || '' };
+      return offered;
+    }
+  } catch { /* an older daemon: the paper's preset */ }
+  return { names: ['he2019-table1'], description: '' };
+}
+
+/** The study start form: a preset the daemon offers, a mesh, replicas and friction; long studies ask first. */
 export function studyStarter() {
   const status = h('p', { role: 'status', 'aria-live': 'polite', class: 'muted', id: 'study-status' });
   const formError = h('div', { class: 'form-error', role: 'alert', id: 'study-error' });
   const errEl = (name) => h('p', { class: 'field-error', id: `${name}-error`, 'aria-live': 'polite' });
-  const mesh = h('select', { id: 'study-mesh', name: 'study-mesh', 'aria-describedby': 'study-mesh-error' },
-    h('option', { value: '' }, 'preset’s mesh'), h('option', { value: 'coarse' }, 'coarse (fast)'),
-    h('option', { value: 'default' }, 'default'), h('option', { value: 'fine' }, 'fine (slow)'));
+  const preset = h('select', { id: 'study-preset', name: 'study-preset', 'aria-describedby': 'study-preset-error preset-description' },
+    h('option', { value: 'he2019-table1' }, 'he2019-table1'));
+  const describe = h('p', { class: 'muted', id: 'preset-description', 'data-testid': 'preset-description' });
+  // Every mesh is named: a study without one would run on the API's default mesh (5 mm).
+  const mesh = h('select', { id: 'study-mesh', name: 'study-mesh', 'aria-describedby': 'study-mesh-error study-estimate' },
+    h('option', { value: 'coarse', selected: true }, 'coarse (8 mm, fast)'),
+    h('option', { value: 'default' }, 'default (5 mm)'), h('option', { value: 'fine' }, 'fine (3 mm, slow)'));
   // Replicas: each cell run again with the time step × 0.95, 0.90, ...: Table I's numerical spread.
   const replicas = h('select', { id: 'study-replicas', name: 'study-replicas', 'aria-describedby': 'study-replicas-error' },
     [1, 2, 3, 4].map((n) => h('option', { value: String(n) }, n === 1 ? '1 (no spread)' : String(n))));
   // Friction μ (the paper's contact is frictionless: empty = 0); the server's law is "stick".
   const friction = h('input', { type: 'text', class: 'num', id: 'study-friction', name: 'study-friction',
     placeholder: '0', inputmode: 'decimal', autocomplete: 'off', 'aria-describedby': 'study-friction-error' });
-  const fields = [['/mesh', mesh], ['/replicas', replicas], ['/contact', friction]];
-  const errs = { 'study-mesh': errEl('study-mesh'), 'study-replicas': errEl('study-replicas'), 'study-friction': errEl('study-friction') };
+  const fields = [['/preset', preset], ['/mesh', mesh], ['/replicas', replicas], ['/contact', friction]];
+  const errs = { 'study-preset': errEl('study-preset'), 'study-mesh': errEl('study-mesh'), 'study-replicas': errEl('study-replicas'), 'study-friction': errEl('study-friction') };
+  const estimate = h('p', { class: 'muted', id: 'study-estimate', 'data-testid': 'study-estimate' });
+  const confirmBox = h('div', { class: 'warn-box', role: 'alertdialog', 'aria-labelledby': 'study-confirm-text', hidden: true, 'data-testid': 'study-confirm' });
   const clear = () => {
     formError.replaceChildren();
     for (const e of Object.values(errs)) e.textContent = '';
@@ -84,12 +135,27 @@ export function studyStarter() {
     }
     if (first) first.focus();
   };
-  const start = h('button', { type: 'button', class: 'primary', 'data-testid': 'start-study' }, 'Run the paper’s study (Table I)');
-  start.addEventListener('click', async () => {
+  const start = h('button', { type: 'button', class: 'primary', 'data-testid': 'start-study' }, 'Start the study');
+  let daemonText = '';
+  /** The button says what it starts and for how long; a study on a finer mesh than coarse, or longer than 1 h, asks first. */
+  const refresh = () => {
+    const p = PRESETS[preset.value];
+    replicas.disabled = p ? !p.replicas : false;
+    if (replicas.disabled) replicas.value = '1';
+    describe.textContent = p ? p.text : daemonText || preset.value;
+    const est = studyEstimate(preset.value, mesh.value, Number(replicas.value));
+    start.textContent = est ? `Start ${preset.value} · ${est.runs} runs · ${est.text}` : `Start ${preset.value} (duration not known)`;
+    start.dataset.confirm = String(!est || mesh.value !== 'coarse' || est.hi > 3600);
+    estimate.textContent = est
+      ? `${est.runs} runs on the ${mesh.value} mesh, ${fmtDuration(est.lo / est.runs)} to ${fmtDuration(est.hi / est.runs)} each (measured on AMD EPYC, 2 cores, one run after another): ${est.text}. More cores and workers shorten it.`
+      : `No measured run time for ${p ? `the ${mesh.value} mesh` : 'this preset'}; a fine-mesh run takes several times a default one.`;
+    confirmBox.hidden = true;
+  };
+  async function send() {
     clear();
-    const body = { preset: 'he2019-table1' };
-    if (mesh.value) body.mesh = mesh.value;
-    if (Number(replicas.value) > 1) body.replicas = Number(replicas.value);
+    confirmBox.hidden = true;
+    const body = { preset: preset.value, mesh: mesh.value };
+    if (!replicas.disabled && Number(replicas.value) > 1) body.replicas = Number(replicas.value);
     const mu = inputNumber(friction);
     if (Number.isNaN(mu)) { showErrors([{ pointer: '/contact/friction', message: 'not a number' }]); return; }
     if (mu !== undefined) body.contact = { friction: mu };
@@ -105,10 +171,34 @@ export function studyStarter() {
       else showErrors(e.errors || [], e.message);
       start.disabled = false;
     }
+  }
+  const go = h('button', { type: 'button', class: 'primary', 'data-testid': 'study-confirm-start' }, 'Yes, start it');
+  const back = h('button', { type: 'button', 'data-testid': 'study-confirm-back' }, 'Back');
+  go.addEventListener('click', send);
+  back.addEventListener('click', () => { confirmBox.hidden = true; start.focus(); });
+  start.addEventListener('click', () => {
+    if (start.dataset.confirm !== 'true') { send(); return; }
+    clear();
+    const est = studyEstimate(preset.value, mesh.value, Number(replicas.value));
+    confirmBox.replaceChildren(h('p', { id: 'study-confirm-text' }, est
+      ? `This study runs ${est.runs} jobs on the ${mesh.value} mesh: ${est.text} on a 2-core machine. Start it?`
+      : `How long this study takes on the ${mesh.value} mesh is not known (no measured run time). Start it?`),
+    h('div', { class: 'row' }, go, back));
+    confirmBox.hidden = false;
+    go.focus();
   });
+  for (const el of [preset, mesh, replicas]) el.addEventListener('change', refresh);
+  offeredPresets().then(({ names, description }) => {
+    const keep = preset.value;
+    preset.replaceChildren(...names.map((n) => h('option', { value: n }, n)));
+    preset.value = names.includes(keep) ? keep : names[0];
+    daemonText = description;
+    refresh();
+  });
+  refresh();
   const pair = (label, el) => h('span', { class: 'field-pair' }, h('label', { for: el.id }, label), el, errs[el.id]);
-  return h('div', {}, h('div', { class: 'row' }, start, pair('Mesh', mesh), pair('Replicas', replicas), pair('Friction μ', friction)),
-    formError, status);
+  return h('div', {}, describe, h('div', { class: 'row' }, pair('Preset', preset), pair('Mesh', mesh), pair('Replicas', replicas), pair('Friction μ', friction)),
+    h('div', { class: 'row' }, start), estimate, confirmBox, formError, status);
 }
 
 export async function renderStudies(main) {
@@ -123,7 +213,7 @@ export async function renderStudies(main) {
   const status = h('p', { class: 'muted', role: 'status' }, 'Loading…');
   const more = h('button', { type: 'button', id: 'older-studies', hidden: true }, 'Show older studies');
   main.append(h('h1', {}, 'Studies'),
-    h('section', { class: 'card' }, h('p', {}, 'The paper’s 3 × 3 sweep: UTC, PDC and SDC at β = 0°, 30°, 45°.'), studyStarter()),
+    h('section', { class: 'card', 'aria-labelledby': 'start-study-title' }, h('h2', { id: 'start-study-title' }, 'Start a study'), studyStarter()),
     h('section', { class: 'card', style: 'margin-top:1rem' }, open,
       h('h2', { style: 'margin-top:1rem' }, 'Studies'), list, status, more));
   const view = viewToken();
@@ -132,7 +222,7 @@ export async function renderStudies(main) {
     st.state ? stateBadge(st.state) : null,
     st.request?.preset ? ` ${st.request.preset}` : '',
     Array.isArray(st.job_ids) ? ` · ${st.job_ids.length} jobs` : '',
-    st.created_at ? h('small', { class: 'muted' }, ` · ${st.created_at}`) : null);
+    isoMinute(st.created_at) ? h('small', { class: 'muted' }, ' · started ', h('time', { datetime: st.created_at }, isoMinute(st.created_at))) : null);
   let token = null;
   async function page() {
     more.disabled = true;
