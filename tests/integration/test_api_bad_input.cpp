@@ -398,10 +398,10 @@ TEST_F(BadInput, AProblemListsAtMostAHundredErrors) {
   EXPECT_FALSE(few.contains("errors_total")) << few.dump();
 }
 
-// An unknown query parameter was ignored: `frames?t=0.1` gave the last frame and
-// `jobs?pagesize=5` a page of 20, while a typo in a body is refused (documentation review,
-// session 14). Every operation of the OpenAPI document answers 400 naming the parameter; the
-// parameters it documents are still taken.
+// A query parameter the operation does not take is an error, as an unknown body field is: taken
+// silently, `frames?t=0.1` would give the last frame and `jobs?pagesize=5` a page of 20. Every
+// operation of the OpenAPI document answers 400 naming the parameter; the parameters it
+// documents are still taken.
 TEST_F(BadInput, AnUnknownQueryParameterIs400OnEveryEndpoint) {
   std::ifstream in(std::string(COLONSIM_SOURCE_DIR) + "/api_schema/openapi.json");
   const json doc = json::parse(in);

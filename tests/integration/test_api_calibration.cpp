@@ -205,7 +205,7 @@ TEST(Calibrations, JobEndpointsSayACalibrationHasNoMeshAndRetriesCompareNumbersB
 namespace {
 /// A uniaxial test of the he2019 material on a 30 x 10 x 2 mm strip, every length written in m
 /// in fields and a column labelled mm: stresses 10^6 too large, so the base fit ends on its
-/// bounds (c10_pa = c01_pa = 6e8; documentation review, session 14).
+/// bounds (c10_pa = c01_pa = 6e8).
 json specimen_in_metres_request() {
   constexpr double kC10 = 652.01, kC01 = 42.8e3, kC11 = 219.1e3;
   std::string csv = "time_s,disp,force_n\n";
@@ -264,7 +264,7 @@ TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
   EXPECT_NE(message.find("calibration:" + id), std::string::npos) << message;
   EXPECT_NE(message.find("ends on its bounds"), std::string::npos) << message;
   // GET /calibrations/{id} and the list say so beforehand: material_refusal is the 422's message
-  // (the dashboard offered every succeeded calibration as a material; review, session 14).
+  // (so the dashboard offers as a material only the calibrations a job can use).
   ASSERT_TRUE(rep.contains("material_refusal")) << rep.dump();
   ASSERT_TRUE(rep["material_refusal"].is_string()) << rep["material_refusal"];
   EXPECT_EQ(rep["material_refusal"].get<std::string>(), message);
@@ -288,9 +288,9 @@ TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
   fs::remove_all(dir);
 }
 
-// A simulation job's Idempotency-Key reused for POST /calibrations gave 422 "was used for a
-// different request body" (review, session 14): calibrations have their own keys, as studies
-// have. A conflict names the earlier resource.
+// Calibrations have their own Idempotency-Keys, as studies have: a key a simulation job used is
+// free for POST /calibrations (not a 422 "was used for a different request body"). A conflict
+// names the earlier resource.
 TEST(Calibrations, HaveTheirOwnIdempotencyKeysAndAConflictNamesTheEarlierOne) {
   const fs::path dir = make_temp_dir("calib-keys");
   Daemon d(dir, {"--fake-runner"});

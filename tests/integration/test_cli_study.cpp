@@ -353,8 +353,8 @@ TEST(StudyCli, PaperValuesStandOnlyBesideTheSmallScopesRunAgainstTheSdc) {
   EXPECT_FALSE(json::parse(b.stdout_text)["rows"][0].contains("paper_difference_mm"));
 }
 
-// `--end-time 0.01 --set '{"end_time_s": 0.03}'` ran to 0.03 s without a word (documentation
-// review, session 14): the pair is bad input, before any run.
+// `--end-time 0.01 --set '{"end_time_s": 0.03}'` gives the end time twice, and the patch would
+// win without a word: the pair is bad input, before any run.
 TEST(StudyCli, EndTimeGivenByBothTheOptionAndThePatchIsBadInput) {
   const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_end_time_twice";
   fs::remove_all(dir);

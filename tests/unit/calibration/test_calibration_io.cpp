@@ -60,8 +60,8 @@ TEST(CalibrationImport, SemicolonDecimalCommaHeaderAndCommentLines) {
 }
 
 TEST(CalibrationImport, AUnitsRowUnderTheNamesGivesEachColumnItsUnit) {
-  // "Zeit,Weg,Kraft" then "s,mm,N": the units row used to be read as the header, and the
-  // request's column names were "not in the header ('s', 'mm', 'N')" (API review, session 12).
+  // "Zeit,Weg,Kraft" then "s,mm,N": the second row is the units, not the header (read as the
+  // header, the request's column names would be "not in the header ('s', 'mm', 'N')").
   const std::string csv =
       "Zeit,Weg,Kraft\ns,mm,N\n0,0,0\n0.5,1.5,0.25\n1,3,0.55\n1.5,4.5,0.9\n2,6,1.3\n"
       "2.5,7.5,1.8\n";

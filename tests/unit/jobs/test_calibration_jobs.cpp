@@ -1,6 +1,6 @@
 // calibration:<id> through the job store: a finished calibration's material resolves for a job,
-// unless its report says the bounds, not the data, set it (documentation review, session 14: a
-// specimen given in metres fitted c10_pa = c01_pa = 6e8 and such a job was accepted and ran).
+// unless its report says the bounds, not the data, set it (a specimen given in metres fits
+// c10_pa = c01_pa = 6e8, on the bounds; a job must not run with that material).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -66,7 +66,7 @@ TEST(JobSpec, MissingRequiredFieldsAndWrongTypesAreRejected) {
   const auto d =
       parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material": "he2019"})"));
   ASSERT_TRUE(d.ok());
-  EXPECT_EQ(d.spec.contact.friction_law, "stick");  // default since session 10
+  EXPECT_EQ(d.spec.contact.friction_law, "stick");  // the default: regularized creeps
 }
 
 TEST(JobSpec, SpecToJsonRoundTrips) {
@@ -211,8 +211,7 @@ TEST(JobSpec, CalibrationMaterialWithoutAStoreSaysToPasteTheMaterial) {
 // calibration:<id> takes the id as decimal digits. Leading zeros name the same calibration (as
 // /calibrations/042 does) and the stored spec says calibration:42; a sign, a space, a hex prefix
 // or nothing is refused with the same message by the API (resolver) and colonsim run (none),
-// before any lookup. Before, "calibration:042" was stored as given, and "calibration:+42" or
-// "calibration: 42" were looked up and reported as unknown ids (API review, session 13).
+// before any lookup: "calibration:+42" or "calibration: 42" is malformed, not an unknown id.
 TEST(JobSpec, CalibrationIdsAreDecimalDigitsAndLeadingZerosAreDropped) {
   auto body = [](const std::string& material) {
     return json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", material}};
@@ -251,10 +250,9 @@ TEST(JobSpec, CalibrationIdsAreDecimalDigitsAndLeadingZerosAreDropped) {
   EXPECT_TRUE(asked.empty());  // a malformed id is never looked up
 }
 
-// "material": "calibration:<id>" skipped the checks of an explicit material: a calibration with
-// c10_pa = 6e8 ran through the API, while the same constants pasted as an object were a 422 and,
-// under Slurm, the object written out for colonsim run was refused there (documentation review,
-// session 14). A resolved material gets the object's checks, at /material, naming the
+// "material": "calibration:<id>" gets the checks of an explicit material: a calibration with
+// c10_pa = 6e8 is refused as the same constants pasted as an object are (and as colonsim run
+// refuses the object written out under Slurm). The checks are at /material, naming the
 // calibration; a resolver's refusal is reported as such.
 TEST(JobSpec, ACalibrationsMaterialGetsTheChecksOfAMaterialObject) {
   auto body = [](const std::string& material) {
@@ -311,8 +309,8 @@ TEST(JobSpec, ACalibrationsMaterialGetsTheChecksOfAMaterialObject) {
             "calibration:7 cannot be used: its report warns \"the base fit ends on its bounds\"");
 }
 
-// Constants in MPa were accepted and the run "succeeded" against a colon of 0.26 Pa (review,
-// session 14): the small-strain modulus 6 (c10_pa + c01_pa) has a floor of 100 Pa.
+// Constants in MPa are refused as such (read as Pa they make a colon of 0.26 Pa): the
+// small-strain modulus 6 (c10_pa + c01_pa) has a floor of 100 Pa.
 TEST(JobSpec, MaterialConstantsInMpaAreRefusedAsSuch) {
   auto material = [](double c10, double c01, double c11) {
     return json{{"scope", "UTC"},
@@ -334,8 +332,8 @@ TEST(JobSpec, MaterialConstantsInMpaAreRefusedAsSuch) {
   EXPECT_EQ(colonsim::jobs::kMinSmallStrainModulusPa, 100.0);
 }
 
-// "must be between 2.0 and 30.0" for /scope/diameter_mm gave no unit (review, session 14): the
-// unit of the field's name follows the range.
+// A range message ends with the unit of the field's name: "must be between 2.0 and 30.0 mm" for
+// /scope/diameter_mm, not a bare range.
 TEST(JobSpec, RangeMessagesCarryTheUnitOfTheFieldName) {
   auto message = [](const json& body, const std::string& pointer) {
     for (const auto& e : parse_job_spec(body).errors)
@@ -369,10 +367,10 @@ TEST(JobSpec, RangeMessagesCarryTheUnitOfTheFieldName) {
   EXPECT_EQ(message(b, "/material/prony_tau_s/0"), "must be a number in (0.0, 1000000.0] s");
 }
 
-// numerics.mass_scaling_dt_s up to 1e-3 s was accepted: before the solver's guard existed it
-// added 57 kg to a 0.15 kg colon (session 13). Now at most 1e-4 s, 5 x the coarse default
-// 2e-5 s. numerics.max_added_mass_fraction (1, in (0, 10], default 1.0) reaches the solver's
-// guard (NumericsSpec::max_added_mass_fraction): more mass scaling is asked for explicitly.
+// numerics.mass_scaling_dt_s is at most 1e-4 s, 5 x the coarse default 2e-5 s: 1e-3 s, without
+// the solver's guard, adds 57 kg to a 0.15 kg colon. numerics.max_added_mass_fraction (1, in (0,
+// 10], default 1.0) reaches the solver's guard (NumericsSpec::max_added_mass_fraction): more mass
+// scaling is asked for explicitly.
 TEST(JobSpec, MassScalingBoundsAtEachEndWithTheirUnits) {
   auto numerics = [](const json& n) {
     return parse_job_spec(
@@ -424,7 +422,7 @@ TEST(JobSpec, MassScalingBoundsAtEachEndWithTheirUnits) {
 }
 
 TEST(JobSpec, AScopeThatDoesNotFitTheLumenIsRefused) {
-  // A custom 30 mm scope in a 25 mm colon was queued before (dashboard review, session 11).
+  // A custom 30 mm scope in a 25 mm colon cannot run: it is refused at submission.
   auto r = parse_job_spec(json::parse(R"({"scope": {"diameter_mm": 30}, "beta_deg": 30,
       "material": "he2019", "colon": {"inner_diameter_mm": 25}})"));
   EXPECT_FALSE(r.ok());
@@ -444,7 +442,7 @@ TEST(JobSpec, AColonTheSolverCannotBuildIsRefusedAtItsField) {
   // mid-surface radius (20 + 10) / 2 = 15 mm; at β = 60° a 200 mm apex trims more than the
   // 100 mm / cos 60° = 200 mm legs (200 tan 60° = 346 mm); the flexure radius (50 mm) must exceed
   // the mid-surface radius (100 + 10) / 2 = 55 mm. Each field is in its own range. All three
-  // were queued and then failed in the solver (API review, session 12).
+  // are refused at submission rather than failing in the solver.
   auto small_apex = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30,
       "material": "he2019",
       "colon": {"inner_diameter_mm": 20, "wall_thickness_mm": 10, "apex_radius_mm": 10}})"));
@@ -504,7 +502,7 @@ TEST(JobSpec, OutputIntervalsAreBoundedByWhatOneJobMayStore) {
 }
 
 TEST(JsonBody, AKeyGivenTwiceInOneObjectIsRefused) {
-  // {"beta_deg": 0, "beta_deg": 45} used to run at 45° without a word (API review, session 12).
+  // {"beta_deg": 0, "beta_deg": 45} is refused: a parser that keeps the last runs at 45°.
   std::string err;
   EXPECT_FALSE(parse_json_body(R"({"scope": "UTC", "beta_deg": 0, "beta_deg": 45})", err));
   EXPECT_NE(err.find("\"beta_deg\" appears twice"), std::string::npos) << err;
@@ -512,8 +510,7 @@ TEST(JsonBody, AKeyGivenTwiceInOneObjectIsRefused) {
   EXPECT_FALSE(
       parse_json_body(R"({"colon": {"wall_thickness_mm": 2, "wall_thickness_mm": 3}})", err));
   EXPECT_NE(err.find("wall_thickness_mm"), std::string::npos) << err;
-  // The error's pointer is the key's (it was "": the whole body; review, session 14), inside
-  // arrays too.
+  // The error's pointer is the key's (not "", the whole body), inside arrays too.
   std::string pointer;
   EXPECT_FALSE(parse_json_body(R"({"scope": "UTC", "scope": "PDC"})", err, pointer));
   EXPECT_EQ(pointer, "/scope");
@@ -537,9 +534,8 @@ TEST(JsonBody, AKeyGivenTwiceInOneObjectIsRefused) {
       << err;
 }
 
-// nlohmann::json stops at a NUL byte outside a string: `{...}\0garbage` was accepted as `{...}`
-// (API review, session 13). Any NUL byte is refused, with its offset; \u0000 is still a string
-// character.
+// nlohmann::json stops at a NUL byte outside a string, so `{...}\0garbage` would pass as
+// `{...}`: any NUL byte is refused, with its offset; \u0000 is still a string character.
 TEST(JsonBody, ANulByteIsRefusedWhereverItIs) {
   using namespace std::string_literals;
   for (const std::string& body :

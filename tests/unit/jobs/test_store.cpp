@@ -67,8 +67,8 @@ TEST(Store, MigratesOnceAndReopensWithDataIntact) {
   EXPECT_EQ(s->integrity_check(), "ok");
 }
 
-// A database of schema 1 (sessions 1-9: studies without idempotency keys, jobs without a
-// dispatch key) is brought to 5 with its studies intact.
+// A database of schema 1 (studies without idempotency keys, jobs without a dispatch key) is
+// brought to 5 with its studies intact.
 TEST(Store, MigratesASchemaOneDatabaseWithItsStudies) {
   TempDb t;
   JobId sid = 0;
@@ -622,9 +622,9 @@ TEST(Store, GenerationMovesOnEveryWriteAndNeverOnReads) {
   EXPECT_EQ(s->get(id)->state, JobState::cancelled);
 }
 
-// The run summary's penetration check and the added mass per body (RunSummary, session 13)
-// reached the solver's summary but not the job result: summary_to_json dropped them. Each goes
-// out in API units: penetration in mm beside its fraction of the wall (1), the masses in kg.
+// The run summary's penetration check and the added mass per body (RunSummary) go out in the
+// job result (summary_to_json), each in API units: penetration in mm beside its fraction of the
+// wall (1), the masses in kg.
 TEST(SummaryJson, CarriesThePenetrationCheckAndTheAddedMassPerBody) {
   RunSummary s;
   s.max_penetration_m = 0.25e-3;            // m: 0.25 mm

@@ -33,8 +33,8 @@ TEST(Study, PaperPresetExpandsToNineJobsWithReferenceSdc) {
   }
 }
 
-// The daemon starts a study's longest runs first (6 mm study, session 11: β = 0 runs 75-88 s,
-// bent ones 156-229 s, the SDC the longest), so no long run starts last.
+// The daemon starts a study's longest runs first (a 6 mm study on AMD EPYC, 2 cores: β = 0 runs
+// 75-88 s, bent ones 156-229 s, the SDC the longest), so no long run starts last.
 TEST(Study, DispatchOrderStartsTheLongestRunsFirst) {
   auto s = parse_study_request(json::parse(R"({"preset": "he2019-table1"})"));
   ASSERT_TRUE(s.ok());
@@ -370,7 +370,7 @@ TEST(Trend, PaperTableIMeetsEveryCriterionWithItsMargins) {
   EXPECT_FALSE(t["observables"].contains("paper"));  // no paper_difference_mm
 }
 
-// Our settled default Table I, session 5 (docs/reproduction.md, "Table I with the new defaults"):
+// A settled default-mesh Table I of an earlier solver, kept as a case of the criteria:
 // UTC 0 / −7.72 / −3.03, PDC 0 / −1.14 / −2.67 mm. The UTC rises from 30° to 45° by 4.69 mm.
 TEST(Trend, SettledDefaultTableFailsOnlyTheUtcFall) {
   // Rows out of β order: the criteria sort them.

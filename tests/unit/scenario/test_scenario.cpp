@@ -95,8 +95,8 @@ JobSpec short_sdc_run(double end_s, double sample_s) {
 
 TEST(Run, BalanceErrorOfARunFromRestIsRelativeToTheRunsEnergyScale) {
   // A drive ramped from rest: in the first samples every energy is ~0, so the per-sample ratio
-  // |E - W - E0| / max(|W|, |E|, |E0|) is O(0.1) (7.5 % at 1 ms in the 0.1 s ramps variant of
-  // docs/reproduction.md, session 7) while the imbalance in joules is tiny. The summary divides
+  // |E - W - E0| / max(|W|, |E|, |E0|) is O(0.1) (7.5 % at 1 ms in a run with 0.1 s ramps)
+  // while the imbalance in joules is tiny. The summary divides
   // the largest imbalance by the largest energy scale of the run; it must meet the tolerance of
   // a run that starts moving (ShortCoarseRunReportsSamplesAndBalancesEnergy, 1 %).
   JobSpec js = short_sdc_run(0.03, 0.001);

@@ -147,9 +147,9 @@ TEST(OpenApi, EveryPostDocumentsLengthRequired) {
   EXPECT_GE(n, 6);
 }
 
-// StudyRequest.material lacked the effect fields of JobSpec's (effect, k1_pa, prony_*, ...): the
-// server took a study with "effect": "strain_stiffening" that the schema refused (documentation
-// review, session 14). The two share one Material schema, and every other field a study passes
+// StudyRequest.material has the effect fields of JobSpec's (effect, k1_pa, prony_*, ...), so the
+// schema takes every study the server takes (e.g. one with "effect": "strain_stiffening"): the
+// two share one Material schema, and every other field a study passes
 // to its jobs is the job spec's own. The /studies example "calibrated_effect" carries such a
 // material: EveryRequestExampleIsAccepted runs it through the server, the lint
 // (tests/integration/openapi_lint.test.sh, warnings fail) through the schema.

@@ -96,8 +96,8 @@ std::unique_ptr<Executor> make_local_executor(Store& store, const ExecutorOption
 ///  - not_settled when the drive still pushes within the last 0.1 s (a run ending before the
 ///    profile's rest: a 0.3 s run's range is a third of its final value), or when
 ///    contact.friction_law is "regularized" with friction > 0: the deformation then creeps at
-///    2 mm/s after the drive stop, ending at the final value (that law creeps,
-///    docs/reproduction.md session 9);
+///    2 mm/s after the drive stop, ending at the final value (that law creeps below the
+///    Coulomb limit);
 ///  - no_contact and not_quasi_static when the motion advances less than kMinAdvanceWarningM
 ///    (10 mm, the /motion submit warning): no contact, 0 mm, no penetration;
 ///  - penetration_beyond_tolerance when colon.wall_thickness_mm < 1 mm (0.1 mm ≥ 10 % of it).

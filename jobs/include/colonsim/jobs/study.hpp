@@ -37,8 +37,8 @@ struct RunShape {
 
 /// Indices of `runs` in the order to start them, longest expected run first, so that no long run
 /// starts last on otherwise idle workers: bent (β > 0) before straight, then the thicker scope,
-/// then the larger β; ties keep their order. Source: 6 mm study on this machine (session 11):
-/// β = 0 runs 75-88 s, β = 30°/45° 156-229 s, the SDC the longest.
+/// then the larger β; ties keep their order. Source: a 6 mm study on AMD EPYC, 2 cores: β = 0
+/// runs 75-88 s, β = 30°/45° 156-229 s, the SDC the longest.
 std::vector<size_t> longest_first_order(const std::vector<RunShape>& runs);
 
 /// Validates POST /studies: {"preset": "he2019-table1" | "he2019-robustness"} or {"scopes": [...],
