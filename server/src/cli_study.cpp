@@ -617,15 +617,53 @@ void add_study(CLI::App& app, Action& action) {
       if (*json) {
         std::cout << table.dump(2) << "\n";
       } else {
-        // Missing cells (a scope left out, a run without a result) print as "—"; a cell whose
-        // run warned (or whose reference run warned, for a difference) carries a "*".
-        const std::vector<std::string> cols = {"UTC", "PDC", "SDC"};
+        // The study's own scopes are the columns (presets and custom calibres under their
+        // names, in the --scopes order), each non-reference scope's difference after them and
+        // the paper's value only for a scope the paper gives one for. A missing cell (a run
+        // without a result, a β the paper does not have) prints as "—"; a cell whose run warned
+        // (or whose reference run warned, for a difference) carries a "*".
+        std::vector<std::string> cols, difs, papers;
+        for (const auto& sc : *scopes) cols.push_back(scope_label(sc));
+        for (const auto& c : cols)
+          if (c != rec.reference) difs.push_back(c);
         auto at = [](const nlohmann::json& o, const std::string& k) {
           return o.is_object() && o.contains(k) ? o.at(k) : nlohmann::json();
         };
+        for (const auto& d : difs)
+          if (std::any_of(rows.begin(), rows.end(), [&](const nlohmann::json& r) {
+                return at(at(r, "paper_difference_mm"), d).is_number();
+              }))
+            papers.push_back(d);
+        // Column widths: at least 9 (11 for the paper's), wider for a long scope name.
+        auto width = [](const std::string& head, int least) {
+          return std::max(least, static_cast<int>(head.size()));
+        };
+        auto dif_head = [&](const std::string& c) { return c + "-" + rec.reference; };
+        auto paper_head = [](const std::string& c) { return "paper " + c; };
         auto warned = [&](const nlohmann::json& r, const std::string& sc) {
           const nlohmann::json w = at(r, "warnings");
           return w.is_object() && w.contains(sc) && !w.at(sc).empty();
+        };
+        auto print_head = [&](bool dif, bool paper) {
+          char b[64];
+          std::snprintf(b, sizeof b, "%-6s |", "beta");
+          std::string line = b;
+          auto add = [&line](const std::string& head, int w) {
+            line += " " +
+                    std::string(static_cast<size_t>(std::max(0, w - static_cast<int>(head.size()))),
+                                ' ') +
+                    head;
+          };
+          for (const auto& c : cols) add(c, width(c, 9));
+          if (dif && !difs.empty()) {
+            line += " |";
+            for (const auto& c : difs) add(dif_head(c), width(dif_head(c), 9));
+          }
+          if (paper && !papers.empty()) {
+            line += " |";
+            for (const auto& c : papers) add(paper_head(c), width(paper_head(c), 11));
+          }
+          std::printf("%s\n", line.c_str());
         };
         auto print_rows = [&](const char* abs, const char* dif, bool paper) {
           for (const auto& r : rows) {
@@ -633,22 +671,24 @@ void add_study(CLI::App& app, Action& action) {
             std::snprintf(b, sizeof b, "%4.0f°  |", r["beta_deg"].get<double>());
             std::string line = b;
             for (const auto& sc : cols)
-              line += " " + table_cell(at(r, abs)[sc], false, warned(r, sc));
-            if (dif != nullptr) {
+              line += " " + table_cell(at(at(r, abs), sc), false, warned(r, sc), width(sc, 9));
+            if (dif != nullptr && !difs.empty()) {
               line += " |";
-              for (const std::string sc : {"UTC", "PDC"})
+              for (const auto& sc : difs)
                 line += " " + table_cell(at(at(r, dif), sc), true,
-                                         warned(r, sc) || warned(r, rec.reference));
+                                         warned(r, sc) || warned(r, rec.reference),
+                                         width(dif_head(sc), 9));
             }
-            if (paper) {
+            if (paper && !papers.empty()) {
               line += " |";
-              for (const std::string sc : {"UTC", "PDC"}) {
+              for (const auto& sc : papers) {
                 const nlohmann::json p = at(at(r, "paper_difference_mm"), sc);
-                char pb[32];
+                const int w = width(paper_head(sc), 11);
+                char pb[48];
                 if (p.is_number())
-                  std::snprintf(pb, sizeof pb, " %+11.1f", p.get<double>());
+                  std::snprintf(pb, sizeof pb, " %+*.1f", w, p.get<double>());
                 else
-                  std::snprintf(pb, sizeof pb, " %s", table_cell(p, true, false, 11).c_str());
+                  std::snprintf(pb, sizeof pb, " %s", table_cell(p, true, false, w).c_str());
                 line += pb;
               }
             }
@@ -657,23 +697,19 @@ void add_study(CLI::App& app, Action& action) {
         };
         std::printf("Table I: final transverse-colon deformation, SC minus %s (mm); mesh %s\n",
                     rec.reference.c_str(), mesh->c_str());
-        std::printf("%-6s | %9s %9s %9s | %9s %9s | %11s %11s\n", "beta", "UTC", "PDC", "SDC",
-                    ("UTC-" + rec.reference).c_str(), ("PDC-" + rec.reference).c_str(), "paper UTC",
-                    "paper PDC");
+        print_head(true, true);
         print_rows("final_deformation_mm", "difference_mm", true);
         std::printf("Run maximum of the same deformation, SC minus %s (mm)\n",
                     rec.reference.c_str());
-        std::printf("%-6s | %9s %9s %9s | %9s %9s\n", "beta", "UTC", "PDC", "SDC",
-                    ("UTC-" + rec.reference).c_str(), ("PDC-" + rec.reference).c_str());
+        print_head(true, false);
         print_rows("max_deformation_mm", "max_difference_mm", false);
         std::printf("At the drive stop (end of the insertion), SC minus %s (mm)\n",
                     rec.reference.c_str());
-        std::printf("%-6s | %9s %9s %9s | %9s %9s\n", "beta", "UTC", "PDC", "SDC",
-                    ("UTC-" + rec.reference).c_str(), ("PDC-" + rec.reference).c_str());
+        print_head(true, false);
         print_rows("drive_stop_deformation_mm", "drive_stop_difference_mm", false);
         std::printf("Range of the final value over the last %.1f s of each run (mm; 0 = settled)\n",
                     kFinalWindowS);
-        std::printf("%-6s | %9s %9s %9s\n", "beta", "UTC", "PDC", "SDC");
+        print_head(false, false);
         print_rows("final_range_mm", nullptr, false);
         if (warned_cells > 0) {
           std::printf("* %d of %zu runs warned (logged on stderr; table.json \"warnings\"):\n",
@@ -693,26 +729,40 @@ void add_study(CLI::App& app, Action& action) {
               "Table I over %d replicas (time step x %s): mean [min, max] of SC minus "
               "%s (mm)\n",
               *replicas, *step_conv ? "1, 0.75, 0.5" : "1, 0.95, ...", rec.reference.c_str());
-          std::printf("%-6s | %-26s %-26s | %-26s %-26s | %-26s %-26s\n", "beta", "final UTC-SDC",
-                      "final PDC-SDC", "max UTC-SDC", "max PDC-SDC", "drive stop UTC-SDC",
-                      "drive stop PDC-SDC");
+          // One column per non-reference scope and observable: mean [min, max].
+          std::string head = "beta   ";
+          for (const char* obs : {"final", "max", "drive stop"}) {
+            head += "|";
+            for (const auto& c : difs) {
+              const std::string h = std::string(obs) + " " + dif_head(c);
+              head += " " + h +
+                      std::string(static_cast<size_t>(std::max(0, 26 - static_cast<int>(h.size()))),
+                                  ' ') +
+                      " ";
+            }
+          }
+          while (!head.empty() && head.back() == ' ') head.pop_back();
+          std::printf("%s\n", head.c_str());
           auto cell = [&at](const nlohmann::json& st) {
             return table_cell(at(st, "mean"), true, false, 7) + " [" +
                    table_cell(at(st, "min"), true, false, 7) + ", " +
                    table_cell(at(st, "max"), true, false, 7) + "]";
           };
           for (const auto& r : rows) {
-            const auto& rr = r["replicas"];
-            auto in = [&](const char* group, const char* sc) {
-              return rr[group].contains(sc) ? rr[group][sc] : nlohmann::json::object();
-            };
-            std::printf("%4.0f°  | %-26s %-26s | %-26s %-26s | %-26s %-26s\n",
-                        r["beta_deg"].get<double>(), cell(in("difference_mm", "UTC")).c_str(),
-                        cell(in("difference_mm", "PDC")).c_str(),
-                        cell(in("max_difference_mm", "UTC")).c_str(),
-                        cell(in("max_difference_mm", "PDC")).c_str(),
-                        cell(in("drive_stop_difference_mm", "UTC")).c_str(),
-                        cell(in("drive_stop_difference_mm", "PDC")).c_str());
+            const nlohmann::json rr = at(r, "replicas");
+            char b[32];
+            std::snprintf(b, sizeof b, "%4.0f°  ", r["beta_deg"].get<double>());
+            std::string line = b;
+            for (const char* group :
+                 {"difference_mm", "max_difference_mm", "drive_stop_difference_mm"}) {
+              line += "|";
+              for (const auto& c : difs) {
+                const nlohmann::json st = at(at(rr, group), c);
+                line += " " + cell(st.is_object() ? st : nlohmann::json::object()) + " ";
+              }
+            }
+            while (!line.empty() && line.back() == ' ') line.pop_back();
+            std::printf("%s\n", line.c_str());
           }
         }
         if (table.contains("step_convergence")) print_step_convergence(table, rec.reference);

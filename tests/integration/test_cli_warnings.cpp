@@ -106,7 +106,8 @@ TEST(CliWarnings, StudyMarksWarnedCellsPrintsDashForMissingOnesAndStrictExits3) 
                 1)
           << o.err;
   }
-  // The terminal tables: no nan anywhere, the left-out PDC as "—", warned cells with a "*".
+  // The terminal tables: no nan anywhere, no column for the left-out PDC (the columns are the
+  // study's scopes: test_cli_study_columns), warned cells with a "*".
   EXPECT_EQ(o.out.find("nan"), std::string::npos) << o.out;
   std::istringstream in(o.out);
   std::string table_row;
@@ -116,7 +117,7 @@ TEST(CliWarnings, StudyMarksWarnedCellsPrintsDashForMissingOnesAndStrictExits3) 
       break;
     }
   ASSERT_FALSE(table_row.empty()) << o.out;
-  EXPECT_NE(table_row.find("—"), std::string::npos) << table_row;
+  EXPECT_EQ(o.out.find(" PDC"), std::string::npos) << o.out;
   EXPECT_NE(table_row.find("*"), std::string::npos) << table_row;
   EXPECT_NE(o.out.find("UTC at 0°: "), std::string::npos) << o.out;
 
