@@ -1,9 +1,14 @@
-// A succeeded calibration the API refuses as a job material (material_refusal: here a fit that
-// ends on its bounds, a specimen given in metres) is not offered as one: the job form's material
-// list shows it apart, disabled, with the reason as its title, and a link that preselects it
-// chooses nothing and says why; the calibration view shows the reason instead of the "new job
-// with this material" link. A good fit of the same material (the strip in mm) stays usable.
-// Before, every succeeded calibration was offered and a refused one gave a 422 only on submit.
+// A succeeded calibration the API refuses as a job material (material_refusal, from
+// jobs::calibration_refusal: a base fit that ends on its bounds) is not offered as one: the job
+// form's material list shows it apart, disabled, with the reason as its title, and a link that
+// preselects it chooses nothing and says why; the calibration view shows the reason instead of
+// the "new job with this material" link. A good fit of the same material stays usable.
+// The data guards refuse the specimen-in-metres strip that used to end on its bounds (its 5 GPa
+// stresses are a physical_range error), so no request reaches a pinned fit any more; the refusal
+// itself is tested on reports in tests/unit/jobs/test_calibration_jobs.cpp and through the CLI in
+// tests/integration/test_cli_study.cpp. Here the second of two good strips is given the refusal
+// on its way to the page (page.route on GET /calibrations and /calibrations/{id}), so that what
+// is checked is how the dashboard shows a refusal the API reports.
 // Data: the MR3 stress of he2019 on a 30 × 10 × 2 mm strip (lib/calibration_data.mjs).
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -30,19 +35,32 @@ test('a calibration refused as a material is shown as refused, in the form and i
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;
 
+  // The metres strip is refused by the data guards before any fit.
+  const metres = await api(daemon.base, 'POST', '/calibrations', stripRequest({ metres: true }));
+  assert.equal(metres.status, 202, JSON.stringify(metres.body));
+  const failed = await waitFor(async () => {
+    const r = await api(daemon.base, 'GET', `/calibrations/${metres.body.id}`);
+    return r.body.state === 'failed' && r.body;
+  }, { timeoutMs: 60000, intervalMs: 300, what: 'the metres strip to fail' });
+  assert.match(failed.error.message, /physical_range/);
+
   const good = await api(daemon.base, 'POST', '/calibrations', stripRequest());
-  const bad = await api(daemon.base, 'POST', '/calibrations', stripRequest({ metres: true }));
+  const bad = await api(daemon.base, 'POST', '/calibrations', stripRequest());
   assert.equal(good.status, 202, JSON.stringify(good.body));
   assert.equal(bad.status, 202, JSON.stringify(bad.body));
+  const REFUSAL = 'its base fit ends on its bounds (c10_pa = 600000000 Pa): the bounds, not the data, set its material; check the units of the columns and of the specimen\'s dimensions, and calibrate again';
+  const refuse = (c) => (c && String(c.id) === String(bad.body.id) ? { ...c, material_refusal: REFUSAL } : c);
+  await page.route(/\/api\/v1\/calibrations(\/\d+)?(\?.*)?$/, async (route) => {
+    if (route.request().method() !== 'GET') return route.continue();
+    const r = await route.fetch();
+    if (!r.ok()) return route.fulfill({ response: r });
+    const body = await r.json();
+    if (Array.isArray(body.calibrations)) body.calibrations = body.calibrations.map(refuse);
+    return route.fulfill({ response: r, json: Array.isArray(body.calibrations) ? body : refuse(body) });
+  });
   const goodCal = await finished(good.body.id);
-  const badCal = await finished(bad.body.id);
+  const badCal = { ...(await finished(bad.body.id)), material_refusal: REFUSAL };
   assert.equal(goodCal.material_refusal, null, `the mm strip is refused: ${goodCal.material_refusal}`);
-  assert.equal(typeof badCal.material_refusal, 'string', 'the metres strip has no material_refusal');
-  assert.match(badCal.material_refusal, /ends on its bounds/);
-  // The API refuses it exactly so.
-  const job = await api(daemon.base, 'POST', '/jobs', { scope: 'UTC', beta_deg: 0, material: badCal.material_name });
-  assert.equal(job.status, 422, JSON.stringify(job.body));
-  assert.equal(job.body.errors[0].message, badCal.material_refusal);
 
   // The form: the good one selectable, the refused one disabled with its reason.
   await page.goto(`${daemon.base}/#/?material=${encodeURIComponent(badCal.material_name)}`);

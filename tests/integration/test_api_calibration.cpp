@@ -240,10 +240,11 @@ json wait_calibration(const Daemon& d, const std::string& id) {
 }
 }  // namespace
 
-// POST /jobs with such a calibration was accepted and ran (added mass 20 kg), while its material
-// pasted as an object was a 422, and under Slurm `colonsim run` refused the object written out
-// for it. Now a 422 at /material naming the calibration and saying why.
-TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
+// A specimen given in metres but labelled mm gives 5 GPa stresses: the data guards refuse it
+// (physical_range, docs/calibration.md §3a) before any fit, so it can never end on its bounds and
+// become a job's material (the refusal of a pinned report is tested in
+// tests/unit/jobs/test_calibration_jobs.cpp); a job or a study with it is a 422 at /material.
+TEST(Calibrations, AStressBeyondASoftSolidIsRefusedAndCannotBeAJobsMaterial) {
   const fs::path dir = make_temp_dir("calib-bounds");
   Daemon d(dir, {"--fake-runner"});
   ASSERT_TRUE(d.start()) << d.log();
@@ -251,8 +252,11 @@ TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
   ASSERT_EQ(st, 202) << c.dump();
   const std::string id = c["id"];
   const json rep = wait_calibration(d, id);
-  ASSERT_EQ(rep.value("state", ""), "succeeded") << rep.dump();
-  ASSERT_GE(rep["material"]["c10_pa"].get<double>(), 6e8 * (1 - 1e-4)) << rep["material"].dump();
+  ASSERT_EQ(rep.value("state", ""), "failed") << rep.dump();
+  EXPECT_EQ(rep["error"].value("code", ""), "invalid_model") << rep.dump();
+  const std::string why = rep["error"].value("message", "");
+  EXPECT_NE(why.find("physical_range"), std::string::npos) << why;
+  EXPECT_NE(why.find("check the stress unit"), std::string::npos) << why;
   auto [js, job] = d.post("/api/v1/jobs", json{{"scope", "UTC"},
                                                {"beta_deg", 0},
                                                {"material", "calibration:" + id},
@@ -261,29 +265,12 @@ TEST(Calibrations, AFitThatEndsOnItsBoundsCannotBeAJobsMaterial) {
   EXPECT_EQ(js, 422) << job.dump();
   ASSERT_TRUE(has_pointer(job, "/material")) << job.dump();
   const std::string message = job["errors"][0]["message"];
-  EXPECT_NE(message.find("calibration:" + id), std::string::npos) << message;
-  EXPECT_NE(message.find("ends on its bounds"), std::string::npos) << message;
-  // GET /calibrations/{id} and the list say so beforehand: material_refusal is the 422's message
-  // (so the dashboard offers as a material only the calibrations a job can use).
-  ASSERT_TRUE(rep.contains("material_refusal")) << rep.dump();
-  ASSERT_TRUE(rep["material_refusal"].is_string()) << rep["material_refusal"];
-  EXPECT_EQ(rep["material_refusal"].get<std::string>(), message);
-  auto [ls, list] = d.get("/api/v1/calibrations?state=succeeded");
-  ASSERT_EQ(ls, 200) << list.dump();
-  ASSERT_EQ(list["calibrations"].size(), 1u) << list.dump();
-  EXPECT_EQ(list["calibrations"][0]["material_refusal"], message);
-  // A study with it is refused the same way.
+  EXPECT_NE(message.find("no finished calibration with id '" + id + "'"), std::string::npos)
+      << message;
   auto [ss, study] =
       d.post("/api/v1/studies",
              json{{"preset", "he2019-table1"}, {"material", "calibration:" + id}}.dump());
   EXPECT_EQ(ss, 422) << study.dump();
-  EXPECT_NE(study.dump().find("ends on its bounds"), std::string::npos) << study.dump();
-  // The material pasted as an object: 422 at its fields.
-  auto [os, obj] =
-      d.post("/api/v1/jobs",
-             json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", rep["material"]}}.dump());
-  EXPECT_EQ(os, 422);
-  EXPECT_TRUE(has_pointer(obj, "/material/c10_pa")) << obj.dump();
   EXPECT_EQ(d.stop(SIGINT), 0);
   fs::remove_all(dir);
 }
