@@ -6,7 +6,8 @@
 // with a ticked colour bar whose range is that stretch, marks the node under the scope as in
 // contact (distance 0 to the scope axis, reach r + t/2 + 0.5 mm) at the end and none at the start,
 // plays, pauses and loops, takes a deformation scale factor, loads every frame in the background,
-// and the whole-run range is the maximum over all frames. Screenshots: $COLONSIM_ARTIFACTS/browser/player3d/.
+// the whole-run range is the maximum over all frames, and the page's download links (result,
+// series as CSV and JSON, VTK) answer with the job's files. Screenshots: $COLONSIM_ARTIFACTS/browser/player3d/.
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
@@ -109,6 +110,14 @@ test('the 3D player opens at the end, colours by stretch, marks contact, plays a
   await waitFor(async () => (await num('frame-index')) < n - 1, { timeoutMs: 10000, what: 'the loop to wrap' });
   await page.getByTestId('play').click();
 
+  // The job page's download links answer with the job's files, CSV as text/csv.
+  for (const [key, type] of [['result', 'json'], ['deformation-csv', 'text/csv'], ['deformation-json', 'json'], ['energies-csv', 'text/csv'], ['energies-json', 'json'], ['vtk', 'application/zip']]) {
+    const a = page.locator(`[data-testid=job-downloads] a[data-download=${key}]`);
+    assert.equal(await a.count(), 1, `no ${key} download link`);
+    const r = await fetch(new URL(await a.getAttribute('href'), daemon.base));
+    assert.equal(r.status, 200, `${key}: ${r.status}`);
+    assert.ok((r.headers.get('content-type') || '').includes(type), `${key}: ${r.headers.get('content-type')}`);
+  }
   // The VTK download link answers with the job's ZIP.
   const href = await page.getByTestId('vtk-download').getAttribute('href');
   const zip = await fetch(new URL(href, daemon.base));

@@ -99,6 +99,7 @@ export async function renderJob(main, id) {
     h('p', { class: 'muted' }, specLine(job.spec),
       job.study_id ? [' · part of ', h('a', { href: `#/studies/${encodeURIComponent(job.study_id)}` }, `study ${job.study_id}`)] : null),
     prog, notice, err, specWarnings(job.warnings) ?? '',
+    downloads(id),
     h('details', {}, h('summary', {}, 'Full spec'), h('pre', { style: 'overflow:auto' }, JSON.stringify(job.spec, null, 2))));
 
   const release = job.spec?.release_time_s;
@@ -258,4 +259,17 @@ export function summaryText(k, v, unit, digits) {
   if (unit === '%') return `${fmt(100 * v, digits)} %`;
   const text = Number.isInteger(v) && digits === 0 ? String(v) : fmt(v, digits);
   return unit ? `${text} ${unit}` : text;
+}
+
+/** Links to the job's data as files: result JSON, both series as CSV and JSON, the VTK series. */
+function downloads(id) {
+  const base = `${api.BASE}/jobs/${encodeURIComponent(id)}`;
+  const link = (href, file, text, key) => h('a', { href, download: file, 'data-download': key }, text);
+  return h('p', { class: 'muted', 'data-testid': 'job-downloads' }, 'Download: ',
+    link(`${base}/result`, `job-${id}-result.json`, 'result (JSON)', 'result'), ' · ',
+    link(`${base}/deformation?format=csv`, `job-${id}-deformation.csv`, 'deformation (CSV)', 'deformation-csv'), ' ',
+    link(`${base}/deformation`, `job-${id}-deformation.json`, '(JSON)', 'deformation-json'), ' · ',
+    link(`${base}/energies?format=csv`, `job-${id}-energies.csv`, 'energies (CSV)', 'energies-csv'), ' ',
+    link(`${base}/energies`, `job-${id}-energies.json`, '(JSON)', 'energies-json'), ' · ',
+    link(`${base}/vtk`, `job-${id}-vtk.zip`, 'VTK (zip)', 'vtk'));
 }
