@@ -16,6 +16,7 @@ endif()
 get_filename_component(COLONSIM_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
 add_executable(fuzz_spec fuzz_spec.cpp
   ${COLONSIM_ROOT}/jobs/src/spec.cpp ${COLONSIM_ROOT}/jobs/src/study.cpp
+  ${COLONSIM_ROOT}/jobs/src/robustness.cpp
   ${COLONSIM_ROOT}/jobs/src/store.cpp ${COLONSIM_ROOT}/jobs/src/sqlite_db.cpp
   ${COLONSIM_ROOT}/solver/src/geometry/centerline.cpp)  # the spec's geometry check
 target_include_directories(fuzz_spec PRIVATE ${COLONSIM_ROOT}/jobs/include ${COLONSIM_ROOT}/jobs/src

@@ -229,7 +229,7 @@ squeue --json | jq -e --argjson id "$sid" --arg name "colonsim-$jid" \
   '.jobs[] | select(.job_id == $id and .name == $name)' >/dev/null ||
   fail "Slurm job $sid is not named colonsim-$jid"
 [ "$(squeue_state "$sid")" = PENDING ] || fail "Slurm job $sid is not PENDING behind the blocker"
-api -X POST -d "" "$URL/jobs/$jid/cancel" >/dev/null
+api -X POST "$URL/jobs/$jid/cancel" >/dev/null
 wait_for 10 "job $jid to be cancelled" job_is "$jid" cancelled
 slurm_cancelled() { [ "$(squeue_state "$sid")" = CANCELLED ]; }
 wait_for 30 "Slurm job $sid to be CANCELLED" slurm_cancelled
@@ -258,7 +258,7 @@ if [ "$FAKE" -eq 1 ] && [ "$PROGRESS" -eq 1 ]; then
   progressed() { api "$URL/jobs/$jid" | jq -e '.progress.fraction > 0'; }
   wait_for 60 "progress of job $jid from its progress file" progressed
   [ "$(squeue_state "$sid")" = RUNNING ] || fail "Slurm job $sid is not RUNNING"
-  api -X POST -d "" "$URL/jobs/$jid/cancel" >/dev/null
+  api -X POST "$URL/jobs/$jid/cancel" >/dev/null
   wait_for 10 "job $jid to be cancelled" job_is "$jid" cancelled
   wait_for 30 "Slurm job $sid to be CANCELLED" slurm_cancelled
   echo "ok: running job $jid showed progress from its progress file, and cancel ran scancel"

@@ -97,5 +97,10 @@ TEST(Examples, TheCalibrationRequestCarriesTheDataSetAndRecoversItsConstants) {
   EXPECT_NEAR(base["c10_pa"].get<double>(), 652.01, 0.01 * 652.01) << base.dump();
   EXPECT_NEAR(base["c01_pa"].get<double>(), 42.8e3, 0.001 * 42.8e3) << base.dump();
   EXPECT_NEAR(base["c11_pa"].get<double>(), 219.1e3, 0.001 * 219.1e3) << base.dump();
-  EXPECT_TRUE(rep["warnings"].empty()) << rep["warnings"].dump();
+  // One uniaxial curve does not separate C10 from C01 (their correlation is near -1): the only
+  // warning is that identifiability warning, which is true of these data.
+  ASSERT_EQ(rep["warnings"].size(), 1u) << rep["warnings"].dump();
+  EXPECT_EQ(rep["warnings"][0].get<std::string>().rfind("identifiability: c10_pa and c01_pa", 0),
+            0u)
+      << rep["warnings"].dump();
 }

@@ -89,11 +89,33 @@ SpecParse job_with(Store& store, JobId calibration) {
 
 }  // namespace
 
+/// The report of a fit pinned on its default MR3 upper bounds, as calibrate() writes it when the
+/// bounds, not the data, set the base fit: the good strip's report with its base constants put
+/// on the bounds it was fitted within and the solver's warning (calibrate.cpp, "ends on its
+/// bounds"). The data guards refuse the inputs that used to produce one (a specimen in metres
+/// labelled mm is a physical_range error: test_range_guards.cpp), so it is built here.
+json pinned_report(const json& good) {
+  json r = good;
+  std::string pinned;
+  for (const char* name : {"c10_pa", "c01_pa"}) {
+    const double upper = r["mr3_bounds"][name][1].get<double>();
+    r["base"]["params"][name] = upper;
+    r["material"][name] = upper;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%s%s = %g Pa", pinned.empty() ? "" : ", ", name, upper);
+    pinned += buf;
+  }
+  r["warnings"] = json::array({"the base fit ends on its bounds (" + pinned +
+                               "): check the units of stress and stretch; no candidate is "
+                               "accepted against a base fit limited by its bounds"});
+  return r;
+}
+
 TEST(CalibrationJobs, AFitThatEndsOnItsBoundsIsRefusedForAJob) {
-  const json request = strip_request(true);
-  const json report = calibrate(request);
-  // The review's case: c10_pa = c01_pa = 6e8, the default bound 0.06 MPa widened 10^4 times.
-  ASSERT_GE(report["material"]["c10_pa"].get<double>(), 6e8 * (1 - 1e-4)) << report.dump(2);
+  const json request = strip_request(false);
+  const json good = calibrate(request);
+  ASSERT_TRUE(good["mr3_bounds"].contains("c10_pa")) << good.dump(2);
+  const json report = pinned_report(good);
   TempDb t;
   auto store = Store::open(t.path);
   const JobId id = store_calibration(*store, request, report);
@@ -110,24 +132,30 @@ TEST(CalibrationJobs, AFitThatEndsOnItsBoundsIsRefusedForAJob) {
   // constants on their default upper bounds.
   json old = report;
   old["warnings"] = json::array();
-  EXPECT_NE(calibration_refusal(old, request).find("c10_pa = 6"), std::string::npos)
+  EXPECT_NE(calibration_refusal(old, request).find("c10_pa = "), std::string::npos)
       << calibration_refusal(old, request);
+  EXPECT_EQ(calibration_refusal(good, request), "");  // the same fit inside its bounds
   EXPECT_EQ(calibration_refusal(old), "");  // without the request its bounds are not known
   // Bounds the request set itself are the user's: not a refusal.
   json own = request;
-  own["options"] = {
-      {"bounds", {{"c10_pa", {0, 6e8}}, {"c01_pa", {0, 6e8}}, {"c11_pa", {0, 2.5e10}}}}};
+  own["options"] = {{"bounds",
+                     {{"c10_pa", good["mr3_bounds"]["c10_pa"]},
+                      {"c01_pa", good["mr3_bounds"]["c01_pa"]},
+                      {"c11_pa", good["mr3_bounds"]["c11_pa"]}}}};
   EXPECT_EQ(calibration_refusal(old, own), "");
 }
 
-// A report that is not refused still gets the material object's ranges: bounds the user widened
-// let c10_pa reach 6.5e8 (he2019 x 10^6), beyond the 1e8 of a material object.
+// A report that is not refused still gets the material object's ranges: a material whose
+// c10_pa is 6.5e8 (he2019 x 10^6, as bounds a user widened would let a fit reach) is beyond the
+// 1e8 of a material object. The report is the good strip's with its material scaled so (the
+// data guards now refuse the 5 GPa strip that produced one).
 TEST(CalibrationJobs, AnAcceptedReportsMaterialMustBeInTheRangesOfAMaterialObject) {
-  json request = strip_request(true);
+  json request = strip_request(false);
   request["effects"] = json::array();
-  request["options"] = {
-      {"bounds", {{"c10_pa", {0, 1e12}}, {"c01_pa", {0, 1e12}}, {"c11_pa", {0, 1e14}}}}};
-  const json report = calibrate(request);
+  json report = calibrate(request);
+  for (const char* name : {"c10_pa", "c01_pa", "c11_pa"})
+    report["material"][name] = report["material"][name].get<double>() * 1e6;
+  report["material"]["c10_pa"] = 6.5e8;
   ASSERT_EQ(calibration_refusal(report, request), "") << report["warnings"].dump();
   TempDb t;
   auto store = Store::open(t.path);
