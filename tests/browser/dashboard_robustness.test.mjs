@@ -57,7 +57,13 @@ test('a robustness study shows each cell\'s band, the trend fractions and a sens
         assert.equal(Number(await cell.getAttribute('data-p05-mm')), b.p05, `${field} ${s} β ${row.beta_deg} p05`);
         assert.equal(Number(await cell.getAttribute('data-p95-mm')), b.p95, `${field} ${s} β ${row.beta_deg} p95`);
         assert.equal(Number(await cell.getAttribute('data-n')), 3);
-        assert.equal((await cell.innerText()).trim(), `${signed(b.median)} [${signed(b.p05)}, ${signed(b.p95)}]`);
+        // The band, then ⚠k when k samples' runs of the cell warned.
+        const text = (await cell.textContent()).trim();
+        assert.ok(text.startsWith(`${signed(b.median)} [${signed(b.p05)}, ${signed(b.p95)}]`), text);
+        const warnedSamples = new Set(r.warned.cells.filter((c) => c.beta_deg === row.beta_deg
+          && (c.scope === s || (field === 'difference_mm' && c.scope === t.reference))).map((c) => c.sample));
+        assert.equal(await cell.getAttribute('data-warned-samples'), [...warnedSamples].sort((a, b2) => a - b2).join(' '));
+        if (warnedSamples.size) assert.ok(text.endsWith(`⚠${warnedSamples.size}`), text);
       }
     }
   }
@@ -73,11 +79,15 @@ test('a robustness study shows each cell\'s band, the trend fractions and a sens
   }
   assert.equal(criteria, 10, '5 criteria for the settled and the drive-stop difference');
   // A sensitivity chart per difference cell (2 angles × UTC, PDC), one entry per input.
-  const charts = page.getByTestId('sensitivity-chart');
+  const charts = page.locator('[data-testid=sensitivity-chart][data-field=difference_mm]');
   assert.equal(await charts.count(), 4);
+  assert.equal(await page.locator('[data-testid=sensitivity-chart][data-field=final_deformation_mm]').count(), 6, 'and one per scope\'s final deformation');
+  // The bands against β: median, p05 and p95 of each small scope (no paper values without the preset).
+  assert.equal(await page.locator('[data-testid=robustness-chart]').getAttribute('data-series'), '6');
+  await page.locator('[data-testid=robustness-chart] canvas').first().waitFor();
   for (const row of r.rows) {
     for (const [s, list] of Object.entries(row.sensitivity.difference_mm)) {
-      const chart = page.locator(`[data-testid=sensitivity-chart][data-beta="${row.beta_deg}"][data-scope="${s}"]`);
+      const chart = page.locator(`[data-testid=sensitivity-chart][data-field=difference_mm][data-beta="${row.beta_deg}"][data-scope="${s}"]`);
       assert.equal(await chart.locator('canvas').count(), 1);
       for (const e of list) {
         const li = chart.locator(`li[data-pointer="${e.pointer}"]`);

@@ -84,7 +84,8 @@ test('the studies list reads its dates, offers the daemon\'s presets with a mesh
   await page.getByTestId('study-confirm-back').click();
 
   // A daemon that offers more presets: each is listed; the robustness preset (16 samples × 9
-  // runs, no replicas) is estimated in hours, one this page does not know has no estimate.
+  // runs, no replicas, each run 1.39 times as long on average for its time step × 0.5–1) is
+  // estimated in hours, one this page does not know has no estimate.
   await page.route('**/api/v1/openapi.json', async (r) => {
     const res = await r.fetch();
     const d = await res.json();
@@ -97,9 +98,11 @@ test('the studies list reads its dates, offers the daemon\'s presets with a mesh
   await waitFor(async () => (await preset.locator('option').count()) === 3, { timeoutMs: 10000, what: 'three presets' });
   await preset.selectOption('he2019-robustness');
   assert.equal(await page.locator('#study-replicas').isDisabled(), true, 'the robustness preset takes no replicas');
-  assert.equal((await start.innerText()).trim(), 'Start he2019-robustness · 144 runs · about 1.7–8.4 h');
+  assert.equal((await start.innerText()).trim(), 'Start he2019-robustness · 16 samples · 144 runs · about 2.3–11.6 h');
+  assert.equal(await page.locator('#study-robustness').isChecked(), true, 'the robustness preset is a robustness study');
   await preset.selectOption('lab-sweep');
   assert.equal((await start.innerText()).trim(), 'Start lab-sweep (duration not known)');
+  assert.equal(await page.locator('#study-robustness').isDisabled(), true, 'no robustness study of a preset this page does not know');
   assert.match(await page.getByTestId('preset-description').innerText(), /lab-sweep/);
   await start.click();
   await confirm.waitFor({ state: 'visible', timeout: 5000 });

@@ -25,7 +25,7 @@ function studyCard() {
 const POINTERS = {
   scope: '/scope', diameter_mm: '/scope/diameter_mm', beta_deg: '/beta_deg', material: '/material',
   mesh: '/mesh', inner_diameter_mm: '/colon/inner_diameter_mm', wall_thickness_mm: '/colon/wall_thickness_mm',
-  apex_radius_mm: '/colon/apex_radius_mm', motion: '/motion', release_time_s: '/release_time_s',
+  apex_radius_mm: '/colon/apex_radius_mm', ascending_end: '/colon/ascending_end', motion: '/motion', release_time_s: '/release_time_s',
   end_time_s: '/end_time_s', friction: '/contact/friction', friction_law: '/contact/friction_law',
   sample_interval_s: '/output/sample_interval_s',
 };
@@ -119,12 +119,21 @@ function jobForm(card, onSubmitted, params) {
     h('option', { value: 'stick' }, 'stick: holds below μ f_n'),
     h('option', { value: 'regularized' }, 'regularized: creeps below μ f_n'));
 
+  // colon.ascending_end: "open" is the API's default and is not sent.
+  const ascendingEnd = h('select', { id: fieldId('ascending_end'), name: 'ascending_end',
+    'aria-describedby': `${fieldId('ascending_end')}-hint ${fieldId('ascending_end')}-error` },
+    h('option', { value: 'open', selected: true }, 'open (default)'),
+    h('option', { value: 'closed' }, 'closed (cecum cap)'));
+
   const advanced = h('details', { id: 'advanced' },
     h('summary', {}, 'Advanced (colon, motion, times, friction)'),
     h('fieldset', {}, h('legend', {}, 'Colon'),
       numberField('inner_diameter_mm', 'Inner diameter (mm)', { placeholder: '50' }),
       numberField('wall_thickness_mm', 'Wall thickness (mm)', { placeholder: '2' }),
-      numberField('apex_radius_mm', 'Apex radius (mm)', { placeholder: '50' })),
+      numberField('apex_radius_mm', 'Apex radius (mm)', { placeholder: '50' }),
+      h('div', { class: 'field' }, h('label', { for: fieldId('ascending_end') }, 'Ascending end'), ascendingEnd,
+        h('small', { class: 'muted', id: `${fieldId('ascending_end')}-hint` }, 'closed: a hemispherical cap (the cecum, a blind pouch) that the tip meets'),
+        errorEl('ascending_end'))),
     h('div', { class: 'field' }, h('label', { for: fieldId('motion') }, 'Motion profile'),
       motion, h('small', { class: 'muted', id: `${fieldId('motion')}-hint` },
         'One point a line: time (s), velocity (mm/s). Empty uses the default profile.'),
@@ -205,6 +214,7 @@ function readForm(form) {
     const x = num(k);
     if (x !== undefined) colon[k] = x;
   }
+  if (v('ascending_end') && v('ascending_end') !== 'open') colon.ascending_end = v('ascending_end');
   if (Object.keys(colon).length) body.colon = colon;
   const motionLines = [];
   if (v('motion')) {

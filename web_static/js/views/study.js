@@ -5,6 +5,7 @@ import * as api from '../api.js';
 import { lineChart } from '../plots.js';
 import { compareHref, MAX_COMPARE } from './compare.js';
 import { renderRobustness } from './robustness.js';
+import { robustnessEditor } from './robustness_form.js';
 
 /** He, Bai & Zhou (2019), Table I: final transverse deformation minus the SDC's, mm (the paper gives cm). */
 export const PAPER_TABLE1_MM = {
@@ -45,14 +46,14 @@ function rememberedStudies() {
 
 /**
  * The presets this page knows: what each runs and how many runs it makes (× replicas where it
- * takes them). A preset the daemon offers that is not here is offered under its name, with the
- * daemon's description and no duration estimate.
+ * takes them; × samples for a robustness preset). A preset the daemon offers that is not here is
+ * offered under its name, with the daemon's description and no duration estimate.
  */
 export const PRESETS = {
   'he2019-table1': { runs: 9, replicas: true,
     text: 'The paper’s Table I: UTC, PDC and SDC at β = 0°, 30°, 45° (9 runs), reference SDC.' },
-  'he2019-robustness': { runs: 9 * 16, replicas: false,
-    text: 'Table I once per sample of the inputs the paper does not state (wall thickness, friction, colon size, advance, time step): 16 samples × 9 runs.' },
+  'he2019-robustness': { runs: 9, replicas: false, robustness: true,
+    text: 'Table I once per sample of the inputs the paper does not state (wall thickness, friction, colon size, advance, time step): samples × 9 runs.' },
 };
 
 /**
@@ -62,15 +63,21 @@ export const PRESETS = {
  */
 export const RUN_SECONDS = { coarse: [42, 209], default: [200, 270] };
 
-/** A study's wall time as "about 6–31 min" (runs one after another on a 2-core machine), or null. */
-export function studyEstimate(preset, mesh, replicas = 1) {
+/**
+ * A study's wall time as "about 6–31 min" (runs one after another on a 2-core machine), or null.
+ * robustness: {samples, factor} for a robustness study: samples × 9 runs, each `factor` times
+ * as long on average (its time step × f, f ~ U[a, b]: ln(b/a)/(b − a), robustness_form.js).
+ */
+export function studyEstimate(preset, mesh, replicas = 1, robustness = null) {
   const p = PRESETS[preset];
   const per = RUN_SECONDS[mesh];
   if (!p || !per) return null;
-  const runs = p.runs * (p.replicas ? replicas : 1);
-  const [lo, hi] = per.map((x) => x * runs);
+  if (robustness && !robustness.samples) return null;
+  const runs = robustness ? p.runs * robustness.samples : p.runs * (p.replicas ? replicas : 1);
+  const factor = robustness?.factor || 1;
+  const [lo, hi] = per.map((x) => x * runs * factor);
   const text = hi >= 5400 ? `${fmt(lo / 3600, 1)}–${fmt(hi / 3600, 1)} h` : `${Math.round(lo / 60)}–${Math.round(hi / 60)} min`;
-  return { runs, lo, hi, text: `about ${text}` };
+  return { runs, lo, hi, factor, text: `about ${text}` };
 }
 
 /** The presets the daemon offers: POST /studies's "preset" enum in GET /openapi.json. */
@@ -88,7 +95,22 @@ async function offeredPresets() {
   return { names: ['he2019-table1'], description: '' };
 }
 
-/** The study start form: a preset the daemon offers, a mesh, replicas and friction; long studies ask first. */
+/**
+ * The control whose pointer is the longest prefix of an error's pointer (/robustness/vary/2/values/1
+ * -> the values of input 3), or null.
+ */
+export function fieldFor(fields, ptr) {
+  let best = null;
+  for (const f of fields) {
+    if ((ptr === f.pointer || ptr.startsWith(`${f.pointer}/`)) && (!best || f.pointer.length > best.pointer.length)) best = f;
+  }
+  return best;
+}
+
+/**
+ * The study start form: a preset the daemon offers, a mesh, replicas, friction, the ascending end,
+ * and a robustness study (samples, seed, the inputs with their ranges); long studies ask first.
+ */
 export function studyStarter() {
   const status = h('p', { role: 'status', 'aria-live': 'polite', class: 'muted', id: 'study-status' });
   const formError = h('div', { class: 'form-error', role: 'alert', id: 'study-error' });
@@ -106,28 +128,35 @@ export function studyStarter() {
   // Friction μ (the paper's contact is frictionless: empty = 0); the server's law is "stick".
   const friction = h('input', { type: 'text', class: 'num', id: 'study-friction', name: 'study-friction',
     placeholder: '0', inputmode: 'decimal', autocomplete: 'off', 'aria-describedby': 'study-friction-error' });
-  const fields = [['/preset', preset], ['/mesh', mesh], ['/replicas', replicas], ['/contact', friction]];
-  const errs = { 'study-preset': errEl('study-preset'), 'study-mesh': errEl('study-mesh'), 'study-replicas': errEl('study-replicas'), 'study-friction': errEl('study-friction') };
+  // colon.ascending_end: "open" (the API's default, not sent) or "closed" (a hemispherical cap, the cecum).
+  const ascending = h('select', { id: 'study-ascending-end', name: 'study-ascending-end', 'aria-describedby': 'study-ascending-end-error' },
+    h('option', { value: 'open', selected: true }, 'open (default)'), h('option', { value: 'closed' }, 'closed (cecum cap)'));
+  const robustOn = h('input', { type: 'checkbox', id: 'study-robustness', name: 'study-robustness', 'aria-controls': 'robustness-fieldset' });
+  const robustToggle = h('span', { class: 'field-pair', hidden: true }, robustOn, h('label', { for: 'study-robustness' }, 'Robustness study'));
+  const editor = robustnessEditor();
+  editor.el.hidden = true;
+  const errs = { 'study-preset': errEl('study-preset'), 'study-mesh': errEl('study-mesh'), 'study-replicas': errEl('study-replicas'),
+    'study-friction': errEl('study-friction'), 'study-ascending-end': errEl('study-ascending-end') };
+  const baseFields = [['/preset', preset], ['/mesh', mesh], ['/replicas', replicas], ['/contact', friction], ['/colon', ascending]]
+    .map(([pointer, el]) => ({ pointer, el, slot: errs[el.id] }));
+  const fields = () => [...baseFields, ...(robustOn.checked ? editor.fields() : [])];
   const estimate = h('p', { class: 'muted', id: 'study-estimate', 'data-testid': 'study-estimate' });
   const confirmBox = h('div', { class: 'warn-box', role: 'alertdialog', 'aria-labelledby': 'study-confirm-text', hidden: true, 'data-testid': 'study-confirm' });
   const clear = () => {
     formError.replaceChildren();
-    for (const e of Object.values(errs)) e.textContent = '';
-    for (const [, el] of fields) el.removeAttribute('aria-invalid');
+    for (const f of [...baseFields, ...editor.fields()]) { f.slot.textContent = ''; f.el.removeAttribute('aria-invalid'); }
   };
-  /** Each {pointer, message} beside the control whose pointer prefixes it; the rest in formError. */
+  /** Each {pointer, message} beside the control whose pointer is the longest prefix of it; the rest in formError. */
   const showErrors = (errors, detail) => {
     const rest = [];
     let first = null;
+    const list = fields();
     for (const x of errors) {
-      const ptr = x.pointer || '';
-      const hit = fields.find(([p]) => ptr === p || ptr.startsWith(`${p}/`));
+      const hit = fieldFor(list, x.pointer || '');
       if (!hit) { rest.push(x); continue; }
-      const [, el] = hit;
-      const slot = errs[el.id];
-      slot.textContent = slot.textContent ? `${slot.textContent}; ${x.message}` : x.message;
-      el.setAttribute('aria-invalid', 'true');
-      first = first || el;
+      hit.slot.textContent = hit.slot.textContent ? `${hit.slot.textContent}; ${x.message}` : x.message;
+      hit.el.setAttribute('aria-invalid', 'true');
+      first = first || hit.el;
     }
     if (rest.length || !first) {
       formError.append(h('p', {}, `Could not start the study${detail ? `: ${detail}` : ''}.`));
@@ -137,28 +166,52 @@ export function studyStarter() {
   };
   const start = h('button', { type: 'button', class: 'primary', 'data-testid': 'start-study' }, 'Start the study');
   let daemonText = '';
+  let names = ['he2019-table1'];
+  const robust = () => robustOn.checked && !robustToggle.hidden;
+  const currentEstimate = () => (robust()
+    ? studyEstimate('he2019-robustness', mesh.value, 1, { samples: editor.samples(), factor: editor.runTimeFactor().factor })
+    : studyEstimate(preset.value, mesh.value, Number(replicas.value)));
   /** The button says what it starts and for how long; a study on a finer mesh than coarse, or longer than 1 h, asks first. */
   const refresh = () => {
     const p = PRESETS[preset.value];
-    replicas.disabled = p ? !p.replicas : false;
+    replicas.disabled = robust() || (p ? !p.replicas : false);
     if (replicas.disabled) replicas.value = '1';
+    editor.el.hidden = !robust();
     describe.textContent = p ? p.text : daemonText || preset.value;
-    const est = studyEstimate(preset.value, mesh.value, Number(replicas.value));
-    start.textContent = est ? `Start ${preset.value} · ${est.runs} runs · ${est.text}` : `Start ${preset.value} (duration not known)`;
+    const est = currentEstimate();
+    const ns = editor.samples();
+    const what = robust() && ns ? `${preset.value} · ${ns} sample${ns === 1 ? '' : 's'}` : preset.value;
+    start.textContent = est ? `Start ${what} · ${est.runs} runs · ${est.text}` : `Start ${what} (duration not known)`;
     start.dataset.confirm = String(!est || mesh.value !== 'coarse' || est.hi > 3600);
+    const step = robust() ? editor.runTimeFactor() : null;
+    const stepText = step?.range ? `, × ${fmt(step.factor, 2)} on average for the time step × ${fmt(step.range[0], 2)}–${fmt(step.range[1], 2)} (a run takes 1/f as long)` : '';
     estimate.textContent = est
-      ? `${est.runs} runs on the ${mesh.value} mesh, ${fmtDuration(est.lo / est.runs)} to ${fmtDuration(est.hi / est.runs)} each (measured on AMD EPYC, 2 cores, one run after another): ${est.text}. More cores and workers shorten it.`
+      ? `${est.runs} runs on the ${mesh.value} mesh, ${fmtDuration(est.lo / est.runs / est.factor)} to ${fmtDuration(est.hi / est.runs / est.factor)} each (measured on AMD EPYC, 2 cores, one run after another)${stepText}: ${est.text}. More cores and workers shorten it.`
       : `No measured run time for ${p ? `the ${mesh.value} mesh` : 'this preset'}; a fine-mesh run takes several times a default one.`;
     confirmBox.hidden = true;
   };
-  async function send() {
-    clear();
-    confirmBox.hidden = true;
+  /** The request: a robustness study is he2019-robustness when it keeps every preset input, else he2019-table1 with its inputs. */
+  function build() {
+    const errors = [];
     const body = { preset: preset.value, mesh: mesh.value };
     if (!replicas.disabled && Number(replicas.value) > 1) body.replicas = Number(replicas.value);
     const mu = inputNumber(friction);
-    if (Number.isNaN(mu)) { showErrors([{ pointer: '/contact/friction', message: 'not a number' }]); return; }
-    if (mu !== undefined) body.contact = { friction: mu };
+    if (Number.isNaN(mu)) errors.push({ pointer: '/contact/friction', message: 'not a number' });
+    else if (mu !== undefined) body.contact = { friction: mu };
+    if (ascending.value !== 'open') body.colon = { ascending_end: ascending.value };
+    if (robust()) {
+      const r = editor.read();
+      errors.push(...r.errors);
+      body.preset = editor.presetComplete() ? 'he2019-robustness' : 'he2019-table1';
+      body.robustness = r.robustness;
+    }
+    return { body, errors };
+  }
+  async function send() {
+    clear();
+    confirmBox.hidden = true;
+    const { body, errors } = build();
+    if (errors.length) { showErrors(errors); return; }
     start.disabled = true;
     status.textContent = 'Starting…';
     try {
@@ -179,7 +232,10 @@ export function studyStarter() {
   start.addEventListener('click', () => {
     if (start.dataset.confirm !== 'true') { send(); return; }
     clear();
-    const est = studyEstimate(preset.value, mesh.value, Number(replicas.value));
+    // A number that does not parse is refused before the question.
+    const { errors } = build();
+    if (errors.length) { confirmBox.hidden = true; showErrors(errors); return; }
+    const est = currentEstimate();
     confirmBox.replaceChildren(h('p', { id: 'study-confirm-text' }, est
       ? `This study runs ${est.runs} jobs on the ${mesh.value} mesh: ${est.text} on a 2-core machine. Start it?`
       : `How long this study takes on the ${mesh.value} mesh is not known (no measured run time). Start it?`),
@@ -187,18 +243,39 @@ export function studyStarter() {
     confirmBox.hidden = false;
     go.focus();
   });
-  for (const el of [preset, mesh, replicas]) el.addEventListener('change', refresh);
-  offeredPresets().then(({ names, description }) => {
+  // The robustness box and the preset go together: he2019-robustness is a robustness study of
+  // he2019-table1's cells; another preset has none.
+  preset.addEventListener('change', () => {
+    if (PRESETS[preset.value]?.robustness) robustOn.checked = true;
+    else if (preset.value === 'he2019-table1') robustOn.checked = false;
+    robustOn.disabled = !(preset.value in PRESETS);
+    if (robustOn.disabled) robustOn.checked = false;
+    refresh();
+  });
+  robustOn.addEventListener('change', () => {
+    if (robustOn.checked && names.includes('he2019-robustness')) preset.value = 'he2019-robustness';
+    else if (!robustOn.checked && PRESETS[preset.value]?.robustness) preset.value = 'he2019-table1';
+    refresh();
+    if (robustOn.checked) editor.el.querySelector('input')?.focus();
+  });
+  editor.onChange(refresh);
+  for (const el of [mesh, replicas]) el.addEventListener('change', refresh);
+  offeredPresets().then(({ names: offeredNames, description }) => {
+    names = offeredNames;
     const keep = preset.value;
     preset.replaceChildren(...names.map((n) => h('option', { value: n }, n)));
     preset.value = names.includes(keep) ? keep : names[0];
     daemonText = description;
+    // An older daemon without the robustness preset has no "robustness" member either.
+    robustToggle.hidden = !names.includes('he2019-robustness');
+    robustOn.checked = Boolean(PRESETS[preset.value]?.robustness);
     refresh();
   });
   refresh();
   const pair = (label, el) => h('span', { class: 'field-pair' }, h('label', { for: el.id }, label), el, errs[el.id]);
-  return h('div', {}, describe, h('div', { class: 'row' }, pair('Preset', preset), pair('Mesh', mesh), pair('Replicas', replicas), pair('Friction μ', friction)),
-    h('div', { class: 'row' }, start), estimate, confirmBox, formError, status);
+  return h('div', {}, describe, h('div', { class: 'row' }, pair('Preset', preset), pair('Mesh', mesh), pair('Replicas', replicas), pair('Friction μ', friction),
+    pair('Ascending end', ascending), robustToggle),
+  editor.el, h('div', { class: 'row' }, start), estimate, confirmBox, formError, status);
 }
 
 export async function renderStudies(main) {
@@ -221,6 +298,7 @@ export async function renderStudies(main) {
   const item = (st) => h('li', { 'data-study-id': st.id }, h('a', { href: `#/studies/${encodeURIComponent(st.id)}` }, `study ${st.id}`), ' ',
     st.state ? stateBadge(st.state) : null,
     st.request?.preset ? ` ${st.request.preset}` : '',
+    st.request?.robustness ? ` · robustness, ${st.request.robustness.samples ?? '?'} samples` : '',
     Array.isArray(st.job_ids) ? ` · ${st.job_ids.length} jobs` : '',
     isoMinute(st.created_at) ? h('small', { class: 'muted' }, ' · started ', h('time', { datetime: st.created_at }, isoMinute(st.created_at))) : null);
   let token = null;
@@ -253,6 +331,9 @@ export async function renderStudy(main, id) {
   const tableCard = h('section', { class: 'card', 'aria-labelledby': 'table1-title' },
     h('h2', { id: 'table1-title' }, 'Table I: final deformation minus the reference scope’s'),
     h('p', { class: 'muted', id: 'table1-status' }, 'Filled in as the jobs finish.'));
+  // A robustness study's bands, fractions and sensitivities (views/robustness.js), kept apart
+  // from Table I so that it is redrawn only when its numbers change.
+  const robustCard = h('section', { class: 'card', hidden: true });
   const chartCard = h('section', { class: 'card', 'aria-labelledby': 'chart-title' },
     h('h2', { id: 'chart-title' }, 'Difference against β'), h('div', { 'data-testid': 'table1-chart' }));
   const gridCard = h('section', { class: 'card', 'aria-labelledby': 'study-grid-title' },
@@ -265,6 +346,7 @@ export async function renderStudy(main, id) {
   main.append(h('p', {}, h('a', { href: '#/studies' }, '← Studies')), h('h1', {}, `Study ${id}`), head,
     h('div', { class: 'grid2', style: 'margin-top:1rem' }, gridCard, chartCard),
     h('div', { style: 'margin-top:1rem' }, tableCard),
+    h('div', { style: 'margin-top:1rem' }, robustCard),
     h('div', { style: 'margin-top:1rem' }, jobsCard));
 
   const badge = h('span');
@@ -369,7 +451,7 @@ export async function renderStudy(main, id) {
         const t = await api.getStudyTable(id);
         const complete = finished && t.complete !== false;
         renderTable(tableCard, t, complete, downloads);
-        renderRobustness(tableCard, t);
+        renderRobustness(robustCard, t);
         if (finished) tableShownComplete = true;
         if (complete && !chartDrawn) { chartDrawn = true; renderChart(chartCard.querySelector('[data-testid=table1-chart]'), t); }
       } catch (e) {
