@@ -18,7 +18,7 @@ const tickValues = (u, splits) => splits.map(tick);
  * Line chart in `el`. series: [{label, values, scale?, dash?, color?, width?, spanGaps?, value?}],
  * x: array. Returns the uPlot instance; its `dispose()` removes it before the view is left.
  */
-export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], height = 260, title, hooks, xRange, exportName }) {
+export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], height = 260, title, hooks, xRange, exportName, bands }) {
   const data = [x, ...series.map((s) => s.values)];
   const opts = {
     title,
@@ -36,6 +36,8 @@ export function lineChart(el, { x, xLabel, series, scales = {}, axes = [], heigh
       points: { show: s.points ?? false },
       ...(s.value ? { value: s.value } : {}),
     }))],
+    // bands: [{series: [i, j], fill}], uPlot's fill between series i and j (1-based, x is 0).
+    ...(bands && bands.length ? { bands } : {}),
     legend: { live: true },
     cursor: { focus: { prox: 16 } },
     hooks: hooks || {},
