@@ -154,6 +154,43 @@ test('a CSV uploaded with its column and unit mapping is fitted and its report s
   assert.equal(await banded.evaluate((el) => el.uplot.bands?.length ?? el.uplot.opts?.bands?.length ?? 0), 1, 'the band is filled');
   await page.screenshot({ path: join(art, 'report-band.png'), fullPage: true });
 
+  // A testing machine's export: ';' with decimal commas, a units row under the names, strain in %.
+  // Read as the server reads it (the units merged into the header, each preselected), and accepted.
+  const lines = [];
+  for (let i = 0; i <= 8; i++) {
+    const e = 5 * i;  // %
+    const l = 1 + e / 100;
+    const p = 2 * (l - 1 / (l * l)) * (10 + 5 / l);  // kPa, an MR2 curve
+    lines.push(`${(0.5 * i).toFixed(1).replace('.', ',')};${e.toFixed(1).replace('.', ',')};${p.toFixed(3).replace('.', ',')}`);
+  }
+  const machine = `# exported by the machine\nZeit;Dehnung;Spannung\ns;%;kPa\n${lines.join('\n')}\n`;
+  await page.goto(`${daemon.base}/#/calibrations`);
+  await page.locator('#cal-files').setInputFiles({ name: 'machine.csv', mimeType: 'text/csv', buffer: Buffer.from(machine) });
+  const m = page.locator('[data-testid=calibration-test][data-file="machine.csv"]');
+  await m.waitFor();
+  const k = await m.evaluate((el) => el.querySelector('select[id$=-mode]').id.split('-')[1]);
+  assert.deepEqual(await m.locator('[data-testid=calibration-columns] thead th').allInnerTexts(), ['Zeit [s]', 'Dehnung [%]', 'Spannung [kPa]']);
+  assert.match(await m.locator('[data-testid=calibration-columns] caption').innerText(), /^9 data rows, separator ';', decimal comma/);
+  assert.equal(await page.locator(`#cal-${k}-kin`).inputValue(), '1');
+  assert.equal(await page.locator(`#cal-${k}-kin-kind`).inputValue(), 'strain');
+  assert.equal(await page.locator(`#cal-${k}-kin-unit`).inputValue(), '%');
+  assert.equal(await page.locator(`#cal-${k}-stress-unit`).inputValue(), 'kPa');
+  assert.equal(await page.locator(`#cal-${k}-time`).inputValue(), '0');
+  assert.match(await m.getByTestId('calibration-preview-summary').innerText(), /stretch 1\.000 to 1\.400/);
+  await page.locator('#cal-effects').selectOption('none');
+  await page.getByTestId('calibration-submit').click();
+  await page.waitForURL(/#\/calibrations\/[^/]+$/, { timeout: 15000 });
+  assert.deepEqual(posts.at(-1).tests[0].columns, { strain: 'Dehnung [%]', stress: 'Spannung [kPa]', time: 'Zeit [s]' });
+  assert.deepEqual(posts.at(-1).effects, []);
+  const mid = decodeURIComponent(page.url().split('/').pop());
+  const mrep = await waitFor(async () => {
+    const r = (await api(daemon.base, 'GET', `/calibrations/${mid}`)).body;
+    if (r.state === 'failed') throw new Error(JSON.stringify(r.error));
+    return r.state === 'succeeded' && r;
+  }, { timeoutMs: 120000, intervalMs: 500, what: `calibration ${mid}` });
+  assert.deepEqual(mrep.curves[0].stretch.map((x) => Number(x.toFixed(6))), Array.from({ length: 9 }, (_, i) => Number((1 + 0.05 * i).toFixed(6))));
+  assert.deepEqual(mrep.curves[0].t_s, Array.from({ length: 9 }, (_, i) => 0.5 * i));
+
   await page.setViewportSize({ width: 390, height: 844 });
   await page.waitForTimeout(300);
   const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);

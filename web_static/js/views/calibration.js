@@ -85,7 +85,7 @@ function calibrationList(box) {
       note.textContent = fallback ? 'This daemon has no GET /calibrations: calibrations found among its jobs.' : '';
       box.replaceChildren(wrap, note, more);
     } else {
-      note.textContent = 'None listed. Calibrations are submitted with POST /api/v1/calibrations or `colonsim calibrate`.';
+      note.textContent = 'None listed. Start one with the form above, POST /api/v1/calibrations or `colonsim calibrate`.';
       box.replaceChildren(note, more);
     }
     if (cals.some((c) => ACTIVE.has(c.state))) timer = setTimeout(load, 3000);
@@ -361,6 +361,8 @@ function renderChain(card, rep) {
   const facts = h('dl', { class: 'summary' },
     h('dt', {}, 'Chain'), h('dd', { 'data-field': 'selected_effects' }, chain.length ? chain.join(' → ') : 'none'),
     h('dt', {}, 'Delivered material, error (Pa)'), h('dd', { 'data-field': 'delivered_material_error_pa' }, fmt(rep.delivered_material_error_pa, 1)),
+    (rep.delivered_material_per_test || []).length > 1 ? [h('dt', {}, 'Per test (Pa)'), h('dd', { 'data-field': 'delivered_material_per_test' },
+      rep.delivered_material_per_test.map((t) => `${t.name} ${fmt(t.rmse_pa, 1)}`).join(' · '))] : null,
     h('dt', {}, 'Noise estimate (Pa)'), h('dd', { 'data-field': 'noise_estimate_pa' }, fmt(rep.noise_estimate_pa, 1)),
     h('dt', {}, 'Residual unexplained'), h('dd', { 'data-field': 'residual_unexplained' }, rep.residual_unexplained === true ? 'yes: a structured residual the chain does not explain' : rep.residual_unexplained === false ? 'no' : '–'));
   card.replaceChildren(...[card.firstChild, facts,

@@ -136,8 +136,11 @@ export function parseCsv(text) {
 /** The column that looks like `kind` by its name, or -1. */
 function guessColumn(header, kind) {
   const low = header.map((x) => x.toLowerCase());
-  const pats = { stretch: [/stretch|lambda|λ/], strain: [/strain|ε/], stress: [/stress|σ/], time: [/^t$|time|zeit/] }[kind] || [];
+  // English and German names (testing machines export both); a column in % is a strain.
+  const pats = { stretch: [/stretch|lambda|λ|streckung/], strain: [/strain|dehnung|elongation|ε/], stress: [/stress|spannung|σ/],
+    time: [/^t$|time|zeit/] }[kind] || [];
   for (const p of pats) { const i = low.findIndex((x) => p.test(x)); if (i >= 0) return i; }
+  if (kind === 'strain') return header.findIndex((x) => headerUnit(x) === '%');
   return -1;
 }
 
