@@ -1,5 +1,6 @@
 #include "colonsim/material.hpp"
 
+#include "core/material_invariants.hpp"
 #include "core/material_kernels.hpp"
 
 #include <cmath>
@@ -13,14 +14,65 @@ Result<MooneyRivlin3> mooney_rivlin_set(const std::string& name) {
   return Error{"invalid_model", "unknown Mooney-Rivlin material set '" + name + "'"};
 }
 
+namespace {
+struct SmallStrainModulus {
+  double operator()(const MooneyRivlin3& m) const { return 6.0 * (m.c10_pa + m.c01_pa); }
+  double operator()(const SaintVenantKirchhoff& m) const { return m.youngs_pa; }
+  double operator()(const Yeoh3& m) const { return 6.0 * m.c10_pa; }
+  double operator()(const Ogden& m) const {
+    double mu = 0.0;
+    for (int p = 0; p < m.n; ++p) mu += m.mu_pa[p];
+    return 3.0 * mu;
+  }
+  double operator()(const Gent& m) const { return 3.0 * m.mu_pa; }
+  double operator()(const HolzapfelGasserOgden& m) const { return 6.0 * m.c10_pa; }
+};
+}  // namespace
+
 double small_strain_modulus_pa(const ShellMaterial& m) {
-  if (const auto* mr = std::get_if<MooneyRivlin3>(&m)) return 6.0 * (mr->c10_pa + mr->c01_pa);
-  return std::get<SaintVenantKirchhoff>(m).youngs_pa;
+  return std::visit(SmallStrainModulus{}, m);
+}
+
+double base_small_strain_modulus_pa(const BaseMaterial& m) {
+  return std::visit(SmallStrainModulus{}, m);
 }
 
 double small_strain_poisson(const ShellMaterial& m) {
-  if (std::holds_alternative<MooneyRivlin3>(m)) return 0.5;
-  return std::get<SaintVenantKirchhoff>(m).poisson;
+  if (const auto* sv = std::get_if<SaintVenantKirchhoff>(&m)) return sv->poisson;
+  return 0.5;  // the incompressible models
+}
+
+double principal_energy(const BaseMaterial& m, double l1, double l2) {
+  struct V {
+    double l1, l2;
+    double operator()(const MooneyRivlin3& mr) const {
+      const double l3 = 1.0 / (l1 * l2);
+      const double i1 = l1 * l1 + l2 * l2 + l3 * l3;
+      const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
+      return mr.c10_pa * (i1 - 3.0) + mr.c01_pa * (i2 - 3.0) + mr.c11_pa * (i1 - 3.0) * (i2 - 3.0);
+    }
+    double operator()(const Yeoh3& y) const { return detail::yeoh_energy(y, l1, l2); }
+    double operator()(const Ogden& o) const { return detail::ogden_energy(o, l1, l2); }
+    double operator()(const Gent& g) const { return detail::gent_energy(g, l1, l2); }
+    double operator()(const HolzapfelGasserOgden& h) const { return detail::hgo_energy(h, l1, l2); }
+  };
+  return std::visit(V{l1, l2}, m);
+}
+
+double principal_nominal_stress(const BaseMaterial& m, double l1, double l2) {
+  struct V {
+    double l1, l2;
+    double operator()(const MooneyRivlin3& mr) const {
+      return mr3_membrane_cauchy_pa(mr, l1, l2)(0) / l1;  // sigma1 = l1 P1
+    }
+    double operator()(const Yeoh3& y) const { return detail::yeoh_nominal(y, l1, l2); }
+    double operator()(const Ogden& o) const { return detail::ogden_nominal(o, l1, l2); }
+    double operator()(const Gent& g) const { return detail::gent_nominal(g, l1, l2); }
+    double operator()(const HolzapfelGasserOgden& h) const {
+      return detail::hgo_nominal(h, l1, l2);
+    }
+  };
+  return std::visit(V{l1, l2}, m);
 }
 
 bool membrane_response(const MooneyRivlin3& m, double c11, double c22, double c12, double& w,

@@ -62,6 +62,20 @@ inline bool response(const SaintVenantKirchhoff& m, double c11, double c22, doub
   return true;
 }
 
+/// The other base models (material_yeoh.cpp, material_ogden.cpp, material_gent.cpp): out of line.
+inline bool response(const Yeoh3& m, double c11, double c22, double c12, double& w, double s[3],
+                     double* tangent) {
+  return membrane_response(m, c11, c22, c12, w, s, tangent);
+}
+inline bool response(const Ogden& m, double c11, double c22, double c12, double& w, double s[3],
+                     double* tangent) {
+  return membrane_response(m, c11, c22, c12, w, s, tangent);
+}
+inline bool response(const Gent& m, double c11, double c22, double c12, double& w, double s[3],
+                     double* tangent) {
+  return membrane_response(m, c11, c22, c12, w, s, tangent);
+}
+
 /// Bending stiffness ratio of the MR3 plane-stress membrane at C = (c11, c22, c12) (docs/solver.md,
 /// "Shell element", bending at the current stretch):
 ///   s = (t/t0)^3 cbar(C) / cbar(I),  t/t0 = lambda3 = det C^-1/2,
