@@ -52,7 +52,27 @@ struct TestData {
   std::vector<double> t_s;        ///< (n) s, strictly increasing
   std::vector<double> stretch;    ///< (n) 1, measured stretch along the load (1 + u / L0)
   std::vector<double> stress_pa;  ///< (n) Pa, measured nominal (first Piola) stress along the load
+  /// 1, > 0: the test's weight w in the least squares Σ_tests w Σ_points ρ(r²) (a test of many
+  /// points no longer drowns a short one); the reported errors stay unweighted.
+  double weight = 1.0;
 };
+
+/// Base models (docs/calibration.md, "Base models"): "mooney-rivlin-3" (the default), "yeoh-3",
+/// "ogden-1", "ogden-2", "ogden-3", "gent", "hgo".
+const std::vector<std::string>& base_model_names();
+bool is_base_model(const std::string& name);
+/// The parameter (name, unit) of a base model, in order:
+///   mooney-rivlin-3  c10_pa, c01_pa, c11_pa
+///   yeoh-3           c10_pa, c20_pa, c30_pa                  W = Σ Ci0 (I1−3)^i (Yeoh 1993)
+///   ogden-N          mu1_pa, alpha1, ... muN_pa, alphaN      W = Σ 2μp/αp² (Σ λi^αp − 3)
+///                                                            (Ogden 1972; shear modulus Σ μp)
+///   gent             mu_pa, jm_gent                          W = −(μ Jm/2) ln(1 − (I1−3)/Jm)
+///                                                            (Gent 1996)
+///   hgo              c10_pa, k1_fibre_pa, k2_fibre, fibre_angle_rad
+///                    W = C10 (I1−3) + k1/(2k2)[exp(k2 (I4−1)²) − 1], I4 > 1 (Holzapfel, Gasser
+///                    & Ogden 2000, one family at fibre_angle_rad from the material's axis 1)
+/// Empty for an unknown name.
+std::vector<std::pair<std::string, std::string>> base_parameters(const std::string& base_model);
 
 /// Base MR3 plus one effect, or a chain of them (more_effects). Every parameter is SI; unused ones
 /// keep their defaults.
@@ -69,6 +89,11 @@ struct TestData {
 ///   compliance: λ_meas = λ + P(λ)/K (series grips and machine, K = k L0 / A0)
 ///   offset:    P_meas = P + P0 (a load-cell zero offset: the stress at λ = 1 is not zero)
 struct Model {
+  /// The base model (base_model_names()); MR3 keeps its constants in c10/c01/c11, the others in
+  /// base_params (SI, in the order of base_parameters()). Anisotropic HGO: a test loads the
+  /// material's axis 1, or axis 2 when its orientation is circumferential (or hoop).
+  std::string base_model = "mooney-rivlin-3";
+  std::vector<double> base_params;  ///< SI, base_parameters() order (not MR3)
   double c10_pa = 652.01;           ///< Pa
   double c01_pa = 42.8e3;           ///< Pa
   double c11_pa = 219.1e3;          ///< Pa
@@ -93,6 +118,7 @@ struct Model {
 
 /// `effect` is `model.effect` or one of `model.more_effects`.
 bool has_effect(const Model& model, const std::string& effect);
+
 
 /// Elastic energy Ŵ(λ1, λ2) in Pa (J/m³) with λ3 = 1/(λ1 λ2). `fibre`: the anisotropy fibre
 /// lies along 1 (used only when model.effect == "anisotropy").
@@ -150,11 +176,14 @@ struct Bound {
 
 /// Fit options. Parameter names are those of Param::name (e.g. "c10_pa", "g1", "tau1_s").
 struct Options {
-  std::string base_model = "mooney-rivlin-3";  ///< the only base model so far
+  std::string base_model = "mooney-rivlin-3";  ///< base_model_names()
   bool auto_effects = true;                    ///< "auto": diagnostics nominate the candidates
   std::vector<std::string> effects;            ///< tried when !auto_effects; empty = base alone
   std::map<std::string, Bound> bounds;         ///< overrides of the default bounds
   std::map<std::string, double> initial;       ///< overrides of the default initial guess
+  /// Parameters held at a value (SI): out of the fit, of the parameter count of AIC/BIC and of
+  /// the uncertainty (std_error 0, the interval the value itself, no correlation).
+  std::map<std::string, double> fixed;
   bool widen_bounds = true;  ///< an MR3 upper bound the base fit ends on is widened ×10, ≤ ×1e4
   std::string loss = "none";  ///< "none", "huber", "cauchy"
   double loss_scale = 0.05;   ///< 1, robust-loss scale as a fraction of the largest |stress|
@@ -176,6 +205,7 @@ struct Param {
   double ci95_upper = std::numeric_limits<double>::quiet_NaN();  ///< value + 1.96 std_error
   double lower = 0.0, upper = 0.0;
   bool at_bound = false;
+  bool fixed = false;  ///< held at its value (Options::fixed)
 };
 
 /// Error statistics of one fit. Residual r = measured − model, in Pa.

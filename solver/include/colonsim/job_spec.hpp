@@ -25,6 +25,10 @@ struct MaterialSpec {
   double c01_pa = 42.8e3;         ///< Pa
   double c11_pa = 219.1e3;        ///< Pa
   double density_kg_m3 = 1040.0;  ///< kg/m^3
+  /// Constants of a base model other than MR3 ("yeoh-3", "ogden-1".."ogden-3", "gent", "hgo"),
+  /// SI, in the order of calibration::base_parameters(model) (docs/api.md "material"); empty
+  /// for "mooney-rivlin-3", whose constants are c10/c01/c11 (0 for the other models).
+  std::vector<double> base_params;
   // Effect from a calibration (docs/calibration.md, colonsim/calibration.hpp). "none" = MR3 only.
   std::string effect = "none";       ///< "none", "viscoelastic", "strain_stiffening", "mullins",
                                      ///< "anisotropy"

@@ -50,12 +50,12 @@ constexpr int kMaxChain = 3;
 
 Result<Ok> validate(const std::vector<TestData>& tests, const Options& o) {
   if (tests.empty()) return Error{"invalid_model", "no tests"};
-  if (o.base_model != "mooney-rivlin-3") {
-    return Error{"invalid_model", "unknown base model '" + o.base_model + "'"};
-  }
+  if (auto e = detail::base_options_error(o); !e.empty()) return Error{"invalid_model", e};
   for (const auto& t : tests) {
     const size_t n = t.stretch.size();
     if (n < 5) return Error{"invalid_model", "test '" + t.name + "' has fewer than 5 points"};
+    if (!(std::isfinite(t.weight) && t.weight > 0.0))
+      return Error{"invalid_model", "test '" + t.name + "': weight must be finite and > 0"};
     if (!t.orientation.empty() && !orientation_axis(t.orientation)) {
       return Error{"invalid_model", "test '" + t.name + "': orientation '" + t.orientation +
                                         "' is not one of " +
@@ -121,16 +121,17 @@ std::string fmt(double v) {
 /// candidate from `base_mr3` (the base optimum, Pa) with its effect at the initial guess and at
 /// neutral, plus short and long relaxation times for viscoelastic. The random starts follow.
 std::vector<std::vector<double>> fit_starts(const Space& s, const std::vector<double>& base_mr3,
-                                            const std::map<std::string, Bound>& mr3) {
+                                            const std::map<std::string, Bound>& /*mr3*/) {
   if (s.effect == "none") return {s.x0};
   std::vector<double> start = s.x0;
-  for (int j = 0; j < 3; ++j) {
-    const Bound& b = mr3.at(s.xname[j]);
-    const double sc = std::max(std::abs(b.lower), std::abs(b.upper));
-    start[j] = std::clamp(base_mr3[j] / (sc > 0 ? sc : 1.0), s.lo[j], s.hi[j]);
+  const int nb = std::min(s.n_base, static_cast<int>(base_mr3.size()));
+  for (int j = 0; j < nb; ++j) {  // SI -> internal: log10 v, or v / scale
+    const double x = s.is_log[j] ? std::log10(std::max(base_mr3[j], 1e-300))
+                                 : base_mr3[j] / (s.xscale[j] > 0 ? s.xscale[j] : 1.0);
+    start[j] = std::clamp(x, s.lo[j], s.hi[j]);
   }
   std::vector<double> neutral = s.neutral;
-  for (int j = 0; j < 3; ++j) neutral[j] = start[j];
+  for (int j = 0; j < nb; ++j) neutral[j] = start[j];
   std::vector<std::vector<double>> starts = {start, neutral};
   const auto tau = std::find(s.xname.begin(), s.xname.end(), "tau1_s");
   if (tau != s.xname.end() && tau + 1 != s.xname.end()) {  // tau1_s, then tau_ratio
@@ -143,9 +144,24 @@ std::vector<std::vector<double>> fit_starts(const Space& s, const std::vector<do
   return starts;
 }
 
+/// The base model's parameter count.
+int nbase(const Options& o) {
+  return static_cast<int>(base_parameters(o.base_model).size());
+}
+
 /// Random starts after fit_starts(): multistart − 1 for the base, − 2 for a candidate.
 int n_random_starts(const std::string& effect, const Options& o) {
   return std::max(0, o.multistart - (effect == "none" ? 1 : 2));
+}
+
+/// Upper bounds the code derives from the data (not physical limits): a fit that ends on one is
+/// widened and refitted rather than judged. The base models' moduli are derived; Ogden's
+/// exponents, Gent's Jm and the HGO fibre angle are not.
+bool is_derived_upper(const std::string& name) {
+  static const std::set<std::string> kDerived = {
+      "c10_pa", "c01_pa", "c11_pa", "k1_pa",  "k2",          "c20_pa",  "c30_pa",
+      "mu_pa",  "mu1_pa", "mu2_pa", "mu3_pa", "k1_fibre_pa", "k2_fibre"};
+  return kDerived.count(name) > 0;
 }
 
 /// The base MR3 fit of §2: an upper bound it ends on that the user did not set is widened ×10
@@ -161,8 +177,9 @@ Result<FitOutcome> fit_base_widening(const std::vector<TestData>& tests, const O
     bool widened = false;
     if (o.widen_bounds && attempt < 4) {
       for (const auto& p : f.value().fit.params) {
+        if (o.bounds.count(p.name) || p.fixed || !mr3.count(p.name) || !is_derived_upper(p.name))
+          continue;
         Bound& b = mr3[p.name];
-        if (o.bounds.count(p.name)) continue;
         if (p.value >= b.upper * (1.0 - 1e-4)) {
           if (notes) {
             notes->push_back("upper bound of " + p.name + " widened from " + fmt(b.upper) + " to " +
@@ -175,13 +192,6 @@ Result<FitOutcome> fit_base_widening(const std::vector<TestData>& tests, const O
     }
     if (!widened) return f;
   }
-}
-
-/// Upper bounds the code derives from the data (not physical limits): a fit that ends on one is
-/// widened and refitted rather than judged.
-bool is_derived_upper(const std::string& name) {
-  return name == "c10_pa" || name == "c01_pa" || name == "c11_pa" || name == "k1_pa" ||
-         name == "k2";
 }
 
 /// Widens the derived bounds (is_derived_upper) that the candidate `best` ends on ×10 and refits
@@ -201,7 +211,8 @@ Result<FitOutcome> widen_derived(const std::string& effect, const std::string& v
     Options wide_o = o;
     std::vector<std::string> msgs;
     for (const auto& p : best.fit.params) {
-      if (!is_derived_upper(p.name) || user.count(p.name) || !(p.value >= p.upper * (1.0 - 1e-4)))
+      if (!is_derived_upper(p.name) || user.count(p.name) || p.fixed ||
+          !(p.value >= p.upper * (1.0 - 1e-4)))
         continue;
       hit.push_back(p.name);
       msgs.push_back(effect + (variant.empty() ? "" : " (" + variant + ")") + ": upper bound of " +
@@ -275,17 +286,17 @@ Result<std::vector<double>> leave_one_out(const std::string& effect,
       f = fit_base_widening(train, o, folds[i].mr3, nullptr, cancel);
       if (f) {
         const auto& q = f.value().fit.params;
-        folds[i].base_mr3 = {q[0].value, q[1].value, q[2].value};
+        folds[i].base_mr3.clear();
+        for (int j = 0; j < static_cast<int>(q.size()) && j < nbase(o); ++j)
+          folds[i].base_mr3.push_back(q[j].value);
       }
     } else {
       const Space s = detail::make_space(effect, train, o, folds[i].mr3, fibre);
       std::vector<double> base_mr3 = folds[i].base_mr3;
-      if (base_mr3.size() != 3) {  // the fold's base failed: its initial guess, scaled
-        base_mr3 = {s.x0[0], s.x0[1], s.x0[2]};
-        for (int j = 0; j < 3; ++j) {
-          const Bound& b = folds[i].mr3.at(s.xname[j]);
-          base_mr3[j] *= std::max(std::abs(b.lower), std::abs(b.upper));
-        }
+      if (static_cast<int>(base_mr3.size()) != s.n_base) {       // the fold's base failed: its
+        base_mr3.assign(s.x0.begin(), s.x0.begin() + s.n_base);  // initial guess, scaled
+        for (int j = 0; j < s.n_base; ++j)
+          base_mr3[j] = s.is_log[j] ? std::pow(10.0, base_mr3[j]) : base_mr3[j] * s.xscale[j];
       }
       f = detail::fit_space(s, train, o, fit_starts(s, base_mr3, folds[i].mr3),
                             n_random_starts(effect, o), cancel);
@@ -501,6 +512,8 @@ Result<Fit> fit_model(const std::vector<TestData>& tests, const std::string& eff
 Result<Fit> fit_model_fe(const std::vector<TestData>& tests, const StripSpecimen& strip,
                          const Options& options, const CancelFn& cancel) {
   if (auto v = validate(tests, options); !v) return v.error();
+  if (options.base_model != "mooney-rivlin-3")  // the strip's shell material is MR3
+    return Error{"invalid_model", "the FE strip fit takes base_model mooney-rivlin-3 only"};
   for (std::size_t i = 0; i < tests.size(); ++i) {
     if (tests[i].mode != Mode::uniaxial)
       return Error{"invalid_model", "/tests/" + std::to_string(i) +
@@ -564,7 +577,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
   // base fit, so no candidate can be judged against it.
   std::string base_pinned;
   for (const auto& p : base.fit.params) {
-    if (!o.bounds.count(p.name) && p.value >= mr3.at(p.name).upper * (1.0 - 1e-4)) {
+    if (!o.bounds.count(p.name) && !p.fixed && is_derived_upper(p.name) && mr3.count(p.name) &&
+        p.value >= mr3.at(p.name).upper * (1.0 - 1e-4)) {
       base_pinned += (base_pinned.empty() ? "" : ", ") + p.name + " = " + fmt(p.value) + " Pa";
     }
   }
@@ -654,8 +668,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
             first ? effect : prev.label + "+" + effect + (variant.empty() ? "" : "@" + variant);
         const std::string sv = first ? variant : "";
         const Space s = detail::make_space(first ? effect : label, tests, po, cmr3, sv);
-        const std::vector<double> base_mr3 = {base.fit.params[0].value, base.fit.params[1].value,
-                                              base.fit.params[2].value};
+        std::vector<double> base_mr3;
+        for (int j = 0; j < nbase(o); ++j) base_mr3.push_back(base.fit.params[j].value);
         auto starts = fit_starts(s, base_mr3, cmr3);
         if (!first) {  // from the previous optimum, the new effect at its initial guess and neutral
           std::vector<double> a = prev.x, b = prev.x;
@@ -927,7 +941,8 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     rep.warnings.push_back("the final fit has R² = " + fmt(sel_fit.stats.r2) +
                            " < 0: it is worse than the mean of the data");
   }
-  if (rep.material.c10_pa == 0 && rep.material.c01_pa == 0 && rep.material.c11_pa == 0) {
+  if (o.base_model == "mooney-rivlin-3" && rep.material.c10_pa == 0 && rep.material.c01_pa == 0 &&
+      rep.material.c11_pa == 0) {
     rep.warnings.push_back(
         "the delivered material has C10 = C01 = C11 = 0: it carries no stress in the base "
         "model; check the stretch and stress columns and their units");

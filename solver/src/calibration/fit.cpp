@@ -39,8 +39,9 @@ class StressCost final : public ceres::CostFunction {
     for (const auto& t : tests_) {
       auto sim = space_.simulator ? space_.simulator(m, t) : simulate(m, t);
       if (!sim) return false;
+      const double sw = std::sqrt(t.weight);  // Σ w r² (TestData::weight)
       for (size_t i = 0; i < t.stretch.size(); ++i) {
-        r[k++] = robust((sim.value()[i] - t.stress_pa[i]) / scale_);
+        r[k++] = robust(sw * (sim.value()[i] - t.stress_pa[i]) / scale_);
       }
     }
     return true;
@@ -155,6 +156,14 @@ std::map<std::string, Bound> mr3_bounds(const Options& o, const std::vector<Test
   // Paper's bounds (scenario §2): C10, C01 in [0, 0.06 MPa], C11 in [0, 2.5 MPa]. When the data's
   // stress level c_ref exceeds 10× the C10 bound (stiff rubbers, or a stress unit ×1000), all
   // three are multiplied by the power of ten that puts the C10 bound at 10 c_ref or above.
+  if (o.base_model != "mooney-rivlin-3") {  // the other base models (model.cpp, base_defaults)
+    std::map<std::string, Bound> b;
+    for (const auto& p : base_defaults(o.base_model, data_scales(tests, ""))) {
+      auto it = o.bounds.find(p.name);
+      b[p.name] = it != o.bounds.end() ? it->second : Bound{p.lower, p.upper};
+    }
+    return b;
+  }
   const double c_ref = data_scales(tests, "").c_ref_pa;
   double f = 1.0;
   if (c_ref > 0.6e6) {
@@ -204,6 +213,8 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     }
     auto in = o.initial.find(name);
     if (in != o.initial.end()) init = in->second;
+    auto fx = o.fixed.find(name);  // held: lo = hi, out of the fit (fit_space)
+    if (fx != o.fixed.end()) lo = hi = init = fx->second;
     init = clampd(init, lo, hi);
     double scale = 1.0;
     if (log) {
@@ -229,19 +240,37 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     const Coord& c = (*coords)[i];
     return c.log ? std::pow(10.0, x[i]) : x[i] * c.scale;
   };
-  // Paper's initial guess (scenario §2): C10 = C01 = 0.03 MPa, C11 = 1.25 MPa.
-  add("c10_pa", mr3.at("c10_pa").lower, mr3.at("c10_pa").upper, 0.03e6, false);
-  add("c01_pa", mr3.at("c01_pa").lower, mr3.at("c01_pa").upper, 0.03e6, false);
-  add("c11_pa", mr3.at("c11_pa").lower, mr3.at("c11_pa").upper, 1.25e6, false);
-  auto base = [val](const double* x) {
-    Model m;
-    m.c10_pa = val(x, 0);
-    m.c01_pa = val(x, 1);
-    m.c11_pa = val(x, 2);
-    return m;
+  // The base model's block. MR3: the paper's initial guess (scenario §2): C10 = C01 = 0.03 MPa,
+  // C11 = 1.25 MPa; the others: base_defaults (model.cpp).
+  std::vector<BaseDefault> bd;
+  if (o.base_model == "mooney-rivlin-3") {
+    bd = {{"c10_pa", "Pa", mr3.at("c10_pa").lower, mr3.at("c10_pa").upper, 0.03e6},
+          {"c01_pa", "Pa", mr3.at("c01_pa").lower, mr3.at("c01_pa").upper, 0.03e6},
+          {"c11_pa", "Pa", mr3.at("c11_pa").lower, mr3.at("c11_pa").upper, 1.25e6}};
+  } else {
+    bd = base_defaults(o.base_model, d);
+    for (auto& p : bd) {
+      if (mr3.count(p.name)) {
+        p.lower = mr3.at(p.name).lower;
+        p.upper = mr3.at(p.name).upper;
+      }
+    }
+  }
+  const int nb = static_cast<int>(bd.size());
+  s.n_base = nb;
+  for (const auto& p : bd) {
+    add(p.name, p.lower, p.upper, p.initial, p.log);
+    s.pname.push_back(p.name);
+    s.punit.push_back(p.unit);
+  }
+  auto base_values = [val, nb](const double* x) {
+    std::vector<double> v(nb);
+    for (int i = 0; i < nb; ++i) v[i] = val(x, i);
+    return v;
   };
-  s.pname = {"c10_pa", "c01_pa", "c11_pa"};
-  s.punit = {"Pa", "Pa", "Pa"};
+  auto base = [base_values, bm = o.base_model](const double* x) {
+    return base_model_of(bm, base_values(x));
+  };
   std::function<std::vector<double>(const double*)> extra = [](const double*) {
     return std::vector<double>{};
   };
@@ -367,8 +396,8 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     set(m, x);
     return m;
   };
-  s.values = [val, extra](const double* x) {
-    std::vector<double> v = {val(x, 0), val(x, 1), val(x, 2)};
+  s.values = [base_values, extra](const double* x) {
+    std::vector<double> v = base_values(x);
     const auto e = extra(x);
     v.insert(v.end(), e.begin(), e.end());
     return v;
@@ -458,8 +487,9 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     const std::vector<double>& base = starts.empty() ? space.x0 : starts.front();
     for (int j = 0; j < nx; ++j) {
       // MR3 coordinates stay at the first start (they are well determined); effect ones roam.
-      x[j] = (j < 3 && !starts.empty()) ? base[j]
-                                        : space.lo[j] + u01(rng) * (space.hi[j] - space.lo[j]);
+      x[j] = (j < space.n_base && !starts.empty())
+                 ? base[j]
+                 : space.lo[j] + u01(rng) * (space.hi[j] - space.lo[j]);
     }
     starts.push_back(x);
   }
@@ -594,7 +624,9 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     if (!sim) return sim.error();
     f.model_pa.push_back(sim.value());
   }
-  f.stats = stats_of(tests, f.model_pa, nx);
+  int n_fixed = 0;  // held coordinates (Options::fixed) are not parameters of the fit
+  for (int j = 0; j < nx; ++j) n_fixed += space.hi[j] > space.lo[j] ? 0 : 1;
+  f.stats = stats_of(tests, f.model_pa, nx - n_fixed);
   f.stats.iterations = best_iter;
   f.stats.converged = best_conv;
   for (size_t t = 0; t < tests.size(); ++t) {
@@ -625,16 +657,19 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
   for (int i = 0; i < np; ++i) {
     for (int j = 0; j < nx; ++j) {
       const double tol = 1e-6 * std::max(1.0, space.hi[j] - space.lo[j]);
-      const bool on = best[j] <= space.lo[j] + tol || best[j] >= space.hi[j] - tol;
+      const bool on = space.hi[j] > space.lo[j] &&
+                      (best[j] <= space.lo[j] + tol || best[j] >= space.hi[j] - tol);
       if (on && std::abs(tm(i, j)) > 0) at_bound[i] = true;
     }
   }
   if (cost.Evaluate(params, r.data(), jacs)) {
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jm(
         jac.data(), n, nx);
+    for (int j = 0; j < nx; ++j)  // a held coordinate carries no uncertainty
+      if (!(space.hi[j] > space.lo[j])) jm.col(j).setZero();
     double sse = 0;
     for (double v : r) sse += v * v;
-    const double s2 = sse / std::max(1, n - nx);
+    const double s2 = sse / std::max(1, n - (nx - n_fixed));
     const Eigen::MatrixXd jtj = jm.transpose() * jm;
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(jtj, Eigen::ComputeFullU | Eigen::ComputeFullV);
     const auto& sv = svd.singularValues();
@@ -687,6 +722,7 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     p.ci95_lower = values[i] - 1.96 * sd[i];
     p.ci95_upper = values[i] + 1.96 * sd[i];
     p.at_bound = at_bound[i];
+    p.fixed = o.fixed.count(p.name) > 0;
     // Reported bounds: the internal box mapped through T's dominant coordinate.
     int jmax = 0;
     for (int j = 1; j < nx; ++j) {

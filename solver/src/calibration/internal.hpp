@@ -6,6 +6,15 @@
 #include <vector>
 
 #include "colonsim/calibration.hpp"
+#include "colonsim/material.hpp"
+
+namespace colonsim::calibration {
+/// The base model of `model` as a material of colonsim/material.hpp (an unknown name or a wrong
+/// parameter count gives MR3 of c10/c01/c11). Here, not in calibration.hpp, so that the public
+/// header stays free of Eigen (the server's translation units include it after <resolv.h>, whose
+/// `_res` macro breaks Eigen).
+BaseMaterial base_material(const Model& model);
+}  // namespace colonsim::calibration
 
 namespace colonsim::calibration::detail {
 
@@ -14,6 +23,8 @@ constexpr double kGTotalMax = 0.98;
 
 bool fibre_test(const Model& m, const std::string& orientation);
 double elastic_stress(const Model& m, Mode mode, double l, bool fibre);
+double lateral_of(const Model& m, Mode mode, double l);
+Model oriented(const Model& m, const std::string& orientation);
 double true_stretch_compliance(const Model& m, Mode mode, double lm, bool fibre);
 
 /// Scales of the data that set default bounds of the effect parameters.
@@ -43,6 +54,7 @@ struct Space {
   std::vector<std::string> xname;
   std::vector<double> lo, hi, x0;
   std::vector<double> neutral;  ///< effect coordinates that reduce the model to the base MR3
+  int n_base = 3;               ///< the base model's coordinates, first in x
   std::vector<bool> is_log;     ///< x = log10 v; otherwise x = v / xscale
   std::vector<double> xscale;   ///< the linear coordinates' scale
   std::function<Model(const double* x)> model;
@@ -66,6 +78,24 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests,
 /// rubbers, or stresses in the wrong unit) all three times the power of ten that puts the C10
 /// bound at 10 c_ref_pa or above.
 std::map<std::string, Bound> mr3_bounds(const Options& options, const std::vector<TestData>& tests);
+
+/// Default bounds and initial guess of one base-model parameter (model.cpp, base_defaults).
+struct BaseDefault {
+  std::string name, unit;
+  double lower = 0.0, upper = 0.0, initial = 0.0;
+  bool log = false;  ///< log10 coordinate (positive bounds)
+};
+/// The base model's parameters (base_parameters() order) with bounds that scale with the data's
+/// stress level c_ref_pa (DataScales) and its largest I1 − 3 and fibre I4 − 1: the moduli in
+/// [0, 100 c_ref] (Yeoh C20 down to −10 c_ref/x, x the largest I1 − 3), Ogden exponents in
+/// [0.5, 30] (the third term in [−30, −0.5]), Gent's Jm beyond the data's I1 − 3, the HGO fibre
+/// angle in [0, π/2]. MR3 is mr3_bounds()'s.
+std::vector<BaseDefault> base_defaults(const std::string& base_model, const DataScales& d);
+/// "" when options.base_model is a base model and every options.fixed name is a parameter of it
+/// or of an effect with a finite value; else the message.
+std::string base_options_error(const Options& o);
+/// The Model of base `base_model` with parameter values v (base_parameters() order, SI).
+Model base_model_of(const std::string& base_model, const std::vector<double>& v);
 
 /// "a+b@v" -> {"a", "b@v"}; join_chain({"a", "b"}) = "a+b".
 std::vector<std::string> split_chain(const std::string& label);

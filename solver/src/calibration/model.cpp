@@ -105,11 +105,67 @@ bool is_measurement_effect(const std::string& name) {
   return name == "slack" || name == "compliance" || name == "offset";
 }
 
+const std::vector<std::string>& base_model_names() {
+  static const std::vector<std::string> kNames = {"mooney-rivlin-3", "yeoh-3", "ogden-1", "ogden-2",
+                                                  "ogden-3",         "gent",   "hgo"};
+  return kNames;
+}
+
+bool is_base_model(const std::string& name) {
+  const auto& n = base_model_names();
+  return std::find(n.begin(), n.end(), name) != n.end();
+}
+
+std::vector<std::pair<std::string, std::string>> base_parameters(const std::string& b) {
+  if (b == "mooney-rivlin-3") return {{"c10_pa", "Pa"}, {"c01_pa", "Pa"}, {"c11_pa", "Pa"}};
+  if (b == "yeoh-3") return {{"c10_pa", "Pa"}, {"c20_pa", "Pa"}, {"c30_pa", "Pa"}};
+  if (b == "gent") return {{"mu_pa", "Pa"}, {"jm_gent", "1"}};
+  if (b == "hgo")
+    return {{"c10_pa", "Pa"}, {"k1_fibre_pa", "Pa"}, {"k2_fibre", "1"}, {"fibre_angle_rad", "1"}};
+  if (b == "ogden-1" || b == "ogden-2" || b == "ogden-3") {
+    std::vector<std::pair<std::string, std::string>> out;
+    for (int p = 1; p <= b.back() - '0'; ++p) {
+      out.push_back({"mu" + std::to_string(p) + "_pa", "Pa"});
+      out.push_back({"alpha" + std::to_string(p), "1"});
+    }
+    return out;
+  }
+  return {};
+}
+
+BaseMaterial base_material(const Model& m) {
+  const auto& v = m.base_params;
+  const std::size_t n = base_parameters(m.base_model).size();
+  if (m.base_model == "mooney-rivlin-3" || n == 0 || v.size() != n)
+    return MooneyRivlin3{m.c10_pa, m.c01_pa, m.c11_pa};
+  if (m.base_model == "yeoh-3") return Yeoh3{v[0], v[1], v[2]};
+  if (m.base_model == "gent") return Gent{v[0], v[1]};
+  if (m.base_model == "hgo") return HolzapfelGasserOgden{v[0], v[1], v[2], v[3]};
+  Ogden o;
+  o.n = static_cast<int>(n / 2);
+  for (int p = 0; p < o.n; ++p) {
+    o.mu_pa[p] = v[2 * p];
+    o.alpha[p] = v[2 * p + 1];
+  }
+  return o;
+}
+
+namespace {
+bool is_mr3(const Model& m) {
+  return std::holds_alternative<MooneyRivlin3>(base_material(m));
+}
+}  // namespace
+
 double strain_energy(const Model& m, double l1, double l2, bool fibre) {
   const double l3 = 1.0 / (l1 * l2);
   const double i1 = l1 * l1 + l2 * l2 + l3 * l3;
-  const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
-  double w = m.c10_pa * (i1 - 3.0) + m.c01_pa * (i2 - 3.0) + m.c11_pa * (i1 - 3.0) * (i2 - 3.0);
+  double w = 0.0;
+  if (is_mr3(m)) {
+    const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
+    w = m.c10_pa * (i1 - 3.0) + m.c01_pa * (i2 - 3.0) + m.c11_pa * (i1 - 3.0) * (i2 - 3.0);
+  } else {
+    w = principal_energy(base_material(m), l1, l2);
+  }
   if (stiffening_on(m)) w += stiff_energy(m, i1 - 3.0);
   if (fibre_on(m, fibre)) {
     const double x = l1 * l1 - 1.0;
@@ -121,14 +177,19 @@ double strain_energy(const Model& m, double l1, double l2, bool fibre) {
 double nominal_stress(const Model& m, double l1, double l2, bool fibre) {
   const double l3 = 1.0 / (l1 * l2);
   const double i1 = l1 * l1 + l2 * l2 + l3 * l3;
-  const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
-  double w1 = m.c10_pa + m.c11_pa * (i2 - 3.0);
-  const double w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
-  if (stiffening_on(m)) w1 += stiff_d1(m, i1 - 3.0);
   // ∂I1/∂λ1 = 2(λ1 − λ3²/λ1), ∂I2/∂λ1 = −2λ1⁻³ + 2λ3⁻²/λ1 (λ3 = 1/(λ1λ2)).
   const double di1 = 2.0 * (l1 - l3 * l3 / l1);
-  const double di2 = -2.0 / (l1 * l1 * l1) + 2.0 / (l3 * l3 * l1);
-  double p = w1 * di1 + w2 * di2;
+  double p = 0.0;
+  if (is_mr3(m)) {
+    const double i2 = 1.0 / (l1 * l1) + 1.0 / (l2 * l2) + 1.0 / (l3 * l3);
+    const double w1 = m.c10_pa + m.c11_pa * (i2 - 3.0);
+    const double w2 = m.c01_pa + m.c11_pa * (i1 - 3.0);
+    const double di2 = -2.0 / (l1 * l1 * l1) + 2.0 / (l3 * l3 * l1);
+    p = w1 * di1 + w2 * di2;
+  } else {
+    p = principal_nominal_stress(base_material(m), l1, l2);
+  }
+  if (stiffening_on(m)) p += stiff_d1(m, i1 - 3.0) * di1;
   if (fibre_on(m, fibre)) {
     const double x = l1 * l1 - 1.0;
     if (x > 0.0) p += exp_energy_d1(m.k1_pa, m.k2, x) * 2.0 * l1;
@@ -137,6 +198,12 @@ double nominal_stress(const Model& m, double l1, double l2, bool fibre) {
 }
 
 double uniaxial_tangent(const Model& m, double l) {
+  if (!is_mr3(m)) {  // the other base models: a central difference of the closed form
+    const double h = 1e-6 * l;
+    return (detail::elastic_stress(m, Mode::uniaxial, l + h, false) -
+            detail::elastic_stress(m, Mode::uniaxial, l - h, false)) /
+           (2.0 * h);
+  }
   // P = 2(λ − λ⁻²)(W1 + W2/λ); I1 = λ² + 2/λ, I2 = 2λ + λ⁻²; I1' = 2a, I2' = 2a/λ.
   const double a = l - 1.0 / (l * l);
   const double da = 1.0 + 2.0 / (l * l * l);
@@ -187,9 +254,40 @@ bool fibre_test(const Model& m, const std::string& orientation) {
   return a && b && *a == *b;
 }
 
+/// The lateral stretch λ2 at load stretch λ: the mode's (calibration.hpp) except for an HGO base
+/// in uniaxial tension, whose fibre off the load axis breaks the symmetry λ2 = λ3: there λ2
+/// solves P22 = ∂Ŵ/∂λ2 = 0 (bisection; ∂Ŵ/∂λ2 increases with λ2).
+double lateral_of(const Model& m, Mode mode, double l) {
+  if (mode != Mode::uniaxial || m.base_model != "hgo" || m.base_params.size() != 4)
+    return lateral_stretch(mode, l);
+  const double th = m.base_params[3];
+  if (std::abs(std::sin(th)) < 1e-12) return lateral_stretch(mode, l);  // fibre along the load
+  HolzapfelGasserOgden swapped{m.base_params[0], m.base_params[1], m.base_params[2],
+                               0.5 * 3.14159265358979323846 - th};
+  auto p2 = [&](double l2) { return principal_nominal_stress(swapped, l2, l); };
+  double lo = 0.1 / std::sqrt(std::max(l, 1.0)), hi = 10.0 / std::sqrt(std::min(l, 1.0));
+  if (!(p2(lo) < 0.0) || !(p2(hi) > 0.0)) return lateral_stretch(mode, l);
+  for (int it = 0; it < 80 && hi - lo > 1e-15 * hi; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (p2(mid) > 0.0 ? hi : lo) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 /// Elastic stress along the load at true stretch λ.
 double elastic_stress(const Model& m, Mode mode, double l, bool fibre) {
-  return nominal_stress(m, l, lateral_stretch(mode, l), fibre);
+  return nominal_stress(m, l, lateral_of(m, mode, l), fibre);
+}
+
+/// The model a test sees: an HGO base's fibre angle measured from the test's load axis (axis 2
+/// for a circumferential test, θ → π/2 − θ).
+Model oriented(const Model& m, const std::string& orientation) {
+  if (m.base_model != "hgo" || m.base_params.size() != 4) return m;
+  const auto axis = orientation_axis(orientation);
+  if (!axis || *axis != "circumferential") return m;
+  Model o = m;
+  o.base_params[3] = 0.5 * 3.14159265358979323846 - m.base_params[3];
+  return o;
 }
 
 /// Solves λ + P(λ)/K = λ_meas for λ (compliance), safeguarded Newton on a bracket.
@@ -216,9 +314,75 @@ double true_stretch_compliance(const Model& m, Mode mode, double lm, bool fibre)
   return x;
 }
 
+std::vector<BaseDefault> base_defaults(const std::string& b, const DataScales& d) {
+  const double c = d.c_ref_pa, x = d.i1_max;
+  std::vector<BaseDefault> out;
+  if (b == "yeoh-3") {
+    out = {{"c10_pa", "Pa", 0.0, 100.0 * c, c},
+           {"c20_pa", "Pa", -10.0 * c / x, 100.0 * c / x, 0.0},
+           {"c30_pa", "Pa", 0.0, 100.0 * c / (x * x), 0.0}};
+  } else if (b == "gent") {
+    out = {{"mu_pa", "Pa", 0.0, 200.0 * c, 2.0 * c},
+           {"jm_gent", "1", 1.01 * x, 1000.0 * x, 10.0 * x, true}};
+  } else if (b == "hgo") {
+    const double x4 = std::max(d.l_max * d.l_max - 1.0, 1e-3);  // I4 − 1 of a fibre on the load
+    out = {{"c10_pa", "Pa", 0.0, 100.0 * c, 0.5 * c},
+           {"k1_fibre_pa", "Pa", 0.0, 20.0 * d.p_max_pa / x4, 0.1 * d.p_max_pa / x4},
+           {"k2_fibre", "1", 0.0, 20.0 / (x4 * x4), 0.5 / (x4 * x4)},
+           {"fibre_angle_rad", "1", 0.0, 0.5 * 3.14159265358979323846, 0.0}};
+  } else if (b == "ogden-1" || b == "ogden-2" || b == "ogden-3") {
+    const int n = b.back() - '0';
+    const double alpha0[3] = {2.0, 6.0, -2.0};
+    for (int p = 0; p < n; ++p) {
+      const std::string k = std::to_string(p + 1);
+      out.push_back({"mu" + k + "_pa", "Pa", 0.0, 200.0 * c, 2.0 * c / n});
+      if (p < 2)
+        out.push_back({"alpha" + k, "1", 0.5, 30.0, alpha0[p]});
+      else
+        out.push_back({"alpha" + k, "1", -30.0, -0.5, alpha0[p]});
+    }
+  }
+  return out;
+}
+
+std::string base_options_error(const Options& o) {
+  if (!is_base_model(o.base_model)) {
+    std::string names;
+    for (const auto& n : base_model_names()) names += (names.empty() ? "" : ", ") + n;
+    return "unknown base model '" + o.base_model + "' (one of " + names + ")";
+  }
+  static const std::vector<std::string> kEffectParams = {
+      "g_total", "g_share",   "tau1_s",       "tau_ratio",     "k1_pa",     "k2",
+      "jm",      "mullins_r", "mullins_m_pa", "slack_stretch", "offset_pa", "series_modulus_pa"};
+  std::vector<std::string> known = kEffectParams;
+  for (const auto& [n, u] : base_parameters(o.base_model)) known.push_back(n);
+  for (const auto& [n, v] : o.fixed) {
+    if (std::find(known.begin(), known.end(), n) == known.end())
+      return "fixed parameter '" + n + "' is not a parameter of " + o.base_model +
+             " or of an effect";
+    if (!std::isfinite(v)) return "fixed parameter '" + n + "' is not finite";
+  }
+  return "";
+}
+
+Model base_model_of(const std::string& b, const std::vector<double>& v) {
+  Model m;
+  m.base_model = b;
+  if (b == "mooney-rivlin-3") {
+    m.c10_pa = v.at(0);
+    m.c01_pa = v.at(1);
+    m.c11_pa = v.at(2);
+  } else {
+    m.base_params = v;
+    m.c10_pa = m.c01_pa = m.c11_pa = 0.0;
+  }
+  return m;
+}
+
 }  // namespace detail
 
-Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
+Result<std::vector<double>> simulate(const Model& model, const TestData& test) {
+  const Model m = detail::oriented(model, test.orientation);
   const size_t n = test.stretch.size();
   std::vector<double> out(n, 0.0);
   const bool fibre = detail::fibre_test(m, test.orientation);
@@ -237,7 +401,7 @@ Result<std::vector<double>> simulate(const Model& m, const TestData& test) {
     double wmax = 0.0;
     const double r = m.mullins_r, mm = m.mullins_m_pa;
     for (size_t i = 0; i < n; ++i) {
-      const double w = strain_energy(m, lam[i], lateral_stretch(test.mode, lam[i]), fibre);
+      const double w = strain_energy(m, lam[i], detail::lateral_of(m, test.mode, lam[i]), fibre);
       wmax = std::max(wmax, w);
       const double eta = 1.0 - std::erf((wmax - w) / mm) / r;
       out[i] = eta * pe[i];
@@ -309,7 +473,8 @@ MaterialSpec to_material_spec(const Model& model, const std::string& name) {
   const Model material = without_measurement(model);
   MaterialSpec s;
   s.name = name;
-  s.model = "mooney-rivlin-3";
+  s.model = material.base_model;
+  if (material.base_model != "mooney-rivlin-3") s.base_params = material.base_params;
   s.c10_pa = material.c10_pa;
   s.c01_pa = material.c01_pa;
   s.c11_pa = material.c11_pa;
