@@ -230,7 +230,14 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
     return;
   }
   const size_t n_err = errors.size();
-  reject_unknown(t, ptr, {"name", "mode", "specimen", "csv", "columns", "units"}, errors);
+  reject_unknown(t, ptr, {"name", "mode", "specimen", "csv", "columns", "units", "weight"}, errors);
+  if (t.contains("weight")) {  // Σ_tests w Σ_points r² (docs/calibration.md, "Weights")
+    if (!t["weight"].is_number() || !std::isfinite(t["weight"].get<double>()) ||
+        !(t["weight"].get<double>() > 0.0) || t["weight"].get<double>() > 1e6)
+      errors.push_back({ptr + "/weight", "must be a number in (0, 1e6]"});
+    else
+      out.weight = t["weight"].get<double>();
+  }
   out.name = "test-" + std::to_string(idx + 1);
   if (t.contains("name")) {
     if (t["name"].is_string() && !t["name"].get<std::string>().empty())
@@ -584,10 +591,10 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
     errors.push_back({p, "must be an object"});
     return;
   }
-  reject_unknown(
-      o, p,
-      {"bounds", "initial", "loss", "loss_scale", "multistart", "seed", "held_out", "widen_bounds"},
-      errors);
+  reject_unknown(o, p,
+                 {"bounds", "initial", "fixed", "loss", "loss_scale", "multistart", "seed",
+                  "held_out", "widen_bounds"},
+                 errors);
   if (o.contains("bounds")) {
     if (!o["bounds"].is_object())
       errors.push_back({p + "/bounds", "must be an object"});
@@ -614,6 +621,19 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
           errors.push_back({p + "/initial/" + it.key(), "must be a number"});
         } else {
           out.initial[it.key()] = it.value().get<double>();
+        }
+      }
+    }
+  }
+  if (o.contains("fixed")) {  // parameter name -> value held (SI); the name is checked by the fit
+    if (!o["fixed"].is_object())
+      errors.push_back({p + "/fixed", "must be an object of parameter name -> value"});
+    else {
+      for (auto it = o["fixed"].begin(); it != o["fixed"].end(); ++it) {
+        if (!it.value().is_number() || !std::isfinite(it.value().get<double>())) {
+          errors.push_back({p + "/fixed/" + it.key(), "must be a number"});
+        } else {
+          out.fixed[it.key()] = it.value().get<double>();
         }
       }
     }
@@ -675,6 +695,13 @@ json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
             {"residual_lag1", f.residual_lag1},
             {"bounds", b},
             {"at_bound", ab},
+            {"fixed",
+             [&] {
+               json fx = json::array();
+               for (const auto& p : f.params)
+                 if (p.fixed) fx.push_back(p.name);
+               return fx;
+             }()},
             {"rmse_pa", f.stats.rmse_pa},
             {"nrmse", num_or_null(f.stats.nrmse)},
             {"r2", num_or_null(f.stats.r2)},
@@ -865,8 +892,13 @@ CalibrationParse parse_calibration_request(const json& body) {
     }
   }
   if (body.contains("base_model")) {
-    if (!body["base_model"].is_string() || body["base_model"] != "mooney-rivlin-3") {
-      e.push_back({"/base_model", "must be mooney-rivlin-3"});
+    if (!body["base_model"].is_string() ||
+        !cal::is_base_model(body["base_model"].get<std::string>())) {
+      std::string names;
+      for (const auto& n : cal::base_model_names()) names += (names.empty() ? "" : ", ") + n;
+      e.push_back({"/base_model", "must be one of " + names});
+    } else {
+      out.request.options.base_model = body["base_model"].get<std::string>();
     }
   }
   if (body.contains("effects")) {
@@ -1048,7 +1080,20 @@ Result<cal::Model> model_from_report(const json& report) {
       !num("mullins_m_pa", out.mullins_m_pa) || !num("jm", out.jm)) {
     return Error{"invalid_model", "/material: a parameter is not a finite number"};
   }
-  if (!m.contains("c10_pa") || !m.contains("c01_pa") || !m.contains("c11_pa")) {
+  out.base_model = m.value("model", std::string("mooney-rivlin-3"));
+  if (!cal::is_base_model(out.base_model)) {
+    return Error{"invalid_model", "/material/model: '" + out.base_model + "' is not a base model"};
+  }
+  if (out.base_model != "mooney-rivlin-3") {  // its constants by name (spec.cpp, material_to_json)
+    out.c10_pa = out.c01_pa = out.c11_pa = 0.0;
+    for (const auto& [name, unit] : cal::base_parameters(out.base_model)) {
+      const std::string key = name == "fibre_angle_rad" ? "fibre_angle_deg" : name;
+      if (!m.contains(key) || !m[key].is_number() || !std::isfinite(m[key].get<double>()))
+        return Error{"invalid_model", "/material/" + key + ": a finite number is required"};
+      const double v = m[key].get<double>();
+      out.base_params.push_back(name == "fibre_angle_rad" ? v * 3.14159265358979323846 / 180.0 : v);
+    }
+  } else if (!m.contains("c10_pa") || !m.contains("c01_pa") || !m.contains("c11_pa")) {
     return Error{"invalid_model", "/material: c10_pa, c01_pa and c11_pa are required"};
   }
   out.effect = m.value("effect", std::string("none"));

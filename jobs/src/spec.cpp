@@ -8,6 +8,8 @@
 #include <numbers>
 #include <set>
 
+#include "colonsim/calibration.hpp"
+#include "colonsim/calibration_shell.hpp"
 #include "colonsim/geometry.hpp"
 #include "colonsim/motion.hpp"
 
@@ -266,31 +268,100 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
   out = *material_preset("he2019");
   out.name = "custom";
   Reader r(v, "/material", errors);
-  r.reject_unknown({"model", "c10_pa", "c01_pa", "c11_pa", "density_kg_m3", "effect", "prony_g",
-                    "prony_tau_s", "k1_pa", "k2", "jm", "stiffening_form", "fibre_axis",
-                    "fibre_orientation", "mullins_r", "mullins_m_pa"});
-  if (v.contains("model") && v.at("model") != "mooney-rivlin-3")
-    r.error("model", "must be \"mooney-rivlin-3\"");
-  const bool c10 = r.number("c10_pa", 0.0, 1e8, 1.0, out.c10_pa, true);
-  const bool c01 = r.number("c01_pa", 0.0, 1e8, 1.0, out.c01_pa, true);
-  r.number("c11_pa", 0.0, 1e9, 1.0, out.c11_pa, true);
+  const std::string model =
+      v.contains("model") && v.at("model").is_string() ? v.at("model").get<std::string>() : "";
+  if (v.contains("model") && !calibration::is_base_model(model)) {
+    std::string names;
+    for (const auto& n : calibration::base_model_names()) names += (names.empty() ? "" : ", ") + n;
+    r.error("model", "must be one of " + names);
+    return;
+  }
+  std::set<std::string> allowed = {"model",
+                                   "density_kg_m3",
+                                   "effect",
+                                   "prony_g",
+                                   "prony_tau_s",
+                                   "k1_pa",
+                                   "k2",
+                                   "jm",
+                                   "stiffening_form",
+                                   "fibre_axis",
+                                   "fibre_orientation",
+                                   "mullins_r",
+                                   "mullins_m_pa"};
+  if (model.empty() || model == "mooney-rivlin-3") {
+    allowed.insert({"c10_pa", "c01_pa", "c11_pa"});
+    r.reject_unknown(allowed);
+    const bool c10 = r.number("c10_pa", 0.0, 1e8, 1.0, out.c10_pa, true);
+    const bool c01 = r.number("c01_pa", 0.0, 1e8, 1.0, out.c01_pa, true);
+    r.number("c11_pa", 0.0, 1e9, 1.0, out.c11_pa, true);
+    r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
+    parse_material_effect(v, r, out, errors);
+    // The small-strain modulus E0 = 6 (C10 + C01): positive, and not so small that the constants
+    // were evidently typed in MPa (he2019 in MPa gives 0.26 Pa and a colon that offers no
+    // resistance; the run "succeeds").
+    const double e0 = 6.0 * (out.c10_pa + out.c01_pa);
+    if (c10 && c01 && e0 <= 0.0) {
+      errors.push_back(
+          {"/material/c10_pa", "c10_pa + c01_pa must be positive (initial modulus 6(C10+C01))"});
+    } else if (c10 && c01 && e0 < kMinSmallStrainModulusPa) {
+      char msg[320];
+      std::snprintf(msg, sizeof msg,
+                    "the small-strain modulus 6(c10_pa + c01_pa) = %.3g Pa is below %g Pa: the "
+                    "constants look like MPa; the fields are in Pa (he2019 is c10_pa 652.01, "
+                    "c01_pa 42800, c11_pa 219100)",
+                    e0, kMinSmallStrainModulusPa);
+      errors.push_back({"/material/c10_pa", msg});
+    }
+    return;
+  }
+  // The other base models (docs/api.md "material"): their constants by the names of
+  // calibration::base_parameters, SI (Pa, 1) except the HGO fibre angle, in degrees.
+  out.model = model;
+  out.c10_pa = out.c01_pa = out.c11_pa = 0.0;
+  const auto params = calibration::base_parameters(model);
+  for (const auto& [name, unit] : params)
+    allowed.insert(name == "fibre_angle_rad" ? "fibre_angle_deg" : name);
+  r.reject_unknown(allowed);
   r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
+  out.base_params.assign(params.size(), 0.0);
+  bool all = true;
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const std::string& name = params[i].first;
+    double lo = 0.0, hi = 1e9;
+    if (name == "c20_pa") lo = -1e9;  // Yeoh's C20 is often negative
+    if (name.rfind("alpha", 0) == 0) lo = -100.0, hi = 100.0;
+    if (name == "jm_gent") lo = 1e-3, hi = 1e4;
+    if (name == "k2_fibre") hi = 1e6;
+    if (name == "k1_fibre_pa") hi = 1e12;
+    if (name == "fibre_angle_rad") {
+      all &= r.number("fibre_angle_deg", -90.0, 90.0, kDeg, out.base_params[i], true);
+      continue;
+    }
+    const bool ok = r.number(name, lo, hi, 1.0, out.base_params[i], true);
+    all &= ok;
+    if (ok && name.rfind("alpha", 0) == 0 && std::abs(out.base_params[i]) < 0.01) {
+      r.error(name, "must be at least 0.01 in magnitude (the Ogden form is singular at 0)");
+      all = false;
+    }
+  }
+  if (v.contains("effect") && v.at("effect") != "none") {
+    r.error("effect", "material effects build on mooney-rivlin-3, not " + model);
+    return;
+  }
   parse_material_effect(v, r, out, errors);
-  // The small-strain modulus E0 = 6 (C10 + C01): positive, and not so small that the constants
-  // were evidently typed in MPa (he2019 in MPa gives 0.26 Pa and a colon that offers no
-  // resistance; the run "succeeds").
-  const double e0 = 6.0 * (out.c10_pa + out.c01_pa);
-  if (c10 && c01 && e0 <= 0.0) {
+  if (!all) return;
+  const double e0 = calibration::small_strain_modulus_pa(out);
+  if (!(e0 > 0.0)) {
     errors.push_back(
-        {"/material/c10_pa", "c10_pa + c01_pa must be positive (initial modulus 6(C10+C01))"});
-  } else if (c10 && c01 && e0 < kMinSmallStrainModulusPa) {
+        {r.pointer(params[0].first), "the small-strain modulus of " + model + " must be positive"});
+  } else if (e0 < kMinSmallStrainModulusPa) {
     char msg[320];
     std::snprintf(msg, sizeof msg,
-                  "the small-strain modulus 6(c10_pa + c01_pa) = %.3g Pa is below %g Pa: the "
-                  "constants look like MPa; the fields are in Pa (he2019 is c10_pa 652.01, "
-                  "c01_pa 42800, c11_pa 219100)",
-                  e0, kMinSmallStrainModulusPa);
-    errors.push_back({"/material/c10_pa", msg});
+                  "the small-strain modulus of %s is %.3g Pa, below %g Pa: the constants look "
+                  "like MPa; the fields are in Pa",
+                  model.c_str(), e0, kMinSmallStrainModulusPa);
+    errors.push_back({r.pointer(params[0].first), msg});
   }
 }
 
@@ -760,6 +831,17 @@ double clean(double v) {
 }  // namespace
 
 nlohmann::json material_to_json(const MaterialSpec& m) {
+  if (m.model != "mooney-rivlin-3") {
+    json j = {{"model", m.model}, {"density_kg_m3", m.density_kg_m3}};
+    const auto params = calibration::base_parameters(m.model);
+    for (std::size_t i = 0; i < params.size() && i < m.base_params.size(); ++i) {
+      if (params[i].first == "fibre_angle_rad")
+        j["fibre_angle_deg"] = m.base_params[i] / kDeg;
+      else
+        j[params[i].first] = m.base_params[i];
+    }
+    return j;
+  }
   json j = {{"model", m.model},
             {"c10_pa", m.c10_pa},
             {"c01_pa", m.c01_pa},
@@ -842,8 +924,8 @@ json resolved_spec_to_json(const JobSpec& s) {
 std::vector<FieldError> spec_warnings(const JobSpec& s) {
   std::vector<FieldError> w;
   char msg[400];
-  const double e0 = 6.0 * (s.material.c10_pa + s.material.c01_pa);
-  if (e0 < kKpaWarningModulusPa) {
+  const double e0 = calibration::small_strain_modulus_pa(s.material);
+  if (s.material.model == "mooney-rivlin-3" && e0 < kKpaWarningModulusPa) {
     std::snprintf(msg, sizeof msg,
                   "the small-strain modulus 6(c10_pa + c01_pa) = %.4g Pa is below %g Pa: the "
                   "constants look like kPa typed as Pa (he2019 is c10_pa 652.01, c01_pa 42800, "

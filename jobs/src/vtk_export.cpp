@@ -7,6 +7,7 @@
 #include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/spec.hpp"
 #include "colonsim/jobs/store.hpp"
+#include "colonsim/calibration_shell.hpp"
 #include "colonsim/material.hpp"
 #include "colonsim/vtk.hpp"
 
@@ -16,7 +17,7 @@ Result<NamedFiles> vtk_series(const JobSpec& spec, const MeshInfo& mesh,
                               const std::vector<Frame>& frames) {
   if (frames.empty()) return Error{"no_frames", "the run stored no frames"};
   ShellParams sp;
-  sp.material = MooneyRivlin3{spec.material.c10_pa, spec.material.c01_pa, spec.material.c11_pa};
+  if (auto base = calibration::shell_material(spec.material)) sp.material = base.value();
   sp.density_kg_m3 = spec.material.density_kg_m3;
   sp.thickness_m = spec.colon.wall_thickness_m;
   sp.body_name = "colon";

@@ -19,7 +19,19 @@ struct ShellEffect {
   std::vector<Eigen::Vector3d> fibre_direction;  ///< (n_tri) unit, reference; anisotropy only
 };
 
-/// From the job's material. Errors: "invalid_model" (effect_material_from_spec).
+/// The job material's base model (MaterialSpec::model, base_params; MR3 from c10/c01/c11).
+/// Errors: "invalid_model" (unknown model, wrong parameter count).
+Result<BaseMaterial> base_material_of(const MaterialSpec& material);
+/// The shell's elastic material of the job's material: MR3, Yeoh-3, Ogden-N, Gent; for HGO its
+/// neo-Hookean matrix, the fibre being the effect material of shell_effect().
+Result<ShellMaterial> shell_material(const MaterialSpec& material);
+/// Small-strain Young's modulus of the job's material (Pa), 6 (C10 + C01) for MR3
+/// (base_small_strain_modulus_pa); NaN when the material is invalid.
+double small_strain_modulus_pa(const MaterialSpec& material);
+
+/// From the job's material. Errors: "invalid_model" (effect_material_from_spec). An HGO material
+/// is the anisotropy effect on the MR3 C10 matrix, its fibre at fibre_angle_rad from the colon's
+/// axis towards the circumferential direction; the other non-MR3 models take no effect.
 Result<ShellEffect> shell_effect(const MaterialSpec& material, const geometry::ColonMesh& colon);
 
 /// Per triangle (n_tri), unit and in the triangle's plane: axial = the centre-line tangent at the

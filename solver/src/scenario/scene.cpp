@@ -123,7 +123,9 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   const TriMesh& mesh = sc->colon.mesh;
 
   ShellParams sp;
-  sp.material = MooneyRivlin3{spec.material.c10_pa, spec.material.c01_pa, spec.material.c11_pa};
+  auto base = calibration::shell_material(spec.material);
+  if (!base) return base.error();
+  sp.material = base.value();
   // A calibrated effect (issue 7): the effect material and, for anisotropy, the fibre
   // directions of the colon triangles (docs/calibration.md).
   auto effect = calibration::shell_effect(spec.material, sc->colon);
@@ -167,7 +169,7 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
   m.forces.push_back(sc->rod);
 
   // Contact: capsule radius d/2 against the inner surface (mid-surface − t/2).
-  const double e0 = 6.0 * (spec.material.c10_pa + spec.material.c01_pa);
+  const double e0 = calibration::small_strain_modulus_pa(spec.material);
   contact::Params cp;
   cp.offset_m = sec.radius_m + 0.5 * spec.colon.wall_thickness_m;
   // Winkler foundation of modulus scale · E0 / t over the scope's projected width d, one pair per
