@@ -76,17 +76,21 @@ void add_calibrate(CLI::App& app, Action& action) {
   auto report = std::make_shared<std::string>();
   auto protocol = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
+  auto base_model = std::make_shared<std::string>();
   auto* req_opt = cmd->add_option("--request", *request, "Calibration request JSON file");
   auto* pred_opt = cmd->add_option("--predict", *report, "A calibration report JSON file");
   auto* prot_opt =
       cmd->add_option("--protocol", *protocol, "Protocol {mode, t_s, stretch} JSON file");
+  cmd->add_option("--base-model", *base_model,
+                  "Base model (mooney-rivlin-3, yeoh-3, ogden-1..3, gent, hgo); overrides the "
+                  "request's base_model");
   cmd->add_flag("--json", *json,
                 "JSON on stdout only (it is printed either way); no summary on stderr");
   req_opt->excludes(pred_opt);
   pred_opt->needs(prot_opt);
   prot_opt->needs(pred_opt);
-  cmd->callback([&action, request, report, protocol, json] {
-    action = [request, report, protocol, json]() -> int {
+  cmd->callback([&action, request, report, protocol, json, base_model] {
+    action = [request, report, protocol, json, base_model]() -> int {
       if (!report->empty()) {
         auto rep = read_json_file(*report);
         auto prot = read_json_file(*protocol);
@@ -110,6 +114,7 @@ void add_calibrate(CLI::App& app, Action& action) {
       }
       auto body = read_json_file(*request);
       if (!body) return kExitBadInput;
+      if (!base_model->empty() && body->is_object()) (*body)["base_model"] = *base_model;
       auto parsed = jobs::parse_calibration_request(*body);
       if (!parsed.ok()) {
         print_errors(parsed.errors);
