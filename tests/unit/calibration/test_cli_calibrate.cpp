@@ -99,3 +99,31 @@ TEST(CalibrateCli, RequestPredictAndBadInputExitCodes) {
     EXPECT_EQ(text.find("as many entries"), std::string::npos) << text;
   }
 }
+
+TEST(CalibrateCli, BaseModelOptionOverridesTheRequest) {
+  std::string csv = "stretch,stress_Pa\n";
+  cal::Model gent;
+  gent.base_model = "gent";
+  gent.base_params = {20e3, 3.0};
+  for (int i = 0; i <= 15; ++i) {
+    const double l = 1.0 + 0.04 * i;
+    csv += std::to_string(l) + "," +
+           std::to_string(
+               cal::nominal_stress(gent, l, cal::lateral_stretch(cal::Mode::uniaxial, l), false)) +
+           "\n";
+  }
+  const json req = {{"tests",
+                     {{{"name", "u"},
+                       {"mode", "uniaxial"},
+                       {"csv", csv},
+                       {"columns", {{"stretch", "stretch"}, {"stress", "stress_Pa"}}}}}},
+                    {"effects", json::array()}};
+  const std::string req_path = write("cli_req_base.json", req.dump());
+  const Out ok = run("calibrate --request " + req_path + " --base-model gent --json");
+  ASSERT_EQ(ok.status, 0);
+  const json rep = json::parse(ok.stdout_text);
+  EXPECT_EQ(rep["material"]["model"], "gent");
+  EXPECT_NEAR(rep["material"]["mu_pa"].get<double>(), 20e3, 200.0);
+  const Out bad = run("calibrate --request " + req_path + " --base-model ogden-9 --json");
+  EXPECT_EQ(bad.status, 2);
+}
