@@ -725,36 +725,16 @@ json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
 }
 
 json material_json(const cal::Model& m) {
-  // The job-body form (spec.cpp) plus two informational fields of the report.
+  // The job-body form (spec.cpp: every effect's fields) plus the chain both as one name
+  // ("a+b", "none") and as the list, and two informational fields of the report.
   const MaterialSpec spec = cal::to_material_spec(m, "");
   json j = material_to_json(spec);
-  j["effect"] = spec.effect;
-  // A chain ("a+b"): every effect's fields, and the chain as a list.
+  j["effect"] = effect_chain_name(spec.effects);
+  j["effects"] = spec.effects;
   const cal::Model mat = cal::without_measurement(m);
-  json effects = json::array();
-  if (mat.effect != "none") effects.push_back(mat.effect);
-  for (const auto& e : mat.more_effects) effects.push_back(e);
-  j["effects"] = effects;
-  if (cal::has_effect(mat, "viscoelastic")) {
-    j["prony_g"] = spec.prony_g;
-    j["prony_tau_s"] = spec.prony_tau_s;
-  }
-  if (cal::has_effect(mat, "strain_stiffening") || cal::has_effect(mat, "anisotropy")) {
-    j["k1_pa"] = spec.k1_pa;
-    j["k2"] = spec.k2;
-  }
-  if (cal::has_effect(mat, "strain_stiffening")) {
-    j["jm"] = spec.jm;
+  if (cal::has_effect(mat, "strain_stiffening"))
     j["stiffening_form"] = m.jm > 0 ? "gent" : "exponential";
-  }
-  if (cal::has_effect(mat, "anisotropy")) {
-    j["fibre_axis"] = spec.fibre_axis;
-    j["fibre_orientation"] = m.fibre_orientation;
-  }
-  if (cal::has_effect(mat, "mullins")) {
-    j["mullins_r"] = spec.mullins_r;
-    j["mullins_m_pa"] = spec.mullins_m_pa;
-  }
+  if (cal::has_effect(mat, "anisotropy")) j["fibre_orientation"] = m.fibre_orientation;
   return j;
 }
 
@@ -1096,17 +1076,33 @@ Result<cal::Model> model_from_report(const json& report) {
   } else if (!m.contains("c10_pa") || !m.contains("c01_pa") || !m.contains("c11_pa")) {
     return Error{"invalid_model", "/material: c10_pa, c01_pa and c11_pa are required"};
   }
-  out.effect = m.value("effect", std::string("none"));
-  if (out.effect.find('+') != std::string::npos) {  // a chain "a+b"
-    std::vector<std::string> chain;
-    std::string rest = out.effect;
+  // The chain: "effect" ("none", one name, or "a+b") and, in reports since the chain, "effects"
+  // (the list); given both, they must agree.
+  if (!m.value("effect", json("none")).is_string()) {
+    return Error{"invalid_model", "/material/effect: must be a string"};
+  }
+  std::vector<std::string> chain;
+  if (const std::string e = m.value("effect", std::string("none")); e != "none") {
+    std::string rest = e;
     for (size_t at; (at = rest.find('+')) != std::string::npos; rest = rest.substr(at + 1)) {
       chain.push_back(rest.substr(0, at));
     }
     chain.push_back(rest);
-    out.effect = chain[0];
-    out.more_effects.assign(chain.begin() + 1, chain.end());
   }
+  if (m.contains("effects")) {
+    std::vector<std::string> list;
+    try {
+      list = m["effects"].get<std::vector<std::string>>();
+    } catch (const std::exception&) {
+      return Error{"invalid_model", "/material/effects: must be an array of effect names"};
+    }
+    if (m.contains("effect") && list != chain) {
+      return Error{"invalid_model", "/material/effects: names another chain than /material/effect"};
+    }
+    chain = list;
+  }
+  out.effect = chain.empty() ? "none" : chain[0];
+  out.more_effects.assign(chain.begin() + (chain.empty() ? 0 : 1), chain.end());
   for (const std::string& e : [&] {
          std::vector<std::string> all = {out.effect};
          all.insert(all.end(), out.more_effects.begin(), out.more_effects.end());

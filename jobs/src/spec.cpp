@@ -126,10 +126,79 @@ void parse_scope(const json& v, ScopeSpec& out, std::vector<FieldError>& errors)
   r.number("density_kg_m3", 100.0, 20000.0, 1.0, out.density_kg_m3);
 }
 
-/// The effect of a calibrated material (the fields of a calibration report's "material",
-/// docs/calibration.md §7), so a job body or a Slurm spec file can carry it.
+/// The effects of a calibrated material (the fields of a calibration report's "material",
+/// docs/calibration.md §7), so a job body or a Slurm spec file can carry them: "effects", the
+/// chain as a list in its order, or "effect", one name or a report's chain "a+b" (the one-effect
+/// form older clients send). Given both, they must name the same chain.
 void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
                            std::vector<FieldError>& errors) {
+  static const std::set<std::string> kEffects = {"viscoelastic", "strain_stiffening", "mullins",
+                                                 "anisotropy"};
+  static const char* kEffectsText = "viscoelastic, strain_stiffening, mullins or anisotropy";
+  // The chain. ok: every name given parsed (otherwise the parameter checks below would add
+  // errors that only repeat this one).
+  bool ok = true;
+  std::vector<std::string> from_effect, from_list;
+  if (v.contains("effect")) {
+    const json& e = v.at("effect");
+    if (e.is_string() && e.get<std::string>() != "none") {
+      std::string rest = e.get<std::string>();
+      for (std::size_t at = 0;; rest = rest.substr(at + 1)) {
+        at = rest.find('+');
+        from_effect.push_back(rest.substr(0, at));
+        if (at == std::string::npos) break;
+      }
+    }
+    bool known = e.is_string();
+    for (const auto& name : from_effect) known = known && kEffects.count(name) > 0;
+    if (!known) {
+      r.error("effect", std::string("must be none, ") + kEffectsText +
+                            ", or a chain of them joined by + (viscoelastic+strain_stiffening)");
+      ok = false;
+    }
+  }
+  if (v.contains("effects")) {
+    const json& l = v.at("effects");
+    if (!l.is_array() || l.size() > 4) {
+      r.error("effects", "must be an array of at most 4 effect names");
+      ok = false;
+    } else {
+      for (std::size_t i = 0; i < l.size(); ++i) {
+        if (!l[i].is_string() || !kEffects.count(l[i].get<std::string>())) {
+          errors.push_back({r.pointer("effects") + "/" + std::to_string(i),
+                            std::string("must be one of ") + kEffectsText});
+          ok = false;
+        } else {
+          from_list.push_back(l[i].get<std::string>());
+        }
+      }
+    }
+  }
+  if (ok && v.contains("effect") && v.contains("effects") && from_effect != from_list) {
+    r.error("effects", "names the chain \"" + effect_chain_name(from_list) +
+                           "\", \"effect\" the chain \"" + effect_chain_name(from_effect) +
+                           "\": give one of them, or the same");
+    ok = false;
+  }
+  const std::vector<std::string>& chain = v.contains("effects") ? from_list : from_effect;
+  const char* chain_key = v.contains("effects") ? "effects" : "effect";
+  auto in_chain = [&](const std::string& e) {
+    return std::find(chain.begin(), chain.end(), e) != chain.end();
+  };
+  if (ok) {
+    for (std::size_t i = 0; i < chain.size(); ++i) {
+      if (std::find(chain.begin(), chain.begin() + static_cast<std::ptrdiff_t>(i), chain[i]) !=
+          chain.begin() + static_cast<std::ptrdiff_t>(i)) {
+        r.error(chain_key, "names " + chain[i] + " twice");
+        ok = false;
+      }
+    }
+    if (in_chain("strain_stiffening") && in_chain("anisotropy")) {
+      r.error(chain_key, "strain_stiffening and anisotropy share k1_pa and k2: not both");
+      ok = false;
+    }
+  }
+  if (!ok) return;
   // An effect parameter without its effect would be dropped silently (the run would lack the
   // effect), so it is an error at its own pointer.
   static const std::map<std::string, std::vector<std::string>> effects_of_param = {
@@ -143,29 +212,19 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
       {"fibre_orientation", {"anisotropy"}},
       {"mullins_r", {"mullins"}},
       {"mullins_m_pa", {"mullins"}}};
-  const std::string declared = v.contains("effect") && v.at("effect").is_string()
-                                   ? v.at("effect").get<std::string>()
-                                   : std::string("none");
+  const bool declared = v.contains("effect") || v.contains("effects");
   for (const auto& [key, effects] : effects_of_param) {
-    if (!v.contains(key) || std::find(effects.begin(), effects.end(), declared) != effects.end())
-      continue;
+    if (!v.contains(key) || std::any_of(effects.begin(), effects.end(), in_chain)) continue;
     std::string need = "\"effect\": \"" + effects[0] + "\"";
     if (effects.size() > 1) need += " or \"" + effects[1] + "\"";
     r.error(key, "belongs to " + need +
-                     (v.contains("effect") ? ", not \"" + declared + "\""
-                                           : "; the material has no effect"));
+                     (declared ? ", not \"" + effect_chain_name(chain) + "\""
+                               : "; the material has no effect"));
   }
-  if (!v.contains("effect")) return;
-  static const std::set<std::string> kEffects = {"none", "viscoelastic", "strain_stiffening",
-                                                 "mullins", "anisotropy"};
-  if (!v.at("effect").is_string() || !kEffects.count(v.at("effect").get<std::string>())) {
-    r.error("effect", "must be none, viscoelastic, strain_stiffening, mullins or anisotropy");
-    return;
-  }
-  out.effect = v.at("effect").get<std::string>();
+  out.effects = chain;
   auto array = [&](const char* key, double lo, bool lo_open, double hi, std::vector<double>& a) {
     a.clear();
-    if (!v.contains(key)) return r.error(key, "is required for effect " + out.effect);
+    if (!v.contains(key)) return r.error(key, "is required for effect viscoelastic");
     const json& x = v.at(key);
     if (!x.is_array() || x.empty() || x.size() > 16)
       return r.error(key, "must be an array of 1 to 16 numbers");
@@ -182,7 +241,7 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
       a.push_back(x[i].get<double>());
     }
   };
-  if (out.effect == "viscoelastic") {
+  if (in_chain("viscoelastic")) {
     array("prony_g", 0.0, false, 1.0, out.prony_g);  // a fit may pin one term at 0
     array("prony_tau_s", 0.0, true, 1e6, out.prony_tau_s);
     double sum = 0.0;
@@ -191,10 +250,12 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
     if (!out.prony_g.empty() && !out.prony_tau_s.empty() &&
         out.prony_g.size() != out.prony_tau_s.size())
       r.error("prony_tau_s", "must have as many entries as prony_g");
-  } else if (out.effect == "strain_stiffening" || out.effect == "anisotropy") {
+  }
+  const bool stiffening = in_chain("strain_stiffening"), fibre = in_chain("anisotropy");
+  if (stiffening || fibre) {
     r.number("k1_pa", 0.0, 1e12, 1.0, out.k1_pa, true);  // the fit bounds reach 20 p_max / x_max
     r.number("k2", 0.0, 1e6, 1.0, out.k2, true);         // and 20 / x_max^2
-    if (out.effect == "strain_stiffening") r.number("jm", 0.0, 1e4, 1.0, out.jm);
+    if (stiffening) r.number("jm", 0.0, 1e4, 1.0, out.jm);
     if (v.contains("stiffening_form")) {
       const json& f = v.at("stiffening_form");
       const bool gent = f == "gent";
@@ -203,7 +264,7 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
       else if (gent != (out.jm > 0.0))
         r.error("stiffening_form", "gent needs jm > 0, exponential needs jm = 0");
     }
-    if (out.effect == "anisotropy") {
+    if (fibre) {
       if (!v.contains("fibre_axis"))
         r.error("fibre_axis", "is required for effect anisotropy");
       else if (!(v.at("fibre_axis") == "axial" || v.at("fibre_axis") == "circumferential"))
@@ -211,7 +272,8 @@ void parse_material_effect(const json& v, Reader& r, MaterialSpec& out,
       else
         out.fibre_axis = v.at("fibre_axis").get<std::string>();
     }
-  } else if (out.effect == "mullins") {
+  }
+  if (in_chain("mullins")) {
     r.number("mullins_r", 1.0, 1e3, 1.0, out.mullins_r, true);  // Ogden-Roxburgh needs r >= 1
     r.number("mullins_m_pa", 1e-6, 1e9, 1.0, out.mullins_m_pa, true);
   }
@@ -279,6 +341,7 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
   std::set<std::string> allowed = {"model",
                                    "density_kg_m3",
                                    "effect",
+                                   "effects",
                                    "prony_g",
                                    "prony_tau_s",
                                    "k1_pa",
@@ -347,6 +410,10 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
   }
   if (v.contains("effect") && v.at("effect") != "none") {
     r.error("effect", "material effects build on mooney-rivlin-3, not " + model);
+    return;
+  }
+  if (v.contains("effects") && !(v.at("effects").is_array() && v.at("effects").empty())) {
+    r.error("effects", "material effects build on mooney-rivlin-3, not " + model);
     return;
   }
   parse_material_effect(v, r, out, errors);
@@ -847,17 +914,26 @@ nlohmann::json material_to_json(const MaterialSpec& m) {
             {"c01_pa", m.c01_pa},
             {"c11_pa", m.c11_pa},
             {"density_kg_m3", m.density_kg_m3}};
-  if (m.effect == "none") return j;
-  j["effect"] = m.effect;
-  if (m.effect == "viscoelastic") {
+  if (m.effects.empty()) return j;
+  // One effect as "effect" (the form every client reads); a chain as the list "effects".
+  if (m.effects.size() == 1)
+    j["effect"] = m.effects[0];
+  else
+    j["effects"] = m.effects;
+  auto has = [&](const char* e) {
+    return std::find(m.effects.begin(), m.effects.end(), e) != m.effects.end();
+  };
+  if (has("viscoelastic")) {
     j["prony_g"] = m.prony_g;
     j["prony_tau_s"] = m.prony_tau_s;
-  } else if (m.effect == "strain_stiffening" || m.effect == "anisotropy") {
+  }
+  if (has("strain_stiffening") || has("anisotropy")) {
     j["k1_pa"] = m.k1_pa;
     j["k2"] = m.k2;
-    if (m.effect == "strain_stiffening") j["jm"] = m.jm;
-    if (m.effect == "anisotropy") j["fibre_axis"] = m.fibre_axis;
-  } else if (m.effect == "mullins") {
+    if (has("strain_stiffening")) j["jm"] = m.jm;
+    if (has("anisotropy")) j["fibre_axis"] = m.fibre_axis;
+  }
+  if (has("mullins")) {
     j["mullins_r"] = m.mullins_r;
     j["mullins_m_pa"] = m.mullins_m_pa;
   }

@@ -1,7 +1,7 @@
 #pragma once
-// A calibrated material for the colon shell (issue 7): the effect material of
-// colonsim/material_effects.hpp and, for anisotropy, the reference fibre direction of every
-// triangle of the colon tube, from its centre line.
+// A calibrated material for the colon shell: the effect material of colonsim/material_effects.hpp
+// (one effect or a chain) and, for anisotropy, the reference fibre direction of every triangle of
+// the colon tube, from its centre line.
 #include <optional>
 #include <vector>
 
@@ -15,7 +15,7 @@
 namespace colonsim::calibration {
 
 struct ShellEffect {
-  std::optional<EffectMaterial> material;        ///< empty when the spec's effect is "none"
+  std::optional<EffectMaterial> material;        ///< empty when the spec has no effect
   std::vector<Eigen::Vector3d> fibre_direction;  ///< (n_tri) unit, reference; anisotropy only
 };
 

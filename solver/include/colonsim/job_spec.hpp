@@ -29,9 +29,13 @@ struct MaterialSpec {
   /// SI, in the order of calibration::base_parameters(model) (docs/api.md "material"); empty
   /// for "mooney-rivlin-3", whose constants are c10/c01/c11 (0 for the other models).
   std::vector<double> base_params;
-  // Effect from a calibration (docs/calibration.md, colonsim/calibration.hpp). "none" = MR3 only.
-  std::string effect = "none";       ///< "none", "viscoelastic", "strain_stiffening", "mullins",
-                                     ///< "anisotropy"
+  // Effects from a calibration (docs/calibration.md §7, colonsim/calibration.hpp): the chain in
+  // the calibration's order (its report's `selected_effects`); empty = MR3 only. Each of
+  // "viscoelastic", "strain_stiffening", "mullins", "anisotropy" at most once, strain_stiffening
+  // and anisotropy never both (they share k1_pa, k2). The shell composes them as the calibration
+  // does, whatever the list order: elastic (MR3 + stiffening or fibre), then mullins, then
+  // viscoelastic (colonsim/material_effects.hpp). The API's single "effect" is a one-element list.
+  std::vector<std::string> effects;
   std::vector<double> prony_g;       ///< 1, QLV relaxation fractions (viscoelastic)
   std::vector<double> prony_tau_s;   ///< s, QLV relaxation times (viscoelastic)
   double k1_pa = 0.0;                ///< Pa, k1/(2k2)[exp(k2 x^2)-1], x = I1-3 or I4-1
@@ -41,6 +45,14 @@ struct MaterialSpec {
   double mullins_r = 0.0;            ///< 1, Ogden-Roxburgh r
   double mullins_m_pa = 0.0;         ///< Pa, Ogden-Roxburgh m
 };
+
+/// The effects as one name: "none" when empty, else joined by '+' in list order
+/// ("viscoelastic+strain_stiffening"), as a calibration report's material.effect.
+inline std::string effect_chain_name(const std::vector<std::string>& effects) {
+  std::string out;
+  for (const auto& e : effects) out += (out.empty() ? "" : "+") + e;
+  return out.empty() ? "none" : out;
+}
 
 /// Mesh resolution. Presets are documented in docs/solver.md.
 struct MeshSpec {

@@ -478,10 +478,9 @@ MaterialSpec to_material_spec(const Model& model, const std::string& name) {
   s.c10_pa = material.c10_pa;
   s.c01_pa = material.c01_pa;
   s.c11_pa = material.c11_pa;
-  // A chain is named "a+b" with every effect's fields set; the shell's effect material refuses a
-  // combination it does not implement (never a silent drop of an effect).
-  s.effect = material.effect;
-  for (const auto& e : material.more_effects) s.effect += "+" + e;
+  // The chain in its order, with every effect's fields set (the shell composes them).
+  if (material.effect != "none") s.effects.push_back(material.effect);
+  s.effects.insert(s.effects.end(), material.more_effects.begin(), material.more_effects.end());
   if (has_effect(material, "viscoelastic")) {
     s.prony_g = material.prony_g;
     s.prony_tau_s = material.prony_tau_s;

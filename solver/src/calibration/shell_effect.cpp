@@ -1,4 +1,5 @@
-// The calibrated material for the colon shell (colonsim/calibration_shell.hpp).
+// The calibrated material, one effect or a chain, for the colon shell
+// (colonsim/calibration_shell.hpp).
 #include "colonsim/calibration_shell.hpp"
 
 #include <cmath>
@@ -61,7 +62,7 @@ double small_strain_modulus_pa(const MaterialSpec& material) {
 
 Result<ShellEffect> shell_effect(const MaterialSpec& material, const geometry::ColonMesh& colon) {
   ShellEffect out;
-  const bool no_effect = material.effect.empty() || material.effect == "none";
+  const bool no_effect = material.effects.empty();
   if (material.model == "hgo") {
     if (!no_effect)
       return Error{"invalid_model", "material model hgo takes no effect in the shell"};
@@ -70,7 +71,7 @@ Result<ShellEffect> shell_effect(const MaterialSpec& material, const geometry::C
     const auto& h = std::get<HolzapfelGasserOgden>(b.value());
     EffectMaterial e;
     e.base = MooneyRivlin3{h.c10_pa, 0.0, 0.0};
-    e.effect = MaterialEffect::kAnisotropy;
+    e.effects = {MaterialEffect::kAnisotropy};
     e.k1_pa = h.k1_pa;
     e.k2 = h.k2;
     e.fibre_axis = FibreAxis::kAxial;
@@ -88,6 +89,7 @@ Result<ShellEffect> shell_effect(const MaterialSpec& material, const geometry::C
                  "material effects in the shell build on mooney-rivlin-3, not " + material.model};
   auto m = effect_material_from_spec(material);
   if (!m) return m.error();
+  if (m.value().effects.empty()) return out;  // MR3 only: the plain membrane
   out.material = m.value();
   if (m.value().has_fibre())
     out.fibre_direction = colon_fibre_directions(colon, m.value().fibre_axis);

@@ -1,4 +1,4 @@
-// Membrane materials with a calibration effect (colonsim/material_effects.hpp).
+// Membrane materials with calibration effects, one or a chain (colonsim/material_effects.hpp).
 #include "colonsim/material_effects.hpp"
 
 #include <algorithm>
@@ -70,10 +70,31 @@ void pk2_from_biot(const double u[3], const double t[3], double s[3]) {
 
 }  // namespace
 
+bool EffectMaterial::has(MaterialEffect e) const {
+  return std::find(effects.begin(), effects.end(), e) != effects.end();
+}
+
 int EffectMaterial::num_state() const {
-  if (effect == MaterialEffect::kMullins) return 1;
-  if (effect == MaterialEffect::kViscoelastic) return 10 + 3 * static_cast<int>(prony_g.size());
-  return 0;
+  int n = 0;
+  if (has(MaterialEffect::kMullins)) n += 1;
+  if (has(MaterialEffect::kViscoelastic)) n += 10 + 3 * static_cast<int>(prony_g.size());
+  return n;
+}
+
+const char* effect_name(MaterialEffect e) {
+  switch (e) {
+    case MaterialEffect::kStrainStiffening:
+      return "strain_stiffening";
+    case MaterialEffect::kAnisotropy:
+      return "anisotropy";
+    case MaterialEffect::kViscoelastic:
+      return "viscoelastic";
+    case MaterialEffect::kMullins:
+      return "mullins";
+    case MaterialEffect::kNone:
+      break;
+  }
+  return "none";
 }
 
 Result<EffectMaterial> effect_material_from_spec(const MaterialSpec& spec) {
@@ -83,27 +104,46 @@ Result<EffectMaterial> effect_material_from_spec(const MaterialSpec& spec) {
     return Error{"invalid_model", "material effect: " + what};
   };
   auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0.0; };
-  const std::string& e = spec.effect;
-  if (e.empty() || e == "none") {
-    m.effect = MaterialEffect::kNone;
-  } else if (e == "strain_stiffening" || e == "anisotropy") {
-    m.effect = e == "anisotropy" ? MaterialEffect::kAnisotropy : MaterialEffect::kStrainStiffening;
+  for (const std::string& e : spec.effects) {
+    MaterialEffect k = MaterialEffect::kNone;
+    if (e == "strain_stiffening") {
+      k = MaterialEffect::kStrainStiffening;
+    } else if (e == "anisotropy") {
+      k = MaterialEffect::kAnisotropy;
+    } else if (e == "viscoelastic") {
+      k = MaterialEffect::kViscoelastic;
+    } else if (e == "mullins") {
+      k = MaterialEffect::kMullins;
+    } else if (e != "none") {
+      return bad("unknown effect '" + e +
+                 "' (slack, compliance and offset never reach the solver)");
+    }
+    if (k == MaterialEffect::kNone) continue;  // "none" in a list adds nothing
+    if (m.has(k)) return bad(std::string("effect '") + effect_name(k) + "' is given twice");
+    m.effects.push_back(k);
+  }
+  if (m.has(MaterialEffect::kStrainStiffening) && m.has(MaterialEffect::kAnisotropy))
+    return bad("strain_stiffening and anisotropy share k1_pa and k2: not both in one material");
+  if (m.has(MaterialEffect::kStrainStiffening) || m.has(MaterialEffect::kAnisotropy)) {
     if (!finite_nonneg(spec.k1_pa) || !finite_nonneg(spec.k2))
       return bad("k1_pa and k2 must be finite and >= 0");
     m.k1_pa = spec.k1_pa;
     m.k2 = spec.k2;
-    if (m.effect == MaterialEffect::kStrainStiffening) {
-      if (!finite_nonneg(spec.jm)) return bad("jm must be finite and >= 0");
-      m.jm = spec.jm;
-    } else if (spec.fibre_axis == "axial") {
+  }
+  if (m.has(MaterialEffect::kStrainStiffening)) {
+    if (!finite_nonneg(spec.jm)) return bad("jm must be finite and >= 0");
+    m.jm = spec.jm;
+  }
+  if (m.has(MaterialEffect::kAnisotropy)) {
+    if (spec.fibre_axis == "axial") {
       m.fibre_axis = FibreAxis::kAxial;
     } else if (spec.fibre_axis == "circumferential") {
       m.fibre_axis = FibreAxis::kCircumferential;
     } else {
       return bad("fibre_axis must be \"axial\" or \"circumferential\"");
     }
-  } else if (e == "viscoelastic") {
-    m.effect = MaterialEffect::kViscoelastic;
+  }
+  if (m.has(MaterialEffect::kViscoelastic)) {
     if (spec.prony_g.empty() || spec.prony_g.size() != spec.prony_tau_s.size())
       return bad("prony_g and prony_tau_s must be non-empty and of equal length");
     double sum = 0.0;
@@ -116,27 +156,21 @@ Result<EffectMaterial> effect_material_from_spec(const MaterialSpec& spec) {
     if (!(sum < 1.0)) return bad("sum of prony_g must be < 1");
     m.prony_g = spec.prony_g;
     m.prony_tau_s = spec.prony_tau_s;
-  } else if (e == "mullins") {
-    m.effect = MaterialEffect::kMullins;
+  }
+  if (m.has(MaterialEffect::kMullins)) {
     if (!(std::isfinite(spec.mullins_r) && spec.mullins_r >= 1.0))
       return bad("mullins_r must be >= 1");
     if (!(std::isfinite(spec.mullins_m_pa) && spec.mullins_m_pa > 0.0))
       return bad("mullins_m_pa must be > 0");
     m.mullins_r = spec.mullins_r;
     m.mullins_m_pa = spec.mullins_m_pa;
-  } else {
-    return bad("unknown effect '" + e + "'" +
-               (e.find('+') != std::string::npos
-                    ? ": the shell takes one effect; a calibrated chain of effects is not "
-                      "implemented in the shell"
-                    : " (slack, compliance and offset never reach the solver)"));
   }
   return m;
 }
 
 double small_strain_modulus_pa(const EffectMaterial& m) {
   double e = 6.0 * (m.base.c10_pa + m.base.c01_pa);
-  if (m.effect == MaterialEffect::kStrainStiffening && m.jm > 0.0) e += 3.0 * m.k1_pa;
+  if (m.has(MaterialEffect::kStrainStiffening) && m.jm > 0.0) e += 3.0 * m.k1_pa;
   return e;
 }
 
@@ -150,7 +184,7 @@ std::array<double, 2> fibre_in_element_frame(const Eigen::Vector3d& d, const Eig
 bool elastic_membrane_response(const EffectMaterial& m, double c11, double c22, double c12,
                                const double fibre[2], double& w, double s[3], double* tangent) {
   if (!membrane_response(m.base, c11, c22, c12, w, s, tangent)) return false;
-  if (m.effect == MaterialEffect::kStrainStiffening) {
+  if (m.has(MaterialEffect::kStrainStiffening)) {
     // x = I1 - 3, I1 = tr C + 1/d: g = grad tr - grad d / d^2, h = 2 gd gd^T/d^3 - H_d/d^2.
     const double d = c11 * c22 - c12 * c12, id = 1.0 / d;
     const double gd[3] = {c22, c11, -2.0 * c12};
@@ -167,7 +201,7 @@ bool elastic_membrane_response(const EffectMaterial& m, double c11, double c22, 
       exp_term(m.k1_pa, m.k2, x, f, f1, f2);
     }
     add_term(f, f1, f2, g, h, w, s, tangent);
-  } else if (m.effect == MaterialEffect::kAnisotropy) {
+  } else if (m.has(MaterialEffect::kAnisotropy)) {
     // x = I4 - 1, I4 = a1^2 C11 + a2^2 C22 + 2 a1 a2 C12 (linear in c: no Hessian).
     const double a1 = fibre[0], a2 = fibre[1];
     const double g[3] = {a1 * a1, a2 * a2, 2.0 * a1 * a2};
@@ -184,69 +218,76 @@ bool elastic_membrane_response(const EffectMaterial& m, double c11, double c22, 
 bool effect_membrane_response(const EffectMaterial& m, double c11, double c22, double c12,
                               const double fibre[2], const double* state_old, double dt_s,
                               double* state_new, double& w, double s[3], double* tangent) {
-  if (m.effect != MaterialEffect::kMullins && m.effect != MaterialEffect::kViscoelastic)
-    return elastic_membrane_response(m, c11, c22, c12, fibre, w, s, tangent);
-  double we, se[3];
-  if (!membrane_response(m.base, c11, c22, c12, we, se, tangent)) {
+  const bool mullins = m.has(MaterialEffect::kMullins);
+  const bool visco = m.has(MaterialEffect::kViscoelastic);
+  // 1. Elastic: MR3 plus the chain's stiffening or fibre term.
+  if (!elastic_membrane_response(m, c11, c22, c12, fibre, w, s, tangent)) {
     w = std::numeric_limits<double>::infinity();
     return false;
   }
-  if (m.effect == MaterialEffect::kMullins) {
+  if (!mullins && !visco) return true;
+  // 2. Mullins on the elastic response (W_e, S_e, D_e): history block [0] = W_max.
+  if (mullins) {
+    const double we = w;
     const double wmax_old = state_old[0];
     const double wmax = std::max(wmax_old, we);
     const double mm = m.mullins_m_pa, r = m.mullins_r;
     const double z = (wmax - we) / mm;
     const double eta = 1.0 - std::erf(z) / r;
-    for (int k = 0; k < 3; ++k) s[k] = eta * se[k];
     w = eta * we + (1.0 - eta) * wmax - mm / (r * kSqrtPi) * (-std::expm1(-z * z));
     if (tangent != nullptr) {
       // D = eta D_e + (d eta/dW_e) S_e S_e^T, d eta/dW_e = 2 exp(-z^2)/(r m sqrt(pi)) below W_max.
       const double deta = we < wmax_old ? 2.0 * std::exp(-z * z) / (r * mm * kSqrtPi) : 0.0;
       for (int p = 0; p < 3; ++p)
         for (int q = 0; q < 3; ++q)
-          tangent[3 * p + q] = eta * tangent[3 * p + q] + deta * se[p] * se[q];
+          tangent[3 * p + q] = eta * tangent[3 * p + q] + deta * s[p] * s[q];
     }
+    for (int k = 0; k < 3; ++k) s[k] *= eta;
     if (state_new != nullptr) state_new[0] = wmax;
-    return std::isfinite(w);
+    if (!visco) return std::isfinite(w);
   }
-  // Viscoelastic. State: T_e,old (0..2), Q_i (3 + 3i ..), E_old (3 + 3n ..), S_old (6 + 3n ..),
-  // stress work (9 + 3n), with E = ((C11 - 1)/2, (C22 - 1)/2, C12).
+  // 3. Viscoelastic on the instantaneous stress S_i (elastic, or after Mullins). History block
+  // at viscoelastic_offset(): T_i,old (0..2), Q_i (3 + 3i ..), E_old (3 + 3n ..), S_old
+  // (6 + 3n ..), stress work (9 + 3n), with E = ((C11 - 1)/2, (C22 - 1)/2, C12).
+  const int off = m.viscoelastic_offset();
+  const double* vs_old = state_old + off;
+  double* vs_new = state_new != nullptr ? state_new + off : nullptr;
   const std::size_t n = m.prony_g.size();
-  const double* te_old = state_old;
-  const double* q_old = state_old + 3;
-  const double* e_old = state_old + 3 + 3 * n;
-  const double* s_old = state_old + 6 + 3 * n;
-  const double work_old = state_old[9 + 3 * n];
-  double u[3], te[3];
+  const double* ti_old = vs_old;
+  const double* q_old = vs_old + 3;
+  const double* e_old = vs_old + 3 + 3 * n;
+  const double* s_old = vs_old + 6 + 3 * n;
+  const double work_old = vs_old[9 + 3 * n];
+  double u[3], ti[3];
   sqrt_c(c11, c22, c12, u);
-  biot_from_pk2(u, se, te);
+  biot_from_pk2(u, s, ti);
   double ginf = 1.0;
   for (double g : m.prony_g) ginf -= g;
-  double t[3] = {ginf * te[0], ginf * te[1], ginf * te[2]};
+  double t[3] = {ginf * ti[0], ginf * ti[1], ginf * ti[2]};
   double q_buf[3];
   for (std::size_t i = 0; i < n; ++i) {
     const double x = std::max(0.0, dt_s) / m.prony_tau_s[i];
     const double decay = std::exp(-x);
     const double avg = x > 1e-8 ? -std::expm1(-x) / x : 1.0 - 0.5 * x;
     for (int k = 0; k < 3; ++k) {
-      q_buf[k] = decay * q_old[3 * i + k] + m.prony_g[i] * avg * (te[k] - te_old[k]);
+      q_buf[k] = decay * q_old[3 * i + k] + m.prony_g[i] * avg * (ti[k] - ti_old[k]);
       t[k] += q_buf[k];
     }
-    if (state_new != nullptr)
-      for (int k = 0; k < 3; ++k) state_new[3 + 3 * i + k] = q_buf[k];
+    if (vs_new != nullptr)
+      for (int k = 0; k < 3; ++k) vs_new[3 + 3 * i + k] = q_buf[k];
   }
   pk2_from_biot(u, t, s);
   const double e[3] = {0.5 * (c11 - 1.0), 0.5 * (c22 - 1.0), c12};
   double work = work_old;
   for (int k = 0; k < 3; ++k) work += 0.5 * (s_old[k] + s[k]) * (e[k] - e_old[k]);
   w = work;
-  if (state_new != nullptr) {
+  if (vs_new != nullptr) {
     for (int k = 0; k < 3; ++k) {
-      state_new[k] = te[k];
-      state_new[3 + 3 * n + k] = e[k];
-      state_new[6 + 3 * n + k] = s[k];
+      vs_new[k] = ti[k];
+      vs_new[3 + 3 * n + k] = e[k];
+      vs_new[6 + 3 * n + k] = s[k];
     }
-    state_new[9 + 3 * n] = work;
+    vs_new[9 + 3 * n] = work;
   }
   return std::isfinite(w) && std::isfinite(s[0] + s[1] + s[2]);
 }

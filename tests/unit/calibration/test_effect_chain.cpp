@@ -9,6 +9,8 @@
 
 #include "colonsim/calibration.hpp"
 #include "colonsim/jobs/calibration_io.hpp"
+#include "colonsim/jobs/calibration_jobs.hpp"
+#include "colonsim/jobs/spec.hpp"
 #include "colonsim/material_effects.hpp"
 #include "unit/calibration/synthetic.hpp"
 
@@ -139,10 +141,12 @@ TEST(EffectChain, CombinedModelReducesToEachEffect) {
   EXPECT_GT(std::abs(e.value()[20] - d.value()[20]), 1.0);
 }
 
-// Checks: a chained material reaches the job side named "a+b" with every effect's fields, reads
-// back from the report's JSON as the same chain, and is refused by the shell's effect material
-// (which takes one effect) instead of running with an effect dropped.
-TEST(EffectChain, ChainedMaterialRoundTripsAndTheShellRefusesIt) {
+// Checks: a chained material reaches the job side as the list of its effects in order, with
+// every effect's fields; reads back from the report's JSON as the same chain; is a material the
+// API takes for "calibration:<id>" (calibration_material_refusal is empty, the job spec's
+// material holds the chain and round-trips through the spec JSON that colonsim run and the Slurm
+// executor read); and the shell's effect material has both effects.
+TEST(EffectChain, ChainedMaterialRoundTripsAndReachesTheShell) {
   cal::Model m = syn::he2019();
   m.effect = "viscoelastic";
   m.more_effects = {"strain_stiffening", "offset"};
@@ -152,21 +156,50 @@ TEST(EffectChain, ChainedMaterialRoundTripsAndTheShellRefusesIt) {
   m.k2 = 2.0;
   m.offset_pa = 100.0;
   const auto spec = cal::to_material_spec(m, "x");
-  EXPECT_EQ(spec.effect, "viscoelastic+strain_stiffening");
+  EXPECT_EQ(spec.effects, (std::vector<std::string>{"viscoelastic", "strain_stiffening"}));
+  EXPECT_EQ(colonsim::effect_chain_name(spec.effects), "viscoelastic+strain_stiffening");
   EXPECT_DOUBLE_EQ(spec.k1_pa, 5e3);
   ASSERT_EQ(spec.prony_g.size(), 1u);
   auto shell = colonsim::effect_material_from_spec(spec);
-  ASSERT_FALSE(shell);
-  EXPECT_NE(shell.error().message.find("chain"), std::string::npos) << shell.error().message;
+  ASSERT_TRUE(shell) << shell.error().message;
+  EXPECT_EQ(shell.value().effects,
+            (std::vector<colonsim::MaterialEffect>{colonsim::MaterialEffect::kViscoelastic,
+                                                   colonsim::MaterialEffect::kStrainStiffening}));
   cal::Report rep;
   rep.material = cal::without_measurement(m);
   rep.model = m;
   const auto j = colonsim::jobs::report_to_json(rep, {});
-  EXPECT_EQ(j["material"]["effects"].size(), 2u) << j["material"].dump();
+  EXPECT_EQ(j["material"]["effect"], "viscoelastic+strain_stiffening") << j["material"].dump();
+  EXPECT_EQ(j["material"]["effects"], nlohmann::json({"viscoelastic", "strain_stiffening"}));
   auto back = colonsim::jobs::model_from_report(j);
   ASSERT_TRUE(back) << back.error().message;
   EXPECT_EQ(back.value().effect, "viscoelastic");
   ASSERT_EQ(back.value().more_effects.size(), 1u);
   EXPECT_EQ(back.value().more_effects[0], "strain_stiffening");
   EXPECT_DOUBLE_EQ(back.value().k2, 2.0);
+  // The API's path for "calibration:7": the report's material is usable, and the job spec holds
+  // the chain; its spec JSON reads back as the same material.
+  EXPECT_EQ(colonsim::jobs::calibration_material_refusal(j, nullptr, "7"), "") << j.dump();
+  const auto resolver = [&j](const std::string& id) {
+    colonsim::jobs::CalibrationLookup l;
+    l.material = colonsim::jobs::material_from_report(j, "calibration:" + id);
+    return l;
+  };
+  const auto job = colonsim::jobs::parse_job_spec(
+      nlohmann::json{{"scope", "UTC"}, {"beta_deg", 0}, {"material", "calibration:7"}}, resolver);
+  ASSERT_TRUE(job.ok()) << job.errors.front().message;
+  const colonsim::MaterialSpec& jm = job.spec.material;
+  EXPECT_EQ(jm.effects, spec.effects);
+  EXPECT_EQ(jm.prony_tau_s, spec.prony_tau_s);
+  EXPECT_EQ(jm.k2, spec.k2);
+  const auto again =
+      colonsim::jobs::parse_job_spec(colonsim::jobs::resolved_spec_to_json(job.spec));
+  ASSERT_TRUE(again.ok()) << again.errors.front().pointer << " " << again.errors.front().message;
+  EXPECT_EQ(again.spec.material.effects, spec.effects);
+  EXPECT_EQ(again.spec.material.k1_pa, spec.k1_pa);
+  EXPECT_EQ(again.spec.material.prony_g, spec.prony_g);
+  // A report whose "effects" list contradicts its "effect" name is refused, not guessed at.
+  auto contradict = j;
+  contradict["material"]["effects"] = {"strain_stiffening", "viscoelastic"};
+  EXPECT_FALSE(colonsim::jobs::model_from_report(contradict));
 }

@@ -181,10 +181,10 @@ TEST(CalibrationModels, MaterialSpecCarriesTheMaterialEffectOnly) {
   cal::Model m = model("anisotropy");
   m.fibre_orientation = "circumferential";
   auto s = cal::to_material_spec(m, "calibration:x");
-  EXPECT_EQ(s.effect, "anisotropy");
+  EXPECT_EQ(s.effects, std::vector<std::string>{"anisotropy"});
   EXPECT_EQ(s.fibre_axis, "circumferential");
   EXPECT_DOUBLE_EQ(s.k1_pa, 50e3);
   cal::Model c;
   c.effect = "compliance";
-  EXPECT_EQ(cal::to_material_spec(c, "x").effect, "none");
+  EXPECT_TRUE(cal::to_material_spec(c, "x").effects.empty());
 }

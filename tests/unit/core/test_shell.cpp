@@ -126,7 +126,7 @@ TEST(ShellFdEffects, EffectMembraneForcesMatchFiniteDifferenceOfEnergy) {
     distort_interior(mesh, 0.005, 0.2, 3);
     EffectMaterial em;
     em.base = MooneyRivlin3{652.01, 42.8e3, 219.1e3};
-    em.effect = eff;
+    em.effects = {eff};
     if (eff == MaterialEffect::kStrainStiffening) {
       em.k1_pa = 60e3;
       em.k2 = 1.5;
@@ -420,7 +420,7 @@ TEST(ShellBending, ForcesMatchFiniteDifferencesOnAStretchedBentState) {
     if (mat == 1) {
       EffectMaterial em;
       em.base = std::get<MooneyRivlin3>(p.material);
-      em.effect = MaterialEffect::kStrainStiffening;
+      em.effects = {MaterialEffect::kStrainStiffening};
       em.k1_pa = 60e3;
       em.k2 = 1.5;
       p.effect = em;

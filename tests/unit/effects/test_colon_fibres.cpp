@@ -53,7 +53,7 @@ TEST(ColonFibres, ShellEffectCarriesTheMaterialAndFibresOnlyForAnisotropy) {
   auto none = cal::shell_effect(m, cm.value());
   ASSERT_TRUE(none.ok());
   EXPECT_FALSE(none.value().material.has_value());
-  m.effect = "anisotropy";
+  m.effects = {"anisotropy"};
   m.k1_pa = 1e5;
   m.k2 = 2.0;
   m.fibre_axis = "circumferential";
@@ -62,10 +62,10 @@ TEST(ColonFibres, ShellEffectCarriesTheMaterialAndFibresOnlyForAnisotropy) {
   ASSERT_TRUE(an.value().material.has_value());
   EXPECT_EQ(an.value().material->fibre_axis, colonsim::FibreAxis::kCircumferential);
   EXPECT_EQ(an.value().fibre_direction.size(), cm.value().mesh.tri.size());
-  m.effect = "strain_stiffening";
+  m.effects = {"strain_stiffening"};
   auto st = cal::shell_effect(m, cm.value());
   ASSERT_TRUE(st.ok());
   EXPECT_TRUE(st.value().fibre_direction.empty());
-  m.effect = "compliance";
+  m.effects = {"compliance"};
   EXPECT_FALSE(cal::shell_effect(m, cm.value()).ok());
 }

@@ -1,7 +1,8 @@
 // The membrane effect materials (colonsim/material_effects.hpp) reproduce the calibration
 // engine (calibration::simulate, solver/src/calibration/model.cpp) under homogeneous stretch
 // histories in time: uniaxial, equibiaxial and pure shear, loading, unloading, reloading and a
-// hold, with the load axis rotated in the element frame. Reference: the engine's nominal stress,
+// hold, with the load axis rotated in the element frame; one effect and the chains of two or three
+// that the forward selection can produce. Reference: the engine's nominal stress,
 // the model the calibration fitted; same parameters, so the same numbers (to round-off: the
 // membrane's QLV acts on the Biot stress, which is the engine's nominal stress along the
 // principal axes, with the engine's recursion).
@@ -94,14 +95,18 @@ TEST(EffectMaterialEngine, MembraneReproducesCalibrationEngineUnderHomogeneousHi
       {cal::Mode::uniaxial, 1.6}, {cal::Mode::equibiaxial, 1.3}, {cal::Mode::pure_shear, 1.5}};
   double worst_all = 0.0;
   for (const std::string effect :
-       {"none", "strain_stiffening", "gent", "anisotropy", "mullins", "viscoelastic"}) {
+       {"none", "strain_stiffening", "gent", "anisotropy", "mullins", "viscoelastic",
+        // Chains the forward selection can produce (any order; composed as the engine does).
+        "viscoelastic+strain_stiffening", "mullins+viscoelastic", "strain_stiffening+mullins",
+        "viscoelastic+anisotropy", "anisotropy+mullins", "gent+mullins+viscoelastic"}) {
     const Pair pr = make(effect);
     double worst = 0.0, lateral = 0.0;
     for (const Case& c : cases) {
       for (const std::string orient : {"axial", "circumferential"}) {
         // The engine's non-fibre orientation sees no fibre; in an equibiaxial test the membrane's
         // fibre is stretched there, so that pairing is not a like-for-like comparison.
-        if (effect == "anisotropy" && c.mode == cal::Mode::equibiaxial && orient != "axial")
+        if (effect.find("anisotropy") != std::string::npos && c.mode == cal::Mode::equibiaxial &&
+            orient != "axial")
           continue;
         const cal::TestData t = history(c.mode, c.lmax, orient);
         const auto ref = cal::simulate(pr.engine, t);
@@ -117,7 +122,7 @@ TEST(EffectMaterialEngine, MembraneReproducesCalibrationEngineUnderHomogeneousHi
         }
       }
     }
-    std::printf("%-18s max |P_membrane - P_engine| / max|P| = %.2e, uniaxial |S22/S11| %.1e\n",
+    std::printf("%-30s max |P_membrane - P_engine| / max|P| = %.2e, uniaxial |S22/S11| %.1e\n",
                 effect.c_str(), worst, lateral);
     EXPECT_LT(worst, 1e-9) << effect;
     EXPECT_LT(lateral, 1e-9) << effect;
@@ -139,4 +144,12 @@ TEST(EffectMaterialEngine, HistoryEffectsDifferFromTheElasticBaseWhereTheEngineS
   EXPECT_LT(pm[reload], 0.95 * pb[reload]);
   EXPECT_LT(pv[30], 0.98 * pb[30]);    // end of the first ramp: relaxed below the instantaneous
   EXPECT_LT(pv[160], 0.98 * pv[100]);  // the hold relaxes
+  // A chain is neither of its effects alone: with stiffening on top the QLV stress at the peak is
+  // higher; with Mullins under it the reload is softer than the QLV alone, and it still relaxes.
+  const Pair vs = make("viscoelastic+strain_stiffening"), mv = make("mullins+viscoelastic");
+  const auto pvs = membrane(vs.shell, t, true, 0.0, lat);
+  const auto pmv = membrane(mv.shell, t, true, 0.0, lat);
+  EXPECT_GT(pvs[30], 1.05 * pv[30]);
+  EXPECT_LT(pmv[reload], 0.95 * pv[reload]);
+  EXPECT_LT(pmv[160], 0.98 * pmv[100]);
 }

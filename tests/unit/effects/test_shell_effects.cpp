@@ -1,7 +1,7 @@
 // Effect materials inside the shell (ShellBody with ShellParams::effect): a strip under a
 // homogeneous uniaxial stretch history in time gives the calibration engine's nominal stress
 // (calibration::simulate, the fitted model) for every effect, with the history committed once
-// per time; the explicit run does not depend on the thread count.
+// per time, for one effect and for chains; the explicit run does not depend on the thread count.
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -88,7 +88,10 @@ cal::TestData history(const std::string& orientation) {
 }  // namespace
 
 TEST(ShellEffects, StripUnderStretchHistoryReproducesCalibrationEngine) {
-  for (const std::string effect : {"strain_stiffening", "anisotropy", "mullins", "viscoelastic"}) {
+  for (const std::string effect :
+       {"strain_stiffening", "anisotropy", "mullins", "viscoelastic",
+        // Chains of the forward selection: the shell composes them as calibration::simulate.
+        "viscoelastic+strain_stiffening", "mullins+viscoelastic"}) {
     for (const std::string orient : {"axial", "circumferential"}) {
       const cal::Model m = engine_model(effect);
       const cal::TestData t = history(orient);
@@ -103,9 +106,19 @@ TEST(ShellEffects, StripUnderStretchHistoryReproducesCalibrationEngine) {
         EXPECT_EQ(evaluate(s, t.t_s[k], t.stretch[k]), p);
         worst = std::max(worst, std::abs(p - ref.value()[k]) / pmax);
       }
-      std::printf("%-18s fibre %-15s strip vs engine: max rel %.2e (peak %.4g Pa)\n",
+      std::printf("%-30s fibre %-15s strip vs engine: max rel %.2e (peak %.4g Pa)\n",
                   effect.c_str(), orient.c_str(), worst, pmax);
       EXPECT_LT(worst, 1e-9) << effect << " " << orient;
+      if (effect == "mullins+viscoelastic") {
+        // Per-element history: W_max (1) then the QLV block (10 + 3 x 2 Prony terms).
+        const auto& fx = s.shell->effects();
+        ASSERT_EQ(fx.material().num_state(), 17);
+        // W_max is the largest elastic energy of the history (at the peak stretch 1.72).
+        const double l = 1.72;
+        const double wpk = cal::strain_energy(m, l, 1.0 / std::sqrt(l), false);
+        for (std::size_t e = 0; e < s.shell->num_elements(); ++e)
+          EXPECT_NEAR(fx.state(e)[0], wpk, 1e-9 * wpk) << e;
+      }
       if (effect != "anisotropy" || orient == "axial") continue;
       // Across the fibre the strip carries the base MR3 only (the fibre is compressed).
       cal::Model base = m;
@@ -117,32 +130,34 @@ TEST(ShellEffects, StripUnderStretchHistoryReproducesCalibrationEngine) {
 }
 
 TEST(ShellEffects, ViscoelasticExplicitRunIsIndependentOfThreadCountAndBalancesEnergy) {
-  auto run = [](int threads, double& balance) {
-    Strip s = make_strip(engine_model("viscoelastic"), true);
-    auto& m = s.model;
-    const int off = s.shell->first_node();
-    for (int i : s.mesh.node_sets.at("left")) m.fixed_nodes.push_back(off + i);
-    colonsim::PrescribedVelocity pv;
-    pv.name = "pull";
-    for (int i : s.mesh.node_sets.at("right")) pv.nodes.push_back(off + i);
-    pv.axis = Vec3::UnitX();
-    pv.velocity_m_s = [](double t) { return Vec3(t < 0.01 ? 0.5 : -0.5, 0, 0); };
-    m.prescribed.push_back(pv);
-    colonsim::IntegratorSettings st;
-    st.threads = threads;
-    st.chunk = 4;
-    st.damping_per_s = 50.0;
-    colonsim::Integrator in(m, st);
-    EXPECT_TRUE(in.advance_to(0.02).ok());
-    EXPECT_EQ(in.threads_used(), threads);  // the team the runtime gave, not the request
-    balance = in.energies().balance_error;
-    return m.nodes.x;
-  };
-  double b1 = 0, b2 = 0;
-  const auto x1 = run(1, b1), x2 = run(2, b2);
-  ASSERT_EQ(x1.size(), x2.size());
-  for (std::size_t i = 0; i < x1.size(); ++i) EXPECT_EQ(x1[i], x2[i]) << "node " << i;
-  std::printf("viscoelastic strip pulled and released: energy balance error %.2e\n", b1);
-  EXPECT_EQ(b1, b2);
-  EXPECT_LT(b1, 0.02);
+  for (const std::string effect : {"viscoelastic", "mullins+viscoelastic"}) {
+    auto run = [&effect](int threads, double& balance) {
+      Strip s = make_strip(engine_model(effect), true);
+      auto& m = s.model;
+      const int off = s.shell->first_node();
+      for (int i : s.mesh.node_sets.at("left")) m.fixed_nodes.push_back(off + i);
+      colonsim::PrescribedVelocity pv;
+      pv.name = "pull";
+      for (int i : s.mesh.node_sets.at("right")) pv.nodes.push_back(off + i);
+      pv.axis = Vec3::UnitX();
+      pv.velocity_m_s = [](double t) { return Vec3(t < 0.01 ? 0.5 : -0.5, 0, 0); };
+      m.prescribed.push_back(pv);
+      colonsim::IntegratorSettings st;
+      st.threads = threads;
+      st.chunk = 4;
+      st.damping_per_s = 50.0;
+      colonsim::Integrator in(m, st);
+      EXPECT_TRUE(in.advance_to(0.02).ok());
+      EXPECT_EQ(in.threads_used(), threads);  // the team the runtime gave, not the request
+      balance = in.energies().balance_error;
+      return m.nodes.x;
+    };
+    double b1 = 0, b2 = 0;
+    const auto x1 = run(1, b1), x2 = run(2, b2);
+    ASSERT_EQ(x1.size(), x2.size());
+    for (std::size_t i = 0; i < x1.size(); ++i) EXPECT_EQ(x1[i], x2[i]) << "node " << i;
+    std::printf("%s strip pulled and released: energy balance error %.2e\n", effect.c_str(), b1);
+    EXPECT_EQ(b1, b2);
+    EXPECT_LT(b1, 0.02);
+  }
 }

@@ -135,12 +135,12 @@ TEST(JobSpec, MaterialObjectCarriesACalibratedEffectAndRoundTrips) {
       {"c10_pa": 16903, "c01_pa": 25469, "c11_pa": 183731, "effect": "strain_stiffening",
        "k1_pa": 62373, "k2": 0.098, "jm": 0, "stiffening_form": "exponential"}})"));
   ASSERT_TRUE(r.ok()) << r.errors.front().pointer << " " << r.errors.front().message;
-  EXPECT_EQ(r.spec.material.effect, "strain_stiffening");
+  EXPECT_EQ(r.spec.material.effects, std::vector<std::string>{"strain_stiffening"});
   EXPECT_DOUBLE_EQ(r.spec.material.k1_pa, 62373.0);
   EXPECT_DOUBLE_EQ(r.spec.material.k2, 0.098);
   auto again = parse_job_spec(colonsim::jobs::spec_to_json(r.spec));
   ASSERT_TRUE(again.ok());
-  EXPECT_EQ(again.spec.material.effect, "strain_stiffening");
+  EXPECT_EQ(again.spec.material.effects, std::vector<std::string>{"strain_stiffening"});
   EXPECT_DOUBLE_EQ(again.spec.material.k1_pa, 62373.0);
 
   auto ve = parse_job_spec(json::parse(R"({"scope": "UTC", "beta_deg": 30, "material":
@@ -176,6 +176,65 @@ TEST(JobSpec, MaterialEffectViolationsCarryTheirPointers) {
   EXPECT_TRUE(has_pointer(bad(R"("effect": "strain_stiffening", "k1_pa": 1, "k2": 1,
       "stiffening_form": "gent")"),
                           "/material/stiffening_form"));
+}
+
+// A chain of effects (a calibration's selected_effects): "effects" as a list, or "effect" as a
+// report's "a+b", or both when they agree; every effect's fields are read and checked; the spec
+// JSON writes a chain as "effects" and one effect as "effect" (as before), and reads back.
+TEST(JobSpec, MaterialObjectCarriesAChainOfEffects) {
+  auto parse = [](const std::string& material) {
+    return parse_job_spec(json::parse(std::string(R"({"scope": "UTC", "beta_deg": 30,
+        "material": {"c10_pa": 650, "c01_pa": 42800, "c11_pa": 219100, )") +
+                                      material + "}}"));
+  };
+  const std::string fields = R"("prony_g": [0.3, 0.2], "prony_tau_s": [0.5, 20],
+      "mullins_r": 2, "mullins_m_pa": 1000)";
+  const std::vector<std::string> chain = {"mullins", "viscoelastic"};
+  for (const std::string& form :
+       {std::string(R"("effects": ["mullins", "viscoelastic"])"),
+        std::string(R"("effect": "mullins+viscoelastic")"),
+        std::string(
+            R"("effect": "mullins+viscoelastic", "effects": ["mullins", "viscoelastic"])")}) {
+    auto r = parse(form + ", " + fields);
+    ASSERT_TRUE(r.ok()) << form << ": " << r.errors.front().pointer << " "
+                        << r.errors.front().message;
+    EXPECT_EQ(r.spec.material.effects, chain) << form;
+    EXPECT_DOUBLE_EQ(r.spec.material.mullins_m_pa, 1000.0);
+    EXPECT_EQ(r.spec.material.prony_tau_s, (std::vector<double>{0.5, 20.0}));
+    const json out = colonsim::jobs::spec_to_json(r.spec)["material"];
+    EXPECT_EQ(out["effects"], json(chain)) << out.dump();
+    EXPECT_FALSE(out.contains("effect")) << out.dump();
+    auto again = parse_job_spec(colonsim::jobs::spec_to_json(r.spec));
+    ASSERT_TRUE(again.ok());
+    EXPECT_EQ(again.spec.material.effects, chain);
+    EXPECT_EQ(again.spec.material.prony_g, r.spec.material.prony_g);
+    EXPECT_EQ(again.spec.material.mullins_r, 2.0);
+  }
+  // One effect keeps the one-name form on output.
+  auto one = parse(R"("effects": ["mullins"], "mullins_r": 2, "mullins_m_pa": 1000)");
+  ASSERT_TRUE(one.ok());
+  EXPECT_EQ(colonsim::jobs::spec_to_json(one.spec)["material"]["effect"], "mullins");
+  EXPECT_TRUE(parse(R"("effects": [])").ok());
+  // Faults, each at its pointer.
+  EXPECT_TRUE(has_pointer(parse(R"("effects": ["mullins", "offset"], "mullins_r": 2,
+      "mullins_m_pa": 1000)"),
+                          "/material/effects/1"));
+  EXPECT_TRUE(has_pointer(parse(R"("effect": "mullins+plasticity")"), "/material/effect"));
+  EXPECT_TRUE(has_pointer(parse(R"("effects": ["mullins", "mullins"], "mullins_r": 2,
+      "mullins_m_pa": 1000)"),
+                          "/material/effects"));
+  EXPECT_TRUE(has_pointer(parse(R"("effects": ["strain_stiffening", "anisotropy"], "k1_pa": 1,
+      "k2": 1, "fibre_axis": "axial")"),
+                          "/material/effects"));
+  EXPECT_TRUE(has_pointer(parse(R"("effect": "mullins", "effects": ["mullins", "viscoelastic"],
+      )" + fields),
+                          "/material/effects"));
+  // A field of an effect outside the chain, and a missing field of an effect in it.
+  EXPECT_TRUE(has_pointer(parse(R"("effects": ["mullins", "viscoelastic"], "k2": 1, )" + fields),
+                          "/material/k2"));
+  EXPECT_TRUE(has_pointer(parse(R"("effects": ["mullins", "viscoelastic"], "mullins_r": 2,
+      "mullins_m_pa": 1000, "prony_g": [0.3])"),
+                          "/material/prony_tau_s"));
 }
 
 // Ogden-Roxburgh needs r >= 1 (material_effects.cpp); a fit may pin one Prony term at 0.
@@ -640,7 +699,7 @@ TEST(ResolvedSpec, RoundTripsWithoutTheCalibrationStore) {
   cal.c10_pa = 700.0;
   cal.c01_pa = 40000.0;
   cal.c11_pa = 200000.0;
-  cal.effect = "viscoelastic";
+  cal.effects = {"viscoelastic"};
   cal.prony_g = {0.2};
   cal.prony_tau_s = {0.5};
   const auto resolver = [&](const std::string& id) -> colonsim::jobs::CalibrationLookup {
@@ -666,7 +725,7 @@ TEST(ResolvedSpec, RoundTripsWithoutTheCalibrationStore) {
   EXPECT_EQ(b.material.c01_pa, a.material.c01_pa);
   EXPECT_EQ(b.material.c11_pa, a.material.c11_pa);
   EXPECT_EQ(b.material.density_kg_m3, a.material.density_kg_m3);
-  EXPECT_EQ(b.material.effect, a.material.effect);
+  EXPECT_EQ(b.material.effects, a.material.effects);
   EXPECT_EQ(b.material.prony_g, a.material.prony_g);
   EXPECT_EQ(b.material.prony_tau_s, a.material.prony_tau_s);
   EXPECT_EQ(b.scope.diameter_m, a.scope.diameter_m);
