@@ -403,6 +403,51 @@ TEST(StudyCli, AMaterialReportThatTheApiWouldRefuseIsBadInput) {
   EXPECT_FALSE(fs::exists(dir / "out" / "table.json"));
 }
 
+// `--material REPORT` with a calibration chain of two effects (the report's material.effect
+// "mullins+viscoelastic" and its list material.effects): the wall takes both, and a short coarse
+// run finishes. The same report with a chain the shell cannot take (stiffening with anisotropy,
+// which share k1 and k2) is bad input, so the accepted run did read the chain.
+TEST(StudyCli, AReportWithAChainOfTwoEffectsRunsAShortCoarseJob) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "cli_study_chain";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  json material = {{"model", "mooney-rivlin-3"},
+                   {"c10_pa", 652.01},
+                   {"c01_pa", 42800.0},
+                   {"c11_pa", 219100.0},
+                   {"density_kg_m3", 1040},
+                   {"effect", "mullins+viscoelastic"},
+                   {"effects", {"mullins", "viscoelastic"}},
+                   {"mullins_r", 1.8},
+                   {"mullins_m_pa", 8000.0},
+                   {"prony_g", {0.35, 0.25}},
+                   {"prony_tau_s", {0.04, 0.6}}};
+  std::ofstream(dir / "chain.json") << json{{"material", material}, {"warnings", json::array()}};
+  const Out o =
+      run("study he2019 --mesh coarse --betas 0 --scopes UTC --end-time 0.01 --json "
+          "--material " +
+          (dir / "chain.json").string() + " --out " + (dir / "out").string());
+  ASSERT_EQ(o.status, 0) << o.stdout_text;
+  const json res = read_json(dir / "out" / "UTC_beta0" / "result.json");
+  EXPECT_FALSE(res.contains("error")) << res.dump();
+  EXPECT_TRUE(res.contains("final_deformation_mm")) << res.dump();
+
+  json bad = material;
+  bad["effect"] = "strain_stiffening+anisotropy";
+  bad["effects"] = {"strain_stiffening", "anisotropy"};
+  bad["k1_pa"] = 1e4;
+  bad["k2"] = 1.0;
+  bad["fibre_orientation"] = "axial";
+  std::ofstream(dir / "bad.json") << json{{"material", bad}, {"warnings", json::array()}};
+  const Err b = run_stderr(
+      "study he2019 --mesh coarse --betas 0 --scopes UTC --end-time 0.01 "
+      "--material " +
+      (dir / "bad.json").string() + " --out " + (dir / "bad_out").string());
+  EXPECT_EQ(b.status, 2) << b.text;
+  EXPECT_NE(b.text.find("share k1_pa and k2"), std::string::npos) << b.text;
+  fs::remove_all(dir);
+}
+
 // `--step-convergence`: every case at the step × 1, 0.75, 0.5 (step0.75/, step0.5/ beside the
 // plain runs), and each difference's spread against max(2 % of |× 0.5|, 0.5 mm).
 TEST(StudyCli, StepConvergenceRunsThreeStepsAndGivesEachDifferenceAVerdict) {

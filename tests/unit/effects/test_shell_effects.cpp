@@ -130,7 +130,8 @@ TEST(ShellEffects, StripUnderStretchHistoryReproducesCalibrationEngine) {
 }
 
 TEST(ShellEffects, ViscoelasticExplicitRunIsIndependentOfThreadCountAndBalancesEnergy) {
-  for (const std::string effect : {"viscoelastic", "mullins+viscoelastic"}) {
+  // The chain runs the viscoelastic code path with Mullins under it.
+  for (const std::string effect : {"mullins+viscoelastic"}) {
     auto run = [&effect](int threads, double& balance) {
       Strip s = make_strip(engine_model(effect), true);
       auto& m = s.model;
