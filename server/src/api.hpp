@@ -1,6 +1,7 @@
 #pragma once
 // The REST API of ../shared/docs/interfaces.md under /api/v1, the dashboard's static files at /,
-// SSE progress streams, metrics. httplib stays inside api.cpp (resolv.h's `_res` trap).
+// SSE progress streams, metrics. httplib stays inside the api*.cpp units
+// (api_internal.hpp; resolv.h's `_res` trap).
 #include <cstddef>
 #include <memory>
 #include <string>

@@ -89,6 +89,28 @@ bool is_json_content_type(std::string_view ct) {
   return iequal(trim(ct.substr(0, semi)), "application/json");
 }
 
+bool valid_content_length(std::string v) {
+  const auto b = v.find_first_not_of(" \t");
+  const auto e = v.find_last_not_of(" \t");
+  v = b == std::string::npos ? std::string() : v.substr(b, e - b + 1);
+  return !v.empty() && v.size() <= 18 && v.find_first_not_of("0123456789") == std::string::npos;
+}
+
+std::optional<std::string> bearer_token(const std::string& auth) {
+  constexpr std::string_view kScheme = "bearer";
+  if (auth.size() <= kScheme.size() || auth[kScheme.size()] != ' ') return std::nullopt;
+  for (std::size_t i = 0; i < kScheme.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(auth[i])) != kScheme[i]) return std::nullopt;
+  const auto start = auth.find_first_not_of(' ', kScheme.size());
+  return start == std::string::npos ? std::string() : auth.substr(start);
+}
+
+bool constant_time_equal(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) diff |= a[i] ^ b[i % (b.empty() ? 1 : b.size())];
+  return diff == 0 && !b.empty();
+}
+
 std::string escape_log(std::string_view s) {
   std::string out;
   out.reserve(s.size());

@@ -1,8 +1,9 @@
 #pragma once
 // The daemon's request-hardening rules, each in one place: the loopback rule of --host, the Host,
-// Origin and Content-Type rules of every request, escaping of logged fields, and the connection
-// gate (a deadline for each request head and a cap of connections per client address) that keeps
-// slow clients off the HTTP thread pool. No httplib here: cli_serve.cpp and tests include it.
+// Origin, Content-Type, Content-Length and bearer-token rules of every request, escaping of
+// logged fields, and the connection gate (a deadline for each request head and a cap of connections
+// per client address) that keeps slow clients off the HTTP thread pool. No httplib here:
+// cli_serve.cpp and tests include it.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -11,6 +12,7 @@
 #include <list>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -42,6 +44,18 @@ bool origin_allowed(std::string_view origin, std::string_view host_header,
 /// The media type of a Content-Type header value is application/json (parameters such as
 /// charset allowed, no case).
 bool is_json_content_type(std::string_view content_type);
+
+/// The value of a Content-Length header without its surrounding white space is one decimal
+/// number of at most 18 digits.
+bool valid_content_length(std::string v);
+
+/// The credentials of an Authorization header `Bearer <token>`; the scheme is case-insensitive
+/// (RFC 9110 §11.1), one or more spaces follow it. nullopt for another scheme.
+std::optional<std::string> bearer_token(const std::string& auth);
+
+/// `a` equals the token `b` (never an empty one), in a time that does not depend on where they
+/// differ.
+bool constant_time_equal(const std::string& a, const std::string& b);
 
 /// `s` with every character that could end or forge a log record written as a JSON string escape
 /// (\" \\ \n \r \t, \u00XX for other control characters and DEL), so that a logged request field

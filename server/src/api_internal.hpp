@@ -1,0 +1,289 @@
+#pragma once
+// Internals of ApiServer (api.hpp), shared by its translation units, one per resource:
+//   api.cpp               ApiServer, the route table, health, version, metrics, shared helpers
+//   api_middleware.cpp    connections (gate, pool) and the rules every request passes: body and
+//                         Content-Length rules, Host and Origin, the token, query parameters,
+//                         Content-Type, 404/405, errors, the access log and its metrics
+//   api_jobs.cpp          /api/v1/jobs...
+//   api_studies.cpp       /api/v1/studies...
+//   api_calibrations.cpp  /api/v1/calibrations...
+//   api_static.cpp        the dashboard's files at / and the OpenAPI document
+// The pure rules (loopback, Host, Origin, Content-Type, token, Content-Length, log escaping, the
+// connection gate) are in guard.hpp.
+//
+// This header includes httplib.h, whose <resolv.h> defines the macro `_res`, which breaks Eigen
+// and Ceres headers included after it: no unit that includes it may include Eigen, directly or
+// through a solver header (model.hpp, mesh.hpp, material.hpp, ...). The jobs/ headers used by the
+// api units include none.
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <regex>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include "api.hpp"
+#include "colonsim/jobs/executor.hpp"
+#include "colonsim/jobs/spec.hpp"
+#include "colonsim/jobs/store.hpp"
+#include "colonsim/jobs/study.hpp"
+#include "guard.hpp"
+
+namespace colonsim::server {
+
+namespace api_detail {
+
+using jobs::JobId;
+using jobs::JobState;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+constexpr const char* kProblem = "application/problem+json";
+constexpr const char* kJson = "application/json";
+
+// ---- shared helpers (api.cpp)
+const char* status_title(int status);
+void problem(httplib::Response& res, int status, const std::string& detail,
+             const std::vector<jobs::FieldError>& errors = {}, const std::string& type = "",
+             const json& extra = json::object());
+void param_problem(httplib::Response& res, const std::string& name, const std::string& message);
+void send_json(httplib::Response& res, const json& body, int status = 200);
+json time_or_null(double t);
+std::optional<JobId> parse_id(const std::string& s);
+std::optional<double> parse_decimal(const std::string& s);
+bool valid_idempotency_key(const std::string& k);
+std::string request_digest(const json& body);
+// (api_jobs.cpp)
+json job_resource(const jobs::JobRecord& r);
+
+/// Bodies of GET /jobs/{id}, each valid while Store::generation() equals the value read before
+/// the store read it came from: a hit is byte-for-byte what a fresh read would give.
+class JobBodyCache {
+ public:
+  using Body = std::shared_ptr<const std::string>;
+  Body find(JobId id, std::uint64_t generation) {
+    std::lock_guard lock(mu_);
+    const auto it = map_.find(id);
+    if (it == map_.end() || it->second.generation != generation) return nullptr;
+    return it->second.body;
+  }
+  void put(JobId id, std::uint64_t generation, Body body) {
+    std::lock_guard lock(mu_);
+    if (map_.size() >= kMaxEntries && !map_.contains(id)) map_.clear();
+    auto& e = map_[id];
+    if (e.body && e.generation > generation) return;  // keep the newer one
+    e = {generation, std::move(body)};
+  }
+
+ private:
+  static constexpr std::size_t kMaxEntries = 1024;
+  struct Entry {
+    std::uint64_t generation = 0;
+    Body body;
+  };
+  std::mutex mu_;
+  std::unordered_map<JobId, Entry> map_;
+};
+
+/// Bodies of list pages (GET /jobs, /calibrations) by request target, each valid while
+/// Store::generation() is at least the value read before the store read it came from, as for
+/// JobBodyCache. Concurrent requests for the same page and generation wait for the one that
+/// computes it, so that a write (a progress update invalidates every page) costs one store read
+/// per page, not one per client.
+class PageCache {
+ public:
+  using Body = std::shared_ptr<const std::string>;
+  template <class Make>
+  Body get(const std::string& key, std::uint64_t generation, Make make) {
+    std::shared_future<Body> f;
+    std::promise<Body> p;
+    bool mine = false;
+    {
+      std::lock_guard lock(mu_);
+      const auto it = map_.find(key);
+      if (it != map_.end() && it->second.generation >= generation) {
+        f = it->second.body;
+      } else {
+        if (map_.size() >= kMaxEntries) map_.clear();
+        f = p.get_future().share();
+        map_[key] = {generation, f};
+        mine = true;
+      }
+    }
+    if (mine) {
+      try {
+        p.set_value(make());
+      } catch (...) {
+        p.set_exception(std::current_exception());
+        std::lock_guard lock(mu_);
+        const auto it = map_.find(key);
+        if (it != map_.end() && it->second.generation == generation) map_.erase(it);
+      }
+    }
+    return f.get();
+  }
+
+ private:
+  static constexpr std::size_t kMaxEntries = 256;
+  struct Entry {
+    std::uint64_t generation = 0;
+    std::shared_future<Body> body;
+  };
+  std::mutex mu_;
+  std::unordered_map<std::string, Entry> map_;
+};
+
+/// httplib's server with its accept loop kept and its connection handling replaced: each
+/// accepted socket goes to the connection gate (guard.hpp), which hands it to the thread pool only
+/// once a whole request head has arrived; the pool thread serves that one request
+/// (process_request) and gives a kept connection back to the gate. A slow client thus holds a
+/// file descriptor in the gate, never a pool thread.
+class GuardedServer : public httplib::Server {
+ public:
+  std::function<void(socket_t)> on_accept;
+  bool serve_request(httplib::Stream& strm, bool close_connection, bool& connection_closed) {
+    return process_request(strm, close_connection, connection_closed, nullptr);
+  }
+
+ private:
+  bool process_and_close_socket(socket_t sock) override {
+    on_accept(sock);
+    return true;
+  }
+};
+
+}  // namespace api_detail
+
+// The api units share these names (they were one file's).
+using namespace api_detail;  // NOLINT(google-build-using-namespace)
+
+struct ApiServer::Impl {
+  ApiConfig cfg;
+  jobs::Store& store;
+  jobs::Executor& executor;
+  GuardedServer http;
+  std::unique_ptr<httplib::ThreadPool> pool;
+  std::unique_ptr<guard::ConnectionGate> gate;
+  std::atomic<bool> shutting_down{false};
+  std::atomic<bool> serving_stopped{false};
+  std::atomic<int> sse_open{0};
+  socket_t listen_fd = INVALID_SOCKET;
+  const Clock::time_point started = Clock::now();
+  JobBodyCache job_cache;
+  PageCache page_cache;
+  /// A simulation job's "warnings" and "resolved", by id: derived from its stored spec, which
+  /// never changes, and kept once the spec parsed (a calibration:<id> it names has then
+  /// succeeded, and a succeeded calibration's result never changes).
+  std::mutex derived_mu;
+  std::unordered_map<JobId, std::shared_ptr<const std::pair<json, json>>> derived;
+
+  /// Methods served per route pattern: a known path asked with another method gets 405 + Allow.
+  struct Route {
+    std::string pattern;
+    std::regex re;
+    bool get = false, post = false;
+    std::function<void(Impl*, const httplib::Request&, httplib::Response&)> post_fn;
+    std::vector<std::string> get_params;  ///< query parameters of its GET; POST takes none
+  };
+  std::vector<Route> routes;
+
+  // Metrics: requests by status, latency histogram.
+  std::mutex metrics_mu;
+  std::map<int, long long> requests_by_status;
+  static constexpr double kLatencyBounds[] = {0.001, 0.0025, 0.005, 0.01, 0.025,
+                                              0.05,  0.1,    0.5,   1,    5};
+  long long latency_counts[std::size(kLatencyBounds) + 1] = {};
+  double latency_sum = 0.0;
+
+  Impl(ApiConfig c, jobs::Store& s, jobs::Executor& e);
+  /// The route table (api.cpp); installs the middleware and the static files first.
+  void setup();
+
+  // ---- api_middleware.cpp
+  /// Connections, the thread pool and the handlers every request passes (pre-routing, errors,
+  /// exceptions, the access log), and CORS preflights.
+  void install_middleware();
+  Route& note_route(const std::string& pattern, bool get, bool post);
+  std::optional<std::pair<std::string, std::string>> unknown_param(
+      const httplib::Request& req) const;
+  bool post_route(const std::string& path) const;
+  std::string allowed_methods(const std::string& path) const;
+  bool needs_token(const httplib::Request& req) const;
+  bool refused_by_host_or_origin(const httplib::Request& req, httplib::Response& res) const;
+  static bool json_body_or_none(const httplib::Request& req);
+  static bool has_no_body(const httplib::Request& req);
+  static void close_after(httplib::Response& res, bool write_body = true);
+  static void body_not_allowed(const httplib::Request& req, httplib::Response& res,
+                               const std::string& header);
+  void serve_bodyless(const httplib::Request& req, httplib::Response& res);
+  void serve_connection(std::unique_ptr<guard::Conn> c);
+
+  // ---- api_static.cpp
+  /// The dashboard's files at / (cfg.static_dir).
+  void mount_static();
+  void openapi(const httplib::Request& req, httplib::Response& res);
+
+  // ---- api.cpp: helpers the resources share, and the service endpoints
+  std::optional<json> read_body(const httplib::Request& req, httplib::Response& res);
+  static void stopping(httplib::Response& res);
+  jobs::SubmitOutcome submit_idempotent(jobs::SubmitRequest& sr, const std::string& key,
+                                        const nlohmann::json& body);
+  static void bad_idempotency_key(httplib::Response& res);
+  static void idempotency_conflict(httplib::Response& res, const std::string& key,
+                                   const std::string& what, const std::string& path);
+  static bool page_params(const httplib::Request& req, httplib::Response& res, int& page_size,
+                          std::optional<JobId>& before);
+  static bool wants_csv(const httplib::Request& req, httplib::Response& res, bool& csv);
+  void health(const httplib::Request&, httplib::Response& res);
+  void version(const httplib::Request&, httplib::Response& res);
+  void metrics(const httplib::Request&, httplib::Response& res);
+
+  // ---- api_jobs.cpp
+  json job_body(const jobs::JobRecord& r);
+  json final_event(const jobs::JobRecord& r);
+  std::optional<jobs::JobRecord> path_job(const httplib::Request& req, httplib::Response& res);
+  void submit_job(const httplib::Request& req, httplib::Response& res);
+  void list_jobs(const httplib::Request& req, httplib::Response& res);
+  void list_page(const httplib::Request& req, httplib::Response& res, jobs::JobFilter filter,
+                 const char* key, const std::function<json(const jobs::JobRecord&)>& to_json);
+  void get_job(const httplib::Request& req, httplib::Response& res);
+  void cancel_job(const httplib::Request& req, httplib::Response& res);
+  void job_result(const httplib::Request& req, httplib::Response& res);
+  void job_series(const httplib::Request& req, httplib::Response& res, const char* group);
+  static bool no_simulation(const jobs::JobRecord& rec, httplib::Response& res, const char* what);
+  void job_mesh(const httplib::Request& req, httplib::Response& res);
+  void job_frames(const httplib::Request& req, httplib::Response& res);
+  void job_vtk(const httplib::Request& req, httplib::Response& res);
+  void events(const httplib::Request& req, httplib::Response& res);
+
+  // ---- api_calibrations.cpp
+  void list_calibrations(const httplib::Request& req, httplib::Response& res);
+  std::optional<jobs::JobRecord> path_calibration(const httplib::Request& req,
+                                                  httplib::Response& res);
+  json calibration_resource(const jobs::JobRecord& rec);
+  void submit_calibration(const httplib::Request& req, httplib::Response& res);
+  void get_calibration(const httplib::Request& req, httplib::Response& res);
+  void predict_calibration(const httplib::Request& req, httplib::Response& res);
+
+  // ---- api_studies.cpp
+  json study_warnings(const jobs::StudyRecord& study);
+  void submit_study(const httplib::Request& req, httplib::Response& res);
+  void list_studies(const httplib::Request& req, httplib::Response& res);
+  void get_study(const httplib::Request& req, httplib::Response& res, bool table);
+  json study_overview(const jobs::StudyRecord& study, const std::vector<jobs::StudyJob>& js,
+                      std::int64_t* seq = nullptr);
+  void study_events(const httplib::Request& req, httplib::Response& res);
+  void cancel_study(const httplib::Request& req, httplib::Response& res);
+};
+
+}  // namespace colonsim::server
