@@ -8,6 +8,7 @@
 //   api_studies.cpp       /api/v1/studies...
 //   api_calibrations.cpp  /api/v1/calibrations...
 //   api_static.cpp        the dashboard's files at / and the OpenAPI document
+//   api_events.cpp        the SSE loop of both event streams (jobs, studies)
 // The pure rules (loopback, Host, Origin, Content-Type, token, Content-Length, log escaping, the
 // connection gate) are in guard.hpp.
 //
@@ -65,6 +66,13 @@ bool valid_idempotency_key(const std::string& k);
 std::string request_digest(const json& body);
 // (api_jobs.cpp)
 json job_resource(const jobs::JobRecord& r);
+
+/// What one poll of an event stream read (ApiServer::Impl::event_stream, api_events.cpp).
+struct SseSnapshot {
+  std::int64_t seq = 0;        ///< the event id; it grows with every change of the resource
+  bool terminal = false;       ///< the resource has ended: its event is the stream's last
+  std::function<json()> data;  ///< the event's data, made only when the event is sent
+};
 
 /// Bodies of GET /jobs/{id}, each valid while Store::generation() equals the value read before
 /// the store read it came from: a hit is byte-for-byte what a fresh read would give.
@@ -247,6 +255,10 @@ struct ApiServer::Impl {
   void health(const httplib::Request&, httplib::Response& res);
   void version(const httplib::Request&, httplib::Response& res);
   void metrics(const httplib::Request&, httplib::Response& res);
+
+  // ---- api_events.cpp
+  void event_stream(const httplib::Request& req, httplib::Response& res,
+                    std::function<std::optional<SseSnapshot>()> poll);
 
   // ---- api_jobs.cpp
   json job_body(const jobs::JobRecord& r);

@@ -1,11 +1,9 @@
 // /api/v1/jobs: submit, list, one job, cancel, its result, series, mesh, frames, VTK and event
 // stream.
 #include <algorithm>
-#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
-#include <thread>
 
 #include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/run_files.hpp"
@@ -373,88 +371,28 @@ void ApiServer::Impl::job_vtk(const httplib::Request& req, httplib::Response& re
   res.set_content(zip.value(), "application/zip");
 }
 
+/// GET /jobs/{id}/events (event_stream): "progress" events with the job's state and progress
+/// whenever its event_seq grows, then "state" with final_event once it has ended.
 void ApiServer::Impl::events(const httplib::Request& req, httplib::Response& res) {
   auto rec = path_job(req, res);
   if (!rec) return;
-  if (shutting_down) return stopping(res);
-  if (sse_open.fetch_add(1) >= cfg.sse_max) {
-    sse_open.fetch_sub(1);
-    res.set_header("Retry-After", "2");
-    return problem(res, 503,
-                   "too many open event streams (" + std::to_string(cfg.sse_max) + "); retry later",
-                   {}, "sse-capacity");
-  }
-  std::int64_t last_id = -1;
-  if (req.has_header("Last-Event-ID")) {
-    if (auto v = parse_id(req.get_header_value("Last-Event-ID"))) last_id = *v;
-  }
   const JobId id = rec->id;
-  res.set_header("Cache-Control", "no-cache");
-  res.set_header("X-Accel-Buffering", "no");
-  struct StreamState {
-    std::int64_t last_id;
-    Clock::time_point last_write = Clock::now();
-    bool first = true;
-  };
-  auto st = std::make_shared<StreamState>(StreamState{last_id});
-  res.set_chunked_content_provider(
-      "text/event-stream",
-      [this, id, st](std::size_t, httplib::DataSink& sink) {
-        if (shutting_down) {
-          const std::string bye = "event: shutdown\ndata: {}\n\n";
-          sink.write(bye.data(), bye.size());
-          sink.done();
-          return true;
-        }
-        if (!st->first) std::this_thread::sleep_for(std::chrono::duration<double>(cfg.sse_poll_s));
-        st->first = false;
-        std::optional<jobs::JobRecord> r;
-        try {
-          r = store.get(id);
-        } catch (const std::exception&) {
-          return true;  // busy store: try again next round
-        }
-        if (!r) {
-          sink.done();
-          return true;
-        }
-        const bool terminal = jobs::is_terminal(r->state);
-        if (r->event_seq > st->last_id || terminal) {
-          json data;
-          if (terminal) {
-            try {
-              data = final_event(*r);
-            } catch (const std::exception&) {
-              return true;  // busy store: try again next round
-            }
-          } else {
-            data = {{"id", std::to_string(r->id)},
-                    {"state", jobs::to_string(r->state)},
-                    {"cancel_requested", r->cancel_requested},
-                    {"progress",
-                     {{"fraction", r->progress.fraction},
-                      {"sim_time_s", r->progress.sim_time_s},
-                      {"step", r->progress.step},
-                      {"eta_s", r->progress.eta_s}}}};
-          }
-          const std::string msg = "id: " + std::to_string(r->event_seq) +
-                                  "\nevent: " + (terminal ? "state" : "progress") +
-                                  "\ndata: " + data.dump() + "\n\n";
-          if (!sink.write(msg.data(), msg.size())) return false;
-          st->last_id = r->event_seq;
-          st->last_write = Clock::now();
-          if (terminal) {
-            sink.done();
-            return true;
-          }
-        } else if (std::chrono::duration<double>(Clock::now() - st->last_write).count() > 10.0) {
-          const std::string ping = ": keep-alive\n\n";
-          if (!sink.write(ping.data(), ping.size())) return false;
-          st->last_write = Clock::now();
-        }
-        return sink.is_writable();
-      },
-      [this](bool) { sse_open.fetch_sub(1); });
+  event_stream(req, res, [this, id]() -> std::optional<SseSnapshot> {
+    auto r = store.get(id);
+    if (!r) return std::nullopt;
+    const bool terminal = jobs::is_terminal(r->state);
+    return SseSnapshot{r->event_seq, terminal, [this, r = *r, terminal]() -> json {
+                         if (terminal) return final_event(r);
+                         return {{"id", std::to_string(r.id)},
+                                 {"state", jobs::to_string(r.state)},
+                                 {"cancel_requested", r.cancel_requested},
+                                 {"progress",
+                                  {{"fraction", r.progress.fraction},
+                                   {"sim_time_s", r.progress.sim_time_s},
+                                   {"step", r.progress.step},
+                                   {"eta_s", r.progress.eta_s}}}};
+                       }};
+  });
 }
 
 }  // namespace colonsim::server

@@ -2,9 +2,8 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
-#include <memory>
+#include <utility>
 #include <string>
-#include <thread>
 
 #include "colonsim/jobs/calibration_jobs.hpp"
 #include "colonsim/jobs/study_overview.hpp"
@@ -129,9 +128,9 @@ json ApiServer::Impl::study_overview(const jobs::StudyRecord& study,
   return out;
 }
 
-/// GET /studies/{id}/events: the study's overview (study_overview) as SSE, bounded as the job
-/// streams (cfg.sse_max open streams, shared with them): an event "progress" whenever one of
-/// its jobs changes, then "state" once every job has ended, and the stream ends. Event ids are
+/// GET /studies/{id}/events (event_stream, as the job streams and sharing their cfg.sse_max):
+/// the study's overview (study_overview) as an event "progress" whenever one of its jobs
+/// changes, then "state" once every job has ended, and the stream ends. Event ids are
 /// the sum of the jobs' event_seq (Last-Event-ID: no event until a job changes after it).
 void ApiServer::Impl::study_events(const httplib::Request& req, httplib::Response& res) {
   const std::string raw = req.matches.size() > 1 ? req.matches[1].str() : "";
@@ -139,66 +138,14 @@ void ApiServer::Impl::study_events(const httplib::Request& req, httplib::Respons
   std::optional<jobs::StudyRecord> study;
   if (id) study = store.study(*id);
   if (!study) return problem(res, 404, "no study with id '" + raw + "'", {}, "unknown-study");
-  if (shutting_down) return stopping(res);
-  if (sse_open.fetch_add(1) >= cfg.sse_max) {
-    sse_open.fetch_sub(1);
-    res.set_header("Retry-After", "2");
-    return problem(res, 503,
-                   "too many open event streams (" + std::to_string(cfg.sse_max) + "); retry later",
-                   {}, "sse-capacity");
-  }
-  std::int64_t last_id = -1;
-  if (req.has_header("Last-Event-ID")) {
-    if (auto v = parse_id(req.get_header_value("Last-Event-ID"))) last_id = *v;
-  }
-  res.set_header("Cache-Control", "no-cache");
-  res.set_header("X-Accel-Buffering", "no");
-  struct StreamState {
-    std::int64_t last_id;
-    Clock::time_point last_write = Clock::now();
-    bool first = true;
-  };
-  auto st = std::make_shared<StreamState>(StreamState{last_id});
   const jobs::StudyRecord rec = *study;
-  res.set_chunked_content_provider(
-      "text/event-stream",
-      [this, rec, st](std::size_t, httplib::DataSink& sink) {
-        if (shutting_down) {
-          const std::string bye = "event: shutdown\ndata: {}\n\n";
-          sink.write(bye.data(), bye.size());
-          sink.done();
-          return true;
-        }
-        if (!st->first) std::this_thread::sleep_for(std::chrono::duration<double>(cfg.sse_poll_s));
-        st->first = false;
-        json data;
-        std::int64_t seq = 0;
-        try {
-          data = study_overview(rec, jobs::load_study_jobs(store, rec), &seq);
-        } catch (const std::exception&) {
-          return true;  // busy store: try again next round
-        }
-        const std::string state = data.value("state", "");
-        const bool terminal = state != "queued" && state != "running";
-        if (seq > st->last_id || terminal) {
-          const std::string msg = "id: " + std::to_string(seq) +
-                                  "\nevent: " + (terminal ? "state" : "progress") +
-                                  "\ndata: " + data.dump() + "\n\n";
-          if (!sink.write(msg.data(), msg.size())) return false;
-          st->last_id = seq;
-          st->last_write = Clock::now();
-          if (terminal) {
-            sink.done();
-            return true;
-          }
-        } else if (std::chrono::duration<double>(Clock::now() - st->last_write).count() > 10.0) {
-          const std::string ping = ": keep-alive\n\n";
-          if (!sink.write(ping.data(), ping.size())) return false;
-          st->last_write = Clock::now();
-        }
-        return sink.is_writable();
-      },
-      [this](bool) { sse_open.fetch_sub(1); });
+  event_stream(req, res, [this, rec]() -> std::optional<SseSnapshot> {
+    std::int64_t seq = 0;
+    json data = study_overview(rec, jobs::load_study_jobs(store, rec), &seq);
+    const std::string state = data.value("state", "");
+    const bool terminal = state != "queued" && state != "running";
+    return SseSnapshot{seq, terminal, [data = std::move(data)] { return data; }};
+  });
 }
 
 void ApiServer::Impl::cancel_study(const httplib::Request& req, httplib::Response& res) {
