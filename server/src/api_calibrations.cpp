@@ -20,7 +20,7 @@ void ApiServer::Impl::list_calibrations(const httplib::Request& req, httplib::Re
           "updated_at", "error", "selected_effect", "error_before_pa", "error_after_pa",
           "improvement_factor", "material_name", "material_refusal", "links"})
       if (full.contains(k)) out[k] = full[k];
-    return out;
+    return out.dump(-1, ' ', false, json::error_handler_t::replace);
   });
 }
 

@@ -151,6 +151,37 @@ class PageCache {
   std::unordered_map<std::string, Entry> map_;
 };
 
+/// Serialised list items (GET /jobs, /calibrations) by job id, each valid while the version
+/// (JobItemCache::version: every field of the record that can change) is the one it was made from;
+/// the rest of a record (kind, spec) never changes. A page rebuilt after a write (a progress
+/// update invalidates every cached page) then serialises only the jobs that changed.
+class JobItemCache {
+ public:
+  using Body = std::shared_ptr<const std::string>;
+  /// The record's mutable fields, as bytes: equal versions give equal items.
+  static std::string version(const jobs::JobRecord& r);
+  Body find(JobId id, const std::string& version) {
+    std::lock_guard lock(mu_);
+    const auto it = map_.find(id);
+    if (it == map_.end() || it->second.version != version) return nullptr;
+    return it->second.body;
+  }
+  void put(JobId id, std::string version, Body body) {
+    std::lock_guard lock(mu_);
+    if (map_.size() >= kMaxEntries && !map_.contains(id)) map_.clear();
+    map_[id] = {std::move(version), std::move(body)};
+  }
+
+ private:
+  static constexpr std::size_t kMaxEntries = 4096;
+  struct Entry {
+    std::string version;
+    Body body;
+  };
+  std::mutex mu_;
+  std::unordered_map<JobId, Entry> map_;
+};
+
 /// httplib's server with its accept loop kept and its connection handling replaced: each
 /// accepted socket goes to the connection gate (guard.hpp), which hands it to the thread pool only
 /// once a whole request head has arrived; the pool thread serves that one request
@@ -189,6 +220,7 @@ struct ApiServer::Impl {
   const Clock::time_point started = Clock::now();
   JobBodyCache job_cache;
   PageCache page_cache;
+  JobItemCache job_items;  ///< items of GET /jobs pages
   /// A simulation job's "warnings" and "resolved", by id: derived from its stored spec, which
   /// never changes, and kept once the spec parsed (a calibration:<id> it names has then
   /// succeeded, and a succeeded calibration's result never changes).
@@ -267,7 +299,8 @@ struct ApiServer::Impl {
   void submit_job(const httplib::Request& req, httplib::Response& res);
   void list_jobs(const httplib::Request& req, httplib::Response& res);
   void list_page(const httplib::Request& req, httplib::Response& res, jobs::JobFilter filter,
-                 const char* key, const std::function<json(const jobs::JobRecord&)>& to_json);
+                 const char* key, const std::function<std::string(const jobs::JobRecord&)>& item);
+  std::shared_ptr<const std::string> job_item(const jobs::JobRecord& r);
   void get_job(const httplib::Request& req, httplib::Response& res);
   void cancel_job(const httplib::Request& req, httplib::Response& res);
   void job_result(const httplib::Request& req, httplib::Response& res);

@@ -184,13 +184,54 @@ void ApiServer::Impl::list_jobs(const httplib::Request& req, httplib::Response& 
     f.study_id = parse_id(req.get_param_value("study_id"));
     if (!f.study_id) return param_problem(res, "study_id", "must be a study id (decimal digits)");
   }
-  list_page(req, res, f, "jobs", [this](const jobs::JobRecord& r) { return job_body(r); });
+  list_page(req, res, f, "jobs", [this](const jobs::JobRecord& r) { return *job_item(r); });
+}
+
+std::string JobItemCache::version(const jobs::JobRecord& r) {
+  std::string v;
+  auto put = [&v](const auto& x) { v.append(reinterpret_cast<const char*>(&x), sizeof x); };
+  put(r.state);
+  put(r.priority);
+  put(r.attempt);
+  put(r.max_attempts);
+  put(r.cancel_requested);
+  put(r.progress.fraction);
+  put(r.progress.sim_time_s);
+  put(r.progress.step);
+  put(r.progress.eta_s);
+  put(r.created_at);
+  put(r.started_at);
+  put(r.finished_at);
+  put(r.updated_at);
+  put(r.event_seq);
+  put(r.study_id.value_or(-1));
+  put(r.error_code.size());
+  v += r.error_code;
+  v += r.error_message;
+  return v;
+}
+
+/// job_body(r) serialised, from job_items when the record is unchanged. Kept only once the
+/// body is final for that version: not for a simulation whose spec did not parse (its
+/// "resolved" is null until a calibration:<id> it names succeeds; job_body parses it again).
+std::shared_ptr<const std::string> ApiServer::Impl::job_item(const jobs::JobRecord& r) {
+  std::string version = JobItemCache::version(r);
+  if (auto hit = job_items.find(r.id, version)) return hit;
+  auto body = std::make_shared<const std::string>(
+      job_body(r).dump(-1, ' ', false, json::error_handler_t::replace));
+  bool final = r.kind != "simulation";
+  if (!final) {
+    std::lock_guard lock(derived_mu);
+    final = derived.contains(r.id);
+  }
+  if (final) job_items.put(r.id, std::move(version), body);
+  return body;
 }
 
 /// One page of the jobs matching `filter` and ?state=, under `key`.
 void ApiServer::Impl::list_page(const httplib::Request& req, httplib::Response& res,
                                 jobs::JobFilter filter, const char* key,
-                                const std::function<json(const jobs::JobRecord&)>& to_json) {
+                                const std::function<std::string(const jobs::JobRecord&)>& item) {
   if (req.has_param("state")) {
     filter.state = jobs::parse_state(req.get_param_value("state"));
     if (!filter.state)
@@ -205,13 +246,17 @@ void ApiServer::Impl::list_page(const httplib::Request& req, httplib::Response& 
   const std::uint64_t generation = store.generation();  // before the read (PageCache)
   const auto body = page_cache.get(cache_key, generation, [&] {
     const auto page = store.list_jobs(filter, page_size, before);
-    json items = json::array();
-    for (const auto& r : page.jobs) items.push_back(to_json(r));
-    const json out = {{key, items},
-                      {"next_page_token",
-                       page.next_before ? json(std::to_string(*page.next_before)) : json(nullptr)}};
-    return std::make_shared<const std::string>(
-        out.dump(-1, ' ', false, json::error_handler_t::replace));
+    // As json{{key, items}, {"next_page_token", ...}}.dump() writes it (keys in order, no
+    // spaces), from the items' own serialisations.
+    auto out = std::make_shared<std::string>("{\"" + std::string(key) + "\":[");
+    for (std::size_t i = 0; i < page.jobs.size(); ++i) {
+      if (i > 0) *out += ',';
+      *out += item(page.jobs[i]);
+    }
+    *out += "],\"next_page_token\":";
+    *out += page.next_before ? "\"" + std::to_string(*page.next_before) + "\"" : "null";
+    *out += '}';
+    return std::shared_ptr<const std::string>(std::move(out));
   });
   res.status = 200;
   res.set_content(*body, kJson);
