@@ -148,6 +148,11 @@ class RodWallContact : public ForceContributor {
   /// whether or not Params::dashpot_in_step (infinity without a dashpot or an active pair).
   [[nodiscard]] double dashpot_pair_limit_s(const double* inverse_mass) const;
 
+  /// The pair list, its reference positions, the stick law's slips and the last evaluation's
+  /// totals (checkpoints).
+  void save_state(StateWriter& out) const override;
+  bool restore_state(StateReader& in) override;
+
   [[nodiscard]] const Params& params() const { return p_; }
   [[nodiscard]] double normal_force_n() const { return normal_force_; }
   [[nodiscard]] double max_penetration_m() const { return max_pen_; }
@@ -167,7 +172,10 @@ class RodWallContact : public ForceContributor {
   std::vector<std::pair<int, int>> pairs_;  ///< (segment, triangle)
   std::vector<Vec3> x_ref_;                 ///< (n_rod + n_wall) positions at the last build
   bool built_ = false;
+  std::size_t n_nodes_ = 0;  ///< model nodes the gather table spans (set by the first build)
   SlotGather gather_;
+  /// gather_ and the per-item slots sized for pairs_ over n_nodes model nodes.
+  void size_for_pairs(std::size_t n_nodes);
   // Per-item slots (size pairs_).
   std::vector<std::array<Vec3, 5>> fc_, fd_;
   std::vector<double> e_item_, pen_item_, fn_item_, k_item_;

@@ -102,6 +102,16 @@ class Integrator {
   /// N, current total conservative + dissipative force on node i (no constraint reactions).
   [[nodiscard]] const std::vector<Vec3>& nodal_forces() const { return f_; }
 
+  /// Checkpoints: appends the complete state after the last step (the model's positions,
+  /// velocities and masses, every force evaluation buffer and energy accumulator, the steps and
+  /// the stable step, then each contributor's ForceContributor::save_state) as raw bytes.
+  void save_state(StateWriter& out) const;
+  /// Restores what save_state wrote, on an integrator of the same model after initialize(): the
+  /// steps that follow are bit-identical to those of the integrator that saved. Error
+  /// "invalid_checkpoint" when the bytes do not fit this model (the state is then undefined:
+  /// build the model again).
+  Result<Ok> restore_state(StateReader& in);
+
  private:
   Result<Ok> evaluate_forces(bool want_stiffness);
   /// Mass scaling and the stable step; `conserve_momentum` rescales the velocity of a node that

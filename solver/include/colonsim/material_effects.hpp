@@ -38,6 +38,7 @@
 #include "colonsim/job_spec.hpp"
 #include "colonsim/material.hpp"
 #include "colonsim/result.hpp"
+#include "colonsim/state_io.hpp"
 
 namespace colonsim {
 
@@ -148,6 +149,25 @@ class EffectField {
   /// (num_state) committed history of element e.
   [[nodiscard]] const double* state(std::size_t e) const { return &state_[e * ns_]; }
   [[nodiscard]] std::size_t memory_bytes() const;
+  /// Checkpoints: the committed and trial histories and their times, as raw bytes.
+  void save_state(StateWriter& out) const {
+    out.boolean(active_);
+    out.u64(ns_);
+    out.vec(state_);
+    out.vec(trial_);
+    out.f64(t_state_);
+    out.f64(t_trial_);
+    out.boolean(has_trial_);
+  }
+  /// Reads save_state's bytes into a field initialised for the same material and mesh.
+  bool restore_state(StateReader& in) {
+    bool active = false;
+    std::size_t ns = 0;
+    if (!in.boolean(active) || !in.u64(ns)) return false;
+    if (active != active_ || ns != ns_) return in.fail("material history of another material");
+    return in.vec_n(state_, state_.size()) && in.vec_n(trial_, trial_.size()) && in.f64(t_state_) &&
+           in.f64(t_trial_) && in.boolean(has_trial_);
+  }
 
  private:
   bool active_ = false;

@@ -23,6 +23,7 @@
 #include <Eigen/Core>
 
 #include "colonsim/result.hpp"
+#include "colonsim/state_io.hpp"
 
 namespace colonsim {
 
@@ -129,6 +130,14 @@ class ForceContributor {
   [[nodiscard]] virtual double stable_dt_limit_s(const double* /*inverse_mass*/) const {
     return std::numeric_limits<double>::infinity();
   }
+  /// Checkpoints (colonsim/run.hpp, RunObserver::on_checkpoint): appends the state this
+  /// contributor carries from one force evaluation to the next (material history, pair lists,
+  /// the potential energy of the last evaluation) as raw bytes. Slots that every evaluation
+  /// rewrites before reading are not state. Default: none.
+  virtual void save_state(StateWriter& /*out*/) const {}
+  /// Reads back what save_state wrote, into a contributor built from the same model and
+  /// initialised (Integrator::initialize). False (in.ok() false) when the bytes do not fit.
+  virtual bool restore_state(StateReader& in) { return in.ok(); }
 };
 
 /// Deterministic item-slot -> node scatter, for contributors whose items write nk nodal

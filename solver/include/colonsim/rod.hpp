@@ -82,6 +82,9 @@ class RodForces : public ForceContributor {
   void gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
               const ForceTarget& out) const override;
   [[nodiscard]] double potential_energy() const override { return energy_; }
+  /// The last evaluation's energy (checkpoints); the rod has no history.
+  void save_state(StateWriter& out) const override { out.f64(energy_); }
+  bool restore_state(StateReader& in) override { return in.f64(energy_); }
   [[nodiscard]] const Rod& rod() const { return rod_; }
 
  private:

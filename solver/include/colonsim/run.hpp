@@ -62,7 +62,33 @@ class RunObserver {
   virtual void on_frame(const Frame& /*f*/) {}
   /// Polled at least every 100 ms of wall time; true stops the run with Error{"cancelled"}.
   [[nodiscard]] virtual bool cancel_requested() const { return false; }
+
+  // ---- Checkpoint and resume (docs/deploy.md, "Checkpoints") ----
+  /// Asked once at the start: whether this run may be asked for checkpoints. The run then
+  /// keeps the samples and frames it emitted, which every checkpoint holds.
+  [[nodiscard]] virtual bool wants_checkpoints() const { return false; }
+  /// Polled with cancel_requested (when wants_checkpoints): true makes the run call
+  /// on_checkpoint now, between two steps.
+  [[nodiscard]] virtual bool checkpoint_due() { return false; }
+  /// The complete state of the run after its last step, as opaque bytes (the integrator's and
+  /// every contributor's state, the output schedule, the summary so far, the samples and frames
+  /// emitted so far), tagged with kRunCheckpointFormat and a fingerprint of the scene.
+  virtual void on_checkpoint(std::string&& /*state*/) {}
+  /// Asked once at the start: the bytes of an on_checkpoint of the same spec to resume from,
+  /// or "" to start from zero. A resumed run emits on_mesh, then the checkpoint's samples and
+  /// frames again, then on_resumed, then what follows, exactly as the run without interruption
+  /// would have (bit for bit, at any thread count).
+  virtual std::string resume_state() { return {}; }
+  /// The resume state was refused (another format or scene, or damaged bytes): the run starts
+  /// from zero.
+  virtual void on_resume_refused(const std::string& /*reason*/) {}
+  /// A resumed run has emitted the checkpoint's samples and frames; p is where it resumes.
+  virtual void on_resumed(const Progress& p) { on_progress(p); }
 };
+
+/// Version of the bytes of RunObserver::on_checkpoint; a checkpoint of another version is
+/// refused.
+inline constexpr int kRunCheckpointFormat = 1;
 
 /// Summary of a finished run (GET /jobs/{id}/result).
 struct RunSummary {

@@ -102,6 +102,14 @@ class ShellBody : public ForceContributor {
   void gather(const StepContext& ctx, std::size_t node_begin, std::size_t node_end,
               const ForceTarget& out) const override;
   [[nodiscard]] double potential_energy() const override { return energy_; }
+  /// The last evaluation's energy and the effect history (checkpoints).
+  void save_state(StateWriter& out) const override {
+    out.f64(energy_);
+    effects_.save_state(out);
+  }
+  bool restore_state(StateReader& in) override {
+    return in.f64(energy_) && effects_.restore_state(in);
+  }
 
   [[nodiscard]] int first_node() const { return first_node_; }  ///< global id of mesh node 0
   [[nodiscard]] std::size_t num_elements() const { return mem_.size(); }

@@ -307,25 +307,8 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
     x_ref_.resize(static_cast<size_t>(n_rod_) + static_cast<size_t>(n_wall_));
     for (int i = 0; i < n_rod_; ++i) x_ref_[i] = x[rod_first_ + i];
     for (int i = 0; i < n_wall_; ++i) x_ref_[n_rod_ + i] = x[wall_first_ + i];
-    std::vector<int> nodes;
-    nodes.reserve(pairs_.size() * 5);
-    for (const auto& [s, t] : pairs_) {
-      nodes.insert(nodes.end(),
-                   {rod_first_ + s, rod_first_ + s + 1, tri_[t][0], tri_[t][1], tri_[t][2]});
-    }
-    gather_.build(ctx.nodes->size(), nodes, 5);
+    size_for_pairs(ctx.nodes->size());
     const size_t n = pairs_.size();
-    fc_.resize(n);
-    fd_.resize(n);
-    e_item_.resize(n);
-    pen_item_.resize(n);
-    fn_item_.resize(n);
-    k_item_.resize(n);
-    kn_item_.resize(n);
-    c_item_.resize(n);
-    w_item_.resize(n);
-    feature_.resize(n);
-    k_slot_.resize(n);
     slip_.assign(n, Vec3::Zero());
     if (stick)
       for (std::size_t q = 0; q < n; ++q) {
@@ -336,6 +319,72 @@ Result<Ok> RodWallContact::prepare(const StepContext& ctx) {
     ++rebuilds_;
   }
   return Ok{};
+}
+
+void RodWallContact::size_for_pairs(std::size_t n_nodes) {
+  std::vector<int> nodes;
+  nodes.reserve(pairs_.size() * 5);
+  for (const auto& [s, t] : pairs_) {
+    nodes.insert(nodes.end(),
+                 {rod_first_ + s, rod_first_ + s + 1, tri_[t][0], tri_[t][1], tri_[t][2]});
+  }
+  n_nodes_ = n_nodes;
+  gather_.build(n_nodes, nodes, 5);
+  const size_t n = pairs_.size();
+  fc_.resize(n);
+  fd_.resize(n);
+  e_item_.resize(n);
+  pen_item_.resize(n);
+  fn_item_.resize(n);
+  k_item_.resize(n);
+  kn_item_.resize(n);
+  c_item_.resize(n);
+  w_item_.resize(n);
+  feature_.resize(n);
+  k_slot_.resize(n);
+}
+
+void RodWallContact::save_state(StateWriter& w) const {
+  w.boolean(built_);
+  w.i64(rebuilds_);
+  w.i64(active_);
+  for (double v : {energy_, normal_force_, max_pen_}) w.f64(v);
+  w.u64(pairs_.size());
+  for (const auto& [s, t] : pairs_) {
+    w.i64(s);
+    w.i64(t);
+  }
+  w.vec3s(x_ref_);
+  w.vec3s(slip_);
+}
+
+bool RodWallContact::restore_state(StateReader& r) {
+  long long active = 0;
+  std::size_t np = 0;
+  r.boolean(built_);
+  r.i64(rebuilds_);
+  r.i64(active);
+  active_ = static_cast<int>(active);
+  for (double* v : {&energy_, &normal_force_, &max_pen_}) r.f64(*v);
+  if (!r.u64(np)) return false;
+  if (np > (std::size_t{1} << 40)) return r.fail("contact: too many pairs");
+  pairs_.assign(np, {0, 0});
+  const long long nseg = n_rod_ - 1, ntri = static_cast<long long>(tri_.size());
+  for (auto& [s, t] : pairs_) {
+    long long a = -1, b = -1;
+    r.i64(a);
+    r.i64(b);
+    if (!r.ok() || a < 0 || a >= nseg || b < 0 || b >= ntri)
+      return r.fail("contact: pair out of range");
+    s = static_cast<int>(a);
+    t = static_cast<int>(b);
+  }
+  r.vec3s_n(x_ref_, static_cast<std::size_t>(n_rod_) + static_cast<std::size_t>(n_wall_));
+  r.vec3s_n(slip_, np);
+  if (!r.ok()) return false;
+  if (n_nodes_ == 0) return r.fail("contact: restored before its first evaluation");
+  size_for_pairs(n_nodes_);
+  return true;
 }
 
 void RodWallContact::compute(const StepContext& ctx, std::size_t begin, std::size_t end) {

@@ -422,6 +422,93 @@ Result<Ok> Integrator::advance_to(double t_end_s, const std::function<bool()>& a
   return Ok{};
 }
 
+namespace {
+
+void save_report(StateWriter& w, const EnergyReport& e) {
+  for (double v : {e.t_s, e.contact_j, e.damping_j, e.external_work_j, e.mass_scaling_j,
+                   e.initial_j, e.imbalance_j, e.energy_scale_j, e.balance_error})
+    w.f64(v);
+  w.vec(e.kinetic_j);
+  w.vec(e.internal_j);
+}
+
+bool restore_report(StateReader& r, EnergyReport& e, std::size_t nb) {
+  for (double* v : {&e.t_s, &e.contact_j, &e.damping_j, &e.external_work_j, &e.mass_scaling_j,
+                    &e.initial_j, &e.imbalance_j, &e.energy_scale_j, &e.balance_error})
+    r.f64(*v);
+  r.vec_n(e.kinetic_j, nb);
+  r.vec_n(e.internal_j, nb);
+  return r.ok();
+}
+
+}  // namespace
+
+void Integrator::save_state(StateWriter& w) const {
+  w.tag("integrator");
+  w.u64(m_.nodes.size());
+  w.u64(m_.forces.size());
+  for (double v :
+       {t_, dt_, dt_prev_, dt_stable_, added_mass_, damping_j_, ext_work_j_, e0_, mass_scaling_j_})
+    w.f64(v);
+  w.i64(steps_);
+  w.i64(threads_used_);
+  w.vec3s(m_.nodes.x);
+  w.vec3s(m_.nodes.v);
+  w.vec(m_.nodes.mass);
+  for (const auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_, &dx_prev_})
+    w.vec3s(*a);
+  w.vec(pdrv_);
+  w.vec(pdrv_prev_);
+  w.vec(k_);
+  w.vec(rate_);
+  w.vec(added_body_);
+  w.vec(inv_mass_);
+  w.vec(dir_active_);
+  save_report(w, last_);
+  for (const auto& c : m_.forces) {
+    w.tag(c->name());
+    c->save_state(w);
+  }
+  w.tag("integrator_end");
+}
+
+Result<Ok> Integrator::restore_state(StateReader& r) {
+  auto bad = [&](const std::string& what) {
+    return Error{"invalid_checkpoint",
+                 "integrator state: " + what + (r.error().empty() ? "" : ": " + r.error())};
+  };
+  if (!initialized_) return bad("the integrator is not initialised");
+  const std::size_t n = m_.nodes.size(), nb = m_.body_names.size();
+  std::size_t n_saved = 0, nf_saved = 0;
+  if (!r.tag("integrator") || !r.u64(n_saved) || !r.u64(nf_saved)) return bad("no header");
+  if (n_saved != n || nf_saved != m_.forces.size()) return bad("another model");
+  for (double* v : {&t_, &dt_, &dt_prev_, &dt_stable_, &added_mass_, &damping_j_, &ext_work_j_,
+                    &e0_, &mass_scaling_j_})
+    r.f64(*v);
+  long long threads = 0;
+  r.i64(steps_);
+  r.i64(threads);
+  threads_used_ = std::max(threads_used_, static_cast<int>(threads));
+  r.vec3s_n(m_.nodes.x, n);
+  r.vec3s_n(m_.nodes.v, n);
+  r.vec_n(m_.nodes.mass, n);
+  for (auto* a : {&f_, &fc_, &fd_, &fext_, &fext_prev_, &fdis_prev_, &r_prev_, &dx_prev_})
+    r.vec3s_n(*a, n);
+  r.vec_n(pdrv_, n);
+  r.vec_n(pdrv_prev_, n);
+  r.vec_n(k_, n);
+  r.vec_n(rate_, n);
+  r.vec_n(added_body_, nb);
+  r.vec_n(inv_mass_, n);
+  r.vec_n(dir_active_, m_.direction_constraints.size());
+  if (!restore_report(r, last_, nb)) return bad("truncated");
+  for (const auto& c : m_.forces) {
+    if (!r.tag(c->name()) || !c->restore_state(r)) return bad("contributor '" + c->name() + "'");
+  }
+  if (!r.tag("integrator_end")) return bad("trailing section");
+  return Ok{};
+}
+
 EnergyReport Integrator::energies() const {
   return last_;
 }
