@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -14,6 +15,7 @@
 
 #include "colonsim/jobs/calibration_io.hpp"
 #include "colonsim/jobs/calibration_jobs.hpp"
+#include "colonsim/jobs/checkpoint.hpp"
 #include "colonsim/jobs/executor.hpp"
 #include "colonsim/jobs/spec.hpp"
 
@@ -23,11 +25,21 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// s between sweeps of the checkpoint directory for files of ended jobs.
+constexpr double kCheckpointSweepS = 60.0;
+
 enum StopReason : int { kRun = 0, kCancel = 1, kShutdown = 2, kLeaseLost = 3, kStoreDown = 4 };
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
+
+/// Where and how often a job's checkpoints are written (colonsim/jobs/checkpoint.hpp).
+struct CheckpointSetup {
+  std::filesystem::path dir;
+  CheckpointTag tag;
+  double interval_s = 30.0;  ///< s of wall time
+};
 
 /// Buffers what a run emits and writes it to the store at intervals. A write that fails (the
 /// store busy past its timeout, the disk full) keeps everything buffered and is tried again at
@@ -37,9 +49,15 @@ class JobObserver final : public RunObserver {
  public:
   enum class Flush { ok, lease_lost, store_down };
 
+  /// `ck`: checkpoints of this job, or null for none.
   JobObserver(Store& store, const Lease& lease, double interval_s, double retry_s,
-              std::atomic<int>& stop)
-      : store_(store), lease_(lease), interval_s_(interval_s), retry_s_(retry_s), stop_(stop) {}
+              std::atomic<int>& stop, const CheckpointSetup* ck = nullptr)
+      : store_(store),
+        lease_(lease),
+        interval_s_(interval_s),
+        retry_s_(retry_s),
+        stop_(stop),
+        ck_(ck) {}
 
   void on_mesh(const MeshInfo& mesh) override {
     mesh_ = mesh_to_json(mesh);
@@ -58,6 +76,55 @@ class JobObserver final : public RunObserver {
     maybe_flush();
   }
   [[nodiscard]] bool cancel_requested() const override { return stop_.load() != kRun; }
+
+  // Checkpoints: every ck_->interval_s of wall time while the job runs, and once more when a
+  // shutdown interrupts it (the run polls checkpoint_due before cancel_requested), so that a
+  // released job loses nothing. Never after the lease is lost: the job is another's then.
+  [[nodiscard]] bool wants_checkpoints() const override { return ck_ != nullptr; }
+  bool checkpoint_due() override {
+    if (ck_ == nullptr) return false;
+    const int why = stop_.load();
+    if (why == kShutdown) return !shutdown_checkpoint_;
+    return why == kRun && seconds_since(last_checkpoint_) >= ck_->interval_s;
+  }
+  void on_checkpoint(std::string&& state) override {
+    last_checkpoint_ = Clock::now();
+    const int why = stop_.load();
+    if (why == kShutdown) shutdown_checkpoint_ = true;
+    if (why != kRun && why != kShutdown) return;
+    try {
+      const auto t0 = Clock::now();
+      write_checkpoint(ck_->dir, ck_->tag, state);
+      spdlog::debug("job {}: checkpoint at {:.1f} % ({} bytes, {:.3f} s)", lease_.id,
+                    100.0 * progress_.fraction, state.size(), seconds_since(t0));
+    } catch (const std::exception& e) {
+      spdlog::warn("job {}: checkpoint not written (the previous one is kept): {}", lease_.id,
+                   e.what());
+    }
+  }
+  std::string resume_state() override {
+    if (ck_ == nullptr) return {};
+    std::string why;
+    std::optional<std::string> state;
+    try {
+      state = read_checkpoint(ck_->dir, ck_->tag, why);
+    } catch (const std::exception& e) {
+      why = e.what();
+    }
+    if (state) {
+      spdlog::info("job {}: resuming from its checkpoint ({} bytes)", lease_.id, state->size());
+      return std::move(*state);
+    }
+    if (!why.empty()) refuse(why);
+    return {};
+  }
+  void on_resume_refused(const std::string& why) override { refuse(why); }
+  void on_resumed(const Progress& p) override {
+    progress_ = p;
+    spdlog::info("job {}: resumed at {:.1f} % (t = {:.4f} s, step {})", lease_.id,
+                 100.0 * p.fraction, p.sim_time_s, p.step);
+    flush();  // the resumed fraction and the outputs so far are visible at once
+  }
 
   /// Writes everything buffered once.
   Flush flush() {
@@ -109,6 +176,10 @@ class JobObserver final : public RunObserver {
     stop_.store(kLeaseLost);
     return Flush::lease_lost;
   }
+  void refuse(const std::string& why) {
+    spdlog::warn("job {}: checkpoint refused, the job starts from zero: {}", lease_.id, why);
+    remove_checkpoint(ck_->dir, lease_.id);
+  }
 
   Store& store_;
   Lease lease_;
@@ -123,6 +194,9 @@ class JobObserver final : public RunObserver {
   Clock::time_point last_flush_ = Clock::now();
   std::optional<Clock::time_point> failing_since_;
   std::string error_;
+  const CheckpointSetup* ck_;
+  Clock::time_point last_checkpoint_ = Clock::now();
+  bool shutdown_checkpoint_ = false;
 };
 
 class LocalExecutor final : public Executor {
@@ -241,7 +315,7 @@ class LocalExecutor final : public Executor {
     } catch (const std::exception& e) {
       spdlog::error("job {}: {}", lease.id, e.what());
       try {
-        store_.finish_failed(lease, "internal_error", e.what());
+        if (store_.finish_failed(lease, "internal_error", e.what())) drop_checkpoint(lease.id);
       } catch (const std::exception& e2) {
         spdlog::error("job {}: cannot record failure: {}", lease.id, e2.what());
       }
@@ -261,7 +335,13 @@ class LocalExecutor final : public Executor {
     JobSpec spec = parsed.spec;
     spec.threads = o_.threads_per_job;
     spdlog::info("job {}: attempt {} started on {}", lease.id, lease.attempt, lease.worker_id);
-    JobObserver obs(store_, lease, o_.progress_interval_s, o_.store_retry_s, stop);
+    std::optional<CheckpointSetup> ck;
+    if (checkpoints_on())
+      ck = CheckpointSetup{o_.checkpoint_dir,
+                           {binary_fingerprint(), json_digest(rec->spec), lease.id},
+                           o_.checkpoint_interval_s};
+    JobObserver obs(store_, lease, o_.progress_interval_s, o_.store_retry_s, stop,
+                    ck ? &*ck : nullptr);
     const auto t0 = Clock::now();
     Result<RunSummary> r = Error{"internal_error", "runner did not return"};
     try {
@@ -281,24 +361,43 @@ class LocalExecutor final : public Executor {
                               fmt::format("{:g}", o_.store_retry_s) +
                               " s; the outputs are incomplete: " + obs.last_error();
       spdlog::error("job {}: {}", lease.id, msg);
-      store_.finish_failed(lease, "store_unavailable", msg);
+      if (store_.finish_failed(lease, "store_unavailable", msg)) drop_checkpoint(lease.id);
       return;
     }
+    // A job that ends drops its checkpoint; one given back to the queue (shutdown) keeps it.
     if (r.ok()) {
       nlohmann::json summary = summary_to_json(r.value());
       if (!o_.result_label.empty()) summary["runner"] = o_.result_label;
-      store_.finish_succeeded(lease, summary);
+      if (store_.finish_succeeded(lease, summary)) drop_checkpoint(lease.id);
       spdlog::info("job {}: succeeded in {:.2f} s", lease.id, seconds_since(t0));
     } else if (why == kShutdown) {
       store_.release(lease);
       spdlog::info("job {}: interrupted by shutdown, back in the queue", lease.id);
     } else if (why == kCancel || r.error().code == "cancelled") {
-      store_.finish_cancelled(lease);
+      if (store_.finish_cancelled(lease)) drop_checkpoint(lease.id);
       spdlog::info("job {}: cancelled", lease.id);
     } else {
-      store_.finish_failed(lease, r.error().code, r.error().message);
+      if (store_.finish_failed(lease, r.error().code, r.error().message)) drop_checkpoint(lease.id);
       spdlog::info("job {}: failed: {}: {}", lease.id, r.error().code, r.error().message);
     }
+  }
+
+  [[nodiscard]] bool checkpoints_on() const {
+    return o_.checkpoint_interval_s > 0.0 && !o_.checkpoint_dir.empty();
+  }
+  void drop_checkpoint(JobId id) {
+    if (!o_.checkpoint_dir.empty()) remove_checkpoint(o_.checkpoint_dir, id);
+  }
+  /// Deletes the checkpoints of jobs that ended or are gone (ended without this executor: a
+  /// queued job cancelled, a job failed by the crash count or by its attempts). The disk then
+  /// holds at most one checkpoint per queued or running job.
+  void sweep_checkpoints_now() {
+    if (o_.checkpoint_dir.empty()) return;
+    const int n = sweep_checkpoints(o_.checkpoint_dir, [&](JobId id) {
+      const auto rec = store_.get(id);
+      return rec && !is_terminal(rec->state);
+    });
+    if (n > 0) spdlog::info("executor {}: {} checkpoints of ended jobs deleted", o_.name, n);
   }
 
   void run_calibration_job(const Lease& lease, const JobRecord& rec, std::atomic<int>& stop) {
@@ -344,6 +443,7 @@ class LocalExecutor final : public Executor {
 
   void housekeeping_loop() {
     auto last_requeue = Clock::now() - std::chrono::hours(1);
+    auto last_sweep = Clock::now() - std::chrono::hours(1);
     const double heartbeat_s = std::max(0.05, o_.lease_s / 4.0);
     while (true) {
       {
@@ -367,6 +467,10 @@ class LocalExecutor final : public Executor {
           if (!store_.heartbeat(lease, o_.lease_s)) flag->store(kLeaseLost);
         }
         for (const auto& l : store_.cancel_requests(o_.name)) cancel(l.id);
+        if (seconds_since(last_sweep) >= kCheckpointSweepS) {
+          last_sweep = Clock::now();
+          sweep_checkpoints_now();
+        }
         if (seconds_since(last_requeue) >= std::max(1.0, o_.poll_interval_s * 4)) {
           last_requeue = Clock::now();
           // Not its own running jobs: it knows they live (their heartbeats may be late when

@@ -140,6 +140,11 @@ int serve(ServeOptions o) {
     spdlog::error("serve: {} is in use by another colonsim daemon (lock {})", o.db, lock_path);
     return kExitFailure;
   }
+  // Checkpoints of running jobs live beside the database's real path, one file per job
+  // (docs/deploy.md, "Checkpoints").
+  if (o.exec.checkpoint_interval_s > 0.0)
+    o.exec.checkpoint_dir =
+        (canon_ec ? std::filesystem::absolute(o.db) : real_db).string() + ".checkpoints";
   // The default is the source tree's web_static; an installed binary run by hand (no
   // --static-dir) falls back to deploy/install-systemd.sh's copy.
   const auto has_index = [](const std::string& d) {
@@ -318,6 +323,12 @@ void add_serve(CLI::App& app, Action& action) {
   cmd->add_option("--progress-interval-s", o->exec.progress_interval_s,
                   "Progress write interval, s")
       ->check(CLI::Range(0.01, 60.0))
+      ->capture_default_str();
+  cmd->add_option(
+         "--checkpoint-interval-s", o->exec.checkpoint_interval_s,
+         "Wall time between checkpoints of a running job, s (DB.checkpoints/); a job "
+         "requeued after a crash, shutdown or lost lease resumes from its last one; 0 = off")
+      ->check(CLI::Range(0.0, 86400.0))
       ->capture_default_str();
   cmd->add_option("--shutdown-grace-s", o->grace_s,
                   "On SIGINT/SIGTERM, time running jobs get to finish before they are requeued")

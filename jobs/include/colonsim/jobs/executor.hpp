@@ -52,6 +52,11 @@ struct ExecutorOptions {
   /// job fails with store_unavailable rather than succeed with a gap in its series.
   double store_retry_s = 60.0;
   std::string result_label;  ///< when not empty, added to each result as "runner"
+  /// s of wall time between checkpoints of a running simulation job (colonsim/jobs/checkpoint.hpp);
+  /// 0 turns them off. The local executor writes them to checkpoint_dir; a job requeued after a
+  /// crash, a shutdown or a lost lease resumes from its last one.
+  double checkpoint_interval_s = 30.0;
+  std::string checkpoint_dir;  ///< "" turns checkpoints off
   // For out-of-process executors:
   std::string binary;     ///< path of the colonsim binary to run on compute nodes
   std::string partition;  ///< Slurm partition, "" for the default
