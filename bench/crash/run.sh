@@ -67,12 +67,12 @@ running() {
     jq -r '.jobs[0] | select(. != null) | "\(.id) \(.progress.fraction)"'
 }
 count_done() {
-  curl -fsS "$API/jobs?state=succeeded&page_size=1000" | jq '.jobs | length'
+  curl -fsS "$API/jobs?state=succeeded&page_size=100" | jq '.jobs | length'
 }
 wait_for() {  # wait_for SECONDS COMMAND...: polls every 10 ms until COMMAND succeeds
-  local t=$(($1 * 100))
+  local end=$((SECONDS + $1))
   shift
-  for _ in $(seq "$t"); do "$@" && return 0; sleep 0.01; done
+  while [ "$SECONDS" -lt "$end" ]; do "$@" && return 0; sleep 0.01; done
   return 1
 }
 mid_run() {  # a job running past 30 % whose checkpoint exists
@@ -101,6 +101,7 @@ IDS=()
 for _ in $(seq "$N_JOBS"); do IDS+=("$(submit)"); done
 
 MOMENTS=()
+declare -A KILLED
 kinds=(after-restart early-in-run after-a-job-ended after-submit)
 for k in $(seq "$KILLS"); do
   if [ $((k % 2)) = 1 ]; then
@@ -118,6 +119,21 @@ for k in $(seq "$KILLS"); do
       after-submit) IDS+=("$(submit)") ;;
     esac
   fi
+  # A job whose daemon dies under it kMaxDaemonCrashes (5) times fails by design
+  # (daemon_crashes): never kill under one job more than 3 times; wait for the next job.
+  r="$(running || true)"
+  if [ -n "$r" ]; then
+    set -- $r
+    if [ "${KILLED[$1]:-0}" -ge 3 ]; then
+      job_id="$1"
+      other_job() { r2="$(running)" && [ -n "$r2" ] && [ "${r2%% *}" != "$job_id" ]; }
+      wait_for 300 other_job || true
+      kind="$kind(next job)"
+      r="$(running || true)"
+      [ -n "$r" ] && set -- $r
+    fi
+    [ -n "$r" ] && KILLED[$1]=$((${KILLED[$1]:-0} + 1))
+  fi
   MOMENTS+=("$kind")
   kill9
   start
@@ -125,7 +141,7 @@ done
 
 # Let every job end.
 for _ in $(seq 1200); do
-  left="$(curl -fsS "$API/jobs?page_size=1000" | jq '[.jobs[] | select(.state == "queued" or .state == "running")] | length')"
+  left="$(curl -fsS "$API/jobs?page_size=100" | jq '[.jobs[] | select(.state == "queued" or .state == "running")] | length')"
   [ "$left" = 0 ] && break
   sleep 0.25
 done
@@ -140,10 +156,11 @@ for id in "$REF" "${IDS[@]}"; do
   curl -fsS "$API/jobs/$id/energies" >"$d/energies.json" 2>/dev/null || echo 'null' >"$d/energies.json"
   curl -fsS "$API/jobs/$id/deformation" >"$d/deformation.json" 2>/dev/null || echo 'null' >"$d/deformation.json"
   for t in 0 0.04 0.08 0.12 0.15; do
-    curl -fsS "$API/jobs/$id/frames?t_s=$t" 2>/dev/null || echo 'null'
+    curl -fsS "$API/jobs/$id/frames?t_s=$t" 2>/dev/null || printf 'null'
+    echo
   done >"$d/frames.jsonl"
 done
-ALL_JOBS="$(curl -fsS "$API/jobs?page_size=1000" | jq '.jobs | length')"
+ALL_JOBS="$(curl -fsS "$API/jobs?page_size=100" | jq '.jobs | length')"
 kill -INT "$PID"
 wait "$PID" 2>/dev/null || true
 PID=""
@@ -162,6 +179,7 @@ def load(i):
     r = json.load(open(os.path.join(d, "result.json")))
     if isinstance(r, dict):
         r.pop("wall_time_s", None)
+        r.pop("job_id", None)
     series = {}
     for k in ("energies", "deformation"):
         s = json.load(open(os.path.join(d, k + ".json")))
@@ -169,11 +187,13 @@ def load(i):
             s.pop("job_id", None)
         series[k] = s
     frames = []
-    for line in open(os.path.join(d, "frames.jsonl")):
-        line = line.strip()
-        if not line:
-            continue
-        f = json.loads(line)
+    text, pos, dec = open(os.path.join(d, "frames.jsonl")).read(), 0, json.JSONDecoder()
+    while True:
+        while pos < len(text) and text[pos].isspace():
+            pos += 1
+        if pos >= len(text):
+            break
+        f, pos = dec.raw_decode(text, pos)
         if isinstance(f, dict):
             f.pop("job_id", None)
         frames.append(f)

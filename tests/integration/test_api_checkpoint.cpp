@@ -35,6 +35,7 @@ Outputs outputs(const Daemon& d, const std::string& id) {
   const std::string base = "/api/v1/jobs/" + id;
   o.result = d.get(base + "/result").second;
   o.result.erase("wall_time_s");
+  o.result.erase("job_id");
   o.energies = d.get(base + "/energies").second;
   o.deformation = d.get(base + "/deformation").second;
   for (auto* j : {&o.energies, &o.deformation}) j->erase("job_id");
