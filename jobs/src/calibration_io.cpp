@@ -593,7 +593,7 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
   }
   reject_unknown(o, p,
                  {"bounds", "initial", "fixed", "loss", "loss_scale", "multistart", "seed",
-                  "held_out", "widen_bounds"},
+                  "held_out", "widen_bounds", "bootstrap_resamples", "bootstrap_seed"},
                  errors);
   if (o.contains("bounds")) {
     if (!o["bounds"].is_object())
@@ -652,6 +652,14 @@ void parse_options(const json& o, cal::Options& out, std::vector<FieldError>& er
   double seed = out.seed;
   if (read_number(o, "seed", p, 0, 4294967295.0, seed, errors))
     out.seed = static_cast<unsigned>(seed);
+  double nb = out.bootstrap_resamples;
+  if (read_number(o, "bootstrap_resamples", p, 0, 2000, nb, errors)) {
+    out.bootstrap_resamples = static_cast<int>(nb);
+  }
+  double bseed = out.bootstrap_seed;
+  if (read_number(o, "bootstrap_seed", p, 0, 4294967295.0, bseed, errors)) {
+    out.bootstrap_seed = static_cast<unsigned>(bseed);
+  }
   for (const char* k : {"held_out", "widen_bounds"}) {
     if (!o.contains(k)) continue;
     if (!o[k].is_boolean())
@@ -721,6 +729,14 @@ json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
                                             : json(nullptr)}});
   }
   j["per_test"] = per;
+  // The bootstrapped (selected) fit only: percentile intervals beside the Jacobian ones.
+  bool boot = false;
+  json bci = json::object();
+  for (const auto& p : f.params) {
+    boot |= std::isfinite(p.boot_ci95_lower);
+    bci[p.name] = {num_or_null(p.boot_ci95_lower), num_or_null(p.boot_ci95_upper)};
+  }
+  if (boot) j["bootstrap_ci95"] = bci;
   return j;
 }
 
@@ -991,6 +1007,10 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
     if (t.has_time) c["t_s"] = t.t_s;
     if (i < r.base.model_pa.size()) c["base_pa"] = r.base.model_pa[i];
     if (i < sel->model_pa.size()) c["selected_pa"] = sel->model_pa[i];
+    if (r.bootstrap.refits > 1 && i < r.bootstrap.band_lower_pa.size()) {
+      c["band95_lower_pa"] = r.bootstrap.band_lower_pa[i];
+      c["band95_upper_pa"] = r.bootstrap.band_upper_pa[i];
+    }
     curves.push_back(c);
   }
   json j = {{"base", base},
@@ -1014,6 +1034,21 @@ json report_to_json(const cal::Report& r, const std::vector<cal::TestData>& test
             {"tests", tj},
             {"curves", curves}};
   if (!r.no_candidate_reason.empty()) j["no_candidate_reason"] = r.no_candidate_reason;
+  if (r.bootstrap.resamples > 0) {
+    const auto& b = r.bootstrap;
+    json mats = json::array();
+    for (const auto& m : b.models) mats.push_back(material_json(m));
+    j["bootstrap"] = {{"method", b.method},
+                      {"fit", b.fit},
+                      {"requested_resamples", b.requested_resamples},
+                      {"resamples", b.resamples},
+                      {"refits", b.refits},
+                      {"max_iterations", b.max_iterations},
+                      {"seed", b.seed},
+                      {"ar1_coefficient", b.ar1_coefficient},
+                      {"noise_sd_pa", b.noise_sd_pa},
+                      {"materials", mats}};
+  }
   json dpt = json::array();
   for (size_t i = 0; i < tests.size() && i < r.delivered_test_rmse_pa.size(); ++i) {
     dpt.push_back({{"name", tests[i].name}, {"rmse_pa", num_or_null(r.delivered_test_rmse_pa[i])}});
@@ -1232,6 +1267,26 @@ PredictParse predict(const json& report, const json& protocol) {
   }
   out.body = {{"nominal_stress_pa", s.value()}};
   json warnings = json::array();
+  // The 95 % band of a new measurement, from the report's bootstrap refits and noise (a report
+  // without them has none).
+  if (report.contains("bootstrap") && report["bootstrap"].is_object() &&
+      report["bootstrap"].contains("materials") && report["bootstrap"]["materials"].is_array() &&
+      report["bootstrap"].contains("noise_sd_pa") &&
+      report["bootstrap"]["noise_sd_pa"].is_number()) {
+    std::vector<cal::Model> reps;
+    for (const auto& m : report["bootstrap"]["materials"]) {
+      if (auto rm = model_from_report(json{{"material", m}})) reps.push_back(rm.value());
+    }
+    auto band = cal::prediction_band(model.value(), reps,
+                                     report["bootstrap"]["noise_sd_pa"].get<double>(), p);
+    if (band) {
+      out.body["band95_lower_pa"] = band.value().lower_pa;
+      out.body["band95_upper_pa"] = band.value().upper_pa;
+      out.body["band_replicates"] = band.value().replicates_used;
+    } else {
+      warnings.push_back("no prediction band: " + band.error().message);
+    }
+  }
   if (auto range = range_from_json(report)) {
     for (auto& w : cal::range_warnings(*range, p)) warnings.push_back(std::move(w));
   }

@@ -1,6 +1,7 @@
 // `colonsim calibrate --request REQ.json [--json]` and
 // `colonsim calibrate --predict REPORT.json --protocol P.json [--json]`
 // (../shared/docs/interfaces.md). Exit 0 ok, 2 bad input, 1 calibration failed.
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -65,6 +66,42 @@ void print_summary(const nlohmann::json& r) {
   std::fprintf(stderr, "selected %s: error %.6g -> %.6g Pa (x%.3g)\n",
                r["selected_effect"].get<std::string>().c_str(), r["error_before_pa"].get<double>(),
                r["error_after_pa"].get<double>(), r["improvement_factor"].get<double>());
+  if (!r.contains("bootstrap")) return;
+  // The bootstrapped fit's 95 % intervals: the Jacobian ones and the bootstrap ones.
+  const auto& bs = r["bootstrap"];
+  const nlohmann::json* fit = &b;
+  for (const auto& c : r["candidates"]) {
+    if (c["effect"] == bs["fit"]) fit = &c;
+  }
+  std::fprintf(stderr,
+               "bootstrap (%s, rho %.3g, %d of %d refits, seed %u): 95 %% intervals, Jacobian | "
+               "bootstrap\n",
+               bs["method"].get<std::string>().c_str(), bs["ar1_coefficient"].get<double>(),
+               bs["refits"].get<int>(), bs["resamples"].get<int>(), bs["seed"].get<unsigned>());
+  if (!fit->contains("bootstrap_ci95")) return;
+  for (auto it = (*fit)["params"].begin(); it != (*fit)["params"].end(); ++it) {
+    const auto& ci = (*fit)["ci95"][it.key()];
+    const auto& bc = (*fit)["bootstrap_ci95"][it.key()];
+    auto num = [](const nlohmann::json& v) { return v.is_number() ? v.get<double>() : NAN; };
+    std::fprintf(stderr, "  %-18s %.6g  [%.6g, %.6g] | [%.6g, %.6g]\n", it.key().c_str(),
+                 it.value().get<double>(), num(ci[0]), num(ci[1]), num(bc[0]), num(bc[1]));
+  }
+}
+
+/// The prediction and its 95 % band, one line per point (stderr), for a person at a terminal.
+void print_prediction(const nlohmann::json& protocol, const nlohmann::json& body) {
+  if (!body.contains("band95_lower_pa")) {
+    std::fprintf(stderr, "no prediction band (the report has no bootstrap)\n");
+    return;
+  }
+  std::fprintf(stderr, "%12s %14s %14s %14s   (95 %% band of a new measurement, %d refits)\n",
+               "stretch", "stress_pa", "lower_pa", "upper_pa", body["band_replicates"].get<int>());
+  const auto& p = body["nominal_stress_pa"];
+  for (size_t i = 0; i < p.size(); ++i) {
+    std::fprintf(stderr, "%12.6g %14.6g %14.6g %14.6g\n", protocol["stretch"][i].get<double>(),
+                 p[i].get<double>(), body["band95_lower_pa"][i].get<double>(),
+                 body["band95_upper_pa"][i].get<double>());
+  }
 }
 
 }  // namespace
@@ -105,6 +142,7 @@ void add_calibrate(CLI::App& app, Action& action) {
             std::fprintf(stderr, "warning: %s\n", w.get<std::string>().c_str());
           }
         }
+        if (!*json) print_prediction(*prot, p.body);
         std::cout << p.body.dump() << "\n";
         return kExitOk;
       }

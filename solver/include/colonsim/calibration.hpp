@@ -190,6 +190,10 @@ struct Options {
   int multistart = 4;         ///< starts per fit: the initial guess, then seeded random starts
   unsigned seed = 1;          ///< for the random starts; results are deterministic
   bool held_out = true;       ///< leave-one-test-out error when there are ≥ 2 tests
+  /// Refits of the selected fit's AR(1)-sieve residual bootstrap (Report::bootstrap); 0 = none.
+  /// Capped by the work limit of Bootstrap::resamples.
+  int bootstrap_resamples = 200;
+  unsigned bootstrap_seed = 1;  ///< replicate b draws from its own stream (seed, b)
 };
 
 /// One fitted parameter.
@@ -203,6 +207,10 @@ struct Param {
   double std_error = std::numeric_limits<double>::quiet_NaN();
   double ci95_lower = std::numeric_limits<double>::quiet_NaN();  ///< value − 1.96 std_error
   double ci95_upper = std::numeric_limits<double>::quiet_NaN();  ///< value + 1.96 std_error
+  /// 2.5 and 97.5 % percentiles of the bootstrap refits (Report::bootstrap); NaN when the fit
+  /// was not bootstrapped (only the selected fit is).
+  double boot_ci95_lower = std::numeric_limits<double>::quiet_NaN();
+  double boot_ci95_upper = std::numeric_limits<double>::quiet_NaN();
   double lower = 0.0, upper = 0.0;
   bool at_bound = false;
   bool fixed = false;  ///< held at its value (Options::fixed)
@@ -276,6 +284,42 @@ struct ChainStep {
   std::string reason;           ///< why it was accepted
 };
 
+/// Residual bootstrap of the selected fit that keeps the residual's autocorrelation
+/// (docs/calibration.md §2, "Bootstrap"): an AR(1) sieve. The residual e = measured − fitted is
+/// whitened per test, u_i = e_i − ρ e_{i−1} (ρ its pooled lag-1 autocorrelation ρ̂ corrected
+/// for its bias, ρ̂ + (1 + 3ρ̂)/m, m the mean test length: Kendall 1954), the centred
+/// innovations, scaled by sqrt(n/(n − k)), are drawn with replacement and re-filtered,
+/// e*_i = ρ e*_{i−1} + u*_i (after a burn-in, so e* starts stationary); each replicate
+/// fitted + e* is refitted from the best fit. Percentile intervals; a pointwise band.
+struct Bootstrap {
+  std::string method = "ar1_sieve_residual";
+  std::string fit;              ///< the effect label of the bootstrapped (selected) fit
+  int requested_resamples = 0;  ///< Options::bootstrap_resamples
+  /// Replicates drawn: the requested ones, capped so that resamples × points × coordinates
+  /// stays within 4e6 (a VHB-size fit gets fewer), never below 50 (unless fewer were asked).
+  int resamples = 0;
+  int refits = 0;          ///< replicates whose refit succeeded (the statistics use these)
+  int max_iterations = 0;  ///< Levenberg–Marquardt iterations allowed per refit
+  unsigned seed = 0;
+  double ar1_coefficient = 0.0;  ///< 1, ρ of the sieve (bias-corrected), in [−0.99, 0.99]
+  /// Pa, the noise of a new measured point: the marginal s.d. of the sieve's process,
+  /// sqrt(var(u*)/(1 − ρ²)), not below the fit's sqrt(SSE/(n − k)).
+  double noise_sd_pa = 0.0;
+  std::vector<Model> models;  ///< each successful refit's model (measurement effects kept)
+  /// Per test, per point (Pa): the 95 % prediction band of a new measured point, fitted ±
+  /// 1.96 sqrt(var_b(fitted*) + noise_sd²), var_b over the refits.
+  std::vector<std::vector<double>> band_lower_pa, band_upper_pa;
+};
+
+/// 95 % band of a new measurement under `protocol`: predict(central) ± 1.96 sqrt(var + noise²),
+/// var the variance of predict() over `replicates` (those that cannot be evaluated are skipped).
+struct PredictionBand {
+  std::vector<double> lower_pa, upper_pa;  ///< (n) Pa
+  int replicates_used = 0;
+};
+Result<PredictionBand> prediction_band(const Model& central, const std::vector<Model>& replicates,
+                                       double noise_sd_pa, const Protocol& protocol);
+
 struct Report {
   Fit base;
   Diagnostics diagnostics;
@@ -304,6 +348,7 @@ struct Report {
   double noise_estimate_pa = 0.0;     ///< Pa, noise_estimate() of the data
   CalibratedRange range;              ///< what the data covered
   std::vector<std::string> warnings;  ///< results a user must not take at face value
+  Bootstrap bootstrap;                ///< of the selected fit (resamples 0: not run)
 };
 
 /// fraction in [0, 1]; stage is a short label ("base", "candidate viscoelastic", ...).

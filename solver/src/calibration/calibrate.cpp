@@ -254,6 +254,7 @@ struct StepState {
   Options o;
   std::map<std::string, Bound> mr3;
   std::vector<double> loto;
+  std::string variant;  ///< the first effect's variant (make_space's last argument)
 };
 
 /// One held-out fold: its base optimum (Pa, empty when the fold's base fit failed) and final
@@ -784,7 +785,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         if (better) {
           chosen = std::move(cand);
           chosen_state =
-              StepState{nullptr, label, best.x, oc, cmr3_w, chosen->fit.held_out_test_rmse_pa};
+              StepState{nullptr, label, best.x, oc, cmr3_w, chosen->fit.held_out_test_rmse_pa, sv};
         }
       }
       if (chosen) {
@@ -794,7 +795,7 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     }
     return Ok{};
   };
-  StepState base_state{&rep.base, "", base.x, o, mr3, base_loto};
+  StepState base_state{&rep.base, "", base.x, o, mr3, base_loto, ""};
   if (auto st = run_step(todo, base_state, 0.15, 0.6); !st) return st.error();
 
   // 4. Select: the accepted candidate with the lowest AIC. Then forward selection: while the
@@ -936,6 +937,17 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
                              ": these data do not determine them separately (add a test of "
                              "another mode, or fix one by a bound)");
     }
+  }
+  // 6. Bootstrap intervals and the prediction band of the selected fit (bootstrap.cpp).
+  if (o.bootstrap_resamples > 0) {
+    report_progress(0.95, "bootstrap");
+    const StepState& st = sel_i >= 0 ? states[sel_i] : base_state;
+    const Space s =
+        detail::make_space(st.label.empty() ? "none" : st.label, tests, st.o, st.mr3, st.variant);
+    Fit& f = sel_i >= 0 ? rep.candidates[sel_i].fit : rep.base;
+    auto b = detail::bootstrap(s, tests, o, st.x, f, cancel);
+    if (!b) return b.error();
+    rep.bootstrap = std::move(b.value());
   }
   if (std::isfinite(sel_fit.stats.r2) && sel_fit.stats.r2 < 0) {
     rep.warnings.push_back("the final fit has R² = " + fmt(sel_fit.stats.r2) +

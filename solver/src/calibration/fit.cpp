@@ -468,7 +468,7 @@ FitStats stats_of(const std::vector<TestData>& tests, const std::vector<std::vec
 
 Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& tests,
                              const Options& o, std::vector<std::vector<double>> starts,
-                             int n_random, const CancelFn& cancel) {
+                             int n_random, const CancelFn& cancel, const FitLimits& limits) {
   const int nx = static_cast<int>(space.xname.size());
   int n = 0;
   for (const auto& t : tests) n += static_cast<int>(t.stretch.size());
@@ -538,7 +538,7 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
     if (!fixed.empty()) problem.SetManifold(x.data(), new ceres::SubsetManifold(nx, fixed));
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
-    so.max_num_iterations = 200;
+    so.max_num_iterations = limits.max_iterations;
     so.function_tolerance = 1e-12;
     so.gradient_tolerance = 1e-14;
     so.parameter_tolerance = 1e-12;
@@ -662,7 +662,7 @@ Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& te
       if (on && std::abs(tm(i, j)) > 0) at_bound[i] = true;
     }
   }
-  if (cost.Evaluate(params, r.data(), jacs)) {
+  if (limits.covariance && cost.Evaluate(params, r.data(), jacs)) {
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jm(
         jac.data(), n, nx);
     for (int j = 0; j < nx; ++j)  // a held coordinate carries no uncertainty

@@ -109,11 +109,25 @@ struct FitOutcome {
   Fit fit;
 };
 
+/// Limits of one fit_space() call: the bootstrap's refits take fewer iterations and skip the
+/// covariance.
+struct FitLimits {
+  int max_iterations = 200;  ///< Levenberg–Marquardt iterations per solve
+  bool covariance = true;    ///< std_error, ci95, correlation (else NaN / empty)
+};
+
 /// Multi-start bounded least squares. `starts` are tried first, then random ones up to
 /// options.multistart in total.
 Result<FitOutcome> fit_space(const Space& space, const std::vector<TestData>& tests,
                              const Options& options, std::vector<std::vector<double>> starts,
-                             int n_random, const CancelFn& cancel);
+                             int n_random, const CancelFn& cancel, const FitLimits& limits = {});
+
+/// The AR(1)-sieve residual bootstrap of `fit` (its optimum x in `space`, bootstrap.cpp):
+/// fills fit.params[*].boot_ci95_* and returns the replicates and the band on `tests`.
+/// Errors: "cancelled".
+Result<Bootstrap> bootstrap(const Space& space, const std::vector<TestData>& tests,
+                            const Options& options, const std::vector<double>& x, Fit& fit,
+                            const CancelFn& cancel);
 
 /// Stats of a model on tests (no parameters counted when k = 0).
 FitStats stats_of(const std::vector<TestData>& tests, const std::vector<std::vector<double>>& model,
