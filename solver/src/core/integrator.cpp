@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include <omp.h>
@@ -43,7 +44,14 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
   }
   const std::size_t chunk = s_.chunk;
   auto& forces = m_.forces;
+  const std::size_t nchunk = s_.node_chunk;
+  const long nnch = static_cast<long>((n + nchunk - 1) / nchunk);
+  double* kp = want_stiffness ? k_.data() : nullptr;
+  double* rp = want_stiffness ? rate_.data() : nullptr;
   int team = 1;
+  std::optional<Error> failed;
+  // One parallel region per evaluation: the contributors' phases, their serial finish() (one
+  // thread, after a barrier), then the node gather, each work-shared over fixed chunks.
 #pragma omp parallel num_threads(s_.threads)
   {
 #pragma omp master
@@ -70,38 +78,44 @@ Result<Ok> Integrator::evaluate_forces(bool want_stiffness) {
         }
       }
     }
-  }
-  threads_used_ = std::max(threads_used_, team);
-  for (auto& c : m_.forces) {
-    auto r = c->finish(ctx);
-    if (!r) return r.error();
-  }
-  const std::size_t nchunk = s_.node_chunk;
-  const long nch = static_cast<long>((n + nchunk - 1) / nchunk);
-  double* kp = want_stiffness ? k_.data() : nullptr;
-  double* rp = want_stiffness ? rate_.data() : nullptr;
-#pragma omp parallel for schedule(static) num_threads(s_.threads)
-  for (long ch = 0; ch < nch; ++ch) {
-    const std::size_t b = static_cast<std::size_t>(ch) * nchunk, e = std::min(n, b + nchunk);
-    for (std::size_t i = b; i < e; ++i) {
-      fc_[i].setZero();
-      fd_[i].setZero();
-      fext_[i].setZero();
-      pdrv_[i] = 0.0;
-      if (kp != nullptr) kp[i] = 0.0;
-      if (rp != nullptr) rp[i] = 0.0;
+#pragma omp barrier
+#pragma omp single
+    {
+      threads_used_ = std::max(threads_used_, team);
+      for (auto& c : m_.forces) {
+        auto r = c->finish(ctx);
+        if (!r) {
+          failed = r.error();
+          break;
+        }
+      }
+    }  // implicit barrier: every thread sees `failed`
+    if (!failed) {
+#pragma omp for schedule(static)
+      for (long ch = 0; ch < nnch; ++ch) {
+        const std::size_t b = static_cast<std::size_t>(ch) * nchunk, e = std::min(n, b + nchunk);
+        for (std::size_t i = b; i < e; ++i) {
+          fc_[i].setZero();
+          fd_[i].setZero();
+          fext_[i].setZero();
+          pdrv_[i] = 0.0;
+          if (kp != nullptr) kp[i] = 0.0;
+          if (rp != nullptr) rp[i] = 0.0;
+        }
+        for (const auto& c : forces) {
+          ForceTarget out;
+          out.conservative = c->kind() == ForceKind::kExternal ? fext_.data() : fc_.data();
+          out.dissipative = fd_.data();
+          out.stiffness = kp;
+          out.damping_rate = rp;
+          out.drive_power = pdrv_.data();
+          c->gather(ctx, b, e, out);
+        }
+        for (std::size_t i = b; i < e; ++i) f_[i] = fc_[i] + fd_[i] + fext_[i];
+      }
     }
-    for (const auto& c : forces) {
-      ForceTarget out;
-      out.conservative = c->kind() == ForceKind::kExternal ? fext_.data() : fc_.data();
-      out.dissipative = fd_.data();
-      out.stiffness = kp;
-      out.damping_rate = rp;
-      out.drive_power = pdrv_.data();
-      c->gather(ctx, b, e, out);
-    }
-    for (std::size_t i = b; i < e; ++i) f_[i] = fc_[i] + fd_[i] + fext_[i];
   }
+  if (failed) return *failed;
   return Ok{};
 }
 
