@@ -84,14 +84,14 @@ class ShellBody : public ForceContributor {
   [[nodiscard]] std::string name() const override { return params_.body_name; }
   [[nodiscard]] ForceKind kind() const override { return ForceKind::kInternal; }
   [[nodiscard]] int body() const override { return body_; }
-  /// Two phases per force evaluation: 0 = hinges (angle change and its gradient), 1 = triangles
-  /// (membrane forces, bending moments mu_T = s_b A_T G_T dtheta, energies, stiffness bounds).
-  /// gather() adds membrane slots and hinge forces -(mu_a + mu_b) grad theta per node in a
-  /// fixed order. compute() is phase 1 only.
+  /// Three phases per force evaluation: 0 = hinges (angle change and its gradient), 1 = triangles
+  /// (membrane forces, bending moments mu_T = s_b A_T G_T dtheta, energies, stiffness bounds),
+  /// 2 = hinges (each hinge's force (mu_a + mu_b) grad theta, once). gather() adds the membrane
+  /// slots and minus the hinge slots per node in a fixed order. compute() is phase 1 only.
   [[nodiscard]] std::size_t num_items() const override { return mem_.size(); }
-  [[nodiscard]] int num_phases() const override { return 2; }
+  [[nodiscard]] int num_phases() const override { return 3; }
   [[nodiscard]] std::size_t phase_items(int phase) const override {
-    return phase == 0 ? hinge_.size() : mem_.size();
+    return phase == 1 ? mem_.size() : hinge_.size();
   }
   void compute(const StepContext& ctx, std::size_t begin, std::size_t end) override;
   void compute_phase(const StepContext& ctx, int phase, std::size_t begin,
@@ -123,6 +123,15 @@ class ShellBody : public ForceContributor {
   /// Node ids of bending item b (triangle b): (3 edges x 4 hinge nodes), -1 where an edge is
   /// free.
   [[nodiscard]] std::array<int, 12> bending_nodes(std::size_t b) const;
+  /// Vectorised kernels (core/shell_simd.hpp) for the hinges and the MR3 membrane with bending;
+  /// on by default. Off, or for another material, an effect material or a shell without
+  /// bending, the scalar reference kernels run. Both give the same forces bit for bit.
+  void set_fast_kernels(bool on) { fast_enabled_ = on; }
+  /// True when the vectorised kernels run (enabled and applicable).
+  [[nodiscard]] bool fast_kernels() const { return fast_enabled_ && fast_ != nullptr; }
+  /// The instruction set of the vectorised kernels on this CPU ("x86-64-v4", "x86-64-v3",
+  /// "x86-64").
+  [[nodiscard]] static const char* fast_kernels_isa();
   /// Bytes of reference data, slots and gather tables, per element.
   [[nodiscard]] double memory_bytes_per_element() const;
 
@@ -156,13 +165,16 @@ class ShellBody : public ForceContributor {
   std::vector<HingeRef> hinge_;
   std::vector<BendRef> bend_;
   std::vector<std::array<int, 2>> hinge_mu_;  ///< (n_hinge) indices into mu_ of its 2 triangles
-  // Per-step slots (compute_phase).
-  std::vector<Vec3> hinge_g_;      ///< (n_hinge × 4) rad/m, grad theta (phase 0)
-  std::vector<double> hinge_dth_;  ///< (n_hinge) rad, theta - theta0 in (-pi, pi] (phase 0)
-  std::vector<double> hinge_g2_;   ///< (n_hinge) rad^2/m^2, sum_j |grad_j theta|^2 (phase 0)
+  // Per-step slots (compute_phase), struct of arrays. Hinge slot s = j n_hinge + h (node j of
+  // hinge h), membrane slot s = a n_elem + e (node a of element e); component k of a slot at
+  // k 4 n_hinge + s (hinge_g_) and k 3 n_elem + s (mem_f_).
+  std::vector<double> hinge_g_;    ///< (12 n_hinge) rad/m, grad theta (phase 0); N, times
+                                   ///< mu_a + mu_b: the hinge's force with minus sign (phase 2)
+  std::vector<double> hinge_dth_;  ///< (n_hinge + 1) rad, theta - theta0 in (-pi, pi] (phase 0)
+  std::vector<double> hinge_g2_;   ///< (n_hinge + 1) rad^2/m^2, sum_j |grad_j theta|^2 (phase 0)
   std::vector<char> hinge_bad_;    ///< (n_hinge) 1 = degenerate (phase 0)
-  std::vector<Vec3> mem_f_;        ///< (n_elem × 3) N, membrane nodal forces (phase 1)
-  std::vector<double> mu_;         ///< (n_elem × 3) N m, moments s_b A G dth per edge (phase 1)
+  std::vector<double> mem_f_;      ///< (9 n_elem) N, membrane nodal forces (phase 1)
+  std::vector<double> mu_;         ///< (3 n_elem) N m, moments s_b A G dth, edge k at k n_elem + e
   std::vector<double> w_;          ///< (n_elem) J, membrane + bending energy (phase 1)
   std::vector<double> km_, kb_;    ///< (n_elem) N/m, membrane / bending eigenvalue bounds
   std::vector<char> bad_;          ///< (n_elem) 1 = inverted or collapsed (phase 1)
@@ -175,6 +187,10 @@ class ShellBody : public ForceContributor {
   /// (SVK): s = 1.
   bool bend_mr3_ = false;
   MooneyRivlin3 bend_mat_{};
+  struct FastKernels;                  ///< struct-of-arrays data of the vectorised kernels
+  std::shared_ptr<FastKernels> fast_;  ///< null when they do not apply
+  bool fast_enabled_ = true;
+  void build_fast();
   void build_gather(std::size_t n_nodes);
   double bend_item(std::size_t b, const Vec3* x, Vec3 f[12], bool& ok) const;
   Result<Ok> build_bending(const TriMesh& mesh, int node_offset);

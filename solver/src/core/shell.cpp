@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "core/material_kernels.hpp"
+#include "core/shell_simd.hpp"
 #include "core/small_angle.hpp"
 
 namespace colonsim {
@@ -290,17 +291,18 @@ Result<std::shared_ptr<ShellBody>> ShellBody::add_to(Model& model, const TriMesh
     if (!r) return r.error();
   }
   const std::size_t ne = sb->mem_.size(), nh = sb->hinge_.size();
-  sb->hinge_g_.assign(4 * nh, Vec3::Zero());
-  sb->hinge_dth_.assign(nh, 0.0);
-  sb->hinge_g2_.assign(nh, 0.0);
+  sb->hinge_g_.assign(12 * nh, 0.0);
+  sb->hinge_dth_.assign(nh + 1, 0.0);  // the last entry: the padding hinge of a free edge
+  sb->hinge_g2_.assign(nh + 1, 0.0);
   sb->hinge_bad_.assign(nh, 0);
-  sb->mem_f_.assign(3 * ne, Vec3::Zero());
+  sb->mem_f_.assign(9 * ne, 0.0);
   sb->mu_.assign(3 * ne, 0.0);
   sb->w_.assign(ne, 0.0);
   sb->km_.assign(ne, 0.0);
   sb->kb_.assign(ne, 0.0);
   sb->bad_.assign(ne, 0);
   sb->build_gather(static_cast<std::size_t>(nn));
+  sb->build_fast();
   model.forces.push_back(sb);
   return sb;
 }
@@ -314,50 +316,141 @@ void ShellBody::compute(const StepContext& ctx, std::size_t begin, std::size_t e
   compute_phase(ctx, 1, begin, end);
 }
 
+struct ShellBody::FastKernels {
+  simd::HingeSoA hinges;
+  simd::TriSoA tris;
+  simd::Mr3 mem{}, bend{};
+  std::vector<double> ay, ax;  // (n_hinge) scratch of hinge_angles
+};
+
+const char* ShellBody::fast_kernels_isa() {
+  return simd::isa();
+}
+
+/// The vectorised kernels apply to the MR3 membrane (no effect) with MR3 bending.
+void ShellBody::build_fast() {
+  fast_.reset();
+  const auto* mr = std::get_if<MooneyRivlin3>(&params_.material);
+  if (mr == nullptr || effects_.active() || bend_.size() != mem_.size() || !bend_mr3_) return;
+  auto fk = std::make_shared<FastKernels>();
+  const std::size_t ne = mem_.size(), nh = hinge_.size();
+  for (std::size_t h = 0; h < nh; ++h) {
+    for (int j = 0; j < 4; ++j) fk->hinges.n[j].push_back(hinge_[h].n[j]);
+    fk->hinges.cos0.push_back(hinge_[h].cos0);
+    fk->hinges.sin0.push_back(hinge_[h].sin0);
+  }
+  auto& T = fk->tris;
+  for (std::size_t t = 0; t < ne; ++t) {
+    const MembraneRef& r = mem_[t];
+    const MembraneBound& k = mem_k_[t];
+    const BendRef& br = bend_[t];
+    for (int a = 0; a < 3; ++a) {
+      T.n[a].push_back(r.n[a]);
+      T.hinge[a].push_back(br.hinge[a] >= 0 ? br.hinge[a] : static_cast<int>(nh));
+    }
+    for (int i = 0; i < 4; ++i) T.dinv[i].push_back(r.dinv[i]);
+    T.vol.push_back(r.vol);
+    T.ka.push_back(k.a);
+    T.kb.push_back(k.b);
+    T.kc.push_back(k.c);
+    T.klam.push_back(k.lam);
+    for (int i = 0; i < 6; ++i) T.g[i].push_back(br.g[i]);
+    T.gmax.push_back(br.gmax);
+  }
+  fk->mem = {mr->c10_pa, mr->c01_pa, mr->c11_pa};
+  fk->bend = {bend_mat_.c10_pa, bend_mat_.c01_pa, bend_mat_.c11_pa};
+  fk->ay.assign(nh, 0.0);
+  fk->ax.assign(nh, 0.0);
+  fast_ = std::move(fk);
+}
+
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 arrays are read as packed doubles");
+
 /// Phase 0, hinge h: dth_h = theta_h - theta0_h, g_h = grad theta_h (4 nodes), |g_h|^2.
 /// Phase 1, triangle t: membrane kernel; mu_T = s_b A_T G_T dth_T (dth_T the 3 edge angle
 /// changes, 0 on a free edge), W_T += 1/2 dth_T . mu_T, bending bound gmax_T sum_e |g_e|^2.
+/// Phase 2, hinge h: g_h <- (mu_a + mu_b) g_h, the hinge's force with minus sign.
 void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t begin,
                               std::size_t end) {
   const Vec3* x = ctx.nodes->x.data();
+  const std::size_t nh = hinge_.size(), ne = mem_.size();
+  if (phase == 2) {
+    double* g = hinge_g_.data();
+    const double* mu = mu_.data();
+    for (std::size_t h = begin; h < end; ++h) {
+      const double m = mu[hinge_mu_[h][0]] + mu[hinge_mu_[h][1]];
+      for (int c = 0; c < 12; ++c) g[c * nh + h] = m * g[c * nh + h];
+    }
+    return;
+  }
   if (phase == 0) {
+    if (fast_kernels()) {
+      simd::HingeOut o;
+      o.n = nh;
+      o.dth = hinge_dth_.data();
+      o.g = hinge_g_.data();
+      o.g2 = hinge_g2_.data();
+      o.bad = hinge_bad_.data();
+      o.ay = fast_->ay.data();
+      o.ax = fast_->ax.data();
+      simd::hinge_angles(fast_->hinges, begin, end, reinterpret_cast<const double*>(x), o);
+      return;
+    }
+    auto store = [&](std::size_t h, const Vec3* g) {
+      hinge_g2_[h] =
+          g[0].squaredNorm() + g[1].squaredNorm() + g[2].squaredNorm() + g[3].squaredNorm();
+      for (int j = 0; j < 4; ++j)
+        for (int k = 0; k < 3; ++k) hinge_g_[(4 * k + j) * nh + h] = g[j](k);
+    };
+    Vec3 gb[4 * kHingeBlock];
     for (std::size_t h0 = begin; h0 < end; h0 += kHingeBlock) {
       const std::size_t nb = std::min(kHingeBlock, end - h0);
-      if (dihedral_block(&hinge_[h0], nb, x, &hinge_dth_[h0], &hinge_g_[4 * h0])) {
+      if (dihedral_block(&hinge_[h0], nb, x, &hinge_dth_[h0], gb)) {
         for (std::size_t h = h0; h < h0 + nb; ++h) {
-          const Vec3* g = &hinge_g_[4 * h];
-          hinge_g2_[h] =
-              g[0].squaredNorm() + g[1].squaredNorm() + g[2].squaredNorm() + g[3].squaredNorm();
+          store(h, &gb[4 * (h - h0)]);
           hinge_bad_[h] = std::isfinite(hinge_dth_[h]) ? 0 : 1;
         }
         continue;
       }
       for (std::size_t h = h0; h < h0 + nb; ++h) {
         const HingeRef& r = hinge_[h];
-        Vec3* g = &hinge_g_[4 * h];
+        Vec3 g[4] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
         double d = 0.0;
         const bool ok = dihedral(x[r.n[0]], x[r.n[1]], x[r.n[2]], x[r.n[3]], r.cos0, r.sin0, d, g);
         hinge_dth_[h] = d;
-        hinge_g2_[h] =
-            g[0].squaredNorm() + g[1].squaredNorm() + g[2].squaredNorm() + g[3].squaredNorm();
+        store(h, g);
         hinge_bad_[h] = ok ? 0 : 1;
       }
     }
     return;
   }
   const bool want_k = ctx.want_stiffness;
+  if (fast_kernels()) {
+    simd::TriOut o;
+    o.n = ne;
+    o.f = mem_f_.data();
+    o.mu = mu_.data();
+    o.w = w_.data();
+    o.km = km_.data();
+    o.kb = kb_.data();
+    o.bad = bad_.data();
+    simd::mr3_triangles(fast_->tris, fast_->mem, fast_->bend, want_k, begin, end,
+                        reinterpret_cast<const double*>(x), hinge_dth_.data(), hinge_g2_.data(), o);
+    return;
+  }
   const bool bending = !bend_.empty();
   std::visit(
       [&](const auto& mat) {
         for (std::size_t t = begin; t < end; ++t) {
           const MembraneRef& r = mem_[t];
           double w = 0.0;
+          Vec3 mf[3];
           const bool ok =
               effects_.active()
                   ? membrane_kernel(effects_.trial(t), r, &mem_k_[t], x[r.n[0]], x[r.n[1]],
-                                    x[r.n[2]], &mem_f_[3 * t], w, want_k ? &km_[t] : nullptr)
-                  : membrane_kernel(mat, r, &mem_k_[t], x[r.n[0]], x[r.n[1]], x[r.n[2]],
-                                    &mem_f_[3 * t], w, want_k ? &km_[t] : nullptr);
+                                    x[r.n[2]], mf, w, want_k ? &km_[t] : nullptr)
+                  : membrane_kernel(mat, r, &mem_k_[t], x[r.n[0]], x[r.n[1]], x[r.n[2]], mf, w,
+                                    want_k ? &km_[t] : nullptr);
           bad_[t] = ok ? 0 : 1;
           if (bending) {
             const BendRef& br = bend_[t];
@@ -368,7 +461,7 @@ void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t beg
               g2 += h >= 0 ? hinge_g2_[h] : 0.0;
             }
             const double* G = br.g;
-            double* mu = &mu_[3 * t];
+            double mu[3];
             mu[0] = G[0] * th[0] + G[3] * th[1] + G[4] * th[2];
             mu[1] = G[3] * th[0] + G[1] * th[1] + G[5] * th[2];
             mu[2] = G[4] * th[0] + G[5] * th[1] + G[2] * th[2];
@@ -383,7 +476,6 @@ void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t beg
                                           want_k ? sh : nullptr))
                 bad_[t] = 1;
               c_gradient(r, F1, F2, sg, gr);
-              Vec3* mf = &mem_f_[3 * t];
               for (int j = 0; j < 3; ++j) mf[j] -= w0 * gr[j];
               const double m2 = mu[0] * mu[0] + mu[1] * mu[1] + mu[2] * mu[2];
               for (int k = 0; k < 3; ++k) mu[k] *= s;
@@ -400,7 +492,10 @@ void ShellBody::compute_phase(const StepContext& ctx, int phase, std::size_t beg
               w += w0;
               kb_[t] = br.gmax * g2;
             }
+            for (int k = 0; k < 3; ++k) mu_[k * ne + t] = mu[k];
           }
+          for (int a = 0; a < 3; ++a)
+            for (int k = 0; k < 3; ++k) mem_f_[(3 * k + a) * ne + t] = mf[a](k);
           w_[t] = w;
         }
       },
@@ -460,10 +555,14 @@ void ShellBody::build_gather(std::size_t nn) {
   gf_off_ = cnt;
   gf_slot_.assign(static_cast<std::size_t>(cnt.back()), 0);
   std::vector<int> fill(cnt.begin(), cnt.end() - 1);
+  // Slots in increasing (element, node) and (hinge, node) order per node, stored as the
+  // struct-of-arrays indices a n_elem + e and j n_hinge + h.
   for (std::size_t e = 0; e < ne; ++e)
-    for (int a = 0; a < 3; ++a) gf_slot_[fill[2 * (mem_[e].n[a] - off)]++] = 3 * e + a;
+    for (int a = 0; a < 3; ++a)
+      gf_slot_[fill[2 * (mem_[e].n[a] - off)]++] = static_cast<int>(a * ne + e);
   for (std::size_t h = 0; h < nh; ++h)
-    for (int j = 0; j < 4; ++j) gf_slot_[fill[2 * (hinge_[h].n[j] - off) + 1]++] = 4 * h + j;
+    for (int j = 0; j < 4; ++j)
+      gf_slot_[fill[2 * (hinge_[h].n[j] - off) + 1]++] = static_cast<int>(j * nh + h);
   // Stiffness: triangle t adds kb_[t] once to each distinct node of its bending stencil.
   std::vector<std::vector<int>> tris(nn);
   for (std::size_t t = 0; t < bend_.size(); ++t) {
@@ -485,7 +584,7 @@ void ShellBody::build_gather(std::size_t nn) {
   for (std::size_t t = 0; t < bend_.size(); ++t)
     for (int k = 0; k < 3; ++k) {
       const int h = bend_[t].hinge[k];
-      if (h >= 0) hinge_mu_[h][seen[h]++ < 1 ? 0 : 1] = static_cast<int>(3 * t + k);
+      if (h >= 0) hinge_mu_[h][seen[h]++ < 1 ? 0 : 1] = static_cast<int>(k * bend_.size() + t);
     }
 }
 
@@ -620,34 +719,40 @@ Result<Ok> ShellBody::finish(const StepContext& /*ctx*/) {
   return Ok{};
 }
 
-/// Node i: f_i += sum of membrane slots + sum over hinges h at i of -(mu_a + mu_b) g_h,j;
+/// Node i: f_i += sum of membrane slots - sum of its hinge slots ((mu_a + mu_b) g_h,j, phase 2);
 /// k_i += sum of km over its triangles + sum of kb over the triangles of its bending stencil.
 void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
                        const ForceTarget& out) const {
   const std::size_t first = static_cast<std::size_t>(first_node_);
   const std::size_t nn = gk_off_.size() - 1;
   const std::size_t b = std::max(n0, first), e = std::min(n1, first + nn);
-  const Vec3* mf = mem_f_.data();
-  const Vec3* hg = hinge_g_.data();
-  const double* mu = mu_.data();
+  const std::size_t ne = mem_.size(), nh = hinge_.size();
+  const double *mx = mem_f_.data(), *my = mx + 3 * ne, *mz = my + 3 * ne;
+  const double *hx = hinge_g_.data(), *hy = hx + 4 * nh, *hz = hy + 4 * nh;
   const int* slot = gf_slot_.data();
   const int* off = gf_off_.data();
   for (std::size_t i = b; i < e; ++i) {
     const std::size_t l = i - first;
     Vec3 acc = Vec3::Zero();
-    for (int k = off[2 * l]; k < off[2 * l + 1]; ++k) acc += mf[slot[k]];
+    for (int k = off[2 * l]; k < off[2 * l + 1]; ++k) {
+      const int s = slot[k];
+      acc += Vec3(mx[s], my[s], mz[s]);
+    }
     for (int k = off[2 * l + 1]; k < off[2 * l + 2]; ++k) {
       const int s = slot[k];
-      const auto& m = hinge_mu_[static_cast<std::size_t>(s) >> 2];
-      acc -= (mu[m[0]] + mu[m[1]]) * hg[s];
+      acc -= Vec3(hx[s], hy[s], hz[s]);
     }
     out.conservative[i] += acc;
   }
   if (ctx.want_stiffness && out.stiffness != nullptr) {
+    const int n1e = static_cast<int>(ne), n2e = static_cast<int>(2 * ne);
     for (std::size_t i = b; i < e; ++i) {
       const std::size_t l = i - first;
       double k = 0.0;
-      for (int j = off[2 * l]; j < off[2 * l + 1]; ++j) k += km_[slot[j] / 3];
+      for (int j = off[2 * l]; j < off[2 * l + 1]; ++j) {
+        const int s = slot[j];
+        k += km_[s >= n2e ? s - n2e : s >= n1e ? s - n1e : s];
+      }
       for (int j = gk_off_[l]; j < gk_off_[l + 1]; ++j) k += kb_[gk_tri_[j]];
       out.stiffness[i] += k;
     }
@@ -657,10 +762,13 @@ void ShellBody::gather(const StepContext& ctx, std::size_t n0, std::size_t n1,
 double ShellBody::memory_bytes_per_element() const {
   const std::size_t ne = mem_.size(), nh = hinge_.size();
   const double bytes = static_cast<double>(
-      ne * (sizeof(MembraneRef) + sizeof(MembraneBound) + 3 * sizeof(Vec3) + 6 * sizeof(double) +
+      ne * (sizeof(MembraneRef) + sizeof(MembraneBound) + 9 * sizeof(double) + 6 * sizeof(double) +
             1) +
       bend_.size() * sizeof(BendRef) +
-      nh * (sizeof(HingeRef) + 4 * sizeof(Vec3) + 2 * sizeof(double) + 2 * sizeof(int) + 1) +
+      nh * (sizeof(HingeRef) + 12 * sizeof(double) + 2 * sizeof(double) + 2 * sizeof(int) + 1) +
+      (fast_ != nullptr ? ne * (6 * sizeof(int) + 16 * sizeof(double)) +
+                              nh * (4 * sizeof(int) + 4 * sizeof(double))
+                        : 0) +
       (gf_off_.size() + gf_slot_.size() + gk_off_.size() + gk_tri_.size()) * sizeof(int) +
       effects_.memory_bytes());
   return ne == 0 ? 0.0 : bytes / static_cast<double>(ne);
