@@ -47,7 +47,8 @@ struct TubeRun {
   Fnv1a series;
   double dt_s = 0, wall_s = 0, cpu_s = 0, peak_radial_m = 0, peak_time_s = 0, mem_per_elem = 0;
   long long steps = 0;
-  bool ok = true;
+  bool ok = true, fast = false;
+  std::string isa;
   std::string error;
 };
 
@@ -61,7 +62,8 @@ double process_cpu_s() {
 
 /// Inner diameter 50 mm, wall 2 mm (mid-surface radius 26 mm), length 200 mm, end rings fixed,
 /// MR3 he2019, 500 Pa from t = 0, undamped, no mass scaling. n_circ nodes per ring.
-TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
+/// fast: the vectorised shell kernels (false: the scalar reference kernels).
+TubeRun run_tube(int n_circ, int threads, double t_end, double damping, bool fast = true) {
   const double R = 0.026, L = 0.2;
   const double ring = std::sqrt(3.0) / 2.0 * 2.0 * kPi * R / n_circ;
   int n_ax = static_cast<int>(std::lround(L / ring));
@@ -77,6 +79,9 @@ TubeRun run_tube(int n_circ, int threads, double t_end, double damping) {
   Model& model = tube.value().model;
   const auto& sb = tube.value().shell;
   const auto& mid = tube.value().mid;
+  sb->set_fast_kernels(fast);
+  out.fast = sb->fast_kernels();
+  out.isa = out.fast ? ShellBody::fast_kernels_isa() : "scalar reference";
   IntegratorSettings s;
   s.threads = threads;
   s.damping_per_s = damping;
@@ -125,7 +130,12 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
   if (opt.quick) circ = {28};
   nlohmann::json tube = nlohmann::json::array();
   double best_rate = 0, speedup = 0, mem = 0;
+  double fast_vs_ref = 0, cpu_rate_min = 0;
+  bool fast_identical = true, fast_on = true;
   for (int nc : circ) {
+    // The scalar reference path and the fast path in the same process, one after the other (on a
+    // shared machine the ratio of their CPU times is what can be compared).
+    const TubeRun ref = run_tube(nc, 1, 0.010, 0.0, false);
     const TubeRun a = run_tube(nc, 1, 0.010, 0.0);
     const TubeRun b = run_tube(nc, 2, 0.010, 0.0);
     const double rate1 = a.elements * static_cast<double>(a.steps) / a.wall_s;
@@ -143,7 +153,23 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
     j["wall_s_2_threads"] = b.wall_s;
     j["element_updates_per_s_per_thread_1"] = rate1;
     j["element_updates_per_s_per_thread_2"] = rate2;
-    j["element_updates_per_cpu_s_1_thread"] = a.elements * static_cast<double>(a.steps) / a.cpu_s;
+    const double cpu_rate = a.elements * static_cast<double>(a.steps) / a.cpu_s;
+    const double ref_rate = ref.elements * static_cast<double>(ref.steps) / ref.cpu_s;
+    j["element_updates_per_cpu_s_1_thread"] = cpu_rate;
+    j["kernels"] = a.isa;
+    j["reference_cpu_s_1_thread"] = ref.cpu_s;
+    j["reference_element_updates_per_cpu_s_1_thread"] = ref_rate;
+    j["fast_vs_reference"] = cpu_rate / ref_rate;
+    // Same steps and every sampled series bit for bit: the fast kernels change no value.
+    j["fast_identical_to_reference"] = a.series.h == ref.series.h && a.steps == ref.steps;
+    log("tube " + std::to_string(a.elements) + " elements: reference " + std::to_string(ref.cpu_s) +
+        " CPU s, fast (" + a.isa + ") " + std::to_string(a.cpu_s) + " CPU s, ratio " +
+        std::to_string(cpu_rate / ref_rate));
+    fast_vs_ref =
+        fast_vs_ref == 0 ? cpu_rate / ref_rate : std::min(fast_vs_ref, cpu_rate / ref_rate);
+    cpu_rate_min = cpu_rate_min == 0 ? cpu_rate : std::min(cpu_rate_min, cpu_rate);
+    fast_identical = fast_identical && j["fast_identical_to_reference"].get<bool>();
+    fast_on = fast_on && a.fast;
     j["cpu_s_1_thread"] = a.cpu_s;
     j["cpu_s_2_threads"] = b.cpu_s;
     j["speedup_2_threads"] = a.wall_s / b.wall_s;
@@ -173,6 +199,12 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
   out["shell_element_updates_per_s_per_thread"] = best_rate;
   out["speedup_2_threads"] = speedup;
   out["shell_memory_bytes_per_element"] = mem;
+  // Issue 25: fast (vectorised) vs scalar reference kernels, the smallest CPU-time ratio over the
+  // meshes, and the smallest element-update rate per CPU second (1 thread) over the meshes.
+  out["shell_fast_vs_reference"] = fast_vs_ref;
+  out["shell_element_updates_per_cpu_s_per_thread"] = cpu_rate_min;
+  out["shell_fast_kernels"] = fast_on ? ShellBody::fast_kernels_isa() : "off";
+  out["shell_fast_identical_to_reference"] = fast_identical;
   const char* wait = std::getenv("OMP_WAIT_POLICY");
   out["omp_wait_policy"] = wait != nullptr ? wait : "(default)";
   bool runs_ok = st.ok, identical = true;
@@ -181,11 +213,18 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
     identical = identical && j.at("identical_1_vs_2_threads").get<bool>();
   }
   // The targets of issue 3, asserted here (never in tests): `colonsim bench` exits 1 if not ok.
-  out["shell_ok"] = runs_ok && identical && best_rate >= 5e6 && speedup >= 1.6;
+  // Issue 25's targets: fast path >= 3x the reference, >= 25 M element updates per CPU second.
+  const bool ratio_ok = fast_vs_ref >= 3.0, cpu_rate_ok = cpu_rate_min >= 25e6;
+  out["shell_ok"] = runs_ok && identical && fast_identical && best_rate >= 5e6 && speedup >= 1.6 &&
+                    ratio_ok && cpu_rate_ok;
   out["shell_targets"] = {{"element_updates_per_s_per_thread_min", 5e6},
                           {"element_updates_per_s_per_thread_passed", best_rate >= 5e6},
                           {"speedup_2_threads_min", 1.6},
                           {"speedup_2_threads_passed", speedup >= 1.6},
+                          {"fast_vs_reference_min", 3.0},
+                          {"fast_vs_reference_passed", ratio_ok},
+                          {"element_updates_per_cpu_s_per_thread_min", 25e6},
+                          {"element_updates_per_cpu_s_per_thread_passed", cpu_rate_ok},
                           {"note", "2 cores shared with other processes: timings may be polluted"}};
 }
 
