@@ -234,12 +234,13 @@ std::uint64_t scene_fingerprint(const Scene& sc, const Integrator& integ, const 
   const auto& m = js.material;
   str(m.name);
   str(m.model);
-  str(m.effect);
+  f.pod(m.effects.size());
+  for (const auto& e : m.effects) str(e);
   str(m.fibre_axis);
   for (double v : {m.c10_pa, m.c01_pa, m.c11_pa, m.density_kg_m3, m.k1_pa, m.k2, m.jm, m.mullins_r,
                    m.mullins_m_pa})
     f.pod(v);
-  for (const auto* v : {&m.prony_g, &m.prony_tau_s}) {
+  for (const auto* v : {&m.prony_g, &m.prony_tau_s, &m.base_params}) {
     f.pod(v->size());
     for (double x : *v) f.pod(x);
   }

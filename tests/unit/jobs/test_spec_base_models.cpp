@@ -147,7 +147,8 @@ TEST(SpecBaseModels, HgoRunsInTheShellAsTheFibreEffectAtItsAngle) {
   ASSERT_TRUE(e.ok()) << e.error().message;
   ASSERT_TRUE(e.value().material.has_value());
   const auto& m = *e.value().material;
-  EXPECT_EQ(m.effect, colonsim::MaterialEffect::kAnisotropy);
+  EXPECT_EQ(m.effects,
+            std::vector<colonsim::MaterialEffect>{colonsim::MaterialEffect::kAnisotropy});
   EXPECT_EQ(m.base.c10_pa, 1500.0);
   EXPECT_EQ(m.base.c01_pa + m.base.c11_pa, 0.0);
   EXPECT_EQ(m.k1_pa, 2363.2);

@@ -71,7 +71,7 @@ JobSpec pushed_spec() {
 /// The same with a viscoelastic wall (per-element QLV history).
 JobSpec viscoelastic_spec() {
   JobSpec js = pushed_spec();
-  js.material.effect = "viscoelastic";
+  js.material.effects = {"viscoelastic"};
   js.material.prony_g = {0.3, 0.2};
   js.material.prony_tau_s = {0.01, 0.1};
   return js;
