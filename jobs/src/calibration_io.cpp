@@ -386,7 +386,7 @@ void parse_test(const json& t, const std::string& ptr, int idx, cal::TestData& o
     } else if (kind == "stretch") {
       unit = "1";
     } else if (kind == "time") {
-      unit = "s";  // interfaces.md: times are in s
+      unit = "s";  // docs/api.md: times are in s
     }
     if (unit.empty()) {
       errors.push_back({ptr + "/units/" + kind, "is required: the header '" +

@@ -338,20 +338,11 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
     r.error("model", "must be one of " + names);
     return;
   }
-  std::set<std::string> allowed = {"model",
-                                   "density_kg_m3",
-                                   "effect",
-                                   "effects",
-                                   "prony_g",
-                                   "prony_tau_s",
-                                   "k1_pa",
-                                   "k2",
-                                   "jm",
-                                   "stiffening_form",
-                                   "fibre_axis",
-                                   "fibre_orientation",
-                                   "mullins_r",
-                                   "mullins_m_pa"};
+  std::set<std::string> allowed = {
+      "model",     "density_kg_m3",   "effect",     "effects",
+      "prony_g",   "prony_tau_s",     "k1_pa",      "k2",
+      "jm",        "stiffening_form", "fibre_axis", "fibre_orientation",
+      "mullins_r", "mullins_m_pa"};
   if (model.empty() || model == "mooney-rivlin-3") {
     allowed.insert({"c10_pa", "c01_pa", "c11_pa"});
     r.reject_unknown(allowed);

@@ -30,7 +30,7 @@ std::optional<Mode> mode_from_string(const std::string& name);
 /// Lateral in-plane stretch λ2 of `mode` at load stretch λ (kinematics above).
 double lateral_stretch(Mode mode, double stretch);
 
-/// Effect vocabulary of ../shared/docs/interfaces.md (without "none").
+/// Effect vocabulary of docs/api.md (without "none").
 const std::vector<std::string>& effect_names();
 bool is_effect_name(const std::string& name);
 /// "slack", "compliance" and "offset": corrected in the fit, never passed to the solver.
@@ -118,7 +118,6 @@ struct Model {
 
 /// `effect` is `model.effect` or one of `model.more_effects`.
 bool has_effect(const Model& model, const std::string& effect);
-
 
 /// Elastic energy Ŵ(λ1, λ2) in Pa (J/m³) with λ3 = 1/(λ1 λ2). `fibre`: the anisotropy fibre
 /// lies along 1 (used only when model.effect == "anisotropy").

@@ -48,7 +48,7 @@ enum class MaterialEffect { kNone, kStrainStiffening, kAnisotropy, kViscoelastic
 /// direction normal to it.
 enum class FibreAxis { kAxial, kCircumferential };
 
-/// MR3 plus a chain of material effects (interfaces.md vocabulary), each at most once. SI.
+/// MR3 plus a chain of material effects (the vocabulary of docs/api.md), each at most once. SI.
 struct EffectMaterial {
   MooneyRivlin3 base;
   std::vector<MaterialEffect> effects;  ///< the chain as given (empty: MR3 only)

@@ -19,7 +19,7 @@ struct RunStepOptions {
   Runner runner;                     ///< colonsim::run when empty; fake_run for --fake-runner
 };
 
-/// Exit status as in interfaces.md: 0 the run succeeded, 2 bad input (`error` says why, and
+/// Exit status as in docs/api.md: 0 the run succeeded, 2 bad input (`error` says why, and
 /// DIR/result.json holds {"error": {"code": "invalid_spec", ...}}), 1 the run failed (its
 /// Error is in DIR/result.json) or the files could not be written.
 int run_step(const RunStepOptions& opt, std::string& error);

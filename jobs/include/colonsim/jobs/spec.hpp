@@ -1,5 +1,5 @@
 #pragma once
-// Job-spec boundary: API JSON (engineering units, ../shared/docs/interfaces.md) <-> JobSpec (SI).
+// Job-spec boundary: API JSON (engineering units, docs/api.md) <-> JobSpec (SI).
 // Every violation is reported with a JSON pointer; nothing here throws on bad input.
 #include <functional>
 #include <optional>
