@@ -14,12 +14,17 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "fuzz/ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
 endif()
 get_filename_component(COLONSIM_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
-add_executable(fuzz_spec fuzz_spec.cpp
+file(GLOB COLONSIM_FUZZ_MATERIALS ${COLONSIM_ROOT}/solver/src/core/material*.cpp)  # a material's checks
+add_executable(fuzz_spec fuzz_spec.cpp ${COLONSIM_FUZZ_MATERIALS}
   ${COLONSIM_ROOT}/jobs/src/spec.cpp ${COLONSIM_ROOT}/jobs/src/study.cpp
   ${COLONSIM_ROOT}/jobs/src/robustness.cpp
   ${COLONSIM_ROOT}/jobs/src/store.cpp ${COLONSIM_ROOT}/jobs/src/sqlite_db.cpp
-  ${COLONSIM_ROOT}/solver/src/geometry/centerline.cpp)  # the spec's geometry check
+  ${COLONSIM_ROOT}/solver/src/geometry/centerline.cpp  # the spec's geometry check
+  ${COLONSIM_ROOT}/solver/src/calibration/model.cpp  # base models of a material
+  ${COLONSIM_ROOT}/solver/src/calibration/shell_effect.cpp
+  ${COLONSIM_ROOT}/solver/src/geometry/tube_mesh.cpp)
 target_include_directories(fuzz_spec PRIVATE ${COLONSIM_ROOT}/jobs/include ${COLONSIM_ROOT}/jobs/src
+  ${COLONSIM_ROOT}/solver/src
   ${COLONSIM_ROOT}/solver/include)
 target_compile_options(fuzz_spec PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(fuzz_spec PRIVATE -fsanitize=fuzzer,address,undefined)
