@@ -161,7 +161,7 @@ void ApiServer::Impl::list_jobs(const httplib::Request& req, httplib::Response& 
   if (req.has_param("material")) {
     std::string m = req.get_param_value("material");
     if (m.rfind("calibration:", 0) == 0) {
-      // As a spec names it: decimal digits, leading zeros dropped (calibration:042 -> 42).
+      // As a spec names it: decimal digits, zeros in front dropped (calibration:042 -> 42).
       std::string id = m.substr(12);
       if (id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
         return param_problem(res, "material",
