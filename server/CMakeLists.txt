@@ -18,6 +18,9 @@ find_library(COLONSIM_HTTPLIB_LIBRARY cpp-httplib REQUIRED)
 target_compile_definitions(colonsim_httplib INTERFACE CPPHTTPLIB_OPENSSL_SUPPORT
   CPPHTTPLIB_ZLIB_SUPPORT CPPHTTPLIB_BROTLI_SUPPORT)
 target_link_libraries(colonsim_httplib INTERFACE ${COLONSIM_HTTPLIB_LIBRARY})
+# The static files' brotli encodings are made by the server at its own quality (api_static.cpp);
+# libbrotli-dev comes with libcpp-httplib-dev.
+find_library(COLONSIM_BROTLIENC_LIBRARY brotlienc REQUIRED)
 # The OpenAPI document, embedded at configure time (re-run when the file changes).
 set(COLONSIM_OPENAPI_FILE ${CMAKE_SOURCE_DIR}/api_schema/openapi.json)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${COLONSIM_OPENAPI_FILE})
@@ -30,6 +33,7 @@ target_include_directories(colonsim_server
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(colonsim_server PUBLIC
   COLONSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(colonsim_server PRIVATE ${COLONSIM_BROTLIENC_LIBRARY})
 target_link_libraries(colonsim_server PUBLIC colonsim::jobs colonsim::solver colonsim_httplib
   colonsim::bench CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
 

@@ -159,7 +159,6 @@ ApiServer::Impl::Impl(ApiConfig c, jobs::Store& s, jobs::Executor& e)
 
 void ApiServer::Impl::setup() {
   install_middleware();
-  mount_static();
 
   auto get = [this](const std::string& pattern, auto fn,
                     const std::vector<std::string>& params = {}) {
@@ -219,6 +218,7 @@ void ApiServer::Impl::setup() {
        [](Impl* s, const auto& q, auto& r) { s->predict_calibration(q, r); });
   post(R"(/api/v1/studies/([^/]+)/cancel)",
        [](Impl* s, const auto& q, auto& r) { s->cancel_study(q, r); });
+  mount_static();  // last: it serves the GET paths no route above serves
 }
 
 std::optional<json> ApiServer::Impl::read_body(const httplib::Request& req,

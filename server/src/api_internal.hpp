@@ -19,6 +19,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <future>
 #include <map>
@@ -182,6 +183,61 @@ class JobItemCache {
   std::unordered_map<JobId, Entry> map_;
 };
 
+/// The dashboard's files (ApiConfig::static_dir) as they are served (api_static.cpp): each file's
+/// bytes, and its brotli and gzip encodings, each made by the first request that needs it and kept
+/// in memory; concurrent requests for an encoding not yet made wait for the one making it.
+///
+/// Made on demand and checked against the file's mtime and size on every request, rather than
+/// made once at startup: an edited file is served at once (as httplib's mount point did), and a
+/// daemon that never serves the dashboard (most integration tests) never pays for the encodings
+/// (brotli and gzip of all of web_static/, about 0.1 CPU-s). Memory is bounded: at most
+/// `budget_bytes` of bytes and encodings, the least recently used files dropped first; a file
+/// larger than `budget_bytes / 4` is sent from disk as it is, uncompressed and not kept.
+class StaticFiles {
+ public:
+  using Body = std::shared_ptr<const std::string>;
+  enum class Encoding { identity, br, gzip };
+  /// What to send for one request.
+  struct Reply {
+    Body body;                   ///< the bytes, encoded as `encoding`; null when `path` is set
+    std::string encoding;        ///< "", "br" or "gzip": the Content-Encoding
+    std::string etag;            ///< strong, one per file content and encoding
+    std::string content_type;    ///< by file extension, as httplib's mount point gave it
+    bool compressible = false;   ///< the type is compressed for a client that accepts it
+    std::filesystem::path path;  ///< a file too large to keep: send it from here
+    std::uintmax_t size = 0;     ///< its size
+  };
+  explicit StaticFiles(std::string root, std::size_t budget_bytes = std::size_t{64} << 20)
+      : root_(std::move(root)), budget_bytes_(budget_bytes), max_file_bytes_(budget_bytes / 4) {}
+  /// The file at `url_path` (percent-decoded, "/" first; "/" ends in index.html) encoded as
+  /// `enc` when its type is compressible, else as it is; nullopt when no such file is under the
+  /// root (a segment ".." is refused).
+  std::optional<Reply> get(const std::string& url_path, Encoding enc);
+  /// br, else gzip, else identity, by the Accept-Encoding header (q=0 refuses a coding).
+  static Encoding choose_encoding(const std::string& accept_encoding);
+  /// `etag` is one of the If-None-Match header's entity tags (weak comparison), or it is "*".
+  static bool etag_matches(const std::string& if_none_match, const std::string& etag);
+
+ private:
+  struct Entry {
+    std::filesystem::file_time_type mtime;
+    std::uintmax_t size = 0;
+    std::string digest;                   ///< of the bytes, for the ETag
+    Body raw;                             ///< the file's bytes
+    std::shared_future<Body> encoded[2];  ///< br, gzip; invalid until asked for
+    std::size_t bytes = 0;                ///< raw and encodings made, for the budget
+    std::uint64_t last_use = 0;
+  };
+  [[nodiscard]] std::optional<std::filesystem::path> resolve(const std::string& url_path) const;
+  void evict_locked(const std::string& keep);
+  std::string root_;
+  std::size_t budget_bytes_, max_file_bytes_;
+  std::mutex mu_;
+  std::unordered_map<std::string, std::shared_ptr<Entry>> map_;
+  std::size_t bytes_ = 0;
+  std::uint64_t tick_ = 0;
+};
+
 /// httplib's server with its accept loop kept and its connection handling replaced: each
 /// accepted socket goes to the connection gate (guard.hpp), which hands it to the thread pool only
 /// once a whole request head has arrived; the pool thread serves that one request
@@ -220,7 +276,8 @@ struct ApiServer::Impl {
   const Clock::time_point started = Clock::now();
   JobBodyCache job_cache;
   PageCache page_cache;
-  JobItemCache job_items;  ///< items of GET /jobs pages
+  JobItemCache job_items;                ///< items of GET /jobs pages
+  std::unique_ptr<StaticFiles> statics;  ///< null without a static directory
   /// A simulation job's "warnings" and "resolved", by id: derived from its stored spec, which
   /// never changes, and kept once the spec parsed (a calibration:<id> it names has then
   /// succeeded, and a succeeded calibration's result never changes).
@@ -246,7 +303,7 @@ struct ApiServer::Impl {
   double latency_sum = 0.0;
 
   Impl(ApiConfig c, jobs::Store& s, jobs::Executor& e);
-  /// The route table (api.cpp); installs the middleware and the static files first.
+  /// The route table (api.cpp): the middleware first, the static files last.
   void setup();
 
   // ---- api_middleware.cpp
@@ -269,8 +326,9 @@ struct ApiServer::Impl {
   void serve_connection(std::unique_ptr<guard::Conn> c);
 
   // ---- api_static.cpp
-  /// The dashboard's files at / (cfg.static_dir).
+  /// The dashboard's files at / (cfg.static_dir), from `statics`; set up after the API routes.
   void mount_static();
+  void static_file(const httplib::Request& req, httplib::Response& res);
   void openapi(const httplib::Request& req, httplib::Response& res);
 
   // ---- api.cpp: helpers the resources share, and the service endpoints

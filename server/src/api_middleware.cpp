@@ -224,6 +224,12 @@ void ApiServer::Impl::install_middleware() {
     return httplib::Server::HandlerResponse::Unhandled;
   });
 
+  // httplib 0.11.4 gives a response without body Content-Length: 0; a 304 must not carry one
+  // unless it is the length a 200 would have (RFC 9110 §8.6), and its end is the end of the head.
+  http.set_post_routing_handler([](const httplib::Request&, httplib::Response& res) {
+    if (res.status == 304) res.headers.erase("Content-Length");
+  });
+
   http.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty() || res.content_provider_) return;
     std::string detail;
