@@ -341,7 +341,7 @@ std::string deg(double b) {
 }  // namespace
 
 json trend_criteria(const json& rows_in, const std::string& reference) {
-  json out = {{"source", "scenario.md §7, after He, Bai & Zhou 2019, Table I"},
+  json out = {{"source", "He, Bai & Zhou 2019, Table I; trend criteria in docs/reproduction.md"},
               {"reference", reference},
               {"applicable", reference == "SDC"},
               {"observables", json::object()}};

@@ -77,7 +77,8 @@ void problem(httplib::Response& res, int status, const std::string& detail,
 }
 
 /// errors[].pointer is "/" + name: a pointer into the query parameters taken as one object,
-/// so clients read every 400 the same way (interfaces.md); errors[].parameter names it too.
+/// so clients read every 400 the same way (docs/api.md, "Errors"); errors[].parameter names it
+/// too.
 void param_problem(httplib::Response& res, const std::string& name, const std::string& message) {
   json p = {{"type", "https://colonsim.invalid/problems/invalid-parameter"},
             {"title", status_title(400)},

@@ -1,5 +1,5 @@
 #pragma once
-// The REST API of ../shared/docs/interfaces.md under /api/v1, the dashboard's static files at /,
+// The REST API of docs/api.md under /api/v1, the dashboard's static files at /,
 // SSE progress streams, metrics. httplib stays inside the api*.cpp units
 // (api_internal.hpp; resolv.h's `_res` trap).
 #include <cstddef>

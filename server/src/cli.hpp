@@ -1,6 +1,7 @@
 #pragma once
-// The colonsim command line (../shared/docs/interfaces.md). Each subcommand lives in its own
-// cli_<name>.cpp and registers itself from main.cpp. Exit codes: 0 ok, 2 bad input, 1 failure.
+// The colonsim command line (docs/api.md, "Command line"). Each subcommand lives in its own
+// cli_<name>.cpp and registers itself from main.cpp. Exit codes: 0 ok, 2 bad input, 1 failure
+// (3: a result warned under --strict, cli_run_common.hpp).
 #include <functional>
 #include <memory>
 

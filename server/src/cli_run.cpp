@@ -1,4 +1,5 @@
-// `colonsim run --spec JOB.json --out DIR`: one job without the daemon (interfaces.md).
+// `colonsim run --spec JOB.json --out DIR`: one job without the daemon (docs/api.md, "Command
+// line").
 // Writes DIR/result.json, DIR/energies.csv, DIR/deformation.csv (+ DIR/tip.csv, VTK on request).
 #include <chrono>
 #include <cstdio>

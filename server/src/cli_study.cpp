@@ -537,7 +537,7 @@ void add_study(CLI::App& app, Action& action) {
 
       // Table I is built by the API's own function, so `--json` prints what GET
       // /studies/{id}/table gives for the same runs, every member included ("study_id" null:
-      // there is no stored study; interfaces.md, "the same JSON as GET /studies/{id}/table").
+      // there is no stored study; docs/api.md, "Read Table I").
       bool all_ok = true;
       jobs::StudyRecord rec;
       rec.reference = std::find(scopes->begin(), scopes->end(), "SDC") != scopes->end()

@@ -1,4 +1,4 @@
-// colonsim: one binary, subcommands per ../shared/docs/interfaces.md.
+// colonsim: one binary, one subcommand per task (docs/api.md, "Command line").
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
   }
   setup_logging(log_level, log_json);
   if (!action) {
-    // No subcommand is bad input (interfaces.md: status 2 with a one-line reason); a script that
+    // No subcommand is bad input (status 2 with a one-line reason, docs/api.md); a script that
     // forgot it must not read an empty stdout as success.
     std::cerr << "colonsim: a subcommand is required (run, study, calibrate, verify, bench or "
                  "serve)\n\n"

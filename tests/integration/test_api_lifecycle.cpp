@@ -261,7 +261,7 @@ TEST_F(Lifecycle, PollRightAfterAChangeShowsIt) {
 }
 
 // A job without samples (queued behind two running ones, then cancelled) still has every column
-// of interfaces.md, as empty arrays.
+// of docs/api.md ("Series as CSV"), as empty arrays.
 TEST_F(Lifecycle, SeriesOfAJobWithoutSamplesHaveEveryColumnEmpty) {
   const std::string a = submit(kLongJob), b = submit(kLongJob);
   ASSERT_TRUE(daemon_->wait_state(a, "running"));

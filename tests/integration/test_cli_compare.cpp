@@ -70,8 +70,8 @@ TEST(CompareCli, JsonDifferencesAreTheResultDifferencesAndTheSpecDifferencesAreL
   ASSERT_GT(std::abs(want), 1e-6);
   EXPECT_DOUBLE_EQ(j["runs"][0]["difference"]["final_deformation_mm"].get<double>(), want);
   EXPECT_EQ(j["runs"][0]["result"], a);
-  // Spec differences, presets written out: the scope's name and diameter (scenario.md §3: UTC
-  // 9.2 mm, SDC 13.3 mm) and beta, nothing else.
+  // Spec differences, presets written out: the scope's name and diameter (docs/reproduction.md:
+  // UTC 9.2 mm, SDC 13.3 mm) and beta, nothing else.
   std::map<std::string, json> diffs;
   for (const auto& d : j["spec_differences"]) diffs[d["pointer"].get<std::string>()] = d["values"];
   EXPECT_EQ(diffs.size(), 3u) << j["spec_differences"].dump();

@@ -201,7 +201,7 @@ TEST(StudyCli, JsonIsTheApiTableForAnyAngleAndReference) {
   EXPECT_EQ(t["complete"], true);
   EXPECT_EQ(t["paper_source"], "He, Bai & Zhou 2019, Table I (cm converted to mm)");
   // The API table's members, every one: study_id too, null without a stored study (it was
-  // left out, while interfaces.md says "the same JSON as GET /studies/{id}/table").
+  // left out, while docs/api.md says "the same object with \"study_id\": null").
   ASSERT_TRUE(t.contains("study_id"));
   EXPECT_TRUE(t["study_id"].is_null());
   for (const char* k : {"reference", "complete", "rows", "trend"}) EXPECT_TRUE(t.contains(k)) << k;

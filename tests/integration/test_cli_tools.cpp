@@ -1,6 +1,6 @@
 // `colonsim verify`, `colonsim bench` and `colonsim run --fake-runner` as a script sees them: the
 // JSON keys of
-// ../shared/docs/interfaces.md, the exit status, and bad input (server/src/cli_verify.cpp,
+// docs/api.md ("Command line"), the exit status, and bad input (server/src/cli_verify.cpp,
 // server/src/cli_bench.cpp).
 #include <filesystem>
 #include <fstream>
@@ -104,7 +104,7 @@ TEST(RunCli, ASpecFileIsReadAsTheApiReadsABody) {
 }
 
 TEST(Cli, NoSubcommandIsBadInputAndPrintsNothingOnStdout) {
-  // interfaces.md: status 2 for bad input with a one-line reason (on stderr); `--help` is 0.
+  // docs/api.md: status 2 for bad input with a one-line reason (on stderr); `--help` is 0.
   const auto o = run_cli("");
   EXPECT_EQ(o.status, 2);
   EXPECT_EQ(o.stdout_text, "");

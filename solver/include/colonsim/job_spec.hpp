@@ -1,7 +1,7 @@
 #pragma once
 // The job definition in SI units. Built once at the boundary (jobs/spec.cpp) from the API's
-// JSON (engineering units); the solver never sees JSON. Defaults follow
-// ../shared/docs/scenario.md; every [ours] choice there is a field here.
+// JSON (engineering units); the solver never sees JSON. Defaults follow docs/reproduction.md
+// ("The scenario"); every [ours] choice there is a field here.
 #include <string>
 #include <vector>
 

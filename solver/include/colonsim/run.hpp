@@ -187,7 +187,7 @@ double final_window_range(const std::vector<double>& t, const std::vector<double
 /// t: sample times, s, ascending; values: same length, any unit.
 double sample_at(const std::vector<double>& t, const std::vector<double>& values, double tq);
 
-/// Runs the insertion scenario of ../shared/docs/scenario.md. Never throws.
+/// Runs the insertion scenario of docs/reproduction.md ("The scenario"). Never throws.
 Result<RunSummary> run(const JobSpec& spec, RunObserver& observer);
 
 }  // namespace colonsim

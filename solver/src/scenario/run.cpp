@@ -1,4 +1,4 @@
-// run(spec, observer): the insertion scenario of ../shared/docs/scenario.md, end to end.
+// run(spec, observer): the insertion scenario of docs/reproduction.md, end to end.
 #include "colonsim/run.hpp"
 
 #include <algorithm>

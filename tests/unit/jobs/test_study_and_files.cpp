@@ -350,7 +350,7 @@ bool has_criterion(const json& obs, const std::string& id) {
 
 // Reference: He, Bai & Zhou 2019, Table I (cm × 10): UTC − SDC +3.7 / −16.7 / −48.5 mm and
 // PDC − SDC +13.0 / +1.2 / −10.8 mm at 0 / 30 / 45°. The paper's own table must meet the claim
-// that scenario.md §7 states from it, with the margins its numbers give.
+// that docs/reproduction.md ("The scenario") states from it, with the margins its numbers give.
 TEST(Trend, PaperTableIMeetsEveryCriterionWithItsMargins) {
   const json t =
       trend_criteria(rows_with({0, 30, 45}, {3.7, -16.7, -48.5}, {13.0, 1.2, -10.8}), "SDC");

@@ -1,6 +1,6 @@
 // The OpenAPI document and the server's validation agree: every request example in
 // api_schema/openapi.json is accepted, and every body in api_schema/invalid_examples.json is
-// rejected with the listed JSON pointer. Also: every path of interfaces.md is documented.
+// rejected with the listed JSON pointer. Also: every path of docs/api.md is documented.
 #include <gtest/gtest.h>
 
 #include <algorithm>

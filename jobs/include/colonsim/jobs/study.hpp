@@ -155,8 +155,8 @@ nlohmann::json step_convergence_summary(const nlohmann::json& rows);
 /// resolution of colonsim study is 0.01 mm).
 inline constexpr double kTrendToleranceMm = 0.01;
 
-/// The paper's claim (scenario.md §7) checked on Table I rows, reference SDC only
-/// ({"applicable": false, "reason"} otherwise). {"source", "reference", "applicable",
+/// The paper's claim (docs/reproduction.md, "The scenario") checked on Table I rows, reference
+/// SDC only ({"applicable": false, "reason"} otherwise). {"source", "reference", "applicable",
 /// "observables": {"final" | "drive_stop" | "max" [| "paper" when every row has
 /// paper_difference_mm]: {"field", "holds", ["resolved",] "criteria": [{"id", "scope",
 /// "description", "holds", "margin_mm" [, "replicas", "replicas_known", "replicas_holding",
