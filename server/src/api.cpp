@@ -230,6 +230,13 @@ std::optional<json> ApiServer::Impl::read_body(const httplib::Request& req,
   return body;
 }
 
+void ApiServer::Impl::accepted(httplib::Response& res, const std::string& location, bool created,
+                               const json& body) {
+  res.set_header("Location", location);
+  if (!created) res.set_header("Idempotent-Replayed", "true");
+  send_json(res, body, 202);
+}
+
 /// 503 while the daemon stops: a client retries against the restarted daemon.
 void ApiServer::Impl::stopping(httplib::Response& res) {
   res.set_header("Retry-After", "5");

@@ -65,28 +65,20 @@ json ApiServer::Impl::calibration_resource(const jobs::JobRecord& rec) {
 }
 
 void ApiServer::Impl::submit_calibration(const httplib::Request& req, httplib::Response& res) {
-  if (shutting_down) return stopping(res);
-  const std::string key = req.get_header_value("Idempotency-Key");
-  if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
-    return bad_idempotency_key(res);
-  auto body = read_body(req, res);
-  if (!body) return;
-  const auto parsed = jobs::parse_calibration_request(*body);
-  if (!parsed.ok())
-    return problem(res, 422, "the calibration request is invalid", parsed.errors,
-                   "invalid-calibration");
+  const auto sub =
+      begin_submit(req, res, "calibration request", "invalid-calibration",
+                   [](const json& body) { return jobs::parse_calibration_request(body); });
+  if (!sub) return;
   jobs::SubmitRequest sr;
   sr.kind = "calibration";
-  sr.spec = *body;
-  const auto out = submit_idempotent(sr, key, *body);
+  sr.spec = sub->body;
+  const auto out = submit_idempotent(sr, sub->key, sub->body);
+  const std::string path = "/api/v1/calibrations/" + std::to_string(out.id);
   if (out.conflict)
-    return idempotency_conflict(res, key, "calibration " + std::to_string(out.id),
-                                "/api/v1/calibrations/" + std::to_string(out.id));
+    return idempotency_conflict(res, sub->key, "calibration " + std::to_string(out.id), path);
   const auto rec = store.get(out.id);
   if (out.created) executor.wake();
-  res.set_header("Location", "/api/v1/calibrations/" + std::to_string(out.id));
-  if (!out.created) res.set_header("Idempotent-Replayed", "true");
-  send_json(res, calibration_resource(*rec), 202);
+  accepted(res, path, out.created, calibration_resource(*rec));
 }
 
 void ApiServer::Impl::get_calibration(const httplib::Request& req, httplib::Response& res) {

@@ -333,6 +333,44 @@ struct ApiServer::Impl {
 
   // ---- api.cpp: helpers the resources share, and the service endpoints
   std::optional<json> read_body(const httplib::Request& req, httplib::Response& res);
+  /// A POST that queues work, as read by begin_submit.
+  template <class Parsed>
+  struct Submission {
+    std::string key;  ///< its Idempotency-Key; "" without one
+    json body;
+    Parsed parsed;  ///< `parse(body)`, valid
+  };
+  /// The start that POST /jobs, /studies and /calibrations share, in this order: 503 while the
+  /// daemon stops, 400 for an invalid Idempotency-Key, 400 for a body that is not JSON, then
+  /// `parse(body)` (a result with `errors`, as jobs::SpecParse), and 422 "the <what> is invalid"
+  /// of problem type `type` with its errors when it has any. nullopt once one of these answered.
+  /// (Content-Length, Content-Type and the token are checked before, by the middleware.)
+  template <class Parse>
+  auto begin_submit(const httplib::Request& req, httplib::Response& res, const char* what,
+                    const char* type, Parse parse)
+      -> std::optional<Submission<decltype(parse(std::declval<const json&>()))>> {
+    if (shutting_down) {
+      stopping(res);
+      return std::nullopt;
+    }
+    std::string key = req.get_header_value("Idempotency-Key");
+    if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key)) {
+      bad_idempotency_key(res);
+      return std::nullopt;
+    }
+    auto body = read_body(req, res);
+    if (!body) return std::nullopt;
+    auto parsed = parse(std::as_const(*body));
+    if (!parsed.errors.empty()) {
+      problem(res, 422, std::string("the ") + what + " is invalid", parsed.errors, type);
+      return std::nullopt;
+    }
+    return Submission<decltype(parsed)>{std::move(key), std::move(*body), std::move(parsed)};
+  }
+  /// The 202 of a submission the store took: `Location: location`, `Idempotent-Replayed: true`
+  /// when `created` is false (an Idempotency-Key sent again with its body), and `body`.
+  static void accepted(httplib::Response& res, const std::string& location, bool created,
+                       const json& body);
   static void stopping(httplib::Response& res);
   jobs::SubmitOutcome submit_idempotent(jobs::SubmitRequest& sr, const std::string& key,
                                         const nlohmann::json& body);

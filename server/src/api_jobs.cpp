@@ -118,26 +118,19 @@ std::optional<jobs::JobRecord> ApiServer::Impl::path_job(const httplib::Request&
 }
 
 void ApiServer::Impl::submit_job(const httplib::Request& req, httplib::Response& res) {
-  if (shutting_down) return stopping(res);
-  const std::string key = req.get_header_value("Idempotency-Key");
-  if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
-    return bad_idempotency_key(res);
-  auto body = read_body(req, res);
-  if (!body) return;
-  auto parsed = jobs::parse_job_spec(*body, jobs::make_calibration_resolver(store));
-  if (!parsed.ok())
-    return problem(res, 422, "the job spec is invalid", parsed.errors, "invalid-job-spec");
+  auto sub = begin_submit(req, res, "job spec", "invalid-job-spec", [this](const json& body) {
+    return jobs::parse_job_spec(body, jobs::make_calibration_resolver(store));
+  });
+  if (!sub) return;
   jobs::SubmitRequest sr;
-  sr.spec = jobs::spec_to_json(parsed.spec);
-  const auto out = submit_idempotent(sr, key, *body);
+  sr.spec = jobs::spec_to_json(sub->parsed.spec);
+  const auto out = submit_idempotent(sr, sub->key, sub->body);
+  const std::string path = "/api/v1/jobs/" + std::to_string(out.id);
   if (out.conflict)
-    return idempotency_conflict(res, key, "job " + std::to_string(out.id),
-                                "/api/v1/jobs/" + std::to_string(out.id));
+    return idempotency_conflict(res, sub->key, "job " + std::to_string(out.id), path);
   if (out.created) executor.wake();
   const auto rec = store.get(out.id);
-  res.set_header("Location", "/api/v1/jobs/" + std::to_string(out.id));
-  if (!out.created) res.set_header("Idempotent-Replayed", "true");
-  send_json(res, job_body(*rec), 202);
+  accepted(res, path, out.created, job_body(*rec));
 }
 
 /// GET /jobs: ?kind=, ?state= and the spec filters (jobs::JobFilter), combined with AND.

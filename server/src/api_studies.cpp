@@ -33,15 +33,11 @@ json ApiServer::Impl::study_warnings(const jobs::StudyRecord& study) {
 }
 
 void ApiServer::Impl::submit_study(const httplib::Request& req, httplib::Response& res) {
-  if (shutting_down) return stopping(res);
-  const std::string key = req.get_header_value("Idempotency-Key");
-  if (req.has_header("Idempotency-Key") && !valid_idempotency_key(key))
-    return bad_idempotency_key(res);
-  auto body = read_body(req, res);
-  if (!body) return;
-  auto sp = jobs::parse_study_request(*body, jobs::make_calibration_resolver(store));
-  if (!sp.ok())
-    return problem(res, 422, "the study request is invalid", sp.errors, "invalid-study");
+  auto sub = begin_submit(req, res, "study request", "invalid-study", [this](const json& body) {
+    return jobs::parse_study_request(body, jobs::make_calibration_resolver(store));
+  });
+  if (!sub) return;
+  const auto& sp = sub->parsed;
   std::vector<jobs::SubmitRequest> jobs_req;
   for (const auto& spec : sp.job_specs) {
     jobs::SubmitRequest r;
@@ -53,18 +49,16 @@ void ApiServer::Impl::submit_study(const httplib::Request& req, httplib::Respons
   // Longest run first; job_ids keep the documented order.
   for (size_t k = 0; k < sp.dispatch_order.size(); ++k)
     jobs_req[sp.dispatch_order[k]].dispatch_rank = static_cast<int>(k);
-  const auto made =
-      store.create_study(sp.normalized, sp.reference, jobs_req, key, request_digest(*body));
+  const auto made = store.create_study(sp.normalized, sp.reference, jobs_req, sub->key,
+                                       request_digest(sub->body));
+  const std::string path = "/api/v1/studies/" + std::to_string(made.id);
   if (made.conflict)
-    return idempotency_conflict(res, key, "study " + std::to_string(made.id),
-                                "/api/v1/studies/" + std::to_string(made.id));
+    return idempotency_conflict(res, sub->key, "study " + std::to_string(made.id), path);
   if (made.created) executor.wake();
   const auto study = store.study(made.id);
   json out = jobs::study_status(*study, jobs::load_study_jobs(store, *study));
   out["warnings"] = study_warnings(*study);
-  res.set_header("Location", "/api/v1/studies/" + std::to_string(made.id));
-  if (!made.created) res.set_header("Idempotent-Replayed", "true");
-  send_json(res, out, 202);
+  accepted(res, path, made.created, out);
 }
 
 void ApiServer::Impl::list_studies(const httplib::Request& req, httplib::Response& res) {
