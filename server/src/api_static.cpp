@@ -3,8 +3,9 @@
 // The files are served from StaticFiles (api_internal.hpp), not from httplib's mount point: a
 // mount point reads the file and httplib compresses the body again for every request, which for
 // vendor/three/three.module.min.js (692 KB) is 1.2 CPU-s of brotli quality 11 per request (AMD
-// EPYC; 2.1-2.6 s wall on a loaded 2-core machine). Each file's bytes and each of its encodings
-// are now made once, at brotli quality 5, and served from memory with a strong ETag.
+// EPYC; 2.1-2.6 s wall on a loaded 2-core machine). Here each file's bytes and each of its
+// encodings are made once, brotli at quality 5, and served from memory with a strong ETag: the
+// first brotli request for that file costs 0.02 CPU-s, later ones about 0.002 CPU-s.
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
@@ -149,9 +150,9 @@ bool ranges_fit(const httplib::Request& req, std::size_t size) {
 
 /// Brotli quality of the served encodings. httplib's own compressor uses 11, which for
 /// vendor/three/three.module.min.js (692 KB) takes 1.18 CPU-s for 139 117 bytes; 5 takes
-/// 0.023 CPU-s for 158 058 bytes (AMD EPYC, one run of each): a first request on a loaded machine
-/// waited 48 s for quality 11 (load average 9.7 on 2 cores), and 14 % more bytes cost nothing
-/// on a local link.
+/// 0.023 CPU-s for 158 058 bytes (AMD EPYC, one run of each). On the shared 2-core machine a
+/// first request waited 48 s wall at quality 11 (load average 9.7) and 0.7 s at 5 (load average
+/// 8.3); 14 % more bytes cost nothing on a local link.
 constexpr int kBrotliQuality = 5;
 
 /// `raw` encoded as `enc`; nullptr when the compressor fails (the file is then sent as it is).
