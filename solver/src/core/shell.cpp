@@ -860,14 +860,18 @@ std::vector<ShellBody::ElementField> ShellBody::element_fields(const std::vector
     else
       std::visit([&](const auto& mat) { membrane_response(mat, c11, c22, c12, w, s, nullptr); },
                  params_.material);
-    // Cauchy (plane stress, per current volume): sigma = F S F^T / J, J = l1 l2 l3 (= 1 for MR3).
+    // Cauchy (plane stress, per current volume): sigma = F S F^T / J, J = l1 l2 l3. Every
+    // incompressible membrane (MR3, Yeoh, Ogden, Gent and the effect materials) has
+    // l3 = 1/(l1 l2), so J = 1; only the compressible SVK membrane, which keeps no thickness
+    // stretch, takes J as the area ratio l1 l2 = sqrt(det C).
     Mat32 F;
     F.col(0) = st.F1;
     F.col(1) = st.F2;
     Eigen::Matrix2d S;
     S << s[0], s[2], s[2], s[1];
-    const double j2 = std::sqrt(std::max(1e-300, c11 * c22 - c12 * c12));
-    const double j = std::holds_alternative<MooneyRivlin3>(params_.material) ? 1.0 : j2;
+    const bool compressible =
+        !effects_.active() && std::holds_alternative<SaintVenantKirchhoff>(params_.material);
+    const double j = compressible ? std::sqrt(std::max(1e-300, c11 * c22 - c12 * c12)) : 1.0;
     const Eigen::Matrix3d sig = F * S * F.transpose() / j;
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(sig, Eigen::EigenvaluesOnly);
     out[e].cauchy_max_pa = es.eigenvalues()(2);
