@@ -690,6 +690,10 @@ json params_json(const std::vector<cal::Param>& ps, json& sd, json& ci, json& bo
 
 json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
   json sd, ci, b, ab;
+  // `params` is an object (its keys sorted by name), so the matrix says which row and column is
+  // which: param_names[i] is row i and column i, in the fit's parameter order.
+  json names = json::array();
+  for (const auto& p : f.params) names.push_back(p.name);
   json corr = json::array();
   for (const auto& row : f.correlation) {
     json r = json::array();
@@ -700,6 +704,7 @@ json fit_json(const cal::Fit& f, const std::vector<cal::TestData>& tests) {
             {"std_error", sd},
             {"ci95", ci},
             {"correlation", corr},
+            {"param_names", names},
             {"residual_lag1", f.residual_lag1},
             {"bounds", b},
             {"at_bound", ab},

@@ -1,6 +1,7 @@
 // Effects that combine (docs/calibration.md, "Forward selection"): after the first effect is
 // accepted the new residual is diagnosed and each remaining candidate is tried on top, with the
 // same guards, until nothing passes. The report lists the chain and the error after each step.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -202,4 +203,53 @@ TEST(EffectChain, ChainedMaterialRoundTripsAndReachesTheShell) {
   auto contradict = j;
   contradict["material"]["effects"] = {"strain_stiffening", "viscoelastic"};
   EXPECT_FALSE(colonsim::jobs::model_from_report(contradict));
+}
+
+// Checks: every fit in the report says which parameter each row and column of its correlation
+// matrix is (`param_names`, the fit's order: the MR3 constants, then each effect's), not the
+// alphabetical key order of `params`; on one uniaxial curve the C10–C01 entry found by name is the
+// strong negative correlation of docs/calibration.md §4.3, and C11 with itself is 1.
+TEST(EffectChain, CorrelationMatrixNamesItsRowsAndColumns) {
+  cal::Model m = syn::he2019();
+  m.effect = "viscoelastic";
+  m.prony_g = {0.3, 0.2};
+  m.prony_tau_s = {2.0, 40.0};
+  syn::Rng rng(8);
+  syn::Protocol p;
+  p.ramp(1.5, 0.05, 0.5).ramp(1.0, 0.05, 0.5);
+  std::vector<cal::TestData> tests = {
+      syn::make_test("cycle", Mode::uniaxial, "", p, m, 0.005, rng)};
+  cal::Options o;
+  o.auto_effects = false;
+  o.effects = {"viscoelastic"};
+  o.bootstrap_resamples = 0;
+  auto r = cal::calibrate(tests, o);
+  ASSERT_TRUE(r) << r.error().message;
+  const auto j = colonsim::jobs::report_to_json(r.value(), tests);
+  std::vector<nlohmann::json> fits = {j["base"]};
+  for (const auto& c : j["candidates"]) fits.push_back(c);
+  ASSERT_GE(fits.size(), 2u);
+  for (const auto& f : fits) {
+    ASSERT_TRUE(f.contains("param_names")) << f.dump();
+    const auto names = f["param_names"].get<std::vector<std::string>>();
+    ASSERT_EQ(names.size(), f["correlation"].size());
+    ASSERT_EQ(names.size(), f["params"].size());
+    for (const auto& n : names) EXPECT_TRUE(f["params"].contains(n)) << n;
+    ASSERT_GE(names.size(), 3u);
+    EXPECT_EQ(names[0], "c10_pa");  // the fit's order, not the keys' ("c01_pa" sorts first)
+    EXPECT_EQ(names[1], "c01_pa");
+    EXPECT_EQ(names[2], "c11_pa");
+  }
+  const auto& v = fits[1];
+  const auto names = v["param_names"].get<std::vector<std::string>>();
+  EXPECT_EQ(names, (std::vector<std::string>{"c10_pa", "c01_pa", "c11_pa", "g1", "tau1_s", "g2",
+                                             "tau2_s"}));
+  const auto at = [&](const std::string& a, const std::string& b) {
+    const auto ia = std::find(names.begin(), names.end(), a) - names.begin();
+    const auto ib = std::find(names.begin(), names.end(), b) - names.begin();
+    return v["correlation"][ia][ib];
+  };
+  EXPECT_DOUBLE_EQ(at("c11_pa", "c11_pa").get<double>(), 1.0);
+  ASSERT_TRUE(fits[0]["correlation"][0][1].is_number());
+  EXPECT_LT(fits[0]["correlation"][0][1].get<double>(), -0.9);  // C10–C01 on one uniaxial curve
 }

@@ -164,6 +164,8 @@ export function bandOf(c, n) {
  */
 export function paramOrder(fit, effect) {
   const keys = Object.keys(fit?.params || {});
+  const n0 = Array.isArray(fit?.correlation) ? fit.correlation.length : 0;
+  if (Array.isArray(fit?.param_names) && fit.param_names.length === n0 && n0 > 0) return fit.param_names;
   const per = {
     viscoelastic: ['g1', 'tau1_s', 'g2', 'tau2_s'],
     strain_stiffening: keys.includes('jm') && !keys.includes('k2') ? ['k1_pa', 'jm'] : ['k1_pa', 'k2'],
