@@ -632,6 +632,11 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     const size_t n_todo = todo.size();
     const Fit& pfit = *prev.fit;
     const bool first = prev.label.empty();
+    // The chain so far with the variant of each effect: a first step keeps its variant apart
+    // (make_space's last argument), a chain label carries them all ("a@v+b@w").
+    const std::string prev_key = prev.label.find('+') == std::string::npos && !prev.variant.empty()
+                                     ? prev.label + "@" + prev.variant
+                                     : prev.label;
     for (size_t c = 0; c < n_todo; ++c) {
       const std::string& effect = todo[c].first;
       report_progress(p0 + (p1 - p0) * c / std::max<size_t>(1, n_todo),
@@ -663,10 +668,11 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
         // it alone would let ΔAIC measure the bounds rather than the effect.
         const auto& cmr3 = prev.mr3;
         const Options& po = prev.o;
-        // A chain step fits "prev+effect@variant" (fit.cpp, make_space); the first step the
-        // effect alone with its variant.
+        // A chain step fits "prev+effect@variant" (fit.cpp, make_space), prev with its own
+        // variants (a Gent stiffening stays Gent when viscoelasticity is added); the first step
+        // the effect alone with its variant.
         const std::string label =
-            first ? effect : prev.label + "+" + effect + (variant.empty() ? "" : "@" + variant);
+            first ? effect : prev_key + "+" + effect + (variant.empty() ? "" : "@" + variant);
         const std::string sv = first ? variant : "";
         const Space s = detail::make_space(first ? effect : label, tests, po, cmr3, sv);
         std::vector<double> base_mr3;

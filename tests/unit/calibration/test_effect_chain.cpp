@@ -205,6 +205,58 @@ TEST(EffectChain, ChainedMaterialRoundTripsAndReachesTheShell) {
   EXPECT_FALSE(colonsim::jobs::model_from_report(contradict));
 }
 
+// Checks: a chain whose first effect has a variant keeps it when the next effect is added. Three
+// uniaxial load-unload cycles (0.01, 0.1, 1 /s) of he2019 with Gent stiffening (k1 20 kPa,
+// jm 0.65: the curve turns up sharply towards λ 1.5, I1 − 3 = 0.58, which MR3 cannot follow, so
+// stiffening is the first step) and a weaker QLV (g 0.06 / 0.04, τ 2 / 40 s, the second step),
+// 0.5 % noise. The first step chooses the Gent form; the chain strain_stiffening + viscoelastic
+// is refitted with it (old code: refitted as the exponential form, reported as `exponential`),
+// so the delivered material is Gent, the report says so, and the error after is within 1.5× the
+// noise.
+TEST(EffectChain, ChainKeepsTheFirstEffectsVariant) {
+  cal::Model m = syn::he2019();
+  m.effect = "strain_stiffening";
+  m.more_effects = {"viscoelastic"};
+  m.k1_pa = 20e3;
+  m.jm = 0.65;
+  m.prony_g = {0.06, 0.04};
+  m.prony_tau_s = {2.0, 40.0};
+  syn::Rng rng(33);
+  std::vector<cal::TestData> tests;
+  const double noise = 0.005;
+  for (double rate : {0.01, 0.1, 1.0}) {
+    syn::Protocol p;
+    const double dt = 0.5 / rate / 30.0;
+    p.ramp(1.5, rate, dt).ramp(1.0, rate, dt);
+    tests.push_back(
+        syn::make_test("rate " + std::to_string(rate), Mode::uniaxial, "", p, m, noise, rng));
+  }
+  cal::Options o;
+  o.bootstrap_resamples = 0;
+  auto r = cal::calibrate(tests, o);
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& rep = r.value();
+  for (const auto& c : rep.candidates) {
+    std::printf("%-32s %s jm %.4g k2 %.4g RMSE %.4g Pa: %s\n", c.fit.effect.c_str(),
+                c.accepted ? "accepted" : "rejected", c.fit.model.jm, c.fit.model.k2,
+                c.fit.stats.rmse_pa, c.reason.c_str());
+  }
+  ASSERT_EQ(rep.selected_effects, (std::vector<std::string>{"strain_stiffening", "viscoelastic"}));
+  // The first step's accepted stiffening is the Gent form.
+  const cal::Candidate* first = nullptr;
+  for (const auto& c : rep.candidates) {
+    if (c.fit.effect == "strain_stiffening" && c.accepted) first = &c;
+  }
+  ASSERT_NE(first, nullptr);
+  EXPECT_GT(first->fit.model.jm, 0.0);
+  EXPECT_GT(rep.material.jm, 0.0);
+  EXPECT_NEAR(rep.material.jm, m.jm, 0.05 * m.jm);
+  EXPECT_LT(rep.error_after_pa, 1.5 * noise * peak(tests));
+  const auto j = colonsim::jobs::report_to_json(rep, tests);
+  EXPECT_EQ(j["material"]["stiffening_form"], "gent") << j["material"].dump();
+  EXPECT_TRUE(j["material"].contains("jm")) << j["material"].dump();
+}
+
 // Checks: every fit in the report says which parameter each row and column of its correlation
 // matrix is (`param_names`, the fit's order: the MR3 constants, then each effect's), not the
 // alphabetical key order of `params`; on one uniaxial curve the C10–C01 entry found by name is the
