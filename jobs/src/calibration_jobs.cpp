@@ -14,6 +14,23 @@ constexpr std::string_view kPinnedWarning = "ends on its bounds";
 
 std::string calibration_refusal(const nlohmann::json& report, const nlohmann::json& request) {
   if (!report.is_object()) return "it has no report";
+  // The shell's effect materials build on the MR3 membrane (colonsim/material_effects.hpp): a
+  // material with an effect on another base model cannot run (docs/calibration.md §7).
+  if (const auto m = report.find("material"); m != report.end() && m->is_object()) {
+    const std::string model = m->value("model", std::string("mooney-rivlin-3"));
+    const auto effects = m->find("effects");
+    const bool has_effect =
+        (effects != m->end() && effects->is_array() && !effects->empty()) ||
+        (m->contains("effect") && m->at("effect").is_string() && m->at("effect") != "none");
+    if (model != "mooney-rivlin-3" && has_effect) {
+      return "its material has the effect " + m->value("effect", std::string("?")) +
+             ": material effects run in the shell on a mooney-rivlin-3 base only (the effect "
+             "material adds its terms to the MR3 membrane), not on " +
+             model +
+             "; calibrate with base_model mooney-rivlin-3 to use the effect, or with "
+             "effects \"none\"";
+    }
+  }
   if (report.contains("warnings") && report["warnings"].is_array()) {
     for (const auto& w : report["warnings"]) {
       if (!w.is_string() || w.get<std::string>().find(kPinnedWarning) == std::string::npos)

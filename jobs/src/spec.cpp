@@ -399,12 +399,19 @@ void parse_material(const json& v, MaterialSpec& out, std::vector<FieldError>& e
       all = false;
     }
   }
+  // The shell's effect materials add their terms to the MR3 membrane, whose bending follows the
+  // MR3 stretch ratio (colonsim/material_effects.hpp); the other base models have neither.
+  const std::string why_not =
+      "material effects run in the shell on a mooney-rivlin-3 base only (the effect material "
+      "adds its terms to the MR3 membrane), not on " +
+      model + ": calibrate with base_model mooney-rivlin-3 to use the effect, or use " + model +
+      " without effects (docs/calibration.md §7)";
   if (v.contains("effect") && v.at("effect") != "none") {
-    r.error("effect", "material effects build on mooney-rivlin-3, not " + model);
+    r.error("effect", why_not);
     return;
   }
   if (v.contains("effects") && !(v.at("effects").is_array() && v.at("effects").empty())) {
-    r.error("effects", "material effects build on mooney-rivlin-3, not " + model);
+    r.error("effects", why_not);
     return;
   }
   parse_material_effect(v, r, out, errors);

@@ -955,6 +955,19 @@ Result<Report> calibrate(const std::vector<TestData>& tests, const Options& o,
     if (!b) return b.error();
     rep.bootstrap = std::move(b.value());
   }
+  // The shell's effect materials build on the MR3 membrane (colonsim/material_effects.hpp), so a
+  // material with an effect on another base is refused by an insertion job: say so here.
+  if (rep.material.base_model != "mooney-rivlin-3" &&
+      (rep.material.effect != "none" || !rep.material.more_effects.empty())) {
+    std::string chain = rep.material.effect;
+    for (const auto& e : rep.material.more_effects) chain += "+" + e;
+    rep.warnings.push_back(
+        "shell_material: the delivered material (" + rep.material.base_model + " with " + chain +
+        ") cannot run in an insertion job: the shell's effect materials add their terms to the "
+        "mooney-rivlin-3 membrane only; calibrate with base_model mooney-rivlin-3 to use the "
+        "effect in the shell, or with effects \"none\" for the " +
+        rep.material.base_model + " base alone");
+  }
   if (std::isfinite(sel_fit.stats.r2) && sel_fit.stats.r2 < 0) {
     rep.warnings.push_back("the final fit has R² = " + fmt(sel_fit.stats.r2) +
                            " < 0: it is worse than the mean of the data");

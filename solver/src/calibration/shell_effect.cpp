@@ -86,7 +86,9 @@ Result<ShellEffect> shell_effect(const MaterialSpec& material, const geometry::C
   if (no_effect) return out;
   if (material.model != "mooney-rivlin-3")
     return Error{"invalid_model",
-                 "material effects in the shell build on mooney-rivlin-3, not " + material.model};
+                 "material effects run in the shell on a mooney-rivlin-3 base only (the effect "
+                 "material adds its terms to the MR3 membrane), not on " +
+                     material.model};
   auto m = effect_material_from_spec(material);
   if (!m) return m.error();
   if (m.value().effects.empty()) return out;  // MR3 only: the plain membrane

@@ -305,3 +305,45 @@ TEST(EffectChain, CorrelationMatrixNamesItsRowsAndColumns) {
   ASSERT_TRUE(fits[0]["correlation"][0][1].is_number());
   EXPECT_LT(fits[0]["correlation"][0][1].get<double>(), -0.9);  // C10–C01 on one uniaxial curve
 }
+
+// Checks: a calibration on a base other than MR3 that selects an effect says, in a named
+// warning, that the shell cannot run its material, and the job side refuses it with the reason
+// (the shell's effect materials build on the MR3 membrane, docs/calibration.md §7); the same
+// data on the MR3 base give a material a job takes.
+TEST(EffectChain, EffectsOnAnotherBaseAreRefusedWithTheReason) {
+  cal::Model m = syn::he2019();
+  m.effect = "viscoelastic";
+  m.prony_g = {0.4};
+  m.prony_tau_s = {5.0};
+  syn::Rng rng(12);
+  std::vector<cal::TestData> tests;
+  for (double rate : {0.02, 0.2}) {
+    syn::Protocol p;
+    const double dt = 0.5 / rate / 30.0;
+    p.ramp(1.5, rate, dt).ramp(1.0, rate, dt);
+    tests.push_back(
+        syn::make_test("rate " + std::to_string(rate), Mode::uniaxial, "", p, m, 0.005, rng));
+  }
+  for (const std::string base : {"yeoh-3", "mooney-rivlin-3"}) {
+    cal::Options o;
+    o.base_model = base;
+    o.auto_effects = false;
+    o.effects = {"viscoelastic"};
+    o.bootstrap_resamples = 0;
+    auto r = cal::calibrate(tests, o);
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_EQ(r.value().selected_effect, "viscoelastic") << base;
+    bool warned = false;
+    for (const auto& w : r.value().warnings) warned |= w.rfind("shell_material:", 0) == 0;
+    const auto j = colonsim::jobs::report_to_json(r.value(), tests);
+    const std::string refusal = colonsim::jobs::calibration_material_refusal(j, nullptr, "3");
+    if (base == "mooney-rivlin-3") {
+      EXPECT_FALSE(warned);
+      EXPECT_EQ(refusal, "");
+    } else {
+      EXPECT_TRUE(warned) << base;
+      EXPECT_NE(refusal.find("mooney-rivlin-3 base only"), std::string::npos) << refusal;
+      EXPECT_NE(refusal.find("not on " + base), std::string::npos) << refusal;
+    }
+  }
+}
