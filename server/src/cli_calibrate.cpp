@@ -1,6 +1,7 @@
 // `colonsim calibrate --request REQ.json [--json]` and
 // `colonsim calibrate --predict REPORT.json --protocol P.json [--json]`
-// (../shared/docs/interfaces.md). Exit 0 ok, 2 bad input, 1 calibration failed.
+// (docs/api.md "Calibrations", docs/calibration.md §6). Exit 0 ok, 2 bad input, 1 calibration
+// failed.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -173,7 +174,8 @@ void add_calibrate(CLI::App& app, Action& action) {
                      r.error().message.c_str());
         return r.error().code == "invalid_model" ? kExitBadInput : kExitFailure;
       }
-      // interfaces.md: the report is printed as JSON; --json leaves stderr to the logs alone.
+      // docs/calibration.md §6: the report is printed as JSON; --json leaves stderr to the logs
+      // alone.
       if (!*json) print_summary(r.value());
       std::cout << r.value().dump(2) << "\n";
       return kExitOk;

@@ -1,6 +1,7 @@
 // Calibrations through the daemon: queued as jobs of kind "calibration", the report served at
 // /calibrations/{id}, predictions from it, and its material usable by a job. Data: Treloar 1944,
-// 20 °C uniaxial (../shared/data/measured/treloar1944), fitted with the base model alone.
+// 20 °C uniaxial (a local copy of the data set of docs/calibration.md §4.1, not shipped with the
+// repository), fitted with the base model alone.
 #include "integration/daemon.hpp"
 
 using namespace colonsim::testing;

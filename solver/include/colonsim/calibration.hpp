@@ -76,7 +76,7 @@ std::vector<std::pair<std::string, std::string>> base_parameters(const std::stri
 
 /// Base MR3 plus one effect, or a chain of them (more_effects). Every parameter is SI; unused ones
 /// keep their defaults.
-///   MR3:       W = C10 (I1−3) + C01 (I2−3) + C11 (I1−3)(I2−3)              (scenario §2)
+///   MR3:       W = C10 (I1−3) + C01 (I2−3) + C11 (I1−3)(I2−3)              (He, Bai & Zhou 2019)
 ///   strain_stiffening: + k1/(2 k2) [exp(k2 (I1−3)²) − 1]                   (Demiray-type)
 ///               or, when jm > 0, − (k1 jm / 2) ln(1 − (I1−3)/jm)           (Gent 1996)
 ///   anisotropy: + k1/(2 k2) [exp(k2 (I4−1)²) − 1], I4 = λf² > 1, fibre along the load
@@ -124,7 +124,8 @@ bool has_effect(const Model& model, const std::string& effect);
 double strain_energy(const Model& model, double l1, double l2, bool fibre);
 /// Elastic nominal stress P11 = ∂Ŵ/∂λ1 in Pa (σ33 = 0), closed form.
 double nominal_stress(const Model& model, double l1, double l2, bool fibre);
-/// Analytic uniaxial tangent dP/dλ of the elastic part, Pa (the paper's check, scenario §2).
+/// Analytic uniaxial tangent dP/dλ of the elastic part, Pa (the paper's check, docs/calibration.md
+/// §4.4).
 double uniaxial_tangent(const Model& model, double stretch);
 
 /// A loading protocol for prediction (POST /calibrations/{id}/predict).

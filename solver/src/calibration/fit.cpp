@@ -153,9 +153,9 @@ DataScales data_scales(const std::vector<TestData>& tests, const std::string& fi
 }
 
 std::map<std::string, Bound> mr3_bounds(const Options& o, const std::vector<TestData>& tests) {
-  // Paper's bounds (scenario §2): C10, C01 in [0, 0.06 MPa], C11 in [0, 2.5 MPa]. When the data's
-  // stress level c_ref exceeds 10× the C10 bound (stiff rubbers, or a stress unit ×1000), all
-  // three are multiplied by the power of ten that puts the C10 bound at 10 c_ref or above.
+  // Paper's bounds (He, Bai & Zhou 2019): C10, C01 in [0, 0.06 MPa], C11 in [0, 2.5 MPa]. When the
+  // data's stress level c_ref exceeds 10× the C10 bound (stiff rubbers, or a stress unit ×1000),
+  // all three are multiplied by the power of ten that puts the C10 bound at 10 c_ref or above.
   if (o.base_model != "mooney-rivlin-3") {  // the other base models (model.cpp, base_defaults)
     std::map<std::string, Bound> b;
     for (const auto& p : base_defaults(o.base_model, data_scales(tests, ""))) {
@@ -240,8 +240,8 @@ Space make_space(const std::string& effect, const std::vector<TestData>& tests, 
     const Coord& c = (*coords)[i];
     return c.log ? std::pow(10.0, x[i]) : x[i] * c.scale;
   };
-  // The base model's block. MR3: the paper's initial guess (scenario §2): C10 = C01 = 0.03 MPa,
-  // C11 = 1.25 MPa; the others: base_defaults (model.cpp).
+  // The base model's block. MR3: the paper's initial guess (He, Bai & Zhou 2019): C10 = C01 = 0.03
+  // MPa, C11 = 1.25 MPa; the others: base_defaults (model.cpp).
   std::vector<BaseDefault> bd;
   if (o.base_model == "mooney-rivlin-3") {
     bd = {{"c10_pa", "Pa", mr3.at("c10_pa").lower, mr3.at("c10_pa").upper, 0.03e6},

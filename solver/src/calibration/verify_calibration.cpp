@@ -10,15 +10,21 @@ std::vector<VerifyCase> verify_calibration() {
   namespace cal = calibration;
   std::vector<VerifyCase> out;
   const cal::Model he;  // he2019: C10 = 652.01 Pa, C01 = 42.8 kPa, C11 = 219.1 kPa
-  const char* kSrc = "scenario.md §2: analytic uniaxial tangent dP/dλ with he2019";
+  const char* kSrc =
+      "He, Bai & Zhou 2019 (§II.A, §III; docs/reproduction.md \"Tissue\"): analytic uniaxial "
+      "tangent dP/dλ with he2019";
   out.push_back(make_case("he2019_uniaxial_tangent_10pct", "dP_dlambda_pa",
                           cal::uniaxial_tangent(he, 1.1), 0.352e6, kSrc, 5e-3));
   out.push_back(make_case("he2019_uniaxial_tangent_60pct", "dP_dlambda_pa",
                           cal::uniaxial_tangent(he, 1.6), 2.19e6, kSrc, 5e-3));
-  // Small-strain modulus: dP/dλ at λ = 1 equals E = 6 (C10 + C01) (scenario §2).
-  out.push_back(make_case("he2019_small_strain_modulus", "youngs_modulus_pa",
-                          cal::uniaxial_tangent(he, 1.0), 6.0 * (he.c10_pa + he.c01_pa),
-                          "scenario.md §2: E = 6 (C10 + C01), incompressible", 1e-9));
+  // Small-strain modulus: dP/dλ at λ = 1 equals E = 6 (C10 + C01) (docs/reproduction.md,
+  // "Tissue").
+  out.push_back(make_case(
+      "he2019_small_strain_modulus", "youngs_modulus_pa", cal::uniaxial_tangent(he, 1.0),
+      6.0 * (he.c10_pa + he.c01_pa),
+      "Treloar, The Physics of Rubber Elasticity: Mooney-Rivlin shear modulus 2 (C10 + C01), "
+      "incompressible, so E = 6 (C10 + C01)",
+      1e-9));
   // Closed form MR uniaxial P = 2(λ − λ⁻²)(W1 + W2/λ) (Treloar, Physics of Rubber Elasticity).
   {
     const double l = 1.4, i1 = l * l + 2 / l, i2 = 2 * l + 1 / (l * l);
@@ -95,7 +101,9 @@ std::vector<VerifyCase> verify_calibration() {
       }
       return NAN;
     };
-    const char* src = "he2019 values (scenario §2) that generated the data";
+    const char* src =
+        "he2019 values (He, Bai & Zhou 2019; docs/reproduction.md \"Tissue\") that generated the "
+        "data";
     out.push_back(
         make_case("fit_recovers_he2019_c01", "c01_pa", param("c01_pa"), he.c01_pa, src, 1e-4));
     out.push_back(

@@ -1,7 +1,8 @@
 #pragma once
-// Generator of synthetic homogeneous tests on the he2019 wall (scenario §2): a protocol in time,
-// the response of a known model, and seeded Gaussian noise. Deterministic on every platform
-// (splitmix64 + Box–Muller, no <random> distributions).
+// Generator of synthetic homogeneous tests on the he2019 wall (He, Bai & Zhou 2019;
+// docs/reproduction.md, "Tissue"): a protocol in time, the response of a known model, and seeded
+// Gaussian noise. Deterministic on every platform (splitmix64 + Box–Muller, no <random>
+// distributions).
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -56,7 +57,7 @@ struct Protocol {
   }
 };
 
-/// The he2019 wall (scenario §2) with `effect` set on top.
+/// The he2019 wall (docs/reproduction.md, "Tissue") with `effect` set on top.
 inline Model he2019() {
   return Model{};
 }

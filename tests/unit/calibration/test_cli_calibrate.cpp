@@ -1,4 +1,4 @@
-// `colonsim calibrate`: exit status 0 / 2 and the JSON on stdout (interfaces.md).
+// `colonsim calibrate`: exit status 0 / 2 and the JSON on stdout (docs/calibration.md §6).
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -64,7 +64,7 @@ TEST(CalibrateCli, RequestPredictAndBadInputExitCodes) {
       cal::nominal_stress(he, 1.2, cal::lateral_stretch(cal::Mode::uniaxial, 1.2), false);
   EXPECT_NEAR(pj["nominal_stress_pa"][1].get<double>(), expect, 1e-3 * expect);
 
-  // interfaces.md: both print their JSON on stdout without --json too (the summary goes to
+  // docs/calibration.md §6: both print their JSON on stdout without --json too (the summary goes to
   // stderr), so `colonsim calibrate --request R | jq` works either way.
   const Out plain = run("calibrate --request " + req_path);
   ASSERT_EQ(plain.status, 0);

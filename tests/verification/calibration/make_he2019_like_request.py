@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A he2019-like calibration request (docs/calibration.md, "Table I with a calibrated material").
 
-Uniaxial curve of the he2019 MR3 (scenario §2) plus k1/(2 k2)[exp(k2 (I1-3)^2) - 1] with k2 = 0.5
+Uniaxial curve of the he2019 MR3 (He, Bai & Zhou 2019; docs/reproduction.md, "Tissue") plus k1/(2 k2)[exp(k2 (I1-3)^2) - 1] with k2 = 0.5
 and k1 solved so that the tangent dP/dλ is 2.50 MPa at 60 % strain (the paper's measured value;
 the tangent at 10 % is then 0.360 MPa, also the paper's): k1 = 18.39 kPa. λ 1 -> 1.6 in 61 points,
 Gaussian noise of 0.1 % of the peak stress (a mean of 8 specimens), seed 7, with the generator of

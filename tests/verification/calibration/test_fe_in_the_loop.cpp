@@ -3,8 +3,8 @@
 //  1. On a strip whose ends slide freely across (homogeneous), it recovers the analytic fit's
 //     constants (reference: calibration::fit_model on the same data, the homogeneous model).
 //  2. On a strip clamped in its grips (non-homogeneous), with data made by that strip from the
-//     he2019 constants (scenario §2) plus noise, it recovers he2019, where the analytic fit,
-//     which assumes homogeneous deformation, is biased.
+//     he2019 constants (docs/reproduction.md, "Tissue") plus noise, it recovers he2019, where the
+//     analytic fit, which assumes homogeneous deformation, is biased.
 #include <cmath>
 #include <cstdio>
 

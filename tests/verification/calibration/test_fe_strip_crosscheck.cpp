@@ -140,8 +140,8 @@ namespace {
 
 /// A he2019-like uniaxial curve: the he2019 MR3 plus k1/(2k2)[exp(k2 (I1-3)^2) - 1] with k1 =
 /// 18.39 kPa, k2 = 0.5, which has the paper's measured tangents, 0.360 MPa at 10 % and 2.50 MPa at
-/// 60 % strain (scenario §2), λ 1 -> 1.6 in 61 points, 0.1 % noise (seed 7): the data set of
-/// the Table I study in docs/calibration.md.
+/// 60 % strain (He, Bai & Zhou 2019; docs/reproduction.md, "Tissue"), λ 1 -> 1.6 in 61 points, 0.1
+/// % noise (seed 7): the data set of the Table I study in docs/calibration.md.
 cal::TestData he2019_like_curve() {
   cal::Model truth;
   truth.effect = "strain_stiffening";

@@ -1,5 +1,7 @@
-// Calibration of the measured data sets in ../shared/data/measured, read as they are, to the
-// error levels stated in docs/calibration.md. Sources: README.md of that folder.
+// Calibration of the measured data sets read as they are from a local copy
+// (COLONSIM_SHARED_DIR/data/measured; sources and commits in docs/calibration.md §4), to the error
+// levels stated in docs/calibration.md. The data are not shipped with the repository
+// (docs/calibration.md §4).
 #include <cmath>
 #include <cstdio>
 #include <limits>

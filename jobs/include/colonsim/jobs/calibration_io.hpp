@@ -1,5 +1,5 @@
 #pragma once
-// Calibration boundary (../shared/docs/interfaces.md, "Calibration request and report"):
+// Calibration boundary (docs/api.md, "Calibrations"; docs/calibration.md §6):
 // request JSON + CSV text (engineering units) -> calibration::TestData (SI); report -> JSON;
 // predict. Every violation comes back with a JSON pointer; nothing here throws on bad input.
 #include <functional>
@@ -51,8 +51,9 @@ Result<nlohmann::json> run_calibration(const CalibrationRequest& request,
                                        const CalibrationProgress& progress = {},
                                        const std::function<bool()>& cancel = {});
 
-/// The report JSON of interfaces.md (base, candidates, selected_effect, error_before_pa,
-/// error_after_pa, improvement_factor, material) plus diagnostics and per-test figures.
+/// The report JSON of docs/api.md ("Calibrations") (base, candidates, selected_effect,
+/// error_before_pa, error_after_pa, improvement_factor, material) plus diagnostics and per-test
+/// figures.
 nlohmann::json report_to_json(const calibration::Report& report,
                               const std::vector<calibration::TestData>& tests);
 

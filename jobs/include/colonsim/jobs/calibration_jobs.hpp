@@ -1,6 +1,6 @@
 #pragma once
 // Calibrations as queued jobs of kind "calibration": the job's spec is the request body
-// (interfaces.md, "Calibration request"), its result is the report. A finished calibration's
+// (docs/api.md, "Calibrations"), its result is the report. A finished calibration's
 // material is what a job names with `"material": "calibration:<id>"`.
 #include <string>
 
