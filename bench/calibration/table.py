@@ -4,16 +4,23 @@
 Reads WORK/report.json (colonsim calibrate --json), WORK/{base,calibrated}.json (colonsim study
 --json: the Table I rows), WORK/{base,calibrated}/<SCOPE>_beta<B>/result.json (each run) and
 WORK/{base,calibrated}.cpu (user and system CPU seconds of each study). Writes OUT (a page of
-its own) and, unless DOC is "none", replaces the block between BEGIN and END in DOC with the
-same table. Exit 1 when an input is missing or DOC has no such block.
+its own) and, unless DOC is "none", replaces the block between the markers of BLOCK
+(`<!-- calibration-table:BLOCK:begin -->` ... `:end -->`; without --block
+`<!-- calibration-table:begin -->` ... `<!-- calibration-table:end -->`) in DOC with the same
+table. Exit 1 when an input is missing or DOC has no such block.
 """
 import argparse
 import json
 import os
 import sys
 
-BEGIN = "<!-- calibration-table:begin -->"
-END = "<!-- calibration-table:end -->"
+
+
+def markers(block):
+    """The begin and end markers of a named block (the unnamed one without a name)."""
+    tag = f"calibration-table:{block}:" if block else "calibration-table:"
+    return f"<!-- {tag}begin -->", f"<!-- {tag}end -->"
+
 RUNS = ("base", "calibrated")
 
 
@@ -73,7 +80,8 @@ def render(data, meta):
         f"`colonsim study he2019 --mesh coarse --workers {meta['workers']}"
         + (f" {meta['study_args']}" if meta["study_args"] else "")
         + "`, once with the he2019 material and once with `--material report.json`; CPU time "
-        f"{base['cpu_s']:.0f} s (he2019) and {cal['cpu_s']:.0f} s (calibrated).",
+        f"{base['cpu_s']:.0f} s (he2019) and {cal['cpu_s']:.0f} s (calibrated)"
+        + (f"; {meta['base_note']}" if meta.get("base_note") else "") + ".",
         "",
         f"Calibration (`colonsim calibrate`) on {meta['request']}: selected "
         f"{' + '.join(rep.get('selected_effects') or [rep.get('selected_effect') or 'none'])}, "
@@ -125,22 +133,24 @@ def render(data, meta):
     return "\n".join(lines) + "\n"
 
 
-def replace_block(text, block):
-    """`text` with the lines between BEGIN and END replaced by `block`."""
-    i, j = text.find(BEGIN), text.find(END)
+def replace_block(text, block, name=""):
+    """`text` with the lines between the markers of `name` replaced by `block`."""
+    begin, end = markers(name)
+    i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
-        raise ValueError(f"no {BEGIN} ... {END} block")
-    return text[: i + len(BEGIN)] + "\n" + block + text[j:]
+        raise ValueError(f"no {begin} ... {end} block")
+    return text[: i + len(begin)] + "\n" + block + text[j:]
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     for name in ("work", "out", "doc", "version", "request", "machine", "when", "load",
-                 "study-args", "workers"):
+                 "study-args", "workers", "block", "base-note"):
         ap.add_argument("--" + name, default="")
     a = ap.parse_args()
     meta = {k: getattr(a, k.replace("-", "_")) for k in
-            ("version", "request", "machine", "when", "load", "study_args", "workers")}
+            ("version", "request", "machine", "when", "load", "study_args", "workers",
+             "base_note")}
     try:
         block = render(load(a.work), meta)
         page = ("# Table I before and after a calibration\n\n"
@@ -148,7 +158,7 @@ def main():
                 "rather than editing this file.\n\n" + block)
         doc = None
         if a.doc and a.doc != "none":
-            doc = replace_block(open(a.doc).read(), block)
+            doc = replace_block(open(a.doc).read(), block, a.block)
     except (OSError, KeyError, ValueError) as e:
         sys.stderr.write(f"table.py: {e}\n")
         return 1

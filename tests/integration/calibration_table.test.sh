@@ -52,6 +52,13 @@ expect "$W/table.md" "Runs that warned: SDC 30° calibrated: not_settled."
   || { echo "FAIL: the doc outside the block changed" >&2; cat "$W/doc.md" >&2; exit 1; }
 ! grep -q stale "$W/doc.md" || { echo "FAIL: the doc's old block is still there" >&2; exit 1; }
 expect "$W/doc.md" "| UTC 30° | 13.53 → 13.30 |"
+# A named block (--block measured) replaces its own markers only, and leaves the unnamed block.
+printf 'a\n<!-- calibration-table:measured:begin -->\nold\n<!-- calibration-table:measured:end -->\n<!-- calibration-table:begin -->\nkeep\n<!-- calibration-table:end -->\n' > "$W/two.md"
+python3 "$SRC/bench/calibration/table.py" --work "$W" --out "$W/t4.md" --doc "$W/two.md" \
+  --block measured --workers 1
+expect "$W/two.md" "| UTC 30° | 13.53 → 13.30 |"
+grep -q keep "$W/two.md" && ! grep -q old "$W/two.md" \
+  || { echo "FAIL: --block measured did not replace exactly its block" >&2; cat "$W/two.md" >&2; exit 1; }
 # A doc without the markers, and a calibrated run missing: exit 1, nothing written.
 echo "no markers" > "$W/plain.md"
 if python3 "$SRC/bench/calibration/table.py" --work "$W" --out "$W/t2.md" --doc "$W/plain.md" 2>/dev/null; then
@@ -62,4 +69,4 @@ if python3 "$SRC/bench/calibration/table.py" --work "$W" --out "$W/t3.md" --doc 
   echo "FAIL: a missing calibrated run was accepted" >&2; exit 1
 fi
 [ ! -e "$W/t2.md" ] && [ ! -e "$W/t3.md" ] || { echo "FAIL: a failed run wrote a table" >&2; exit 1; }
-echo "ok: bench/calibration/table.py writes the runs and Table I, replaces the doc's block, refuses bad input"
+echo "ok: bench/calibration/table.py writes the runs and Table I, replaces the doc's (named) block, refuses bad input"
