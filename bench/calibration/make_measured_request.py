@@ -5,8 +5,8 @@ tests/verification/calibration/test_measured_data.cpp builds it.
 
 Data: github karinaurazova/Fit_models_and_predict_PINN_to_experimental_data_soft_tussie @
 930de0211655cbb1769d4affe3fcd87e5dc60b32, `sample_data/intensive_large-1.csv` (mouse large
-intestine, uniaxial tension, force ramp). The source repository states no licence, so the file is
-not shipped here; download it from that commit (docs/calibration.md, §8 says how).
+intestine, uniaxial tension, force ramp), MIT licence (Copyright (c) 2025 Karina Urazova). The
+file is not shipped here; download it from that commit (docs/calibration.md, §8 says how).
 Columns used: `Time` (s), `Strain` (%), `Stress` (the source states no unit; by magnitude, a peak of
 0.11 at 100 % strain, MPa). The strain has a gap from 72.8 to 92.5 % (the specimen softens at a
 steadily rising stress); the rows are kept as they are.
@@ -25,7 +25,7 @@ def main():
     ap.add_argument("--stress-unit", default="MPa")
     ap.add_argument("--effects", default="auto")
     a = ap.parse_args()
-    with open(a.csv, encoding="utf-8") as f:
+    with open(a.csv, encoding="utf-8-sig") as f:
         text = f.read()
     first = text.splitlines()[0] if text else ""
     # The source file is semicolon-separated with decimal commas; the importer reads both

@@ -81,6 +81,11 @@ else
   REQUEST_NAME="tests/verification/calibration/make_he2019_like_request.py (he2019-like curve)"
   : "${BLOCK:=he2019-like}" "${OUT:=$ROOT/docs/calibration_table_he2019_like.md}"
 fi
+# Checked before any run: a missing block would fail only after the 18 runs.
+if [ "$DOC" != none ] && ! grep -qF "<!-- calibration-table:$BLOCK:begin -->" "$DOC"; then
+  echo "$DOC has no <!-- calibration-table:$BLOCK:begin --> block: give --block NAME or --doc none" >&2
+  exit 2
+fi
 "$BIN" calibrate --request "$WORK/request.json" --json > "$WORK/report.json"
 LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
 T0="$(date -u +%Y-%m-%dT%H:%MZ)"

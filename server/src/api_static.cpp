@@ -129,21 +129,25 @@ std::string fnv1a_hex(const std::string& s) {
   return buf;
 }
 
-/// Every range of `req` (httplib's parse of its Range header) lies within `size` bytes. httplib
-/// 0.11.4 does not check the ranges it applies to a content provider (`bytes=99999999-` would
-/// read past the end), so an unsatisfiable one, or one whose last byte is at or past the end, is
-/// answered 416 here.
-bool ranges_fit(const httplib::Request& req, std::size_t size) {
+/// Clamps every range of `req` (httplib's parse of its Range header) to `size` bytes, as RFC 9110
+/// §14.1.2 reads a last position at or past the end ("up to the end"); false when one is
+/// unsatisfiable (its first byte at or past the end, or first > last). httplib 0.11.4 neither
+/// checks nor clamps the ranges it applies to a content provider (`bytes=0-99999999` would read
+/// past the end), so the clamped values are written back into the request.
+bool clamp_ranges(httplib::Request& req, std::size_t size) {
   const auto n = static_cast<long long>(size);
-  for (const auto& [from, to] : req.ranges) {
+  for (auto& [from, to] : req.ranges) {
     long long first = from, last = to;
     if (first == -1 && last == -1) continue;
     if (first == -1) {  // a suffix: the last `to` bytes
+      if (last <= 0) return false;
       first = std::max(0LL, n - last);
       last = n - 1;
     }
-    if (last == -1) last = n - 1;
-    if (first < 0 || first > last || last >= n) return false;
+    if (last == -1 || last >= n) last = n - 1;
+    if (first < 0 || first >= n || first > last) return false;
+    from = first;
+    to = last;
   }
   return true;
 }
@@ -385,7 +389,13 @@ void ApiServer::Impl::static_file(const httplib::Request& req, httplib::Response
     if (!reply->encoding.empty()) res.set_header("Content-Encoding", reply->encoding);
   }
   const std::size_t size = in ? static_cast<std::size_t>(reply->size) : reply->body->size();
-  if (!ranges_fit(req, size)) {
+  // httplib hands handlers a const Request but applies req.ranges to the response after them;
+  // the object itself is not const (httplib::Server::process_request owns it).
+  auto& mutable_req = const_cast<httplib::Request&>(req);
+  if (!clamp_ranges(mutable_req, size)) {
+    // Cleared, or httplib would apply the range to the problem body and add a second
+    // Content-Range of its own.
+    mutable_req.ranges.clear();
     res.set_header("Content-Range", "bytes */" + std::to_string(size));
     res.status = 416;
     return;

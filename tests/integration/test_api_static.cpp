@@ -141,8 +141,8 @@ TEST(StaticFiles, EncodedOnceServedIdenticallyWithEtagAnd304) {
   EXPECT_EQ(h->get_header_value("ETag"), etags[0]);
   EXPECT_EQ(h->get_header_value("Content-Encoding"), "br");
 
-  // A range of the file as it is, and of its brotli bytes; a range past the end is a 416 (the
-  // bytes beyond the body are never read).
+  // A range of the file as it is, and of its brotli bytes; a range that starts past the end is
+  // a 416 with a problem body (the bytes beyond the body are never read).
   const Fetched part = fetch(d, kThree, {{"Range", "bytes=0-9"}});
   EXPECT_EQ(part.status, 206);
   EXPECT_EQ(part.body, file.substr(0, 10));
@@ -151,8 +151,15 @@ TEST(StaticFiles, EncodedOnceServedIdenticallyWithEtagAnd304) {
   EXPECT_EQ(br_part.status, 206);
   EXPECT_EQ(br_part.encoding, "br");
   EXPECT_EQ(br_part.body, br_all.body.substr(br_all.body.size() - 16));
-  for (const char* range : {"bytes=99999999-", "bytes=10-5", "bytes=0-99999999"})
-    EXPECT_EQ(fetch(d, kThree, {{"Accept-Encoding", "br"}, {"Range", range}}).status, 416) << range;
+  for (const char* range : {"bytes=99999999-", "bytes=10-5"}) {
+    const Fetched bad = fetch(d, kThree, {{"Accept-Encoding", "br"}, {"Range", range}});
+    EXPECT_EQ(bad.status, 416) << range;
+    EXPECT_TRUE(is_problem(json::parse(bad.body, nullptr, false), 416)) << range << ": " << bad.body;
+  }
+  // A last position past the end means "to the end" (RFC 9110 §14.1.2): the whole body, 206.
+  const Fetched past = fetch(d, kThree, {{"Range", "bytes=0-99999999"}});
+  EXPECT_EQ(past.status, 206);
+  EXPECT_EQ(past.body, file);
 
   // "/" is index.html; an unknown path is a problem+json 404, with or without encodings.
   const Fetched index = fetch(d, "/", {{"Accept-Encoding", "gzip"}});
