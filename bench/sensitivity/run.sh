@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Sensitivity of Table I to the [ours] choices of scenario.md: one `colonsim study he2019` per
-# variant of VARIANTS (a JSON object: name -> job-spec merge patch), then a markdown summary.
+# Sensitivity of Table I to the [ours] choices of docs/reproduction.md, The scenario: one
+# `colonsim study he2019` per variant of VARIANTS (a JSON object: name -> job-spec merge patch),
+# then a markdown summary.
 # Usage: bench/sensitivity/run.sh OUT_DIR [MESH=coarse] [VARIANTS=bench/sensitivity/variants.json]
 # Env: COLONSIM (binary, default build/bin/colonsim), WORKERS (default 2), STUDY_ARGS (more
 # `colonsim study` options for every variant, e.g. "--betas 30 45 --replicas 3").

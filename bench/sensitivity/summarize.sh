@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Markdown summary of a sensitivity sweep (bench/sensitivity/run.sh): per variant, SC − SDC at
 # 30° and 45° (UTC / PDC, mm) for the settled final, the drive stop and the run maximum; the
-# scenario §7 trend verdict of each observable (jobs::trend_criteria, with the failed criteria);
+# trend verdict (docs/reproduction.md, The scenario) of each observable (jobs::trend_criteria,
+# with the failed criteria);
 # where each 45° tip is at the drive stop and at the end (centre-line arc length, mm);
 # and the run checks (worst penetration, balance error, smallest fraction of time with
 # R_tot < 0.1, largest final range), from each study's table.json.

@@ -1,5 +1,5 @@
 // Shell benchmark: element-update throughput, 2-thread speedup, memory per element, and the
-// "tube under sudden internal pressure" problem of ../shared/docs/benchmarks.md.
+// "tube under sudden internal pressure" problem of docs/solver.md, "Reference problems".
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -185,7 +185,8 @@ void run_shell_bench(const BenchOptions& opt, nlohmann::json& out) {
         a.series.h == b.series.h && a.steps == b.steps && b.threads_used == 2;
     j["memory_bytes_per_element"] = a.mem_per_elem;
     j["reference"] =
-        "benchmarks.md: static 0.505 mm; solid-shell code peak 0.991 mm at 4.5 ms, period ~9 ms";
+        "docs/solver.md, Reference problems: static 0.505 mm; solid-shell code peak 0.991 mm at "
+        "4.5 ms, period ~9 ms";
     tube.push_back(j);
     best_rate = std::max(best_rate, rate1);
     speedup = a.wall_s / b.wall_s;  // largest mesh last

@@ -115,7 +115,8 @@ bool write_run_outputs(const std::filesystem::path& dir, const nlohmann::json& s
   }
   std::ofstream sp(dir / "spec.json");
   sp << spec_json.dump(2) << "\n";
-  // Series beyond the API's deformation columns (scenario §6).
+  // Series beyond the API's deformation columns (docs/reproduction.md, The scenario, what a run
+  // reports).
   std::ofstream x(dir / "series.csv");
   x << "t_s,contact_force_n,peak_wall_stretch,max_penetration_mm,energy_balance_error,tip_x_mm,"
        "tip_y_mm,tip_z_mm\n";

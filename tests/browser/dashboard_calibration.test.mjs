@@ -1,6 +1,7 @@
 // The calibration view draws the data against the fit before and after the selected effect, the
 // residuals, and shows the selected effect and the error before and after, equal to the report.
-// Data: Treloar (1944) uniaxial rubber, ../shared/data/measured/treloar1944 (see its README).
+// Data: Treloar (1944) uniaxial rubber, from github LivingMatterLab/CANN @ 6d4d273, read from
+// treloarCsvPath (lib/calibration_data.mjs).
 // Also: the job list links the calibration, the form offers it as a material set, and a job
 // with that material is accepted.
 import { test, after } from 'node:test';
@@ -18,7 +19,8 @@ after(async () => { await browser?.close(); await daemon?.stop(); });
 
 test('calibration view shows fits, residuals, the selected effect and the errors', async (t) => {
   const request = treloarRequest();
-  assert.ok(request, `measured data not found: ${treloarCsvPath} (it is in the repository)`);
+  // The measured data are not shipped (docs/calibration.md §4): without them the test is skipped.
+  if (!request) { t.skip(`measured data not found: ${treloarCsvPath}`); return; }
   daemon = await startDaemon(bin);
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;

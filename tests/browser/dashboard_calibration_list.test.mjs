@@ -5,7 +5,8 @@
 // "calibration <id> · <effect> · <date>", and does not scan GET /jobs for them. A daemon
 // without the route (405) still gets its calibrations listed from GET /jobs.
 // Page size: the browser's requests to GET /calibrations are rewritten to page_size=2, so five
-// calibrations take three pages. Data: Treloar (1944) uniaxial, ../shared/data/measured/treloar1944.
+// calibrations take three pages. Data: Treloar (1944) uniaxial, from github LivingMatterLab/CANN
+// @ 6d4d273, read from treloarCsvPath (lib/calibration_data.mjs).
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { startDaemon, launchBrowser, artifactsDir, watchdog, api, waitFor, unlabelledControls } from './lib/harness.mjs';
@@ -25,7 +26,8 @@ const isList = (url) => new URL(url).pathname === '/api/v1/calibrations';
 
 test('calibrations list with older pages, and the material dropdown from GET /calibrations', async (t) => {
   const request = treloarRequest();
-  assert.ok(request, `measured data not found: ${treloarCsvPath} (it is in the repository)`);
+  // The measured data are not shipped (docs/calibration.md §4): without them the test is skipped.
+  if (!request) { t.skip(`measured data not found: ${treloarCsvPath}`); return; }
   daemon = await startDaemon(bin, { extraArgs: ['--workers', '2', '--threads-per-job', '1'] });
   browser = await launchBrowser({ width: 1280, height: 900 });
   const { page } = browser;

@@ -1,6 +1,7 @@
 // The job form shows the API's problem+json validation errors beside the fields their JSON
 // pointers name, and queues nothing. Reference: validation rules of jobs/src/spec.cpp
-// (β in [0, 60], friction in [0, 2], diameter in [2, 30] mm) and interfaces.md's error format.
+// (β in [0, 60], friction in [0, 2], diameter in [2, 30] mm) and the error format of docs/api.md,
+// "Errors".
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';

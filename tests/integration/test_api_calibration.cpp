@@ -15,6 +15,13 @@ std::string read_text(const fs::path& p) {
   return ss.str();
 }
 
+/// Treloar's data are not shipped with the repository (docs/calibration.md §4); the tests that
+/// post them are skipped without them.
+bool treloar_present() {
+  return fs::exists(fs::path(COLONSIM_SHARED_DIR) /
+                    "data/measured/treloar1944/treloar1944_20C_uniaxial.csv");
+}
+
 json treloar_request() {
   const std::string csv = read_text(fs::path(COLONSIM_SHARED_DIR) /
                                     "data/measured/treloar1944/treloar1944_20C_uniaxial.csv");
@@ -32,6 +39,7 @@ json treloar_request() {
 }  // namespace
 
 TEST(Calibrations, QueuedCalibrationGivesAReportPredictionsAndAMaterial) {
+  if (!treloar_present()) GTEST_SKIP() << "measured data not found: " << COLONSIM_SHARED_DIR;
   const fs::path dir = make_temp_dir("calib");
   Daemon d(dir, {"--fake-runner"});
   ASSERT_TRUE(d.start()) << d.log();
@@ -167,6 +175,7 @@ TEST(Calibrations, BadRequestsAre4xxProblems) {
 // A calibration job runs no simulation: its mesh and frames are a 404 that says so. A retried
 // calibration whose numbers are written otherwise (50 / 50.0) is the same request.
 TEST(Calibrations, JobEndpointsSayACalibrationHasNoMeshAndRetriesCompareNumbersByValue) {
+  if (!treloar_present()) GTEST_SKIP() << "measured data not found: " << COLONSIM_SHARED_DIR;
   const fs::path dir = make_temp_dir("calib-kind");
   Daemon d(dir, {"--fake-runner"});
   ASSERT_TRUE(d.start()) << d.log();

@@ -1,5 +1,5 @@
 #pragma once
-// Benchmarks (`colonsim bench --json`). Keys are fixed by ../shared/docs/interfaces.md.
+// Benchmarks (`colonsim bench --json`). Keys are documented in docs/api.md, "Command line".
 #include <cmath>
 #include <functional>
 #include <ostream>

@@ -1,13 +1,13 @@
 #pragma once
-// Colon centre line and tube mesh (scenario §1).
+// Colon centre line and tube mesh (docs/reproduction.md, The scenario, colon).
 //
 // Frame: the centre line lies in the z = 0 plane. The ascending colon starts at the origin and
 // runs along +y; the hepatic flexure turns clockwise (seen from +z) through 90° + β; the
 // transverse colon is a V whose legs run at β below the +x direction and back up, ending at the
-// splenic (free) end. The line joining the flexures is along +x, so "lateral" (scenario §4) is
-// the y direction. Arc length s runs from the ascending end (s = 0) to the splenic end. The
-// ascending end is open, or closed by a hemispherical cap (ColonSpec::ascending_end = "closed")
-// centred on the end point and bulging along −y.
+// splenic (free) end. The line joining the flexures is along +x, so "lateral"
+// (docs/reproduction.md, The scenario, loading) is the y direction. Arc length s runs from the
+// ascending end (s = 0) to the splenic end. The ascending end is open, or closed by a hemispherical
+// cap (ColonSpec::ascending_end = "closed") centred on the end point and bulging along −y.
 #include <string>
 #include <vector>
 
@@ -111,8 +111,8 @@ struct ColonMesh {
 /// joined by an angular merge (each triangle takes the next node in angle of either ring), the
 /// pole by a fan. The first cap ring is the tube's first ring, so the cap shares its edges and
 /// the shell is closed there. Cap nodes belong to "ascending" too: the scenario fixes all
-/// ascending surface nodes (scenario §5), and the cap, the ascending colon's blind end, with
-/// them.
+/// ascending surface nodes (docs/reproduction.md, The scenario, colon), and the cap, the ascending
+/// colon's blind end, with them.
 Result<ColonMesh> build_colon_mesh(const ColonSpec& colon, double beta_rad, double element_size_m);
 
 /// Unit normal (x1-x0)×(x2-x0)/|…| of triangle t.

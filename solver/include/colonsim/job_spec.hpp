@@ -7,7 +7,7 @@
 
 namespace colonsim {
 
-/// Linear elastic colonoscope (scenario §3).
+/// Linear elastic colonoscope (docs/reproduction.md, The scenario, colonoscope).
 struct ScopeSpec {
   std::string name = "SDC";         ///< preset name or "custom"
   double diameter_m = 13.3e-3;      ///< m; UTC 9.2e-3, PDC 11.1e-3, SDC 13.3e-3
@@ -17,7 +17,8 @@ struct ScopeSpec {
   double density_kg_m3 = 2944.0;    ///< kg/m^3
 };
 
-/// Colon wall material (scenario §2). Three-parameter Mooney–Rivlin, incompressible.
+/// Colon wall material (docs/reproduction.md, The scenario, tissue). Three-parameter Mooney–Rivlin,
+/// incompressible.
 struct MaterialSpec {
   std::string name = "he2019";  ///< "he2019", "he2019-initial", "custom", "calibration:<id>"
   std::string model = "mooney-rivlin-3";
@@ -60,7 +61,7 @@ struct MeshSpec {
   double element_size_m = 0.0;     ///< m; 0 means "take the preset's size"
 };
 
-/// Colon geometry (scenario §1).
+/// Colon geometry (docs/reproduction.md, The scenario, colon).
 struct ColonSpec {
   double inner_diameter_m = 0.05;    ///< m [ours]
   double wall_thickness_m = 0.002;   ///< m [ours]

@@ -74,7 +74,7 @@ using ShellMaterial = std::variant<MooneyRivlin3, SaintVenantKirchhoff, Yeoh3, O
 /// incompressible and functions of F only.
 using BaseMaterial = std::variant<MooneyRivlin3, Yeoh3, Ogden, Gent, HolzapfelGasserOgden>;
 
-/// Material sets of scenario §2: "he2019" and "he2019-initial".
+/// Material sets of docs/reproduction.md, The scenario, tissue: "he2019" and "he2019-initial".
 Result<MooneyRivlin3> mooney_rivlin_set(const std::string& name);
 
 /// Small-strain Young's modulus (Pa) and Poisson ratio. MR3: E = 6 (C10 + C01), nu = 0.5.

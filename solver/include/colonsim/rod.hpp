@@ -1,5 +1,6 @@
 #pragma once
-// Colonoscope as a position-only discrete elastic rod (scenario §3).
+// Colonoscope as a position-only discrete elastic rod (docs/reproduction.md, The scenario,
+// colonoscope).
 //
 // Energy (Bergou et al. 2008, "Discrete elastic rods", §4, with the twist term dropped):
 //   stretch  E_s = ½ EA (|e_j| − l_j)² / l_j                              per segment j

@@ -17,7 +17,8 @@ struct Progress {
   double eta_s = 0.0;  ///< s, wall-clock estimate to finish
 };
 
-/// One time-series sample (scenario §6). Energies in J, lengths in m, forces in N.
+/// One time-series sample (docs/reproduction.md, The scenario, what a run reports). Energies in J,
+/// lengths in m, forces in N.
 struct Sample {
   double t_s = 0.0;
   double colon_kinetic_j = 0.0, colon_internal_j = 0.0;

@@ -1,7 +1,7 @@
 #pragma once
-// The insertion scenario (scenario §3–§6): colon shell + scope rod + contact + sheath + drive.
-// run(spec, observer) in run.hpp is built from these pieces; they are public so that tests and
-// verification can assemble and probe a scene.
+// The insertion scenario (docs/reproduction.md, The scenario: colonoscope to what a run reports):
+// colon shell + scope rod + contact + sheath + drive. run(spec, observer) in run.hpp is built from
+// these pieces; they are public so that tests and verification can assemble and probe a scene.
 #include <memory>
 #include <vector>
 
@@ -22,8 +22,8 @@ namespace colonsim::scenario {
 using Settings = NumericsSpec;
 Settings default_settings();
 
-/// The default proximal velocity profile (scenario §4, [ours], docs/reproduction.md): push at
-/// 0.6 m/s, pause across the release at 0.6 s, push again, rest until JobSpec{}.end_time_s.
+/// The default proximal velocity profile ([ours], docs/reproduction.md, The scenario, loading):
+/// push at 0.6 m/s, pause across the release at 0.6 s, push again, rest until JobSpec{}.end_time_s.
 std::vector<MotionPoint> default_motion();
 
 // motion_velocity and motion_advance (the profile's velocity and advance): colonsim/motion.hpp.
@@ -98,7 +98,8 @@ struct Scene {
 /// run() with explicit settings (run() uses spec.numerics).
 Result<RunSummary> run_with(const JobSpec& spec, const Settings& settings, RunObserver& observer);
 
-/// Builds the scene of scenario §1–§5 from a job spec. Errors: "invalid_model".
+/// Builds the scene of docs/reproduction.md, The scenario (colon to contact and damping) from a
+/// job spec. Errors: "invalid_model".
 Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& settings);
 
 }  // namespace colonsim::scenario

@@ -49,9 +49,9 @@ std::vector<VerifyCase> verify_calibration() {
       out.push_back(make_case(
           "fe_strip_free_grips_lambda_" + std::to_string(lam[k]).substr(0, 3), "nominal_stress_pa",
           fe ? fe.value()[k] : std::nan(""), force_n[k] / a0,
-          "benchmarks.md \"Uniaxial strip\": 30 x 10 x 2 mm MR3 he2019, closed-form "
-          "incompressible force 1.546737 / 5.694715 / 12.95131 N at λ 1.2 / 1.4 / 1.6, / A0 = 20 "
-          "mm^2",
+          "docs/solver.md, Reference problems, \"Uniaxial strip\": 30 x 10 x 2 mm MR3 he2019, "
+          "closed-form incompressible force 1.546737 / 5.694715 / 12.95131 N at λ 1.2 / 1.4 / "
+          "1.6, / A0 = 20 mm^2",
           1e-4));
     }
   }

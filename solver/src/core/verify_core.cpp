@@ -130,7 +130,7 @@ std::pair<double, double> richardson(const double (&h)[3], const double (&w)[3])
 }  // namespace
 
 std::vector<VerifyCase> verify_uniaxial_strip() {
-  // 30 x 10 x 2 mm strip, MR3 he2019, ../shared/docs/benchmarks.md "Uniaxial strip".
+  // 30 x 10 x 2 mm strip, MR3 he2019, docs/solver.md, Reference problems, "Uniaxial strip".
   const double lx = 0.03, ly = 0.01, t = 0.002;
   TriMesh mesh = make_plate_mesh(lx, ly, 6, 2, PlatePattern::kStructured);
   Model model;
@@ -162,8 +162,9 @@ std::vector<VerifyCase> verify_uniaxial_strip() {
     // 1e-4: the CST reproduces the homogeneous state, so dynamic relaxation reaches ~2e-7; C10
     // carries 0.85 % of the force at λ 1.2 (1 % accepted C10 doubled).
     out.push_back(make_case(name, "force_n", it.reaction_force(0).x(), refs[k],
-                            "benchmarks.md \"Uniaxial strip\": closed-form incompressible MR3 "
-                            "he2019 nominal stress x A0, 1.546737 / 5.694715 / 12.95131 N",
+                            "docs/solver.md, Reference problems, \"Uniaxial strip\": closed-form "
+                            "incompressible MR3 he2019 nominal stress x A0, 1.546737 / "
+                            "5.694715 / 12.95131 N",
                             1e-4));
   }
   return out;
@@ -719,10 +720,11 @@ struct SuddenPressureResult {
   double dt = 0.0;  ///< s, the first step
 };
 
-/// benchmarks.md, "Tube under sudden internal pressure": inner diameter 50 mm, wall 2 mm
-/// (mid-surface radius 26 mm), length 200 mm, both end rings fixed, MR3 he2019 (the ShellParams
-/// defaults: C10 652.01 Pa, C01 42.8 kPa, C11 219.1 kPa, 1040 kg/m^3, 2 mm), 500 Pa from t = 0,
-/// undamped, no mass scaling; n_circ nodes per ring, the rings of `colonsim bench` (shell).
+/// docs/solver.md, Reference problems, "Tube under sudden internal pressure": inner diameter 50 mm,
+/// wall 2 mm (mid-surface radius 26 mm), length 200 mm, both end rings fixed, MR3 he2019 (the
+/// ShellParams defaults: C10 652.01 Pa, C01 42.8 kPa, C11 219.1 kPa, 1040 kg/m^3, 2 mm), 500 Pa
+/// from t = 0, undamped, no mass scaling; n_circ nodes per ring, the rings of `colonsim bench`
+/// (shell).
 SuddenPressureResult run_sudden_pressure(int n_circ, double t_end) {
   const double R = 0.026, L = 0.2;
   const double ring = std::sqrt(3.0) / 2.0 * 2.0 * kPi * R / n_circ;
@@ -809,11 +811,11 @@ FirstCycle first_cycle(const std::vector<double>& t, const std::vector<double>& 
 }  // namespace
 
 std::vector<VerifyCase> verify_tube_sudden_pressure() {
-  // benchmarks.md, "Tube under sudden internal pressure": another code (8-node reduced-integration
-  // solid shells) gave a peak radial displacement of 0.991 mm at 4.5 ms against a static
-  // 0.505 mm, and "its vibration period was about 9 ms". The period is measured over the first
-  // cycle, the reference's window (the benchmark runs to 10 ms): beyond it the mid ring's signal
-  // is not periodic (the step excites the odd axial modes, whose frequencies differ; over
+  // docs/solver.md, Reference problems, "Tube under sudden internal pressure": another code (8-node
+  // reduced-integration solid shells) gave a peak radial displacement of 0.991 mm at 4.5 ms against
+  // a static 0.505 mm, and "its vibration period was about 9 ms". The period is measured over the
+  // first cycle, the reference's window (the benchmark runs to 10 ms): beyond it the mid ring's
+  // signal is not periodic (the step excites the odd axial modes, whose frequencies differ; over
   // 2.5 cycles the mean crossings give 8.80 ms, the extrema are 8.4-9.0 ms apart and the peaks
   // grow to 1.6 mm by 80 ms, undamped). "About 9 ms" is 2 x 4.5 ms (the peak of a step
   // response is at half a period), so it carries the 4.5's precision (+-0.05 ms, 1.1 %); 2 % on
@@ -824,9 +826,9 @@ std::vector<VerifyCase> verify_tube_sudden_pressure() {
   if (!r.status) return {failed_case("tube_sudden_pressure", "period_s", r.status.error())};
   const FirstCycle s = first_cycle(r.t, r.u);
   const std::string src =
-      "benchmarks.md \"Tube under sudden internal pressure\" (ID 50 mm, wall "
-      "2 mm, L 200 mm, ends fixed, MR3 he2019, 1040 kg/m^3, 500 Pa step, "
-      "undamped), another code's 8-node solid shells: ";
+      "docs/solver.md, Reference problems, \"Tube under sudden internal pressure\" (ID 50 mm, "
+      "wall 2 mm, L 200 mm, ends fixed, MR3 he2019, 1040 kg/m^3, 500 Pa step, undamped), another "
+      "code's 8-node solid shells: ";
   const std::string mesh = "; ours " + std::to_string(r.elements) + " triangles, dt " +
                            std::to_string(r.dt * 1e6) + " us, mid-ring mean radial displacement";
   return {

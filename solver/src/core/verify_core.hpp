@@ -17,7 +17,7 @@ std::vector<VerifyCase> verify_cantilever_end_moment();  ///< case 4b
 std::vector<VerifyCase> verify_scordelis_lo();           ///< case 5
 std::vector<VerifyCase> verify_tube_inflation();         ///< case 6
 std::vector<VerifyCase> verify_free_vibration();         ///< case 7
-std::vector<VerifyCase> verify_tube_sudden_pressure();   ///< case 7b (benchmarks.md tube)
+std::vector<VerifyCase> verify_tube_sudden_pressure();   ///< case 7b (tube, docs/solver.md)
 std::vector<VerifyCase> verify_mesh_convergence();       ///< case 8
 std::vector<VerifyCase> verify_thread_independence();    ///< case 9
 /// All of the above, in order (the "shell" suite of `colonsim verify`).

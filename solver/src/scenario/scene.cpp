@@ -201,7 +201,8 @@ Result<std::unique_ptr<Scene>> build_scene(const JobSpec& spec, const Settings& 
                                                      st.scope_damping_per_s, "scope_damping"));
   }
 
-  // Boundary conditions (scenario §5): ascending and hepatic flexure surfaces, splenic edge.
+  // Boundary conditions (docs/reproduction.md, The scenario, colon): ascending and hepatic flexure
+  // surfaces, splenic edge.
   std::set<int> fixed;
   for (const char* name : {"ascending", "hepatic_flexure", "splenic_edge"}) {
     for (int n : mesh.node_sets.at(name)) fixed.insert(sc->colon_first + n);

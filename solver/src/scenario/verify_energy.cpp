@@ -65,7 +65,7 @@ std::unique_ptr<FreeScope> free_scope(const std::vector<MotionPoint>& profile) {
 
 std::vector<VerifyCase> free_scope_cases() {
   std::vector<VerifyCase> out;
-  const double v = 0.6;  // m/s, the default insertion speed (scenario §4)
+  const double v = 0.6;  // m/s, the default insertion speed (docs/reproduction.md, loading)
   // 1. Already at the drive's speed: the scope slides rigidly, nothing is dissipated and nothing
   // is worked. (Booking the damper's -alpha m v part as damping and its +alpha m v_d tau part as
   // external work gives alpha M v^2 t on both sides: 4.4 % of the kinetic energy per ms here.)

@@ -1,5 +1,8 @@
 // Shared by the calibration browser tests: the Treloar (1944) uniaxial request
-// (../shared/data/measured/treloar1944, see its README) and the dashboard's number format.
+// (natural rubber, 8 % sulphur, 20 °C; from github LivingMatterLab/CANN @ 6d4d273,
+// GICANN/input/CANNsRUBBERdata.xlsx, as CSV) and the dashboard's number format. The tests read it
+// from treloarCsvPath, shared/data/measured/treloar1944/ in the directory that holds the
+// repository; without that file they fail.
 import { existsSync, readFileSync } from 'node:fs';
 import { dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';

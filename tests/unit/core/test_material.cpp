@@ -1,5 +1,6 @@
 // Materials: stress against finite differences of energy, tangent against finite differences
-// of stress, closed forms against ../shared/docs/benchmarks.md and scenario.md.
+// of stress, closed forms against docs/solver.md, "Reference problems", and docs/reproduction.md,
+// The scenario, tissue.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -93,7 +94,8 @@ TEST(MooneyRivlin3, SmallStrainTangentIsIncompressiblePlaneStress) {
 }
 
 TEST(MooneyRivlin3, UniaxialClosedFormMatchesBenchmarkForces) {
-  // ../shared/docs/benchmarks.md: 30 x 10 x 2 mm strip, force = P * (10 mm * 2 mm).
+  // docs/solver.md, Reference problems, "Uniaxial strip": 30 x 10 x 2 mm strip,
+  // force = P * (10 mm * 2 mm).
   const MooneyRivlin3 m = mooney_rivlin_set("he2019").value();
   const double a0 = 10e-3 * 2e-3;
   EXPECT_NEAR(mr3_uniaxial_nominal_stress_pa(m, 1.2) * a0, 1.546737, 1e-5);
@@ -102,7 +104,8 @@ TEST(MooneyRivlin3, UniaxialClosedFormMatchesBenchmarkForces) {
 }
 
 TEST(MooneyRivlin3, UniaxialTangentMatchesScenarioCheck) {
-  // scenario.md §2: dP/dlambda = 0.352 MPa at 10 % strain, 2.19 MPa at 60 % strain.
+  // docs/reproduction.md, The scenario, tissue (He, Bai & Zhou 2019): dP/dlambda = 0.352 MPa
+  // at 10 % strain, 2.19 MPa at 60 % strain.
   const MooneyRivlin3 m = mooney_rivlin_set("he2019").value();
   auto dp = [&](double l) {
     return (mr3_uniaxial_nominal_stress_pa(m, l + 1e-6) -

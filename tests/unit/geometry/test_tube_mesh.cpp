@@ -1,4 +1,5 @@
-// Colon centre line and tube mesh (scenario §1): lengths, node sets, element quality, normals.
+// Colon centre line and tube mesh (docs/reproduction.md, The scenario, colon): lengths, node sets,
+// element quality, normals.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,7 +20,8 @@ TEST(Centerline, LengthsMatchClosedFormForEachBeta) {
     auto cl = build_centerline(c, bdeg * kDeg);
     ASSERT_TRUE(cl.ok()) << cl.error().message;
     const double b = bdeg * kDeg;
-    // 0.10 + 0.05 (π/2 + β) + 2 (0.1 / cos β) − 2·0.05 tan β + 2β·0.05  (scenario §1)
+    // docs/reproduction.md, The scenario, colon:
+    // 0.10 + 0.05 (π/2 + β) + 2 (0.1 / cos β) − 2·0.05 tan β + 2β·0.05
     const double ref = 0.10 + 0.05 * (std::numbers::pi / 2 + b) +
                        (b > 0 ? 0.2 / std::cos(b) - 0.1 * std::tan(b) + 0.1 * b : 0.2);
     EXPECT_NEAR(cl.value().length(), ref, 1e-12) << bdeg;

@@ -18,6 +18,16 @@ using nlohmann::json;
 
 namespace {
 
+/// The measured data sets are not shipped with the repository (their sources and licences:
+/// docs/calibration.md §4); without them these tests are skipped, with the path they looked for.
+bool measured_data_present() {
+  return std::ifstream(std::string(COLONSIM_SHARED_DIR) + "/data/measured/README.md").good();
+}
+
+#define SKIP_WITHOUT_MEASURED_DATA() \
+  if (!measured_data_present())      \
+  GTEST_SKIP() << "measured data not found: " << COLONSIM_SHARED_DIR << "/data/measured"
+
 std::string slurp(const std::string& rel) {
   std::ifstream in(std::string(COLONSIM_SHARED_DIR) + "/data/measured/" + rel);
   std::stringstream ss;
@@ -58,6 +68,7 @@ double nrmse_of(const std::vector<double>& a, const std::vector<double>& b) {
 }  // namespace
 
 TEST(MeasuredData, Treloar1944ThreeModesNeedStrainStiffening) {
+  SKIP_WITHOUT_MEASURED_DATA();
   // Treloar 1944 (README): MR3 leaves a wave-shaped residual; chains reach their limit near λ≈7.
   const json mpa = {{"stress", "MPa"}};
   json body = {
@@ -144,6 +155,7 @@ double exact_mr3_sse(const std::vector<colonsim::calibration::TestData>& tests,
 }  // namespace
 
 TEST(MeasuredData, BaseFitReachesTheExactBoundedLeastSquaresOptimum) {
+  SKIP_WITHOUT_MEASURED_DATA();
   // Reference: exact_mr3_sse (above). Data: Treloar 1944 uniaxial + pure shear with C10 ≤
   // 0.6 MPa (its widened bound in the three-mode fit), and the VHB 4910 relaxation to λ 2 alone
   // (README). Ceres' projected steps stalled on both from the initial guess until the
@@ -174,6 +186,7 @@ TEST(MeasuredData, BaseFitReachesTheExactBoundedLeastSquaresOptimum) {
 }
 
 TEST(MeasuredData, MouseLargeIntestineSlackIsTriedButDoesNotExplainTheCurve) {
+  SKIP_WITHOUT_MEASURED_DATA();
   // Force ramp (README): the strain jumps to ~20 % at almost no stress, then a gap in the strain
   // from 72.8 to 92.5 %. Slack (λ0 ≈ 1.30) lowers the AIC by 139 but leaves the residual
   // structured (runs z −10.6): a correction stripped from the material must explain the residual
@@ -204,6 +217,7 @@ TEST(MeasuredData, MouseLargeIntestineSlackIsTriedButDoesNotExplainTheCurve) {
 }
 
 TEST(MeasuredData, Vhb4910ViscoelasticPredictsTheLeftOutRate) {
+  SKIP_WITHOUT_MEASURED_DATA();
   // Fit 0.01 /s cycle + relaxation to λ = 2; predict the 0.05 /s cycle that was left out.
   json body = {
       {"tests", {vhb("uniaxial-loading-unloading_0d01_2d0"), vhb("single-step-relaxation_2d0")}},

@@ -1,7 +1,7 @@
 // The calibration suite of `colonsim verify` (solver/src/calibration/verify_calibration.cpp):
 // each case names its reference (He, Bai & Zhou 2019 tangents, docs/reproduction.md "Tissue", and E
-// = 6 (C10 + C01), the closed-form MR3 stress, the FE strip against benchmarks.md, QLV G(∞), the
-// fit's recovered parameters) and must pass its tolerance.
+// = 6 (C10 + C01), the closed-form MR3 stress, the FE strip against docs/solver.md "Reference
+// problems", QLV G(∞), the fit's recovered parameters) and must pass its tolerance.
 #include <gtest/gtest.h>
 
 #include "verification/expect_cases.hpp"

@@ -59,14 +59,15 @@ struct SpecParse {
   [[nodiscard]] bool ok() const { return errors.empty(); }
 };
 
-/// Scope presets (scenario §3): "UTC" 9.2 mm, "PDC" 11.1 mm, "SDC" 13.3 mm.
+/// Scope presets (docs/reproduction.md, The scenario, colonoscope): "UTC" 9.2 mm, "PDC" 11.1 mm,
+/// "SDC" 13.3 mm.
 std::optional<ScopeSpec> scope_preset(const std::string& name);
-/// Material sets (scenario §2): "he2019", "he2019-initial".
+/// Material sets (docs/reproduction.md, The scenario, tissue): "he2019", "he2019-initial".
 std::optional<MaterialSpec> material_preset(const std::string& name);
 /// Mesh presets: element size in m for "coarse", "default", "fine".
 std::optional<double> mesh_preset_size_m(const std::string& name);
 
-/// The documented default motion profile (docs/solver.md, scenario §4).
+/// The documented default motion profile (docs/reproduction.md, The scenario, loading).
 std::vector<MotionPoint> default_motion();
 
 /// Parses and validates a job body. `resolver` may be empty (then calibration:<id> is an error).

@@ -151,8 +151,8 @@ struct StoreStats {
 /// 0.1 s is <= 0.1 mm"); the result's not_settled warning and the study table use it.
 inline constexpr double kSettledRangeMm = 0.1;
 /// 1: a run is quasi-static when the colon's kinetic / internal energy ratio is under 10 % for
-/// at least this fraction of the time from the first contact (scenario §4: "under 10 % for most
-/// of the run").
+/// at least this fraction of the time from the first contact (docs/reproduction.md, The
+/// scenario, contact and damping: "under 10 % for most of the run", He, Bai & Zhou 2019).
 inline constexpr double kQuasiStaticMinFraction = 0.5;
 
 /// The result's "warnings": [{"code", "message"}] for a run that succeeded numerically but
