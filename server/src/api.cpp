@@ -1,4 +1,4 @@
-// ApiServer: the route table, the helpers the resources share (problem bodies, parameter
+// ApiServer: the route table, the functions the resources share (problem bodies, parameter
 // parsing, idempotent submission, paging), and the service endpoints /health, /version and
 // /metrics. Each resource and the middleware have their own unit (api_internal.hpp).
 #include <algorithm>

@@ -1,6 +1,6 @@
 #pragma once
 // Internals of ApiServer (api.hpp), shared by its translation units, one per resource:
-//   api.cpp               ApiServer, the route table, health, version, metrics, shared helpers
+//   api.cpp               ApiServer, the route table, health, version, metrics, shared functions
 //   api_middleware.cpp    connections (gate, pool) and the rules every request passes: body and
 //                         Content-Length rules, Host and Origin, the token, query parameters,
 //                         Content-Type, 404/405, errors, the access log and its metrics
@@ -53,7 +53,7 @@ using Clock = std::chrono::steady_clock;
 constexpr const char* kProblem = "application/problem+json";
 constexpr const char* kJson = "application/json";
 
-// ---- shared helpers (api.cpp)
+// ---- shared functions (api.cpp)
 const char* status_title(int status);
 void problem(httplib::Response& res, int status, const std::string& detail,
              const std::vector<jobs::FieldError>& errors = {}, const std::string& type = "",
@@ -331,7 +331,7 @@ struct ApiServer::Impl {
   void static_file(const httplib::Request& req, httplib::Response& res);
   void openapi(const httplib::Request& req, httplib::Response& res);
 
-  // ---- api.cpp: helpers the resources share, and the service endpoints
+  // ---- api.cpp: functions the resources share, and the service endpoints
   std::optional<json> read_body(const httplib::Request& req, httplib::Response& res);
   /// A POST that queues work, as read by begin_submit.
   template <class Parsed>

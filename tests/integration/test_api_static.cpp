@@ -154,7 +154,8 @@ TEST(StaticFiles, EncodedOnceServedIdenticallyWithEtagAnd304) {
   for (const char* range : {"bytes=99999999-", "bytes=10-5"}) {
     const Fetched bad = fetch(d, kThree, {{"Accept-Encoding", "br"}, {"Range", range}});
     EXPECT_EQ(bad.status, 416) << range;
-    EXPECT_TRUE(is_problem(json::parse(bad.body, nullptr, false), 416)) << range << ": " << bad.body;
+    EXPECT_TRUE(is_problem(json::parse(bad.body, nullptr, false), 416))
+        << range << ": " << bad.body;
   }
   // A last position past the end means "to the end" (RFC 9110 §14.1.2): the whole body, 206.
   const Fetched past = fetch(d, kThree, {{"Range", "bytes=0-99999999"}});
