@@ -29,6 +29,21 @@ double peak(const std::vector<cal::TestData>& tests) {
   return p;
 }
 
+/// Load and unload to λ 1.5 at 0.01, 0.1 and 1 /s (30 steps per ramp) of model `m`, with relative
+/// noise `noise` drawn from seed `seed`.
+std::vector<cal::TestData> three_rate_tests(const cal::Model& m, double noise, unsigned seed) {
+  syn::Rng rng(seed);
+  std::vector<cal::TestData> tests;
+  for (double rate : {0.01, 0.1, 1.0}) {
+    syn::Protocol p;
+    const double dt = 0.5 / rate / 30.0;
+    p.ramp(1.5, rate, dt).ramp(1.0, rate, dt);
+    tests.push_back(
+        syn::make_test("rate " + std::to_string(rate), Mode::uniaxial, "", p, m, noise, rng));
+  }
+  return tests;
+}
+
 }  // namespace
 
 // Checks: three uniaxial load-unload cycles at rates 0.01, 0.1 and 1 /s of a material with both
@@ -43,16 +58,8 @@ TEST(EffectChain, TwoEffectsAreBothSelected) {
   m.prony_tau_s = {2.0, 40.0};
   m.k1_pa = 50e3;
   m.k2 = 10.0;
-  syn::Rng rng(21);
-  std::vector<cal::TestData> tests;
   const double noise = 0.005;
-  for (double rate : {0.01, 0.1, 1.0}) {
-    syn::Protocol p;
-    const double dt = 0.5 / rate / 30.0;
-    p.ramp(1.5, rate, dt).ramp(1.0, rate, dt);
-    tests.push_back(
-        syn::make_test("rate " + std::to_string(rate), Mode::uniaxial, "", p, m, noise, rng));
-  }
+  const std::vector<cal::TestData> tests = three_rate_tests(m, noise, 21);
   auto r = cal::calibrate(tests, cal::Options{});
   ASSERT_TRUE(r) << r.error().message;
   const auto& rep = r.value();
@@ -221,16 +228,8 @@ TEST(EffectChain, ChainKeepsTheFirstEffectsVariant) {
   m.jm = 0.65;
   m.prony_g = {0.06, 0.04};
   m.prony_tau_s = {2.0, 40.0};
-  syn::Rng rng(33);
-  std::vector<cal::TestData> tests;
   const double noise = 0.005;
-  for (double rate : {0.01, 0.1, 1.0}) {
-    syn::Protocol p;
-    const double dt = 0.5 / rate / 30.0;
-    p.ramp(1.5, rate, dt).ramp(1.0, rate, dt);
-    tests.push_back(
-        syn::make_test("rate " + std::to_string(rate), Mode::uniaxial, "", p, m, noise, rng));
-  }
+  const std::vector<cal::TestData> tests = three_rate_tests(m, noise, 33);
   cal::Options o;
   o.bootstrap_resamples = 0;
   auto r = cal::calibrate(tests, o);
